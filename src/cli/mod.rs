@@ -1,0 +1,61 @@
+//! Command-line interface: one file per subcommand. CLI types stay here; the
+//! library never sees them. `anyhow` is used only in this module tree.
+
+mod output;
+mod validate;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// What a subcommand reports back to `main`.
+pub enum Outcome {
+    /// Everything ran and every checked requirement passed (or none was checked).
+    Ok,
+    /// A checked requirement failed; exit 1 only under `--strict`.
+    RequirementFailed { strict: bool },
+}
+
+#[derive(Parser)]
+#[command(
+    name = "spinbal",
+    version,
+    about = "Balance small spin-stabilised payloads: measure → balance → check → report",
+    long_about = "spinbal turns torsion-pendulum measurements into an inertia tensor with \
+honest uncertainty, designs balance-weight installations for the payload's threaded \
+holes, and checks every candidate with a Monte Carlo 6-DOF ejection simulation against \
+the coning and B-field pointing requirements.\n\n\
+Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok, \
+1 requirement failed (with --strict), 2 bad input or usage.",
+    after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json | jq '.cases[] | select(.pass == false)'"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Validate(validate::Args),
+}
+
+/// Parses the command line, runs the subcommand and maps the outcome to an exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Validate(a) => validate::run(a),
+    };
+    match result {
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::RequirementFailed { strict }) => {
+            if strict {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("spinbal: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

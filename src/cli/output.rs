@@ -1,0 +1,74 @@
+//! Shared terminal output: table style, JSON printing, progress bars, number format.
+
+use comfy_table::{ContentArrangement, Table, presets};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+
+/// A table in the house style (UTF-8 borders, dynamic width).
+pub fn table(header: &[&str]) -> Table {
+    let mut t = Table::new();
+    t.load_style(presets::UTF8_FULL_CONDENSED)
+        .set_content_arrangement(ContentArrangement::Dynamic)
+        .set_header(header.iter().copied());
+    if !std::io::stdout().is_terminal() {
+        t.force_no_tty();
+    }
+    t
+}
+
+/// Prints one JSON document on stdout.
+pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}
+
+/// A progress bar on stderr, hidden when stderr is not a terminal or `quiet`.
+pub fn progress(len: u64, what: &str, quiet: bool) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    if quiet || !std::io::stderr().is_terminal() {
+        pb.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} ({eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+/// A number with `sig` significant figures, in plain or scientific notation as fits.
+pub fn sig(x: f64, sig: usize) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-3..5).contains(&mag) {
+        let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.prec$e}", prec = sig.saturating_sub(1))
+    }
+}
+
+/// "value ± u" with u to 2 significant figures and the value to the same decimal place.
+pub fn pm(value: f64, u: f64) -> String {
+    if !(u.is_finite() && u > 0.0) {
+        return sig(value, 4);
+    }
+    let mag = u.log10().floor() as i32;
+    let decimals = (1 - mag).max(0) as usize;
+    if (-4..5).contains(&mag) {
+        format!("{value:.decimals$} ± {u:.decimals$}")
+    } else {
+        format!("{value:.3e} ± {u:.1e}")
+    }
+}
+
+/// "yes"/"NO" for a pass flag.
+pub fn pass_str(p: bool) -> &'static str {
+    if p { "pass" } else { "FAIL" }
+}

@@ -1,0 +1,74 @@
+//! `spinbal validate`: the thesis verification cases (spec 07).
+
+use super::Outcome;
+use super::output::{pass_str, print_json, progress, sig, table};
+use spinbal::integrator::Method;
+use spinbal::validation::run_all;
+
+/// Run every validation case of the dynamics engine and statistics against the thesis.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Runs every dynamics-engine and statistics case of the thesis verification \
+(Kepler orbit vs analytic propagation, spinning body on orbit, forced-body convergence, \
+cross-coupling, log-normal percentiles) and prints case, computed value, thesis value, \
+unit and pass. Exit 0 when all pass, 1 otherwise.",
+    after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json\n  spinbal validate --integrator rk5"
+)]
+pub struct Args {
+    /// Print one JSON document `{ "cases": [ … ] }` on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Integrator to validate (rk4 is the thesis reference).
+    #[arg(long, value_enum, default_value = "rk4")]
+    integrator: MethodArg,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum MethodArg {
+    Rk4,
+    Rk38,
+    Rk5,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Rk4 => Method::Rk4,
+            MethodArg::Rk38 => Method::Rk38,
+            MethodArg::Rk5 => Method::Rk5,
+        }
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let pb = progress(6, "validating", args.quiet);
+    let cases = run_all(args.integrator.into(), &|_| pb.inc(1));
+    pb.finish_and_clear();
+    let all = cases.iter().all(|c| c.pass);
+    if args.json {
+        print_json(&serde_json::json!({ "integrator": Method::from(args.integrator).name(), "cases": cases }))?;
+    } else {
+        let mut t = table(&["case", "computed", "thesis", "unit", "pass", "detail"]);
+        for c in &cases {
+            t.add_row(vec![
+                c.name.clone(),
+                sig(c.value, 4),
+                sig(c.thesis, 4),
+                c.unit.clone(),
+                pass_str(c.pass).to_string(),
+                c.detail.clone(),
+            ]);
+        }
+        println!("{t}");
+        let n_pass = cases.iter().filter(|c| c.pass).count();
+        println!("{n_pass} of {} cases pass", cases.len());
+    }
+    Ok(if all {
+        Outcome::Ok
+    } else {
+        Outcome::RequirementFailed { strict: true }
+    })
+}

@@ -1,0 +1,28 @@
+//! # spinbal
+//!
+//! Mass-properties balancing for small spin-stabilised payloads: from torsion-pendulum
+//! periods to an inertia tensor with honest uncertainty, to a balance-weight
+//! installation plan, checked by a Monte Carlo 6-DOF ejection simulation.
+//!
+//! The physics follows W. Nelson's 2013 thesis on the ejection dynamics of the ASSP
+//! sounding-rocket secondary payload; `docs/conventions.md` lists the frames, units,
+//! sign conventions and every place the tool deliberately differs from the thesis'
+//! MATLAB code.
+//!
+//! Modules are named after physical concepts:
+//!
+//! | module | concept |
+//! |---|---|
+//! | [`inertia`] | tensors, POI convention, principal frame |
+//! | [`integrator`] | Runge–Kutta methods as Butcher tables |
+//! | [`dynamics`] | 6-DOF equations of motion, initial conditions, κ and β |
+//! | [`kepler`] | analytic two-body orbit (validation truth) |
+//! | [`stats`] | log-normal fit, percentiles, confidence intervals |
+//! | [`validation`] | the thesis verification cases |
+
+pub mod dynamics;
+pub mod inertia;
+pub mod integrator;
+pub mod kepler;
+pub mod stats;
+pub mod validation;

@@ -1,0 +1,250 @@
+//! Statistics of Monte Carlo figures of merit (thesis Eqs 5.1–5.3).
+//!
+//! For a sample x (κ_max or β_max over the runs, degrees):
+//!
+//! ```text
+//! m = mean, s = sample std (N − 1), v = s²
+//! μ = ln( m² / √(v + m²) )                          (5.2)
+//! σ = √( ln( v/m² + 1 ) )                           (5.3)
+//! x_p = exp( μ + σ Φ⁻¹(p) )   p = 0.95, 0.997       (5.1, inverted)
+//! ```
+//!
+//! Empirical percentiles use linear interpolation between order statistics
+//! (Hyndman & Fan type 7, as NumPy and MATLAB's `quantile` default). Confidence
+//! intervals: the mean ± t·s/√N (normal quantile), and distribution-free
+//! order-statistic intervals for the empirical percentiles — `None` when N is too
+//! small for the tail (the interval would run past the largest sample).
+
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal};
+
+/// Φ⁻¹(p) for the standard normal.
+pub fn normal_quantile(p: f64) -> f64 {
+    // NOTE: statrs' inverse_cdf is accurate to ~1e-15 for p in (0, 1).
+    Normal::standard().inverse_cdf(p)
+}
+
+/// Log-normal fit by moments (Eqs 5.2–5.3): returns (μ, σ).
+pub fn lognormal_fit(mean: f64, std: f64) -> (f64, f64) {
+    let m = mean;
+    let v = std * std;
+    let mu = (m * m / (v + m * m).sqrt()).ln();
+    let sigma = (v / (m * m) + 1.0).ln().sqrt();
+    (mu, sigma)
+}
+
+/// The one-sided p-quantile of the log-normal fitted to (mean, std).
+pub fn lognormal_percentile(mean: f64, std: f64, p: f64) -> f64 {
+    let (mu, sigma) = lognormal_fit(mean, std);
+    (mu + sigma * normal_quantile(p)).exp()
+}
+
+/// CDF of the log-normal fitted to (mean, std), at x: ½ + ½ erf((ln x − μ)/(σ√2)).
+pub fn lognormal_cdf(mean: f64, std: f64, x: f64) -> f64 {
+    let (mu, sigma) = lognormal_fit(mean, std);
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if sigma == 0.0 {
+        return if x.ln() >= mu { 1.0 } else { 0.0 };
+    }
+    Normal::standard().cdf((x.ln() - mu) / sigma)
+}
+
+/// Empirical p-quantile of an ascending-sorted sample (type 7).
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let h = (n - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(n - 1);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// A 95 % confidence interval; bounds are `None` where N cannot support them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    /// Lower bound.
+    pub lo: Option<f64>,
+    /// Upper bound.
+    pub hi: Option<f64>,
+}
+
+/// Distribution-free 95 % order-statistic interval for the p-quantile
+/// (normal approximation to the binomial rank distribution).
+///
+/// NOTE: ranks j, k = Np ∓ 1.96√(Np(1−p)) rounded outward; if k exceeds N the
+/// upper bound is unknown: the sample is too small to bound that tail.
+pub fn quantile_ci_sorted(sorted: &[f64], p: f64) -> Interval {
+    let n = sorted.len() as f64;
+    if sorted.is_empty() {
+        return Interval { lo: None, hi: None };
+    }
+    let half = 1.959_963_984_540_054 * (n * p * (1.0 - p)).sqrt();
+    let j = (n * p - half).floor();
+    let k = (n * p + half).ceil() + 1.0;
+    let lo = if j >= 1.0 { Some(sorted[j as usize - 1]) } else { None };
+    let hi = if k <= n { Some(sorted[k as usize - 1]) } else { None };
+    Interval { lo, hi }
+}
+
+/// Summary statistics of one figure of merit over a study.
+///
+/// The first eight fields are the `--json` contract (06-interface.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Sample mean.
+    pub mean: f64,
+    /// Sample standard deviation (N − 1).
+    pub std: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Empirical 95th percentile.
+    pub p95: f64,
+    /// Empirical 99.7th percentile.
+    pub p997: f64,
+    /// Log-normal-fit 95th percentile (Eqs 5.1–5.3).
+    pub p95_lognormal: f64,
+    /// Log-normal-fit 99.7th percentile.
+    pub p997_lognormal: f64,
+    /// Number of samples.
+    pub n: usize,
+    /// 95 % confidence interval of the mean.
+    pub mean_ci95: Interval,
+    /// 95 % order-statistic confidence interval of the empirical p95.
+    pub p95_ci95: Interval,
+    /// 95 % order-statistic confidence interval of the empirical p99.7 (`hi` is null
+    /// when N < about 2000: too few runs for a 99.7 % claim).
+    pub p997_ci95: Interval,
+}
+
+impl Summary {
+    /// Computes the summary of `values` (any order; sorted internally).
+    pub fn from_values(values: &[f64]) -> Self {
+        let mut s: Vec<f64> = values.to_vec();
+        s.sort_by(f64::total_cmp);
+        Self::from_sorted(&s)
+    }
+
+    /// Computes the summary of an ascending-sorted sample.
+    pub fn from_sorted(s: &[f64]) -> Self {
+        let n = s.len();
+        // NOTE: two-pass mean/variance (exact enough and order-independent for a sorted
+        // input, so results do not depend on thread count).
+        let mean = s.iter().sum::<f64>() / n as f64;
+        let var = if n > 1 {
+            s.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64
+        } else {
+            0.0
+        };
+        let std = var.sqrt();
+        let half = 1.959_963_984_540_054 * std / (n as f64).sqrt();
+        Self {
+            mean,
+            std,
+            min: s.first().copied().unwrap_or(f64::NAN),
+            max: s.last().copied().unwrap_or(f64::NAN),
+            p95: quantile_sorted(s, 0.95),
+            p997: quantile_sorted(s, 0.997),
+            p95_lognormal: lognormal_percentile(mean, std, 0.95),
+            p997_lognormal: lognormal_percentile(mean, std, 0.997),
+            n,
+            mean_ci95: Interval {
+                lo: Some(mean - half),
+                hi: Some(mean + half),
+            },
+            p95_ci95: quantile_ci_sorted(s, 0.95),
+            p997_ci95: quantile_ci_sorted(s, 0.997),
+        }
+    }
+
+    /// The value at a requirement level.
+    pub fn at(&self, level: Level) -> f64 {
+        match level {
+            Level::Mean => self.mean,
+            Level::P95 => self.p95,
+            Level::P997 => self.p997,
+            Level::P95Lognormal => self.p95_lognormal,
+            Level::P997Lognormal => self.p997_lognormal,
+        }
+    }
+}
+
+/// The statistic a requirement is judged at (spec 03, "Requirements check").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// The sample mean.
+    Mean,
+    /// Empirical 95 %.
+    P95,
+    /// Empirical 99.7 %.
+    P997,
+    /// Log-normal 95 %.
+    #[serde(rename = "p95_lognormal")]
+    P95Lognormal,
+    /// Log-normal 99.7 % (default, thesis Chapter 6).
+    #[default]
+    #[serde(rename = "p997_lognormal")]
+    P997Lognormal,
+}
+
+impl Level {
+    /// The key as written in files and JSON.
+    pub fn key(self) -> &'static str {
+        match self {
+            Level::Mean => "mean",
+            Level::P95 => "p95",
+            Level::P997 => "p997",
+            Level::P95Lognormal => "p95_lognormal",
+            Level::P997Lognormal => "p997_lognormal",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lognormal_percentiles_reproduce_tables_5_1_and_5_3() {
+        assert!((lognormal_percentile(10.67, 5.91, 0.95) - 21.90).abs() < 0.1);
+        assert!((lognormal_percentile(10.67, 5.91, 0.997) - 38.70).abs() < 0.1);
+        assert!((lognormal_percentile(4.00, 1.94, 0.95) - 7.70).abs() < 0.1);
+        assert!((lognormal_percentile(4.00, 1.94, 0.997) - 12.70).abs() < 0.1);
+    }
+
+    #[test]
+    fn lognormal_fit_recovers_moments() {
+        let (mu, s) = lognormal_fit(3.0, 1.2);
+        let mean = (mu + 0.5 * s * s).exp();
+        let var = ((s * s).exp() - 1.0) * (2.0 * mu + s * s).exp();
+        assert!((mean - 3.0).abs() < 1e-12 && (var.sqrt() - 1.2).abs() < 1e-12);
+        assert!((lognormal_cdf(3.0, 1.2, lognormal_percentile(3.0, 1.2, 0.95)) - 0.95).abs() < 1e-9);
+    }
+
+    #[test]
+    fn summary_of_hand_computed_sample() {
+        let s = Summary::from_values(&[4.0, 1.0, 3.0, 2.0, 5.0]);
+        assert_eq!(s.mean, 3.0);
+        assert!((s.std - 2.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!((s.min, s.max), (1.0, 5.0));
+        assert!((s.p95 - 4.8).abs() < 1e-12); // h = 4·0.95 = 3.8 → 4 + 0.8·1
+        // Too few samples to bound the 99.7 % tail.
+        assert_eq!(s.p997_ci95.hi, None);
+    }
+
+    #[test]
+    fn order_statistic_interval_covers_the_quantile() {
+        // Uniform grid 1..=1000: the 95 % quantile ≈ 950.05; the interval brackets it.
+        let v: Vec<f64> = (1..=1000).map(|k| k as f64).collect();
+        let ci = quantile_ci_sorted(&v, 0.95);
+        let (lo, hi) = (ci.lo.unwrap(), ci.hi.unwrap());
+        assert!(lo < 950.0 && hi > 951.0 && hi - lo < 40.0, "{lo} {hi}");
+        assert_eq!(quantile_ci_sorted(&v, 0.997).hi, None);
+    }
+}
