@@ -308,6 +308,37 @@ impl EjectionInit {
         [v.x, v.y, v.z, a.x, a.y, a.z, w.x, w.y, w.z, e[0], e[1], e[2], e[3]]
     }
 
+    /// The 13-element initial state built the way the thesis' MATLAB driver does it,
+    /// for comparison only: with `pf` from [`crate::inertia::thesis_code_frame`] (columns
+    /// by ascending eigenvalue, as `eig` returns them), θ0 = acos(c33), φ0 = asin(c31/sin θ0), ψ0 = acos(c23/sin θ0),
+    /// the pointing errors are *added* to these angles, and R_IP(0) = R_313(φ, θ, ψ).
+    ///
+    /// This treats `c` as if it mapped I → P (it maps P → G) and loses signs in
+    /// asin/acos, so even with zero pointing error the G z axis does not start on the
+    /// B field. It is kept to show where the thesis' B-field statistics come from
+    /// (docs/validation.md); never use it for a real payload.
+    pub fn state13_thesis_code(&self, pf: &PrincipalFrame) -> [f64; 13] {
+        // `pf` must already be in the MATLAB column order: see `inertia::thesis_code_frame`.
+        let c = pf.c;
+        let theta0 = c[(2, 2)].clamp(-1.0, 1.0).acos();
+        let st = theta0.sin();
+        let (phi0, psi0) = if st.abs() < 1e-300 {
+            (0.0, 0.0)
+        } else {
+            (
+                (c[(2, 0)] / st).clamp(-1.0, 1.0).asin(),
+                (c[(1, 2)] / st).clamp(-1.0, 1.0).acos(),
+            )
+        };
+        let [dphi, dtheta, dpsi] = self.attitude_error_313_rad;
+        let r_ip = r313(phi0 + dphi, theta0 + dtheta, psi0 + dpsi);
+        let e = quat_from_dcm(&r_ip);
+        let w = c.transpose() * self.omega_g0_rad_s;
+        let v = r_ip * self.velocity_i_m_s;
+        let a = self.position_i_m;
+        [v.x, v.y, v.z, a.x, a.y, a.z, w.x, w.y, w.z, e[0], e[1], e[2], e[3]]
+    }
+
     /// The 7-element rotational initial state (ω_P, e).
     pub fn state7(&self, pf: &PrincipalFrame) -> [f64; 7] {
         let s = self.state13(pf);

@@ -156,6 +156,28 @@ pub fn principal_frame(j: &Matrix3<f64>) -> Result<PrincipalFrame, InertiaError>
     })
 }
 
+/// The principal frame reordered as the thesis' MATLAB `eig` returns it: columns by
+/// ascending principal moment, column 1 negated if that leaves the frame left-handed.
+///
+/// Only for replaying the thesis code's initial attitude (`attitude_init =
+/// "thesis-code"`); the dynamics are the same in either frame.
+pub fn thesis_code_frame(pf: &PrincipalFrame) -> PrincipalFrame {
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| pf.moments_kg_m2[a].total_cmp(&pf.moments_kg_m2[b]));
+    let mut c = Matrix3::from_columns(&[pf.c.column(order[0]), pf.c.column(order[1]), pf.c.column(order[2])]);
+    if c.determinant() < 0.0 {
+        c.set_column(0, &(-c.column(0)));
+    }
+    PrincipalFrame {
+        moments_kg_m2: Vector3::new(
+            pf.moments_kg_m2[order[0]],
+            pf.moments_kg_m2[order[1]],
+            pf.moments_kg_m2[order[2]],
+        ),
+        c,
+    }
+}
+
 /// Checks that J is a physically realisable inertia tensor: finite, positive
 /// definite, and with principal moments satisfying the triangle inequalities
 /// I_a + I_b ≥ I_c (which also implies Ixx + Iyy ≥ Izz and cyclic for the diagonal).

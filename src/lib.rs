@@ -18,11 +18,17 @@
 //! | [`dynamics`] | 6-DOF equations of motion, initial conditions, κ and β |
 //! | [`kepler`] | analytic two-body orbit (validation truth) |
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
+//! | [`montecarlo`] | scenarios, dispersion, runs, study statistics |
+//! | [`plot`] | SVG histograms, traces, hole maps |
+//! | [`io`] | BOM-tolerant reading, atomic writing |
 //! | [`validation`] | the thesis verification cases |
 
 pub mod dynamics;
 pub mod inertia;
 pub mod integrator;
+pub mod io;
 pub mod kepler;
+pub mod montecarlo;
+pub mod plot;
 pub mod stats;
 pub mod validation;

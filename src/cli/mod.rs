@@ -2,6 +2,7 @@
 //! library never sees them. `anyhow` is used only in this module tree.
 
 mod output;
+mod simulate;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    Simulate(simulate::Args),
     Validate(validate::Args),
 }
 
@@ -42,6 +44,7 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Simulate(a) => simulate::run(a),
         Command::Validate(a) => validate::run(a),
     };
     match result {

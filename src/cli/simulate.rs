@@ -1,0 +1,258 @@
+//! `spinbal simulate`: one Monte Carlo coning study from a scenario file.
+
+use super::Outcome;
+use super::output::{pass_str, print_json, progress, sig, table};
+use anyhow::Context;
+use spinbal::montecarlo::{Scenario, Study, StudyStats};
+use spinbal::plot::{Series, histogram_svg, trace_svg};
+use spinbal::stats::Summary;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Run a Monte Carlo coning study (6-DOF ejections with dispersed inputs).
+#[derive(clap::Args)]
+#[command(
+    long_about = "Runs N ejection simulations of the scenario with dispersed initial conditions and \
+mass properties, and prints coning (κ_max) and B-field (β_max) statistics: mean, std, \
+empirical and log-normal 95 % / 99.7 %, with confidence intervals, and pass/fail against \
+the scenario's requirements. Run i uses its own random stream derived from (seed, i): \
+results are identical for any --threads and for a study split with --first-run.",
+    after_help = "EXAMPLES:\n  spinbal simulate data/scenarios/thesis-baseline.toml\n  \
+spinbal simulate data/scenarios/thesis-baseline.toml --runs 1000 --seed 1 --json\n  \
+spinbal simulate data/scenarios/thesis-balanced-1pct.toml --plot out/ --trace out/run0.csv\n  \
+spinbal simulate data/scenarios/thesis-baseline.toml --runs 1000000 --threads 2"
+)]
+pub struct Args {
+    /// Scenario TOML file (see docs/scenarios.md).
+    scenario: PathBuf,
+    /// Number of runs (default: the scenario's [study] runs, 1000).
+    #[arg(long)]
+    runs: Option<u64>,
+    /// Random seed (default: the scenario's [study] seed, 1).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Index of the first run (to run a study in pieces).
+    #[arg(long, default_value_t = 0)]
+    first_run: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write κ_max and β_max histograms (SVG) into this directory.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Write the κ(t), β(t) history of one run as CSV (and an SVG beside it).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Which run --trace records.
+    #[arg(long, default_value_t = 0)]
+    trace_run: u64,
+    /// Write every run's κ_max, β_max as CSV.
+    #[arg(long, value_name = "FILE")]
+    save_runs: Option<PathBuf>,
+    /// Exit 1 if the requirements are not met.
+    #[arg(long)]
+    strict: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Statistics rows for a terminal table.
+pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
+    let ci = |lo: Option<f64>, hi: Option<f64>| match (lo, hi) {
+        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 3), sig(b, 3)),
+        (Some(a), None) => format!("[{}, —] N too small", sig(a, 3)),
+        _ => "N too small".into(),
+    };
+    t.add_row(vec![
+        name.to_string(),
+        sig(s.mean, 3),
+        sig(s.std, 3),
+        format!("{} {}", sig(s.p95, 3), ci(s.p95_ci95.lo, s.p95_ci95.hi)),
+        format!("{} {}", sig(s.p997, 3), ci(s.p997_ci95.lo, s.p997_ci95.hi)),
+        sig(s.p95_lognormal, 3),
+        sig(s.p997_lognormal, 3),
+        sig(req, 3),
+        pass_str(at <= req).to_string(),
+    ]);
+}
+
+/// The header matching [`stats_rows`].
+pub const STATS_HEADER: [&str; 9] = [
+    "angle (deg)",
+    "mean",
+    "std",
+    "p95 [95 % CI]",
+    "p99.7 [95 % CI]",
+    "p95 log-normal",
+    "p99.7 log-normal",
+    "requirement",
+    "pass",
+];
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    let runs = args.runs.unwrap_or(scenario.study.runs);
+    let seed = args.seed.unwrap_or(scenario.study.seed);
+    anyhow::ensure!(
+        runs >= 2,
+        "--runs {runs}: a study needs at least 2 runs for a standard deviation"
+    );
+    let study = Study::from_scenario(&scenario);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .context("cannot start worker threads")?;
+    let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);
+    let t0 = Instant::now();
+    let range = args.first_run..args.first_run + runs;
+    let records = pool.install(|| study.run_range(seed, range, &|k| pb.inc(k)));
+    let wall = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let stats = StudyStats::from_records(&records);
+    let req = &scenario.requirements;
+    let passes = stats.passes(req.coning_deg, req.b_field_deg, req.level);
+    let mut warnings = Vec::new();
+    if stats.non_major_axis_runs > 0 {
+        warnings.push(format!(
+            "{} of {} runs spin about a non-major principal axis (Izz is not the largest moment): \
+             a minor-axis spinner is unstable with energy dissipation, an intermediate-axis spinner always",
+            stats.non_major_axis_runs, runs
+        ));
+    }
+    if stats.rejections > 0 {
+        warnings.push(format!(
+            "{} non-physical mass-property draws were rejected",
+            stats.rejections
+        ));
+    }
+    if stats.non_finite_runs > 0 {
+        warnings.push(format!(
+            "{} runs produced non-finite angles and were excluded",
+            stats.non_finite_runs
+        ));
+    }
+    if stats.max_quat_norm_drift > 1e-6 {
+        warnings.push(format!(
+            "quaternion norm drift up to {:.2e}: reduce dt",
+            stats.max_quat_norm_drift
+        ));
+    }
+    if runs < 2000 && matches!(req.level, spinbal::stats::Level::P997) {
+        warnings.push(format!(
+            "{runs} runs cannot bound an empirical 99.7 % percentile; use ≥ 2000 runs or a log-normal level"
+        ));
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(dir) = &args.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let k: Vec<f64> = records.iter().map(|r| r.kappa_max_deg).collect();
+        let b: Vec<f64> = records.iter().map(|r| r.beta_max_deg).collect();
+        let label = scenario.name.as_str();
+        for (file, title, vals, req) in [
+            ("coning_hist.svg", "maximum coning angle κ_max", &k, req.coning_deg),
+            ("b_field_hist.svg", "maximum B-field angle β_max", &b, req.b_field_deg),
+        ] {
+            let svg = histogram_svg(
+                title,
+                "angle (deg)",
+                &[Series {
+                    label: if label.is_empty() { "study" } else { label },
+                    values: vals,
+                }],
+                Some(req),
+            )?;
+            let p = dir.join(file);
+            spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+        }
+    }
+    if let Some(path) = &args.trace {
+        let tr = study.trace(seed, args.trace_run, 1);
+        let mut csv = String::from("t_s,kappa_deg,beta_deg,omega1_rad_s,omega2_rad_s,omega3_rad_s\n");
+        for s in &tr {
+            csv.push_str(&format!(
+                "{},{},{},{},{},{}\n",
+                s.t_s, s.kappa_deg, s.beta_deg, s.omega_p_rad_s[0], s.omega_p_rad_s[1], s.omega_p_rad_s[2]
+            ));
+        }
+        spinbal::io::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+        let thin: Vec<_> = tr.iter().step_by((tr.len() / 2000).max(1)).copied().collect();
+        let svg = trace_svg(&format!("run {} of {}", args.trace_run, scenario.name), &thin)?;
+        let p = path.with_extension("svg");
+        spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    if let Some(path) = &args.save_runs {
+        let mut csv = String::from("run,kappa_max_deg,beta_max_deg\n");
+        for r in &records {
+            csv.push_str(&format!("{},{},{}\n", r.index, r.kappa_max_deg, r.beta_max_deg));
+        }
+        spinbal::io::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if args.json {
+        print_json(&serde_json::json!({
+            "runs": runs,
+            "seed": seed,
+            "first_run": args.first_run,
+            "scenario": scenario.name,
+            "coning_deg": stats.coning_deg,
+            "b_field_deg": stats.b_field_deg,
+            "passes": passes,
+            "requirements": {
+                "coning_deg": req.coning_deg,
+                "b_field_deg": req.b_field_deg,
+                "level": req.level.key(),
+            },
+            "rejections": stats.rejections,
+            "non_major_axis_runs": stats.non_major_axis_runs,
+            "max_quat_norm_drift": stats.max_quat_norm_drift,
+            "warnings": warnings,
+        }))?;
+    } else {
+        println!(
+            "{} — {} runs, seed {}, {} steps/run, level {}",
+            if scenario.name.is_empty() {
+                args.scenario.display().to_string()
+            } else {
+                scenario.name.clone()
+            },
+            runs,
+            seed,
+            study.steps_per_run(),
+            req.level.key()
+        );
+        let mut t = table(&STATS_HEADER);
+        stats_rows(
+            &mut t,
+            "coning κ_max",
+            &stats.coning_deg,
+            req.coning_deg,
+            stats.coning_deg.at(req.level),
+        );
+        stats_rows(
+            &mut t,
+            "B-field β_max",
+            &stats.b_field_deg,
+            req.b_field_deg,
+            stats.b_field_deg.at(req.level),
+        );
+        println!("{t}");
+        let steps = (runs * study.steps_per_run()) as f64;
+        println!(
+            "verdict: {} at {} — {:.3} s wall, {:.1}e6 run-steps/s",
+            if passes { "PASS" } else { "FAIL" },
+            req.level.key(),
+            wall,
+            steps / wall / 1e6
+        );
+    }
+    Ok(if passes {
+        Outcome::Ok
+    } else {
+        Outcome::RequirementFailed { strict: args.strict }
+    })
+}

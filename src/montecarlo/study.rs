@@ -1,0 +1,299 @@
+//! Studies: N independent runs → per-run κ_max, β_max → statistics.
+//!
+//! Stages, as separate functions: dispersion ([`DispersionModel::draw`]), runs
+//! ([`Study::run_one`], [`Study::run_range`]), statistics ([`StudyStats::from_records`]).
+//! Run `i` draws from its own PRNG stream derived from (seed, i), so a study's result
+//! is bit-identical whatever the thread count, and a study split into pieces gives
+//! the same records as the whole.
+
+use super::dispersion::{DispersionModel, RunInputs};
+use super::scenario::{AttitudeInit, ModelKind, Scenario};
+use crate::dynamics::{
+    AngleProbe, BetaAxis, FullModel, MU_EARTH_M3_S2, RotationalModel, RunResult, RunSettings, TraceSample, ZeroMoment,
+    run_full, run_rotational, trace_rotational,
+};
+use crate::inertia::{PrincipalFrame, SpinAxisKind, principal_frame, spin_axis_kind, thesis_code_frame};
+use crate::stats::{Level, Summary};
+use nalgebra::Vector3;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::ops::Range;
+
+/// SplitMix64 finaliser (Steele et al. 2014): a bijective 64-bit mixer.
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The PRNG of run `index` in a study with `seed`.
+///
+/// NOTE: PCG-64 (O'Neill 2014) with a 128-bit state mixed from (seed, index) by
+/// SplitMix64 and one fixed increment: distinct runs get unrelated states rather than
+/// related streams, and the generator is specified, so results do not change with the
+/// `rand` version the way `StdRng` may.
+pub fn run_rng(seed: u64, index: u64) -> Pcg64 {
+    let a = splitmix64(seed ^ splitmix64(index));
+    let b = splitmix64(a ^ 0xD1B5_4A32_D192_ED03);
+    Pcg64::new(
+        ((a as u128) << 64) | b as u128,
+        0x0a02_bdbf_7bb3_c0a7_ac28_fa16_a64a_bf96,
+    )
+}
+
+/// One run's outcome, keyed by its index so parallel order does not matter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunRecord {
+    /// Run index within the study.
+    pub index: u64,
+    /// κ_max (deg).
+    pub kappa_max_deg: f64,
+    /// β_max (deg).
+    pub beta_max_deg: f64,
+    /// Quaternion norm drift over the run.
+    pub quat_norm_drift: f64,
+    /// Rejected (non-physical) mass-property draws.
+    pub rejections: u32,
+    /// The drawn body spun about a non-major principal axis.
+    pub non_major_axis: bool,
+}
+
+/// A study definition: how to draw a run and how to propagate it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// Dispersion model.
+    pub dispersion: DispersionModel,
+    /// Propagation settings.
+    pub settings: RunSettings,
+    /// State model.
+    pub model: ModelKind,
+    /// B-field direction in I.
+    pub b_field_i: Vector3<f64>,
+    /// Axis β is measured to.
+    pub beta_axis: BetaAxis,
+    /// Initial-attitude construction.
+    pub attitude_init: AttitudeInit,
+}
+
+impl Study {
+    /// The study a scenario defines (thesis dispersion model).
+    pub fn from_scenario(s: &Scenario) -> Self {
+        Self {
+            dispersion: DispersionModel::from_scenario(s),
+            settings: RunSettings {
+                t_final_s: s.simulation.t_final_s,
+                dt_s: s.simulation.dt_s,
+                method: s.simulation.integrator,
+            },
+            model: s.simulation.model,
+            b_field_i: Vector3::from(s.ejection.b_field_i).normalize(),
+            beta_axis: s.ejection.beta_axis,
+            attitude_init: s.ejection.attitude_init,
+        }
+    }
+
+    /// Draws the inputs of run `index`.
+    pub fn inputs(&self, seed: u64, index: u64) -> RunInputs {
+        self.dispersion.draw(&mut run_rng(seed, index))
+    }
+
+    fn frame(&self, inputs: &RunInputs) -> PrincipalFrame {
+        let pf = Self::proper_frame(inputs);
+        match self.attitude_init {
+            AttitudeInit::Composed => pf,
+            AttitudeInit::ThesisCode => thesis_code_frame(&pf),
+        }
+    }
+
+    fn state13(&self, inputs: &RunInputs, pf: &PrincipalFrame) -> [f64; 13] {
+        match self.attitude_init {
+            AttitudeInit::Composed => inputs.init.state13(pf),
+            AttitudeInit::ThesisCode => inputs.init.state13_thesis_code(pf),
+        }
+    }
+
+    fn state7(&self, inputs: &RunInputs, pf: &PrincipalFrame) -> [f64; 7] {
+        let s = self.state13(inputs, pf);
+        [s[6], s[7], s[8], s[9], s[10], s[11], s[12]]
+    }
+
+    fn proper_frame(inputs: &RunInputs) -> PrincipalFrame {
+        // NOTE: a drawn tensor is physical by construction (thesis model: small
+        // relative errors of a valid tensor; measured model: rejection), so the
+        // eigen-solve cannot fail on finite input; NaN input yields the identity frame
+        // and a NaN result, which the statistics then report.
+        principal_frame(&inputs.tensor_g_kg_m2).unwrap_or(PrincipalFrame {
+            moments_kg_m2: Vector3::repeat(f64::NAN),
+            c: nalgebra::Matrix3::identity(),
+        })
+    }
+
+    /// Propagates run `index` and returns its figures of merit.
+    pub fn run_one(&self, seed: u64, index: u64) -> RunRecord {
+        let inputs = self.inputs(seed, index);
+        let pf = self.frame(&inputs);
+        let probe = AngleProbe::new(&pf, self.b_field_i, self.beta_axis);
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let r: RunResult = match self.model {
+            ModelKind::Rotational => run_rotational(
+                &RotationalModel::new(i, ZeroMoment),
+                &probe,
+                self.state7(&inputs, &pf),
+                &self.settings,
+            ),
+            ModelKind::Full => run_full(
+                &FullModel::new(inputs.mass_kg, i, MU_EARTH_M3_S2, ZeroMoment),
+                &probe,
+                self.state13(&inputs, &pf),
+                &self.settings,
+            ),
+        };
+        RunRecord {
+            index,
+            kappa_max_deg: r.kappa_max_deg,
+            beta_max_deg: r.beta_max_deg,
+            quat_norm_drift: r.quat_norm_drift,
+            rejections: inputs.rejections,
+            non_major_axis: spin_axis_kind(&pf) != SpinAxisKind::Major,
+        }
+    }
+
+    /// Runs `range` in parallel (rayon's current pool), calling `progress(k)` after
+    /// each chunk of k runs. Records come back in index order.
+    pub fn run_range(&self, seed: u64, range: Range<u64>, progress: &(dyn Fn(u64) + Sync)) -> Vec<RunRecord> {
+        // NOTE: chunks of 64 runs (~5 ms of work) keep progress reporting and rayon's
+        // scheduling overhead negligible without starving the second core.
+        const CHUNK: u64 = 64;
+        let starts: Vec<u64> = range.clone().step_by(CHUNK as usize).collect();
+        let chunks: Vec<Vec<RunRecord>> = starts
+            .par_iter()
+            .map(|&s| {
+                let e = (s + CHUNK).min(range.end);
+                let v: Vec<RunRecord> = (s..e).map(|i| self.run_one(seed, i)).collect();
+                progress(e - s);
+                v
+            })
+            .collect();
+        chunks.into_iter().flatten().collect()
+    }
+
+    /// The κ(t), β(t) history of run `index` (rotational model), every `every` samples.
+    pub fn trace(&self, seed: u64, index: u64, every: usize) -> Vec<TraceSample> {
+        let inputs = self.inputs(seed, index);
+        let pf = self.frame(&inputs);
+        let probe = AngleProbe::new(&pf, self.b_field_i, self.beta_axis);
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        trace_rotational(
+            &RotationalModel::new(i, ZeroMoment),
+            &probe,
+            self.state7(&inputs, &pf),
+            &self.settings,
+            every,
+        )
+    }
+
+    /// Run-steps per run (for throughput figures).
+    pub fn steps_per_run(&self) -> u64 {
+        crate::integrator::step_count(0.0, self.settings.t_final_s, self.settings.dt_s) as u64
+    }
+}
+
+/// Statistics of a study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyStats {
+    /// Number of runs.
+    pub runs: u64,
+    /// κ_max statistics (deg).
+    pub coning_deg: Summary,
+    /// β_max statistics (deg).
+    pub b_field_deg: Summary,
+    /// Total rejected mass-property draws.
+    pub rejections: u64,
+    /// Runs whose drawn body spun about a non-major axis.
+    pub non_major_axis_runs: u64,
+    /// Largest quaternion norm drift of any run.
+    pub max_quat_norm_drift: f64,
+    /// Runs whose κ or β came out NaN (counted, excluded from the statistics).
+    pub non_finite_runs: u64,
+}
+
+impl StudyStats {
+    /// Statistics of a set of run records (any order).
+    pub fn from_records(records: &[RunRecord]) -> Self {
+        let finite: Vec<&RunRecord> = records
+            .iter()
+            .filter(|r| r.kappa_max_deg.is_finite() && r.beta_max_deg.is_finite())
+            .collect();
+        let k: Vec<f64> = finite.iter().map(|r| r.kappa_max_deg).collect();
+        let b: Vec<f64> = finite.iter().map(|r| r.beta_max_deg).collect();
+        Self {
+            runs: records.len() as u64,
+            coning_deg: Summary::from_values(&k),
+            b_field_deg: Summary::from_values(&b),
+            rejections: records.iter().map(|r| r.rejections as u64).sum(),
+            non_major_axis_runs: records.iter().filter(|r| r.non_major_axis).count() as u64,
+            max_quat_norm_drift: records.iter().map(|r| r.quat_norm_drift).fold(0.0, f64::max),
+            non_finite_runs: (records.len() - finite.len()) as u64,
+        }
+    }
+
+    /// Whether κ and β at `level` are within the thresholds.
+    pub fn passes(&self, coning_deg: f64, b_field_deg: f64, level: Level) -> bool {
+        self.coning_deg.at(level) <= coning_deg && self.b_field_deg.at(level) <= b_field_deg
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn scenario(extra: &str) -> Scenario {
+        Scenario::from_toml(
+            &format!(
+                "[body]\nconvention = \"thesis\"\nixx = 0.010601\niyy = 0.010601\nizz = 0.013255\nixy = -1.3e-5\nixz = 2.6e-5\niyz = -5.5e-5\n{extra}"
+            ),
+            Path::new("t.toml"),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn results_are_identical_across_thread_counts_and_pieces() {
+        let st = Study::from_scenario(&scenario("[simulation]\nt_final_s = 0.5\n"));
+        let whole = st.run_range(9, 0..200, &|_| {});
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| st.run_range(9, 0..200, &|_| {}));
+        let mut pieces = st.run_range(9, 0..77, &|_| {});
+        pieces.extend(st.run_range(9, 77..200, &|_| {}));
+        assert_eq!(whole, one);
+        assert_eq!(whole, pieces);
+        assert!(whole.iter().enumerate().all(|(k, r)| r.index == k as u64));
+    }
+
+    #[test]
+    fn isolation_pointing_is_deterministic_coning_of_cad_tensor() {
+        let st = Study::from_scenario(&scenario(
+            "[dispersion.mass_properties]\nenabled = false\n[dispersion.rates]\nenabled = false\n",
+        ));
+        let s = StudyStats::from_records(&st.run_range(1, 0..20, &|_| {}));
+        assert!(s.coning_deg.std < 1e-9, "{}", s.coning_deg.std);
+        assert!((s.coning_deg.mean - 2.37).abs() < 0.02, "{}", s.coning_deg.mean);
+    }
+
+    #[test]
+    fn full_and_rotational_models_agree_on_a_dispersed_run() {
+        let rot = Study::from_scenario(&scenario("[simulation]\nt_final_s = 1.0\n"));
+        let full = Study::from_scenario(&scenario("[simulation]\nt_final_s = 1.0\nmodel = \"full\"\n"));
+        for i in 0..5 {
+            let (a, b) = (rot.run_one(4, i), full.run_one(4, i));
+            assert!((a.kappa_max_deg - b.kappa_max_deg).abs() < 1e-10);
+            assert!((a.beta_max_deg - b.beta_max_deg).abs() < 1e-10);
+        }
+    }
+}
