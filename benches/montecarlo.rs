@@ -1,1 +1,34 @@
-fn main() {}
+//! Benchmarks (divan): the Monte Carlo hot loop, one study, and the principal frame.
+//! `cargo bench`; results in docs/performance.md.
+
+use spinbal::montecarlo::{Study, scenario::builtin};
+
+fn main() {
+    divan::main();
+}
+
+fn study() -> Study {
+    Study::from_scenario(&builtin("thesis-baseline").expect("built-in scenario"))
+}
+
+/// The thesis study: 1000 runs × 5000 RK4 steps, all threads.
+#[divan::bench(sample_count = 10)]
+fn thesis_study_1000_runs(b: divan::Bencher) {
+    let st = study();
+    b.bench(|| st.run_range(1, 0..1000, &|_| {}));
+}
+
+/// One run (5000 steps), scalar path.
+#[divan::bench]
+fn one_run_scalar(b: divan::Bencher) {
+    let st = study();
+    b.bench(|| st.run_one(1, divan::black_box(3)));
+}
+
+/// Principal-frame eigen-decomposition of one drawn tensor.
+#[divan::bench]
+fn principal_frame(b: divan::Bencher) {
+    let st = study();
+    let j = st.inputs(1, 0).tensor_g_kg_m2;
+    b.bench(|| spinbal::inertia::principal_frame(divan::black_box(&j)));
+}

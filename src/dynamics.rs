@@ -498,6 +498,133 @@ pub fn run_rotational<M: MomentModel>(
     }
 }
 
+/// Number of runs integrated side by side by [`run_rotational_batch`].
+///
+/// NOTE: 8 measured fastest on the 2-core x86-64 build machine (4: 0.075 s, 8: 0.056 s,
+/// 16: 0.076 s for the thesis study; docs/performance.md).
+pub const BATCH_LANES: usize = 8;
+
+/// Integrates `L` torque-free rotational runs side by side with classic RK4: the
+/// Monte Carlo hot loop.
+///
+/// NOTE: structure of arrays (`[state][lane]`) so every arithmetic line is a loop
+/// over lanes that LLVM vectorises; each lane performs exactly the operations of
+/// [`run_rotational`] with `ZeroMoment` and `Method::Rk4`, in the same order, so the
+/// results are bit-identical to the scalar path (tested below).
+pub fn run_rotational_batch<const L: usize>(
+    moments_kg_m2: [[f64; 3]; L],
+    probes: [AngleProbe; L],
+    y0: [[f64; 7]; L],
+    t_final_s: f64,
+    dt_s: f64,
+) -> [RunResult; L] {
+    let mut gyro = [[0.0; L]; 3];
+    let mut inv = [[0.0; L]; 3];
+    let mut mom = [[0.0; L]; 3];
+    let mut boom = [[0.0; L]; 3];
+    let mut axis = [[0.0; L]; 3];
+    let mut b = [[0.0; L]; 3];
+    let mut y = [[0.0; L]; 7];
+    for l in 0..L {
+        let m = RotationalModel::new(moments_kg_m2[l], ZeroMoment);
+        for k in 0..3 {
+            gyro[k][l] = m.gyro[k];
+            inv[k][l] = m.inv_i[k];
+            mom[k][l] = probes[l].moments[k];
+            boom[k][l] = probes[l].boom_p[k];
+            axis[k][l] = probes[l].axis_p[k];
+            b[k][l] = probes[l].b_i[k];
+        }
+        for k in 0..7 {
+            y[k][l] = y0[l][k];
+        }
+    }
+    #[inline(always)]
+    fn deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
+        let mut d = [[0.0; L]; 7];
+        for l in 0..L {
+            let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
+            let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+            // Same expressions as rot_derivative with M = 0 (the `+ 0·(1/I)` kept so
+            // the rounding matches the scalar path exactly).
+            d[0][l] = g[0][l] * w2 * w3 + 0.0 * inv[0][l];
+            d[1][l] = g[1][l] * w3 * w1 + 0.0 * inv[1][l];
+            d[2][l] = g[2][l] * w1 * w2 + 0.0 * inv[2][l];
+            d[3][l] = 0.5 * (-w1 * e1 - w2 * e2 - w3 * e3);
+            d[4][l] = 0.5 * (w1 * e0 + w3 * e2 - w2 * e3);
+            d[5][l] = 0.5 * (w2 * e0 - w3 * e1 + w1 * e3);
+            d[6][l] = 0.5 * (w3 * e0 + w2 * e1 - w1 * e2);
+        }
+        d
+    }
+    let mut min_ck = [f64::INFINITY; L];
+    let mut min_cb = [f64::INFINITY; L];
+    let mut drift = [0.0f64; L];
+    let mut observe = |y: &[[f64; L]; 7]| {
+        for l in 0..L {
+            let h = [mom[0][l] * y[0][l], mom[1][l] * y[1][l], mom[2][l] * y[2][l]];
+            let dot = boom[0][l] * h[0] + boom[1][l] * h[1] + boom[2][l] * h[2];
+            let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+            let ck = if n2 == 0.0 { 1.0 } else { dot / n2.sqrt() };
+            let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+            let (bx, by, bz) = (b[0][l], b[1][l], b[2][l]);
+            let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
+                + 2.0 * (e1 * e2 + e0 * e3) * by
+                + 2.0 * (e1 * e3 - e0 * e2) * bz;
+            let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
+                + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
+                + 2.0 * (e2 * e3 + e0 * e1) * bz;
+            let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
+                + 2.0 * (e2 * e3 - e0 * e1) * by
+                + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
+            let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
+            let cb = (rb0 * axis[0][l] + rb1 * axis[1][l] + rb2 * axis[2][l]) / q2;
+            min_ck[l] = min_ck[l].min(ck);
+            min_cb[l] = min_cb[l].min(cb);
+            drift[l] = drift[l].max(0.5 * (q2 - 1.0).abs());
+        }
+    };
+    observe(&y);
+    let n = crate::integrator::step_count(0.0, t_final_s, dt_s);
+    for k in 0..n {
+        let t = k as f64 * dt_s;
+        let h = if k + 1 == n { t_final_s - t } else { dt_s };
+        let hh = 0.5 * h;
+        let h6 = h / 6.0;
+        let k1 = deriv(&gyro, &inv, &y);
+        let mut tmp = [[0.0; L]; 7];
+        for s in 0..7 {
+            for l in 0..L {
+                tmp[s][l] = y[s][l] + hh * k1[s][l];
+            }
+        }
+        let k2 = deriv(&gyro, &inv, &tmp);
+        for s in 0..7 {
+            for l in 0..L {
+                tmp[s][l] = y[s][l] + hh * k2[s][l];
+            }
+        }
+        let k3 = deriv(&gyro, &inv, &tmp);
+        for s in 0..7 {
+            for l in 0..L {
+                tmp[s][l] = y[s][l] + h * k3[s][l];
+            }
+        }
+        let k4 = deriv(&gyro, &inv, &tmp);
+        for s in 0..7 {
+            for l in 0..L {
+                y[s][l] += h6 * (k1[s][l] + 2.0 * (k2[s][l] + k3[s][l]) + k4[s][l]);
+            }
+        }
+        observe(&y);
+    }
+    std::array::from_fn(|l| RunResult {
+        kappa_max_deg: acos_deg(min_ck[l]),
+        beta_max_deg: acos_deg(min_cb[l]),
+        quat_norm_drift: drift[l],
+    })
+}
+
 /// Integrates the full 13-state model of one run and returns κ_max, β_max.
 pub fn run_full<M: MomentModel>(
     model: &FullModel<M>,
@@ -662,6 +789,51 @@ mod tests {
             assert!((a.kappa_max_deg - b.kappa_max_deg).abs() < 1e-10);
             assert!((a.beta_max_deg - b.beta_max_deg).abs() < 1e-10);
             assert!(a.quat_norm_drift < 1e-9);
+        }
+    }
+
+    /// The batched hot loop is bit-identical to the scalar path.
+    #[test]
+    fn batch_equals_scalar_bit_for_bit() {
+        let pf = cad();
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let inits: [EjectionInit; 4] = std::array::from_fn(|k| {
+            let mut e = EjectionInit::nominal();
+            e.omega_g0_rad_s += Vector3::new(0.05 * k as f64, -0.1, 0.3);
+            e.attitude_error_313_rad = [0.0, 0.01 * k as f64, 0.002];
+            e
+        });
+        let probes: [AngleProbe; 4] = std::array::from_fn(|k| {
+            AngleProbe::new(
+                &pf,
+                Vector3::z(),
+                if k % 2 == 0 {
+                    BetaAxis::Boom
+                } else {
+                    BetaAxis::Principal
+                },
+            )
+        });
+        let s = RunSettings {
+            t_final_s: 1.2345,
+            dt_s: 0.001,
+            method: Method::Rk4,
+        };
+        let batch = run_rotational_batch(
+            [i; 4],
+            probes,
+            std::array::from_fn(|k| inits[k].state7(&pf)),
+            s.t_final_s,
+            s.dt_s,
+        );
+        for k in 0..4 {
+            let one = run_rotational(
+                &RotationalModel::new(i, ZeroMoment),
+                &probes[k],
+                inits[k].state7(&pf),
+                &s,
+            );
+            assert_eq!(batch[k], one, "lane {k}");
         }
     }
 

@@ -386,6 +386,89 @@ pub fn run_all(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
     results.into_iter().flat_map(|(_, c)| c).collect()
 }
 
+/// Thesis Monte Carlo results (07-validation.md): coning mean, std; B-field mean, std.
+pub const THESIS_MC: [(&str, [f64; 4]); 6] = [
+    ("thesis-baseline", [10.67, 5.91, 12.76, 7.26]),
+    ("thesis-isolation-mass", [10.93, 6.03, 12.87, 7.32]),
+    ("thesis-isolation-rates", [2.82, 0.31, 3.83, 0.60]),
+    ("thesis-isolation-pointing", [2.37, 0.00, 3.24, 0.58]),
+    ("thesis-balanced-1pct", [4.00, 1.94, 4.85, 2.54]),
+    ("thesis-balanced-halfpct", [2.16, 0.96, 2.71, 1.28]),
+];
+
+/// The Monte Carlo cases: each shipped scenario, `runs` runs with `seed`.
+///
+/// Coning mean and std must lie within 10 % of the thesis (std within 0.05° where
+/// the thesis' is 0). The B-field cases compare the thesis with the same study
+/// replayed with the MATLAB driver's initial attitude (`attitude_init =
+/// "thesis-code"`); the physically consistent value (spec 02) is in `detail`, and
+/// docs/validation.md explains the difference. B-field replays pass within 15 %,
+/// except the two isolation studies with the fixed CAD tensor (rates, pointing), whose
+/// thesis values hinge on the eigenvector signs LAPACK returned: informative only.
+pub fn monte_carlo_cases(runs: u64, seed: u64) -> Vec<Case> {
+    use crate::montecarlo::scenario::{AttitudeInit, builtin};
+    use crate::montecarlo::{Study, StudyStats};
+    let mut out = Vec::new();
+    for (name, t) in THESIS_MC {
+        let Some(sc) = builtin(name) else { continue };
+        let stats = StudyStats::from_records(&Study::from_scenario(&sc).run_range(seed, 0..runs, &|_| {}));
+        let mut replay = sc.clone();
+        replay.ejection.attitude_init = AttitudeInit::ThesisCode;
+        let rs = StudyStats::from_records(&Study::from_scenario(&replay).run_range(seed, 0..runs, &|_| {}));
+        let within = |v: f64, t: f64, rel: f64| {
+            if t == 0.0 {
+                v.abs() <= 0.05
+            } else {
+                (v / t - 1.0).abs() <= rel
+            }
+        };
+        let crit = "within 10 % of the thesis (0.05° where the thesis has 0)";
+        out.push(case(
+            &format!("{name}-coning-mean"),
+            stats.coning_deg.mean,
+            t[0],
+            "deg",
+            within(stats.coning_deg.mean, t[0], 0.10),
+            crit,
+            format!("{runs} runs, seed {seed}"),
+        ));
+        out.push(case(
+            &format!("{name}-coning-std"),
+            stats.coning_deg.std,
+            t[1],
+            "deg",
+            within(stats.coning_deg.std, t[1], 0.10),
+            crit,
+            format!("{runs} runs, seed {seed}"),
+        ));
+        // NOTE: the two isolation studies without mass dispersion use the exact CAD
+        // tensor, whose MATLAB attitude depends on the eigenvector signs LAPACK returns.
+        let informative = matches!(name, "thesis-isolation-pointing" | "thesis-isolation-rates");
+        for (k, (label, ours, replayed)) in [
+            ("mean", stats.b_field_deg.mean, rs.b_field_deg.mean),
+            ("std", stats.b_field_deg.std, rs.b_field_deg.std),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            out.push(case(
+                &format!("{name}-b-field-{label}-thesis-code"),
+                replayed,
+                t[2 + k],
+                "deg",
+                informative || within(replayed, t[2 + k], 0.15),
+                if informative {
+                    "informative (depends on LAPACK eigenvector signs)"
+                } else {
+                    "thesis-code attitude replay within 15 % of the thesis"
+                },
+                format!("physically consistent attitude (spec 02): {ours:.3}°"),
+            ));
+        }
+    }
+    out
+}
+
 /// The fixed case names of spec 07, in output order.
 pub const CASE_NAMES: [&str; 15] = [
     "kepler-position-error-x",

@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand. CLI types stay here; the
 //! library never sees them. `anyhow` is used only in this module tree.
 
+mod bench;
 mod output;
 mod simulate;
 mod validate;
@@ -36,6 +37,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    Bench(bench::Args),
     Simulate(simulate::Args),
     Validate(validate::Args),
 }
@@ -44,6 +46,7 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Bench(a) => bench::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Validate(a) => validate::run(a),
     };

@@ -12,7 +12,7 @@ use spinbal::validation::run_all;
 (Kepler orbit vs analytic propagation, spinning body on orbit, forced-body convergence, \
 cross-coupling, log-normal percentiles) and prints case, computed value, thesis value, \
 unit and pass. Exit 0 when all pass, 1 otherwise.",
-    after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json\n  spinbal validate --integrator rk5"
+    after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json\n  spinbal validate --integrator rk5\n  spinbal validate --monte-carlo --runs 1000 --seed 1"
 )]
 pub struct Args {
     /// Print one JSON document `{ "cases": [ … ] }` on stdout.
@@ -21,6 +21,15 @@ pub struct Args {
     /// Integrator to validate (rk4 is the thesis reference).
     #[arg(long, value_enum, default_value = "rk4")]
     integrator: MethodArg,
+    /// Also run the six thesis Monte Carlo studies (Tables 5.1–5.3).
+    #[arg(long)]
+    monte_carlo: bool,
+    /// Runs per Monte Carlo study.
+    #[arg(long, default_value_t = 1000)]
+    runs: u64,
+    /// Seed of the Monte Carlo studies.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -45,7 +54,10 @@ impl From<MethodArg> for Method {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let pb = progress(6, "validating", args.quiet);
-    let cases = run_all(args.integrator.into(), &|_| pb.inc(1));
+    let mut cases = run_all(args.integrator.into(), &|_| pb.inc(1));
+    if args.monte_carlo {
+        cases.extend(spinbal::validation::monte_carlo_cases(args.runs, args.seed));
+    }
     pb.finish_and_clear();
     let all = cases.iter().all(|c| c.pass);
     if args.json {

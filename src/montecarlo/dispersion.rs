@@ -152,7 +152,7 @@ pub enum MassModel {
     /// The thesis' multiplicative error factors.
     Thesis(ThesisMassProperties),
     /// Multivariate normal from a measurement.
-    Measured(MeasuredMassProperties),
+    Measured(Box<MeasuredMassProperties>),
 }
 
 /// Everything needed to draw one run's inputs.

@@ -676,7 +676,7 @@ impl Scenario {
                 "must be finite",
             ));
         }
-        if !(d.rates.main_payload_transverse_moi_kg_m2 > 0.0) {
+        if d.rates.main_payload_transverse_moi_kg_m2.is_nan() || d.rates.main_payload_transverse_moi_kg_m2 <= 0.0 {
             return Err(bad(
                 "dispersion.rates.main_payload_transverse_moi_kg_m2",
                 d.rates.main_payload_transverse_moi_kg_m2,
@@ -694,11 +694,56 @@ impl Scenario {
     }
 }
 
+/// The six thesis scenarios shipped in `data/scenarios/`, compiled in so `validate`,
+/// `bench` and `demo` work from any directory: (name, TOML text).
+pub const BUILTIN: [(&str, &str); 6] = [
+    (
+        "thesis-baseline",
+        include_str!("../../data/scenarios/thesis-baseline.toml"),
+    ),
+    (
+        "thesis-isolation-mass",
+        include_str!("../../data/scenarios/thesis-isolation-mass.toml"),
+    ),
+    (
+        "thesis-isolation-rates",
+        include_str!("../../data/scenarios/thesis-isolation-rates.toml"),
+    ),
+    (
+        "thesis-isolation-pointing",
+        include_str!("../../data/scenarios/thesis-isolation-pointing.toml"),
+    ),
+    (
+        "thesis-balanced-1pct",
+        include_str!("../../data/scenarios/thesis-balanced-1pct.toml"),
+    ),
+    (
+        "thesis-balanced-halfpct",
+        include_str!("../../data/scenarios/thesis-balanced-halfpct.toml"),
+    ),
+];
+
+/// A built-in scenario by name.
+pub fn builtin(name: &str) -> Option<Scenario> {
+    BUILTIN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .and_then(|(n, t)| Scenario::from_toml(t, Path::new(&format!("data/scenarios/{n}.toml"))).ok())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     const MINIMAL: &str = "[body]\nixx = 0.0106\niyy = 0.0106\nizz = 0.0133\n";
+
+    #[test]
+    fn builtin_scenarios_parse() {
+        for (n, _) in BUILTIN {
+            let s = builtin(n).unwrap();
+            assert_eq!(s.name, n);
+        }
+    }
 
     #[test]
     fn minimal_scenario_takes_thesis_defaults() {

@@ -9,8 +9,8 @@
 use super::dispersion::{DispersionModel, RunInputs};
 use super::scenario::{AttitudeInit, ModelKind, Scenario};
 use crate::dynamics::{
-    AngleProbe, BetaAxis, FullModel, MU_EARTH_M3_S2, RotationalModel, RunResult, RunSettings, TraceSample, ZeroMoment,
-    run_full, run_rotational, trace_rotational,
+    AngleProbe, BATCH_LANES, BetaAxis, FullModel, MU_EARTH_M3_S2, RotationalModel, RunResult, RunSettings, TraceSample,
+    ZeroMoment, run_full, run_rotational, run_rotational_batch, trace_rotational,
 };
 use crate::inertia::{PrincipalFrame, SpinAxisKind, principal_frame, spin_axis_kind, thesis_code_frame};
 use crate::stats::{Level, Summary};
@@ -160,6 +160,34 @@ impl Study {
         }
     }
 
+    /// Whether runs can take the batched RK4 hot loop (rotational, RK4, no moment).
+    fn batchable(&self) -> bool {
+        self.model == ModelKind::Rotational && self.settings.method == crate::integrator::Method::Rk4
+    }
+
+    /// Propagates runs `first..first + BATCH_LANES` side by side (bit-identical to
+    /// calling [`Study::run_one`] on each).
+    fn run_batch(&self, seed: u64, first: u64) -> [RunRecord; BATCH_LANES] {
+        let inputs: [RunInputs; BATCH_LANES] = std::array::from_fn(|l| self.inputs(seed, first + l as u64));
+        let frames: [PrincipalFrame; BATCH_LANES] = std::array::from_fn(|l| self.frame(&inputs[l]));
+        let probes: [AngleProbe; BATCH_LANES] =
+            std::array::from_fn(|l| AngleProbe::new(&frames[l], self.b_field_i, self.beta_axis));
+        let moments: [[f64; 3]; BATCH_LANES] = std::array::from_fn(|l| {
+            let m = frames[l].moments_kg_m2;
+            [m.x, m.y, m.z]
+        });
+        let y0: [[f64; 7]; BATCH_LANES] = std::array::from_fn(|l| self.state7(&inputs[l], &frames[l]));
+        let r = run_rotational_batch(moments, probes, y0, self.settings.t_final_s, self.settings.dt_s);
+        std::array::from_fn(|l| RunRecord {
+            index: first + l as u64,
+            kappa_max_deg: r[l].kappa_max_deg,
+            beta_max_deg: r[l].beta_max_deg,
+            quat_norm_drift: r[l].quat_norm_drift,
+            rejections: inputs[l].rejections,
+            non_major_axis: spin_axis_kind(&frames[l]) != SpinAxisKind::Major,
+        })
+    }
+
     /// Runs `range` in parallel (rayon's current pool), calling `progress(k)` after
     /// each chunk of k runs. Records come back in index order.
     pub fn run_range(&self, seed: u64, range: Range<u64>, progress: &(dyn Fn(u64) + Sync)) -> Vec<RunRecord> {
@@ -171,7 +199,15 @@ impl Study {
             .par_iter()
             .map(|&s| {
                 let e = (s + CHUNK).min(range.end);
-                let v: Vec<RunRecord> = (s..e).map(|i| self.run_one(seed, i)).collect();
+                let mut v: Vec<RunRecord> = Vec::with_capacity((e - s) as usize);
+                let mut i = s;
+                if self.batchable() {
+                    while i + BATCH_LANES as u64 <= e {
+                        v.extend(self.run_batch(seed, i));
+                        i += BATCH_LANES as u64;
+                    }
+                }
+                v.extend((i..e).map(|i| self.run_one(seed, i)));
                 progress(e - s);
                 v
             })
@@ -274,6 +310,10 @@ mod tests {
         assert_eq!(whole, one);
         assert_eq!(whole, pieces);
         assert!(whole.iter().enumerate().all(|(k, r)| r.index == k as u64));
+        // The batched hot loop equals the scalar path for every run.
+        for r in whole.iter().take(12) {
+            assert_eq!(*r, st.run_one(9, r.index));
+        }
     }
 
     #[test]
