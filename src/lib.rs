@@ -18,17 +18,27 @@
 //! | [`dynamics`] | 6-DOF equations of motion, initial conditions, κ and β |
 //! | [`kepler`] | analytic two-body orbit (validation truth) |
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
+//! | [`pendulum`] | torsion-pendulum periods, set statistics, outliers, timestamp fits |
+//! | [`session`] | measurement-session files and their checks |
+//! | [`com`] | centre of mass from load cells |
+//! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
+//! | [`measure`] | periods → tensor about the CoM with covariance |
 //! | [`montecarlo`] | scenarios, dispersion, runs, study statistics |
 //! | [`plot`] | SVG histograms, traces, hole maps |
 //! | [`io`] | BOM-tolerant reading, atomic writing |
 //! | [`validation`] | the thesis verification cases |
 
+pub mod com;
 pub mod dynamics;
 pub mod inertia;
 pub mod integrator;
 pub mod io;
 pub mod kepler;
+pub mod measure;
 pub mod montecarlo;
+pub mod pendulum;
 pub mod plot;
+pub mod session;
 pub mod stats;
+pub mod uncertainty;
 pub mod validation;

@@ -2,7 +2,9 @@
 //! library never sees them. `anyhow` is used only in this module tree.
 
 mod bench;
+mod measure;
 mod output;
+mod plan;
 mod simulate;
 mod validate;
 
@@ -38,6 +40,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Bench(bench::Args),
+    Measure(measure::Args),
+    Plan(plan::Args),
     Simulate(simulate::Args),
     Validate(validate::Args),
 }
@@ -47,6 +51,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bench(a) => bench::run(a),
+        Command::Measure(a) => measure::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Validate(a) => validate::run(a),
     };

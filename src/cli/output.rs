@@ -55,7 +55,6 @@ pub fn sig(x: f64, sig: usize) -> String {
 }
 
 /// "value ± u" with u to 2 significant figures and the value to the same decimal place.
-#[allow(dead_code)] // used by `measure` and `balance`
 pub fn pm(value: f64, u: f64) -> String {
     if !(u.is_finite() && u > 0.0) {
         return sig(value, 4);

@@ -1,0 +1,215 @@
+//! `spinbal measure`: torsion-pendulum session → inertia tensor about the CoM.
+
+use super::Outcome;
+use super::output::{pm, print_json, sig, table};
+use spinbal::inertia::ELEMENT_NAMES;
+use spinbal::measure::{MeasureOptions, Measurement, measure};
+use spinbal::session::{LoadOptions, Session, parse_exclude};
+use std::path::PathBuf;
+
+/// Compute the inertia tensor with uncertainty from a measurement session.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Reads a torsion-pendulum session (TOML + periods CSV), checks every reading, and \
+computes the stiffness, fixture tares, each orientation's MOI (Eq 4.24) corrected to the CoM, \
+the tensor (Ixx, Iyy, Izz, Pxy, Pxz, Pyz) by least squares over the orientation axes, its full \
+covariance by linear (GUM) propagation, a Monte Carlo propagation beside it, principal moments, \
+principal-axis tilt and inertia ratios. POIs follow Pxy = ∫xy dm (tensor element −Pxy).\n\n\
+Outliers are flagged (modified z-score > 3.5) and kept; exclude one with --exclude SET:LINE, \
+using the line number printed in the warning.",
+    after_help = "EXAMPLES:\n  spinbal measure data/example/session.toml\n  \
+spinbal measure data/example/session.toml --json\n  \
+spinbal measure session.toml --exclude Ixx:12 --mc-draws 1000000 --seed 7"
+)]
+pub struct Args {
+    /// Session TOML file.
+    pub session: PathBuf,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Monte Carlo propagation draws (0 = linear only).
+    #[arg(long, default_value_t = 100_000)]
+    pub mc_draws: usize,
+    /// Seed of the Monte Carlo propagation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Exclude a reading, as SET:LINE (repeatable).
+    #[arg(long, value_name = "SET:LINE")]
+    pub exclude: Vec<String>,
+}
+
+/// Loads and measures a session per the common arguments.
+pub fn load_and_measure(
+    path: &std::path::Path,
+    exclude: &[String],
+    mc_draws: usize,
+    seed: u64,
+) -> anyhow::Result<(Session, Measurement)> {
+    let mut ex = Vec::new();
+    for e in exclude {
+        ex.push(parse_exclude(e).ok_or_else(|| anyhow::anyhow!("--exclude {e}: expected SET:LINE, e.g. Ixx:12"))?);
+    }
+    let session = Session::load(path, &LoadOptions { exclude: ex })?;
+    let m = measure(&session, &MeasureOptions { mc_draws, seed })?;
+    Ok((session, m))
+}
+
+/// The measurement as the JSON of 06-interface.md (plus extra keys).
+pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
+    serde_json::json!({
+        "session": { "file": s.path.display().to_string(), "payload": s.info.payload, "date": s.info.date, "operator": s.info.operator },
+        "mass_kg": { "value": m.mass_kg.value, "u": m.mass_kg.u },
+        "com_m": { "value": m.com_m.map(|c| c.value), "u": m.com_m.map(|c| c.u), "covariance": m.com_covariance_m2, "source": s.com.source },
+        "inertia": {
+            "order": ELEMENT_NAMES,
+            "poi_convention": "Pxy = ∫ x y dm (tensor element −Pxy); about the CoM, G axes, kg·m²",
+            "value": m.tensor,
+            "u": m.tensor_u,
+            "covariance": m.covariance,
+            "mc": m.mc.as_ref().map(|mc| serde_json::json!({ "draws": mc.draws, "value": mc.value, "u": mc.u, "interval95": mc.interval95 })),
+            "poi_resolved": m.poi_resolved,
+            "chi2": m.chi2.map(|(c, d)| serde_json::json!({"value": c, "dof": d})),
+        },
+        "principal": {
+            "moments": m.principal.moments,
+            "moments_u": m.principal.moments_u,
+            "tilt_deg": m.principal.tilt_deg,
+            "axes_g": m.principal.axes_g,
+            "ratio_zz_xx": m.principal.ratio_zz_xx,
+            "ratio_zz_yy": m.principal.ratio_zz_yy,
+            "ixx_minus_iyy_kg_m2": m.principal.ixx_minus_iyy_kg_m2,
+        },
+        "stiffness_nm_per_rad": m.stiffness_nm_per_rad,
+        "setups_kg_m2": m.setups.iter().map(|(n, u)| serde_json::json!({"fixture": n, "value": u.value, "u": u.u})).collect::<Vec<_>>(),
+        "sets": s.sets.values().collect::<Vec<_>>(),
+        "orientations": m.orientations,
+        "budget": m.budget,
+        "warnings": m.warnings,
+    })
+}
+
+/// Prints the technician-readable summary.
+pub fn print_summary(s: &Session, m: &Measurement) {
+    println!(
+        "session {} — {} ({}, {})",
+        s.path.display(),
+        s.info.payload,
+        s.info.date,
+        s.info.operator
+    );
+    let mut t = table(&["set", "n", "mean (s)", "std (s)", "u(mean) (s)", "flags"]);
+    for st in s.sets.values() {
+        let mut flags = Vec::new();
+        if st.from_timestamps {
+            flags.push("timestamp fit".to_string());
+        }
+        if let Some(z) = st.damping_ratio {
+            flags.push(format!("ζ = {z:.2e}"));
+        }
+        for l in &st.outlier_lines {
+            flags.push(format!("outlier line {l}"));
+        }
+        for l in &st.excluded_lines {
+            flags.push(format!("excluded line {l}"));
+        }
+        if st.n < 10 && !st.from_timestamps {
+            flags.push("< 10 repeats".into());
+        }
+        t.add_row(vec![
+            st.name.clone(),
+            st.n.to_string(),
+            format!("{:.5}", st.mean_s),
+            format!("{:.2e}", st.std_s),
+            format!("{:.2e}", st.u_mean_s),
+            flags.join(", "),
+        ]);
+    }
+    println!("{t}");
+    println!(
+        "stiffness k = {} N·m/rad; mass {} kg; CoM (mm) = ({}, {}, {}) from {}",
+        pm(m.stiffness_nm_per_rad.value, m.stiffness_nm_per_rad.u),
+        pm(m.mass_kg.value, m.mass_kg.u),
+        pm(m.com_m[0].value * 1e3, m.com_m[0].u * 1e3),
+        pm(m.com_m[1].value * 1e3, m.com_m[1].u * 1e3),
+        pm(m.com_m[2].value * 1e3, m.com_m[2].u * 1e3),
+        s.com.source
+    );
+    let mut t = table(&[
+        "orientation",
+        "axis (G)",
+        "about shaft (kg·m²)",
+        "m·d² (kg·m²)",
+        "about CoM (kg·m²)",
+    ]);
+    for o in &m.orientations {
+        t.add_row(vec![
+            o.name.clone(),
+            format!("({:.3}, {:.3}, {:.3})", o.axis_g[0], o.axis_g[1], o.axis_g[2]),
+            format!("{:.6e}", o.about_shaft_kg_m2),
+            format!("{:.2e}", o.parallel_axis_kg_m2),
+            pm(o.about_com_kg_m2, o.u_kg_m2),
+        ]);
+    }
+    println!("{t}");
+    let mut t = table(&[
+        "element",
+        "value ± u (kg·m²)",
+        "u/|value|",
+        "MC u (kg·m²)",
+        "MC 95 % interval (kg·m²)",
+        "note",
+    ]);
+    for i in 0..6 {
+        let note = if i >= 3 && !m.poi_resolved[i - 3] {
+            "NOT RESOLVED (|P| < 2u)"
+        } else {
+            ""
+        };
+        let (mcu, iv) = m.mc.as_ref().map_or(("—".into(), "—".into()), |mc| {
+            (
+                format!("{:.2e}", mc.u[i]),
+                format!("[{:.4e}, {:.4e}]", mc.interval95[i][0], mc.interval95[i][1]),
+            )
+        });
+        t.add_row(vec![
+            ELEMENT_NAMES[i].to_string(),
+            format!("{:.6e} ± {:.2e}", m.tensor[i], m.tensor_u[i]),
+            format!("{:.1} %", 100.0 * m.tensor_u[i] / m.tensor[i].abs()),
+            mcu,
+            iv,
+            note.to_string(),
+        ]);
+    }
+    println!("inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{t}");
+    let p = &m.principal;
+    println!(
+        "principal moments (kg·m²): {:.6e} ± {:.1e}, {:.6e} ± {:.1e}, {:.6e} ± {:.1e}",
+        p.moments[0], p.moments_u[0], p.moments[1], p.moments_u[1], p.moments[2], p.moments_u[2]
+    );
+    println!(
+        "principal-axis tilt from G z: {} °; Izz/Ixx = {}; Izz/Iyy = {}; Ixx − Iyy = {} kg·m²",
+        pm(p.tilt_deg.value, p.tilt_deg.u),
+        pm(p.ratio_zz_xx.value, p.ratio_zz_xx.u),
+        pm(p.ratio_zz_yy.value, p.ratio_zz_yy.u),
+        pm(p.ixx_minus_iyy_kg_m2.value, p.ixx_minus_iyy_kg_m2.u)
+    );
+    if let Some((c, d)) = m.chi2 {
+        println!(
+            "least-squares consistency: χ² = {} for {d} degrees of freedom",
+            sig(c, 3)
+        );
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let (s, m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, args.seed)?;
+    for w in &m.warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.json {
+        print_json(&measurement_json(&s, &m))?;
+    } else {
+        print_summary(&s, &m);
+    }
+    Ok(Outcome::Ok)
+}

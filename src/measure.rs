@@ -1,0 +1,740 @@
+//! From a checked session to the inertia tensor about the CoM with its covariance
+//! (thesis §4.3.1, Eqs 4.21–4.27; spec 04).
+//!
+//! # The measurement model y = f(x)
+//!
+//! Inputs x (independent unless stated): the mean period of every set, the
+//! calibration body's MOI I_c (or the given stiffness k), the mass m and the CoM c
+//! (its 3×3 covariance kept).
+//!
+//! ```text
+//! k        = 4π² I_c / (T_c² − T_0²)                       (or given)
+//! I_setup,f = k T_f² / 4π²                                  (tare of fixture f)
+//! I_o      = k T_o² / 4π² − I_setup,f(o)                   (Eq 4.24, about the shaft axis)
+//! d_o²     = |c − p_o|² − ((c − p_o)·u_o)²                  (CoM distance from the shaft)
+//! I_cm,o   = I_o − m d_o²                                   (parallel axis)
+//! I_cm,o   = u_oᵀ J u_o = ux² Ixx + uy² Iyy + uz² Izz − 2ux uy Pxy − 2ux uz Pxz − 2uy uz Pyz
+//! ```
+//!
+//! The last line over all orientations is solved for (Ixx, Iyy, Izz, Pxy, Pxz, Pyz) by
+//! weighted least squares; with the six thesis axes it is exactly Eqs 4.25–4.27
+//! (Pxy = (Ixx + Iyy)/2 − I_Axy, …), and extra axes add redundancy and a χ² check.
+
+use crate::inertia::{ELEMENT_NAMES, PrincipalFrame, check_physical, principal_frame, tensor_from_elements};
+use crate::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
+use crate::session::{Session, SessionError, Stiffness};
+use crate::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use serde::Serialize;
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+use thiserror::Error;
+
+/// Errors of the measurement computation.
+#[derive(Debug, Error)]
+pub enum MeasureError {
+    /// The session could not be read or checked.
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    /// The body's MOI in an orientation came out non-positive.
+    #[error(
+        "{path}: orientation \"{orientation}\": I_body = {value:.4e} kg·m² ≤ 0 — the tare set \"{tare}\" (mean {tare_s:.5} s) is not shorter than the body set (mean {body_s:.5} s): wrong fixture, or tare and body rows swapped"
+    )]
+    NonPositive {
+        path: String,
+        orientation: String,
+        value: f64,
+        tare: String,
+        tare_s: f64,
+        body_s: f64,
+    },
+    /// The calibration periods give no positive stiffness.
+    #[error(
+        "{path}: calibration: loaded set \"{loaded}\" ({loaded_s:.5} s) must oscillate slower than empty set \"{empty}\" ({empty_s:.5} s) — sets swapped?"
+    )]
+    Calibration {
+        path: String,
+        empty: String,
+        empty_s: f64,
+        loaded: String,
+        loaded_s: f64,
+    },
+    /// The orientation axes do not determine the six tensor elements.
+    #[error(
+        "{path}: the orientation axes are not independent (design-matrix condition {condition:.2e}): they cannot determine all six tensor elements — use x, y, z and three 45° axes"
+    )]
+    DependentAxes { path: String, condition: f64 },
+    /// The measured tensor is not a physical inertia tensor.
+    #[error("{path}: the measured tensor {elements:?} (Ixx, Iyy, Izz, Pxy, Pxz, Pyz) is not physical: {reason}")]
+    NotPhysical {
+        path: String,
+        elements: [f64; 6],
+        reason: String,
+    },
+}
+
+/// Options of [`measure`].
+#[derive(Debug, Clone, Copy)]
+pub struct MeasureOptions {
+    /// Monte Carlo propagation draws (0 = linear only).
+    pub mc_draws: usize,
+    /// Seed of the Monte Carlo propagation.
+    pub seed: u64,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        Self {
+            mc_draws: 100_000,
+            seed: 1,
+        }
+    }
+}
+
+/// One input quantity of the model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Input {
+    /// Name (set name, `I_c`, `k`, `mass`, `com_x`, …).
+    pub name: String,
+    /// Value (SI).
+    pub value: f64,
+    /// Standard uncertainty.
+    pub u: f64,
+}
+
+/// Per-orientation intermediate results.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OrientationResult {
+    /// Orientation (= set) name.
+    pub name: String,
+    /// Shaft axis in G.
+    pub axis_g: [f64; 3],
+    /// Body MOI about the shaft axis (Eq 4.24), kg·m².
+    pub about_shaft_kg_m2: f64,
+    /// Parallel-axis term m d² removed, kg·m².
+    pub parallel_axis_kg_m2: f64,
+    /// MOI about the parallel axis through the CoM, kg·m².
+    pub about_com_kg_m2: f64,
+    /// Its standard uncertainty, kg·m².
+    pub u_kg_m2: f64,
+    /// Least-squares residual I_cm,o − uᵀJu, kg·m² (zero with exactly six axes).
+    pub residual_kg_m2: f64,
+}
+
+/// A value with its standard uncertainty.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Uncertain {
+    pub value: f64,
+    pub u: f64,
+}
+
+/// Principal properties with uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Principal {
+    /// Principal moments I1, I2, I3 (about P1, P2, P3), kg·m².
+    pub moments: [f64; 3],
+    /// Their standard uncertainties (linear), kg·m².
+    pub moments_u: [f64; 3],
+    /// P3 tilt from G z, degrees (u from the Monte Carlo draws when available: the
+    /// tilt is non-negative and its distribution is far from normal near zero).
+    pub tilt_deg: Uncertain,
+    /// Izz/Ixx.
+    pub ratio_zz_xx: Uncertain,
+    /// Izz/Iyy.
+    pub ratio_zz_yy: Uncertain,
+    /// Ixx − Iyy, kg·m².
+    pub ixx_minus_iyy_kg_m2: Uncertain,
+    /// Columns P1, P2, P3 in G.
+    pub axes_g: [[f64; 3]; 3],
+}
+
+/// Monte Carlo propagation summary for the six elements.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct McSummary {
+    pub draws: usize,
+    pub value: [f64; 6],
+    pub u: [f64; 6],
+    /// 95 % coverage intervals.
+    pub interval95: [[f64; 2]; 6],
+}
+
+/// One row of the uncertainty budget: share of each element's variance from an input.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BudgetRow {
+    pub input: String,
+    /// Fraction of the variance of Ixx, Iyy, Izz, Pxy, Pxz, Pyz (0–1).
+    pub share: [f64; 6],
+}
+
+/// The result of a measurement.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measurement {
+    pub mass_kg: Uncertain,
+    pub com_m: [Uncertain; 3],
+    /// Full CoM covariance (m²).
+    pub com_covariance_m2: [[f64; 3]; 3],
+    pub stiffness_nm_per_rad: Uncertain,
+    /// Fixture setup MOIs (name, value, u).
+    pub setups: Vec<(String, Uncertain)>,
+    pub orientations: Vec<OrientationResult>,
+    /// Ixx, Iyy, Izz, Pxy, Pxz, Pyz about the CoM, G axes, kg·m² (Pxy = ∫xy dm).
+    pub tensor: [f64; 6],
+    pub tensor_u: [f64; 6],
+    pub covariance: [[f64; 6]; 6],
+    pub mc: Option<McSummary>,
+    pub principal: Principal,
+    /// POI resolved: |P| ≥ 2u(P), for Pxy, Pxz, Pyz.
+    pub poi_resolved: [bool; 3],
+    /// χ² of the least-squares fit and its degrees of freedom (redundant axes only).
+    pub chi2: Option<(f64, usize)>,
+    pub inputs: Vec<Input>,
+    pub budget: Vec<BudgetRow>,
+    pub warnings: Vec<String>,
+    /// Jacobian of the six elements with respect to the inputs (6 × n).
+    #[serde(skip)]
+    pub jacobian: DMatrix<f64>,
+    /// Input covariance (n × n).
+    #[serde(skip)]
+    pub input_covariance: DMatrix<f64>,
+}
+
+/// The compiled model: input layout and the fixed least-squares operator.
+struct Model {
+    set_index: Vec<String>,
+    calibrated: bool,
+    cal_sets: Option<(usize, usize)>,
+    tare_of_orientation: Vec<usize>,
+    body_set: Vec<usize>,
+    fixture_tare: Vec<usize>,
+    axes: Vec<Vector3<f64>>,
+    through: Vec<Vector3<f64>>,
+    n_sets: usize,
+    /// 6 × n_orient weighted least-squares operator (AᵀWA)⁻¹AᵀW.
+    ls: DMatrix<f64>,
+    a: DMatrix<f64>,
+    weights: DVector<f64>,
+}
+
+impl Model {
+    fn idx_k(&self) -> usize {
+        self.n_sets
+    }
+    fn idx_mass(&self) -> usize {
+        self.n_sets + 1
+    }
+    fn idx_com(&self) -> usize {
+        self.n_sets + 2
+    }
+
+    fn stiffness(&self, x: &DVector<f64>) -> f64 {
+        if self.calibrated {
+            let (e, l) = self.cal_sets.unwrap_or((0, 0));
+            FOUR_PI2 * x[self.idx_k()] / (x[l] * x[l] - x[e] * x[e])
+        } else {
+            x[self.idx_k()]
+        }
+    }
+
+    /// (about-shaft MOI, parallel-axis term) per orientation.
+    fn orientation_moments(&self, x: &DVector<f64>) -> Vec<(f64, f64)> {
+        let k = self.stiffness(x);
+        let m = x[self.idx_mass()];
+        let c = Vector3::new(x[self.idx_com()], x[self.idx_com() + 1], x[self.idx_com() + 2]);
+        (0..self.axes.len())
+            .map(|o| {
+                let t = x[self.body_set[o]];
+                let tf = x[self.fixture_tare[self.tare_of_orientation[o]]];
+                let i_shaft = k * (t * t - tf * tf) / FOUR_PI2;
+                let r = c - self.through[o];
+                let d2 = r.norm_squared() - r.dot(&self.axes[o]).powi(2);
+                (i_shaft, m * d2)
+            })
+            .collect()
+    }
+
+    fn about_com(&self, x: &DVector<f64>) -> DVector<f64> {
+        let v = self.orientation_moments(x);
+        DVector::from_iterator(v.len(), v.iter().map(|(i, p)| i - p))
+    }
+
+    fn tensor(&self, x: &DVector<f64>) -> DVector<f64> {
+        &self.ls * self.about_com(x)
+    }
+}
+
+fn design_row(u: &Vector3<f64>) -> [f64; 6] {
+    [
+        u.x * u.x,
+        u.y * u.y,
+        u.z * u.z,
+        -2.0 * u.x * u.y,
+        -2.0 * u.x * u.z,
+        -2.0 * u.y * u.z,
+    ]
+}
+
+/// Derived quantities g(J): I1, I2, I3, tilt (deg), Izz/Ixx, Izz/Iyy, Ixx − Iyy.
+fn derived(e: &DVector<f64>) -> DVector<f64> {
+    let j = tensor_from_elements(&[e[0], e[1], e[2], e[3], e[4], e[5]]);
+    let pf = principal_frame(&j).unwrap_or(PrincipalFrame {
+        moments_kg_m2: Vector3::repeat(f64::NAN),
+        c: Matrix3::identity(),
+    });
+    DVector::from_vec(vec![
+        pf.moments_kg_m2.x,
+        pf.moments_kg_m2.y,
+        pf.moments_kg_m2.z,
+        pf.tilt_deg(),
+        e[2] / e[0],
+        e[2] / e[1],
+        e[0] - e[1],
+    ])
+}
+
+/// Computes the tensor, its covariance (GUM and Monte Carlo), principal properties,
+/// budget and warnings from a checked session.
+pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, MeasureError> {
+    let path = session.path.display().to_string();
+    let set_index: Vec<String> = session.sets.keys().cloned().collect();
+    let pos = |s: &str| set_index.iter().position(|x| x == s).unwrap_or(0);
+    let (calibrated, cal_sets, k_value, k_u) = match &session.stiffness {
+        Stiffness::Given { k_nm_per_rad, u } => (false, None, *k_nm_per_rad, *u),
+        Stiffness::Calibrated {
+            inertia_kg_m2,
+            inertia_u_kg_m2,
+            empty_set,
+            loaded_set,
+        } => {
+            let (te, tl) = (session.sets[empty_set].mean_s, session.sets[loaded_set].mean_s);
+            if tl <= te {
+                return Err(MeasureError::Calibration {
+                    path,
+                    empty: empty_set.clone(),
+                    empty_s: te,
+                    loaded: loaded_set.clone(),
+                    loaded_s: tl,
+                });
+            }
+            (
+                true,
+                Some((pos(empty_set), pos(loaded_set))),
+                *inertia_kg_m2,
+                *inertia_u_kg_m2,
+            )
+        }
+    };
+    let n_sets = set_index.len();
+    let axes: Vec<Vector3<f64>> = session.orientations.iter().map(|o| o.axis_g).collect();
+    let no = axes.len();
+    let a = DMatrix::from_fn(no, 6, |r, c| design_row(&axes[r])[c]);
+    let sv = a.clone().svd(false, false).singular_values;
+    let condition = sv.max() / sv.min().max(f64::MIN_POSITIVE);
+    if sv.min() < 1e-6 * sv.max() {
+        return Err(MeasureError::DependentAxes { path, condition });
+    }
+    // Input vector and covariance.
+    let mut x = vec![0.0; n_sets + 5];
+    let mut cov = DMatrix::zeros(n_sets + 5, n_sets + 5);
+    let mut inputs = Vec::new();
+    for (i, s) in set_index.iter().enumerate() {
+        x[i] = session.sets[s].mean_s;
+        cov[(i, i)] = session.sets[s].u_mean_s.powi(2);
+        inputs.push(Input {
+            name: format!("T[{s}]"),
+            value: x[i],
+            u: session.sets[s].u_mean_s,
+        });
+    }
+    x[n_sets] = k_value;
+    cov[(n_sets, n_sets)] = k_u * k_u;
+    inputs.push(Input {
+        name: if calibrated {
+            "I_c (calibration body)".into()
+        } else {
+            "k (stiffness)".into()
+        },
+        value: k_value,
+        u: k_u,
+    });
+    x[n_sets + 1] = session.mass_kg;
+    cov[(n_sets + 1, n_sets + 1)] = session.mass_u_kg.powi(2);
+    inputs.push(Input {
+        name: "mass".into(),
+        value: session.mass_kg,
+        u: session.mass_u_kg,
+    });
+    for i in 0..3 {
+        x[n_sets + 2 + i] = session.com.value_g_m[i];
+        for j in 0..3 {
+            cov[(n_sets + 2 + i, n_sets + 2 + j)] = session.com.covariance_m2[(i, j)];
+        }
+        inputs.push(Input {
+            name: format!("com_{}", ["x", "y", "z"][i]),
+            value: session.com.value_g_m[i],
+            u: session.com.covariance_m2[(i, i)].max(0.0).sqrt(),
+        });
+    }
+    let x = DVector::from_vec(x);
+    let mut model = Model {
+        set_index: set_index.clone(),
+        calibrated,
+        cal_sets,
+        tare_of_orientation: session.orientations.iter().map(|o| o.fixture).collect(),
+        body_set: session.orientations.iter().map(|o| pos(&o.name)).collect(),
+        fixture_tare: session.fixtures.iter().map(|f| pos(&f.tare_set)).collect(),
+        axes: axes.clone(),
+        through: session.orientations.iter().map(|o| o.through_g_m).collect(),
+        n_sets,
+        ls: DMatrix::zeros(6, no),
+        a: a.clone(),
+        weights: DVector::from_element(no, 1.0),
+    };
+    // Checks on the intermediate MOIs.
+    let mut warnings = session.warnings.clone();
+    let om = model.orientation_moments(&x);
+    for (o, (i_shaft, _)) in om.iter().enumerate() {
+        if *i_shaft <= 0.0 {
+            let or = &session.orientations[o];
+            let tare = &session.fixtures[or.fixture].tare_set;
+            return Err(MeasureError::NonPositive {
+                path,
+                orientation: or.name.clone(),
+                value: *i_shaft,
+                tare: tare.clone(),
+                tare_s: session.sets[tare].mean_s,
+                body_s: session.sets[&or.name].mean_s,
+            });
+        }
+    }
+    // Weights: 1/u² of each about-CoM MOI (linear, correlations ignored for the
+    // weights only; the covariance below keeps them).
+    let lin_o = propagate_linear(&|x| model.about_com(x), &x, &cov);
+    let w = DVector::from_iterator(no, lin_o.u().iter().map(|u| 1.0 / u.max(1e-30).powi(2)));
+    let aw = a.transpose() * DMatrix::from_diagonal(&w);
+    let ls = (&aw * &a)
+        .try_inverse()
+        .map(|inv| inv * &aw)
+        .ok_or(MeasureError::DependentAxes {
+            path: path.clone(),
+            condition,
+        })?;
+    model.ls = ls;
+    model.weights = w.clone();
+    let lin: Linear = propagate_linear(&|x| model.tensor(x), &x, &cov);
+    let e: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
+    let j = tensor_from_elements(&e);
+    check_physical(&j).map_err(|err| MeasureError::NotPhysical {
+        path: path.clone(),
+        elements: e,
+        reason: err.to_string(),
+    })?;
+    let tensor_u: [f64; 6] = std::array::from_fn(|i| lin.covariance[(i, i)].max(0.0).sqrt());
+    let covariance: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|k| lin.covariance[(i, k)]));
+    // Residuals and χ² (redundant axes).
+    let i_cm = model.about_com(&x);
+    let resid = &model.a * &lin.value - &i_cm;
+    let chi2 = if no > 6 {
+        let c2: f64 = (0..no).map(|o| resid[o].powi(2) * w[o]).sum();
+        let dof = no - 6;
+        if let Ok(d) = ChiSquared::new(dof as f64) {
+            let p = 1.0 - d.cdf(c2);
+            if p < 0.01 {
+                warnings.push(format!(
+                    "{path}: the {no} orientations are inconsistent: χ² = {c2:.2} for {dof} degrees of freedom (p = {p:.2e}); check axes and mounting points"
+                ));
+            }
+        }
+        Some((c2, dof))
+    } else {
+        None
+    };
+    let orientations: Vec<OrientationResult> = (0..no)
+        .map(|o| OrientationResult {
+            name: session.orientations[o].name.clone(),
+            axis_g: axes[o].into(),
+            about_shaft_kg_m2: om[o].0,
+            parallel_axis_kg_m2: om[o].1,
+            about_com_kg_m2: i_cm[o],
+            u_kg_m2: lin_o.u()[o],
+            residual_kg_m2: -resid[o],
+        })
+        .collect();
+    // Stiffness and setups with uncertainty.
+    let k_lin = propagate_linear(&|x| DVector::from_vec(vec![model.stiffness(x)]), &x, &cov);
+    let setups = session
+        .fixtures
+        .iter()
+        .enumerate()
+        .map(|(fi, f)| {
+            let l = propagate_linear(
+                &|x| {
+                    let t = x[model.fixture_tare[fi]];
+                    DVector::from_vec(vec![model.stiffness(x) * t * t / FOUR_PI2])
+                },
+                &x,
+                &cov,
+            );
+            (
+                f.name.clone(),
+                Uncertain {
+                    value: l.value[0],
+                    u: l.u()[0],
+                },
+            )
+        })
+        .collect();
+    // Monte Carlo propagation.
+    let mc = if opts.mc_draws > 1 {
+        let mut rng = crate::montecarlo::run_rng(opts.seed, 0x6d65_6173);
+        Some(propagate_mc(&|x| model.tensor(x), &x, &cov, opts.mc_draws, &mut rng))
+    } else {
+        None
+    };
+    if let Some(m) = &mc {
+        for i in 0..6 {
+            let r = m.std[i] / tensor_u[i];
+            if (r - 1.0).abs() > 0.10 {
+                warnings.push(format!(
+                    "{}: Monte Carlo and linear uncertainty disagree by {:+.0} % (u = {:.3e} vs {:.3e} kg·m²): the model is nonlinear at this uncertainty",
+                    ELEMENT_NAMES[i],
+                    (r - 1.0) * 100.0,
+                    m.std[i],
+                    tensor_u[i]
+                ));
+            }
+        }
+    }
+    // Derived quantities.
+    let ev = DVector::from_row_slice(&e);
+    let d_lin = propagate_linear(&derived, &ev, &lin.covariance);
+    let d_mc: Option<MonteCarlo> = mc.as_ref().map(|m| summarize(m.samples.iter().map(derived).collect()));
+    let du = d_lin.u();
+    let pf = principal_frame(&j).map_err(|err| MeasureError::NotPhysical {
+        path: path.clone(),
+        elements: e,
+        reason: err.to_string(),
+    })?;
+    let tilt_u = d_mc.as_ref().map_or(du[3], |m| m.std[3]);
+    let principal = Principal {
+        moments: [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z],
+        moments_u: [du[0], du[1], du[2]],
+        tilt_deg: Uncertain {
+            value: pf.tilt_deg(),
+            u: tilt_u,
+        },
+        ratio_zz_xx: Uncertain {
+            value: e[2] / e[0],
+            u: du[4],
+        },
+        ratio_zz_yy: Uncertain {
+            value: e[2] / e[1],
+            u: du[5],
+        },
+        ixx_minus_iyy_kg_m2: Uncertain {
+            value: e[0] - e[1],
+            u: du[6],
+        },
+        axes_g: std::array::from_fn(|c| std::array::from_fn(|r| pf.c[(r, c)])),
+    };
+    if crate::inertia::spin_axis_kind(&pf) != crate::inertia::SpinAxisKind::Major {
+        warnings.push(format!(
+            "{path}: Izz is not the largest principal moment ({:?}): spin about z is unstable (minor or intermediate axis)",
+            principal.moments
+        ));
+    }
+    let poi_resolved: [bool; 3] = std::array::from_fn(|i| e[3 + i].abs() >= 2.0 * tensor_u[3 + i]);
+    for i in 0..3 {
+        if !poi_resolved[i] {
+            warnings.push(format!(
+                "{} = {:.2e} ± {:.2e} kg·m² is not resolved (|P| < 2u): the measurement cannot tell its sign",
+                ELEMENT_NAMES[3 + i],
+                e[3 + i],
+                tensor_u[3 + i]
+            ));
+        }
+    }
+    // Budget: share of each element's variance from each input.
+    let budget = inputs
+        .iter()
+        .enumerate()
+        .map(|(k, inp)| BudgetRow {
+            input: inp.name.clone(),
+            share: std::array::from_fn(|i| {
+                let v = lin.covariance[(i, i)];
+                if v > 0.0 {
+                    (lin.jacobian[(i, k)] * inp.u).powi(2) / v
+                } else {
+                    0.0
+                }
+            }),
+        })
+        .collect();
+    let mc_summary = mc.as_ref().map(|m| McSummary {
+        draws: m.draws,
+        value: std::array::from_fn(|i| m.mean[i]),
+        u: std::array::from_fn(|i| m.std[i]),
+        interval95: std::array::from_fn(|i| [m.interval95[i].0, m.interval95[i].1]),
+    });
+    let _ = &model.set_index;
+    Ok(Measurement {
+        mass_kg: Uncertain {
+            value: session.mass_kg,
+            u: session.mass_u_kg,
+        },
+        com_m: std::array::from_fn(|i| Uncertain {
+            value: session.com.value_g_m[i],
+            u: session.com.covariance_m2[(i, i)].max(0.0).sqrt(),
+        }),
+        com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| session.com.covariance_m2[(i, k)])),
+        stiffness_nm_per_rad: Uncertain {
+            value: k_lin.value[0],
+            u: k_lin.u()[0],
+        },
+        setups,
+        orientations,
+        tensor: e,
+        tensor_u,
+        covariance,
+        mc: mc_summary,
+        principal,
+        poi_resolved,
+        chi2,
+        inputs,
+        budget,
+        warnings,
+        jacobian: lin.jacobian,
+        input_covariance: cov,
+    })
+}
+
+/// One row of a measurement plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanRow {
+    /// Tensor element.
+    pub element: String,
+    /// Current standard uncertainty, kg·m².
+    pub u_now: f64,
+    /// Target standard uncertainty, kg·m².
+    pub u_target: f64,
+    /// Part of u² that more period readings cannot reduce (calibration body, CoM,
+    /// mass), as a standard uncertainty.
+    pub u_floor: f64,
+    /// Repeats per set needed (same for every set), `None` if the floor exceeds the target.
+    pub repeats_per_set: Option<u64>,
+    /// Equivalent cycles per set in a timestamp run, `None` if unreachable.
+    pub cycles_per_set: Option<u64>,
+}
+
+/// How many repeats (or timestamp cycles) per set reach the target uncertainties
+/// at the session's observed scatter.
+///
+/// Every period contribution to u² scales as 1/n, the others (calibration body, CoM,
+/// mass) do not: u²(n) = u²_periods·n₀/n + u²_floor. The plan scales all sets together.
+pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: Option<f64>) -> Vec<PlanRow> {
+    let n_sets = session.sets.len();
+    let n0 = session.sets.values().map(|s| s.n).min().unwrap_or(10).max(1) as f64;
+    let sigma = session
+        .sets
+        .values()
+        .map(|s| s.std_s.max(session.timer_u_s))
+        .fold(0.0f64, f64::max);
+    (0..6)
+        .filter_map(|i| {
+            let target = if i < 3 {
+                moi_rel.map(|r| r * m.tensor[i].abs())
+            } else {
+                poi_abs
+            }?;
+            let mut vp = 0.0;
+            let mut vf = 0.0;
+            for k in 0..m.jacobian.ncols() {
+                for l in 0..m.jacobian.ncols() {
+                    let c = m.jacobian[(i, k)] * m.input_covariance[(k, l)] * m.jacobian[(i, l)];
+                    if k < n_sets && l < n_sets { vp += c } else { vf += c }
+                }
+            }
+            let (repeats, cycles) = if target * target > vf {
+                let scale = vp / (target * target - vf);
+                let n = (n0 * scale).ceil().max(3.0) as u64;
+                let u_t_needed = sigma / (n as f64).sqrt();
+                (
+                    Some(repeats_needed(sigma, u_t_needed).max(n)),
+                    Some(cycles_needed(sigma, u_t_needed)),
+                )
+            } else {
+                (None, None)
+            };
+            Some(PlanRow {
+                element: ELEMENT_NAMES[i].to_string(),
+                u_now: m.tensor_u[i],
+                u_target: target,
+                u_floor: vf.max(0.0).sqrt(),
+                repeats_per_set: repeats,
+                cycles_per_set: cycles,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::LoadOptions;
+    use std::path::Path;
+
+    fn example() -> (Session, Measurement) {
+        let s = Session::load(Path::new("data/example/session.toml"), &LoadOptions::default()).unwrap();
+        let m = measure(
+            &s,
+            &MeasureOptions {
+                mc_draws: 20_000,
+                seed: 1,
+            },
+        )
+        .unwrap();
+        (s, m)
+    }
+
+    #[test]
+    fn example_tensor_is_plausible_and_uncertain() {
+        let (_, m) = example();
+        for i in 0..3 {
+            assert!(m.tensor[i] > 0.009 && m.tensor[i] < 0.016, "{:?}", m.tensor);
+        }
+        // MOIs known to a fraction of a percent; POIs far less well.
+        assert!(m.tensor_u[0] / m.tensor[0] < 0.01);
+        let mc = m.mc.as_ref().unwrap();
+        for i in 0..6 {
+            assert!((mc.u[i] / m.tensor_u[i] - 1.0).abs() < 0.1, "element {i}");
+        }
+        // Budget shares add to 1 for every element.
+        for i in 0..6 {
+            let s: f64 = m.budget.iter().map(|b| b.share[i]).sum();
+            assert!((s - 1.0).abs() < 1e-6, "{i}: {s}");
+        }
+    }
+
+    #[test]
+    fn six_axis_solution_is_eqs_4_25_to_4_27() {
+        let (_, m) = example();
+        let moi = |name: &str| m.orientations.iter().find(|o| o.name == name).unwrap().about_com_kg_m2;
+        let (ixx, iyy, izz) = (moi("Ixx"), moi("Iyy"), moi("Izz"));
+        assert!((m.tensor[3] - ((ixx + iyy) / 2.0 - moi("Axy"))).abs() < 1e-12);
+        assert!((m.tensor[4] - ((ixx + izz) / 2.0 - moi("Axz"))).abs() < 1e-12);
+        assert!((m.tensor[5] - ((iyy + izz) / 2.0 - moi("Ayz"))).abs() < 1e-12);
+        assert!(m.chi2.is_none());
+    }
+
+    #[test]
+    fn plan_reports_floor_and_repeats() {
+        let (s, m) = example();
+        let p = plan(&s, &m, Some(0.001), Some(1e-6));
+        assert_eq!(p.len(), 6);
+        for r in &p {
+            if let Some(n) = r.repeats_per_set {
+                assert!(n >= 3);
+            } else {
+                assert!(r.u_floor >= r.u_target);
+            }
+        }
+    }
+}

@@ -1,0 +1,792 @@
+//! Measurement sessions: a TOML file plus the CSV files it names (06-interface.md).
+//!
+//! Reading a session checks everything that can be checked without the physics:
+//! keys, names, references between sets, fixtures and orientations, every period
+//! reading (finite, positive, within the declared range, parseable), repeat counts,
+//! outliers and axis vectors. Errors name the file, the line or key, the value and
+//! what is expected; warnings are collected in [`Session::warnings`]. Input files are
+//! never modified.
+
+use crate::com::{LoadCellSpec, com_from_load_cells};
+use crate::pendulum::{Crossing, Reading, SetStats, fit_timestamps, set_stats};
+use nalgebra::{Matrix3, Vector3};
+use serde::Deserialize;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Errors reading a session.
+#[derive(Debug, Error)]
+pub enum SessionError {
+    /// A file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or has an unknown or mistyped key.
+    #[error("{path}: {message}")]
+    Toml { path: PathBuf, message: String },
+    /// A key has an invalid value.
+    #[error("{path}: key `{key}` = {value}: {problem}")]
+    Key {
+        path: PathBuf,
+        key: String,
+        value: String,
+        problem: String,
+    },
+    /// A CSV problem at a line.
+    #[error("{path}:{line}: {message}")]
+    Csv { path: PathBuf, line: u64, message: String },
+    /// A set the session refers to has no readings.
+    #[error("{path}: key `{key}` names period set \"{set}\", but {periods} has no reading for it")]
+    MissingSet {
+        path: PathBuf,
+        key: String,
+        set: String,
+        periods: PathBuf,
+    },
+    /// A set has too few readings.
+    #[error("{periods}: set \"{set}\" has {n} reading(s); at least 3 are needed (the procedure asks for 10)")]
+    TooFew { periods: PathBuf, set: String, n: usize },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    #[serde(default)]
+    session: Info,
+    mass: Option<MassSpec>,
+    com: Option<ComSpec>,
+    com_load_cells: Option<LoadCellSpec>,
+    table: TableSpec,
+    #[serde(default)]
+    fixture: Vec<FixtureSpec>,
+    #[serde(default)]
+    orientation: Vec<OrientationSpec>,
+    periods: PeriodsSpec,
+}
+
+/// `[session]`: free-text provenance.
+#[derive(Debug, Clone, Default, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Info {
+    #[serde(default)]
+    pub payload: String,
+    #[serde(default)]
+    pub date: String,
+    #[serde(default)]
+    pub operator: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MassSpec {
+    value_kg: f64,
+    u_kg: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ComSpec {
+    value_m: [f64; 3],
+    u_m: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSpec {
+    timer_u_s: f64,
+    stiffness_nm_per_rad: Option<f64>,
+    stiffness_u: Option<f64>,
+    calibration: Option<CalibrationSpec>,
+    period_range_s: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CalibrationSpec {
+    inertia_kg_m2: f64,
+    inertia_u_kg_m2: f64,
+    empty_set: String,
+    loaded_set: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FixtureSpec {
+    name: String,
+    tare_set: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OrientationSpec {
+    name: String,
+    fixture: String,
+    axis: [f64; 3],
+    through_m: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PeriodsSpec {
+    file: String,
+    timestamps_file: Option<String>,
+    #[serde(default)]
+    exclude: Vec<String>,
+}
+
+/// How the table stiffness is known.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stiffness {
+    /// From an earlier calibration: k ± u (N·m/rad).
+    Given { k_nm_per_rad: f64, u: f64 },
+    /// Calibrated in this session with a body of certified MOI.
+    Calibrated {
+        inertia_kg_m2: f64,
+        inertia_u_kg_m2: f64,
+        empty_set: String,
+        loaded_set: String,
+    },
+}
+
+/// A fixture and its tare set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fixture {
+    pub name: String,
+    pub tare_set: String,
+}
+
+/// One mounting of the body: the shaft axis as a unit direction and a point, in G.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Orientation {
+    /// Set name of the body's periods in this orientation.
+    pub name: String,
+    /// Index into [`Session::fixtures`].
+    pub fixture: usize,
+    /// Unit shaft-axis direction in G.
+    pub axis_g: Vector3<f64>,
+    /// A point of the shaft axis in G (m).
+    pub through_g_m: Vector3<f64>,
+}
+
+/// Centre of mass input: value and covariance in G (m, m²).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComInput {
+    pub value_g_m: Vector3<f64>,
+    pub covariance_m2: Matrix3<f64>,
+    /// `[com]` or `[com_load_cells]`.
+    pub source: String,
+}
+
+/// A checked measurement session with the statistics of every period set.
+#[derive(Debug, Clone)]
+pub struct Session {
+    /// The session TOML.
+    pub path: PathBuf,
+    /// The periods CSV.
+    pub periods_path: PathBuf,
+    /// The timestamps CSV, if any.
+    pub timestamps_path: Option<PathBuf>,
+    pub info: Info,
+    pub mass_kg: f64,
+    pub mass_u_kg: f64,
+    pub com: ComInput,
+    pub timer_u_s: f64,
+    pub stiffness: Stiffness,
+    pub fixtures: Vec<Fixture>,
+    pub orientations: Vec<Orientation>,
+    /// Statistics of every set the session uses, by name.
+    pub sets: BTreeMap<String, SetStats>,
+    /// Raw readings by set (single-period sets).
+    pub readings: BTreeMap<String, Vec<Reading>>,
+    /// Warnings (each also meant for stderr).
+    pub warnings: Vec<String>,
+}
+
+/// Options of [`Session::load`].
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// Readings to exclude, as (set, CSV line).
+    pub exclude: Vec<(String, u64)>,
+}
+
+/// Parses `SET:LINE` (as printed in outlier warnings).
+pub fn parse_exclude(s: &str) -> Option<(String, u64)> {
+    let (set, line) = s.rsplit_once(':')?;
+    Some((set.to_string(), line.trim().parse().ok()?))
+}
+
+fn toml_err(path: &Path, e: toml::de::Error) -> SessionError {
+    SessionError::Toml {
+        path: path.to_path_buf(),
+        message: e.to_string().trim_end().to_string(),
+    }
+}
+
+/// Parses a number cell, with messages for the usual mistakes.
+fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
+    let c = cell.trim();
+    if c.is_empty() {
+        return Err(format!("{what} is empty"));
+    }
+    match c.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("{what} = \"{c}\" is not finite ({v})")),
+        Err(_) => {
+            let hint = if c.contains(',') && c.replace(',', ".").parse::<f64>().is_ok() {
+                " (a decimal comma? write 1.6021, not 1,6021)"
+            } else if c.chars().any(|ch| ch.is_ascii_alphabetic()) {
+                " (units or text in the cell? give a plain number in seconds)"
+            } else {
+                ""
+            };
+            Err(format!("{what} = \"{c}\" is not a number{hint}"))
+        }
+    }
+}
+
+/// Reads a CSV with a header, returning (header, rows with their line numbers).
+fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<(u64, Vec<String>)>), SessionError> {
+    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if text.trim().is_empty() {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: "file is empty: expected a header line".into(),
+        });
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(false)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| SessionError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: e.to_string(),
+        })?
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    let mut rows = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| SessionError::Csv {
+            path: path.to_path_buf(),
+            line: e.position().map_or(0, |p| p.line()),
+            message: match e.kind() {
+                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                    format!("row has {len} fields, the header has {expected_len}")
+                }
+                _ => e.to_string(),
+            },
+        })?;
+        let line = rec.position().map_or(0, |p| p.line());
+        rows.push((line, rec.iter().map(|s| s.to_string()).collect()));
+    }
+    Ok((header, rows))
+}
+
+fn column(header: &[String], name: &str, path: &Path) -> Result<usize, SessionError> {
+    header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
+        path: path.to_path_buf(),
+        line: 1,
+        message: format!("header has no `{name}` column (found: {})", header.join(", ")),
+    })
+}
+
+impl Session {
+    /// Reads and checks a session TOML and its CSV files.
+    pub fn load(path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
+        let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path, opts)
+    }
+
+    /// Checks a session given as TOML text; `path` locates the CSV files.
+    pub fn from_toml(text: &str, path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
+        let f: File = toml::from_str(text).map_err(|e| toml_err(path, e))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let key = |k: &str, v: String, p: &str| SessionError::Key {
+            path: path.to_path_buf(),
+            key: k.to_string(),
+            value: v,
+            problem: p.to_string(),
+        };
+        let mut warnings = Vec::new();
+
+        // Table and timer.
+        let t = &f.table;
+        if !(t.timer_u_s.is_finite() && t.timer_u_s >= 0.0) {
+            return Err(key(
+                "table.timer_u_s",
+                t.timer_u_s.to_string(),
+                "must be a non-negative number of seconds",
+            ));
+        }
+        let stiffness = match (&t.calibration, t.stiffness_nm_per_rad) {
+            (Some(_), Some(_)) => {
+                return Err(key(
+                    "table.stiffness_nm_per_rad",
+                    format!("{:?}", t.stiffness_nm_per_rad),
+                    "give either a stiffness or a [table.calibration], not both",
+                ));
+            }
+            (None, None) => {
+                return Err(key(
+                    "table",
+                    "(no stiffness)".into(),
+                    "missing `stiffness_nm_per_rad` (with `stiffness_u`) or a [table.calibration] section",
+                ));
+            }
+            (None, Some(k)) => {
+                let u = t.stiffness_u.ok_or_else(|| {
+                    key(
+                        "table.stiffness_u",
+                        "(missing)".into(),
+                        "a given stiffness needs its standard uncertainty",
+                    )
+                })?;
+                if !(k.is_finite() && k > 0.0) {
+                    return Err(key(
+                        "table.stiffness_nm_per_rad",
+                        k.to_string(),
+                        "must be a positive number",
+                    ));
+                }
+                if !(u.is_finite() && u >= 0.0) {
+                    return Err(key("table.stiffness_u", u.to_string(), "must be a non-negative number"));
+                }
+                Stiffness::Given { k_nm_per_rad: k, u }
+            }
+            (Some(c), None) => {
+                if !(c.inertia_kg_m2.is_finite() && c.inertia_kg_m2 > 0.0) {
+                    return Err(key(
+                        "table.calibration.inertia_kg_m2",
+                        c.inertia_kg_m2.to_string(),
+                        "must be a positive number",
+                    ));
+                }
+                if !(c.inertia_u_kg_m2.is_finite() && c.inertia_u_kg_m2 >= 0.0) {
+                    return Err(key(
+                        "table.calibration.inertia_u_kg_m2",
+                        c.inertia_u_kg_m2.to_string(),
+                        "must be a non-negative number",
+                    ));
+                }
+                Stiffness::Calibrated {
+                    inertia_kg_m2: c.inertia_kg_m2,
+                    inertia_u_kg_m2: c.inertia_u_kg_m2,
+                    empty_set: c.empty_set.clone(),
+                    loaded_set: c.loaded_set.clone(),
+                }
+            }
+        };
+        if let Some([lo, hi]) = t.period_range_s
+            && !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi)
+        {
+            return Err(key(
+                "table.period_range_s",
+                format!("[{lo}, {hi}]"),
+                "must be [min, max] with 0 ≤ min < max",
+            ));
+        }
+
+        // Fixtures and orientations: names unique, references known.
+        let mut names = BTreeSet::new();
+        let mut fixtures = Vec::new();
+        for (i, fx) in f.fixture.iter().enumerate() {
+            if !names.insert(fx.name.clone()) {
+                return Err(key(
+                    &format!("fixture[{i}].name"),
+                    format!("\"{}\"", fx.name),
+                    "duplicate fixture name",
+                ));
+            }
+            fixtures.push(Fixture {
+                name: fx.name.clone(),
+                tare_set: fx.tare_set.clone(),
+            });
+        }
+        let mut onames = BTreeSet::new();
+        let mut orientations = Vec::new();
+        for (i, o) in f.orientation.iter().enumerate() {
+            if !onames.insert(o.name.clone()) {
+                return Err(key(
+                    &format!("orientation[{i}].name"),
+                    format!("\"{}\"", o.name),
+                    "duplicate orientation name",
+                ));
+            }
+            let fixture = fixtures.iter().position(|fx| fx.name == o.fixture).ok_or_else(|| {
+                key(
+                    &format!("orientation[{i}].fixture"),
+                    format!("\"{}\"", o.fixture),
+                    &format!(
+                        "unknown fixture (known: {})",
+                        fixtures.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            })?;
+            let a = Vector3::from(o.axis);
+            let n = a.norm();
+            if !(n.is_finite() && n > 1e-9) {
+                return Err(key(
+                    &format!("orientation[{i}].axis"),
+                    format!("{:?}", o.axis),
+                    "must be a non-zero direction",
+                ));
+            }
+            if (n - 1.0).abs() > 1e-6 {
+                warnings.push(format!(
+                    "{}: orientation \"{}\" axis {:?} has length {n:.6}; normalised",
+                    path.display(),
+                    o.name,
+                    o.axis
+                ));
+            }
+            let p = Vector3::from(o.through_m);
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(key(
+                    &format!("orientation[{i}].through_m"),
+                    format!("{:?}", o.through_m),
+                    "must be finite",
+                ));
+            }
+            orientations.push(Orientation {
+                name: o.name.clone(),
+                fixture,
+                axis_g: a / n,
+                through_g_m: p,
+            });
+        }
+        if orientations.len() < 6 {
+            return Err(key(
+                "orientation",
+                format!("{} orientation(s)", orientations.len()),
+                "at least 6 orientations (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor",
+            ));
+        }
+
+        // Mass and CoM.
+        let (mut mass_kg, mut mass_u_kg) = match &f.mass {
+            Some(m) => {
+                if !(m.value_kg.is_finite() && m.value_kg > 0.0) {
+                    return Err(key(
+                        "mass.value_kg",
+                        m.value_kg.to_string(),
+                        "must be a positive number",
+                    ));
+                }
+                if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
+                    return Err(key("mass.u_kg", m.u_kg.to_string(), "must be a non-negative number"));
+                }
+                (m.value_kg, m.u_kg)
+            }
+            None => (f64::NAN, f64::NAN),
+        };
+        let com = match (&f.com, &f.com_load_cells) {
+            (Some(_), Some(_)) => {
+                return Err(key(
+                    "com_load_cells",
+                    "(section)".into(),
+                    "give either [com] or [com_load_cells], not both",
+                ));
+            }
+            (None, None) => {
+                return Err(key(
+                    "com",
+                    "(missing)".into(),
+                    "the CoM is needed: give [com] or [com_load_cells]",
+                ));
+            }
+            (Some(c), None) => {
+                for k in 0..3 {
+                    if !c.value_m[k].is_finite() {
+                        return Err(key("com.value_m", format!("{:?}", c.value_m), "must be finite"));
+                    }
+                    if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
+                        return Err(key("com.u_m", format!("{:?}", c.u_m), "must be non-negative"));
+                    }
+                }
+                ComInput {
+                    value_g_m: Vector3::from(c.value_m),
+                    covariance_m2: Matrix3::from_diagonal(&Vector3::from(c.u_m).component_mul(&Vector3::from(c.u_m))),
+                    source: "[com]".into(),
+                }
+            }
+            (None, Some(lc)) => {
+                let r =
+                    com_from_load_cells(lc).map_err(|e| key("com_load_cells", "(section)".into(), &e.to_string()))?;
+                warnings.extend(r.warnings.iter().map(|w| format!("{}: {w}", path.display())));
+                if f.mass.is_none() {
+                    mass_kg = r.mass_kg;
+                    mass_u_kg = r.mass_u_kg;
+                }
+                ComInput {
+                    value_g_m: r.com_g_m,
+                    covariance_m2: r.covariance_m2,
+                    source: "[com_load_cells]".into(),
+                }
+            }
+        };
+        if !mass_kg.is_finite() {
+            return Err(key(
+                "mass",
+                "(missing)".into(),
+                "give [mass] value_kg and u_kg (or load-cell readings)",
+            ));
+        }
+
+        // Periods.
+        let periods_path = dir.join(&f.periods.file);
+        let (header, rows) = read_csv(&periods_path)?;
+        let c_set = column(&header, "set", &periods_path)?;
+        let c_per = column(&header, "period_s", &periods_path)?;
+        let c_rep = header.iter().position(|h| h == "repeat");
+        let mut exclude: Vec<(String, u64)> = opts.exclude.clone();
+        for (i, e) in f.periods.exclude.iter().enumerate() {
+            exclude.push(parse_exclude(e).ok_or_else(|| {
+                key(
+                    &format!("periods.exclude[{i}]"),
+                    format!("\"{e}\""),
+                    "expected \"SET:LINE\", e.g. \"Ixx:12\"",
+                )
+            })?);
+        }
+        let mut readings: BTreeMap<String, Vec<Reading>> = BTreeMap::new();
+        let mut seen_repeat: BTreeMap<(String, String), u64> = BTreeMap::new();
+        for (line, row) in &rows {
+            let set = row[c_set].clone();
+            if set.is_empty() {
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: *line,
+                    message: "`set` is empty".into(),
+                });
+            }
+            let p = parse_number(&row[c_per], "period_s").map_err(|message| SessionError::Csv {
+                path: periods_path.clone(),
+                line: *line,
+                message,
+            })?;
+            if p <= 0.0 {
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: *line,
+                    message: format!("period_s = {p} must be positive"),
+                });
+            }
+            if let Some([lo, hi]) = t.period_range_s
+                && !(lo..=hi).contains(&p)
+            {
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: *line,
+                    message: format!(
+                        "period_s = {p} is outside the session's plausible range [{lo}, {hi}] s (table.period_range_s)"
+                    ),
+                });
+            }
+            if let Some(cr) = c_rep {
+                let r = row[cr].clone();
+                if let Some(prev) = seen_repeat.insert((set.clone(), r.clone()), *line) {
+                    return Err(SessionError::Csv {
+                        path: periods_path.clone(),
+                        line: *line,
+                        message: format!("duplicate row: set \"{set}\" repeat {r} already on line {prev}"),
+                    });
+                }
+            }
+            let excluded = exclude.iter().any(|(s, l)| *s == set && l == line);
+            readings.entry(set).or_default().push(Reading {
+                period_s: p,
+                line: *line,
+                excluded,
+            });
+        }
+        for (s, l) in &exclude {
+            if !readings.get(s).is_some_and(|r| r.iter().any(|x| x.line == *l)) {
+                warnings.push(format!(
+                    "--exclude {s}:{l}: no such reading in {}",
+                    periods_path.display()
+                ));
+            }
+        }
+
+        // Timestamp sets.
+        let mut crossings: BTreeMap<String, Vec<Crossing>> = BTreeMap::new();
+        let timestamps_path = f.periods.timestamps_file.as_ref().map(|p| dir.join(p));
+        if let Some(tp) = &timestamps_path {
+            let (h, rows) = read_csv(tp)?;
+            let cs = column(&h, "set", tp)?;
+            let ct = column(&h, "t_s", tp)?;
+            let ca = h.iter().position(|x| x == "amplitude");
+            for (line, row) in &rows {
+                let err = |message: String| SessionError::Csv {
+                    path: tp.clone(),
+                    line: *line,
+                    message,
+                };
+                let t_s = parse_number(&row[ct], "t_s").map_err(err)?;
+                let amplitude = match ca {
+                    Some(c) if !row[c].is_empty() => Some(parse_number(&row[c], "amplitude").map_err(err)?),
+                    _ => None,
+                };
+                let v = crossings.entry(row[cs].clone()).or_default();
+                if let Some(last) = v.last()
+                    && t_s <= last.t_s
+                {
+                    return Err(err(format!(
+                        "t_s = {t_s} is not after the previous crossing ({})",
+                        last.t_s
+                    )));
+                }
+                v.push(Crossing { t_s, amplitude });
+            }
+            for s in crossings.keys() {
+                if readings.contains_key(s) {
+                    return Err(SessionError::Csv {
+                        path: tp.clone(),
+                        line: 1,
+                        message: format!("set \"{s}\" is given both as periods and as timestamps"),
+                    });
+                }
+            }
+        }
+
+        // Every referenced set must exist, with enough readings.
+        let mut referenced: Vec<(String, String)> = Vec::new();
+        if let Stiffness::Calibrated {
+            empty_set, loaded_set, ..
+        } = &stiffness
+        {
+            referenced.push(("table.calibration.empty_set".into(), empty_set.clone()));
+            referenced.push(("table.calibration.loaded_set".into(), loaded_set.clone()));
+        }
+        for (i, fx) in fixtures.iter().enumerate() {
+            referenced.push((format!("fixture[{i}].tare_set"), fx.tare_set.clone()));
+        }
+        for (i, o) in orientations.iter().enumerate() {
+            referenced.push((format!("orientation[{i}].name"), o.name.clone()));
+        }
+        let mut sets = BTreeMap::new();
+        for (k, s) in &referenced {
+            if sets.contains_key(s) {
+                continue;
+            }
+            if let Some(c) = crossings.get(s) {
+                let st = fit_timestamps(s, c, t.timer_u_s).ok_or_else(|| SessionError::TooFew {
+                    periods: timestamps_path.clone().unwrap_or_default(),
+                    set: s.clone(),
+                    n: c.len(),
+                })?;
+                sets.insert(s.clone(), st);
+                continue;
+            }
+            let r = readings.get(s).ok_or_else(|| SessionError::MissingSet {
+                path: path.to_path_buf(),
+                key: k.clone(),
+                set: s.clone(),
+                periods: periods_path.clone(),
+            })?;
+            let st = set_stats(s, r, t.timer_u_s);
+            if st.n < 3 {
+                return Err(SessionError::TooFew {
+                    periods: periods_path.clone(),
+                    set: s.clone(),
+                    n: st.n,
+                });
+            }
+            if st.n < 10 {
+                warnings.push(format!(
+                    "{}: set \"{s}\" has {} readings; the procedure asks for 10",
+                    periods_path.display(),
+                    st.n
+                ));
+            }
+            for l in &st.outlier_lines {
+                let v = r.iter().find(|x| x.line == *l).map_or(f64::NAN, |x| x.period_s);
+                warnings.push(format!(
+                    "{}:{l}: set \"{s}\" reading {v} s is an outlier (modified z-score > {}); kept — exclude it with --exclude {s}:{l}",
+                    periods_path.display(),
+                    crate::pendulum::OUTLIER_Z
+                ));
+            }
+            sets.insert(s.clone(), st);
+        }
+        for s in readings.keys().chain(crossings.keys()) {
+            if !sets.contains_key(s) {
+                warnings.push(format!(
+                    "{}: set \"{s}\" is not used by the session",
+                    periods_path.display()
+                ));
+            }
+        }
+        Ok(Session {
+            path: path.to_path_buf(),
+            periods_path,
+            timestamps_path,
+            info: f.session,
+            mass_kg,
+            mass_u_kg,
+            com,
+            timer_u_s: t.timer_u_s,
+            stiffness,
+            fixtures,
+            orientations,
+            sets,
+            readings,
+            warnings,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example() -> Session {
+        Session::load(Path::new("data/example/session.toml"), &LoadOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn example_session_loads() {
+        let s = example();
+        assert_eq!(s.orientations.len(), 6);
+        assert_eq!(s.fixtures.len(), 3);
+        assert_eq!(s.sets.len(), 11);
+        assert_eq!(s.sets["Ixx"].n, 10);
+        assert!(matches!(s.stiffness, Stiffness::Calibrated { .. }));
+    }
+
+    #[test]
+    fn number_messages_explain_common_mistakes() {
+        assert!(
+            parse_number("1,6021", "period_s")
+                .unwrap_err()
+                .contains("decimal comma")
+        );
+        assert!(parse_number("1.6 s", "period_s").unwrap_err().contains("units"));
+        assert!(parse_number("NaN", "period_s").unwrap_err().contains("not finite"));
+        assert!(parse_number("", "period_s").unwrap_err().contains("empty"));
+        assert_eq!(parse_number(" 1.25 ", "p").unwrap(), 1.25);
+    }
+
+    #[test]
+    fn exclude_syntax() {
+        assert_eq!(parse_exclude("Ixx:12"), Some(("Ixx".into(), 12)));
+        assert_eq!(parse_exclude("tare:45deg:3"), Some(("tare:45deg".into(), 3)));
+        assert_eq!(parse_exclude("Ixx"), None);
+    }
+}
