@@ -23,6 +23,7 @@
 //! | [`com`] | centre of mass from load cells |
 //! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
 //! | [`measure`] | periods → tensor about the CoM with covariance |
+//! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 //! | [`montecarlo`] | scenarios, dispersion, runs, study statistics |
 //! | [`plot`] | SVG histograms, traces, hole maps |
 //! | [`io`] | BOM-tolerant reading, atomic writing |
@@ -40,5 +41,6 @@ pub mod pendulum;
 pub mod plot;
 pub mod session;
 pub mod stats;
+pub mod synth;
 pub mod uncertainty;
 pub mod validation;

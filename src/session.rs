@@ -248,8 +248,11 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
     }
 }
 
+/// A CSV file: its header and its rows with their line numbers.
+type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
+
 /// Reads a CSV with a header, returning (header, rows with their line numbers).
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<(u64, Vec<String>)>), SessionError> {
+fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
     let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
         path: path.to_path_buf(),
         source,

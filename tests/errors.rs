@@ -1,0 +1,289 @@
+//! Every input check of spec 04 and the bad-input catalogue of docs/errors.md: each
+//! asserts its exit status and message.
+
+use crate::util::{Fixture, assert_bad_input, json, run};
+
+fn measure(f: &Fixture) -> crate::util::Run {
+    run(&["measure", &f.session(), "--mc-draws", "1000"])
+}
+
+#[test]
+fn missing_orientation_set() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("Ayz,"));
+    assert_bad_input(
+        &measure(&f),
+        &["session.toml", "orientation[5].name", "\"Ayz\"", "no reading"],
+    );
+}
+
+#[test]
+fn missing_tare_and_calibration_sets() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("tare-45deg,"));
+    assert_bad_input(&measure(&f), &["fixture[2].tare_set", "\"tare-45deg\""]);
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("empty,"));
+    assert_bad_input(&measure(&f), &["table.calibration.empty_set", "\"empty\""]);
+}
+
+#[test]
+fn too_few_repeats_is_an_error_and_fewer_than_ten_a_warning() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !(l.starts_with("Ixx,") && !l.starts_with("Ixx,1,") && !l.starts_with("Ixx,2,")));
+    assert_bad_input(
+        &measure(&f),
+        &["periods.csv", "set \"Ixx\" has 2 reading(s)", "at least 3"],
+    );
+    let f = Fixture::example();
+    f.filter_periods(|l| !(l.starts_with("Ixx,9,") || l.starts_with("Ixx,10,")));
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "1000"]);
+    assert_eq!(r.code, 0);
+    assert!(
+        json(&r)["warnings"]
+            .to_string()
+            .contains("set \\\"Ixx\\\" has 8 readings; the procedure asks for 10")
+    );
+}
+
+#[test]
+fn bad_period_cells_name_file_line_and_value() {
+    for (cell, expect) in [
+        ("-1.6238", "period_s = -1.6238 must be positive"),
+        ("0", "must be positive"),
+        ("NaN", "not finite"),
+        ("inf", "not finite"),
+        ("\"1,6238\"", "decimal comma"),
+        ("1.6238 s", "units or text"),
+        ("", "period_s is empty"),
+        ("1e999", "not finite"),
+    ] {
+        let f = Fixture::example();
+        f.replace("periods.csv", "Ixx,1,1.6238", &format!("Ixx,1,{cell}"));
+        let r = measure(&f);
+        assert_bad_input(&r, &["periods.csv:52:", expect]);
+    }
+}
+
+#[test]
+fn implausible_period_outside_declared_range() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "timer_u_s = 0.0003",
+        "timer_u_s = 0.0003\nperiod_range_s = [0.5, 2.0]",
+    );
+    f.replace("periods.csv", "Ixx,1,1.6238", "Ixx,1,16.238");
+    assert_bad_input(
+        &measure(&f),
+        &["periods.csv:52:", "outside the session's plausible range [0.5, 2]"],
+    );
+}
+
+#[test]
+fn outlier_is_flagged_with_set_and_line_and_kept() {
+    let f = Fixture::example();
+    f.replace("periods.csv", "Iyy,3,1.6217", "Iyy,3,1.6300");
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "1000"]);
+    assert_eq!(r.code, 0);
+    let v = json(&r);
+    assert!(
+        v["warnings"]
+            .to_string()
+            .contains("periods.csv:64: set \\\"Iyy\\\" reading 1.63 s is an outlier")
+    );
+    let iyy = v["sets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "Iyy")
+        .unwrap()
+        .clone();
+    assert_eq!(iyy["n"], 10, "kept");
+    assert_eq!(iyy["outlier_lines"], serde_json::json!([64]));
+}
+
+#[test]
+fn tare_longer_than_body_is_caught() {
+    let f = Fixture::example();
+    // Tare and body rows swapped: the vertical fixture's tare now oscillates slower
+    // than the body in it.
+    f.write(
+        "periods.csv",
+        &f.read("periods.csv")
+            .replace("Izz,", "X,")
+            .replace("tare-vertical,", "Izz,")
+            .replace("X,", "tare-vertical,"),
+    );
+    assert_bad_input(
+        &measure(&f),
+        &["orientation \"Izz\"", "I_body", "≤ 0", "tare-vertical", "swapped"],
+    );
+}
+
+#[test]
+fn swapped_calibration_sets_are_caught() {
+    let f = Fixture::example();
+    f.replace("session.toml", "empty_set = \"empty\"", "empty_set = \"calibration\"");
+    f.replace("session.toml", "loaded_set = \"calibration\"", "loaded_set = \"empty\"");
+    assert_bad_input(&measure(&f), &["calibration", "slower", "swapped"]);
+}
+
+#[test]
+fn non_physical_tensor_is_caught() {
+    let f = Fixture::example();
+    let t = f.read("periods.csv");
+    let fixed: String = t
+        .lines()
+        .map(|l| {
+            if l.starts_with("Izz,") {
+                format!("{},2.6000", l.rsplitn(2, ',').nth(1).unwrap())
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    f.write("periods.csv", &(fixed + "\n"));
+    // (the triangle-inequality branch is unit-tested in inertia.rs)
+    assert_bad_input(
+        &measure(&f),
+        &["the measured tensor", "not physical", "positive definite"],
+    );
+}
+
+#[test]
+fn duplicate_and_unknown_names() {
+    let f = Fixture::example();
+    f.replace("session.toml", "name = \"45deg\"", "name = \"vertical\"");
+    assert_bad_input(&measure(&f), &["fixture[2].name", "duplicate fixture name"]);
+    let f = Fixture::example();
+    f.replace("session.toml", "name = \"Ayz\"", "name = \"Axz\"");
+    assert_bad_input(&measure(&f), &["orientation[5].name", "duplicate orientation name"]);
+    let f = Fixture::example();
+    f.replace("session.toml", "fixture = \"45deg\"", "fixture = \"diagonal\"");
+    assert_bad_input(
+        &measure(&f),
+        &[
+            "orientation[4].fixture",
+            "\"diagonal\"",
+            "unknown fixture (known: vertical, horizontal, 45deg)",
+        ],
+    );
+}
+
+#[test]
+fn duplicate_rows_are_caught() {
+    let f = Fixture::example();
+    f.replace("periods.csv", "Ixx,2,1.6235", "Ixx,1,1.6235");
+    assert_bad_input(
+        &measure(&f),
+        &[
+            "periods.csv:53:",
+            "duplicate row: set \"Ixx\" repeat 1 already on line 52",
+        ],
+    );
+}
+
+#[test]
+fn non_unit_axis_is_normalised_with_a_warning_and_zero_axis_refused() {
+    let f = Fixture::example();
+    f.replace("session.toml", "axis = [1, 0, 0]", "axis = [2, 0, 0]");
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "1000"]);
+    assert_eq!(r.code, 0);
+    assert!(
+        json(&r)["warnings"]
+            .to_string()
+            .contains("has length 2.000000; normalised")
+    );
+    let f = Fixture::example();
+    f.replace("session.toml", "axis = [1, 0, 0]", "axis = [0, 0, 0]");
+    assert_bad_input(&measure(&f), &["orientation[0].axis", "non-zero direction"]);
+}
+
+#[test]
+fn dependent_axes_are_refused() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "axis = [0.7071067812, 0.7071067812, 0]",
+        "axis = [1, 0, 0]",
+    );
+    assert_bad_input(&measure(&f), &["not independent", "cannot determine all six"]);
+}
+
+#[test]
+fn unknown_and_mistyped_keys() {
+    let f = Fixture::example();
+    f.replace("session.toml", "[mass]", "[mass]\nvalue_lb = 7.5");
+    assert_bad_input(&measure(&f), &["session.toml", "unknown field `value_lb`"]);
+    let f = Fixture::example();
+    f.replace("session.toml", "value_kg = 3.39826", "value_kg = \"3.39826\"");
+    assert_bad_input(&measure(&f), &["session.toml", "value_kg"]);
+    let f = Fixture::example();
+    f.replace("session.toml", "u_kg = 0.0005", "u_kg = -0.0005");
+    assert_bad_input(&measure(&f), &["mass.u_kg", "non-negative"]);
+}
+
+#[test]
+fn files_empty_missing_directory_header() {
+    let f = Fixture::example();
+    f.write("periods.csv", "");
+    assert_bad_input(&measure(&f), &["periods.csv:1:", "file is empty"]);
+    let f = Fixture::example();
+    f.write(
+        "periods.csv",
+        &f.read("periods.csv")
+            .replacen("set,repeat,period_s", "name,repeat,T", 1),
+    );
+    assert_bad_input(
+        &measure(&f),
+        &["periods.csv:1:", "header has no `set` column (found: name, repeat, T)"],
+    );
+    let f = Fixture::example();
+    std::fs::remove_file(f.path("periods.csv")).unwrap();
+    assert_bad_input(&measure(&f), &["periods.csv", "cannot read"]);
+    let f = Fixture::example();
+    std::fs::remove_file(f.path("periods.csv")).unwrap();
+    std::fs::create_dir(f.path("periods.csv")).unwrap();
+    assert_bad_input(&measure(&f), &["periods.csv", "is a directory"]);
+    assert_bad_input(&run(&["measure", "data/example"]), &["data/example", "is a directory"]);
+    let f = Fixture::example();
+    f.write(
+        "periods.csv",
+        &f.read("periods.csv").replacen("Ixx,1,1.6238", "Ixx,1,1.6238,extra", 1),
+    );
+    assert_bad_input(&measure(&f), &["periods.csv:52:", "row has 4 fields, the header has 3"]);
+}
+
+#[test]
+fn bom_and_crlf_are_accepted() {
+    let f = Fixture::example();
+    let csv = f.read("periods.csv").replace('\n', "\r\n");
+    f.write("periods.csv", &format!("\u{feff}{csv}"));
+    let toml = f.read("session.toml").replace('\n', "\r\n");
+    f.write("session.toml", &format!("\u{feff}{toml}"));
+    let a = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(a.code, 0, "{}", a.stderr);
+    let b = run(&["measure", "data/example/session.toml", "--json", "--mc-draws", "0"]);
+    assert_eq!(json(&a)["inertia"]["value"], json(&b)["inertia"]["value"]);
+}
+
+#[test]
+fn inputs_are_never_modified() {
+    let f = Fixture::example();
+    let before: Vec<String> = ["session.toml", "periods.csv"].iter().map(|n| f.read(n)).collect();
+    assert_eq!(measure(&f).code, 0);
+    let after: Vec<String> = ["session.toml", "periods.csv"].iter().map(|n| f.read(n)).collect();
+    assert_eq!(before, after);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(run(&["measure"]).code, 2);
+    assert_eq!(run(&["no-such-command"]).code, 2);
+    assert_bad_input(
+        &run(&["measure", "data/example/session.toml", "--exclude", "Ixx"]),
+        &["expected SET:LINE"],
+    );
+}

@@ -1,0 +1,9 @@
+//! The one integration-test binary (`autotests = false`): CLI end to end on the
+//! `data/` fixtures, bad inputs for their exact messages, determinism.
+
+mod util;
+
+mod errors;
+mod measure;
+mod simulate;
+mod validate;

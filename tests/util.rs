@@ -1,0 +1,101 @@
+//! Helpers: run the binary, copy fixtures into a temporary directory, mutate them.
+
+#![allow(dead_code)]
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+/// The `spinbal` binary, run from the repository root.
+pub fn spinbal() -> Command {
+    let mut c = Command::cargo_bin("spinbal").expect("binary built");
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// Output of a run: exit code, stdout, stderr.
+pub struct Run {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+pub fn run(args: &[&str]) -> Run {
+    let out = spinbal().args(args).output().expect("runs");
+    Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// Parses stdout as one JSON document, with a readable failure.
+pub fn json(r: &Run) -> serde_json::Value {
+    serde_json::from_str(&r.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not one JSON document ({e}):\n{}\nstderr:\n{}",
+            r.stdout, r.stderr
+        )
+    })
+}
+
+/// A copy of `data/example` in a temporary directory.
+pub struct Fixture {
+    pub dir: tempfile::TempDir,
+}
+
+impl Fixture {
+    pub fn example() -> Self {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/example");
+        for e in std::fs::read_dir(&src).expect("data/example") {
+            let e = e.expect("entry");
+            std::fs::copy(e.path(), dir.path().join(e.file_name())).expect("copy");
+        }
+        Self { dir }
+    }
+
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    pub fn session(&self) -> String {
+        self.path("session.toml").display().to_string()
+    }
+
+    pub fn read(&self, name: &str) -> String {
+        std::fs::read_to_string(self.path(name)).expect("read")
+    }
+
+    pub fn write(&self, name: &str, text: &str) {
+        std::fs::write(self.path(name), text).expect("write");
+    }
+
+    /// Replaces the first occurrence of `from` in file `name`, asserting it exists.
+    pub fn replace(&self, name: &str, from: &str, to: &str) {
+        let t = self.read(name);
+        assert!(t.contains(from), "{name} does not contain {from:?}");
+        self.write(name, &t.replacen(from, to, 1));
+    }
+
+    /// Keeps only the CSV lines for which `keep(line)` is true (header always kept).
+    pub fn filter_periods(&self, keep: impl Fn(&str) -> bool) {
+        let t = self.read("periods.csv");
+        let mut out = String::new();
+        for (i, l) in t.lines().enumerate() {
+            if i == 0 || keep(l) {
+                out.push_str(l);
+                out.push('\n');
+            }
+        }
+        self.write("periods.csv", &out);
+    }
+}
+
+/// Asserts exit status 2 and that stderr contains every fragment.
+pub fn assert_bad_input(r: &Run, fragments: &[&str]) {
+    assert_eq!(r.code, 2, "expected exit 2, got {}\nstderr: {}", r.code, r.stderr);
+    assert!(r.stdout.is_empty(), "stdout must be empty on error, got: {}", r.stdout);
+    for f in fragments {
+        assert!(r.stderr.contains(f), "stderr lacks {f:?}:\n{}", r.stderr);
+    }
+}
