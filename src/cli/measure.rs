@@ -159,7 +159,7 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         "MC 95 % interval (kg·m²)",
         "note",
     ]);
-    for i in 0..6 {
+    for (i, name) in ELEMENT_NAMES.iter().enumerate() {
         let note = if i >= 3 && !m.poi_resolved[i - 3] {
             "NOT RESOLVED (|P| < 2u)"
         } else {
@@ -172,7 +172,7 @@ pub fn print_summary(s: &Session, m: &Measurement) {
             )
         });
         t.add_row(vec![
-            ELEMENT_NAMES[i].to_string(),
+            name.to_string(),
             format!("{:.6e} ± {:.2e}", m.tensor[i], m.tensor_u[i]),
             format!("{:.1} %", 100.0 * m.tensor_u[i] / m.tensor[i].abs()),
             mcu,
