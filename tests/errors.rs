@@ -137,7 +137,7 @@ fn non_physical_tensor_is_caught() {
         .lines()
         .map(|l| {
             if l.starts_with("Izz,") {
-                format!("{},2.6000", l.rsplitn(2, ',').nth(1).unwrap())
+                format!("{},2.6000", l.rsplit_once(',').unwrap().0)
             } else {
                 l.to_string()
             }
