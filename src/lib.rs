@@ -39,6 +39,7 @@ pub mod measure;
 pub mod montecarlo;
 pub mod pendulum;
 pub mod plot;
+pub mod report;
 pub mod session;
 pub mod stats;
 pub mod synth;

@@ -755,6 +755,71 @@ impl Session {
     }
 }
 
+/// One period set a session expects, in measuring order, with what to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedSet {
+    /// Set name (the `set` column of the periods CSV).
+    pub name: String,
+    /// Instruction for the technician.
+    pub what: String,
+}
+
+/// The sets a session expects, in the order a technician measures them, and the
+/// periods CSV path — read from the TOML alone, so entry can start before any
+/// period exists.
+pub fn planned_sets(path: &Path) -> Result<(Vec<PlannedSet>, PathBuf, f64), SessionError> {
+    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let f: File = toml::from_str(&text).map_err(|e| toml_err(path, e))?;
+    let mut out: Vec<PlannedSet> = Vec::new();
+    let mut push = |name: &str, what: String| {
+        if !out.iter().any(|p| p.name == name) {
+            out.push(PlannedSet {
+                name: name.to_string(),
+                what,
+            });
+        }
+    };
+    if let Some(c) = &f.table.calibration {
+        push(&c.empty_set, "empty table (no fixture, no body)".into());
+        push(
+            &c.loaded_set,
+            format!("calibration body ({} kg·m²) on the empty table", c.inertia_kg_m2),
+        );
+    }
+    for fx in &f.fixture {
+        push(&fx.tare_set, format!("fixture \"{}\" alone (tare)", fx.name));
+        for o in f.orientation.iter().filter(|o| o.fixture == fx.name) {
+            push(
+                &o.name,
+                format!(
+                    "body in fixture \"{}\", shaft axis {:?} (G) through {:?} m",
+                    fx.name, o.axis, o.through_m
+                ),
+            );
+        }
+    }
+    for o in &f.orientation {
+        push(
+            &o.name,
+            format!("body in fixture \"{}\", shaft axis {:?} (G)", o.fixture, o.axis),
+        );
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    Ok((out, dir.join(&f.periods.file), f.table.timer_u_s))
+}
+
+/// Parses one typed period reading (for interactive entry): the same rules as the CSV.
+pub fn parse_period(cell: &str) -> Result<f64, String> {
+    let v = parse_number(cell, "period")?;
+    if v <= 0.0 {
+        return Err(format!("period = {v} must be positive"));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

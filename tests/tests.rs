@@ -3,6 +3,7 @@
 
 mod util;
 
+mod enter;
 mod errors;
 mod measure;
 mod simulate;

@@ -2,10 +2,12 @@
 //! library never sees them. `anyhow` is used only in this module tree.
 
 mod bench;
+mod enter;
 mod measure;
 mod output;
 mod plan;
 mod simulate;
+mod template;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -40,9 +42,11 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Bench(bench::Args),
+    Enter(enter::Args),
     Measure(measure::Args),
     Plan(plan::Args),
     Simulate(simulate::Args),
+    Template(template::Args),
     Validate(validate::Args),
 }
 
@@ -51,9 +55,11 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bench(a) => bench::run(a),
+        Command::Enter(a) => enter::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Template(a) => template::run(a),
         Command::Validate(a) => validate::run(a),
     };
     match result {
