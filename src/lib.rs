@@ -24,11 +24,13 @@
 //! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
 //! | [`measure`] | periods → tensor about the CoM with covariance |
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
+//! | [`balance`] | hardware, exact update, clarabel QP, discrete design, MC check |
 //! | [`montecarlo`] | scenarios, dispersion, runs, study statistics |
 //! | [`plot`] | SVG histograms, traces, hole maps |
 //! | [`io`] | BOM-tolerant reading, atomic writing |
 //! | [`validation`] | the thesis verification cases |
 
+pub mod balance;
 pub mod com;
 pub mod dynamics;
 pub mod inertia;

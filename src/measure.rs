@@ -197,6 +197,33 @@ pub struct Measurement {
     pub input_covariance: DMatrix<f64>,
 }
 
+impl Measurement {
+    /// Mean of the measured state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z).
+    pub fn state_mean(&self) -> DVector<f64> {
+        let mut v: Vec<f64> = self.tensor.to_vec();
+        v.push(self.mass_kg.value);
+        v.extend(self.com_m.iter().map(|c| c.value));
+        DVector::from_vec(v)
+    }
+
+    /// Full 10×10 covariance of [`Measurement::state_mean`]: the tensor's rows of the
+    /// Jacobian plus the mass and CoM inputs (the last four inputs), so the
+    /// tensor–CoM correlation from the parallel-axis correction is kept.
+    pub fn state_covariance(&self) -> DMatrix<f64> {
+        let n = self.jacobian.ncols();
+        let mut s = DMatrix::zeros(10, n);
+        for i in 0..6 {
+            for k in 0..n {
+                s[(i, k)] = self.jacobian[(i, k)];
+            }
+        }
+        for j in 0..4 {
+            s[(6 + j, n - 4 + j)] = 1.0;
+        }
+        &s * &self.input_covariance * s.transpose()
+    }
+}
+
 /// The compiled model: input layout and the fixed least-squares operator.
 struct Model {
     set_index: Vec<String>,
@@ -603,6 +630,40 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         warnings,
         jacobian: lin.jacobian,
         input_covariance: cov,
+    })
+}
+
+/// The measurement as the JSON of 06-interface.md (plus extra keys).
+pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
+    serde_json::json!({
+        "session": { "file": s.path.display().to_string(), "payload": s.info.payload, "date": s.info.date, "operator": s.info.operator },
+        "mass_kg": { "value": m.mass_kg.value, "u": m.mass_kg.u },
+        "com_m": { "value": m.com_m.map(|c| c.value), "u": m.com_m.map(|c| c.u), "covariance": m.com_covariance_m2, "source": s.com.source },
+        "inertia": {
+            "order": ELEMENT_NAMES,
+            "poi_convention": "Pxy = ∫ x y dm (tensor element −Pxy); about the CoM, G axes, kg·m²",
+            "value": m.tensor,
+            "u": m.tensor_u,
+            "covariance": m.covariance,
+            "mc": m.mc.as_ref().map(|mc| serde_json::json!({ "draws": mc.draws, "value": mc.value, "u": mc.u, "interval95": mc.interval95 })),
+            "poi_resolved": m.poi_resolved,
+            "chi2": m.chi2.map(|(c, d)| serde_json::json!({"value": c, "dof": d})),
+        },
+        "principal": {
+            "moments": m.principal.moments,
+            "moments_u": m.principal.moments_u,
+            "tilt_deg": m.principal.tilt_deg,
+            "axes_g": m.principal.axes_g,
+            "ratio_zz_xx": m.principal.ratio_zz_xx,
+            "ratio_zz_yy": m.principal.ratio_zz_yy,
+            "ixx_minus_iyy_kg_m2": m.principal.ixx_minus_iyy_kg_m2,
+        },
+        "stiffness_nm_per_rad": m.stiffness_nm_per_rad,
+        "setups_kg_m2": m.setups.iter().map(|(n, u)| serde_json::json!({"fixture": n, "value": u.value, "u": u.u})).collect::<Vec<_>>(),
+        "sets": s.sets.values().collect::<Vec<_>>(),
+        "orientations": m.orientations,
+        "budget": m.budget,
+        "warnings": m.warnings,
     })
 }
 

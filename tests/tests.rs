@@ -3,6 +3,7 @@
 
 mod util;
 
+mod balance;
 mod enter;
 mod errors;
 mod measure;

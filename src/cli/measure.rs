@@ -3,7 +3,7 @@
 use super::Outcome;
 use super::output::{pm, print_json, sig, table};
 use spinbal::inertia::ELEMENT_NAMES;
-use spinbal::measure::{MeasureOptions, Measurement, measure};
+use spinbal::measure::{MeasureOptions, Measurement, measure, measurement_json};
 use spinbal::session::{LoadOptions, Session, parse_exclude};
 use std::path::PathBuf;
 
@@ -52,40 +52,6 @@ pub fn load_and_measure(
     let session = Session::load(path, &LoadOptions { exclude: ex })?;
     let m = measure(&session, &MeasureOptions { mc_draws, seed })?;
     Ok((session, m))
-}
-
-/// The measurement as the JSON of 06-interface.md (plus extra keys).
-pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
-    serde_json::json!({
-        "session": { "file": s.path.display().to_string(), "payload": s.info.payload, "date": s.info.date, "operator": s.info.operator },
-        "mass_kg": { "value": m.mass_kg.value, "u": m.mass_kg.u },
-        "com_m": { "value": m.com_m.map(|c| c.value), "u": m.com_m.map(|c| c.u), "covariance": m.com_covariance_m2, "source": s.com.source },
-        "inertia": {
-            "order": ELEMENT_NAMES,
-            "poi_convention": "Pxy = ∫ x y dm (tensor element −Pxy); about the CoM, G axes, kg·m²",
-            "value": m.tensor,
-            "u": m.tensor_u,
-            "covariance": m.covariance,
-            "mc": m.mc.as_ref().map(|mc| serde_json::json!({ "draws": mc.draws, "value": mc.value, "u": mc.u, "interval95": mc.interval95 })),
-            "poi_resolved": m.poi_resolved,
-            "chi2": m.chi2.map(|(c, d)| serde_json::json!({"value": c, "dof": d})),
-        },
-        "principal": {
-            "moments": m.principal.moments,
-            "moments_u": m.principal.moments_u,
-            "tilt_deg": m.principal.tilt_deg,
-            "axes_g": m.principal.axes_g,
-            "ratio_zz_xx": m.principal.ratio_zz_xx,
-            "ratio_zz_yy": m.principal.ratio_zz_yy,
-            "ixx_minus_iyy_kg_m2": m.principal.ixx_minus_iyy_kg_m2,
-        },
-        "stiffness_nm_per_rad": m.stiffness_nm_per_rad,
-        "setups_kg_m2": m.setups.iter().map(|(n, u)| serde_json::json!({"fixture": n, "value": u.value, "u": u.u})).collect::<Vec<_>>(),
-        "sets": s.sets.values().collect::<Vec<_>>(),
-        "orientations": m.orientations,
-        "budget": m.budget,
-        "warnings": m.warnings,
-    })
 }
 
 /// Prints the technician-readable summary.

@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand. CLI types stay here; the
 //! library never sees them. `anyhow` is used only in this module tree.
 
+mod balance;
 mod bench;
 mod enter;
 mod measure;
@@ -41,6 +42,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    Balance(balance::Args),
     Bench(bench::Args),
     Enter(enter::Args),
     Measure(measure::Args),
@@ -54,6 +56,7 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Balance(a) => balance::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Enter(a) => enter::run(a),
         Command::Measure(a) => measure::run(a),

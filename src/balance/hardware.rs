@@ -1,0 +1,533 @@
+//! The payload hardware file: hole geometry, weight catalogue, targets, requirements
+//! and the ejection dispersions used for the check (06-interface.md, 05-balancing.md).
+
+use crate::montecarlo::scenario::{Dispersion, Ejection, Requirements, Simulation};
+use crate::session::SessionError;
+use nalgebra::Vector3;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Errors reading the hardware files (same shape as session errors).
+pub type HardwareError = SessionError;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    payload: PayloadSpec,
+    #[serde(default)]
+    targets: Targets,
+    #[serde(default = "default_requirements")]
+    requirements: Requirements,
+    #[serde(default)]
+    check: Check,
+    #[serde(default)]
+    dispersion: Option<Dispersion>,
+    #[serde(default)]
+    ejection: Option<Ejection>,
+    #[serde(default)]
+    simulation: Option<Simulation>,
+}
+
+fn default_requirements() -> Requirements {
+    Requirements::default()
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PayloadSpec {
+    #[serde(default)]
+    name: String,
+    holes: String,
+    weights: String,
+}
+
+/// `[targets]`: tolerances and budgets of the balance design.
+#[derive(Debug, Clone, Deserialize, PartialEq, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Targets {
+    /// Tolerance on each of the CoM x and y offsets from the spin axis (m).
+    #[serde(default = "d_com")]
+    pub com_xy_m: f64,
+    /// Optional tolerance on the CoM z offset (m); not balanced when absent.
+    #[serde(default)]
+    pub com_z_m: Option<f64>,
+    /// Tolerance on each of Pxy, Pxz, Pyz (kg·m²).
+    #[serde(default = "d_poi")]
+    pub poi_kg_m2: f64,
+    /// Tolerance on Ixx − Iyy (kg·m²).
+    #[serde(default = "d_dixx")]
+    pub ixx_minus_iyy_kg_m2: f64,
+    /// Minimum Izz/Ixx and Izz/Iyy.
+    #[serde(default = "d_ratio")]
+    pub min_inertia_ratio: f64,
+    /// Added-mass budget (kg).
+    #[serde(default = "d_budget")]
+    pub max_added_mass_kg: f64,
+    /// Maximum number of weights installed.
+    #[serde(default = "d_count")]
+    pub max_weights: usize,
+    /// Cost of added mass in the objective (per kg, in units of squared tolerances).
+    #[serde(default = "d_lambda")]
+    pub mass_cost_per_kg: f64,
+    /// Cost of each changed hole when trimming (squared tolerances).
+    #[serde(default = "d_change")]
+    pub change_cost: f64,
+}
+
+fn d_com() -> f64 {
+    0.000127
+}
+fn d_poi() -> f64 {
+    2e-6
+}
+fn d_dixx() -> f64 {
+    1e-5
+}
+fn d_ratio() -> f64 {
+    1.25
+}
+fn d_budget() -> f64 {
+    0.06
+}
+fn d_count() -> usize {
+    12
+}
+fn d_lambda() -> f64 {
+    1.0
+}
+fn d_change() -> f64 {
+    0.05
+}
+
+impl Default for Targets {
+    fn default() -> Self {
+        Self {
+            com_xy_m: d_com(),
+            com_z_m: None,
+            poi_kg_m2: d_poi(),
+            ixx_minus_iyy_kg_m2: d_dixx(),
+            min_inertia_ratio: d_ratio(),
+            max_added_mass_kg: d_budget(),
+            max_weights: d_count(),
+            mass_cost_per_kg: d_lambda(),
+            change_cost: d_change(),
+        }
+    }
+}
+
+/// `[check]`: the Monte Carlo check of each candidate.
+#[derive(Debug, Clone, Deserialize, PartialEq, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Check {
+    /// Runs per study.
+    #[serde(default = "d_runs")]
+    pub runs: u64,
+    /// Seed (the same for every candidate, so differences are the design).
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+    /// Default hole position standard uncertainty (m) when holes.csv has none.
+    #[serde(default = "d_pos_u")]
+    pub hole_position_u_m: f64,
+    /// Branch-and-bound node limit of the discrete search.
+    #[serde(default = "d_nodes")]
+    pub max_nodes: usize,
+}
+
+fn d_runs() -> u64 {
+    1000
+}
+fn d_seed() -> u64 {
+    1
+}
+fn d_pos_u() -> f64 {
+    1e-4
+}
+fn d_nodes() -> usize {
+    4000
+}
+
+impl Default for Check {
+    fn default() -> Self {
+        Self {
+            runs: d_runs(),
+            seed: d_seed(),
+            hole_position_u_m: d_pos_u(),
+            max_nodes: d_nodes(),
+        }
+    }
+}
+
+/// A threaded hole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hole {
+    pub id: String,
+    pub station: String,
+    pub plane: String,
+    /// Position in G (m).
+    pub position_g_m: Vector3<f64>,
+    /// Standard uncertainty of each position coordinate (m).
+    pub position_u_m: f64,
+    /// Largest weight mass that fits (kg).
+    pub max_mass_kg: f64,
+    /// Longest weight that fits (mm), if limited.
+    pub max_length_mm: Option<f64>,
+    /// Part already installed at the time of the measurement, if any.
+    pub occupied_by: Option<String>,
+}
+
+/// A catalogue part.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub id: String,
+    pub material: String,
+    pub mass_kg: f64,
+    pub mass_u_kg: f64,
+    pub length_mm: f64,
+    pub stock: usize,
+}
+
+/// The payload hardware: holes, parts, targets, requirements, check settings.
+#[derive(Debug, Clone)]
+pub struct Hardware {
+    pub path: PathBuf,
+    pub holes_path: PathBuf,
+    pub weights_path: PathBuf,
+    pub name: String,
+    pub holes: Vec<Hole>,
+    pub parts: Vec<Part>,
+    pub targets: Targets,
+    pub requirements: Requirements,
+    pub check: Check,
+    /// Dispersions of the check (thesis defaults).
+    pub dispersion: Dispersion,
+    /// Nominal ejection (beta_axis defaults to the boom axis for real payloads).
+    pub ejection: Ejection,
+    pub simulation: Simulation,
+}
+
+impl Hardware {
+    /// Whether `part` fits `hole`.
+    pub fn fits(&self, hole: usize, part: usize) -> bool {
+        let h = &self.holes[hole];
+        let p = &self.parts[part];
+        p.mass_kg <= h.max_mass_kg * (1.0 + 1e-12) && h.max_length_mm.is_none_or(|l| p.length_mm <= l)
+    }
+
+    /// Reads and checks a payload TOML and the CSV files it names.
+    pub fn load(path: &Path) -> Result<Self, HardwareError> {
+        let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let key = |k: &str, v: String, p: &str| SessionError::Key {
+            path: path.to_path_buf(),
+            key: k.into(),
+            value: v,
+            problem: p.into(),
+        };
+        let t = &f.targets;
+        for (k, v) in [
+            ("targets.com_xy_m", t.com_xy_m),
+            ("targets.poi_kg_m2", t.poi_kg_m2),
+            ("targets.ixx_minus_iyy_kg_m2", t.ixx_minus_iyy_kg_m2),
+            ("targets.max_added_mass_kg", t.max_added_mass_kg),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(key(k, v.to_string(), "must be a positive number"));
+            }
+        }
+        if let Some(z) = t.com_z_m
+            && !(z.is_finite() && z > 0.0)
+        {
+            return Err(key("targets.com_z_m", z.to_string(), "must be a positive number"));
+        }
+        if !(t.min_inertia_ratio.is_finite() && t.min_inertia_ratio > 0.0) {
+            return Err(key(
+                "targets.min_inertia_ratio",
+                t.min_inertia_ratio.to_string(),
+                "must be positive",
+            ));
+        }
+        if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
+            return Err(key(
+                "targets.mass_cost_per_kg",
+                t.mass_cost_per_kg.to_string(),
+                "must be non-negative",
+            ));
+        }
+        if !(t.change_cost.is_finite() && t.change_cost >= 0.0) {
+            return Err(key(
+                "targets.change_cost",
+                t.change_cost.to_string(),
+                "must be non-negative",
+            ));
+        }
+        if f.check.runs < 2 {
+            return Err(key("check.runs", f.check.runs.to_string(), "at least 2 runs"));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let holes_path = dir.join(&f.payload.holes);
+        let weights_path = dir.join(&f.payload.weights);
+        let parts = read_parts(&weights_path)?;
+        let holes = read_holes(&holes_path, f.check.hole_position_u_m, &parts)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            holes_path,
+            weights_path,
+            name: f.payload.name,
+            holes,
+            parts,
+            targets: f.targets,
+            requirements: f.requirements,
+            check: f.check,
+            dispersion: f.dispersion.unwrap_or_default(),
+            ejection: f.ejection.unwrap_or_default(),
+            simulation: f.simulation.unwrap_or_default(),
+        })
+    }
+}
+
+type Rows = Vec<(u64, csv::StringRecord)>;
+
+fn read_rows(path: &Path) -> Result<(csv::StringRecord, Rows), HardwareError> {
+    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let csv_err = |line: u64, message: String| SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    if text.trim().is_empty() {
+        return Err(csv_err(1, "file is empty: expected a header line".into()));
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let header = rdr.headers().map_err(|e| csv_err(1, e.to_string()))?.clone();
+    let mut rows = Vec::new();
+    for r in rdr.records() {
+        let r = r.map_err(|e| {
+            csv_err(
+                e.position().map_or(0, |p| p.line()),
+                match e.kind() {
+                    csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                        format!("row has {len} fields, the header has {expected_len}")
+                    }
+                    _ => e.to_string(),
+                },
+            )
+        })?;
+        rows.push((r.position().map_or(0, |p| p.line()), r));
+    }
+    Ok((header, rows))
+}
+
+fn col(header: &csv::StringRecord, name: &str, path: &Path) -> Result<usize, HardwareError> {
+    header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
+        path: path.to_path_buf(),
+        line: 1,
+        message: format!(
+            "header has no `{name}` column (found: {})",
+            header.iter().collect::<Vec<_>>().join(", ")
+        ),
+    })
+}
+
+fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
+    let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message: format!("{field} = \"{cell}\" is not a number"),
+    })?;
+    if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "{field} = {v} must be {}",
+                if positive { "positive" } else { "non-negative" }
+            ),
+        });
+    }
+    Ok(v)
+}
+
+fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
+    let (h, rows) = read_rows(path)?;
+    let (cp, cm, cmu, cl, cs) = (
+        col(&h, "part", path)?,
+        col(&h, "mass_kg", path)?,
+        col(&h, "mass_u_kg", path)?,
+        col(&h, "length_mm", path)?,
+        col(&h, "stock", path)?,
+    );
+    let cmat = h.iter().position(|x| x == "material");
+    let mut out: Vec<Part> = Vec::new();
+    for (line, r) in rows {
+        let id = r[cp].to_string();
+        if out.iter().any(|p| p.id == id) {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("duplicate part \"{id}\""),
+            });
+        }
+        let stock = num(path, line, "stock", &r[cs], false)?;
+        if stock.fract() != 0.0 {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("stock = {stock} must be a whole number"),
+            });
+        }
+        out.push(Part {
+            id,
+            material: cmat.map_or(String::new(), |c| r[c].to_string()),
+            mass_kg: num(path, line, "mass_kg", &r[cm], true)?,
+            mass_u_kg: num(path, line, "mass_u_kg", &r[cmu], false)?,
+            length_mm: num(path, line, "length_mm", &r[cl], false)?,
+            stock: stock as usize,
+        });
+    }
+    if out.is_empty() {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: "the weight catalogue lists no part".into(),
+        });
+    }
+    Ok(out)
+}
+
+fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, HardwareError> {
+    let (h, rows) = read_rows(path)?;
+    let (ci, cx, cy, cz, cmax) = (
+        col(&h, "hole", path)?,
+        col(&h, "x_m", path)?,
+        col(&h, "y_m", path)?,
+        col(&h, "z_m", path)?,
+        col(&h, "max_mass_kg", path)?,
+    );
+    let opt = |n: &str| h.iter().position(|x| x == n);
+    let (cst, cpl, clen, cocc, cpu) = (
+        opt("station"),
+        opt("plane"),
+        opt("max_length_mm"),
+        opt("occupied"),
+        opt("position_u_m"),
+    );
+    let mut out: Vec<Hole> = Vec::new();
+    for (line, r) in rows {
+        let id = r[ci].to_string();
+        if out.iter().any(|x| x.id == id) {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("duplicate hole \"{id}\""),
+            });
+        }
+        let coord = |c: usize, f: &str| -> Result<f64, HardwareError> {
+            r[c].trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| SessionError::Csv {
+                    path: path.to_path_buf(),
+                    line,
+                    message: format!("{f} = \"{}\" is not a finite number", &r[c]),
+                })
+        };
+        let occupied_by = cocc.map(|c| r[c].to_string()).filter(|s| !s.is_empty() && s != "-");
+        if let Some(p) = &occupied_by
+            && !parts.iter().any(|x| &x.id == p)
+        {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("occupied = \"{p}\" is not a part of the weight catalogue"),
+            });
+        }
+        out.push(Hole {
+            id,
+            station: cst.map_or(String::new(), |c| r[c].to_string()),
+            plane: cpl.map_or(String::new(), |c| r[c].to_string()),
+            position_g_m: Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?),
+            position_u_m: match cpu {
+                Some(c) if !r[c].is_empty() => num(path, line, "position_u_m", &r[c], false)?,
+                _ => default_u,
+            },
+            max_mass_kg: num(path, line, "max_mass_kg", &r[cmax], false)?,
+            max_length_mm: match clen {
+                Some(c) if !r[c].is_empty() => Some(num(path, line, "max_length_mm", &r[c], false)?),
+                _ => None,
+            },
+            occupied_by,
+        });
+    }
+    if out.is_empty() {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: "the hole geometry lists no hole".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// Reads an installed-weights CSV (`hole,part`) for trimming.
+pub fn read_installed(path: &Path, hw: &Hardware) -> Result<Vec<(usize, usize)>, HardwareError> {
+    let (h, rows) = read_rows(path)?;
+    let (ch, cp) = (col(&h, "hole", path)?, col(&h, "part", path)?);
+    let mut out = Vec::new();
+    for (line, r) in rows {
+        let hole = hw
+            .holes
+            .iter()
+            .position(|x| x.id == r[ch])
+            .ok_or_else(|| SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("hole \"{}\" is not in {}", &r[ch], hw.holes_path.display()),
+            })?;
+        let part = hw
+            .parts
+            .iter()
+            .position(|x| x.id == r[cp])
+            .ok_or_else(|| SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("part \"{}\" is not in {}", &r[cp], hw.weights_path.display()),
+            })?;
+        if out.iter().any(|(hh, _)| *hh == hole) {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("hole \"{}\" listed twice", &r[ch]),
+            });
+        }
+        out.push((hole, part));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn example_hardware_loads() {
+        let hw = Hardware::load(Path::new("data/example/payload.toml")).unwrap();
+        assert_eq!(hw.holes.len(), 40);
+        assert_eq!(hw.parts.len(), 6);
+        assert_eq!(hw.targets.max_weights, 12);
+        assert!(hw.fits(0, 5));
+        assert_eq!(hw.requirements.coning_deg, 5.0);
+    }
+}

@@ -1,0 +1,16 @@
+//! Balance design (thesis §4.3.1, §5.2; spec 05): payload hardware, the exact
+//! mass-property update, the QP (the only module that talks to clarabel), the
+//! continuous and discrete design, uncertainty-aware prediction and the Monte Carlo
+//! check.
+
+pub mod check;
+pub mod design;
+pub mod hardware;
+pub mod predict;
+pub mod qp;
+pub mod update;
+pub mod workflow;
+
+pub use design::{Configuration, Continuous, DesignError, Problem, SearchStats};
+pub use hardware::{Hardware, Hole, Part, Targets};
+pub use update::MassProperties;

@@ -1,0 +1,247 @@
+//! `spinbal balance`: weights for the holes, every candidate checked by Monte Carlo.
+
+use super::Outcome;
+use super::measure::load_and_measure;
+use super::output::{pass_str, print_json, sig, table};
+use anyhow::Context;
+use spinbal::balance::design::residual_names;
+use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::workflow::{self, Options, outcome_json};
+use spinbal::plot::{MapHole, Series, histogram_svg, hole_map_svg};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Design balance weights for a measured payload and check each candidate.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Measures the session, then chooses catalogue weights for the payload's holes: \
+the continuous optimum by sequential QP (clarabel), then the K best discrete configurations by \
+branch-and-bound within stock and budgets, each with its predicted mass properties ± u \
+(measurement covariance, weight mass tolerance, hole position tolerance). The unbalanced \
+payload, the measurement floor (a perfect correction with today's measurement uncertainty) and \
+every candidate go through the Monte Carlo ejection simulation with the same seed; candidates \
+are ranked by coning at the requirement level, then added mass, then number of weights.\n\n\
+With --installed (a CSV `hole,part` of the weights in the payload when it was measured) the \
+tool proposes the smallest change (add, swap, remove) that reaches the targets.",
+    after_help = "EXAMPLES:\n  spinbal balance data/example/session.toml --payload data/example/payload.toml\n  \
+spinbal balance data/example/session.toml --payload data/example/payload.toml --json --runs 2000\n  \
+spinbal balance remeasured.toml --payload payload.toml --installed installed.csv --plot out/"
+)]
+pub struct Args {
+    /// Session TOML file (the measurement).
+    pub session: PathBuf,
+    /// Payload hardware TOML (holes, weights, targets, requirements).
+    #[arg(long)]
+    pub payload: PathBuf,
+    /// Number of candidates.
+    #[arg(long, default_value_t = 5)]
+    pub candidates: usize,
+    /// Monte Carlo runs per study (default: the payload's [check] runs).
+    #[arg(long)]
+    pub runs: Option<u64>,
+    /// Seed shared by every study (default: the payload's [check] seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Weights installed when the session was measured (CSV `hole,part`).
+    #[arg(long, value_name = "FILE")]
+    pub installed: Option<PathBuf>,
+    /// Write the hole map and κ histograms (SVG) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Monte Carlo draws of the measurement's uncertainty propagation.
+    #[arg(long, default_value_t = 20_000)]
+    pub mc_draws: usize,
+    /// Exclude a reading, as SET:LINE (repeatable).
+    #[arg(long, value_name = "SET:LINE")]
+    pub exclude: Vec<String>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit 1 if no candidate meets the requirements.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+/// Writes the hole-map and histogram SVGs for an outcome.
+pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let best = o.candidates.first();
+    let holes: Vec<MapHole> = hw
+        .holes
+        .iter()
+        .enumerate()
+        .map(|(h, hole)| {
+            let w = best.and_then(|c| c.config.weights.iter().find(|(hh, _)| *hh == h));
+            MapHole {
+                id: &hole.id,
+                xy_m: (hole.position_g_m.x, hole.position_g_m.y),
+                upper: hole.position_g_m.z >= 0.0,
+                mass_kg: w.map_or(0.0, |(_, p)| hw.parts[*p].mass_kg),
+                part: w.map(|(_, p)| hw.parts[*p].id.as_str()),
+            }
+        })
+        .collect();
+    let svg = hole_map_svg("balance weights of the recommended candidate (top view)", &holes)?;
+    spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
+    let unb: Vec<f64> = o.unbalanced_values.iter().map(|s| s.0).collect();
+    let rec: Vec<f64> = best.map_or(Vec::new(), |c| c.values.iter().map(|s| s.0).collect());
+    let svg = histogram_svg(
+        "maximum coning angle κ_max: unbalanced vs recommended",
+        "κ_max (deg)",
+        &[
+            Series {
+                label: "unbalanced",
+                values: &unb,
+            },
+            Series {
+                label: "recommended",
+                values: &rec,
+            },
+        ],
+        Some(hw.requirements.coning_deg),
+    )?;
+    spinbal::io::write_atomic(&dir.join("coning_hist.svg"), svg.as_bytes())?;
+    Ok(())
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let t0 = Instant::now();
+    let hw = Hardware::load(&args.payload)?;
+    let (session, m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, 1)?;
+    let installed = match &args.installed {
+        Some(p) => read_installed(p, &hw)?,
+        None => Vec::new(),
+    };
+    anyhow::ensure!(args.candidates >= 1, "--candidates {}: at least 1", args.candidates);
+    let opts = Options {
+        candidates: args.candidates,
+        runs: args.runs.unwrap_or(hw.check.runs).max(2),
+        seed: args.seed.unwrap_or(hw.check.seed),
+        installed,
+    };
+    let o = workflow::run(&session, &m, &hw, &opts)?;
+    for w in m.warnings.iter().chain(&o.warnings) {
+        eprintln!("warning: {w}");
+    }
+    if let Some(a) = &o.advice {
+        eprintln!("advice: {a}");
+    }
+    if let Some(dir) = &args.plot {
+        write_plots(dir, &hw, &o)?;
+    }
+    let any_pass = o.candidates.iter().any(|c| c.passes);
+    if args.json {
+        let mut v = outcome_json(&hw, &o);
+        v["runs"] = opts.runs.into();
+        v["seed"] = opts.seed.into();
+        print_json(&v)?;
+    } else {
+        print_tables(&hw, &o, hw.requirements.level);
+        println!("({:.2} s)", t0.elapsed().as_secs_f64());
+    }
+    Ok(if any_pass {
+        Outcome::Ok
+    } else {
+        Outcome::RequirementFailed { strict: args.strict }
+    })
+}
+
+/// Terminal tables of a balance outcome.
+pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats::Level) {
+    let c = &o.continuous;
+    println!(
+        "continuous optimum: objective {}, {:.2} g over {} holes ({} SQP iterations; linearisation error {:.1e})",
+        sig(c.objective, 3),
+        c.added_mass_kg * 1e3,
+        c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
+        c.iterations,
+        c.linearisation_error
+    );
+    println!(
+        "discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous bound {}",
+        o.search.nodes,
+        o.search.qp_solves,
+        o.search.holes_searched,
+        if o.search.complete {
+            "complete"
+        } else {
+            "stopped at the node limit"
+        },
+        sig(o.search.gap, 3)
+    );
+    let names = residual_names(&hw.targets);
+    let mut t = table(&[
+        "rank",
+        "weights (hole: part)",
+        "added (g)",
+        "residuals / tolerance",
+        "Izz/Ixx, Izz/Iyy",
+        &format!("κ {} (deg)", level.key()),
+        &format!("β {} (deg)", level.key()),
+        "pass",
+    ]);
+    for cand in &o.candidates {
+        let w: Vec<String> = cand
+            .config
+            .weights
+            .iter()
+            .map(|&(h, p)| format!("{}: {}", hw.holes[h].id, hw.parts[p].id))
+            .collect();
+        let pm = &cand.prediction.mean;
+        let u = cand.prediction.u();
+        let r: Vec<String> = names
+            .iter()
+            .zip(&cand.config.residuals)
+            .map(|(n, v)| format!("{n} {v:+.2}"))
+            .collect();
+        t.add_row(vec![
+            cand.rank.to_string(),
+            w.join(", "),
+            format!("{:.2}", cand.config.weights_mass_kg * 1e3),
+            r.join(", "),
+            format!(
+                "{:.4} ± {:.4}, {:.4} ± {:.4}",
+                pm[2] / pm[0],
+                u[2] / pm[0],
+                pm[2] / pm[1],
+                u[2] / pm[1]
+            ),
+            sig(cand.stats.coning_deg.at(level), 3),
+            sig(cand.stats.b_field_deg.at(level), 3),
+            pass_str(cand.passes).to_string(),
+        ]);
+    }
+    println!("{t}");
+    let mut t = table(&[
+        "study",
+        "κ mean (deg)",
+        "κ p95 (deg)",
+        &format!("κ {} (deg)", level.key()),
+        &format!("β {} (deg)", level.key()),
+        "pass",
+    ]);
+    for (name, s, p) in [
+        ("unbalanced", &o.unbalanced, o.unbalanced_passes),
+        ("floor (perfect correction)", &o.floor, o.floor_passes),
+    ]
+    .into_iter()
+    .chain(
+        o.candidates
+            .iter()
+            .take(1)
+            .map(|c| ("recommended (rank 1)", &c.stats, c.passes)),
+    ) {
+        t.add_row(vec![
+            name.to_string(),
+            sig(s.coning_deg.mean, 3),
+            sig(s.coning_deg.p95, 3),
+            sig(s.coning_deg.at(level), 3),
+            sig(s.b_field_deg.at(level), 3),
+            pass_str(p).to_string(),
+        ]);
+    }
+    println!("{t}");
+    if let Some(a) = &o.advice {
+        println!("advice: {a}");
+    }
+}

@@ -1,0 +1,246 @@
+use crate::util::{Fixture, assert_bad_input, json, run};
+
+fn balance_json(extra: &[&str]) -> serde_json::Value {
+    let mut a = vec![
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--json",
+        "--runs",
+        "300",
+    ];
+    a.extend(extra);
+    let r = run(&a);
+    assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
+    json(&r)
+}
+
+#[test]
+fn balance_json_has_the_contract_keys_and_k_candidates() {
+    let v = balance_json(&[]);
+    for k in ["objective", "added_mass_kg", "mass_kg_by_hole"] {
+        assert!(!v["continuous"][k].is_null(), "continuous.{k}");
+    }
+    assert_eq!(v["continuous"]["mass_kg_by_hole"].as_object().unwrap().len(), 40);
+    for s in ["unbalanced", "floor"] {
+        for k in ["coning_deg", "b_field_deg"] {
+            assert!(v[s][k]["p997_lognormal"].is_number(), "{s}.{k}");
+        }
+    }
+    let c = v["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 5);
+    for (i, cand) in c.iter().enumerate() {
+        assert_eq!(cand["rank"], i + 1);
+        for w in cand["weights"].as_array().unwrap() {
+            assert!(w["hole"].is_string() && w["part"].is_string() && w["mass_kg"].is_number());
+        }
+        assert!(cand["added_mass_kg"].as_f64().unwrap() <= 0.060 + 1e-12);
+        assert!(cand["weights"].as_array().unwrap().len() <= 12);
+        assert!(cand["predicted"]["mass_kg"].is_number());
+        assert_eq!(cand["predicted"]["com_m"].as_array().unwrap().len(), 3);
+        assert_eq!(cand["predicted"]["inertia"]["value"].as_array().unwrap().len(), 6);
+        assert_eq!(cand["predicted"]["inertia"]["u"].as_array().unwrap().len(), 6);
+        assert!(cand["coning_deg"]["mean"].is_number() && cand["b_field_deg"]["p95"].is_number());
+        assert!(cand["passes"].is_boolean());
+    }
+    // Ranked by κ at the requirement level.
+    let k: Vec<f64> = c
+        .iter()
+        .map(|x| x["coning_deg"]["p997_lognormal"].as_f64().unwrap())
+        .collect();
+    assert!(k.windows(2).all(|w| w[0] <= w[1]), "{k:?}");
+}
+
+/// The best candidate, applied to the *measured* payload by the exact update, meets
+/// the inertia-ratio constraint and brings each POI and the CoM offset within
+/// tolerance (or to the measurement floor: within 2 u of zero).
+#[test]
+fn best_candidate_meets_ratio_and_tolerances() {
+    let v = balance_json(&[]);
+    let best = &v["candidates"][0];
+    let p = &best["predicted"];
+    let e: Vec<f64> = p["inertia"]["value"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let u: Vec<f64> = p["inertia"]["u"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(
+        e[2] / e[0] >= 1.25 && e[2] / e[1] >= 1.25,
+        "ratios {} {}",
+        e[2] / e[0],
+        e[2] / e[1]
+    );
+    for k in 3..6 {
+        assert!(
+            e[k].abs() <= 2.0e-6 || e[k].abs() <= 2.0 * u[k],
+            "POI {k}: {} ± {}",
+            e[k],
+            u[k]
+        );
+    }
+    let com: Vec<f64> = p["com_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(com[0].abs() <= 0.000127 && com[1].abs() <= 0.000127, "{com:?}");
+    // And it cones less than the unbalanced payload.
+    assert!(
+        best["coning_deg"]["p997_lognormal"].as_f64().unwrap()
+            < v["unbalanced"]["coning_deg"]["p997_lognormal"].as_f64().unwrap()
+    );
+    // Stock respected across the candidate.
+    let mut used = std::collections::BTreeMap::new();
+    for w in best["weights"].as_array().unwrap() {
+        *used.entry(w["part"].as_str().unwrap().to_string()).or_insert(0) += 1;
+    }
+    assert!(used.values().all(|n| *n <= 10));
+}
+
+#[test]
+fn balance_is_deterministic_across_threads() {
+    let args = [
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--json",
+        "--runs",
+        "200",
+        "--candidates",
+        "2",
+    ];
+    let a = crate::util::spinbal()
+        .args(args)
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let b = crate::util::spinbal()
+        .args(args)
+        .env("RAYON_NUM_THREADS", "4")
+        .output()
+        .unwrap();
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn trim_proposes_a_small_change_to_an_installed_configuration() {
+    let f = Fixture::example();
+    // Pretend the recommended weights were installed, but one of them in the wrong hole.
+    let v = balance_json(&["--candidates", "1"]);
+    let mut csv = String::from("hole,part\n");
+    for w in v["candidates"][0]["weights"].as_array().unwrap().iter().skip(1) {
+        csv.push_str(&format!(
+            "{},{}\n",
+            w["hole"].as_str().unwrap(),
+            w["part"].as_str().unwrap()
+        ));
+    }
+    f.write("installed.csv", &csv);
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        f.path("installed.csv").to_str().unwrap(),
+        "--json",
+        "--runs",
+        "200",
+        "--candidates",
+        "2",
+    ]);
+    assert!(r.code == 0, "{}", r.stderr);
+    let t = json(&r);
+    let changes = t["candidates"][0]["changes"].as_array().unwrap();
+    // (This session does not contain the "installed" weights, so the proposal removes
+    // or moves many of them; the minimal-change property is tested on an emulated
+    // re-measurement in balance::design.)
+    assert!(!changes.is_empty(), "a trim is a change");
+    // An unknown hole in the installed file is an input error.
+    f.write("bad.csv", "hole,part\nX99,B-M6-06\n");
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        f.path("bad.csv").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["bad.csv:2:", "hole \"X99\""]);
+}
+
+#[test]
+fn plot_writes_hole_map_and_histograms() {
+    let d = tempfile::tempdir().unwrap();
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "100",
+        "--candidates",
+        "1",
+        "--plot",
+        d.path().to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("rank") && r.stdout.contains("floor (perfect correction)"));
+    for f in ["hole_map.svg", "coning_hist.svg"] {
+        assert!(
+            std::fs::read_to_string(d.path().join(f)).unwrap().starts_with("<svg"),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn bad_payload_files_exit_2() {
+    let f = Fixture::example();
+    f.replace("payload.toml", "poi_kg_m2 = 2.0e-6", "poi_kg_m2 = -2.0e-6");
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["payload.toml", "targets.poi_kg_m2", "positive"]);
+    let f = Fixture::example();
+    f.replace("holes.csv", "U01,1,upper,0.085000", "U01,1,upper,abc");
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["holes.csv:2:", "x_m = \"abc\""]);
+    let f = Fixture::example();
+    f.replace("weights.csv", "B-M6-10,brass,0.00240", "B-M6-06,brass,0.00240");
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["weights.csv:3:", "duplicate part \"B-M6-06\""]);
+    let f = Fixture::example();
+    f.replace("payload.toml", "min_inertia_ratio = 1.25", "min_inertia_ratio = 1.45");
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["inertia ratio", "cannot exceed", "60 g"]);
+}
