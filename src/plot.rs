@@ -72,6 +72,22 @@ pub fn histogram_svg(
             y_max = y_max.max(h.iter().copied().fold(0.0, f64::max));
             hists.push(h);
         }
+        // NOTE: the y range covers the fitted densities too, so a narrow fit is never
+        // clipped (the log-normal mode density is exp(σ²/2 − μ)/(σ√(2π))).
+        for s in series {
+            let finite: Vec<f64> = s.values.iter().copied().filter(|v| v.is_finite()).collect();
+            if finite.len() > 1 {
+                let n = finite.len() as f64;
+                let m = finite.iter().sum::<f64>() / n;
+                let sd = (finite.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                if m > 0.0 && sd > 0.0 {
+                    let (mu, sig) = lognormal_fit(m, sd);
+                    let mode = (mu - sig * sig).exp();
+                    let z = (mode.ln() - mu) / sig;
+                    y_max = y_max.max((-0.5 * z * z).exp() / (mode * sig * (2.0 * std::f64::consts::PI).sqrt()));
+                }
+            }
+        }
         let y_max = (y_max * 1.1).max(1e-9);
         let root = SVGBackend::with_string(&mut svg, (720, 400)).into_drawing_area();
         root.fill(&WHITE).map_err(err(title))?;
@@ -168,6 +184,7 @@ pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotErr
             .configure_mesh()
             .x_desc("time (s)")
             .y_desc("angle (deg)")
+            .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(err(title))?;
         let k: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.kappa_deg)).collect();

@@ -194,6 +194,17 @@ pub enum Level {
 }
 
 impl Level {
+    /// A label for people: "99.7 % (log-normal)".
+    pub fn label(self) -> &'static str {
+        match self {
+            Level::Mean => "mean",
+            Level::P95 => "95 % (empirical)",
+            Level::P997 => "99.7 % (empirical)",
+            Level::P95Lognormal => "95 % (log-normal)",
+            Level::P997Lognormal => "99.7 % (log-normal)",
+        }
+    }
+
     /// The key as written in files and JSON.
     pub fn key(self) -> &'static str {
         match self {

@@ -7,5 +7,6 @@ mod balance;
 mod enter;
 mod errors;
 mod measure;
+mod report;
 mod simulate;
 mod validate;

@@ -3,10 +3,13 @@
 
 mod balance;
 mod bench;
+mod completions;
+mod demo;
 mod enter;
 mod measure;
 mod output;
 mod plan;
+mod report;
 mod simulate;
 mod template;
 mod validate;
@@ -35,13 +38,16 @@ Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok
 1 requirement failed (with --strict), 2 bad input or usage.",
     after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json | jq '.cases[] | select(.pass == false)'"
 )]
-struct Cli {
+pub struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    Demo(demo::Args),
+    Report(report::Args),
+    Completions(completions::Args),
     Balance(balance::Args),
     Bench(bench::Args),
     Enter(enter::Args),
@@ -56,6 +62,9 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(a) => demo::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Completions(a) => completions::run(a),
         Command::Balance(a) => balance::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Enter(a) => enter::run(a),

@@ -37,36 +37,7 @@ pub fn progress(len: u64, what: &str, quiet: bool) -> ProgressBar {
     pb
 }
 
-/// A number with `sig` significant figures, in plain or scientific notation as fits.
-pub fn sig(x: f64, sig: usize) -> String {
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    if x == 0.0 {
-        return "0".into();
-    }
-    let mag = x.abs().log10().floor() as i32;
-    if (-3..5).contains(&mag) {
-        let decimals = (sig as i32 - 1 - mag).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.prec$e}", prec = sig.saturating_sub(1))
-    }
-}
-
-/// "value ± u" with u to 2 significant figures and the value to the same decimal place.
-pub fn pm(value: f64, u: f64) -> String {
-    if !(u.is_finite() && u > 0.0) {
-        return sig(value, 4);
-    }
-    let mag = u.log10().floor() as i32;
-    let decimals = (1 - mag).max(0) as usize;
-    if (-4..5).contains(&mag) {
-        format!("{value:.decimals$} ± {u:.decimals$}")
-    } else {
-        format!("{value:.3e} ± {u:.1e}")
-    }
-}
+pub use spinbal::report::{pm, sig};
 
 /// "yes"/"NO" for a pass flag.
 pub fn pass_str(p: bool) -> &'static str {

@@ -1,0 +1,195 @@
+//! `spinbal demo` / `spinbal report`: every file, every section and figure, a
+//! self-contained HTML, byte-identical JSON for the same seed, and a real render.
+
+use crate::util::{json, run};
+use std::path::Path;
+
+const SECTIONS: [&str; 6] = ["summary", "measurement", "design", "evidence", "holes", "provenance"];
+const FIGURES: [&str; 4] = ["coning_hist.svg", "b_field_hist.svg", "trace.svg", "hole_map.svg"];
+const FILES: [&str; 8] = [
+    "report.html",
+    "report.md",
+    "installation.csv",
+    "report.json",
+    "coning_hist.svg",
+    "b_field_hist.svg",
+    "trace.svg",
+    "hole_map.svg",
+];
+
+fn demo(dir: &Path) -> crate::util::Run {
+    run(&["demo", "--out", dir.to_str().unwrap(), "--runs", "300"])
+}
+
+/// Every opening tag of `tag` has its closing tag.
+fn balanced(html: &str, tag: &str) -> bool {
+    let open = html.matches(&format!("<{tag}>")).count() + html.matches(&format!("<{tag} ")).count();
+    open > 0 && open == html.matches(&format!("</{tag}>")).count()
+}
+
+#[test]
+fn demo_writes_every_file_and_section() {
+    let d = tempfile::tempdir().unwrap();
+    let r = demo(d.path());
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("verdict: PASS") && r.stdout.contains("report.html"),
+        "{}",
+        r.stdout
+    );
+    for f in FILES {
+        let p = d.path().join(f);
+        assert!(
+            p.metadata().map(|m| m.len() > 100).unwrap_or(false),
+            "{f} missing or empty"
+        );
+    }
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    for tag in ["html", "head", "body", "section", "table", "figure", "svg", "p"] {
+        assert!(balanced(&html, tag), "unbalanced <{tag}>");
+    }
+    for s in SECTIONS {
+        assert!(html.contains(&format!("<section id=\"{s}\">")), "section {s}");
+    }
+    for f in FIGURES {
+        let at = html
+            .find(&format!("<figure data-file=\"{f}\">"))
+            .unwrap_or_else(|| panic!("figure {f}"));
+        assert!(
+            html[at..].trim_start_matches(|c| c != '>').get(1..5) == Some("<svg"),
+            "figure {f} inline SVG"
+        );
+    }
+    // Self-contained: nothing fetched from a network (SVG namespace URIs are names, not fetches).
+    for bad in ["<script", "<link", "src=\"http", "href=\"http", "url(http", "@import"] {
+        assert!(!html.contains(bad), "external reference {bad}");
+    }
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    for s in [
+        "## Summary verdict",
+        "## Measurement",
+        "## Balance design",
+        "## Monte Carlo evidence",
+        "## Hole map",
+        "## Provenance",
+    ] {
+        assert!(md.contains(s), "{s}");
+    }
+    for f in FIGURES {
+        assert!(md.contains(&format!("]({f})")), "markdown links {f}");
+    }
+    let csv = std::fs::read_to_string(d.path().join("installation.csv")).unwrap();
+    assert!(csv.starts_with("hole,station,plane,part,material,mass_kg\n"));
+    assert!(csv.lines().count() >= 2);
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
+    assert_eq!(j["verdict"]["passes"], true);
+    assert_eq!(j["provenance"]["inputs"].as_array().unwrap().len(), 5);
+    assert!(j["provenance"]["inputs"][0]["sha256"].as_str().unwrap().len() == 64);
+    // Inputs were written for reproducibility.
+    assert!(d.path().join("inputs/session.toml").exists());
+}
+
+#[test]
+fn second_demo_run_gives_byte_identical_json() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    assert_eq!(demo(a.path()).code, 0);
+    assert_eq!(demo(b.path()).code, 0);
+    let ja = std::fs::read(a.path().join("report.json")).unwrap();
+    let jb = std::fs::read(b.path().join("report.json")).unwrap();
+    // The input paths differ (two temporary directories); everything else must not.
+    let strip = |v: &[u8], dir: &Path| String::from_utf8_lossy(v).replace(dir.to_str().unwrap(), "DIR");
+    assert_eq!(strip(&ja, a.path()), strip(&jb, b.path()));
+    assert_eq!(
+        std::fs::read(a.path().join("installation.csv")).unwrap(),
+        std::fs::read(b.path().join("installation.csv")).unwrap()
+    );
+}
+
+#[test]
+fn report_command_with_json() {
+    let d = tempfile::tempdir().unwrap();
+    let r = run(&[
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--out",
+        d.path().to_str().unwrap(),
+        "--runs",
+        "200",
+        "--candidates",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    assert!(v["balance"]["candidates"].as_array().unwrap().len() == 2);
+    assert!(d.path().join("report.html").exists());
+}
+
+/// Renders the HTML in headless Chromium (when installed) and checks the page is not
+/// blank: a white page compresses to a few kB, this report to hundreds.
+#[test]
+fn report_renders_in_chromium() {
+    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .into_iter()
+        .find(|p| Path::new(p).exists());
+    let Some(chromium) = chromium else {
+        eprintln!("chromium not installed: render check not run");
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    assert_eq!(demo(d.path()).code, 0);
+    let png = d.path().join("shot.png");
+    let profile = tempfile::tempdir().unwrap();
+    let status = std::process::Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            &format!("--user-data-dir={}", profile.path().display()),
+            "--window-size=1280,2400",
+            &format!("--screenshot={}", png.display()),
+            &format!("file://{}", d.path().join("report.html").display()),
+        ])
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"), "not a PNG");
+    assert!(bytes.len() > 60_000, "page looks blank ({} bytes)", bytes.len());
+}
+
+#[test]
+fn completions_and_help_examples() {
+    let r = run(&["completions", "bash"]);
+    assert_eq!(r.code, 0);
+    assert!(r.stdout.contains("spinbal") && r.stdout.contains("measure"));
+    for sub in [
+        "validate",
+        "simulate",
+        "measure",
+        "plan",
+        "template",
+        "enter",
+        "balance",
+        "report",
+        "demo",
+        "bench",
+        "completions",
+    ] {
+        let r = run(&[sub, "--help"]);
+        assert_eq!(r.code, 0, "{sub}");
+        assert!(r.stdout.contains("EXAMPLES:"), "{sub} --help has no EXAMPLES");
+    }
+}
