@@ -47,6 +47,26 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
+/// error's span in `text`.
+pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line = text[..start].matches('\n').count() + 1;
+            let col = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
+            let snippet = text[start..].lines().next().unwrap_or("").trim();
+            if snippet.is_empty() {
+                format!("line {line}, column {col}: {msg}")
+            } else {
+                format!("line {line}, column {col}: {msg} (at `{snippet}`)")
+            }
+        }
+        None => msg,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +81,27 @@ mod tests {
         assert_eq!(read_text(&p).unwrap(), "new");
         assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1, "no temporary file left");
         assert!(read_text(d.path()).unwrap_err().to_string().contains("directory"));
+    }
+
+    #[test]
+    fn toml_errors_are_one_line_with_position() {
+        let text = "[a]\nx = 1\nbogus = 2\n";
+        #[derive(serde::Deserialize, Debug)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct A {
+            x: i64,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct F {
+            a: A,
+        }
+        let e = toml::from_str::<F>(text).unwrap_err();
+        let l = toml_error_line(text, &e);
+        assert!(
+            l.starts_with("line 3, column 1: unknown field `bogus`") && !l.contains('\n'),
+            "{l}"
+        );
     }
 }

@@ -64,10 +64,12 @@ pub enum MeasureError {
     )]
     DependentAxes { path: String, condition: f64 },
     /// The measured tensor is not a physical inertia tensor.
-    #[error("{path}: the measured tensor {elements:?} (Ixx, Iyy, Izz, Pxy, Pxz, Pyz) is not physical: {reason}")]
+    #[error(
+        "{path}: the measured tensor (Ixx, Iyy, Izz, Pxy, Pxz, Pyz) = ({elements}) kg·m² is not physical: {reason}"
+    )]
     NotPhysical {
         path: String,
-        elements: [f64; 6],
+        elements: String,
         reason: String,
     },
 }
@@ -451,7 +453,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     let j = tensor_from_elements(&e);
     check_physical(&j).map_err(|err| MeasureError::NotPhysical {
         path: path.clone(),
-        elements: e,
+        elements: e.iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>().join(", "),
         reason: err.to_string(),
     })?;
     let tensor_u: [f64; 6] = std::array::from_fn(|i| lin.covariance[(i, i)].max(0.0).sqrt());
@@ -537,7 +539,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     let du = d_lin.u();
     let pf = principal_frame(&j).map_err(|err| MeasureError::NotPhysical {
         path: path.clone(),
-        elements: e,
+        elements: e.iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>().join(", "),
         reason: err.to_string(),
     })?;
     let tilt_u = d_mc.as_ref().map_or(du[3], |m| m.std[3]);

@@ -24,13 +24,13 @@ use thiserror::Error;
 pub enum ReportError {
     #[error(transparent)]
     Plot(#[from] PlotError),
-    #[error("{path}: cannot read input for its checksum: {source}")]
+    #[error("{path}: cannot read input for its checksum")]
     Input {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: cannot write: {source}")]
+    #[error("{path}: cannot write")]
     Write {
         path: PathBuf,
         #[source]

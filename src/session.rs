@@ -19,7 +19,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum SessionError {
     /// A file could not be read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read")]
     Io {
         path: PathBuf,
         #[source]
@@ -219,10 +219,10 @@ pub fn parse_exclude(s: &str) -> Option<(String, u64)> {
     Some((set.to_string(), line.trim().parse().ok()?))
 }
 
-fn toml_err(path: &Path, e: toml::de::Error) -> SessionError {
+fn toml_err(path: &Path, text: &str, e: toml::de::Error) -> SessionError {
     SessionError::Toml {
         path: path.to_path_buf(),
-        message: e.to_string().trim_end().to_string(),
+        message: crate::io::toml_error_line(text, &e),
     }
 }
 
@@ -318,7 +318,7 @@ impl Session {
 
     /// Checks a session given as TOML text; `path` locates the CSV files.
     pub fn from_toml(text: &str, path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
-        let f: File = toml::from_str(text).map_err(|e| toml_err(path, e))?;
+        let f: File = toml::from_str(text).map_err(|e| toml_err(path, text, e))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let key = |k: &str, v: String, p: &str| SessionError::Key {
             path: path.to_path_buf(),
@@ -341,7 +341,7 @@ impl Session {
             (Some(_), Some(_)) => {
                 return Err(key(
                     "table.stiffness_nm_per_rad",
-                    format!("{:?}", t.stiffness_nm_per_rad),
+                    t.stiffness_nm_per_rad.map_or(String::new(), |k| k.to_string()),
                     "give either a stiffness or a [table.calibration], not both",
                 ));
             }
@@ -772,7 +772,7 @@ pub fn planned_sets(path: &Path) -> Result<(Vec<PlannedSet>, PathBuf, f64), Sess
         path: path.to_path_buf(),
         source,
     })?;
-    let f: File = toml::from_str(&text).map_err(|e| toml_err(path, e))?;
+    let f: File = toml::from_str(&text).map_err(|e| toml_err(path, &text, e))?;
     let mut out: Vec<PlannedSet> = Vec::new();
     let mut push = |name: &str, what: String| {
         if !out.iter().any(|p| p.name == name) {

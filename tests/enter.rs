@@ -107,3 +107,75 @@ fn enter_survives_sigkill_and_resumes() {
         assert_eq!(reps, ["1", "2", "3", "4"], "{set}");
     }
 }
+
+/// SIGKILL at pseudo-random moments while readings stream in, twelve times over: every
+/// reading confirmed on stdout is on disk, and every complete line of the CSV is valid.
+#[test]
+fn enter_survives_sigkill_at_random_points() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let session = dir.join("session.toml");
+    let csv = dir.join("periods.csv");
+    let mut confirmed_total = 0usize;
+    for round in 0..12u64 {
+        let mut child = Command::new(bin())
+            .args(["enter", session.to_str().unwrap(), "--repeats", "50"])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        let out = child.stdout.take().unwrap();
+        let confirmed = Arc::new(AtomicUsize::new(0));
+        let c2 = confirmed.clone();
+        let reader = std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                // Prompts and confirmations share lines: count confirmations.
+                c2.fetch_add(line.matches("saved. n =").count(), Ordering::SeqCst);
+            }
+        });
+        let writer = std::thread::spawn(move || {
+            for k in 0..400 {
+                if writeln!(stdin, "1.{:04}", 1000 + k).is_err() {
+                    break;
+                }
+            }
+        });
+        // NOTE: delays from a fixed LCG: reproducible, spread over 0–25 ms.
+        let delay = (round
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407)
+            >> 33)
+            % 25;
+        std::thread::sleep(std::time::Duration::from_millis(delay));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let _ = writer.join();
+        let _ = reader.join();
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let complete: Vec<&str> = text
+            .split_inclusive('\n')
+            .filter(|l| l.ends_with('\n'))
+            .skip(1)
+            .collect();
+        for l in &complete {
+            let f: Vec<&str> = l.trim_end().split(',').collect();
+            assert_eq!(f.len(), 3, "round {round}: bad line {l:?}");
+            assert!(f[2].parse::<f64>().is_ok(), "round {round}: bad period {l:?}");
+        }
+        confirmed_total += confirmed.load(Ordering::SeqCst);
+        eprintln!(
+            "round {round}: killed after {delay} ms, {confirmed_total} confirmed, {} lines",
+            complete.len()
+        );
+        assert!(
+            complete.len() >= confirmed_total,
+            "round {round}: {} lines on disk < {confirmed_total} confirmed",
+            complete.len()
+        );
+    }
+}

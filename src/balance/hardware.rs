@@ -221,7 +221,7 @@ impl Hardware {
         })?;
         let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
             path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+            message: crate::io::toml_error_line(&text, &e),
         })?;
         let key = |k: &str, v: String, p: &str| SessionError::Key {
             path: path.to_path_buf(),

@@ -28,6 +28,85 @@ pub struct Args {
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
+    /// Skip the workflow timings (measure, QP, balance) on the shipped example.
+    #[arg(long)]
+    no_workflow: bool,
+}
+
+/// Best-of-`repeat` wall time of `f` (s).
+fn best_of(repeat: usize, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t0 = Instant::now();
+        f()?;
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Timings of the measurement and balance stages on the shipped example:
+/// (name, best wall s, detail).
+fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>> {
+    use spinbal::balance::design::Problem;
+    use spinbal::balance::hardware::Hardware;
+    use spinbal::balance::predict::state_to_props;
+    use spinbal::balance::workflow::{Options, run as run_balance};
+    use spinbal::measure::{MeasureOptions, measure};
+    use spinbal::session::{LoadOptions, Session};
+    let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));
+    super::demo::write_example(&dir)?;
+    let mut out = Vec::new();
+    let session = Session::load(&dir.join("session.toml"), &LoadOptions::default())?;
+    let t = best_of(repeat, || {
+        let s = Session::load(&dir.join("session.toml"), &LoadOptions::default())?;
+        measure(&s, &MeasureOptions::default())?;
+        Ok(())
+    })?;
+    out.push((
+        "measure: read + GUM + 1e5-draw MC".into(),
+        t,
+        "10-repeat session, 11 sets".into(),
+    ));
+    let m = measure(
+        &session,
+        &MeasureOptions {
+            mc_draws: 20_000,
+            seed: 1,
+        },
+    )?;
+    let hw = Hardware::load(&dir.join("payload.toml"))?;
+    let problem = Problem {
+        base: state_to_props(&m.state_mean()),
+        hw: &hw,
+        installed: vec![None; hw.holes.len()],
+    };
+    let mut iters = 1;
+    let t = best_of(repeat, || {
+        iters = problem.continuous()?.iterations;
+        Ok(())
+    })?;
+    out.push((
+        "one QP solve (40 holes), incl. linearisation".into(),
+        t / iters as f64,
+        format!("continuous SQP: {iters} QPs in {:.2} ms", t * 1e3),
+    ));
+    let opts = Options {
+        candidates: 5,
+        runs: 1000,
+        seed: 1,
+        installed: Vec::new(),
+    };
+    let t = best_of(repeat.min(3), || {
+        run_balance(&session, &m, &hw, &opts)?;
+        Ok(())
+    })?;
+    out.push((
+        "balance: K = 5, 1000 runs each (7 studies)".into(),
+        t,
+        "design + B&B + checks + floor".into(),
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(out)
 }
 
 fn time_study(study: &Study, runs: u64, threads: usize, repeat: usize) -> anyhow::Result<(f64, f64, Vec<f64>)> {
@@ -58,6 +137,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let (best_n, med_n, rn) = time_study(&study, args.runs, threads, args.repeat)?;
     let identical = r1 == rn;
     let speedup = best1 / best_n;
+    let workflow = if args.no_workflow {
+        Vec::new()
+    } else {
+        workflow_timings(args.repeat.min(5))?
+    };
     if args.json {
         print_json(&serde_json::json!({
             "study": "thesis-baseline",
@@ -70,6 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "run_steps_per_s_per_core": steps / best1,
             "speedup": speedup,
             "identical_results": identical,
+            "workflow": workflow.iter().map(|(n, t, d)| serde_json::json!({"stage": n, "best_wall_s": t, "detail": d})).collect::<Vec<_>>(),
         }))?;
     } else {
         let mut t = table(&["threads", "best wall (s)", "median wall (s)", "run-steps/s (best)"]);

@@ -27,7 +27,7 @@ pub struct Args {
 }
 
 /// The shipped example, compiled in: (file name, contents).
-const EXAMPLE: [(&str, &str); 5] = [
+pub const EXAMPLE: [(&str, &str); 5] = [
     ("session.toml", include_str!("../../data/example/session.toml")),
     ("periods.csv", include_str!("../../data/example/periods.csv")),
     ("payload.toml", include_str!("../../data/example/payload.toml")),
@@ -35,14 +35,20 @@ const EXAMPLE: [(&str, &str); 5] = [
     ("weights.csv", include_str!("../../data/example/weights.csv")),
 ];
 
+/// Writes the shipped example into `dir`.
+pub fn write_example(dir: &std::path::Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for (name, text) in EXAMPLE {
+        spinbal::io::write_atomic(&dir.join(name), text.as_bytes())
+            .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+    }
+    Ok(())
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
     let inputs = args.out.join("inputs");
-    std::fs::create_dir_all(&inputs).with_context(|| format!("cannot create {}", inputs.display()))?;
-    for (name, text) in EXAMPLE {
-        spinbal::io::write_atomic(&inputs.join(name), text.as_bytes())
-            .with_context(|| format!("cannot write {}", inputs.join(name).display()))?;
-    }
+    write_example(&inputs)?;
     let p = produce(
         &inputs.join("session.toml"),
         &inputs.join("payload.toml"),

@@ -109,10 +109,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);
     let t0 = Instant::now();
     let range = args.first_run..args.first_run + runs;
-    let records = pool.install(|| study.run_range(seed, range, &|k| pb.inc(k)));
+    let runs_out = pool.install(|| study.run_streamed(seed, range, &|k| pb.inc(k)));
     let wall = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
-    let stats = StudyStats::from_records(&records);
+    let stats = StudyStats::from_runs(&runs_out);
     let req = &scenario.requirements;
     let passes = stats.passes(req.coning_deg, req.b_field_deg, req.level);
     let mut warnings = Vec::new();
@@ -151,8 +151,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let k: Vec<f64> = records.iter().map(|r| r.kappa_max_deg).collect();
-        let b: Vec<f64> = records.iter().map(|r| r.beta_max_deg).collect();
+        let k: Vec<f64> = runs_out.kappa_beta_deg.iter().map(|r| r.0).collect();
+        let b: Vec<f64> = runs_out.kappa_beta_deg.iter().map(|r| r.1).collect();
         let label = scenario.name.as_str();
         for (file, title, vals, req) in [
             ("coning_hist.svg", "maximum coning angle κ_max", &k, req.coning_deg),
@@ -188,8 +188,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(path) = &args.save_runs {
         let mut csv = String::from("run,kappa_max_deg,beta_max_deg\n");
-        for r in &records {
-            csv.push_str(&format!("{},{},{}\n", r.index, r.kappa_max_deg, r.beta_max_deg));
+        for (i, (k, b)) in runs_out.kappa_beta_deg.iter().enumerate() {
+            csv.push_str(&format!("{},{k},{b}\n", runs_out.first + i as u64));
         }
         spinbal::io::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
     }

@@ -7,4 +7,4 @@ pub mod study;
 
 pub use dispersion::{DispersionModel, MassModel, MeasuredMassProperties, RunInputs, ThesisMassProperties};
 pub use scenario::{Scenario, ScenarioError};
-pub use study::{RunRecord, Study, StudyStats, run_rng};
+pub use study::{RunRecord, Study, StudyRuns, StudyStats, run_rng};

@@ -16,7 +16,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{path}: cannot read scenario file: {source}")]
+    #[error("{path}: cannot read scenario file")]
     Io {
         path: PathBuf,
         #[source]
@@ -538,7 +538,7 @@ impl Scenario {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
         let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+            message: crate::io::toml_error_line(text, &e),
         })?;
         s.check(path)?;
         Ok(s)

@@ -236,6 +236,51 @@ impl Study {
     }
 }
 
+/// A study's outcome with only κ_max and β_max kept per run; everything else is
+/// reduced as the runs stream by.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyRuns {
+    /// Index of the first run.
+    pub first: u64,
+    /// (κ_max, β_max) per run, degrees, in run order.
+    pub kappa_beta_deg: Vec<(f64, f64)>,
+    /// Total rejected mass-property draws.
+    pub rejections: u64,
+    /// Runs whose drawn body spun about a non-major axis.
+    pub non_major_axis_runs: u64,
+    /// Largest quaternion norm drift.
+    pub max_quat_norm_drift: f64,
+}
+
+impl Study {
+    /// Runs `range` in blocks of 16 384 runs (parallel inside each block), keeping
+    /// only (κ_max, β_max) per run: memory is 16 bytes per run plus one block.
+    pub fn run_streamed(&self, seed: u64, range: Range<u64>, progress: &(dyn Fn(u64) + Sync)) -> StudyRuns {
+        // NOTE: 16 384 runs × 40-byte records = 0.6 MB per block: small next to the
+        // 16 bytes/run kept, large enough that rayon's per-block start-up is noise.
+        const BLOCK: u64 = 16_384;
+        let mut out = StudyRuns {
+            first: range.start,
+            kappa_beta_deg: Vec::with_capacity((range.end - range.start) as usize),
+            rejections: 0,
+            non_major_axis_runs: 0,
+            max_quat_norm_drift: 0.0,
+        };
+        let mut s = range.start;
+        while s < range.end {
+            let e = (s + BLOCK).min(range.end);
+            for r in self.run_range(seed, s..e, progress) {
+                out.kappa_beta_deg.push((r.kappa_max_deg, r.beta_max_deg));
+                out.rejections += r.rejections as u64;
+                out.non_major_axis_runs += r.non_major_axis as u64;
+                out.max_quat_norm_drift = out.max_quat_norm_drift.max(r.quat_norm_drift);
+            }
+            s = e;
+        }
+        out
+    }
+}
+
 /// Statistics of a study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyStats {
@@ -258,20 +303,31 @@ pub struct StudyStats {
 impl StudyStats {
     /// Statistics of a set of run records (any order).
     pub fn from_records(records: &[RunRecord]) -> Self {
-        let finite: Vec<&RunRecord> = records
-            .iter()
-            .filter(|r| r.kappa_max_deg.is_finite() && r.beta_max_deg.is_finite())
-            .collect();
-        let k: Vec<f64> = finite.iter().map(|r| r.kappa_max_deg).collect();
-        let b: Vec<f64> = finite.iter().map(|r| r.beta_max_deg).collect();
-        Self {
-            runs: records.len() as u64,
-            coning_deg: Summary::from_values(&k),
-            b_field_deg: Summary::from_values(&b),
+        Self::from_runs(&StudyRuns {
+            first: 0,
+            kappa_beta_deg: records.iter().map(|r| (r.kappa_max_deg, r.beta_max_deg)).collect(),
             rejections: records.iter().map(|r| r.rejections as u64).sum(),
             non_major_axis_runs: records.iter().filter(|r| r.non_major_axis).count() as u64,
             max_quat_norm_drift: records.iter().map(|r| r.quat_norm_drift).fold(0.0, f64::max),
-            non_finite_runs: (records.len() - finite.len()) as u64,
+        })
+    }
+
+    /// Statistics of a streamed study.
+    pub fn from_runs(runs: &StudyRuns) -> Self {
+        let finite = |(k, b): &&(f64, f64)| k.is_finite() && b.is_finite();
+        let k: Vec<f64> = runs.kappa_beta_deg.iter().filter(finite).map(|v| v.0).collect();
+        let nf = k.len();
+        let coning_deg = Summary::from_values(&k);
+        drop(k);
+        let b: Vec<f64> = runs.kappa_beta_deg.iter().filter(finite).map(|v| v.1).collect();
+        Self {
+            runs: runs.kappa_beta_deg.len() as u64,
+            coning_deg,
+            b_field_deg: Summary::from_values(&b),
+            rejections: runs.rejections,
+            non_major_axis_runs: runs.non_major_axis_runs,
+            max_quat_norm_drift: runs.max_quat_norm_drift,
+            non_finite_runs: (runs.kappa_beta_deg.len() - nf) as u64,
         }
     }
 
@@ -314,6 +370,15 @@ mod tests {
         for r in whole.iter().take(12) {
             assert_eq!(*r, st.run_one(9, r.index));
         }
+    }
+
+    #[test]
+    fn streamed_study_equals_records() {
+        let st = Study::from_scenario(&scenario("[simulation]\nt_final_s = 0.2\n"));
+        let rec = st.run_range(3, 5..300, &|_| {});
+        let runs = st.run_streamed(3, 5..300, &|_| {});
+        assert_eq!(StudyStats::from_records(&rec), StudyStats::from_runs(&runs));
+        assert_eq!(runs.kappa_beta_deg[0], (rec[0].kappa_max_deg, rec[0].beta_max_deg));
     }
 
     #[test]

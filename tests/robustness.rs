@@ -1,0 +1,206 @@
+//! Numerical robustness and determinism across thread counts for every subcommand.
+
+use crate::util::{Fixture, json, run, spinbal};
+
+fn scenario_with(dir: &std::path::Path, body: &str, extra: &str) -> String {
+    let p = dir.join("s.toml");
+    std::fs::write(&p, format!("name = \"t\"\n[body]\n{body}\n{extra}")).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn nearly_symmetric_tensor_with_zero_pois() {
+    // Ixx = Iyy to 1e-9 relative, no POIs: the x-y principal axes are ill-defined,
+    // the motion is not.
+    let d = tempfile::tempdir().unwrap();
+    let s = scenario_with(
+        d.path(),
+        "ixx = 0.0106\niyy = 0.0106000000106\nizz = 0.0133",
+        "[dispersion.mass_properties]\nenabled = false\n[dispersion.rates]\nenabled = false\n[dispersion.pointing]\nenabled = false\n",
+    );
+    let r = run(&["simulate", &s, "--runs", "10", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    assert!(v["coning_deg"]["max"].as_f64().unwrap() < 1e-6, "{}", v["coning_deg"]);
+    assert!(v["b_field_deg"]["max"].as_f64().unwrap() < 1e-6);
+    let j = spinbal::inertia::tensor_from_elements(&[0.0106, 0.0106 * (1.0 + 1e-9), 0.0133, 0.0, 0.0, 0.0]);
+    let pf = spinbal::inertia::principal_frame(&j).unwrap();
+    assert!((pf.c.determinant() - 1.0).abs() < 1e-12 && pf.tilt_deg() < 1e-9);
+}
+
+#[test]
+fn non_major_axis_spinner_is_warned_about() {
+    let d = tempfile::tempdir().unwrap();
+    // Izz smallest: a minor-axis spinner.
+    let s = scenario_with(
+        d.path(),
+        "ixx = 0.013\niyy = 0.0131\nizz = 0.0106",
+        "[simulation]\nt_final_s = 0.5\n",
+    );
+    let r = run(&["simulate", &s, "--runs", "20", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let w = json(&r)["warnings"].to_string();
+    assert!(w.contains("non-major principal axis") && w.contains("unstable"), "{w}");
+    assert!(r.stderr.contains("unstable"));
+    // Intermediate axis too.
+    let s = scenario_with(
+        d.path(),
+        "ixx = 0.010\niyy = 0.014\nizz = 0.012",
+        "[simulation]\nt_final_s = 0.5\n",
+    );
+    let r = run(&["simulate", &s, "--runs", "20", "--json"]);
+    assert!(json(&r)["non_major_axis_runs"].as_u64().unwrap() == 20);
+    // The measurement warns as well: a synthetic session of a minor-axis spinner.
+    let mut t = spinbal::synth::Truth::example_like();
+    t.tensor = [0.0133, 0.0131, 0.0106, 1e-5, -2e-5, 3e-5];
+    let dir = tempfile::tempdir().unwrap();
+    let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(1, 1)).unwrap();
+    let r = run(&["measure", p.to_str().unwrap(), "--json", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        json(&r)["warnings"]
+            .to_string()
+            .contains("not the largest principal moment")
+    );
+}
+
+#[test]
+fn very_short_studies_and_dt_not_dividing_the_duration() {
+    let d = tempfile::tempdir().unwrap();
+    // Duration shorter than one step: a single shortened step.
+    let s = scenario_with(
+        d.path(),
+        "ixx = 0.0106\niyy = 0.0106\nizz = 0.0133",
+        "[simulation]\nt_final_s = 0.0004\ndt_s = 0.001\n",
+    );
+    let r = run(&["simulate", &s, "--runs", "2", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(json(&r)["coning_deg"]["mean"].is_number());
+    // dt not dividing the duration: the trace ends exactly at t_final.
+    let s = scenario_with(
+        d.path(),
+        "ixx = 0.0106\niyy = 0.0106\nizz = 0.0133",
+        "[simulation]\nt_final_s = 0.0105\ndt_s = 0.001\n",
+    );
+    let tr = d.path().join("tr.csv");
+    assert_eq!(
+        run(&[
+            "simulate",
+            &s,
+            "--runs",
+            "2",
+            "--trace",
+            tr.to_str().unwrap(),
+            "--quiet"
+        ])
+        .code,
+        0
+    );
+    let csv = std::fs::read_to_string(&tr).unwrap();
+    let last: f64 = csv.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!((last - 0.0105).abs() < 1e-15, "{last}");
+    assert_eq!(csv.lines().count(), 1 + 12); // t = 0, 10 full steps, 1 short step
+    // One run is refused with a clear message (a std needs two).
+    let r = run(&["simulate", &s, "--runs", "1"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("at least 2 runs"));
+}
+
+fn with_threads(args: &[&str], threads: &str) -> Vec<u8> {
+    let out = spinbal().args(args).env("RAYON_NUM_THREADS", threads).output().unwrap();
+    assert!(
+        out.status.code().is_some_and(|c| c == 0 || c == 1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
+#[test]
+fn every_subcommand_is_identical_for_1_2_and_4_threads() {
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["validate", "--json", "--quiet"],
+        vec!["measure", "data/example/session.toml", "--json", "--mc-draws", "5000"],
+        vec!["plan", "data/example/session.toml", "--poi", "2e-6", "--json"],
+        vec![
+            "simulate",
+            "data/scenarios/thesis-baseline.toml",
+            "--runs",
+            "150",
+            "--json",
+        ],
+        vec![
+            "balance",
+            "data/example/session.toml",
+            "--payload",
+            "data/example/payload.toml",
+            "--json",
+            "--runs",
+            "100",
+            "--candidates",
+            "2",
+        ],
+    ];
+    for a in &cases {
+        let one = with_threads(a, "1");
+        assert_eq!(one, with_threads(a, "2"), "{a:?}: 1 vs 2 threads");
+        assert_eq!(one, with_threads(a, "4"), "{a:?}: 1 vs 4 threads");
+    }
+    // report/demo: the JSON file.
+    let d1 = tempfile::tempdir().unwrap();
+    let d4 = tempfile::tempdir().unwrap();
+    for (d, t) in [(&d1, "1"), (&d4, "4")] {
+        let out = spinbal()
+            .args([
+                "report",
+                "data/example/session.toml",
+                "--payload",
+                "data/example/payload.toml",
+                "--runs",
+                "100",
+                "--candidates",
+                "2",
+                "--out",
+            ])
+            .arg(d.path())
+            .env("RAYON_NUM_THREADS", t)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+    }
+    assert_eq!(
+        std::fs::read(d1.path().join("report.json")).unwrap(),
+        std::fs::read(d4.path().join("report.json")).unwrap()
+    );
+}
+
+/// A file rewritten while `measure` reads it: the tool reads each file once into
+/// memory and parses that snapshot, so every run ends in 0 or 2 — never a panic.
+#[test]
+fn files_modified_while_being_read() {
+    let f = Fixture::example();
+    let good = f.read("periods.csv");
+    let path = f.path("periods.csv");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let writer = {
+        let stop = stop.clone();
+        let path = path.clone();
+        let good = good.clone();
+        std::thread::spawn(move || {
+            let mut k = 0usize;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let cut = (k * 7919) % good.len();
+                let _ = std::fs::write(&path, &good[..cut]);
+                let _ = std::fs::write(&path, &good);
+                k += 1;
+            }
+        })
+    };
+    for _ in 0..20 {
+        let r = run(&["measure", &f.session(), "--mc-draws", "0", "--json"]);
+        assert!(r.code == 0 || r.code == 2, "exit {}: {}", r.code, r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    writer.join().unwrap();
+}
