@@ -56,7 +56,9 @@ pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
             let start = span.start.min(text.len());
             let line = text[..start].matches('\n').count() + 1;
             let col = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
-            let snippet = text[start..].lines().next().unwrap_or("").trim();
+            // The whole source line, so a type error still shows its key.
+            let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+            let snippet = text[line_start..].lines().next().unwrap_or("").trim();
             if snippet.is_empty() {
                 format!("line {line}, column {col}: {msg}")
             } else {

@@ -179,6 +179,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
         println!("{t}");
         println!("speed-up {speedup:.2}× on {threads} threads; results identical across thread counts: {identical}");
+        if !workflow.is_empty() {
+            let mut t = table(&["stage (shipped example)", "best wall", "detail"]);
+            for (n, w, d) in &workflow {
+                let wall = if *w < 0.01 {
+                    format!("{:.2} ms", w * 1e3)
+                } else {
+                    format!("{w:.3} s")
+                };
+                t.add_row(vec![n.clone(), wall, d.clone()]);
+            }
+            println!("{t}");
+        }
     }
     Ok(Outcome::Ok)
 }
