@@ -40,6 +40,23 @@ pub struct Series<'a> {
     pub values: &'a [f64],
 }
 
+/// The log-normal fit (μ, σ) of the finite values (Eqs 5.2–5.3), if they have a
+/// positive mean and spread.
+fn fit(values: &[f64]) -> Option<(f64, f64)> {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.len() < 2 {
+        return None;
+    }
+    let s = crate::stats::Summary::from_values(&finite);
+    (s.mean > 0.0 && s.std > 0.0).then(|| lognormal_fit(s.mean, s.std))
+}
+
+/// Log-normal probability density at x.
+fn lognormal_pdf(x: f64, mu: f64, sig: f64) -> f64 {
+    let z = (x.ln() - mu) / sig;
+    (-0.5 * z * z).exp() / (x * sig * (2.0 * std::f64::consts::PI).sqrt())
+}
+
 /// Histogram of one or more samples (as probability density) with each sample's
 /// log-normal fit (Eqs 5.2–5.3) overlaid and a vertical requirement line.
 pub fn histogram_svg(
@@ -74,19 +91,8 @@ pub fn histogram_svg(
         }
         // NOTE: the y range covers the fitted densities too, so a narrow fit is never
         // clipped (the log-normal mode density is exp(σ²/2 − μ)/(σ√(2π))).
-        for s in series {
-            let finite: Vec<f64> = s.values.iter().copied().filter(|v| v.is_finite()).collect();
-            if finite.len() > 1 {
-                let n = finite.len() as f64;
-                let m = finite.iter().sum::<f64>() / n;
-                let sd = (finite.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-                if m > 0.0 && sd > 0.0 {
-                    let (mu, sig) = lognormal_fit(m, sd);
-                    let mode = (mu - sig * sig).exp();
-                    let z = (mode.ln() - mu) / sig;
-                    y_max = y_max.max((-0.5 * z * z).exp() / (mode * sig * (2.0 * std::f64::consts::PI).sqrt()));
-                }
-            }
+        for (mu, sig) in series.iter().filter_map(|s| fit(s.values)) {
+            y_max = y_max.max(lognormal_pdf((mu - sig * sig).exp(), mu, sig));
         }
         let y_max = (y_max * 1.1).max(1e-9);
         let root = SVGBackend::with_string(&mut svg, (720, 400)).into_drawing_area();
@@ -114,23 +120,13 @@ pub fn histogram_svg(
                 .map_err(err(title))?
                 .label(s.label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.mix(0.5).filled()));
-            let finite: Vec<f64> = s.values.iter().copied().filter(|v| v.is_finite()).collect();
-            if finite.len() > 1 {
-                let n = finite.len() as f64;
-                let m = finite.iter().sum::<f64>() / n;
-                let sd = (finite.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-                if m > 0.0 && sd > 0.0 {
-                    let (mu, sig) = lognormal_fit(m, sd);
+            if let Some((mu, sig)) = fit(s.values) {
+                {
                     let pts: Vec<(f64, f64)> = (1..=300)
                         .map(|i| {
                             let x = x_max * i as f64 / 300.0;
-                            let z = (x.ln() - mu) / sig;
-                            (
-                                x,
-                                (-0.5 * z * z).exp() / (x * sig * (2.0 * std::f64::consts::PI).sqrt()),
-                            )
+                            (x, lognormal_pdf(x, mu, sig).min(y_max))
                         })
-                        .map(|(x, y)| (x, y.min(y_max)))
                         .collect();
                     let p997 = (mu + sig * normal_quantile(0.997)).exp();
                     chart

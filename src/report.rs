@@ -118,6 +118,24 @@ pub fn sha256_file(path: &Path) -> Result<String, ReportError> {
     }))
 }
 
+/// The holes of `hw` for the hole map, with the weights `(hole, part)` installed.
+pub fn map_holes<'a>(hw: &'a Hardware, weights: &[(usize, usize)]) -> Vec<MapHole<'a>> {
+    hw.holes
+        .iter()
+        .enumerate()
+        .map(|(h, hole)| {
+            let w = weights.iter().find(|(hh, _)| *hh == h);
+            MapHole {
+                id: &hole.id,
+                xy_m: (hole.position_g_m.x, hole.position_g_m.y),
+                upper: hole.position_g_m.z >= 0.0,
+                mass_kg: w.map_or(0.0, |(_, p)| hw.parts[*p].mass_kg),
+                part: w.map(|(_, p)| hw.parts[*p].id.as_str()),
+            }
+        })
+        .collect()
+}
+
 /// What a report is made of.
 pub struct ReportData<'a> {
     pub session: &'a Session,
@@ -516,21 +534,7 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
         ),
         &d.trace,
     )?;
-    let holes: Vec<MapHole> = hw
-        .holes
-        .iter()
-        .enumerate()
-        .map(|(h, hole)| {
-            let w = best.config.weights.iter().find(|(hh, _)| *hh == h);
-            MapHole {
-                id: &hole.id,
-                xy_m: (hole.position_g_m.x, hole.position_g_m.y),
-                upper: hole.position_g_m.z >= 0.0,
-                mass_kg: w.map_or(0.0, |(_, p)| hw.parts[*p].mass_kg),
-                part: w.map(|(_, p)| hw.parts[*p].id.as_str()),
-            }
-        })
-        .collect();
+    let holes = map_holes(hw, &best.config.weights);
     let map_svg = hole_map_svg("recommended installation (top view, weights drawn by mass)", &holes)?;
     let stats_k = stats_table(
         &[

@@ -249,10 +249,10 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
 }
 
 /// A CSV file: its header and its rows with their line numbers.
-type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
+pub(crate) type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
 
 /// Reads a CSV with a header, returning (header, rows with their line numbers).
-fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
+pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
     let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
         path: path.to_path_buf(),
         source,
@@ -298,7 +298,7 @@ fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
     Ok((header, rows))
 }
 
-fn column(header: &[String], name: &str, path: &Path) -> Result<usize, SessionError> {
+pub(crate) fn column(header: &[String], name: &str, path: &Path) -> Result<usize, SessionError> {
     header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
         path: path.to_path_buf(),
         line: 1,

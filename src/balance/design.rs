@@ -164,6 +164,14 @@ pub fn ratio_margins(p: &MassProperties, rho: f64) -> [f64; 2] {
     [e[2] - rho * e[0], e[2] - rho * e[1]]
 }
 
+/// The continuous relaxation of each hole's options: [smallest, largest] mass change.
+fn relaxed_bounds(opts: &[Vec<HoleOption>]) -> (Vec<f64>, Vec<f64>) {
+    let fold = |f: fn(f64, f64) -> f64| -> Vec<f64> {
+        opts.iter().map(|o| o.iter().map(|x| x.delta_kg).fold(0.0, f)).collect()
+    };
+    (fold(f64::min), fold(f64::max))
+}
+
 impl Problem<'_> {
     fn n(&self) -> usize {
         self.hw.holes.len()
@@ -260,14 +268,7 @@ impl Problem<'_> {
     pub fn continuous(&self) -> Result<Continuous, DesignError> {
         let n = self.n();
         let opts = self.options();
-        let lo: Vec<f64> = opts
-            .iter()
-            .map(|o| o.iter().map(|x| x.delta_kg).fold(0.0, f64::min))
-            .collect();
-        let hi: Vec<f64> = opts
-            .iter()
-            .map(|o| o.iter().map(|x| x.delta_kg).fold(0.0, f64::max))
-            .collect();
+        let (lo, hi) = relaxed_bounds(&opts);
         let mut d = vec![0.0; n];
         let mut almost = false;
         let mut iterations = 0;
@@ -534,14 +535,7 @@ impl Problem<'_> {
     ) -> Result<(Vec<Configuration>, SearchStats), DesignError> {
         let opts = self.options();
         let n = self.n();
-        let lo: Vec<f64> = opts
-            .iter()
-            .map(|o| o.iter().map(|x| x.delta_kg).fold(0.0, f64::min))
-            .collect();
-        let hi: Vec<f64> = opts
-            .iter()
-            .map(|o| o.iter().map(|x| x.delta_kg).fold(0.0, f64::max))
-            .collect();
+        let (lo, hi) = relaxed_bounds(&opts);
         let order = self.search_holes(cont);
         let (r0, g, m0, gm) = self.linearise(&cont.mass_by_hole_kg);
         let d0 = DVector::from_row_slice(&cont.mass_by_hole_kg);

@@ -291,54 +291,7 @@ impl Hardware {
     }
 }
 
-type Rows = Vec<(u64, csv::StringRecord)>;
-
-fn read_rows(path: &Path) -> Result<(csv::StringRecord, Rows), HardwareError> {
-    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let csv_err = |line: u64, message: String| SessionError::Csv {
-        path: path.to_path_buf(),
-        line,
-        message,
-    };
-    if text.trim().is_empty() {
-        return Err(csv_err(1, "file is empty: expected a header line".into()));
-    }
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let header = rdr.headers().map_err(|e| csv_err(1, e.to_string()))?.clone();
-    let mut rows = Vec::new();
-    for r in rdr.records() {
-        let r = r.map_err(|e| {
-            csv_err(
-                e.position().map_or(0, |p| p.line()),
-                match e.kind() {
-                    csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-                        format!("row has {len} fields, the header has {expected_len}")
-                    }
-                    _ => e.to_string(),
-                },
-            )
-        })?;
-        rows.push((r.position().map_or(0, |p| p.line()), r));
-    }
-    Ok((header, rows))
-}
-
-fn col(header: &csv::StringRecord, name: &str, path: &Path) -> Result<usize, HardwareError> {
-    header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
-        path: path.to_path_buf(),
-        line: 1,
-        message: format!(
-            "header has no `{name}` column (found: {})",
-            header.iter().collect::<Vec<_>>().join(", ")
-        ),
-    })
-}
+use crate::session::{column as col, read_csv as read_rows};
 
 fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
     let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {

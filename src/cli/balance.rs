@@ -7,7 +7,7 @@ use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::workflow::{self, Options, outcome_json};
-use spinbal::plot::{MapHole, Series, histogram_svg, hole_map_svg};
+use spinbal::plot::{Series, histogram_svg, hole_map_svg};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -66,21 +66,8 @@ pub struct Args {
 pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let best = o.candidates.first();
-    let holes: Vec<MapHole> = hw
-        .holes
-        .iter()
-        .enumerate()
-        .map(|(h, hole)| {
-            let w = best.and_then(|c| c.config.weights.iter().find(|(hh, _)| *hh == h));
-            MapHole {
-                id: &hole.id,
-                xy_m: (hole.position_g_m.x, hole.position_g_m.y),
-                upper: hole.position_g_m.z >= 0.0,
-                mass_kg: w.map_or(0.0, |(_, p)| hw.parts[*p].mass_kg),
-                part: w.map(|(_, p)| hw.parts[*p].id.as_str()),
-            }
-        })
-        .collect();
+    let weights = best.map_or(&[][..], |c| &c.config.weights[..]);
+    let holes = spinbal::report::map_holes(hw, weights);
     let svg = hole_map_svg("balance weights of the recommended candidate (top view)", &holes)?;
     spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
     let unb: Vec<f64> = o.unbalanced_values.iter().map(|s| s.0).collect();
