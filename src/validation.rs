@@ -548,6 +548,22 @@ mod tests {
     }
 
     #[test]
+    fn val_spin_orbit_errors_and_order() {
+        let p = OrbitalElements::thesis_table_4_1().period_s(MU_EARTH_M3_S2);
+        let w = [2.0 * PI * 0.5, 2.0 * PI * 2.0, 2.0 * PI * 1.0];
+        let dts = [0.002, 0.004, 0.008, 0.016];
+        // NOTE: a fiftieth of the orbit (not the tenth of the CLI case) keeps the test
+        // fast; the errors scale with the duration, the order does not.
+        let runs: Vec<OrbitErrors> = dts
+            .iter()
+            .map(|&dt| orbit_errors(Method::Rk4, balanced_moments(), w, p / 50.0, dt))
+            .collect();
+        let s = convergence_slope(&dts, &runs.iter().map(|r| r.position_rel_l2).collect::<Vec<_>>());
+        assert!((3.7..=4.2).contains(&s), "slope {s}");
+        assert!(runs[0].position_mean_abs_m.iter().all(|e| *e > 0.0 && *e < 20.0));
+    }
+
+    #[test]
     fn alternative_integrators_converge_at_their_order_on_cross_coupling() {
         // NOTE: the forced-body case is pure quadrature, where RK5's weights are Boole's
         // rule (order 6) and hit round-off; the coupled case shows the true order.

@@ -95,3 +95,128 @@ fn plan_reports_repeats_for_a_target() {
     let pxy = rows.iter().find(|x| x["element"] == "Pxy").unwrap();
     assert!(pxy["repeats_per_set"].as_u64().unwrap() > 10);
 }
+
+/// A set given as beam-crossing timestamps of one long oscillation (with amplitudes):
+/// fitted over the cycles, far more precise than single periods.
+#[test]
+fn timestamp_set_end_to_end() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("Izz,"));
+    f.replace(
+        "session.toml",
+        "file = \"periods.csv\"",
+        "file = \"periods.csv\"\ntimestamps_file = \"crossings.csv\"",
+    );
+    let (t, zeta) = (1.61906f64, 0.001f64);
+    let td = t / (1.0 - zeta * zeta).sqrt();
+    let delta = 2.0 * std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt();
+    let mut csv = String::from("set,t_s,amplitude\n");
+    for k in 0..150 {
+        let jitter = 2e-4 * (((k * 7919) % 17) as f64 / 17.0 - 0.5);
+        csv.push_str(&format!(
+            "Izz,{},{}\n",
+            0.5 + k as f64 * td + jitter,
+            30.0 * (-delta * k as f64).exp()
+        ));
+    }
+    f.write("crossings.csv", &csv);
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "2000"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    let izz = v["sets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "Izz")
+        .unwrap()
+        .clone();
+    assert_eq!(izz["from_timestamps"], true);
+    assert!((izz["mean_s"].as_f64().unwrap() - t).abs() < 1e-5);
+    assert!((izz["damping_ratio"].as_f64().unwrap() - zeta).abs() < 1e-6);
+    // 150 cycles: u(T) ≈ 100× smaller than a 10-reading set's.
+    assert!(izz["u_mean_s"].as_f64().unwrap() < 1e-6, "{}", izz["u_mean_s"]);
+    // A set in both files is refused.
+    f.write("crossings.csv", &csv.replace("Izz,", "Ixx,"));
+    let r = run(&["measure", &f.session(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("both as periods and as timestamps"), "{}", r.stderr);
+}
+
+/// CoM (and mass) from three load cells in two mountings instead of `[com]`.
+#[test]
+fn load_cell_com_end_to_end() {
+    use nalgebra::{Matrix3, Vector3};
+    let f = Fixture::example();
+    let com = Vector3::new(0.000269, -0.000374, 0.001248);
+    let m = 3.39826;
+    let cells = [[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]];
+    let mount = |name: &str, ex: Vector3<f64>, ey: Vector3<f64>, o: Vector3<f64>| {
+        let (xb, yb) = ((com - o).dot(&ex), (com - o).dot(&ey));
+        let a = Matrix3::new(
+            1.0,
+            1.0,
+            1.0,
+            cells[0][0],
+            cells[1][0],
+            cells[2][0],
+            cells[0][1],
+            cells[1][1],
+            cells[2][1],
+        );
+        let w = a.try_inverse().unwrap() * Vector3::new(m, m * xb, m * yb);
+        format!(
+            "[[com_load_cells.mounting]]\nname = \"{name}\"\ntare_kg = [0.5, 0.5, 0.5]\nloaded_kg = [{}, {}, {}]\norigin_g_m = [{}, {}, {}]\ntable_x_g = [{}, {}, {}]\ntable_y_g = [{}, {}, {}]\n\n",
+            0.5 + w[0],
+            0.5 + w[1],
+            0.5 + w[2],
+            o.x,
+            o.y,
+            o.z,
+            ex.x,
+            ex.y,
+            ex.z,
+            ey.x,
+            ey.y,
+            ey.z
+        )
+    };
+    let block = format!(
+        "[com_load_cells]\ncells_m = [[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]]\nreading_u_kg = 0.0001\n\n{}{}",
+        mount("z up", Vector3::x(), Vector3::y(), Vector3::new(0.0, 0.0, -0.1)),
+        mount("x up", Vector3::y(), Vector3::z(), Vector3::new(-0.1, 0.0, 0.0))
+    );
+    f.replace(
+        "session.toml",
+        "[mass]\nvalue_kg = 3.39826\nu_kg = 0.0005\n\n[com]\nvalue_m = [0.000269, -0.000374, 0.001248]\nu_m = [5e-05, 5e-05, 5e-05]\n",
+        &block,
+    );
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "2000"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(v["com_m"]["source"], "[com_load_cells]");
+    let c: Vec<f64> = v["com_m"]["value"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for k in 0..3 {
+        assert!((c[k] - com[k]).abs() < 1e-9, "{c:?}");
+    }
+    assert!((v["mass_kg"]["value"].as_f64().unwrap() - m).abs() < 1e-9);
+    // The tensor equals the [com] session's to within the CoM uncertainty's effect.
+    let b = json(&run(&[
+        "measure",
+        "data/example/session.toml",
+        "--json",
+        "--mc-draws",
+        "0",
+    ]));
+    for k in 0..6 {
+        let (x, y) = (
+            v["inertia"]["value"][k].as_f64().unwrap(),
+            b["inertia"]["value"][k].as_f64().unwrap(),
+        );
+        assert!((x - y).abs() < 1e-9, "element {k}: {x} vs {y}");
+    }
+}

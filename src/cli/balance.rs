@@ -2,7 +2,7 @@
 
 use super::Outcome;
 use super::measure::load_and_measure;
-use super::output::{pass_str, print_json, sig, table};
+use super::output::{print_json, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
@@ -181,22 +181,24 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
             .zip(&cand.config.residuals)
             .map(|(n, v)| format!("{n} {v:+.2}"))
             .collect();
-        t.add_row(vec![
-            cand.rank.to_string(),
-            w.join(", "),
-            format!("{:.2}", cand.config.weights_mass_kg * 1e3),
-            r.join(", "),
-            format!(
-                "{:.4} ± {:.4}, {:.4} ± {:.4}",
-                pm[2] / pm[0],
-                u[2] / pm[0],
-                pm[2] / pm[1],
-                u[2] / pm[1]
-            ),
-            sig(cand.stats.coning_deg.at(level), 3),
-            sig(cand.stats.b_field_deg.at(level), 3),
-            pass_str(cand.passes).to_string(),
-        ]);
+        t.add_row(row_with_verdict(
+            vec![
+                cand.rank.to_string(),
+                w.join(", "),
+                format!("{:.2}", cand.config.weights_mass_kg * 1e3),
+                r.join(", "),
+                format!(
+                    "{:.4} ± {:.4}, {:.4} ± {:.4}",
+                    pm[2] / pm[0],
+                    u[2] / pm[0],
+                    pm[2] / pm[1],
+                    u[2] / pm[1]
+                ),
+                sig(cand.stats.coning_deg.at(level), 3),
+                sig(cand.stats.b_field_deg.at(level), 3),
+            ],
+            cand.passes,
+        ));
     }
     println!("{t}");
     let mut t = table(&[
@@ -218,14 +220,16 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
             .take(1)
             .map(|c| ("recommended (rank 1)", &c.stats, c.passes)),
     ) {
-        t.add_row(vec![
-            name.to_string(),
-            sig(s.coning_deg.mean, 3),
-            sig(s.coning_deg.p95, 3),
-            sig(s.coning_deg.at(level), 3),
-            sig(s.b_field_deg.at(level), 3),
-            pass_str(p).to_string(),
-        ]);
+        t.add_row(row_with_verdict(
+            vec![
+                name.to_string(),
+                sig(s.coning_deg.mean, 3),
+                sig(s.coning_deg.p95, 3),
+                sig(s.coning_deg.at(level), 3),
+                sig(s.b_field_deg.at(level), 3),
+            ],
+            p,
+        ));
     }
     println!("{t}");
     if let Some(a) = &o.advice {

@@ -39,7 +39,20 @@ pub fn progress(len: u64, what: &str, quiet: bool) -> ProgressBar {
 
 pub use spinbal::report::{pm, sig};
 
-/// "yes"/"NO" for a pass flag.
+/// "pass"/"FAIL" for a pass flag.
 pub fn pass_str(p: bool) -> &'static str {
     if p { "pass" } else { "FAIL" }
+}
+
+/// A table row whose last cell is a pass flag, coloured green/red (comfy-table drops
+/// the colour when stdout is not a terminal, see [`table`]).
+pub fn row_with_verdict(cells: Vec<String>, pass: bool) -> Vec<comfy_table::Cell> {
+    let mut row: Vec<comfy_table::Cell> = cells.into_iter().map(comfy_table::Cell::new).collect();
+    let color = if pass {
+        comfy_table::Color::Green
+    } else {
+        comfy_table::Color::Red
+    };
+    row.push(comfy_table::Cell::new(pass_str(pass)).fg(color));
+    row
 }

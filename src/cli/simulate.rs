@@ -1,7 +1,7 @@
 //! `spinbal simulate`: one Monte Carlo coning study from a scenario file.
 
 use super::Outcome;
-use super::output::{pass_str, print_json, progress, sig, table};
+use super::output::{print_json, progress, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::montecarlo::{Scenario, Study, StudyStats};
 use spinbal::plot::{Series, histogram_svg, trace_svg};
@@ -67,17 +67,19 @@ pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64,
         (Some(a), None) => format!("[{}, —] N too small", sig(a, 3)),
         _ => "N too small".into(),
     };
-    t.add_row(vec![
-        name.to_string(),
-        sig(s.mean, 3),
-        sig(s.std, 3),
-        format!("{} {}", sig(s.p95, 3), ci(s.p95_ci95.lo, s.p95_ci95.hi)),
-        format!("{} {}", sig(s.p997, 3), ci(s.p997_ci95.lo, s.p997_ci95.hi)),
-        sig(s.p95_lognormal, 3),
-        sig(s.p997_lognormal, 3),
-        sig(req, 3),
-        pass_str(at <= req).to_string(),
-    ]);
+    t.add_row(row_with_verdict(
+        vec![
+            name.to_string(),
+            sig(s.mean, 3),
+            sig(s.std, 3),
+            format!("{} {}", sig(s.p95, 3), ci(s.p95_ci95.lo, s.p95_ci95.hi)),
+            format!("{} {}", sig(s.p997, 3), ci(s.p997_ci95.lo, s.p997_ci95.hi)),
+            sig(s.p95_lognormal, 3),
+            sig(s.p997_lognormal, 3),
+            sig(req, 3),
+        ],
+        at <= req,
+    ));
 }
 
 /// The header matching [`stats_rows`].

@@ -1,7 +1,7 @@
 //! `spinbal validate`: the thesis verification cases (spec 07).
 
 use super::Outcome;
-use super::output::{pass_str, print_json, progress, sig, table};
+use super::output::{print_json, progress, row_with_verdict, sig, table};
 use spinbal::integrator::Method;
 use spinbal::validation::run_all;
 
@@ -63,16 +63,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.json {
         print_json(&serde_json::json!({ "integrator": Method::from(args.integrator).name(), "cases": cases }))?;
     } else {
-        let mut t = table(&["case", "computed", "thesis", "unit", "pass", "detail"]);
+        let mut t = table(&["case", "computed", "thesis", "unit", "detail", "pass"]);
         for c in &cases {
-            t.add_row(vec![
-                c.name.clone(),
-                sig(c.value, 4),
-                sig(c.thesis, 4),
-                c.unit.clone(),
-                pass_str(c.pass).to_string(),
-                c.detail.clone(),
-            ]);
+            t.add_row(row_with_verdict(
+                vec![
+                    c.name.clone(),
+                    sig(c.value, 4),
+                    sig(c.thesis, 4),
+                    c.unit.clone(),
+                    c.detail.clone(),
+                ],
+                c.pass,
+            ));
         }
         println!("{t}");
         let n_pass = cases.iter().filter(|c| c.pass).count();
