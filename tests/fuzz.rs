@@ -5,7 +5,8 @@
 //! mutates a valid example file (byte flips, deleted/duplicated/swapped lines, inserted
 //! junk, truncation) and asserts that parsing and computing never panic and that every
 //! error names its file. Set PROPTEST_CASES for a longer run (see docs/errors.md).
-//! Failing inputs are kept by proptest under `tests/fuzz.proptest-regressions`.
+//! Failing inputs are kept by proptest in `tests/fuzz.proptest-regressions` and replayed
+//! first on every run.
 
 use proptest::prelude::*;
 use spinbal::balance::hardware::Hardware;
@@ -138,7 +139,14 @@ fn write_example(dir: &Path, session: &[u8], periods: &[u8]) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    // NOTE: a fixed seed makes CI's 48 cases per target the same every run; a
+    // failing case is written to tests/fuzz.proptest-regressions and replayed first
+    // on every later run (the regression corpus). PROPTEST_CASES raises the count.
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2026),
+        ..ProptestConfig::default()
+    })]
 
     /// The whole measure pipeline on a mutated session or periods file.
     #[test]

@@ -69,7 +69,9 @@ pub struct Targets {
     /// Cost of added mass in the objective (per kg, in units of squared tolerances).
     #[serde(default = "d_lambda")]
     pub mass_cost_per_kg: f64,
-    /// Cost of each changed hole when trimming (squared tolerances).
+    /// Cost of each hole the technician touches (squared tolerances): in a new design
+    /// every installed weight, in a trim every add, swap or removal. Prefers fewer
+    /// weights among configurations of similar residual.
     #[serde(default = "d_change")]
     pub change_cost: f64,
 }
