@@ -473,7 +473,8 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
     ]);
     let design_text = format!(
         "Continuous optimum (sequential QP, clarabel): {} g over {} holes, objective {}. Discrete search: {} nodes, {} QP \
-         solves over {} holes ({}); gap between the best discrete configuration and the continuous lower bound: {}. \
+         solves over {} holes ({}); gap between the best discrete configuration and the continuous lower bound: {}; \
+         the best candidate is proven within {} of the optimum over the searched holes. \
          Residuals are divided by their tolerances (CoM {} mm, POIs {:.1e} kg·m², Ixx − Iyy {:.1e} kg·m²).",
         sig(o.continuous.added_mass_kg * 1e3, 3),
         o.continuous.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
@@ -487,6 +488,7 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
             "stopped at the node limit: best found, not proven best"
         },
         sig(o.search.gap, 3),
+        sig(o.search.proven_gap, 3),
         hw.targets.com_xy_m * 1e3,
         hw.targets.poi_kg_m2,
         hw.targets.ixx_minus_iyy_kg_m2

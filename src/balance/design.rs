@@ -130,6 +130,12 @@ pub struct SearchStats {
     pub holes_searched: usize,
     /// Best discrete objective − continuous optimum (≥ 0 up to linearisation).
     pub gap: f64,
+    /// Smallest lower bound among the nodes left unexplored at the node limit (the
+    /// best objective itself when the search completed).
+    pub open_bound: f64,
+    /// Best discrete objective − `open_bound`: how far the best candidate can be from
+    /// the optimum over the searched holes (0 when the search completed).
+    pub proven_gap: f64,
 }
 
 /// Residual labels, in order (CoM z only when targeted).
@@ -352,7 +358,18 @@ impl Problem<'_> {
         for j in 0..nf {
             hess[(j, j)] += ridge;
         }
-        let grad = gf.transpose() * &rc + DVector::from_element(nf, t.mass_cost_per_kg);
+        let mut grad = gf.transpose() * &rc + DVector::from_element(nf, t.mass_cost_per_kg);
+        // At a branch-and-bound node the bound also carries a valid relaxation of the
+        // per-hole handling cost μ·[x_i > 0] ≥ μ·x_i/m_max,i (empty holes; an installed
+        // hole's change cost is bounded by 0). The continuous problem of spec 05 keeps
+        // the plain objective.
+        if fixed.is_some() {
+            for (j, &i) in free.iter().enumerate() {
+                if self.installed[i].is_none() && hi[i] > 0.0 {
+                    grad[j] += t.change_cost / hi[i];
+                }
+            }
+        }
         let mut ineq = Vec::new();
         let unit = |j: usize, s: f64| {
             let mut v = DVector::zeros(nf);
@@ -546,6 +563,8 @@ impl Problem<'_> {
             complete: true,
             holes_searched: order.len(),
             gap: 0.0,
+            open_bound: f64::INFINITY,
+            proven_gap: 0.0,
         };
         let worst = |pool: &Vec<Configuration>| {
             if pool.len() < k {
@@ -588,7 +607,10 @@ impl Problem<'_> {
                 continue;
             }
             if stats.qp_solves >= max_nodes {
+                // Unexplored: its bound (the parent's, a valid lower bound for it too)
+                // limits how much better than the incumbent the optimum can be.
                 stats.complete = false;
+                stats.open_bound = stats.open_bound.min(node.bound);
                 continue;
             }
             let free: Vec<usize> = order[node.depth..].to_vec();
@@ -649,7 +671,9 @@ impl Problem<'_> {
                 // child keeps the hole as it is and the relaxation had it there too:
                 // same bound, no QP needed. (Only for a zero change: a fixed part uses a
                 // whole count slot, which the relaxation charged only x/m_max for.)
-                let reuse = opts[h][c].delta_kg == 0.0 && xh.abs() < 1e-12;
+                // NOTE: 1 µg: the interior-point solution of an empty hole is ~1e-10 kg, not 0;
+                // the bound differs by far less than the linearisation error.
+                let reuse = opts[h][c].delta_kg == 0.0 && xh.abs() < 1e-9;
                 stack.push(Node {
                     depth: node.depth + 1,
                     choice,
@@ -699,6 +723,8 @@ impl Problem<'_> {
             )));
         }
         stats.gap = pool[0].objective - cont.objective;
+        stats.open_bound = stats.open_bound.min(pool[0].objective);
+        stats.proven_gap = (pool[0].objective - stats.open_bound).max(0.0);
         Ok((pool, stats))
     }
 }

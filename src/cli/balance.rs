@@ -145,7 +145,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         c.linearisation_error
     );
     println!(
-        "discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous bound {}",
+        "discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous bound {}; \
+         best candidate proven within {} of the optimum over the searched holes",
         o.search.nodes,
         o.search.qp_solves,
         o.search.holes_searched,
@@ -154,7 +155,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         } else {
             "stopped at the node limit"
         },
-        sig(o.search.gap, 3)
+        sig(o.search.gap, 3),
+        sig(o.search.proven_gap, 3)
     );
     let names = residual_names(&hw.targets);
     let mut t = table(&[
