@@ -543,6 +543,63 @@ impl Problem<'_> {
         set
     }
 
+    /// Best-improvement local search from `c`: single moves, then pair moves.
+    fn polish(&self, opts: &[Vec<HoleOption>], mut cur: Configuration) -> Configuration {
+        let n = self.n();
+        let better = |e: &Configuration, best: &Option<Configuration>, cur: &Configuration| {
+            e.objective < best.as_ref().map_or(cur.objective, |b| b.objective) - 1e-12
+        };
+        // NOTE: at most 50 improving steps: each lowers the objective, and on the
+        // example polishing converges in a handful.
+        for _ in 0..50 {
+            let mut best: Option<Configuration> = None;
+            for h in 0..n {
+                for o in 0..opts[h].len() {
+                    if o == cur.choice[h] {
+                        continue;
+                    }
+                    let mut ch = cur.choice.clone();
+                    ch[h] = o;
+                    if let Some(e) = self.evaluate(opts, &ch)
+                        && better(&e, &best, &cur)
+                    {
+                        best = Some(e);
+                    }
+                }
+            }
+            if best.is_none() {
+                let occupied: Vec<usize> = (0..n).filter(|&h| opts[h][cur.choice[h]].delta_kg != 0.0).collect();
+                for &a in &occupied {
+                    for oa in 0..opts[a].len() {
+                        if oa == cur.choice[a] {
+                            continue;
+                        }
+                        for b in (0..n).filter(|&b| b != a) {
+                            for ob in 0..opts[b].len() {
+                                if ob == cur.choice[b] {
+                                    continue;
+                                }
+                                let mut ch = cur.choice.clone();
+                                ch[a] = oa;
+                                ch[b] = ob;
+                                if let Some(e) = self.evaluate(opts, &ch)
+                                    && better(&e, &best, &cur)
+                                {
+                                    best = Some(e);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            match best {
+                Some(b) => cur = b,
+                None => break,
+            }
+        }
+        cur
+    }
+
     /// The K best distinct discrete configurations.
     pub fn discrete(
         &self,
@@ -682,32 +739,13 @@ impl Problem<'_> {
                 });
             }
         }
-        // Polish: single-hole moves over every hole, to local optimality.
+        // Polish to local optimality over *every* hole: single-hole moves (add, remove,
+        // swap a part), then pair moves that change one occupied hole together with any
+        // other hole (moving a weight, or trading one for two), which single moves cannot
+        // reach when both intermediate states are worse.
         let mut polished: Vec<Configuration> = Vec::new();
         for c in pool.clone() {
-            let mut cur = c;
-            loop {
-                let mut best: Option<Configuration> = None;
-                for h in 0..n {
-                    for o in 0..opts[h].len() {
-                        if o == cur.choice[h] {
-                            continue;
-                        }
-                        let mut ch = cur.choice.clone();
-                        ch[h] = o;
-                        if let Some(e) = self.evaluate(&opts, &ch)
-                            && e.objective < best.as_ref().map_or(cur.objective, |b| b.objective) - 1e-12
-                        {
-                            best = Some(e);
-                        }
-                    }
-                }
-                match best {
-                    Some(b) => cur = b,
-                    None => break,
-                }
-            }
-            polished.push(cur);
+            polished.push(self.polish(&opts, c));
         }
         for c in polished {
             insert(&mut pool, c);

@@ -65,13 +65,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .as_str()
         .unwrap_or("p997_lognormal")
         .to_string();
+    let label = serde_json::from_value::<spinbal::stats::Level>(serde_json::json!(lvl))
+        .map_or(lvl.clone(), |l| l.label().to_string());
     let k = |v: &serde_json::Value| v["coning_deg"][&lvl].as_f64().unwrap_or(f64::NAN);
     println!(
         "spinbal demo — ASSP secondary payload (example), {} runs per study, seed {}",
         args.runs, args.seed
     );
     println!(
-        "  measured : Izz/Ixx = {:.4}, Izz/Iyy = {:.4}; κ {lvl} = {:.2}° as measured",
+        "  measured : Izz/Ixx = {:.4}, Izz/Iyy = {:.4}; κ at {label} = {:.2}° as measured",
         j["measurement"]["principal"]["ratio_zz_xx"]["value"]
             .as_f64()
             .unwrap_or(f64::NAN),
@@ -81,7 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         k(&b["unbalanced"])
     );
     println!(
-        "  balance  : {} weights, {:.2} g (rank 1 of {}); κ {lvl} = {:.2}°, β {lvl} = {:.2}°; measurement floor κ = {:.2}°",
+        "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
         best["weights"].as_array().map_or(0, |w| w.len()),
         best["added_mass_kg"].as_f64().unwrap_or(f64::NAN) * 1e3,
         b["candidates"].as_array().map_or(0, |c| c.len()),
