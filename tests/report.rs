@@ -193,3 +193,83 @@ fn completions_and_help_examples() {
         assert!(r.stdout.contains("EXAMPLES:"), "{sub} --help has no EXAMPLES");
     }
 }
+
+/// 06-interface: every subcommand accepts --json and prints exactly one JSON document
+/// on stdout (progress, prompts and summaries go to stderr).
+#[test]
+fn every_subcommand_accepts_json() {
+    let d = tempfile::tempdir().unwrap();
+    let dd = |s: &str| d.path().join(s).display().to_string();
+    let cases: Vec<Vec<String>> = vec![
+        vec!["validate".into(), "--quiet".into()],
+        vec![
+            "simulate".into(),
+            "data/scenarios/thesis-baseline.toml".into(),
+            "--runs".into(),
+            "20".into(),
+        ],
+        vec![
+            "measure".into(),
+            "data/example/session.toml".into(),
+            "--mc-draws".into(),
+            "100".into(),
+        ],
+        vec![
+            "plan".into(),
+            "data/example/session.toml".into(),
+            "--poi".into(),
+            "2e-6".into(),
+        ],
+        vec![
+            "balance".into(),
+            "data/example/session.toml".into(),
+            "--payload".into(),
+            "data/example/payload.toml".into(),
+            "--runs".into(),
+            "20".into(),
+            "--candidates".into(),
+            "1".into(),
+        ],
+        vec![
+            "report".into(),
+            "data/example/session.toml".into(),
+            "--payload".into(),
+            "data/example/payload.toml".into(),
+            "--runs".into(),
+            "20".into(),
+            "--candidates".into(),
+            "1".into(),
+            "--out".into(),
+            dd("rep"),
+        ],
+        vec!["demo".into(), "--runs".into(), "20".into(), "--out".into(), dd("demo")],
+        vec!["template".into(), dd("tpl")],
+        vec![
+            "bench".into(),
+            "--runs".into(),
+            "16".into(),
+            "--repeat".into(),
+            "1".into(),
+            "--no-workflow".into(),
+        ],
+        vec!["completions".into(), "bash".into()],
+    ];
+    for mut a in cases {
+        a.push("--json".into());
+        let args: Vec<&str> = a.iter().map(String::as_str).collect();
+        let r = run(&args);
+        assert!(r.code == 0 || r.code == 1, "{a:?}: exit {} {}", r.code, r.stderr);
+        let _ = json(&r);
+    }
+    // enter: prompts to stderr, the JSON summary on stdout.
+    let out = crate::util::spinbal()
+        .args(["enter", &dd("tpl/session.toml"), "--repeats", "3", "--json"])
+        .write_stdin("0.7313\n0.7316\nquit\n")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!(v["readings"]["empty"], 2);
+    assert_eq!(v["complete"], false);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("empty reading"));
+}

@@ -13,9 +13,22 @@ pub struct Args {
     /// Shell.
     #[arg(value_enum)]
     shell: clap_complete::Shell,
+    /// Print one JSON document `{ "shell", "script" }` on stdout instead of the script.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    clap_complete::generate(args.shell, &mut Cli::command(), "spinbal", &mut std::io::stdout());
+    let mut script = Vec::new();
+    clap_complete::generate(args.shell, &mut Cli::command(), "spinbal", &mut script);
+    if args.json {
+        super::output::print_json(&serde_json::json!({
+            "shell": args.shell.to_string(),
+            "script": String::from_utf8_lossy(&script),
+        }))?;
+    } else {
+        use std::io::Write;
+        std::io::stdout().write_all(&script)?;
+    }
     Ok(Outcome::Ok)
 }

@@ -24,6 +24,10 @@ pub struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Print one JSON document (verdict, files, the report's numbers) on stdout; the
+    /// summary goes to stderr.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The shipped example, compiled in: (file name, contents).
@@ -59,6 +63,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         None,
     )?;
     let j = &p.json;
+    let mut text = String::new();
+    macro_rules! say {
+        ($($t:tt)*) => {{ text.push_str(&format!($($t)*)); text.push('\n'); }};
+    }
     let b = &j["balance"];
     let best = &b["candidates"][0];
     let lvl = b["requirements"]["level"]
@@ -68,11 +76,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let label = serde_json::from_value::<spinbal::stats::Level>(serde_json::json!(lvl))
         .map_or(lvl.clone(), |l| l.label().to_string());
     let k = |v: &serde_json::Value| v["coning_deg"][&lvl].as_f64().unwrap_or(f64::NAN);
-    println!(
+    say!(
         "spinbal demo — ASSP secondary payload (example), {} runs per study, seed {}",
-        args.runs, args.seed
+        args.runs,
+        args.seed
     );
-    println!(
+    say!(
         "  measured : Izz/Ixx = {:.4}, Izz/Iyy = {:.4}; κ at {label} = {:.2}° as measured",
         j["measurement"]["principal"]["ratio_zz_xx"]["value"]
             .as_f64()
@@ -82,7 +91,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .unwrap_or(f64::NAN),
         k(&b["unbalanced"])
     );
-    println!(
+    say!(
         "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
         best["weights"].as_array().map_or(0, |w| w.len()),
         best["added_mass_kg"].as_f64().unwrap_or(f64::NAN) * 1e3,
@@ -92,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         k(&b["floor"])
     );
     for c in j["verdict"]["checks"].as_array().into_iter().flatten() {
-        println!(
+        say!(
             "  {:<48} {:>22}  {:<8} {}",
             c["requirement"].as_str().unwrap_or(""),
             c["value"].as_str().unwrap_or(""),
@@ -104,15 +113,30 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         );
     }
-    println!(
+    say!(
         "verdict: {} — report: {} ({:.1} s)",
         if p.passes { "PASS" } else { "FAIL" },
         p.out.join("report.html").display(),
         t0.elapsed().as_secs_f64()
     );
-    println!(
+    say!(
         "  also: report.md, installation.csv, report.json and the SVG plots in {}",
         p.out.display()
     );
+    if args.json {
+        eprint!("{text}");
+        let files: Vec<String> = ["report.html", "report.md", "installation.csv", "report.json"]
+            .iter()
+            .map(|f| p.out.join(f).display().to_string())
+            .collect();
+        super::output::print_json(&serde_json::json!({
+            "passes": p.passes,
+            "out": p.out.display().to_string(),
+            "files": files,
+            "report": p.json,
+        }))?;
+    } else {
+        print!("{text}");
+    }
     Ok(Outcome::Ok)
 }

@@ -29,6 +29,10 @@ pub struct Args {
     /// Readings per set.
     #[arg(long, default_value_t = 10)]
     repeats: usize,
+    /// Prompts go to stderr; at the end one JSON document (file, readings per set,
+    /// complete) is printed on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -92,7 +96,22 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
-    let mut out = std::io::stdout();
+    let mut out: Box<dyn Write> = if args.json {
+        Box::new(std::io::stderr())
+    } else {
+        Box::new(std::io::stdout())
+    };
+    let summary = |counts: &BTreeMap<String, Vec<f64>>, complete: bool| -> anyhow::Result<()> {
+        if args.json {
+            let per_set: BTreeMap<&String, usize> = counts.iter().map(|(k, v)| (k, v.len())).collect();
+            super::output::print_json(&serde_json::json!({
+                "file": csv_path.display().to_string(),
+                "readings": per_set,
+                "complete": complete,
+            }))?;
+        }
+        Ok(())
+    };
     for set in &sets {
         let have = counts.entry(set.name.clone()).or_default();
         if have.len() >= args.repeats {
@@ -112,6 +131,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                     "\nend of input: everything entered is saved in {}",
                     csv_path.display()
                 )?;
+                drop(out);
+                summary(&counts, false)?;
                 return Ok(Outcome::Ok);
             }
             let t = line.trim();
@@ -122,6 +143,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                         "saved in {}; run `spinbal enter` again to resume",
                         csv_path.display()
                     )?;
+                    drop(out);
+                    summary(&counts, false)?;
                     return Ok(Outcome::Ok);
                 }
                 "skip" => break,
@@ -166,5 +189,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "\nall sets complete. Next: spinbal measure {}",
         args.session.display()
     )?;
+    drop(out);
+    summary(&counts, true)?;
     Ok(Outcome::Ok)
 }

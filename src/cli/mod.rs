@@ -36,7 +36,12 @@ holes, and checks every candidate with a Monte Carlo 6-DOF ejection simulation a
 the coning and B-field pointing requirements.\n\n\
 Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok, \
 1 requirement failed (with --strict), 2 bad input or usage.",
-    after_help = "EXAMPLES:\n  spinbal validate\n  spinbal validate --json | jq '.cases[] | select(.pass == false)'"
+    after_help = "EXAMPLES:\n  spinbal demo                                   # the whole job on the shipped example\n  \
+spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
+spinbal measure sessions/SN-2/session.toml\n  \
+spinbal balance sessions/SN-2/session.toml --payload payload.toml\n  \
+spinbal report sessions/SN-2/session.toml --payload payload.toml --out report/\n  \
+spinbal validate --json | jq '.cases[] | select(.pass == false)'"
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -46,16 +51,16 @@ pub struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Demo(demo::Args),
-    Report(report::Args),
-    Completions(completions::Args),
-    Balance(balance::Args),
-    Bench(bench::Args),
+    Template(template::Args),
     Enter(enter::Args),
     Measure(measure::Args),
     Plan(plan::Args),
+    Balance(balance::Args),
+    Report(report::Args),
     Simulate(simulate::Args),
-    Template(template::Args),
     Validate(validate::Args),
+    Bench(bench::Args),
+    Completions(completions::Args),
 }
 
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.

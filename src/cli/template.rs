@@ -23,6 +23,9 @@ pub struct Args {
     /// Operator name.
     #[arg(long, default_value = "")]
     operator: String,
+    /// Print one JSON document `{ "session", "periods" }` (the paths written) on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The template text (also used by tests).
@@ -127,10 +130,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .with_context(|| format!("cannot write {}", toml.display()))?;
     spinbal::io::write_atomic(&csv, b"set,repeat,period_s\n")
         .with_context(|| format!("cannot write {}", csv.display()))?;
-    println!("wrote {} and {}", toml.display(), csv.display());
-    println!(
-        "next: fill in [mass], [com] and the calibration certificate, then `spinbal enter {}`",
-        toml.display()
-    );
+    if args.json {
+        super::output::print_json(&serde_json::json!({
+            "session": toml.display().to_string(),
+            "periods": csv.display().to_string(),
+        }))?;
+    } else {
+        println!("wrote {} and {}", toml.display(), csv.display());
+        println!(
+            "next: fill in [mass], [com] and the calibration certificate, then `spinbal enter {}`",
+            toml.display()
+        );
+    }
     Ok(Outcome::Ok)
 }
