@@ -228,7 +228,6 @@ impl Measurement {
 
 /// The compiled model: input layout and the fixed least-squares operator.
 struct Model {
-    set_index: Vec<String>,
     calibrated: bool,
     cal_sets: Option<(usize, usize)>,
     tare_of_orientation: Vec<usize>,
@@ -404,7 +403,6 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     }
     let x = DVector::from_vec(x);
     let mut model = Model {
-        set_index: set_index.clone(),
         calibrated,
         cal_sets,
         tare_of_orientation: session.orientations.iter().map(|o| o.fixture).collect(),
@@ -603,7 +601,6 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         u: std::array::from_fn(|i| m.std[i]),
         interval95: std::array::from_fn(|i| [m.interval95[i].0, m.interval95[i].1]),
     });
-    let _ = &model.set_index;
     Ok(Measurement {
         mass_kg: Uncertain {
             value: session.mass_kg,

@@ -57,6 +57,10 @@ pub enum DesignError {
     /// No discrete configuration satisfies every constraint.
     #[error("{0}")]
     NoCandidate(String),
+    /// A Monte Carlo check could not be set up (e.g. a covariance that is not
+    /// positive semi-definite).
+    #[error("Monte Carlo check: {0}")]
+    Check(String),
 }
 
 /// One hole option.

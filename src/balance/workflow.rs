@@ -100,7 +100,7 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         ));
     }
     let opts_h = problem.options();
-    let err = DesignError::NoCandidate;
+    let err = DesignError::Check;
     let (unbalanced, unbalanced_values) = check_values(hw, &mean, &cov, opts.runs, opts.seed).map_err(err)?;
     // Floor: the continuous optimum's moments with POIs and CoM corrected exactly,
     // carrying today's measurement covariance.
