@@ -198,6 +198,25 @@ pub fn com_from_load_cells(spec: &LoadCellSpec) -> Result<ComResult, ComError> {
     })
 }
 
+/// The forward model for three cells: tare-corrected readings (kg) that a body of mass
+/// `mass_kg` with CoM `com_g_m` (G) produces in a mounting whose table origin is `o`
+/// and in-plane axes `ex`, `ey` (G). The inverse of [`com_from_load_cells`]; used to
+/// synthesise readings in tests and examples. `None` if the cells are collinear.
+pub fn three_cell_readings(
+    cells_m: &[[f64; 2]; 3],
+    com_g_m: &Vector3<f64>,
+    mass_kg: f64,
+    ex: &Vector3<f64>,
+    ey: &Vector3<f64>,
+    o: &Vector3<f64>,
+) -> Option<[f64; 3]> {
+    let (xb, yb) = ((com_g_m - o).dot(ex), (com_g_m - o).dot(ey));
+    let c = cells_m;
+    let a = Matrix3::new(1.0, 1.0, 1.0, c[0][0], c[1][0], c[2][0], c[0][1], c[1][1], c[2][1]);
+    let w = a.try_inverse()? * Vector3::new(mass_kg, mass_kg * xb, mass_kg * yb);
+    Some([w[0], w[1], w[2]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -209,20 +228,8 @@ mod tests {
         let com = Vector3::new(0.00027, -0.00037, 0.00125);
         let m = 3.4;
         let mount = |name: &str, ex: Vector3<f64>, ey: Vector3<f64>, o: Vector3<f64>| {
-            let (xb, yb) = ((com - o).dot(&ex), (com - o).dot(&ey));
-            // Solve the 3 cell weights: Σw = m, Σw x = m xb, Σw y = m yb.
-            let a = Matrix3::new(
-                1.0,
-                1.0,
-                1.0,
-                cells[0][0],
-                cells[1][0],
-                cells[2][0],
-                cells[0][1],
-                cells[1][1],
-                cells[2][1],
-            );
-            let w = a.try_inverse().unwrap() * Vector3::new(m, m * xb, m * yb);
+            let cells3 = [cells[0], cells[1], cells[2]];
+            let w = three_cell_readings(&cells3, &com, m, &ex, &ey, &o).unwrap();
             let tare = [0.5, 0.5, 0.5];
             MountingSpec {
                 name: name.into(),

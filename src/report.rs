@@ -99,6 +99,15 @@ pub fn pm(value: f64, u: f64) -> String {
     }
 }
 
+/// A 95 % confidence interval as "[lo, hi]", saying "N too small" for a missing bound.
+pub fn interval(i: &crate::stats::Interval) -> String {
+    match (i.lo, i.hi) {
+        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 3), sig(b, 3)),
+        (Some(a), None) => format!("[{}, —] (N too small)", sig(a, 3)),
+        _ => "N too small".into(),
+    }
+}
+
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -231,11 +240,6 @@ fn pf(b: bool) -> String {
 }
 
 fn stats_table(rows: &[(&str, &Summary, f64)], level: crate::stats::Level) -> Table {
-    let ci = |lo: Option<f64>, hi: Option<f64>| match (lo, hi) {
-        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 3), sig(b, 3)),
-        (Some(a), None) => format!("[{}, — ] (N too small)", sig(a, 3)),
-        _ => "N too small".into(),
-    };
     let mut t = Table::new(&[
         "study",
         "mean (deg)",
@@ -252,10 +256,10 @@ fn stats_table(rows: &[(&str, &Summary, f64)], level: crate::stats::Level) -> Ta
         t.row(vec![
             name.to_string(),
             sig(s.mean, 3),
-            ci(s.mean_ci95.lo, s.mean_ci95.hi),
+            interval(&s.mean_ci95),
             sig(s.std, 3),
-            format!("{} {}", sig(s.p95, 3), ci(s.p95_ci95.lo, s.p95_ci95.hi)),
-            format!("{} {}", sig(s.p997, 3), ci(s.p997_ci95.lo, s.p997_ci95.hi)),
+            format!("{} {}", sig(s.p95, 3), interval(&s.p95_ci95)),
+            format!("{} {}", sig(s.p997, 3), interval(&s.p997_ci95)),
             sig(s.p95_lognormal, 3),
             sig(s.p997_lognormal, 3),
             format!("≤ {req}° at {}", level.label()),

@@ -145,25 +145,13 @@ fn timestamp_set_end_to_end() {
 /// CoM (and mass) from three load cells in two mountings instead of `[com]`.
 #[test]
 fn load_cell_com_end_to_end() {
-    use nalgebra::{Matrix3, Vector3};
+    use nalgebra::Vector3;
     let f = Fixture::example();
     let com = Vector3::new(0.000269, -0.000374, 0.001248);
     let m = 3.39826;
     let cells = [[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]];
     let mount = |name: &str, ex: Vector3<f64>, ey: Vector3<f64>, o: Vector3<f64>| {
-        let (xb, yb) = ((com - o).dot(&ex), (com - o).dot(&ey));
-        let a = Matrix3::new(
-            1.0,
-            1.0,
-            1.0,
-            cells[0][0],
-            cells[1][0],
-            cells[2][0],
-            cells[0][1],
-            cells[1][1],
-            cells[2][1],
-        );
-        let w = a.try_inverse().unwrap() * Vector3::new(m, m * xb, m * yb);
+        let w = spinbal::com::three_cell_readings(&cells, &com, m, &ex, &ey, &o).unwrap();
         format!(
             "[[com_load_cells.mounting]]\nname = \"{name}\"\ntare_kg = [0.5, 0.5, 0.5]\nloaded_kg = [{}, {}, {}]\norigin_g_m = [{}, {}, {}]\ntable_x_g = [{}, {}, {}]\ntable_y_g = [{}, {}, {}]\n\n",
             0.5 + w[0],

@@ -62,18 +62,14 @@ pub struct Args {
 
 /// Statistics rows for a terminal table.
 pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
-    let ci = |lo: Option<f64>, hi: Option<f64>| match (lo, hi) {
-        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 3), sig(b, 3)),
-        (Some(a), None) => format!("[{}, —] N too small", sig(a, 3)),
-        _ => "N too small".into(),
-    };
+    use spinbal::report::interval as ci;
     t.add_row(row_with_verdict(
         vec![
             name.to_string(),
             sig(s.mean, 3),
             sig(s.std, 3),
-            format!("{} {}", sig(s.p95, 3), ci(s.p95_ci95.lo, s.p95_ci95.hi)),
-            format!("{} {}", sig(s.p997, 3), ci(s.p997_ci95.lo, s.p997_ci95.hi)),
+            format!("{} {}", sig(s.p95, 3), ci(&s.p95_ci95)),
+            format!("{} {}", sig(s.p997, 3), ci(&s.p997_ci95)),
             sig(s.p95_lognormal, 3),
             sig(s.p997_lognormal, 3),
             sig(req, 3),
