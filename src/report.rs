@@ -99,6 +99,19 @@ pub fn pm(value: f64, u: f64) -> String {
     }
 }
 
+/// The statistics cells of a summary, as every table shows them: mean, std,
+/// p95 [95 % CI], p99.7 [95 % CI], p95 log-normal, p99.7 log-normal.
+pub fn summary_cells(s: &Summary) -> Vec<String> {
+    vec![
+        sig(s.mean, 3),
+        sig(s.std, 3),
+        format!("{} {}", sig(s.p95, 3), interval(&s.p95_ci95)),
+        format!("{} {}", sig(s.p997, 3), interval(&s.p997_ci95)),
+        sig(s.p95_lognormal, 3),
+        sig(s.p997_lognormal, 3),
+    ]
+}
+
 /// A 95 % confidence interval as "[lo, hi]", saying "N too small" for a missing bound.
 pub fn interval(i: &crate::stats::Interval) -> String {
     match (i.lo, i.hi) {
@@ -243,28 +256,24 @@ fn stats_table(rows: &[(&str, &Summary, f64)], level: crate::stats::Level) -> Ta
     let mut t = Table::new(&[
         "study",
         "mean (deg)",
-        "mean 95 % CI",
         "std (deg)",
         "p95 [95 % CI]",
         "p99.7 [95 % CI]",
         "p95 log-normal",
         "p99.7 log-normal",
+        "mean 95 % CI",
         "requirement",
         "pass",
     ]);
     for (name, s, req) in rows {
-        t.row(vec![
-            name.to_string(),
-            sig(s.mean, 3),
+        let mut r = vec![name.to_string()];
+        r.extend(summary_cells(s));
+        r.extend([
             interval(&s.mean_ci95),
-            sig(s.std, 3),
-            format!("{} {}", sig(s.p95, 3), interval(&s.p95_ci95)),
-            format!("{} {}", sig(s.p997, 3), interval(&s.p997_ci95)),
-            sig(s.p95_lognormal, 3),
-            sig(s.p997_lognormal, 3),
             format!("≤ {req}° at {}", level.label()),
             pf(s.at(level) <= *req),
         ]);
+        t.row(r);
     }
     t
 }
@@ -475,24 +484,10 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
         format!("{:.4}, {:.4}", ms[2] / ms[0], ms[2] / ms[1]),
         format!("{:.4}, {:.4}", rx.0, ry.0),
     ]);
+    let [cont_line, search_line] = o.design_summary();
     let design_text = format!(
-        "Continuous optimum (sequential QP, clarabel): {} g over {} holes, objective {}. Discrete search: {} nodes, {} QP \
-         solves over {} holes ({}); gap between the best discrete configuration and the continuous lower bound: {}; \
-         the best candidate is proven within {} of the optimum over the searched holes. \
-         Residuals are divided by their tolerances (CoM {} mm, POIs {:.1e} kg·m², Ixx − Iyy {:.1e} kg·m²).",
-        sig(o.continuous.added_mass_kg * 1e3, 3),
-        o.continuous.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
-        sig(o.continuous.objective, 3),
-        o.search.nodes,
-        o.search.qp_solves,
-        o.search.holes_searched,
-        if o.search.complete {
-            "complete"
-        } else {
-            "stopped at the node limit: best found, not proven best"
-        },
-        sig(o.search.gap, 3),
-        sig(o.search.proven_gap, 3),
+        "{cont_line} {search_line} Residuals are divided by their tolerances (CoM {} mm, POIs {:.1e} kg·m², \
+         Ixx − Iyy {:.1e} kg·m²).",
         hw.targets.com_xy_m * 1e3,
         hw.targets.poi_kg_m2,
         hw.targets.ixx_minus_iyy_kg_m2

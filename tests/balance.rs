@@ -207,40 +207,41 @@ fn plot_writes_hole_map_and_histograms() {
 
 #[test]
 fn bad_payload_files_exit_2() {
-    let f = Fixture::example();
-    f.replace("payload.toml", "poi_kg_m2 = 2.0e-6", "poi_kg_m2 = -2.0e-6");
-    let r = run(&[
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-    ]);
-    assert_bad_input(&r, &["payload.toml", "targets.poi_kg_m2", "positive"]);
-    let f = Fixture::example();
-    f.replace("holes.csv", "U01,1,upper,0.085000", "U01,1,upper,abc");
-    let r = run(&[
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-    ]);
-    assert_bad_input(&r, &["holes.csv:2:", "x_m = \"abc\""]);
-    let f = Fixture::example();
-    f.replace("weights.csv", "B-M6-10,brass,0.00240", "B-M6-06,brass,0.00240");
-    let r = run(&[
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-    ]);
-    assert_bad_input(&r, &["weights.csv:3:", "duplicate part \"B-M6-06\""]);
-    let f = Fixture::example();
-    f.replace("payload.toml", "min_inertia_ratio = 1.25", "min_inertia_ratio = 1.45");
-    let r = run(&[
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-    ]);
-    assert_bad_input(&r, &["inertia ratio", "cannot exceed", "60 g"]);
+    // Each case: one file of a copied example mutated, then `balance` on it.
+    for (file, from, to, expect) in [
+        (
+            "payload.toml",
+            "poi_kg_m2 = 2.0e-6",
+            "poi_kg_m2 = -2.0e-6",
+            &["payload.toml", "targets.poi_kg_m2", "positive"][..],
+        ),
+        (
+            "holes.csv",
+            "U01,1,upper,0.085000",
+            "U01,1,upper,abc",
+            &["holes.csv:2:", "x_m = \"abc\""][..],
+        ),
+        (
+            "weights.csv",
+            "B-M6-10,brass,0.00240",
+            "B-M6-06,brass,0.00240",
+            &["weights.csv:3:", "duplicate part \"B-M6-06\""][..],
+        ),
+        (
+            "payload.toml",
+            "min_inertia_ratio = 1.25",
+            "min_inertia_ratio = 1.45",
+            &["inertia ratio", "cannot exceed", "60 g"][..],
+        ),
+    ] {
+        let f = Fixture::example();
+        f.replace(file, from, to);
+        let r = run(&[
+            "balance",
+            "data/example/session.toml",
+            "--payload",
+            f.path("payload.toml").to_str().unwrap(),
+        ]);
+        assert_bad_input(&r, expect);
+    }
 }

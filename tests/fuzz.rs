@@ -100,7 +100,6 @@ fn apply(text: &str, muts: &[Mutation]) -> Vec<u8> {
                 continue;
             }
             Mutation::ReplaceNumber(i, j) => {
-                let mut count = 0;
                 let re: Vec<(usize, usize)> = {
                     let mut v = Vec::new();
                     let b = s.as_bytes();
@@ -121,10 +120,8 @@ fn apply(text: &str, muts: &[Mutation]) -> Vec<u8> {
                 };
                 if !re.is_empty() {
                     let (a, b) = re[i % re.len()];
-                    count += 1;
                     bytes = format!("{}{j}{}", &s[..a], &s[b..]).into_bytes();
                 }
-                let _ = count;
                 continue;
             }
         }

@@ -189,6 +189,41 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     })
 }
 
+impl Outcome {
+    /// Two sentences on how the design went: the continuous optimum, and the discrete
+    /// search with both gaps. Shared by the terminal output and the report.
+    pub fn design_summary(&self) -> [String; 2] {
+        let c = &self.continuous;
+        let s = &self.search;
+        let sig = crate::report::sig;
+        [
+            format!(
+                "Continuous optimum (sequential QP, clarabel): {} g over {} holes, objective {} ({} iterations; \
+                 linearisation error {:.1e}).",
+                sig(c.added_mass_kg * 1e3, 3),
+                c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
+                sig(c.objective, 3),
+                c.iterations,
+                c.linearisation_error
+            ),
+            format!(
+                "Discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous lower bound {}; \
+                 the best candidate is proven within {} of the optimum over the searched holes.",
+                s.nodes,
+                s.qp_solves,
+                s.holes_searched,
+                if s.complete {
+                    "complete"
+                } else {
+                    "stopped at the node limit: best found, not proven best"
+                },
+                sig(s.gap, 3),
+                sig(s.proven_gap, 3)
+            ),
+        ]
+    }
+}
+
 fn summary_json(s: &StudyStats, hw: &Hardware) -> serde_json::Value {
     serde_json::json!({
         "coning_deg": s.coning_deg,

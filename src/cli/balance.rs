@@ -135,29 +135,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 
 /// Terminal tables of a balance outcome.
 pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats::Level) {
-    let c = &o.continuous;
-    println!(
-        "continuous optimum: objective {}, {:.2} g over {} holes ({} SQP iterations; linearisation error {:.1e})",
-        sig(c.objective, 3),
-        c.added_mass_kg * 1e3,
-        c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
-        c.iterations,
-        c.linearisation_error
-    );
-    println!(
-        "discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous bound {}; \
-         best candidate proven within {} of the optimum over the searched holes",
-        o.search.nodes,
-        o.search.qp_solves,
-        o.search.holes_searched,
-        if o.search.complete {
-            "complete"
-        } else {
-            "stopped at the node limit"
-        },
-        sig(o.search.gap, 3),
-        sig(o.search.proven_gap, 3)
-    );
+    for line in o.design_summary() {
+        println!("{line}");
+    }
     let names = residual_names(&hw.targets);
     let mut t = table(&[
         "rank",

@@ -62,20 +62,10 @@ pub struct Args {
 
 /// Statistics rows for a terminal table.
 pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
-    use spinbal::report::interval as ci;
-    t.add_row(row_with_verdict(
-        vec![
-            name.to_string(),
-            sig(s.mean, 3),
-            sig(s.std, 3),
-            format!("{} {}", sig(s.p95, 3), ci(&s.p95_ci95)),
-            format!("{} {}", sig(s.p997, 3), ci(&s.p997_ci95)),
-            sig(s.p95_lognormal, 3),
-            sig(s.p997_lognormal, 3),
-            sig(req, 3),
-        ],
-        at <= req,
-    ));
+    let mut cells = vec![name.to_string()];
+    cells.extend(spinbal::report::summary_cells(s));
+    cells.push(sig(req, 3));
+    t.add_row(row_with_verdict(cells, at <= req));
 }
 
 /// The header matching [`stats_rows`].
