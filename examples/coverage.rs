@@ -12,8 +12,8 @@
 use spinbal::inertia::ELEMENT_NAMES;
 use spinbal::measure::{MeasureOptions, measure};
 use spinbal::montecarlo::run_rng;
-use spinbal::session::{LoadOptions, Session};
-use spinbal::synth::Truth;
+use spinbal::measure::session::{LoadOptions, Session};
+use spinbal::measure::synth::Truth;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

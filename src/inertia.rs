@@ -282,7 +282,7 @@ mod tests {
 
     #[test]
     fn derived_poi_error_matches_thesis_values() {
-        // Balanced code tensor: 90.56 at 1 % (spec 03); CAD tensor: 16.30.
+        // Balanced code tensor: 90.56 at 1 % (docs/scenarios.md); CAD tensor: 16.30.
         let bal = [0.010789, 0.010718, 0.013393, 2.67e-6, 2.67e-6, 2.67e-6];
         assert!((derived_poi_error(&bal, 0.01) - 90.56).abs() < 0.01);
         let cad = [0.010601, 0.010601, 0.013255, -1.3e-5, 2.6e-5, -5.5e-5];

@@ -92,7 +92,7 @@ pub fn quantile_ci_sorted(sorted: &[f64], p: f64) -> Interval {
 
 /// Summary statistics of one figure of merit over a study.
 ///
-/// The first eight fields are the `--json` contract (06-interface.md).
+/// The first eight fields are the `--json` contract (the `--json` contract in the README).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     /// Sample mean.
@@ -174,7 +174,7 @@ impl Summary {
     }
 }
 
-/// The statistic a requirement is judged at (spec 03, "Requirements check").
+/// The statistic a requirement is judged at (docs/scenarios.md, "Requirements check").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Level {

@@ -1,4 +1,4 @@
-//! Validation against the thesis (spec 07): dynamics-engine cases (§4.2) and the
+//! Validation against the thesis (docs/validation.md): dynamics-engine cases (§4.2) and the
 //! log-normal statistics (Eqs 5.1–5.3). Case names are part of the CLI contract.
 //!
 //! Every case compares the engine with an *external* reference: an analytic Kepler
@@ -6,8 +6,8 @@
 
 use crate::dynamics::{FullModel, MU_EARTH_M3_S2, MomentModel, RotationalModel, ZeroMoment};
 use crate::inertia::{principal_frame, tensor_from_thesis_elements};
-use crate::integrator::{Method, propagate};
-use crate::kepler::OrbitalElements;
+use crate::dynamics::integrator::{Method, propagate};
+use crate::dynamics::kepler::OrbitalElements;
 use crate::stats::lognormal_percentile;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 /// One validation case: computed value beside the thesis', with the pass criterion.
 #[derive(Debug, Clone, Serialize)]
 pub struct Case {
-    /// Fixed case name (spec 07).
+    /// Fixed case name (docs/validation.md).
     pub name: String,
     /// Our value.
     pub value: f64,
@@ -217,7 +217,7 @@ fn balanced_moments() -> [f64; 3] {
     [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z]
 }
 
-/// Runs every dynamics-engine and statistics case of spec 07 with `method`
+/// Runs every dynamics-engine and statistics case of docs/validation.md with `method`
 /// (RK4 is the reference). `progress` is called after each group.
 pub fn run_all(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
     let el = OrbitalElements::thesis_table_4_1();
@@ -386,7 +386,7 @@ pub fn run_all(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
     results.into_iter().flat_map(|(_, c)| c).collect()
 }
 
-/// Thesis Monte Carlo results (07-validation.md): coning mean, std; B-field mean, std.
+/// Thesis Monte Carlo results (docs/validation.md): coning mean, std; B-field mean, std.
 pub const THESIS_MC: [(&str, [f64; 4]); 6] = [
     ("thesis-baseline", [10.67, 5.91, 12.76, 7.26]),
     ("thesis-isolation-mass", [10.93, 6.03, 12.87, 7.32]),
@@ -401,7 +401,7 @@ pub const THESIS_MC: [(&str, [f64; 4]); 6] = [
 /// Coning mean and std must lie within 10 % of the thesis (std within 0.05° where
 /// the thesis' is 0). The B-field cases compare the thesis with the same study
 /// replayed with the MATLAB driver's initial attitude (`attitude_init =
-/// "thesis-code"`); the physically consistent value (spec 02) is in `detail`, and
+/// "thesis-code"`); the physically consistent value (docs/conventions.md) is in `detail`, and
 /// docs/validation.md explains the difference. B-field replays pass within 15 %,
 /// except the two isolation studies with the fixed CAD tensor (rates, pointing), whose
 /// thesis values hinge on the eigenvector signs LAPACK returned: informative only.
@@ -462,14 +462,14 @@ pub fn monte_carlo_cases(runs: u64, seed: u64) -> Vec<Case> {
                 } else {
                     "thesis-code attitude replay within 15 % of the thesis"
                 },
-                format!("physically consistent attitude (spec 02): {ours:.3}°"),
+                format!("physically consistent attitude (docs/conventions.md): {ours:.3}°"),
             ));
         }
     }
     out
 }
 
-/// The fixed case names of spec 07, in output order.
+/// The fixed case names of docs/validation.md, in output order.
 pub const CASE_NAMES: [&str; 15] = [
     "kepler-position-error-x",
     "kepler-position-error-y",

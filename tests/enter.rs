@@ -26,7 +26,7 @@ fn template_writes_a_session_and_refuses_to_overwrite() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let toml = std::fs::read_to_string(dir.join("session.toml")).unwrap();
     assert!(toml.contains("payload = \"SN-9\"") && toml.contains("MEASURE"));
-    let (sets, _, _) = spinbal::session::planned_sets(&dir.join("session.toml")).unwrap();
+    let (sets, _, _) = spinbal::measure::session::planned_sets(&dir.join("session.toml")).unwrap();
     assert_eq!(sets.len(), 11);
     let r = run(&["template", dir.to_str().unwrap()]);
     assert_eq!(r.code, 2);

@@ -1,4 +1,4 @@
-//! Every input check of spec 04 and the bad-input catalogue of docs/errors.md: each
+//! Every input check of docs/measurement.md and the bad-input catalogue of docs/errors.md: each
 //! asserts its exit status and message.
 
 use crate::util::{Fixture, assert_bad_input, json, run};

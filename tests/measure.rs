@@ -151,7 +151,7 @@ fn load_cell_com_end_to_end() {
     let m = 3.39826;
     let cells = [[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]];
     let mount = |name: &str, ex: Vector3<f64>, ey: Vector3<f64>, o: Vector3<f64>| {
-        let w = spinbal::com::three_cell_readings(&cells, &com, m, &ex, &ey, &o).unwrap();
+        let w = spinbal::measure::com::three_cell_readings(&cells, &com, m, &ex, &ey, &o).unwrap();
         format!(
             "[[com_load_cells.mounting]]\nname = \"{name}\"\ntare_kg = [0.5, 0.5, 0.5]\nloaded_kg = [{}, {}, {}]\norigin_g_m = [{}, {}, {}]\ntable_x_g = [{}, {}, {}]\ntable_y_g = [{}, {}, {}]\n\n",
             0.5 + w[0],

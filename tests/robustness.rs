@@ -51,7 +51,7 @@ fn non_major_axis_spinner_is_warned_about() {
     let r = run(&["simulate", &s, "--runs", "20", "--json"]);
     assert!(json(&r)["non_major_axis_runs"].as_u64().unwrap() == 20);
     // The measurement warns as well: a synthetic session of a minor-axis spinner.
-    let mut t = spinbal::synth::Truth::example_like();
+    let mut t = spinbal::measure::synth::Truth::example_like();
     t.tensor = [0.0133, 0.0131, 0.0106, 1e-5, -2e-5, 3e-5];
     let dir = tempfile::tempdir().unwrap();
     let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(1, 1)).unwrap();

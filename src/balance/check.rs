@@ -1,6 +1,6 @@
 //! The Monte Carlo check of a balance design: the unbalanced payload, the measurement
 //! floor and every candidate through the coning simulation with the *measured*
-//! dispersion model (spec 03, 05), all with the same seed so differences between them
+//! dispersion model (docs/scenarios.md, 05), all with the same seed so differences between them
 //! are the design, not the noise.
 
 use super::hardware::Hardware;

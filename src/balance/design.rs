@@ -1,7 +1,7 @@
 //! Balance design: the continuous optimum (sequential QP with clarabel) and the K best
 //! discrete weight configurations (branch-and-bound on the QP relaxation).
 //!
-//! # Formulation (spec 05)
+//! # Formulation (docs/balancing.md)
 //!
 //! Decision variables: the mass change d_i at each hole (kg); for a plain design every
 //! hole starts empty and d_i ≥ 0, for a trim d_i may remove or swap an installed part.
@@ -365,7 +365,7 @@ impl Problem<'_> {
         let mut grad = gf.transpose() * &rc + DVector::from_element(nf, t.mass_cost_per_kg);
         // At a branch-and-bound node the bound also carries a valid relaxation of the
         // per-hole handling cost μ·[x_i > 0] ≥ μ·x_i/m_max,i (empty holes; an installed
-        // hole's change cost is bounded by 0). The continuous problem of spec 05 keeps
+        // hole's change cost is bounded by 0). The continuous problem of docs/balancing.md keeps
         // the plain objective.
         if fixed.is_some() {
             for (j, &i) in free.iter().enumerate() {

@@ -1,8 +1,8 @@
 //! The payload hardware file: hole geometry, weight catalogue, targets, requirements
-//! and the ejection dispersions used for the check (06-interface.md, 05-balancing.md).
+//! and the ejection dispersions used for the check (docs/balancing.md).
 
 use crate::montecarlo::scenario::{Dispersion, Ejection, Requirements, Simulation};
-use crate::session::SessionError;
+use crate::measure::session::SessionError;
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -293,7 +293,7 @@ impl Hardware {
     }
 }
 
-use crate::session::{column as col, read_csv as read_rows};
+use crate::measure::session::{column as col, read_csv as read_rows};
 
 fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
     let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {

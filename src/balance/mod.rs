@@ -1,4 +1,4 @@
-//! Balance design (thesis §4.3.1, §5.2; spec 05): payload hardware, the exact
+//! Balance design (thesis §4.3.1, §5.2; docs/balancing.md): payload hardware, the exact
 //! mass-property update, the QP (the only module that talks to clarabel), the
 //! continuous and discrete design, uncertainty-aware prediction and the Monte Carlo
 //! check.

@@ -1,11 +1,11 @@
-//! Uncertainty-aware prediction of a configuration's mass properties (spec 05):
+//! Uncertainty-aware prediction of a configuration's mass properties (docs/balancing.md):
 //! the measurement covariance, each weight's mass tolerance and each hole's position
 //! tolerance, propagated linearly (GUM) through the exact update.
 
 use super::design::{HoleOption, Problem};
 use super::update::MassProperties;
 use crate::inertia::{elements, tensor_from_elements};
-use crate::uncertainty::propagate_linear;
+use crate::measure::uncertainty::propagate_linear;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Predicted state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z) and covariance.

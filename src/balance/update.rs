@@ -1,4 +1,4 @@
-//! The exact mass-property update for added point masses (spec 05).
+//! The exact mass-property update for added point masses (docs/balancing.md).
 //!
 //! ```text
 //! M' = M + Σ m_i

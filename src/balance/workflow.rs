@@ -8,7 +8,7 @@ use super::hardware::Hardware;
 use super::predict::{Prediction, predict, state_to_props};
 use crate::measure::{Measurement, plan};
 use crate::montecarlo::StudyStats;
-use crate::session::Session;
+use crate::measure::session::Session;
 use nalgebra::{DMatrix, DVector};
 
 /// Options of [`run`].
@@ -233,7 +233,7 @@ fn summary_json(s: &StudyStats, hw: &Hardware) -> serde_json::Value {
     })
 }
 
-/// The `balance --json` document (06-interface.md keys, plus extras).
+/// The `balance --json` document (interface-contract keys, plus extras).
 pub fn outcome_json(hw: &Hardware, o: &Outcome) -> serde_json::Value {
     let names = super::design::residual_names(&hw.targets);
     let res = |r: &[f64]| -> serde_json::Value {

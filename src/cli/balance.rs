@@ -7,7 +7,7 @@ use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::workflow::{self, Options, outcome_json};
-use spinbal::plot::{Series, histogram_svg, hole_map_svg};
+use spinbal::report::plot::{Series, histogram_svg, hole_map_svg};
 use std::path::PathBuf;
 use std::time::Instant;
 

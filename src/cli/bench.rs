@@ -52,7 +52,7 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
     use spinbal::balance::predict::state_to_props;
     use spinbal::balance::workflow::{Options, run as run_balance};
     use spinbal::measure::{MeasureOptions, measure};
-    use spinbal::session::{LoadOptions, Session};
+    use spinbal::measure::session::{LoadOptions, Session};
     let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));
     super::demo::write_example(&dir)?;
     let mut out = Vec::new();

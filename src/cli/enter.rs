@@ -2,8 +2,8 @@
 
 use super::Outcome;
 use anyhow::Context;
-use spinbal::pendulum::outliers;
-use spinbal::session::{parse_period, planned_sets};
+use spinbal::measure::pendulum::outliers;
+use spinbal::measure::session::{parse_period, planned_sets};
 use std::collections::BTreeMap;
 use std::fs::OpenOptions;
 use std::io::{BufRead, Read, Seek, SeekFrom, Write};

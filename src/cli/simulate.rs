@@ -4,7 +4,7 @@ use super::Outcome;
 use super::output::{print_json, progress, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::montecarlo::{Scenario, Study, StudyStats};
-use spinbal::plot::{Series, histogram_svg, trace_svg};
+use spinbal::report::plot::{Series, histogram_svg, trace_svg};
 use spinbal::stats::Summary;
 use std::path::PathBuf;
 use std::time::Instant;

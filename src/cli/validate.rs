@@ -1,8 +1,8 @@
-//! `spinbal validate`: the thesis verification cases (spec 07).
+//! `spinbal validate`: the thesis verification cases (docs/validation.md).
 
 use super::Outcome;
 use super::output::{print_json, progress, row_with_verdict, sig, table};
-use spinbal::integrator::Method;
+use spinbal::dynamics::integrator::Method;
 use spinbal::validation::run_all;
 
 /// Run every validation case of the dynamics engine and statistics against the thesis.

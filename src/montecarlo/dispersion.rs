@@ -1,4 +1,4 @@
-//! Dispersion models: how one Monte Carlo run's inputs are drawn (spec 03).
+//! Dispersion models: how one Monte Carlo run's inputs are drawn (docs/scenarios.md).
 //!
 //! Two mass-property models share the rate, pointing and velocity groups:
 //!
@@ -64,7 +64,7 @@ pub struct MeasuredMassProperties {
 }
 
 impl MeasuredMassProperties {
-    /// Builds the model from the 6-element tensor mean and 6×6 covariance (spec order
+    /// Builds the model from the 6-element tensor mean and 6×6 covariance (contract order
     /// Ixx, Iyy, Izz, Pxy, Pxz, Pyz) plus mass and its standard uncertainty.
     ///
     /// NOTE: the covariance is factored through its eigen-decomposition (not Cholesky)

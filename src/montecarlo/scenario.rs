@@ -5,7 +5,7 @@
 
 use crate::dynamics::BetaAxis;
 use crate::inertia::{derived_poi_error, tensor_from_elements, tensor_from_thesis_elements};
-use crate::integrator::Method;
+use crate::dynamics::integrator::Method;
 use crate::stats::Level;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -173,7 +173,7 @@ pub struct Ejection {
     /// Axis β is measured to: `boom` (G z, default) or `principal` (P3, thesis code).
     #[serde(default)]
     pub beta_axis: BetaAxis,
-    /// Initial attitude: `composed` (R_IP = cᵀ·R_err, spec 02, default) or
+    /// Initial attitude: `composed` (R_IP = cᵀ·R_err, docs/conventions.md, default) or
     /// `thesis-code` (the MATLAB driver's Euler-angle construction, for comparison).
     #[serde(default)]
     pub attitude_init: AttitudeInit,

@@ -162,7 +162,7 @@ impl Study {
 
     /// Whether runs can take the batched RK4 hot loop (rotational, RK4, no moment).
     fn batchable(&self) -> bool {
-        self.model == ModelKind::Rotational && self.settings.method == crate::integrator::Method::Rk4
+        self.model == ModelKind::Rotational && self.settings.method == crate::dynamics::integrator::Method::Rk4
     }
 
     /// Propagates runs `first..first + BATCH_LANES` side by side (bit-identical to
@@ -232,7 +232,7 @@ impl Study {
 
     /// Run-steps per run (for throughput figures).
     pub fn steps_per_run(&self) -> u64 {
-        crate::integrator::step_count(0.0, self.settings.t_final_s, self.settings.dt_s) as u64
+        crate::dynamics::integrator::step_count(0.0, self.settings.t_final_s, self.settings.dt_s) as u64
     }
 }
 

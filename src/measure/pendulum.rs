@@ -9,7 +9,7 @@
 //!
 //! A *period set* is n readings of one configuration. Its mean is used; its standard
 //! uncertainty is u(T̄) = max(s, timer_u)/√n (Type A scatter with the timer's
-//! per-reading uncertainty as a floor, spec 04).
+//! per-reading uncertainty as a floor, docs/measurement.md).
 
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -153,7 +153,7 @@ pub struct Crossing {
 /// u(T) = σ·√(12 / (N(N² − 1))) with σ = max(residual std, timer_u): the slope error of
 /// N equally spaced points, far smaller than a single period's. With amplitudes, the
 /// logarithmic decrement δ = −d ln A/dk gives ζ = δ/√(4π² + δ²), and the damped period
-/// is corrected to the undamped one by T₀ = T_d·√(1 − ζ²) (spec 04).
+/// is corrected to the undamped one by T₀ = T_d·√(1 − ζ²) (docs/measurement.md).
 ///
 /// Returns `None` for fewer than 3 crossings.
 pub fn fit_timestamps(name: &str, crossings: &[Crossing], timer_u_s: f64) -> Option<SetStats> {

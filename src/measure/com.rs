@@ -1,4 +1,4 @@
-//! Centre of mass from a three-load-cell table in two mountings (spec 04).
+//! Centre of mass from a three-load-cell table in two mountings (docs/measurement.md).
 //!
 //! The table rests on load cells at (x_i, y_i) in the table plane. With the body
 //! mounted, tare-corrected readings W_i (kg) give the CoM in the table plane,
@@ -13,7 +13,7 @@
 //! by least squares; the residual is the consistency check. Uncertainty: the reading
 //! uncertainty propagated linearly (GUM) through the whole chain.
 
-use crate::uncertainty::propagate_linear;
+use crate::measure::uncertainty::propagate_linear;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Deserialize;
 use thiserror::Error;

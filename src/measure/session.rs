@@ -1,4 +1,4 @@
-//! Measurement sessions: a TOML file plus the CSV files it names (06-interface.md).
+//! Measurement sessions: a TOML file plus the CSV files it names (the `--json` contract in the README).
 //!
 //! Reading a session checks everything that can be checked without the physics:
 //! keys, names, references between sets, fixtures and orientations, every period
@@ -7,8 +7,8 @@
 //! what is expected; warnings are collected in [`Session::warnings`]. Input files are
 //! never modified.
 
-use crate::com::{LoadCellSpec, com_from_load_cells};
-use crate::pendulum::{Crossing, Reading, SetStats, fit_timestamps, set_stats};
+use crate::measure::com::{LoadCellSpec, com_from_load_cells};
+use crate::measure::pendulum::{Crossing, Reading, SetStats, fit_timestamps, set_stats};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -723,7 +723,7 @@ impl Session {
                 warnings.push(format!(
                     "{}:{l}: set \"{s}\" reading {v} s is an outlier (modified z-score > {}); kept — exclude it with --exclude {s}:{l}",
                     periods_path.display(),
-                    crate::pendulum::OUTLIER_Z
+                    crate::measure::pendulum::OUTLIER_Z
                 ));
             }
             sets.insert(s.clone(), st);

@@ -3,7 +3,7 @@
 //! tests, `examples/coverage.rs`, and anyone checking the method.
 
 use crate::inertia::tensor_from_elements;
-use crate::pendulum::period_from_inertia;
+use crate::measure::pendulum::period_from_inertia;
 use nalgebra::Vector3;
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
@@ -145,7 +145,7 @@ mod tests {
     use super::*;
     use crate::measure::{MeasureOptions, measure};
     use crate::montecarlo::run_rng;
-    use crate::session::{LoadOptions, Session};
+    use crate::measure::session::{LoadOptions, Session};
 
     /// Fraction of tensor elements whose truth lies inside the reported 95 % interval,
     /// over `n` synthetic sessions drawn around `truth` (linear, Monte Carlo).

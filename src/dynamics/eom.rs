@@ -23,7 +23,7 @@
 //! 13-state [`FullModel`] gives the same κ, β (tested below).
 
 use crate::inertia::PrincipalFrame;
-use crate::integrator::{Method, OdeSystem, propagate};
+use crate::dynamics::integrator::{Method, OdeSystem, propagate};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 pub const MU_EARTH_M3_S2: f64 = 398_600.435_6e9;
 
 /// Direction-cosine matrix R(e) from I to P (x_P = R·x_I) for Euler parameters
-/// `e = (e0, e1, e2, e3)`, scalar first (spec 02). Equal to the thesis' 3-1-3 matrix
+/// `e = (e0, e1, e2, e3)`, scalar first (docs/conventions.md). Equal to the thesis' 3-1-3 matrix
 /// for the corresponding angles; computed straight from e.
 #[inline(always)]
 pub fn dcm_from_quat(e: &[f64; 4]) -> Matrix3<f64> {
@@ -260,7 +260,7 @@ impl<M: MomentModel> OdeSystem<13> for FullModel<M> {
     }
 }
 
-/// Which body axis the B-field alignment angle β is measured to (spec 02).
+/// Which body axis the B-field alignment angle β is measured to (docs/conventions.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BetaAxis {
@@ -271,7 +271,7 @@ pub enum BetaAxis {
     Principal,
 }
 
-/// Initial conditions of an ejection, given in G and I (spec 02, "Initial conditions").
+/// Initial conditions of an ejection, given in G and I (docs/conventions.md, "Initial conditions").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EjectionInit {
     /// Angular velocity at t = 0 in G components (rad/s).
@@ -585,7 +585,7 @@ pub fn run_rotational_batch<const L: usize>(
         }
     };
     observe(&y);
-    let n = crate::integrator::step_count(0.0, t_final_s, dt_s);
+    let n = crate::dynamics::integrator::step_count(0.0, t_final_s, dt_s);
     for k in 0..n {
         let t = k as f64 * dt_s;
         let h = if k + 1 == n { t_final_s - t } else { dt_s };

@@ -1,5 +1,5 @@
 //! From a checked session to the inertia tensor about the CoM with its covariance
-//! (thesis §4.3.1, Eqs 4.21–4.27; spec 04).
+//! (thesis §4.3.1, Eqs 4.21–4.27; docs/measurement.md).
 //!
 //! # The measurement model y = f(x)
 //!
@@ -21,9 +21,9 @@
 //! (Pxy = (Ixx + Iyy)/2 − I_Axy, …), and extra axes add redundancy and a χ² check.
 
 use crate::inertia::{ELEMENT_NAMES, PrincipalFrame, check_physical, principal_frame, tensor_from_elements};
-use crate::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
-use crate::session::{Session, SessionError, Stiffness};
-use crate::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
+use crate::measure::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
+use crate::measure::session::{Session, SessionError, Stiffness};
+use crate::measure::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
@@ -632,7 +632,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     })
 }
 
-/// The measurement as the JSON of 06-interface.md (plus extra keys).
+/// The measurement as the `measure --json` contract (plus extra keys).
 pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
     serde_json::json!({
         "session": { "file": s.path.display().to_string(), "payload": s.info.payload, "date": s.info.date, "operator": s.info.operator },
@@ -738,7 +738,7 @@ pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: O
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::session::LoadOptions;
+    use crate::measure::session::LoadOptions;
     use std::path::Path;
 
     fn example() -> (Session, Measurement) {

@@ -1,0 +1,21 @@
+//! Measurement: a torsion-pendulum session → the tensor about the CoM with covariance.
+//!
+//! The pipeline, in reading order (`docs/measurement.md`):
+//!
+//! | module | concept |
+//! |---|---|
+//! | [`session`] | session files (TOML + periods CSV) and their checks |
+//! | [`pendulum`] | period sets: statistics, outliers, timestamp fits |
+//! | [`com`] | centre of mass from load cells |
+//! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
+//! | [`tensor`] | periods → tensor about the CoM, principal axes, budget, plan |
+//! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
+
+pub mod com;
+pub mod pendulum;
+pub mod session;
+pub mod synth;
+pub mod tensor;
+pub mod uncertainty;
+
+pub use tensor::*;
