@@ -15,13 +15,15 @@
 //! | module | concept |
 //! |---|---|
 //! | [`measure`] | session files, pendulum sets, CoM, GUM/MC propagation → tensor about the CoM |
-//! | [`inertia`] | mass properties, tensors, POI convention, principal frame |
+//! | [`mass_properties`] | the type that flows through: mass, CoM, tensor and their covariance |
+//! | [`inertia`] | tensors, POI convention, principal frame |
 //! | [`balance`] | hardware, exact update, clarabel QP, discrete design, trim, MC check |
 //! | [`montecarlo`] | scenarios, dispersion, runs, study statistics |
 //! | [`dynamics`] | 6-DOF equations of motion, integrators, Kepler truth |
 //! | [`report`] | the report document and its SVG plots |
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
 //! | [`io`] | BOM-tolerant reading, atomic writing |
+//! | [`verdict`] | the one verdict: every requirement row, pass or fail |
 //! | [`validation`] | the thesis verification cases |
 //!
 
@@ -29,8 +31,10 @@ pub mod balance;
 pub mod dynamics;
 pub mod inertia;
 pub mod io;
+pub mod mass_properties;
 pub mod measure;
 pub mod montecarlo;
 pub mod report;
 pub mod stats;
 pub mod validation;
+pub mod verdict;

@@ -5,15 +5,21 @@
 
 use super::hardware::Hardware;
 use crate::dynamics::RunSettings;
+use crate::mass_properties::Estimate;
 use crate::montecarlo::dispersion::{DispersionModel, MassModel, MeasuredMassProperties};
 use crate::montecarlo::{Study, StudyStats};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
-/// The study for mass properties with mean and covariance over (6 tensor elements,
-/// mass): entries 0..7 of a predicted or measured state.
-pub fn study_for(hw: &Hardware, mean: &DVector<f64>, cov: &DMatrix<f64>) -> Result<Study, String> {
-    let m7 = SVector::<f64, 7>::from_fn(|i, _| mean[i]);
-    let c7 = SMatrix::<f64, 7, 7>::from_fn(|i, j| cov[(i, j)]);
+/// The study that draws mass properties from `est` (its tensor and mass, with their
+/// covariance) and every other input from the hardware's dispersions.
+pub fn study_for(hw: &Hardware, est: &Estimate) -> Result<Study, String> {
+    if !est.is_finite() {
+        return Err("the mass properties or their covariance are not finite (an uncertainty overflowed)".into());
+    }
+    let entries = est.value.to_entries();
+    // The first seven entries: the six tensor elements, then the mass.
+    let m7 = SVector::<f64, 7>::from_fn(|i, _| entries[i]);
+    let c7: SMatrix<f64, 7, 7> = est.covariance.0.fixed_view::<7, 7>(0, 0).into_owned();
     let measured = MeasuredMassProperties::from_full(m7, c7).map_err(|e| e.to_string())?;
     let d = &hw.dispersion;
     Ok(Study {
@@ -44,15 +50,9 @@ pub fn study_for(hw: &Hardware, mean: &DVector<f64>, cov: &DMatrix<f64>) -> Resu
 /// Per-run (κ_max, β_max) in degrees.
 pub type RunValues = Vec<(f64, f64)>;
 
-/// Runs the check study of `hw` for (mean, cov): statistics and per-run values.
-pub fn check_values(
-    hw: &Hardware,
-    mean: &DVector<f64>,
-    cov: &DMatrix<f64>,
-    runs: u64,
-    seed: u64,
-) -> Result<(StudyStats, RunValues), String> {
-    let st = study_for(hw, mean, cov)?;
+/// Runs the check study of `hw` for `est`: statistics and per-run values.
+pub fn check_values(hw: &Hardware, est: &Estimate, runs: u64, seed: u64) -> Result<(StudyStats, RunValues), String> {
+    let st = study_for(hw, est)?;
     let rec = st.run_range(seed, 0..runs, &|_| {});
     Ok((
         StudyStats::from_records(&rec),
@@ -60,39 +60,22 @@ pub fn check_values(
     ))
 }
 
-/// Runs the check study of `hw` for (mean, cov).
-pub fn check(
-    hw: &Hardware,
-    mean: &DVector<f64>,
-    cov: &DMatrix<f64>,
-    runs: u64,
-    seed: u64,
-) -> Result<StudyStats, String> {
-    check_values(hw, mean, cov, runs, seed).map(|r| r.0)
-}
-
-/// Whether a study meets the hardware's requirements.
-pub fn passes(hw: &Hardware, s: &StudyStats) -> bool {
-    s.passes(
-        hw.requirements.coning_deg,
-        hw.requirements.b_field_deg,
-        hw.requirements.level,
-    )
+/// Runs the check study of `hw` for `est`.
+pub fn check(hw: &Hardware, est: &Estimate, runs: u64, seed: u64) -> Result<StudyStats, String> {
+    check_values(hw, est, runs, seed).map(|r| r.0)
 }
 
 /// The largest factor f ≤ 1 by which the measurement's standard uncertainties would
 /// have to shrink for the floor study (perfect correction) to pass, by bisection on
 /// the covariance scale (f² Σ); `None` if even f = 1/64 fails.
-pub fn required_uncertainty_factor(
-    hw: &Hardware,
-    mean: &DVector<f64>,
-    cov: &DMatrix<f64>,
-    runs: u64,
-    seed: u64,
-) -> Option<f64> {
+pub fn required_uncertainty_factor(hw: &Hardware, est: &Estimate, runs: u64, seed: u64) -> Option<f64> {
     let ok = |f: f64| {
-        check(hw, mean, &(cov * (f * f)), runs, seed)
-            .map(|s| passes(hw, &s))
+        let scaled = Estimate {
+            value: est.value,
+            covariance: crate::mass_properties::Covariance(est.covariance.0 * (f * f)),
+        };
+        check(hw, &scaled, runs, seed)
+            .map(|s| crate::verdict::study(&hw.requirements, &s).passes)
             .unwrap_or(false)
     };
     let (mut lo, mut hi) = (1.0 / 64.0, 1.0);

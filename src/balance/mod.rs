@@ -9,6 +9,7 @@ pub mod hardware;
 pub mod predict;
 pub mod qp;
 pub mod update;
+pub mod view;
 pub mod workflow;
 
 pub use design::{Configuration, Continuous, DesignError, Problem, SearchStats};

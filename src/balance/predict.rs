@@ -3,61 +3,14 @@
 //! tolerance, propagated linearly (GUM) through the exact update.
 
 use super::design::{HoleOption, Problem};
-use super::update::MassProperties;
-use crate::inertia::{elements, tensor_from_elements};
+use crate::mass_properties::{Estimate, MassProperties, N_ENTRIES};
 use crate::measure::uncertainty::propagate_linear;
 use nalgebra::{DMatrix, DVector, Vector3};
 
-/// Predicted state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z) and covariance.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Prediction {
-    pub mean: DVector<f64>,
-    pub covariance: DMatrix<f64>,
-}
-
-impl Prediction {
-    /// Standard uncertainties of the ten entries.
-    pub fn u(&self) -> Vec<f64> {
-        (0..10).map(|i| self.covariance[(i, i)].max(0.0).sqrt()).collect()
-    }
-}
-
-/// The measured state as mass properties.
-pub fn state_to_props(x: &DVector<f64>) -> MassProperties {
-    MassProperties {
-        mass_kg: x[6],
-        com_g_m: Vector3::new(x[7], x[8], x[9]),
-        tensor_kg_m2: tensor_from_elements(&[x[0], x[1], x[2], x[3], x[4], x[5]]),
-    }
-}
-
-fn props_to_state(p: &MassProperties) -> DVector<f64> {
-    let e = elements(&p.tensor_kg_m2);
-    DVector::from_vec(vec![
-        e[0],
-        e[1],
-        e[2],
-        e[3],
-        e[4],
-        e[5],
-        p.mass_kg,
-        p.com_g_m.x,
-        p.com_g_m.y,
-        p.com_g_m.z,
-    ])
-}
-
-/// Predicts the state after applying `choice`, from the measured state (`mean`,
-/// `cov`, 10 entries). Inputs besides the measured state: for every changed hole, the
+/// Predicts the mass properties after applying `choice` to the measured `base`. Inputs besides the measured state: for every changed hole, the
 /// mass of the part removed and of the part installed (catalogue tolerance) and the
 /// hole position (3 coordinates, the hole's position tolerance).
-pub fn predict(
-    problem: &Problem,
-    opts: &[Vec<HoleOption>],
-    choice: &[usize],
-    mean: &DVector<f64>,
-    cov: &DMatrix<f64>,
-) -> Prediction {
+pub fn predict(problem: &Problem, opts: &[Vec<HoleOption>], choice: &[usize], base: &Estimate) -> Estimate {
     let hw = problem.hw;
     // (hole, removed part, installed part) for every changed hole.
     let changes: Vec<(usize, Option<usize>, Option<usize>)> = choice
@@ -66,7 +19,9 @@ pub fn predict(
         .filter(|(h, c)| opts[*h][**c].changed)
         .map(|(h, &c)| (h, problem.installed[h], opts[h][c].part))
         .collect();
-    let mut x: Vec<f64> = mean.iter().copied().collect();
+    // The propagation's input vector: the ten measured entries, then per changed hole
+    // (mass removed, mass installed, position x, y, z).
+    let mut x: Vec<f64> = base.value.to_entries().iter().copied().collect();
     let mut var: Vec<f64> = Vec::new();
     for &(h, old, new) in &changes {
         for p in [old, new] {
@@ -79,28 +34,22 @@ pub fn predict(
     }
     let n = x.len();
     let mut c = DMatrix::zeros(n, n);
-    for i in 0..10 {
-        for j in 0..10 {
-            c[(i, j)] = cov[(i, j)];
-        }
-    }
+    c.view_mut((0, 0), (N_ENTRIES, N_ENTRIES))
+        .copy_from(&base.covariance.to_dmatrix());
     for (k, v) in var.iter().enumerate() {
-        c[(10 + k, 10 + k)] = *v;
+        c[(N_ENTRIES + k, N_ENTRIES + k)] = *v;
     }
     let nch = changes.len();
     let f = move |x: &DVector<f64>| -> DVector<f64> {
-        let base = state_to_props(&x.rows(0, 10).into_owned());
+        let base = MassProperties::from_entries(&x.as_slice()[..N_ENTRIES]);
         let masses: Vec<(f64, Vector3<f64>)> = (0..nch)
             .map(|k| {
-                let o = 10 + 5 * k;
+                let o = N_ENTRIES + 5 * k;
                 (x[o + 1] - x[o], Vector3::new(x[o + 2], x[o + 3], x[o + 4]))
             })
             .collect();
-        props_to_state(&base.with_masses(&masses))
+        DVector::from_column_slice(base.with_masses(&masses).to_entries().as_slice())
     };
     let lin = propagate_linear(&f, &DVector::from_vec(x), &c);
-    Prediction {
-        mean: lin.value,
-        covariance: lin.covariance,
-    }
+    Estimate::from_entries(&lin.value, &lin.covariance)
 }

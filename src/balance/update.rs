@@ -10,15 +10,8 @@
 //! about its centre (≲ 1e-8 kg·m² for these parts) is neglected.
 
 use crate::inertia::point_mass_tensor;
-use nalgebra::{Matrix3, Vector3};
-
-/// Mass properties: mass (kg), CoM in G (m), tensor about the CoM in G (kg·m²).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MassProperties {
-    pub mass_kg: f64,
-    pub com_g_m: Vector3<f64>,
-    pub tensor_kg_m2: Matrix3<f64>,
-}
+pub use crate::mass_properties::MassProperties;
+use nalgebra::Vector3;
 
 impl MassProperties {
     /// Adds point masses `(m_i, r_i)` (kg, m in G): the exact update above.
@@ -46,6 +39,7 @@ impl MassProperties {
 mod tests {
     use super::*;
     use crate::inertia::{elements, tensor_from_elements};
+    use nalgebra::Matrix3;
     use proptest::prelude::*;
 
     fn base() -> MassProperties {

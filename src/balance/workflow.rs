@@ -2,14 +2,15 @@
 //! candidates → uncertainty-aware prediction → Monte Carlo check of the unbalanced
 //! payload, the measurement floor and every candidate → ranking and advice.
 
-use super::check::{RunValues, check, check_values, passes, required_uncertainty_factor};
+use super::check::{RunValues, check, check_values, required_uncertainty_factor};
 use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
 use super::hardware::Hardware;
-use super::predict::{Prediction, predict, state_to_props};
+use super::predict::predict;
+use crate::mass_properties::{Covariance, Estimate, MassProperties};
+use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
 use crate::montecarlo::StudyStats;
-use crate::measure::session::Session;
-use nalgebra::{DMatrix, DVector};
+use crate::verdict::{self, Installation, Verdict};
 
 /// Options of [`run`].
 #[derive(Debug, Clone)]
@@ -29,11 +30,41 @@ pub struct Options {
 pub struct Candidate {
     pub rank: usize,
     pub config: Configuration,
-    pub prediction: Prediction,
+    /// Predicted mass properties with covariance (measurement, weight and hole
+    /// tolerances).
+    pub prediction: Estimate,
     pub stats: StudyStats,
     /// Per-run (κ_max, β_max), for histograms.
     pub values: RunValues,
-    pub passes: bool,
+    /// The one verdict ([`crate::verdict::configuration`]).
+    pub verdict: Verdict,
+}
+
+impl Candidate {
+    /// Whether the candidate meets every requirement row.
+    pub fn passes(&self) -> bool {
+        self.verdict.passes
+    }
+}
+
+/// The payload as measured, through the same check and verdict as a candidate.
+#[derive(Debug, Clone)]
+pub struct Unbalanced {
+    pub stats: StudyStats,
+    pub values: RunValues,
+    pub verdict: Verdict,
+}
+
+/// A perfect correction (POIs and CoM zeroed) with today's measurement uncertainty.
+#[derive(Debug, Clone)]
+pub struct Floor {
+    pub stats: StudyStats,
+    /// κ and β rows only: the floor is not a configuration ([`crate::verdict::study`]).
+    pub verdict: Verdict,
+    /// Factor by which the measurement uncertainty must shrink for the floor to pass.
+    pub required_uncertainty_factor: Option<f64>,
+    /// Plain-language advice when the measurement, not the weights, limits the result.
+    pub advice: Option<String>,
 }
 
 /// Everything the balance workflow found.
@@ -41,28 +72,34 @@ pub struct Candidate {
 pub struct Outcome {
     pub continuous: Continuous,
     pub search: SearchStats,
-    /// The measured payload as it is.
-    pub unbalanced: StudyStats,
-    /// Its per-run (κ_max, β_max).
-    pub unbalanced_values: RunValues,
-    pub unbalanced_passes: bool,
-    /// A perfect correction (POIs and CoM zeroed) with today's measurement uncertainty.
-    pub floor: StudyStats,
-    pub floor_passes: bool,
-    /// Factor by which the measurement uncertainty must shrink for the floor to pass.
-    pub required_uncertainty_factor: Option<f64>,
-    /// Plain-language advice when the measurement, not the weights, limits the result.
-    pub advice: Option<String>,
+    pub unbalanced: Unbalanced,
+    pub floor: Floor,
+    /// Ranked: every candidate that passes before any that does not.
     pub candidates: Vec<Candidate>,
     pub warnings: Vec<String>,
-    pub measured_mean: DVector<f64>,
-    pub measured_cov: DMatrix<f64>,
+    /// The measured mass properties with their covariance.
+    pub measured: Estimate,
+    /// Whether this was a trim of installed weights (`--installed`).
+    pub trimming: bool,
+    /// Monte Carlo runs per study and the seed every study shared.
+    pub runs: u64,
+    pub seed: u64,
 }
 
-/// Runs the whole balance workflow.
-pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Outcome, DesignError> {
-    let mean = m.state_mean();
-    let cov = m.state_covariance();
+impl Outcome {
+    /// The recommended candidate (rank 1), if any.
+    pub fn recommended(&self) -> Option<&Candidate> {
+        self.candidates.first()
+    }
+
+    /// The overall verdict: the recommended candidate's (no candidate never passes).
+    pub fn passes(&self) -> bool {
+        self.recommended().is_some_and(Candidate::passes)
+    }
+}
+
+/// The design problem for a measured payload and its installed weights.
+fn problem<'a>(measured: &Estimate, hw: &'a Hardware, opts: &Options) -> Problem<'a> {
     let mut installed = vec![None; hw.holes.len()];
     for (h, hole) in hw.holes.iter().enumerate() {
         if let Some(p) = &hole.occupied_by {
@@ -72,20 +109,27 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     for &(h, p) in &opts.installed {
         installed[h] = Some(p);
     }
-    let problem = Problem {
-        base: state_to_props(&mean),
+    Problem {
+        base: measured.value,
         hw,
         installed,
-    };
-    let mut warnings = Vec::new();
+    }
+}
+
+/// Continuous optimum and discrete configurations (a trim when weights are installed).
+fn design(
+    problem: &Problem,
+    opts: &Options,
+    warnings: &mut Vec<String>,
+) -> Result<(Continuous, Vec<Configuration>, SearchStats), DesignError> {
     let continuous = problem.continuous()?;
     if continuous.almost_solved {
         warnings.push("the QP solver reached only reduced accuracy (AlmostSolved) on some iteration".into());
     }
-    let trimming = problem.installed.iter().any(|p| p.is_some());
-    let (mut configs, search) = problem.discrete(&continuous, opts.candidates.max(1), hw.check.max_nodes)?;
-    if trimming {
-        match problem.trim(opts.candidates.max(1)) {
+    let k = opts.candidates.max(1);
+    let (mut configs, search) = problem.discrete(&continuous, k, problem.hw.check.max_nodes)?;
+    if problem.installed.iter().any(|p| p.is_some()) {
+        match problem.trim(k) {
             Some(t) => configs = t,
             None => warnings.push(
                 "no change of at most max_weights holes meets every tolerance: showing the best configurations instead"
@@ -99,41 +143,62 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
             search.qp_solves
         ));
     }
-    let opts_h = problem.options();
-    let err = DesignError::Check;
-    let (unbalanced, unbalanced_values) = check_values(hw, &mean, &cov, opts.runs, opts.seed).map_err(err)?;
-    // Floor: the continuous optimum's moments with POIs and CoM corrected exactly,
-    // carrying today's measurement covariance.
-    let cont_props = problem.apply(&continuous.mass_by_hole_kg);
-    let e = crate::inertia::elements(&cont_props.tensor_kg_m2);
-    let floor_mean = DVector::from_vec(vec![e[0], e[1], e[2], 0.0, 0.0, 0.0, cont_props.mass_kg, 0.0, 0.0, 0.0]);
-    let floor = check(hw, &floor_mean, &cov, opts.runs, opts.seed).map_err(err)?;
-    let floor_passes = passes(hw, &floor);
-    let mut candidates: Vec<Candidate> = Vec::new();
-    for c in configs {
-        let prediction = predict(&problem, &opts_h, &c.choice, &mean, &cov);
-        let (stats, values) =
-            check_values(hw, &prediction.mean, &prediction.covariance, opts.runs, opts.seed).map_err(err)?;
-        let ok = passes(hw, &stats);
-        candidates.push(Candidate {
-            rank: 0,
-            config: c,
-            prediction,
-            stats,
-            values,
-            passes: ok,
-        });
+    Ok((continuous, configs, search))
+}
+
+/// The floor's mass properties: the continuous optimum's moments with POIs and CoM
+/// corrected exactly, carrying today's measurement covariance.
+fn floor_estimate(problem: &Problem, continuous: &Continuous, measured: &Estimate) -> Estimate {
+    let c = problem.apply(&continuous.mass_by_hole_kg);
+    let e = c.elements();
+    Estimate {
+        value: MassProperties {
+            mass_kg: c.mass_kg,
+            com_g_m: nalgebra::Vector3::zeros(),
+            tensor_kg_m2: crate::inertia::tensor_from_elements(&[e[0], e[1], e[2], 0.0, 0.0, 0.0]),
+        },
+        covariance: Covariance(measured.covariance.0),
     }
+}
+
+/// Checks one configuration: prediction, Monte Carlo, verdict.
+fn candidate(
+    problem: &Problem,
+    hw: &Hardware,
+    measured: &Estimate,
+    config: Configuration,
+    opts: &Options,
+) -> Result<Candidate, DesignError> {
+    let prediction = predict(problem, &problem.options(), &config.choice, measured);
+    let (stats, values) = check_values(hw, &prediction, opts.runs, opts.seed).map_err(DesignError::Check)?;
+    let installation = Installation {
+        weights: config.weights.len(),
+        added_mass_kg: config.weights_mass_kg,
+    };
+    let verdict = verdict::configuration(&hw.requirements, &hw.targets, &prediction, &stats, Some(installation));
+    Ok(Candidate {
+        rank: 0,
+        config,
+        prediction,
+        stats,
+        values,
+        verdict,
+    })
+}
+
+/// Ranks candidates: passing before failing; a trim then the smallest change; then
+/// coning at the requirement level, added mass, number of weights.
+fn rank(candidates: &mut [Candidate], hw: &Hardware, trimming: bool) {
     let level = hw.requirements.level;
     candidates.sort_by(|a, b| {
-        // A trim ranks the smallest change first; then, as for a new design, coning at
-        // the requirement level, added mass, number of weights.
         let changes = if trimming {
             a.config.changed_holes.len().cmp(&b.config.changed_holes.len())
         } else {
             std::cmp::Ordering::Equal
         };
-        changes
+        b.passes()
+            .cmp(&a.passes())
+            .then(changes)
             .then(a.stats.coning_deg.at(level).total_cmp(&b.stats.coning_deg.at(level)))
             .then(a.config.weights_mass_kg.total_cmp(&b.config.weights_mass_kg))
             .then(a.config.weights.len().cmp(&b.config.weights.len()))
@@ -141,51 +206,100 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     for (i, c) in candidates.iter_mut().enumerate() {
         c.rank = i + 1;
     }
-    let (required, advice) = if floor_passes {
-        (Some(1.0), None)
-    } else {
-        let f = required_uncertainty_factor(hw, &floor_mean, &cov, opts.runs.min(500), opts.seed);
-        let k_floor = floor.coning_deg.at(level);
-        let advice = match f {
-            Some(f) => {
-                let u_poi = m.tensor_u[3..].iter().copied().fold(0.0, f64::max);
-                let rows = plan(session, m, None, Some(f * u_poi));
-                let reps = rows.iter().filter_map(|r| r.repeats_per_set).max();
-                Some(format!(
-                    "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {} (> {}°). \
-                     More weights cannot fix this; the tensor uncertainty must shrink by a factor {:.1} \
-                     (POI u to {:.1e} kg·m²){}",
-                    level.key(),
-                    hw.requirements.coning_deg,
-                    1.0 / f,
-                    f * u_poi,
-                    reps.map_or(String::new(), |n| format!(
-                        ": about {n} repeats per set, see `spinbal plan`"
-                    ))
+}
+
+/// The measurement floor, and when it fails, how much better the measurement must be.
+fn floor(
+    session: &Session,
+    m: &Measurement,
+    hw: &Hardware,
+    est: &Estimate,
+    opts: &Options,
+) -> Result<Floor, DesignError> {
+    let stats = check(hw, est, opts.runs, opts.seed).map_err(DesignError::Check)?;
+    let verdict = verdict::study(&hw.requirements, &stats);
+    if verdict.passes {
+        return Ok(Floor {
+            stats,
+            verdict,
+            required_uncertainty_factor: Some(1.0),
+            advice: None,
+        });
+    }
+    let level = hw.requirements.level;
+    // NOTE: 500 runs per bisection step: the factor only needs ~10 % accuracy.
+    let f = required_uncertainty_factor(hw, est, opts.runs.min(500), opts.seed);
+    let k_floor = stats.coning_deg.at(level);
+    let advice = match f {
+        Some(f) => {
+            let u_poi = m.tensor_u[3..].iter().copied().fold(0.0, f64::max);
+            let rows = plan(session, m, None, Some(f * u_poi));
+            let reps = rows.iter().filter_map(|r| r.repeats_per_set).max();
+            format!(
+                "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {} (> {}°). \
+                 More weights cannot fix this; the tensor uncertainty must shrink by a factor {:.1} \
+                 (POI u to {:.1e} kg·m²){}",
+                level.label(),
+                hw.requirements.coning_deg,
+                1.0 / f,
+                f * u_poi,
+                reps.map_or(String::new(), |n| format!(
+                    ": about {n} repeats per set, see `spinbal plan`"
                 ))
-            }
-            None => Some(format!(
-                "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {}, and a 64× better measurement would not pass: \
-                 the dispersions other than mass properties exceed the requirement",
-                level.key()
-            )),
-        };
-        (f, advice)
+            )
+        }
+        None => format!(
+            "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {}, and a 64× better \
+             measurement would not pass: the dispersions other than mass properties exceed the requirement",
+            level.label()
+        ),
     };
+    Ok(Floor {
+        stats,
+        verdict,
+        required_uncertainty_factor: f,
+        advice: Some(advice),
+    })
+}
+
+/// Runs the whole balance workflow.
+pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Outcome, DesignError> {
+    let measured = m.estimate();
+    let problem = problem(&measured, hw, opts);
+    let trimming = problem.installed.iter().any(|p| p.is_some());
+    let mut warnings = Vec::new();
+    let (continuous, configs, search) = design(&problem, opts, &mut warnings)?;
+    let (stats, values) = check_values(hw, &measured, opts.runs, opts.seed).map_err(DesignError::Check)?;
+    let unbalanced = Unbalanced {
+        verdict: verdict::configuration(&hw.requirements, &hw.targets, &measured, &stats, None),
+        stats,
+        values,
+    };
+    let floor = floor(session, m, hw, &floor_estimate(&problem, &continuous, &measured), opts)?;
+    let mut candidates = configs
+        .into_iter()
+        .map(|c| candidate(&problem, hw, &measured, c, opts))
+        .collect::<Result<Vec<_>, _>>()?;
+    rank(&mut candidates, hw, trimming);
+    for w in unbalanced.stats.warnings(opts.runs, hw.requirements.level) {
+        warnings.push(format!("unbalanced payload check: {w}"));
+    }
+    if let Some(best) = candidates.first() {
+        for w in best.stats.warnings(opts.runs, hw.requirements.level) {
+            warnings.push(format!("recommended candidate check: {w}"));
+        }
+    }
     Ok(Outcome {
         continuous,
         search,
-        unbalanced_passes: passes(hw, &unbalanced),
         unbalanced,
-        unbalanced_values,
         floor,
-        floor_passes,
-        required_uncertainty_factor: required,
-        advice,
         candidates,
         warnings,
-        measured_mean: mean,
-        measured_cov: cov,
+        measured,
+        trimming,
+        runs: opts.runs,
+        seed: opts.seed,
     })
 }
 
@@ -222,94 +336,4 @@ impl Outcome {
             ),
         ]
     }
-}
-
-fn summary_json(s: &StudyStats, hw: &Hardware) -> serde_json::Value {
-    serde_json::json!({
-        "coning_deg": s.coning_deg,
-        "b_field_deg": s.b_field_deg,
-        "passes": passes(hw, s),
-        "rejections": s.rejections,
-    })
-}
-
-/// The `balance --json` document (interface-contract keys, plus extras).
-pub fn outcome_json(hw: &Hardware, o: &Outcome) -> serde_json::Value {
-    let names = super::design::residual_names(&hw.targets);
-    let res = |r: &[f64]| -> serde_json::Value {
-        names
-            .iter()
-            .zip(r)
-            .map(|(n, v)| ((*n).to_string(), serde_json::json!(v)))
-            .collect::<serde_json::Map<_, _>>()
-            .into()
-    };
-    let by_hole: serde_json::Map<String, serde_json::Value> = hw
-        .holes
-        .iter()
-        .zip(&o.continuous.mass_by_hole_kg)
-        .map(|(h, m)| (h.id.clone(), serde_json::json!(m)))
-        .collect();
-    let candidates: Vec<serde_json::Value> = o
-        .candidates
-        .iter()
-        .map(|c| {
-            let u = c.prediction.u();
-            let pm = &c.prediction.mean;
-            serde_json::json!({
-                "rank": c.rank,
-                "weights": c.config.weights.iter().map(|&(h, p)| serde_json::json!({
-                    "hole": hw.holes[h].id, "part": hw.parts[p].id, "mass_kg": hw.parts[p].mass_kg,
-                    "material": hw.parts[p].material, "station": hw.holes[h].station, "plane": hw.holes[h].plane,
-                })).collect::<Vec<_>>(),
-                "changes": c.config.changed_holes.iter().map(|&h| hw.holes[h].id.clone()).collect::<Vec<_>>(),
-                "added_mass_kg": c.config.weights_mass_kg,
-                "delta_mass_kg": c.config.delta_mass_kg,
-                "objective": c.config.objective,
-                "residuals_scaled": res(&c.config.residuals),
-                "predicted": {
-                    "mass_kg": pm[6],
-                    "mass_u_kg": u[6],
-                    "com_m": [pm[7], pm[8], pm[9]],
-                    "com_u_m": [u[7], u[8], u[9]],
-                    "inertia": {
-                        "order": crate::inertia::ELEMENT_NAMES,
-                        "value": (0..6).map(|i| pm[i]).collect::<Vec<_>>(),
-                        "u": (0..6).map(|i| u[i]).collect::<Vec<_>>(),
-                    },
-                    "inertia_ratios": [pm[2] / pm[0], pm[2] / pm[1]],
-                },
-                "coning_deg": c.stats.coning_deg,
-                "b_field_deg": c.stats.b_field_deg,
-                "passes": c.passes,
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "continuous": {
-            "objective": o.continuous.objective,
-            "added_mass_kg": o.continuous.added_mass_kg,
-            "mass_kg_by_hole": by_hole,
-            "residuals_scaled": res(&o.continuous.residuals),
-            "iterations": o.continuous.iterations,
-            "linearisation_error": o.continuous.linearisation_error,
-        },
-        "search": o.search,
-        "unbalanced": summary_json(&o.unbalanced, hw),
-        "floor": {
-            "coning_deg": o.floor.coning_deg,
-            "b_field_deg": o.floor.b_field_deg,
-            "passes": o.floor_passes,
-            "required_uncertainty_factor": o.required_uncertainty_factor,
-            "advice": o.advice,
-        },
-        "candidates": candidates,
-        "requirements": {
-            "coning_deg": hw.requirements.coning_deg,
-            "b_field_deg": hw.requirements.b_field_deg,
-            "level": hw.requirements.level.key(),
-        },
-        "targets": hw.targets,
-        "warnings": o.warnings,
-    })
 }

@@ -2,11 +2,12 @@
 
 use super::Outcome;
 use super::measure::load_and_measure;
-use super::output::{print_json, row_with_verdict, sig, table};
+use super::output::{pm, print_json, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
-use spinbal::balance::workflow::{self, Options, outcome_json};
+use spinbal::balance::view::outcome_view;
+use spinbal::balance::workflow::{self, Options};
 use spinbal::report::plot::{Series, histogram_svg, hole_map_svg};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -57,7 +58,8 @@ pub struct Args {
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Exit 1 if no candidate meets the requirements.
+    /// Exit 1 if the recommended candidate fails a requirement (the same verdict as
+    /// `report --strict`).
     #[arg(long)]
     pub strict: bool,
 }
@@ -70,7 +72,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
     let holes = spinbal::report::map_holes(hw, weights);
     let svg = hole_map_svg("balance weights of the recommended candidate (top view)", &holes)?;
     spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
-    let unb: Vec<f64> = o.unbalanced_values.iter().map(|s| s.0).collect();
+    let unb: Vec<f64> = o.unbalanced.values.iter().map(|s| s.0).collect();
     let rec: Vec<f64> = best.map_or(Vec::new(), |c| c.values.iter().map(|s| s.0).collect());
     let svg = histogram_svg(
         "maximum coning angle κ_max: unbalanced vs recommended",
@@ -110,23 +112,19 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
-    if let Some(a) = &o.advice {
+    if let Some(a) = &o.floor.advice {
         eprintln!("advice: {a}");
     }
     if let Some(dir) = &args.plot {
         write_plots(dir, &hw, &o)?;
     }
-    let any_pass = o.candidates.iter().any(|c| c.passes);
     if args.json {
-        let mut v = outcome_json(&hw, &o);
-        v["runs"] = opts.runs.into();
-        v["seed"] = opts.seed.into();
-        print_json(&v)?;
+        print_json(&outcome_view(&hw, &o))?;
     } else {
         print_tables(&hw, &o, hw.requirements.level);
         println!("({:.2} s)", t0.elapsed().as_secs_f64());
     }
-    Ok(if any_pass {
+    Ok(if o.passes() {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }
@@ -156,8 +154,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
             .iter()
             .map(|&(h, p)| format!("{}: {}", hw.holes[h].id, hw.parts[p].id))
             .collect();
-        let pm = &cand.prediction.mean;
-        let u = cand.prediction.u();
+        let (rx, ry) = (cand.prediction.ratio_zz_xx(), cand.prediction.ratio_zz_yy());
         let r: Vec<String> = names
             .iter()
             .zip(&cand.config.residuals)
@@ -169,20 +166,18 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
                 w.join(", "),
                 format!("{:.2}", cand.config.weights_mass_kg * 1e3),
                 r.join(", "),
-                format!(
-                    "{:.4} ± {:.4}, {:.4} ± {:.4}",
-                    pm[2] / pm[0],
-                    u[2] / pm[0],
-                    pm[2] / pm[1],
-                    u[2] / pm[1]
-                ),
+                format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
                 sig(cand.stats.coning_deg.at(level), 3),
                 sig(cand.stats.b_field_deg.at(level), 3),
             ],
-            cand.passes,
+            cand.passes(),
         ));
     }
     println!("{t}");
+    for cand in o.candidates.iter().filter(|c| !c.passes()) {
+        let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
+        println!("rank {} fails: {}", cand.rank, why.join("; "));
+    }
     let mut t = table(&[
         "study",
         "κ mean (deg)",
@@ -192,15 +187,19 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         "pass",
     ]);
     for (name, s, p) in [
-        ("unbalanced", &o.unbalanced, o.unbalanced_passes),
-        ("floor (perfect correction)", &o.floor, o.floor_passes),
+        ("unbalanced", &o.unbalanced.stats, o.unbalanced.verdict.passes),
+        (
+            "floor (perfect correction; κ, β only)",
+            &o.floor.stats,
+            o.floor.verdict.passes,
+        ),
     ]
     .into_iter()
     .chain(
         o.candidates
             .iter()
             .take(1)
-            .map(|c| ("recommended (rank 1)", &c.stats, c.passes)),
+            .map(|c| ("recommended (rank 1)", &c.stats, c.passes())),
     ) {
         t.add_row(row_with_verdict(
             vec![
@@ -214,7 +213,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         ));
     }
     println!("{t}");
-    if let Some(a) = &o.advice {
+    if let Some(a) = &o.floor.advice {
         println!("advice: {a}");
     }
 }

@@ -49,10 +49,9 @@ fn best_of(repeat: usize, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::
 fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>> {
     use spinbal::balance::design::Problem;
     use spinbal::balance::hardware::Hardware;
-    use spinbal::balance::predict::state_to_props;
     use spinbal::balance::workflow::{Options, run as run_balance};
-    use spinbal::measure::{MeasureOptions, measure};
     use spinbal::measure::session::{LoadOptions, Session};
+    use spinbal::measure::{MeasureOptions, measure};
     let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));
     super::demo::write_example(&dir)?;
     let mut out = Vec::new();
@@ -76,7 +75,7 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
     )?;
     let hw = Hardware::load(&dir.join("payload.toml"))?;
     let problem = Problem {
-        base: state_to_props(&m.state_mean()),
+        base: m.estimate().value,
         hw: &hw,
         installed: vec![None; hw.holes.len()],
     };

@@ -28,6 +28,10 @@ pub struct Args {
     /// summary goes to stderr.
     #[arg(long)]
     json: bool,
+    /// Exit 1 if the recommended configuration fails a requirement (the verdict of
+    /// `balance --strict` and `report --strict`).
+    #[arg(long)]
+    strict: bool,
 }
 
 /// The shipped example, compiled in: (file name, contents).
@@ -53,76 +57,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
     let inputs = args.out.join("inputs");
     write_example(&inputs)?;
-    let p = produce(
-        &inputs.join("session.toml"),
-        &inputs.join("payload.toml"),
-        &args.out,
-        Some(args.runs),
-        Some(args.seed),
-        5,
-        None,
-    )?;
-    let j = &p.json;
-    let mut text = String::new();
-    macro_rules! say {
-        ($($t:tt)*) => {{ text.push_str(&format!($($t)*)); text.push('\n'); }};
-    }
-    let b = &j["balance"];
-    let best = &b["candidates"][0];
-    let lvl = b["requirements"]["level"]
-        .as_str()
-        .unwrap_or("p997_lognormal")
-        .to_string();
-    let label = serde_json::from_value::<spinbal::stats::Level>(serde_json::json!(lvl))
-        .map_or(lvl.clone(), |l| l.label().to_string());
-    let k = |v: &serde_json::Value| v["coning_deg"][&lvl].as_f64().unwrap_or(f64::NAN);
-    say!(
-        "spinbal demo — ASSP secondary payload (example), {} runs per study, seed {}",
-        args.runs,
-        args.seed
-    );
-    say!(
-        "  measured : Izz/Ixx = {:.4}, Izz/Iyy = {:.4}; κ at {label} = {:.2}° as measured",
-        j["measurement"]["principal"]["ratio_zz_xx"]["value"]
-            .as_f64()
-            .unwrap_or(f64::NAN),
-        j["measurement"]["principal"]["ratio_zz_yy"]["value"]
-            .as_f64()
-            .unwrap_or(f64::NAN),
-        k(&b["unbalanced"])
-    );
-    say!(
-        "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
-        best["weights"].as_array().map_or(0, |w| w.len()),
-        best["added_mass_kg"].as_f64().unwrap_or(f64::NAN) * 1e3,
-        b["candidates"].as_array().map_or(0, |c| c.len()),
-        k(best),
-        best["b_field_deg"][&lvl].as_f64().unwrap_or(f64::NAN),
-        k(&b["floor"])
-    );
-    for c in j["verdict"]["checks"].as_array().into_iter().flatten() {
-        say!(
-            "  {:<48} {:>22}  {:<8} {}",
-            c["requirement"].as_str().unwrap_or(""),
-            c["value"].as_str().unwrap_or(""),
-            c["limit"].as_str().unwrap_or(""),
-            if c["pass"].as_bool() == Some(true) {
-                "pass"
-            } else {
-                "FAIL"
-            }
-        );
-    }
-    say!(
-        "verdict: {} — report: {} ({:.1} s)",
-        if p.passes { "PASS" } else { "FAIL" },
-        p.out.join("report.html").display(),
-        t0.elapsed().as_secs_f64()
-    );
-    say!(
-        "  also: report.md, installation.csv, report.json and the SVG plots in {}",
-        p.out.display()
-    );
+    let p = produce(&super::report::Request {
+        session: &inputs.join("session.toml"),
+        payload: &inputs.join("payload.toml"),
+        out: &args.out,
+        runs: Some(args.runs),
+        seed: Some(args.seed),
+        candidates: 5,
+        installed: None,
+        exclude: &[],
+    })?;
+    let text = summary(&p, &args, t0.elapsed().as_secs_f64());
+    let passes = p.outcome.passes();
     if args.json {
         eprint!("{text}");
         let files: Vec<String> = ["report.html", "report.md", "installation.csv", "report.json"]
@@ -130,7 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .map(|f| p.out.join(f).display().to_string())
             .collect();
         super::output::print_json(&serde_json::json!({
-            "passes": p.passes,
+            "passes": passes,
             "out": p.out.display().to_string(),
             "files": files,
             "report": p.json,
@@ -138,5 +84,75 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         print!("{text}");
     }
-    Ok(Outcome::Ok)
+    Ok(if passes {
+        Outcome::Ok
+    } else {
+        Outcome::RequirementFailed { strict: args.strict }
+    })
+}
+
+/// The demo's terminal summary, from the typed outcome.
+fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
+    use super::output::{pass_str, pm, sig};
+    let (o, hw, m) = (&p.outcome, &p.hw, &p.measurement);
+    let level = hw.requirements.level;
+    let mut text = String::new();
+    macro_rules! say {
+        ($($t:tt)*) => {{ text.push_str(&format!($($t)*)); text.push('\n'); }};
+    }
+    say!(
+        "spinbal demo — ASSP secondary payload (example), {} runs per study, seed {}",
+        args.runs,
+        args.seed
+    );
+    let (rx, ry) = (o.measured.ratio_zz_xx(), o.measured.ratio_zz_yy());
+    say!(
+        "  measured : Izz/Ixx = {}, Izz/Iyy = {}; κ at {} = {:.2}° as measured",
+        pm(rx.value, rx.u),
+        pm(ry.value, ry.u),
+        level.label(),
+        o.unbalanced.stats.coning_deg.at(level)
+    );
+    for w in &m.warnings {
+        say!("  warning  : {w}");
+    }
+    if let Some(best) = o.recommended() {
+        say!(
+            "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
+            best.config.weights.len(),
+            best.config.weights_mass_kg * 1e3,
+            o.candidates.len(),
+            best.stats.coning_deg.at(level),
+            best.stats.b_field_deg.at(level),
+            o.floor.stats.coning_deg.at(level)
+        );
+        for r in &best.verdict.rows {
+            let value = match r.u {
+                Some(u) => pm(r.value, u),
+                None => sig(r.value, 3),
+            };
+            say!(
+                "  {:<48} {:>22}  {} {:<8} {}",
+                r.label,
+                value,
+                r.relation.symbol(),
+                sig(r.limit, 4),
+                pass_str(r.passes)
+            );
+        }
+    }
+    for w in &o.warnings {
+        say!("  warning  : {w}");
+    }
+    say!(
+        "verdict: {} — report: {} ({:.1} s)",
+        if o.passes() { "PASS" } else { "FAIL" },
+        p.out.join("report.html").display(),
+        wall_s
+    );
+    say!(
+        "  also: report.md, installation.csv, report.json and the SVG plots in {}",
+        p.out.display()
+    );
+    text
 }

@@ -3,11 +3,9 @@
 use super::Outcome;
 use super::measure::load_and_measure;
 use super::output::print_json;
-use anyhow::Context;
-use spinbal::balance::check::study_for;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::workflow::{self, Options};
-use spinbal::report::{ReportData, build, write};
+use spinbal::report::{ReportData, build, typical_trace, write};
 use std::path::{Path, PathBuf};
 
 /// Write the balance report (HTML, Markdown, installation CSV, JSON, SVG plots).
@@ -43,6 +41,9 @@ pub struct Args {
     /// Weights installed when the session was measured (CSV `hole,part`).
     #[arg(long, value_name = "FILE")]
     pub installed: Option<PathBuf>,
+    /// Exclude a reading, as SET:LINE (repeatable; the line an editor shows).
+    #[arg(long, value_name = "SET:LINE")]
+    pub exclude: Vec<String>,
     /// Print report.json on stdout as well.
     #[arg(long)]
     pub json: bool,
@@ -51,48 +52,47 @@ pub struct Args {
     pub strict: bool,
 }
 
-/// What a produced report says, for a short summary.
+/// A written report and what it says.
 pub struct Produced {
     pub out: PathBuf,
-    pub passes: bool,
+    pub hw: Hardware,
+    pub measurement: spinbal::measure::Measurement,
+    pub outcome: workflow::Outcome,
+    /// `report.json`'s document, for `--json`.
     pub json: serde_json::Value,
 }
 
+/// What to produce a report from.
+pub struct Request<'a> {
+    pub session: &'a Path,
+    pub payload: &'a Path,
+    pub out: &'a Path,
+    pub runs: Option<u64>,
+    pub seed: Option<u64>,
+    pub candidates: usize,
+    pub installed: Option<&'a Path>,
+    pub exclude: &'a [String],
+}
+
 /// Runs the whole workflow and writes the report.
-#[allow(clippy::too_many_arguments)]
-pub fn produce(
-    session: &Path,
-    payload: &Path,
-    out: &Path,
-    runs: Option<u64>,
-    seed: Option<u64>,
-    candidates: usize,
-    installed: Option<&Path>,
-) -> anyhow::Result<Produced> {
-    let hw = Hardware::load(payload)?;
-    let (s, m) = load_and_measure(session, &[], 100_000, 1)?;
-    let inst = match installed {
+pub fn produce(r: &Request) -> anyhow::Result<Produced> {
+    let hw = Hardware::load(r.payload)?;
+    let (s, m) = load_and_measure(r.session, r.exclude, 100_000, 1)?;
+    let inst = match r.installed {
         Some(p) => read_installed(p, &hw)?,
         None => Vec::new(),
     };
     let opts = Options {
-        candidates,
-        runs: runs.unwrap_or(hw.check.runs).max(2),
-        seed: seed.unwrap_or(hw.check.seed),
+        candidates: r.candidates,
+        runs: r.runs.unwrap_or(hw.check.runs),
+        seed: r.seed.unwrap_or(hw.check.seed),
         installed: inst,
     };
     let o = workflow::run(&s, &m, &hw, &opts)?;
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
-    let best = o.candidates.first().context("no candidate")?;
-    // A typical run: the one with the median κ_max.
-    let mut idx: Vec<usize> = (0..best.values.len()).collect();
-    idx.sort_by(|&a, &b| best.values[a].0.total_cmp(&best.values[b].0));
-    let trace_run = idx.get(idx.len() / 2).copied().unwrap_or(0) as u64;
-    let study = study_for(&hw, &best.prediction.mean, &best.prediction.covariance).map_err(anyhow::Error::msg)?;
-    let full = study.trace(opts.seed, trace_run, 1);
-    let trace: Vec<_> = full.iter().step_by((full.len() / 1500).max(1)).copied().collect();
+    let (trace_run, trace) = typical_trace(&hw, &o)?;
     let data = ReportData {
         session: &s,
         measurement: &m,
@@ -102,42 +102,41 @@ pub fn produce(
         seed: opts.seed,
         trace,
         trace_run,
-        extra_inputs: installed.map(Path::to_path_buf).into_iter().collect(),
+        extra_inputs: r.installed.map(Path::to_path_buf).into_iter().collect(),
     };
-    let files = build(&data)?;
-    let json: serde_json::Value = files
-        .iter()
-        .find(|(n, _)| n == "report.json")
-        .and_then(|(_, b)| serde_json::from_slice(b).ok())
-        .unwrap_or_default();
-    write(out, &files)?;
+    let built = build(&data)?;
+    write(r.out, &built.files)?;
     Ok(Produced {
-        out: out.to_path_buf(),
-        passes: json["verdict"]["passes"].as_bool().unwrap_or(false),
-        json,
+        out: r.out.to_path_buf(),
+        json: built.json,
+        hw,
+        measurement: m,
+        outcome: o,
     })
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let p = produce(
-        &args.session,
-        &args.payload,
-        &args.out,
-        args.runs,
-        args.seed,
-        args.candidates,
-        args.installed.as_deref(),
-    )?;
+    let p = produce(&Request {
+        session: &args.session,
+        payload: &args.payload,
+        out: &args.out,
+        runs: args.runs,
+        seed: args.seed,
+        candidates: args.candidates,
+        installed: args.installed.as_deref(),
+        exclude: &args.exclude,
+    })?;
+    let passes = p.outcome.passes();
     if args.json {
         print_json(&p.json)?;
     } else {
         println!(
             "verdict: {} — report written to {}",
-            if p.passes { "PASS" } else { "FAIL" },
+            if passes { "PASS" } else { "FAIL" },
             p.out.join("report.html").display()
         );
     }
-    Ok(if p.passes {
+    Ok(if passes {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }

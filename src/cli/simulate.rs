@@ -102,38 +102,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     pb.finish_and_clear();
     let stats = StudyStats::from_runs(&runs_out);
     let req = &scenario.requirements;
-    let passes = stats.passes(req.coning_deg, req.b_field_deg, req.level);
-    let mut warnings = Vec::new();
-    if stats.non_major_axis_runs > 0 {
-        warnings.push(format!(
-            "{} of {} runs spin about a non-major principal axis (Izz is not the largest moment): \
-             a minor-axis spinner is unstable with energy dissipation, an intermediate-axis spinner always",
-            stats.non_major_axis_runs, runs
-        ));
-    }
-    if stats.rejections > 0 {
-        warnings.push(format!(
-            "{} non-physical mass-property draws were rejected",
-            stats.rejections
-        ));
-    }
-    if stats.non_finite_runs > 0 {
-        warnings.push(format!(
-            "{} runs produced non-finite angles and were excluded",
-            stats.non_finite_runs
-        ));
-    }
-    if stats.max_quat_norm_drift > 1e-6 {
-        warnings.push(format!(
-            "quaternion norm drift up to {:.2e}: reduce dt",
-            stats.max_quat_norm_drift
-        ));
-    }
-    if runs < 2000 && matches!(req.level, spinbal::stats::Level::P997) {
-        warnings.push(format!(
-            "{runs} runs cannot bound an empirical 99.7 % percentile; use ≥ 2000 runs or a log-normal level"
-        ));
-    }
+    let verdict = spinbal::verdict::study(req, &stats);
+    let passes = verdict.passes;
+    let warnings = stats.warnings(runs, req.level);
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -198,6 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "rejections": stats.rejections,
             "non_major_axis_runs": stats.non_major_axis_runs,
             "max_quat_norm_drift": stats.max_quat_norm_drift,
+            "non_finite_runs": stats.non_finite_runs,
+            "verdict": verdict,
             "warnings": warnings,
         }))?;
     } else {

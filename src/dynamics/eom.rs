@@ -22,8 +22,8 @@
 //! on position, so Monte Carlo runs integrate the 7-state [`RotationalModel`]; the
 //! 13-state [`FullModel`] gives the same κ, β (tested below).
 
-use crate::inertia::PrincipalFrame;
 use crate::dynamics::integrator::{Method, OdeSystem, propagate};
+use crate::inertia::PrincipalFrame;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 

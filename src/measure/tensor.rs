@@ -21,6 +21,7 @@
 //! (Pxy = (Ixx + Iyy)/2 − I_Axy, …), and extra axes add redundancy and a χ² check.
 
 use crate::inertia::{ELEMENT_NAMES, PrincipalFrame, check_physical, principal_frame, tensor_from_elements};
+use crate::mass_properties::Estimate;
 use crate::measure::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
 use crate::measure::session::{Session, SessionError, Stiffness};
 use crate::measure::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
@@ -122,12 +123,7 @@ pub struct OrientationResult {
     pub residual_kg_m2: f64,
 }
 
-/// A value with its standard uncertainty.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Uncertain {
-    pub value: f64,
-    pub u: f64,
-}
+pub use crate::mass_properties::Uncertain;
 
 /// Principal properties with uncertainty.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -200,8 +196,14 @@ pub struct Measurement {
 }
 
 impl Measurement {
+    /// The measured mass properties with their full covariance: the one value the
+    /// balance, the check and the report read.
+    pub fn estimate(&self) -> Estimate {
+        Estimate::from_entries(&self.state_mean(), &self.state_covariance())
+    }
+
     /// Mean of the measured state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z).
-    pub fn state_mean(&self) -> DVector<f64> {
+    fn state_mean(&self) -> DVector<f64> {
         let mut v: Vec<f64> = self.tensor.to_vec();
         v.push(self.mass_kg.value);
         v.extend(self.com_m.iter().map(|c| c.value));
@@ -211,7 +213,7 @@ impl Measurement {
     /// Full 10×10 covariance of [`Measurement::state_mean`]: the tensor's rows of the
     /// Jacobian plus the mass and CoM inputs (the last four inputs), so the
     /// tensor–CoM correlation from the parallel-axis correction is kept.
-    pub fn state_covariance(&self) -> DMatrix<f64> {
+    fn state_covariance(&self) -> DMatrix<f64> {
         let n = self.jacobian.ncols();
         let mut s = DMatrix::zeros(10, n);
         for i in 0..6 {

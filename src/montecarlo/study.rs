@@ -331,9 +331,46 @@ impl StudyStats {
         }
     }
 
-    /// Whether κ and β at `level` are within the thresholds.
-    pub fn passes(&self, coning_deg: f64, b_field_deg: f64, level: Level) -> bool {
-        self.coning_deg.at(level) <= coning_deg && self.b_field_deg.at(level) <= b_field_deg
+    /// What a reader of these statistics must be told: non-major-axis runs, rejected
+    /// draws, non-finite runs, quaternion drift, and a percentile the run count cannot
+    /// bound. Every command that runs a study shows these.
+    pub fn warnings(&self, runs: u64, level: Level) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.non_major_axis_runs > 0 {
+            w.push(format!(
+                "{} of {} runs spin about a non-major principal axis (Izz is not the largest moment): \
+                 a minor-axis spinner is unstable with energy dissipation, an intermediate-axis spinner always",
+                self.non_major_axis_runs, runs
+            ));
+        }
+        if self.rejections > 0 {
+            w.push(format!(
+                "{} non-physical mass-property draws were rejected",
+                self.rejections
+            ));
+        }
+        if self.non_finite_runs > 0 {
+            w.push(format!(
+                "{} of {} runs produced non-finite angles: they are excluded from the statistics and the verdict fails",
+                self.non_finite_runs, runs
+            ));
+        }
+        // NOTE: 1e-6 relative drift of |q| is where RK4's attitude error starts to show
+        // in κ at the 0.01° level (docs/validation.md).
+        if self.max_quat_norm_drift > 1e-6 {
+            w.push(format!(
+                "quaternion norm drift up to {:.2e}: reduce dt",
+                self.max_quat_norm_drift
+            ));
+        }
+        // NOTE: an empirical 99.7 % needs ≥ ~2000 runs for its order statistic to have
+        // a two-sided confidence interval.
+        if runs < 2000 && matches!(level, Level::P997) {
+            w.push(format!(
+                "{runs} runs cannot bound an empirical 99.7 % percentile; use ≥ 2000 runs or a log-normal level"
+            ));
+        }
+        w
     }
 }
 

@@ -5,14 +5,15 @@
 //! Every file is built in memory first; only then is each written atomically, so a
 //! failure never leaves a partial report.
 
-use crate::balance::design::{meets_targets, residual_names};
+use crate::balance::design::residual_names;
 use crate::balance::hardware::Hardware;
-use crate::balance::workflow::{Outcome, outcome_json};
+use crate::balance::view::outcome_view;
+use crate::balance::workflow::Outcome;
 use crate::dynamics::TraceSample;
 use crate::inertia::ELEMENT_NAMES;
+use crate::measure::session::Session;
 use crate::measure::{Measurement, measurement_json};
 use crate::report::plot::{MapHole, PlotError, Series, histogram_svg, hole_map_svg, trace_svg};
-use crate::measure::session::Session;
 use crate::stats::Summary;
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
@@ -38,6 +39,8 @@ pub enum ReportError {
     },
     #[error("the balance found no candidate to report")]
     NoCandidate,
+    #[error("cannot set up the Monte Carlo trace: {0}")]
+    Check(String),
 }
 
 /// Today's date (UTC) as `YYYY-MM-DD`, from `SOURCE_DATE_EPOCH` if set (reproducible
@@ -173,14 +176,6 @@ pub struct ReportData<'a> {
     pub extra_inputs: Vec<PathBuf>,
 }
 
-/// One requirement line of the verdict.
-struct Check {
-    what: String,
-    value: String,
-    limit: String,
-    pass: bool,
-}
-
 /// A table as header + rows of cells (rendered to HTML and Markdown alike).
 struct Table {
     header: Vec<String>,
@@ -278,59 +273,86 @@ fn stats_table(rows: &[(&str, &Summary, f64)], level: crate::stats::Level) -> Ta
     t
 }
 
-/// Builds every report file in memory: (file name, contents).
-pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
+/// The cells of one verdict row: requirement, value ± u, limit, PASS/FAIL.
+fn verdict_cells(r: &crate::verdict::Row) -> Vec<String> {
+    let unit = match r.unit {
+        "deg" => "°",
+        "kg" => " kg",
+        _ => "",
+    };
+    let value = match (r.unit, r.u) {
+        (_, Some(u)) => pm(r.value, u),
+        ("kg", None) => format!("{} g", sig(r.value * 1e3, 4)),
+        ("tolerance", None) => format!("{:+.2}", r.value),
+        (_, None) => format!("{}{unit}", sig(r.value, 3)),
+    };
+    let limit = match r.unit {
+        "kg" => format!("{} {} g", r.relation.symbol(), sig(r.limit * 1e3, 4)),
+        _ => format!("{} {}{unit}", r.relation.symbol(), sig(r.limit, 4)),
+    };
+    vec![r.label.clone(), value, limit, pf(r.passes)]
+}
+
+/// Before/after rows: each entry as measured and as predicted, with u.
+fn before_after_rows(
+    t: &mut Table,
+    measured: &crate::mass_properties::Estimate,
+    pred: &crate::mass_properties::Estimate,
+) {
+    let (mb, pb) = (measured.tensor_elements(), pred.tensor_elements());
+    for ((name, a), (_, b)) in mb.iter().zip(pb.iter()) {
+        t.row(vec![format!("{name} (kg·m²)"), pm(a.value, a.u), pm(b.value, b.u)]);
+    }
+    let (ma, pa) = (measured.mass_kg(), pred.mass_kg());
+    t.row(vec!["mass (kg)".into(), pm(ma.value, ma.u), pm(pa.value, pa.u)]);
+    for (k, (a, b)) in measured.com_g_m().iter().zip(pred.com_g_m().iter()).enumerate() {
+        t.row(vec![
+            format!("CoM {} (mm)", ["x", "y", "z"][k]),
+            pm(a.value * 1e3, a.u * 1e3),
+            pm(b.value * 1e3, b.u * 1e3),
+        ]);
+    }
+    for (label, a, b) in [
+        ("Izz/Ixx", measured.ratio_zz_xx(), pred.ratio_zz_xx()),
+        ("Izz/Iyy", measured.ratio_zz_yy(), pred.ratio_zz_yy()),
+    ] {
+        t.row(vec![label.into(), pm(a.value, a.u), pm(b.value, b.u)]);
+    }
+}
+
+/// A built report: every file in memory, and `report.json`'s document.
+pub struct Built {
+    /// (file name, contents).
+    pub files: Vec<(String, Vec<u8>)>,
+    pub json: serde_json::Value,
+}
+
+/// The recommended candidate's typical run (the one with the median κ_max) and its
+/// κ(t), β(t) history, thinned to ≤ ~1500 samples for the plot.
+pub fn typical_trace(hw: &Hardware, o: &Outcome) -> Result<(u64, Vec<TraceSample>), ReportError> {
+    let best = o.recommended().ok_or(ReportError::NoCandidate)?;
+    let mut idx: Vec<usize> = (0..best.values.len()).collect();
+    idx.sort_by(|&a, &b| best.values[a].0.total_cmp(&best.values[b].0));
+    let run = idx.get(idx.len() / 2).copied().unwrap_or(0) as u64;
+    let study = crate::balance::check::study_for(hw, &best.prediction).map_err(ReportError::Check)?;
+    let full = study.trace(o.seed, run, 1);
+    // NOTE: 1500 points draw a smooth SVG line at report width; more only add bytes.
+    Ok((run, full.iter().step_by((full.len() / 1500).max(1)).copied().collect()))
+}
+
+/// Builds every report file in memory.
+pub fn build(d: &ReportData) -> Result<Built, ReportError> {
     let hw = d.hw;
     let m = d.measurement;
     let o = d.outcome;
     let best = o.candidates.first().ok_or(ReportError::NoCandidate)?;
     let level = hw.requirements.level;
     let req = &hw.requirements;
-    let pm_state = &best.prediction.mean;
-    let pu = best.prediction.u();
-    let ratio = |i: usize| (pm_state[2] / pm_state[i], pu[2] / pm_state[i]);
-    let (rx, ry) = (ratio(0), ratio(1));
-
-    // ---- Verdict.
-    let checks = vec![
-        Check {
-            what: format!("coning angle κ at {}", level.label()),
-            value: format!("{}°", sig(best.stats.coning_deg.at(level), 3)),
-            limit: format!("≤ {}°", req.coning_deg),
-            pass: best.stats.coning_deg.at(level) <= req.coning_deg,
-        },
-        Check {
-            what: format!("B-field angle β at {}", level.label()),
-            value: format!("{}°", sig(best.stats.b_field_deg.at(level), 3)),
-            limit: format!("≤ {}°", req.b_field_deg),
-            pass: best.stats.b_field_deg.at(level) <= req.b_field_deg,
-        },
-        Check {
-            what: "inertia ratio Izz/Ixx".into(),
-            value: pm(rx.0, rx.1),
-            limit: format!("≥ {}", hw.targets.min_inertia_ratio),
-            pass: rx.0 >= hw.targets.min_inertia_ratio,
-        },
-        Check {
-            what: "inertia ratio Izz/Iyy".into(),
-            value: pm(ry.0, ry.1),
-            limit: format!("≥ {}", hw.targets.min_inertia_ratio),
-            pass: ry.0 >= hw.targets.min_inertia_ratio,
-        },
-        Check {
-            what: "CoM offset, POIs, Ixx − Iyy within tolerance".into(),
-            value: format!(
-                "largest |residual|/tolerance {}",
-                sig(best.config.residuals.iter().map(|r| r.abs()).fold(0.0, f64::max), 2)
-            ),
-            limit: "≤ 1".into(),
-            pass: meets_targets(&best.config),
-        },
-    ];
-    let overall = checks.iter().all(|c| c.pass);
+    let pred = &best.prediction;
+    let overall = o.passes();
     let mut verdict = Table::new(&["requirement", "recommended configuration", "limit", "verdict"]);
-    for c in &checks {
-        verdict.row(vec![c.what.clone(), c.value.clone(), c.limit.clone(), pf(c.pass)]);
+    for r in &best.verdict.rows {
+        verdict.row(verdict_cells(r));
     }
 
     // ---- Measurement.
@@ -429,7 +451,7 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
                 .join(", "),
             sig(c.stats.coning_deg.at(level), 3),
             sig(c.stats.b_field_deg.at(level), 3),
-            pf(c.passes),
+            pf(c.passes()),
         ]);
     }
     let mut install = Table::new(&["hole", "station", "plane", "part", "material", "mass (g)"]);
@@ -451,39 +473,7 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
         );
     }
     let mut before_after = Table::new(&["quantity", "as measured", "after balancing (predicted)"]);
-    let ms = &o.measured_mean;
-    let mu: Vec<f64> = (0..10).map(|i| o.measured_cov[(i, i)].max(0.0).sqrt()).collect();
-    let labels = [
-        "Ixx (kg·m²)",
-        "Iyy (kg·m²)",
-        "Izz (kg·m²)",
-        "Pxy (kg·m²)",
-        "Pxz (kg·m²)",
-        "Pyz (kg·m²)",
-        "mass (kg)",
-    ];
-    for (i, l) in labels.iter().enumerate() {
-        let f = |v: f64, u: f64| {
-            if i == 6 {
-                pm(v, u)
-            } else {
-                format!("{v:.5e} ± {u:.1e}")
-            }
-        };
-        before_after.row(vec![l.to_string(), f(ms[i], mu[i]), f(pm_state[i], pu[i])]);
-    }
-    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-        before_after.row(vec![
-            format!("CoM {axis} (mm)"),
-            pm(ms[7 + k] * 1e3, mu[7 + k] * 1e3),
-            pm(pm_state[7 + k] * 1e3, pu[7 + k] * 1e3),
-        ]);
-    }
-    before_after.row(vec![
-        "Izz/Ixx, Izz/Iyy".into(),
-        format!("{:.4}, {:.4}", ms[2] / ms[0], ms[2] / ms[1]),
-        format!("{:.4}, {:.4}", rx.0, ry.0),
-    ]);
+    before_after_rows(&mut before_after, &o.measured, pred);
     let [cont_line, search_line] = o.design_summary();
     let design_text = format!(
         "{cont_line} {search_line} Residuals are divided by their tolerances (CoM {} mm, POIs {:.1e} kg·m², \
@@ -494,8 +484,8 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
     );
 
     // ---- Plots.
-    let unb_k: Vec<f64> = o.unbalanced_values.iter().map(|v| v.0).collect();
-    let unb_b: Vec<f64> = o.unbalanced_values.iter().map(|v| v.1).collect();
+    let unb_k: Vec<f64> = o.unbalanced.values.iter().map(|v| v.0).collect();
+    let unb_b: Vec<f64> = o.unbalanced.values.iter().map(|v| v.1).collect();
     let rec_k: Vec<f64> = best.values.iter().map(|v| v.0).collect();
     let rec_b: Vec<f64> = best.values.iter().map(|v| v.1).collect();
     let coning_svg = histogram_svg(
@@ -539,16 +529,20 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
     let map_svg = hole_map_svg("recommended installation (top view, weights drawn by mass)", &holes)?;
     let stats_k = stats_table(
         &[
-            ("unbalanced", &o.unbalanced.coning_deg, req.coning_deg),
-            ("floor (perfect correction)", &o.floor.coning_deg, req.coning_deg),
+            ("unbalanced", &o.unbalanced.stats.coning_deg, req.coning_deg),
+            ("floor (perfect correction)", &o.floor.stats.coning_deg, req.coning_deg),
             ("recommended", &best.stats.coning_deg, req.coning_deg),
         ],
         level,
     );
     let stats_b = stats_table(
         &[
-            ("unbalanced", &o.unbalanced.b_field_deg, req.b_field_deg),
-            ("floor (perfect correction)", &o.floor.b_field_deg, req.b_field_deg),
+            ("unbalanced", &o.unbalanced.stats.b_field_deg, req.b_field_deg),
+            (
+                "floor (perfect correction)",
+                &o.floor.stats.b_field_deg,
+                req.b_field_deg,
+            ),
             ("recommended", &best.stats.b_field_deg, req.b_field_deg),
         ],
         level,
@@ -570,13 +564,14 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
     let version = env!("CARGO_PKG_VERSION");
     let disp = &hw.dispersion;
     let prov_text = format!(
-        "spinbal {version}, report date {date}. Monte Carlo: {} runs per study, seed {} (the same for every study), RK4, \
+        "spinbal {version}, report date {date}. Monte Carlo: {} runs per study, seed {} (the same for every study), {} integrator, \
          {} s at dt = {} s, β measured to the {} axis. Dispersions: rc_std {:.4}, uf {}, residual rates {}/{} °/s, \
          pressure imbalance {} psi, tip-off {} °/s, roll/pointing {}/{}°, velocity error {} (thesis defaults unless \
          the payload file overrides them); mass properties drawn from each configuration's predicted mean and covariance. \
          Measurement: {} Monte Carlo propagation draws. POIs follow Pxy = ∫xy dm.",
         d.runs,
         d.seed,
+        hw.simulation.integrator.name(),
         hw.simulation.t_final_s,
         hw.simulation.dt_s,
         match hw.ejection.beta_axis {
@@ -609,23 +604,26 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
         sig(best.config.weights_mass_kg * 1e3, 3),
         if overall { "PASS" } else { "FAIL" },
         level.label(),
-        sig(o.unbalanced.coning_deg.at(level), 3),
+        sig(o.unbalanced.stats.coning_deg.at(level), 3),
         sig(best.stats.coning_deg.at(level), 3),
-        sig(o.floor.coning_deg.at(level), 3),
+        sig(o.floor.stats.coning_deg.at(level), 3),
         {
-            let r = &o.measured_mean;
             let rho = hw.targets.min_inertia_ratio;
-            if r[2] / r[0] < rho || r[2] / r[1] < rho {
+            let (rx, ry) = (o.measured.ratio_zz_xx(), o.measured.ratio_zz_yy());
+            if rx.value < rho || ry.value < rho {
                 format!(
-                    " As measured, the inertia ratios ({:.4}, {:.4}) are below the {rho} design requirement; the weights fix that too.",
-                    r[2] / r[0],
-                    r[2] / r[1]
+                    " As measured, the inertia ratios ({}, {}) are below the {rho} design requirement.",
+                    pm(rx.value, rx.u),
+                    pm(ry.value, ry.u)
                 )
             } else {
                 String::new()
             }
         },
-        o.advice.as_ref().map_or(String::new(), |a| format!(" Advice: {a}")),
+        o.floor
+            .advice
+            .as_ref()
+            .map_or(String::new(), |a| format!(" Advice: {a}")),
     );
     let mut warn = m.warnings.clone();
     warn.extend(o.warnings.iter().cloned());
@@ -674,8 +672,11 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
             title: "Monte Carlo evidence".into(),
             blocks: vec![
                 Block::Para(format!(
-                    "Each study is {} simulated ejections (6-DOF, RK4) with dispersed rates, pointing, velocity and mass properties.",
-                    d.runs
+                    "Each study is {} simulated ejections (6-DOF, {} at dt = {} s, seed {}) with dispersed rates, pointing, velocity and mass properties (measured model: each configuration's predicted mean and covariance).",
+                    d.runs,
+                    hw.simulation.integrator.name(),
+                    hw.simulation.dt_s,
+                    d.seed
                 )),
                 Block::Figure { file: "coning_hist.svg", caption: "κ_max histograms with log-normal fits and the requirement line.".into() },
                 Block::Figure { file: "b_field_hist.svg", caption: "β_max histograms with log-normal fits and the requirement line.".into() },
@@ -769,27 +770,24 @@ pub fn build(d: &ReportData) -> Result<Vec<(String, Vec<u8>)>, ReportError> {
     let json = serde_json::json!({
         "spinbal_version": version,
         "date": date,
-        "verdict": {
-            "passes": overall,
-            "checks": checks.iter().map(|c| serde_json::json!({"requirement": c.what, "value": c.value, "limit": c.limit, "pass": c.pass})).collect::<Vec<_>>(),
-        },
+        "verdict": &best.verdict,
         "provenance": { "inputs": prov_json, "runs": d.runs, "seed": d.seed },
         "measurement": measurement_json(d.session, m),
-        "balance": outcome_json(hw, o),
+        "balance": outcome_view(hw, o),
         "trace_run": d.trace_run,
     });
-    let json = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
+    let json_text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
 
     let mut files: Vec<(String, Vec<u8>)> = vec![
         ("report.html".into(), html.into_bytes()),
         ("report.md".into(), md.into_bytes()),
         ("installation.csv".into(), csv.into_bytes()),
-        ("report.json".into(), json.into_bytes()),
+        ("report.json".into(), json_text.into_bytes()),
     ];
     for (n, s) in svgs {
         files.push((n.to_string(), s.as_bytes().to_vec()));
     }
-    Ok(files)
+    Ok(Built { files, json })
 }
 
 /// Writes the report files into `dir` (created if missing), each atomically.

@@ -1,0 +1,221 @@
+//! The `balance --json` document as typed views (`#[derive(Serialize)]`): the keys of
+//! the interface contract (README, "Commands and their JSON") plus extras. The CLI,
+//! the report's `report.json` and `demo` serialise these; nothing reads them back.
+
+use super::design::{SearchStats, residual_names};
+use super::hardware::{Hardware, Targets};
+use super::workflow::{Candidate, Outcome};
+use crate::inertia::ELEMENT_NAMES;
+use crate::mass_properties::{Estimate, Uncertain};
+use crate::stats::Summary;
+use crate::verdict::Verdict;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// `balance --json`.
+#[derive(Debug, Serialize)]
+pub struct OutcomeView<'a> {
+    pub runs: u64,
+    pub seed: u64,
+    pub continuous: ContinuousView<'a>,
+    pub search: &'a SearchStats,
+    pub unbalanced: StudyView<'a>,
+    pub floor: FloorView<'a>,
+    pub candidates: Vec<CandidateView<'a>>,
+    pub requirements: RequirementsView,
+    pub targets: &'a Targets,
+    /// The overall verdict: the recommended candidate's.
+    pub passes: bool,
+    pub warnings: &'a [String],
+}
+
+#[derive(Debug, Serialize)]
+pub struct ContinuousView<'a> {
+    pub objective: f64,
+    pub added_mass_kg: f64,
+    pub mass_kg_by_hole: BTreeMap<&'a str, f64>,
+    pub residuals_scaled: BTreeMap<&'static str, f64>,
+    pub iterations: usize,
+    pub linearisation_error: f64,
+}
+
+/// A checked study of a payload state: statistics and the one verdict.
+#[derive(Debug, Serialize)]
+pub struct StudyView<'a> {
+    pub coning_deg: &'a Summary,
+    pub b_field_deg: &'a Summary,
+    pub passes: bool,
+    pub verdict: &'a Verdict,
+    pub rejections: u64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct FloorView<'a> {
+    pub coning_deg: &'a Summary,
+    pub b_field_deg: &'a Summary,
+    pub passes: bool,
+    pub required_uncertainty_factor: Option<f64>,
+    pub advice: Option<&'a str>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct WeightView<'a> {
+    pub hole: &'a str,
+    pub part: &'a str,
+    pub mass_kg: f64,
+    pub material: &'a str,
+    pub station: &'a str,
+    pub plane: &'a str,
+}
+
+#[derive(Debug, Serialize)]
+pub struct InertiaView {
+    pub order: [&'static str; 6],
+    pub value: [f64; 6],
+    pub u: [f64; 6],
+}
+
+/// Predicted (or measured) mass properties with uncertainties.
+#[derive(Debug, Serialize)]
+pub struct PredictedView {
+    pub mass_kg: f64,
+    pub mass_u_kg: f64,
+    pub com_m: [f64; 3],
+    pub com_u_m: [f64; 3],
+    pub inertia: InertiaView,
+    /// [Izz/Ixx, Izz/Iyy].
+    pub inertia_ratios: [f64; 2],
+    /// The same with their propagated u ([`Estimate::ratio_zz_xx`]).
+    pub ratio_zz_xx: Uncertain,
+    pub ratio_zz_yy: Uncertain,
+    pub ixx_minus_iyy_kg_m2: Uncertain,
+}
+
+impl PredictedView {
+    pub fn new(e: &Estimate) -> Self {
+        let com = e.com_g_m();
+        let (rx, ry) = (e.ratio_zz_xx(), e.ratio_zz_yy());
+        Self {
+            mass_kg: e.mass_kg().value,
+            mass_u_kg: e.mass_kg().u,
+            com_m: com.map(|c| c.value),
+            com_u_m: com.map(|c| c.u),
+            inertia: InertiaView {
+                order: ELEMENT_NAMES,
+                value: e.value.elements(),
+                u: e.tensor_u(),
+            },
+            inertia_ratios: [rx.value, ry.value],
+            ratio_zz_xx: rx,
+            ratio_zz_yy: ry,
+            ixx_minus_iyy_kg_m2: e.ixx_minus_iyy_kg_m2(),
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct CandidateView<'a> {
+    pub rank: usize,
+    pub weights: Vec<WeightView<'a>>,
+    pub changes: Vec<&'a str>,
+    pub added_mass_kg: f64,
+    pub delta_mass_kg: f64,
+    pub objective: f64,
+    pub residuals_scaled: BTreeMap<&'static str, f64>,
+    pub predicted: PredictedView,
+    pub coning_deg: &'a Summary,
+    pub b_field_deg: &'a Summary,
+    /// The one verdict: every row of `verdict` passes.
+    pub passes: bool,
+    pub verdict: &'a Verdict,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RequirementsView {
+    pub coning_deg: f64,
+    pub b_field_deg: f64,
+    pub level: &'static str,
+}
+
+fn residual_map(t: &Targets, r: &[f64]) -> BTreeMap<&'static str, f64> {
+    residual_names(t).into_iter().zip(r.iter().copied()).collect()
+}
+
+fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {
+    CandidateView {
+        rank: c.rank,
+        weights: c
+            .config
+            .weights
+            .iter()
+            .map(|&(h, p)| WeightView {
+                hole: &hw.holes[h].id,
+                part: &hw.parts[p].id,
+                mass_kg: hw.parts[p].mass_kg,
+                material: &hw.parts[p].material,
+                station: &hw.holes[h].station,
+                plane: &hw.holes[h].plane,
+            })
+            .collect(),
+        changes: c
+            .config
+            .changed_holes
+            .iter()
+            .map(|&h| hw.holes[h].id.as_str())
+            .collect(),
+        added_mass_kg: c.config.weights_mass_kg,
+        delta_mass_kg: c.config.delta_mass_kg,
+        objective: c.config.objective,
+        residuals_scaled: residual_map(&hw.targets, &c.config.residuals),
+        predicted: PredictedView::new(&c.prediction),
+        coning_deg: &c.stats.coning_deg,
+        b_field_deg: &c.stats.b_field_deg,
+        passes: c.passes(),
+        verdict: &c.verdict,
+    }
+}
+
+/// The `balance --json` view of an outcome.
+pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
+    OutcomeView {
+        runs: o.runs,
+        seed: o.seed,
+        continuous: ContinuousView {
+            objective: o.continuous.objective,
+            added_mass_kg: o.continuous.added_mass_kg,
+            mass_kg_by_hole: hw
+                .holes
+                .iter()
+                .zip(&o.continuous.mass_by_hole_kg)
+                .map(|(h, m)| (h.id.as_str(), *m))
+                .collect(),
+            residuals_scaled: residual_map(&hw.targets, &o.continuous.residuals),
+            iterations: o.continuous.iterations,
+            linearisation_error: o.continuous.linearisation_error,
+        },
+        search: &o.search,
+        unbalanced: StudyView {
+            coning_deg: &o.unbalanced.stats.coning_deg,
+            b_field_deg: &o.unbalanced.stats.b_field_deg,
+            passes: o.unbalanced.verdict.passes,
+            verdict: &o.unbalanced.verdict,
+            rejections: o.unbalanced.stats.rejections,
+        },
+        floor: FloorView {
+            coning_deg: &o.floor.stats.coning_deg,
+            b_field_deg: &o.floor.stats.b_field_deg,
+            passes: o.floor.verdict.passes,
+            required_uncertainty_factor: o.floor.required_uncertainty_factor,
+            advice: o.floor.advice.as_deref(),
+        },
+        candidates: o.candidates.iter().map(|c| candidate_view(hw, c)).collect(),
+        requirements: RequirementsView {
+            coning_deg: hw.requirements.coning_deg,
+            b_field_deg: hw.requirements.b_field_deg,
+            level: hw.requirements.level.key(),
+        },
+        targets: &hw.targets,
+        passes: o.passes(),
+        warnings: &o.warnings,
+    }
+}
