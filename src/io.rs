@@ -47,6 +47,200 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// The 1-based line an editor shows for byte offset `byte` of `text`: every `\r\n`,
+/// lone `\n` and lone `\r` ends a line, as in every common editor. Every line number
+/// spinbal cites (errors, warnings, `--exclude SET:LINE`) comes from here.
+pub fn editor_line(text: &str, byte: usize) -> u64 {
+    let b = text.as_bytes();
+    let end = byte.min(b.len());
+    let mut line = 1u64;
+    let mut i = 0;
+    while i < end {
+        match b[i] {
+            b'\r' => {
+                line += 1;
+                if i + 1 < end && b[i + 1] == b'\n' {
+                    i += 1;
+                }
+            }
+            b'\n' => line += 1,
+            _ => {}
+        }
+        i += 1;
+    }
+    line
+}
+
+/// Errors of the output guards and the atomic file-set writer.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{output}: refusing to write an output over the input {input} (the same file)")]
+    WouldReplaceInput { output: PathBuf, input: PathBuf },
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: io::Error,
+    },
+}
+
+/// The path as the file system resolves it: canonical when it exists, else its
+/// canonical parent joined with its name (an output that does not exist yet).
+fn resolved(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = fs::canonicalize(path) {
+        return Some(p);
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Some(fs::canonicalize(parent).ok()?.join(path.file_name()?))
+}
+
+/// Refuses any output that is one of the inputs (compared as canonical paths, so
+/// `./a.toml`, `a.toml` and a symlink to it are the same file). Outputs must never
+/// destroy what they were computed from.
+pub fn refuse_overwriting_inputs(outputs: &[&Path], inputs: &[&Path]) -> Result<(), OutputError> {
+    for o in outputs {
+        let Some(ro) = resolved(o) else { continue };
+        for i in inputs {
+            if resolved(i).is_some_and(|ri| ri == ro) {
+                return Err(OutputError::WouldReplaceInput {
+                    output: o.to_path_buf(),
+                    input: i.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes a set of files into `dir` so that it appears whole or not at all: the set
+/// is built in a fresh temporary directory beside `dir`, synced, then swapped in by
+/// renames (`dir` → backup, temporary → `dir`, backup removed). A kill at any point
+/// leaves either the old set or the new one at `dir` (and at worst a hidden
+/// `.NAME.new-*`/`.NAME.old-*` directory beside it, removed on the next run); an
+/// error removes the temporary directory. Entries of an existing `dir` that are not
+/// part of the set (files and folders) are copied over unchanged.
+pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), OutputError> {
+    let err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| OutputError::Write { path, source }
+    };
+    let parent = dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    fs::create_dir_all(parent).map_err(err(parent))?;
+    let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("out").to_string();
+    clean_stale(parent, &name);
+    let tmp = parent.join(format!(".{name}.new-{}", std::process::id()));
+    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+    let result = (|| {
+        fs::create_dir(&tmp).map_err(err(&tmp))?;
+        if dir.is_dir() {
+            for e in fs::read_dir(dir).map_err(err(dir))?.flatten() {
+                let n = e.file_name();
+                if !files.iter().any(|(f, _)| std::ffi::OsStr::new(f) == n) {
+                    copy_all(&e.path(), &tmp.join(&n)).map_err(err(&e.path()))?;
+                }
+            }
+        }
+        for (f, bytes) in files {
+            let p = tmp.join(f);
+            let mut out = fs::File::create(&p).map_err(err(&p))?;
+            out.write_all(bytes).map_err(err(&p))?;
+            out.sync_all().map_err(err(&p))?;
+        }
+        if let Ok(d) = fs::File::open(&tmp) {
+            let _ = d.sync_all();
+        }
+        if dir.exists() && exchange(&tmp, dir) {
+            // `tmp` now holds the old set; it is removed below.
+            return Ok(());
+        }
+        if dir.exists() {
+            fs::rename(dir, &old).map_err(err(dir))?;
+        }
+        if let Err(e) = fs::rename(&tmp, dir) {
+            // Put the old set back before reporting.
+            let _ = fs::rename(&old, dir);
+            return Err(err(dir)(e));
+        }
+        Ok(())
+    })();
+    let _ = fs::remove_dir_all(&tmp);
+    let _ = fs::remove_dir_all(&old);
+    if let Ok(d) = fs::File::open(parent) {
+        let _ = d.sync_all();
+    }
+    result
+}
+
+/// Copies a file, or a directory recursively (the entries of an output directory that
+/// are not part of the new set are kept).
+fn copy_all(from: &Path, to: &Path) -> io::Result<()> {
+    if fs::symlink_metadata(from)?.is_dir() {
+        fs::create_dir(to)?;
+        for e in fs::read_dir(from)?.flatten() {
+            copy_all(&e.path(), &to.join(e.file_name()))?;
+        }
+        Ok(())
+    } else {
+        fs::copy(from, to).map(|_| ())
+    }
+}
+
+/// Swaps two directories in one atomic step (Linux `renameat2(RENAME_EXCHANGE)`), so
+/// no instant exists at which `b` is missing; false where unsupported (the caller
+/// then falls back to two renames, and [`clean_stale`] repairs an interrupted one).
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let (Ok(ca), Ok(cb)) = (
+        std::ffi::CString::new(a.as_os_str().as_bytes()),
+        std::ffi::CString::new(b.as_os_str().as_bytes()),
+    ) else {
+        return false;
+    };
+    // SAFETY: both arguments are valid NUL-terminated paths that outlive the call;
+    // renameat2 only reads them.
+    let rc = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            ca.as_ptr(),
+            libc::AT_FDCWD,
+            cb.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    rc == 0
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_a: &Path, _b: &Path) -> bool {
+    false
+}
+
+/// Removes `.NAME.new-*` / `.NAME.old-*` left by a killed earlier run. An `.old-*`
+/// whose target is missing is the previous set interrupted mid-swap: restore it.
+fn clean_stale(parent: &Path, name: &str) {
+    let Ok(entries) = fs::read_dir(parent) else { return };
+    for e in entries.flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        if n.starts_with(&format!(".{name}.old-")) {
+            let target = parent.join(name);
+            if !target.exists() {
+                let _ = fs::rename(e.path(), &target);
+            } else {
+                let _ = fs::remove_dir_all(e.path());
+            }
+        } else if n.starts_with(&format!(".{name}.new-")) {
+            let _ = fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
 /// error's span in `text`.
 pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
@@ -54,11 +248,11 @@ pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
     match e.span() {
         Some(span) => {
             let start = span.start.min(text.len());
-            let line = text[..start].matches('\n').count() + 1;
-            let col = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
+            let line = editor_line(text, start);
+            let line_start = text[..start].rfind(['\n', '\r']).map_or(0, |i| i + 1);
+            let col = text[line_start..start].chars().count() + 1;
             // The whole source line, so a type error still shows its key.
-            let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
-            let snippet = text[line_start..].lines().next().unwrap_or("").trim();
+            let snippet = text[line_start..].split(['\n', '\r']).next().unwrap_or("").trim();
             if snippet.is_empty() {
                 format!("line {line}, column {col}: {msg}")
             } else {
@@ -72,6 +266,53 @@ pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn editor_lines_for_every_line_ending() {
+        for nl in ["\n", "\r\n", "\r"] {
+            let t = format!("a{nl}b{nl}{nl}c");
+            let c = t.find('c').unwrap();
+            assert_eq!(editor_line(&t, c), 4, "{nl:?}");
+            assert_eq!(editor_line(&t, 0), 1);
+        }
+    }
+
+    #[test]
+    fn outputs_never_replace_inputs() {
+        let d = tempfile::tempdir().unwrap();
+        let a = d.path().join("a.toml");
+        fs::write(&a, "x").unwrap();
+        let same = d.path().join(".").join("a.toml");
+        assert!(refuse_overwriting_inputs(&[&same], &[&a]).is_err());
+        assert!(refuse_overwriting_inputs(&[&d.path().join("b.csv")], &[&a]).is_ok());
+    }
+
+    #[test]
+    fn file_set_appears_whole_and_leaves_nothing_behind() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("rep");
+        write_set_atomic(&out, &[("a".into(), b"1".to_vec()), ("b".into(), b"1".to_vec())]).unwrap();
+        fs::write(out.join("mine.txt"), "keep").unwrap();
+        write_set_atomic(&out, &[("a".into(), b"2".to_vec()), ("b".into(), b"2".to_vec())]).unwrap();
+        assert_eq!(fs::read_to_string(out.join("a")).unwrap(), "2");
+        assert_eq!(fs::read_to_string(out.join("mine.txt")).unwrap(), "keep");
+        let names: Vec<_> = fs::read_dir(d.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // A stale backup from a run killed mid-swap is restored when the target is gone.
+        fs::rename(&out, d.path().join(".rep.old-1")).unwrap();
+        write_set_atomic(&d.path().join("other"), &[]).unwrap();
+        write_set_atomic(&out, &[("c".into(), b"3".to_vec())]).unwrap();
+        assert_eq!(
+            fs::read_to_string(out.join("a")).unwrap(),
+            "2",
+            "old set restored, then extended"
+        );
+        assert_eq!(fs::read_to_string(out.join("c")).unwrap(), "3");
+    }
 
     #[test]
     fn atomic_write_replaces_and_bom_is_stripped() {

@@ -86,6 +86,40 @@ impl Row {
     }
 }
 
+impl Row {
+    /// The value as a person reads it: `1.25580 ± 0.00057`, `1.92°`, `42.75 g`,
+    /// `+0.15` (a residual in tolerances). Every output that prints a row uses this.
+    pub fn value_text(&self) -> String {
+        use crate::report::{pm, sig};
+        match (self.unit, self.u) {
+            (_, Some(u)) => pm(self.value, u),
+            ("deg", None) => format!("{}°", sig(self.value, 3)),
+            ("kg", None) => format!("{:.2} g", self.value * 1e3),
+            ("tolerance", None) => format!("{:+.2}", self.value),
+            ("runs" | "count", None) => format!("{}", self.value),
+            ("flag", None) => {
+                if self.value >= 1.0 {
+                    "yes".into()
+                } else {
+                    "no".into()
+                }
+            }
+            (_, None) => sig(self.value, 3),
+        }
+    }
+
+    /// The limit with its relation: `≤ 5°`, `≥ 1.25`, `|·| ≤ 1`, `≤ 60 g`.
+    pub fn limit_text(&self) -> String {
+        let limit = match self.unit {
+            "deg" => format!("{}°", self.limit),
+            "kg" => format!("{} g", self.limit * 1e3),
+            "flag" => return "yes".into(),
+            _ => format!("{}", self.limit),
+        };
+        format!("{} {limit}", self.relation.symbol())
+    }
+}
+
 /// A verdict: its rows and whether every one passes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {
@@ -193,7 +227,7 @@ fn mass_property_rows(t: &Targets, est: &Estimate) -> Vec<Row> {
         None,
         Relation::AtLeast,
         1.0,
-        "",
+        "flag",
     ));
     rows
 }
@@ -229,7 +263,7 @@ fn installation_rows(t: &Targets, i: Installation) -> Vec<Row> {
             None,
             Relation::AtMost,
             t.max_weights as f64,
-            "",
+            "count",
         ),
     ]
 }
@@ -261,6 +295,146 @@ pub fn study(req: &Requirements, stats: &StudyStats) -> Verdict {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mass_properties::{Covariance, MassProperties};
+    use crate::montecarlo::study::StudyRuns;
+    use nalgebra::{SMatrix, Vector3};
+
+    /// A balanced payload that passes every row with margin.
+    fn passing() -> (Requirements, Targets, Estimate, StudyStats, Installation) {
+        let est = Estimate {
+            value: MassProperties {
+                mass_kg: 3.4,
+                com_g_m: Vector3::new(1e-5, -5e-6, 0.0),
+                tensor_kg_m2: crate::inertia::tensor_from_elements(&[0.0106, 0.0106, 0.0134, 1e-7, -5e-8, 3e-8]),
+            },
+            covariance: Covariance(SMatrix::from_diagonal_element(1e-14)),
+        };
+        let runs = StudyRuns {
+            first: 0,
+            kappa_beta_deg: (0..200)
+                .map(|i| (1.0 + 0.002 * i as f64, 4.0 + 0.01 * i as f64))
+                .collect(),
+            rejections: 0,
+            non_major_axis_runs: 0,
+            max_quat_norm_drift: 0.0,
+        };
+        let inst = Installation {
+            weights: 6,
+            added_mass_kg: 0.034,
+        };
+        (
+            Requirements::default(),
+            Targets::default(),
+            est,
+            StudyStats::from_runs(&runs),
+            inst,
+        )
+    }
+
+    /// Each requirement swept across its limit, one at a time: just inside, every row
+    /// passes; just outside, exactly that row fails and so does the verdict.
+    #[test]
+    fn each_requirement_swept_across_its_limit() {
+        let (req, t, est, stats, inst) = passing();
+        let base = configuration(&req, &t, &est, &stats, Some(inst));
+        assert!(base.passes, "{:?}", base.failures().collect::<Vec<_>>());
+        let eps = 1e-9;
+        type Case = (
+            &'static str,
+            Box<dyn Fn(f64, &mut Requirements, &mut Targets, &mut Estimate, &mut Installation)>,
+        );
+        // (row key, mover: sets the limit at `value × (1 ± s)`, s > 0 fails).
+        let cases: Vec<Case> = vec![
+            (
+                "coning_deg",
+                Box::new(|s, r, _, _, _| r.coning_deg = stats_at(|x| x.coning_deg.at(r.level)) * (1.0 - s)),
+            ),
+            (
+                "b_field_deg",
+                Box::new(|s, r, _, _, _| r.b_field_deg = stats_at(|x| x.b_field_deg.at(r.level)) * (1.0 - s)),
+            ),
+            (
+                "ratio_zz_xx",
+                Box::new(|s, _, t, e, _| {
+                    t.min_inertia_ratio = e.value.ratio_zz_xx().min(e.value.ratio_zz_yy()) * (1.0 + s)
+                }),
+            ),
+            (
+                "residual_com_x",
+                Box::new(|s, _, t, e, _| t.com_xy_m = e.value.com_g_m.x.abs() * (1.0 - s)),
+            ),
+            (
+                "residual_pxy",
+                Box::new(|s, _, t, e, _| t.poi_kg_m2 = e.value.elements()[3].abs() * (1.0 - s)),
+            ),
+            (
+                "residual_ixx_minus_iyy",
+                Box::new(|s, _, t, e, _| {
+                    e.value.tensor_kg_m2[(0, 0)] += 2e-6;
+                    t.ixx_minus_iyy_kg_m2 = e.value.ixx_minus_iyy_kg_m2().abs() * (1.0 - s)
+                }),
+            ),
+            (
+                "added_mass_kg",
+                Box::new(|s, _, t, _, i| t.max_added_mass_kg = i.added_mass_kg * (1.0 - s)),
+            ),
+            (
+                "weights",
+                Box::new(|s, _, t, _, i| t.max_weights = if s > 0.0 { i.weights - 1 } else { i.weights }),
+            ),
+        ];
+        fn stats_at(f: impl Fn(&StudyStats) -> f64) -> f64 {
+            let (_, _, _, s, _) = passing();
+            f(&s)
+        }
+        for (key, mv) in &cases {
+            for (s, expect) in [(-eps, true), (eps, false)] {
+                let (mut r, mut t, mut e, st, mut i) = passing();
+                mv(s, &mut r, &mut t, &mut e, &mut i);
+                let v = configuration(&r, &t, &e, &st, Some(i));
+                let failing: Vec<&str> = v.failures().map(|r| r.key.as_str()).collect();
+                assert_eq!(v.passes, expect, "{key} at {s:+e}: failing {failing:?}");
+                if !expect {
+                    // Only the swept row fails (both ratios share one limit).
+                    let allowed: Vec<&str> = if *key == "ratio_zz_xx" {
+                        vec!["ratio_zz_xx", "ratio_zz_yy"]
+                    } else {
+                        vec![*key]
+                    };
+                    assert!(
+                        failing.iter().all(|f| allowed.contains(f)) && !failing.is_empty(),
+                        "{key}: {failing:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_run_or_estimate_fails() {
+        let (req, t, mut est, stats, inst) = passing();
+        let mut runs = StudyRuns {
+            first: 0,
+            kappa_beta_deg: vec![(1.0, 4.0); 50],
+            rejections: 0,
+            non_major_axis_runs: 0,
+            max_quat_norm_drift: 0.0,
+        };
+        runs.kappa_beta_deg[7] = (f64::NAN, 4.0);
+        let v = configuration(&req, &t, &est, &StudyStats::from_runs(&runs), Some(inst));
+        assert!(!v.passes && v.row("non_finite_runs").is_some_and(|r| !r.passes));
+        est.covariance.0[(0, 0)] = f64::INFINITY;
+        let v = configuration(&req, &t, &est, &stats, Some(inst));
+        assert!(!v.passes && v.row("finite").is_some_and(|r| !r.passes));
+    }
+
+    #[test]
+    fn study_verdict_has_only_monte_carlo_rows() {
+        let (req, _, _, stats, _) = passing();
+        let v = study(&req, &stats);
+        assert!(v.passes);
+        assert_eq!(v.rows.len(), 3);
+    }
 
     #[test]
     fn residual_keys_are_stable() {

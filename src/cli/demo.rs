@@ -93,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 
 /// The demo's terminal summary, from the typed outcome.
 fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
-    use super::output::{pass_str, pm, sig};
+    use super::output::{pass_str, pm};
     let (o, hw, m) = (&p.outcome, &p.hw, &p.measurement);
     let level = hw.requirements.level;
     let mut text = String::new();
@@ -127,16 +127,11 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
             o.floor.stats.coning_deg.at(level)
         );
         for r in &best.verdict.rows {
-            let value = match r.u {
-                Some(u) => pm(r.value, u),
-                None => sig(r.value, 3),
-            };
             say!(
-                "  {:<48} {:>22}  {} {:<8} {}",
+                "  {:<44} {:>20}  {:<10} {}",
                 r.label,
-                value,
-                r.relation.symbol(),
-                sig(r.limit, 4),
+                r.value_text(),
+                r.limit_text(),
                 pass_str(r.passes)
             );
         }

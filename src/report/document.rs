@@ -37,6 +37,8 @@ pub enum ReportError {
         #[source]
         source: std::io::Error,
     },
+    #[error(transparent)]
+    Output(crate::io::OutputError),
     #[error("the balance found no candidate to report")]
     NoCandidate,
     #[error("cannot set up the Monte Carlo trace: {0}")]
@@ -275,22 +277,7 @@ fn stats_table(rows: &[(&str, &Summary, f64)], level: crate::stats::Level) -> Ta
 
 /// The cells of one verdict row: requirement, value ± u, limit, PASS/FAIL.
 fn verdict_cells(r: &crate::verdict::Row) -> Vec<String> {
-    let unit = match r.unit {
-        "deg" => "°",
-        "kg" => " kg",
-        _ => "",
-    };
-    let value = match (r.unit, r.u) {
-        (_, Some(u)) => pm(r.value, u),
-        ("kg", None) => format!("{} g", sig(r.value * 1e3, 4)),
-        ("tolerance", None) => format!("{:+.2}", r.value),
-        (_, None) => format!("{}{unit}", sig(r.value, 3)),
-    };
-    let limit = match r.unit {
-        "kg" => format!("{} {} g", r.relation.symbol(), sig(r.limit * 1e3, 4)),
-        _ => format!("{} {}{unit}", r.relation.symbol(), sig(r.limit, 4)),
-    };
-    vec![r.label.clone(), value, limit, pf(r.passes)]
+    vec![r.label.clone(), r.value_text(), r.limit_text(), pf(r.passes)]
 }
 
 /// Before/after rows: each entry as measured and as predicted, with u.
@@ -790,20 +777,9 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
     Ok(Built { files, json })
 }
 
-/// Writes the report files into `dir` (created if missing), each atomically.
+/// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]).
 pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ReportError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    for (name, bytes) in files {
-        let p = dir.join(name);
-        crate::io::write_atomic(&p, bytes).map_err(|source| ReportError::Write {
-            path: p.clone(),
-            source,
-        })?;
-    }
-    Ok(())
+    crate::io::write_set_atomic(dir, files).map_err(ReportError::Output)
 }
 
 const CSS: &str = r#"
