@@ -241,6 +241,11 @@ fn clean_stale(parent: &Path, name: &str) {
     }
 }
 
+/// The editor line a TOML parse error points at, if it has a position.
+pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
+    e.span().map(|s| editor_line(text, s.start.min(text.len())))
+}
+
 /// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
 /// error's span in `text`.
 pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {

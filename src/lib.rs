@@ -22,13 +22,15 @@
 //! | [`dynamics`] | 6-DOF equations of motion, integrators, Kepler truth |
 //! | [`report`] | the report document and its SVG plots |
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
-//! | [`io`] | BOM-tolerant reading, atomic writing |
+//! | [`io`] | BOM-tolerant reading, editor line numbers, atomic writing, input guards |
+//! | [`error`] | the file, line and key an error names |
 //! | [`verdict`] | the one verdict: every requirement row, pass or fail |
 //! | [`validation`] | the thesis verification cases |
 //!
 
 pub mod balance;
 pub mod dynamics;
+pub mod error;
 pub mod inertia;
 pub mod io;
 pub mod mass_properties;

@@ -223,6 +223,7 @@ impl Hardware {
         })?;
         let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
             path: path.to_path_buf(),
+            line: crate::io::toml_error_at(&text, &e),
             message: crate::io::toml_error_line(&text, &e),
         })?;
         let key = |k: &str, v: String, p: &str| SessionError::Key {
@@ -268,8 +269,30 @@ impl Hardware {
                 "must be non-negative",
             ));
         }
-        if f.check.runs < 2 {
-            return Err(key("check.runs", f.check.runs.to_string(), "at least 2 runs"));
+        crate::montecarlo::check_runs(f.check.runs).map_err(|p| key("check.runs", f.check.runs.to_string(), &p))?;
+        if !(f.check.hole_position_u_m.is_finite() && f.check.hole_position_u_m >= 0.0) {
+            return Err(key(
+                "check.hole_position_u_m",
+                f.check.hole_position_u_m.to_string(),
+                "must be a non-negative number",
+            ));
+        }
+        if f.check.max_nodes == 0 {
+            return Err(key("check.max_nodes", "0".into(), "must be at least 1"));
+        }
+        // The same per-type checks as scenario files (docs/scenarios.md).
+        let section = |name: &str, r: Result<(), crate::montecarlo::scenario::Invalid>| {
+            r.map_err(|e| key(&format!("{name}.{}", e.key), e.value, &e.problem))
+        };
+        section("requirements", f.requirements.check())?;
+        if let Some(s) = &f.simulation {
+            section("simulation", s.check())?;
+        }
+        if let Some(e) = &f.ejection {
+            section("ejection", e.check())?;
+        }
+        if let Some(d) = &f.dispersion {
+            section("dispersion", d.check())?;
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         let holes_path = dir.join(&f.payload.holes);

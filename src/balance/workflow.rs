@@ -264,7 +264,13 @@ fn floor(
 
 /// Runs the whole balance workflow.
 pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Outcome, DesignError> {
+    crate::montecarlo::check_runs(opts.runs).map_err(|e| DesignError::Check(format!("--runs: {e}")))?;
     let measured = m.estimate();
+    if !measured.is_finite() {
+        return Err(DesignError::Check(
+            "the measured covariance is not finite (an input uncertainty overflowed): nothing can be checked".into(),
+        ));
+    }
     let problem = problem(&measured, hw, opts);
     let trimming = problem.installed.iter().any(|p| p.is_some());
     let mut warnings = Vec::new();

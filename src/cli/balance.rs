@@ -104,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     anyhow::ensure!(args.candidates >= 1, "--candidates {}: at least 1", args.candidates);
     let opts = Options {
         candidates: args.candidates,
-        runs: args.runs.unwrap_or(hw.check.runs).max(2),
+        runs: args.runs.unwrap_or(hw.check.runs),
         seed: args.seed.unwrap_or(hw.check.seed),
         installed,
     };
@@ -122,7 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         print_json(&outcome_view(&hw, &o))?;
     } else {
         print_tables(&hw, &o, hw.requirements.level);
-        println!("({:.2} s)", t0.elapsed().as_secs_f64());
+        outln!("({:.2} s)", t0.elapsed().as_secs_f64());
     }
     Ok(if o.passes() {
         Outcome::Ok
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 /// Terminal tables of a balance outcome.
 pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats::Level) {
     for line in o.design_summary() {
-        println!("{line}");
+        outln!("{line}");
     }
     let names = residual_names(&hw.targets);
     let mut t = table(&[
@@ -173,10 +173,10 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
             cand.passes(),
         ));
     }
-    println!("{t}");
+    outln!("{t}");
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
-        println!("rank {} fails: {}", cand.rank, why.join("; "));
+        outln!("rank {} fails: {}", cand.rank, why.join("; "));
     }
     let mut t = table(&[
         "study",
@@ -212,8 +212,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
             p,
         ));
     }
-    println!("{t}");
+    outln!("{t}");
     if let Some(a) = &o.floor.advice {
-        println!("advice: {a}");
+        outln!("advice: {a}");
     }
 }

@@ -82,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "report": p.json,
         }))?;
     } else {
-        print!("{text}");
+        out!("{text}");
     }
     Ok(if passes {
         Outcome::Ok

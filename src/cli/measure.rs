@@ -56,7 +56,7 @@ pub fn load_and_measure(
 
 /// Prints the technician-readable summary.
 pub fn print_summary(s: &Session, m: &Measurement) {
-    println!(
+    outln!(
         "session {} — {} ({}, {})",
         s.path.display(),
         s.info.payload,
@@ -90,8 +90,8 @@ pub fn print_summary(s: &Session, m: &Measurement) {
             flags.join(", "),
         ]);
     }
-    println!("{t}");
-    println!(
+    outln!("{t}");
+    outln!(
         "stiffness k = {} N·m/rad; mass {} kg; CoM (mm) = ({}, {}, {}) from {}",
         pm(m.stiffness_nm_per_rad.value, m.stiffness_nm_per_rad.u),
         pm(m.mass_kg.value, m.mass_kg.u),
@@ -116,7 +116,7 @@ pub fn print_summary(s: &Session, m: &Measurement) {
             pm(o.about_com_kg_m2, o.u_kg_m2),
         ]);
     }
-    println!("{t}");
+    outln!("{t}");
     let mut t = table(&[
         "element",
         "value ± u (kg·m²)",
@@ -146,13 +146,18 @@ pub fn print_summary(s: &Session, m: &Measurement) {
             note.to_string(),
         ]);
     }
-    println!("inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{t}");
+    outln!("inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{t}");
     let p = &m.principal;
-    println!(
+    outln!(
         "principal moments (kg·m²): {:.6e} ± {:.1e}, {:.6e} ± {:.1e}, {:.6e} ± {:.1e}",
-        p.moments[0], p.moments_u[0], p.moments[1], p.moments_u[1], p.moments[2], p.moments_u[2]
+        p.moments[0],
+        p.moments_u[0],
+        p.moments[1],
+        p.moments_u[1],
+        p.moments[2],
+        p.moments_u[2]
     );
-    println!(
+    outln!(
         "principal-axis tilt from G z: {} °; Izz/Ixx = {}; Izz/Iyy = {}; Ixx − Iyy = {} kg·m²",
         pm(p.tilt_deg.value, p.tilt_deg.u),
         pm(p.ratio_zz_xx.value, p.ratio_zz_xx.u),
@@ -160,7 +165,7 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         pm(p.ixx_minus_iyy_kg_m2.value, p.ixx_minus_iyy_kg_m2.u)
     );
     if let Some((c, d)) = m.chi2 {
-        println!(
+        outln!(
             "least-squares consistency: χ² = {} for {d} degrees of freedom",
             sig(c, 3)
         );

@@ -1,6 +1,17 @@
 //! Command-line interface: one file per subcommand. CLI types stay here; the
 //! library never sees them. `anyhow` is used only in this module tree.
 
+/// `println!` for stdout that survives a closed pipe (see [`output::write_stdout`]).
+macro_rules! outln {
+    () => { $crate::cli::output::write_stdout("\n") };
+    ($($t:tt)*) => { $crate::cli::output::write_stdout(&format!("{}\n", format_args!($($t)*))) };
+}
+
+/// `print!` for stdout that survives a closed pipe.
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::output::write_stdout(&format!($($t)*)) };
+}
+
 mod balance;
 mod bench;
 mod completions;
@@ -63,9 +74,67 @@ enum Command {
     Completions(completions::Args),
 }
 
+/// Whether the command line asks for `--json` (also for errors clap itself reports).
+fn wants_json() -> bool {
+    std::env::args_os().skip(1).any(|a| a == "--json")
+}
+
+/// Reports an error: the message on stderr, and with `--json` also one document
+/// `{"error": {"message", "file", "line", "key"}}` on stdout. Exit 2.
+fn report_error(message: &str, location: spinbal::error::Location) -> ExitCode {
+    eprintln!("spinbal: error: {message}");
+    if wants_json() {
+        #[derive(serde::Serialize)]
+        struct ErrorDoc<'a> {
+            error: ErrorBody<'a>,
+        }
+        #[derive(serde::Serialize)]
+        struct ErrorBody<'a> {
+            message: &'a str,
+            #[serde(flatten)]
+            location: spinbal::error::Location,
+        }
+        let doc = ErrorDoc {
+            error: ErrorBody { message, location },
+        };
+        let _ = output::print_json(&doc);
+    }
+    ExitCode::from(2)
+}
+
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            if !wants_json() {
+                let _ = e.print();
+                return ExitCode::from(2);
+            }
+            let msg = e.render().to_string();
+            let first = msg
+                .lines()
+                .next()
+                .unwrap_or("usage error")
+                .trim_start_matches("error: ")
+                .to_string();
+            return report_error(&first, spinbal::error::Location::default());
+        }
+    };
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Report(a) => report::run(a),
@@ -89,8 +158,12 @@ pub fn main() -> ExitCode {
             }
         }
         Err(e) => {
-            eprintln!("spinbal: error: {e:#}");
-            ExitCode::from(2)
+            let location = e
+                .chain()
+                .map(spinbal::error::locate)
+                .find(|l| l.file.is_some() || l.key.is_some())
+                .unwrap_or_default();
+            report_error(&format!("{e:#}"), location)
         }
     }
 }

@@ -16,10 +16,44 @@ pub fn table(header: &[&str]) -> Table {
     t
 }
 
+/// Writes to stdout. A closed pipe (`spinbal measure | head -1`) ends the program
+/// quietly with exit 0, as `head` asked for no more; any other write error is exit 2.
+/// Every line the CLI prints on stdout goes through here (the `outln!`/`out!` macros).
+pub fn write_stdout(s: &str) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_all(s.as_bytes()).and_then(|()| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("spinbal: error: cannot write to standard output: {e}");
+        std::process::exit(2);
+    }
+}
+
 /// Prints one JSON document on stdout.
 pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
-    println!("{}", serde_json::to_string_pretty(value)?);
+    write_stdout(&(serde_json::to_string_pretty(value)? + "\n"));
     Ok(())
+}
+
+/// Most worker threads `--threads` accepts.
+// NOTE: 256 is far above the cores of any machine this runs on; more threads only
+// add scheduling overhead (results are identical for any count).
+pub const MAX_THREADS: usize = 256;
+
+/// A worker pool of `threads` (default: one per core), refusing 0 and absurd counts.
+pub fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    if let Some(t) = threads {
+        anyhow::ensure!(
+            (1..=MAX_THREADS).contains(&t),
+            "--threads {t}: expected 1 to {MAX_THREADS}"
+        );
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start worker threads: {e}"))
 }
 
 /// A progress bar on stderr, hidden when stderr is not a terminal or `quiet`.

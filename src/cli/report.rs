@@ -130,7 +130,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.json {
         print_json(&p.json)?;
     } else {
-        println!(
+        outln!(
             "verdict: {} — report written to {}",
             if passes { "PASS" } else { "FAIL" },
             p.out.join("report.html").display()

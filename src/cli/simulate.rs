@@ -85,15 +85,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let runs = args.runs.unwrap_or(scenario.study.runs);
     let seed = args.seed.unwrap_or(scenario.study.seed);
-    anyhow::ensure!(
-        runs >= 2,
-        "--runs {runs}: a study needs at least 2 runs for a standard deviation"
-    );
+    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(anyhow::Error::msg)?;
     let study = Study::from_scenario(&scenario);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .context("cannot start worker threads")?;
+    let pool = super::output::thread_pool(args.threads)?;
     let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);
     let t0 = Instant::now();
     let range = args.first_run..args.first_run + runs;
@@ -174,7 +168,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "warnings": warnings,
         }))?;
     } else {
-        println!(
+        outln!(
             "{} — {} runs, seed {}, {} steps/run, level {}",
             if scenario.name.is_empty() {
                 args.scenario.display().to_string()
@@ -201,9 +195,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             req.b_field_deg,
             stats.b_field_deg.at(req.level),
         );
-        println!("{t}");
+        outln!("{t}");
         let steps = (runs * study.steps_per_run()) as f64;
-        println!(
+        outln!(
             "verdict: {} at {} — {:.3} s wall, {:.1}e6 run-steps/s",
             if passes { "PASS" } else { "FAIL" },
             req.level.key(),

@@ -76,9 +76,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 c.pass,
             ));
         }
-        println!("{t}");
+        outln!("{t}");
         let n_pass = cases.iter().filter(|c| c.pass).count();
-        println!("{n_pass} of {} cases pass", cases.len());
+        outln!("{n_pass} of {} cases pass", cases.len());
     }
     Ok(if all {
         Outcome::Ok

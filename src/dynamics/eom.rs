@@ -450,6 +450,28 @@ pub struct RunResult {
     pub quat_norm_drift: f64,
 }
 
+impl RunResult {
+    /// From the smallest cos κ and cos β seen and the drift. A run whose final state is
+    /// not finite gives NaN angles — counted as a non-finite run and failing the
+    /// verdict — never the 0° that `f64::min` would leave after dropping the NaNs.
+    fn new(min_cos_kappa: f64, min_cos_beta: f64, drift: f64, finite_end: bool) -> Self {
+        // NOTE: NaN propagates through every arithmetic step of the integrator, so a
+        // NaN anywhere in the run leaves a non-finite final state: one check suffices.
+        if !finite_end || min_cos_kappa.is_nan() || min_cos_beta.is_nan() {
+            return Self {
+                kappa_max_deg: f64::NAN,
+                beta_max_deg: f64::NAN,
+                quat_norm_drift: f64::NAN,
+            };
+        }
+        Self {
+            kappa_max_deg: acos_deg(min_cos_kappa),
+            beta_max_deg: acos_deg(min_cos_beta),
+            quat_norm_drift: drift,
+        }
+    }
+}
+
 /// One sample of a run's time history.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TraceSample {
@@ -473,7 +495,7 @@ pub fn run_rotational<M: MomentModel>(
     let mut min_ck = f64::INFINITY;
     let mut min_cb = f64::INFINITY;
     let mut drift: f64 = 0.0;
-    propagate(
+    let end = propagate(
         settings.method,
         model,
         0.0,
@@ -491,11 +513,7 @@ pub fn run_rotational<M: MomentModel>(
             drift = drift.max(0.5 * (n2 - 1.0).abs());
         },
     );
-    RunResult {
-        kappa_max_deg: acos_deg(min_ck),
-        beta_max_deg: acos_deg(min_cb),
-        quat_norm_drift: drift,
-    }
+    RunResult::new(min_ck, min_cb, drift, end.iter().all(|v| v.is_finite()))
 }
 
 /// Number of runs integrated side by side by [`run_rotational_batch`].
@@ -618,11 +636,7 @@ pub fn run_rotational_batch<const L: usize>(
         }
         observe(&y);
     }
-    std::array::from_fn(|l| RunResult {
-        kappa_max_deg: acos_deg(min_ck[l]),
-        beta_max_deg: acos_deg(min_cb[l]),
-        quat_norm_drift: drift[l],
-    })
+    std::array::from_fn(|l| RunResult::new(min_ck[l], min_cb[l], drift[l], (0..7).all(|s| y[s][l].is_finite())))
 }
 
 /// Integrates the full 13-state model of one run and returns κ_max, β_max.
@@ -635,7 +649,7 @@ pub fn run_full<M: MomentModel>(
     let mut min_ck = f64::INFINITY;
     let mut min_cb = f64::INFINITY;
     let mut drift: f64 = 0.0;
-    propagate(
+    let end = propagate(
         settings.method,
         model,
         0.0,
@@ -650,11 +664,7 @@ pub fn run_full<M: MomentModel>(
             drift = drift.max(0.5 * (n2 - 1.0).abs());
         },
     );
-    RunResult {
-        kappa_max_deg: acos_deg(min_ck),
-        beta_max_deg: acos_deg(min_cb),
-        quat_norm_drift: drift,
-    }
+    RunResult::new(min_ck, min_cb, drift, end.iter().all(|v| v.is_finite()))
 }
 
 /// The κ(t), β(t) history of one rotational run, every `every`-th sample.
@@ -850,5 +860,39 @@ mod tests {
             &RunSettings::default(),
         );
         assert!((r.kappa_max_deg - 2.37).abs() < 0.05, "κ = {}", r.kappa_max_deg);
+    }
+
+    /// A run whose state goes non-finite reports NaN (counted, failing), never 0°.
+    #[test]
+    fn non_finite_run_is_nan_not_perfect() {
+        let pf = cad();
+        let probe = AngleProbe::new(&pf, Vector3::z(), BetaAxis::Principal);
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let mut y0 = EjectionInit::nominal().state7(&pf);
+        y0[1] = f64::NAN;
+        let s = RunSettings {
+            t_final_s: 0.1,
+            dt_s: 0.01,
+            method: Method::Rk4,
+        };
+        let one = run_rotational(&RotationalModel::new(i, ZeroMoment), &probe, y0, &s);
+        assert!(one.kappa_max_deg.is_nan() && one.beta_max_deg.is_nan(), "{one:?}");
+        let batch = run_rotational_batch(
+            [i; 2],
+            [probe, probe],
+            [y0, EjectionInit::nominal().state7(&pf)],
+            0.1,
+            0.01,
+        );
+        assert!(batch[0].kappa_max_deg.is_nan());
+        assert!(batch[1].kappa_max_deg.is_finite());
+        // An infinite rate too.
+        let mut y0 = EjectionInit::nominal().state7(&pf);
+        y0[0] = f64::INFINITY;
+        assert!(
+            run_rotational(&RotationalModel::new(i, ZeroMoment), &probe, y0, &s)
+                .kappa_max_deg
+                .is_nan()
+        );
     }
 }

@@ -27,7 +27,12 @@ pub enum SessionError {
     },
     /// The TOML is malformed or has an unknown or mistyped key.
     #[error("{path}: {message}")]
-    Toml { path: PathBuf, message: String },
+    Toml {
+        path: PathBuf,
+        /// The editor line the parser points at.
+        line: Option<u64>,
+        message: String,
+    },
     /// A key has an invalid value.
     #[error("{path}: key `{key}` = {value}: {problem}")]
     Key {
@@ -222,6 +227,7 @@ pub fn parse_exclude(s: &str) -> Option<(String, u64)> {
 fn toml_err(path: &Path, text: &str, e: toml::de::Error) -> SessionError {
     SessionError::Toml {
         path: path.to_path_buf(),
+        line: crate::io::toml_error_at(text, &e),
         message: crate::io::toml_error_line(text, &e),
     }
 }

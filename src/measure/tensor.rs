@@ -73,7 +73,20 @@ pub enum MeasureError {
         elements: String,
         reason: String,
     },
+    /// Too many Monte Carlo propagation draws.
+    #[error("--mc-draws {0}: at most {MAX_MC_DRAWS} (the Monte Carlo u converges to ~0.2 % by 1e6)")]
+    TooManyDraws(usize),
+    /// The propagated covariance is not finite: uncertainties so large they overflow.
+    #[error(
+        "{path}: the propagated covariance is not finite (an input uncertainty is so large that it overflows): check the `u` values of the session"
+    )]
+    NonFiniteCovariance { path: String },
 }
+
+/// Most Monte Carlo propagation draws one measurement may take.
+// NOTE: 1e7 draws × 6 elements is ~0.5 GB of intermediate state; 1e6 already gives
+// u to ~0.1 %.
+pub const MAX_MC_DRAWS: usize = 10_000_000;
 
 /// Options of [`measure`].
 #[derive(Debug, Clone, Copy)]
@@ -323,6 +336,9 @@ fn derived(e: &DVector<f64>) -> DVector<f64> {
 /// Computes the tensor, its covariance (GUM and Monte Carlo), principal properties,
 /// budget and warnings from a checked session.
 pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, MeasureError> {
+    if opts.mc_draws > MAX_MC_DRAWS {
+        return Err(MeasureError::TooManyDraws(opts.mc_draws));
+    }
     let path = session.path.display().to_string();
     let set_index: Vec<String> = session.sets.keys().cloned().collect();
     let pos = |s: &str| set_index.iter().position(|x| x == s).unwrap_or(0);
@@ -449,6 +465,10 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     model.ls = ls;
     model.weights = w.clone();
     let lin: Linear = propagate_linear(&|x| model.tensor(x), &x, &cov);
+    // An overflowed propagation would print as "± 0" and pass: refuse it here.
+    if !(lin.covariance.iter().all(|v| v.is_finite()) && cov.iter().all(|v| v.is_finite())) {
+        return Err(MeasureError::NonFiniteCovariance { path });
+    }
     let e: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
     let j = tensor_from_elements(&e);
     check_physical(&j).map_err(|err| MeasureError::NotPhysical {

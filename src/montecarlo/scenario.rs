@@ -24,7 +24,12 @@ pub enum ScenarioError {
     },
     /// The TOML is malformed or has an unknown/mistyped key.
     #[error("{path}: {message}")]
-    Parse { path: PathBuf, message: String },
+    Parse {
+        path: PathBuf,
+        /// The editor line the parser points at.
+        line: Option<u64>,
+        message: String,
+    },
     /// A value is out of its valid range.
     #[error("{path}: key `{key}` = {value}: {problem}")]
     Invalid {
@@ -537,6 +542,7 @@ impl Scenario {
     /// Parses a scenario from TOML text; `path` is used in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
         let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            line: crate::io::toml_error_at(text, &e),
             path: path.to_path_buf(),
             message: crate::io::toml_error_line(text, &e),
         })?;
@@ -618,57 +624,17 @@ impl Scenario {
             value: format!("{:?}", crate::inertia::elements(&b.tensor())),
             problem: e.to_string(),
         })?;
-        let s = &self.simulation;
-        if !(s.dt_s.is_finite() && s.dt_s > 0.0) {
-            return Err(bad("simulation.dt_s", s.dt_s, "must be a positive number of seconds"));
-        }
-        if !(s.t_final_s.is_finite() && s.t_final_s > 0.0) {
-            return Err(bad(
-                "simulation.t_final_s",
-                s.t_final_s,
-                "must be a positive number of seconds",
-            ));
-        }
-        if s.t_final_s / s.dt_s > 1e8 {
-            return Err(bad(
-                "simulation.dt_s",
-                s.dt_s,
-                "more than 1e8 steps per run; use a larger step",
-            ));
-        }
-        let d = &self.dispersion;
-        if let PoiError::Rule(r) = &d.mass_properties.poi_error
-            && r != "derived"
-        {
-            return Err(ScenarioError::Invalid {
-                path: path.to_path_buf(),
-                key: "dispersion.mass_properties.poi_error".into(),
-                value: format!("\"{r}\""),
-                problem: "expected a number or \"derived\"".into(),
-            });
-        }
-        for (k, v) in [
-            ("dispersion.rc_std", d.rc_std),
-            ("dispersion.uf", d.uf),
-            ("dispersion.mass_properties.moi_error", d.mass_properties.moi_error),
-            ("dispersion.mass_properties.mass_error", d.mass_properties.mass_error),
-            ("dispersion.rates.roll_deg_s", d.rates.roll_deg_s),
-            ("dispersion.rates.transverse_deg_s", d.rates.transverse_deg_s),
-            (
-                "dispersion.rates.pressure_imbalance_psi",
-                d.rates.pressure_imbalance_psi,
-            ),
-            ("dispersion.rates.tipoff_deg_s", d.rates.tipoff_deg_s),
-            ("dispersion.pointing.roll_deg", d.pointing.roll_deg),
-            ("dispersion.pointing.pointing_deg", d.pointing.pointing_deg),
-            ("dispersion.velocity.error", d.velocity.error),
-            ("requirements.coning_deg", self.requirements.coning_deg),
-            ("requirements.b_field_deg", self.requirements.b_field_deg),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(k, v, "must be a non-negative number"));
-            }
-        }
+        let wrap = |section: &str, e: Invalid| ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            key: format!("{section}.{}", e.key),
+            value: e.value,
+            problem: e.problem,
+        };
+        self.simulation.check().map_err(|e| wrap("simulation", e))?;
+        self.ejection.check().map_err(|e| wrap("ejection", e))?;
+        self.dispersion.check().map_err(|e| wrap("dispersion", e))?;
+        self.requirements.check().map_err(|e| wrap("requirements", e))?;
+        self.study.check().map_err(|e| wrap("study", e))?;
         if !(self.poi_error().is_finite()) {
             return Err(bad(
                 "dispersion.mass_properties.poi_error",
@@ -676,21 +642,156 @@ impl Scenario {
                 "must be finite",
             ));
         }
-        if d.rates.main_payload_transverse_moi_kg_m2.is_nan() || d.rates.main_payload_transverse_moi_kg_m2 <= 0.0 {
-            return Err(bad(
-                "dispersion.rates.main_payload_transverse_moi_kg_m2",
-                d.rates.main_payload_transverse_moi_kg_m2,
-                "must be positive",
+        Ok(())
+    }
+}
+
+/// A value outside its valid range: its key within the section, the value, the
+/// problem. Each section type validates itself once ([`Simulation::check`], …); every
+/// file that holds the section (scenario files, payload files) calls that check and
+/// prefixes the section's name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    pub key: String,
+    pub value: String,
+    pub problem: String,
+}
+
+fn invalid(key: &str, value: impl std::fmt::Display, problem: &str) -> Invalid {
+    Invalid {
+        key: key.to_string(),
+        value: value.to_string(),
+        problem: problem.to_string(),
+    }
+}
+
+/// `Ok` when `v` is finite and ≥ 0 (or > 0 with `positive`).
+fn non_negative(key: &str, v: f64, positive: bool) -> Result<(), Invalid> {
+    if v.is_finite() && (v > 0.0 || (!positive && v == 0.0)) {
+        Ok(())
+    } else if positive {
+        Err(invalid(key, v, "must be a positive number"))
+    } else {
+        Err(invalid(key, v, "must be a non-negative number"))
+    }
+}
+
+fn finite3(key: &str, v: &[f64; 3]) -> Result<(), Invalid> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("{v:?}"), "every component must be finite"))
+    }
+}
+
+/// Most steps one run may take.
+// NOTE: 1e8 steps is ~20 s of one core per run: a typo (dt_s = 1e-9), not a study.
+pub const MAX_STEPS_PER_RUN: f64 = 1e8;
+
+impl Simulation {
+    /// Step and duration positive, at most [`MAX_STEPS_PER_RUN`] steps.
+    pub fn check(&self) -> Result<(), Invalid> {
+        non_negative("dt_s", self.dt_s, true)?;
+        non_negative("t_final_s", self.t_final_s, true)?;
+        if self.t_final_s / self.dt_s > MAX_STEPS_PER_RUN {
+            return Err(invalid(
+                "dt_s",
+                self.dt_s,
+                "more than 1e8 steps per run; use a larger step",
             ));
         }
-        let bn = Vector3::from(self.ejection.b_field_i).norm();
-        if !(bn.is_finite() && bn > 0.0) {
-            return Err(bad("ejection.b_field_i", bn, "must be a non-zero vector"));
+        Ok(())
+    }
+}
+
+impl Ejection {
+    /// Spin rate positive (a spin-stabilised payload), speed non-negative, vectors finite,
+    /// B field non-zero.
+    pub fn check(&self) -> Result<(), Invalid> {
+        non_negative("spin_hz", self.spin_hz, true)?;
+        // NOTE: 100 Hz is far above any spin a small payload survives; above it is a
+        // unit mistake (rad/s or rpm for Hz).
+        if self.spin_hz > 100.0 {
+            return Err(invalid(
+                "spin_hz",
+                self.spin_hz,
+                "is above 100 Hz: the unit is Hz (revolutions per second)",
+            ));
         }
-        if !self.ejection.spin_hz.is_finite() {
-            return Err(bad("ejection.spin_hz", self.ejection.spin_hz, "must be finite"));
+        non_negative("speed_m_s", self.speed_m_s, false)?;
+        finite3("omega_g_extra_rad_s", &self.omega_g_extra_rad_s)?;
+        finite3("position_i_m", &self.position_i_m)?;
+        finite3("b_field_i", &self.b_field_i)?;
+        let bn = Vector3::from(self.b_field_i).norm();
+        if !(bn.is_finite() && bn > 0.0) {
+            return Err(invalid(
+                "b_field_i",
+                format!("{:?}", self.b_field_i),
+                "must be a non-zero vector",
+            ));
         }
         Ok(())
+    }
+}
+
+impl Dispersion {
+    /// Every spread non-negative and finite; the POI rule spelled right.
+    pub fn check(&self) -> Result<(), Invalid> {
+        if let PoiError::Rule(r) = &self.mass_properties.poi_error
+            && r != "derived"
+        {
+            return Err(invalid(
+                "mass_properties.poi_error",
+                format!("\"{r}\""),
+                "expected a number or \"derived\"",
+            ));
+        }
+        if let PoiError::Value(v) = self.mass_properties.poi_error {
+            non_negative("mass_properties.poi_error", v, false)?;
+        }
+        for (k, v) in [
+            ("rc_std", self.rc_std),
+            ("uf", self.uf),
+            ("mass_properties.moi_error", self.mass_properties.moi_error),
+            ("mass_properties.mass_error", self.mass_properties.mass_error),
+            ("rates.roll_deg_s", self.rates.roll_deg_s),
+            ("rates.transverse_deg_s", self.rates.transverse_deg_s),
+            ("rates.pressure_imbalance_psi", self.rates.pressure_imbalance_psi),
+            ("rates.tipoff_deg_s", self.rates.tipoff_deg_s),
+            ("rates.lever_arm_m", self.rates.lever_arm_m),
+            ("pointing.roll_deg", self.pointing.roll_deg),
+            ("pointing.pointing_deg", self.pointing.pointing_deg),
+            ("velocity.error", self.velocity.error),
+        ] {
+            non_negative(k, v, false)?;
+        }
+        non_negative(
+            "rates.main_payload_transverse_moi_kg_m2",
+            self.rates.main_payload_transverse_moi_kg_m2,
+            true,
+        )
+    }
+}
+
+impl Requirements {
+    /// Both limits positive: a negative or zero limit can never pass.
+    pub fn check(&self) -> Result<(), Invalid> {
+        non_negative("coning_deg", self.coning_deg, true)?;
+        non_negative("b_field_deg", self.b_field_deg, true)?;
+        // NOTE: angles are at most 180°; a larger limit is a unit mistake.
+        for (k, v) in [("coning_deg", self.coning_deg), ("b_field_deg", self.b_field_deg)] {
+            if v > 180.0 {
+                return Err(invalid(k, v, "is above 180°: the unit is degrees"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl StudyDefaults {
+    /// Runs within [`crate::montecarlo::check_runs`].
+    pub fn check(&self) -> Result<(), Invalid> {
+        crate::montecarlo::check_runs(self.runs).map_err(|p| invalid("runs", self.runs, &p))
     }
 }
 
