@@ -74,7 +74,9 @@ pub fn editor_line(text: &str, byte: usize) -> u64 {
 /// Errors of the output guards and the atomic file-set writer.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("{output}: refusing to write an output over the input {input} (the same file)")]
+    #[error(
+        "{output}: refusing to overwrite the input {input} (the same file): write the output elsewhere (another --out directory or file name)"
+    )]
     WouldReplaceInput { output: PathBuf, input: PathBuf },
     #[error("{path}: cannot write: {source}")]
     Write {
@@ -108,6 +110,21 @@ pub fn refuse_overwriting_inputs(outputs: &[&Path], inputs: &[&Path]) -> Result<
                 return Err(OutputError::WouldReplaceInput {
                     output: o.to_path_buf(),
                     input: i.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuses two outputs that are the same file (`--trace x.csv --save-runs x.csv`).
+pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
+    for (i, a) in outputs.iter().enumerate() {
+        for b in &outputs[i + 1..] {
+            if resolved(a).is_some_and(|ra| resolved(b).is_some_and(|rb| ra == rb)) {
+                return Err(OutputError::WouldReplaceInput {
+                    output: b.to_path_buf(),
+                    input: a.to_path_buf(),
                 });
             }
         }

@@ -208,6 +208,11 @@ pub struct Hardware {
 }
 
 impl Hardware {
+    /// Every file the hardware was read from (payload TOML, holes, weights).
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        vec![self.path.clone(), self.holes_path.clone(), self.weights_path.clone()]
+    }
+
     /// Whether `part` fits `hole`.
     pub fn fits(&self, hole: usize, part: usize) -> bool {
         let h = &self.holes[hole];

@@ -89,6 +89,9 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         installed: inst,
     };
     let o = workflow::run(&s, &m, &hw, &opts)?;
+    let mut inputs = s.input_files();
+    inputs.extend(hw.input_files());
+    inputs.extend(r.installed.map(Path::to_path_buf));
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
@@ -105,6 +108,11 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         extra_inputs: r.installed.map(Path::to_path_buf).into_iter().collect(),
     };
     let built = build(&data)?;
+    let outputs: Vec<PathBuf> = built.files.iter().map(|(n, _)| r.out.join(n)).collect();
+    spinbal::io::refuse_overwriting_inputs(
+        &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     write(r.out, &built.files)?;
     Ok(Produced {
         out: r.out.to_path_buf(),

@@ -81,11 +81,29 @@ pub const STATS_HEADER: [&str; 9] = [
     "pass",
 ];
 
+/// Refuses outputs that would replace the scenario or each other.
+fn guard_outputs(args: &Args) -> anyhow::Result<()> {
+    let mut outs: Vec<PathBuf> = Vec::new();
+    if let Some(d) = &args.plot {
+        outs.extend(["coning_hist.svg", "b_field_hist.svg"].map(|f| d.join(f)));
+    }
+    if let Some(t) = &args.trace {
+        outs.push(t.clone());
+        outs.push(t.with_extension("svg"));
+    }
+    outs.extend(args.save_runs.clone());
+    let outs: Vec<&std::path::Path> = outs.iter().map(PathBuf::as_path).collect();
+    spinbal::io::refuse_overwriting_inputs(&outs, &[args.scenario.as_path()])?;
+    spinbal::io::refuse_duplicate_outputs(&outs)?;
+    Ok(())
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let runs = args.runs.unwrap_or(scenario.study.runs);
     let seed = args.seed.unwrap_or(scenario.study.seed);
     spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(anyhow::Error::msg)?;
+    guard_outputs(&args)?;
     let study = Study::from_scenario(&scenario);
     let pool = super::output::thread_pool(args.threads)?;
     let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);

@@ -254,6 +254,49 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
     }
 }
 
+/// Replaces every CR that is not followed by LF with LF.
+fn lone_cr_to_lf(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    for (i, &c) in b.iter().enumerate() {
+        out.push(if c == b'\r' && b.get(i + 1) != Some(&b'\n') {
+            b'\n'
+        } else {
+            c
+        });
+    }
+    // Only ASCII bytes changed, so the text is still UTF-8.
+    String::from_utf8(out).unwrap_or_else(|_| text.to_string())
+}
+
+/// The editor line of the record the csv reader starts at `byte`: the reader's
+/// position is where it began reading, before the blank and `#` comment lines it
+/// skipped, so those are skipped here too.
+fn record_line(text: &str, byte: usize) -> u64 {
+    let b = text.as_bytes();
+    let mut i = byte.min(b.len());
+    loop {
+        let rest = &b[i..];
+        let end = rest
+            .iter()
+            .position(|&c| c == b'\n' || c == b'\r')
+            .unwrap_or(rest.len());
+        let line = &rest[..end];
+        let skip = line.first() == Some(&b'#') || line.iter().all(|c| c.is_ascii_whitespace());
+        if !skip || end == rest.len() {
+            break;
+        }
+        i += end;
+        // One line break: \r\n, \n or \r.
+        if b[i] == b'\r' && b.get(i + 1) == Some(&b'\n') {
+            i += 2;
+        } else {
+            i += 1;
+        }
+    }
+    crate::io::editor_line(text, i)
+}
+
 /// A CSV file: its header and its rows with their line numbers.
 pub(crate) type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
 
@@ -270,6 +313,10 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
             message: "file is empty: expected a header line".into(),
         });
     }
+    // A lone CR (classic Mac line ending) becomes LF: the same byte length, so byte
+    // offsets and editor lines are unchanged, and the csv reader's comment and record
+    // handling (which ends comments at LF only) sees ordinary lines.
+    let text = lone_cr_to_lf(&text);
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(false)
@@ -286,11 +333,14 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         .iter()
         .map(|h| h.to_string())
         .collect();
+    // Lines are the editor's: from each record's byte offset, for any line ending
+    // (the csv crate's own line counter is off by one after CRLF).
+    let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, p.byte() as usize));
     let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| SessionError::Csv {
             path: path.to_path_buf(),
-            line: e.position().map_or(0, |p| p.line()),
+            line: line_at(e.position()),
             message: match e.kind() {
                 csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
                     format!("row has {len} fields, the header has {expected_len}")
@@ -298,8 +348,7 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
                 _ => e.to_string(),
             },
         })?;
-        let line = rec.position().map_or(0, |p| p.line());
-        rows.push((line, rec.iter().map(|s| s.to_string()).collect()));
+        rows.push((line_at(rec.position()), rec.iter().map(|s| s.to_string()).collect()));
     }
     Ok((header, rows))
 }
@@ -313,6 +362,13 @@ pub(crate) fn column(header: &[String], name: &str, path: &Path) -> Result<usize
 }
 
 impl Session {
+    /// Every file the session was read from: outputs must never replace one.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut v = vec![self.path.clone(), self.periods_path.clone()];
+        v.extend(self.timestamps_path.clone());
+        v
+    }
+
     /// Reads and checks a session TOML and its CSV files.
     pub fn load(path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
         let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
@@ -626,10 +682,19 @@ impl Session {
         }
         for (s, l) in &exclude {
             if !readings.get(s).is_some_and(|r| r.iter().any(|x| x.line == *l)) {
-                warnings.push(format!(
-                    "--exclude {s}:{l}: no such reading in {}",
-                    periods_path.display()
-                ));
+                let holds = rows
+                    .iter()
+                    .find(|(line, _)| line == l)
+                    .map_or("no reading".to_string(), |(_, r)| {
+                        format!("a reading of set \"{}\"", r[c_set])
+                    });
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: *l,
+                    message: format!(
+                        "--exclude {s}:{l}: line {l} holds {holds}, not a reading of set \"{s}\" (lines are the editor's, counting from 1 with the header)"
+                    ),
+                });
             }
         }
 
@@ -855,6 +920,40 @@ mod tests {
         assert!(parse_number("NaN", "period_s").unwrap_err().contains("not finite"));
         assert!(parse_number("", "period_s").unwrap_err().contains("empty"));
         assert_eq!(parse_number(" 1.25 ", "p").unwrap(), 1.25);
+    }
+
+    /// Every cited line is the editor's, whatever the line ending, with blank and
+    /// comment lines before a row, with and without a final newline.
+    #[test]
+    fn csv_lines_are_the_editors_for_every_line_ending() {
+        let d = tempfile::tempdir().unwrap();
+        for nl in ["\n", "\r\n", "\r"] {
+            for final_nl in [true, false] {
+                let lines = [
+                    "set,period_s",
+                    "# a comment",
+                    "",
+                    "A,1.0",
+                    "",
+                    "# two",
+                    "B,2.0",
+                    "C,3.0",
+                ];
+                let mut t = lines.join(nl);
+                if final_nl {
+                    t.push_str(nl);
+                }
+                let p = d.path().join("p.csv");
+                std::fs::write(&p, &t).unwrap();
+                let (_, rows) = read_csv(&p).unwrap();
+                let got: Vec<(u64, &str)> = rows.iter().map(|(l, r)| (*l, r[0].as_str())).collect();
+                assert_eq!(
+                    got,
+                    vec![(4, "A"), (7, "B"), (8, "C")],
+                    "{nl:?} final newline {final_nl}"
+                );
+            }
+        }
     }
 
     #[test]
