@@ -9,6 +9,7 @@ pub mod hardware;
 pub mod predict;
 pub mod qp;
 pub mod update;
+pub mod verify;
 pub mod view;
 pub mod workflow;
 

@@ -3,34 +3,52 @@
 //! tolerance, propagated linearly (GUM) through the exact update.
 
 use super::design::{HoleOption, Problem};
+use super::hardware::Hardware;
 use crate::mass_properties::{Estimate, MassProperties, N_ENTRIES};
-use crate::measure::uncertainty::propagate_linear;
+use crate::measure::uncertainty::{Linear, propagate_linear};
 use nalgebra::{DMatrix, DVector, Vector3};
+
+/// One changed hole: the part removed and the part installed (`None` = empty).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Change {
+    pub hole: usize,
+    pub removed: Option<usize>,
+    pub installed: Option<usize>,
+}
 
 /// Predicts the mass properties after applying `choice` to the measured `base`. Inputs besides the measured state: for every changed hole, the
 /// mass of the part removed and of the part installed (catalogue tolerance) and the
 /// hole position (3 coordinates, the hole's position tolerance).
 pub fn predict(problem: &Problem, opts: &[Vec<HoleOption>], choice: &[usize], base: &Estimate) -> Estimate {
-    let hw = problem.hw;
-    // (hole, removed part, installed part) for every changed hole.
-    let changes: Vec<(usize, Option<usize>, Option<usize>)> = choice
+    let changes: Vec<Change> = choice
         .iter()
         .enumerate()
         .filter(|(h, c)| opts[*h][**c].changed)
-        .map(|(h, &c)| (h, problem.installed[h], opts[h][c].part))
+        .map(|(h, &c)| Change {
+            hole: h,
+            removed: problem.installed[h],
+            installed: opts[h][c].part,
+        })
         .collect();
-    // The propagation's input vector: the ten measured entries, then per changed hole
-    // (mass removed, mass installed, position x, y, z).
+    let lin = propagate_changes(problem.hw, &changes, base);
+    Estimate::from_entries(&lin.value, &lin.covariance)
+}
+
+/// The GUM propagation (JCGM 100 Eq 13) of `base` and the changes' tolerances through
+/// the exact update. The input vector is the ten entries of `base` (its covariance),
+/// then per change (mass removed, mass installed, hole position x, y, z), independent;
+/// so the first ten columns of the returned Jacobian are ∂(after)/∂(base).
+pub fn propagate_changes(hw: &Hardware, changes: &[Change], base: &Estimate) -> Linear {
     let mut x: Vec<f64> = base.value.to_entries().iter().copied().collect();
     let mut var: Vec<f64> = Vec::new();
-    for &(h, old, new) in &changes {
-        for p in [old, new] {
+    for ch in changes {
+        for p in [ch.removed, ch.installed] {
             x.push(p.map_or(0.0, |p| hw.parts[p].mass_kg));
             var.push(p.map_or(0.0, |p| hw.parts[p].mass_u_kg.powi(2)));
         }
-        let pos = hw.holes[h].position_g_m;
+        let pos = hw.holes[ch.hole].position_g_m;
         x.extend([pos.x, pos.y, pos.z]);
-        var.extend([hw.holes[h].position_u_m.powi(2); 3]);
+        var.extend([hw.holes[ch.hole].position_u_m.powi(2); 3]);
     }
     let n = x.len();
     let mut c = DMatrix::zeros(n, n);
@@ -50,6 +68,5 @@ pub fn predict(problem: &Problem, opts: &[Vec<HoleOption>], choice: &[usize], ba
             .collect();
         DVector::from_column_slice(base.with_masses(&masses).to_entries().as_slice())
     };
-    let lin = propagate_linear(&f, &DVector::from_vec(x), &c);
-    Estimate::from_entries(&lin.value, &lin.covariance)
+    propagate_linear(&f, &DVector::from_vec(x), &c)
 }

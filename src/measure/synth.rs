@@ -3,6 +3,7 @@
 //! tests, `examples/coverage.rs`, and anyone checking the method.
 
 use crate::inertia::tensor_from_elements;
+use crate::mass_properties::MassProperties;
 use crate::measure::pendulum::period_from_inertia;
 use nalgebra::Vector3;
 use rand::{Rng, RngExt};
@@ -81,27 +82,67 @@ impl Truth {
     /// Writes `session.toml` and `periods.csv` into `dir`, drawing the readings and the
     /// reported calibration, mass and CoM values from `rng`. Returns the TOML path.
     pub fn write<R: Rng>(&self, dir: &Path, rng: &mut R) -> std::io::Result<PathBuf> {
+        self.write_with(dir, rng, &WriteOptions::default())
+    }
+
+    /// The true mass properties (tensor about the CoM, CoM in G, mass).
+    pub fn mass_properties(&self) -> MassProperties {
+        MassProperties {
+            mass_kg: self.mass_kg,
+            com_g_m: Vector3::from(self.com_g_m),
+            tensor_kg_m2: tensor_from_elements(&self.tensor),
+        }
+    }
+
+    /// The same payload on the same table with point masses `(m_i, r_i)` (kg, m in G)
+    /// added by the exact update ([`MassProperties::with_masses`]).
+    pub fn with_masses(&self, masses: &[(f64, Vector3<f64>)]) -> Truth {
+        let p = self.mass_properties().with_masses(masses);
+        Truth {
+            tensor: p.elements(),
+            com_g_m: p.com_g_m.into(),
+            mass_kg: p.mass_kg,
+            ..self.clone()
+        }
+    }
+
+    /// [`Truth::write`] with file names and what the session shares with another one.
+    pub fn write_with<R: Rng>(&self, dir: &Path, rng: &mut R, opts: &WriteOptions) -> std::io::Result<PathBuf> {
         let mut n = || -> f64 { rng.sample(StandardNormal) };
         let k = self.k_nm_per_rad;
         let mut csv = String::from("set,repeat,period_s\n");
-        let mut sets: Vec<(String, f64)> = vec![
+        let mut table_sets: Vec<(String, f64)> = vec![
             ("empty".into(), self.table_kg_m2),
             ("calibration".into(), self.table_kg_m2 + self.calibration_kg_m2.0),
         ];
         let fixture_names = ["vertical", "horizontal", "45deg"];
         for (f, name) in fixture_names.iter().enumerate() {
-            sets.push((format!("tare-{name}"), self.setups_kg_m2[f]));
+            table_sets.push((format!("tare-{name}"), self.setups_kg_m2[f]));
         }
-        for o in 0..self.axes.len() {
-            sets.push((format!("O{o}"), self.setups_kg_m2[self.axes[o].1] + self.about_shaft(o)));
+        let body_sets: Vec<(String, f64)> = (0..self.axes.len())
+            .map(|o| (format!("O{o}"), self.setups_kg_m2[self.axes[o].1] + self.about_shaft(o)))
+            .collect();
+        // Table readings from their own stream when shared, so two sessions with the same
+        // seed carry identical calibration and tare readings.
+        let mut table_rng = opts.table_readings_seed.map(|s| crate::montecarlo::run_rng(s, 0x7461_626c));
+        for (name, inertia) in &table_sets {
+            let t = period_from_inertia(k, *inertia);
+            for r in 0..self.repeats {
+                let z = match &mut table_rng {
+                    Some(g) => g.sample(StandardNormal),
+                    None => n(),
+                };
+                let _ = writeln!(csv, "{name},{},{:.9}", r + 1, t + self.sigma_s * z);
+            }
         }
-        for (name, inertia) in &sets {
+        for (name, inertia) in &body_sets {
             let t = period_from_inertia(k, *inertia);
             for r in 0..self.repeats {
                 let _ = writeln!(csv, "{name},{},{:.9}", r + 1, t + self.sigma_s * n());
             }
         }
-        let ic = self.calibration_kg_m2.0 + self.calibration_kg_m2.1 * n();
+        let drawn = self.calibration_kg_m2.0 + self.calibration_kg_m2.1 * n();
+        let ic = opts.calibration_reported_kg_m2.unwrap_or(drawn);
         let mass = self.mass_kg + self.mass_u_kg * n();
         let com: Vec<f64> = self.com_g_m.iter().map(|c| c + self.com_u_m * n()).collect();
         let mut toml = String::new();
@@ -132,11 +173,39 @@ impl Truth {
                 fixture_names[*f], axis[0], axis[1], axis[2], p[0], p[1], p[2]
             );
         }
-        let _ = writeln!(toml, "[periods]\nfile = \"periods.csv\"");
-        std::fs::write(dir.join("periods.csv"), csv)?;
-        let path = dir.join("session.toml");
+        let _ = writeln!(toml, "[periods]\nfile = \"{}\"", opts.periods_name);
+        std::fs::write(dir.join(&opts.periods_name), csv)?;
+        let path = dir.join(&opts.session_name);
         std::fs::write(&path, toml)?;
         Ok(path)
+    }
+}
+
+/// Options of [`Truth::write_with`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriteOptions {
+    /// File name of the session TOML.
+    pub session_name: String,
+    /// File name of the periods CSV.
+    pub periods_name: String,
+    /// The calibration body's certificate value (kg·m²) written into the session;
+    /// `None` draws it around the truth. Two sessions with the same calibration body
+    /// share this value (and its error).
+    pub calibration_reported_kg_m2: Option<f64>,
+    /// Seed of the calibration and tare readings; two sessions with the same seed have
+    /// identical table readings (the table calibrated and tared once for both).
+    /// `None` draws them from the session's own generator.
+    pub table_readings_seed: Option<u64>,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        Self {
+            session_name: "session.toml".into(),
+            periods_name: "periods.csv".into(),
+            calibration_reported_kg_m2: None,
+            table_readings_seed: None,
+        }
     }
 }
 

@@ -214,6 +214,14 @@ impl Measurement {
     /// Jacobian plus the mass and CoM inputs (the last four inputs), so the
     /// tensor–CoM correlation from the parallel-axis correction is kept.
     fn state_covariance(&self) -> DMatrix<f64> {
+        let s = self.state_jacobian();
+        &s * &self.input_covariance * s.transpose()
+    }
+
+    /// Jacobian (10 × n) of the measured state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass,
+    /// com x, y, z) with respect to [`Measurement::inputs`]: the tensor rows of
+    /// [`Measurement::jacobian`], and the mass and CoM rows picking the last four inputs.
+    pub fn state_jacobian(&self) -> DMatrix<f64> {
         let n = self.jacobian.ncols();
         let mut s = DMatrix::zeros(10, n);
         for i in 0..6 {
@@ -224,7 +232,7 @@ impl Measurement {
         for j in 0..4 {
             s[(6 + j, n - 4 + j)] = 1.0;
         }
-        &s * &self.input_covariance * s.transpose()
+        s
     }
 }
 
