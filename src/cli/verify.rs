@@ -1,0 +1,157 @@
+//! `spinbal verify`: the re-measurement after installation against the prediction.
+
+use super::Outcome;
+use super::measure::load_and_measure;
+use super::output::{pm, print_json, sig, table};
+use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
+use std::path::PathBuf;
+
+/// Verify an installation: predicted after-state vs the re-measurement.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Predicts the mass properties after the installation from the before-measurement \
+and the installed weights (with their mass and hole-position tolerances), compares them element \
+by element with the re-measurement (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, CoM x, y, z), and tests \
+the whole difference against its covariance: consistent when χ² ≤ its 99 % quantile and every \
+|En| is within the Šidák-corrected limit. Errors the two sessions share (the same calibration \
+body certificate, calibration or tare readings used for both) are correlated and handled.\n\n\
+When inconsistent, lists the single installation mistakes (mirror or neighbouring hole, wrong \
+part, missing or extra weight) that best explain the difference. For every installed weight it \
+says whether its absence would be detectable at the sessions' uncertainty.\n\n\
+Exit status: 0 consistent (or inconsistent without --strict), 1 inconsistent with --strict, \
+2 bad input.",
+    after_help = "EXAMPLES:\n  spinbal verify data/example/session.toml data/example/after-session.toml \\\n      \
+--payload data/example/payload.toml --installed data/example/installed.csv\n  \
+spinbal verify before.toml after.toml --payload payload.toml --installed installed.csv --json --strict"
+)]
+pub struct Args {
+    /// Session TOML measured before the installation.
+    pub before: PathBuf,
+    /// Session TOML measured after the installation.
+    pub after: PathBuf,
+    /// Payload hardware TOML (holes, weights).
+    #[arg(long)]
+    pub payload: PathBuf,
+    /// Weights in the payload at the after-measurement (CSV `hole,part`).
+    #[arg(long, value_name = "FILE")]
+    pub installed: PathBuf,
+    /// Weights already in the payload at the before-measurement (CSV `hole,part`;
+    /// default: the holes' `occupied` column).
+    #[arg(long, value_name = "FILE")]
+    pub before_installed: Option<PathBuf>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit 1 when the installation is inconsistent with the re-measurement.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let hw = Hardware::load(&args.payload)?;
+    let after_listed = read_installed(&args.installed, &hw)?;
+    let before_listed = match &args.before_installed {
+        Some(p) => read_installed(p, &hw)?,
+        None => Vec::new(),
+    };
+    // Linear (GUM) propagation only: the comparison is linear.
+    let (bs, bm) = load_and_measure(&args.before, &[], 0, 1)?;
+    let (as_, am) = load_and_measure(&args.after, &[], 0, 1)?;
+    let sessions = Sessions {
+        before_session: &bs,
+        before: &bm,
+        after_session: &as_,
+        after: &am,
+    };
+    let inst = Installation::new(&hw, &before_listed, &after_listed);
+    let v = verify(&sessions, &hw, &inst, &VerifyOptions::default())?;
+    for w in bm.warnings.iter().chain(&am.warnings).chain(&v.warnings) {
+        eprintln!("warning: {w}");
+    }
+    let view = v.view(&hw);
+    if args.json {
+        print_json(&view)?;
+    } else {
+        print_view(&view);
+    }
+    Ok(if v.consistent {
+        Outcome::Ok
+    } else {
+        Outcome::RequirementFailed { strict: args.strict }
+    })
+}
+
+fn print_view(v: &spinbal::balance::verify::VerificationView) {
+    let changes: Vec<String> = v
+        .changes
+        .iter()
+        .map(|c| match (&c.removed, &c.installed) {
+            (None, Some(p)) => format!("{}: +{p}", c.hole),
+            (Some(r), None) => format!("{}: −{r}", c.hole),
+            (Some(r), Some(p)) => format!("{}: {r} → {p}", c.hole),
+            (None, None) => c.hole.clone(),
+        })
+        .collect();
+    println!("installation: {}", changes.join(", "));
+    if v.shared_inputs.is_empty() {
+        println!("shared inputs: none (sessions treated as independent)");
+    } else {
+        println!("shared inputs (correlated between the sessions): {}", v.shared_inputs.join("; "));
+    }
+    let mut t = table(&["element", "unit", "predicted ± u", "measured ± u", "u(difference)", "En"]);
+    for e in &v.elements {
+        t.add_row(vec![
+            e.name.to_string(),
+            e.unit.to_string(),
+            pm(e.predicted, e.u_predicted),
+            pm(e.measured, e.u_measured),
+            sig(e.u_difference, 2),
+            format!("{:+.2}", e.en),
+        ]);
+    }
+    println!("{t}");
+    println!("test: {}", v.test.description);
+    println!(
+        "χ² = {:.2} (p = {}), max |En| = {:.2} → {}",
+        v.test.chi2,
+        sig(v.test.p_value, 2),
+        v.test.max_abs_en,
+        if v.consistent {
+            "CONSISTENT: the payload is as installed"
+        } else {
+            "INCONSISTENT: the re-measurement does not match the installation record"
+        }
+    );
+    if !v.diagnosis.is_empty() {
+        let mut t = table(&["rank", "mistake", "hole", "part", "what", "χ² after", "max |En| after", "explains"]);
+        for (i, d) in v.diagnosis.iter().enumerate() {
+            t.add_row(vec![
+                (i + 1).to_string(),
+                d.mistake.to_string(),
+                d.hole.clone(),
+                d.part.clone(),
+                d.description.clone(),
+                format!("{:.2}", d.chi2_after),
+                format!("{:.2}", d.max_abs_en_after),
+                if d.explains { "yes" } else { "no" }.to_string(),
+            ]);
+        }
+        println!("most likely single mistakes:\n{t}");
+    }
+    if v.undetectable.is_empty() {
+        println!("every installed weight's absence would be detected (χ² beyond the threshold)");
+    } else {
+        let list: Vec<String> = v
+            .detectability
+            .iter()
+            .filter(|d| !d.detectable)
+            .map(|d| format!("{} {} (P(detect) = {:.2})", d.hole, d.part, d.detection_probability))
+            .collect();
+        println!(
+            "too small to detect at these sessions' uncertainty (removal would not move χ² beyond {:.2}): {}",
+            v.test.chi2_threshold,
+            list.join(", ")
+        );
+    }
+}
