@@ -12,3 +12,4 @@ mod report;
 mod robustness;
 mod simulate;
 mod validate;
+mod verify;

@@ -1,0 +1,184 @@
+//! `spinbal verify` end to end: the shipped after-installation sessions, synthetic
+//! before/after pairs from known truth written into a temporary directory, exit codes
+//! and bad inputs.
+
+use crate::util::{Fixture, assert_bad_input, json, run};
+use nalgebra::Vector3;
+use spinbal::balance::hardware::Hardware;
+use spinbal::measure::synth::{Truth, WriteOptions};
+use spinbal::montecarlo::run_rng;
+use std::path::Path;
+
+const PAYLOAD: &str = "data/example/payload.toml";
+const INSTALLED: &str = "data/example/installed.csv";
+
+fn shipped(after: &str, extra: &[&str]) -> crate::util::Run {
+    let after = format!("data/example/{after}-session.toml");
+    let mut args = vec![
+        "verify",
+        "data/example/session.toml",
+        after.as_str(),
+        "--payload",
+        PAYLOAD,
+        "--installed",
+        INSTALLED,
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+#[test]
+fn verify_shipped_correct_installation_is_consistent() {
+    let r = shipped("after", &["--json", "--strict"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(v["consistent"], true);
+    let names: Vec<&str> = v["elements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "mass", "CoM x", "CoM y", "CoM z"]
+    );
+    for e in v["elements"].as_array().unwrap() {
+        for k in ["predicted", "u_predicted", "measured", "u_measured", "en"] {
+            assert!(e[k].as_f64().unwrap().is_finite(), "{k}: {e}");
+        }
+        assert!(e["en"].as_f64().unwrap().abs() < v["test"]["en_limit"].as_f64().unwrap());
+    }
+    assert!(v["diagnosis"].as_array().unwrap().is_empty());
+    assert_eq!(v["shared_inputs"][0], "calibration body MOI I_c (same certificate)");
+    assert!((v["test"]["chi2_threshold"].as_f64().unwrap() - 23.21).abs() < 0.01);
+    // The light brass weights are too small to be missed at the example's precision.
+    let undetectable: Vec<&str> = v["undetectable"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h.as_str().unwrap())
+        .collect();
+    assert!(undetectable.contains(&"U01"), "{undetectable:?}");
+    assert!(!undetectable.contains(&"L04"), "{undetectable:?}");
+}
+
+#[test]
+fn verify_shipped_mirror_mistake_is_diagnosed() {
+    let r = shipped("after-mirror", &["--json", "--strict"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(v["consistent"], false);
+    let top = &v["diagnosis"][0];
+    assert_eq!(top["mistake"], "mirror-hole");
+    assert_eq!(top["hole"], "L04");
+    assert_eq!(top["part"], "W-M6-16");
+    assert_eq!(top["actual_hole"], "L14");
+    assert!(top["max_abs_en_after"].as_f64().unwrap() < 3.29);
+    assert_eq!(v["diagnosis"].as_array().unwrap().len(), 5);
+    // Without --strict an inconsistent installation still exits 0.
+    assert_eq!(shipped("after-mirror", &["--json"]).code, 0);
+}
+
+#[test]
+fn verify_human_output_states_the_test() {
+    let r = shipped("after-mirror", &[]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for f in [
+        "χ² ≤ 23.21 (χ² at 99 %, 10 degrees of freedom)",
+        "|En| ≤ 3.29 (Šidák",
+        "INCONSISTENT",
+        "W-M6-16 listed in L04 is in L14 (diametrically opposite)",
+        "too small to detect",
+    ] {
+        assert!(r.stdout.contains(f), "stdout lacks {f:?}:\n{}", r.stdout);
+    }
+}
+
+/// A synthetic pair from known truth with a wrong part in one hole, written into a
+/// temporary directory with the example hardware.
+#[test]
+fn verify_synthetic_wrong_part_is_the_top_diagnosis() {
+    let fx = Fixture::example();
+    let hw = Hardware::load(&fx.path("payload.toml")).unwrap();
+    let pos = |id: &str| hw.holes.iter().find(|h| h.id == id).unwrap().position_g_m;
+    let mass = |id: &str| hw.parts.iter().find(|p| p.id == id).unwrap().mass_kg;
+    let listed = [("U03", "W-M6-16"), ("L13", "W-M6-16"), ("U11", "B-M6-16")];
+    fx.write(
+        "verify-installed.csv",
+        &listed.iter().fold("hole,part\n".to_string(), |s, (h, p)| s + &format!("{h},{p}\n")),
+    );
+    let actual: Vec<(f64, Vector3<f64>)> = listed
+        .iter()
+        .map(|&(h, p)| (mass(if h == "L13" { "B-M6-06" } else { p }), pos(h)))
+        .collect();
+    let truth = Truth {
+        sigma_s: 1e-4,
+        repeats: 40,
+        mass_u_kg: 1e-4,
+        com_u_m: 2e-5,
+        ..Truth::example_like()
+    };
+    let opts = |n: &str| WriteOptions {
+        session_name: format!("{n}.toml"),
+        periods_name: format!("{n}-periods.csv"),
+        calibration_reported_kg_m2: Some(0.006_121),
+        table_readings_seed: Some(4),
+    };
+    let dir: &Path = fx.dir.path();
+    let mut rng = run_rng(11, 0);
+    truth.write_with(dir, &mut rng, &opts("before")).unwrap();
+    truth.with_masses(&actual).write_with(dir, &mut rng, &opts("after")).unwrap();
+    let p = |n: &str| fx.path(n).display().to_string();
+    let r = run(&[
+        "verify",
+        &p("before.toml"),
+        &p("after.toml"),
+        "--payload",
+        &p("payload.toml"),
+        "--installed",
+        &p("verify-installed.csv"),
+        "--json",
+        "--strict",
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let v = json(&r);
+    let top = &v["diagnosis"][0];
+    assert_eq!(top["mistake"], "wrong-part", "{}", v["diagnosis"]);
+    assert_eq!(top["hole"], "L13");
+    assert_eq!(top["actual_part"], "B-M6-06");
+    assert_eq!(top["explains"], true);
+    // Calibration and tare readings shared by both sessions are recognised.
+    assert_eq!(v["shared_inputs"].as_array().unwrap().len(), 6, "{}", v["shared_inputs"]);
+}
+
+#[test]
+fn verify_bad_inputs_name_the_file_line_and_key() {
+    let fx = Fixture::example();
+    let (before, after) = (fx.session(), fx.path("after-session.toml").display().to_string());
+    let (payload, installed) = (
+        fx.path("payload.toml").display().to_string(),
+        fx.path("installed.csv").display().to_string(),
+    );
+    let args = |i: &str| {
+        vec![
+            "verify".to_string(),
+            before.clone(),
+            after.clone(),
+            "--payload".into(),
+            payload.clone(),
+            "--installed".into(),
+            i.to_string(),
+        ]
+    };
+    let go = |a: Vec<String>| run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    // An unknown hole in the installation record.
+    fx.replace("installed.csv", "L04,", "L44,");
+    assert_bad_input(&go(args(&installed)), &["installed.csv:9", "hole \"L44\" is not in"]);
+    fx.replace("installed.csv", "L44,", "L04,");
+    // A bad key in the after session.
+    fx.replace("after-session.toml", "u_kg = 5e-4", "u_kg = -5e-4");
+    assert_bad_input(&go(args(&installed)), &["after-session.toml", "u_kg"]);
+    // A missing installation file.
+    assert_bad_input(&go(args(&fx.path("nope.csv").display().to_string())), &["nope.csv"]);
+}
