@@ -56,7 +56,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .ok_or(format!("no hole {id}"))
     };
     let mass = |id: &str| -> Result<f64, String> {
-        hw.parts.iter().find(|p| p.id == id).map(|p| p.mass_kg).ok_or(format!("no part {id}"))
+        hw.parts
+            .iter()
+            .find(|p| p.id == id)
+            .map(|p| p.mass_kg)
+            .ok_or(format!("no part {id}"))
     };
     let mut csv = String::from("hole,part\n");
     for (h, p) in INSTALLED {

@@ -41,7 +41,9 @@ fn verify_shipped_correct_installation_is_consistent() {
         .collect();
     assert_eq!(
         names,
-        ["Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "mass", "CoM x", "CoM y", "CoM z"]
+        [
+            "Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "mass", "CoM x", "CoM y", "CoM z"
+        ]
     );
     for e in v["elements"].as_array().unwrap() {
         for k in ["predicted", "u_predicted", "measured", "u_measured", "en"] {
@@ -106,7 +108,9 @@ fn verify_synthetic_wrong_part_is_the_top_diagnosis() {
     let listed = [("U03", "W-M6-16"), ("L13", "W-M6-16"), ("U11", "B-M6-16")];
     fx.write(
         "verify-installed.csv",
-        &listed.iter().fold("hole,part\n".to_string(), |s, (h, p)| s + &format!("{h},{p}\n")),
+        &listed
+            .iter()
+            .fold("hole,part\n".to_string(), |s, (h, p)| s + &format!("{h},{p}\n")),
     );
     let actual: Vec<(f64, Vector3<f64>)> = listed
         .iter()
@@ -128,7 +132,10 @@ fn verify_synthetic_wrong_part_is_the_top_diagnosis() {
     let dir: &Path = fx.dir.path();
     let mut rng = run_rng(11, 0);
     truth.write_with(dir, &mut rng, &opts("before")).unwrap();
-    truth.with_masses(&actual).write_with(dir, &mut rng, &opts("after")).unwrap();
+    truth
+        .with_masses(&actual)
+        .write_with(dir, &mut rng, &opts("after"))
+        .unwrap();
     let p = |n: &str| fx.path(n).display().to_string();
     let r = run(&[
         "verify",
@@ -149,7 +156,12 @@ fn verify_synthetic_wrong_part_is_the_top_diagnosis() {
     assert_eq!(top["actual_part"], "B-M6-06");
     assert_eq!(top["explains"], true);
     // Calibration and tare readings shared by both sessions are recognised.
-    assert_eq!(v["shared_inputs"].as_array().unwrap().len(), 6, "{}", v["shared_inputs"]);
+    assert_eq!(
+        v["shared_inputs"].as_array().unwrap().len(),
+        6,
+        "{}",
+        v["shared_inputs"]
+    );
 }
 
 #[test]

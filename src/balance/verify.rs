@@ -102,7 +102,11 @@ impl Installation {
         let mut before: Vec<Option<usize>> = hw
             .holes
             .iter()
-            .map(|h| h.occupied_by.as_ref().and_then(|p| hw.parts.iter().position(|x| &x.id == p)))
+            .map(|h| {
+                h.occupied_by
+                    .as_ref()
+                    .and_then(|p| hw.parts.iter().position(|x| &x.id == p))
+            })
             .collect();
         for &(h, p) in before_listed {
             before[h] = Some(p);
@@ -173,8 +177,16 @@ pub fn shared_inputs(bs: &Session, bm: &Measurement, as_: &Session, am: &Measure
         ) => {
             let n = "I_c (calibration body)";
             pair(n, n, "calibration body MOI I_c (same certificate)".into());
-            pair(&format!("T[{eb}]"), &format!("T[{ea}]"), format!("calibration set {eb} (same readings)"));
-            pair(&format!("T[{lb}]"), &format!("T[{la}]"), format!("calibration set {lb} (same readings)"));
+            pair(
+                &format!("T[{eb}]"),
+                &format!("T[{ea}]"),
+                format!("calibration set {eb} (same readings)"),
+            );
+            pair(
+                &format!("T[{lb}]"),
+                &format!("T[{la}]"),
+                format!("calibration set {lb} (same readings)"),
+            );
         }
         (Stiffness::Given { .. }, Stiffness::Given { .. }) => {
             let n = "k (stiffness)";
@@ -327,7 +339,7 @@ fn compare(
     let mut en = Vec::with_capacity(N_ENTRIES);
     for i in 0..N_ENTRIES {
         let v = covariance[(i, i)];
-        if !(v > 0.0) {
+        if v.is_nan() || v <= 0.0 {
             return Err(VerifyError::ZeroUncertainty {
                 element: ENTRY_NAMES[i].into(),
             });
@@ -532,7 +544,10 @@ pub fn neighbour_holes(hw: &Hardware, h: usize) -> Vec<(usize, &'static str)> {
         }
     }
     let mut out = Vec::new();
-    for (side, rel) in [(0, "next clock position, counter-clockwise"), (1, "next clock position, clockwise")] {
+    for (side, rel) in [
+        (0, "next clock position, counter-clockwise"),
+        (1, "next clock position, clockwise"),
+    ] {
         if let Some((k, _)) = best[side]
             && !out.iter().any(|(o, _)| *o == k)
         {
@@ -1009,10 +1024,15 @@ mod tests {
     /// The installation the tests verify (not a balance solution: a mix of parts and
     /// holes in both planes).
     fn listed(hw: &Hardware) -> Vec<(usize, usize)> {
-        [("U03", "W-M6-16"), ("L13", "W-M6-16"), ("U11", "B-M6-16"), ("L07", "W-M6-10")]
-            .iter()
-            .map(|(h, p)| (hole(hw, h), part(hw, p)))
-            .collect()
+        [
+            ("U03", "W-M6-16"),
+            ("L13", "W-M6-16"),
+            ("U11", "B-M6-16"),
+            ("L07", "W-M6-10"),
+        ]
+        .iter()
+        .map(|(h, p)| (hole(hw, h), part(hw, p)))
+        .collect()
     }
 
     /// A more precise session than the example (40 readings per set, σ = 0.1 ms, mass
@@ -1121,7 +1141,9 @@ mod tests {
         let l = listed(&hw);
         let t = Truth::example_like();
         let n = 200;
-        let alarms = (0..n).filter(|&i| !verify_pair(&t, &hw, &l, &l, 1000 + i, i % 2 == 0).consistent).count();
+        let alarms = (0..n)
+            .filter(|&i| !verify_pair(&t, &hw, &l, &l, 1000 + i, i % 2 == 0).consistent)
+            .count();
         let rate = alarms as f64 / n as f64;
         eprintln!("false-alarm rate {rate} ({alarms}/{n})");
         // NOTE: at a true rate of 1–2 % the count over 200 exceeds 8 with p < 2 %.
@@ -1134,14 +1156,30 @@ mod tests {
         let hw = hardware();
         let l = listed(&hw);
         let (u03, w16) = (hole(&hw, "U03"), part(&hw, "W-M6-16"));
-        let cases: Vec<(MistakeKind, Vec<(usize, usize)>, usize)> = vec![
+        let cases: Vec<Case> = vec![
             // Diametrically opposite hole.
-            (MistakeKind::MirrorHole, swap_hole(&l, u03, hole(&hw, "U13")), hole(&hw, "U13")),
+            (
+                MistakeKind::MirrorHole,
+                swap_hole(&l, u03, hole(&hw, "U13")),
+                hole(&hw, "U13"),
+            ),
             // The other plane.
-            (MistakeKind::MirrorHole, swap_hole(&l, u03, hole(&hw, "L03")), hole(&hw, "L03")),
-            (MistakeKind::NeighbourHole, swap_hole(&l, u03, hole(&hw, "U04")), hole(&hw, "U04")),
+            (
+                MistakeKind::MirrorHole,
+                swap_hole(&l, u03, hole(&hw, "L03")),
+                hole(&hw, "L03"),
+            ),
+            (
+                MistakeKind::NeighbourHole,
+                swap_hole(&l, u03, hole(&hw, "U04")),
+                hole(&hw, "U04"),
+            ),
             (MistakeKind::WrongPart, swap_part(&l, u03, part(&hw, "B-M6-10")), u03),
-            (MistakeKind::MissingWeight, l.iter().copied().filter(|&(h, _)| h != u03).collect(), u03),
+            (
+                MistakeKind::MissingWeight,
+                l.iter().copied().filter(|&(h, _)| h != u03).collect(),
+                u03,
+            ),
             (
                 MistakeKind::ExtraWeight,
                 [l.clone(), vec![(hole(&hw, "U16"), w16)]].concat(),
@@ -1165,12 +1203,22 @@ mod tests {
     #[test]
     fn small_mistakes_are_reported_undetectable() {
         let hw = hardware();
-        let l = vec![(hole(&hw, "U03"), part(&hw, "B-M6-06")), (hole(&hw, "L13"), part(&hw, "W-M6-16"))];
+        let l = vec![
+            (hole(&hw, "U03"), part(&hw, "B-M6-06")),
+            (hole(&hw, "L13"), part(&hw, "W-M6-16")),
+        ];
         let v = verify_pair(&Truth::example_like(), &hw, &l, &l, 9, false);
-        let d: Vec<(bool, f64)> = v.detectability.iter().map(|d| (d.detectable, d.noncentrality)).collect();
+        let d: Vec<(bool, f64)> = v
+            .detectability
+            .iter()
+            .map(|d| (d.detectable, d.noncentrality))
+            .collect();
         assert!(!d[0].0 && d[1].0, "{d:?}");
         assert!(v.detectability[0].detection_probability < 0.5);
     }
+
+    /// A mistake made on purpose: its kind, what is really installed, where it is.
+    type Case = (MistakeKind, Vec<(usize, usize)>, usize);
 
     fn swap_hole(l: &[(usize, usize)], from: usize, to: usize) -> Vec<(usize, usize)> {
         l.iter().map(|&(h, p)| (if h == from { to } else { h }, p)).collect()

@@ -97,9 +97,19 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
     if v.shared_inputs.is_empty() {
         println!("shared inputs: none (sessions treated as independent)");
     } else {
-        println!("shared inputs (correlated between the sessions): {}", v.shared_inputs.join("; "));
+        println!(
+            "shared inputs (correlated between the sessions): {}",
+            v.shared_inputs.join("; ")
+        );
     }
-    let mut t = table(&["element", "unit", "predicted ± u", "measured ± u", "u(difference)", "En"]);
+    let mut t = table(&[
+        "element",
+        "unit",
+        "predicted ± u",
+        "measured ± u",
+        "u(difference)",
+        "En",
+    ]);
     for e in &v.elements {
         t.add_row(vec![
             e.name.to_string(),
@@ -124,7 +134,16 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
         }
     );
     if !v.diagnosis.is_empty() {
-        let mut t = table(&["rank", "mistake", "hole", "part", "what", "χ² after", "max |En| after", "explains"]);
+        let mut t = table(&[
+            "rank",
+            "mistake",
+            "hole",
+            "part",
+            "what",
+            "χ² after",
+            "max |En| after",
+            "explains",
+        ]);
         for (i, d) in v.diagnosis.iter().enumerate() {
             t.add_row(vec![
                 (i + 1).to_string(),

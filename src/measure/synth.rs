@@ -124,7 +124,9 @@ impl Truth {
             .collect();
         // Table readings from their own stream when shared, so two sessions with the same
         // seed carry identical calibration and tare readings.
-        let mut table_rng = opts.table_readings_seed.map(|s| crate::montecarlo::run_rng(s, 0x7461_626c));
+        let mut table_rng = opts
+            .table_readings_seed
+            .map(|s| crate::montecarlo::run_rng(s, 0x7461_626c));
         for (name, inertia) in &table_sets {
             let t = period_from_inertia(k, *inertia);
             for r in 0..self.repeats {
