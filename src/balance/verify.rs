@@ -697,12 +697,19 @@ pub struct VerifyOptions {
     pub alpha: f64,
     /// Diagnoses reported.
     pub top: usize,
+    /// Ignore the shared inputs (a sensitivity check: what the test would say if the
+    /// sessions were wrongly treated as independent).
+    pub ignore_shared: bool,
 }
 
 impl Default for VerifyOptions {
     fn default() -> Self {
         // NOTE: five diagnoses — the "top 5"; beyond that the list is noise.
-        Self { alpha: ALPHA, top: 5 }
+        Self {
+            alpha: ALPHA,
+            top: 5,
+            ignore_shared: false,
+        }
     }
 }
 
@@ -735,7 +742,11 @@ pub fn verify(
             return Err(VerifyError::NotFinite { what: what.into() });
         }
     }
-    let shared = shared_inputs(s.before_session, s.before, s.after_session, s.after);
+    let shared = if opts.ignore_shared {
+        Vec::new()
+    } else {
+        shared_inputs(s.before_session, s.before, s.after_session, s.after)
+    };
     let cross = cross_covariance(s.before, s.after, &shared);
     let changes = inst.changes(&inst.after);
     let cmp = compare(hw, &changes, &before, &after, &cross)?;
@@ -1058,6 +1069,18 @@ mod tests {
         seed: u64,
         shared_table: bool,
     ) -> Verification {
+        verify_pair_with(truth, hw, listed, actual, seed, shared_table, &VerifyOptions::default())
+    }
+
+    fn verify_pair_with(
+        truth: &Truth,
+        hw: &Hardware,
+        listed: &[(usize, usize)],
+        actual: &[(usize, usize)],
+        seed: u64,
+        shared_table: bool,
+        vo: &VerifyOptions,
+    ) -> Verification {
         let dir = tempfile::tempdir().unwrap();
         let mut rng = run_rng(seed, 0x7665_7269);
         let z: f64 = rng.sample(StandardNormal);
@@ -1085,7 +1108,7 @@ mod tests {
             after_session: &as_,
             after: &am,
         };
-        verify(&s, hw, &Installation::new(hw, &[], listed), &VerifyOptions::default()).unwrap()
+        verify(&s, hw, &Installation::new(hw, &[], listed), vo).unwrap()
     }
 
     #[test]
@@ -1198,6 +1221,47 @@ mod tests {
         }
     }
 
+    /// Over 30 seeds per mistake type at the precise session: how often the mistake is
+    /// detected and how often it is the top diagnosis.
+    #[test]
+    fn detection_and_diagnosis_rates() {
+        let hw = hardware();
+        let l = listed(&hw);
+        let u03 = hole(&hw, "U03");
+        let cases: Vec<(&str, Vec<(usize, usize)>)> = vec![
+            ("mirror (opposite)", swap_hole(&l, u03, hole(&hw, "U13"))),
+            ("neighbour", swap_hole(&l, u03, hole(&hw, "U04"))),
+            ("wrong part", swap_part(&l, u03, part(&hw, "B-M6-10"))),
+            ("missing", l.iter().copied().filter(|&(h, _)| h != u03).collect()),
+            (
+                "extra",
+                [l.clone(), vec![(hole(&hw, "U16"), part(&hw, "W-M6-16"))]].concat(),
+            ),
+        ];
+        let n = 30;
+        for (name, actual) in cases {
+            let (mut detected, mut top) = (0, 0);
+            for i in 0..n {
+                let v = verify_pair(&precise(), &hw, &l, &actual, 5000 + i, false);
+                if !v.consistent {
+                    detected += 1;
+                    let d = &v.diagnosis[0].mistake;
+                    let implied = d.apply(&Installation::new(&hw, &[], &l).after);
+                    let truth = Installation::new(&hw, &[], &actual).after;
+                    if implied == truth {
+                        top += 1;
+                    }
+                }
+            }
+            eprintln!("{name}: detected {detected}/{n}, top diagnosis {top}/{detected}");
+            // NOTE: these mistakes have λ ≳ 100 at this precision: detection is certain
+            // and the right diagnosis wins nearly always; 90 % leaves room for the odd
+            // draw where a neighbouring hypothesis fits as well.
+            assert!(detected == n, "{name}: {detected}/{n}");
+            assert!(top as f64 >= 0.9 * detected as f64, "{name}: {top}/{detected}");
+        }
+    }
+
     /// A light weight's absence at the example's precision is flagged as undetectable;
     /// at the precise session it is detectable.
     #[test]
@@ -1219,6 +1283,33 @@ mod tests {
 
     /// A mistake made on purpose: its kind, what is really installed, where it is.
     type Case = (MistakeKind, Vec<(usize, usize)>, usize);
+
+    /// Ignoring the shared calibration certificate double-counts its error: the test
+    /// loses power (a smaller noncentrality for the same missing weight) and the
+    /// correct installation's χ² is deflated.
+    #[test]
+    fn ignoring_shared_errors_loses_power() {
+        let hw = hardware();
+        let l = listed(&hw);
+        let t = Truth::example_like();
+        let with = verify_pair(&t, &hw, &l, &l, 21, false);
+        let ignore = VerifyOptions {
+            ignore_shared: true,
+            ..VerifyOptions::default()
+        };
+        let without = verify_pair_with(&t, &hw, &l, &l, 21, false, &ignore);
+        assert!(without.shared.is_empty());
+        let lambda = |v: &Verification| v.detectability.iter().map(|d| d.noncentrality).collect::<Vec<_>>();
+        eprintln!("λ of each removal, shared: {:?}", lambda(&with));
+        eprintln!("λ of each removal, ignored: {:?}", lambda(&without));
+        for (a, b) in lambda(&with).iter().zip(lambda(&without)) {
+            assert!(*a > b, "{a} vs {b}");
+        }
+        // u(Izz difference) with the certificate's error removed is smaller.
+        let u = |v: &Verification| v.comparison.covariance[(2, 2)].sqrt();
+        eprintln!("u(ΔIzz) shared {:.3e}, ignored {:.3e}", u(&with), u(&without));
+        assert!(u(&with) < 0.9 * u(&without));
+    }
 
     fn swap_hole(l: &[(usize, usize)], from: usize, to: usize) -> Vec<(usize, usize)> {
         l.iter().map(|&(h, p)| (if h == from { to } else { h }, p)).collect()
