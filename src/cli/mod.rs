@@ -41,6 +41,7 @@ Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok
 spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
 spinbal measure sessions/SN-2/session.toml\n  \
 spinbal balance sessions/SN-2/session.toml --payload payload.toml\n  \
+spinbal verify sessions/SN-2/session.toml after.toml --payload payload.toml --installed installed.csv\n  \
 spinbal report sessions/SN-2/session.toml --payload payload.toml --out report/\n  \
 spinbal validate --json | jq '.cases[] | select(.pass == false)'"
 )]
