@@ -48,7 +48,7 @@
 //! Consistent when χ² ≤ χ²₁₋α(ν) (ν = rank of Σ_d, normally 10) and every
 //! |En_i| ≤ z with z = Φ⁻¹(1 − α₁/2), α₁ = 1 − (1 − α)^(1/n) (Šidák), α = 0.01. The
 //! union bound puts the false-alarm rate of the two together at ≤ 2α; they are strongly
-//! dependent, and the seeded test below measures ≈ 1 %.
+//! dependent, and the seeded test below measures 1.5 % (3 of 200 correct installations).
 
 use super::hardware::Hardware;
 use super::predict::{Change, propagate_changes};
@@ -251,7 +251,7 @@ impl Test {
     /// The test in words, for the output.
     pub fn describe(&self) -> String {
         format!(
-            "joint χ² of the {} differences against their covariance (shared errors removed): consistent when χ² ≤ {:.2} (χ² at {:.0} %, {} degrees of freedom) and every |En| ≤ {:.2} (Šidák-corrected for {} elements at α = {})",
+            "joint χ² of the {} differences against their covariance (shared errors accounted for): consistent when χ² ≤ {:.2} (χ² at {:.0} %, {} degrees of freedom) and every |En| ≤ {:.2} (Šidák-corrected for {} elements at α = {})",
             self.elements,
             self.chi2_threshold,
             (1.0 - self.alpha) * 100.0,
