@@ -13,3 +13,4 @@ mod robustness;
 mod simulate;
 mod validate;
 mod verdict;
+mod verify;

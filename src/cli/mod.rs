@@ -24,6 +24,7 @@ mod report;
 mod simulate;
 mod template;
 mod validate;
+mod verify;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -51,6 +52,7 @@ Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok
 spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
 spinbal measure sessions/SN-2/session.toml\n  \
 spinbal balance sessions/SN-2/session.toml --payload payload.toml\n  \
+spinbal verify sessions/SN-2/session.toml after.toml --payload payload.toml --installed installed.csv\n  \
 spinbal report sessions/SN-2/session.toml --payload payload.toml --out report/\n  \
 spinbal validate --json | jq '.cases[] | select(.pass == false)'"
 )]
@@ -70,6 +72,7 @@ enum Command {
     Report(report::Args),
     Simulate(simulate::Args),
     Validate(validate::Args),
+    Verify(verify::Args),
     Bench(bench::Args),
     Completions(completions::Args),
 }
@@ -147,6 +150,7 @@ pub fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Template(a) => template::run(a),
         Command::Validate(a) => validate::run(a),
+        Command::Verify(a) => verify::run(a),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
