@@ -80,7 +80,11 @@ fn demo_writes_every_file_and_section() {
         assert!(md.contains(&format!("]({f})")), "markdown links {f}");
     }
     let csv = std::fs::read_to_string(d.path().join("installation.csv")).unwrap();
-    assert!(csv.starts_with("hole,station,plane,part,material,mass_kg\n"));
+    assert!(
+        csv.starts_with(
+            "hole,plane,clock_deg,radius_mm,z_mm,action,part,from_part,material,mass_g,weighed_g,initials\n"
+        )
+    );
     assert!(csv.lines().count() >= 2);
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
@@ -272,4 +276,108 @@ fn every_subcommand_accepts_json() {
     assert_eq!(v["readings"]["empty"], 2);
     assert_eq!(v["complete"], false);
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty reading"));
+}
+
+/// The installation sheet reads back as `--installed`: a trim from it finds nothing
+/// to change, and the JSON lists the installed weights and (no) actions.
+#[test]
+fn installation_sheet_round_trips_as_installed() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    let r = run(&[
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "100",
+        "--candidates",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = json(&r);
+    let best: Vec<(String, String)> = j["balance"]["candidates"][0]["weights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w["hole"].as_str().unwrap().into(), w["part"].as_str().unwrap().into()))
+        .collect();
+    // Every new-design weight is an "add" action on the sheet.
+    let sheet = std::fs::read_to_string(out.join("installation.csv")).unwrap();
+    assert_eq!(sheet.lines().count(), best.len() + 1, "{sheet}");
+    assert!(sheet.lines().skip(1).all(|l| l.contains(",add,")), "{sheet}");
+    // Read back: --installed with the sheet, the installed list is the candidate.
+    let sheet_path = d.path().join("installed.csv");
+    std::fs::copy(out.join("installation.csv"), &sheet_path).unwrap();
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "50",
+        "--candidates",
+        "1",
+        "--installed",
+        sheet_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = json(&r);
+    let mut installed: Vec<(String, String)> = j["installed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w["hole"].as_str().unwrap().into(), w["part"].as_str().unwrap().into()))
+        .collect();
+    let mut expect = best.clone();
+    installed.sort();
+    expect.sort();
+    assert_eq!(installed, expect);
+    // The session was measured without those weights, so a trim must act; every
+    // action has the contract's keys, with nulls where the contract says.
+    for a in j["candidates"][0]["actions"].as_array().unwrap() {
+        let kind = a["action"].as_str().unwrap();
+        assert!(["add", "remove", "replace"].contains(&kind));
+        assert_eq!(a["part"].is_null(), kind == "remove");
+        assert_eq!(a["from_part"].is_null(), kind == "add");
+        assert!(a["hole"].is_string());
+    }
+}
+
+/// The report refuses to write installation.csv over the --installed file it was given.
+#[test]
+fn report_never_overwrites_its_installed_input() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("X");
+    std::fs::create_dir_all(&out).unwrap();
+    let inst = out.join("installation.csv");
+    std::fs::write(&inst, "hole,part\nL02,W-M6-06\n").unwrap();
+    let before = std::fs::read(&inst).unwrap();
+    let r = run(&[
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "20",
+        "--candidates",
+        "1",
+        "--installed",
+        inst.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("refusing to overwrite the input"), "{}", r.stderr);
+    assert_eq!(std::fs::read(&inst).unwrap(), before, "input unchanged");
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "no temporary directory left: {names:?}");
 }

@@ -468,8 +468,24 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
 pub fn read_installed(path: &Path, hw: &Hardware) -> Result<Vec<(usize, usize)>, HardwareError> {
     let (h, rows) = read_rows(path)?;
     let (ch, cp) = (col(&h, "hole", path)?, col(&h, "part", path)?);
+    // An installation sheet (balance/report output) has an `action` column: its
+    // removals leave the hole empty, every other row is a weight in place.
+    let ca = h.iter().position(|x| x == "action");
     let mut out = Vec::new();
     for (line, r) in rows {
+        if let Some(ca) = ca {
+            match r[ca].to_ascii_lowercase().as_str() {
+                "remove" => continue,
+                "add" | "replace" | "keep" | "" => {}
+                other => {
+                    return Err(SessionError::Csv {
+                        path: path.to_path_buf(),
+                        line,
+                        message: format!("action = \"{other}\": expected add, replace, remove or keep"),
+                    });
+                }
+            }
+        }
         let hole = hw
             .holes
             .iter()

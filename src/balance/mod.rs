@@ -8,6 +8,7 @@ pub mod design;
 pub mod hardware;
 pub mod predict;
 pub mod qp;
+pub mod sheet;
 pub mod update;
 pub mod verify;
 pub mod view;

@@ -4,6 +4,7 @@
 
 use super::design::{SearchStats, residual_names};
 use super::hardware::{Hardware, Targets};
+use super::sheet::ActionKind;
 use super::workflow::{Candidate, Outcome};
 use crate::inertia::ELEMENT_NAMES;
 use crate::mass_properties::{Estimate, Uncertain};
@@ -24,6 +25,9 @@ pub struct OutcomeView<'a> {
     pub candidates: Vec<CandidateView<'a>>,
     pub requirements: RequirementsView,
     pub targets: &'a Targets,
+    /// The weights installed when the payload was measured (`--installed`, or holes
+    /// marked occupied in holes.csv).
+    pub installed: Vec<InstalledView<'a>>,
     /// The overall verdict: the recommended candidate's.
     pub passes: bool,
     pub warnings: &'a [String],
@@ -66,6 +70,21 @@ pub struct WeightView<'a> {
     pub material: &'a str,
     pub station: &'a str,
     pub plane: &'a str,
+}
+
+#[derive(Debug, Serialize)]
+pub struct InstalledView<'a> {
+    pub hole: &'a str,
+    pub part: &'a str,
+}
+
+/// One bench action: `part` null for a removal, `from_part` null for an addition.
+#[derive(Debug, Serialize)]
+pub struct ActionView<'a> {
+    pub action: ActionKind,
+    pub hole: &'a str,
+    pub part: Option<&'a str>,
+    pub from_part: Option<&'a str>,
 }
 
 #[derive(Debug, Serialize)]
@@ -116,6 +135,8 @@ impl PredictedView {
 #[derive(Debug, Serialize)]
 pub struct CandidateView<'a> {
     pub rank: usize,
+    /// What to do from the installed weights, first; then the resulting `weights`.
+    pub actions: Vec<ActionView<'a>>,
     pub weights: Vec<WeightView<'a>>,
     pub changes: Vec<&'a str>,
     pub added_mass_kg: f64,
@@ -144,6 +165,16 @@ fn residual_map(t: &Targets, r: &[f64]) -> BTreeMap<&'static str, f64> {
 fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {
     CandidateView {
         rank: c.rank,
+        actions: c
+            .actions
+            .iter()
+            .map(|a| ActionView {
+                action: a.kind,
+                hole: &hw.holes[a.hole].id,
+                part: a.part.map(|p| hw.parts[p].id.as_str()),
+                from_part: a.from_part.map(|p| hw.parts[p].id.as_str()),
+            })
+            .collect(),
         weights: c
             .config
             .weights
@@ -215,6 +246,17 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
             level: hw.requirements.level.key(),
         },
         targets: &hw.targets,
+        installed: o
+            .installed
+            .iter()
+            .enumerate()
+            .filter_map(|(h, p)| {
+                p.map(|p| InstalledView {
+                    hole: &hw.holes[h].id,
+                    part: &hw.parts[p].id,
+                })
+            })
+            .collect(),
         passes: o.passes(),
         warnings: &o.warnings,
     }

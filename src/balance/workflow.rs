@@ -6,6 +6,7 @@ use super::check::{RunValues, check, check_values, required_uncertainty_factor};
 use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::predict;
+use super::sheet::{Action, actions};
 use crate::mass_properties::{Covariance, Estimate, MassProperties};
 use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
@@ -38,6 +39,9 @@ pub struct Candidate {
     pub values: RunValues,
     /// The one verdict ([`crate::verdict::configuration`]).
     pub verdict: Verdict,
+    /// What the technician does to get here from the installed weights (every weight
+    /// an addition for a new design).
+    pub actions: Vec<Action>,
 }
 
 impl Candidate {
@@ -81,6 +85,8 @@ pub struct Outcome {
     pub measured: Estimate,
     /// Whether this was a trim of installed weights (`--installed`).
     pub trimming: bool,
+    /// The part installed in each hole when the payload was measured.
+    pub installed: Vec<Option<usize>>,
     /// Monte Carlo runs per study and the seed every study shared.
     pub runs: u64,
     pub seed: u64,
@@ -176,7 +182,9 @@ fn candidate(
         added_mass_kg: config.weights_mass_kg,
     };
     let verdict = verdict::configuration(&hw.requirements, &hw.targets, &prediction, &stats, Some(installation));
+    let actions = actions(&problem.installed, &config.weights);
     Ok(Candidate {
+        actions,
         rank: 0,
         config,
         prediction,
@@ -304,6 +312,7 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         warnings,
         measured,
         trimming,
+        installed: problem.installed.clone(),
         runs: opts.runs,
         seed: opts.seed,
     })

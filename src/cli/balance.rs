@@ -6,6 +6,7 @@ use super::output::{pm, print_json, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::sheet::ActionKind;
 use spinbal::balance::view::outcome_view;
 use spinbal::balance::workflow::{self, Options};
 use spinbal::report::plot::{Series, histogram_svg, hole_map_svg};
@@ -131,6 +132,39 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     })
 }
 
+/// A trim's bench actions, per candidate, before the resulting configurations.
+fn print_actions(hw: &Hardware, o: &workflow::Outcome) {
+    let mut t = table(&["rank", "actions at the bench (from the installed weights)"]);
+    for c in &o.candidates {
+        let a: Vec<String> = c
+            .actions
+            .iter()
+            .map(|a| {
+                let part = |p: Option<usize>| p.map_or("", |p| hw.parts[p].id.as_str());
+                match a.kind {
+                    ActionKind::Remove => format!("remove {} from {}", part(a.from_part), hw.holes[a.hole].id),
+                    ActionKind::Add => format!("add {} in {}", part(a.part), hw.holes[a.hole].id),
+                    ActionKind::Replace => format!(
+                        "replace {} by {} in {}",
+                        part(a.from_part),
+                        part(a.part),
+                        hw.holes[a.hole].id
+                    ),
+                }
+            })
+            .collect();
+        t.add_row(vec![
+            c.rank.to_string(),
+            if a.is_empty() {
+                "none: keep what is installed".into()
+            } else {
+                a.join("; ")
+            },
+        ]);
+    }
+    outln!("{t}");
+}
+
 /// Terminal tables of a balance outcome.
 pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats::Level) {
     for line in o.design_summary() {
@@ -147,6 +181,9 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         &format!("β {} (deg)", level.key()),
         "pass",
     ]);
+    if o.trimming {
+        print_actions(hw, o);
+    }
     for cand in &o.candidates {
         let w: Vec<String> = cand
             .config
@@ -188,11 +225,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
     ]);
     for (name, s, p) in [
         ("unbalanced", &o.unbalanced.stats, o.unbalanced.verdict.passes),
-        (
-            "floor (perfect correction)",
-            &o.floor.stats,
-            o.floor.verdict.passes,
-        ),
+        ("floor (perfect correction)", &o.floor.stats, o.floor.verdict.passes),
     ]
     .into_iter()
     .chain(

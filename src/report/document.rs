@@ -441,24 +441,41 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
             pf(c.passes()),
         ]);
     }
-    let mut install = Table::new(&["hole", "station", "plane", "part", "material", "mass (g)"]);
-    let mut csv = String::from("hole,station,plane,part,material,mass_kg\n");
-    for &(h, p) in &best.config.weights {
-        let (hole, part) = (&hw.holes[h], &hw.parts[p]);
+    let sheet = crate::balance::sheet::sheet_rows(hw, &o.installed, &best.config.weights);
+    let totals = crate::balance::sheet::sheet_totals(hw, &o.installed, &best.config.weights);
+    let mut install = Table::new(&[
+        "hole",
+        "plane",
+        "clock (deg)",
+        "action",
+        "part",
+        "taken out",
+        "material",
+        "mass (g)",
+    ]);
+    for r in &sheet {
         install.row(vec![
-            hole.id.clone(),
-            hole.station.clone(),
-            hole.plane.clone(),
-            part.id.clone(),
-            part.material.clone(),
-            format!("{:.2}", part.mass_kg * 1e3),
+            r.hole.clone(),
+            r.plane.clone(),
+            r.clock_deg.clone(),
+            r.action.to_string(),
+            r.part.clone(),
+            r.from_part.clone(),
+            r.material.clone(),
+            r.mass_g.clone(),
         ]);
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{}",
-            hole.id, hole.station, hole.plane, part.id, part.material, part.mass_kg
-        );
     }
+    install.row(vec![
+        "total".into(),
+        String::new(),
+        String::new(),
+        format!("{} weights after", totals.weights_after),
+        String::new(),
+        String::new(),
+        String::new(),
+        format!("+{:.2} / −{:.2}", totals.added_g, totals.removed_g),
+    ]);
+    let csv = crate::balance::sheet::installation_csv(&sheet);
     let mut before_after = Table::new(&["quantity", "as measured", "after balancing (predicted)"]);
     before_after_rows(&mut before_after, &o.measured, pred);
     let [cont_line, search_line] = o.design_summary();
@@ -768,7 +785,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
     let mut files: Vec<(String, Vec<u8>)> = vec![
         ("report.html".into(), html.into_bytes()),
         ("report.md".into(), md.into_bytes()),
-        ("installation.csv".into(), csv.into_bytes()),
+        ("installation.csv".into(), csv),
         ("report.json".into(), json_text.into_bytes()),
     ];
     for (n, s) in svgs {
