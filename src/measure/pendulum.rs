@@ -72,16 +72,17 @@ pub struct SetStats {
 /// Threshold of the modified z-score (Iglewicz & Hoaglin 1993).
 pub const OUTLIER_Z: f64 = 3.5;
 
-/// Lines whose modified z-score M = 0.6745 (x − median)/MAD exceeds 3.5.
+/// Median and robust scale (MAD/0.6745, a normal-consistent σ) of a sample, the
+/// centre and unit of the modified z-score; `None` for fewer than 3 values or a zero scale.
 ///
 /// NOTE: when more than half the readings are identical (MAD = 0) the MAD is replaced
 /// by 1.253314·(mean absolute deviation) (the same normal-consistent scale); when
-/// that is 0 too, nothing is an outlier.
-pub fn outliers(readings: &[(f64, u64)]) -> Vec<u64> {
-    if readings.len() < 3 {
-        return Vec::new();
+/// that is 0 too, there is no scale and nothing is an outlier.
+pub fn robust_center_scale(values: &[f64]) -> Option<(f64, f64)> {
+    if values.len() < 3 {
+        return None;
     }
-    let mut v: Vec<f64> = readings.iter().map(|r| r.0).collect();
+    let mut v: Vec<f64> = values.to_vec();
     v.sort_by(f64::total_cmp);
     let med = median_sorted(&v);
     let mut dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
@@ -92,9 +93,26 @@ pub fn outliers(readings: &[(f64, u64)]) -> Vec<u64> {
     } else {
         1.253314 * dev.iter().sum::<f64>() / dev.len() as f64
     };
-    if scale <= 0.0 {
-        return Vec::new();
+    (scale > 0.0 && scale.is_finite()).then_some((med, scale))
+}
+
+/// Median of a sample (`NaN` when empty).
+pub fn median(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
     }
+    let mut v: Vec<f64> = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    median_sorted(&v)
+}
+
+/// Lines whose modified z-score M = 0.6745 (x − median)/MAD exceeds 3.5
+/// (centre and scale from [`robust_center_scale`]).
+pub fn outliers(readings: &[(f64, u64)]) -> Vec<u64> {
+    let v: Vec<f64> = readings.iter().map(|r| r.0).collect();
+    let Some((med, scale)) = robust_center_scale(&v) else {
+        return Vec::new();
+    };
     readings
         .iter()
         .filter(|(x, _)| ((x - med) / scale).abs() > OUTLIER_Z)

@@ -569,6 +569,7 @@ impl Session {
         }
         let mut readings: BTreeMap<String, Vec<Reading>> = BTreeMap::new();
         let mut seen_repeat: BTreeMap<(String, String), u64> = BTreeMap::new();
+        let audit = supersession(&header, &rows, c_set, c_rep, c_per, &periods_path)?;
         for (line, row) in &rows {
             let set = row[c_set].clone();
             if set.is_empty() {
@@ -577,6 +578,20 @@ impl Session {
                     line: *line,
                     message: "`set` is empty".into(),
                 });
+            }
+            // A withdrawal (`undo`) row and a reading a later row supersedes are kept in
+            // the file for the audit trail but are not readings (docs/technician-guide.md).
+            if audit.withdrawals.contains(line) || audit.superseded_lines.contains(line) {
+                if let Some(cr) = c_rep
+                    && let Some(prev) = seen_repeat.insert((set.clone(), row[cr].clone()), *line)
+                {
+                    return Err(SessionError::Csv {
+                        path: periods_path.clone(),
+                        line: *line,
+                        message: format!("duplicate row: set \"{set}\" repeat {} already on line {prev}", row[cr]),
+                    });
+                }
+                continue;
             }
             let p = parse_number(&row[c_per], "period_s").map_err(|message| SessionError::Csv {
                 path: periods_path.clone(),
@@ -620,10 +635,16 @@ impl Session {
         }
         for (s, l) in &exclude {
             if !readings.get(s).is_some_and(|r| r.iter().any(|x| x.line == *l)) {
-                warnings.push(format!(
-                    "--exclude {s}:{l}: no such reading in {}",
-                    periods_path.display()
-                ));
+                let why = if audit.superseded_lines.contains(l) || audit.withdrawals.contains(l) {
+                    "that line is superseded (undone or corrected) and not used anyway"
+                } else {
+                    "that line holds no reading of that set"
+                };
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: *l,
+                    message: format!("exclude {s}:{l}: {why}"),
+                });
             }
         }
 
@@ -755,6 +776,84 @@ impl Session {
     }
 }
 
+/// Rows of a periods CSV that the audit columns take out of use.
+#[derive(Debug, Default)]
+struct Audit {
+    /// Lines of withdrawal rows (`supersedes` set, `period_s` empty: an `undo`).
+    withdrawals: BTreeSet<u64>,
+    /// Lines of readings that a later row supersedes.
+    superseded_lines: BTreeSet<u64>,
+}
+
+/// Applies the optional `supersedes` column: a row whose `supersedes` cell holds the
+/// `repeat` of an earlier row of the same set replaces that row (a correction), or
+/// withdraws it when its own `period_s` is empty (an undo). Nothing is deleted.
+fn supersession(
+    header: &[String],
+    rows: &[(u64, Vec<String>)],
+    c_set: usize,
+    c_rep: Option<usize>,
+    c_per: usize,
+    path: &Path,
+) -> Result<Audit, SessionError> {
+    let mut audit = Audit::default();
+    let Some(c_sup) = header.iter().position(|h| h == "supersedes") else {
+        return Ok(audit);
+    };
+    let err = |line: u64, message: String| SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let Some(c_rep) = c_rep else {
+        return Err(err(
+            1,
+            "a `supersedes` column needs a `repeat` column to refer to".into(),
+        ));
+    };
+    let mut earlier: BTreeMap<(String, String), u64> = BTreeMap::new();
+    let mut superseded_by: BTreeMap<u64, u64> = BTreeMap::new();
+    for (line, row) in rows {
+        let target = row[c_sup].trim();
+        if !target.is_empty() {
+            let set = &row[c_set];
+            let Some(&target_line) = earlier.get(&(set.clone(), target.to_string())) else {
+                return Err(err(
+                    *line,
+                    format!("supersedes = {target}: no earlier row of set \"{set}\" has repeat {target}"),
+                ));
+            };
+            if let Some(prev) = superseded_by.insert(target_line, *line) {
+                return Err(err(
+                    *line,
+                    format!(
+                        "supersedes = {target}: set \"{set}\" repeat {target} is already superseded on line {prev}"
+                    ),
+                ));
+            }
+            if row[c_per].trim().is_empty() {
+                audit.withdrawals.insert(*line);
+            }
+        }
+        earlier.insert((row[c_set].clone(), row[c_rep].clone()), *line);
+    }
+    audit.superseded_lines = superseded_by.into_keys().collect();
+    Ok(audit)
+}
+
+/// What a period set is, for the plausibility checks at entry.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SetRole {
+    /// The empty table (calibration).
+    Empty,
+    /// The calibration body on the empty table.
+    Calibration,
+    /// A fixture alone.
+    Tare { fixture: String },
+    /// The body mounted in a fixture.
+    Orientation { fixture: String },
+}
+
 /// One period set a session expects, in measuring order, with what to do.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedSet {
@@ -762,35 +861,69 @@ pub struct PlannedSet {
     pub name: String,
     /// Instruction for the technician.
     pub what: String,
+    /// What is on the table.
+    pub role: SetRole,
+}
+
+/// What entry needs from a session TOML, read before any period exists.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EntryPlan {
+    /// The session TOML.
+    pub path: PathBuf,
+    /// Sets in measuring order.
+    pub sets: Vec<PlannedSet>,
+    /// The periods CSV.
+    pub periods_path: PathBuf,
+    /// Standard uncertainty of one reading (s).
+    pub timer_u_s: f64,
+    /// `table.period_range_s`, if given.
+    pub period_range_s: Option<[f64; 2]>,
+    /// `[session] operator`.
+    pub operator: String,
 }
 
 /// The sets a session expects, in the order a technician measures them, and the
 /// periods CSV path — read from the TOML alone, so entry can start before any
 /// period exists.
 pub fn planned_sets(path: &Path) -> Result<(Vec<PlannedSet>, PathBuf, f64), SessionError> {
+    let p = entry_plan(path)?;
+    Ok((p.sets, p.periods_path, p.timer_u_s))
+}
+
+/// [`EntryPlan`] of a session TOML: its sets in measuring order (calibration, then
+/// each fixture's tare and orientations), the periods file and the range check.
+pub fn entry_plan(path: &Path) -> Result<EntryPlan, SessionError> {
     let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
         path: path.to_path_buf(),
         source,
     })?;
     let f: File = toml::from_str(&text).map_err(|e| toml_err(path, &text, e))?;
     let mut out: Vec<PlannedSet> = Vec::new();
-    let mut push = |name: &str, what: String| {
+    let mut push = |name: &str, what: String, role: SetRole| {
         if !out.iter().any(|p| p.name == name) {
             out.push(PlannedSet {
                 name: name.to_string(),
                 what,
+                role,
             });
         }
     };
     if let Some(c) = &f.table.calibration {
-        push(&c.empty_set, "empty table (no fixture, no body)".into());
+        push(&c.empty_set, "empty table (no fixture, no body)".into(), SetRole::Empty);
         push(
             &c.loaded_set,
             format!("calibration body ({} kg·m²) on the empty table", c.inertia_kg_m2),
+            SetRole::Calibration,
         );
     }
     for fx in &f.fixture {
-        push(&fx.tare_set, format!("fixture \"{}\" alone (tare)", fx.name));
+        push(
+            &fx.tare_set,
+            format!("fixture \"{}\" alone (tare)", fx.name),
+            SetRole::Tare {
+                fixture: fx.name.clone(),
+            },
+        );
         for o in f.orientation.iter().filter(|o| o.fixture == fx.name) {
             push(
                 &o.name,
@@ -798,6 +931,9 @@ pub fn planned_sets(path: &Path) -> Result<(Vec<PlannedSet>, PathBuf, f64), Sess
                     "body in fixture \"{}\", shaft axis {:?} (G) through {:?} m",
                     fx.name, o.axis, o.through_m
                 ),
+                SetRole::Orientation {
+                    fixture: fx.name.clone(),
+                },
             );
         }
     }
@@ -805,10 +941,30 @@ pub fn planned_sets(path: &Path) -> Result<(Vec<PlannedSet>, PathBuf, f64), Sess
         push(
             &o.name,
             format!("body in fixture \"{}\", shaft axis {:?} (G)", o.fixture, o.axis),
+            SetRole::Orientation {
+                fixture: o.fixture.clone(),
+            },
         );
     }
+    if let Some([lo, hi]) = f.table.period_range_s
+        && !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi)
+    {
+        return Err(SessionError::Key {
+            path: path.to_path_buf(),
+            key: "table.period_range_s".into(),
+            value: format!("[{lo}, {hi}]"),
+            problem: "must be [min, max] with 0 ≤ min < max".into(),
+        });
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
-    Ok((out, dir.join(&f.periods.file), f.table.timer_u_s))
+    Ok(EntryPlan {
+        path: path.to_path_buf(),
+        sets: out,
+        periods_path: dir.join(&f.periods.file),
+        timer_u_s: f.table.timer_u_s,
+        period_range_s: f.table.period_range_s,
+        operator: f.session.operator.clone(),
+    })
 }
 
 /// Parses one typed period reading (for interactive entry): the same rules as the CSV.
@@ -849,6 +1005,88 @@ mod tests {
         assert!(parse_number("NaN", "period_s").unwrap_err().contains("not finite"));
         assert!(parse_number("", "period_s").unwrap_err().contains("empty"));
         assert_eq!(parse_number(" 1.25 ", "p").unwrap(), 1.25);
+    }
+
+    /// The example session with its periods CSV replaced by `periods`.
+    fn with_periods(periods: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::copy("data/example/session.toml", d.path().join("session.toml")).unwrap();
+        std::fs::write(d.path().join("periods.csv"), periods).unwrap();
+        let p = d.path().join("session.toml");
+        (d, p)
+    }
+
+    /// The example periods with audit columns `note,supersedes,typed,operator` added.
+    fn audited_example() -> String {
+        let t = std::fs::read_to_string("data/example/periods.csv").unwrap();
+        let mut out = String::from("set,repeat,period_s,note,supersedes,typed,operator\n");
+        for l in t.lines().skip(1) {
+            out.push_str(&format!("{l},,,,\n"));
+        }
+        out
+    }
+
+    #[test]
+    fn corrections_and_withdrawals_supersede_earlier_rows() {
+        let base = example();
+        let mut t = audited_example();
+        // Ixx repeat 3 corrected to 1.7000 (far off, so the effect is visible), Ixx
+        // repeat 4 withdrawn.
+        t.push_str("Ixx,11,1.7000,typo,3,correct 3 1.7000,A. Tech\nIxx,12,,withdrawn,4,undo,A. Tech\n");
+        let (_d, p) = with_periods(&t);
+        let s = Session::load(&p, &LoadOptions::default()).unwrap();
+        let ixx = &s.readings["Ixx"];
+        assert_eq!(ixx.len(), 9, "10 − 1 withdrawn (the correction replaces its row)");
+        let old: Vec<f64> = base.readings["Ixx"].iter().map(|r| r.period_s).collect();
+        let mut expect: Vec<f64> = old
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != 2 && *i != 3)
+            .map(|(_, v)| *v)
+            .collect();
+        expect.push(1.7);
+        let got: Vec<f64> = ixx.iter().map(|r| r.period_s).collect();
+        assert_eq!(got, expect);
+        // A superseded line cannot be excluded (it is not used anyway).
+        let line3 = base.readings["Ixx"][2].line;
+        let e = Session::load(
+            &p,
+            &LoadOptions {
+                exclude: vec![("Ixx".into(), line3)],
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("superseded"), "{e}");
+    }
+
+    #[test]
+    fn bad_supersedes_and_bad_exclude_are_errors() {
+        let mut t = audited_example();
+        t.push_str("Ixx,11,1.6,,99,,\n");
+        let (_d, p) = with_periods(&t);
+        let e = Session::load(&p, &LoadOptions::default()).unwrap_err().to_string();
+        assert!(
+            e.contains(":112:") && e.contains("no earlier row of set \"Ixx\" has repeat 99"),
+            "{e}"
+        );
+        let mut t = audited_example();
+        t.push_str("Ixx,11,1.6,,3,,\nIxx,12,1.6,,3,,\n");
+        let (_d, p) = with_periods(&t);
+        let e = Session::load(&p, &LoadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("already superseded on line 112"), "{e}");
+        let e = Session::load(
+            Path::new("data/example/session.toml"),
+            &LoadOptions {
+                exclude: vec![("Ixx".into(), 2)],
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("exclude Ixx:2: that line holds no reading of that set"),
+            "{e}"
+        );
     }
 
     #[test]
