@@ -1,9 +1,12 @@
 //! `spinbal template` and `spinbal enter`: stdin-driven entry, SIGKILL mid-session,
-//! resume, and a torn last line.
+//! resume, a missing final newline, a torn last line, reordered columns, the lock,
+//! the per-reading checks, and undo/correct read back by `measure`.
 
-use crate::util::run;
-use std::io::{BufRead, BufReader, Write};
-use std::process::{Command, Stdio};
+use crate::util::{Fixture, json, run, spinbal};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
 
 fn bin() -> std::path::PathBuf {
     assert_cmd::cargo::cargo_bin("spinbal")
@@ -26,6 +29,10 @@ fn template_writes_a_session_and_refuses_to_overwrite() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let toml = std::fs::read_to_string(dir.join("session.toml")).unwrap();
     assert!(toml.contains("payload = \"SN-9\"") && toml.contains("MEASURE"));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("periods.csv")).unwrap(),
+        "set,repeat,period_s,note,supersedes,typed,operator,entered_at\n"
+    );
     let (sets, _, _) = spinbal::measure::session::planned_sets(&dir.join("session.toml")).unwrap();
     assert_eq!(sets.len(), 11);
     let r = run(&["template", dir.to_str().unwrap()]);
@@ -53,7 +60,10 @@ fn enter_survives_sigkill_and_resumes() {
         // Confirm 5 readings, then kill without closing stdin.
         let mut confirmed = 0;
         let mut line = String::new();
-        writeln!(stdin, "1.{round}01").unwrap();
+        // NOTE: a slowly rising sequence passes every entry check (each set above the
+        // ones before it, every set's spread within the timer's resolution).
+        let value = |c: usize| format!("{:.5}", 1.6 + round as f64 * 3e-4 + c as f64 * 1e-5);
+        writeln!(stdin, "{}", value(1)).unwrap();
         while confirmed < 5 {
             line.clear();
             if out.read_line(&mut line).unwrap() == 0 {
@@ -61,7 +71,7 @@ fn enter_survives_sigkill_and_resumes() {
             }
             if line.contains("saved. n =") {
                 confirmed += 1;
-                writeln!(stdin, "1.{round}0{}", confirmed + 1).unwrap();
+                writeln!(stdin, "{}", value(confirmed + 1)).unwrap();
             }
         }
         child.kill().unwrap();
@@ -70,16 +80,18 @@ fn enter_survives_sigkill_and_resumes() {
         assert!(r.len() >= 5 * (round + 1), "round {round}: {} rows", r.len());
         assert!(
             r.iter()
-                .all(|l| l.split(',').count() == 3 && l.rsplit(',').next().unwrap().parse::<f64>().is_ok())
+                .all(|l| l.split(',').count() == 8 && l.split(',').nth(2).unwrap().parse::<f64>().is_ok()),
+            "{r:?}"
         );
     }
-    // A torn last line (a reading being written when the power went) is dropped.
+    // A torn last line (a reading being written when the power went) is set aside.
     let mut f = std::fs::OpenOptions::new().append(true).open(&csv).unwrap();
-    write!(f, "tare-45deg,1,1.20").unwrap();
+    write!(f, "tare-45deg,1,1.20,,,1.20,op,2026-12").unwrap();
     drop(f);
     let before = rows(&csv).len() - 1;
-    // Finish every set from a script on stdin.
-    let feed: String = (0..60).map(|k| format!("1.{:03}\n", 100 + k)).collect();
+    // Finish every set from a script on stdin (readings that pass every check: each
+    // set above the empty table, bodies above their tares).
+    let feed: String = (0..60).map(|k| format!("{:.5}\n", 1.6008 + k as f64 * 1e-5)).collect();
     let out = Command::new(bin())
         .args(["enter", session.to_str().unwrap(), "--repeats", "4"])
         .stdin(Stdio::piped())
@@ -93,7 +105,12 @@ fn enter_survives_sigkill_and_resumes() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("all sets complete"), "{stdout}");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("dropping an unconfirmed partial line"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("is not a complete row; it was moved to"), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("periods.csv.torn")).unwrap(),
+        "tare-45deg,1,1.20,,,1.20,op,2026-12\n"
+    );
     let r = rows(&csv);
     assert_eq!(r.len(), 11 * 4, "every set has 4 readings");
     assert!(r.len() > before);
@@ -140,7 +157,7 @@ fn enter_survives_sigkill_at_random_points() {
         });
         let writer = std::thread::spawn(move || {
             for k in 0..400 {
-                if writeln!(stdin, "1.{:04}", 1000 + k).is_err() {
+                if writeln!(stdin, "{:.6}", 1.1 + (round * 400 + k) as f64 * 1e-6).is_err() {
                     break;
                 }
             }
@@ -164,7 +181,7 @@ fn enter_survives_sigkill_at_random_points() {
             .collect();
         for l in &complete {
             let f: Vec<&str> = l.trim_end().split(',').collect();
-            assert_eq!(f.len(), 3, "round {round}: bad line {l:?}");
+            assert_eq!(f.len(), 8, "round {round}: bad line {l:?}");
             assert!(f[2].parse::<f64>().is_ok(), "round {round}: bad period {l:?}");
         }
         confirmed_total += confirmed.load(Ordering::SeqCst);
@@ -178,4 +195,409 @@ fn enter_survives_sigkill_at_random_points() {
             complete.len()
         );
     }
+}
+
+/// Drives `spinbal enter` like a technician at a terminal: waits for each prompt
+/// (the prompts end in `]: `), then answers.
+struct Driver {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    rx: Receiver<String>,
+    seen: String,
+}
+
+impl Driver {
+    fn start(args: &[&str]) -> Driver {
+        let mut child = Command::new(bin())
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (tx, rx) = channel();
+        let mut out = child.stdout.take().unwrap();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = out.read(&mut buf) {
+                if n == 0 || tx.send(String::from_utf8_lossy(&buf[..n]).into_owned()).is_err() {
+                    break;
+                }
+            }
+        });
+        Driver {
+            stdin: child.stdin.take(),
+            child,
+            rx,
+            seen: String::new(),
+        }
+    }
+
+    /// Output up to and including the next prompt (or to the end of output).
+    fn prompt(&mut self) -> String {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let mut got = String::new();
+        while !got.ends_with("]: ") {
+            match self.rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+                Ok(s) => got.push_str(&s),
+                Err(RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) => panic!("no prompt within 30 s; got {got:?}"),
+            }
+        }
+        self.seen.push_str(&got);
+        got
+    }
+
+    fn send(&mut self, line: &str) {
+        writeln!(self.stdin.as_mut().unwrap(), "{line}").unwrap();
+    }
+
+    /// Sends `line` and returns the output up to the next prompt.
+    fn answer(&mut self, line: &str) -> String {
+        self.send(line);
+        self.prompt()
+    }
+
+    /// Closes stdin and returns (exit code, all of stdout, stderr).
+    fn finish(mut self) -> (i32, String, String) {
+        drop(self.stdin.take());
+        self.prompt();
+        let mut err = String::new();
+        self.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        let code = self.child.wait().unwrap().code().unwrap_or(-1);
+        (code, self.seen, err)
+    }
+}
+
+/// The example's readings of `set`, in file order.
+fn example_readings(set: &str) -> Vec<String> {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/example/periods.csv"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0] == set).then(|| f[2].to_string())
+        })
+        .collect()
+}
+
+/// Feeds `values` to `enter` on `session`, answering yes to every suspect question.
+fn enter_all(session: &str, values: &[String]) -> (i32, String, String) {
+    let mut d = Driver::start(&["enter", session]);
+    d.prompt();
+    for v in values {
+        let mut out = d.answer(v);
+        while out.ends_with("[y/N]: ") {
+            out = d.answer("y");
+        }
+    }
+    d.finish()
+}
+
+/// The example with the audit columns `enter` writes, keeping the rows `keep` accepts.
+fn audited_example(mut keep: impl FnMut(&str) -> bool) -> Fixture {
+    let f = Fixture::example();
+    let t = f.read("periods.csv");
+    let mut out = String::from("set,repeat,period_s,note,supersedes,typed,operator,entered_at\n");
+    for l in t.lines().skip(1).filter(|l| keep(l)) {
+        out.push_str(&format!("{l},,,,,\n"));
+    }
+    f.write("periods.csv", &out);
+    f
+}
+
+#[test]
+fn template_is_read_back_by_measure_once_periods_exist() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    let name = "ASSP \"Echo\" \\ SN-3";
+    let r = run(&[
+        "template",
+        dir.to_str().unwrap(),
+        "--payload",
+        name,
+        "--operator",
+        "O'Neil, A.",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let session = dir.join("session.toml");
+    let s = session.to_str().unwrap();
+    let toml = std::fs::read_to_string(&session).unwrap();
+    std::fs::write(
+        &session,
+        toml.replacen("value_kg = 0.0 ", "value_kg = 3.39826 ", 1).replacen(
+            "value_m = [0.0, 0.0, 0.0]",
+            "value_m = [0.000269, -0.000374, 0.001248]",
+            1,
+        ),
+    )
+    .unwrap();
+    let (sets, _, _) = spinbal::measure::session::planned_sets(&session).unwrap();
+    let values: Vec<String> = sets.iter().flat_map(|p| example_readings(&p.name)).collect();
+    assert_eq!(values.len(), 110);
+    let (code, out, err) = enter_all(s, &values);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("all sets complete"), "{out}");
+    // The digits typed are kept (the example has 0.7310-style trailing zeros).
+    let csv = std::fs::read_to_string(dir.join("periods.csv")).unwrap();
+    for v in &values {
+        assert!(csv.contains(&format!(",{v},")), "{v} not kept as typed");
+    }
+    assert!(csv.contains("\"O'Neil, A.\""), "operator quoted by the csv writer");
+    let r = run(&["measure", s, "--json", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(json(&r)["session"]["payload"], name);
+}
+
+#[test]
+fn last_reading_without_final_newline_is_kept() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let csv = dir.join("periods.csv");
+    std::fs::write(&csv, "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316").unwrap();
+    let out = spinbal()
+        .args(["enter", dir.join("session.toml").to_str().unwrap()])
+        .write_stdin("0.7319\nquit\n")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("periods.csv:3: the last line had no final newline; it is kept"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316\nempty,3,0.7319\n"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("resuming: 2 reading(s) already on file"), "{stdout}");
+    assert!(stdout.contains("incomplete: empty 3/10, calibration 0/10"), "{stdout}");
+}
+
+/// A hand-made file with its own column order, a `note` column, CRLF line ends and
+/// repeats renumbered by hand: rows are appended in its order with max + 1, and
+/// `measure` reads the result.
+#[test]
+fn reordered_columns_and_hand_numbered_repeats() {
+    let f = Fixture::example();
+    let t = f.read("periods.csv");
+    let mut out = String::from("period_s,note,set,repeat\r\n");
+    let mut ayz = 0;
+    for l in t.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        if c[0] == "Ayz" {
+            ayz += 1;
+            if ayz > 8 {
+                continue;
+            }
+            // Gaps and a high number, as after a hand edit.
+            let rep = [1, 2, 3, 5, 6, 7, 8, 12][ayz - 1];
+            out.push_str(&format!("{},hand,{},{rep}\r\n", c[2], c[0]));
+        } else {
+            out.push_str(&format!("{},,{},{}\r\n", c[2], c[0], c[1]));
+        }
+    }
+    f.write("periods.csv", &out);
+    let (code, _, err) = enter_all(&f.session(), &["1.7221".into(), "1.7219".into(), "quit".into()]);
+    assert_eq!(code, 0, "{err}");
+    let t = f.read("periods.csv");
+    assert!(
+        t.ends_with(",hand,Ayz,12\r\n1.7221,,Ayz,13\r\n1.7219,,Ayz,14\r\n"),
+        "{t}"
+    );
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let sets = &json(&r)["sets"];
+    let ayz = sets.as_array().unwrap().iter().find(|s| s["name"] == "Ayz").unwrap();
+    assert_eq!(ayz["n"], 10);
+}
+
+#[test]
+fn a_second_enter_is_refused_while_the_first_runs() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("Ayz,"));
+    let before = f.read("periods.csv");
+    let mut a = Driver::start(&["enter", &f.session(), "--operator", "A. Tech"]);
+    assert!(a.prompt().contains("Ayz reading 1/10"));
+    let r = run(&["enter", &f.session(), "--operator", "B. Other"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("another `spinbal enter` is entering readings into this file")
+            && r.stderr.contains("operator \"A. Tech\""),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(f.read("periods.csv"), before, "the refused one wrote nothing");
+    a.send("quit");
+    assert_eq!(a.finish().0, 0);
+    // Once the first has ended, the lock is free again.
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("quit\n")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+}
+
+#[test]
+fn out_of_range_is_refused_and_never_recorded() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let out = spinbal()
+        .args(["enter", dir.join("session.toml").to_str().unwrap()])
+        .write_stdin("7.313\ny\nQUIT\n")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("not recorded: 7.313 s is outside the session's plausible range [0.3, 3] s"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("not recorded: period = \"y\" is not a number"),
+        "{stdout}"
+    );
+    assert_eq!(rows(&dir.join("periods.csv")).len(), 0);
+}
+
+#[test]
+fn a_ten_times_typo_is_recorded_only_after_an_explicit_yes() {
+    // Ixx: 5 readings on file; Iyy not started (its first reading is checked against
+    // the other orientations and the tare).
+    let mut ixx = 0;
+    let f = audited_example(|l| {
+        if l.starts_with("Ixx,") {
+            ixx += 1;
+            return ixx <= 5;
+        }
+        !l.starts_with("Iyy,")
+    });
+    let mut d = Driver::start(&["enter", &f.session()]);
+    assert!(d.prompt().contains("Ixx reading 6/10"));
+    let q = d.answer("16.238");
+    assert!(
+        q.contains("16.238 s is") && q.contains("σ from this set's median 1.623"),
+        "{q}"
+    );
+    assert!(q.ends_with("record anyway? [y/N]: "), "{q}");
+    assert!(d.answer("n").contains("not recorded."));
+    d.answer("16.238");
+    assert!(d.answer("").contains("not recorded."), "Enter alone means no");
+    d.answer("16.238");
+    assert!(d.answer("Y").contains("saved. n = 6"));
+    // Withdraw it again and finish the set.
+    let u = d.answer("UNDO");
+    assert!(u.contains("withdrew \"Ixx\" repeat 6 (16.238 s)"), "{u}");
+    for v in ["1.6236", "1.6233", "1.6240", "1.6237"] {
+        d.answer(v);
+    }
+    let last = d.answer("1.6235");
+    assert!(last.contains("== set \"Iyy\""), "{last}");
+    // First reading of a set: compared with the other orientations and the tare.
+    let q = d.answer("16.215");
+    assert!(
+        q.contains("a factor 10.0 from the other orientations' median period"),
+        "{q}"
+    );
+    d.answer("no");
+    let q = d.answer("0.16215");
+    assert!(q.contains("not longer than the empty table's period"), "{q}");
+    d.answer("n");
+    let (code, out, _) = d.finish();
+    assert_eq!(code, 0);
+    assert!(out.contains("incomplete: Iyy 0/10"), "{out}");
+    let t = f.read("periods.csv");
+    assert!(!t.contains("16.215") && !t.contains("0.16215"));
+    assert_eq!(
+        t.lines().filter(|l| l.contains("16.238")).count(),
+        1,
+        "recorded once, after the yes"
+    );
+}
+
+#[test]
+fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
+    let f = audited_example(|l| !l.starts_with("Ixx,") && !l.starts_with("Iyy,"));
+    let ixx = example_readings("Ixx");
+    let mut d = Driver::start(&["enter", &f.session(), "--operator", "A. Tech"]);
+    d.prompt();
+    d.answer(&ixx[0]);
+    d.answer(&ixx[1]);
+    // A slip of the finger: 1.6334 for 1.6234, confirmed by mistake.
+    let q = d.answer("1.6334");
+    assert!(q.contains("record anyway?"), "{q}");
+    d.answer("y");
+    let c = d.answer("correct 3 1.6234");
+    assert!(
+        c.contains("corrected \"Ixx\" repeat 3: 1.6334 s → 1.6234 s") && c.contains("saved. n = 3"),
+        "{c}"
+    );
+    for v in &ixx[3..] {
+        d.answer(v);
+    }
+    // The set is complete and the prompt has moved on to Iyy; `undo` withdraws Ixx's
+    // last reading, and the prompt goes back to Ixx for it.
+    let u = d.answer("undo");
+    assert!(
+        u.contains("withdrew \"Ixx\" repeat 11") && u.contains("Ixx reading 10/10"),
+        "{u}"
+    );
+    let back = d.answer(&ixx[9]);
+    assert!(back.contains("Iyy reading 1/10"), "{back}");
+    let mut out = String::new();
+    for v in example_readings("Iyy") {
+        out = d.answer(&v);
+        while out.ends_with("[y/N]: ") {
+            out = d.answer("y");
+        }
+    }
+    assert!(out.contains("all sets complete"), "{out}");
+    assert_eq!(d.finish().0, 0);
+    let t = f.read("periods.csv");
+    assert!(t.contains("\nIxx,3,1.6334,recorded after a warning:"), "{t}");
+    assert!(t.contains(",3,correct 3 1.6234,A. Tech,20"), "{t}");
+    assert!(t.contains("\nIxx,12,,withdrawn,11,undo,A. Tech,20"), "{t}");
+    // `measure` uses exactly the example's ten Ixx readings.
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let base = run(&["measure", "data/example/session.toml", "--json", "--mc-draws", "0"]);
+    let pick = |r: &crate::util::Run| {
+        json(r)["sets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == "Ixx")
+            .unwrap()
+            .clone()
+    };
+    let (a, b) = (pick(&r), pick(&base));
+    assert_eq!(a["n"], 10);
+    let close = |x: &serde_json::Value, y: &serde_json::Value| {
+        let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+        (x - y).abs() <= 1e-12 * y.abs().max(1e-12)
+    };
+    assert!(close(&a["mean_s"], &b["mean_s"]), "{a} vs {b}");
+    for i in 0..6 {
+        let (x, y) = (&json(&r)["inertia"]["value"][i], &json(&base)["inertia"]["value"][i]);
+        assert!(close(x, y), "element {i}: {x} vs {y}");
+    }
+}
+
+#[test]
+fn undo_needs_the_audit_columns() {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("Ayz,"));
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("1.7221\nundo\nquit\n")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("not possible:") && stdout.contains("need `repeat` and `supersedes` columns"),
+        "{stdout}"
+    );
 }

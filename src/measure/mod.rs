@@ -5,6 +5,9 @@
 //! | module | concept |
 //! |---|---|
 //! | [`session`] | session files (TOML + periods CSV) and their checks |
+//! | [`template`] | a blank session for a new payload |
+//! | [`log`] | the periods CSV during entry: lock, crash-safe appends, audit rows |
+//! | [`entry`] | guided entry: prompts, per-reading checks, undo and correct |
 //! | [`pendulum`] | period sets: statistics, outliers, timestamp fits |
 //! | [`com`] | centre of mass from load cells |
 //! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
@@ -12,9 +15,12 @@
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 
 pub mod com;
+pub mod entry;
+pub mod log;
 pub mod pendulum;
 pub mod session;
 pub mod synth;
+pub mod template;
 pub mod tensor;
 pub mod uncertainty;
 

@@ -1,0 +1,567 @@
+//! The periods CSV while `spinbal enter` runs: an exclusive lock, crash-safe appends in
+//! the file's own column order, and an audit trail in which nothing is deleted
+//! (docs/technician-guide.md, "Enter the readings").
+//!
+//! - **Lock.** The CSV itself is locked (`flock` through [`File::try_lock`]) for as long
+//!   as the [`PeriodLog`] lives; the kernel releases it when the process ends, even on
+//!   SIGKILL. Who holds it is written beside it in `.NAME.enter`, so a second `enter`
+//!   is refused with a message naming the holder.
+//! - **Appends.** Every row is written with the `csv` crate in the header's column order
+//!   (unknown columns left empty), in one write, then `fsync`ed, before the caller
+//!   confirms it. The period cell keeps exactly the digits typed.
+//! - **A missing final newline.** A last line that parses as a reading is kept (the
+//!   newline is added); only an unparseable torn fragment is set aside, into
+//!   `NAME.torn` beside the CSV, and reported.
+//! - **Audit.** Corrections and withdrawals are new rows with a `supersedes` cell naming
+//!   the `repeat` they replace; the session reader applies them
+//!   ([`crate::measure::session`]).
+
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Header of a new periods file: the contract columns first, the audit columns after,
+/// `entered_at` last so that a row torn mid-write never parses as complete.
+pub const PERIODS_HEADER: [&str; 8] = [
+    "set",
+    "repeat",
+    "period_s",
+    "note",
+    "supersedes",
+    "typed",
+    "operator",
+    "entered_at",
+];
+
+/// Errors of the period log.
+#[derive(Debug, Error)]
+pub enum LogError {
+    /// A file operation failed.
+    #[error("{path}: cannot {action}")]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Another process holds the session.
+    #[error(
+        "{path}: another `spinbal enter` is entering readings into this file ({holder}); finish or quit that one first — two at once would interleave rows"
+    )]
+    Locked { path: PathBuf, holder: String },
+    /// The existing file cannot be appended to safely.
+    #[error("{path}:{line}: {message}")]
+    Csv { path: PathBuf, line: u64, message: String },
+    /// The file has no column for what was asked.
+    #[error("{path}: {message}")]
+    Columns { path: PathBuf, message: String },
+}
+
+/// One row of the periods file as read or written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogRow {
+    /// Line of the row in the file (1-based, header = 1).
+    pub line: u64,
+    /// Set name.
+    pub set: String,
+    /// Repeat number, when the file has a `repeat` column.
+    pub repeat: Option<u64>,
+    /// The period cell exactly as written (empty for a withdrawal).
+    pub period_text: String,
+    /// The period (s), `None` for a withdrawal row or an unparseable cell.
+    pub period_s: Option<f64>,
+    /// Repeat this row supersedes, if any.
+    pub supersedes: Option<u64>,
+}
+
+/// A new row to append.
+#[derive(Debug, Clone, Default)]
+pub struct NewRow<'a> {
+    /// Set name.
+    pub set: &'a str,
+    /// Period exactly as typed (empty for a withdrawal).
+    pub period_text: &'a str,
+    /// Repeat this row supersedes.
+    pub supersedes: Option<u64>,
+    /// What the operator typed.
+    pub typed: &'a str,
+    /// Free text (e.g. the warning a suspect reading was confirmed after).
+    pub note: &'a str,
+}
+
+/// What [`PeriodLog::open`] had to do to the file, for the terminal.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OpenReport {
+    /// One sentence per repair (newline added, torn fragment set aside).
+    pub notes: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Columns {
+    set: usize,
+    period: usize,
+    repeat: Option<usize>,
+    supersedes: Option<usize>,
+    note: Option<usize>,
+    typed: Option<usize>,
+    operator: Option<usize>,
+    entered_at: Option<usize>,
+}
+
+/// The periods CSV of one session, locked for this process.
+#[derive(Debug)]
+pub struct PeriodLog {
+    path: PathBuf,
+    holder_path: PathBuf,
+    file: File,
+    header: Vec<String>,
+    cols: Columns,
+    crlf: bool,
+    operator: String,
+    rows: Vec<LogRow>,
+    next_line: u64,
+}
+
+/// `2026-12-13T21:30:05Z` for a time since the Unix epoch.
+pub fn rfc3339_utc(t: std::time::SystemTime) -> String {
+    let secs = t.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let date = crate::report::civil_from_days((secs / 86_400) as i64);
+    let s = secs % 86_400;
+    format!("{date}T{:02}:{:02}:{:02}Z", s / 3600, s / 60 % 60, s % 60)
+}
+
+/// True for a complete `YYYY-MM-DDTHH:MM:SSZ` (a torn one is shorter or malformed).
+fn is_complete_timestamp(s: &str) -> bool {
+    let b = s.as_bytes();
+    b.len() == 20
+        && b.iter().enumerate().all(|(i, c)| match i {
+            4 | 7 => *c == b'-',
+            10 => *c == b'T',
+            13 | 16 => *c == b':',
+            19 => *c == b'Z',
+            _ => c.is_ascii_digit(),
+        })
+}
+
+fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(false)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes())
+}
+
+impl PeriodLog {
+    /// Opens (creating it with [`PERIODS_HEADER`] if missing or empty) and locks the
+    /// periods file, repairs a missing final newline and reads every row.
+    pub fn open(path: &Path, operator: &str) -> Result<(PeriodLog, OpenReport), LogError> {
+        let io = |action: &'static str| {
+            let path = path.to_path_buf();
+            move |source| LogError::Io { path, action, source }
+        };
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("periods.csv");
+        let holder_path = path.with_file_name(format!(".{name}.enter"));
+        let mut file = OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(path)
+            .map_err(io("open"))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&holder_path)
+                    .map(|h| h.trim().to_string())
+                    .unwrap_or_else(|_| "holder unknown".into());
+                return Err(LogError::Locked {
+                    path: path.to_path_buf(),
+                    holder,
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io("lock")(e)),
+        }
+        // Informational only: the lock is the flock above.
+        let _ = crate::io::write_atomic(
+            &holder_path,
+            format!(
+                "pid {}, operator \"{operator}\", since {}\n",
+                std::process::id(),
+                rfc3339_utc(std::time::SystemTime::now())
+            )
+            .as_bytes(),
+        );
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).map_err(io("read"))?;
+        let mut text = String::from_utf8(bytes).map_err(|e| {
+            io("read")(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("not UTF-8 text ({e})"),
+            ))
+        })?;
+        let bom = if text.starts_with('\u{feff}') { 3 } else { 0 };
+        let mut report = OpenReport::default();
+        if text[bom..].trim().is_empty() {
+            // Nothing but whitespace: no reading to keep; start with the full header.
+            file.set_len(0).map_err(io("truncate"))?;
+            text.clear();
+            let mut w = csv::Writer::from_writer(Vec::new());
+            w.write_record(PERIODS_HEADER).map_err(|e| io("write")(e.into()))?;
+            let head = w.into_inner().map_err(|e| io("write")(e.into_error()))?;
+            file.write_all(&head).map_err(io("write"))?;
+            file.sync_data().map_err(io("sync"))?;
+            text.push_str(&String::from_utf8_lossy(&head));
+        }
+        let crlf = text.contains("\r\n");
+        let eol = if crlf { "\r\n" } else { "\n" };
+        let body = &text[bom..];
+        let header_line = body.lines().next().unwrap_or("");
+        let header: Vec<String> = reader(header_line)
+            .headers()
+            .map_err(|e| LogError::Csv {
+                path: path.to_path_buf(),
+                line: 1,
+                message: e.to_string(),
+            })?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let col = |n: &str| header.iter().position(|h| h == n);
+        let (Some(set), Some(period)) = (col("set"), col("period_s")) else {
+            return Err(LogError::Csv {
+                path: path.to_path_buf(),
+                line: 1,
+                message: format!(
+                    "header must have `set` and `period_s` columns (found: {})",
+                    header.join(", ")
+                ),
+            });
+        };
+        let cols = Columns {
+            set,
+            period,
+            repeat: col("repeat"),
+            supersedes: col("supersedes"),
+            note: col("note"),
+            typed: col("typed"),
+            operator: col("operator"),
+            entered_at: col("entered_at"),
+        };
+        if !text.ends_with('\n') {
+            let keep = text.rfind('\n').map_or(0, |i| i + 1);
+            let fragment = text[keep..].to_string();
+            let line_no = text[..keep].matches('\n').count() as u64 + 1;
+            let complete = keep <= bom || {
+                let mut r = reader(&format!("{header_line}\n{fragment}\n"))
+                    .into_records()
+                    .collect::<Vec<_>>();
+                match r.pop() {
+                    Some(Ok(rec)) if r.is_empty() => {
+                        let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("");
+                        rec.len() == header.len()
+                            && !cell(Some(cols.set)).is_empty()
+                            && crate::measure::session::parse_period(cell(Some(cols.period))).is_ok()
+                            && cols
+                                .entered_at
+                                .is_none_or(|_| is_complete_timestamp(cell(cols.entered_at)))
+                    }
+                    _ => false,
+                }
+            };
+            if complete || fragment.trim_start().starts_with('#') {
+                file.write_all(eol.as_bytes()).map_err(io("write"))?;
+                file.sync_data().map_err(io("sync"))?;
+                text.push_str(eol);
+                report.notes.push(format!(
+                    "{}:{line_no}: the last line had no final newline; it is kept and the newline added",
+                    path.display()
+                ));
+            } else {
+                let side = path.with_file_name(format!("{name}.torn"));
+                let mut f = OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&side)
+                    .map_err(|source| LogError::Io {
+                        path: side.clone(),
+                        action: "write",
+                        source,
+                    })?;
+                f.write_all(format!("{fragment}\n").as_bytes())
+                    .and_then(|_| f.sync_all())
+                    .map_err(|source| LogError::Io {
+                        path: side.clone(),
+                        action: "write",
+                        source,
+                    })?;
+                file.set_len(keep as u64).map_err(io("truncate"))?;
+                file.sync_data().map_err(io("sync"))?;
+                text.truncate(keep);
+                report.notes.push(format!(
+                    "{}:{line_no}: an unfinished last line {fragment:?} (a reading torn mid-write, never confirmed) is not a complete row; it was moved to {}",
+                    path.display(),
+                    side.display()
+                ));
+            }
+        }
+        let mut rows = Vec::new();
+        let next_line = text.matches('\n').count() as u64 + 1;
+        let mut rdr = reader(&text[bom..]);
+        for rec in rdr.records() {
+            let rec = rec.map_err(|e| LogError::Csv {
+                path: path.to_path_buf(),
+                line: e.position().map_or(0, |p| p.line()),
+                message: match e.kind() {
+                    csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                        format!("row has {len} fields, the header has {expected_len}")
+                    }
+                    _ => e.to_string(),
+                },
+            })?;
+            let line = rec.position().map_or(0, |p| p.line());
+            let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("").to_string();
+            let whole = |c: Option<usize>, what: &str| -> Result<Option<u64>, LogError> {
+                let v = cell(c);
+                if v.is_empty() {
+                    return Ok(None);
+                }
+                v.parse().map(Some).map_err(|_| LogError::Csv {
+                    path: path.to_path_buf(),
+                    line,
+                    message: format!("{what} = \"{v}\" is not a whole number"),
+                })
+            };
+            let period_text = cell(Some(cols.period));
+            rows.push(LogRow {
+                line,
+                set: cell(Some(cols.set)),
+                repeat: whole(cols.repeat, "repeat")?,
+                period_s: crate::measure::session::parse_period(&period_text).ok(),
+                period_text,
+                supersedes: whole(cols.supersedes, "supersedes")?,
+            });
+        }
+        Ok((
+            PeriodLog {
+                path: path.to_path_buf(),
+                holder_path,
+                file,
+                header,
+                cols,
+                crlf,
+                operator: operator.to_string(),
+                rows,
+                next_line,
+            },
+            report,
+        ))
+    }
+
+    /// The periods file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Every row read or written, in file order.
+    pub fn rows(&self) -> &[LogRow] {
+        &self.rows
+    }
+
+    /// True when the file has the `repeat` and `supersedes` columns `undo` and
+    /// `correct` need.
+    pub fn can_audit(&self) -> bool {
+        self.cols.repeat.is_some() && self.cols.supersedes.is_some()
+    }
+
+    /// [`LogError::Columns`] unless [`PeriodLog::can_audit`].
+    pub fn require_audit(&self) -> Result<(), LogError> {
+        if self.can_audit() {
+            return Ok(());
+        }
+        Err(LogError::Columns {
+            path: self.path.clone(),
+            message: format!(
+                "undo and correct need `repeat` and `supersedes` columns, and this file's header is `{}`; \
+                 add them by hand (empty cells in existing rows) or start from `spinbal template`",
+                self.header.join(",")
+            ),
+        })
+    }
+
+    /// The readings of `set` in use: not withdrawn, not superseded (as the session
+    /// reader applies them).
+    pub fn active(&self, set: &str) -> Vec<&LogRow> {
+        let superseded: Vec<u64> = self
+            .rows
+            .iter()
+            .filter(|r| r.set == set)
+            .filter_map(|r| r.supersedes)
+            .collect();
+        self.rows
+            .iter()
+            .filter(|r| r.set == set && !r.period_text.is_empty())
+            .filter(|r| r.repeat.is_none_or(|n| !superseded.contains(&n)))
+            .collect()
+    }
+
+    /// Number of readings in use per set.
+    pub fn counts(&self) -> BTreeMap<String, usize> {
+        let mut m = BTreeMap::new();
+        let sets: std::collections::BTreeSet<&str> = self.rows.iter().map(|r| r.set.as_str()).collect();
+        for s in sets {
+            m.insert(s.to_string(), self.active(s).len());
+        }
+        m
+    }
+
+    /// Next repeat number of `set`: the largest on file + 1 (not the count, so a hand
+    /// edit that left gaps or reordered rows cannot make two rows collide).
+    pub fn next_repeat(&self, set: &str) -> u64 {
+        self.rows
+            .iter()
+            .filter(|r| r.set == set)
+            .filter_map(|r| r.repeat)
+            .max()
+            .map_or(1, |m| m + 1)
+    }
+
+    /// Appends one row (in the header's column order) and syncs it to disk; only after
+    /// this returns may the caller confirm it.
+    pub fn append(&mut self, row: NewRow<'_>) -> Result<LogRow, LogError> {
+        if row.supersedes.is_some() {
+            self.require_audit()?;
+        }
+        let repeat = self.cols.repeat.map(|_| self.next_repeat(row.set));
+        let now = rfc3339_utc(std::time::SystemTime::now());
+        let mut cells = vec![String::new(); self.header.len()];
+        let c = self.cols;
+        let mut put = |col: Option<usize>, v: String| {
+            if let Some(i) = col {
+                cells[i] = v;
+            }
+        };
+        put(Some(c.set), row.set.to_string());
+        put(Some(c.period), row.period_text.to_string());
+        put(c.repeat, repeat.map_or(String::new(), |r| r.to_string()));
+        put(c.supersedes, row.supersedes.map_or(String::new(), |r| r.to_string()));
+        put(c.note, row.note.to_string());
+        put(c.typed, row.typed.to_string());
+        put(c.operator, self.operator.clone());
+        put(c.entered_at, now);
+        let io = |action: &'static str| {
+            let path = self.path.clone();
+            move |source| LogError::Io { path, action, source }
+        };
+        let mut w = csv::WriterBuilder::new()
+            .terminator(if self.crlf {
+                csv::Terminator::CRLF
+            } else {
+                csv::Terminator::Any(b'\n')
+            })
+            .from_writer(Vec::new());
+        w.write_record(&cells).map_err(|e| io("write")(e.into()))?;
+        let bytes = w.into_inner().map_err(|e| io("write")(e.into_error()))?;
+        // NOTE: one write of the whole row, then fsync, then the confirmation: a
+        // confirmed reading is on disk; a kill mid-write leaves at most a torn last
+        // line, which the next `open` sets aside (never a confirmed one).
+        self.file.write_all(&bytes).map_err(io("write"))?;
+        self.file.sync_data().map_err(io("sync"))?;
+        let r = LogRow {
+            line: self.next_line,
+            set: row.set.to_string(),
+            repeat,
+            period_text: row.period_text.to_string(),
+            period_s: crate::measure::session::parse_period(row.period_text).ok(),
+            supersedes: row.supersedes,
+        };
+        self.next_line += 1;
+        self.rows.push(r.clone());
+        Ok(r)
+    }
+}
+
+impl Drop for PeriodLog {
+    fn drop(&mut self) {
+        // Before the file (and its lock) is closed, so a successor's note survives.
+        let _ = std::fs::remove_file(&self.holder_path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log_with(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("periods.csv");
+        std::fs::write(&p, text).unwrap();
+        (d, p)
+    }
+
+    #[test]
+    fn last_reading_without_newline_is_kept() {
+        let (_d, p) = log_with("set,repeat,period_s\nIxx,1,1.6238\nIxx,2,1.6235");
+        let (mut log, rep) = PeriodLog::open(&p, "t").unwrap();
+        assert_eq!(rep.notes.len(), 1, "{rep:?}");
+        assert_eq!(log.active("Ixx").len(), 2);
+        log.append(NewRow {
+            set: "Ixx",
+            period_text: "1.6240",
+            ..Default::default()
+        })
+        .unwrap();
+        drop(log);
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "set,repeat,period_s\nIxx,1,1.6238\nIxx,2,1.6235\nIxx,3,1.6240\n"
+        );
+    }
+
+    #[test]
+    fn torn_fragment_is_set_aside_not_deleted() {
+        let (d, p) = log_with("set,repeat,period_s,entered_at\nIxx,1,1.6238,2026-12-13T10:00:00Z\nIxx,2,1.62,2026-12");
+        let (log, rep) = PeriodLog::open(&p, "t").unwrap();
+        assert!(rep.notes[0].contains("moved to"), "{rep:?}");
+        assert_eq!(log.active("Ixx").len(), 1);
+        let side = std::fs::read_to_string(d.path().join("periods.csv.torn")).unwrap();
+        assert_eq!(side, "Ixx,2,1.62,2026-12\n");
+    }
+
+    #[test]
+    fn rows_follow_the_file_columns_and_repeats_continue_from_the_max() {
+        let (_d, p) = log_with("period_s,note,set,repeat\r\n1.6238,,Ixx,7\r\n1.6235,x,Ixx,2\r\n");
+        let (mut log, _) = PeriodLog::open(&p, "t").unwrap();
+        assert_eq!(log.next_repeat("Ixx"), 8);
+        log.append(NewRow {
+            set: "Ixx",
+            period_text: "1.6230",
+            note: "a, b",
+            ..Default::default()
+        })
+        .unwrap();
+        drop(log);
+        assert!(
+            std::fs::read_to_string(&p)
+                .unwrap()
+                .ends_with("\r\n1.6230,\"a, b\",Ixx,8\r\n")
+        );
+    }
+
+    #[test]
+    fn a_second_log_is_refused_naming_the_holder() {
+        let (_d, p) = log_with("");
+        let (_log, _) = PeriodLog::open(&p, "A. Tech").unwrap();
+        let e = PeriodLog::open(&p, "B").unwrap_err().to_string();
+        assert!(e.contains("another `spinbal enter`") && e.contains("A. Tech"), "{e}");
+    }
+
+    #[test]
+    fn timestamps() {
+        let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_781_385_005);
+        let s = rfc3339_utc(t);
+        assert!(is_complete_timestamp(&s), "{s}");
+        assert!(!is_complete_timestamp(&s[..15]));
+    }
+}
