@@ -14,7 +14,7 @@ how many period readings per set (or cycles of a timestamp run) bring each tenso
 standard uncertainty to the target. Contributions that more readings cannot reduce (calibration \
 body, CoM, mass) form a floor; when the floor exceeds the target, no number of repeats helps.",
     after_help = "EXAMPLES:\n  spinbal plan data/example/session.toml --moi-rel 0.005 --poi 2e-6\n  \
-spinbal plan session.toml --poi 1e-6 --json"
+spinbal plan session.toml --poi 1e-6 --exclude Izz:75 --json"
 )]
 pub struct Args {
     /// Session TOML file.
@@ -25,6 +25,9 @@ pub struct Args {
     /// Target standard uncertainty of Pxy, Pxz, Pyz (kg·m²).
     #[arg(long)]
     poi: Option<f64>,
+    /// Exclude a reading, as SET:LINE (repeatable), as in `measure`.
+    #[arg(long, value_name = "SET:LINE")]
+    exclude: Vec<String>,
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
@@ -40,7 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
         }
     }
-    let (s, m) = load_and_measure(&args.session, &[], 0, 1)?;
+    let (s, m) = load_and_measure(&args.session, &args.exclude, 0, 1)?;
     let rows = plan(&s, &m, args.moi_rel, args.poi);
     if args.json {
         print_json(&serde_json::json!({ "plan": rows }))?;

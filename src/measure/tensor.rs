@@ -687,11 +687,15 @@ pub struct PlanRow {
 /// How many repeats (or timestamp cycles) per set reach the target uncertainties
 /// at the session's observed scatter.
 ///
-/// Every period contribution to u² scales as 1/n, the others (calibration body, CoM,
-/// mass) do not: u²(n) = u²_periods·n₀/n + u²_floor. The plan scales all sets together.
+/// Every period set's contribution to u² scales as 1/n with that set's own reading
+/// count n_s, the others (calibration body, CoM, mass) do not. With n repeats in every
+/// set, u²(n) = Σ_s u²_s·n_s/n + u²_floor, so n = Σ_s u²_s·n_s / (target² − u²_floor).
+/// (Scaling by one common n₀ would misjudge every set whose count differs, e.g. after
+/// readings were excluded.)
 pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: Option<f64>) -> Vec<PlanRow> {
     let n_sets = session.sets.len();
-    let n0 = session.sets.values().map(|s| s.n).min().unwrap_or(10).max(1) as f64;
+    // The input order of `measure`: the sets by name, then the other inputs.
+    let n_of: Vec<f64> = session.sets.values().map(|s| s.n.max(1) as f64).collect();
     let sigma = session
         .sets
         .values()
@@ -704,17 +708,22 @@ pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: O
             } else {
                 poi_abs
             }?;
-            let mut vp = 0.0;
+            // vp1: the period variance with one reading per set; vf: the floor.
+            let mut vp1 = 0.0;
             let mut vf = 0.0;
             for k in 0..m.jacobian.ncols() {
                 for l in 0..m.jacobian.ncols() {
                     let c = m.jacobian[(i, k)] * m.input_covariance[(k, l)] * m.jacobian[(i, l)];
-                    if k < n_sets && l < n_sets { vp += c } else { vf += c }
+                    if k < n_sets && l < n_sets {
+                        // Periods of different sets are independent: only k == l is non-zero.
+                        vp1 += c * n_of[k].sqrt() * n_of[l].sqrt();
+                    } else {
+                        vf += c
+                    }
                 }
             }
             let (repeats, cycles) = if target * target > vf {
-                let scale = vp / (target * target - vf);
-                let n = (n0 * scale).ceil().max(3.0) as u64;
+                let n = (vp1 / (target * target - vf)).ceil().max(3.0) as u64;
                 let u_t_needed = sigma / (n as f64).sqrt();
                 (
                     Some(repeats_needed(sigma, u_t_needed).max(n)),
@@ -782,6 +791,31 @@ mod tests {
         assert!((m.tensor[4] - ((ixx + izz) / 2.0 - moi("Axz"))).abs() < 1e-12);
         assert!((m.tensor[5] - ((iyy + izz) / 2.0 - moi("Ayz"))).abs() < 1e-12);
         assert!(m.chi2.is_none());
+    }
+
+    #[test]
+    fn plan_scales_each_set_by_its_own_count() {
+        // Excluding five `empty` readings must not change the advice much: the other
+        // sets still have 10 readings each (it used to halve the POI repeats).
+        let (s, m) = example();
+        let lines: Vec<(String, u64)> = s.readings["empty"][..5]
+            .iter()
+            .map(|r| ("empty".to_string(), r.line))
+            .collect();
+        let s5 = Session::load(Path::new("data/example/session.toml"), &LoadOptions { exclude: lines }).unwrap();
+        let m5 = measure(&s5, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
+        let p = plan(&s, &m, Some(0.001), Some(1e-6));
+        let p5 = plan(&s5, &m5, Some(0.001), Some(1e-6));
+        for (a, b) in p.iter().zip(&p5) {
+            if let (Some(x), Some(y)) = (a.repeats_per_set, b.repeats_per_set) {
+                let r = y as f64 / x as f64;
+                assert!((0.8..1.5).contains(&r), "{}: {x} → {y}", a.element);
+            }
+        }
+        // With every set at n readings, the plan for the current u asks for about n.
+        let now = plan(&s, &m, None, Some(m.tensor_u[3]));
+        let n = now[0].repeats_per_set.unwrap();
+        assert!((9..=11).contains(&n), "{n}");
     }
 
     #[test]
