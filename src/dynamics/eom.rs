@@ -676,7 +676,7 @@ pub fn trace_rotational<M: MomentModel>(
         settings.t_final_s,
         settings.dt_s,
         |t, y| {
-            if k % every == 0 {
+            if k.is_multiple_of(every) {
                 out.push(TraceSample {
                     t_s: t,
                     kappa_deg: acos_deg(probe.cos_kappa(&[y[0], y[1], y[2]])),
