@@ -249,7 +249,8 @@ impl Driver {
     }
 
     fn send(&mut self, line: &str) {
-        writeln!(self.stdin.as_mut().unwrap(), "{line}").unwrap();
+        // A process that has ended is seen by the caller's assertions (exit code, stderr).
+        let _ = writeln!(self.stdin.as_mut().unwrap(), "{line}");
     }
 
     /// Sends `line` and returns the output up to the next prompt.
@@ -399,7 +400,7 @@ fn reordered_columns_and_hand_numbered_repeats() {
         }
     }
     f.write("periods.csv", &out);
-    let (code, _, err) = enter_all(&f.session(), &["1.7221".into(), "1.7219".into(), "quit".into()]);
+    let (code, _, err) = enter_all(&f.session(), &["1.7221".into(), "1.7219".into()]);
     assert_eq!(code, 0, "{err}");
     let t = f.read("periods.csv");
     assert!(
@@ -457,7 +458,7 @@ fn out_of_range_is_refused_and_never_recorded() {
         "{stdout}"
     );
     assert!(
-        stdout.contains("not recorded: period = \"y\" is not a number"),
+        stdout.contains("not recorded: \"y\" is neither a period nor a command (type `help`)"),
         "{stdout}"
     );
     assert_eq!(rows(&dir.join("periods.csv")).len(), 0);

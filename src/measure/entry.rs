@@ -266,27 +266,28 @@ impl Session<'_> {
         Ok(a == "y" || a == "yes")
     }
 
-    fn stats_line(&mut self, set: &str, row: &LogRow) -> Result<(), EntryError> {
+    /// `saved. n = …` after a reading (`what` = "saved"), or the state after a withdrawal.
+    fn stats_line(&mut self, what: &str, set: &str, row: &LogRow) -> Result<(), EntryError> {
         let v: Vec<f64> = self.log.active(set).iter().filter_map(|r| r.period_s).collect();
         let n = v.len();
         let rep = row.repeat.map_or(String::new(), |r| format!(" [repeat {r}]"));
         if n == 0 {
             return Ok(writeln!(
                 self.out,
-                "   saved. n = 0: no reading in use in \"{set}\"{rep}"
+                "   {what}. n = 0: no reading in use in \"{set}\"{rep}"
             )?);
         }
         let mean = v.iter().sum::<f64>() / n as f64;
         if n == 1 {
             writeln!(
                 self.out,
-                "   saved. n = 1, mean = {mean:.5} s (n = 1, no spread yet){rep}"
+                "   {what}. n = 1, mean = {mean:.5} s (n = 1, no spread yet){rep}"
             )?;
         } else {
             let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
             writeln!(
                 self.out,
-                "   saved. n = {n}, mean = {mean:.5} s, std = {std:.1e} s{rep}"
+                "   {what}. n = {n}, mean = {mean:.5} s, std = {std:.1e} s{rep}"
             )?;
         }
         Ok(())
@@ -302,13 +303,15 @@ impl Session<'_> {
     ) -> Result<Option<LogRow>, EntryError> {
         let v = match parse_period(value_text) {
             Ok(v) => v,
+            Err(_) if value_text.chars().next().is_some_and(|c| c.is_alphabetic()) => {
+                writeln!(
+                    self.out,
+                    "   not recorded: \"{value_text}\" is neither a period nor a command (type `help`)"
+                )?;
+                return Ok(None);
+            }
             Err(e) => {
-                let hint = if value_text.chars().next().is_some_and(|c| c.is_alphabetic()) {
-                    " (type `help` for the commands)"
-                } else {
-                    ""
-                };
-                writeln!(self.out, "   not recorded: {e}{hint}")?;
+                writeln!(self.out, "   not recorded: {e}")?;
                 return Ok(None);
             }
         };
@@ -401,7 +404,7 @@ impl Session<'_> {
                     "   withdrew \"{}\" repeat {rep} ({} s): it stays in the file, superseded by line {}",
                     set.name, target.period_text, row.line
                 )?;
-                self.stats_line(&set.name, &row)?;
+                self.stats_line("now", &set.name, &row)?;
             }
             Some(v) => {
                 if let Some(row) = self.record(&set, v, Some(rep), typed)? {
@@ -410,7 +413,7 @@ impl Session<'_> {
                         "   corrected \"{}\" repeat {rep}: {} s → {v} s (line {}; the old row stays in the file)",
                         set.name, target.period_text, row.line
                     )?;
-                    self.stats_line(&set.name, &row)?;
+                    self.stats_line("saved", &set.name, &row)?;
                 }
             }
         }
@@ -431,16 +434,13 @@ impl Session<'_> {
         }
         let mut skipped: BTreeSet<String> = BTreeSet::new();
         let mut current: Option<String> = None;
-        loop {
-            let Some((i, set)) = self
-                .plan
-                .sets
-                .iter()
-                .enumerate()
-                .find(|(_, s)| !skipped.contains(&s.name) && !complete(self.log, s, self.opts.repeats))
-            else {
-                break;
-            };
+        while let Some((i, set)) = self
+            .plan
+            .sets
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !skipped.contains(&s.name) && !complete(self.log, s, self.opts.repeats))
+        {
             let set = set.clone();
             let n = self.log.active(&set.name).len();
             if current.as_deref() != Some(set.name.as_str()) {
@@ -488,7 +488,7 @@ impl Session<'_> {
                 }
                 _ => {
                     if let Some(row) = self.record(&set, &line, None, &line)? {
-                        self.stats_line(&set.name, &row)?;
+                        self.stats_line("saved", &set.name, &row)?;
                     }
                 }
             }
