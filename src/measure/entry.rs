@@ -274,20 +274,20 @@ impl Session<'_> {
         if n == 0 {
             return Ok(writeln!(
                 self.out,
-                "   {what}. n = 0: no reading in use in \"{set}\"{rep}"
+                "   {what} n = 0: no reading in use in \"{set}\"{rep}"
             )?);
         }
         let mean = v.iter().sum::<f64>() / n as f64;
         if n == 1 {
             writeln!(
                 self.out,
-                "   {what}. n = 1, mean = {mean:.5} s (n = 1, no spread yet){rep}"
+                "   {what} n = 1, mean = {mean:.5} s (n = 1, no spread yet){rep}"
             )?;
         } else {
             let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
             writeln!(
                 self.out,
-                "   {what}. n = {n}, mean = {mean:.5} s, std = {std:.1e} s{rep}"
+                "   {what} n = {n}, mean = {mean:.5} s, std = {std:.1e} s{rep}"
             )?;
         }
         Ok(())
@@ -413,7 +413,7 @@ impl Session<'_> {
                         "   corrected \"{}\" repeat {rep}: {} s → {v} s (line {}; the old row stays in the file)",
                         set.name, target.period_text, row.line
                     )?;
-                    self.stats_line("saved", &set.name, &row)?;
+                    self.stats_line("saved.", &set.name, &row)?;
                 }
             }
         }
@@ -488,7 +488,7 @@ impl Session<'_> {
                 }
                 _ => {
                     if let Some(row) = self.record(&set, &line, None, &line)? {
-                        self.stats_line("saved", &set.name, &row)?;
+                        self.stats_line("saved.", &set.name, &row)?;
                     }
                 }
             }
