@@ -208,8 +208,13 @@ struct Driver {
 
 impl Driver {
     fn start(args: &[&str]) -> Driver {
-        let mut child = Command::new(bin())
-            .args(args)
+        let mut c = Command::new(bin());
+        c.args(args);
+        Driver::spawn(c)
+    }
+
+    fn spawn(mut c: Command) -> Driver {
+        let mut child = c
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -601,4 +606,41 @@ fn undo_needs_the_audit_columns() {
         stdout.contains("not possible:") && stdout.contains("need `repeat` and `supersedes` columns"),
         "{stdout}"
     );
+}
+
+/// Through a pseudo-terminal (util-linux `script`), as at the bench: the prompts appear
+/// before the answer is typed, and the commands work in any case.
+#[test]
+fn enter_through_a_pseudo_terminal() {
+    if Command::new("script").arg("--version").output().is_err() {
+        eprintln!("skipped: no `script` to make a pseudo-terminal");
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let cmd = format!(
+        "{} enter {} --repeats 3",
+        bin().display(),
+        dir.join("session.toml").display()
+    );
+    let mut c = Command::new("script");
+    c.args(["-q", "-e", "-c", &cmd, "/dev/null"]);
+    let mut t = Driver::spawn(c);
+    assert!(
+        t.prompt()
+            .contains("empty reading 1/3 (s) [help skip undo correct quit]: ")
+    );
+    assert!(
+        t.answer("0.7313")
+            .contains("saved. n = 1, mean = 0.73130 s (n = 1, no spread yet)")
+    );
+    assert!(t.answer("Help").contains("Nothing is deleted"));
+    let q = t.answer("7.313");
+    assert!(q.contains("outside the session's plausible range"), "{q}");
+    t.send("Quit");
+    let (code, out, _) = t.finish();
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("incomplete: empty 1/3"), "{out}");
+    assert_eq!(rows(&dir.join("periods.csv")).len(), 1);
 }

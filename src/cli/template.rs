@@ -1,7 +1,7 @@
 //! `spinbal template`: a blank measurement session for a new payload.
 
 use super::Outcome;
-use spinbal::measure::template::write_template;
+use spinbal::measure::template::{read_design, write_template};
 use std::path::PathBuf;
 
 /// Write a blank session (TOML with instructions, empty periods CSV) into a directory.
@@ -13,6 +13,7 @@ saying what to measure in which fixture; the periods CSV has the audit columns `
 (note, supersedes, typed, operator, entered_at). Fill in the mass, CoM and calibration certificate, \
 then enter periods with `spinbal enter DIR/session.toml`. Existing files are never overwritten.",
     after_help = "EXAMPLES:\n  spinbal template sessions/SN-002 --payload \"ASSP SN-002\"\n  \
+spinbal template sessions/SN-003 --design eight-axes.toml\n  \
 spinbal enter sessions/SN-002/session.toml"
 )]
 pub struct Args {
@@ -24,6 +25,10 @@ pub struct Args {
     /// Operator name.
     #[arg(long, default_value = "")]
     operator: String,
+    /// A design file with `[[orientation]]` blocks (and optionally `[[fixture]]` blocks,
+    /// same keys as the session) to use instead of the six default orientations.
+    #[arg(long, value_name = "FILE")]
+    design: Option<PathBuf>,
     /// Print one JSON document `{ "session", "periods" }` (the paths written) on stdout.
     #[arg(long)]
     json: bool,
@@ -31,7 +36,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let date = spinbal::report::today_utc();
-    let (toml, csv) = write_template(&args.dir, &args.payload, &args.operator, &date)?;
+    let design = args.design.as_deref().map(read_design).transpose()?;
+    let (toml, csv) = write_template(&args.dir, &args.payload, &args.operator, &date, design.as_ref())?;
     if args.json {
         super::output::print_json(&serde_json::json!({
             "session": toml.display().to_string(),

@@ -7,6 +7,7 @@
 //! newlines) reads back unchanged.
 
 use crate::measure::log::PERIODS_HEADER;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -16,8 +17,11 @@ pub enum TemplateError {
     /// The file exists: templates never overwrite.
     #[error("{path} exists: refusing to overwrite it")]
     Exists { path: PathBuf },
-    /// A file could not be written.
-    #[error("{path}: cannot write")]
+    /// The design file is not valid.
+    #[error("{path}: {message}")]
+    Design { path: PathBuf, message: String },
+    /// A file could not be read or written.
+    #[error("{path}: cannot read or write")]
     Io {
         path: PathBuf,
         #[source]
@@ -28,6 +32,116 @@ pub enum TemplateError {
 /// A TOML basic string holding exactly `s`.
 fn toml_string(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
+}
+
+/// A fixture of a design file (the session's `[[fixture]]` keys).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignFixture {
+    pub name: String,
+    pub tare_set: String,
+}
+
+/// An orientation of a design file (the session's `[[orientation]]` keys).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignOrientation {
+    pub name: String,
+    pub fixture: String,
+    pub axis: [f64; 3],
+    pub through_m: [f64; 3],
+}
+
+/// A measurement design: `[[orientation]]` blocks, and optionally `[[fixture]]` blocks
+/// (without them the template's three fixtures are kept).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Design {
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixture: Vec<DesignFixture>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub orientation: Vec<DesignOrientation>,
+}
+
+/// The fixture names of the template when a design gives none.
+const DEFAULT_FIXTURES: [&str; 3] = ["vertical", "horizontal", "45deg"];
+
+/// Reads and checks a design file: at least six orientations, every orientation's
+/// fixture known, finite axes and points.
+pub fn read_design(path: &Path) -> Result<Design, TemplateError> {
+    let text = crate::io::read_text(path).map_err(|source| TemplateError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let err = |message: String| TemplateError::Design {
+        path: path.to_path_buf(),
+        message,
+    };
+    let d: Design = toml::from_str(&text).map_err(|e| err(crate::io::toml_error_line(&text, &e)))?;
+    if d.orientation.len() < 6 {
+        return Err(err(format!(
+            "{} [[orientation]] block(s): at least 6 (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor, as `measure` requires",
+            d.orientation.len()
+        )));
+    }
+    let fixtures: Vec<&str> = if d.fixture.is_empty() {
+        DEFAULT_FIXTURES.to_vec()
+    } else {
+        d.fixture.iter().map(|f| f.name.as_str()).collect()
+    };
+    for (i, o) in d.orientation.iter().enumerate() {
+        if !fixtures.contains(&o.fixture.as_str()) {
+            return Err(err(format!(
+                "key `orientation[{i}].fixture` = \"{}\": unknown fixture (known: {})",
+                o.fixture,
+                fixtures.join(", ")
+            )));
+        }
+        if o.axis.iter().chain(&o.through_m).any(|v| !v.is_finite()) || o.axis.iter().all(|v| *v == 0.0) {
+            return Err(err(format!(
+                "key `orientation[{i}].axis` = {:?}: must be a finite, non-zero direction",
+                o.axis
+            )));
+        }
+    }
+    Ok(d)
+}
+
+/// The session TOML of a new payload, with the orientations (and fixtures) of a
+/// design instead of the default six (written through the `toml` serializer).
+pub fn session_template_with(payload: &str, operator: &str, date: &str, design: Option<&Design>) -> String {
+    let text = session_template(payload, operator, date);
+    let Some(d) = design else {
+        return text;
+    };
+    let (Some(fx), Some(or), Some(end)) = (
+        text.find("# One tare per fixture"),
+        text.find("# Six orientations"),
+        text.find("[periods]"),
+    ) else {
+        return text;
+    };
+    let ser = |d: &Design| toml::to_string(d).unwrap_or_default();
+    let fixtures = if d.fixture.is_empty() {
+        text[fx..or].to_string()
+    } else {
+        format!(
+            "# One tare per fixture: MEASURE the fixture alone after every fixture change.\n{}\n",
+            ser(&Design {
+                fixture: d.fixture.clone(),
+                orientation: Vec::new(),
+            })
+        )
+    };
+    let orientations = format!(
+        "# Orientations of the design: `axis` is the shaft direction in G, `through_m` a point\n\
+         # of the shaft axis in G. MEASURE each with the body mounted as described.\n{}\n",
+        ser(&Design {
+            fixture: Vec::new(),
+            orientation: d.orientation.clone(),
+        })
+    );
+    format!("{}{fixtures}{orientations}{}", &text[..fx], &text[end..])
 }
 
 /// The session TOML of a new payload.
@@ -129,13 +243,14 @@ pub fn periods_header() -> String {
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 
-/// Writes `dir/session.toml` and `dir/periods.csv` (creating `dir`), refusing to
-/// overwrite either; returns their paths.
+/// Writes `dir/session.toml` (with the orientations of `design`, if given) and
+/// `dir/periods.csv` (creating `dir`), refusing to overwrite either; returns their paths.
 pub fn write_template(
     dir: &Path,
     payload: &str,
     operator: &str,
     date: &str,
+    design: Option<&Design>,
 ) -> Result<(PathBuf, PathBuf), TemplateError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -149,7 +264,8 @@ pub fn write_template(
             return Err(TemplateError::Exists { path: p.clone() });
         }
     }
-    crate::io::write_atomic(&toml, session_template(payload, operator, date).as_bytes()).map_err(io(&toml))?;
+    crate::io::write_atomic(&toml, session_template_with(payload, operator, date, design).as_bytes())
+        .map_err(io(&toml))?;
     crate::io::write_atomic(&csv, periods_header().as_bytes()).map_err(io(&csv))?;
     Ok((toml, csv))
 }
@@ -157,6 +273,59 @@ pub fn write_template(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_design_replaces_the_orientations_and_reads_back() {
+        let d = tempfile::tempdir().unwrap();
+        let design = d.path().join("design.toml");
+        let mut text = String::new();
+        for (name, axis) in [
+            ("Ixx", "[1, 0, 0]"),
+            ("Iyy", "[0, 1, 0]"),
+            ("Axy", "[0.7071067812, 0.7071067812, 0]"),
+            ("Axy-minus", "[0.7071067812, -0.7071067812, 0]"),
+        ] {
+            text.push_str(&format!(
+                "[[orientation]]\nname = \"{name}\"\nfixture = \"horizontal\"\naxis = {axis}\nthrough_m = [0, 0, 0]\n\n"
+            ));
+        }
+        for (name, fixture, axis) in [
+            ("Izz", "vertical", "[0, 0, 1]"),
+            ("Axz", "45deg", "[0.7071067812, 0, 0.7071067812]"),
+            ("Ayz \\\"b\\\"", "45deg", "[0, 0.7071067812, 0.7071067812]"),
+        ] {
+            text.push_str(&format!(
+                "[[orientation]]\nname = \"{name}\"\nfixture = \"{fixture}\"\naxis = {axis}\nthrough_m = [0, 0, 0.01]\n\n"
+            ));
+        }
+        std::fs::write(&design, &text).unwrap();
+        let des = read_design(&design).unwrap();
+        assert_eq!(des.orientation.len(), 7);
+        let (toml, _) = write_template(&d.path().join("s"), "P", "O", "2026-12-13", Some(&des)).unwrap();
+        let plan = crate::measure::session::entry_plan(&toml).unwrap();
+        let names: Vec<&str> = plan.sets.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "empty",
+                "calibration",
+                "tare-vertical",
+                "Izz",
+                "tare-horizontal",
+                "Ixx",
+                "Iyy",
+                "Axy",
+                "Axy-minus",
+                "tare-45deg",
+                "Axz",
+                "Ayz \"b\""
+            ]
+        );
+        // An orientation in an unknown fixture is refused, naming the key.
+        std::fs::write(&design, text.replace("fixture = \"45deg\"", "fixture = \"tilted\"")).unwrap();
+        let e = read_design(&design).unwrap_err().to_string();
+        assert!(e.contains("orientation[5].fixture") && e.contains("tilted"), "{e}");
+    }
 
     #[test]
     fn names_round_trip_through_toml() {
