@@ -343,6 +343,16 @@ impl PeriodLog {
                 supersedes: whole(cols.supersedes, "supersedes")?,
             });
         }
+        for r in &rows {
+            if r.period_s.is_none() && (r.supersedes.is_none() || !r.period_text.is_empty()) {
+                report.notes.push(format!(
+                    "{}:{}: period_s = \"{}\" is not a valid period; `measure` refuses the file until this line is fixed by hand",
+                    path.display(),
+                    r.line,
+                    r.period_text
+                ));
+            }
+        }
         Ok((
             PeriodLog {
                 path: path.to_path_buf(),
@@ -555,6 +565,22 @@ mod tests {
         let (_log, _) = PeriodLog::open(&p, "A. Tech").unwrap();
         let e = PeriodLog::open(&p, "B").unwrap_err().to_string();
         assert!(e.contains("another `spinbal enter`") && e.contains("A. Tech"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_row_on_file_is_reported_not_touched() {
+        let text = "set,repeat,period_s\nIxx,1,1.6238\nIxx,2,1,6235\n";
+        let (_d, p) = log_with("set,repeat,period_s\nIxx,1,1.6238\nIxx,2,abc\n");
+        let (log, rep) = PeriodLog::open(&p, "t").unwrap();
+        assert!(rep.notes[0].contains("periods.csv:3: period_s = \"abc\""), "{rep:?}");
+        drop(log);
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "set,repeat,period_s\nIxx,1,1.6238\nIxx,2,abc\n"
+        );
+        let (_d, p) = log_with(text);
+        let e = PeriodLog::open(&p, "t").unwrap_err().to_string();
+        assert!(e.contains("periods.csv:3: row has 4 fields, the header has 3"), "{e}");
     }
 
     #[test]
