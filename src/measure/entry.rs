@@ -64,8 +64,8 @@ pub enum Verdict {
 /// a reading within a few timer σ of the median is never "suspect", because the timer
 /// cannot resolve better (the same floor as u(T̄) in docs/measurement.md).
 ///
-/// NOTE: with one reading in the set, a second one more than 2 % away (and more than
-/// 10 timer σ) is suspect: readings of one configuration agree to about 0.1 %
+/// NOTE: with one reading in the set (or no scale at all), a reading more than 2 %
+/// away (and more than 10 timer σ) is suspect: readings of one configuration agree to about 0.1 %
 /// (0.02 % in data/example), a typo is off by far more.
 const FIRST_PAIR_REL: f64 = 0.02;
 
@@ -111,23 +111,25 @@ pub fn check_reading(
         .filter_map(|r| r.period_s)
         .collect();
     let timer = plan.timer_u_s;
-    if so_far.len() >= 2 {
-        let mut all = so_far.clone();
-        all.push(v);
-        if let Some((med, scale)) = robust_center_scale(&all) {
-            let z = (v - med).abs() / scale.max(timer);
-            if z > OUTLIER_Z {
-                return Verdict::Suspect(format!(
-                    "{typed} s is {z:.0} σ from this set's median {med:.4} s (`measure` flags beyond {OUTLIER_Z} σ)"
-                ));
-            }
-        }
-    } else if let [first] = so_far[..] {
-        let d = (v - first).abs();
-        if d > FIRST_PAIR_REL * first && d > 10.0 * timer {
+    // NOTE: the centre and scale come from the set so far, without the new reading: a
+    // typo among few readings would otherwise inflate the scale that judges it (two
+    // equal readings and a 10× typo give a modified z-score of only 2.4).
+    let scale = robust_center_scale(&so_far).map_or(0.0, |c| c.1).max(timer);
+    if so_far.len() >= 2 && scale > 0.0 {
+        let med = median(&so_far);
+        let z = (v - med).abs() / scale;
+        if z > OUTLIER_Z {
             return Verdict::Suspect(format!(
-                "{typed} s differs by {:.0} % from this set's first reading {first} s",
-                100.0 * d / first
+                "{typed} s is {z:.0} σ from this set's median {med:.4} s (`measure` flags beyond {OUTLIER_Z} σ)"
+            ));
+        }
+    } else if !so_far.is_empty() {
+        let med = median(&so_far);
+        let d = (v - med).abs();
+        if d > FIRST_PAIR_REL * med && d > 10.0 * timer {
+            return Verdict::Suspect(format!(
+                "{typed} s differs by {:.0} % from this set's reading(s) so far ({med} s)",
+                100.0 * d / med
             ));
         }
     }
@@ -527,4 +529,58 @@ pub fn run_entry(
         out,
     }
     .run()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::log::NewRow;
+
+    fn plan() -> EntryPlan {
+        let role = |name: &str, role: SetRole| PlannedSet {
+            name: name.into(),
+            what: String::new(),
+            role,
+        };
+        EntryPlan {
+            path: "s.toml".into(),
+            sets: vec![role("empty", SetRole::Empty), role("calibration", SetRole::Calibration)],
+            periods_path: "periods.csv".into(),
+            timer_u_s: 3e-4,
+            period_range_s: None,
+            operator: String::new(),
+        }
+    }
+
+    #[test]
+    fn a_ten_times_typo_is_suspect_however_few_readings_there_are() {
+        let d = tempfile::tempdir().unwrap();
+        let (mut log, _) = PeriodLog::open(&d.path().join("periods.csv"), "t").unwrap();
+        let p = plan();
+        let empty = &p.sets[0];
+        let check = |log: &PeriodLog, v: f64| check_reading(&p, log, empty, &v.to_string(), v, None);
+        // Nothing to compare with (no range): the first reading cannot be judged.
+        assert_eq!(check(&log, 7.313), Verdict::Ok);
+        for (k, v) in ["0.7313", "0.7313", "0.7313"].iter().enumerate() {
+            log.append(NewRow {
+                set: "empty",
+                period_text: v,
+                ..Default::default()
+            })
+            .unwrap();
+            assert!(
+                matches!(check(&log, 7.313), Verdict::Suspect(_)),
+                "after {} reading(s)",
+                k + 1
+            );
+            assert!(matches!(check(&log, 0.07313), Verdict::Suspect(_)));
+            assert_eq!(check(&log, 0.7315), Verdict::Ok, "within the timer's resolution");
+        }
+        // The calibration's first reading is judged against the empty table.
+        let cal = &p.sets[1];
+        assert!(matches!(
+            check_reading(&p, &log, cal, "0.07313", 0.07313, None),
+            Verdict::Suspect(m) if m.contains("not longer than the empty table")
+        ));
+    }
 }
