@@ -169,15 +169,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             format!("{med_n:.4}"),
             format!("{:.1}e6", steps / best_n / 1e6),
         ]);
-        println!(
+        outln!(
             "thesis-baseline: {} runs × {} steps = {:.1e} run-steps, best of {}",
             args.runs,
             study.steps_per_run(),
             steps,
             args.repeat
         );
-        println!("{t}");
-        println!("speed-up {speedup:.2}× on {threads} threads; results identical across thread counts: {identical}");
+        outln!("{t}");
+        outln!("speed-up {speedup:.2}× on {threads} threads; results identical across thread counts: {identical}");
         if !workflow.is_empty() {
             let mut t = table(&["stage (shipped example)", "best wall", "detail"]);
             for (n, w, d) in &workflow {
@@ -188,7 +188,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 };
                 t.add_row(vec![n.clone(), wall, d.clone()]);
             }
-            println!("{t}");
+            outln!("{t}");
         }
     }
     Ok(Outcome::Ok)

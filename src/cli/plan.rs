@@ -67,8 +67,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 r.cycles_per_set.map_or("—".into(), |n| n.to_string()),
             ]);
         }
-        println!("{t}");
-        println!("(repeats apply to every set; cycles are of one timestamp run per set; see docs/measurement.md)");
+        outln!("{t}");
+        outln!("(repeats apply to every set; cycles are of one timestamp run per set; see docs/measurement.md)");
     }
     Ok(Outcome::Ok)
 }

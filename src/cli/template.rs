@@ -44,8 +44,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "periods": csv.display().to_string(),
         }))?;
     } else {
-        println!("wrote {} and {}", toml.display(), csv.display());
-        println!(
+        outln!("wrote {} and {}", toml.display(), csv.display());
+        outln!(
             "next: fill in [mass], [com] and the calibration certificate, then `spinbal enter {}`",
             toml.display()
         );

@@ -93,11 +93,11 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
             (None, None) => c.hole.clone(),
         })
         .collect();
-    println!("installation: {}", changes.join(", "));
+    outln!("installation: {}", changes.join(", "));
     if v.shared_inputs.is_empty() {
-        println!("shared inputs: none (sessions treated as independent)");
+        outln!("shared inputs: none (sessions treated as independent)");
     } else {
-        println!(
+        outln!(
             "shared inputs (correlated between the sessions): {}",
             v.shared_inputs.join("; ")
         );
@@ -120,9 +120,9 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
             format!("{:+.2}", e.en),
         ]);
     }
-    println!("{t}");
-    println!("test: {}", v.test.description);
-    println!(
+    outln!("{t}");
+    outln!("test: {}", v.test.description);
+    outln!(
         "χ² = {:.2} (p = {}), max |En| = {:.2} → {}",
         v.test.chi2,
         sig(v.test.p_value, 2),
@@ -156,10 +156,10 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
                 if d.explains { "yes" } else { "no" }.to_string(),
             ]);
         }
-        println!("most likely single mistakes:\n{t}");
+        outln!("most likely single mistakes:\n{t}");
     }
     if v.undetectable.is_empty() {
-        println!("every installed weight's absence would be detected (χ² beyond the threshold)");
+        outln!("every installed weight's absence would be detected (χ² beyond the threshold)");
     } else {
         let list: Vec<String> = v
             .detectability
@@ -167,7 +167,7 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
             .filter(|d| !d.detectable)
             .map(|d| format!("{} {} (P(detect) = {:.2})", d.hole, d.part, d.detection_probability))
             .collect();
-        println!(
+        outln!(
             "too small to detect at these sessions' uncertainty (removal would not move χ² beyond {:.2}): {}",
             v.test.chi2_threshold,
             list.join(", ")
