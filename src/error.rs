@@ -68,6 +68,7 @@ fn output(e: &OutputError) -> Location {
     match e {
         OutputError::WouldReplaceInput { output, .. } => at(output, None, None),
         OutputError::Write { path, .. } => at(path, None, None),
+        OutputError::NotAnOutputDir { dir, .. } => at(dir, None, None),
     }
 }
 

@@ -47,6 +47,19 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// Deserializes `[f64; N]` from an array of exactly N numbers: serde's fixed-size
+/// array impl reads the first N of a longer TOML array and ignores the rest, which
+/// would silently truncate `axis = [1, 0, 0, 0]`.
+pub fn exact_array<'de, D, const N: usize>(d: D) -> Result<[f64; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::Deserialize;
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| serde::de::Error::custom(format!("expected an array of exactly {N} numbers, found {}", v.len())))
+}
+
 /// The 1-based line an editor shows for byte offset `byte` of `text`: every `\r\n`,
 /// lone `\n` and lone `\r` ends a line, as in every common editor. Every line number
 /// spinbal cites (errors, warnings, `--exclude SET:LINE`) comes from here.
@@ -78,6 +91,8 @@ pub enum OutputError {
         "{output}: refusing to overwrite the input {input} (the same file): write the output elsewhere (another --out directory or file name)"
     )]
     WouldReplaceInput { output: PathBuf, input: PathBuf },
+    #[error("{dir}: not usable as an output directory: {reason}")]
+    NotAnOutputDir { dir: PathBuf, reason: String },
     #[error("{path}: cannot write: {source}")]
     Write {
         path: PathBuf,
@@ -132,66 +147,157 @@ pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
     Ok(())
 }
 
+/// The file in an output directory that lists the entries spinbal wrote there.
+pub const SET_MANIFEST: &str = ".spinbal-set";
+
+/// The directory an output set goes to, absolute, refusing what must never be swapped
+/// out: the current directory (and so any ancestor of it) and a directory holding
+/// entries spinbal did not write (a home directory, a folder of inputs).
+fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
+    let abs = if dir.is_absolute() {
+        dir.to_path_buf()
+    } else {
+        std::env::current_dir()
+            .map_err(|source| OutputError::Write {
+                path: dir.to_path_buf(),
+                source,
+            })?
+            .join(dir)
+    };
+    let abs = resolved(&abs).unwrap_or(abs);
+    if abs.file_name().is_none() {
+        return Err(OutputError::NotAnOutputDir {
+            dir: dir.to_path_buf(),
+            reason: "is a root directory".into(),
+        });
+    }
+    if let Ok(cwd) = std::env::current_dir().and_then(fs::canonicalize)
+        && cwd.starts_with(&abs)
+    {
+        return Err(OutputError::NotAnOutputDir {
+            dir: dir.to_path_buf(),
+            reason: "is the current directory (or holds it): write the report into a subdirectory, e.g. --out report"
+                .into(),
+        });
+    }
+    let mut owned = Vec::new();
+    if abs.exists() {
+        if !abs.is_dir() {
+            return Err(OutputError::NotAnOutputDir {
+                dir: dir.to_path_buf(),
+                reason: "is a file".into(),
+            });
+        }
+        owned = fs::read_to_string(abs.join(SET_MANIFEST))
+            .map(|t| t.lines().map(str::to_string).collect())
+            .unwrap_or_default();
+        let foreign: Vec<String> = fs::read_dir(&abs)
+            .map_err(|source| OutputError::Write {
+                path: dir.to_path_buf(),
+                source,
+            })?
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n != SET_MANIFEST && !owned.contains(n))
+            .collect();
+        if !foreign.is_empty() {
+            return Err(OutputError::NotAnOutputDir {
+                dir: dir.to_path_buf(),
+                reason: format!(
+                    "holds files spinbal did not write ({}): choose a new or empty output directory",
+                    foreign.join(", ")
+                ),
+            });
+        }
+    }
+    Ok((abs, owned))
+}
+
 /// Writes a set of files into `dir` so that it appears whole or not at all: the set
 /// is built in a fresh temporary directory beside `dir`, synced, then swapped in by
-/// renames (`dir` → backup, temporary → `dir`, backup removed). A kill at any point
-/// leaves either the old set or the new one at `dir` (and at worst a hidden
-/// `.NAME.new-*`/`.NAME.old-*` directory beside it, removed on the next run); an
-/// error removes the temporary directory. Entries of an existing `dir` that are not
-/// part of the set (files and folders) are copied over unchanged.
+/// one atomic `renameat2(RENAME_EXCHANGE)` (two renames where that is unsupported),
+/// and the old set removed. A kill at any point leaves either the old set or the new
+/// one at `dir` (and at worst a hidden `.NAME.new-*`/`.NAME.old-*` directory beside
+/// it, removed or restored by the next run); an error removes the temporary
+/// directory. File names may contain `/` (a subdirectory of the set). `dir` must be
+/// new, empty, or a set spinbal wrote (listed in [`SET_MANIFEST`]); entries of an
+/// earlier set that the new one does not replace are carried over.
 pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), OutputError> {
     let err = |path: &Path| {
         let path = path.to_path_buf();
         move |source| OutputError::Write { path, source }
     };
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    fs::create_dir_all(parent).map_err(err(parent))?;
-    let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("out").to_string();
-    clean_stale(parent, &name);
+    // Repair a set interrupted mid-swap first, so its files count as spinbal's.
+    if let Some(abs) = std::env::current_dir().ok().map(|c| c.join(dir))
+        && let (Some(parent), Some(name)) = (abs.parent(), abs.file_name().and_then(|n| n.to_str()))
+    {
+        clean_stale(parent, name);
+    }
+    let (abs, owned) = set_target(dir)?;
+    let parent = abs.parent().unwrap_or(Path::new("/")).to_path_buf();
+    fs::create_dir_all(&parent).map_err(err(&parent))?;
+    let name = abs.file_name().and_then(|n| n.to_str()).unwrap_or("out").to_string();
     let tmp = parent.join(format!(".{name}.new-{}", std::process::id()));
     let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+    let top = |f: &str| f.split('/').next().unwrap_or(f).to_string();
+    let mut manifest: Vec<String> = files.iter().map(|(f, _)| top(f)).collect();
     let result = (|| {
         fs::create_dir(&tmp).map_err(err(&tmp))?;
-        if dir.is_dir() {
-            for e in fs::read_dir(dir).map_err(err(dir))?.flatten() {
-                let n = e.file_name();
-                if !files.iter().any(|(f, _)| std::ffi::OsStr::new(f) == n) {
-                    copy_all(&e.path(), &tmp.join(&n)).map_err(err(&e.path()))?;
-                }
+        for n in &owned {
+            if !manifest.contains(n) && abs.join(n).exists() {
+                copy_all(&abs.join(n), &tmp.join(n)).map_err(err(&abs.join(n)))?;
+                manifest.push(n.clone());
             }
         }
-        for (f, bytes) in files {
+        manifest.sort();
+        manifest.dedup();
+        let listing = manifest.join("\n") + "\n";
+        for (f, bytes) in files
+            .iter()
+            .chain(std::iter::once(&(SET_MANIFEST.to_string(), listing.into_bytes())))
+        {
             let p = tmp.join(f);
-            let mut out = fs::File::create(&p).map_err(err(&p))?;
-            out.write_all(bytes).map_err(err(&p))?;
-            out.sync_all().map_err(err(&p))?;
+            if let Some(d) = p.parent() {
+                fs::create_dir_all(d).map_err(err(d))?;
+            }
+            let mut out = fs::File::create(&p).map_err(err(&dir.join(f)))?;
+            out.write_all(bytes).map_err(err(&dir.join(f)))?;
+            out.sync_all().map_err(err(&dir.join(f)))?;
         }
         if let Ok(d) = fs::File::open(&tmp) {
             let _ = d.sync_all();
         }
-        if dir.exists() && exchange(&tmp, dir) {
+        fault_point("set built");
+        if abs.exists() && exchange(&tmp, &abs) {
             // `tmp` now holds the old set; it is removed below.
+            fault_point("set swapped");
             return Ok(());
         }
-        if dir.exists() {
-            fs::rename(dir, &old).map_err(err(dir))?;
+        if abs.exists() {
+            fs::rename(&abs, &old).map_err(err(dir))?;
         }
-        if let Err(e) = fs::rename(&tmp, dir) {
+        fault_point("old set moved aside");
+        if let Err(e) = fs::rename(&tmp, &abs) {
             // Put the old set back before reporting.
-            let _ = fs::rename(&old, dir);
+            let _ = fs::rename(&old, &abs);
             return Err(err(dir)(e));
         }
         Ok(())
     })();
     let _ = fs::remove_dir_all(&tmp);
     let _ = fs::remove_dir_all(&old);
-    if let Ok(d) = fs::File::open(parent) {
+    if let Ok(d) = fs::File::open(&parent) {
         let _ = d.sync_all();
     }
     result
+}
+
+/// Fault injection for the kill-at-every-step tests: with `SPINBAL_FAULT_AT=<point>`
+/// in the environment the process dies (SIGKILL-like abort, no cleanup) there.
+fn fault_point(point: &str) {
+    if std::env::var("SPINBAL_FAULT_AT").is_ok_and(|p| p == point) {
+        std::process::abort();
+    }
 }
 
 /// Copies a file, or a directory recursively (the entries of an output directory that
@@ -313,17 +419,34 @@ mod tests {
     fn file_set_appears_whole_and_leaves_nothing_behind() {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("rep");
-        write_set_atomic(&out, &[("a".into(), b"1".to_vec()), ("b".into(), b"1".to_vec())]).unwrap();
-        fs::write(out.join("mine.txt"), "keep").unwrap();
+        write_set_atomic(&out, &[("a".into(), b"1".to_vec()), ("in/x".into(), b"1".to_vec())]).unwrap();
         write_set_atomic(&out, &[("a".into(), b"2".to_vec()), ("b".into(), b"2".to_vec())]).unwrap();
         assert_eq!(fs::read_to_string(out.join("a")).unwrap(), "2");
-        assert_eq!(fs::read_to_string(out.join("mine.txt")).unwrap(), "keep");
+        assert_eq!(
+            fs::read_to_string(out.join("in/x")).unwrap(),
+            "1",
+            "an earlier set's entry is kept"
+        );
         let names: Vec<_> = fs::read_dir(d.path())
             .unwrap()
             .flatten()
             .map(|e| e.file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+        // A file spinbal did not write makes the directory unusable, and stays.
+        fs::write(out.join("mine.txt"), "keep").unwrap();
+        let e = write_set_atomic(&out, &[("a".into(), b"3".to_vec())]).unwrap_err();
+        assert!(e.to_string().contains("mine.txt"), "{e}");
+        assert_eq!(fs::read_to_string(out.join("a")).unwrap(), "2");
+        fs::remove_file(out.join("mine.txt")).unwrap();
+        // The current directory is never swapped out.
+        let cwd = std::env::current_dir().unwrap();
+        assert!(
+            write_set_atomic(&cwd, &[])
+                .unwrap_err()
+                .to_string()
+                .contains("current directory")
+        );
         // A stale backup from a run killed mid-swap is restored when the target is gone.
         fs::rename(&out, d.path().join(".rep.old-1")).unwrap();
         write_set_atomic(&d.path().join("other"), &[]).unwrap();

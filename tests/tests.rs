@@ -6,6 +6,7 @@ mod util;
 mod balance;
 mod enter;
 mod errors;
+mod faults;
 mod fuzz;
 mod measure;
 mod plan;

@@ -299,6 +299,23 @@ impl Hardware {
         if let Some(d) = &f.dispersion {
             section("dispersion", d.check())?;
         }
+        for (k, v) in [
+            ("payload.holes", &f.payload.holes),
+            ("payload.weights", &f.payload.weights),
+        ] {
+            if v.trim().is_empty() {
+                return Err(key(k, "\"\"".into(), "is empty: name the CSV file"));
+            }
+        }
+        // NOTE: balance weights for a small payload are grams to tens of grams; a
+        // kilogram budget is a unit mistake (g for kg).
+        if t.max_added_mass_kg > 1.0 {
+            return Err(key(
+                "targets.max_added_mass_kg",
+                t.max_added_mass_kg.to_string(),
+                "is above 1 kg: the unit is kilograms",
+            ));
+        }
         let dir = path.parent().unwrap_or(Path::new("."));
         let holes_path = dir.join(&f.payload.holes);
         let weights_path = dir.join(&f.payload.weights);

@@ -49,10 +49,13 @@ pub struct MountingSpec {
     /// Readings with the body mounted (kg), one per cell.
     pub loaded_kg: Vec<f64>,
     /// Table origin in G (m).
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub origin_g_m: [f64; 3],
     /// Table +x axis as a direction in G.
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub table_x_g: [f64; 3],
     /// Table +y axis as a direction in G.
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub table_y_g: [f64; 3],
 }
 

@@ -95,7 +95,9 @@ struct MassSpec {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ComSpec {
+    #[serde(deserialize_with = "crate::io::exact_array")]
     value_m: [f64; 3],
+    #[serde(deserialize_with = "crate::io::exact_array")]
     u_m: [f64; 3],
 }
 
@@ -130,7 +132,9 @@ struct FixtureSpec {
 struct OrientationSpec {
     name: String,
     fixture: String,
+    #[serde(deserialize_with = "crate::io::exact_array")]
     axis: [f64; 3],
+    #[serde(deserialize_with = "crate::io::exact_array")]
     through_m: [f64; 3],
 }
 
@@ -399,6 +403,15 @@ impl Session {
                 "must be a non-negative number of seconds",
             ));
         }
+        // NOTE: a stopwatch or photogate reads a ~1 s period to well under 0.1 s; more
+        // is a unit mistake (ms for s) that would swamp every other input.
+        if t.timer_u_s > 0.1 {
+            return Err(key(
+                "table.timer_u_s",
+                t.timer_u_s.to_string(),
+                "is above 0.1 s: the unit is seconds (a period reading's standard uncertainty)",
+            ));
+        }
         let stiffness = match (&t.calibration, t.stiffness_nm_per_rad) {
             (Some(_), Some(_)) => {
                 return Err(key(
@@ -580,6 +593,15 @@ impl Session {
                     if !c.value_m[k].is_finite() {
                         return Err(key("com.value_m", format!("{:?}", c.value_m), "must be finite"));
                     }
+                    // NOTE: a small payload's CoM is within centimetres of G's origin;
+                    // a metre is a unit mistake (mm for m).
+                    if c.value_m[k].abs() > 1.0 {
+                        return Err(key(
+                            "com.value_m",
+                            format!("{:?}", c.value_m),
+                            "is more than 1 m from the origin: the unit is metres",
+                        ));
+                    }
                     if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
                         return Err(key("com.u_m", format!("{:?}", c.u_m), "must be non-negative"));
                     }
@@ -614,6 +636,9 @@ impl Session {
         }
 
         // Periods.
+        if f.periods.file.trim().is_empty() {
+            return Err(key("periods.file", "\"\"".into(), "is empty: name the periods CSV"));
+        }
         let periods_path = dir.join(&f.periods.file);
         let (header, rows) = read_csv(&periods_path)?;
         let c_set = column(&header, "set", &periods_path)?;

@@ -165,15 +165,18 @@ pub struct Ejection {
     pub spin_hz: f64,
     /// Nominal transverse rates added in G (rad/s).
     #[serde(default)]
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub omega_g_extra_rad_s: [f64; 3],
     /// Ejection speed along I x (m/s).
     #[serde(default = "d_speed")]
     pub speed_m_s: f64,
     /// CoM position in I (m).
     #[serde(default = "d_pos")]
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub position_i_m: [f64; 3],
     /// B-field direction in I (unit vector; normalised).
     #[serde(default = "d_b")]
+    #[serde(deserialize_with = "crate::io::exact_array")]
     pub b_field_i: [f64; 3],
     /// Axis β is measured to: `boom` (G z, default) or `principal` (P3, thesis code).
     #[serde(default)]

@@ -1,0 +1,127 @@
+//! Fault injection: a kill at every step of writing a report set leaves the old set or
+//! the new one, never a mix; a full disk is exit 2 naming the file (docs/errors.md).
+
+use crate::util::{run, spinbal};
+use std::path::Path;
+
+fn report_args<'a>(out: &'a str, seed: &'a str) -> Vec<&'a str> {
+    vec![
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "20",
+        "--candidates",
+        "1",
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ]
+}
+
+/// The seed a complete report set in `dir` was made with, checking that its JSON,
+/// Markdown and HTML all agree (no file from another run).
+fn set_seed(dir: &Path) -> u64 {
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report.json")).unwrap();
+    let seed = j["provenance"]["seed"].as_u64().unwrap();
+    for f in ["report.md", "report.html"] {
+        let t = std::fs::read_to_string(dir.join(f)).expect(f);
+        assert!(
+            t.contains(&format!("seed {seed}")),
+            "{f} is from another run than report.json"
+        );
+    }
+    for f in [
+        "installation.csv",
+        "coning_hist.svg",
+        "b_field_hist.svg",
+        "trace.svg",
+        "hole_map.svg",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing: the set is not whole");
+    }
+    seed
+}
+
+fn leftovers(parent: &Path) -> Vec<String> {
+    std::fs::read_dir(parent)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    let out_s = out.to_str().unwrap();
+    assert_eq!(run(&report_args(out_s, "1")).code, 0);
+    assert_eq!(set_seed(&out), 1);
+    for (k, point) in ["set built", "set swapped"].iter().enumerate() {
+        let seed = (10 + k).to_string();
+        let o = spinbal()
+            .args(report_args(out_s, &seed))
+            .env("SPINBAL_FAULT_AT", point)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "the fault at {point} must kill the run");
+        let got = set_seed(&out);
+        let expect_new = *point == "set swapped";
+        assert!(
+            got == if expect_new { 10 + k as u64 } else { 1 } || got == 1,
+            "after a kill at {point}: seed {got}"
+        );
+        // The next run repairs what the kill left and leaves nothing behind.
+        assert_eq!(run(&report_args(out_s, "1")).code, 0);
+        assert_eq!(set_seed(&out), 1);
+        assert!(leftovers(d.path()).is_empty(), "{:?}", leftovers(d.path()));
+    }
+}
+
+#[test]
+fn a_clean_error_leaves_no_temporary_file() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    let r = run(&[
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(!out.exists());
+    assert!(leftovers(d.path()).is_empty(), "{:?}", leftovers(d.path()));
+}
+
+#[test]
+fn a_full_disk_is_exit_2_naming_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let mnt = d.path().join("small");
+    std::fs::create_dir(&mnt).unwrap();
+    // NOTE: 48 KiB holds the directory but not the report (≈ 300 KiB).
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=48k", "tmpfs", mnt.to_str().unwrap()])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root); full-disk case not run");
+        return;
+    }
+    let out = mnt.join("rep");
+    let r = run(&report_args(out.to_str().unwrap(), "1"));
+    let listing = leftovers(&mnt);
+    let _ = std::process::Command::new("umount").arg(&mnt).status();
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("No space left"), "{}", r.stderr);
+    assert!(r.stderr.contains(out.to_str().unwrap()), "names the file: {}", r.stderr);
+    assert!(listing.is_empty(), "temporary set removed: {listing:?}");
+}
