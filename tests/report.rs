@@ -4,7 +4,15 @@
 use crate::util::{json, run};
 use std::path::Path;
 
-const SECTIONS: [&str; 6] = ["summary", "measurement", "design", "evidence", "holes", "provenance"];
+const SECTIONS: [&str; 7] = [
+    "summary",
+    "measurement",
+    "design",
+    "evidence",
+    "holes",
+    "provenance",
+    "signoff",
+];
 const FIGURES: [&str; 4] = ["coning_hist.svg", "b_field_hist.svg", "trace.svg", "hole_map.svg"];
 const FILES: [&str; 8] = [
     "report.html",
@@ -73,6 +81,7 @@ fn demo_writes_every_file_and_section() {
         "## Monte Carlo evidence",
         "## Hole map",
         "## Provenance",
+        "## Review and sign-off",
     ] {
         assert!(md.contains(s), "{s}");
     }
@@ -272,4 +281,127 @@ fn every_subcommand_accepts_json() {
     assert_eq!(v["readings"]["empty"], 2);
     assert_eq!(v["complete"], false);
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty reading"));
+}
+
+fn report_into(dir: &Path, extra: &[&str]) -> crate::util::Run {
+    let mut args = vec![
+        "report",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--runs",
+        "100",
+        "--candidates",
+        "1",
+    ];
+    args.extend(extra);
+    run(&args)
+}
+
+/// A number in e-notation ("2.03766e-7"): a digit, 'e', a sign or digit, a digit.
+fn has_e_notation(text: &str) -> bool {
+    let b = text.as_bytes();
+    b.windows(4).any(|w| {
+        w[0].is_ascii_digit()
+            && (w[1] == b'e' || w[1] == b'E')
+            && (w[2] == b'-' || w[2] == b'+' || w[2].is_ascii_digit())
+            && w[3].is_ascii_digit()
+    })
+}
+
+/// Issue 13 §2: rounded numbers, level names in words, warnings with severity and
+/// section, branch-and-bound status, sign-off, build identifier, print stylesheet.
+#[test]
+fn report_reads_as_a_review_board_document() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_into(d.path(), &[]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    for text in [&html, &md] {
+        assert!(!text.contains("p997_lognormal") && !text.contains("p95_lognormal"));
+        assert!(text.contains("Branch-and-bound search: "));
+        assert!(text.contains("Prepared by") && text.contains("Checked by") && text.contains("Approved by"));
+        assert!(text.contains(&format!("spinbal {} (", env!("CARGO_PKG_VERSION"))));
+    }
+    // Checksums are hex, not numbers; the continuous-optimum sentence comes from
+    // `Outcome::design_summary` (src/balance/workflow.rs), shared with the terminal.
+    for line in md
+        .lines()
+        .filter(|l| !l.contains("SHA-256") && !l.starts_with("| data/"))
+    {
+        let line = line.split("linearisation error").next().unwrap_or("");
+        assert!(!has_e_notation(line), "e-notation in the Markdown report: {line}");
+    }
+    assert!(html.contains("<section id=\"signoff\">") && html.contains("<table class=\"signoff\">"));
+    assert!(html.contains("<ul class=\"warnings\">") && html.contains("<span class=\"sev\">medium</span>"));
+    assert!(html.contains("@media print") && html.contains("@page") && html.contains("break-before: page"));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
+    // Every key report.json had before issue 13, and the new ones.
+    for k in [
+        "spinbal_version",
+        "date",
+        "verdict",
+        "provenance",
+        "measurement",
+        "balance",
+        "trace_run",
+        "build",
+        "warnings",
+    ] {
+        assert!(j.get(k).is_some(), "report.json lacks {k}");
+    }
+    assert!(j["build"].as_str().unwrap().contains("source SHA-256 "));
+    let w = j["warnings"].as_array().unwrap();
+    assert!(!w.is_empty() && w.iter().all(|w| w["severity"].is_string() && w["section"].is_string()));
+}
+
+#[test]
+fn report_pdf_when_chromium_is_installed() {
+    if spinbal::report::pdf::find_chromium().is_none() {
+        eprintln!("skipped: chromium not installed");
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let r = report_into(d.path(), &["--pdf", "--paper", "letter"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let pdf = std::fs::read(d.path().join("report.pdf")).unwrap();
+    assert!(pdf.starts_with(b"%PDF"), "not a PDF");
+    assert!(pdf.len() > 20_000, "PDF looks empty ({} bytes)", pdf.len());
+}
+
+#[test]
+fn report_pdf_without_chromium_exits_2_naming_it() {
+    let d = tempfile::tempdir().unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    let out = crate::util::spinbal()
+        .args([
+            "report",
+            "data/example/session.toml",
+            "--payload",
+            "data/example/payload.toml",
+            "--out",
+            d.path().to_str().unwrap(),
+            "--runs",
+            "50",
+            "--candidates",
+            "1",
+            "--pdf",
+        ])
+        .env("PATH", empty.path())
+        .env_remove("SPINBAL_CHROMIUM")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("headless Chromium") && stderr.contains("chromium"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("but not report.pdf"), "{stderr}");
+    // The rest of the report is written all the same.
+    assert!(d.path().join("report.html").exists() && !d.path().join("report.pdf").exists());
 }

@@ -3,8 +3,10 @@
 use super::Outcome;
 use super::measure::load_and_measure;
 use super::output::print_json;
+use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::workflow::{self, Options};
+use spinbal::report::pdf::{Paper, write_pdf};
 use spinbal::report::{ReportData, build, typical_trace, write};
 use std::path::{Path, PathBuf};
 
@@ -16,9 +18,12 @@ DIR: report.html (one self-contained file: inline CSS and SVG, no network; summa
 then the measurement, the balance design, the Monte Carlo evidence, the hole map and the \
 provenance with SHA-256 of every input), report.md (the same as Markdown, plots as linked SVGs), \
 installation.csv (hole, station, plane, part, material, mass_kg for the technician), report.json \
-(all the numbers) and the SVG plots.",
+(all the numbers) and the SVG plots. report.html prints to clean A4 or Letter pages; --pdf writes \
+report.pdf through headless Chromium (chromium, chromium-browser or google-chrome on PATH, or \
+SPINBAL_CHROMIUM) and fails with exit 2, naming the program, when none is installed.",
     after_help = "EXAMPLES:\n  spinbal report data/example/session.toml --payload data/example/payload.toml --out report/\n  \
-spinbal report remeasured.toml --payload payload.toml --installed installed.csv --runs 5000 --seed 3"
+spinbal report remeasured.toml --payload payload.toml --installed installed.csv --runs 5000 --seed 3\n  \
+spinbal report session.toml --payload payload.toml --out report/ --pdf --paper letter"
 )]
 pub struct Args {
     /// Session TOML file.
@@ -50,6 +55,28 @@ pub struct Args {
     /// Exit 1 if the recommended configuration fails a requirement.
     #[arg(long)]
     pub strict: bool,
+    /// Also write report.pdf (needs headless Chromium).
+    #[arg(long)]
+    pub pdf: bool,
+    /// Paper size of report.pdf.
+    #[arg(long, value_enum, default_value_t = PaperArg::A4, requires = "pdf")]
+    pub paper: PaperArg,
+}
+
+/// `--paper`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum PaperArg {
+    A4,
+    Letter,
+}
+
+impl From<PaperArg> for Paper {
+    fn from(p: PaperArg) -> Self {
+        match p {
+            PaperArg::A4 => Paper::A4,
+            PaperArg::Letter => Paper::Letter,
+        }
+    }
 }
 
 /// A written report and what it says.
@@ -126,6 +153,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         installed: args.installed.as_deref(),
         exclude: &args.exclude,
     })?;
+    if args.pdf {
+        let pdf = p.out.join("report.pdf");
+        write_pdf(&p.out.join("report.html"), &pdf, args.paper.into())
+            .with_context(|| format!("the report is written to {}, but not report.pdf", p.out.display()))?;
+        eprintln!("PDF written to {}", pdf.display());
+    }
     let passes = p.outcome.passes();
     if args.json {
         print_json(&p.json)?;

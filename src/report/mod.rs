@@ -1,12 +1,219 @@
-//! The balance report: one self-contained HTML document, Markdown, the installation
-//! sheet, JSON and SVG plots (`docs/engineer-guide.md`).
+//! The balance report: one self-contained HTML document (screen and print), Markdown,
+//! the installation sheet, JSON, SVG plots and, through headless Chromium, a PDF
+//! (`docs/engineer-guide.md` §3).
 //!
 //! | module | concept |
 //! |---|---|
-//! | [`document`] | the report's sections and their rendering |
+//! | [`format`] | numbers rounded to their uncertainty, dates, escaping |
+//! | [`render`] | the section / table / figure model, rendered to HTML and Markdown |
+//! | [`sections`] | one function per section: summary, measurement, design, evidence, holes, provenance, sign-off |
+//! | [`warnings`] | the warning list with severity and section |
 //! | [`plot`] | SVG histograms, traces, hole maps |
+//! | [`pdf`] | `report.pdf` through headless Chromium |
+//!
+//! Every file is built in memory first; only then is each written atomically, so a
+//! failure never leaves a partial report.
 
-pub mod document;
+pub mod format;
+pub mod pdf;
 pub mod plot;
+pub mod render;
+pub mod sections;
+pub mod warnings;
 
-pub use document::*;
+pub use format::{civil_from_days, interval, pm, sig, summary_cells, today_utc};
+pub use sections::{BUILD_ID, BUILD_ID_SHORT, sha256_file};
+
+use crate::balance::hardware::Hardware;
+use crate::balance::view::{OutcomeView, outcome_view};
+use crate::balance::workflow::Outcome;
+use crate::dynamics::TraceSample;
+use crate::measure::session::Session;
+use crate::measure::{Measurement, measurement_json};
+use crate::verdict::Verdict;
+use plot::{MapHole, PlotError};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Errors building or writing a report.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("{path}: cannot read input for its checksum")]
+    Input {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: cannot write")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the balance found no candidate to report")]
+    NoCandidate,
+    #[error("cannot set up the Monte Carlo trace: {0}")]
+    Check(String),
+    #[error("cannot serialise report.json")]
+    Json(#[from] serde_json::Error),
+}
+
+/// The holes of `hw` for the hole map, with the weights `(hole, part)` installed.
+pub fn map_holes<'a>(hw: &'a Hardware, weights: &[(usize, usize)]) -> Vec<MapHole<'a>> {
+    hw.holes
+        .iter()
+        .enumerate()
+        .map(|(h, hole)| {
+            let w = weights.iter().find(|(hh, _)| *hh == h);
+            MapHole {
+                id: &hole.id,
+                xy_m: (hole.position_g_m.x, hole.position_g_m.y),
+                upper: hole.position_g_m.z >= 0.0,
+                mass_kg: w.map_or(0.0, |(_, p)| hw.parts[*p].mass_kg),
+                part: w.map(|(_, p)| hw.parts[*p].id.as_str()),
+            }
+        })
+        .collect()
+}
+
+/// What a report is made of.
+pub struct ReportData<'a> {
+    pub session: &'a Session,
+    pub measurement: &'a Measurement,
+    pub hw: &'a Hardware,
+    pub outcome: &'a Outcome,
+    pub runs: u64,
+    pub seed: u64,
+    /// κ(t), β(t) of a typical run of the recommended candidate, and its index.
+    pub trace: Vec<TraceSample>,
+    pub trace_run: u64,
+    /// Extra input files to list (e.g. the installed-weights CSV).
+    pub extra_inputs: Vec<PathBuf>,
+}
+
+/// A built report: every file in memory, and `report.json`'s document.
+pub struct Built {
+    /// (file name, contents).
+    pub files: Vec<(String, Vec<u8>)>,
+    pub json: serde_json::Value,
+}
+
+/// The recommended candidate's typical run (the one with the median κ_max) and its
+/// κ(t), β(t) history, thinned to ≤ ~1500 samples for the plot.
+pub fn typical_trace(hw: &Hardware, o: &Outcome) -> Result<(u64, Vec<TraceSample>), ReportError> {
+    let best = o.recommended().ok_or(ReportError::NoCandidate)?;
+    let mut idx: Vec<usize> = (0..best.values.len()).collect();
+    idx.sort_by(|&a, &b| best.values[a].0.total_cmp(&best.values[b].0));
+    let run = idx.get(idx.len() / 2).copied().unwrap_or(0) as u64;
+    let study = crate::balance::check::study_for(hw, &best.prediction).map_err(ReportError::Check)?;
+    let full = study.trace(o.seed, run, 1);
+    // NOTE: 1500 points draw a smooth SVG line at report width; more only add bytes.
+    Ok((run, full.iter().step_by((full.len() / 1500).max(1)).copied().collect()))
+}
+
+/// `report.json`: every number of the report, as typed views.
+#[derive(Serialize)]
+struct ReportView<'a> {
+    spinbal_version: &'static str,
+    /// Git revision (when built from a repository) and SHA-256 of the sources.
+    build: &'static str,
+    date: &'a str,
+    verdict: &'a Verdict,
+    provenance: ProvenanceView<'a>,
+    /// `measure --json`'s document (owned by `crate::measure`).
+    measurement: serde_json::Value,
+    balance: OutcomeView<'a>,
+    trace_run: u64,
+    /// Every warning with its severity and section.
+    warnings: &'a [warnings::Warning],
+}
+
+#[derive(Serialize)]
+struct ProvenanceView<'a> {
+    inputs: &'a [sections::Input],
+    runs: u64,
+    seed: u64,
+}
+
+/// Builds every report file in memory.
+pub fn build(d: &ReportData) -> Result<Built, ReportError> {
+    let best = d.outcome.candidates.first().ok_or(ReportError::NoCandidate)?;
+    let c = sections::Ctx {
+        d,
+        best,
+        level: d.hw.requirements.level,
+    };
+    let warns = warnings::collect(d.measurement, d.outcome);
+    let inputs = sections::inputs(d)?;
+    let date = today_utc();
+    let payload = sections::payload(d);
+    let doc = render::Document {
+        title: format!("Balance report — {payload}"),
+        meta: format!(
+            "Session of {} by {} · report date {date} · spinbal {}",
+            d.session.info.date,
+            d.session.info.operator,
+            sections::BUILD_ID_SHORT
+        ),
+        passes: d.outcome.passes(),
+        sections: vec![
+            sections::summary(&c, &warns),
+            sections::measurement(&c),
+            sections::design(&c),
+            sections::evidence(&c)?,
+            sections::holes(&c)?,
+            sections::provenance(&c, &inputs, &date),
+            sections::signoff(&c, &date),
+        ],
+    };
+    let json = serde_json::to_value(ReportView {
+        spinbal_version: env!("CARGO_PKG_VERSION"),
+        build: sections::BUILD_ID,
+        date: &date,
+        verdict: &best.verdict,
+        provenance: ProvenanceView {
+            inputs: &inputs,
+            runs: d.runs,
+            seed: d.seed,
+        },
+        measurement: measurement_json(d.session, d.measurement),
+        balance: outcome_view(d.hw, d.outcome),
+        trace_run: d.trace_run,
+        warnings: &warns,
+    })?;
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("report.html".into(), render::html(&doc).into_bytes()),
+        ("report.md".into(), render::markdown(&doc).into_bytes()),
+        (
+            "installation.csv".into(),
+            sections::installation_csv(d.hw, best).into_bytes(),
+        ),
+        (
+            "report.json".into(),
+            (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
+        ),
+    ];
+    for (file, svg) in doc.figures() {
+        files.push((file.to_string(), svg.as_bytes().to_vec()));
+    }
+    Ok(Built { files, json })
+}
+
+/// Writes the report files into `dir` (created if missing), each atomically.
+pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), ReportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        crate::io::write_atomic(&p, bytes).map_err(|source| ReportError::Write {
+            path: p.clone(),
+            source,
+        })?;
+    }
+    Ok(())
+}

@@ -6,8 +6,34 @@
 
 use crate::dynamics::TraceSample;
 use crate::stats::{lognormal_fit, normal_quantile};
+use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use thiserror::Error;
+
+// NOTE: text sizes in CSS pixels as the reader sees them at 100 % zoom; every one is
+// ≥ 11 px, and stays ≥ 11 px when a 720 px plot is scaled to an A4 text width
+// (≈ 680 px, factor 0.94). Plot widths are 720 px for that reason.
+const TITLE_PX: f64 = 17.0;
+const PANEL_TITLE_PX: f64 = 15.0;
+const AXIS_PX: f64 = 14.0;
+const TICK_PX: f64 = 13.0;
+const LEGEND_PX: f64 = 13.0;
+const HOLE_LABEL_PX: f64 = 13.0;
+const EMPTY_HOLE_LABEL_PX: f64 = 12.0;
+const WIDTH_PX: u32 = 720;
+
+/// A plotters font of `px` CSS pixels: plotters-svg writes `font-size` = size / 1.24.
+fn font(px: f64) -> FontDesc<'static> {
+    ("sans-serif", px * 1.24).into_font()
+}
+
+/// Estimated width of `text` at `px` (SVG has no text metrics).
+// NOTE: 0.62 em per character over-estimates DejaVu Sans / Helvetica for labels of
+// capitals and digits, so layouts that fit here fit on screen.
+fn text_width_px(text: &str, px: f64) -> f64 {
+    0.62 * px * text.chars().count() as f64
+}
 
 /// A plotting failure (plotters' drawing errors carry no more context than this).
 #[derive(Debug, Error)]
@@ -57,57 +83,131 @@ fn lognormal_pdf(x: f64, mu: f64, sig: f64) -> f64 {
     (-0.5 * z * z).exp() / (x * sig * (2.0 * std::f64::consts::PI).sqrt())
 }
 
+/// A legend entry: a filled box (histogram bars) or a line (fits, traces, limits).
+enum Swatch {
+    Bar(RGBColor),
+    Line(RGBColor),
+}
+
+struct LegendEntry {
+    label: String,
+    swatch: Swatch,
+}
+
+const LEGEND_COLUMNS: usize = 2;
+const LEGEND_ROW_PX: u32 = 22;
+const LEGEND_PAD_PX: u32 = 8;
+
+/// Height of a legend strip below a plot, so the legend is never drawn over data.
+fn legend_height(n: usize) -> u32 {
+    n.div_ceil(LEGEND_COLUMNS) as u32 * LEGEND_ROW_PX + 2 * LEGEND_PAD_PX
+}
+
+/// Draws the entries row by row in [`LEGEND_COLUMNS`] columns.
+fn draw_legend(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    entries: &[LegendEntry],
+    title: &str,
+) -> Result<(), PlotError> {
+    let (w, _) = area.dim_in_pixel();
+    // NOTE: 24 px side margins; each column gets an equal share of the rest.
+    let col_w = (w as i32 - 48) / LEGEND_COLUMNS as i32;
+    let style = TextStyle::from(font(LEGEND_PX)).pos(Pos::new(HPos::Left, VPos::Center));
+    for (k, e) in entries.iter().enumerate() {
+        let x = 24 + (k % LEGEND_COLUMNS) as i32 * col_w;
+        let y = (LEGEND_PAD_PX + LEGEND_ROW_PX / 2 + (k / LEGEND_COLUMNS) as u32 * LEGEND_ROW_PX) as i32;
+        match e.swatch {
+            Swatch::Bar(c) => area.draw(&Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.mix(0.5).filled())),
+            Swatch::Line(c) => area.draw(&PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))),
+        }
+        .map_err(err(title))?;
+        area.draw(&Text::new(e.label.clone(), (x + 26, y), style.clone()))
+            .map_err(err(title))?;
+    }
+    Ok(())
+}
+
 /// Histogram of one or more samples (as probability density) with each sample's
-/// log-normal fit (Eqs 5.2–5.3) overlaid and a vertical requirement line.
+/// log-normal fit (Eqs 5.2–5.3) overlaid and a vertical requirement line; the legend
+/// sits below the plot.
 pub fn histogram_svg(
     title: &str,
     x_label: &str,
     series: &[Series<'_>],
     requirement: Option<f64>,
 ) -> Result<String, PlotError> {
+    let all: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.values.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    let max_v = all.iter().copied().fold(0.0f64, f64::max);
+    // NOTE: the x range covers the largest sample and the requirement with a 5 % margin.
+    let x_max = (max_v.max(requirement.unwrap_or(0.0)) * 1.05).max(1e-6);
+    // NOTE: 40 bins: ≥ 25 samples per bin at 1000 runs, and visible shape at 200.
+    let bins = 40usize;
+    let w = x_max / bins as f64;
+    let mut hists: Vec<Vec<f64>> = Vec::new();
+    let mut y_max: f64 = 0.0;
+    for s in series {
+        let mut h = vec![0.0; bins];
+        let n = s.values.iter().filter(|v| v.is_finite()).count().max(1) as f64;
+        for &v in s.values.iter().filter(|v| v.is_finite()) {
+            let k = ((v / w) as usize).min(bins - 1);
+            h[k] += 1.0 / (n * w);
+        }
+        y_max = y_max.max(h.iter().copied().fold(0.0, f64::max));
+        hists.push(h);
+    }
+    // NOTE: the y range covers the fitted densities too, so a narrow fit is never
+    // clipped (the log-normal mode density is exp(σ²/2 − μ)/(σ√(2π))).
+    for (mu, sig) in series.iter().filter_map(|s| fit(s.values)) {
+        y_max = y_max.max(lognormal_pdf((mu - sig * sig).exp(), mu, sig));
+    }
+    let y_max = (y_max * 1.1).max(1e-9);
+    let mut legend = Vec::new();
+    for (k, s) in series.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        legend.push(LegendEntry {
+            label: s.label.to_string(),
+            swatch: Swatch::Bar(c),
+        });
+        if let Some((mu, sig)) = fit(s.values) {
+            let p997 = (mu + sig * normal_quantile(0.997)).exp();
+            legend.push(LegendEntry {
+                label: format!("{} log-normal fit (99.7 % = {:.2}°)", s.label, p997),
+                swatch: Swatch::Line(c),
+            });
+        }
+    }
+    if let Some(r) = requirement {
+        legend.push(LegendEntry {
+            label: format!("requirement {r}°"),
+            swatch: Swatch::Line(BLACK),
+        });
+    }
+    // NOTE: 330 px of plot (+ legend strip): two histograms and their captions fit one
+    // A4 page at print scale.
+    let plot_h = 330;
     let mut svg = String::new();
     {
-        let all: Vec<f64> = series
-            .iter()
-            .flat_map(|s| s.values.iter().copied())
-            .filter(|v| v.is_finite())
-            .collect();
-        let max_v = all.iter().copied().fold(0.0f64, f64::max);
-        // NOTE: the x range covers the largest sample and the requirement with a 5 % margin.
-        let x_max = (max_v.max(requirement.unwrap_or(0.0)) * 1.05).max(1e-6);
-        let bins = 40usize;
-        let w = x_max / bins as f64;
-        let mut hists: Vec<Vec<f64>> = Vec::new();
-        let mut y_max: f64 = 0.0;
-        for s in series {
-            let mut h = vec![0.0; bins];
-            let n = s.values.iter().filter(|v| v.is_finite()).count().max(1) as f64;
-            for &v in s.values.iter().filter(|v| v.is_finite()) {
-                let k = ((v / w) as usize).min(bins - 1);
-                h[k] += 1.0 / (n * w);
-            }
-            y_max = y_max.max(h.iter().copied().fold(0.0, f64::max));
-            hists.push(h);
-        }
-        // NOTE: the y range covers the fitted densities too, so a narrow fit is never
-        // clipped (the log-normal mode density is exp(σ²/2 − μ)/(σ√(2π))).
-        for (mu, sig) in series.iter().filter_map(|s| fit(s.values)) {
-            y_max = y_max.max(lognormal_pdf((mu - sig * sig).exp(), mu, sig));
-        }
-        let y_max = (y_max * 1.1).max(1e-9);
-        let root = SVGBackend::with_string(&mut svg, (720, 400)).into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
         root.fill(&WHITE).map_err(err(title))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+        let (top, bottom) = root.split_vertically(plot_h);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(title, font(TITLE_PX))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .x_label_area_size(48)
+            .y_label_area_size(64)
             .build_cartesian_2d(0.0..x_max, 0.0..y_max)
             .map_err(err(title))?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("probability density (1/deg)")
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(err(title))?;
@@ -117,92 +217,83 @@ pub fn histogram_svg(
                 .draw_series(h.iter().enumerate().map(|(b, &y)| {
                     Rectangle::new([(b as f64 * w, 0.0), ((b + 1) as f64 * w, y)], c.mix(0.35).filled())
                 }))
-                .map_err(err(title))?
-                .label(s.label)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.mix(0.5).filled()));
+                .map_err(err(title))?;
             if let Some((mu, sig)) = fit(s.values) {
-                {
-                    let pts: Vec<(f64, f64)> = (1..=300)
-                        .map(|i| {
-                            let x = x_max * i as f64 / 300.0;
-                            (x, lognormal_pdf(x, mu, sig).min(y_max))
-                        })
-                        .collect();
-                    let p997 = (mu + sig * normal_quantile(0.997)).exp();
-                    chart
-                        .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                        .map_err(err(title))?
-                        .label(format!("{} log-normal fit (99.7 % = {:.2}°)", s.label, p997))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c.stroke_width(2)));
-                }
+                let pts: Vec<(f64, f64)> = (1..=300)
+                    .map(|i| {
+                        let x = x_max * i as f64 / 300.0;
+                        (x, lognormal_pdf(x, mu, sig).min(y_max))
+                    })
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                    .map_err(err(title))?;
             }
         }
         if let Some(r) = requirement {
             chart
                 .draw_series(LineSeries::new(vec![(r, 0.0), (r, y_max)], BLACK.stroke_width(2)))
-                .map_err(err(title))?
-                .label(format!("requirement {r}°"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(2)));
+                .map_err(err(title))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(err(title))?;
+        draw_legend(&bottom, &legend, title)?;
         root.present().map_err(err(title))?;
     }
     Ok(svg)
 }
 
-/// κ(t) and β(t) of one run.
+/// κ(t) and β(t) of one run; the legend sits below the plot.
 pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotError> {
+    let t_max = samples.last().map(|s| s.t_s).unwrap_or(1.0).max(1e-9);
+    let y_max = samples
+        .iter()
+        .map(|s| s.kappa_deg.max(s.beta_deg))
+        .fold(0.0f64, f64::max)
+        .max(1e-6)
+        * 1.1;
+    let (ck, cb) = (PALETTE[1], PALETTE[0]);
+    let legend = [
+        LegendEntry {
+            label: "coning angle κ".into(),
+            swatch: Swatch::Line(ck),
+        },
+        LegendEntry {
+            label: "B-field angle β".into(),
+            swatch: Swatch::Line(cb),
+        },
+    ];
+    // NOTE: 320 px: the trace, its caption and the κ statistics share a printed page.
+    let plot_h = 320;
     let mut svg = String::new();
     {
-        let t_max = samples.last().map(|s| s.t_s).unwrap_or(1.0).max(1e-9);
-        let y_max = samples
-            .iter()
-            .map(|s| s.kappa_deg.max(s.beta_deg))
-            .fold(0.0f64, f64::max)
-            .max(1e-6)
-            * 1.1;
-        let root = SVGBackend::with_string(&mut svg, (720, 360)).into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
         root.fill(&WHITE).map_err(err(title))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+        let (top, bottom) = root.split_vertically(plot_h);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(title, font(TITLE_PX))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
+            .x_label_area_size(48)
+            .y_label_area_size(56)
             .build_cartesian_2d(0.0..t_max, 0.0..y_max)
             .map_err(err(title))?;
         chart
             .configure_mesh()
             .x_desc("time (s)")
             .y_desc("angle (deg)")
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(err(title))?;
         let k: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.kappa_deg)).collect();
         let b: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.beta_deg)).collect();
-        let (ck, cb) = (PALETTE[1], PALETTE[0]);
         chart
             .draw_series(LineSeries::new(k, ck.stroke_width(2)))
-            .map_err(err(title))?
-            .label("coning angle κ")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], ck.stroke_width(2)));
+            .map_err(err(title))?;
         chart
             .draw_series(LineSeries::new(b, cb.stroke_width(2)))
-            .map_err(err(title))?
-            .label("B-field angle β")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], cb.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
             .map_err(err(title))?;
+        draw_legend(&bottom, &legend, title)?;
         root.present().map_err(err(title))?;
     }
     Ok(svg)
@@ -222,64 +313,141 @@ pub struct MapHole<'a> {
     pub part: Option<&'a str>,
 }
 
-/// Top view of both correction planes, with installed weights drawn by size.
+/// An axis-aligned box in pixels: x0, y0, x1, y1.
+type PxBox = (f64, f64, f64, f64);
+
+fn overlaps(a: &PxBox, b: &PxBox) -> bool {
+    a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+}
+
+/// Where a label of `w × h` px goes beside a marker of radius `r` at pixel `p`: along
+/// the unit direction `d` (outward or inward), its near edge `gap + r` from the centre,
+/// pushed further along `d` until it overlaps no box in `taken`. Returns its box.
+fn place_label(p: (f64, f64), d: (f64, f64), r: f64, w: f64, h: f64, taken: &[PxBox]) -> PxBox {
+    // NOTE: 4 px between a circle and its label; 3 px steps, at most 12, when crowded.
+    let mut dist = r + 4.0;
+    let mut b = (0.0, 0.0, 0.0, 0.0);
+    for _ in 0..12 {
+        let cx = p.0 + d.0 * dist + d.0 * w / 2.0;
+        let cy = p.1 + d.1 * dist + d.1 * h / 2.0;
+        b = (cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0);
+        if !taken.iter().any(|t| overlaps(&b, t)) {
+            break;
+        }
+        dist += 3.0;
+    }
+    b
+}
+
+/// Top view of both correction planes (upper above lower), installed weights drawn
+/// by mass and labelled beside their circles with hole and part, outward; empty holes
+/// labelled with their id, inward.
 pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotError> {
+    let r_max_m = holes
+        .iter()
+        .map(|h| h.xy_m.0.hypot(h.xy_m.1))
+        .fold(0.0f64, f64::max)
+        .max(1e-3);
+    let m_max = holes.iter().map(|h| h.mass_kg).fold(0.0f64, f64::max).max(1e-9);
+    // NOTE: panels stacked, not side by side, so each ring is ~250 px across at 720 px
+    // width with room for horizontal labels left and right of it.
+    let (title_h, panel_h, panel_title_h) = (34u32, 400u32, 26u32);
+    let (margin, x_area, y_area) = (10u32, 44u32, 60u32);
     let mut svg = String::new();
     {
-        let r_max = holes
-            .iter()
-            .map(|h| h.xy_m.0.hypot(h.xy_m.1))
-            .fold(0.0f64, f64::max)
-            .max(1e-3)
-            * 1.35;
-        let m_max = holes.iter().map(|h| h.mass_kg).fold(0.0f64, f64::max).max(1e-9);
-        let root = SVGBackend::with_string(&mut svg, (820, 440)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, title_h + 2 * panel_h)).into_drawing_area();
         root.fill(&WHITE).map_err(err(title))?;
-        let root = root.titled(title, ("sans-serif", 18)).map_err(err(title))?;
-        let (left, right) = root.split_horizontally(410);
-        for (area, upper, name) in [(left, true, "upper plane (+z)"), (right, false, "lower plane (−z)")] {
-            let mut chart = ChartBuilder::on(&area)
-                .caption(name, ("sans-serif", 14))
-                .margin(10)
-                .x_label_area_size(30)
-                .y_label_area_size(40)
-                .build_cartesian_2d(-r_max * 1e3..r_max * 1e3, -r_max * 1e3..r_max * 1e3)
+        let center_top = TextStyle::from(font(TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+        root.draw(&Text::new(
+            title.to_string(),
+            (WIDTH_PX as i32 / 2, title_h as i32 / 2),
+            center_top,
+        ))
+        .map_err(err(title))?;
+        let (_, panels) = root.split_vertically(title_h);
+        let (upper_area, lower_area) = panels.split_vertically(panel_h);
+        for (area, upper, name) in [
+            (upper_area, true, "upper plane (+z)"),
+            (lower_area, false, "lower plane (−z)"),
+        ] {
+            let (head, body) = area.split_vertically(panel_title_h);
+            let panel_style = TextStyle::from(font(PANEL_TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+            head.draw(&Text::new(
+                name,
+                (WIDTH_PX as i32 / 2, panel_title_h as i32 / 2),
+                panel_style,
+            ))
+            .map_err(err(title))?;
+            // NOTE: equal scale on both axes: the y range is the ring with a 45 %
+            // margin for labels, the x range follows from the plot's pixel aspect.
+            let plot_w = (WIDTH_PX - 2 * margin - y_area) as f64;
+            let plot_h = (panel_h - panel_title_h - 2 * margin - x_area) as f64;
+            let ry_mm = r_max_m * 1e3 * 1.45;
+            let rx_mm = ry_mm * plot_w / plot_h;
+            let mut chart = ChartBuilder::on(&body)
+                .margin(margin)
+                .x_label_area_size(x_area)
+                .y_label_area_size(y_area)
+                .build_cartesian_2d(-rx_mm..rx_mm, -ry_mm..ry_mm)
                 .map_err(err(title))?;
             chart
                 .configure_mesh()
                 .x_desc("x_G (mm)")
                 .y_desc("y_G (mm)")
+                .label_style(font(TICK_PX))
+                .axis_desc_style(font(AXIS_PX))
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_label_formatter(&|v| format!("{v:.0}"))
                 .light_line_style(WHITE.mix(0.0))
                 .draw()
                 .map_err(err(title))?;
-            for h in holes.iter().filter(|h| h.upper == upper) {
+            let on_plane: Vec<&MapHole> = holes.iter().filter(|h| h.upper == upper).collect();
+            // Markers first, then labels, so no label is hidden under a circle.
+            let mut marks: Vec<((f64, f64), f64)> = Vec::new();
+            for h in &on_plane {
                 let p = (h.xy_m.0 * 1e3, h.xy_m.1 * 1e3);
                 chart
                     .draw_series(std::iter::once(Circle::new(p, 4, BLACK.mix(0.5).stroke_width(1))))
                     .map_err(err(title))?;
-                if h.mass_kg > 0.0 {
-                    // NOTE: marker area ∝ mass, so the eye reads mass, not radius.
-                    let r = (4.0 + 14.0 * (h.mass_kg / m_max).sqrt()) as i32;
-                    chart
-                        .draw_series(std::iter::once(Circle::new(p, r, PALETTE[1].mix(0.7).filled())))
-                        .map_err(err(title))?;
-                    let label = format!("{} {}", h.id, h.part.unwrap_or(""));
-                    chart
-                        .draw_series(std::iter::once(Text::new(
-                            label,
-                            (p.0 + 2.0, p.1 + 6.0),
-                            ("sans-serif", 11).into_font(),
-                        )))
-                        .map_err(err(title))?;
+                // NOTE: marker area ∝ mass, so the eye reads mass, not radius.
+                let r = if h.mass_kg > 0.0 {
+                    4.0 + 12.0 * (h.mass_kg / m_max).sqrt()
                 } else {
+                    4.0
+                };
+                if h.mass_kg > 0.0 {
                     chart
-                        .draw_series(std::iter::once(Text::new(
-                            h.id.to_string(),
-                            (p.0 + 2.0, p.1 + 3.0),
-                            ("sans-serif", 9).into_font().color(&BLACK.mix(0.5)),
-                        )))
+                        .draw_series(std::iter::once(Circle::new(p, r as i32, PALETTE[1].mix(0.7).filled())))
                         .map_err(err(title))?;
                 }
+                let (px, py) = chart.backend_coord(&p);
+                marks.push(((px as f64, py as f64), r));
+            }
+            let mut taken: Vec<PxBox> = marks.iter().map(|&((x, y), r)| (x - r, y - r, x + r, y + r)).collect();
+            for (h, &(p, r)) in on_plane.iter().zip(&marks) {
+                let len = h.xy_m.0.hypot(h.xy_m.1);
+                // Outward in pixel space (y grows downwards); a hole at the centre labels to the right.
+                let out = if len > 0.0 {
+                    (h.xy_m.0 / len, -h.xy_m.1 / len)
+                } else {
+                    (1.0, 0.0)
+                };
+                let (text, px, dir, color) = match h.part {
+                    Some(part) if h.mass_kg > 0.0 => (format!("{} {part}", h.id), HOLE_LABEL_PX, out, BLACK),
+                    _ => (
+                        h.id.to_string(),
+                        EMPTY_HOLE_LABEL_PX,
+                        (-out.0, -out.1),
+                        RGBColor(90, 90, 90),
+                    ),
+                };
+                let b = place_label(p, dir, r, text_width_px(&text, px), px * 1.2, &taken);
+                taken.push(b);
+                let style = TextStyle::from(font(px))
+                    .color(&color)
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                let c = (((b.0 + b.2) / 2.0) as i32, ((b.1 + b.3) / 2.0) as i32);
+                root.draw(&Text::new(text, c, style)).map_err(err(title))?;
             }
         }
         root.present().map_err(err(title))?;
@@ -327,5 +495,55 @@ mod tests {
         ];
         let s = hole_map_svg("holes", &holes).unwrap();
         assert!(s.contains("upper plane") && s.contains("lower plane") && s.contains("W-10"));
+    }
+
+    /// Every `font-size` in `svg`, in px.
+    fn font_sizes(svg: &str) -> Vec<f64> {
+        svg.split("font-size=\"")
+            .skip(1)
+            .filter_map(|t| t.split('"').next()?.parse().ok())
+            .collect()
+    }
+
+    #[test]
+    fn every_text_is_at_least_11_px() {
+        let v: Vec<f64> = (1..200).map(|k| 1.0 + (k as f64 * 0.37).sin().abs()).collect();
+        let hist = histogram_svg("h", "deg", &[Series { label: "a", values: &v }], Some(5.0)).unwrap();
+        let samples: Vec<TraceSample> = (0..50)
+            .map(|k| TraceSample {
+                t_s: k as f64 * 0.1,
+                kappa_deg: 1.0,
+                beta_deg: 2.0,
+                omega_p_rad_s: [0.0; 3],
+            })
+            .collect();
+        let trace = trace_svg("t", &samples).unwrap();
+        let holes: Vec<MapHole> = (0..20)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 20.0;
+                MapHole {
+                    id: "U01",
+                    xy_m: (0.085 * a.cos(), 0.085 * a.sin()),
+                    upper: k % 2 == 0,
+                    mass_kg: if k % 3 == 0 { 0.008 } else { 0.0 },
+                    part: (k % 3 == 0).then_some("W-M6-16"),
+                }
+            })
+            .collect();
+        let map = hole_map_svg("m", &holes).unwrap();
+        for svg in [&hist, &trace, &map] {
+            let sizes = font_sizes(svg);
+            assert!(!sizes.is_empty());
+            assert!(sizes.iter().all(|&s| s >= 11.0), "{sizes:?}");
+        }
+    }
+
+    #[test]
+    fn labels_are_pushed_clear_of_what_is_drawn() {
+        // A label to the right of a 10 px circle at (100, 100), with a box in its way.
+        let taken = [(90.0, 90.0, 110.0, 110.0), (112.0, 95.0, 130.0, 105.0)];
+        let b = place_label((100.0, 100.0), (1.0, 0.0), 10.0, 40.0, 14.0, &taken);
+        assert!(taken.iter().all(|t| !overlaps(&b, t)), "{b:?}");
+        assert!(b.0 >= 110.0, "beside, not on, the circle: {b:?}");
     }
 }

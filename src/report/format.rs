@@ -1,0 +1,255 @@
+//! Number, date and text formatting for every human-readable output: the report, and
+//! the terminal tables through `src/cli/output.rs` (`docs/engineer-guide.md` §3).
+
+use crate::stats::{Interval, Summary};
+
+/// What a cell shows for a value that does not exist.
+pub const MISSING: &str = "—";
+/// What a cell shows for NaN or ±∞.
+pub const NOT_FINITE: &str = "not finite";
+
+/// Today's date (UTC) as `YYYY-MM-DD`, from `SOURCE_DATE_EPOCH` if set (reproducible
+/// builds convention), else the system clock.
+pub fn today_utc() -> String {
+    let secs = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs())
+        });
+    civil_from_days((secs / 86_400) as i64)
+}
+
+/// Proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
+pub fn civil_from_days(z: i64) -> String {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    format!("{:04}-{:02}-{:02}", if m <= 2 { y + 1 } else { y }, m, d)
+}
+
+/// "10⁻⁷": a power of ten with a superscript exponent.
+fn ten_to(e: i32) -> String {
+    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let mut s = String::from("10");
+    if e < 0 {
+        s.push('⁻');
+    }
+    for c in e.unsigned_abs().to_string().chars() {
+        s.push(c.to_digit(10).map_or(c, |d| SUP[d as usize]));
+    }
+    s
+}
+
+/// Decimal exponent of |x| after rounding to `digits` significant digits (9.996 with 3
+/// digits is 10.0: exponent 1, not 0). `x` must be finite and non-zero.
+fn exponent_after_rounding(x: f64, digits: i32) -> i32 {
+    let e = x.abs().log10().floor() as i32;
+    let scaled = (x.abs() / 10f64.powi(e - digits + 1)).round();
+    if scaled >= 10f64.powi(digits) { e + 1 } else { e }
+}
+
+/// A number with `digits` significant figures: plain from 0.001 to 99 999, else
+/// "1.23 × 10⁻⁷"; "not finite" for NaN and ±∞.
+pub fn sig(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return NOT_FINITE.into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let n = digits.max(1) as i32;
+    let e = exponent_after_rounding(x, n);
+    // NOTE: plain notation from 10⁻³ to 10⁵ (up to 3 leading zeros, 5 integer digits);
+    // outside that range a reader miscounts zeros, so a power of ten is written.
+    if (-3..5).contains(&e) {
+        let decimals = (n - 1 - e).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{:.p$} × {}", x / 10f64.powi(e), ten_to(e), p = (n - 1) as usize)
+    }
+}
+
+/// `value ± u` rounded to the uncertainty: u to two significant digits and the value
+/// to the same decimal place (GUM §7.2.6), e.g. "0.30998 ± 0.00019",
+/// "(0.2 ± 3.6) × 10⁻⁶", "(10.6433 ± 0.0075) × 10⁻³".
+///
+/// Edge cases: a non-finite value gives "not finite"; a non-finite or negative u gives
+/// the value to 4 figures and "± not finite"; u = 0 gives the value to 6 figures
+/// (trailing zeros dropped) "± 0".
+pub fn pm(value: f64, u: f64) -> String {
+    if !value.is_finite() {
+        return NOT_FINITE.into();
+    }
+    if !u.is_finite() || u < 0.0 {
+        return format!("{} ± {NOT_FINITE}", sig(value, 4));
+    }
+    if u == 0.0 {
+        return format!("{} ± 0", trim_zeros(&sig(value, 6)));
+    }
+    // NOTE: the last kept digit is 10^q with u shown to two significant digits; u that
+    // rounds up to 100·10^q (0.0996 → 0.10) moves q up one place.
+    let mut q = u.log10().floor() as i32 - 1;
+    if (u / 10f64.powi(q)).round() >= 100.0 {
+        q += 1;
+    }
+    let step = 10f64.powi(q);
+    let u_r = (u / step).round() * step;
+    let mut v_r = (value / step).round() * step;
+    if v_r == 0.0 {
+        v_r = 0.0; // no "-0.00"
+    }
+    let e = v_r.abs().max(u_r).log10().floor() as i32;
+    // NOTE: plain notation while it needs at most 6 decimals, u's last digit is at most
+    // 10³ and the value has at most 7 integer digits; else an engineering power of ten
+    // (a multiple of 3, so neighbouring rows of a table tend to share it).
+    if (-6..=3).contains(&q) && e < 7 {
+        let d = (-q).max(0) as usize;
+        return format!("{v_r:.d$} ± {u_r:.d$}");
+    }
+    let eng = 3 * e.div_euclid(3);
+    let d = (eng - q).max(0) as usize;
+    let s = 10f64.powi(eng);
+    if eng == 0 {
+        format!("{:.d$} ± {:.d$}", v_r / s, u_r / s)
+    } else {
+        format!("({:.d$} ± {:.d$}) × {}", v_r / s, u_r / s, ten_to(eng))
+    }
+}
+
+/// "1.50000" → "1.5", "2.000" → "2"; numbers without a decimal point unchanged.
+fn trim_zeros(s: &str) -> String {
+    match s.split_once(' ') {
+        // "1.2300 × 10⁻⁷": trim the mantissa only.
+        Some((m, rest)) => format!("{} {rest}", trim_zeros(m)),
+        None if s.contains('.') => s.trim_end_matches('0').trim_end_matches('.').to_string(),
+        None => s.to_string(),
+    }
+}
+
+/// The statistics cells of a summary, as every table shows them: mean, std,
+/// p95 [95 % CI], p99.7 [95 % CI], p95 log-normal, p99.7 log-normal.
+pub fn summary_cells(s: &Summary) -> Vec<String> {
+    vec![
+        sig(s.mean, 3),
+        sig(s.std, 3),
+        format!("{} {}", sig(s.p95, 3), interval(&s.p95_ci95)),
+        format!("{} {}", sig(s.p997, 3), interval(&s.p997_ci95)),
+        sig(s.p95_lognormal, 3),
+        sig(s.p997_lognormal, 3),
+    ]
+}
+
+/// A 95 % confidence interval as "[lo, hi]", saying "N too small" for a missing bound.
+pub fn interval(i: &Interval) -> String {
+    match (i.lo, i.hi) {
+        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 3), sig(b, 3)),
+        (Some(a), None) => format!("[{}, {MISSING}] (N too small)", sig(a, 3)),
+        _ => "N too small".into(),
+    }
+}
+
+/// "PASS" / "FAIL" (the renderer colours these cells).
+pub fn pass_fail(b: bool) -> String {
+    if b { "PASS".into() } else { "FAIL".into() }
+}
+
+/// HTML text escaping (element content and attribute values).
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_dates() {
+        assert_eq!(civil_from_days(0), "1970-01-01");
+        assert_eq!(civil_from_days(20_799), "2026-12-12");
+        assert_eq!(civil_from_days(11_016), "2000-02-29");
+        assert_eq!(civil_from_days(-1), "1969-12-31");
+    }
+
+    #[test]
+    fn significant_figures() {
+        assert_eq!(sig(12.345, 3), "12.3");
+        assert_eq!(sig(-0.012345, 2), "-0.012");
+        assert_eq!(sig(1.2345e-7, 3), "1.23 × 10⁻⁷");
+        assert_eq!(sig(6.02214e23, 3), "6.02 × 10²³");
+        // Rounding carries into the exponent: 9.996 → 10.0, 9.9996e-7 → 1.00 × 10⁻⁶.
+        assert_eq!(sig(9.996, 3), "10.0");
+        assert_eq!(sig(9.9996e-7, 3), "1.00 × 10⁻⁶");
+        assert_eq!(sig(0.0, 3), "0");
+        assert_eq!(sig(f64::NAN, 3), "not finite");
+        assert_eq!(sig(f64::NEG_INFINITY, 3), "not finite");
+    }
+
+    #[test]
+    fn value_rounded_to_its_uncertainty() {
+        // u to two significant digits, the value to the same decimal.
+        assert_eq!(pm(0.30998, 0.00019), "0.30998 ± 0.00019");
+        assert_eq!(pm(1.25580, 0.000567), "1.25580 ± 0.00057");
+        assert_eq!(pm(3.14159, 0.2), "3.14 ± 0.20");
+        // u rounding up to the next decade moves the decimal: 0.0996 → 0.10.
+        assert_eq!(pm(1.23456, 0.0996), "1.23 ± 0.10");
+        // Negative values, and a value that rounds to zero shows no sign.
+        assert_eq!(pm(-1.5, 0.25), "-1.50 ± 0.25");
+        assert_eq!(pm(-0.00001, 0.012), "0.000 ± 0.012");
+        // u > |value|: the value keeps u's decimals, not its own significant figures.
+        assert_eq!(pm(0.3, 2.0), "0.3 ± 2.0");
+        assert_eq!(pm(2.03766e-7, 3.6e-6), "(0.2 ± 3.6) × 10⁻⁶");
+        // Tiny and huge magnitudes: one engineering power of ten for both.
+        assert_eq!(pm(1.06433e-2, 7.46e-6), "(10.6433 ± 0.0075) × 10⁻³");
+        assert_eq!(pm(1.66556e-5, 3.57e-6), "(16.7 ± 3.6) × 10⁻⁶");
+        assert_eq!(pm(6.02214076e23, 1.2e20), "(602.21 ± 0.12) × 10²¹");
+        // Six decimals stay plain; more without a power of ten to factor out, too.
+        assert_eq!(pm(0.96421, 0.000095), "0.964210 ± 0.000095");
+        assert_eq!(pm(1.0, 1e-7), "1.00000000 ± 0.00000010");
+        // Large u: the value is rounded to u's last digit, here tens.
+        assert_eq!(pm(12_344.0, 360.0), "12340 ± 360");
+        // u = 0: exact, shown as such.
+        assert_eq!(pm(1.5, 0.0), "1.5 ± 0");
+        assert_eq!(pm(2.0, 0.0), "2 ± 0");
+        // Non-finite.
+        assert_eq!(pm(f64::NAN, 0.1), "not finite");
+        assert_eq!(pm(f64::INFINITY, 0.1), "not finite");
+        assert_eq!(pm(1.25, f64::NAN), "1.250 ± not finite");
+        assert_eq!(pm(1.25, -0.1), "1.250 ± not finite");
+    }
+
+    #[test]
+    fn value_and_u_decimals_agree_on_a_grid() {
+        // Property: the value and u strings always have the same number of decimals.
+        for &v in &[-123.456, -0.5, 0.0, 1e-9, 0.7, 42.0, 9.9e4] {
+            for &u in &[1e-6, 3.3e-5, 0.0049, 0.05, 0.96, 7.0, 250.0] {
+                let s = pm(v, u);
+                let core = s.trim_start_matches('(').split(')').next().unwrap_or("");
+                let (a, b) = core.split_once(" ± ").unwrap_or_else(|| panic!("{s}"));
+                let dec = |x: &str| x.split_once('.').map_or(0, |(_, d)| d.len());
+                assert_eq!(dec(a), dec(b), "{v} ± {u}: {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn escaping_and_intervals() {
+        assert_eq!(esc("<a&b>\""), "&lt;a&amp;b&gt;&quot;");
+        let i = Interval {
+            lo: Some(1.0),
+            hi: None,
+        };
+        assert_eq!(interval(&i), "[1.00, —] (N too small)");
+    }
+}

@@ -1,0 +1,159 @@
+//! Balance design: continuous optimum, the branch-and-bound status, the candidates,
+//! the recommended installation, and the mass properties before and after.
+
+use super::{Ctx, section};
+use crate::balance::design::residual_names;
+use crate::balance::hardware::Hardware;
+use crate::balance::workflow::{Candidate, Outcome};
+use crate::mass_properties::Estimate;
+use crate::report::format::{pass_fail, pm, sig};
+use crate::report::render::{Block, Section, Table, Tone};
+use std::fmt::Write as _;
+
+pub fn design(c: &Ctx) -> Section {
+    let (hw, o) = (c.d.hw, c.d.outcome);
+    let [cont_line, _] = o.design_summary();
+    let mut before_after = Table::new(&["quantity", "as measured", "after balancing (predicted)"]);
+    before_after_rows(&mut before_after, &o.measured, &c.best.prediction);
+    let mut s = section("design");
+    s.blocks = vec![
+        Block::Para(format!(
+            "{cont_line} Residuals are divided by their tolerances (CoM {} mm, POIs {} kg·m², Ixx − Iyy {} kg·m²): \
+             |r| ≤ 1 is within tolerance.",
+            sig(hw.targets.com_xy_m * 1e3, 3),
+            sig(hw.targets.poi_kg_m2, 2),
+            sig(hw.targets.ixx_minus_iyy_kg_m2, 2)
+        )),
+        search_status(o),
+        Block::Table(candidates_table(c)),
+        Block::Para("Recommended installation (also installation.csv):".into()),
+        Block::Table(installation_table(hw, c.best)),
+        Block::Para(
+            "Mass properties before and after, with standard uncertainties (measurement covariance, weight mass \
+             tolerance, hole position tolerance):"
+                .into(),
+        ),
+        Block::Table(before_after),
+    ];
+    s
+}
+
+/// The branch-and-bound status in plain words: proven best, or best found.
+fn search_status(o: &Outcome) -> Block {
+    let s = &o.search;
+    let counts = format!(
+        "{} nodes, {} QP solves over {} holes",
+        s.nodes, s.qp_solves, s.holes_searched
+    );
+    if s.complete {
+        Block::Callout {
+            tone: Tone::Ok,
+            text: format!(
+                "Branch-and-bound search: complete ({counts}). The candidates are proven the best over the searched \
+                 holes; the best is {} above the continuous lower bound.",
+                sig(s.gap, 3)
+            ),
+        }
+    } else {
+        Block::Callout {
+            tone: Tone::Caution,
+            text: format!(
+                "Branch-and-bound search: stopped at its node limit ({counts}). The candidates are the best found, \
+                 not proven best: the best may be up to {} (objective units) worse than the optimum over the searched \
+                 holes, and is {} above the continuous lower bound. Raise [check] max_nodes in the payload file to \
+                 search further.",
+                sig(s.proven_gap, 3),
+                sig(s.gap, 3)
+            ),
+        }
+    }
+}
+
+fn candidates_table(c: &Ctx) -> Table {
+    let (hw, o, level) = (c.d.hw, c.d.outcome, c.level);
+    let names = residual_names(&hw.targets);
+    let mut t = Table::new(&[
+        "rank",
+        "weights",
+        "added (g)",
+        "residuals / tolerance",
+        &format!("κ at {} (deg)", level.label()),
+        &format!("β at {} (deg)", level.label()),
+        "pass",
+    ]);
+    for k in &o.candidates {
+        t.row(vec![
+            k.rank.to_string(),
+            k.config
+                .weights
+                .iter()
+                .map(|&(h, p)| format!("{} {}", hw.holes[h].id, hw.parts[p].id))
+                .collect::<Vec<_>>()
+                .join(", "),
+            format!("{:.2}", k.config.weights_mass_kg * 1e3),
+            names
+                .iter()
+                .zip(&k.config.residuals)
+                .map(|(n, r)| format!("{n} {r:+.2}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            sig(k.stats.coning_deg.at(level), 3),
+            sig(k.stats.b_field_deg.at(level), 3),
+            pass_fail(k.passes()),
+        ]);
+    }
+    t
+}
+
+fn installation_table(hw: &Hardware, best: &Candidate) -> Table {
+    let mut t = Table::new(&["hole", "station", "plane", "part", "material", "mass (g)"]);
+    for &(h, p) in &best.config.weights {
+        let (hole, part) = (&hw.holes[h], &hw.parts[p]);
+        t.row(vec![
+            hole.id.clone(),
+            hole.station.clone(),
+            hole.plane.clone(),
+            part.id.clone(),
+            part.material.clone(),
+            format!("{:.2}", part.mass_kg * 1e3),
+        ]);
+    }
+    t
+}
+
+/// `installation.csv` for the technician: hole, station, plane, part, material, mass_kg.
+pub fn installation_csv(hw: &Hardware, best: &Candidate) -> String {
+    let mut csv = String::from("hole,station,plane,part,material,mass_kg\n");
+    for &(h, p) in &best.config.weights {
+        let (hole, part) = (&hw.holes[h], &hw.parts[p]);
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            hole.id, hole.station, hole.plane, part.id, part.material, part.mass_kg
+        );
+    }
+    csv
+}
+
+/// Before/after rows: each entry as measured and as predicted, with u.
+fn before_after_rows(t: &mut Table, measured: &Estimate, pred: &Estimate) {
+    let (mb, pb) = (measured.tensor_elements(), pred.tensor_elements());
+    for ((name, a), (_, b)) in mb.iter().zip(pb.iter()) {
+        t.row(vec![format!("{name} (kg·m²)"), pm(a.value, a.u), pm(b.value, b.u)]);
+    }
+    let (ma, pa) = (measured.mass_kg(), pred.mass_kg());
+    t.row(vec!["mass (kg)".into(), pm(ma.value, ma.u), pm(pa.value, pa.u)]);
+    for (k, (a, b)) in measured.com_g_m().iter().zip(pred.com_g_m().iter()).enumerate() {
+        t.row(vec![
+            format!("CoM {} (mm)", ["x", "y", "z"][k]),
+            pm(a.value * 1e3, a.u * 1e3),
+            pm(b.value * 1e3, b.u * 1e3),
+        ]);
+    }
+    for (label, a, b) in [
+        ("Izz/Ixx", measured.ratio_zz_xx(), pred.ratio_zz_xx()),
+        ("Izz/Iyy", measured.ratio_zz_yy(), pred.ratio_zz_yy()),
+    ] {
+        t.row(vec![label.into(), pm(a.value, a.u), pm(b.value, b.u)]);
+    }
+}

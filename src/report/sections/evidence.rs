@@ -1,0 +1,125 @@
+//! Monte Carlo evidence: histograms, a typical trace, and the statistics tables.
+
+use super::{Ctx, section};
+use crate::report::ReportError;
+use crate::report::format::{interval, pass_fail, summary_cells};
+use crate::report::plot::{Series, histogram_svg, trace_svg};
+use crate::report::render::{Block, Section, Table};
+use crate::stats::{Level, Summary};
+
+pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
+    let (d, o, best, level) = (c.d, c.d.outcome, c.best, c.level);
+    let (hw, req) = (d.hw, &d.hw.requirements);
+    let col = |v: &[(f64, f64)], k: usize| -> Vec<f64> { v.iter().map(|x| if k == 0 { x.0 } else { x.1 }).collect() };
+    let (unb, rec) = (&o.unbalanced.values, &best.values);
+    let hist = |title: &str, x: &str, k: usize, limit: f64| {
+        let (a, b) = (col(unb, k), col(rec, k));
+        histogram_svg(
+            title,
+            x,
+            &[
+                Series {
+                    label: "unbalanced",
+                    values: &a,
+                },
+                Series {
+                    label: "recommended",
+                    values: &b,
+                },
+            ],
+            Some(limit),
+        )
+    };
+    let coning = hist("maximum coning angle κ_max", "κ_max (deg)", 0, req.coning_deg)?;
+    let b_field = hist(
+        "maximum B-field alignment angle β_max",
+        "β_max (deg)",
+        1,
+        req.b_field_deg,
+    )?;
+    let trace = trace_svg(
+        &format!(
+            "κ(t), β(t) of run {} (median κ_max), recommended configuration",
+            d.trace_run
+        ),
+        &d.trace,
+    )?;
+    let study = |k: usize| {
+        let pick = |s: &crate::montecarlo::StudyStats| {
+            if k == 0 {
+                s.coning_deg.clone()
+            } else {
+                s.b_field_deg.clone()
+            }
+        };
+        let limit = if k == 0 { req.coning_deg } else { req.b_field_deg };
+        stats_table(
+            &[
+                ("unbalanced", pick(&o.unbalanced.stats), limit),
+                ("floor (perfect correction)", pick(&o.floor.stats), limit),
+                ("recommended", pick(&best.stats), limit),
+            ],
+            level,
+        )
+    };
+    let mut s = section("evidence");
+    s.blocks = vec![
+        Block::Para(format!(
+            "Each study is {} simulated ejections (6-DOF, {} at dt = {} s, seed {}) with dispersed rates, pointing, \
+             velocity and mass properties (measured model: each configuration's predicted mean and covariance).",
+            d.runs,
+            hw.simulation.integrator.name(),
+            hw.simulation.dt_s,
+            d.seed
+        )),
+        Block::Figure {
+            file: "coning_hist.svg",
+            caption: "κ_max histograms with log-normal fits and the requirement line.".into(),
+            svg: coning,
+        },
+        Block::Figure {
+            file: "b_field_hist.svg",
+            caption: "β_max histograms with log-normal fits and the requirement line.".into(),
+            svg: b_field,
+        },
+        Block::Figure {
+            file: "trace.svg",
+            caption: "κ(t) and β(t) of a typical run of the recommended configuration.".into(),
+            svg: trace,
+        },
+        Block::Para(
+            "Coning angle κ_max statistics (95 % confidence intervals; order-statistic intervals for percentiles):"
+                .into(),
+        ),
+        Block::Table(study(0)),
+        Block::Para("B-field angle β_max statistics:".into()),
+        Block::Table(study(1)),
+    ];
+    Ok(s)
+}
+
+fn stats_table(rows: &[(&str, Summary, f64)], level: Level) -> Table {
+    let mut t = Table::new(&[
+        "study",
+        "mean (deg)",
+        "std (deg)",
+        "95 % (empirical) [95 % CI]",
+        "99.7 % (empirical) [95 % CI]",
+        "95 % (log-normal)",
+        "99.7 % (log-normal)",
+        "mean 95 % CI",
+        "requirement",
+        "pass",
+    ]);
+    for (name, s, req) in rows {
+        let mut r = vec![name.to_string()];
+        r.extend(summary_cells(s));
+        r.extend([
+            interval(&s.mean_ci95),
+            format!("≤ {req}° at {}", level.label()),
+            pass_fail(s.at(level) <= *req),
+        ]);
+        t.row(r);
+    }
+    t
+}

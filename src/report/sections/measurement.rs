@@ -1,0 +1,118 @@
+//! Measurement: period sets, the tensor with its uncertainties, principal moments,
+//! and the uncertainty budget.
+
+use super::{Ctx, section};
+use crate::inertia::ELEMENT_NAMES;
+use crate::measure::Measurement;
+use crate::measure::session::Session;
+use crate::report::format::{MISSING, pm, sig};
+use crate::report::render::{Block, Section, Table};
+
+pub fn measurement(c: &Ctx) -> Section {
+    let (s, m) = (c.d.session, c.d.measurement);
+    let mut sec = section("measurement");
+    sec.blocks = vec![
+        Block::Para(format!(
+            "Torsion-pendulum session {} ({} sets). Tensor about the CoM, G axes, by least squares over {} orientations; \
+             linear (GUM) and Monte Carlo propagation. Every value is shown with its standard uncertainty, rounded to it.",
+            s.path.display(),
+            s.sets.len(),
+            m.orientations.len()
+        )),
+        Block::Table(sets_table(s)),
+        Block::Table(tensor_table(m)),
+        Block::Para(principal_text(m)),
+        Block::Para(
+            "Uncertainty budget: share of each element's variance from each input (rows below 0.5 % omitted).".into(),
+        ),
+        Block::Table(budget_table(m)),
+    ];
+    sec
+}
+
+fn sets_table(s: &Session) -> Table {
+    let mut t = Table::new(&["set", "n", "mean ± u(mean) (s)", "std (s)", "flags"]);
+    for st in s.sets.values() {
+        let mut flags: Vec<String> = st
+            .outlier_lines
+            .iter()
+            .map(|l| format!("outlier at line {l} (kept)"))
+            .collect();
+        flags.extend(st.excluded_lines.iter().map(|l| format!("line {l} excluded")));
+        if st.from_timestamps {
+            flags.push("timestamp fit".into());
+        }
+        t.row(vec![
+            st.name.clone(),
+            st.n.to_string(),
+            pm(st.mean_s, st.u_mean_s),
+            sig(st.std_s, 2),
+            flags.join("; "),
+        ]);
+    }
+    t
+}
+
+fn tensor_table(m: &Measurement) -> Table {
+    let mut t = Table::new(&[
+        "element",
+        "value ± u (kg·m²)",
+        "Monte Carlo value ± u (kg·m²)",
+        "resolved",
+    ]);
+    for (i, name) in ELEMENT_NAMES.iter().enumerate() {
+        t.row(vec![
+            name.to_string(),
+            pm(m.tensor[i], m.tensor_u[i]),
+            m.mc.as_ref().map_or(MISSING.into(), |mc| pm(mc.value[i], mc.u[i])),
+            if i < 3 {
+                MISSING.into()
+            } else if m.poi_resolved[i - 3] {
+                "yes".into()
+            } else {
+                "NO (|P| < 2u)".into()
+            },
+        ]);
+    }
+    t
+}
+
+fn principal_text(m: &Measurement) -> String {
+    let p = &m.principal;
+    format!(
+        "Principal moments {} / {} / {} kg·m²; principal-axis tilt from G z {}°; Izz/Ixx = {}, Izz/Iyy = {}; \
+         Ixx − Iyy = {} kg·m². Mass {} kg; CoM x, y, z = {}, {}, {} mm; table stiffness {} N·m/rad.",
+        pm(p.moments[0], p.moments_u[0]),
+        pm(p.moments[1], p.moments_u[1]),
+        pm(p.moments[2], p.moments_u[2]),
+        pm(p.tilt_deg.value, p.tilt_deg.u),
+        pm(p.ratio_zz_xx.value, p.ratio_zz_xx.u),
+        pm(p.ratio_zz_yy.value, p.ratio_zz_yy.u),
+        pm(p.ixx_minus_iyy_kg_m2.value, p.ixx_minus_iyy_kg_m2.u),
+        pm(m.mass_kg.value, m.mass_kg.u),
+        pm(m.com_m[0].value * 1e3, m.com_m[0].u * 1e3),
+        pm(m.com_m[1].value * 1e3, m.com_m[1].u * 1e3),
+        pm(m.com_m[2].value * 1e3, m.com_m[2].u * 1e3),
+        pm(m.stiffness_nm_per_rad.value, m.stiffness_nm_per_rad.u),
+    )
+}
+
+fn budget_table(m: &Measurement) -> Table {
+    let mut header = vec!["input"];
+    header.extend(ELEMENT_NAMES);
+    let mut t = Table::new(&header);
+    // NOTE: shares below 0.5 % print as "·" and rows with none above it are dropped:
+    // the budget is read for what limits an element, not for its tail.
+    for b in m.budget.iter().filter(|b| b.share.iter().any(|s| *s >= 0.005)) {
+        let mut r = vec![b.input.clone()];
+        r.extend(b.share.iter().map(|s| {
+            if *s >= 0.005 {
+                format!("{:.0} %", s * 100.0)
+            } else {
+                "·".into()
+            }
+        }));
+        t.row(r);
+    }
+    t
+}

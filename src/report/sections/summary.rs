@@ -1,0 +1,110 @@
+//! Summary verdict: one paragraph, the requirement table, the warning list.
+
+use super::{Ctx, section};
+use crate::report::format::{interval, pass_fail, pm, sig};
+use crate::report::render::{Block, Section, Table};
+use crate::report::warnings::{self, Warning};
+use crate::verdict::Row;
+
+pub fn summary(c: &Ctx, warns: &[Warning]) -> Section {
+    let mut verdict = Table::new(&["requirement", "recommended configuration", "limit", "verdict"]);
+    for r in &c.best.verdict.rows {
+        verdict.row(verdict_cells(r));
+    }
+    let mut s = section("summary");
+    s.blocks = vec![
+        Block::Para(summary_text(c)),
+        Block::Table(verdict),
+        Block::Para(format!(
+            "Warnings ({}), most severe first. High: the result may be wrong until it is resolved; \
+             medium: the result stands with the stated limitation; low: information.",
+            warns.len()
+        )),
+        Block::Warnings(warnings::items(warns, super::title)),
+    ];
+    s
+}
+
+/// The paragraph a reader reads first: payload, session, recommendation, verdict,
+/// coning before/after against the floor, and any advice.
+fn summary_text(c: &Ctx) -> String {
+    let (d, o, best, level) = (c.d, c.d.outcome, c.best, c.level);
+    let hw = d.hw;
+    let payload = super::payload(d);
+    let (k_unb, k_rec, k_floor) = (
+        o.unbalanced.stats.coning_deg.at(level),
+        best.stats.coning_deg.at(level),
+        o.floor.stats.coning_deg.at(level),
+    );
+    let mut t = format!(
+        "Payload {payload} — session of {} by {}. Recommended: {} weights, {} g added. Overall verdict: {}. \
+         Coning at {} goes from {}° (as measured) to {}° (recommended); the measurement floor is {}°.",
+        d.session.info.date,
+        d.session.info.operator,
+        best.config.weights.len(),
+        sig(best.config.weights_mass_kg * 1e3, 3),
+        pass_fail(o.passes()),
+        level.label(),
+        sig(k_unb, 3),
+        sig(k_rec, 3),
+        sig(k_floor, 3),
+    );
+    if k_rec < k_floor {
+        // NOTE: floor and candidate are separate Monte Carlo studies of different mass
+        // properties; the sentence says which of two reasons explains "below the floor".
+        let (a, b) = (&best.stats.coning_deg.mean_ci95, &o.floor.stats.coning_deg.mean_ci95);
+        let overlap = match (a.lo, a.hi, b.lo, b.hi) {
+            (Some(al), Some(ah), Some(bl), Some(bh)) => al <= bh && bl <= ah,
+            _ => true,
+        };
+        t.push_str(&format!(
+            " The recommended value is below the floor: each is a Monte Carlo estimate with its own scatter \
+             (mean κ_max 95 % confidence intervals: recommended {}, floor {}), {}",
+            interval(a),
+            interval(b),
+            if overlap {
+                "and the two agree within it."
+            } else {
+                "and they differ by more than that: the floor corrects POIs and CoM exactly at the continuous \
+                 optimum's moments, and a candidate with other moments (another inertia ratio) can cone less."
+            }
+        ));
+    }
+    let rho = hw.targets.min_inertia_ratio;
+    let (rx, ry) = (o.measured.ratio_zz_xx(), o.measured.ratio_zz_yy());
+    if rx.value < rho || ry.value < rho {
+        t.push_str(&format!(
+            " As measured, the inertia ratios ({}, {}) are below the {rho} design requirement.",
+            pm(rx.value, rx.u),
+            pm(ry.value, ry.u)
+        ));
+    }
+    if let Some(a) = &o.floor.advice {
+        t.push_str(&format!(" Advice: {a}"));
+    }
+    t
+}
+
+/// The cells of one verdict row: requirement, value ± u, limit, PASS/FAIL.
+fn verdict_cells(r: &Row) -> Vec<String> {
+    let unit = match r.unit {
+        "deg" => "°",
+        "kg" => " kg",
+        _ => "",
+    };
+    let value = match (r.unit, r.u) {
+        ("kg", Some(u)) => format!("{} g", pm(r.value * 1e3, u * 1e3)),
+        (_, Some(u)) => format!("{}{unit}", pm(r.value, u)),
+        ("kg", None) => format!("{} g", sig(r.value * 1e3, 4)),
+        ("tolerance", None) => format!("{:+.2}", r.value),
+        // NOTE: counts (weights, runs) and flags are integers: no decimals.
+        (_, None) if r.value.fract() == 0.0 && r.value.abs() < 1e9 => format!("{:.0}{unit}", r.value),
+        (_, None) => format!("{}{unit}", sig(r.value, 3)),
+    };
+    let limit = match r.unit {
+        "kg" => format!("{} {} g", r.relation.symbol(), sig(r.limit * 1e3, 4)),
+        _ if r.limit.fract() == 0.0 && r.limit.abs() < 1e9 => format!("{} {:.0}{unit}", r.relation.symbol(), r.limit),
+        _ => format!("{} {}{unit}", r.relation.symbol(), sig(r.limit, 4)),
+    };
+    vec![r.label.clone(), value, limit, pass_fail(r.passes)]
+}

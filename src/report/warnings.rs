@@ -1,0 +1,115 @@
+//! The report's warning list: every warning of the measurement and the balance
+//! workflow with its severity and the section it concerns (`docs/engineer-guide.md` §3).
+//!
+//! The library's warnings are sentences; their severity is read from what each says
+//! (the rules below are checked against every warning text the library emits in
+//! `src/measure/` and `src/balance/workflow.rs`, `src/montecarlo/study.rs`).
+
+use super::render::{ListItem, Severity};
+use crate::balance::workflow::Outcome;
+use crate::measure::Measurement;
+use serde::Serialize;
+
+/// One warning as `report.json` lists it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Warning {
+    pub severity: Severity,
+    /// Section id: `measurement`, `design` or `evidence`.
+    pub section: &'static str,
+    pub text: String,
+}
+
+/// (phrase, severity): the first phrase a warning contains decides; else medium.
+// NOTE: high = the numbers may be wrong (inconsistent data, an unstable spin axis,
+// non-finite runs); medium = a stated limitation; low = information.
+const RULES: [(&str, Severity); 16] = [
+    ("inconsistent", Severity::High),
+    ("mountings disagree", Severity::High),
+    ("is not the largest principal moment", Severity::High),
+    ("non-major principal axis", Severity::High),
+    ("non-finite", Severity::High),
+    ("Monte Carlo and linear uncertainty disagree", Severity::Medium),
+    ("is an outlier", Severity::Medium),
+    ("the procedure asks for", Severity::Medium),
+    ("no such reading", Severity::Medium),
+    ("is not resolved", Severity::Medium),
+    ("branch-and-bound stopped", Severity::Medium),
+    ("reduced accuracy", Severity::Medium),
+    ("cannot bound", Severity::Medium),
+    ("quaternion norm drift", Severity::Medium),
+    ("normalised", Severity::Low),
+    ("is not used by the session", Severity::Low),
+];
+
+fn severity(text: &str) -> Severity {
+    if text.contains("draws were rejected") {
+        return Severity::Low;
+    }
+    RULES
+        .iter()
+        .find(|(p, _)| text.contains(p))
+        .map_or(Severity::Medium, |(_, s)| *s)
+}
+
+/// Every warning, most severe first (stable within a severity).
+pub fn collect(m: &Measurement, o: &Outcome) -> Vec<Warning> {
+    let mut w: Vec<Warning> = m
+        .warnings
+        .iter()
+        .map(|t| Warning {
+            severity: severity(t),
+            section: "measurement",
+            text: t.clone(),
+        })
+        .collect();
+    w.extend(o.warnings.iter().map(|t| Warning {
+        severity: severity(t),
+        // The workflow prefixes the Monte Carlo check's warnings with the study's name.
+        section: if t.starts_with("unbalanced payload check:") || t.starts_with("recommended candidate check:") {
+            "evidence"
+        } else {
+            "design"
+        },
+        text: t.clone(),
+    }));
+    w.sort_by_key(|w| w.severity);
+    w
+}
+
+/// The list items the summary shows, with each section's title.
+pub fn items(w: &[Warning], title_of: impl Fn(&str) -> &'static str) -> Vec<ListItem> {
+    w.iter()
+        .map(|w| ListItem {
+            severity: w.severity,
+            section_id: w.section,
+            section_title: title_of(w.section),
+            text: w.text.clone(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn severities_from_the_library_texts() {
+        assert_eq!(
+            severity("periods.csv:75: set \"Izz\" reading 1.618 s is an outlier (modified z-score > 3.5); kept"),
+            Severity::Medium
+        );
+        assert_eq!(
+            severity("s.toml: the 6 orientations are inconsistent: χ² = 40 for 3 degrees of freedom"),
+            Severity::High
+        );
+        assert_eq!(
+            severity("recommended candidate check: 3 of 100 runs produced non-finite angles"),
+            Severity::High
+        );
+        assert_eq!(
+            severity("unbalanced payload check: 2 non-physical mass-property draws were rejected"),
+            Severity::Low
+        );
+        assert_eq!(severity("something new"), Severity::Medium);
+    }
+}
