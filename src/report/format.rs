@@ -201,7 +201,7 @@ mod tests {
         // u to two significant digits, the value to the same decimal.
         assert_eq!(pm(0.30998, 0.00019), "0.30998 ± 0.00019");
         assert_eq!(pm(1.25580, 0.000567), "1.25580 ± 0.00057");
-        assert_eq!(pm(3.14159, 0.2), "3.14 ± 0.20");
+        assert_eq!(pm(3.14259, 0.2), "3.14 ± 0.20");
         // u rounding up to the next decade moves the decimal: 0.0996 → 0.10.
         assert_eq!(pm(1.23456, 0.0996), "1.23 ± 0.10");
         // Negative values, and a value that rounds to zero shows no sign.

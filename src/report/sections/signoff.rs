@@ -7,7 +7,7 @@ pub fn signoff(c: &Ctx, date: &str) -> Section {
     let mut s = section("signoff");
     s.blocks = vec![
         Block::Para(format!(
-            "Report generated {date} by spinbal {} for payload {}. Prepared: the engineer who ran the analysis on the \
+            "Report generated {date} by spinbal {} for {}. Prepared: the engineer who ran the analysis on the \
              inputs listed in the provenance; checked: an independent engineer who verified the inputs, the installation \
              sheet and the results; approved: for the review board.",
             super::provenance::BUILD_ID_SHORT,

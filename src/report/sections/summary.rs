@@ -37,7 +37,7 @@ fn summary_text(c: &Ctx) -> String {
         o.floor.stats.coning_deg.at(level),
     );
     let mut t = format!(
-        "Payload {payload} — session of {} by {}. Recommended: {} weights, {} g added. Overall verdict: {}. \
+        "{payload} — session of {} by {}. Recommended: {} weights, {} g added. Overall verdict: {}. \
          Coning at {} goes from {}° (as measured) to {}° (recommended); the measurement floor is {}°.",
         d.session.info.date,
         d.session.info.operator,
@@ -106,5 +106,10 @@ fn verdict_cells(r: &Row) -> Vec<String> {
         _ if r.limit.fract() == 0.0 && r.limit.abs() < 1e9 => format!("{} {:.0}{unit}", r.relation.symbol(), r.limit),
         _ => format!("{} {}{unit}", r.relation.symbol(), sig(r.limit, 4)),
     };
+    if r.key == "finite" {
+        // A yes/no row (1 = finite): words, not a comparison of numbers.
+        let yes = if r.value >= r.limit { "yes" } else { "no" };
+        return vec![r.label.clone(), yes.into(), "yes".into(), pass_fail(r.passes)];
+    }
     vec![r.label.clone(), value, limit, pass_fail(r.passes)]
 }
