@@ -94,6 +94,8 @@ struct LegendEntry {
     swatch: Swatch,
 }
 
+// NOTE: two columns of 22 px rows fit the longest entry ("recommended log-normal fit
+// (99.7 % = 1.92°)", ≈ 300 px at 13 px) in half of 720 px.
 const LEGEND_COLUMNS: usize = 2;
 const LEGEND_ROW_PX: u32 = 22;
 const LEGEND_PAD_PX: u32 = 8;

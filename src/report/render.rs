@@ -37,7 +37,7 @@ impl Table {
                     "FAIL" => " class=\"fail\"",
                     _ => "",
                 };
-                let _ = write!(s, "<td{class}>{}</td>", esc(c));
+                let _ = write!(s, "<td{class}>{}</td>", list_cell(c));
             }
             s.push_str("</tr>");
         }
@@ -63,6 +63,18 @@ impl Table {
         }
         s
     }
+}
+
+/// A cell's HTML: a comma-separated list ("U01 B-M6-06, U05 W-M6-06") keeps each item
+/// on one line, so a line never breaks inside a part id at its hyphen.
+fn list_cell(c: &str) -> String {
+    if !c.contains(", ") {
+        return esc(c);
+    }
+    c.split(", ")
+        .map(|item| format!("<span class=\"nw\">{}</span>", esc(item)))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn attr_class(class: &str) -> String {
@@ -308,6 +320,7 @@ mod tests {
     fn doc() -> Document {
         let mut t = Table::new(&["a|b", "verdict"]);
         t.row(vec!["x<y".into(), "PASS".into()]);
+        t.row(vec!["U01 B-M6-06, U05".into(), "FAIL".into()]);
         Document {
             title: "T & co".into(),
             meta: "meta".into(),
@@ -334,6 +347,7 @@ mod tests {
     fn html_escapes_and_marks_verdict_cells() {
         let h = html(&doc());
         assert!(h.contains("<title>T &amp; co</title>") && h.contains("<td>x&lt;y</td>"));
+        assert!(h.contains("<td><span class=\"nw\">U01 B-M6-06</span>, <span class=\"nw\">U05</span></td>"));
         assert!(h.contains("<td class=\"pass\">PASS</td>") && h.contains("verdict fail"));
         assert!(h.contains("<li class=\"high\"><span class=\"sev\">high</span> <a class=\"where\" href=\"#s\">"));
         assert!(h.contains("<table class=\"signoff\">") && h.contains("@media print"));
