@@ -91,32 +91,35 @@ impl Row {
     /// `+0.15` (a residual in tolerances). Every output that prints a row uses this.
     pub fn value_text(&self) -> String {
         use crate::report::{pm, sig};
+        let unit = self.unit_symbol();
         match (self.unit, self.u) {
-            (_, Some(u)) => pm(self.value, u),
-            ("deg", None) => format!("{}°", sig(self.value, 3)),
+            ("flag", _) => (if self.value >= 1.0 { "yes" } else { "no" }).into(),
+            ("kg", Some(u)) => format!("{} g", pm(self.value * 1e3, u * 1e3)),
+            (_, Some(u)) => format!("{}{unit}", pm(self.value, u)),
             ("kg", None) => format!("{:.2} g", self.value * 1e3),
             ("tolerance", None) => format!("{:+.2}", self.value),
-            ("runs" | "count", None) => format!("{}", self.value),
-            ("flag", None) => {
-                if self.value >= 1.0 {
-                    "yes".into()
-                } else {
-                    "no".into()
-                }
-            }
-            (_, None) => sig(self.value, 3),
+            // NOTE: counts (weights, runs) are integers: no decimals.
+            (_, None) if self.value.fract() == 0.0 && self.value.abs() < 1e9 => format!("{:.0}{unit}", self.value),
+            (_, None) => format!("{}{unit}", sig(self.value, 3)),
         }
     }
 
     /// The limit with its relation: `≤ 5°`, `≥ 1.25`, `|·| ≤ 1`, `≤ 60 g`.
     pub fn limit_text(&self) -> String {
+        let unit = self.unit_symbol();
         let limit = match self.unit {
-            "deg" => format!("{}°", self.limit),
-            "kg" => format!("{} g", self.limit * 1e3),
             "flag" => return "yes".into(),
-            _ => format!("{}", self.limit),
+            "kg" => format!("{} g", self.limit * 1e3),
+            _ => format!("{}{unit}", self.limit),
         };
         format!("{} {limit}", self.relation.symbol())
+    }
+
+    fn unit_symbol(&self) -> &'static str {
+        match self.unit {
+            "deg" => "°",
+            _ => "",
+        }
     }
 }
 
