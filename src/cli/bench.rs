@@ -3,6 +3,7 @@
 use super::Outcome;
 use super::output::{print_json, table};
 use anyhow::Context;
+use spinbal::dynamics::kernel::{self, Kernel};
 use spinbal::montecarlo::{Study, scenario::builtin};
 use std::time::Instant;
 
@@ -10,10 +11,12 @@ use std::time::Instant;
 #[derive(clap::Args)]
 #[command(
     long_about = "Times the thesis baseline study (1000 runs × 5000 RK4 steps by default) on 1 thread \
-and on all threads, repeats it, and prints the best and median wall time, run-steps/s, \
-run-steps/s per core and the thread speed-up. A run-step is one RK4 step of one run \
+and on all threads, for every kernel path the CPU supports (AVX-512, AVX2, baseline; \
+--kernel or SPINBAL_KERNEL times one), repeats it, and prints the best and median wall \
+time, the CPU time per study, run-steps/s and the thread speed-up, and checks that every \
+path and thread count gives identical results. A run-step is one RK4 step of one run \
 including the κ, β sampling. Build with --release.",
-    after_help = "EXAMPLES:\n  cargo run --release -- bench\n  spinbal bench --runs 10000 --repeat 5 --json"
+    after_help = "EXAMPLES:\n  cargo run --release -- bench\n  spinbal bench --runs 10000 --repeat 5 --json\n  spinbal bench --kernel avx2 --no-workflow"
 )]
 pub struct Args {
     /// Runs per study.
@@ -109,21 +112,54 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
     Ok(out)
 }
 
-fn time_study(study: &Study, runs: u64, threads: usize, repeat: usize) -> anyhow::Result<(f64, f64, Vec<f64>)> {
+/// CPU time (user + system) of this process so far (s), from `/proc/self/stat`;
+/// `None` where that file does not exist.
+///
+/// NOTE: clock ticks of 1/100 s (USER_HZ, 100 on Linux): coarse, so it is summed over
+/// all repetitions. It is the load-independent figure on a shared machine, where
+/// wall time includes waiting for the cores.
+fn cpu_time_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // Fields 14 and 15 of proc(5), counted after the `(comm)` field as 12 and 13.
+    let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    Some(ticks as f64 / 100.0)
+}
+
+/// One timed configuration: best and median wall time (s), CPU s per study
+/// (mean over the repetitions), and κ_max of every run (for the identity check).
+struct Timing {
+    best: f64,
+    median: f64,
+    cpu_per_study: Option<f64>,
+    kappa: Vec<u64>,
+}
+
+fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: usize) -> anyhow::Result<Timing> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .context("cannot start worker threads")?;
     let mut walls = Vec::new();
-    let mut check = Vec::new();
+    let mut kappa = Vec::new();
+    // One untimed warm-up (pool start, page faults).
+    pool.install(|| study.run_range_on(kernel, 1, 0..runs.min(64), &|_| {}));
+    let cpu0 = cpu_time_s();
     for _ in 0..repeat.max(1) {
         let t0 = Instant::now();
-        let r = pool.install(|| study.run_range(1, 0..runs, &|_| {}));
+        let r = pool.install(|| study.run_range_on(kernel, 1, 0..runs, &|_| {}));
         walls.push(t0.elapsed().as_secs_f64());
-        check = r.iter().map(|r| r.kappa_max_deg).collect();
+        kappa = r.iter().map(|r| r.kappa_max_deg.to_bits()).collect();
     }
+    let cpu_per_study = cpu0.zip(cpu_time_s()).map(|(a, b)| (b - a) / walls.len() as f64);
     walls.sort_by(f64::total_cmp);
-    Ok((walls[0], walls[walls.len() / 2], check))
+    Ok(Timing {
+        best: walls[0],
+        median: walls[walls.len() / 2],
+        cpu_per_study,
+        kappa,
+    })
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -133,52 +169,87 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let steps = (args.runs * study.steps_per_run()) as f64;
-    let (best1, med1, r1) = time_study(&study, args.runs, 1, args.repeat)?;
-    let (best_n, med_n, rn) = time_study(&study, args.runs, threads, args.repeat)?;
-    let identical = r1 == rn;
-    let speedup = best1 / best_n;
+    // Every path the CPU supports, widest first, unless --kernel / SPINBAL_KERNEL forces one.
+    let auto = kernel::selected();
+    let paths = match kernel::forced() {
+        Some(k) => vec![k],
+        None => Kernel::available(),
+    };
+    let mut rows = Vec::new();
+    for &k in &paths {
+        let one = time_study(&study, k, args.runs, 1, args.repeat)?;
+        let many = time_study(&study, k, args.runs, threads, args.repeat)?;
+        rows.push((k, one, many));
+    }
+    let reference = &rows[0].1.kappa;
+    let identical = rows.iter().all(|(_, a, b)| &a.kappa == reference && &b.kappa == reference);
+    let (_, sel1, sel_n) = rows.iter().find(|r| r.0 == auto).unwrap_or(&rows[0]);
+    let speedup = sel1.best / sel_n.best;
     let workflow = if args.no_workflow {
         Vec::new()
     } else {
         workflow_timings(args.repeat.min(5))?
     };
     if args.json {
+        let cpu = |t: &Timing| t.cpu_per_study;
         print_json(&serde_json::json!({
             "study": "thesis-baseline",
             "runs": args.runs,
             "steps_per_run": study.steps_per_run(),
             "threads": threads,
-            "wall_s_1_thread": {"best": best1, "median": med1},
-            "wall_s_n_threads": {"best": best_n, "median": med_n},
-            "run_steps_per_s": steps / best_n,
-            "run_steps_per_s_per_core": steps / best1,
+            "kernel": auto.name(),
+            "lanes": auto.lanes(),
+            "wall_s_1_thread": {"best": sel1.best, "median": sel1.median},
+            "wall_s_n_threads": {"best": sel_n.best, "median": sel_n.median},
+            "run_steps_per_s": steps / sel_n.best,
+            "run_steps_per_s_per_core": steps / sel1.best,
             "speedup": speedup,
             "identical_results": identical,
+            "kernels": rows.iter().map(|(k, a, b)| serde_json::json!({
+                "kernel": k.name(),
+                "lanes": k.lanes(),
+                "wall_s_1_thread": {"best": a.best, "median": a.median},
+                "wall_s_n_threads": {"best": b.best, "median": b.median},
+                "cpu_s_per_study_1_thread": cpu(a),
+                "cpu_s_per_study_n_threads": cpu(b),
+                "run_steps_per_s_per_core": steps / a.best,
+                "run_steps_per_s": steps / b.best,
+            })).collect::<Vec<_>>(),
             "workflow": workflow.iter().map(|(n, t, d)| serde_json::json!({"stage": n, "best_wall_s": t, "detail": d})).collect::<Vec<_>>(),
         }))?;
     } else {
-        let mut t = table(&["threads", "best wall (s)", "median wall (s)", "run-steps/s (best)"]);
-        t.add_row(vec![
-            "1".into(),
-            format!("{best1:.4}"),
-            format!("{med1:.4}"),
-            format!("{:.1}e6", steps / best1 / 1e6),
-        ]);
-        t.add_row(vec![
-            threads.to_string(),
-            format!("{best_n:.4}"),
-            format!("{med_n:.4}"),
-            format!("{:.1}e6", steps / best_n / 1e6),
-        ]);
         println!(
-            "thesis-baseline: {} runs × {} steps = {:.1e} run-steps, best of {}",
+            "thesis-baseline: {} runs × {} steps = {:.1e} run-steps, best of {}; kernel paths: {} (auto: {auto})",
             args.runs,
             study.steps_per_run(),
             steps,
-            args.repeat
+            args.repeat,
+            paths.iter().map(|k| k.name()).collect::<Vec<_>>().join(", "),
         );
+        let mut t = table(&[
+            "kernel (lanes)",
+            "threads",
+            "best wall (s)",
+            "median wall (s)",
+            "CPU s/study",
+            "run-steps/s (best)",
+        ]);
+        for (k, a, b) in &rows {
+            for (n, x) in [(1, a), (threads, b)] {
+                t.add_row(vec![
+                    format!("{k} ({})", k.lanes()),
+                    n.to_string(),
+                    format!("{:.4}", x.best),
+                    format!("{:.4}", x.median),
+                    x.cpu_per_study.map_or("n/a".into(), |c| format!("{c:.3}")),
+                    format!("{:.1}e6", steps / x.best / 1e6),
+                ]);
+            }
+        }
         println!("{t}");
-        println!("speed-up {speedup:.2}× on {threads} threads; results identical across thread counts: {identical}");
+        println!(
+            "{auto}: speed-up {speedup:.2}× on {threads} threads; results identical across thread counts and kernel paths: {identical}"
+        );
         if !workflow.is_empty() {
             let mut t = table(&["stage (shipped example)", "best wall", "detail"]);
             for (n, w, d) in &workflow {

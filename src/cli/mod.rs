@@ -44,8 +44,26 @@ spinbal report sessions/SN-2/session.toml --payload payload.toml --out report/\n
 spinbal validate --json | jq '.cases[] | select(.pass == false)'"
 )]
 pub struct Cli {
+    /// Monte Carlo kernel path: auto (the fastest the CPU supports), avx512, avx2 or
+    /// baseline; all give bit-identical results. Default: $SPINBAL_KERNEL, else auto.
+    #[arg(long, global = true, value_name = "KERNEL")]
+    kernel: Option<String>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Applies `--kernel` (else `SPINBAL_KERNEL`, else auto) process-wide.
+fn select_kernel(flag: Option<&str>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    use spinbal::dynamics::kernel::{KernelChoice, select};
+    let (text, from) = match (flag, std::env::var("SPINBAL_KERNEL")) {
+        (Some(f), _) => (f.to_string(), "--kernel"),
+        (None, Ok(v)) if !v.trim().is_empty() => (v, "SPINBAL_KERNEL"),
+        _ => ("auto".to_string(), "default"),
+    };
+    let choice: KernelChoice = text.parse().with_context(|| format!("bad {from}"))?;
+    select(choice).with_context(|| format!("bad {from}"))?;
+    Ok(())
 }
 
 #[derive(Subcommand)]
@@ -66,6 +84,10 @@ enum Command {
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = select_kernel(cli.kernel.as_deref()) {
+        eprintln!("spinbal: error: {e:#}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Report(a) => report::run(a),

@@ -498,14 +498,12 @@ pub fn run_rotational<M: MomentModel>(
     }
 }
 
-/// Number of runs integrated side by side by [`run_rotational_batch`].
-///
-/// NOTE: 8 measured fastest on the 2-core x86-64 build machine (4: 0.075 s, 8: 0.056 s,
-/// 16: 0.076 s for the thesis study; docs/performance.md).
-pub const BATCH_LANES: usize = 8;
+/// Number of runs integrated side by side by [`run_rotational_batch`] on the baseline
+/// path (the other paths: [`crate::dynamics::kernel`]).
+pub const BATCH_LANES: usize = crate::dynamics::kernel::BASELINE_LANES;
 
-/// Integrates `L` torque-free rotational runs side by side with classic RK4: the
-/// Monte Carlo hot loop.
+/// Integrates `L` torque-free rotational runs side by side with classic RK4 on the
+/// baseline instruction set: the Monte Carlo hot loop.
 ///
 /// NOTE: structure of arrays (`[state][lane]`) so every arithmetic line is a loop
 /// over lanes that LLVM vectorises; each lane performs exactly the operations of
@@ -518,110 +516,298 @@ pub fn run_rotational_batch<const L: usize>(
     t_final_s: f64,
     dt_s: f64,
 ) -> [RunResult; L] {
-    let mut gyro = [[0.0; L]; 3];
-    let mut inv = [[0.0; L]; 3];
-    let mut mom = [[0.0; L]; 3];
-    let mut boom = [[0.0; L]; 3];
-    let mut axis = [[0.0; L]; 3];
-    let mut b = [[0.0; L]; 3];
+    batch_body::<L, false>(moments_kg_m2, probes, y0, t_final_s, dt_s)
+}
+
+/// [`run_rotational_batch`] compiled for the instruction set of `kernel`
+/// (docs/performance.md, "Kernel paths"); bit-identical on every path. A path the CPU
+/// lacks falls back to the baseline (callers resolve the kernel first:
+/// [`crate::dynamics::kernel::KernelChoice::resolve`]).
+///
+/// `SKIP` chooses the κ/β sampling: `false` computes cos κ, cos β at every step,
+/// `true` skips the `sqrt` and divisions when no lane's minimum can change
+/// (`batch_observe_skip`); both give the same bits.
+///
+/// NOTE: `SKIP` pays on the baseline path only (CPU s for 2000 runs, 8 lanes:
+/// baseline 0.23–0.31 with vs 0.31–0.38 without; AVX2 0.13–0.15 vs 0.11–0.14; AVX-512
+/// 0.25–0.26 vs 0.23–0.27), where division and square root are 2 lanes wide.
+pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
+    kernel: crate::dynamics::kernel::Kernel,
+    moments_kg_m2: [[f64; 3]; L],
+    probes: [AngleProbe; L],
+    y0: [[f64; 7]; L],
+    t_final_s: f64,
+    dt_s: f64,
+) -> [RunResult; L] {
+    use crate::dynamics::kernel::Kernel;
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 if kernel.supported() => {
+            // SAFETY: `kernel.supported()` has just checked
+            // `is_x86_feature_detected!` for "avx512f" and "avx512vl", the only
+            // features this copy enables.
+            unsafe { batch_avx512::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 if kernel.supported() => {
+            // SAFETY: `kernel.supported()` has just checked
+            // `is_x86_feature_detected!("avx2")`, the only feature this copy enables.
+            unsafe { batch_avx2::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
+        }
+        _ => batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s),
+    }
+}
+
+/// The batched kernel compiled with AVX-512F (8 f64 per instruction).
+///
+/// NOTE: `avx512vl` as well: without it LLVM cannot lower the 256-bit compares of
+/// short remainders to mask registers (an instruction-selection failure, seen with
+/// rustc 1.95). Every AVX-512 CPU but Xeon Phi has VL. `avx512f` implies FMA support, but nothing here asks for a fused operation
+/// (no `mul_add`; Rust does not contract `a * b + c`), so the rounding is the
+/// baseline's (module docs of [`crate::dynamics::kernel`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+fn batch_avx512<const L: usize, const SKIP: bool>(
+    moments_kg_m2: [[f64; 3]; L],
+    probes: [AngleProbe; L],
+    y0: [[f64; 7]; L],
+    t_final_s: f64,
+    dt_s: f64,
+) -> [RunResult; L] {
+    batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s)
+}
+
+/// The batched kernel compiled with AVX2 (4 f64 per instruction).
+///
+/// NOTE: `fma` is deliberately not enabled (bit-identity with the baseline path).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn batch_avx2<const L: usize, const SKIP: bool>(
+    moments_kg_m2: [[f64; 3]; L],
+    probes: [AngleProbe; L],
+    y0: [[f64; 7]; L],
+    t_final_s: f64,
+    dt_s: f64,
+) -> [RunResult; L] {
+    batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s)
+}
+
+/// Per-lane constants of a batch, `[component][lane]`.
+struct BatchConsts<const L: usize> {
+    /// (I2 − I3)/I1 etc.
+    gyro: [[f64; L]; 3],
+    /// 1/I.
+    inv: [[f64; L]; 3],
+    /// Principal moments I (kg·m²) for H = I∘ω.
+    mom: [[f64; L]; 3],
+    /// Boom axis in P.
+    boom: [[f64; L]; 3],
+    /// β axis in P.
+    axis: [[f64; L]; 3],
+    /// B-field direction in I.
+    b: [[f64; L]; 3],
+}
+
+/// Running minima of cos κ, cos β and the maximum norm drift, per lane.
+struct BatchMinima<const L: usize> {
+    ck: [f64; L],
+    cb: [f64; L],
+    drift: [f64; L],
+}
+
+/// ω̇, ė of every lane: the expressions of `rot_derivative` with M = 0.
+#[inline(always)]
+fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
+    let mut d = [[0.0; L]; 7];
+    for l in 0..L {
+        let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
+        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+        // NOTE: the `+ 0·(1/I)` is kept so the rounding (−0 + 0 = +0, NaN for a NaN
+        // body) matches the scalar path exactly.
+        d[0][l] = g[0][l] * w2 * w3 + 0.0 * inv[0][l];
+        d[1][l] = g[1][l] * w3 * w1 + 0.0 * inv[1][l];
+        d[2][l] = g[2][l] * w1 * w2 + 0.0 * inv[2][l];
+        d[3][l] = 0.5 * (-w1 * e1 - w2 * e2 - w3 * e3);
+        d[4][l] = 0.5 * (w1 * e0 + w3 * e2 - w2 * e3);
+        d[5][l] = 0.5 * (w2 * e0 - w3 * e1 + w1 * e3);
+        d[6][l] = 0.5 * (w3 * e0 + w2 * e1 - w1 * e2);
+    }
+    d
+}
+
+/// Samples cos κ, cos β and the norm drift of every lane (the expressions of
+/// [`AngleProbe::cos_kappa`], [`AngleProbe::cos_beta`] and [`run_rotational`]).
+#[inline(always)]
+fn batch_observe<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: &mut BatchMinima<L>) {
+    for l in 0..L {
+        let h = [c.mom[0][l] * y[0][l], c.mom[1][l] * y[1][l], c.mom[2][l] * y[2][l]];
+        let dot = c.boom[0][l] * h[0] + c.boom[1][l] * h[1] + c.boom[2][l] * h[2];
+        let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let ck = if n2 == 0.0 { 1.0 } else { dot / n2.sqrt() };
+        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+        let (bx, by, bz) = (c.b[0][l], c.b[1][l], c.b[2][l]);
+        let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
+            + 2.0 * (e1 * e2 + e0 * e3) * by
+            + 2.0 * (e1 * e3 - e0 * e2) * bz;
+        let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
+            + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
+            + 2.0 * (e2 * e3 + e0 * e1) * bz;
+        let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
+            + 2.0 * (e2 * e3 - e0 * e1) * by
+            + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
+        let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
+        let cb = (rb0 * c.axis[0][l] + rb1 * c.axis[1][l] + rb2 * c.axis[2][l]) / q2;
+        m.ck[l] = m.ck[l].min(ck);
+        m.cb[l] = m.cb[l].min(cb);
+        m.drift[l] = m.drift[l].max(0.5 * (q2 - 1.0).abs());
+    }
+}
+
+/// [`batch_observe`] that skips the exact cos κ, cos β (one `sqrt`, two divisions per
+/// lane) when every lane's new sample provably cannot lower its running minimum.
+///
+/// Bit-identical to [`batch_observe`]: a sample c ≥ m leaves `min(m, c) = m`, so it
+/// need not be computed once c ≥ m is certain. With u = 2⁻⁵³ the unit round-off and
+/// D, N, U, Q the computed dot, |H|², numerator and |e|² (shared with the exact path):
+///
+/// ```text
+/// κ: c = fl(D / fl(√N)) ≥ m  if  m < 0 ≤ D,
+///    or if m ≥ 1e-10, D > 0, 1e-280 ≤ fl(D²) ≤ 1e280, N ≤ 1e280 and
+///       fl(D²) > fl(fl(m²)·N)·(1 + 1e-14)   (covers (1+u)³/(1−u)³ ≈ 1 + 6u)
+/// β: c = fl(U / Q) ≥ m  if  fl(U − fl(m·Q)) > fl(|fl(m·Q)|·1e-14) + 1e-300
+/// ```
+///
+/// (the 1e-300 covers the absolute error of a subnormal product; every NaN or ∞
+/// makes a test false, i.e. the exact path runs).
+#[inline(always)]
+fn batch_observe_skip<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: &mut BatchMinima<L>) {
+    let mut dot = [0.0; L];
+    let mut n2 = [0.0; L];
+    let mut num = [0.0; L];
+    let mut q2 = [0.0; L];
+    let mut exact = false;
+    for l in 0..L {
+        let h = [c.mom[0][l] * y[0][l], c.mom[1][l] * y[1][l], c.mom[2][l] * y[2][l]];
+        dot[l] = c.boom[0][l] * h[0] + c.boom[1][l] * h[1] + c.boom[2][l] * h[2];
+        n2[l] = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+        let (bx, by, bz) = (c.b[0][l], c.b[1][l], c.b[2][l]);
+        let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
+            + 2.0 * (e1 * e2 + e0 * e3) * by
+            + 2.0 * (e1 * e3 - e0 * e2) * bz;
+        let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
+            + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
+            + 2.0 * (e2 * e3 + e0 * e1) * bz;
+        let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
+            + 2.0 * (e2 * e3 - e0 * e1) * by
+            + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
+        q2[l] = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
+        num[l] = rb0 * c.axis[0][l] + rb1 * c.axis[1][l] + rb2 * c.axis[2][l];
+        m.drift[l] = m.drift[l].max(0.5 * (q2[l] - 1.0).abs());
+        // NOTE: the bounds of the doc comment above; 1e-14 ≫ 6u is the safety factor.
+        let (mk, d, n) = (m.ck[l], dot[l], n2[l]);
+        let dd = d * d;
+        let kappa_cannot_lower = (mk < 0.0 && d >= 0.0)
+            | ((mk >= 1e-10)
+                & (d > 0.0)
+                & (dd >= 1e-280)
+                & (dd <= 1e280)
+                & (n <= 1e280)
+                & (dd > (mk * mk * n) * (1.0 + 1e-14)));
+        let p = m.cb[l] * q2[l];
+        let beta_cannot_lower = (num[l] - p) > p.abs() * 1e-14 + 1e-300;
+        exact |= !(kappa_cannot_lower & beta_cannot_lower);
+    }
+    if exact {
+        for l in 0..L {
+            let ck = if n2[l] == 0.0 { 1.0 } else { dot[l] / n2[l].sqrt() };
+            let cb = num[l] / q2[l];
+            m.ck[l] = m.ck[l].min(ck);
+            m.cb[l] = m.cb[l].min(cb);
+        }
+    }
+}
+
+/// The batched RK4 loop; `#[inline(always)]` so each `#[target_feature]` copy above
+/// compiles its own instance for its instruction set.
+#[inline(always)]
+fn batch_body<const L: usize, const SKIP: bool>(
+    moments_kg_m2: [[f64; 3]; L],
+    probes: [AngleProbe; L],
+    y0: [[f64; 7]; L],
+    t_final_s: f64,
+    dt_s: f64,
+) -> [RunResult; L] {
+    let mut c = BatchConsts {
+        gyro: [[0.0; L]; 3],
+        inv: [[0.0; L]; 3],
+        mom: [[0.0; L]; 3],
+        boom: [[0.0; L]; 3],
+        axis: [[0.0; L]; 3],
+        b: [[0.0; L]; 3],
+    };
     let mut y = [[0.0; L]; 7];
     for l in 0..L {
         let m = RotationalModel::new(moments_kg_m2[l], ZeroMoment);
         for k in 0..3 {
-            gyro[k][l] = m.gyro[k];
-            inv[k][l] = m.inv_i[k];
-            mom[k][l] = probes[l].moments[k];
-            boom[k][l] = probes[l].boom_p[k];
-            axis[k][l] = probes[l].axis_p[k];
-            b[k][l] = probes[l].b_i[k];
+            c.gyro[k][l] = m.gyro[k];
+            c.inv[k][l] = m.inv_i[k];
+            c.mom[k][l] = probes[l].moments[k];
+            c.boom[k][l] = probes[l].boom_p[k];
+            c.axis[k][l] = probes[l].axis_p[k];
+            c.b[k][l] = probes[l].b_i[k];
         }
         for k in 0..7 {
             y[k][l] = y0[l][k];
         }
     }
-    #[inline(always)]
-    fn deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
-        let mut d = [[0.0; L]; 7];
-        for l in 0..L {
-            let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
-            let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-            // Same expressions as rot_derivative with M = 0 (the `+ 0·(1/I)` kept so
-            // the rounding matches the scalar path exactly).
-            d[0][l] = g[0][l] * w2 * w3 + 0.0 * inv[0][l];
-            d[1][l] = g[1][l] * w3 * w1 + 0.0 * inv[1][l];
-            d[2][l] = g[2][l] * w1 * w2 + 0.0 * inv[2][l];
-            d[3][l] = 0.5 * (-w1 * e1 - w2 * e2 - w3 * e3);
-            d[4][l] = 0.5 * (w1 * e0 + w3 * e2 - w2 * e3);
-            d[5][l] = 0.5 * (w2 * e0 - w3 * e1 + w1 * e3);
-            d[6][l] = 0.5 * (w3 * e0 + w2 * e1 - w1 * e2);
-        }
-        d
-    }
-    let mut min_ck = [f64::INFINITY; L];
-    let mut min_cb = [f64::INFINITY; L];
-    let mut drift = [0.0f64; L];
-    let mut observe = |y: &[[f64; L]; 7]| {
-        for l in 0..L {
-            let h = [mom[0][l] * y[0][l], mom[1][l] * y[1][l], mom[2][l] * y[2][l]];
-            let dot = boom[0][l] * h[0] + boom[1][l] * h[1] + boom[2][l] * h[2];
-            let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
-            let ck = if n2 == 0.0 { 1.0 } else { dot / n2.sqrt() };
-            let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-            let (bx, by, bz) = (b[0][l], b[1][l], b[2][l]);
-            let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
-                + 2.0 * (e1 * e2 + e0 * e3) * by
-                + 2.0 * (e1 * e3 - e0 * e2) * bz;
-            let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
-                + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
-                + 2.0 * (e2 * e3 + e0 * e1) * bz;
-            let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
-                + 2.0 * (e2 * e3 - e0 * e1) * by
-                + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
-            let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-            let cb = (rb0 * axis[0][l] + rb1 * axis[1][l] + rb2 * axis[2][l]) / q2;
-            min_ck[l] = min_ck[l].min(ck);
-            min_cb[l] = min_cb[l].min(cb);
-            drift[l] = drift[l].max(0.5 * (q2 - 1.0).abs());
-        }
+    let mut m = BatchMinima {
+        ck: [f64::INFINITY; L],
+        cb: [f64::INFINITY; L],
+        drift: [0.0f64; L],
     };
-    observe(&y);
+    batch_observe(&c, &y, &mut m);
     let n = crate::dynamics::integrator::step_count(0.0, t_final_s, dt_s);
     for k in 0..n {
         let t = k as f64 * dt_s;
         let h = if k + 1 == n { t_final_s - t } else { dt_s };
         let hh = 0.5 * h;
         let h6 = h / 6.0;
-        let k1 = deriv(&gyro, &inv, &y);
+        let k1 = batch_deriv(&c.gyro, &c.inv, &y);
         let mut tmp = [[0.0; L]; 7];
         for s in 0..7 {
             for l in 0..L {
                 tmp[s][l] = y[s][l] + hh * k1[s][l];
             }
         }
-        let k2 = deriv(&gyro, &inv, &tmp);
+        let k2 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
             for l in 0..L {
                 tmp[s][l] = y[s][l] + hh * k2[s][l];
             }
         }
-        let k3 = deriv(&gyro, &inv, &tmp);
+        let k3 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
             for l in 0..L {
                 tmp[s][l] = y[s][l] + h * k3[s][l];
             }
         }
-        let k4 = deriv(&gyro, &inv, &tmp);
+        let k4 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
             for l in 0..L {
                 y[s][l] += h6 * (k1[s][l] + 2.0 * (k2[s][l] + k3[s][l]) + k4[s][l]);
             }
         }
-        observe(&y);
+        if SKIP {
+            batch_observe_skip(&c, &y, &mut m);
+        } else {
+            batch_observe(&c, &y, &mut m);
+        }
     }
     std::array::from_fn(|l| RunResult {
-        kappa_max_deg: acos_deg(min_ck[l]),
-        beta_max_deg: acos_deg(min_cb[l]),
-        quat_norm_drift: drift[l],
+        kappa_max_deg: acos_deg(m.ck[l]),
+        beta_max_deg: acos_deg(m.cb[l]),
+        quat_norm_drift: m.drift[l],
     })
 }
 
@@ -792,49 +978,85 @@ mod tests {
         }
     }
 
-    /// The batched hot loop is bit-identical to the scalar path.
-    #[test]
-    fn batch_equals_scalar_bit_for_bit() {
-        let pf = cad();
-        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
-        let inits: [EjectionInit; 4] = std::array::from_fn(|k| {
-            let mut e = EjectionInit::nominal();
-            e.omega_g0_rad_s += Vector3::new(0.05 * k as f64, -0.1, 0.3);
-            e.attitude_error_313_rad = [0.0, 0.01 * k as f64, 0.002];
-            e
-        });
-        let probes: [AngleProbe; 4] = std::array::from_fn(|k| {
-            AngleProbe::new(
-                &pf,
-                Vector3::z(),
-                if k % 2 == 0 {
-                    BetaAxis::Boom
-                } else {
-                    BetaAxis::Principal
-                },
-            )
-        });
+    /// `L` lanes with different bodies, rates, attitudes and β axes, integrated by
+    /// `kernel`, compared bit for bit with the scalar path.
+    fn check_batch_equals_scalar<const L: usize, const SKIP: bool>(kernel: crate::dynamics::kernel::Kernel) {
         let s = RunSettings {
             t_final_s: 1.2345,
             dt_s: 0.001,
             method: Method::Rk4,
         };
-        let batch = run_rotational_batch(
-            [i; 4],
+        let frames: [PrincipalFrame; L] = std::array::from_fn(|k| {
+            let d = 1.0e-5 * (k % 5) as f64;
+            principal_frame(&tensor_from_thesis_elements(
+                0.010601 + d,
+                0.010601 - 0.5 * d,
+                0.013255,
+                -1.3e-5 + d,
+                2.6e-5,
+                -5.5e-5 - d,
+            ))
+            .unwrap()
+        });
+        let inits: [EjectionInit; L] = std::array::from_fn(|k| {
+            let mut e = EjectionInit::nominal();
+            e.omega_g0_rad_s += Vector3::new(0.05 * k as f64, -0.1, 0.3 - 0.01 * k as f64);
+            e.attitude_error_313_rad = [0.0, 0.01 * (k % 7) as f64, 0.002];
+            e
+        });
+        let probes: [AngleProbe; L] = std::array::from_fn(|k| {
+            let axis = if k % 2 == 0 { BetaAxis::Boom } else { BetaAxis::Principal };
+            AngleProbe::new(&frames[k], Vector3::new(0.1 * (k % 3) as f64, 0.0, 1.0), axis)
+        });
+        let moments: [[f64; 3]; L] = std::array::from_fn(|k| {
+            let m = frames[k].moments_kg_m2;
+            [m.x, m.y, m.z]
+        });
+        let batch = run_rotational_batch_on::<L, SKIP>(
+            kernel,
+            moments,
             probes,
-            std::array::from_fn(|k| inits[k].state7(&pf)),
+            std::array::from_fn(|k| inits[k].state7(&frames[k])),
             s.t_final_s,
             s.dt_s,
         );
-        for k in 0..4 {
+        let bits = |r: &RunResult| [r.kappa_max_deg.to_bits(), r.beta_max_deg.to_bits(), r.quat_norm_drift.to_bits()];
+        for k in 0..L {
             let one = run_rotational(
-                &RotationalModel::new(i, ZeroMoment),
+                &RotationalModel::new(moments[k], ZeroMoment),
                 &probes[k],
-                inits[k].state7(&pf),
+                inits[k].state7(&frames[k]),
                 &s,
             );
-            assert_eq!(batch[k], one, "lane {k}");
+            assert_eq!(bits(&batch[k]), bits(&one), "{kernel}, {L} lanes, skip {SKIP}, lane {k}");
         }
+    }
+
+    /// The batched hot loop is bit-identical to the scalar path on every kernel path
+    /// this CPU supports, at every lane count a path uses.
+    #[test]
+    fn batch_equals_scalar_bit_for_bit() {
+        use crate::dynamics::kernel::{AVX2_LANES, AVX512_LANES, BASELINE_LANES, Kernel};
+        for kernel in Kernel::ALL {
+            if !kernel.supported() {
+                println!("skipped: CPU lacks {}", kernel.cpu_feature().unwrap_or("?"));
+                continue;
+            }
+            check_batch_equals_scalar::<4, false>(kernel);
+            check_batch_equals_scalar::<4, true>(kernel);
+            check_batch_equals_scalar::<BASELINE_LANES, true>(kernel);
+            check_batch_equals_scalar::<AVX2_LANES, false>(kernel);
+            check_batch_equals_scalar::<AVX512_LANES, false>(kernel);
+            check_batch_equals_scalar::<16, true>(kernel);
+        }
+        // The plain entry point is the baseline path.
+        let pf = cad();
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let probe = AngleProbe::new(&pf, Vector3::z(), BetaAxis::Boom);
+        let y0 = EjectionInit::nominal().state7(&pf);
+        let a = run_rotational_batch([i; 2], [probe; 2], [y0; 2], 0.3, 0.001);
+        let b = run_rotational_batch_on::<2, false>(Kernel::Baseline, [i; 2], [probe; 2], [y0; 2], 0.3, 0.001);
+        assert_eq!(a, b);
     }
 
     /// The CAD tensor with no dispersion cones ≈ 2.37° (Table 5.2 pointing row).

@@ -6,10 +6,12 @@
 //! |---|---|
 //! | [`eom`] | 13-state equations of motion (thesis Eqs 4.1–4.13), ICs, κ and β probes |
 //! | [`integrator`] | Runge–Kutta methods as Butcher tables |
+//! | [`kernel`] | run-time choice of the batched kernel's instruction set (AVX-512, AVX2, baseline) |
 //! | [`kepler`] | analytic two-body orbit (validation truth) |
 
 pub mod eom;
 pub mod integrator;
+pub mod kernel;
 pub mod kepler;
 
 pub use eom::*;

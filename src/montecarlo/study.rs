@@ -8,9 +8,10 @@
 
 use super::dispersion::{DispersionModel, RunInputs};
 use super::scenario::{AttitudeInit, ModelKind, Scenario};
+use crate::dynamics::kernel::{self, AVX2_LANES, AVX512_LANES, BASELINE_LANES, Kernel};
 use crate::dynamics::{
-    AngleProbe, BATCH_LANES, BetaAxis, FullModel, MU_EARTH_M3_S2, RotationalModel, RunResult, RunSettings, TraceSample,
-    ZeroMoment, run_full, run_rotational, run_rotational_batch, trace_rotational,
+    AngleProbe, BetaAxis, FullModel, MU_EARTH_M3_S2, RotationalModel, RunResult, RunSettings, TraceSample, ZeroMoment,
+    run_full, run_rotational, run_rotational_batch_on, trace_rotational,
 };
 use crate::inertia::{PrincipalFrame, SpinAxisKind, principal_frame, spin_axis_kind, thesis_code_frame};
 use crate::stats::{Level, Summary};
@@ -165,21 +166,25 @@ impl Study {
         self.model == ModelKind::Rotational && self.settings.method == crate::dynamics::integrator::Method::Rk4
     }
 
-    /// Propagates runs `first..first + BATCH_LANES` side by side (bit-identical to
-    /// calling [`Study::run_one`] on each).
-    fn run_batch(&self, seed: u64, first: u64) -> [RunRecord; BATCH_LANES] {
-        let inputs: [RunInputs; BATCH_LANES] = std::array::from_fn(|l| self.inputs(seed, first + l as u64));
-        let frames: [PrincipalFrame; BATCH_LANES] = std::array::from_fn(|l| self.frame(&inputs[l]));
-        let probes: [AngleProbe; BATCH_LANES] =
-            std::array::from_fn(|l| AngleProbe::new(&frames[l], self.b_field_i, self.beta_axis));
-        let moments: [[f64; 3]; BATCH_LANES] = std::array::from_fn(|l| {
+    /// Propagates runs `first..first + n` (1 ≤ n ≤ L) side by side on `kernel`
+    /// (bit-identical to calling [`Study::run_one`] on each).
+    ///
+    /// NOTE: a short batch (the end of a range) is padded with copies of its last run
+    /// and the copies are dropped: one batch costs less than n scalar runs, and lanes
+    /// are independent, so padding cannot change a result.
+    fn run_batch<const L: usize, const SKIP: bool>(&self, kernel: Kernel, seed: u64, first: u64, n: usize) -> [RunRecord; L] {
+        let index = |l: usize| first + l.min(n - 1) as u64;
+        let inputs: [RunInputs; L] = std::array::from_fn(|l| self.inputs(seed, index(l)));
+        let frames: [PrincipalFrame; L] = std::array::from_fn(|l| self.frame(&inputs[l]));
+        let probes: [AngleProbe; L] = std::array::from_fn(|l| AngleProbe::new(&frames[l], self.b_field_i, self.beta_axis));
+        let moments: [[f64; 3]; L] = std::array::from_fn(|l| {
             let m = frames[l].moments_kg_m2;
             [m.x, m.y, m.z]
         });
-        let y0: [[f64; 7]; BATCH_LANES] = std::array::from_fn(|l| self.state7(&inputs[l], &frames[l]));
-        let r = run_rotational_batch(moments, probes, y0, self.settings.t_final_s, self.settings.dt_s);
+        let y0: [[f64; 7]; L] = std::array::from_fn(|l| self.state7(&inputs[l], &frames[l]));
+        let r = run_rotational_batch_on::<L, SKIP>(kernel, moments, probes, y0, self.settings.t_final_s, self.settings.dt_s);
         std::array::from_fn(|l| RunRecord {
-            index: first + l as u64,
+            index: index(l),
             kappa_max_deg: r[l].kappa_max_deg,
             beta_max_deg: r[l].beta_max_deg,
             quat_norm_drift: r[l].quat_norm_drift,
@@ -188,26 +193,55 @@ impl Study {
         })
     }
 
-    /// Runs `range` in parallel (rayon's current pool), calling `progress(k)` after
-    /// each chunk of k runs. Records come back in index order.
+    /// Appends the records of `range` to `out`, in batches of `L` runs on `kernel`
+    /// (`SKIP`: the sampling variant of [`run_rotational_batch_on`]).
+    fn run_batches<const L: usize, const SKIP: bool>(&self, kernel: Kernel, seed: u64, range: Range<u64>, out: &mut Vec<RunRecord>) {
+        let mut i = range.start;
+        while i < range.end {
+            let n = (range.end - i).min(L as u64) as usize;
+            out.extend_from_slice(&self.run_batch::<L, SKIP>(kernel, seed, i, n)[..n]);
+            i += n as u64;
+        }
+    }
+
+    /// Runs `range` in parallel (rayon's current pool) on the process-wide kernel path
+    /// ([`kernel::selected`]), calling `progress(k)` after each chunk of k runs.
+    /// Records come back in index order.
     pub fn run_range(&self, seed: u64, range: Range<u64>, progress: &(dyn Fn(u64) + Sync)) -> Vec<RunRecord> {
+        self.run_range_on(kernel::selected(), seed, range, progress)
+    }
+
+    /// [`Study::run_range`] on a given kernel path (bit-identical on every path; a
+    /// path the CPU lacks falls back to the baseline).
+    pub fn run_range_on(
+        &self,
+        kernel: Kernel,
+        seed: u64,
+        range: Range<u64>,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Vec<RunRecord> {
         // NOTE: chunks of 64 runs (~5 ms of work) keep progress reporting and rayon's
-        // scheduling overhead negligible without starving the second core.
+        // scheduling overhead negligible without starving the second core; 64 is a
+        // multiple of every path's lane count.
         const CHUNK: u64 = 64;
+        let kernel = if kernel.supported() { kernel } else { Kernel::Baseline };
         let starts: Vec<u64> = range.clone().step_by(CHUNK as usize).collect();
         let chunks: Vec<Vec<RunRecord>> = starts
             .par_iter()
             .map(|&s| {
                 let e = (s + CHUNK).min(range.end);
                 let mut v: Vec<RunRecord> = Vec::with_capacity((e - s) as usize);
-                let mut i = s;
                 if self.batchable() {
-                    while i + BATCH_LANES as u64 <= e {
-                        v.extend(self.run_batch(seed, i));
-                        i += BATCH_LANES as u64;
+                    // NOTE: lane counts and the κ/β sampling variant per path are
+                    // measured choices (crate::dynamics::kernel, docs/performance.md).
+                    match kernel {
+                        Kernel::Avx512 => self.run_batches::<AVX512_LANES, false>(kernel, seed, s..e, &mut v),
+                        Kernel::Avx2 => self.run_batches::<AVX2_LANES, false>(kernel, seed, s..e, &mut v),
+                        Kernel::Baseline => self.run_batches::<BASELINE_LANES, true>(kernel, seed, s..e, &mut v),
                     }
+                } else {
+                    v.extend((s..e).map(|i| self.run_one(seed, i)));
                 }
-                v.extend((i..e).map(|i| self.run_one(seed, i)));
                 progress(e - s);
                 v
             })
@@ -369,6 +403,29 @@ mod tests {
         // The batched hot loop equals the scalar path for every run.
         for r in whole.iter().take(12) {
             assert_eq!(*r, st.run_one(9, r.index));
+        }
+    }
+
+    /// Every kernel path the CPU supports gives the scalar path's records bit for bit,
+    /// including the padded short batches at the ends of odd ranges.
+    #[test]
+    fn every_kernel_path_gives_identical_records() {
+        let st = Study::from_scenario(&scenario("[simulation]\nt_final_s = 0.3\n"));
+        let scalar: Vec<RunRecord> = (3..150).map(|i| st.run_one(5, i)).collect();
+        let bits = |v: &[RunRecord]| -> Vec<[u64; 3]> {
+            v.iter()
+                .map(|r| [r.kappa_max_deg.to_bits(), r.beta_max_deg.to_bits(), r.quat_norm_drift.to_bits()])
+                .collect()
+        };
+        for k in Kernel::ALL {
+            if !k.supported() {
+                println!("skipped: CPU lacks {}", k.cpu_feature().unwrap_or("?"));
+                continue;
+            }
+            let mut pieces = st.run_range_on(k, 5, 3..70, &|_| {});
+            pieces.extend(st.run_range_on(k, 5, 70..150, &|_| {}));
+            assert_eq!(pieces, scalar, "{k}");
+            assert_eq!(bits(&pieces), bits(&scalar), "{k}");
         }
     }
 

@@ -1,0 +1,250 @@
+//! Instruction-set paths of the batched Monte Carlo kernel, chosen at run time
+//! (docs/performance.md, "Kernel paths").
+//!
+//! The batched RK4 hot loop ([`crate::dynamics::run_rotational_batch_on`]) is compiled
+//! three times: for baseline x86-64 (SSE2, 2 f64 per instruction), with AVX2 enabled
+//! (4 f64) and with AVX-512F + AVX-512VL enabled (8 f64). [`Kernel::preferred`] picks
+//! the fastest path the CPU supports; [`select`] forces one for the whole process
+//! (`spinbal --kernel`, `SPINBAL_KERNEL`), e.g. for testing and for `spinbal bench`.
+//!
+//! NOTE: "fastest" is measured, not "widest": on the build machine (Intel Xeon with
+//! AVX-512) the AVX2 copy needs about half the CPU time of the AVX-512 copy (0.11–0.14
+//! vs 0.23–0.27 CPU s for 2000 runs; docs/performance.md), so `auto` prefers AVX2,
+//! then AVX-512, then the baseline.
+//!
+//! All paths give **bit-identical** results: each lane performs the same IEEE-754
+//! operations (add, sub, mul, div, sqrt, min, max — all correctly rounded or exact) in
+//! the same order as the scalar path; only the number of lanes per instruction differs.
+//!
+//! NOTE: no fused multiply-add anywhere. Rust never contracts `a * b + c` into an FMA
+//! on its own, and the kernel calls no `mul_add`, so the AVX-512 copy (whose feature
+//! set implies FMA) emits no FMA instruction either (checked with `objdump`,
+//! docs/performance.md). An FMA rounds once where the scalar path rounds twice: using
+//! it on one path only would break bit-identity.
+
+use std::str::FromStr;
+use std::sync::atomic::{AtomicU8, Ordering};
+use thiserror::Error;
+
+/// Runs per batch on the baseline (SSE2) path.
+///
+/// NOTE: 8 lanes = 4 SSE2 registers per state variable; measured fastest on the 2-core
+/// build machine (thesis study wall time 4: 0.075 s, 8: 0.056 s, 16: 0.076 s; CPU s for
+/// 2000 runs 4: 0.41, 8: 0.28–0.38, 16: 0.33–0.41; docs/performance.md).
+pub const BASELINE_LANES: usize = 8;
+
+/// Runs per batch on the AVX2 path.
+///
+/// NOTE: 8 lanes = 2 ymm registers per state variable; measured fastest (CPU s for
+/// 2000 thesis runs on 1 thread: 4 lanes 0.24, 8 lanes 0.11–0.14, 16 lanes 0.20,
+/// 32 lanes 0.23; docs/performance.md).
+pub const AVX2_LANES: usize = 8;
+
+/// Runs per batch on the AVX-512 path.
+///
+/// NOTE: 8 lanes = 1 zmm register per state variable; measured fastest (CPU s for
+/// 2000 thesis runs on 1 thread: 4 lanes 0.35, 8 lanes 0.23–0.27, 16 lanes 0.34–0.43,
+/// 32 lanes 0.23–0.31; docs/performance.md).
+pub const AVX512_LANES: usize = 8;
+
+/// One compiled path of the batched kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// Baseline x86-64 (SSE2) or whatever the target's default is on other
+    /// architectures.
+    Baseline,
+    /// x86-64 with AVX2 (no FMA).
+    Avx2,
+    /// x86-64 with AVX-512F and AVX-512VL (no FMA).
+    Avx512,
+}
+
+impl Kernel {
+    /// Every path, widest first.
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Baseline];
+
+    /// The order `auto` tries the paths in: fastest measured first (module docs).
+    pub const PREFERENCE: [Kernel; 3] = [Kernel::Avx2, Kernel::Avx512, Kernel::Baseline];
+
+    /// The name used by `--kernel` and `SPINBAL_KERNEL`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Baseline => "baseline",
+            Kernel::Avx2 => "avx2",
+            Kernel::Avx512 => "avx512",
+        }
+    }
+
+    /// The CPU feature the path needs, as `/proc/cpuinfo` spells it (`None`: always
+    /// available).
+    pub fn cpu_feature(self) -> Option<&'static str> {
+        match self {
+            Kernel::Baseline => None,
+            Kernel::Avx2 => Some("avx2"),
+            Kernel::Avx512 => Some("avx512f+avx512vl"),
+        }
+    }
+
+    /// f64 values per vector instruction on this path.
+    pub fn f64_per_vector(self) -> usize {
+        match self {
+            Kernel::Baseline => 2,
+            Kernel::Avx2 => 4,
+            Kernel::Avx512 => 8,
+        }
+    }
+
+    /// Runs integrated side by side (the batch's lane count).
+    pub fn lanes(self) -> usize {
+        match self {
+            Kernel::Baseline => BASELINE_LANES,
+            Kernel::Avx2 => AVX2_LANES,
+            Kernel::Avx512 => AVX512_LANES,
+        }
+    }
+
+    /// Whether this CPU can run the path (checked at run time).
+    pub fn supported(self) -> bool {
+        match self {
+            Kernel::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The path `auto` means on this CPU: the first supported one of
+    /// [`Kernel::PREFERENCE`].
+    pub fn preferred() -> Kernel {
+        Kernel::PREFERENCE
+            .into_iter()
+            .find(|k| k.supported())
+            .unwrap_or(Kernel::Baseline)
+    }
+
+    /// The paths this CPU supports, widest first.
+    pub fn available() -> Vec<Kernel> {
+        Kernel::ALL.into_iter().filter(|k| k.supported()).collect()
+    }
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A requested path: `auto` ([`Kernel::preferred`]) or one forced path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KernelChoice {
+    /// The fastest path the CPU supports ([`Kernel::preferred`]).
+    #[default]
+    Auto,
+    /// Exactly this path (an error if the CPU lacks it).
+    Force(Kernel),
+}
+
+impl KernelChoice {
+    /// The path this choice means on this CPU.
+    pub fn resolve(self) -> Result<Kernel, KernelError> {
+        match self {
+            KernelChoice::Auto => Ok(Kernel::preferred()),
+            KernelChoice::Force(k) if k.supported() => Ok(k),
+            KernelChoice::Force(k) => Err(KernelError::Unsupported {
+                kernel: k.name(),
+                feature: k.cpu_feature().unwrap_or("?"),
+                available: Kernel::available().iter().map(|k| k.name()).collect::<Vec<_>>().join(", "),
+            }),
+        }
+    }
+}
+
+impl FromStr for KernelChoice {
+    type Err = KernelError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "auto" => Ok(KernelChoice::Auto),
+            "avx512" => Ok(KernelChoice::Force(Kernel::Avx512)),
+            "avx2" => Ok(KernelChoice::Force(Kernel::Avx2)),
+            "baseline" => Ok(KernelChoice::Force(Kernel::Baseline)),
+            _ => Err(KernelError::Unknown(s.to_string())),
+        }
+    }
+}
+
+/// Errors of kernel selection.
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum KernelError {
+    /// Not one of the kernel names.
+    #[error("unknown kernel `{0}` (expected auto, avx512, avx2 or baseline)")]
+    Unknown(String),
+    /// The CPU lacks the feature the path needs.
+    #[error("this CPU lacks {feature}, so the `{kernel}` kernel cannot run (available: {available})")]
+    Unsupported {
+        /// The requested path.
+        kernel: &'static str,
+        /// The missing CPU feature.
+        feature: &'static str,
+        /// The paths this CPU supports.
+        available: String,
+    },
+}
+
+/// The process-wide forced path: 0 = auto, otherwise 1 + index in [`Kernel::ALL`].
+static FORCED: AtomicU8 = AtomicU8::new(0);
+
+/// Sets the process-wide path used by [`crate::montecarlo::Study::run_range`] and
+/// everything built on it; returns the path it resolves to.
+pub fn select(choice: KernelChoice) -> Result<Kernel, KernelError> {
+    let k = choice.resolve()?;
+    let code = match choice {
+        KernelChoice::Auto => 0,
+        KernelChoice::Force(k) => 1 + Kernel::ALL.iter().position(|&a| a == k).unwrap_or(0) as u8,
+    };
+    FORCED.store(code, Ordering::Relaxed);
+    Ok(k)
+}
+
+/// The path forced by [`select`], if any.
+pub fn forced() -> Option<Kernel> {
+    match FORCED.load(Ordering::Relaxed) {
+        0 => None,
+        c => Some(Kernel::ALL[(c - 1) as usize]),
+    }
+}
+
+/// The process-wide path: the one forced by [`select`], else [`Kernel::preferred`].
+pub fn selected() -> Kernel {
+    forced().unwrap_or_else(Kernel::preferred)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_auto_is_supported() {
+        for k in Kernel::ALL {
+            assert_eq!(k.name().parse::<KernelChoice>(), Ok(KernelChoice::Force(k)));
+            assert_eq!(k.lanes() % k.f64_per_vector(), 0, "{k}: lanes fill whole vectors");
+        }
+        assert_eq!("AUTO".parse::<KernelChoice>(), Ok(KernelChoice::Auto));
+        assert!(matches!("sse9".parse::<KernelChoice>(), Err(KernelError::Unknown(_))));
+        assert!(KernelChoice::Auto.resolve().unwrap().supported());
+        assert!(Kernel::available().contains(&Kernel::Baseline));
+        for k in Kernel::ALL {
+            match KernelChoice::Force(k).resolve() {
+                Ok(r) => assert_eq!(r, k),
+                Err(e) => {
+                    assert!(!k.supported());
+                    println!("skipped: CPU lacks {} ({e})", k.cpu_feature().unwrap_or("?"));
+                }
+            }
+        }
+    }
+}
