@@ -4,10 +4,10 @@
 //! Every case compares the engine with an *external* reference: an analytic Kepler
 //! orbit, a closed-form forced rigid body, or the thesis' printed numbers.
 
-use crate::dynamics::{FullModel, MU_EARTH_M3_S2, MomentModel, RotationalModel, ZeroMoment};
-use crate::inertia::{principal_frame, tensor_from_thesis_elements};
 use crate::dynamics::integrator::{Method, propagate};
 use crate::dynamics::kepler::OrbitalElements;
+use crate::dynamics::{FullModel, MU_EARTH_M3_S2, MomentModel, RotationalModel, ZeroMoment};
+use crate::inertia::{principal_frame, tensor_from_thesis_elements};
 use crate::stats::lognormal_percentile;
 use nalgebra::Vector3;
 use rayon::prelude::*;

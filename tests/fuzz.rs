@@ -10,9 +10,9 @@
 
 use proptest::prelude::*;
 use spinbal::balance::hardware::Hardware;
+use spinbal::measure::session::{LoadOptions, Session};
 use spinbal::measure::{MeasureOptions, measure};
 use spinbal::montecarlo::Scenario;
-use spinbal::measure::session::{LoadOptions, Session};
 use std::path::Path;
 
 const SESSION: &str = include_str!("../data/example/session.toml");

@@ -6,9 +6,9 @@ use super::check::{RunValues, check, check_values, passes, required_uncertainty_
 use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::{Prediction, predict, state_to_props};
+use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
 use crate::montecarlo::StudyStats;
-use crate::measure::session::Session;
 use nalgebra::{DMatrix, DVector};
 
 /// Options of [`run`].

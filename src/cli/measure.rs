@@ -3,8 +3,8 @@
 use super::Outcome;
 use super::output::{pm, print_json, sig, table};
 use spinbal::inertia::ELEMENT_NAMES;
-use spinbal::measure::{MeasureOptions, Measurement, measure, measurement_json};
 use spinbal::measure::session::{LoadOptions, Session, parse_exclude};
+use spinbal::measure::{MeasureOptions, Measurement, measure, measurement_json};
 use std::path::PathBuf;
 
 /// Compute the inertia tensor with uncertainty from a measurement session.

@@ -143,9 +143,9 @@ impl Truth {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::measure::session::{LoadOptions, Session};
     use crate::measure::{MeasureOptions, measure};
     use crate::montecarlo::run_rng;
-    use crate::measure::session::{LoadOptions, Session};
 
     /// Fraction of tensor elements whose truth lies inside the reported 95 % interval,
     /// over `n` synthetic sessions drawn around `truth` (linear, Monte Carlo).

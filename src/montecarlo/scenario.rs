@@ -4,8 +4,8 @@
 //! the documented defaults, which are the thesis' (MATLAB main driver) values.
 
 use crate::dynamics::BetaAxis;
-use crate::inertia::{derived_poi_error, tensor_from_elements, tensor_from_thesis_elements};
 use crate::dynamics::integrator::Method;
+use crate::inertia::{derived_poi_error, tensor_from_elements, tensor_from_thesis_elements};
 use crate::stats::Level;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
