@@ -1,6 +1,7 @@
 //! Benchmarks (divan): the Monte Carlo hot loop, one study, and the principal frame.
 //! `cargo bench`; results in docs/performance.md.
 
+use spinbal::dynamics::kernel::Kernel;
 use spinbal::montecarlo::{Study, scenario::builtin};
 
 fn main() {
@@ -11,11 +12,27 @@ fn study() -> Study {
     Study::from_scenario(&builtin("thesis-baseline").expect("built-in scenario"))
 }
 
-/// The thesis study: 1000 runs × 5000 RK4 steps, all threads.
+/// The thesis study: 1000 runs × 5000 RK4 steps, all threads, `auto` kernel path.
 #[divan::bench(sample_count = 10)]
 fn thesis_study_1000_runs(b: divan::Bencher) {
     let st = study();
     b.bench(|| st.run_range(1, 0..1000, &|_| {}));
+}
+
+/// Names of the kernel paths this CPU supports (docs/performance.md, "Kernel paths").
+fn kernels() -> Vec<&'static str> {
+    Kernel::available().into_iter().map(Kernel::name).collect()
+}
+
+/// The thesis study on each kernel path the CPU supports, all threads.
+#[divan::bench(sample_count = 10, args = kernels())]
+fn thesis_study_per_kernel(b: divan::Bencher, kernel: &str) {
+    let k = Kernel::ALL
+        .into_iter()
+        .find(|k| k.name() == kernel)
+        .expect("a kernel name");
+    let st = study();
+    b.bench(|| st.run_range_on(k, 1, 0..1000, &|_| {}));
 }
 
 /// One run (5000 steps), scalar path.

@@ -54,8 +54,8 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
     use spinbal::balance::hardware::Hardware;
     use spinbal::balance::predict::state_to_props;
     use spinbal::balance::workflow::{Options, run as run_balance};
-    use spinbal::measure::{MeasureOptions, measure};
     use spinbal::measure::session::{LoadOptions, Session};
+    use spinbal::measure::{MeasureOptions, measure};
     let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));
     super::demo::write_example(&dir)?;
     let mut out = Vec::new();
@@ -182,7 +182,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         rows.push((k, one, many));
     }
     let reference = &rows[0].1.kappa;
-    let identical = rows.iter().all(|(_, a, b)| &a.kappa == reference && &b.kappa == reference);
+    let identical = rows
+        .iter()
+        .all(|(_, a, b)| &a.kappa == reference && &b.kappa == reference);
     let (_, sel1, sel_n) = rows.iter().find(|r| r.0 == auto).unwrap_or(&rows[0]);
     let speedup = sel1.best / sel_n.best;
     let workflow = if args.no_workflow {

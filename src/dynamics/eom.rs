@@ -22,8 +22,8 @@
 //! on position, so Monte Carlo runs integrate the 7-state [`RotationalModel`]; the
 //! 13-state [`FullModel`] gives the same κ, β (tested below).
 
-use crate::inertia::PrincipalFrame;
 use crate::dynamics::integrator::{Method, OdeSystem, propagate};
+use crate::inertia::PrincipalFrame;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -1005,7 +1005,11 @@ mod tests {
             e
         });
         let probes: [AngleProbe; L] = std::array::from_fn(|k| {
-            let axis = if k % 2 == 0 { BetaAxis::Boom } else { BetaAxis::Principal };
+            let axis = if k % 2 == 0 {
+                BetaAxis::Boom
+            } else {
+                BetaAxis::Principal
+            };
             AngleProbe::new(&frames[k], Vector3::new(0.1 * (k % 3) as f64, 0.0, 1.0), axis)
         });
         let moments: [[f64; 3]; L] = std::array::from_fn(|k| {
@@ -1020,7 +1024,13 @@ mod tests {
             s.t_final_s,
             s.dt_s,
         );
-        let bits = |r: &RunResult| [r.kappa_max_deg.to_bits(), r.beta_max_deg.to_bits(), r.quat_norm_drift.to_bits()];
+        let bits = |r: &RunResult| {
+            [
+                r.kappa_max_deg.to_bits(),
+                r.beta_max_deg.to_bits(),
+                r.quat_norm_drift.to_bits(),
+            ]
+        };
         for k in 0..L {
             let one = run_rotational(
                 &RotationalModel::new(moments[k], ZeroMoment),
@@ -1028,7 +1038,11 @@ mod tests {
                 inits[k].state7(&frames[k]),
                 &s,
             );
-            assert_eq!(bits(&batch[k]), bits(&one), "{kernel}, {L} lanes, skip {SKIP}, lane {k}");
+            assert_eq!(
+                bits(&batch[k]),
+                bits(&one),
+                "{kernel}, {L} lanes, skip {SKIP}, lane {k}"
+            );
         }
     }
 

@@ -158,7 +158,11 @@ impl KernelChoice {
             KernelChoice::Force(k) => Err(KernelError::Unsupported {
                 kernel: k.name(),
                 feature: k.cpu_feature().unwrap_or("?"),
-                available: Kernel::available().iter().map(|k| k.name()).collect::<Vec<_>>().join(", "),
+                available: Kernel::available()
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
             }),
         }
     }

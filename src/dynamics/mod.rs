@@ -11,7 +11,7 @@
 
 pub mod eom;
 pub mod integrator;
-pub mod kernel;
 pub mod kepler;
+pub mod kernel;
 
 pub use eom::*;

@@ -172,17 +172,31 @@ impl Study {
     /// NOTE: a short batch (the end of a range) is padded with copies of its last run
     /// and the copies are dropped: one batch costs less than n scalar runs, and lanes
     /// are independent, so padding cannot change a result.
-    fn run_batch<const L: usize, const SKIP: bool>(&self, kernel: Kernel, seed: u64, first: u64, n: usize) -> [RunRecord; L] {
+    fn run_batch<const L: usize, const SKIP: bool>(
+        &self,
+        kernel: Kernel,
+        seed: u64,
+        first: u64,
+        n: usize,
+    ) -> [RunRecord; L] {
         let index = |l: usize| first + l.min(n - 1) as u64;
         let inputs: [RunInputs; L] = std::array::from_fn(|l| self.inputs(seed, index(l)));
         let frames: [PrincipalFrame; L] = std::array::from_fn(|l| self.frame(&inputs[l]));
-        let probes: [AngleProbe; L] = std::array::from_fn(|l| AngleProbe::new(&frames[l], self.b_field_i, self.beta_axis));
+        let probes: [AngleProbe; L] =
+            std::array::from_fn(|l| AngleProbe::new(&frames[l], self.b_field_i, self.beta_axis));
         let moments: [[f64; 3]; L] = std::array::from_fn(|l| {
             let m = frames[l].moments_kg_m2;
             [m.x, m.y, m.z]
         });
         let y0: [[f64; 7]; L] = std::array::from_fn(|l| self.state7(&inputs[l], &frames[l]));
-        let r = run_rotational_batch_on::<L, SKIP>(kernel, moments, probes, y0, self.settings.t_final_s, self.settings.dt_s);
+        let r = run_rotational_batch_on::<L, SKIP>(
+            kernel,
+            moments,
+            probes,
+            y0,
+            self.settings.t_final_s,
+            self.settings.dt_s,
+        );
         std::array::from_fn(|l| RunRecord {
             index: index(l),
             kappa_max_deg: r[l].kappa_max_deg,
@@ -195,7 +209,13 @@ impl Study {
 
     /// Appends the records of `range` to `out`, in batches of `L` runs on `kernel`
     /// (`SKIP`: the sampling variant of [`run_rotational_batch_on`]).
-    fn run_batches<const L: usize, const SKIP: bool>(&self, kernel: Kernel, seed: u64, range: Range<u64>, out: &mut Vec<RunRecord>) {
+    fn run_batches<const L: usize, const SKIP: bool>(
+        &self,
+        kernel: Kernel,
+        seed: u64,
+        range: Range<u64>,
+        out: &mut Vec<RunRecord>,
+    ) {
         let mut i = range.start;
         while i < range.end {
             let n = (range.end - i).min(L as u64) as usize;
@@ -414,7 +434,13 @@ mod tests {
         let scalar: Vec<RunRecord> = (3..150).map(|i| st.run_one(5, i)).collect();
         let bits = |v: &[RunRecord]| -> Vec<[u64; 3]> {
             v.iter()
-                .map(|r| [r.kappa_max_deg.to_bits(), r.beta_max_deg.to_bits(), r.quat_norm_drift.to_bits()])
+                .map(|r| {
+                    [
+                        r.kappa_max_deg.to_bits(),
+                        r.beta_max_deg.to_bits(),
+                        r.quat_norm_drift.to_bits(),
+                    ]
+                })
                 .collect()
         };
         for k in Kernel::ALL {
