@@ -637,6 +637,9 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64
 
 /// Samples cos κ, cos β and the norm drift of every lane (the expressions of
 /// [`AngleProbe::cos_kappa`], [`AngleProbe::cos_beta`] and [`run_rotational`]).
+// NOTE: one index runs over the lanes of ten arrays in lockstep, the shape LLVM
+// vectorises; an iterator over one of them would hide that.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn batch_observe<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: &mut BatchMinima<L>) {
     for l in 0..L {
@@ -710,8 +713,7 @@ fn batch_observe_skip<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: 
         let kappa_cannot_lower = (mk < 0.0 && d >= 0.0)
             | ((mk >= 1e-10)
                 & (d > 0.0)
-                & (dd >= 1e-280)
-                & (dd <= 1e280)
+                & (1e-280..=1e280).contains(&dd)
                 & (n <= 1e280)
                 & (dd > (mk * mk * n) * (1.0 + 1e-14)));
         let p = m.cb[l] * q2[l];
@@ -862,7 +864,7 @@ pub fn trace_rotational<M: MomentModel>(
         settings.t_final_s,
         settings.dt_s,
         |t, y| {
-            if k % every == 0 {
+            if k.is_multiple_of(every) {
                 out.push(TraceSample {
                     t_s: t,
                     kappa_deg: acos_deg(probe.cos_kappa(&[y[0], y[1], y[2]])),
