@@ -130,9 +130,13 @@ pub struct Check {
     /// Default hole position standard uncertainty (m) when holes.csv has none.
     #[serde(default = "d_pos_u")]
     pub hole_position_u_m: f64,
-    /// Branch-and-bound node limit of the discrete search.
+    /// Node limit of the exact discrete search (nodes expanded).
     #[serde(default = "d_nodes")]
     pub max_nodes: usize,
+    /// Wall-time limit of the exact discrete search (s); a search stopped by it says so
+    /// and states its proven gap.
+    #[serde(default = "d_search_s")]
+    pub max_search_s: f64,
 }
 
 fn d_runs() -> u64 {
@@ -144,8 +148,13 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
+// NOTE: 2·10⁶ nodes and 10 s: the example is proven in well under both (docs/performance.md);
+// the limits only bind on much larger layouts, which then report their proven gap.
 fn d_nodes() -> usize {
-    4000
+    2_000_000
+}
+fn d_search_s() -> f64 {
+    10.0
 }
 
 impl Default for Check {
@@ -155,6 +164,7 @@ impl Default for Check {
             seed: d_seed(),
             hole_position_u_m: d_pos_u(),
             max_nodes: d_nodes(),
+            max_search_s: d_search_s(),
         }
     }
 }

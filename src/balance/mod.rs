@@ -7,10 +7,17 @@ pub mod check;
 pub mod design;
 pub mod hardware;
 pub mod predict;
+pub mod problem;
 pub mod qp;
+mod relax;
+pub mod search;
+mod sqp;
+mod trim;
+#[cfg(test)]
+mod fixtures;
 pub mod update;
 pub mod workflow;
 
-pub use design::{Configuration, Continuous, DesignError, Problem, SearchStats};
+pub use design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
 pub use hardware::{Hardware, Hole, Part, Targets};
 pub use update::MassProperties;

@@ -95,8 +95,8 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     }
     if !search.complete {
         warnings.push(format!(
-            "the branch-and-bound stopped at its node limit ({} QP solves): the candidates are the best found, not proven best",
-            search.qp_solves
+            "the exact search stopped at its limit ({} nodes, {:.1} s): the best candidate is proven within {:.3e} of the optimum, not proven best",
+            search.nodes, search.elapsed_s, search.proven_gap
         ));
     }
     let opts_h = problem.options();

@@ -1,0 +1,227 @@
+//! The lower bound of the exact discrete search (docs/balancing.md, "Exact discrete
+//! search"): the count-constrained convex-hull relaxation, solved in the residual space.
+//!
+//! A node of the search has fixed some weights (scaled residual `a`, cost `base`) and
+//! must place exactly `left` more, one per hole, among the free holes. Each option j of a
+//! free hole moves the scaled residual by v_j and costs c_j = λ·Δm_j. With y the 0/1
+//! choice vector and Y the set of valid choices (exactly `left` holes, one option each),
+//!
+//! ```text
+//! f(y) = ½‖a + V y‖² + cᵀy + base
+//!      ≥ φ(z) = zᵀa − ½‖z‖² + min_{y∈Y} (Vᵀz + c)ᵀ y + base        for every z ∈ ℝⁿʳ
+//! ```
+//!
+//! because ½‖w‖² ≥ zᵀw − ½‖z‖². The inner minimum is exact and cheap: the best option
+//! of each free hole, then the `left` smallest of those. So *any* z gives a valid bound
+//! (the search uses the parent's z for a child's first bound), and max_z φ(z) equals the
+//! minimum of f over the convex hull of Y, the relaxation that keeps the per-weight cost.
+//! It is maximised by Frank–Wolfe with away steps on the primal in the (nr + 1)-dimensional
+//! space of (a + V y, cᵀy): its duality gap is exactly the bound's slack.
+//!
+//! Stock, the added-mass budget, the weight count of a trim and the inertia ratios are
+//! left out of the bound (it stays valid, only weaker) and enforced exactly at the leaves.
+
+/// Largest residual dimension: CoM x, y, z, Pxy, Pxz, Pyz, Ixx − Iyy.
+pub(super) const NR: usize = 7;
+
+/// A residual-space vector (scaled, unused trailing entries 0).
+pub(super) type Vr = [f64; NR];
+
+pub(super) fn dot(a: &Vr, b: &Vr) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+pub(super) fn add(a: &Vr, b: &Vr) -> Vr {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
+/// One option of a free hole: its residual step (scaled) and cost.
+#[derive(Debug, Clone)]
+pub(super) struct Item {
+    pub v: Vr,
+    pub cost: f64,
+}
+
+/// A vertex of the relaxation: Σ v and Σ c of one valid choice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Vertex {
+    u: Vr,
+    g: f64,
+}
+
+/// Linear minimisation oracle: the choice of exactly `left` holes among positions
+/// `next..` (one option each) minimising Σ (v·z + c). Returns (Σ v, Σ c); `None` when
+/// fewer than `left` holes are free.
+fn lmo(items: &[Vec<Item>], next: usize, left: usize, z: &Vr, scratch: &mut Vec<(f64, usize, usize)>) -> Option<Vertex> {
+    scratch.clear();
+    for (q, opts) in items.iter().enumerate().skip(next) {
+        let best = opts
+            .iter()
+            .enumerate()
+            .map(|(o, it)| (dot(&it.v, z) + it.cost, o))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((m, o)) = best {
+            scratch.push((m, q, o));
+        }
+    }
+    if scratch.len() < left {
+        return None;
+    }
+    if left == 0 {
+        return Some(Vertex { u: [0.0; NR], g: 0.0 });
+    }
+    scratch.select_nth_unstable_by(left - 1, |a, b| a.0.total_cmp(&b.0));
+    let mut u = [0.0; NR];
+    let mut g = 0.0;
+    for &(_, q, o) in &scratch[..left] {
+        let it = &items[q][o];
+        u = add(&u, &it.v);
+        g += it.cost;
+    }
+    Some(Vertex { u, g })
+}
+
+/// The best lower bound found and the z that gives it, and the best vertex met on the
+/// way: a complete choice (position, option) with its objective, a free incumbent.
+pub(super) struct Bound {
+    pub value: f64,
+    pub z: Vr,
+    pub vertex: Vec<(usize, usize)>,
+    pub vertex_objective: f64,
+}
+
+/// Maximises φ over z by away-step Frank–Wolfe, starting from `z0`; stops early once the
+/// bound reaches `stop_at` (the node is pruned anyway). `None`: no valid completion.
+pub(super) fn bound(items: &[Vec<Item>], a: &Vr, base: f64, next: usize, left: usize, z0: &Vr, stop_at: f64) -> Option<Bound> {
+    let mut scratch = Vec::new();
+    let s0 = lmo(items, next, left, z0, &mut scratch)?;
+    let objective = |s: &Vertex| {
+        let w = add(a, &s.u);
+        0.5 * dot(&w, &w) + s.g + base
+    };
+    let pick = |scratch: &[(f64, usize, usize)]| scratch[..left].iter().map(|x| (x.1, x.2)).collect::<Vec<_>>();
+    let mut best = Bound {
+        value: dot(z0, a) - 0.5 * dot(z0, z0) + dot(z0, &s0.u) + s0.g + base,
+        z: *z0,
+        vertex: pick(&scratch),
+        vertex_objective: objective(&s0),
+    };
+    // Active set: vertices with their convex weights; primal point P = Σ α (u, g).
+    let mut active: Vec<(Vertex, f64)> = vec![(s0, 1.0)];
+    let (mut u, mut g) = (s0.u, s0.g);
+    // NOTE: 200 iterations: away-step Frank–Wolfe converges linearly on a polytope; on
+    // the example a node needs 5–40 to prove its bound or reach a 1e-9 duality gap.
+    for _ in 0..200 {
+        if best.value >= stop_at {
+            break;
+        }
+        let w = add(a, &u);
+        let s = lmo(items, next, left, &w, &mut scratch)?;
+        let primal = 0.5 * dot(&w, &w) + g + base;
+        let phi = dot(&w, a) - 0.5 * dot(&w, &w) + dot(&w, &s.u) + s.g + base;
+        if phi > best.value {
+            best.value = phi;
+            best.z = w;
+        }
+        let fs = objective(&s);
+        if fs < best.vertex_objective {
+            best.vertex_objective = fs;
+            best.vertex = pick(&scratch);
+        }
+        // NOTE: 1e-10 absolute + 1e-9 relative duality gap: far below the 1e-6 relative
+        // optimality the search proves; tighter only costs iterations.
+        if primal - best.value <= 1e-10 + 1e-9 * primal.abs() {
+            break;
+        }
+        // Frank–Wolfe direction towards s, away direction from the worst active vertex.
+        let slope = |du: &Vr, dg: f64| dot(&w, du) + dg;
+        let dfw: Vr = std::array::from_fn(|i| s.u[i] - u[i]);
+        let gfw = -slope(&dfw, s.g - g);
+        let (ia, va) = active
+            .iter()
+            .enumerate()
+            .max_by(|x, y| (dot(&w, &x.1.0.u) + x.1.0.g).total_cmp(&(dot(&w, &y.1.0.u) + y.1.0.g)))
+            .map(|(i, v)| (i, v.0))
+            .unwrap_or((0, s0));
+        let daw: Vr = std::array::from_fn(|i| u[i] - va.u[i]);
+        let gaw = -slope(&daw, g - va.g);
+        let alpha_a = active.get(ia).map_or(0.0, |x| x.1);
+        let fw = gfw >= gaw || active.len() == 1 || alpha_a >= 1.0;
+        let (du, dg, tmax) = if fw { (dfw, s.g - g, 1.0) } else { (daw, g - va.g, alpha_a / (1.0 - alpha_a)) };
+        let curv = dot(&du, &du);
+        let sl = slope(&du, dg);
+        let t = if curv > 0.0 { (-sl / curv).clamp(0.0, tmax) } else if sl < 0.0 { tmax } else { 0.0 };
+        if t <= 0.0 {
+            break;
+        }
+        u = std::array::from_fn(|i| u[i] + t * du[i]);
+        g += t * dg;
+        if fw {
+            for x in active.iter_mut() {
+                x.1 *= 1.0 - t;
+            }
+            match active.iter_mut().find(|x| x.0 == s) {
+                Some(x) => x.1 += t,
+                None => active.push((s, t)),
+            }
+        } else {
+            for x in active.iter_mut() {
+                x.1 *= 1.0 + t;
+            }
+            active[ia].1 -= t;
+        }
+        // NOTE: weights below 1e-12 are dropped (a vertex left by a full away step).
+        active.retain(|x| x.1 > 1e-12);
+    }
+    Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force over every valid choice: the bound never exceeds the true minimum,
+    /// and for one weight from two holes on a line it is the convex-hull value.
+    #[test]
+    fn bound_is_below_every_choice_and_tight_on_a_hull() {
+        let it = |x: f64, y: f64, c: f64| Item {
+            v: [x, y, 0.0, 0.0, 0.0, 0.0, 0.0],
+            cost: c,
+        };
+        let items = vec![
+            vec![it(1.0, 0.0, 0.1), it(2.0, 0.5, 0.2)],
+            vec![it(-1.0, 1.0, 0.1)],
+            vec![it(0.0, -2.0, 0.3), it(0.5, -1.0, 0.05)],
+            vec![it(-0.5, -0.5, 0.0)],
+        ];
+        let a: Vr = [-1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for left in 1..=3 {
+            // True minimum by enumeration of exactly `left` holes.
+            let mut best = f64::INFINITY;
+            for mask in 0u32..16 {
+                if mask.count_ones() as usize != left {
+                    continue;
+                }
+                let holes: Vec<usize> = (0..4).filter(|h| mask & (1 << h) != 0).collect();
+                let mut stack = vec![(0usize, a, 0.0)];
+                while let Some((d, r, c)) = stack.pop() {
+                    if d == holes.len() {
+                        best = best.min(0.5 * dot(&r, &r) + c);
+                        continue;
+                    }
+                    for o in &items[holes[d]] {
+                        stack.push((d + 1, add(&r, &o.v), c + o.cost));
+                    }
+                }
+            }
+            let b = bound(&items, &a, 0.0, 0, left, &[0.0; NR], f64::INFINITY).unwrap();
+            assert!(b.value <= best + 1e-12, "left {left}: bound {} > optimum {best}", b.value);
+        }
+        // One weight, holes 0 (option 0) and 1: hull of (1,0,c .1) and (−1,1,c .1) from
+        // a = (0,0): minimise ½‖(1−2t, t)‖² + 0.1 → t = 0.4, value ½(0.04+0.16)+0.1 = 0.2.
+        let items2 = vec![vec![it(1.0, 0.0, 0.1)], vec![it(-1.0, 1.0, 0.1)]];
+        let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, &[0.0; NR], f64::INFINITY).unwrap();
+        assert!((b.value - 0.2).abs() < 1e-8, "{}", b.value);
+        assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, &[0.0; NR], f64::INFINITY).is_none());
+    }
+}

@@ -1,0 +1,740 @@
+//! The exact discrete search (docs/balancing.md, "Exact discrete search"): the K best
+//! weight configurations of the linearised objective, proven by best-first
+//! branch-and-bound split by the number of changed holes k, then re-evaluated with the
+//! exact update.
+//!
+//! The objective of a configuration with k changed holes is
+//!
+//! ```text
+//! f = ½‖r_lin‖² + λ Σ Δm + μ k,     r_lin = r(d*) + G (d − d*)
+//! ```
+//!
+//! linearised at the incumbent d* (so exact there). For a fixed k the per-weight cost μk
+//! is a constant, which removes the weak per-weight relaxation of a single search over
+//! all k. A node fixes the first weights in hole order and places the rest among the
+//! later holes; its bound is the count-constrained convex-hull relaxation of
+//! [`super::relax`]. Nodes are expanded lowest bound first, across every k, so the
+//! smallest open bound is a proven lower bound on the linearised optimum at any time.
+//!
+//! Every configuration whose linearised objective is within a band δ of the K-th best is
+//! kept and re-evaluated exactly; the K candidates are the K best by the exact objective.
+
+use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
+use super::relax::{Item, NR, Vr, add, bound, dot};
+use serde::Serialize;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+/// How the discrete search went.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchStats {
+    /// Branch-and-bound nodes expanded.
+    pub nodes: usize,
+    /// QP solves of the search (the node bounds need none; kept for the JSON contract).
+    pub qp_solves: usize,
+    /// The search finished: the best candidate is the proven optimum of the linearised
+    /// objective (and the K candidates the K best).
+    pub complete: bool,
+    pub holes_searched: usize,
+    /// Best discrete objective − continuous optimum (≥ 0 up to linearisation).
+    pub gap: f64,
+    /// Proven lower bound on the linearised discrete optimum (the best objective itself
+    /// when the search completed).
+    pub open_bound: f64,
+    /// Best linearised objective − `open_bound` (0 when the search completed).
+    pub proven_gap: f64,
+    /// `proven_gap` / |best objective|.
+    pub proven_gap_relative: f64,
+    /// Largest |exact − linearised| objective over the configurations re-evaluated.
+    pub linearisation_error: f64,
+    /// Band δ of linearised objective above the K-th best within which every
+    /// configuration was re-evaluated exactly.
+    pub band: f64,
+    /// Wall time of the search (s).
+    pub elapsed_s: f64,
+    /// Best configuration per number of weights (the weights-versus-residual front).
+    #[serde(skip)]
+    pub front: Vec<FrontPoint>,
+}
+
+/// The best configuration with a given number of weights.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrontPoint {
+    pub weights: usize,
+    /// Exact objective.
+    pub objective: f64,
+    /// Largest |scaled residual| (1 = at tolerance).
+    pub max_residual_ratio: f64,
+    pub added_mass_kg: f64,
+    /// The configuration is the proven best at this count (linearised objective).
+    pub proven: bool,
+    /// Proven lower bound at this count (linearised objective).
+    pub lower_bound: f64,
+    #[serde(skip)]
+    pub config: Configuration,
+}
+
+/// Limits of one search.
+#[derive(Debug, Clone, Copy)]
+struct Limits {
+    max_nodes: usize,
+    deadline: Instant,
+}
+
+/// The search space: free holes in order, their options as residual steps.
+struct Space {
+    /// Hole of each search position.
+    holes: Vec<usize>,
+    /// Option index (into `Problem::options`) of each item.
+    opt_of: Vec<Vec<usize>>,
+    items: Vec<Vec<Item>>,
+    /// Linearised scaled residual with nothing changed.
+    rc: Vr,
+    /// Per change cost μ.
+    mu: f64,
+    /// Every option adds mass (plain design): a node over the budget is pruned.
+    monotone: bool,
+}
+
+/// A configuration found by the search: linearised objective and exact evaluation.
+#[derive(Debug, Clone)]
+struct Leaf {
+    lin: f64,
+    config: Configuration,
+}
+
+/// A node: k changes in total, `fixed` (position, item) so far, the rest among
+/// positions ≥ `next`.
+#[derive(Debug, Clone)]
+struct Node {
+    bound: f64,
+    strong: bool,
+    k: usize,
+    next: usize,
+    fixed: Vec<(u16, u8)>,
+    a: Vr,
+    cost: f64,
+    z: Vr,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, o: &Self) -> bool {
+        self.bound.total_cmp(&o.bound) == Ordering::Equal
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    /// Max-heap on −bound: the lowest bound pops first.
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.bound.total_cmp(&self.bound)
+    }
+}
+
+/// The result of one branch-and-bound run.
+struct Run {
+    pool: Vec<Leaf>,
+    /// Best leaf per k.
+    best_k: Vec<Option<Leaf>>,
+    /// Smallest bound of a node of each k that was pruned or left open.
+    cut_k: Vec<f64>,
+    lower_bound: f64,
+    complete: bool,
+    nodes: usize,
+}
+
+/// The pool of the K best leaves plus every leaf within `band` of the K-th.
+struct Pool {
+    keep: usize,
+    band: f64,
+    leaves: Vec<Leaf>,
+}
+
+impl Pool {
+    /// Prune threshold: nodes whose bound reaches it cannot enter the pool.
+    fn threshold(&self) -> f64 {
+        if self.leaves.len() < self.keep {
+            f64::INFINITY
+        } else {
+            self.leaves[self.keep - 1].lin + self.band
+        }
+    }
+
+    fn insert(&mut self, leaf: Leaf) {
+        if leaf.lin >= self.threshold() || self.leaves.iter().any(|l| l.config.choice == leaf.config.choice) {
+            return;
+        }
+        let pos = self.leaves.partition_point(|l| l.lin <= leaf.lin);
+        self.leaves.insert(pos, leaf);
+        let t = self.threshold();
+        let keep = self.keep;
+        let mut i = 0;
+        self.leaves.retain(|l| {
+            i += 1;
+            i <= keep || l.lin < t
+        });
+    }
+}
+
+impl Problem<'_> {
+    /// The search space linearised at the mass changes `d_star` (kg per hole).
+    fn space(&self, opts: &[Vec<HoleOption>], d_star: &[f64], order: &[usize]) -> Space {
+        let t = &self.hw.targets;
+        let (r0, g, _, _) = self.linearise(d_star);
+        let nr = r0.len().min(NR);
+        let mut rc = [0.0; NR];
+        for (k, rck) in rc.iter_mut().enumerate().take(nr) {
+            *rck = r0[k] - (0..d_star.len()).map(|h| g[(k, h)] * d_star[h]).sum::<f64>();
+        }
+        let mut items = Vec::new();
+        let mut opt_of = Vec::new();
+        for &h in order {
+            let idx: Vec<usize> = (1..opts[h].len()).collect();
+            items.push(
+                idx.iter()
+                    .map(|&o| {
+                        let dm = opts[h][o].delta_kg;
+                        Item {
+                            v: std::array::from_fn(|k| if k < nr { g[(k, h)] * dm } else { 0.0 }),
+                            cost: t.mass_cost_per_kg * dm,
+                        }
+                    })
+                    .collect(),
+            );
+            opt_of.push(idx);
+        }
+        Space {
+            holes: order.to_vec(),
+            opt_of,
+            items,
+            rc,
+            mu: t.change_cost,
+            monotone: opts.iter().flatten().all(|o| o.delta_kg >= 0.0),
+        }
+    }
+
+    /// Exact evaluation of a node's fixed items as a complete configuration.
+    fn leaf(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[(u16, u8)], lin: f64) -> Option<Leaf> {
+        let mut choice = vec![0usize; self.n()];
+        for &(q, o) in fixed {
+            choice[sp.holes[q as usize]] = sp.opt_of[q as usize][o as usize];
+        }
+        self.evaluate(opts, &choice).map(|config| Leaf { lin, config })
+    }
+
+    /// Whether fixing these items already breaks stock or (plain design) the budget.
+    fn node_violates(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[(u16, u8)]) -> bool {
+        let mut used = vec![0usize; self.hw.parts.len()];
+        let mut mass = 0.0;
+        for &(q, o) in fixed {
+            let opt = &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
+            if let Some(p) = opt.part {
+                used[p] += 1;
+            }
+            mass += opt.delta_kg;
+        }
+        used.iter().zip(&self.hw.parts).any(|(u, p)| *u > p.stock)
+            || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
+    }
+}
+
+/// Sum of the `n` smallest of `m[q + 1..]` for every q (`None` when fewer than n), for
+/// the children's first bounds.
+fn suffix_smallest(m: &[f64], n: usize) -> Vec<Option<f64>> {
+    let mut out = vec![None; m.len()];
+    let mut kept: Vec<f64> = Vec::new();
+    for q in (0..m.len()).rev() {
+        if kept.len() >= n {
+            out[q] = Some(kept[..n].iter().sum());
+        }
+        let pos = kept.partition_point(|x| *x <= m[q]);
+        kept.insert(pos, m[q]);
+        kept.truncate(n.max(1));
+    }
+    out
+}
+
+/// Mutable state of one branch-and-bound run.
+struct State {
+    pool: Pool,
+    heap: BinaryHeap<Node>,
+    best_k: Vec<Option<Leaf>>,
+    cut_k: Vec<f64>,
+}
+
+impl State {
+    fn cut(&mut self, k: usize, b: f64) {
+        self.cut_k[k] = self.cut_k[k].min(b);
+    }
+
+    fn record(&mut self, k: usize, leaf: Leaf) {
+        if self.best_k[k].as_ref().is_none_or(|b| leaf.lin < b.lin) {
+            self.best_k[k] = Some(leaf.clone());
+        }
+        self.pool.insert(leaf);
+    }
+}
+
+impl Problem<'_> {
+    /// Expands a node: every child fixes one more weight at a later position; children
+    /// that complete the count are evaluated exactly, the others get the bound φ at the
+    /// parent's z (valid, refined when they are popped).
+    fn expand(&self, opts: &[Vec<HoleOption>], sp: &Space, node: &Node, st: &mut State) {
+        let npos = sp.items.len();
+        let kids_left = node.k - node.fixed.len() - 1;
+        let z = node.z;
+        let zz = 0.5 * dot(&z, &z);
+        let m: Vec<f64> = sp
+            .items
+            .iter()
+            .map(|it| it.iter().map(|x| dot(&x.v, &z) + x.cost).fold(f64::INFINITY, f64::min))
+            .collect();
+        let suffix = suffix_smallest(&m, kids_left);
+        for q in node.next..npos {
+            if npos - (q + 1) < kids_left {
+                break;
+            }
+            for (o, it) in sp.items[q].iter().enumerate() {
+                let mut fixed = node.fixed.clone();
+                fixed.push((q as u16, o as u8));
+                let a = add(&node.a, &it.v);
+                let cost = node.cost + it.cost;
+                let thr = st.pool.threshold();
+                if kids_left == 0 {
+                    let lin = 0.5 * dot(&a, &a) + cost;
+                    if lin >= thr {
+                        st.cut(node.k, lin);
+                    } else if let Some(leaf) = self.leaf(opts, sp, &fixed, lin) {
+                        st.record(node.k, leaf);
+                    }
+                    continue;
+                }
+                let Some(rest) = suffix[q] else { continue };
+                let b = (dot(&z, &a) - zz + rest + cost).max(node.bound);
+                if b >= thr {
+                    st.cut(node.k, b);
+                } else if !self.node_violates(opts, sp, &fixed) {
+                    st.heap.push(Node {
+                        bound: b,
+                        strong: false,
+                        k: node.k,
+                        next: q + 1,
+                        fixed,
+                        a,
+                        cost,
+                        z,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Best-first branch-and-bound over the counts `ks`, from the leaves in `pool`.
+    fn branch_and_bound(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        ks: std::ops::RangeInclusive<usize>,
+        pool: Pool,
+        lim: Limits,
+    ) -> Run {
+        let kmax = *ks.end();
+        let mut st = State {
+            pool,
+            heap: BinaryHeap::new(),
+            best_k: vec![None; kmax + 1],
+            cut_k: vec![f64::INFINITY; kmax + 1],
+        };
+        for l in st.pool.leaves.clone() {
+            let k = l.config.changed_holes.len();
+            if ks.contains(&k) && st.best_k[k].as_ref().is_none_or(|b| l.lin < b.lin) {
+                st.best_k[k] = Some(l);
+            }
+        }
+        for k in ks {
+            let base = sp.mu * k as f64;
+            if k == 0 {
+                let lin = 0.5 * dot(&sp.rc, &sp.rc);
+                if let Some(leaf) = self.leaf(opts, sp, &[], lin) {
+                    st.record(0, leaf);
+                }
+                continue;
+            }
+            st.heap.push(Node {
+                bound: base,
+                strong: false,
+                k,
+                next: 0,
+                fixed: Vec::new(),
+                a: sp.rc,
+                cost: base,
+                z: [0.0; NR],
+            });
+        }
+        let (mut nodes, mut complete) = (0, true);
+        while let Some(mut node) = st.heap.pop() {
+            let thr = st.pool.threshold();
+            if node.bound >= thr {
+                // Every open node is at least as high: all pruned.
+                st.cut(node.k, node.bound);
+                break;
+            }
+            // NOTE: the clock is read every 256 nodes (a read costs ~25 ns, a node ~µs).
+            if nodes >= lim.max_nodes || (nodes % 256 == 0 && Instant::now() >= lim.deadline) {
+                complete = false;
+                st.heap.push(node);
+                break;
+            }
+            if !node.strong {
+                let left = node.k - node.fixed.len();
+                let Some(b) = bound(&sp.items, &node.a, node.cost, node.next, left, &node.z, thr) else {
+                    continue;
+                };
+                // The best vertex met is a complete configuration: a free incumbent.
+                if b.vertex_objective < st.pool.threshold() {
+                    let mut fixed = node.fixed.clone();
+                    fixed.extend(b.vertex.iter().map(|&(q, o)| (q as u16, o as u8)));
+                    if let Some(leaf) = self.leaf(opts, sp, &fixed, b.vertex_objective) {
+                        st.record(node.k, leaf);
+                    }
+                }
+                let thr = st.pool.threshold();
+                node.bound = node.bound.max(b.value);
+                node.z = b.z;
+                node.strong = true;
+                if node.bound >= thr {
+                    st.cut(node.k, node.bound);
+                    continue;
+                }
+                if st.heap.peek().is_some_and(|top| top.bound < node.bound) {
+                    st.heap.push(node);
+                    continue;
+                }
+            }
+            nodes += 1;
+            self.expand(opts, sp, &node, &mut st);
+        }
+        let open = st.heap.peek().map_or(f64::INFINITY, |n| n.bound);
+        for n in std::mem::take(&mut st.heap) {
+            st.cut(n.k, n.bound);
+        }
+        let best = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
+        Run {
+            lower_bound: if complete { best } else { open.min(best) },
+            pool: st.pool.leaves,
+            best_k: st.best_k,
+            cut_k: st.cut_k,
+            complete,
+            nodes,
+        }
+    }
+}
+
+impl Problem<'_> {
+    /// Linearised objective of a full choice in the search space.
+    fn linear_objective(&self, opts: &[Vec<HoleOption>], sp: &Space, choice: &[usize]) -> f64 {
+        let mut a = sp.rc;
+        let mut cost = 0.0;
+        for (q, &h) in sp.holes.iter().enumerate() {
+            if let Some(o) = sp.opt_of[q].iter().position(|&x| x == choice[h]) {
+                a = add(&a, &sp.items[q][o].v);
+                cost += sp.items[q][o].cost + sp.mu;
+            }
+        }
+        debug_assert!(choice.len() == opts.len());
+        0.5 * dot(&a, &a) + cost
+    }
+
+    /// A first incumbent: the continuous optimum rounded to the nearest option per
+    /// hole (or nothing changed), then improved by single-hole moves.
+    fn incumbent(&self, opts: &[Vec<HoleOption>], cont: &Continuous) -> Option<Configuration> {
+        let rounded: Vec<usize> = (0..self.n())
+            .map(|h| {
+                (0..opts[h].len())
+                    .min_by(|&a, &b| {
+                        let d = cont.mass_by_hole_kg[h];
+                        (opts[h][a].delta_kg - d).abs().total_cmp(&(opts[h][b].delta_kg - d).abs())
+                    })
+                    .unwrap_or(0)
+            })
+            .collect();
+        let start = self
+            .evaluate(opts, &rounded)
+            .or_else(|| self.evaluate(opts, &vec![0; self.n()]))?;
+        Some(self.polish(opts, start))
+    }
+
+    /// Best-improvement local search from `cur` by single-hole moves (add, remove, swap).
+    fn polish(&self, opts: &[Vec<HoleOption>], mut cur: Configuration) -> Configuration {
+        // NOTE: at most 50 improving steps: each lowers the objective, and on the
+        // example polishing converges in a handful.
+        for _ in 0..50 {
+            let mut best: Option<Configuration> = None;
+            for h in 0..self.n() {
+                for o in (0..opts[h].len()).filter(|&o| o != cur.choice[h]) {
+                    let mut ch = cur.choice.clone();
+                    ch[h] = o;
+                    if let Some(e) = self.evaluate(opts, &ch)
+                        && e.objective < best.as_ref().map_or(cur.objective, |b| b.objective) - 1e-12
+                    {
+                        best = Some(e);
+                    }
+                }
+            }
+            match best {
+                Some(b) => cur = b,
+                None => break,
+            }
+        }
+        cur
+    }
+
+    /// The leaves that seed a search: the incumbent and every single-hole move from it.
+    fn seeds(&self, opts: &[Vec<HoleOption>], sp: &Space, inc: &Configuration) -> Vec<Leaf> {
+        let mut out = vec![Leaf {
+            lin: self.linear_objective(opts, sp, &inc.choice),
+            config: inc.clone(),
+        }];
+        for h in 0..self.n() {
+            for o in (0..opts[h].len()).filter(|&o| o != inc.choice[h]) {
+                let mut ch = inc.choice.clone();
+                ch[h] = o;
+                if let Some(c) = self.evaluate(opts, &ch) {
+                    out.push(Leaf {
+                        lin: self.linear_objective(opts, sp, &ch),
+                        config: c,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The K best distinct discrete configurations, proven by the exact search
+    /// (module docs), and how the search went. `max_nodes` limits the node expansions
+    /// and `max_seconds` the wall time; a search stopped by either says so and states
+    /// its proven gap.
+    pub fn discrete(
+        &self,
+        cont: &Continuous,
+        k: usize,
+        max_nodes: usize,
+    ) -> Result<(Vec<Configuration>, SearchStats), DesignError> {
+        self.discrete_within(cont, k, max_nodes, self.hw.check.max_search_s)
+    }
+
+    /// [`Problem::discrete`] with an explicit time limit (s).
+    pub fn discrete_within(
+        &self,
+        cont: &Continuous,
+        k: usize,
+        max_nodes: usize,
+        max_seconds: f64,
+    ) -> Result<(Vec<Configuration>, SearchStats), DesignError> {
+        let t0 = Instant::now();
+        let k = k.max(1);
+        let opts = self.options();
+        let mut order: Vec<usize> = (0..self.n()).filter(|&h| opts[h].len() > 1).collect();
+        order.sort_by(|&a, &b| {
+            cont.mass_by_hole_kg[b]
+                .abs()
+                .total_cmp(&cont.mass_by_hole_kg[a].abs())
+                .then(a.cmp(&b))
+        });
+        let inc = self.incumbent(&opts, cont);
+        let d_star: Vec<f64> = match &inc {
+            Some(c) => (0..self.n()).map(|h| opts[h][c.choice[h]].delta_kg).collect(),
+            None => cont.mass_by_hole_kg.clone(),
+        };
+        let sp = self.space(&opts, &d_star, &order);
+        // NOTE: band δ = 1e-3 of the incumbent's objective (at least 1e-6): every
+        // configuration within δ of the K-th best linearised objective is re-evaluated
+        // exactly, which covers linearisation errors up to δ/2 (measured: ~1e-7 on the
+        // example when linearised at the incumbent).
+        let band = inc.as_ref().map_or(1e-6, |c| (1e-3 * c.objective.abs()).max(1e-6));
+        let mut pool = Pool {
+            keep: k,
+            band,
+            leaves: Vec::new(),
+        };
+        if let Some(c) = &inc {
+            for l in self.seeds(&opts, &sp, c) {
+                pool.insert(l);
+            }
+        }
+        let kmax = self.hw.targets.max_weights.min(order.len());
+        let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
+        let lim = Limits { max_nodes, deadline };
+        let run = self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim);
+        let front = if self.installed.iter().all(|p| p.is_none()) {
+            self.front(&opts, &sp, &run, kmax, lim)
+        } else {
+            Vec::new()
+        };
+        let mut leaves = run.pool.clone();
+        if leaves.is_empty() {
+            return Err(DesignError::NoCandidate(self.no_candidate_message(&opts, cont)));
+        }
+        let best_lin = leaves[0].lin;
+        let lin_err = leaves.iter().map(|l| (l.config.objective - l.lin).abs()).fold(0.0, f64::max);
+        leaves.sort_by(|a, b| a.config.objective.total_cmp(&b.config.objective));
+        leaves.truncate(k);
+        let pool: Vec<Configuration> = leaves.into_iter().map(|l| l.config).collect();
+        let proven_gap = (best_lin - run.lower_bound).max(0.0);
+        let stats = SearchStats {
+            nodes: run.nodes,
+            qp_solves: 0,
+            complete: run.complete,
+            holes_searched: order.len(),
+            gap: pool[0].objective - cont.objective,
+            open_bound: run.lower_bound,
+            proven_gap,
+            proven_gap_relative: proven_gap / best_lin.abs().max(f64::MIN_POSITIVE),
+            linearisation_error: lin_err,
+            band,
+            elapsed_s: t0.elapsed().as_secs_f64(),
+            front,
+        };
+        Ok((pool, stats))
+    }
+
+    /// The weights-versus-residual front: the best configuration per number of weights,
+    /// from the search's own leaves where they are proven, otherwise from a search at
+    /// that count alone (within the remaining limits).
+    fn front(&self, opts: &[Vec<HoleOption>], sp: &Space, run: &Run, kmax: usize, lim: Limits) -> Vec<FrontPoint> {
+        let mut out = Vec::new();
+        for k in 1..=kmax {
+            let known = run.best_k.get(k).cloned().flatten();
+            let cut = run.cut_k.get(k).copied().unwrap_or(f64::INFINITY);
+            let (leaf, lower, proven) = match known {
+                Some(l) if l.lin <= cut => (Some(l.clone()), l.lin, true),
+                _ => {
+                    let pool = Pool {
+                        keep: 1,
+                        band: 0.0,
+                        leaves: run.best_k.get(k).cloned().flatten().into_iter().collect(),
+                    };
+                    // NOTE: each count gets an equal share of the node limit.
+                    let share = Limits {
+                        max_nodes: lim.max_nodes / kmax.max(1),
+                        ..lim
+                    };
+                    let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
+                    let l = r.pool.first().cloned();
+                    let proven = r.complete && l.is_some();
+                    (l, r.lower_bound, proven)
+                }
+            };
+            if let Some(l) = leaf {
+                let c = l.config;
+                out.push(FrontPoint {
+                    weights: c.weights.len(),
+                    objective: c.objective,
+                    max_residual_ratio: c.residuals.iter().map(|r| r.abs()).fold(0.0, f64::max),
+                    added_mass_kg: c.weights_mass_kg,
+                    proven,
+                    lower_bound: lower.min(l.lin),
+                    config: c,
+                });
+            }
+        }
+        // From the smallest count that meets every tolerance (all counts if none does).
+        if let Some(first) = out.iter().position(|p| p.max_residual_ratio <= 1.0) {
+            out.drain(..first);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fixtures::{base, brute_force, example, small_hw};
+    use super::*;
+
+    fn plain<'a>(hw: &'a super::super::hardware::Hardware, b: super::super::update::MassProperties) -> Problem<'a> {
+        Problem {
+            base: b,
+            hw,
+            installed: vec![None; hw.holes.len()],
+        }
+    }
+
+    /// The exact search against enumeration of every choice, on layouts of 4–8 holes
+    /// with every part, several stocks and counts: the K best objectives agree.
+    #[test]
+    fn exact_search_matches_brute_force_on_small_layouts() {
+        let cases: [(usize, &[(f64, usize)], usize); 5] = [
+            (4, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
+            (6, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
+            (6, &[(0.00305, 10), (0.0051, 10)], 3),
+            (8, &[(0.00145, 1), (0.0024, 2), (0.00815, 2)], 4),
+            (8, &[(0.00385, 10)], 12),
+        ];
+        for (n, parts, max_w) in cases {
+            let mut hw = small_hw(n, parts);
+            hw.targets.max_weights = max_w;
+            let p = plain(&hw, base());
+            let cont = p.continuous().unwrap();
+            let (cands, stats) = p.discrete_within(&cont, 5, 1_000_000, 60.0).unwrap();
+            assert!(stats.complete && stats.proven_gap == 0.0, "{n} holes: {stats:?}");
+            let bf = brute_force(&p, 5);
+            let got: Vec<f64> = cands.iter().map(|c| c.objective).collect();
+            assert_eq!(got.len(), bf.len(), "{n} holes");
+            for (a, b) in got.iter().zip(&bf) {
+                assert!((a - b).abs() < 1e-9, "{n} holes: search {got:?} vs brute force {bf:?}");
+            }
+            assert!(cont.objective <= got[0] + 1e-6);
+        }
+    }
+
+    #[test]
+    fn stock_and_count_limits_are_respected() {
+        let mut hw = small_hw(6, &[(0.00385, 1)]);
+        hw.targets.max_weights = 2;
+        let p = plain(&hw, base());
+        let cont = p.continuous().unwrap();
+        let (cands, _) = p.discrete(&cont, 5, 100_000).unwrap();
+        for c in &cands {
+            assert!(c.weights.len() <= 1, "one part in stock: {:?}", c.weights);
+        }
+    }
+
+    /// The shipped example against the independent reference optimum (a MIQP/MINLP
+    /// solve of the same objective, docs/balancing.md): objective 0.390196 with six
+    /// weights, 34.05 g.
+    #[test]
+    fn val_example_optimum_matches_the_independent_reference() {
+        let (hw, b) = example();
+        let p = plain(&hw, b);
+        let cont = p.continuous().unwrap();
+        let (cands, stats) = p.discrete_within(&cont, 5, 10_000_000, 600.0).unwrap();
+        eprintln!("{stats:?}");
+        let best = &cands[0];
+        assert!(stats.complete && stats.proven_gap_relative <= 1e-6, "{stats:?}");
+        assert!(best.objective <= 0.3902, "objective {}", best.objective);
+        let mut got: Vec<(String, String)> = best
+            .weights
+            .iter()
+            .map(|&(h, q)| (hw.holes[h].id.clone(), hw.parts[q].id.clone()))
+            .collect();
+        got.sort();
+        let want = [
+            ("L02", "W-M6-06"),
+            ("L03", "W-M6-10"),
+            ("L07", "W-M6-16"),
+            ("L09", "W-M6-16"),
+            ("L11", "W-M6-16"),
+            ("U14", "B-M6-06"),
+        ];
+        let want: Vec<(String, String)> = want.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect();
+        assert_eq!(got, want);
+        assert!((best.weights_mass_kg - 0.03405).abs() < 1e-9);
+        // K best distinct, ascending, exact.
+        assert!(cands.windows(2).all(|w| w[0].objective <= w[1].objective && w[0].choice != w[1].choice));
+    }
+}
