@@ -10,10 +10,10 @@
 //!     cargo run --release --example coverage -- [SESSIONS] [MC_DRAWS] [SEED]
 
 use spinbal::inertia::ELEMENT_NAMES;
-use spinbal::measure::{MeasureOptions, measure};
-use spinbal::montecarlo::run_rng;
 use spinbal::measure::session::{LoadOptions, Session};
 use spinbal::measure::synth::Truth;
+use spinbal::measure::{MeasureOptions, measure};
+use spinbal::montecarlo::run_rng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

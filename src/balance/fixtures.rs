@@ -99,7 +99,11 @@ pub fn example() -> (Hardware, MassProperties) {
     use crate::measure::session::{LoadOptions, Session};
     use crate::measure::{MeasureOptions, measure};
     let hw = Hardware::load(std::path::Path::new("data/example/payload.toml")).expect("example payload");
-    let s = Session::load(std::path::Path::new("data/example/session.toml"), &LoadOptions::default()).expect("session");
+    let s = Session::load(
+        std::path::Path::new("data/example/session.toml"),
+        &LoadOptions::default(),
+    )
+    .expect("session");
     let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).expect("measure");
     (hw, super::predict::state_to_props(&m.state_mean()))
 }

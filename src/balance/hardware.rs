@@ -1,8 +1,8 @@
 //! The payload hardware file: hole geometry, weight catalogue, targets, requirements
 //! and the ejection dispersions used for the check (docs/balancing.md).
 
-use crate::montecarlo::scenario::{Dispersion, Ejection, Requirements, Simulation};
 use crate::measure::session::SessionError;
+use crate::montecarlo::scenario::{Dispersion, Ejection, Requirements, Simulation};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};

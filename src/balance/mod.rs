@@ -5,6 +5,8 @@
 
 pub mod check;
 pub mod design;
+#[cfg(test)]
+mod fixtures;
 pub mod hardware;
 pub mod predict;
 pub mod problem;
@@ -13,8 +15,6 @@ mod relax;
 pub mod search;
 mod sqp;
 mod trim;
-#[cfg(test)]
-mod fixtures;
 pub mod update;
 pub mod workflow;
 

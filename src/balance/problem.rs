@@ -376,7 +376,10 @@ impl Problem<'_> {
         let hole_max_kg = hw.holes.iter().map(|h| h.max_mass_kg).fold(0.0, f64::max);
         let lightest_kg = in_stock.iter().map(|p| p.mass_kg).fold(f64::INFINITY, f64::min);
         if in_stock.is_empty() {
-            v.push(format!("no part is in stock (every stock in {} is 0)", hw.weights_path.display()));
+            v.push(format!(
+                "no part is in stock (every stock in {} is 0)",
+                hw.weights_path.display()
+            ));
         } else if lightest_kg > hole_max_kg {
             v.push(format!(
                 "every part in stock is heavier than every hole allows (lightest part {:.2} g, largest hole limit {:.2} g)",
@@ -389,7 +392,10 @@ impl Problem<'_> {
         // NOTE: 1 µm from the axis: a weight there changes Izz, the CoM offset and the
         // POIs by less than 1e-9 of a weight at the ring radius.
         if !hw.holes.is_empty() && hw.holes.iter().all(|h| h.position_g_m.xy().norm() < 1e-6) {
-            v.push("every hole lies on the spin axis: a weight there cannot raise Izz, move the CoM or change the POIs".into());
+            v.push(
+                "every hole lies on the spin axis: a weight there cannot raise Izz, move the CoM or change the POIs"
+                    .into(),
+            );
         }
         if in_stock.len() > 0 && t.max_added_mass_kg - self.installed_mass() < lightest_kg {
             v.push(format!(
@@ -439,5 +445,63 @@ mod tests {
             e.contains("inertia ratio") && e.contains("cannot exceed") && e.contains("5 g"),
             "{e}"
         );
+    }
+
+    /// Each structural cause is named, not "the inertia ratio cannot be met" alone: the
+    /// payload needs weights (Izz/Ixx ≥ 1.26 > 1.2547 as measured) and cannot get them.
+    #[test]
+    fn infeasibility_names_the_real_cause() {
+        type Edit = fn(&mut Hardware);
+        let cases: [(&str, Edit, &str); 4] = [
+            ("zero count", |hw| hw.targets.max_weights = 0, "max_weights = 0"),
+            (
+                "no stock",
+                |hw| hw.parts.iter_mut().for_each(|p| p.stock = 0),
+                "no part is in stock",
+            ),
+            (
+                "on the axis",
+                |hw| {
+                    hw.holes
+                        .iter_mut()
+                        .for_each(|h| h.position_g_m = Vector3::new(0.0, 0.0, h.position_g_m.z))
+                },
+                "on the spin axis",
+            ),
+            (
+                "too heavy",
+                |hw| hw.holes.iter_mut().for_each(|h| h.max_mass_kg = 0.001),
+                "heavier than every hole allows",
+            ),
+        ];
+        for (name, edit, want) in cases {
+            let mut hw = small_hw(6, &[(0.00145, 10), (0.00385, 10)]);
+            hw.targets.min_inertia_ratio = 1.26;
+            edit(&mut hw);
+            let p = Problem {
+                base: base(),
+                hw: &hw,
+                installed: vec![None; 6],
+            };
+            let e = p.continuous().expect_err(name).to_string();
+            assert!(e.contains(want) && e.contains("1.26"), "{name}: {e}");
+        }
+    }
+
+    /// A POI tolerance of 1e-6 kg·m² on the example (issue 11: the kilogram-scaled QP
+    /// stopped at MaxIterations) solves, as do its neighbours 8e-7 and 1.2e-6.
+    #[test]
+    fn tight_poi_tolerance_is_well_conditioned() {
+        let (mut hw, b) = super::super::fixtures::example();
+        for tol in [8e-7, 1.0e-6, 1.2e-6] {
+            hw.targets.poi_kg_m2 = tol;
+            let p = Problem {
+                base: b,
+                hw: &hw,
+                installed: vec![None; hw.holes.len()],
+            };
+            let c = p.continuous().unwrap_or_else(|e| panic!("poi {tol}: {e}"));
+            assert!(!c.almost_solved && c.linearisation_error < 1e-3, "poi {tol}: {c:?}");
+        }
     }
 }

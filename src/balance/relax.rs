@@ -52,7 +52,13 @@ struct Vertex {
 /// Linear minimisation oracle: the choice of exactly `left` holes among positions
 /// `next..` (one option each) minimising Σ (v·z + c). Returns (Σ v, Σ c); `None` when
 /// fewer than `left` holes are free.
-fn lmo(items: &[Vec<Item>], next: usize, left: usize, z: &Vr, scratch: &mut Vec<(f64, usize, usize)>) -> Option<Vertex> {
+fn lmo(
+    items: &[Vec<Item>],
+    next: usize,
+    left: usize,
+    z: &Vr,
+    scratch: &mut Vec<(f64, usize, usize)>,
+) -> Option<Vertex> {
     scratch.clear();
     for (q, opts) in items.iter().enumerate().skip(next) {
         let best = opts
@@ -92,7 +98,15 @@ pub(super) struct Bound {
 
 /// Maximises φ over z by away-step Frank–Wolfe, starting from `z0`; stops early once the
 /// bound reaches `stop_at` (the node is pruned anyway). `None`: no valid completion.
-pub(super) fn bound(items: &[Vec<Item>], a: &Vr, base: f64, next: usize, left: usize, z0: &Vr, stop_at: f64) -> Option<Bound> {
+pub(super) fn bound(
+    items: &[Vec<Item>],
+    a: &Vr,
+    base: f64,
+    next: usize,
+    left: usize,
+    z0: &Vr,
+    stop_at: f64,
+) -> Option<Bound> {
     let mut scratch = Vec::new();
     let s0 = lmo(items, next, left, z0, &mut scratch)?;
     let objective = |s: &Vertex| {
@@ -147,10 +161,20 @@ pub(super) fn bound(items: &[Vec<Item>], a: &Vr, base: f64, next: usize, left: u
         let gaw = -slope(&daw, g - va.g);
         let alpha_a = active.get(ia).map_or(0.0, |x| x.1);
         let fw = gfw >= gaw || active.len() == 1 || alpha_a >= 1.0;
-        let (du, dg, tmax) = if fw { (dfw, s.g - g, 1.0) } else { (daw, g - va.g, alpha_a / (1.0 - alpha_a)) };
+        let (du, dg, tmax) = if fw {
+            (dfw, s.g - g, 1.0)
+        } else {
+            (daw, g - va.g, alpha_a / (1.0 - alpha_a))
+        };
         let curv = dot(&du, &du);
         let sl = slope(&du, dg);
-        let t = if curv > 0.0 { (-sl / curv).clamp(0.0, tmax) } else if sl < 0.0 { tmax } else { 0.0 };
+        let t = if curv > 0.0 {
+            (-sl / curv).clamp(0.0, tmax)
+        } else if sl < 0.0 {
+            tmax
+        } else {
+            0.0
+        };
         if t <= 0.0 {
             break;
         }
@@ -215,7 +239,11 @@ mod tests {
                 }
             }
             let b = bound(&items, &a, 0.0, 0, left, &[0.0; NR], f64::INFINITY).unwrap();
-            assert!(b.value <= best + 1e-12, "left {left}: bound {} > optimum {best}", b.value);
+            assert!(
+                b.value <= best + 1e-12,
+                "left {left}: bound {} > optimum {best}",
+                b.value
+            );
         }
         // One weight, holes 0 (option 0) and 1: hull of (1,0,c .1) and (−1,1,c .1) from
         // a = (0,0): minimise ½‖(1−2t, t)‖² + 0.1 → t = 0.4, value ½(0.04+0.16)+0.1 = 0.2.

@@ -134,5 +134,4 @@ mod tests {
         assert!(t[0].changed_holes.len() <= 3, "changes: {:?}", t[0].changed_holes);
         assert!(meets_targets(&t[0]), "{:?}", t[0].residuals);
     }
-
 }

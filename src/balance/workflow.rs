@@ -6,9 +6,9 @@ use super::check::{RunValues, check, check_values, passes, required_uncertainty_
 use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::{Prediction, predict, state_to_props};
+use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
 use crate::montecarlo::StudyStats;
-use crate::measure::session::Session;
 use nalgebra::{DMatrix, DVector};
 
 /// Options of [`run`].
@@ -207,18 +207,20 @@ impl Outcome {
                 c.linearisation_error
             ),
             format!(
-                "Discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous lower bound {}; \
-                 the best candidate is proven within {} of the optimum over the searched holes.",
+                "Exact discrete search: {} nodes over {} holes in {:.2} s, {}; gap to the continuous lower bound {}; \
+                 the best candidate is proven within {} of the optimum of the linearised objective \
+                 (linearisation error {:.1e}).",
                 s.nodes,
-                s.qp_solves,
                 s.holes_searched,
+                s.elapsed_s,
                 if s.complete {
                     "complete"
                 } else {
-                    "stopped at the node limit: best found, not proven best"
+                    "stopped at its limit: best found, not proven best"
                 },
                 sig(s.gap, 3),
-                sig(s.proven_gap, 3)
+                sig(s.proven_gap, 3),
+                s.linearisation_error
             ),
         ]
     }
@@ -295,6 +297,17 @@ pub fn outcome_json(hw: &Hardware, o: &Outcome) -> serde_json::Value {
             "linearisation_error": o.continuous.linearisation_error,
         },
         "search": o.search,
+        "front": o.search.front.iter().map(|f| serde_json::json!({
+            "weights": f.weights,
+            "objective": f.objective,
+            "max_residual_ratio": f.max_residual_ratio,
+            "added_mass_kg": f.added_mass_kg,
+            "proven": f.proven,
+            "lower_bound": f.lower_bound,
+            "configuration": f.config.weights.iter().map(|&(h, p)| serde_json::json!({
+                "hole": hw.holes[h].id, "part": hw.parts[p].id,
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
         "unbalanced": summary_json(&o.unbalanced, hw),
         "floor": {
             "coning_deg": o.floor.coning_deg,
