@@ -96,8 +96,10 @@ pub(super) struct Bound {
     pub vertex_objective: f64,
 }
 
-/// Maximises φ over z by away-step Frank–Wolfe, starting from `z0`; stops early once the
-/// bound reaches `stop_at` (the node is pruned anyway). `None`: no valid completion.
+/// Maximises φ over z by at most `max_iter` away-step Frank–Wolfe iterations, starting
+/// from `z0`; stops early once the bound reaches `stop_at` (the node is pruned anyway).
+/// `None`: no valid completion.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn bound(
     items: &[Vec<Item>],
     a: &Vr,
@@ -106,6 +108,7 @@ pub(super) fn bound(
     left: usize,
     z0: &Vr,
     stop_at: f64,
+    max_iter: usize,
 ) -> Option<Bound> {
     let mut scratch = Vec::new();
     let s0 = lmo(items, next, left, z0, &mut scratch)?;
@@ -123,9 +126,7 @@ pub(super) fn bound(
     // Active set: vertices with their convex weights; primal point P = Σ α (u, g).
     let mut active: Vec<(Vertex, f64)> = vec![(s0, 1.0)];
     let (mut u, mut g) = (s0.u, s0.g);
-    // NOTE: 200 iterations: away-step Frank–Wolfe converges linearly on a polytope; on
-    // the example a node needs 5–40 to prove its bound or reach a 1e-9 duality gap.
-    for _ in 0..200 {
+    for _ in 0..max_iter {
         if best.value >= stop_at {
             break;
         }
@@ -200,6 +201,65 @@ pub(super) fn bound(
     Some(best)
 }
 
+/// The relaxation's optimal z = a + V y* from clarabel: variables (w, y) with w the scaled
+/// residual, so the Hessian is the identity on w and the QP stays sparse and well scaled
+/// (residuals O(1–100), y ∈ [0, 1]). `None` when the solver fails: the caller keeps its
+/// Frank–Wolfe bound, which is valid for any z.
+pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: usize) -> Option<Vr> {
+    use super::qp::{Qp, solve};
+    use nalgebra::{DMatrix, DVector};
+    let cols: Vec<(usize, usize)> = (next..items.len())
+        .flat_map(|q| (0..items[q].len()).map(move |o| (q, o)))
+        .collect();
+    let m = cols.len();
+    let n = nr + m;
+    let mut hessian = DMatrix::zeros(n, n);
+    for i in 0..nr {
+        hessian[(i, i)] = 1.0;
+    }
+    let gradient = DVector::from_fn(n, |i, _| {
+        if i < nr {
+            0.0
+        } else {
+            items[cols[i - nr].0][cols[i - nr].1].cost
+        }
+    });
+    let mut eq = Vec::new();
+    // Equality block 1: w − V y = a (the residual of the relaxed choice).
+    for r in 0..nr {
+        let row = DVector::from_fn(n, |i, _| {
+            if i < nr {
+                if i == r { 1.0 } else { 0.0 }
+            } else {
+                -items[cols[i - nr].0][cols[i - nr].1].v[r]
+            }
+        });
+        eq.push((row, a[r]));
+    }
+    // Equality block 2: Σ y = left (exactly `left` more weights).
+    eq.push((DVector::from_fn(n, |i, _| if i < nr { 0.0 } else { 1.0 }), left as f64));
+    let mut ineq = Vec::new();
+    // Inequality block 1: y ≥ 0.
+    for j in 0..m {
+        let mut row = DVector::zeros(n);
+        row[nr + j] = -1.0;
+        ineq.push((row, 0.0));
+    }
+    // Inequality block 2: at most one option per hole, Σ_o y_(q,o) ≤ 1 (so y ≤ 1 too).
+    for q in next..items.len() {
+        let row = DVector::from_fn(n, |i, _| if i >= nr && cols[i - nr].0 == q { 1.0 } else { 0.0 });
+        ineq.push((row, 1.0));
+    }
+    let sol = solve(&Qp {
+        hessian,
+        gradient,
+        ineq,
+        eq,
+    })
+    .ok()?;
+    Some(std::array::from_fn(|i| if i < nr { sol.x[i] } else { 0.0 }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,7 +298,15 @@ mod tests {
                     }
                 }
             }
-            let b = bound(&items, &a, 0.0, 0, left, &[0.0; NR], f64::INFINITY).unwrap();
+            let b = bound(&items, &a, 0.0, 0, left, &[0.0; NR], f64::INFINITY, 500).unwrap();
+            let zq = qp_z(&items, &a, 2, 0, left).unwrap();
+            let bq = bound(&items, &a, 0.0, 0, left, &zq, f64::INFINITY, 0).unwrap();
+            assert!(
+                bq.value <= best + 1e-12 && bq.value >= b.value - 1e-6,
+                "left {left}: {} vs {}",
+                bq.value,
+                b.value
+            );
             assert!(
                 b.value <= best + 1e-12,
                 "left {left}: bound {} > optimum {best}",
@@ -248,8 +316,8 @@ mod tests {
         // One weight, holes 0 (option 0) and 1: hull of (1,0,c .1) and (−1,1,c .1) from
         // a = (0,0): minimise ½‖(1−2t, t)‖² + 0.1 → t = 0.4, value ½(0.04+0.16)+0.1 = 0.2.
         let items2 = vec![vec![it(1.0, 0.0, 0.1)], vec![it(-1.0, 1.0, 0.1)]];
-        let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, &[0.0; NR], f64::INFINITY).unwrap();
+        let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, &[0.0; NR], f64::INFINITY, 500).unwrap();
         assert!((b.value - 0.2).abs() < 1e-8, "{}", b.value);
-        assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, &[0.0; NR], f64::INFINITY).is_none());
+        assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, &[0.0; NR], f64::INFINITY, 500).is_none());
     }
 }

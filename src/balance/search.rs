@@ -20,7 +20,7 @@
 //! kept and re-evaluated exactly; the K candidates are the K best by the exact objective.
 
 use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
-use super::relax::{Item, NR, Vr, add, bound, dot};
+use super::relax::{Item, NR, Vr, add, bound, dot, qp_z};
 use serde::Serialize;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -31,8 +31,10 @@ use std::time::Instant;
 pub struct SearchStats {
     /// Branch-and-bound nodes expanded.
     pub nodes: usize,
-    /// QP solves of the search (the node bounds need none; kept for the JSON contract).
+    /// Relaxation QP solves of the search (one per refined node).
     pub qp_solves: usize,
+    /// Relaxation QPs the solver failed on: those nodes kept a weaker, still valid bound.
+    pub qp_failures: usize,
     /// The search finished: the best candidate is the proven optimum of the linearised
     /// objective (and the K candidates the K best).
     pub complete: bool,
@@ -93,6 +95,8 @@ struct Space {
     rc: Vr,
     /// Per change cost μ.
     mu: f64,
+    /// Residual dimension.
+    nr: usize,
     /// Every option adds mass (plain design): a node over the budget is pruned.
     monotone: bool,
 }
@@ -146,6 +150,8 @@ struct Run {
     lower_bound: f64,
     complete: bool,
     nodes: usize,
+    qp_solves: usize,
+    qp_failures: usize,
 }
 
 /// The pool of the K best leaves plus every leaf within `band` of the K-th.
@@ -214,6 +220,7 @@ impl Problem<'_> {
             items,
             rc,
             mu: t.change_cost,
+            nr,
             monotone: opts.iter().flatten().all(|o| o.delta_kg >= 0.0),
         }
     }
@@ -265,6 +272,8 @@ struct State {
     heap: BinaryHeap<Node>,
     best_k: Vec<Option<Leaf>>,
     cut_k: Vec<f64>,
+    qp_solves: usize,
+    qp_failures: usize,
 }
 
 impl State {
@@ -355,12 +364,29 @@ impl Problem<'_> {
 
     /// Refines a node's bound by [`bound`] and offers the best vertex met as a
     /// configuration; `false` when the node is pruned or has no valid completion.
-    fn refine(&self, opts: &[Vec<HoleOption>], sp: &Space, st: &mut State, node: &mut Node) -> bool {
+    fn refine(&self, opts: &[Vec<HoleOption>], sp: &Space, st: &mut State, node: &mut Node, use_qp: bool) -> bool {
         let thr = st.pool.threshold();
         let left = node.k - node.fixed.len();
-        let Some(b) = bound(&sp.items, &node.a, node.cost, node.next, left, &node.z, thr) else {
+        // NOTE: 100 Frank–Wolfe iterations from the parent's z prune most children
+        // cheaply; a node that survives them gets the relaxation QP's z (`use_qp`), whose
+        // bound is the relaxation's optimum, and 20 more iterations from there.
+        let Some(mut b) = bound(&sp.items, &node.a, node.cost, node.next, left, &node.z, thr, 100) else {
             return false;
         };
+        if use_qp && b.value < thr {
+            st.qp_solves += 1;
+            // A failed QP keeps the Frank–Wolfe bound: weaker, still valid.
+            match qp_z(&sp.items, &node.a, sp.nr, node.next, left) {
+                Some(z) => {
+                    if let Some(bq) = bound(&sp.items, &node.a, node.cost, node.next, left, &z, thr, 20)
+                        && bq.value > b.value
+                    {
+                        b = bq;
+                    }
+                }
+                None => st.qp_failures += 1,
+            }
+        }
         // The best vertex met is a complete configuration: a free incumbent.
         if b.vertex_objective < thr {
             let mut fixed = node.fixed.clone();
@@ -391,7 +417,7 @@ impl Problem<'_> {
             }
             kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
             kids.truncate(width);
-            kids.retain_mut(|n| self.refine(opts, sp, st, n));
+            kids.retain_mut(|n| self.refine(opts, sp, st, n, false));
             level = kids;
         }
     }
@@ -411,6 +437,8 @@ impl Problem<'_> {
             heap: BinaryHeap::new(),
             best_k: vec![None; kmax + 1],
             cut_k: vec![f64::INFINITY; kmax + 1],
+            qp_solves: 0,
+            qp_failures: 0,
         };
         for l in st.pool.leaves.clone() {
             let k = l.config.changed_holes.len();
@@ -441,7 +469,7 @@ impl Problem<'_> {
         // NOTE: a beam of 64 per count: ~64·k refinements, milliseconds on 40 holes.
         for root in st.heap.clone().into_sorted_vec().into_iter().rev() {
             let mut r = root;
-            if self.refine(opts, sp, &mut st, &mut r) {
+            if self.refine(opts, sp, &mut st, &mut r, true) {
                 self.dive(opts, sp, &mut st, r, 64);
             }
         }
@@ -460,7 +488,7 @@ impl Problem<'_> {
                 break;
             }
             if !node.strong {
-                if !self.refine(opts, sp, &mut st, &mut node) {
+                if !self.refine(opts, sp, &mut st, &mut node, true) {
                     continue;
                 }
                 if st.heap.peek().is_some_and(|top| top.bound < node.bound) {
@@ -485,6 +513,8 @@ impl Problem<'_> {
             cut_k: st.cut_k,
             complete,
             nodes,
+            qp_solves: st.qp_solves,
+            qp_failures: st.qp_failures,
         }
     }
 }
@@ -633,6 +663,16 @@ impl Problem<'_> {
             Vec::new()
         };
         let mut leaves = run.pool.clone();
+        // The front's per-count searches may have found better configurations.
+        for f in &front {
+            if !leaves.iter().any(|l| l.config.choice == f.config.choice) {
+                leaves.push(Leaf {
+                    lin: self.linear_objective(&opts, &sp, &f.config.choice),
+                    config: f.config.clone(),
+                });
+            }
+        }
+        leaves.sort_by(|a, b| a.lin.total_cmp(&b.lin));
         if leaves.is_empty() {
             return Err(DesignError::NoCandidate(self.no_candidate_message(&opts, cont)));
         }
@@ -647,7 +687,8 @@ impl Problem<'_> {
         let proven_gap = (best_lin - run.lower_bound).max(0.0);
         let stats = SearchStats {
             nodes: run.nodes,
-            qp_solves: 0,
+            qp_solves: run.qp_solves,
+            qp_failures: run.qp_failures,
             complete: run.complete,
             holes_searched: order.len(),
             gap: pool[0].objective - cont.objective,
@@ -684,7 +725,7 @@ impl Problem<'_> {
                         ..lim
                     };
                     let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
-                    let l = r.pool.first().cloned();
+                    let l = r.best_k.get(k).cloned().flatten();
                     let proven = r.complete && l.is_some();
                     (l, r.lower_bound, proven)
                 }
@@ -765,8 +806,8 @@ mod tests {
 
     /// The shipped example against the independent reference optimum (a MIQP/MINLP
     /// solve of the same objective, docs/balancing.md): objective 0.390196 with six
-    /// weights, 34.05 g. Not met yet: within 60 s the search finds 0.618 (6 weights) and
-    /// proves only a lower bound near 0.32 (docs/balancing.md, "Exact discrete search").
+    /// weights, 34.05 g. Not met yet: within 60 s the search finds 0.504 (6 weights) and
+    /// proves a lower bound of 0.332 (docs/balancing.md, "Exact discrete search").
     #[test]
     #[ignore = "issue 14 target not met yet: the search does not reach the reference optimum"]
     fn val_example_optimum_matches_the_independent_reference() {
