@@ -148,13 +148,13 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
-// NOTE: 2·10⁶ nodes and 10 s: the example is proven in well under both (docs/performance.md);
-// the limits only bind on much larger layouts, which then report their proven gap.
+// NOTE: 200 node expansions (deterministic: the same input gives the same candidates on
+// any machine) and a 60 s wall-time safety net; see docs/performance.md for the times.
 fn d_nodes() -> usize {
-    2_000_000
+    200
 }
 fn d_search_s() -> f64 {
-    10.0
+    60.0
 }
 
 impl Default for Check {

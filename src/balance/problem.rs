@@ -106,8 +106,6 @@ pub struct Configuration {
     pub predicted: MassProperties,
 }
 
-/// How the discrete search went.
-
 /// Residual labels, in order (CoM z only when targeted).
 pub fn residual_names(t: &Targets) -> Vec<&'static str> {
     let mut v = vec!["CoM x", "CoM y"];
@@ -397,7 +395,7 @@ impl Problem<'_> {
                     .into(),
             );
         }
-        if in_stock.len() > 0 && t.max_added_mass_kg - self.installed_mass() < lightest_kg {
+        if !in_stock.is_empty() && t.max_added_mass_kg - self.installed_mass() < lightest_kg {
             v.push(format!(
                 "the added-mass budget ({:.2} g) is below the lightest part in stock ({:.2} g)",
                 t.max_added_mass_kg * 1e3,

@@ -226,7 +226,7 @@ pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: us
     });
     let mut eq = Vec::new();
     // Equality block 1: w − V y = a (the residual of the relaxed choice).
-    for r in 0..nr {
+    for (r, a_r) in a.iter().enumerate().take(nr) {
         let row = DVector::from_fn(n, |i, _| {
             if i < nr {
                 if i == r { 1.0 } else { 0.0 }
@@ -234,7 +234,7 @@ pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: us
                 -items[cols[i - nr].0][cols[i - nr].1].v[r]
             }
         });
-        eq.push((row, a[r]));
+        eq.push((row, *a_r));
     }
     // Equality block 2: Σ y = left (exactly `left` more weights).
     eq.push((DVector::from_fn(n, |i, _| if i < nr { 0.0 } else { 1.0 }), left as f64));

@@ -53,7 +53,9 @@ pub struct SearchStats {
     /// Band δ of linearised objective above the K-th best within which every
     /// configuration was re-evaluated exactly.
     pub band: f64,
-    /// Wall time of the search (s).
+    /// Wall time of the search (s); not in the JSON, which must not depend on the
+    /// machine (the same seed gives the same document).
+    #[serde(skip)]
     pub elapsed_s: f64,
     /// Best configuration per number of weights (the weights-versus-residual front).
     #[serde(skip)]
@@ -274,6 +276,8 @@ struct State {
     cut_k: Vec<f64>,
     qp_solves: usize,
     qp_failures: usize,
+    /// The search's wall-time limit: dives and local searches stop at it too.
+    deadline: Instant,
 }
 
 impl State {
@@ -302,7 +306,7 @@ impl Problem<'_> {
             st.record(k, leaf);
         }
         if lin < best {
-            let (better, lin2) = self.improve(opts, sp, fixed);
+            let (better, lin2) = self.improve(opts, sp, fixed, st.deadline);
             if lin2 < lin
                 && let Some(leaf) = self.leaf(opts, sp, &better, lin2)
             {
@@ -328,6 +332,7 @@ impl Problem<'_> {
             .map(|it| it.iter().map(|x| dot(&x.v, &z) + x.cost).fold(f64::INFINITY, f64::min))
             .collect();
         let suffix = suffix_smallest(&m, kids_left);
+        #[allow(clippy::needless_range_loop)]
         for q in node.next..npos {
             if npos - (q + 1) < kids_left {
                 break;
@@ -408,7 +413,7 @@ impl Problem<'_> {
     /// best-first search that follows prunes against a tight threshold; proves nothing.
     fn dive(&self, opts: &[Vec<HoleOption>], sp: &Space, st: &mut State, root: Node, width: usize) {
         let mut level = vec![root];
-        while !level.is_empty() {
+        while !level.is_empty() && Instant::now() < st.deadline {
             let mut kids = Vec::new();
             for node in &level {
                 if node.fixed.len() < node.k {
@@ -439,6 +444,7 @@ impl Problem<'_> {
             cut_k: vec![f64::INFINITY; kmax + 1],
             qp_solves: 0,
             qp_failures: 0,
+            deadline: lim.deadline,
         };
         for l in st.pool.leaves.clone() {
             let k = l.config.changed_holes.len();
@@ -468,12 +474,15 @@ impl Problem<'_> {
         }
         // NOTE: a beam of 64 per count: ~64·k refinements, milliseconds on 40 holes.
         for root in st.heap.clone().into_sorted_vec().into_iter().rev() {
+            if Instant::now() >= lim.deadline {
+                break;
+            }
             let mut r = root;
             if self.refine(opts, sp, &mut st, &mut r, true) {
                 self.dive(opts, sp, &mut st, r, 64);
             }
         }
-        let (mut nodes, mut complete) = (0, true);
+        let (mut nodes, mut pops, mut complete) = (0, 0usize, true);
         while let Some(mut node) = st.heap.pop() {
             let thr = st.pool.threshold();
             if node.bound >= thr {
@@ -481,8 +490,9 @@ impl Problem<'_> {
                 st.cut(node.k, node.bound);
                 break;
             }
-            // NOTE: the clock is read every 256 nodes (a read costs ~25 ns, a node ~µs).
-            if nodes >= lim.max_nodes || (nodes % 256 == 0 && Instant::now() >= lim.deadline) {
+            // NOTE: the clock is read every 16 pops (a read costs ~25 ns, a pop ≥ 1 µs).
+            pops += 1;
+            if nodes >= lim.max_nodes || (pops % 16 == 0 && Instant::now() >= lim.deadline) {
                 complete = false;
                 st.heap.push(node);
                 break;
@@ -726,8 +736,11 @@ impl Problem<'_> {
                     };
                     let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
                     let l = r.best_k.get(k).cloned().flatten();
-                    let proven = r.complete && l.is_some();
-                    (l, r.lower_bound, proven)
+                    // Proven at this count only if no pruned or open node of k could
+                    // beat it (the pool may hold other counts' leaves).
+                    let cut = r.cut_k.get(k).copied().unwrap_or(f64::INFINITY);
+                    let proven = l.as_ref().is_some_and(|l| l.lin <= cut);
+                    (l, cut, proven)
                 }
             };
             if let Some(l) = leaf {
@@ -751,6 +764,132 @@ impl Problem<'_> {
     }
 }
 
+/// A configuration in search positions: the item of each position, if any.
+type Assign = Vec<Option<u8>>;
+
+/// Changes of a local-search move: (position, item afterwards).
+type Moves = Vec<(usize, Option<u8>)>;
+
+impl Problem<'_> {
+    /// Local search on the linearised objective (cheap: O(nr) per move): best
+    /// improvement over changes of one position (add, remove, swap a part) and of any two
+    /// positions together, within stock and (plain design) budget. Returns the
+    /// local optimum as (position, item) pairs and its linearised objective.
+    fn improve(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        start: &[(u16, u8)],
+        deadline: Instant,
+    ) -> (Vec<(u16, u8)>, f64) {
+        let npos = sp.items.len();
+        let mut x: Assign = vec![None; npos];
+        for &(q, o) in start {
+            x[q as usize] = Some(o);
+        }
+        let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items[q][o as usize]);
+        let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
+        let (mut a, mut cost) = (sp.rc, 0.0);
+        for (q, o) in x.iter().enumerate() {
+            if let Some(it) = item(q, *o) {
+                a = add(&a, &it.v);
+                cost += it.cost + sp.mu;
+            }
+        }
+        let mut used = vec![0usize; self.hw.parts.len()];
+        let mut mass = 0.0;
+        for (q, o) in x.iter().enumerate() {
+            if let Some(o) = o {
+                if let Some(p) = opt(q, *o).part {
+                    used[p] += 1;
+                }
+                mass += opt(q, *o).delta_kg;
+            }
+        }
+        let f = |a: &Vr, c: f64| 0.5 * dot(a, a) + c;
+        let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
+        // One change: position q from x[q] to `to`; returns (a, cost, Δmass) afterwards.
+        let step = |x: &Assign, a: &Vr, cost: f64, q: usize, to: Option<u8>| {
+            let mut a2 = *a;
+            let mut c2 = cost;
+            let mut dm = 0.0;
+            if let Some(it) = item(q, x[q]) {
+                a2 = std::array::from_fn(|i| a2[i] - it.v[i]);
+                c2 -= it.cost + sp.mu;
+                dm -= opt(q, x[q].unwrap_or(0)).delta_kg;
+            }
+            if let Some(it) = item(q, to) {
+                a2 = add(&a2, &it.v);
+                c2 += it.cost + sp.mu;
+                dm += opt(q, to.unwrap_or(0)).delta_kg;
+            }
+            (a2, c2, dm)
+        };
+        let stock_ok = |used: &[usize], moves: &[(usize, Option<u8>)], x: &Assign| {
+            let mut u = used.to_vec();
+            for &(q, to) in moves {
+                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
+                    u[p] -= 1;
+                }
+                if let Some(p) = to.and_then(|o| opt(q, o).part) {
+                    u[p] += 1;
+                }
+            }
+            u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
+        };
+        // NOTE: at most 200 improving moves; each lowers the objective.
+        for _ in 0..200 {
+            if Instant::now() >= deadline {
+                break;
+            }
+            let cur = f(&a, cost);
+            let mut best: Option<(f64, Moves)> = None;
+            let mut consider = |val: f64, dm: f64, moves: Moves, x: &Assign, used: &[usize]| {
+                if val < best.as_ref().map_or(cur - 1e-12, |b| b.0)
+                    && (!sp.monotone || mass + dm <= budget)
+                    && stock_ok(used, &moves, x)
+                {
+                    best = Some((val, moves));
+                }
+            };
+            for q in 0..npos {
+                let tos = std::iter::once(None).chain((0..sp.items[q].len()).map(|o| Some(o as u8)));
+                for to in tos.filter(|t| *t != x[q]) {
+                    let (a2, c2, dm) = step(&x, &a, cost, q, to);
+                    consider(f(&a2, c2), dm, vec![(q, to)], &x, &used);
+                    // Change a second, later position too (moving a weight, trading one
+                    // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
+                    for q2 in q + 1..npos {
+                        let tos2 = std::iter::once(None).chain((0..sp.items[q2].len()).map(|o| Some(o as u8)));
+                        for to2 in tos2.filter(|t| *t != x[q2]) {
+                            let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
+                            consider(f(&a3, c3), dm + dm2, vec![(q, to), (q2, to2)], &x, &used);
+                        }
+                    }
+                }
+            }
+            let Some((_, moves)) = best else { break };
+            for (q, to) in moves {
+                let (a2, c2, dm) = step(&x, &a, cost, q, to);
+                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
+                    used[p] -= 1;
+                }
+                if let Some(p) = to.and_then(|o| opt(q, o).part) {
+                    used[p] += 1;
+                }
+                (a, cost, mass) = (a2, c2, mass + dm);
+                x[q] = to;
+            }
+        }
+        let out: Vec<(u16, u8)> = x
+            .iter()
+            .enumerate()
+            .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
+            .collect();
+        (out, f(&a, cost))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::fixtures::{base, brute_force, example, small_hw};
@@ -768,7 +907,8 @@ mod tests {
     /// with every part, several stocks and counts: the K best objectives agree.
     #[test]
     fn exact_search_matches_brute_force_on_small_layouts() {
-        let cases: [(usize, &[(f64, usize)], usize); 5] = [
+        type Case<'a> = (usize, &'a [(f64, usize)], usize);
+        let cases: [Case; 5] = [
             (4, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
             (6, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
             (6, &[(0.00305, 10), (0.0051, 10)], 3),
@@ -841,119 +981,5 @@ mod tests {
                 .windows(2)
                 .all(|w| w[0].objective <= w[1].objective && w[0].choice != w[1].choice)
         );
-    }
-}
-
-/// A configuration in search positions: the item of each position, if any.
-type Assign = Vec<Option<u8>>;
-
-impl Problem<'_> {
-    /// Local search on the linearised objective (cheap: O(nr) per move): best
-    /// improvement over changes of one position (add, remove, swap a part) and of any two
-    /// positions together, within stock and (plain design) budget. Returns the
-    /// local optimum as (position, item) pairs and its linearised objective.
-    fn improve(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[(u16, u8)]) -> (Vec<(u16, u8)>, f64) {
-        let npos = sp.items.len();
-        let mut x: Assign = vec![None; npos];
-        for &(q, o) in start {
-            x[q as usize] = Some(o);
-        }
-        let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items[q][o as usize]);
-        let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
-        let (mut a, mut cost) = (sp.rc, 0.0);
-        for (q, o) in x.iter().enumerate() {
-            if let Some(it) = item(q, *o) {
-                a = add(&a, &it.v);
-                cost += it.cost + sp.mu;
-            }
-        }
-        let mut used = vec![0usize; self.hw.parts.len()];
-        let mut mass = 0.0;
-        for (q, o) in x.iter().enumerate() {
-            if let Some(o) = o {
-                if let Some(p) = opt(q, *o).part {
-                    used[p] += 1;
-                }
-                mass += opt(q, *o).delta_kg;
-            }
-        }
-        let f = |a: &Vr, c: f64| 0.5 * dot(a, a) + c;
-        let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
-        // One change: position q from x[q] to `to`; returns (a, cost, Δmass) afterwards.
-        let step = |x: &Assign, a: &Vr, cost: f64, q: usize, to: Option<u8>| {
-            let mut a2 = *a;
-            let mut c2 = cost;
-            let mut dm = 0.0;
-            if let Some(it) = item(q, x[q]) {
-                a2 = std::array::from_fn(|i| a2[i] - it.v[i]);
-                c2 -= it.cost + sp.mu;
-                dm -= opt(q, x[q].unwrap_or(0)).delta_kg;
-            }
-            if let Some(it) = item(q, to) {
-                a2 = add(&a2, &it.v);
-                c2 += it.cost + sp.mu;
-                dm += opt(q, to.unwrap_or(0)).delta_kg;
-            }
-            (a2, c2, dm)
-        };
-        let stock_ok = |used: &[usize], moves: &[(usize, Option<u8>)], x: &Assign| {
-            let mut u = used.to_vec();
-            for &(q, to) in moves {
-                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
-                    u[p] -= 1;
-                }
-                if let Some(p) = to.and_then(|o| opt(q, o).part) {
-                    u[p] += 1;
-                }
-            }
-            u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
-        };
-        // NOTE: at most 200 improving moves; each lowers the objective.
-        for _ in 0..200 {
-            let cur = f(&a, cost);
-            let mut best: Option<(f64, Vec<(usize, Option<u8>)>)> = None;
-            let mut consider = |val: f64, dm: f64, moves: Vec<(usize, Option<u8>)>, x: &Assign, used: &[usize]| {
-                if val < best.as_ref().map_or(cur - 1e-12, |b| b.0)
-                    && (!sp.monotone || mass + dm <= budget)
-                    && stock_ok(used, &moves, x)
-                {
-                    best = Some((val, moves));
-                }
-            };
-            for q in 0..npos {
-                let tos = std::iter::once(None).chain((0..sp.items[q].len()).map(|o| Some(o as u8)));
-                for to in tos.filter(|t| *t != x[q]) {
-                    let (a2, c2, dm) = step(&x, &a, cost, q, to);
-                    consider(f(&a2, c2), dm, vec![(q, to)], &x, &used);
-                    // Change a second, later position too (moving a weight, trading one
-                    // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
-                    for q2 in q + 1..npos {
-                        let tos2 = std::iter::once(None).chain((0..sp.items[q2].len()).map(|o| Some(o as u8)));
-                        for to2 in tos2.filter(|t| *t != x[q2]) {
-                            let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
-                            consider(f(&a3, c3), dm + dm2, vec![(q, to), (q2, to2)], &x, &used);
-                        }
-                    }
-                }
-            }
-            let Some((_, moves)) = best else { break };
-            for (q, to) in moves {
-                let (a2, c2, dm) = step(&x, &a, cost, q, to);
-                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
-                    used[p] -= 1;
-                }
-                if let Some(p) = to.and_then(|o| opt(q, o).part) {
-                    used[p] += 1;
-                }
-                (a, cost, mass) = (a2, c2, mass + dm);
-                x[q] = to;
-            }
-        }
-        let out: Vec<(u16, u8)> = x
-            .iter()
-            .enumerate()
-            .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
-            .collect();
-        (out, f(&a, cost))
     }
 }

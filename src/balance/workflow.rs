@@ -99,6 +99,12 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
             search.nodes, search.elapsed_s, search.proven_gap
         ));
     }
+    if search.linearisation_error > 0.5 * search.band {
+        warnings.push(format!(
+            "linearisation error {:.1e} exceeds half the re-evaluation band ({:.1e}): the exact ranking of the candidates is not guaranteed",
+            search.linearisation_error, search.band
+        ));
+    }
     let opts_h = problem.options();
     let err = DesignError::Check;
     let (unbalanced, unbalanced_values) = check_values(hw, &mean, &cov, opts.runs, opts.seed).map_err(err)?;
