@@ -95,8 +95,8 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     }
     if !search.complete {
         warnings.push(format!(
-            "the exact search stopped at its limit ({} nodes, {:.1} s): the best candidate is proven within {:.3e} of the optimum, not proven best",
-            search.nodes, search.elapsed_s, search.proven_gap
+            "the exact search stopped at its limit ({} nodes): the best candidate is proven within {:.3e} of the optimum, not proven best",
+            search.nodes, search.proven_gap
         ));
     }
     if search.linearisation_error > 0.5 * search.band {
@@ -213,12 +213,11 @@ impl Outcome {
                 c.linearisation_error
             ),
             format!(
-                "Exact discrete search: {} nodes over {} holes in {:.2} s, {}; gap to the continuous lower bound {}; \
+                "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {}; \
                  the best candidate is proven within {} of the optimum of the linearised objective \
                  (linearisation error {:.1e}).",
                 s.nodes,
                 s.holes_searched,
-                s.elapsed_s,
                 if s.complete {
                     "complete"
                 } else {
