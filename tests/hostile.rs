@@ -34,7 +34,12 @@ fn snapshot(f: &Fixture) -> BTreeMap<String, Vec<u8>> {
         .unwrap()
         .flatten()
         .filter(|e| e.path().is_file())
-        .map(|e| (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap()))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().to_string(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
         .collect()
 }
 
@@ -101,13 +106,26 @@ fn replace(file: &'static str, from: String, to: String) -> Box<dyn Fn(&Fixture)
 }
 
 fn measure_args() -> Vec<String> {
-    ["measure", "@session.toml", "--mc-draws", "0"].map(String::from).to_vec()
+    ["measure", "@session.toml", "--mc-draws", "0"]
+        .map(String::from)
+        .to_vec()
 }
 
 fn balance_args() -> Vec<String> {
-    ["balance", "@session.toml", "--payload", "@payload.toml", "--runs", "2", "--candidates", "1", "--mc-draws", "0"]
-        .map(String::from)
-        .to_vec()
+    [
+        "balance",
+        "@session.toml",
+        "--payload",
+        "@payload.toml",
+        "--runs",
+        "2",
+        "--candidates",
+        "1",
+        "--mc-draws",
+        "0",
+    ]
+    .map(String::from)
+    .to_vec()
 }
 
 /// `(file, the line as shipped, the key's leaf name, bad values)`.
@@ -121,14 +139,32 @@ fn session_keys() -> KeyGrid {
     vec![
         ("session.toml", "value_kg = 3.39826", "value_kg", pos.to_vec()),
         ("session.toml", "u_kg = 0.0005", "u_kg", nonneg.to_vec()),
-        ("session.toml", "timer_u_s = 0.0003", "timer_u_s", vec!["-1", "nan", "inf", "10", "0.5"]),
+        (
+            "session.toml",
+            "timer_u_s = 0.0003",
+            "timer_u_s",
+            vec!["-1", "nan", "inf", "10", "0.5"],
+        ),
         ("session.toml", "inertia_kg_m2 = 0.00612", "inertia_kg_m2", pos.to_vec()),
-        ("session.toml", "inertia_u_kg_m2 = 3e-06", "inertia_u_kg_m2", vec!["-1", "nan", "inf", "1e300"]),
+        (
+            "session.toml",
+            "inertia_u_kg_m2 = 3e-06",
+            "inertia_u_kg_m2",
+            vec!["-1", "nan", "inf", "1e300"],
+        ),
         (
             "session.toml",
             "value_m = [0.000269, -0.000374, 0.001248]",
             "value_m",
-            vec!["[0.1, 0.2]", "[1, 2, 3, 4]", "[nan, 0, 0]", "[0, inf, 0]", "[5, 0, 0]", "[]", "[\"a\", 0, 0]"],
+            vec![
+                "[0.1, 0.2]",
+                "[1, 2, 3, 4]",
+                "[nan, 0, 0]",
+                "[0, inf, 0]",
+                "[5, 0, 0]",
+                "[]",
+                "[\"a\", 0, 0]",
+            ],
         ),
         (
             "session.toml",
@@ -140,7 +176,14 @@ fn session_keys() -> KeyGrid {
             "session.toml",
             "axis = [1, 0, 0]",
             "axis",
-            vec!["[0, 0, 0]", "[1, 0]", "[1, 0, 0, 0]", "[nan, 0, 0]", "[inf, 0, 0]", "[]"],
+            vec![
+                "[0, 0, 0]",
+                "[1, 0]",
+                "[1, 0, 0, 0]",
+                "[nan, 0, 0]",
+                "[inf, 0, 0]",
+                "[]",
+            ],
         ),
         (
             "session.toml",
@@ -148,12 +191,42 @@ fn session_keys() -> KeyGrid {
             "through_m",
             vec!["[1, 2]", "[inf, 0, 0]", "[0, 0, 0, 1]", "[nan, 0, 0]"],
         ),
-        ("session.toml", "empty_set = \"empty\"", "empty_set", vec!["\"nope\"", "\"\"", "3", "\"Ixx\""]),
-        ("session.toml", "loaded_set = \"calibration\"", "loaded_set", vec!["\"nope\"", "\"\"", "\"empty\""]),
-        ("session.toml", "name = \"Ixx\"", "name", vec!["\"\"", "\"Iyy\"", "\"nope\"", "7"]),
-        ("session.toml", "fixture = \"horizontal\"", "fixture", vec!["\"nope\"", "\"\"", "1"]),
-        ("session.toml", "tare_set = \"tare-vertical\"", "tare_set", vec!["\"nope\"", "\"\"", "\"Ixx\""]),
-        ("session.toml", "file = \"periods.csv\"", "file", vec!["\"missing.csv\"", "\"\"", "\".\"", "3"]),
+        (
+            "session.toml",
+            "empty_set = \"empty\"",
+            "empty_set",
+            vec!["\"nope\"", "\"\"", "3", "\"Ixx\""],
+        ),
+        (
+            "session.toml",
+            "loaded_set = \"calibration\"",
+            "loaded_set",
+            vec!["\"nope\"", "\"\"", "\"empty\""],
+        ),
+        (
+            "session.toml",
+            "name = \"Ixx\"",
+            "name",
+            vec!["\"\"", "\"Iyy\"", "\"nope\"", "7"],
+        ),
+        (
+            "session.toml",
+            "fixture = \"horizontal\"",
+            "fixture",
+            vec!["\"nope\"", "\"\"", "1"],
+        ),
+        (
+            "session.toml",
+            "tare_set = \"tare-vertical\"",
+            "tare_set",
+            vec!["\"nope\"", "\"\"", "\"Ixx\""],
+        ),
+        (
+            "session.toml",
+            "file = \"periods.csv\"",
+            "file",
+            vec!["\"missing.csv\"", "\"\"", "\".\"", "3"],
+        ),
     ]
 }
 
@@ -162,15 +235,60 @@ fn payload_keys() -> KeyGrid {
     vec![
         ("payload.toml", "com_xy_m = 0.000127", "com_xy_m", pos.to_vec()),
         ("payload.toml", "poi_kg_m2 = 2.0e-6", "poi_kg_m2", pos.to_vec()),
-        ("payload.toml", "ixx_minus_iyy_kg_m2 = 1.0e-5", "ixx_minus_iyy_kg_m2", pos.to_vec()),
-        ("payload.toml", "min_inertia_ratio = 1.25", "min_inertia_ratio", pos.to_vec()),
-        ("payload.toml", "max_added_mass_kg = 0.060", "max_added_mass_kg", vec!["-1", "0", "nan", "inf", "1e9"]),
-        ("payload.toml", "max_weights = 12", "max_weights", vec!["-1", "1.5", "\"x\""]),
-        ("payload.toml", "coning_deg = 5.0", "coning_deg", vec!["-1", "0", "nan", "inf", "1000"]),
-        ("payload.toml", "b_field_deg = 25.0", "b_field_deg", vec!["-1", "0", "nan", "500"]),
-        ("payload.toml", "level = \"p997_lognormal\"", "level", vec!["\"p99\"", "3", "\"\""]),
-        ("payload.toml", "holes = \"holes.csv\"", "holes", vec!["\"none.csv\"", "\"\"", "\".\""]),
-        ("payload.toml", "weights = \"weights.csv\"", "weights", vec!["\"none.csv\"", "\"\"", "\".\""]),
+        (
+            "payload.toml",
+            "ixx_minus_iyy_kg_m2 = 1.0e-5",
+            "ixx_minus_iyy_kg_m2",
+            pos.to_vec(),
+        ),
+        (
+            "payload.toml",
+            "min_inertia_ratio = 1.25",
+            "min_inertia_ratio",
+            pos.to_vec(),
+        ),
+        (
+            "payload.toml",
+            "max_added_mass_kg = 0.060",
+            "max_added_mass_kg",
+            vec!["-1", "0", "nan", "inf", "1e9"],
+        ),
+        (
+            "payload.toml",
+            "max_weights = 12",
+            "max_weights",
+            vec!["-1", "1.5", "\"x\""],
+        ),
+        (
+            "payload.toml",
+            "coning_deg = 5.0",
+            "coning_deg",
+            vec!["-1", "0", "nan", "inf", "1000"],
+        ),
+        (
+            "payload.toml",
+            "b_field_deg = 25.0",
+            "b_field_deg",
+            vec!["-1", "0", "nan", "500"],
+        ),
+        (
+            "payload.toml",
+            "level = \"p997_lognormal\"",
+            "level",
+            vec!["\"p99\"", "3", "\"\""],
+        ),
+        (
+            "payload.toml",
+            "holes = \"holes.csv\"",
+            "holes",
+            vec!["\"none.csv\"", "\"\"", "\".\""],
+        ),
+        (
+            "payload.toml",
+            "weights = \"weights.csv\"",
+            "weights",
+            vec!["\"none.csv\"", "\"\"", "\".\""],
+        ),
     ]
 }
 
@@ -211,7 +329,11 @@ fn payload_section_cases() -> Vec<Case> {
         ("simulation", "integrator", vec!["\"euler\"", "1"]),
         ("ejection", "spin_hz", vec!["-2", "nan", "0", "1e6"]),
         ("ejection", "speed_m_s", vec!["-1", "nan", "inf"]),
-        ("ejection", "b_field_i", vec!["[0, 0, 0]", "[1, 0]", "[1, 0, 0, 0]", "[nan, 0, 1]"]),
+        (
+            "ejection",
+            "b_field_i",
+            vec!["[0, 0, 0]", "[1, 0]", "[1, 0, 0, 0]", "[nan, 0, 1]"],
+        ),
         ("ejection", "position_i_m", vec!["[inf, 0, 0]", "[0, 0]"]),
         ("ejection", "omega_g_extra_rad_s", vec!["[nan, 0, 0]", "[0, 0, 0, 0]"]),
         ("dispersion", "rc_std", vec!["-1", "nan"]),
@@ -233,7 +355,10 @@ fn payload_section_cases() -> Vec<Case> {
                     let t = f.read("payload.toml");
                     // [requirements] already exists: replace its level line instead.
                     if section == "requirements" {
-                        f.write("payload.toml", &t.replace("level = \"p997_lognormal\"", &format!("{key} = {val}")));
+                        f.write(
+                            "payload.toml",
+                            &t.replace("level = \"p997_lognormal\"", &format!("{key} = {val}")),
+                        );
                     } else {
                         f.write("payload.toml", &(t + &text));
                     }
@@ -253,15 +378,29 @@ fn csv_cell_cases() -> Vec<Case> {
             "periods.csv",
             2,
             vec![2, 37, 75, 110],
-            vec!["abc", "-1", "0", "1e999", "nan", "inf", "1.6 s", "\"1,6\"", "", "0x1", "1.2.3"],
+            vec![
+                "abc", "-1", "0", "1e999", "nan", "inf", "1.6 s", "\"1,6\"", "", "0x1", "1.2.3",
+            ],
             measure_args,
         ),
         ("periods.csv", 0, vec![5, 60], vec!["", "nosuchset"], measure_args),
         ("periods.csv", 1, vec![8], vec!["abc", "1", "-1"], measure_args),
-        ("holes.csv", 3, vec![2, 20, 41], vec!["abc", "nan", "inf", ""], balance_args),
+        (
+            "holes.csv",
+            3,
+            vec![2, 20, 41],
+            vec!["abc", "nan", "inf", ""],
+            balance_args,
+        ),
         ("holes.csv", 6, vec![3, 30], vec!["-1", "abc", "nan"], balance_args),
         ("holes.csv", 0, vec![4], vec!["", "U01"], balance_args),
-        ("weights.csv", 2, vec![2, 5], vec!["-1", "0", "abc", "nan"], balance_args),
+        (
+            "weights.csv",
+            2,
+            vec![2, 5],
+            vec!["-1", "0", "abc", "nan"],
+            balance_args,
+        ),
         ("weights.csv", 3, vec![3], vec!["-1", "abc"], balance_args),
         ("weights.csv", 5, vec![4], vec!["-1", "1.5", "abc"], balance_args),
         ("weights.csv", 0, vec![6], vec!["", "B-M6-06"], balance_args),
@@ -317,7 +456,11 @@ fn layout_cases() -> Vec<Case> {
         }),
         ("trailing spaces", |t| t.replace(",", " , ")),
     ];
-    for (file, args) in [("periods.csv", measure_args as fn() -> Vec<String>), ("holes.csv", balance_args), ("weights.csv", balance_args)] {
+    for (file, args) in [
+        ("periods.csv", measure_args as fn() -> Vec<String>),
+        ("holes.csv", balance_args),
+        ("weights.csv", balance_args),
+    ] {
         for (name, f) in &layouts {
             let f = *f;
             v.push(Case {
@@ -421,9 +564,17 @@ fn file_cases() -> Vec<Case> {
         });
     }
     for (file, header, args) in [
-        ("periods.csv", "set,repeat,period_s", measure_args as fn() -> Vec<String>),
+        (
+            "periods.csv",
+            "set,repeat,period_s",
+            measure_args as fn() -> Vec<String>,
+        ),
         ("holes.csv", "hole,station,plane,x_m,y_m,z_m,max_mass_kg", balance_args),
-        ("weights.csv", "part,material,mass_kg,mass_u_kg,length_mm,stock", balance_args),
+        (
+            "weights.csv",
+            "part,material,mass_kg,mass_u_kg,length_mm,stock",
+            balance_args,
+        ),
     ] {
         let cols: Vec<&str> = header.split(',').collect();
         for (i, c) in cols.iter().enumerate() {
@@ -459,7 +610,11 @@ fn file_cases() -> Vec<Case> {
     }
     v.push(Case {
         name: "periods.csv with a second period_s column".into(),
-        mutate: replace("periods.csv", "set,repeat,period_s".into(), "set,repeat,period_s,period_s".into()),
+        mutate: replace(
+            "periods.csv",
+            "set,repeat,period_s".into(),
+            "set,repeat,period_s,period_s".into(),
+        ),
         args: measure_args(),
         expect: bad(&["periods.csv", "period_s"]),
     });
@@ -478,13 +633,37 @@ fn file_cases() -> Vec<Case> {
 /// The installed-weights CSV.
 fn installed_cases() -> Vec<Case> {
     let rows: Vec<(&str, &str, Vec<&str>)> = vec![
-        ("unknown hole", "hole,part\nZ99,W-M6-06\n", vec!["installed.csv:2:", "Z99"]),
-        ("unknown part", "hole,part\nL02,NOPE\n", vec!["installed.csv:2:", "NOPE"]),
-        ("hole twice", "hole,part\nL02,W-M6-06\nL02,W-M6-10\n", vec!["installed.csv:3:", "twice"]),
-        ("no part column", "hole,weight\nL02,W-M6-06\n", vec!["installed.csv:1:", "part"]),
-        ("bad action", "hole,part,action\nL02,W-M6-06,glue\n", vec!["installed.csv:2:", "glue"]),
+        (
+            "unknown hole",
+            "hole,part\nZ99,W-M6-06\n",
+            vec!["installed.csv:2:", "Z99"],
+        ),
+        (
+            "unknown part",
+            "hole,part\nL02,NOPE\n",
+            vec!["installed.csv:2:", "NOPE"],
+        ),
+        (
+            "hole twice",
+            "hole,part\nL02,W-M6-06\nL02,W-M6-10\n",
+            vec!["installed.csv:3:", "twice"],
+        ),
+        (
+            "no part column",
+            "hole,weight\nL02,W-M6-06\n",
+            vec!["installed.csv:1:", "part"],
+        ),
+        (
+            "bad action",
+            "hole,part,action\nL02,W-M6-06,glue\n",
+            vec!["installed.csv:2:", "glue"],
+        ),
         ("empty", "", vec!["installed.csv"]),
-        ("CRLF unknown part on line 3", "hole,part\r\nL02,W-M6-06\r\nL03,NOPE\r\n", vec!["installed.csv:3:"]),
+        (
+            "CRLF unknown part on line 3",
+            "hole,part\r\nL02,W-M6-06\r\nL03,NOPE\r\n",
+            vec!["installed.csv:3:"],
+        ),
     ];
     rows.into_iter()
         .map(|(name, text, frags)| {
@@ -514,10 +693,9 @@ fn scenario_cases() -> Vec<Case> {
         ("requirements", "coning_deg", vec!["-5", "0", "nan"]),
         ("study", "runs", vec!["0", "1", "100000000000000000"]),
     ];
-    let base = std::fs::read_to_string(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-baseline.toml"),
-    )
-    .unwrap();
+    let base =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-baseline.toml"))
+            .unwrap();
     let mut v = Vec::new();
     for (section, key, vals) in keys {
         for val in vals {
@@ -558,47 +736,179 @@ fn flag_cases() -> Vec<Case> {
         (s(&["simulate", scen, "--runs", "100000000000000000"]), vec!["at most"]),
         (s(&["simulate", scen, "--runs", "-5"]), vec!["--runs"]),
         (s(&["simulate", scen, "--runs", "abc"]), vec!["--runs"]),
-        (s(&["simulate", scen, "--runs", "10", "--first-run", "18446744073709551610"]), vec!["--first-run"]),
-        (s(&["simulate", scen, "--runs", "10", "--threads", "0"]), vec!["--threads"]),
-        (s(&["simulate", scen, "--runs", "10", "--threads", "100000"]), vec!["--threads"]),
+        (
+            s(&["simulate", scen, "--runs", "10", "--first-run", "18446744073709551610"]),
+            vec!["--first-run"],
+        ),
+        (
+            s(&["simulate", scen, "--runs", "10", "--threads", "0"]),
+            vec!["--threads"],
+        ),
+        (
+            s(&["simulate", scen, "--runs", "10", "--threads", "100000"]),
+            vec!["--threads"],
+        ),
         (s(&["simulate", scen, "--seed", "-1"]), vec!["--seed"]),
         (s(&["simulate", "@nope.toml"]), vec!["nope.toml"]),
         (s(&["simulate", "@."]), vec!["directory"]),
-        (s(&["simulate", scen, "--runs", "10", "--save-runs", "@x.csv", "--trace", "@x.csv"]), vec!["x.csv"]),
+        (
+            s(&[
+                "simulate",
+                scen,
+                "--runs",
+                "10",
+                "--save-runs",
+                "@x.csv",
+                "--trace",
+                "@x.csv",
+            ]),
+            vec!["x.csv"],
+        ),
         (s(&["simulate", "@session.toml", "--runs", "2"]), vec!["session.toml"]),
-        (s(&["measure", "@session.toml", "--mc-draws", "100000000000000000"]), vec!["--mc-draws"]),
-        (s(&["measure", "@session.toml", "--exclude", "Izz"]), vec!["--exclude Izz", "SET:LINE"]),
-        (s(&["measure", "@session.toml", "--exclude", "Izz:abc"]), vec!["--exclude"]),
-        (s(&["measure", "@session.toml", "--exclude", "Izz:1"]), vec!["periods.csv:1:", "Izz:1"]),
-        (s(&["measure", "@session.toml", "--exclude", "Izz:2"]), vec!["periods.csv:2:"]),
-        (s(&["measure", "@session.toml", "--exclude", "Nope:75"]), vec!["periods.csv:75:"]),
-        (s(&["measure", "@session.toml", "--exclude", "Izz:100000"]), vec!["periods.csv:100000:"]),
-        (s(&["plan", "@session.toml", "--exclude", "Izz:2"]), vec!["periods.csv:2:"]),
+        (
+            s(&["measure", "@session.toml", "--mc-draws", "100000000000000000"]),
+            vec!["--mc-draws"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Izz"]),
+            vec!["--exclude Izz", "SET:LINE"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Izz:abc"]),
+            vec!["--exclude"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Izz:1"]),
+            vec!["periods.csv:1:", "Izz:1"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Izz:2"]),
+            vec!["periods.csv:2:"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Nope:75"]),
+            vec!["periods.csv:75:"],
+        ),
+        (
+            s(&["measure", "@session.toml", "--exclude", "Izz:100000"]),
+            vec!["periods.csv:100000:"],
+        ),
+        (
+            s(&["plan", "@session.toml", "--exclude", "Izz:2"]),
+            vec!["periods.csv:2:"],
+        ),
         (s(&["measure", "@payload.toml"]), vec!["payload.toml"]),
         (s(&["measure", "@holes.csv"]), vec!["holes.csv"]),
-        (s(&["balance", "@session.toml", "--payload", "@session.toml"]), vec!["session.toml"]),
-        (s(&["balance", "@session.toml", "--payload", "@payload.toml", "--candidates", "0"]), vec!["--candidates"]),
-        (s(&["balance", "@session.toml", "--payload", "@payload.toml", "--runs", "1"]), vec!["--runs"]),
-        (s(&["balance", "@session.toml", "--payload", "@nope.toml"]), vec!["nope.toml"]),
-        (s(&["balance", "@session.toml", "--payload", "@payload.toml", "--installed", "@nope.csv"]), vec!["nope.csv"]),
-        (s(&["report", "@session.toml", "--payload", "@payload.toml", "--runs", "1", "--out", "@rep"]), vec!["--runs"]),
         (
-            s(&["report", "@session.toml", "--payload", "@payload.toml", "--runs", "5", "--candidates", "1", "--out", "@session.toml"]),
+            s(&["balance", "@session.toml", "--payload", "@session.toml"]),
             vec!["session.toml"],
         ),
         (
-            s(&["report", "@session.toml", "--payload", "@payload.toml", "--runs", "5", "--candidates", "1", "--out", "@."]),
+            s(&[
+                "balance",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--candidates",
+                "0",
+            ]),
+            vec!["--candidates"],
+        ),
+        (
+            s(&["balance", "@session.toml", "--payload", "@payload.toml", "--runs", "1"]),
+            vec!["--runs"],
+        ),
+        (
+            s(&["balance", "@session.toml", "--payload", "@nope.toml"]),
+            vec!["nope.toml"],
+        ),
+        (
+            s(&[
+                "balance",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--installed",
+                "@nope.csv",
+            ]),
+            vec!["nope.csv"],
+        ),
+        (
+            s(&[
+                "report",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--runs",
+                "1",
+                "--out",
+                "@rep",
+            ]),
+            vec!["--runs"],
+        ),
+        (
+            s(&[
+                "report",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--runs",
+                "5",
+                "--candidates",
+                "1",
+                "--out",
+                "@session.toml",
+            ]),
+            vec!["session.toml"],
+        ),
+        (
+            s(&[
+                "report",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--runs",
+                "5",
+                "--candidates",
+                "1",
+                "--out",
+                "@.",
+            ]),
             vec!["output directory"],
         ),
-        (s(&["report", "@session.toml", "--payload", "@payload.toml", "--exclude", "Izz:1"]), vec!["periods.csv:1:"]),
-        (s(&["verify", "@session.toml", "@nope.toml", "--payload", "@payload.toml", "--installed", "@installed.csv"]), vec!["nope.toml"]),
+        (
+            s(&[
+                "report",
+                "@session.toml",
+                "--payload",
+                "@payload.toml",
+                "--exclude",
+                "Izz:1",
+            ]),
+            vec!["periods.csv:1:"],
+        ),
+        (
+            s(&[
+                "verify",
+                "@session.toml",
+                "@nope.toml",
+                "--payload",
+                "@payload.toml",
+                "--installed",
+                "@installed.csv",
+            ]),
+            vec!["nope.toml"],
+        ),
         (s(&["validate", "--integrator", "euler"]), vec!["euler"]),
         (s(&["bench", "--runs", "1"]), vec!["--runs"]),
         (s(&["enter", "@nope.toml"]), vec!["nope.toml"]),
         (s(&["template", "@session.toml"]), vec!["session.toml"]),
         (s(&["nosuchcommand"]), vec!["nosuchcommand"]),
         (s(&["measure"]), vec!["SESSION"]),
-        (s(&["measure", "@session.toml", "--no-such-flag"]), vec!["--no-such-flag"]),
+        (
+            s(&["measure", "@session.toml", "--no-such-flag"]),
+            vec!["--no-such-flag"],
+        ),
     ];
     rows.into_iter()
         .enumerate()
@@ -629,7 +939,10 @@ fn json_errors_are_one_document_naming_file_and_line() {
     let out = spinbal().args(["measure", &f.session(), "--json"]).output().unwrap();
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["error"]["key"], "mass.u_kg");
-    let out = spinbal().args(["simulate", "--json", "--runs", "x", "y.toml"]).output().unwrap();
+    let out = spinbal()
+        .args(["simulate", "--json", "--runs", "x", "y.toml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(j["error"]["message"].is_string());
@@ -639,10 +952,17 @@ fn json_errors_are_one_document_naming_file_and_line() {
 #[test]
 fn a_closed_pipe_is_not_a_panic() {
     let bin = assert_cmd::cargo::cargo_bin("spinbal");
-    for cmd in ["measure data/example/session.toml --mc-draws 0", "validate", "measure data/example/session.toml --json --mc-draws 0"] {
+    for cmd in [
+        "measure data/example/session.toml --mc-draws 0",
+        "validate",
+        "measure data/example/session.toml --json --mc-draws 0",
+    ] {
         let o = std::process::Command::new("sh")
             .arg("-c")
-            .arg(format!("{} {cmd} | head -c 1 >/dev/null; echo \"${{PIPESTATUS:-}}\"", bin.display()))
+            .arg(format!(
+                "{} {cmd} | head -c 1 >/dev/null; echo \"${{PIPESTATUS:-}}\"",
+                bin.display()
+            ))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .output()
             .unwrap();

@@ -8,6 +8,7 @@ mod enter;
 mod errors;
 mod faults;
 mod fuzz;
+mod hostile;
 mod measure;
 mod plan;
 mod report;

@@ -5,15 +5,22 @@
 
 pub mod check;
 pub mod design;
+#[cfg(test)]
+mod fixtures;
 pub mod hardware;
 pub mod predict;
+pub mod problem;
 pub mod qp;
+mod relax;
+pub mod search;
 pub mod sheet;
+mod sqp;
+mod trim;
 pub mod update;
 pub mod verify;
 pub mod view;
 pub mod workflow;
 
-pub use design::{Configuration, Continuous, DesignError, Problem, SearchStats};
+pub use design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
 pub use hardware::{Hardware, Hole, Part, Targets};
 pub use update::MassProperties;

@@ -20,6 +20,8 @@ pub struct OutcomeView<'a> {
     pub seed: u64,
     pub continuous: ContinuousView<'a>,
     pub search: &'a SearchStats,
+    /// The weights-versus-residual front: the best configuration per weight count.
+    pub front: Vec<FrontView<'a>>,
     pub unbalanced: StudyView<'a>,
     pub floor: FloorView<'a>,
     pub candidates: Vec<CandidateView<'a>>,
@@ -70,6 +72,18 @@ pub struct WeightView<'a> {
     pub material: &'a str,
     pub station: &'a str,
     pub plane: &'a str,
+}
+
+/// One point of the weights-versus-residual front.
+#[derive(Debug, Serialize)]
+pub struct FrontView<'a> {
+    pub weights: usize,
+    pub objective: f64,
+    pub max_residual_ratio: f64,
+    pub added_mass_kg: f64,
+    pub proven: bool,
+    pub lower_bound: f64,
+    pub configuration: Vec<InstalledView<'a>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -225,6 +239,28 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
             linearisation_error: o.continuous.linearisation_error,
         },
         search: &o.search,
+        front: o
+            .search
+            .front
+            .iter()
+            .map(|f| FrontView {
+                weights: f.weights,
+                objective: f.objective,
+                max_residual_ratio: f.max_residual_ratio,
+                added_mass_kg: f.added_mass_kg,
+                proven: f.proven,
+                lower_bound: f.lower_bound,
+                configuration: f
+                    .config
+                    .weights
+                    .iter()
+                    .map(|&(h, p)| InstalledView {
+                        hole: &hw.holes[h].id,
+                        part: &hw.parts[p].id,
+                    })
+                    .collect(),
+            })
+            .collect(),
         unbalanced: StudyView {
             coning_deg: &o.unbalanced.stats.coning_deg,
             b_field_deg: &o.unbalanced.stats.b_field_deg,

@@ -145,8 +145,14 @@ fn design(
     }
     if !search.complete {
         warnings.push(format!(
-            "the branch-and-bound stopped at its node limit ({} QP solves): the candidates are the best found, not proven best",
-            search.qp_solves
+            "the exact search stopped at its limit ({} nodes): the best candidate is proven within {:.3e} of the optimum, not proven best",
+            search.nodes, search.proven_gap
+        ));
+    }
+    if search.linearisation_error > 0.5 * search.band {
+        warnings.push(format!(
+            "linearisation error {:.1e} exceeds half the re-evaluation band ({:.1e}): the exact ranking of the candidates is not guaranteed",
+            search.linearisation_error, search.band
         ));
     }
     Ok((continuous, configs, search))
@@ -336,18 +342,19 @@ impl Outcome {
                 c.linearisation_error
             ),
             format!(
-                "Discrete search: {} nodes, {} QP solves over {} holes, {}; gap to the continuous lower bound {}; \
-                 the best candidate is proven within {} of the optimum over the searched holes.",
+                "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {}; \
+                 the best candidate is proven within {} of the optimum of the linearised objective \
+                 (linearisation error {:.1e}).",
                 s.nodes,
-                s.qp_solves,
                 s.holes_searched,
                 if s.complete {
                     "complete"
                 } else {
-                    "stopped at the node limit: best found, not proven best"
+                    "stopped at its limit: best found, not proven best"
                 },
                 sig(s.gap, 3),
-                sig(s.proven_gap, 3)
+                sig(s.proven_gap, 3),
+                s.linearisation_error
             ),
         ]
     }
