@@ -188,11 +188,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
     ]);
     for (name, s, p) in [
         ("unbalanced", &o.unbalanced.stats, o.unbalanced.verdict.passes),
-        (
-            "floor (perfect correction)",
-            &o.floor.stats,
-            o.floor.verdict.passes,
-        ),
+        ("floor (perfect correction)", &o.floor.stats, o.floor.verdict.passes),
     ]
     .into_iter()
     .chain(

@@ -164,6 +164,48 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         pm(p.ratio_zz_yy.value, p.ratio_zz_yy.u),
         pm(p.ixx_minus_iyy_kg_m2.value, p.ixx_minus_iyy_kg_m2.u)
     );
+    match &m.prior {
+        None => outln!("CAD prior: none (the tensor above is the measurement alone)"),
+        Some(pr) => {
+            outln!(
+                "CAD prior ({}): {}",
+                pr.source,
+                if pr.used.is_empty() {
+                    "compared only, nothing fused".to_string()
+                } else {
+                    format!("fused {} — the tensor above is the fused one", pr.used.join(", "))
+                }
+            );
+            let mut t = table(&["quantity", "measured ± u", "CAD ± u", "fused ± u", "E_n", "note"]);
+            for r in &pr.rows {
+                let flag = r.en.is_some_and(|e| e.abs() > spinbal::measure::prior::EN_FLAG);
+                t.add_row(vec![
+                    r.quantity.clone(),
+                    format!("{:.6e} ± {:.2e}", r.measured, r.measured_u),
+                    r.cad.map_or("—".into(), |c| {
+                        format!("{:.6e} ± {:.2e}", c, r.cad_u.unwrap_or(f64::NAN))
+                    }),
+                    format!("{:.6e} ± {:.2e}", r.fused, r.fused_u),
+                    r.en.map_or("—".into(), |e| format!("{e:+.2}")),
+                    match (r.used, flag) {
+                        (true, true) => "fused; |E_n| > 3: LIKELY ERROR".into(),
+                        (false, true) => "|E_n| > 3: LIKELY ERROR".into(),
+                        (true, false) => "fused".into(),
+                        (false, false) => String::new(),
+                    },
+                ]);
+            }
+            outln!("{t}");
+        }
+    }
+    for (which, t) in &m.physical {
+        outln!(
+            "physical consistency ({which}): {} holds with margin {} kg·m² ({:.0} u)",
+            t.inequality,
+            pm(t.margin_kg_m2, t.u_kg_m2),
+            t.z()
+        );
+    }
     if let Some((c, d)) = m.chi2 {
         outln!(
             "least-squares consistency: χ² = {} for {d} degrees of freedom",

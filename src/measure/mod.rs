@@ -8,11 +8,15 @@
 //! | [`pendulum`] | period sets: statistics, outliers, timestamp fits |
 //! | [`com`] | centre of mass from load cells |
 //! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
+//! | [`prior`] | CAD prior: fusion with the measurement, E_n |
+//! | [`physical`] | uncertainty-aware physical consistency (triangle inequality) |
 //! | [`tensor`] | periods → tensor about the CoM, principal axes, budget, plan |
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 
 pub mod com;
 pub mod pendulum;
+pub mod physical;
+pub mod prior;
 pub mod session;
 pub mod synth;
 pub mod tensor;

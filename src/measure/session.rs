@@ -71,6 +71,8 @@ struct File {
     #[serde(default)]
     orientation: Vec<OrientationSpec>,
     periods: PeriodsSpec,
+    /// `[prior]`: CAD mass properties (src/measure/prior.rs).
+    prior: Option<crate::measure::prior::PriorSpec>,
 }
 
 /// `[session]`: free-text provenance.
@@ -209,6 +211,8 @@ pub struct Session {
     pub readings: BTreeMap<String, Vec<Reading>>,
     /// Warnings (each also meant for stderr).
     pub warnings: Vec<String>,
+    /// The checked `[prior]`, if any.
+    pub prior: Option<crate::measure::prior::Prior>,
 }
 
 /// Options of [`Session::load`].
@@ -822,6 +826,7 @@ impl Session {
             sets,
             readings,
             warnings,
+            prior: f.prior.as_ref().map(|p| p.check(path)).transpose()?,
         })
     }
 }

@@ -20,9 +20,13 @@
 //! weighted least squares; with the six thesis axes it is exactly Eqs 4.25–4.27
 //! (Pxy = (Ixx + Iyy)/2 − I_Axy, …), and extra axes add redundancy and a χ² check.
 
-use crate::inertia::{ELEMENT_NAMES, PrincipalFrame, check_physical, principal_frame, tensor_from_elements};
+use crate::inertia::{
+    ELEMENT_NAMES, InertiaError, PrincipalFrame, check_physical, principal_frame, tensor_from_elements,
+};
 use crate::mass_properties::Estimate;
 use crate::measure::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
+use crate::measure::physical::{K_PHYSICAL, TriangleMargin, Verdict, triangle_margin};
+use crate::measure::prior::{EN_FLAG, Fusion, FusionError, PriorSummary, fuse};
 use crate::measure::session::{Session, SessionError, Stiffness};
 use crate::measure::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -72,6 +76,27 @@ pub enum MeasureError {
         path: String,
         elements: String,
         reason: String,
+    },
+    /// A triangle inequality is violated beyond K_PHYSICAL times its uncertainty.
+    #[error(
+        "{path}: the {which} tensor is not physical: the triangle inequality {inequality} is violated by {margin:.3e} kg·m², {z:.1} times its standard uncertainty {u:.2e} kg·m² (more than k = {k}): check the axes, the fixtures' tares and the POI signs"
+    )]
+    Unphysical {
+        path: String,
+        /// "measured" or "fused (measurement + CAD prior)".
+        which: String,
+        inequality: String,
+        margin: f64,
+        u: f64,
+        z: f64,
+        k: f64,
+    },
+    /// The CAD prior could not be fused.
+    #[error("{path}: [prior]: {source}")]
+    Fusion {
+        path: String,
+        #[source]
+        source: FusionError,
     },
     /// Too many Monte Carlo propagation draws.
     #[error("--mc-draws {0}: at most {MAX_MC_DRAWS} (the Monte Carlo u converges to ~0.2 % by 1e6)")]
@@ -200,7 +225,18 @@ pub struct Measurement {
     pub inputs: Vec<Input>,
     pub budget: Vec<BudgetRow>,
     pub warnings: Vec<String>,
-    /// Jacobian of the six elements with respect to the inputs (6 × n).
+    /// The CAD prior: measured, CAD and fused side by side with E_n (`None`: the
+    /// session has no `[prior]`). When it fuses anything, `tensor`, `tensor_u`,
+    /// `covariance`, `mc`, `mass_kg`, `com_m`, `principal` and [`Measurement::estimate`]
+    /// are the fused values.
+    pub prior: Option<PriorSummary>,
+    /// Binding triangle inequality of the measured tensor (and of the fused one).
+    pub physical: Vec<(String, TriangleMargin)>,
+    /// The fusion (`None`: no prior, or one that fuses nothing).
+    #[serde(skip)]
+    pub fusion: Option<Fusion>,
+    /// Jacobian of the six *measured* elements with respect to the inputs (6 × n);
+    /// [`Measurement::state_jacobian`] applies the fusion.
     #[serde(skip)]
     pub jacobian: DMatrix<f64>,
     /// Input covariance (n × n).
@@ -215,8 +251,12 @@ impl Measurement {
         Estimate::from_entries(&self.state_mean(), &self.state_covariance())
     }
 
-    /// Mean of the measured state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z).
+    /// Mean of the state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass, com x, y, z): fused
+    /// when a prior fused anything.
     fn state_mean(&self) -> DVector<f64> {
+        if let Some(f) = &self.fusion {
+            return f.mean.clone();
+        }
         let mut v: Vec<f64> = self.tensor.to_vec();
         v.push(self.mass_kg.value);
         v.extend(self.com_m.iter().map(|c| c.value));
@@ -226,27 +266,43 @@ impl Measurement {
     /// Full 10×10 covariance of [`Measurement::state_mean`]: the tensor's rows of the
     /// Jacobian plus the mass and CoM inputs (the last four inputs), so the
     /// tensor–CoM correlation from the parallel-axis correction is kept.
+    ///
+    /// With a prior: Σ_f = G Σ_m Gᵀ + K Σ_p Kᵀ (src/measure/prior.rs).
     fn state_covariance(&self) -> DMatrix<f64> {
+        if let Some(f) = &self.fusion {
+            return f.covariance.clone();
+        }
         let s = self.state_jacobian();
         &s * &self.input_covariance * s.transpose()
     }
 
     /// Jacobian (10 × n) of the measured state (Ixx, Iyy, Izz, Pxy, Pxz, Pyz, mass,
     /// com x, y, z) with respect to [`Measurement::inputs`]: the tensor rows of
-    /// [`Measurement::jacobian`], and the mass and CoM rows picking the last four inputs.
+    /// [`Measurement::jacobian`], and the mass and CoM rows picking the last four inputs;
+    /// with a prior, G times that (the prior is independent of every input, so its
+    /// term K Σ_p Kᵀ is in the covariance only).
     pub fn state_jacobian(&self) -> DMatrix<f64> {
-        let n = self.jacobian.ncols();
-        let mut s = DMatrix::zeros(10, n);
-        for i in 0..6 {
-            for k in 0..n {
-                s[(i, k)] = self.jacobian[(i, k)];
-            }
+        let s = measured_state_jacobian(&self.jacobian);
+        match &self.fusion {
+            Some(f) => &f.g * s,
+            None => s,
         }
-        for j in 0..4 {
-            s[(6 + j, n - 4 + j)] = 1.0;
-        }
-        s
     }
+}
+
+/// The measured-state Jacobian (10 × n) from the tensor's (6 × n).
+fn measured_state_jacobian(jacobian: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = jacobian.ncols();
+    let mut out = DMatrix::zeros(10, n);
+    for i in 0..6 {
+        for k in 0..n {
+            out[(i, k)] = jacobian[(i, k)];
+        }
+    }
+    for j in 0..4 {
+        out[(6 + j, n - 4 + j)] = 1.0;
+    }
+    out
 }
 
 /// The compiled model: input layout and the fixed least-squares operator.
@@ -312,7 +368,9 @@ impl Model {
     }
 }
 
-fn design_row(u: &Vector3<f64>) -> [f64; 6] {
+/// Row of the least-squares design matrix for shaft axis u (unit, G):
+/// I_cm = ux² Ixx + uy² Iyy + uz² Izz − 2ux uy Pxy − 2ux uz Pxz − 2uy uz Pyz.
+pub(crate) fn design_row(u: &Vector3<f64>) -> [f64; 6] {
     [
         u.x * u.x,
         u.y * u.y,
@@ -477,15 +535,120 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     if !(lin.covariance.iter().all(|v| v.is_finite()) && cov.iter().all(|v| v.is_finite())) {
         return Err(MeasureError::NonFiniteCovariance { path });
     }
-    let e: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
-    let j = tensor_from_elements(&e);
-    check_physical(&j).map_err(|err| MeasureError::NotPhysical {
+    let e_meas: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
+    let not_physical = |e: &[f64; 6], err: InertiaError| MeasureError::NotPhysical {
         path: path.clone(),
         elements: e.iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>().join(", "),
         reason: err.to_string(),
-    })?;
-    let tensor_u: [f64; 6] = std::array::from_fn(|i| lin.covariance[(i, i)].max(0.0).sqrt());
-    let covariance: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|k| lin.covariance[(i, k)]));
+    };
+    // Positive definiteness and finiteness are hard checks; the triangle inequality
+    // is tested against its uncertainty below (src/measure/physical.rs).
+    match check_physical(&tensor_from_elements(&e_meas)) {
+        Ok(_) | Err(InertiaError::Triangle { .. }) => {}
+        Err(err) => return Err(not_physical(&e_meas, err)),
+    }
+    // The measured state (tensor, mass, CoM) and, with a prior, its fusion.
+    let s_meas = measured_state_jacobian(&lin.jacobian);
+    let mut mean_meas: Vec<f64> = e_meas.to_vec();
+    mean_meas.extend_from_slice(&[
+        x[model.idx_mass()],
+        x[model.idx_com()],
+        x[model.idx_com() + 1],
+        x[model.idx_com() + 2],
+    ]);
+    let mean_meas = DVector::from_vec(mean_meas);
+    let cov_meas = &s_meas * &cov * s_meas.transpose();
+    let fusion = match &session.prior {
+        Some(p) if p.used.iter().any(|u| *u) => {
+            Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
+                path: path.clone(),
+                source,
+            })?)
+        }
+        _ => None,
+    };
+    let (mean_f, cov_f) = match &fusion {
+        Some(f) => (f.mean.clone(), f.covariance.clone()),
+        None => (mean_meas.clone(), cov_meas.clone()),
+    };
+    let prior_summary = session
+        .prior
+        .as_ref()
+        .map(|p| crate::measure::prior::summarize(p, &mean_meas, &cov_meas, &mean_f, &cov_f));
+    if let Some(ps) = &prior_summary {
+        for r in ps.rows.iter().filter(|r| ps.flagged.contains(&r.quantity)) {
+            warnings.push(format!(
+                "{path}: {}: measured {:.4e} ± {:.1e} and CAD {:.4e} ± {:.1e} disagree, E_n = {:+.1} (|E_n| > {EN_FLAG}): a likely measurement or model error (a POI sign, a wrong fixture, a part missing in CAD){}",
+                r.quantity,
+                r.measured,
+                r.measured_u,
+                r.cad.unwrap_or(f64::NAN),
+                r.cad_u.unwrap_or(f64::NAN),
+                r.en.unwrap_or(f64::NAN),
+                if r.used { " — and it was fused: remove it from prior.use until resolved" } else { "" }
+            ));
+        }
+    }
+    let e: [f64; 6] = std::array::from_fn(|i| mean_f[i]);
+    let cov6 = cov_f.view((0, 0), (6, 6)).into_owned();
+    if fusion.is_some() {
+        match check_physical(&tensor_from_elements(&e)) {
+            Ok(_) | Err(InertiaError::Triangle { .. }) => {}
+            Err(err) => return Err(not_physical(&e, err)),
+        }
+    }
+    // Physical consistency with uncertainty: the binding triangle inequality of the
+    // measured tensor and of the fused one, against K_PHYSICAL times its u.
+    let mut physical = Vec::new();
+    let margin_m = triangle_margin(&e_meas, &lin.covariance);
+    let margin_f = fusion.as_ref().and_then(|_| triangle_margin(&e, &cov6));
+    let unphysical = |which: &str, t: &TriangleMargin| MeasureError::Unphysical {
+        path: path.clone(),
+        which: which.to_string(),
+        inequality: t.inequality.clone(),
+        margin: t.margin_kg_m2,
+        u: t.u_kg_m2,
+        z: -t.z(),
+        k: K_PHYSICAL,
+    };
+    if let Some(t) = &margin_m {
+        match t.verdict() {
+            Verdict::Violated => return Err(unphysical("measured", t)),
+            Verdict::WithinUncertainty => {
+                let rescued = margin_f.as_ref().is_some_and(|f| f.verdict() == Verdict::Physical);
+                warnings.push(format!(
+                    "{path}: the measured tensor violates the triangle inequality {} by {:.2e} kg·m², within {K_PHYSICAL} standard uncertainties ({:.1} u, u = {:.2e} kg·m²){}",
+                    t.inequality,
+                    -t.margin_kg_m2,
+                    -t.z(),
+                    t.u_kg_m2,
+                    if rescued {
+                        ": the fused tensor is physical only thanks to the CAD prior"
+                    } else {
+                        ": accepted as measurement scatter"
+                    }
+                ));
+            }
+            Verdict::Physical => {}
+        }
+        physical.push(("measured".to_string(), t.clone()));
+    }
+    if let Some(t) = &margin_f {
+        match t.verdict() {
+            Verdict::Violated => return Err(unphysical("fused (measurement + CAD prior)", t)),
+            Verdict::WithinUncertainty => warnings.push(format!(
+                "{path}: the fused tensor violates the triangle inequality {} by {:.2e} kg·m², within {K_PHYSICAL} standard uncertainties ({:.1} u)",
+                t.inequality,
+                -t.margin_kg_m2,
+                -t.z()
+            )),
+            Verdict::Physical => {}
+        }
+        physical.push(("fused".to_string(), t.clone()));
+    }
+    let j = tensor_from_elements(&e);
+    let tensor_u: [f64; 6] = std::array::from_fn(|i| cov6[(i, i)].max(0.0).sqrt());
+    let covariance: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|k| cov6[(i, k)]));
     // Residuals and χ² (redundant axes).
     let i_cm = model.about_com(&x);
     let resid = &model.a * &lin.value - &i_cm;
@@ -540,9 +703,36 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         })
         .collect();
     // Monte Carlo propagation.
+    // The draws are of the ten-entry state; with a prior each draw is fused with a
+    // draw of the prior, x_f = G x + K (p + Σ_p^½ z), whose mean and covariance are
+    // those of the linear fusion (src/measure/prior.rs).
+    let state = |x: &DVector<f64>| {
+        let t = model.tensor(x);
+        let (im, ic) = (model.idx_mass(), model.idx_com());
+        DVector::from_iterator(10, t.iter().copied().chain([x[im], x[ic], x[ic + 1], x[ic + 2]]))
+    };
     let mc = if opts.mc_draws > 1 {
         let mut rng = crate::montecarlo::run_rng(opts.seed, 0x6d65_6173);
-        Some(propagate_mc(&|x| model.tensor(x), &x, &cov, opts.mc_draws, &mut rng))
+        let raw = propagate_mc(&state, &x, &cov, opts.mc_draws, &mut rng);
+        Some(match &fusion {
+            None => raw,
+            Some(f) => {
+                use rand::RngExt;
+                let up: Vec<f64> = (0..f.p.len()).map(|i| f.prior_covariance[(i, i)].sqrt()).collect();
+                let fused: Vec<DVector<f64>> = raw
+                    .samples
+                    .iter()
+                    .map(|s| {
+                        let pd = DVector::from_iterator(
+                            f.p.len(),
+                            (0..f.p.len()).map(|i| f.p[i] + up[i] * rng.sample::<f64, _>(rand_distr::StandardNormal)),
+                        );
+                        &f.g * s + &f.k * pd
+                    })
+                    .collect();
+                summarize(fused)
+            }
+        })
     } else {
         None
     };
@@ -562,14 +752,10 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     }
     // Derived quantities.
     let ev = DVector::from_row_slice(&e);
-    let d_lin = propagate_linear(&derived, &ev, &lin.covariance);
+    let d_lin = propagate_linear(&derived, &ev, &cov6);
     let d_mc: Option<MonteCarlo> = mc.as_ref().map(|m| summarize(m.samples.iter().map(derived).collect()));
     let du = d_lin.u();
-    let pf = principal_frame(&j).map_err(|err| MeasureError::NotPhysical {
-        path: path.clone(),
-        elements: e.iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>().join(", "),
-        reason: err.to_string(),
-    })?;
+    let pf = principal_frame(&j).map_err(|err| not_physical(&e, err))?;
     let tilt_u = d_mc.as_ref().map_or(du[3], |m| m.std[3]);
     let principal = Principal {
         moments: [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z],
@@ -609,22 +795,33 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             ));
         }
     }
-    // Budget: share of each element's variance from each input.
-    let budget = inputs
+    // Budget: share of each element's variance from each input (of the fused
+    // elements with a prior: Jacobian G·S, plus the prior's K Σ_p Kᵀ as one row).
+    let jf = match &fusion {
+        Some(f) => (&f.g * &s_meas).rows(0, 6).into_owned(),
+        None => lin.jacobian.clone(),
+    };
+    let mut budget: Vec<BudgetRow> = inputs
         .iter()
         .enumerate()
         .map(|(k, inp)| BudgetRow {
             input: inp.name.clone(),
             share: std::array::from_fn(|i| {
-                let v = lin.covariance[(i, i)];
-                if v > 0.0 {
-                    (lin.jacobian[(i, k)] * inp.u).powi(2) / v
-                } else {
-                    0.0
-                }
+                let v = cov6[(i, i)];
+                if v > 0.0 { (jf[(i, k)] * inp.u).powi(2) / v } else { 0.0 }
             }),
         })
         .collect();
+    if let Some(f) = &fusion {
+        let kp = &f.k * &f.prior_covariance * f.k.transpose();
+        budget.push(BudgetRow {
+            input: "CAD prior".into(),
+            share: std::array::from_fn(|i| {
+                let v = cov6[(i, i)];
+                if v > 0.0 { kp[(i, i)] / v } else { 0.0 }
+            }),
+        });
+    }
     let mc_summary = mc.as_ref().map(|m| McSummary {
         draws: m.draws,
         value: std::array::from_fn(|i| m.mean[i]),
@@ -633,14 +830,14 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     });
     Ok(Measurement {
         mass_kg: Uncertain {
-            value: session.mass_kg,
-            u: session.mass_u_kg,
+            value: mean_f[6],
+            u: cov_f[(6, 6)].max(0.0).sqrt(),
         },
         com_m: std::array::from_fn(|i| Uncertain {
-            value: session.com.value_g_m[i],
-            u: session.com.covariance_m2[(i, i)].max(0.0).sqrt(),
+            value: mean_f[7 + i],
+            u: cov_f[(7 + i, 7 + i)].max(0.0).sqrt(),
         }),
-        com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| session.com.covariance_m2[(i, k)])),
+        com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| cov_f[(7 + i, 7 + k)])),
         stiffness_nm_per_rad: Uncertain {
             value: k_lin.value[0],
             u: k_lin.u()[0],
@@ -657,6 +854,9 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         inputs,
         budget,
         warnings,
+        prior: prior_summary,
+        physical,
+        fusion,
         jacobian: lin.jacobian,
         input_covariance: cov,
     })
@@ -678,6 +878,22 @@ pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
             "poi_resolved": m.poi_resolved,
             "chi2": m.chi2.map(|(c, d)| serde_json::json!({"value": c, "dof": d})),
         },
+        "prior": match &m.prior {
+            None => serde_json::json!({ "used": false }),
+            Some(p) => serde_json::json!({
+                "used": !p.used.is_empty(),
+                "source": p.source,
+                "fused": p.used,
+                "cad": p.cad,
+                "en": p.en,
+                "en_flag": EN_FLAG,
+                "flagged": p.flagged,
+                "rows": p.rows,
+            }),
+        },
+        "physical": m.physical.iter().map(|(w, t)| serde_json::json!({
+            "tensor": w, "inequality": t.inequality, "margin_kg_m2": t.margin_kg_m2, "u_kg_m2": t.u_kg_m2, "k": K_PHYSICAL,
+        })).collect::<Vec<_>>(),
         "principal": {
             "moments": m.principal.moments,
             "moments_u": m.principal.moments_u,
@@ -812,6 +1028,120 @@ mod tests {
         assert!((m.tensor[4] - ((ixx + izz) / 2.0 - moi("Axz"))).abs() < 1e-12);
         assert!((m.tensor[5] - ((iyy + izz) / 2.0 - moi("Ayz"))).abs() < 1e-12);
         assert!(m.chi2.is_none());
+    }
+
+    fn cad(use_: &str, edit: &dyn Fn(String) -> String) -> Measurement {
+        let path = Path::new("data/example/session-cad.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let text = text.replace("use = [\"moments\", \"com_z\"]", use_);
+        let s = Session::from_toml(&edit(text), path, &LoadOptions::default()).unwrap();
+        measure(
+            &s,
+            &MeasureOptions {
+                mc_draws: 20_000,
+                seed: 1,
+            },
+        )
+        .unwrap()
+    }
+
+    /// The fused value and covariance are what `estimate()` hands to the balance, and
+    /// the Monte Carlo draws are fused too.
+    #[test]
+    fn cad_prior_flows_into_the_estimate_and_the_monte_carlo() {
+        let m = cad("use = [\"pois\", \"com_z\"]", &|t| t);
+        let p = m.prior.as_ref().unwrap();
+        assert_eq!(p.used, ["Pxy", "Pxz", "Pyz", "com_z"]);
+        let est = m.estimate();
+        for i in 0..6 {
+            assert!((est.value.elements()[i] - m.tensor[i]).abs() < 1e-15);
+            assert!((est.tensor_u()[i] / m.tensor_u[i] - 1.0).abs() < 1e-9);
+            assert!((m.mc.as_ref().unwrap().u[i] / m.tensor_u[i] - 1.0).abs() < 0.03, "{i}");
+            assert!((m.tensor[i] - p.rows[i].fused).abs() < 1e-15);
+        }
+        // Pxy: measured 3.57e-6 and CAD 3e-6 give ≈ (1/3.57² + 1/3²)^-½ = 2.30e-6.
+        let r = &p.rows[3];
+        let expect = (1.0 / r.measured_u.powi(2) + 1.0 / 3e-6f64.powi(2)).powf(-0.5);
+        assert!((r.fused_u / expect - 1.0).abs() < 0.02, "{} vs {expect}", r.fused_u);
+        assert!((est.covariance.0[(9, 9)].sqrt() - p.rows[9].fused_u).abs() < 1e-15);
+        // The budget still adds to 1 with the prior's row.
+        for i in 0..6 {
+            let s: f64 = m.budget.iter().map(|b| b.share[i]).sum();
+            assert!((s - 1.0).abs() < 1e-3, "{i}: {s}");
+        }
+        // The default file fuses the moments and CoM z only: POIs move by < 0.1 u.
+        let d = cad("use = [\"moments\", \"com_z\"]", &|t| t);
+        let (_, plain) = example();
+        assert!(plain.prior.is_none());
+        for i in 3..6 {
+            assert!((d.tensor[i] - plain.tensor[i]).abs() < 0.1 * plain.tensor_u[i]);
+        }
+    }
+
+    /// A sign error in a CAD POI is flagged by |E_n| > 3 (the Pyz of Eq 4.20 written
+    /// with the thesis' tensor-element sign).
+    #[test]
+    fn a_poi_sign_error_is_flagged() {
+        let m = cad("use = []", &|t| t.replace("0.000055]", "-0.000055]"));
+        let p = m.prior.as_ref().unwrap();
+        assert!(p.used.is_empty());
+        assert_eq!(p.flagged, ["Pyz"]);
+        assert!(p.en[5] > 3.0, "{:?}", p.en);
+        assert!(m.warnings.iter().any(|w| w.contains("Pyz") && w.contains("E_n")));
+        // Compare-only: nothing fused, the tensor is the measurement.
+        let (_, plain) = example();
+        assert_eq!(m.tensor, plain.tensor);
+        assert!(m.fusion.is_none());
+    }
+
+    /// Physical consistency against synthetic truth: a tensor violating I1 + I2 ≥ I3
+    /// by ≫ 3u is refused naming the inequality; a violation within the scatter is a
+    /// warning, and one a prior repairs is said to be physical only thanks to it.
+    #[test]
+    fn triangle_inequality_is_tested_against_its_uncertainty() {
+        use crate::measure::synth::Truth;
+        use crate::montecarlo::run_rng;
+        let dir = tempfile::tempdir().unwrap();
+        let mut t = Truth::example_like();
+        t.tensor = [0.0066, 0.0066, 0.0134, 0.0, 0.0, 0.0];
+        let p = t.write(dir.path(), &mut run_rng(5, 5)).unwrap();
+        let s = Session::load(&p, &LoadOptions::default()).unwrap();
+        let e = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("I1 + I2 ≥ I3") && e.contains("measured") && e.contains("k = 3"),
+            "{e}"
+        );
+        // Violated by ~1 u: accepted with a warning (seeded so the draw is violated).
+        t.tensor = [0.0066, 0.0066, 0.01321, 0.0, 0.0, 0.0];
+        let mut found = false;
+        for seed in 0..20 {
+            let p = t.write(dir.path(), &mut run_rng(7, seed)).unwrap();
+            let s = Session::load(&p, &LoadOptions::default()).unwrap();
+            let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
+            let mm = &m.physical[0].1;
+            assert!(mm.verdict() != Verdict::Violated);
+            if mm.verdict() == Verdict::WithinUncertainty {
+                assert!(m.warnings.iter().any(|w| w.contains("accepted as measurement scatter")));
+                // A tight CAD Izz makes the fused tensor physical.
+                let text = std::fs::read_to_string(&p).unwrap()
+                    + "[prior]\npoi_convention = \"integral\"\ninertia_kg_m2 = [0.0066, 0.0066, 0.0131, 0, 0, 0]\nmoi_u_rel = 1e-5\npoi_u_kg_m2 = 1e-6\nuse = [\"Izz\"]\n";
+                let s = Session::from_toml(&text, &p, &LoadOptions::default()).unwrap();
+                let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
+                assert_eq!(m.physical[1].1.verdict(), Verdict::Physical);
+                assert!(
+                    m.warnings
+                        .iter()
+                        .any(|w| w.contains("physical only thanks to the CAD prior")),
+                    "{:?}",
+                    m.warnings
+                );
+                found = true;
+                break;
+            }
+        }
+        assert!(found, "no seed gave a violation within the uncertainty");
     }
 
     #[test]
