@@ -1,0 +1,63 @@
+//! `measure` with a CAD prior: the `prior` key of the JSON contract, the side-by-side
+//! table, and the physical-consistency exit code.
+
+use crate::util::{json, run};
+
+#[test]
+fn measure_json_says_whether_a_prior_was_used() {
+    let r = run(&["measure", "data/example/session.toml", "--json", "--mc-draws", "2000"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(json(&r)["prior"], serde_json::json!({ "used": false }));
+
+    let r = run(&["measure", "data/example/session-cad.toml", "--json", "--mc-draws", "2000"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    let p = &v["prior"];
+    assert_eq!(p["used"], true);
+    assert_eq!(p["fused"], serde_json::json!(["Ixx", "Iyy", "Izz", "com_z"]));
+    assert_eq!(p["cad"].as_array().unwrap().len(), 6);
+    // Eq 4.20 with Pxy = ∫xy dm = −(tensor element).
+    assert_eq!(p["cad"][3].as_f64(), Some(1.3e-5));
+    let en = p["en"].as_array().unwrap();
+    assert_eq!(en.len(), 6);
+    assert!(en.iter().all(|e| e.as_f64().unwrap().abs() < 3.0), "{en:?}");
+    // The inertia key keeps its shape and holds the fused tensor.
+    for k in ["order", "value", "u", "covariance", "mc"] {
+        assert!(!v["inertia"][k].is_null(), "{k}");
+    }
+    let fused: Vec<f64> = (0..6).map(|i| p["rows"][i]["fused"].as_f64().unwrap()).collect();
+    let value: Vec<f64> = (0..6).map(|i| v["inertia"]["value"][i].as_f64().unwrap()).collect();
+    assert_eq!(fused, value);
+}
+
+#[test]
+fn measure_prints_measured_cad_and_fused_side_by_side() {
+    let r = run(&["measure", "data/example/session-cad.toml", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for s in ["CAD prior", "fused Ixx, Iyy, Izz, com_z", "measured ± u", "CAD ± u", "fused ± u", "E_n"] {
+        assert!(r.stdout.contains(s), "{s}:\n{}", r.stdout);
+    }
+    let r = run(&["measure", "data/example/session.toml", "--mc-draws", "0"]);
+    assert!(r.stdout.contains("CAD prior: none"), "{}", r.stdout);
+}
+
+#[test]
+fn a_bad_prior_key_is_bad_input() {
+    let f = crate::util::Fixture::example();
+    f.replace("session-cad.toml", "use = [\"moments\", \"com_z\"]", "use = [\"Ixz\"]");
+    let r = run(&["measure", f.path("session-cad.toml").to_str().unwrap(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("prior.use") && r.stderr.contains("unknown quantity"), "{}", r.stderr);
+}
+
+#[test]
+fn a_tensor_violating_the_triangle_inequality_beyond_3u_exits_2() {
+    use spinbal::measure::synth::Truth;
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = Truth::example_like();
+    t.tensor = [0.0066, 0.0066, 0.0134, 0.0, 0.0, 0.0];
+    let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(5, 5)).unwrap();
+    let r = run(&["measure", p.to_str().unwrap(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("I1 + I2 ≥ I3") && r.stderr.contains("not physical"), "{}", r.stderr);
+}
