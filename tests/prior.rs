@@ -9,7 +9,13 @@ fn measure_json_says_whether_a_prior_was_used() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(json(&r)["prior"], serde_json::json!({ "used": false }));
 
-    let r = run(&["measure", "data/example/session-cad.toml", "--json", "--mc-draws", "2000"]);
+    let r = run(&[
+        "measure",
+        "data/example/session-cad.toml",
+        "--json",
+        "--mc-draws",
+        "2000",
+    ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let v = json(&r);
     let p = &v["prior"];
@@ -34,7 +40,14 @@ fn measure_json_says_whether_a_prior_was_used() {
 fn measure_prints_measured_cad_and_fused_side_by_side() {
     let r = run(&["measure", "data/example/session-cad.toml", "--mc-draws", "0"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    for s in ["CAD prior", "fused Ixx, Iyy, Izz, com_z", "measured ± u", "CAD ± u", "fused ± u", "E_n"] {
+    for s in [
+        "CAD prior",
+        "fused Ixx, Iyy, Izz, com_z",
+        "measured ± u",
+        "CAD ± u",
+        "fused ± u",
+        "E_n",
+    ] {
         assert!(r.stdout.contains(s), "{s}:\n{}", r.stdout);
     }
     let r = run(&["measure", "data/example/session.toml", "--mc-draws", "0"]);
@@ -45,9 +58,18 @@ fn measure_prints_measured_cad_and_fused_side_by_side() {
 fn a_bad_prior_key_is_bad_input() {
     let f = crate::util::Fixture::example();
     f.replace("session-cad.toml", "use = [\"moments\", \"com_z\"]", "use = [\"Ixz\"]");
-    let r = run(&["measure", f.path("session-cad.toml").to_str().unwrap(), "--mc-draws", "0"]);
+    let r = run(&[
+        "measure",
+        f.path("session-cad.toml").to_str().unwrap(),
+        "--mc-draws",
+        "0",
+    ]);
     assert_eq!(r.code, 2);
-    assert!(r.stderr.contains("prior.use") && r.stderr.contains("unknown quantity"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("prior.use") && r.stderr.contains("unknown quantity"),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]
@@ -59,5 +81,9 @@ fn a_tensor_violating_the_triangle_inequality_beyond_3u_exits_2() {
     let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(5, 5)).unwrap();
     let r = run(&["measure", p.to_str().unwrap(), "--mc-draws", "0"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("I1 + I2 ≥ I3") && r.stderr.contains("not physical"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("I1 + I2 ≥ I3") && r.stderr.contains("not physical"),
+        "{}",
+        r.stderr
+    );
 }

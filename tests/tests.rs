@@ -8,6 +8,7 @@ mod enter;
 mod errors;
 mod fuzz;
 mod measure;
+mod plan_design;
 mod prior;
 mod report;
 mod robustness;

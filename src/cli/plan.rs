@@ -28,9 +28,19 @@ pub struct Args {
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
+    /// Choose orientations and repeats (A-optimal for the POIs and Ixx − Iyy) instead
+    /// of repeats for a target (docs/measurement.md, "Choosing orientations").
+    #[arg(long)]
+    design: bool,
+    /// Body readings the design may use (with --design; default: the session's).
+    #[arg(long, value_name = "N", requires = "design")]
+    budget_readings: Option<usize>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if args.design {
+        return run_design(&args);
+    }
     anyhow::ensure!(
         args.moi_rel.is_some() || args.poi.is_some(),
         "give a target: --moi-rel (e.g. 0.005) and/or --poi (kg·m², e.g. 2e-6)"
@@ -66,6 +76,44 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         println!("{t}");
         println!("(repeats apply to every set; cycles are of one timestamp run per set; see docs/measurement.md)");
+    }
+    Ok(Outcome::Ok)
+}
+
+/// `plan --design`: the orientation planner (src/measure/design.rs).
+fn run_design(args: &Args) -> anyhow::Result<Outcome> {
+    let (s, m) = load_and_measure(&args.session, &[], 0, 1)?;
+    let d = spinbal::measure::design::design(&s, &m, args.budget_readings)?;
+    let block = spinbal::measure::design::orientation_toml(&d)?;
+    if args.json {
+        print_json(&serde_json::json!({ "design": d, "orientation_toml": block }))?;
+    } else {
+        let mut t = table(&["orientation", "fixture", "axis (G)", "readings", ""]);
+        for o in &d.orientations {
+            t.add_row(vec![
+                o.name.clone(),
+                o.fixture.clone(),
+                format!("({:.3}, {:.3}, {:.3})", o.axis[0], o.axis[1], o.axis[2]),
+                o.repeats.to_string(),
+                if o.in_session { String::new() } else { "new axis".into() },
+            ]);
+        }
+        println!("{t}");
+        let mut t = table(&["u (kg·m²)", "Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "Ixx − Iyy"]);
+        for (label, u) in [("session's design", &d.current_u), ("planned", &d.predicted_u)] {
+            let mut row = vec![label.to_string()];
+            row.extend(u.elements().iter().map(|v| format!("{v:.2e}")));
+            row.push(format!("{:.2e}", u.ixx_minus_iyy));
+            t.add_row(row);
+        }
+        println!("{t}");
+        for line in &d.summary {
+            println!("{line}");
+        }
+        println!(
+            "\n# paste into the session (σ of one reading {:.2e} s):\n{block}",
+            d.sigma_s
+        );
     }
     Ok(Outcome::Ok)
 }

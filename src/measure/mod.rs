@@ -9,11 +9,13 @@
 //! | [`com`] | centre of mass from load cells |
 //! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
 //! | [`prior`] | CAD prior: fusion with the measurement, E_n |
+//! | [`design`] | orientation planner: A-optimal axes and repeats |
 //! | [`physical`] | uncertainty-aware physical consistency (triangle inequality) |
 //! | [`tensor`] | periods → tensor about the CoM, principal axes, budget, plan |
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 
 pub mod com;
+pub mod design;
 pub mod pendulum;
 pub mod physical;
 pub mod prior;

@@ -108,6 +108,18 @@ impl Truth {
 
     /// [`Truth::write`] with file names and what the session shares with another one.
     pub fn write_with<R: Rng>(&self, dir: &Path, rng: &mut R, opts: &WriteOptions) -> std::io::Result<PathBuf> {
+        self.write_designed(dir, rng, opts, None)
+    }
+
+    /// [`Truth::write_with`] with the number of readings of each orientation's body set
+    /// (`None`: [`Truth::repeats`] for every set); the table sets keep `repeats`.
+    pub fn write_designed<R: Rng>(
+        &self,
+        dir: &Path,
+        rng: &mut R,
+        opts: &WriteOptions,
+        body_repeats: Option<&[usize]>,
+    ) -> std::io::Result<PathBuf> {
         let mut n = || -> f64 { rng.sample(StandardNormal) };
         let k = self.k_nm_per_rad;
         let mut csv = String::from("set,repeat,period_s\n");
@@ -137,9 +149,10 @@ impl Truth {
                 let _ = writeln!(csv, "{name},{},{:.9}", r + 1, t + self.sigma_s * z);
             }
         }
-        for (name, inertia) in &body_sets {
+        for (o, (name, inertia)) in body_sets.iter().enumerate() {
             let t = period_from_inertia(k, *inertia);
-            for r in 0..self.repeats {
+            let reps = body_repeats.and_then(|b| b.get(o).copied()).unwrap_or(self.repeats);
+            for r in 0..reps {
                 let _ = writeln!(csv, "{name},{},{:.9}", r + 1, t + self.sigma_s * n());
             }
         }

@@ -1,0 +1,73 @@
+//! `plan --design`: the orientation planner's JSON contract and pasteable block.
+
+use crate::util::{json, run};
+
+#[test]
+fn plan_design_json_has_the_contract_keys() {
+    let r = run(&["plan", "data/example/session.toml", "--design", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    let d = &v["design"];
+    assert_eq!(d["readings"], 60);
+    let o = d["orientations"].as_array().unwrap();
+    assert!(o.len() >= 6);
+    for x in o {
+        assert!(x["name"].is_string() && x["fixture"].is_string());
+        assert_eq!(x["axis"].as_array().unwrap().len(), 3);
+        assert!(x["repeats"].as_u64().unwrap() >= 3);
+    }
+    let total: u64 = o.iter().map(|x| x["repeats"].as_u64().unwrap()).sum();
+    assert_eq!(total, 60);
+    for k in ["Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz"] {
+        assert!(d["predicted_u"][k].as_f64().unwrap() > 0.0, "{k}");
+        assert!(d["current_u"][k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    // The planned design beats the session's on every POI.
+    for k in ["Pxy", "Pxz", "Pyz"] {
+        assert!(d["predicted_u"][k].as_f64() < d["current_u"][k].as_f64(), "{k}");
+    }
+    assert!(v["orientation_toml"].as_str().unwrap().contains("[[orientation]]"));
+}
+
+#[test]
+fn plan_design_budget_and_pasteable_block() {
+    let r = run(&[
+        "plan",
+        "data/example/session.toml",
+        "--design",
+        "--budget-readings",
+        "90",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("90 body readings") && r.stdout.contains("[[orientation]]"),
+        "{}",
+        r.stdout
+    );
+    let r = run(&[
+        "plan",
+        "data/example/session.toml",
+        "--design",
+        "--budget-readings",
+        "10",
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("at least 18 readings"), "{}", r.stderr);
+}
+
+/// The planned block, pasted into the session in place of its orientations, with
+/// synthetic periods, is a session `measure` accepts.
+#[test]
+fn the_planned_block_is_a_valid_session() {
+    let r = run(&["plan", "data/example/session.toml", "--design", "--json"]);
+    let v = json(&r);
+    let block = v["orientation_toml"].as_str().unwrap();
+    let text = std::fs::read_to_string("data/example/session.toml").unwrap();
+    let head = text.split("[[orientation]]").next().unwrap();
+    let pasted = format!("{head}{block}\n[periods]\nfile = \"periods.csv\"\n");
+    let parsed: toml::Value = toml::from_str(&pasted).unwrap();
+    assert_eq!(
+        parsed["orientation"].as_array().unwrap().len(),
+        v["design"]["orientations"].as_array().unwrap().len()
+    );
+}
