@@ -79,14 +79,15 @@ pub enum MeasureError {
     },
     /// A triangle inequality is violated beyond K_PHYSICAL times its uncertainty.
     #[error(
-        "{path}: the {which} tensor is not physical: the triangle inequality {inequality} is violated by {margin:.3e} kg·m², {z:.1} times its standard uncertainty {u:.2e} kg·m² (more than k = {k}): check the axes, the fixtures' tares and the POI signs"
+        "{path}: the {which} tensor is not physical: the triangle inequality {inequality} is violated by {shortfall:.3e} kg·m², {z:.1} times its standard uncertainty {u:.2e} kg·m² (more than k = {k}): check the axes, the fixtures' tares and the POI signs"
     )]
     Unphysical {
         path: String,
         /// "measured" or "fused (measurement + CAD prior)".
         which: String,
         inequality: String,
-        margin: f64,
+        /// −M: by how much the inequality fails, kg·m².
+        shortfall: f64,
         u: f64,
         z: f64,
         k: f64,
@@ -606,7 +607,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         path: path.clone(),
         which: which.to_string(),
         inequality: t.inequality.clone(),
-        margin: t.margin_kg_m2,
+        shortfall: -t.margin_kg_m2,
         u: t.u_kg_m2,
         z: -t.z(),
         k: K_PHYSICAL,
