@@ -71,3 +71,25 @@ fn the_planned_block_is_a_valid_session() {
         v["design"]["orientations"].as_array().unwrap().len()
     );
 }
+
+/// The payload's tolerances weight the design: the POIs get no worse.
+#[test]
+fn plan_design_tolerances_weight_the_pois() {
+    let w = json(&run(&[
+        "plan",
+        "data/example/session.toml",
+        "--design",
+        "--poi",
+        "2e-6",
+        "--ixx-iyy",
+        "1e-5",
+        "--json",
+    ]));
+    let e = json(&run(&["plan", "data/example/session.toml", "--design", "--json"]));
+    let u = |v: &serde_json::Value, k: &str| v["design"]["predicted_u"][k].as_f64().unwrap();
+    let poi = |v: &serde_json::Value| ["Pxy", "Pxz", "Pyz"].iter().map(|k| u(v, k).powi(2)).sum::<f64>();
+    assert!(poi(&w) <= poi(&e) * 1.000001);
+    let r = run(&["plan", "data/example/session.toml", "--design", "--ixx-iyy", "0"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--ixx-iyy 0"), "{}", r.stderr);
+}

@@ -35,6 +35,10 @@ pub struct Args {
     /// Body readings the design may use (with --design; default: the session's).
     #[arg(long, value_name = "N", requires = "design")]
     budget_readings: Option<usize>,
+    /// Tolerance of Ixx − Iyy weighting the design (kg·m², with --design; --poi is
+    /// the POIs'; both default to equal weights).
+    #[arg(long, value_name = "KG_M2", requires = "design")]
+    ixx_iyy: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -83,7 +87,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 /// `plan --design`: the orientation planner (src/measure/design.rs).
 fn run_design(args: &Args) -> anyhow::Result<Outcome> {
     let (s, m) = load_and_measure(&args.session, &[], 0, 1)?;
-    let d = spinbal::measure::design::design(&s, &m, args.budget_readings)?;
+    let opts = spinbal::measure::design::DesignOptions {
+        budget_readings: args.budget_readings,
+        poi_tolerance_kg_m2: args.poi.unwrap_or(1.0),
+        ixx_minus_iyy_tolerance_kg_m2: args.ixx_iyy.unwrap_or(1.0),
+    };
+    let d = spinbal::measure::design::design(&s, &m, &opts)?;
     let block = spinbal::measure::design::orientation_toml(&d)?;
     if args.json {
         print_json(&serde_json::json!({ "design": d, "orientation_toml": block }))?;

@@ -27,8 +27,10 @@
 //! What the balance needs is the three POIs and Ixx − Iyy (docs/balancing.md);
 //! φ = Σ_q c_qᵀ V c_q / t_q² over c_q = the rows picking Pxy, Pxz, Pyz and Ixx − Iyy,
 //! t_q their tolerances (A-optimality of the tolerance-weighted linear functions).
-//! // NOTE: all four tolerances are equal (1 kg·m²) unless given: the balance drives
-//! // the four to zero with the same trim masses, so none is privileged by default.
+//! NOTE: the tolerances default to equal (t = 1 kg·m² for all four): the balance drives
+//! the four to zero with the same trim masses, so none is privileged unless the
+//! payload's targets are given (`--poi`, `--ixx-iyy`, e.g. 2e-6 and 1e-5 kg·m² from
+//! `data/example/payload.toml` `[targets]`).
 //!
 //! # Candidates (which fixture allows which axes)
 //!
@@ -76,6 +78,9 @@ pub enum DesignError {
         "{path}: --budget-readings {budget}: at least {need} readings are needed (six orientations × {MIN_REPEATS})"
     )]
     Budget { path: String, budget: usize, need: usize },
+    /// A tolerance is not a positive number.
+    #[error("{flag} {value}: a tolerance must be a positive number of kg·m²")]
+    Tolerance { flag: &'static str, value: f64 },
     /// The session's own design does not determine the tensor.
     #[error("{path}: the candidate axes do not determine the six tensor elements")]
     Singular { path: String },
@@ -168,6 +173,30 @@ struct Model {
     /// Shared-input covariance: k, T̄_f (per fixture), m, c (3).
     shared_cov: DMatrix<f64>,
     sigma_s: f64,
+    /// 1/t² of the POIs and of Ixx − Iyy.
+    w_poi: f64,
+    w_diff: f64,
+}
+
+/// Options of [`design`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesignOptions {
+    /// Body readings the design may use (`None`: the session's).
+    pub budget_readings: Option<usize>,
+    /// Tolerance t of each POI in φ (kg·m²).
+    pub poi_tolerance_kg_m2: f64,
+    /// Tolerance t of Ixx − Iyy in φ (kg·m²).
+    pub ixx_minus_iyy_tolerance_kg_m2: f64,
+}
+
+impl Default for DesignOptions {
+    fn default() -> Self {
+        Self {
+            budget_readings: None,
+            poi_tolerance_kg_m2: 1.0,
+            ixx_minus_iyy_tolerance_kg_m2: 1.0,
+        }
+    }
 }
 
 impl Model {
@@ -217,7 +246,10 @@ impl Model {
     fn objective(&self, cands: &[Candidate], n: &[usize]) -> f64 {
         match self.covariance(cands, n) {
             None => f64::INFINITY,
-            Some(v) => v[(3, 3)] + v[(4, 4)] + v[(5, 5)] + (v[(0, 0)] + v[(1, 1)] - 2.0 * v[(0, 1)]),
+            Some(v) => {
+                self.w_poi * (v[(3, 3)] + v[(4, 4)] + v[(5, 5)])
+                    + self.w_diff * (v[(0, 0)] + v[(1, 1)] - 2.0 * v[(0, 1)])
+            }
         }
     }
 }
@@ -302,8 +334,17 @@ fn scaled_current(session: &Session, cands: &[Candidate], budget: usize) -> Vec<
 
 /// Chooses orientations and repeats for `budget` body readings (default: the
 /// session's), minimising φ (module docs).
-pub fn design(session: &Session, m: &Measurement, budget: Option<usize>) -> Result<Design, DesignError> {
+pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Result<Design, DesignError> {
     let path = session.path.display().to_string();
+    let budget = opts.budget_readings;
+    for (flag, t) in [
+        ("--poi", opts.poi_tolerance_kg_m2),
+        ("--ixx-iyy", opts.ixx_minus_iyy_tolerance_kg_m2),
+    ] {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(DesignError::Tolerance { flag, value: t });
+        }
+    }
     let body: Vec<&crate::measure::pendulum::SetStats> =
         session.orientations.iter().map(|o| &session.sets[&o.name]).collect();
     let budget = budget.unwrap_or_else(|| body.iter().map(|s| s.n).sum());
@@ -344,6 +385,8 @@ pub fn design(session: &Session, m: &Measurement, budget: Option<usize>) -> Resu
         tare_t,
         shared_cov,
         sigma_s,
+        w_poi: opts.poi_tolerance_kg_m2.powi(-2),
+        w_diff: opts.ixx_minus_iyy_tolerance_kg_m2.powi(-2),
     };
     let cands = candidates(session);
     let current = scaled_current(session, &cands, budget);
@@ -530,7 +573,7 @@ mod tests {
         )
         .unwrap();
         let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
-        let d = design(&s, &m, None).unwrap();
+        let d = design(&s, &m, &DesignOptions::default()).unwrap();
         assert_eq!(d.readings, 60);
         for (i, u) in d.current_u.elements().iter().enumerate() {
             // σ pooled over the sets instead of each set's own: within 25 %.
@@ -540,6 +583,21 @@ mod tests {
         assert!(phi(&d.predicted_u) < phi(&d.current_u));
         let t = orientation_toml(&d).unwrap();
         assert!(t.contains("[[orientation]]") && t.contains("readings"));
+        // The payload's tolerances (POI 2e-6, Ixx − Iyy 1e-5) weight the POIs more:
+        // their u can only fall, Ixx − Iyy's only rise, against the equal weights.
+        let w = design(
+            &s,
+            &m,
+            &DesignOptions {
+                poi_tolerance_kg_m2: 2e-6,
+                ixx_minus_iyy_tolerance_kg_m2: 1e-5,
+                ..DesignOptions::default()
+            },
+        )
+        .unwrap();
+        let poi = |u: &ElementU| u.pxy.powi(2) + u.pxz.powi(2) + u.pyz.powi(2);
+        assert!(poi(&w.predicted_u) <= poi(&d.predicted_u) * (1.0 + 1e-9));
+        assert!(w.predicted_u.ixx_minus_iyy >= d.predicted_u.ixx_minus_iyy * (1.0 - 1e-9));
     }
 
     /// Predicted u of a planned design against the scatter of 300 synthetic sessions
@@ -551,7 +609,7 @@ mod tests {
         let p = truth.write(dir.path(), &mut run_rng(11, 0)).unwrap();
         let s = Session::load(&p, &LoadOptions::default()).unwrap();
         let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
-        let d = design(&s, &m, None).unwrap();
+        let d = design(&s, &m, &DesignOptions::default()).unwrap();
         let fixtures = ["vertical", "horizontal", "45deg"];
         let mut t = truth.clone();
         t.axes = d
