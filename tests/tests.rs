@@ -11,6 +11,8 @@ mod fuzz;
 mod hostile;
 mod measure;
 mod plan;
+mod plan_design;
+mod prior;
 mod report;
 mod robustness;
 mod simulate;
