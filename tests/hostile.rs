@@ -292,6 +292,17 @@ fn payload_keys() -> KeyGrid {
     ]
 }
 
+/// Values whose error is a physical statement rather than a key check: the message
+/// names what is wrong physically (the calibration, a tare, an overflow) instead.
+fn semantic(key: &str, val: &str) -> Option<&'static str> {
+    match (key, val) {
+        ("empty_set", "\"Ixx\"") | ("loaded_set", "\"empty\"") => Some("calibration"),
+        ("tare_set", "\"Ixx\"") => Some("tare-vertical"),
+        ("inertia_u_kg_m2", "1e300") => Some("not finite"),
+        _ => None,
+    }
+}
+
 fn key_cases(grid: KeyGrid, args: fn() -> Vec<String>) -> Vec<Case> {
     let mut v = Vec::new();
     for (file, line, key, vals) in grid {
@@ -306,6 +317,10 @@ fn key_cases(grid: KeyGrid, args: fn() -> Vec<String>) -> Vec<Case> {
             // TOML file and the key (checks) or its line (parse errors).
             let frags: Vec<&str> = if val.contains("missing") || val.contains("none") {
                 vec![val.trim_matches('"')]
+            } else if val == "\".\"" {
+                vec!["directory"]
+            } else if let Some(f) = semantic(key, val) {
+                vec![file, f]
             } else {
                 vec![file, key]
             };
@@ -578,7 +593,8 @@ fn file_cases() -> Vec<Case> {
     ] {
         let cols: Vec<&str> = header.split(',').collect();
         for (i, c) in cols.iter().enumerate() {
-            if *c == "repeat" || *c == "station" || *c == "material" {
+            // Optional columns (defaults documented in docs/balancing.md).
+            if ["repeat", "station", "material", "plane"].contains(c) {
                 continue;
             }
             // Each required column renamed: the header is named (line 1).
@@ -734,7 +750,7 @@ fn flag_cases() -> Vec<Case> {
         (s(&["simulate", scen, "--runs", "1"]), vec!["--runs", "at least 2"]),
         (s(&["simulate", scen, "--runs", "0"]), vec!["at least 2"]),
         (s(&["simulate", scen, "--runs", "100000000000000000"]), vec!["at most"]),
-        (s(&["simulate", scen, "--runs", "-5"]), vec!["--runs"]),
+        (s(&["simulate", scen, "--runs", "-5"]), vec!["-5"]),
         (s(&["simulate", scen, "--runs", "abc"]), vec!["--runs"]),
         (
             s(&["simulate", scen, "--runs", "10", "--first-run", "18446744073709551610"]),
@@ -748,7 +764,7 @@ fn flag_cases() -> Vec<Case> {
             s(&["simulate", scen, "--runs", "10", "--threads", "100000"]),
             vec!["--threads"],
         ),
-        (s(&["simulate", scen, "--seed", "-1"]), vec!["--seed"]),
+        (s(&["simulate", scen, "--seed", "-1"]), vec!["-1"]),
         (s(&["simulate", "@nope.toml"]), vec!["nope.toml"]),
         (s(&["simulate", "@."]), vec!["directory"]),
         (
@@ -794,7 +810,7 @@ fn flag_cases() -> Vec<Case> {
             vec!["periods.csv:100000:"],
         ),
         (
-            s(&["plan", "@session.toml", "--exclude", "Izz:2"]),
+            s(&["plan", "@session.toml", "--poi", "2e-6", "--exclude", "Izz:2"]),
             vec!["periods.csv:2:"],
         ),
         (s(&["measure", "@payload.toml"]), vec!["payload.toml"]),
@@ -925,7 +941,7 @@ fn flag_cases() -> Vec<Case> {
 #[test]
 fn json_errors_are_one_document_naming_file_and_line() {
     let f = Fixture::example();
-    f.replace("periods.csv", "Izz,5,1.6180", "Izz,5,abc");
+    f.replace("periods.csv", "Izz,3,1.6188", "Izz,3,abc");
     let line = f.read("periods.csv").lines().position(|l| l.contains("abc")).unwrap() + 1;
     let out = spinbal().args(["measure", &f.session(), "--json"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -385,6 +385,13 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
     let mut out: Vec<Part> = Vec::new();
     for (line, r) in rows {
         let id = r[cp].to_string();
+        if id.is_empty() {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: "`part` is empty: every part needs an id".into(),
+            });
+        }
         if out.iter().any(|p| p.id == id) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),
@@ -439,6 +446,13 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
     let mut out: Vec<Hole> = Vec::new();
     for (line, r) in rows {
         let id = r[ci].to_string();
+        if id.is_empty() {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: "`hole` is empty: every hole needs an id".into(),
+            });
+        }
         if out.iter().any(|x| x.id == id) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),

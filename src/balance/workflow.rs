@@ -145,14 +145,16 @@ fn design(
     }
     if !search.complete {
         warnings.push(format!(
-            "the exact search stopped at its limit ({} nodes): the best candidate is proven within {:.3e} of the optimum, not proven best",
-            search.nodes, search.proven_gap
+            "the exact search stopped at its limit ({} nodes): the best candidate is proven within {} of the optimum, not proven best",
+            search.nodes,
+            crate::report::sig(search.proven_gap, 3)
         ));
     }
     if search.linearisation_error > 0.5 * search.band {
         warnings.push(format!(
-            "linearisation error {:.1e} exceeds half the re-evaluation band ({:.1e}): the exact ranking of the candidates is not guaranteed",
-            search.linearisation_error, search.band
+            "linearisation error {} exceeds half the re-evaluation band ({}): the exact ranking of the candidates is not guaranteed",
+            crate::report::sig(search.linearisation_error, 2),
+            crate::report::sig(search.band, 2)
         ));
     }
     Ok((continuous, configs, search))
@@ -334,17 +336,17 @@ impl Outcome {
         [
             format!(
                 "Continuous optimum (sequential QP, clarabel): {} g over {} holes, objective {} ({} iterations; \
-                 linearisation error {:.1e}).",
+                 linearisation error {}).",
                 sig(c.added_mass_kg * 1e3, 3),
                 c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
                 sig(c.objective, 3),
                 c.iterations,
-                c.linearisation_error
+                sig(c.linearisation_error, 2)
             ),
             format!(
                 "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {}; \
                  the best candidate is proven within {} of the optimum of the linearised objective \
-                 (linearisation error {:.1e}).",
+                 (linearisation error {}).",
                 s.nodes,
                 s.holes_searched,
                 if s.complete {
@@ -354,7 +356,7 @@ impl Outcome {
                 },
                 sig(s.gap, 3),
                 sig(s.proven_gap, 3),
-                s.linearisation_error
+                sig(s.linearisation_error, 2)
             ),
         ]
     }

@@ -162,6 +162,14 @@ fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: 
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    spinbal::montecarlo::check_runs(args.runs).map_err(|e| anyhow::anyhow!("--runs {}: {e}", args.runs))?;
+    if let Some(t) = args.threads {
+        anyhow::ensure!(
+            (1..=super::output::MAX_THREADS).contains(&t),
+            "--threads {t}: expected 1 to {}",
+            super::output::MAX_THREADS
+        );
+    }
     let scenario = builtin("thesis-baseline").context("built-in thesis-baseline scenario missing")?;
     let study = Study::from_scenario(&scenario);
     let threads = args

@@ -102,7 +102,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let runs = args.runs.unwrap_or(scenario.study.runs);
     let seed = args.seed.unwrap_or(scenario.study.seed);
-    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(anyhow::Error::msg)?;
+    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(|e| anyhow::anyhow!("--runs {runs}: {e}"))?;
     guard_outputs(&args)?;
     let study = Study::from_scenario(&scenario);
     let pool = super::output::thread_pool(args.threads)?;

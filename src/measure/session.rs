@@ -341,6 +341,15 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         .iter()
         .map(|h| h.to_string())
         .collect();
+    for (i, h) in header.iter().enumerate() {
+        if !h.is_empty() && header[..i].contains(h) {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line: record_line(&text, 0),
+                message: format!("the header names column `{h}` twice"),
+            });
+        }
+    }
     // Lines are the editor's: from each record's byte offset, for any line ending
     // (the csv crate's own line counter is off by one after CRLF).
     let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, p.byte() as usize));
@@ -709,6 +718,13 @@ impl Session {
             }
             if let Some(cr) = c_rep {
                 let r = row[cr].clone();
+                if !r.is_empty() && !r.parse::<u64>().is_ok_and(|n| n >= 1) {
+                    return Err(SessionError::Csv {
+                        path: periods_path.clone(),
+                        line: *line,
+                        message: format!("repeat = \"{r}\" is not a repeat number (1, 2, 3, …)"),
+                    });
+                }
                 if let Some(prev) = seen_repeat.insert((set.clone(), r.clone()), *line) {
                     return Err(SessionError::Csv {
                         path: periods_path.clone(),
@@ -848,7 +864,25 @@ impl Session {
             }
             sets.insert(s.clone(), st);
         }
-        for s in readings.keys().chain(crossings.keys()) {
+        // A reading of a set the session never names is a typo in the `set` cell (it
+        // would silently leave the intended set one reading short): refuse it.
+        for (set, rs) in &readings {
+            if !referenced.iter().any(|(_, s)| s == set)
+                && let Some(first) = rs.first()
+            {
+                let known: Vec<&str> = referenced.iter().map(|(_, s)| s.as_str()).collect();
+                return Err(SessionError::Csv {
+                    path: periods_path.clone(),
+                    line: first.line,
+                    message: format!(
+                        "set \"{set}\" is not a calibration, tare or orientation set of {} (known: {})",
+                        path.display(),
+                        known.join(", ")
+                    ),
+                });
+            }
+        }
+        for s in crossings.keys() {
             if !sets.contains_key(s) {
                 warnings.push(format!(
                     "{}: set \"{s}\" is not used by the session",
