@@ -87,3 +87,31 @@ fn a_tensor_violating_the_triangle_inequality_beyond_3u_exits_2() {
         r.stderr
     );
 }
+
+/// The report's measurement section shows the prior: measured, CAD and fused side by
+/// side; without a prior it says none was used.
+#[test]
+fn report_measurement_section_shows_the_prior() {
+    let d = tempfile::tempdir().unwrap();
+    for (session, expect) in [
+        ("data/example/session-cad.toml", "CAD prior ("),
+        ("data/example/session.toml", "CAD prior: none"),
+    ] {
+        let out = d.path().join(session.replace('/', "_"));
+        let r = crate::util::run(&[
+            "report",
+            session,
+            "--payload",
+            "data/example/payload.toml",
+            "--runs",
+            "20",
+            "--candidates",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        assert!(md.contains(expect), "{session}: {expect}");
+    }
+}

@@ -144,25 +144,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(path) = &args.trace {
         let tr = study.trace(seed, args.trace_run, 1);
-        let mut csv = String::from("t_s,kappa_deg,beta_deg,omega1_rad_s,omega2_rad_s,omega3_rad_s\n");
-        for s in &tr {
-            csv.push_str(&format!(
-                "{},{},{},{},{},{}\n",
-                s.t_s, s.kappa_deg, s.beta_deg, s.omega_p_rad_s[0], s.omega_p_rad_s[1], s.omega_p_rad_s[2]
-            ));
-        }
-        spinbal::io::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+        let csv = spinbal::montecarlo::output::trace_csv(&tr);
+        spinbal::io::write_atomic(path, &csv).with_context(|| format!("cannot write {}", path.display()))?;
         let thin: Vec<_> = tr.iter().step_by((tr.len() / 2000).max(1)).copied().collect();
         let svg = trace_svg(&format!("run {} of {}", args.trace_run, scenario.name), &thin)?;
         let p = path.with_extension("svg");
         spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
     }
     if let Some(path) = &args.save_runs {
-        let mut csv = String::from("run,kappa_max_deg,beta_max_deg\n");
-        for (i, (k, b)) in runs_out.kappa_beta_deg.iter().enumerate() {
-            csv.push_str(&format!("{},{k},{b}\n", runs_out.first + i as u64));
-        }
-        spinbal::io::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+        let csv = spinbal::montecarlo::output::runs_csv(&runs_out);
+        spinbal::io::write_atomic(path, &csv).with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {
         print_json(&serde_json::json!({

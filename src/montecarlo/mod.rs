@@ -2,6 +2,7 @@
 //! statistics, each a separate stage.
 
 pub mod dispersion;
+pub mod output;
 pub mod scenario;
 pub mod study;
 

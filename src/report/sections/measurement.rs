@@ -27,7 +27,66 @@ pub fn measurement(c: &Ctx) -> Section {
         ),
         Block::Table(budget_table(m)),
     ];
+    sec.blocks.extend(prior_blocks(m));
     sec
+}
+
+/// The CAD prior, when the session has one: measured, CAD and fused side by side with
+/// each quantity's E_n (|E_n| > 3 flagged); otherwise a sentence saying none was used.
+fn prior_blocks(m: &Measurement) -> Vec<Block> {
+    let Some(p) = &m.prior else {
+        return vec![Block::Para(
+            "CAD prior: none — the tensor above is the measurement alone.".into(),
+        )];
+    };
+    let mut t = Table::new(&[
+        "quantity",
+        "measured",
+        "CAD",
+        "fused",
+        "E_n (measured vs CAD)",
+        "fused?",
+    ]);
+    for r in &p.rows {
+        t.row(vec![
+            r.quantity.clone(),
+            pm(r.measured, r.measured_u),
+            match (r.cad, r.cad_u) {
+                (Some(v), Some(u)) => pm(v, u),
+                _ => MISSING.into(),
+            },
+            pm(r.fused, r.fused_u),
+            r.en.map_or(MISSING.into(), |e| {
+                // NOTE: |E_n| > 3 is the flag threshold of docs/measurement.md "CAD prior".
+                if e.abs() > 3.0 {
+                    format!("{e:+.2} (check)")
+                } else {
+                    format!("{e:+.2}")
+                }
+            }),
+            if r.used { "yes".into() } else { "no".into() },
+        ]);
+    }
+    vec![
+        Block::Para(format!(
+            "CAD prior ({}) fused by generalised least squares for: {}. The tensor, budget and Monte Carlo above are the fused ones.{}",
+            p.source,
+            if p.used.is_empty() {
+                "nothing".to_string()
+            } else {
+                p.used.join(", ")
+            },
+            if p.flagged.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " |E_n| > 3 for {}: a likely measurement or CAD error (a POI sign, a wrong fixture, a missing harness).",
+                    p.flagged.join(", ")
+                )
+            }
+        )),
+        Block::Table(t),
+    ]
 }
 
 fn sets_table(s: &Session) -> Table {
