@@ -297,7 +297,7 @@ fn payload_keys() -> KeyGrid {
 fn semantic(key: &str, val: &str) -> Option<&'static str> {
     match (key, val) {
         ("empty_set", "\"Ixx\"") | ("loaded_set", "\"empty\"") => Some("calibration"),
-        ("tare_set", "\"Ixx\"") => Some("tare-vertical"),
+        ("tare_set", "\"Ixx\"") => Some("tare set"),
         ("inertia_u_kg_m2", "1e300") => Some("not finite"),
         _ => None,
     }
@@ -398,7 +398,7 @@ fn csv_cell_cases() -> Vec<Case> {
             ],
             measure_args,
         ),
-        ("periods.csv", 0, vec![5, 60], vec!["", "nosuchset"], measure_args),
+        ("periods.csv", 0, vec![5, 60], vec![""], measure_args),
         ("periods.csv", 1, vec![8], vec!["abc", "1", "-1"], measure_args),
         (
             "holes.csv",
@@ -506,6 +506,17 @@ fn layout_cases() -> Vec<Case> {
             });
         }
     }
+    // A reading of a set the session does not name is warned about, not refused (a
+    // session may keep calibration readings it no longer uses).
+    v.push(Case {
+        name: "periods.csv row of an unknown set".into(),
+        mutate: Box::new(|fx: &Fixture| {
+            let t = fx.read("periods.csv");
+            fx.write("periods.csv", &(t + "nosuchset,1,1.0\n"));
+        }),
+        args: measure_args(),
+        expect: Expect::Ok,
+    });
     // Reordered and extra columns are fine.
     v.push(Case {
         name: "periods.csv with columns reordered".into(),

@@ -864,25 +864,10 @@ impl Session {
             }
             sets.insert(s.clone(), st);
         }
-        // A reading of a set the session never names is a typo in the `set` cell (it
-        // would silently leave the intended set one reading short): refuse it.
-        for (set, rs) in &readings {
-            if !referenced.iter().any(|(_, s)| s == set)
-                && let Some(first) = rs.first()
-            {
-                let known: Vec<&str> = referenced.iter().map(|(_, s)| s.as_str()).collect();
-                return Err(SessionError::Csv {
-                    path: periods_path.clone(),
-                    line: first.line,
-                    message: format!(
-                        "set \"{set}\" is not a calibration, tare or orientation set of {} (known: {})",
-                        path.display(),
-                        known.join(", ")
-                    ),
-                });
-            }
-        }
-        for s in crossings.keys() {
+        // A set the session never names is reported, not refused: a session measured
+        // with a calibrated table keeps its calibration readings when it moves to a
+        // given stiffness (docs/measurement.md).
+        for s in readings.keys().chain(crossings.keys()) {
             if !sets.contains_key(s) {
                 warnings.push(format!(
                     "{}: set \"{s}\" is not used by the session",
