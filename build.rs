@@ -39,10 +39,10 @@ fn git_revision(root: &Path) -> Option<String> {
     let mut watch = vec!["HEAD".to_string(), "packed-refs".to_string()];
     watch.extend(git(&["symbolic-ref", "-q", "HEAD"]));
     for w in watch {
-        if let Some(path) = git(&["rev-parse", "--git-path", &w]).map(|p| root.join(p)) {
-            if path.is_file() {
-                println!("cargo:rerun-if-changed={}", path.display());
-            }
+        if let Some(path) = git(&["rev-parse", "--git-path", &w]).map(|p| root.join(p))
+            && path.is_file()
+        {
+            println!("cargo:rerun-if-changed={}", path.display());
         }
     }
     let modified = git(&[

@@ -55,12 +55,9 @@ fn run_all(cases: Vec<Case>) -> usize {
         let args: Vec<String> = c
             .args
             .iter()
-            .map(|a| {
-                if a.starts_with('@') {
-                    f.path(&a[1..]).display().to_string()
-                } else {
-                    a.clone()
-                }
+            .map(|a| match a.strip_prefix('@') {
+                Some(rel) => f.path(rel).display().to_string(),
+                None => a.clone(),
             })
             .collect();
         let out = spinbal().args(&args).output().unwrap();
@@ -127,6 +124,12 @@ fn balance_args() -> Vec<String> {
     .map(String::from)
     .to_vec()
 }
+
+/// The command a case runs (paths with `@` are relative to the fixture).
+type Args = fn() -> Vec<String>;
+
+/// A CSV cell grid row: `(file, column, editor lines, bad values, command)`.
+type CellGrid = Vec<(&'static str, usize, Vec<u64>, Vec<&'static str>, Args)>;
 
 /// `(file, the line as shipped, the key's leaf name, bad values)`.
 type KeyGrid = Vec<(&'static str, &'static str, &'static str, Vec<&'static str>)>;
@@ -388,7 +391,7 @@ fn payload_section_cases() -> Vec<Case> {
 
 /// Bad cells in a CSV row: `(file, header column, editor line, bad values)`.
 fn csv_cell_cases() -> Vec<Case> {
-    let grid: Vec<(&'static str, usize, Vec<u64>, Vec<&'static str>, fn() -> Vec<String>)> = vec![
+    let grid: CellGrid = vec![
         (
             "periods.csv",
             2,
@@ -552,7 +555,7 @@ fn editor_line_of_row6(layout: &str) -> u64 {
 /// Header problems and whole-file problems.
 fn file_cases() -> Vec<Case> {
     let mut v = Vec::new();
-    let files: [(&str, fn() -> Vec<String>); 4] = [
+    let files: [(&str, Args); 4] = [
         ("periods.csv", measure_args),
         ("holes.csv", balance_args),
         ("weights.csv", balance_args),
