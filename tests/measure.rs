@@ -140,6 +140,23 @@ fn timestamp_set_end_to_end() {
     let r = run(&["measure", &f.session(), "--mc-draws", "0"]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("both as periods and as timestamps"), "{}", r.stderr);
+    // One missed beam crossing (row 61 dropped): the fit's residual check names the set
+    // and the first crossing after the gap, instead of an Ixx 11 % off with exit 0.
+    let missed: String = csv
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| *i != 60)
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    f.write("crossings.csv", &missed);
+    let r = run(&["measure", &f.session(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("crossings.csv:") && r.stderr.contains("set \"Izz\""),
+        "{}",
+        r.stderr
+    );
+    assert!(r.stderr.contains("missed or extra beam crossing"), "{}", r.stderr);
 }
 
 /// CoM (and mass) from three load cells in two mountings instead of `[com]`.

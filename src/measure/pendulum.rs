@@ -219,6 +219,37 @@ pub fn fit_timestamps(name: &str, crossings: &[Crossing], timer_u_s: f64) -> Opt
     })
 }
 
+/// Residuals (s) of each crossing from the least-squares line t_k = t0 + k·T of
+/// [`fit_timestamps`]: a missed or extra beam crossing leaves a step that no timer
+/// noise explains.
+pub fn timestamp_residuals(crossings: &[Crossing]) -> Vec<f64> {
+    let n = crossings.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let nf = n as f64;
+    let kbar = (nf - 1.0) / 2.0;
+    let tbar = crossings.iter().map(|c| c.t_s).sum::<f64>() / nf;
+    let skk: f64 = (0..n).map(|k| (k as f64 - kbar).powi(2)).sum();
+    let skt: f64 = crossings
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (k as f64 - kbar) * (c.t_s - tbar))
+        .sum();
+    let period = skt / skk;
+    crossings
+        .iter()
+        .enumerate()
+        .map(|(k, c)| c.t_s - tbar - period * (k as f64 - kbar))
+        .collect()
+}
+
+/// The largest |residual| a timestamp fit may leave, in timer standard uncertainties.
+// NOTE: 6 u is beyond any plausible Gaussian timer reading in a few hundred crossings
+// (P ≈ 2e-9 each), while one missed crossing leaves a residual of about T/2 — hundreds
+// of u for a 0.3 ms timer.
+pub const TIMESTAMP_RESIDUAL_K: f64 = 6.0;
+
 /// Repeats needed for u(T̄) ≤ `target_u_s` at per-reading scatter `sigma_s`.
 pub fn repeats_needed(sigma_s: f64, target_u_s: f64) -> u64 {
     ((sigma_s / target_u_s).powi(2)).ceil().max(1.0) as u64

@@ -765,6 +765,8 @@ impl Session {
 
         // Timestamp sets.
         let mut crossings: BTreeMap<String, Vec<Crossing>> = BTreeMap::new();
+        // The editor line of each crossing, per set (for the fit's residual check).
+        let mut crossing_lines: BTreeMap<String, Vec<u64>> = BTreeMap::new();
         let timestamps_path = f.periods.timestamps_file.as_ref().map(|p| dir.join(p));
         if let Some(tp) = &timestamps_path {
             let (h, rows) = read_csv(tp)?;
@@ -792,6 +794,7 @@ impl Session {
                     )));
                 }
                 v.push(Crossing { t_s, amplitude });
+                crossing_lines.entry(row[cs].clone()).or_default().push(*line);
             }
             for s in crossings.keys() {
                 if readings.contains_key(s) {
@@ -825,6 +828,13 @@ impl Session {
                 continue;
             }
             if let Some(c) = crossings.get(s) {
+                check_timestamp_fit(
+                    s,
+                    c,
+                    crossing_lines.get(s).map_or(&[][..], |v| v.as_slice()),
+                    t.timer_u_s,
+                    timestamps_path.as_deref().unwrap_or(Path::new("")),
+                )?;
                 let st = fit_timestamps(s, c, t.timer_u_s).ok_or_else(|| SessionError::TooFew {
                     periods: timestamps_path.clone().unwrap_or_default(),
                     set: s.clone(),
@@ -893,6 +903,46 @@ impl Session {
             prior: f.prior.as_ref().map(|p| p.check(path)).transpose()?,
         })
     }
+}
+
+/// Refuses a timestamp run whose least-squares fit leaves a crossing more than
+/// [`crate::measure::pendulum::TIMESTAMP_RESIDUAL_K`] timer u off the line: a missed or
+/// extra beam crossing, which would otherwise shift the period by percents with no
+/// warning. Names the set and the suspect crossing's line.
+fn check_timestamp_fit(
+    set: &str,
+    c: &[Crossing],
+    lines: &[u64],
+    timer_u_s: f64,
+    path: &Path,
+) -> Result<(), SessionError> {
+    use crate::measure::pendulum::{TIMESTAMP_RESIDUAL_K, timestamp_residuals};
+    if timer_u_s <= 0.0 || c.len() < 3 {
+        return Ok(());
+    }
+    let r = timestamp_residuals(c);
+    let Some((k, worst)) = r
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    else {
+        return Ok(());
+    };
+    if worst.abs() <= TIMESTAMP_RESIDUAL_K * timer_u_s {
+        return Ok(());
+    }
+    Err(SessionError::Csv {
+        path: path.to_path_buf(),
+        line: lines.get(k).copied().unwrap_or(1),
+        message: format!(
+            "set \"{set}\": the crossing at t = {} s is {:.3e} s ({:.0} timer u) off the fitted period: \
+             a missed or extra beam crossing? Remove or fix that row (residuals must stay within {TIMESTAMP_RESIDUAL_K} u)",
+            c[k].t_s,
+            worst,
+            worst.abs() / timer_u_s
+        ),
+    })
 }
 
 /// Rows of a periods CSV that the audit columns take out of use.
