@@ -225,3 +225,26 @@ fn load_cell_com_end_to_end() {
         assert!((x - y).abs() < 1e-9, "element {k}: {x} vs {y}");
     }
 }
+
+/// `measure --plot DIR`: one readings plot per set (value against order of entry, with
+/// the median and the outlier band), the same plots the report's measurement section shows.
+#[test]
+fn measure_plot_writes_one_readings_plot_per_set() {
+    let d = tempfile::tempdir().unwrap();
+    let r = run(&[
+        "measure",
+        "data/example/session.toml",
+        "--mc-draws",
+        "0",
+        "--plot",
+        d.path().to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for set in ["empty", "calibration", "tare-45deg", "Ixx", "Izz", "Ayz"] {
+        let svg = std::fs::read_to_string(d.path().join(format!("readings-{set}.svg"))).expect(set);
+        assert!(svg.starts_with("<svg") && svg.contains("order of entry"), "{set}");
+    }
+    // The Izz set's outlier (line 75, 1.618 s) is drawn outside the band: an open circle.
+    let izz = std::fs::read_to_string(d.path().join("readings-Izz.svg")).unwrap();
+    assert!(izz.contains("fill=\"none\""), "the outlier is an open circle");
+}

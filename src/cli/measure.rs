@@ -24,6 +24,10 @@ spinbal measure session.toml --exclude Ixx:12 --mc-draws 1000000 --seed 7"
 pub struct Args {
     /// Session TOML file.
     pub session: PathBuf,
+    /// Write one readings plot per set (SVG: value against order of entry, median,
+    /// outlier band) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
@@ -218,6 +222,21 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let (s, m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, args.seed)?;
     for w in &m.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some(dir) = &args.plot {
+        let files = spinbal::report::readings_plots(&s)?;
+        let outs: Vec<PathBuf> = files.iter().map(|(n, _)| dir.join(n)).collect();
+        let ins = s.input_files();
+        spinbal::io::refuse_overwriting_inputs(
+            &outs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+            &ins.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        )?;
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
+        for (p, (_, svg)) in outs.iter().zip(&files) {
+            spinbal::io::write_atomic(p, svg.as_bytes())
+                .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
+        }
+        eprintln!("wrote {} readings plots into {}", files.len(), dir.display());
     }
     if args.json {
         print_json(&measurement_json(&s, &m))?;

@@ -22,7 +22,7 @@ pub mod sections;
 pub mod warnings;
 
 pub use format::{civil_from_days, interval, pm, sig, summary_cells, today_utc};
-pub use sections::{BUILD_ID, BUILD_ID_SHORT, sha256_file};
+pub use sections::{BUILD_ID, BUILD_ID_SHORT, readings_plots, sha256_file};
 
 use crate::balance::hardware::Hardware;
 use crate::balance::view::{OutcomeView, outcome_view};
@@ -163,7 +163,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         passes: d.outcome.passes(),
         sections: vec![
             sections::summary(&c, &warns),
-            sections::measurement(&c),
+            sections::measurement(&c)?,
             sections::design(&c),
             sections::evidence(&c)?,
             sections::holes(&c)?,

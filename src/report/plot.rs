@@ -301,6 +301,90 @@ pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotErr
     Ok(svg)
 }
 
+/// One set's readings against their order of entry, with the median and the outlier
+/// band median ± 3.5 robust σ (the modified z-score limit of `measure`,
+/// docs/measurement.md); readings outside the band are drawn as open circles.
+pub fn readings_svg(set: &str, periods_s: &[f64]) -> Result<String, PlotError> {
+    use crate::measure::pendulum::{OUTLIER_Z, median, robust_center_scale};
+    let title = format!("set {set}: readings in order of entry");
+    let n = periods_s.len().max(1);
+    let med = median(periods_s);
+    let band = robust_center_scale(periods_s).map(|(_, s)| OUTLIER_Z * s);
+    let (mut lo, mut hi) = periods_s
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    if let Some(b) = band {
+        lo = lo.min(med - b);
+        hi = hi.max(med + b);
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        lo = 0.0;
+        hi = 1.0;
+    }
+    // NOTE: a margin of 10 % of the span (or 1 ms when all readings agree) keeps the
+    // points off the frame.
+    let pad = ((hi - lo) * 0.1).max(1e-3);
+    let (cp, cm) = (PALETTE[0], PALETTE[1]);
+    let legend = [
+        LegendEntry {
+            label: "reading".into(),
+            swatch: Swatch::Line(cp),
+        },
+        LegendEntry {
+            label: format!("median and ±{OUTLIER_Z} robust σ outlier band"),
+            swatch: Swatch::Line(cm),
+        },
+    ];
+    // NOTE: 240 px: one small multiple per set, several to a printed page.
+    let plot_h = 240;
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
+        root.fill(&WHITE).map_err(err(&title))?;
+        let (top, bottom) = root.split_vertically(plot_h);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(&title, font(TITLE_PX))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.5..(n as f64 + 0.5), (lo - pad)..(hi + pad))
+            .map_err(err(&title))?;
+        chart
+            .configure_mesh()
+            .x_desc("reading (order of entry)")
+            .y_desc("period (s)")
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err(&title))?;
+        if med.is_finite() {
+            let x = [0.5, n as f64 + 0.5];
+            chart
+                .draw_series(LineSeries::new(x.map(|x| (x, med)), cm.stroke_width(2)))
+                .map_err(err(&title))?;
+            if let Some(b) = band {
+                for y in [med - b, med + b] {
+                    chart
+                        .draw_series(LineSeries::new(x.map(|x| (x, y)), cm.mix(0.6).stroke_width(1)))
+                        .map_err(err(&title))?;
+                }
+            }
+        }
+        chart
+            .draw_series(periods_s.iter().enumerate().map(|(i, &v)| {
+                let outside = band.is_some_and(|b| (v - med).abs() > b);
+                let style = if outside { cp.stroke_width(2) } else { cp.filled() };
+                Circle::new((i as f64 + 1.0, v), 4, style)
+            }))
+            .map_err(err(&title))?;
+        draw_legend(&bottom, &legend, &title)?;
+        root.present().map_err(err(&title))?;
+    }
+    Ok(svg)
+}
+
 /// A hole on the hole map.
 pub struct MapHole<'a> {
     /// Hole id.

@@ -133,7 +133,7 @@ pub enum Block {
     Table(Table),
     /// An inline SVG, also written as `file`.
     Figure {
-        file: &'static str,
+        file: String,
         caption: String,
         svg: String,
     },
@@ -160,12 +160,12 @@ pub struct Document {
 
 impl Document {
     /// Every figure's (file name, SVG), in document order.
-    pub fn figures(&self) -> Vec<(&'static str, &str)> {
+    pub fn figures(&self) -> Vec<(&str, &str)> {
         self.sections
             .iter()
             .flat_map(|s| &s.blocks)
             .filter_map(|b| match b {
-                Block::Figure { file, svg, .. } => Some((*file, svg.as_str())),
+                Block::Figure { file, svg, .. } => Some((file.as_str(), svg.as_str())),
                 _ => None,
             })
             .collect()

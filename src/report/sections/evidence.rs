@@ -73,17 +73,17 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
             d.seed
         )),
         Block::Figure {
-            file: "coning_hist.svg",
+            file: "coning_hist.svg".into(),
             caption: "κ_max histograms with log-normal fits and the requirement line.".into(),
             svg: coning,
         },
         Block::Figure {
-            file: "b_field_hist.svg",
+            file: "b_field_hist.svg".into(),
             caption: "β_max histograms with log-normal fits and the requirement line.".into(),
             svg: b_field,
         },
         Block::Figure {
-            file: "trace.svg",
+            file: "trace.svg".into(),
             caption: "κ(t) and β(t) of a typical run of the recommended configuration.".into(),
             svg: trace,
         },

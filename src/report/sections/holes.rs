@@ -10,7 +10,7 @@ pub fn holes(c: &Ctx) -> Result<Section, ReportError> {
     let svg = hole_map_svg("recommended installation (top view, weights drawn by mass)", &holes)?;
     let mut s = section("holes");
     s.blocks = vec![Block::Figure {
-        file: "hole_map.svg",
+        file: "hole_map.svg".into(),
         caption: "Both correction planes, top view; filled circles are the recommended weights, labelled with hole \
                   and part; empty holes are labelled inside the ring."
             .into(),

@@ -8,7 +8,7 @@ use crate::measure::session::Session;
 use crate::report::format::{MISSING, pm, sig};
 use crate::report::render::{Block, Section, Table};
 
-pub fn measurement(c: &Ctx) -> Section {
+pub fn measurement(c: &Ctx) -> Result<Section, crate::report::ReportError> {
     let (s, m) = (c.d.session, c.d.measurement);
     let mut sec = section("measurement");
     sec.blocks = vec![
@@ -28,7 +28,52 @@ pub fn measurement(c: &Ctx) -> Section {
         Block::Table(budget_table(m)),
     ];
     sec.blocks.extend(prior_blocks(m));
-    sec
+    sec.blocks.extend(readings_figures(s)?);
+    Ok(sec)
+}
+
+/// One readings plot per period set (value against order of entry, median, outlier
+/// band): a typo or a drifting table shows at a glance.
+fn readings_figures(s: &Session) -> Result<Vec<Block>, crate::report::ReportError> {
+    Ok(readings_plots(s)?
+        .into_iter()
+        .map(|(file, svg)| Block::Figure {
+            caption: format!(
+                "Readings of set {}: median and the ±3.5 robust σ band `measure` flags outliers by.",
+                file.trim_start_matches("readings-").trim_end_matches(".svg")
+            ),
+            file,
+            svg,
+        })
+        .collect())
+}
+
+/// Every period set's readings plot: (file name, SVG). Used by the report and by
+/// `measure --plot`.
+pub fn readings_plots(s: &Session) -> Result<Vec<(String, String)>, crate::report::ReportError> {
+    let mut v = Vec::new();
+    for (name, readings) in &s.readings {
+        let periods: Vec<f64> = readings.iter().filter(|r| !r.excluded).map(|r| r.period_s).collect();
+        if !periods.is_empty() {
+            v.push((readings_file(name), crate::report::plot::readings_svg(name, &periods)?));
+        }
+    }
+    Ok(v)
+}
+
+/// `readings-SET.svg`, with characters a file name cannot safely hold replaced.
+pub fn readings_file(set: &str) -> String {
+    let safe: String = set
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("readings-{safe}.svg")
 }
 
 /// The CAD prior, when the session has one: measured, CAD and fused side by side with

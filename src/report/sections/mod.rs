@@ -12,7 +12,7 @@ mod summary;
 pub use design::design;
 pub use evidence::evidence;
 pub use holes::holes;
-pub use measurement::measurement;
+pub use measurement::{measurement, readings_plots};
 pub use provenance::{BUILD_ID, BUILD_ID_SHORT, Input, inputs, provenance, sha256_file};
 pub use signoff::signoff;
 pub use summary::summary;
