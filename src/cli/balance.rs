@@ -177,8 +177,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         "added (g)",
         "residuals / tolerance",
         "Izz/Ixx, Izz/Iyy",
-        &format!("κ {} (deg)", level.key()),
-        &format!("β {} (deg)", level.key()),
+        &format!("κ {} (deg)", level.label()),
+        &format!("β {} (deg)", level.label()),
         "pass",
     ]);
     if o.trimming {
@@ -220,8 +220,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         "study",
         "κ mean (deg)",
         "κ p95 (deg)",
-        &format!("κ {} (deg)", level.key()),
-        &format!("β {} (deg)", level.key()),
+        &format!("κ {} (deg)", level.label()),
+        &format!("β {} (deg)", level.label()),
         "pass",
     ]);
     for (name, s, p) in [

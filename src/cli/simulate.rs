@@ -187,7 +187,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             runs,
             seed,
             study.steps_per_run(),
-            req.level.key()
+            req.level.label()
         );
         let mut t = table(&STATS_HEADER);
         stats_rows(
@@ -209,7 +209,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         outln!(
             "verdict: {} at {} — {:.3} s wall, {:.1}e6 run-steps/s",
             if passes { "PASS" } else { "FAIL" },
-            req.level.key(),
+            req.level.label(),
             wall,
             steps / wall / 1e6
         );
