@@ -245,3 +245,63 @@ fn bad_payload_files_exit_2() {
         assert_bad_input(&r, expect);
     }
 }
+
+/// A trim end to end: the actions in `balance --json`, applied to the top-level
+/// `installed` weights, give exactly each candidate's weights.
+#[test]
+fn trim_actions_applied_to_installed_give_the_candidate() {
+    use std::collections::BTreeMap;
+    let r = run(&[
+        "balance",
+        "data/example/after-session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        "data/example/installed.csv",
+        "--runs",
+        "50",
+        "--candidates",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j = json(&r);
+    let installed: BTreeMap<String, String> = j["installed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w["hole"].as_str().unwrap().into(), w["part"].as_str().unwrap().into()))
+        .collect();
+    assert!(!installed.is_empty());
+    for c in j["candidates"].as_array().unwrap() {
+        let mut state = installed.clone();
+        for a in c["actions"].as_array().unwrap() {
+            let hole = a["hole"].as_str().unwrap().to_string();
+            match a["action"].as_str().unwrap() {
+                "remove" => {
+                    assert_eq!(
+                        state.remove(&hole).as_deref(),
+                        a["from_part"].as_str(),
+                        "remove what is there"
+                    );
+                }
+                "add" => {
+                    assert!(!state.contains_key(&hole), "add into an empty hole");
+                    state.insert(hole, a["part"].as_str().unwrap().into());
+                }
+                "replace" => {
+                    assert_eq!(state.get(&hole).map(String::as_str), a["from_part"].as_str());
+                    state.insert(hole, a["part"].as_str().unwrap().into());
+                }
+                other => panic!("unknown action {other}"),
+            }
+        }
+        let weights: BTreeMap<String, String> = c["weights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| (w["hole"].as_str().unwrap().into(), w["part"].as_str().unwrap().into()))
+            .collect();
+        assert_eq!(state, weights, "rank {}", c["rank"]);
+    }
+}
