@@ -180,20 +180,9 @@ pub fn fit_timestamps(name: &str, crossings: &[Crossing], timer_u_s: f64) -> Opt
         return None;
     }
     let nf = n as f64;
-    let kbar = (nf - 1.0) / 2.0;
-    let tbar = crossings.iter().map(|c| c.t_s).sum::<f64>() / nf;
-    let skk: f64 = (0..n).map(|k| (k as f64 - kbar).powi(2)).sum();
-    let skt: f64 = crossings
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (k as f64 - kbar) * (c.t_s - tbar))
-        .sum();
-    let period_d = skt / skk;
-    let resid: f64 = crossings
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (c.t_s - tbar - period_d * (k as f64 - kbar)).powi(2))
-        .sum();
+    let line = CrossingLine::fit(crossings);
+    let (kbar, skk, period_d) = (line.kbar, line.skk, line.period_s);
+    let resid: f64 = line.residuals(crossings).iter().map(|r| r * r).sum();
     let sigma = (resid / (nf - 2.0)).sqrt().max(timer_u_s);
     let u = sigma / skk.sqrt();
     let zeta = if crossings.iter().all(|c| c.amplitude.is_some_and(|a| a > 0.0)) {
@@ -223,25 +212,47 @@ pub fn fit_timestamps(name: &str, crossings: &[Crossing], timer_u_s: f64) -> Opt
 /// [`fit_timestamps`]: a missed or extra beam crossing leaves a step that no timer
 /// noise explains.
 pub fn timestamp_residuals(crossings: &[Crossing]) -> Vec<f64> {
-    let n = crossings.len();
-    if n < 2 {
-        return vec![0.0; n];
+    if crossings.len() < 2 {
+        return vec![0.0; crossings.len()];
     }
-    let nf = n as f64;
-    let kbar = (nf - 1.0) / 2.0;
-    let tbar = crossings.iter().map(|c| c.t_s).sum::<f64>() / nf;
-    let skk: f64 = (0..n).map(|k| (k as f64 - kbar).powi(2)).sum();
-    let skt: f64 = crossings
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (k as f64 - kbar) * (c.t_s - tbar))
-        .sum();
-    let period = skt / skk;
-    crossings
-        .iter()
-        .enumerate()
-        .map(|(k, c)| c.t_s - tbar - period * (k as f64 - kbar))
-        .collect()
+    CrossingLine::fit(crossings).residuals(crossings)
+}
+
+/// The least-squares line t_k = t̄ + T·(k − k̄) through crossing times.
+struct CrossingLine {
+    kbar: f64,
+    tbar_s: f64,
+    /// Σ (k − k̄)².
+    skk: f64,
+    period_s: f64,
+}
+
+impl CrossingLine {
+    fn fit(crossings: &[Crossing]) -> Self {
+        let nf = crossings.len() as f64;
+        let kbar = (nf - 1.0) / 2.0;
+        let tbar_s = crossings.iter().map(|c| c.t_s).sum::<f64>() / nf;
+        let skk: f64 = (0..crossings.len()).map(|k| (k as f64 - kbar).powi(2)).sum();
+        let skt: f64 = crossings
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (k as f64 - kbar) * (c.t_s - tbar_s))
+            .sum();
+        Self {
+            kbar,
+            tbar_s,
+            skk,
+            period_s: skt / skk,
+        }
+    }
+
+    fn residuals(&self, crossings: &[Crossing]) -> Vec<f64> {
+        crossings
+            .iter()
+            .enumerate()
+            .map(|(k, c)| c.t_s - self.tbar_s - self.period_s * (k as f64 - self.kbar))
+            .collect()
+    }
 }
 
 /// The largest |residual| a timestamp fit may leave, in timer standard uncertainties.
