@@ -354,6 +354,8 @@ pub fn readings_svg(set: &str, periods_s: &[f64]) -> Result<String, PlotError> {
             .configure_mesh()
             .x_desc("reading (order of entry)")
             .y_desc("period (s)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_labels(n.min(20))
             .label_style(font(TICK_PX))
             .axis_desc_style(font(AXIS_PX))
             .light_line_style(WHITE.mix(0.0))
