@@ -70,12 +70,9 @@ fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
             .output()
             .unwrap();
         assert!(!o.status.success(), "the fault at {point} must kill the run");
-        let got = set_seed(&out);
-        let expect_new = *point == "set swapped";
-        assert!(
-            got == if expect_new { 10 + k as u64 } else { 1 } || got == 1,
-            "after a kill at {point}: seed {got}"
-        );
+        // Killed before the swap: the old set, whole; after it: the new one, whole.
+        let expect = if *point == "set swapped" { 10 + k as u64 } else { 1 };
+        assert_eq!(set_seed(&out), expect, "after a kill at {point}");
         // The next run repairs what the kill left and leaves nothing behind.
         assert_eq!(run(&report_args(out_s, "1")).code, 0);
         assert_eq!(set_seed(&out), 1);

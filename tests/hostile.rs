@@ -987,10 +987,11 @@ fn a_closed_pipe_is_not_a_panic() {
         "validate",
         "measure data/example/session.toml --json --mc-draws 0",
     ] {
-        let o = std::process::Command::new("sh")
+        let o = std::process::Command::new("bash")
             .arg("-c")
             .arg(format!(
-                "{} {cmd} | head -c 1 >/dev/null; echo \"${{PIPESTATUS:-}}\"",
+                // The reader exits before the first write: every write meets EPIPE.
+                "{{ sleep 0.3; {} {cmd}; }} | true; echo \"${{PIPESTATUS[0]}}\"",
                 bin.display()
             ))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -998,6 +999,12 @@ fn a_closed_pipe_is_not_a_panic() {
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!err.contains("panicked"), "{cmd}: {err}");
+        // The closed pipe is a quiet exit 0, not 101 (panic) or 141 (SIGPIPE).
+        assert_eq!(
+            String::from_utf8_lossy(&o.stdout).trim(),
+            "0",
+            "{cmd}: exit status; stderr {err}"
+        );
     }
 }
 

@@ -492,19 +492,32 @@ pub fn run_rotational<M: MomentModel>(
     y0: [f64; 7],
     settings: &RunSettings,
 ) -> RunResult {
+    run_extremes(model, probe, y0, settings, 0, 3)
+}
+
+/// Integrates any state that holds ω_P at `omega..omega + 3` and the quaternion at
+/// `quat..quat + 4`, tracking the smallest cos κ and cos β and the quaternion drift.
+fn run_extremes<const N: usize, F: OdeSystem<N>>(
+    sys: &F,
+    probe: &AngleProbe,
+    y0: [f64; N],
+    settings: &RunSettings,
+    omega: usize,
+    quat: usize,
+) -> RunResult {
     let mut min_ck = f64::INFINITY;
     let mut min_cb = f64::INFINITY;
     let mut drift: f64 = 0.0;
     let end = propagate(
         settings.method,
-        model,
+        sys,
         0.0,
         y0,
         settings.t_final_s,
         settings.dt_s,
         |_, y| {
-            let ck = probe.cos_kappa(&[y[0], y[1], y[2]]);
-            let e = [y[3], y[4], y[5], y[6]];
+            let ck = probe.cos_kappa(&[y[omega], y[omega + 1], y[omega + 2]]);
+            let e = [y[quat], y[quat + 1], y[quat + 2], y[quat + 3]];
             let cb = probe.cos_beta(&e);
             min_ck = min_ck.min(ck);
             min_cb = min_cb.min(cb);
@@ -834,25 +847,7 @@ pub fn run_full<M: MomentModel>(
     y0: [f64; 13],
     settings: &RunSettings,
 ) -> RunResult {
-    let mut min_ck = f64::INFINITY;
-    let mut min_cb = f64::INFINITY;
-    let mut drift: f64 = 0.0;
-    let end = propagate(
-        settings.method,
-        model,
-        0.0,
-        y0,
-        settings.t_final_s,
-        settings.dt_s,
-        |_, y| {
-            min_ck = min_ck.min(probe.cos_kappa(&[y[6], y[7], y[8]]));
-            let e = [y[9], y[10], y[11], y[12]];
-            min_cb = min_cb.min(probe.cos_beta(&e));
-            let n2 = e.iter().map(|v| v * v).sum::<f64>();
-            drift = drift.max(0.5 * (n2 - 1.0).abs());
-        },
-    );
-    RunResult::new(min_ck, min_cb, drift, end.iter().all(|v| v.is_finite()))
+    run_extremes(model, probe, y0, settings, 6, 9)
 }
 
 /// The κ(t), β(t) history of one rotational run, every `every`-th sample.
