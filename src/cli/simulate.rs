@@ -98,28 +98,15 @@ fn guard_outputs(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let scenario = Scenario::from_file(&args.scenario)?;
-    let runs = args.runs.unwrap_or(scenario.study.runs);
-    let seed = args.seed.unwrap_or(scenario.study.seed);
-    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(|e| anyhow::anyhow!("--runs {runs}: {e}"))?;
-    guard_outputs(&args)?;
-    let study = Study::from_scenario(&scenario);
-    let pool = super::output::thread_pool(args.threads)?;
-    let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);
-    let t0 = Instant::now();
-    let range = args.first_run..args.first_run + runs;
-    let runs_out = pool.install(|| study.run_streamed(seed, range, &|k| pb.inc(k)));
-    let wall = t0.elapsed().as_secs_f64();
-    pb.finish_and_clear();
-    let stats = StudyStats::from_runs(&runs_out);
+/// Writes what `--plot`, `--trace` and `--save-runs` ask for.
+fn write_outputs(
+    args: &Args,
+    scenario: &Scenario,
+    study: &Study,
+    seed: u64,
+    runs_out: &spinbal::montecarlo::StudyRuns,
+) -> anyhow::Result<()> {
     let req = &scenario.requirements;
-    let verdict = spinbal::verdict::study(req, &stats);
-    let passes = verdict.passes;
-    let warnings = stats.warnings(runs, req.level);
-    for w in &warnings {
-        eprintln!("warning: {w}");
-    }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let k: Vec<f64> = runs_out.kappa_beta_deg.iter().map(|r| r.0).collect();
@@ -152,9 +139,35 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
     }
     if let Some(path) = &args.save_runs {
-        let csv = spinbal::montecarlo::output::runs_csv(&runs_out);
+        let csv = spinbal::montecarlo::output::runs_csv(runs_out);
         spinbal::io::write_atomic(path, &csv).with_context(|| format!("cannot write {}", path.display()))?;
     }
+    Ok(())
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    let runs = args.runs.unwrap_or(scenario.study.runs);
+    let seed = args.seed.unwrap_or(scenario.study.seed);
+    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(|e| anyhow::anyhow!("--runs {runs}: {e}"))?;
+    guard_outputs(&args)?;
+    let study = Study::from_scenario(&scenario);
+    let pool = super::output::thread_pool(args.threads)?;
+    let pb = progress(runs, "simulating", args.quiet || args.json && runs < 20_000);
+    let t0 = Instant::now();
+    let range = args.first_run..args.first_run + runs;
+    let runs_out = pool.install(|| study.run_streamed(seed, range, &|k| pb.inc(k)));
+    let wall = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let stats = StudyStats::from_runs(&runs_out);
+    let req = &scenario.requirements;
+    let verdict = spinbal::verdict::study(req, &stats);
+    let passes = verdict.passes;
+    let warnings = stats.warnings(runs, req.level);
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    write_outputs(&args, &scenario, &study, seed, &runs_out)?;
     if args.json {
         print_json(&serde_json::json!({
             "runs": runs,
