@@ -93,3 +93,70 @@ fn plan_design_tolerances_weight_the_pois() {
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--ixx-iyy 0"), "{}", r.stderr);
 }
+
+fn phi(v: &serde_json::Value) -> f64 {
+    let u = |k: &str| v["design"]["predicted_u"][k].as_f64().unwrap();
+    u("Pxy").powi(2) + u("Pxz").powi(2) + u("Pyz").powi(2) + u("ixx_minus_iyy").powi(2)
+}
+
+/// The fixture-change budget: the JSON says the changes used, a budget is respected,
+/// and a tight one costs u (here nothing: the example's plan already needs one change).
+#[test]
+fn plan_design_respects_a_fixture_change_budget() {
+    let loose = json(&run(&["plan", "data/example/session.toml", "--design", "--json"]));
+    assert_eq!(loose["design"]["current_fixture_changes"], 2);
+    assert_eq!(loose["design"]["fixture_changes"], 1);
+    assert!(loose["design"]["budget_changes"].is_null());
+    let r = run(&[
+        "plan",
+        "data/example/session.toml",
+        "--design",
+        "--budget-changes",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let tight = json(&r);
+    assert!(tight["design"]["fixture_changes"].as_u64().unwrap() <= 1);
+    assert_eq!(tight["design"]["budget_changes"], 1);
+    assert!(phi(&tight) >= phi(&loose) * (1.0 - 1e-12));
+    let r = run(&["plan", "data/example/session.toml", "--design", "--budget-changes", "0"]);
+    assert_eq!(r.code, 2);
+    assert!(
+        r.stderr.contains("--budget-changes 0") && r.stderr.contains("at most 1 fixture"),
+        "{}",
+        r.stderr
+    );
+}
+
+/// With the CAD prior the predicted u are posterior u, never above the readings alone;
+/// the output says so, and which σ of one reading it used.
+#[test]
+fn plan_design_uses_the_sessions_prior_and_says_so() {
+    let v = json(&run(&["plan", "data/example/session-cad.toml", "--design", "--json"]));
+    let p = &v["design"]["prior"];
+    assert_eq!(p["used"], true);
+    assert_eq!(p["fused"], serde_json::json!(["Ixx", "Iyy", "Izz", "com_z"]));
+    for k in ["Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "ixx_minus_iyy"] {
+        let (post, alone) = (
+            v["design"]["predicted_u"][k].as_f64().unwrap(),
+            p["predicted_u_without"][k].as_f64().unwrap(),
+        );
+        assert!(post <= alone * (1.0 + 1e-12), "{k}: {post} > {alone}");
+    }
+    let n = &v["design"]["noise"];
+    assert_eq!(n["dof"], 54);
+    assert!(
+        ["pooled", "timer_floor"].contains(&n["source"].as_str().unwrap()),
+        "{n}"
+    );
+    let v = json(&run(&["plan", "data/example/session.toml", "--design", "--json"]));
+    assert_eq!(v["design"]["prior"], serde_json::json!({ "used": false }));
+    let r = run(&["plan", "data/example/session-cad.toml", "--design"]);
+    assert!(
+        r.stdout.contains("with the CAD prior (fused Ixx, Iyy, Izz, com_z)"),
+        "{}",
+        r.stdout
+    );
+    assert!(r.stdout.contains("readings alone"), "{}", r.stdout);
+}

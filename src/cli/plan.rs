@@ -14,7 +14,8 @@ how many period readings per set (or cycles of a timestamp run) bring each tenso
 standard uncertainty to the target. Contributions that more readings cannot reduce (calibration \
 body, CoM, mass) form a floor; when the floor exceeds the target, no number of repeats helps.",
     after_help = "EXAMPLES:\n  spinbal plan data/example/session.toml --moi-rel 0.005 --poi 2e-6\n  \
-spinbal plan session.toml --poi 1e-6 --exclude Izz:75 --json"
+spinbal plan session.toml --poi 1e-6 --exclude Izz:75 --json\n  \
+spinbal plan data/example/session-cad.toml --design --budget-readings 90 --budget-changes 1"
 )]
 pub struct Args {
     /// Session TOML file.
@@ -38,6 +39,10 @@ pub struct Args {
     /// Body readings the design may use (with --design; default: the session's).
     #[arg(long, value_name = "N", requires = "design")]
     budget_readings: Option<usize>,
+    /// Fixture changes the design may use (with --design; default: not limited). A
+    /// change is a switch between fixtures, measuring fixture by fixture.
+    #[arg(long, value_name = "N", requires = "design")]
+    budget_changes: Option<usize>,
     /// Tolerance of Ixx − Iyy weighting the design (kg·m², with --design; --poi is
     /// the POIs'; both default to equal weights).
     #[arg(long, value_name = "KG_M2", requires = "design")]
@@ -92,6 +97,7 @@ fn run_design(args: &Args) -> anyhow::Result<Outcome> {
     let (s, m) = load_and_measure(&args.session, &[], 0, 1)?;
     let opts = spinbal::measure::design::DesignOptions {
         budget_readings: args.budget_readings,
+        budget_changes: args.budget_changes,
         poi_tolerance_kg_m2: args.poi.unwrap_or(1.0),
         ixx_minus_iyy_tolerance_kg_m2: args.ixx_iyy.unwrap_or(1.0),
     };
@@ -110,21 +116,25 @@ fn run_design(args: &Args) -> anyhow::Result<Outcome> {
                 if o.in_session { String::new() } else { "new axis".into() },
             ]);
         }
-        println!("{t}");
+        outln!("{t}");
         let mut t = table(&["u (kg·m²)", "Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "Ixx − Iyy"]);
-        for (label, u) in [("session's design", &d.current_u), ("planned", &d.predicted_u)] {
+        let mut rows = vec![("session's design", &d.current_u), ("planned", &d.predicted_u)];
+        if let (Some(c), Some(p)) = (&d.prior.current_u_without, &d.prior.predicted_u_without) {
+            rows.extend([("session's, readings alone", c), ("planned, readings alone", p)]);
+        }
+        for (label, u) in rows {
             let mut row = vec![label.to_string()];
             row.extend(u.elements().iter().map(|v| format!("{v:.2e}")));
             row.push(format!("{:.2e}", u.ixx_minus_iyy));
             t.add_row(row);
         }
-        println!("{t}");
+        outln!("{t}");
         for line in &d.summary {
-            println!("{line}");
+            outln!("{line}");
         }
-        println!(
+        outln!(
             "\n# paste into the session (σ of one reading {:.2e} s):\n{block}",
-            d.sigma_s
+            d.noise.sigma_s
         );
     }
     Ok(Outcome::Ok)

@@ -22,6 +22,28 @@
 //! V = L Σ_I Lᵀ,   L = (AᵀWA)⁻¹AᵀW                                            (GUM Eq 13)
 //! ```
 //!
+//! and, since the mass and CoM are among the shared inputs, the covariance of the
+//! ten-entry state of src/measure/prior.rs (six elements, m, c) has the blocks V,
+//! Cov(e, (m, c)) = L G Σ_s (the m, c columns) and the m, c block of Σ_s.
+//!
+//! # CAD prior
+//!
+//! When the session's `[prior]` fuses anything, the predicted covariance is the
+//! posterior of the generalised least squares of src/measure/prior.rs,
+//! Σ_f = (Σ_m⁻¹ + HᵀΣ_p⁻¹H)⁻¹ with Σ_m the ten-entry covariance above —
+//! [`crate::measure::prior::fuse`] itself computes it, so the planner's posterior is
+//! `measure`'s for the same readings. The criterion below is of the posterior, and
+//! `current_u` is the posterior of the session's own design; the readings-alone u of
+//! both are reported beside them (`prior.predicted_u_without`, `prior.current_u_without`).
+//!
+//! # Noise
+//!
+//! σ is the pooled standard deviation of the body sets' single-period repeats,
+//! s_p² = Σ_o (n_o − 1) s_o² / ν with ν = Σ_o (n_o − 1) degrees of freedom (its relative
+//! standard uncertainty is 1/√(2ν), ±9.6 % at ν = 54), floored at the timer's u as
+//! `measure` floors every set (pendulum.rs); without repeats to pool (timestamp fits
+//! only), the timer's u. [`ReadingNoise`] says which was used.
+//!
 //! # Criterion
 //!
 //! What the balance needs is the three POIs and Ixx − Iyy (docs/balancing.md);
@@ -45,13 +67,27 @@
 //!
 //! Greedy then exchange, on integer readings: start from the session's orientations
 //! at the minimum of 3 readings each, add readings one at a time (3 to open a new
-//! orientation) where φ falls most per reading, then move readings between
-//! orientations (closing one frees its readings) while φ falls.
+//! orientation) where φ falls most per reading (while the design does not yet
+//! determine the tensor, where the rank of its design matrix rises), then move
+//! readings between orientations (closing one frees its readings) while φ falls.
+//!
+//! # Fixture changes
+//!
+//! A technician measures fixture by fixture (tares and calibration on the empty
+//! table first), so a design on f fixtures costs f − 1 fixture changes. The search
+//! runs once on every group of at most N + 1 fixtures (N the budget of changes, or
+//! all fixtures without one; a group's candidates only, groups whose axes cannot
+//! determine the tensor skipped) and keeps the lowest φ — so a tighter budget can
+//! never give a lower φ than a looser one. Every group, not only the largest: the
+//! search is local, so a group can lead it to a design the others miss (on the
+//! example, the group of all three fixtures finds a two-fixture design with a 2 %
+//! lower φ than the search confined to those two fixtures).
 
 use crate::inertia::{ELEMENT_NAMES, tensor_from_elements};
-use crate::measure::pendulum::FOUR_PI2;
+use crate::measure::pendulum::{FOUR_PI2, SetStats};
+use crate::measure::prior::{Prior, STATE_NAMES, fuse};
 use crate::measure::session::Session;
-use crate::measure::tensor::{Measurement, design_row};
+use crate::measure::tensor::{Measurement, design_rank, design_row};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
 use thiserror::Error;
@@ -84,6 +120,12 @@ pub enum DesignError {
     /// The session's own design does not determine the tensor.
     #[error("{path}: the candidate axes do not determine the six tensor elements")]
     Singular { path: String },
+    /// No group of fixtures within the change budget determines the tensor.
+    #[error(
+        "{path}: --budget-changes {budget}: no group of at most {fixtures} fixture(s) has axes that determine the six tensor elements (a horizontal fixture alone gives no Izz, Pxz, Pyz; a 45° fixture alone not Ixx, Iyy and Izz apart)",
+        fixtures = budget + 1
+    )]
+    Changes { path: String, budget: usize },
 }
 
 /// One orientation of a design.
@@ -139,17 +181,109 @@ impl ElementU {
     }
 }
 
+/// Where the planner's σ of one reading comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseSource {
+    /// The pooled scatter of the body sets' repeats (at or above the timer's u).
+    Pooled,
+    /// The timer's u: the pooled scatter is below it, and `measure` floors every set's
+    /// scatter at the timer's u.
+    TimerFloor,
+    /// The timer's u: no body set has repeats to pool.
+    Timer,
+}
+
+/// The planner's noise model: σ of one period reading (module docs, "Noise").
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReadingNoise {
+    /// σ used for every orientation (s).
+    pub sigma_s: f64,
+    pub source: NoiseSource,
+    /// Pooled standard deviation of one reading over the body sets (s); `None`
+    /// without repeats.
+    pub pooled_s: Option<f64>,
+    /// Its degrees of freedom, Σ (n_o − 1) over the body sets pooled.
+    pub dof: usize,
+    /// The session's `timer_u_s` (s).
+    pub timer_u_s: f64,
+}
+
+impl ReadingNoise {
+    /// Relative standard uncertainty of the pooled s, 1/√(2ν) (normal readings;
+    /// JCGM 100 Table E.1 gives the same to within 3 % for ν ≥ 10).
+    pub fn pooled_rel_u(&self) -> Option<f64> {
+        (self.dof > 0).then(|| 1.0 / (2.0 * self.dof as f64).sqrt())
+    }
+
+    /// One sentence: which σ, and why.
+    fn sentence(&self) -> String {
+        let pooled = |s: f64| {
+            format!(
+                "pooled scatter {s:.2e} s (ν = {}, ±{:.0} %)",
+                self.dof,
+                100.0 * self.pooled_rel_u().unwrap_or(f64::NAN)
+            )
+        };
+        match (self.source, self.pooled_s) {
+            (NoiseSource::Pooled, Some(s)) => format!(
+                "σ of one reading: the {}, above the timer's {:.2e} s",
+                pooled(s),
+                self.timer_u_s
+            ),
+            (NoiseSource::TimerFloor, Some(s)) => format!(
+                "σ of one reading: the timer's {:.2e} s (the {} is below it; measure floors every set at the timer)",
+                self.sigma_s,
+                pooled(s)
+            ),
+            _ => format!(
+                "σ of one reading: the timer's {:.2e} s (no repeats to pool)",
+                self.sigma_s
+            ),
+        }
+    }
+}
+
+/// Whether the planner used the session's CAD prior, and what the readings alone give.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PriorUse {
+    /// The session's `[prior]` fuses something: `predicted_u` and `current_u` are
+    /// posterior u.
+    pub used: bool,
+    /// The fused entries, by name.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub fused: Vec<String>,
+    /// The planned design's u from its readings alone (without the prior).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predicted_u_without: Option<ElementU>,
+    /// The session's design's u from its readings alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current_u_without: Option<ElementU>,
+}
+
 /// The planner's answer.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Design {
+    /// Grouped by fixture, in the session's fixture order: the order a technician
+    /// measures them (one mounting per fixture).
     pub orientations: Vec<DesignOrientation>,
+    /// u of the planned design (posterior u when `prior.used`).
     pub predicted_u: ElementU,
     /// The session's own design at the same number of readings.
     pub current_u: ElementU,
     /// Body readings of the design (tare and calibration sets not counted).
     pub readings: usize,
-    /// Standard deviation of one reading used (s).
-    pub sigma_s: f64,
+    /// Fixture changes of the design, measured fixture by fixture in the order of
+    /// `orientations` ([`fixture_changes`]).
+    pub fixture_changes: usize,
+    /// Fixture changes of the session's own design.
+    pub current_fixture_changes: usize,
+    /// The budget of fixture changes (`None`: not limited).
+    pub budget_changes: Option<usize>,
+    /// σ of one reading and where it comes from.
+    pub noise: ReadingNoise,
+    /// The CAD prior's part in the prediction.
+    pub prior: PriorUse,
     /// What the design buys, one sentence per quantity.
     pub summary: Vec<String>,
 }
@@ -173,6 +307,8 @@ struct Model {
     /// Shared-input covariance: k, T̄_f (per fixture), m, c (3).
     shared_cov: DMatrix<f64>,
     sigma_s: f64,
+    /// The session's prior, when it fuses anything.
+    prior: Option<Prior>,
     /// 1/t² of the POIs and of Ixx − Iyy.
     w_poi: f64,
     w_diff: f64,
@@ -183,6 +319,8 @@ struct Model {
 pub struct DesignOptions {
     /// Body readings the design may use (`None`: the session's).
     pub budget_readings: Option<usize>,
+    /// Fixture changes the design may use (`None`: not limited).
+    pub budget_changes: Option<usize>,
     /// Tolerance t of each POI in φ (kg·m²).
     pub poi_tolerance_kg_m2: f64,
     /// Tolerance t of Ixx − Iyy in φ (kg·m²).
@@ -193,6 +331,7 @@ impl Default for DesignOptions {
     fn default() -> Self {
         Self {
             budget_readings: None,
+            budget_changes: None,
             poi_tolerance_kg_m2: 1.0,
             ixx_minus_iyy_tolerance_kg_m2: 1.0,
         }
@@ -200,13 +339,18 @@ impl Default for DesignOptions {
 }
 
 impl Model {
-    /// Covariance V of the six elements for `n[c]` readings of candidate c.
-    fn covariance(&self, cands: &[Candidate], n: &[usize]) -> Option<DMatrix<f64>> {
-        let used: Vec<usize> = (0..cands.len()).filter(|&c| n[c] > 0).collect();
-        let no = used.len();
-        if no < 6 {
+    /// Covariance (10 × 10) of the measured state (six elements, mass, CoM x, y, z;
+    /// the state of src/measure/prior.rs) for `n[c]` readings of candidate c, from the
+    /// readings alone: V = LΣ_ILᵀ, Cov(e, s) = LGΣ_s, and the mass and CoM block of Σ_s.
+    fn measured_covariance(&self, cands: &[Candidate], n: &[usize]) -> Option<DMatrix<f64>> {
+        // A design `measure` would refuse (dependent axes) has no covariance, even
+        // where φ's functions are estimable (the 45° fixture alone gives the POIs and
+        // Ixx − Iyy, but not Ixx, Iyy, Izz apart).
+        if rank(cands, n) < 6 {
             return None;
         }
+        let used: Vec<usize> = (0..cands.len()).filter(|&c| n[c] > 0).collect();
+        let no = used.len();
         let nf = self.setup.len();
         let ns = 1 + nf + 4;
         let mut a = DMatrix::zeros(no, 6);
@@ -238,13 +382,34 @@ impl Model {
         let w = DVector::from_iterator(no, (0..no).map(|r| 1.0 / sigma[(r, r)]));
         let aw = a.transpose() * DMatrix::from_diagonal(&w);
         let l = (&aw * &a).try_inverse()? * aw;
-        let v = &l * sigma * l.transpose();
+        let ve = &l * &sigma * l.transpose();
+        let cross = &l * &g * &self.shared_cov;
+        let mc = 1 + nf;
+        let v = DMatrix::from_fn(10, 10, |r, c| match (r < 6, c < 6) {
+            (true, true) => ve[(r, c)],
+            (true, false) => cross[(r, mc + c - 6)],
+            (false, true) => cross[(c, mc + r - 6)],
+            (false, false) => self.shared_cov[(mc + r - 6, mc + c - 6)],
+        });
         v.iter().all(|x| x.is_finite()).then_some(v)
+    }
+
+    /// Covariance (6 × 6) of the six elements; `with_prior` and a prior: the posterior
+    /// of the generalised least squares of src/measure/prior.rs ([`fuse`]).
+    fn covariance(&self, cands: &[Candidate], n: &[usize], with_prior: bool) -> Option<DMatrix<f64>> {
+        let v = self.measured_covariance(cands, n)?;
+        let v = match (&self.prior, with_prior) {
+            // NOTE: the posterior covariance does not depend on the means; the zero
+            // mean only spares the planner a state it does not predict.
+            (Some(p), true) => fuse(&DVector::zeros(10), &v, p).ok()?.covariance,
+            _ => v,
+        };
+        Some(v.view((0, 0), (6, 6)).into_owned())
     }
 
     /// φ (module docs), infinite for a design that does not determine the tensor.
     fn objective(&self, cands: &[Candidate], n: &[usize]) -> f64 {
-        match self.covariance(cands, n) {
+        match self.covariance(cands, n, true) {
             None => f64::INFINITY,
             Some(v) => {
                 self.w_poi * (v[(3, 3)] + v[(4, 4)] + v[(5, 5)])
@@ -254,13 +419,55 @@ impl Model {
     }
 }
 
+/// Rank of the design matrix of the candidates with readings (6: the design
+/// determines the tensor, by the test `measure` applies, `tensor::design_rank`).
+fn rank(cands: &[Candidate], n: &[usize]) -> usize {
+    let axes: Vec<Vector3<f64>> = (0..cands.len()).filter(|&c| n[c] > 0).map(|c| cands[c].axis).collect();
+    design_rank(&axes)
+}
+
+/// Fixture changes of a design measured fixture by fixture (the order of
+/// [`Design::orientations`]): one fewer than the fixtures it uses. Tare and
+/// calibration sets are measured on the empty table before the body is mounted and
+/// count no change.
+fn fixture_changes(cands: &[Candidate], n: &[usize]) -> usize {
+    let mut fixtures: Vec<usize> = (0..cands.len())
+        .filter(|&c| n[c] > 0)
+        .map(|c| cands[c].fixture)
+        .collect();
+    fixtures.sort_unstable();
+    fixtures.dedup();
+    fixtures.len().saturating_sub(1)
+}
+
+/// Most fixtures whose every group [`fixture_groups`] searches.
+// NOTE: 2^n − 1 groups, 7 for the usual three fixtures; beyond 10 fixtures (1023
+// groups, minutes of search) only the group of all of them, or of the budget's size.
+pub const MAX_GROUPED_FIXTURES: usize = 10;
+
+/// The groups of fixtures a search runs on under a budget of `changes` fixture
+/// changes: every group of at most `changes + 1` of the `n_fixtures` (each as a mask;
+/// all sizes, because the greedy search is local and a smaller group can lead it to a
+/// better design).
+fn fixture_groups(n_fixtures: usize, changes: Option<usize>) -> Vec<Vec<bool>> {
+    let size = changes.map_or(n_fixtures, |c| (c + 1).min(n_fixtures));
+    if n_fixtures > MAX_GROUPED_FIXTURES {
+        return vec![(0..n_fixtures).map(|f| f < size).collect()];
+    }
+    (1u64..1 << n_fixtures)
+        .filter(|m| m.count_ones() as usize <= size)
+        .map(|m| (0..n_fixtures).map(|f| m >> f & 1 == 1).collect())
+        .collect()
+}
+
 /// Round-off components (cos 90° = 6e-17) set to zero.
 fn snap(v: Vector3<f64>) -> Vector3<f64> {
     // NOTE: 1e-12 is far below any axis a fixture can be set to.
     v.map(|x| if x.abs() < 1e-12 { 0.0 } else { x })
 }
 
-/// The fixture families and the candidate axes (module docs).
+/// The fixture families and the candidate axes (module docs), fixture by fixture in
+/// the session's order.
 fn candidates(session: &Session) -> Vec<Candidate> {
     // NOTE: 1e-3 on u_z tolerates axes written to 3–4 digits (0.7071).
     let tol = 1e-3;
@@ -332,30 +539,47 @@ fn scaled_current(session: &Session, cands: &[Candidate], budget: usize) -> Vec<
     n
 }
 
-/// Chooses orientations and repeats for `budget` body readings (default: the
-/// session's), minimising φ (module docs).
-pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Result<Design, DesignError> {
-    let path = session.path.display().to_string();
-    let budget = opts.budget_readings;
-    for (flag, t) in [
-        ("--poi", opts.poi_tolerance_kg_m2),
-        ("--ixx-iyy", opts.ixx_minus_iyy_tolerance_kg_m2),
-    ] {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(DesignError::Tolerance { flag, value: t });
-        }
+/// σ of one reading for the prediction (module docs, "Noise"): the pooled standard
+/// deviation of the body sets' single-period repeats, s_p² = Σ(n_o − 1)s_o² / Σ(n_o − 1),
+/// floored at the timer's u; the timer's u when there are no repeats to pool.
+pub fn reading_noise(session: &Session) -> ReadingNoise {
+    let timer_u_s = session.timer_u_s;
+    // Timestamp fits are not period readings: their σ is of a crossing time.
+    let sets: Vec<&SetStats> = session
+        .orientations
+        .iter()
+        .map(|o| &session.sets[&o.name])
+        .filter(|s| !s.from_timestamps && s.n > 1)
+        .collect();
+    let dof: usize = sets.iter().map(|s| s.n - 1).sum();
+    if dof == 0 {
+        return ReadingNoise {
+            sigma_s: timer_u_s,
+            source: NoiseSource::Timer,
+            pooled_s: None,
+            dof,
+            timer_u_s,
+        };
     }
-    let body: Vec<&crate::measure::pendulum::SetStats> =
-        session.orientations.iter().map(|o| &session.sets[&o.name]).collect();
-    let budget = budget.unwrap_or_else(|| body.iter().map(|s| s.n).sum());
-    let need = 6 * MIN_REPEATS;
-    if budget < need {
-        return Err(DesignError::Budget { path, budget, need });
+    let pooled = (sets.iter().map(|s| (s.n - 1) as f64 * s.std_s.powi(2)).sum::<f64>() / dof as f64).sqrt();
+    // NOTE: floored at the timer's u — the floor the session reader puts on every
+    // set's u(T̄) (pendulum.rs) — so the prediction is the u `measure` will report.
+    let (sigma_s, source) = if pooled >= timer_u_s {
+        (pooled, NoiseSource::Pooled)
+    } else {
+        (timer_u_s, NoiseSource::TimerFloor)
+    };
+    ReadingNoise {
+        sigma_s,
+        source,
+        pooled_s: Some(pooled),
+        dof,
+        timer_u_s,
     }
-    // NOTE: σ of one reading pooled over the body sets, floored at the timer's u —
-    // the same floor the session reader puts on u(T̄) (pendulum.rs).
-    let pooled = (body.iter().map(|s| s.std_s.powi(2)).sum::<f64>() / body.len().max(1) as f64).sqrt();
-    let sigma_s = pooled.max(session.timer_u_s);
+}
+
+/// The prediction model of a session and its measurement (module docs, "Model").
+fn model(session: &Session, m: &Measurement, opts: &DesignOptions, sigma_s: f64) -> Model {
     // The measured (not fused) tensor and the session's mass and CoM.
     let e: [f64; 6] = match &m.prior {
         Some(p) => std::array::from_fn(|i| p.rows[i].measured),
@@ -376,7 +600,7 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
             shared_cov[(2 + nf + i, 2 + nf + k)] = session.com.covariance_m2[(i, k)];
         }
     }
-    let model = Model {
+    Model {
         k: m.stiffness_nm_per_rad.value,
         j: tensor_from_elements(&e),
         mass: session.mass_kg,
@@ -385,60 +609,57 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
         tare_t,
         shared_cov,
         sigma_s,
+        prior: session.prior.clone().filter(Prior::fuses_any),
         w_poi: opts.poi_tolerance_kg_m2.powi(-2),
         w_diff: opts.ixx_minus_iyy_tolerance_kg_m2.powi(-2),
-    };
-    let cands = candidates(session);
-    let current = scaled_current(session, &cands, budget);
-    let current_v = model
-        .covariance(&cands, &current)
-        .ok_or(DesignError::Singular { path: path.clone() })?;
-    // Greedy: the session's axes at the minimum, then the best reading at a time.
-    let mut n: Vec<usize> = cands
-        .iter()
-        .map(|c| if c.in_session { MIN_REPEATS } else { 0 })
-        .collect();
-    let mut used: usize = n.iter().sum();
-    if used > budget {
-        // More session axes than the budget holds at the minimum: start from the
-        // session's design scaled, the exchange below still improves it.
-        n = current.clone();
-        used = n.iter().sum();
     }
-    let mut phi = model.objective(&cands, &n);
+}
+
+/// Greedy then exchange (module docs, "Search") over the `allowed` candidates, from
+/// `n` readings per candidate, up to `budget` readings. Returns the readings and φ.
+fn search(model: &Model, cands: &[Candidate], allowed: &[bool], mut n: Vec<usize>, budget: usize) -> (Vec<usize>, f64) {
+    let mut used: usize = n.iter().sum();
+    let mut phi = model.objective(cands, &n);
     while used < budget {
         let left = budget - used;
-        let mut best: Option<(usize, usize, f64)> = None;
-        for c in 0..cands.len() {
+        // While the design does not determine the tensor (φ infinite), the key is the
+        // rank it reaches; then φ's fall per reading.
+        let mut best: Option<(usize, usize, (usize, f64))> = None;
+        for c in (0..cands.len()).filter(|&c| allowed[c]) {
             let cost = if n[c] > 0 { 1 } else { MIN_REPEATS };
             if cost > left {
                 continue;
             }
             let mut t = n.clone();
             t[c] += cost;
-            let gain = (phi - model.objective(&cands, &t)) / cost as f64;
-            if best.is_none_or(|(_, _, g)| gain > g) {
-                best = Some((c, cost, gain));
+            let p = model.objective(cands, &t);
+            let key = if phi.is_finite() {
+                (6, (phi - p) / cost as f64)
+            } else {
+                (rank(cands, &t), -p)
+            };
+            if best.is_none_or(|(_, _, b)| key.0 > b.0 || (key.0 == b.0 && key.1 > b.1)) {
+                best = Some((c, cost, key));
             }
         }
         let Some((c, cost, _)) = best else { break };
         n[c] += cost;
         used += cost;
-        phi = model.objective(&cands, &n);
+        phi = model.objective(cands, &n);
     }
     // Exchange: move one reading (or a whole minimal orientation) elsewhere.
     for _ in 0..MAX_EXCHANGES {
         let mut best: Option<(Vec<usize>, f64)> = None;
         for i in (0..cands.len()).filter(|&i| n[i] > 0) {
             let freed = if n[i] > MIN_REPEATS { 1 } else { n[i] };
-            for j in (0..cands.len()).filter(|&j| j != i) {
+            for j in (0..cands.len()).filter(|&j| j != i && allowed[j]) {
                 if n[j] == 0 && freed < MIN_REPEATS {
                     continue;
                 }
                 let mut t = n.clone();
                 t[i] -= freed;
                 t[j] += freed;
-                let p = model.objective(&cands, &t);
+                let p = model.objective(cands, &t);
                 if best.as_ref().is_none_or(|(_, b)| p < *b) {
                     best = Some((t, p));
                 }
@@ -453,11 +674,84 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
             _ => break,
         }
     }
+    (n, phi)
+}
+
+/// Chooses orientations and repeats for `budget` body readings (default: the
+/// session's) on at most `budget_changes + 1` fixtures, minimising φ (module docs).
+pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Result<Design, DesignError> {
+    let path = session.path.display().to_string();
+    for (flag, t) in [
+        ("--poi", opts.poi_tolerance_kg_m2),
+        ("--ixx-iyy", opts.ixx_minus_iyy_tolerance_kg_m2),
+    ] {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(DesignError::Tolerance { flag, value: t });
+        }
+    }
+    let budget = opts
+        .budget_readings
+        .unwrap_or_else(|| session.orientations.iter().map(|o| session.sets[&o.name].n).sum());
+    let need = 6 * MIN_REPEATS;
+    if budget < need {
+        return Err(DesignError::Budget { path, budget, need });
+    }
+    let noise = reading_noise(session);
+    let model = model(session, m, opts, noise.sigma_s);
+    let cands = candidates(session);
+    let current = scaled_current(session, &cands, budget);
+    let current_v = model
+        .covariance(&cands, &current, true)
+        .ok_or(DesignError::Singular { path: path.clone() })?;
+    // One search per group of fixtures the change budget allows; the best φ wins.
+    let mut best: Option<(Vec<usize>, f64)> = None;
+    for group in fixture_groups(session.fixtures.len(), opts.budget_changes) {
+        let allowed: Vec<bool> = cands.iter().map(|c| group[c.fixture]).collect();
+        if rank(&cands, &allowed.iter().map(|&a| a as usize).collect::<Vec<_>>()) < 6 {
+            continue;
+        }
+        // Start: the session's axes in the group at the minimum; when the budget
+        // cannot hold them, the session's design scaled (the exchange still improves it).
+        let mut start: Vec<usize> = cands
+            .iter()
+            .zip(&allowed)
+            .map(|(c, &a)| if c.in_session && a { MIN_REPEATS } else { 0 })
+            .collect();
+        if start.iter().sum::<usize>() > budget {
+            start = current
+                .iter()
+                .zip(&allowed)
+                .map(|(&n, &a)| if a { n } else { 0 })
+                .collect();
+        }
+        let (n, phi) = search(&model, &cands, &allowed, start, budget);
+        if phi.is_finite() && best.as_ref().is_none_or(|(_, b)| phi < *b) {
+            best = Some((n, phi));
+        }
+    }
+    let (n, _) = best.ok_or_else(|| match opts.budget_changes {
+        Some(budget) => DesignError::Changes {
+            path: path.clone(),
+            budget,
+        },
+        None => DesignError::Singular { path: path.clone() },
+    })?;
     let v = model
-        .covariance(&cands, &n)
+        .covariance(&cands, &n, true)
         .ok_or(DesignError::Singular { path: path.clone() })?;
     let predicted_u = ElementU::from_cov(&v);
     let current_u = ElementU::from_cov(&current_v);
+    let without = |n: &[usize]| model.covariance(&cands, n, false).map(|v| ElementU::from_cov(&v));
+    let prior = PriorUse {
+        used: model.prior.is_some(),
+        fused: model.prior.as_ref().map_or(Vec::new(), |p| {
+            p.used_indices().iter().map(|&i| STATE_NAMES[i].to_string()).collect()
+        }),
+        predicted_u_without: model.prior.as_ref().and_then(|_| without(&n)),
+        current_u_without: model.prior.as_ref().and_then(|_| without(&current)),
+    };
+    // NOTE: the candidates are generated fixture by fixture, so this keeps the
+    // orientations grouped by fixture — the order `fixture_changes` counts.
     let orientations: Vec<DesignOrientation> = (0..cands.len())
         .filter(|&c| n[c] > 0)
         .map(|c| DesignOrientation {
@@ -469,6 +763,59 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
             in_session: cands[c].in_session,
         })
         .collect();
+    let changes = fixture_changes(&cands, &n);
+    let current_changes = fixture_changes(&cands, &current);
+    let mut summary = vec![added_dropped_sentence(budget, &orientations, &cands, &n)];
+    let mut sequence: Vec<&str> = orientations.iter().map(|o| o.fixture.as_str()).collect();
+    sequence.dedup();
+    summary.push(format!(
+        "fixture changes: {changes} ({}){}; the session's design: {current_changes}",
+        sequence.join(" → "),
+        opts.budget_changes.map_or(String::new(), |b| format!(", budget {b}"))
+    ));
+    let (pe, ce) = (predicted_u.elements(), current_u.elements());
+    for i in 3..6 {
+        summary.push(format!(
+            "u({}) from {:.2e} to {:.2e} kg·m²",
+            ELEMENT_NAMES[i], ce[i], pe[i]
+        ));
+    }
+    summary.push(format!(
+        "u(Ixx − Iyy) from {:.2e} to {:.2e} kg·m²",
+        current_u.ixx_minus_iyy, predicted_u.ixx_minus_iyy
+    ));
+    summary.push(noise.sentence());
+    if let Some(w) = &prior.predicted_u_without {
+        summary.push(format!(
+            "with the CAD prior (fused {}): the u above are posterior u; the readings alone give u(Pxy, Pxz, Pyz) = ({:.2e}, {:.2e}, {:.2e}), u(Ixx − Iyy) = {:.2e} kg·m²",
+            prior.fused.join(", "),
+            w.pxy,
+            w.pxz,
+            w.pyz,
+            w.ixx_minus_iyy
+        ));
+    }
+    Ok(Design {
+        orientations,
+        predicted_u,
+        current_u,
+        readings: n.iter().sum(),
+        fixture_changes: changes,
+        current_fixture_changes: current_changes,
+        budget_changes: opts.budget_changes,
+        noise,
+        prior,
+        summary,
+    })
+}
+
+/// "N body readings: adding …, dropping …".
+fn added_dropped_sentence(
+    budget: usize,
+    orientations: &[DesignOrientation],
+    cands: &[Candidate],
+    n: &[usize],
+) -> String {
     let added: Vec<String> = orientations
         .iter()
         .filter(|o| !o.in_session)
@@ -485,7 +832,7 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
         .filter(|(c, cd)| cd.in_session && n[*c] == 0)
         .map(|(_, cd)| cd.name.clone())
         .collect();
-    let mut summary = vec![format!(
+    format!(
         "{budget} body readings: {}{}",
         if added.is_empty() {
             "no new axis".to_string()
@@ -497,26 +844,7 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
         } else {
             format!(", dropping {}", dropped.join(", "))
         }
-    )];
-    let (pe, ce) = (predicted_u.elements(), current_u.elements());
-    for i in 3..6 {
-        summary.push(format!(
-            "u({}) from {:.2e} to {:.2e} kg·m²",
-            ELEMENT_NAMES[i], ce[i], pe[i]
-        ));
-    }
-    summary.push(format!(
-        "u(Ixx − Iyy) from {:.2e} to {:.2e} kg·m²",
-        current_u.ixx_minus_iyy, predicted_u.ixx_minus_iyy
-    ));
-    Ok(Design {
-        orientations,
-        predicted_u,
-        current_u,
-        readings: n.iter().sum(),
-        sigma_s,
-        summary,
-    })
+    )
 }
 
 /// The design as `[[orientation]]` blocks to paste into the session, each preceded
@@ -559,6 +887,7 @@ pub fn orientation_toml(d: &Design) -> Result<String, toml::ser::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::measure::pendulum::SetStats;
     use crate::measure::session::LoadOptions;
     use crate::measure::synth::{Truth, WriteOptions};
     use crate::measure::{MeasureOptions, measure};
@@ -600,6 +929,164 @@ mod tests {
         assert!(w.predicted_u.ixx_minus_iyy >= d.predicted_u.ixx_minus_iyy * (1.0 - 1e-9));
     }
 
+    /// φ with equal weights, from a design's u.
+    fn phi(u: &ElementU) -> f64 {
+        u.pxy.powi(2) + u.pxz.powi(2) + u.pyz.powi(2) + u.ixx_minus_iyy.powi(2)
+    }
+
+    fn load_measure(p: &std::path::Path) -> (Session, Measurement) {
+        let s = Session::load(p, &LoadOptions::default()).unwrap();
+        let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
+        (s, m)
+    }
+
+    /// σ is the pooled scatter of the body sets with Σ(n − 1) degrees of freedom,
+    /// floored at the timer; the timer's u when no set has repeats.
+    #[test]
+    fn reading_noise_pools_the_repeats_with_their_dof() {
+        let (mut s, _) = load_measure(std::path::Path::new("data/example/session.toml"));
+        let body: Vec<&SetStats> = s.orientations.iter().map(|o| &s.sets[&o.name]).collect();
+        let dof: usize = body.iter().map(|b| b.n - 1).sum();
+        let sp = (body.iter().map(|b| (b.n - 1) as f64 * b.std_s.powi(2)).sum::<f64>() / dof as f64).sqrt();
+        let r = reading_noise(&s);
+        assert_eq!(r.dof, dof);
+        assert_eq!(dof, 54);
+        assert!((r.pooled_s.unwrap() / sp - 1.0).abs() < 1e-12);
+        assert_eq!(r.sigma_s, sp.max(s.timer_u_s));
+        let expect = if sp >= s.timer_u_s {
+            NoiseSource::Pooled
+        } else {
+            NoiseSource::TimerFloor
+        };
+        assert_eq!(r.source, expect);
+        assert!((r.pooled_rel_u().unwrap() - 1.0 / 108f64.sqrt()).abs() < 1e-12);
+        // A timer far above the scatter: its floor.
+        s.timer_u_s = 10.0 * sp;
+        assert_eq!(reading_noise(&s).source, NoiseSource::TimerFloor);
+        assert_eq!(reading_noise(&s).sigma_s, 10.0 * sp);
+        // No single-period repeats (timestamp fits only): the timer.
+        let names: Vec<String> = s.orientations.iter().map(|o| o.name.clone()).collect();
+        for n in names {
+            s.sets.get_mut(&n).unwrap().from_timestamps = true;
+        }
+        let r = reading_noise(&s);
+        assert_eq!((r.source, r.dof, r.pooled_s), (NoiseSource::Timer, 0, None));
+    }
+
+    /// A session whose tilted fixture allows only its own three axes (two at 45° to z,
+    /// one at 30°: not a 45° family): the vertical fixture pins Izz, which those axes
+    /// mix into Pxz and Pyz, and a budget of one change binds.
+    #[test]
+    fn a_fixture_change_budget_binds() {
+        let mut truth = Truth::example_like();
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let (s30, c30) = (0.5, 30f64.to_radians().cos());
+        truth.axes = vec![
+            ([1.0, 0.0, 0.0], 1),
+            ([0.0, 1.0, 0.0], 1),
+            ([r, r, 0.0], 1),
+            ([0.0, 0.0, 1.0], 0),
+            ([r, 0.0, r], 2),
+            ([0.0, r, r], 2),
+            ([s30 * r, s30 * r, c30], 2),
+        ];
+        truth.through_g_m = vec![[0.0; 3]; truth.axes.len()];
+        let dir = tempfile::tempdir().unwrap();
+        let (s, m) = load_measure(&truth.write(dir.path(), &mut run_rng(21, 0)).unwrap());
+        let loose = design(&s, &m, &DesignOptions::default()).unwrap();
+        assert_eq!(loose.current_fixture_changes, 2);
+        assert_eq!(loose.fixture_changes, 2, "{:?}", loose.summary);
+        let tight = design(
+            &s,
+            &m,
+            &DesignOptions {
+                budget_changes: Some(1),
+                ..DesignOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(tight.fixture_changes <= 1);
+        assert_eq!(tight.readings, loose.readings);
+        assert!(phi(&tight.predicted_u) > phi(&loose.predicted_u), "{:?}", tight.summary);
+        let mut fixtures: Vec<&str> = tight.orientations.iter().map(|o| o.fixture.as_str()).collect();
+        fixtures.dedup();
+        assert_eq!(fixtures.len(), tight.fixture_changes + 1, "grouped by fixture");
+        // A budget of 2 does not bind here; 0 leaves no fixture that determines the tensor.
+        let two = DesignOptions {
+            budget_changes: Some(2),
+            ..DesignOptions::default()
+        };
+        assert_eq!(design(&s, &m, &two).unwrap().predicted_u, loose.predicted_u);
+        let zero = DesignOptions {
+            budget_changes: Some(0),
+            ..DesignOptions::default()
+        };
+        let e = design(&s, &m, &zero).unwrap_err().to_string();
+        assert!(
+            e.contains("--budget-changes 0") && e.contains("at most 1 fixture"),
+            "{e}"
+        );
+    }
+
+    /// With a prior, the planner's u is the posterior: ≤ the readings-alone u, and
+    /// for the session's own readings the u `measure` reports, fused and not.
+    #[test]
+    fn a_prior_gives_the_posterior_u_of_measure() {
+        let truth = Truth::example_like();
+        let dir = tempfile::tempdir().unwrap();
+        let p = truth.write(dir.path(), &mut run_rng(31, 0)).unwrap();
+        // NOTE: a timer at twice the scatter puts every set (and the pooled σ) on the
+        // timer floor, so planner and `measure` use the same σ for every set and only
+        // the model, not the noise estimate, is compared.
+        let text = std::fs::read_to_string(&p).unwrap().replace(
+            &format!("timer_u_s = {:e}", truth.sigma_s),
+            &format!("timer_u_s = {:e}", 2.0 * truth.sigma_s),
+        );
+        let t = truth.tensor;
+        let c = truth.com_g_m;
+        let prior = format!(
+            "\n[prior]\nsource = \"truth\"\npoi_convention = \"integral\"\ninertia_kg_m2 = [{:e}, {:e}, {:e}, {:e}, {:e}, {:e}]\nmoi_u_rel = 0.02\npoi_u_kg_m2 = 3e-6\nmass_kg = 3.4\nmass_u_rel = 0.01\ncom_m = [{:e}, {:e}, {:e}]\ncom_u_m = [5e-4, 5e-4, 5e-4]\nuse = [\"tensor\", \"com_z\"]\n",
+            t[0], t[1], t[2], t[3], t[4], t[5], c[0], c[1], c[2]
+        );
+        std::fs::write(&p, format!("{text}{prior}")).unwrap();
+        let (s, m) = load_measure(&p);
+        let d = design(&s, &m, &DesignOptions::default()).unwrap();
+        assert_eq!(d.noise.source, NoiseSource::TimerFloor);
+        assert!(d.prior.used);
+        assert_eq!(d.prior.fused, ["Ixx", "Iyy", "Izz", "Pxy", "Pxz", "Pyz", "com_z"]);
+        let (pw, cw) = (
+            d.prior.predicted_u_without.as_ref().unwrap(),
+            d.prior.current_u_without.as_ref().unwrap(),
+        );
+        let rows = &m.prior.as_ref().unwrap().rows;
+        for i in 0..6 {
+            let name = ELEMENT_NAMES[i];
+            assert!(
+                d.predicted_u.elements()[i] <= pw.elements()[i] * (1.0 + 1e-12),
+                "{name}"
+            );
+            // The session's design: posterior u against `measure`'s fused u, and the
+            // readings-alone u against its measured u.
+            let (post, meas) = (d.current_u.elements()[i], cw.elements()[i]);
+            assert!(
+                (post / m.tensor_u[i] - 1.0).abs() < 0.01,
+                "{name}: {post:e} vs {:e}",
+                m.tensor_u[i]
+            );
+            assert!(
+                (meas / rows[i].measured_u - 1.0).abs() < 0.01,
+                "{name}: {meas:e} vs {:e}",
+                rows[i].measured_u
+            );
+        }
+        // The fused POIs are well below the readings alone (3e-6 against ≈ 4e-6).
+        let (post, alone) = (d.predicted_u.elements(), pw.elements());
+        for (i, name) in ELEMENT_NAMES.iter().enumerate().skip(3) {
+            assert!(post[i] < 0.9 * alone[i], "{name}");
+        }
+        assert!(phi(&d.predicted_u) <= phi(pw));
+    }
+
     /// Predicted u of a planned design against the scatter of 300 synthetic sessions
     /// measured with it: within 10 %.
     #[test]
@@ -610,6 +1097,12 @@ mod tests {
         let s = Session::load(&p, &LoadOptions::default()).unwrap();
         let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap();
         let d = design(&s, &m, &DesignOptions::default()).unwrap();
+        // The prediction uses this one session's pooled scatter (ν = 54, itself
+        // uncertain by ±9.6 %), not the truth's σ: here 2.6 % above it, which the 10 %
+        // below has to absorb. A seed whose pooled σ strays further tests the estimate
+        // of σ, not the model.
+        assert_eq!((d.noise.source, d.noise.dof), (NoiseSource::Pooled, 54));
+        assert!((d.noise.sigma_s / truth.sigma_s - 1.0).abs() < 0.05, "{:?}", d.noise);
         let fixtures = ["vertical", "horizontal", "45deg"];
         let mut t = truth.clone();
         t.axes = d

@@ -114,6 +114,11 @@ impl Prior {
     pub fn used_indices(&self) -> Vec<usize> {
         (0..10).filter(|&i| self.used[i]).collect()
     }
+
+    /// Whether the prior fuses anything (an empty `use` only compares, E_n).
+    pub fn fuses_any(&self) -> bool {
+        self.used.iter().any(|u| *u)
+    }
 }
 
 impl PriorSpec {

@@ -369,6 +369,24 @@ impl Model {
     }
 }
 
+/// Singular values of the design matrix below this fraction of the largest count as
+/// zero: axes that dependent cannot determine all six elements.
+// NOTE: the thesis' six axes give 0.38, any independent axes a fixture can be set to
+// well above 1e-3; dependent axes give round-off (~1e-16). 1e-6 refuses a design that
+// would amplify the period errors into the tensor a million-fold.
+pub(crate) const DEPENDENT_AXES_SV_RATIO: f64 = 1e-6;
+
+/// Rank of the least-squares design matrix of `axes` (its singular values above
+/// [`DEPENDENT_AXES_SV_RATIO`] of the largest); 6: the axes determine the tensor.
+pub(crate) fn design_rank(axes: &[Vector3<f64>]) -> usize {
+    if axes.is_empty() {
+        return 0;
+    }
+    let sv = DMatrix::from_fn(axes.len(), 6, |r, c| design_row(&axes[r])[c]).singular_values();
+    let top = sv.max();
+    sv.iter().filter(|&&s| s > DEPENDENT_AXES_SV_RATIO * top).count()
+}
+
 /// Row of the least-squares design matrix for shaft axis u (unit, G):
 /// I_cm = ux² Ixx + uy² Iyy + uz² Izz − 2ux uy Pxy − 2ux uz Pxz − 2uy uz Pyz.
 pub(crate) fn design_row(u: &Vector3<f64>) -> [f64; 6] {
@@ -441,7 +459,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     let a = DMatrix::from_fn(no, 6, |r, c| design_row(&axes[r])[c]);
     let sv = a.clone().svd(false, false).singular_values;
     let condition = sv.max() / sv.min().max(f64::MIN_POSITIVE);
-    if sv.min() < 1e-6 * sv.max() {
+    if design_rank(&axes) < 6 {
         return Err(MeasureError::DependentAxes { path, condition });
     }
     // Input vector and covariance.
@@ -560,12 +578,10 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     let mean_meas = DVector::from_vec(mean_meas);
     let cov_meas = &s_meas * &cov * s_meas.transpose();
     let fusion = match &session.prior {
-        Some(p) if p.used.iter().any(|u| *u) => {
-            Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
-                path: path.clone(),
-                source,
-            })?)
-        }
+        Some(p) if p.fuses_any() => Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
+            path: path.clone(),
+            source,
+        })?),
         _ => None,
     };
     let (mean_f, cov_f) = match &fusion {
