@@ -14,6 +14,13 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 
+/// `validate --json`: the integrator used and every case.
+#[derive(Debug, Serialize)]
+pub struct ValidationView<'a> {
+    pub integrator: &'static str,
+    pub cases: &'a [Case],
+}
+
 /// One validation case: computed value beside the thesis', with the pass criterion.
 #[derive(Debug, Clone, Serialize)]
 pub struct Case {

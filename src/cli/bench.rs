@@ -1,7 +1,7 @@
 //! `spinbal bench`: throughput of the Monte Carlo hot loop (run-steps per second).
 
 use super::Outcome;
-use super::output::{print_json, table};
+use super::output::{print_json_sorted, table};
 use anyhow::Context;
 use spinbal::dynamics::kernel::{self, Kernel};
 use spinbal::montecarlo::{Study, scenario::builtin};
@@ -161,6 +161,77 @@ fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: 
     })
 }
 
+/// `bench --json`.
+#[derive(serde::Serialize)]
+struct BenchView<'a> {
+    study: &'static str,
+    runs: u64,
+    steps_per_run: u64,
+    threads: usize,
+    kernel: &'static str,
+    lanes: usize,
+    wall_s_1_thread: WallView,
+    wall_s_n_threads: WallView,
+    run_steps_per_s: f64,
+    run_steps_per_s_per_core: f64,
+    speedup: f64,
+    identical_results: bool,
+    kernels: Vec<KernelView>,
+    workflow: Vec<StageView<'a>>,
+}
+
+/// Best and median wall time of the repeats (s).
+#[derive(serde::Serialize)]
+struct WallView {
+    best: f64,
+    median: f64,
+}
+
+impl WallView {
+    fn of(t: &Timing) -> Self {
+        Self {
+            best: t.best,
+            median: t.median,
+        }
+    }
+}
+
+/// One kernel path, on one thread and on all.
+#[derive(serde::Serialize)]
+struct KernelView {
+    kernel: &'static str,
+    lanes: usize,
+    wall_s_1_thread: WallView,
+    wall_s_n_threads: WallView,
+    cpu_s_per_study_1_thread: Option<f64>,
+    cpu_s_per_study_n_threads: Option<f64>,
+    run_steps_per_s_per_core: f64,
+    run_steps_per_s: f64,
+}
+
+impl KernelView {
+    fn of(k: Kernel, one: &Timing, many: &Timing, steps: f64) -> Self {
+        Self {
+            kernel: k.name(),
+            lanes: k.lanes(),
+            wall_s_1_thread: WallView::of(one),
+            wall_s_n_threads: WallView::of(many),
+            cpu_s_per_study_1_thread: one.cpu_per_study,
+            cpu_s_per_study_n_threads: many.cpu_per_study,
+            run_steps_per_s_per_core: steps / one.best,
+            run_steps_per_s: steps / many.best,
+        }
+    }
+}
+
+/// One workflow stage's best wall time.
+#[derive(serde::Serialize)]
+struct StageView<'a> {
+    stage: &'a str,
+    best_wall_s: f64,
+    detail: &'a str,
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     spinbal::montecarlo::check_runs(args.runs).map_err(|e| anyhow::anyhow!("--runs {}: {e}", args.runs))?;
     if let Some(t) = args.threads {
@@ -200,32 +271,29 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         workflow_timings(args.repeat.min(5))?
     };
     if args.json {
-        let cpu = |t: &Timing| t.cpu_per_study;
-        print_json(&serde_json::json!({
-            "study": "thesis-baseline",
-            "runs": args.runs,
-            "steps_per_run": study.steps_per_run(),
-            "threads": threads,
-            "kernel": auto.name(),
-            "lanes": auto.lanes(),
-            "wall_s_1_thread": {"best": sel1.best, "median": sel1.median},
-            "wall_s_n_threads": {"best": sel_n.best, "median": sel_n.median},
-            "run_steps_per_s": steps / sel_n.best,
-            "run_steps_per_s_per_core": steps / sel1.best,
-            "speedup": speedup,
-            "identical_results": identical,
-            "kernels": rows.iter().map(|(k, a, b)| serde_json::json!({
-                "kernel": k.name(),
-                "lanes": k.lanes(),
-                "wall_s_1_thread": {"best": a.best, "median": a.median},
-                "wall_s_n_threads": {"best": b.best, "median": b.median},
-                "cpu_s_per_study_1_thread": cpu(a),
-                "cpu_s_per_study_n_threads": cpu(b),
-                "run_steps_per_s_per_core": steps / a.best,
-                "run_steps_per_s": steps / b.best,
-            })).collect::<Vec<_>>(),
-            "workflow": workflow.iter().map(|(n, t, d)| serde_json::json!({"stage": n, "best_wall_s": t, "detail": d})).collect::<Vec<_>>(),
-        }))?;
+        print_json_sorted(&BenchView {
+            study: "thesis-baseline",
+            runs: args.runs,
+            steps_per_run: study.steps_per_run(),
+            threads,
+            kernel: auto.name(),
+            lanes: auto.lanes(),
+            wall_s_1_thread: WallView::of(sel1),
+            wall_s_n_threads: WallView::of(sel_n),
+            run_steps_per_s: steps / sel_n.best,
+            run_steps_per_s_per_core: steps / sel1.best,
+            speedup,
+            identical_results: identical,
+            kernels: rows.iter().map(|(k, a, b)| KernelView::of(*k, a, b, steps)).collect(),
+            workflow: workflow
+                .iter()
+                .map(|(n, t, d)| StageView {
+                    stage: n,
+                    best_wall_s: *t,
+                    detail: d,
+                })
+                .collect(),
+        })?;
     } else {
         outln!(
             "thesis-baseline: {} runs × {} steps = {:.1e} run-steps, best of {}; kernel paths: {} (auto: {auto})",

@@ -18,14 +18,21 @@ pub struct Args {
     json: bool,
 }
 
+/// `completions --json`.
+#[derive(serde::Serialize)]
+struct ScriptView<'a> {
+    shell: String,
+    script: &'a str,
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut script = Vec::new();
     clap_complete::generate(args.shell, &mut Cli::command(), "spinbal", &mut script);
     if args.json {
-        super::output::print_json(&serde_json::json!({
-            "shell": args.shell.to_string(),
-            "script": String::from_utf8_lossy(&script),
-        }))?;
+        super::output::print_json_sorted(&ScriptView {
+            shell: args.shell.to_string(),
+            script: &String::from_utf8_lossy(&script),
+        })?;
     } else {
         use std::io::Write;
         std::io::stdout().write_all(&script)?;

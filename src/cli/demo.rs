@@ -86,12 +86,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .iter()
             .map(|f| p.out.join(f).display().to_string())
             .collect();
-        super::output::print_json(&serde_json::json!({
-            "passes": passes,
-            "out": p.out.display().to_string(),
-            "files": files,
-            "report": p.json,
-        }))?;
+        super::output::print_json_sorted(&DemoView {
+            passes,
+            out: p.out.display().to_string(),
+            files,
+            report: &p.json,
+        })?;
     } else {
         out!("{text}");
     }
@@ -100,6 +100,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         Outcome::RequirementFailed { strict: args.strict }
     })
+}
+
+/// `demo --json`: the verdict, the files written and `report.json`'s document.
+#[derive(serde::Serialize)]
+struct DemoView<'a> {
+    passes: bool,
+    out: String,
+    files: Vec<String>,
+    report: &'a serde_json::Value,
 }
 
 /// The demo's terminal summary, from the typed outcome.

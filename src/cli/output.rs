@@ -37,6 +37,15 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Prints one JSON document with its keys sorted at every level.
+// NOTE: the documents of `measure`, `simulate`, `validate`, `plan`, `template`, `bench`,
+// `completions` and `demo` were first written with `json!` (a `serde_json::Value`,
+// whose maps sort their keys); printing their typed views through a `Value` keeps them
+// byte-identical for scripts that compare them.
+pub fn print_json_sorted<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    print_json(&serde_json::to_value(value)?)
+}
+
 /// Most worker threads `--threads` accepts.
 // NOTE: 256 is far above the cores of any machine this runs on; more threads only
 // add scheduling overhead (results are identical for any count).

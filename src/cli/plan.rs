@@ -2,8 +2,8 @@
 
 use super::Outcome;
 use super::measure::load_and_measure;
-use super::output::{print_json, table};
-use spinbal::measure::plan;
+use super::output::{print_json_sorted, table};
+use spinbal::measure::{DesignView, PlanView, plan};
 use std::path::PathBuf;
 
 /// Plan the repeats (or timestamp cycles) needed for a target MOI/POI uncertainty.
@@ -60,7 +60,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let (s, m) = load_and_measure(&args.session, &args.exclude, 0, 1)?;
     let rows = plan(&s, &m, args.moi_rel, args.poi);
     if args.json {
-        print_json(&serde_json::json!({ "plan": rows }))?;
+        print_json_sorted(&PlanView { plan: &rows })?;
     } else {
         let mut t = table(&[
             "element",
@@ -98,7 +98,10 @@ fn run_design(args: &Args) -> anyhow::Result<Outcome> {
     let d = spinbal::measure::design::design(&s, &m, &opts)?;
     let block = spinbal::measure::design::orientation_toml(&d)?;
     if args.json {
-        print_json(&serde_json::json!({ "design": d, "orientation_toml": block }))?;
+        print_json_sorted(&DesignView {
+            design: &d,
+            orientation_toml: &block,
+        })?;
     } else {
         let mut t = table(&["orientation", "fixture", "axis (G)", "readings", ""]);
         for o in &d.orientations {

@@ -1,9 +1,9 @@
 //! `spinbal simulate`: one Monte Carlo coning study from a scenario file.
 
 use super::Outcome;
-use super::output::{print_json, progress, row_with_verdict, sig, table};
+use super::output::{print_json_sorted, progress, row_with_verdict, sig, table};
 use anyhow::Context;
-use spinbal::montecarlo::{Scenario, Study, StudyStats};
+use spinbal::montecarlo::{Scenario, SimulationView, Study, StudyRun, StudyStats};
 use spinbal::report::plot::{Series, histogram_svg, trace_svg};
 use spinbal::stats::Summary;
 use std::path::PathBuf;
@@ -169,26 +169,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     write_outputs(&args, &scenario, &study, seed, &runs_out)?;
     if args.json {
-        print_json(&serde_json::json!({
-            "runs": runs,
-            "seed": seed,
-            "first_run": args.first_run,
-            "scenario": scenario.name,
-            "coning_deg": stats.coning_deg,
-            "b_field_deg": stats.b_field_deg,
-            "passes": passes,
-            "requirements": {
-                "coning_deg": req.coning_deg,
-                "b_field_deg": req.b_field_deg,
-                "level": req.level.key(),
-            },
-            "rejections": stats.rejections,
-            "non_major_axis_runs": stats.non_major_axis_runs,
-            "max_quat_norm_drift": stats.max_quat_norm_drift,
-            "non_finite_runs": stats.non_finite_runs,
-            "verdict": verdict,
-            "warnings": warnings,
-        }))?;
+        let study_run = StudyRun {
+            scenario: &scenario.name,
+            runs,
+            seed,
+            first_run: args.first_run,
+        };
+        print_json_sorted(&SimulationView::new(study_run, req, &stats, &verdict, &warnings))?;
     } else {
         outln!(
             "{} — {} runs, seed {}, {} steps/run, level {}",

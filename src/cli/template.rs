@@ -34,15 +34,22 @@ pub struct Args {
     json: bool,
 }
 
+/// `template --json`: the files written.
+#[derive(serde::Serialize)]
+struct WrittenView {
+    session: String,
+    periods: String,
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let date = spinbal::report::today_utc();
     let design = args.design.as_deref().map(read_design).transpose()?;
     let (toml, csv) = write_template(&args.dir, &args.payload, &args.operator, &date, design.as_ref())?;
     if args.json {
-        super::output::print_json(&serde_json::json!({
-            "session": toml.display().to_string(),
-            "periods": csv.display().to_string(),
-        }))?;
+        super::output::print_json_sorted(&WrittenView {
+            session: toml.display().to_string(),
+            periods: csv.display().to_string(),
+        })?;
     } else {
         outln!("wrote {} and {}", toml.display(), csv.display());
         outln!(

@@ -1,9 +1,9 @@
 //! `spinbal validate`: the thesis verification cases (docs/validation.md).
 
 use super::Outcome;
-use super::output::{print_json, progress, row_with_verdict, sig, table};
+use super::output::{print_json_sorted, progress, row_with_verdict, sig, table};
 use spinbal::dynamics::integrator::Method;
-use spinbal::validation::run_all;
+use spinbal::validation::{ValidationView, run_all};
 
 /// Run every validation case of the dynamics engine and statistics against the thesis.
 #[derive(clap::Args)]
@@ -61,7 +61,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     pb.finish_and_clear();
     let all = cases.iter().all(|c| c.pass);
     if args.json {
-        print_json(&serde_json::json!({ "integrator": Method::from(args.integrator).name(), "cases": cases }))?;
+        print_json_sorted(&ValidationView {
+            integrator: Method::from(args.integrator).name(),
+            cases: &cases,
+        })?;
     } else {
         let mut t = table(&["case", "computed", "thesis", "unit", "detail", "pass"]);
         for c in &cases {

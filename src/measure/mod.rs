@@ -15,6 +15,7 @@
 //! | [`design`] | orientation planner: A-optimal axes and repeats |
 //! | [`physical`] | uncertainty-aware physical consistency (triangle inequality) |
 //! | [`tensor`] | periods → tensor about the CoM, principal axes, budget, plan |
+//! | [`view`] | the `measure --json` document as typed views |
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 
 pub mod com;
@@ -29,5 +30,7 @@ pub mod synth;
 pub mod template;
 pub mod tensor;
 pub mod uncertainty;
+pub mod view;
 
 pub use tensor::*;
+pub use view::{DesignView, MeasurementView, PlanView, measurement_json};

@@ -863,56 +863,6 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     })
 }
 
-/// The measurement as the `measure --json` contract (plus extra keys).
-pub fn measurement_json(s: &Session, m: &Measurement) -> serde_json::Value {
-    serde_json::json!({
-        "session": { "file": s.path.display().to_string(), "payload": s.info.payload, "date": s.info.date, "operator": s.info.operator },
-        "mass_kg": { "value": m.mass_kg.value, "u": m.mass_kg.u },
-        "com_m": { "value": m.com_m.map(|c| c.value), "u": m.com_m.map(|c| c.u), "covariance": m.com_covariance_m2, "source": s.com.source },
-        "inertia": {
-            "order": ELEMENT_NAMES,
-            "poi_convention": "Pxy = ∫ x y dm (tensor element −Pxy); about the CoM, G axes, kg·m²",
-            "value": m.tensor,
-            "u": m.tensor_u,
-            "covariance": m.covariance,
-            "mc": m.mc.as_ref().map(|mc| serde_json::json!({ "draws": mc.draws, "value": mc.value, "u": mc.u, "interval95": mc.interval95 })),
-            "poi_resolved": m.poi_resolved,
-            "chi2": m.chi2.map(|(c, d)| serde_json::json!({"value": c, "dof": d})),
-        },
-        "prior": match &m.prior {
-            None => serde_json::json!({ "used": false }),
-            Some(p) => serde_json::json!({
-                "used": !p.used.is_empty(),
-                "source": p.source,
-                "fused": p.used,
-                "cad": p.cad,
-                "en": p.en,
-                "en_flag": EN_FLAG,
-                "flagged": p.flagged,
-                "rows": p.rows,
-            }),
-        },
-        "physical": m.physical.iter().map(|(w, t)| serde_json::json!({
-            "tensor": w, "inequality": t.inequality, "margin_kg_m2": t.margin_kg_m2, "u_kg_m2": t.u_kg_m2, "k": K_PHYSICAL,
-        })).collect::<Vec<_>>(),
-        "principal": {
-            "moments": m.principal.moments,
-            "moments_u": m.principal.moments_u,
-            "tilt_deg": m.principal.tilt_deg,
-            "axes_g": m.principal.axes_g,
-            "ratio_zz_xx": m.principal.ratio_zz_xx,
-            "ratio_zz_yy": m.principal.ratio_zz_yy,
-            "ixx_minus_iyy_kg_m2": m.principal.ixx_minus_iyy_kg_m2,
-        },
-        "stiffness_nm_per_rad": m.stiffness_nm_per_rad,
-        "setups_kg_m2": m.setups.iter().map(|(n, u)| serde_json::json!({"fixture": n, "value": u.value, "u": u.u})).collect::<Vec<_>>(),
-        "sets": s.sets.values().collect::<Vec<_>>(),
-        "orientations": m.orientations,
-        "budget": m.budget,
-        "warnings": m.warnings,
-    })
-}
-
 /// One row of a measurement plan.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanRow {
