@@ -227,170 +227,181 @@ fn balanced_moments() -> [f64; 3] {
 /// Runs every dynamics-engine and statistics case of docs/validation.md with `method`
 /// (RK4 is the reference). `progress` is called after each group.
 pub fn run_all(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
-    let el = OrbitalElements::thesis_table_4_1();
-    let period = el.period_s(MU_EARTH_M3_S2);
-    let axes = ["x", "y", "z"];
+    let period = OrbitalElements::thesis_table_4_1().period_s(MU_EARTH_M3_S2);
     let groups: Vec<Box<dyn Fn() -> Vec<Case> + Send + Sync>> = vec![
-        // Kepler orbit, Table 4.2.
-        Box::new(move || {
-            let e = orbit_errors(method, [1.0, 1.0, 1.0], [0.0; 3], period, 2.0);
-            let tp = [3.64e-6, 3.83e-6, 2.99e-6];
-            let tv = [2.11e-9, 2.40e-9, 1.63e-9];
-            let mut out = Vec::new();
-            for k in 0..3 {
-                let v = e.position_mean_abs_m[k];
-                out.push(case(
-                    &format!("kepler-position-error-{}", axes[k]),
-                    v,
-                    tp[k],
-                    "m",
-                    v / tp[k] <= 2.0 && tp[k] / v <= 2.0,
-                    "within a factor 2 of Table 4.2",
-                    format!("dt = 2 s, one period ({period:.1} s)"),
-                ));
-            }
-            for k in 0..3 {
-                let v = e.velocity_mean_abs_m_s[k];
-                out.push(case(
-                    &format!("kepler-velocity-error-{}", axes[k]),
-                    v,
-                    tv[k],
-                    "m/s",
-                    v / tv[k] <= 2.0 && tv[k] / v <= 2.0,
-                    "within a factor 2 of Table 4.2",
-                    format!("dt = 2 s, one period ({period:.1} s)"),
-                ));
-            }
-            progress("kepler");
-            out
-        }),
-        Box::new(move || {
-            let dts = [2.0, 4.0, 8.0, 16.0];
-            let errs: Vec<f64> = dts
-                .par_iter()
-                .map(|&dt| orbit_errors(method, [1.0; 3], [0.0; 3], period, dt).position_rel_l2)
-                .collect();
-            let s = convergence_slope(&dts, &errs);
-            progress("kepler convergence");
-            vec![case(
-                "kepler-convergence-order",
-                s,
-                4.0,
-                "",
-                (3.9..=4.1).contains(&s),
-                "slope in 3.9–4.1 (thesis 3.98–4.01)",
-                format!("dt = 2, 4, 8, 16 s; relative L2 errors {}", fmt_list(&errs)),
-            )]
-        }),
-        // Spinning body on the same orbit, Table 4.3.
-        Box::new(move || {
-            let w = [2.0 * PI * 0.5, 2.0 * PI * 2.0, 2.0 * PI * 1.0];
-            let dts = [0.001, 0.002, 0.004, 0.008, 0.016];
-            let runs: Vec<OrbitErrors> = dts
-                .par_iter()
-                .map(|&dt| orbit_errors(method, balanced_moments(), w, period / 10.0, dt))
-                .collect();
-            let tp = [0.255, 5.25, 3.65];
-            let mut out = Vec::new();
-            for k in 0..3 {
-                let v = runs[0].position_mean_abs_m[k];
-                out.push(case(
-                    &format!("spin-orbit-position-error-{}", axes[k]),
-                    v,
-                    tp[k],
-                    "m",
-                    (0.1..=20.0).contains(&v),
-                    "between 0.1 and 20 m",
-                    format!(
-                        "ω0 = 2π(0.5, 2, 1) rad/s, dt = 1 ms, first tenth of the orbit ({:.1} s)",
-                        period / 10.0
-                    ),
-                ));
-            }
-            let errs: Vec<f64> = runs.iter().map(|r| r.position_rel_l2).collect();
-            let s = convergence_slope(&dts, &errs);
-            out.push(case(
-                "spin-orbit-convergence-order",
-                s,
-                4.0,
-                "",
-                (3.7..=4.2).contains(&s),
-                "slope in 3.7–4.2 (thesis 3.79–4.13)",
-                format!("dt = 1, 2, 4, 8, 16 ms; relative L2 errors {}", fmt_list(&errs)),
-            ));
-            progress("spin-orbit");
-            out
-        }),
-        // Forced body at rest, Eqs 4.14–4.18 / Fig 4.7.
-        Box::new(move || {
-            let dts = [0.001, 0.002, 0.004, 0.008];
-            let slopes: Vec<f64> = (0..3)
-                .map(|axis| {
-                    let errs: Vec<f64> = dts.iter().map(|&dt| moment_case_error(method, axis, dt)).collect();
-                    convergence_slope(&dts, &errs)
-                })
-                .collect();
-            let worst = slopes
-                .iter()
-                .copied()
-                .max_by(|a, b| (a - 4.0).abs().total_cmp(&(b - 4.0).abs()))
-                .unwrap_or(f64::NAN);
-            progress("moment");
-            vec![case(
-                "moment-convergence-order",
-                worst,
-                4.0,
-                "",
-                slopes.iter().all(|s| (3.9..=4.1).contains(s)),
-                "slope in 3.9–4.1 for each axis (value: the axis farthest from 4)",
-                format!("x {:.4}, y {:.4}, z {:.4}", slopes[0], slopes[1], slopes[2]),
-            )]
-        }),
-        // Cross-coupling, Fig 4.8.
-        Box::new(move || {
-            let c = cross_coupling(method, 0.001);
-            progress("cross-coupling");
-            vec![case(
-                "cross-coupling",
-                c.peak_time_s,
-                0.625,
-                "s",
-                c.omega_x_rises
-                    && c.omega_y_positive
-                    && (c.peak_time_s - 0.625).abs() <= 0.02
-                    && c.closed_form_error < 1e-9,
-                "ωx rises, ωy > 0, ωx peaks at 0.625 ± 0.02 s, closed form to 1e-9 rad/s",
-                format!(
-                    "ωx rises: {}, ωy ≥ 0: {}, max |ω − closed form| = {:.2e} rad/s",
-                    c.omega_x_rises, c.omega_y_positive, c.closed_form_error
-                ),
-            )]
-        }),
-        // Log-normal statistics, Eqs 5.1–5.3.
-        Box::new(move || {
-            let mut out = Vec::new();
-            for (name, m, s, t95, t997) in [
-                ("lognormal-table-5-1", 10.67, 5.91, 21.90, 38.70),
-                ("lognormal-table-5-3", 4.00, 1.94, 7.70, 12.70),
-            ] {
-                let p95 = lognormal_percentile(m, s, 0.95);
-                let p997 = lognormal_percentile(m, s, 0.997);
-                out.push(case(
-                    name,
-                    p997,
-                    t997,
-                    "deg",
-                    (p95 - t95).abs() <= 0.1 && (p997 - t997).abs() <= 0.1,
-                    "95 % and 99.7 % within 0.1 of the thesis (value: 99.7 %)",
-                    format!("mean {m}, std {s}: p95 {p95:.3} (thesis {t95}), p99.7 {p997:.3} (thesis {t997})"),
-                ));
-            }
-            out
-        }),
+        Box::new(move || kepler_cases(method, period, progress)),
+        Box::new(move || kepler_convergence_cases(method, period, progress)),
+        Box::new(move || spin_orbit_cases(method, period, progress)),
+        Box::new(move || moment_convergence_cases(method, progress)),
+        Box::new(move || cross_coupling_cases(method, progress)),
+        Box::new(lognormal_cases),
     ];
     let mut results: Vec<(usize, Vec<Case>)> = groups.par_iter().enumerate().map(|(k, g)| (k, g())).collect();
     results.sort_by_key(|(k, _)| *k);
     results.into_iter().flat_map(|(_, c)| c).collect()
+}
+
+/// Names of the axes, for case names.
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Kepler orbit, Table 4.2: position and velocity errors after one period.
+fn kepler_cases(method: Method, period: f64, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
+    let e = orbit_errors(method, [1.0, 1.0, 1.0], [0.0; 3], period, 2.0);
+    let tp = [3.64e-6, 3.83e-6, 2.99e-6];
+    let tv = [2.11e-9, 2.40e-9, 1.63e-9];
+    let mut out = Vec::new();
+    for k in 0..3 {
+        let v = e.position_mean_abs_m[k];
+        out.push(case(
+            &format!("kepler-position-error-{}", AXES[k]),
+            v,
+            tp[k],
+            "m",
+            v / tp[k] <= 2.0 && tp[k] / v <= 2.0,
+            "within a factor 2 of Table 4.2",
+            format!("dt = 2 s, one period ({period:.1} s)"),
+        ));
+    }
+    for k in 0..3 {
+        let v = e.velocity_mean_abs_m_s[k];
+        out.push(case(
+            &format!("kepler-velocity-error-{}", AXES[k]),
+            v,
+            tv[k],
+            "m/s",
+            v / tv[k] <= 2.0 && tv[k] / v <= 2.0,
+            "within a factor 2 of Table 4.2",
+            format!("dt = 2 s, one period ({period:.1} s)"),
+        ));
+    }
+    progress("kepler");
+    out
+}
+
+/// Kepler orbit: the convergence order of the position error.
+fn kepler_convergence_cases(method: Method, period: f64, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
+    let dts = [2.0, 4.0, 8.0, 16.0];
+    let errs: Vec<f64> = dts
+        .par_iter()
+        .map(|&dt| orbit_errors(method, [1.0; 3], [0.0; 3], period, dt).position_rel_l2)
+        .collect();
+    let s = convergence_slope(&dts, &errs);
+    progress("kepler convergence");
+    vec![case(
+        "kepler-convergence-order",
+        s,
+        4.0,
+        "",
+        (3.9..=4.1).contains(&s),
+        "slope in 3.9–4.1 (thesis 3.98–4.01)",
+        format!("dt = 2, 4, 8, 16 s; relative L2 errors {}", fmt_list(&errs)),
+    )]
+}
+
+/// Spinning body on the same orbit, Table 4.3.
+fn spin_orbit_cases(method: Method, period: f64, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
+    let w = [2.0 * PI * 0.5, 2.0 * PI * 2.0, 2.0 * PI * 1.0];
+    let dts = [0.001, 0.002, 0.004, 0.008, 0.016];
+    let runs: Vec<OrbitErrors> = dts
+        .par_iter()
+        .map(|&dt| orbit_errors(method, balanced_moments(), w, period / 10.0, dt))
+        .collect();
+    let tp = [0.255, 5.25, 3.65];
+    let mut out = Vec::new();
+    for k in 0..3 {
+        let v = runs[0].position_mean_abs_m[k];
+        out.push(case(
+            &format!("spin-orbit-position-error-{}", AXES[k]),
+            v,
+            tp[k],
+            "m",
+            (0.1..=20.0).contains(&v),
+            "between 0.1 and 20 m",
+            format!(
+                "ω0 = 2π(0.5, 2, 1) rad/s, dt = 1 ms, first tenth of the orbit ({:.1} s)",
+                period / 10.0
+            ),
+        ));
+    }
+    let errs: Vec<f64> = runs.iter().map(|r| r.position_rel_l2).collect();
+    let s = convergence_slope(&dts, &errs);
+    out.push(case(
+        "spin-orbit-convergence-order",
+        s,
+        4.0,
+        "",
+        (3.7..=4.2).contains(&s),
+        "slope in 3.7–4.2 (thesis 3.79–4.13)",
+        format!("dt = 1, 2, 4, 8, 16 ms; relative L2 errors {}", fmt_list(&errs)),
+    ));
+    progress("spin-orbit");
+    out
+}
+
+/// Forced body at rest, Eqs 4.14–4.18 / Fig 4.7: the convergence order per axis.
+fn moment_convergence_cases(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
+    let dts = [0.001, 0.002, 0.004, 0.008];
+    let slopes: Vec<f64> = (0..3)
+        .map(|axis| {
+            let errs: Vec<f64> = dts.iter().map(|&dt| moment_case_error(method, axis, dt)).collect();
+            convergence_slope(&dts, &errs)
+        })
+        .collect();
+    let worst = slopes
+        .iter()
+        .copied()
+        .max_by(|a, b| (a - 4.0).abs().total_cmp(&(b - 4.0).abs()))
+        .unwrap_or(f64::NAN);
+    progress("moment");
+    vec![case(
+        "moment-convergence-order",
+        worst,
+        4.0,
+        "",
+        slopes.iter().all(|s| (3.9..=4.1).contains(s)),
+        "slope in 3.9–4.1 for each axis (value: the axis farthest from 4)",
+        format!("x {:.4}, y {:.4}, z {:.4}", slopes[0], slopes[1], slopes[2]),
+    )]
+}
+
+/// Cross-coupling, Fig 4.8.
+fn cross_coupling_cases(method: Method, progress: &(dyn Fn(&str) + Sync)) -> Vec<Case> {
+    let c = cross_coupling(method, 0.001);
+    progress("cross-coupling");
+    vec![case(
+        "cross-coupling",
+        c.peak_time_s,
+        0.625,
+        "s",
+        c.omega_x_rises && c.omega_y_positive && (c.peak_time_s - 0.625).abs() <= 0.02 && c.closed_form_error < 1e-9,
+        "ωx rises, ωy > 0, ωx peaks at 0.625 ± 0.02 s, closed form to 1e-9 rad/s",
+        format!(
+            "ωx rises: {}, ωy ≥ 0: {}, max |ω − closed form| = {:.2e} rad/s",
+            c.omega_x_rises, c.omega_y_positive, c.closed_form_error
+        ),
+    )]
+}
+
+/// Log-normal statistics, Eqs 5.1–5.3.
+fn lognormal_cases() -> Vec<Case> {
+    let mut out = Vec::new();
+    for (name, m, s, t95, t997) in [
+        ("lognormal-table-5-1", 10.67, 5.91, 21.90, 38.70),
+        ("lognormal-table-5-3", 4.00, 1.94, 7.70, 12.70),
+    ] {
+        let p95 = lognormal_percentile(m, s, 0.95);
+        let p997 = lognormal_percentile(m, s, 0.997);
+        out.push(case(
+            name,
+            p997,
+            t997,
+            "deg",
+            (p95 - t95).abs() <= 0.1 && (p997 - t997).abs() <= 0.1,
+            "95 % and 99.7 % within 0.1 of the thesis (value: 99.7 %)",
+            format!("mean {m}, std {s}: p95 {p95:.3} (thesis {t95}), p99.7 {p997:.3} (thesis {t997})"),
+        ));
+    }
+    out
 }
 
 /// Thesis Monte Carlo results (docs/validation.md): coning mean, std; B-field mean, std.

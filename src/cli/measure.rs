@@ -3,6 +3,8 @@
 use super::Outcome;
 use super::output::{pm, print_json, sig, table};
 use spinbal::inertia::ELEMENT_NAMES;
+use spinbal::measure::pendulum::SetStats;
+use spinbal::measure::prior::PriorSummary;
 use spinbal::measure::session::{LoadOptions, Session, parse_exclude};
 use spinbal::measure::{MeasureOptions, Measurement, measure, measurement_json};
 use std::path::PathBuf;
@@ -58,7 +60,8 @@ pub fn load_and_measure(
     Ok((session, m))
 }
 
-/// Prints the technician-readable summary.
+/// Prints the technician-readable summary: the sets, the inputs, the orientations,
+/// the tensor, the principal properties, the CAD prior and the consistency checks.
 pub fn print_summary(s: &Session, m: &Measurement) {
     outln!(
         "session {} — {} ({}, {})",
@@ -69,32 +72,51 @@ pub fn print_summary(s: &Session, m: &Measurement) {
     );
     let mut t = table(&["set", "n", "mean (s)", "std (s)", "u(mean) (s)", "flags"]);
     for st in s.sets.values() {
-        let mut flags = Vec::new();
-        if st.from_timestamps {
-            flags.push("timestamp fit".to_string());
-        }
-        if let Some(z) = st.damping_ratio {
-            flags.push(format!("ζ = {z:.2e}"));
-        }
-        for l in &st.outlier_lines {
-            flags.push(format!("outlier line {l}"));
-        }
-        for l in &st.excluded_lines {
-            flags.push(format!("excluded line {l}"));
-        }
-        if st.n < 10 && !st.from_timestamps {
-            flags.push("< 10 repeats".into());
-        }
         t.add_row(vec![
             st.name.clone(),
             st.n.to_string(),
             format!("{:.5}", st.mean_s),
             format!("{:.2e}", st.std_s),
             format!("{:.2e}", st.u_mean_s),
-            flags.join(", "),
+            set_flags(st),
         ]);
     }
     outln!("{t}");
+    print_inputs(s, m);
+    print_orientations(m);
+    print_tensor(m);
+    print_principal(m);
+    if let Some(pr) = &m.prior {
+        print_prior(pr);
+    } else {
+        outln!("CAD prior: none (the tensor above is the measurement alone)");
+    }
+    print_consistency(m);
+}
+
+/// The flags of a period set's row.
+fn set_flags(st: &SetStats) -> String {
+    let mut flags = Vec::new();
+    if st.from_timestamps {
+        flags.push("timestamp fit".to_string());
+    }
+    if let Some(z) = st.damping_ratio {
+        flags.push(format!("ζ = {z:.2e}"));
+    }
+    for l in &st.outlier_lines {
+        flags.push(format!("outlier line {l}"));
+    }
+    for l in &st.excluded_lines {
+        flags.push(format!("excluded line {l}"));
+    }
+    if st.n < 10 && !st.from_timestamps {
+        flags.push("< 10 repeats".into());
+    }
+    flags.join(", ")
+}
+
+/// Stiffness, mass and CoM.
+fn print_inputs(s: &Session, m: &Measurement) {
     outln!(
         "stiffness k = {} N·m/rad; mass {} kg; CoM (mm) = ({}, {}, {}) from {}",
         pm(m.stiffness_nm_per_rad.value, m.stiffness_nm_per_rad.u),
@@ -104,6 +126,10 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         pm(m.com_m[2].value * 1e3, m.com_m[2].u * 1e3),
         s.com.source
     );
+}
+
+/// Each orientation's MOIs.
+fn print_orientations(m: &Measurement) {
     let mut t = table(&[
         "orientation",
         "axis (G)",
@@ -121,6 +147,10 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         ]);
     }
     outln!("{t}");
+}
+
+/// The six elements with their linear and Monte Carlo uncertainties.
+fn print_tensor(m: &Measurement) {
     let mut t = table(&[
         "element",
         "value ± u (kg·m²)",
@@ -151,6 +181,10 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         ]);
     }
     outln!("inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{t}");
+}
+
+/// Principal moments, tilt and the inertia ratios.
+fn print_principal(m: &Measurement) {
     let p = &m.principal;
     outln!(
         "principal moments (kg·m²): {:.6e} ± {:.1e}, {:.6e} ± {:.1e}, {:.6e} ± {:.1e}",
@@ -168,40 +202,43 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         pm(p.ratio_zz_yy.value, p.ratio_zz_yy.u),
         pm(p.ixx_minus_iyy_kg_m2.value, p.ixx_minus_iyy_kg_m2.u)
     );
-    match &m.prior {
-        None => outln!("CAD prior: none (the tensor above is the measurement alone)"),
-        Some(pr) => {
-            outln!(
-                "CAD prior ({}): {}",
-                pr.source,
-                if pr.used.is_empty() {
-                    "compared only, nothing fused".to_string()
-                } else {
-                    format!("fused {} — the tensor above is the fused one", pr.used.join(", "))
-                }
-            );
-            let mut t = table(&["quantity", "measured ± u", "CAD ± u", "fused ± u", "E_n", "note"]);
-            for r in &pr.rows {
-                let flag = r.en.is_some_and(|e| e.abs() > spinbal::measure::prior::EN_FLAG);
-                t.add_row(vec![
-                    r.quantity.clone(),
-                    format!("{:.6e} ± {:.2e}", r.measured, r.measured_u),
-                    r.cad.map_or("—".into(), |c| {
-                        format!("{:.6e} ± {:.2e}", c, r.cad_u.unwrap_or(f64::NAN))
-                    }),
-                    format!("{:.6e} ± {:.2e}", r.fused, r.fused_u),
-                    r.en.map_or("—".into(), |e| format!("{e:+.2}")),
-                    match (r.used, flag) {
-                        (true, true) => "fused; |E_n| > 3: LIKELY ERROR".into(),
-                        (false, true) => "|E_n| > 3: LIKELY ERROR".into(),
-                        (true, false) => "fused".into(),
-                        (false, false) => String::new(),
-                    },
-                ]);
-            }
-            outln!("{t}");
+}
+
+/// The CAD prior: what was fused, and every entry beside the measurement.
+fn print_prior(pr: &PriorSummary) {
+    outln!(
+        "CAD prior ({}): {}",
+        pr.source,
+        if pr.used.is_empty() {
+            "compared only, nothing fused".to_string()
+        } else {
+            format!("fused {} — the tensor above is the fused one", pr.used.join(", "))
         }
+    );
+    let mut t = table(&["quantity", "measured ± u", "CAD ± u", "fused ± u", "E_n", "note"]);
+    for r in &pr.rows {
+        let flag = r.en.is_some_and(|e| e.abs() > spinbal::measure::prior::EN_FLAG);
+        t.add_row(vec![
+            r.quantity.clone(),
+            format!("{:.6e} ± {:.2e}", r.measured, r.measured_u),
+            r.cad.map_or("—".into(), |c| {
+                format!("{:.6e} ± {:.2e}", c, r.cad_u.unwrap_or(f64::NAN))
+            }),
+            format!("{:.6e} ± {:.2e}", r.fused, r.fused_u),
+            r.en.map_or("—".into(), |e| format!("{e:+.2}")),
+            match (r.used, flag) {
+                (true, true) => "fused; |E_n| > 3: LIKELY ERROR".into(),
+                (false, true) => "|E_n| > 3: LIKELY ERROR".into(),
+                (true, false) => "fused".into(),
+                (false, false) => String::new(),
+            },
+        ]);
     }
+    outln!("{t}");
+}
+
+/// The triangle-inequality margins and the least-squares χ².
+fn print_consistency(m: &Measurement) {
     for (which, t) in &m.physical {
         outln!(
             "physical consistency ({which}): {} holds with margin {} kg·m² ({:.0} u)",

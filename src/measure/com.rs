@@ -78,6 +78,43 @@ pub struct ComResult {
 
 /// Computes the CoM from load-cell readings (module docs).
 pub fn com_from_load_cells(spec: &LoadCellSpec) -> Result<ComResult, ComError> {
+    check_spec(spec)?;
+    let nc = spec.cells_m.len();
+    let frames = spec
+        .mounting
+        .iter()
+        .map(|m| table_frame(m, nc))
+        .collect::<Result<Vec<_>, _>>()?;
+    check_geometry(&frames)?;
+    // Inputs: every reading (tare and loaded), independent, u = reading_u_kg.
+    let mut x = Vec::new();
+    for m in &spec.mounting {
+        x.extend(&m.tare_kg);
+        x.extend(&m.loaded_kg);
+    }
+    let f = |x: &DVector<f64>| com_model(x, &frames, &spec.cells_m);
+    let xv = DVector::from_vec(x.clone());
+    let cov = DMatrix::from_diagonal_element(x.len(), x.len(), spec.reading_u_kg.powi(2));
+    let lin = propagate_linear(&f, &xv, &cov);
+    let v = &lin.value;
+    if !(v[3].is_finite() && v[3] > 0.0) {
+        return Err(ComError::Invalid(
+            "the tare-corrected readings do not add up to a positive mass".into(),
+        ));
+    }
+    let c = Matrix3::from_fn(|i, j| lin.covariance[(i, j)]);
+    Ok(ComResult {
+        com_g_m: Vector3::new(v[0], v[1], v[2]),
+        covariance_m2: c,
+        mass_kg: v[3],
+        mass_u_kg: lin.covariance[(3, 3)].max(0.0).sqrt(),
+        residual_rms_m: v[4],
+        warnings: consistency_warning(v[4], &c).into_iter().collect(),
+    })
+}
+
+/// At least three cells, two mountings and a non-negative reading uncertainty.
+fn check_spec(spec: &LoadCellSpec) -> Result<(), ComError> {
     let nc = spec.cells_m.len();
     if nc < 3 {
         return Err(ComError::Invalid(format!(
@@ -96,108 +133,110 @@ pub fn com_from_load_cells(spec: &LoadCellSpec) -> Result<ComResult, ComError> {
             spec.reading_u_kg
         )));
     }
-    let mut axes = Vec::new();
-    for m in &spec.mounting {
-        if m.tare_kg.len() != nc || m.loaded_kg.len() != nc {
-            return Err(ComError::Invalid(format!(
-                "mounting \"{}\": tare_kg and loaded_kg need {nc} readings each (one per cell)",
-                m.name
-            )));
-        }
-        if m.tare_kg.iter().chain(&m.loaded_kg).any(|v| !v.is_finite()) {
-            return Err(ComError::Invalid(format!(
-                "mounting \"{}\": readings must be finite",
-                m.name
-            )));
-        }
-        let ex = Vector3::from(m.table_x_g);
-        let ey = Vector3::from(m.table_y_g);
-        if ex.norm() < 1e-9 || ey.norm() < 1e-9 || (ex.normalize().dot(&ey.normalize())).abs() > 1e-6 {
-            return Err(ComError::Invalid(format!(
-                "mounting \"{}\": table_x_g and table_y_g must be non-zero and perpendicular",
-                m.name
-            )));
-        }
-        axes.push((ex.normalize(), ey.normalize(), Vector3::from(m.origin_g_m)));
+    Ok(())
+}
+
+/// A mounting's table in G: unit in-plane axes and the table origin (m).
+#[derive(Debug, Clone, Copy)]
+struct TableFrame {
+    x_g: Vector3<f64>,
+    y_g: Vector3<f64>,
+    origin_g_m: Vector3<f64>,
+}
+
+/// One mounting's readings (one per cell, finite) and its table frame.
+fn table_frame(m: &MountingSpec, nc: usize) -> Result<TableFrame, ComError> {
+    if m.tare_kg.len() != nc || m.loaded_kg.len() != nc {
+        return Err(ComError::Invalid(format!(
+            "mounting \"{}\": tare_kg and loaded_kg need {nc} readings each (one per cell)",
+            m.name
+        )));
     }
-    // Geometry check: the rows (e_x, e_y of every mounting) must span 3-D.
-    let a = DMatrix::from_fn(2 * axes.len(), 3, |r, c| {
-        if r % 2 == 0 { axes[r / 2].0[c] } else { axes[r / 2].1[c] }
-    });
-    let sv = a.clone().svd(false, false).singular_values;
+    if m.tare_kg.iter().chain(&m.loaded_kg).any(|v| !v.is_finite()) {
+        return Err(ComError::Invalid(format!(
+            "mounting \"{}\": readings must be finite",
+            m.name
+        )));
+    }
+    let ex = Vector3::from(m.table_x_g);
+    let ey = Vector3::from(m.table_y_g);
+    if ex.norm() < 1e-9 || ey.norm() < 1e-9 || (ex.normalize().dot(&ey.normalize())).abs() > 1e-6 {
+        return Err(ComError::Invalid(format!(
+            "mounting \"{}\": table_x_g and table_y_g must be non-zero and perpendicular",
+            m.name
+        )));
+    }
+    Ok(TableFrame {
+        x_g: ex.normalize(),
+        y_g: ey.normalize(),
+        origin_g_m: Vector3::from(m.origin_g_m),
+    })
+}
+
+/// The rows e_x, e_y of every mounting (2 n × 3): the CoM's least-squares design.
+fn axis_matrix(frames: &[TableFrame]) -> DMatrix<f64> {
+    DMatrix::from_fn(2 * frames.len(), 3, |r, c| {
+        if r % 2 == 0 {
+            frames[r / 2].x_g[c]
+        } else {
+            frames[r / 2].y_g[c]
+        }
+    })
+}
+
+/// Geometry check: the rows (e_x, e_y of every mounting) must span 3-D.
+fn check_geometry(frames: &[TableFrame]) -> Result<(), ComError> {
+    let sv = axis_matrix(frames).svd(false, false).singular_values;
     if sv.min() < 1e-6 * sv.max() {
         return Err(ComError::Invalid(
             "the mountings do not determine all three CoM coordinates (the same body axis is vertical in each)".into(),
         ));
     }
-    // Inputs: every reading (tare and loaded), independent, u = reading_u_kg.
-    let mut x = Vec::new();
-    for m in &spec.mounting {
-        x.extend(&m.tare_kg);
-        x.extend(&m.loaded_kg);
+    Ok(())
+}
+
+/// The model y = f(x) from every reading (per mounting: tares, then loaded) to the
+/// CoM (x, y, z in G), the mean total mass and the RMS residual of the least squares.
+fn com_model(x: &DVector<f64>, frames: &[TableFrame], cells: &[[f64; 2]]) -> DVector<f64> {
+    let (nm, nc) = (frames.len(), cells.len());
+    let mut rhs = DVector::zeros(2 * nm);
+    let mut total = 0.0;
+    for (k, fr) in frames.iter().enumerate() {
+        let base = k * 2 * nc;
+        let w: Vec<f64> = (0..nc).map(|i| x[base + nc + i] - x[base + i]).collect();
+        let sw: f64 = w.iter().sum();
+        let xb = w.iter().zip(cells).map(|(wi, c)| wi * c[0]).sum::<f64>() / sw;
+        let yb = w.iter().zip(cells).map(|(wi, c)| wi * c[1]).sum::<f64>() / sw;
+        rhs[2 * k] = xb + fr.x_g.dot(&fr.origin_g_m);
+        rhs[2 * k + 1] = yb + fr.y_g.dot(&fr.origin_g_m);
+        total += sw;
     }
-    let cells = spec.cells_m.clone();
-    let axes2 = axes.clone();
-    let nm = spec.mounting.len();
-    let f = move |x: &DVector<f64>| -> DVector<f64> {
-        let mut rhs = DVector::zeros(2 * nm);
-        let mut total = 0.0;
-        for (k, (ex, ey, o)) in axes2.iter().enumerate() {
-            let base = k * 2 * nc;
-            let w: Vec<f64> = (0..nc).map(|i| x[base + nc + i] - x[base + i]).collect();
-            let sw: f64 = w.iter().sum();
-            let xb = w.iter().zip(&cells).map(|(wi, c)| wi * c[0]).sum::<f64>() / sw;
-            let yb = w.iter().zip(&cells).map(|(wi, c)| wi * c[1]).sum::<f64>() / sw;
-            rhs[2 * k] = xb + ex.dot(o);
-            rhs[2 * k + 1] = yb + ey.dot(o);
-            total += sw;
-        }
-        let a = DMatrix::from_fn(2 * nm, 3, |r, c| {
-            if r % 2 == 0 {
-                axes2[r / 2].0[c]
-            } else {
-                axes2[r / 2].1[c]
-            }
-        });
-        let sol = (a.transpose() * &a)
-            .try_inverse()
-            .map(|inv| inv * a.transpose() * &rhs)
-            .unwrap_or(DVector::from_element(3, f64::NAN));
-        let resid = &a * &sol - &rhs;
-        DVector::from_vec(vec![
-            sol[0],
-            sol[1],
-            sol[2],
-            total / nm as f64,
-            resid.norm() / (2.0 * nm as f64).sqrt(),
-        ])
-    };
-    let xv = DVector::from_vec(x.clone());
-    let cov = DMatrix::from_diagonal_element(x.len(), x.len(), spec.reading_u_kg.powi(2));
-    let lin = propagate_linear(&f, &xv, &cov);
-    let v = &lin.value;
-    if !(v[3].is_finite() && v[3] > 0.0) {
-        return Err(ComError::Invalid(
-            "the tare-corrected readings do not add up to a positive mass".into(),
-        ));
-    }
-    let c = Matrix3::from_fn(|i, j| lin.covariance[(i, j)]);
-    let mut warnings = Vec::new();
+    let a = axis_matrix(frames);
+    let sol = (a.transpose() * &a)
+        .try_inverse()
+        .map(|inv| inv * a.transpose() * &rhs)
+        .unwrap_or(DVector::from_element(3, f64::NAN));
+    let resid = &a * &sol - &rhs;
+    DVector::from_vec(vec![
+        sol[0],
+        sol[1],
+        sol[2],
+        total / nm as f64,
+        resid.norm() / (2.0 * nm as f64).sqrt(),
+    ])
+}
+
+/// A warning when the mountings disagree: the RMS residual above 3 times the CoM's
+/// overall standard uncertainty.
+// NOTE: 3 u, the same k as the other consistency checks (E_n, triangle margins).
+fn consistency_warning(residual_rms_m: f64, c: &Matrix3<f64>) -> Option<String> {
     let u_scale = (c[(0, 0)] + c[(1, 1)] + c[(2, 2)]).sqrt().max(1e-12);
-    if v[4] > 3.0 * u_scale {
-        warnings.push(format!(
+    (residual_rms_m > 3.0 * u_scale).then(|| {
+        format!(
             "load-cell mountings disagree: CoM residual {:.3} mm RMS vs {:.3} mm uncertainty — check the mounting geometry",
-            v[4] * 1e3,
+            residual_rms_m * 1e3,
             u_scale * 1e3
-        ));
-    }
-    Ok(ComResult {
-        com_g_m: Vector3::new(v[0], v[1], v[2]),
-        covariance_m2: c,
-        mass_kg: v[3],
-        mass_u_kg: lin.covariance[(3, 3)].max(0.0).sqrt(),
-        residual_rms_m: v[4],
-        warnings,
+        )
     })
 }
 

@@ -154,205 +154,268 @@ fn reader(text: &str) -> csv::Reader<&[u8]> {
         .from_reader(text.as_bytes())
 }
 
+/// The error of an I/O `action` on the periods file.
+fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> LogError {
+    let path = path.to_path_buf();
+    move |source| LogError::Io { path, action, source }
+}
+
+/// Opens (creating it) and locks the periods file for this process, naming the holder
+/// in the holder file beside it.
+fn lock_file(path: &Path, holder_path: &Path, operator: &str) -> Result<File, LogError> {
+    let file = OpenOptions::new()
+        .read(true)
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(io_error(path, "open"))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let holder = std::fs::read_to_string(holder_path)
+                .map(|h| h.trim().to_string())
+                .unwrap_or_else(|_| "holder unknown".into());
+            return Err(LogError::Locked {
+                path: path.to_path_buf(),
+                holder,
+            });
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(io_error(path, "lock")(e)),
+    }
+    // Informational only: the lock is the flock above.
+    let _ = crate::io::write_atomic(
+        holder_path,
+        format!(
+            "pid {}, operator \"{operator}\", since {}\n",
+            std::process::id(),
+            rfc3339_utc(std::time::SystemTime::now())
+        )
+        .as_bytes(),
+    );
+    Ok(file)
+}
+
+/// The whole file as UTF-8 text.
+fn read_utf8(file: &mut File, path: &Path) -> Result<String, LogError> {
+    let mut bytes = Vec::new();
+    file.read_to_end(&mut bytes).map_err(io_error(path, "read"))?;
+    String::from_utf8(bytes).map_err(|e| {
+        io_error(path, "read")(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text ({e})"),
+        ))
+    })
+}
+
+/// Empties the file and writes [`PERIODS_HEADER`]; returns the new text.
+fn write_new_header(file: &mut File, path: &Path) -> Result<String, LogError> {
+    file.set_len(0).map_err(io_error(path, "truncate"))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(PERIODS_HEADER)
+        .map_err(|e| io_error(path, "write")(e.into()))?;
+    let head = w.into_inner().map_err(|e| io_error(path, "write")(e.into_error()))?;
+    file.write_all(&head).map_err(io_error(path, "write"))?;
+    file.sync_data().map_err(io_error(path, "sync"))?;
+    Ok(String::from_utf8_lossy(&head).into_owned())
+}
+
+/// The header and the columns entry uses; `set` and `period_s` are required.
+fn read_header(header_line: &str, path: &Path) -> Result<(Vec<String>, Columns), LogError> {
+    let header: Vec<String> = reader(header_line)
+        .headers()
+        .map_err(|e| LogError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: e.to_string(),
+        })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let col = |n: &str| header.iter().position(|h| h == n);
+    let (Some(set), Some(period)) = (col("set"), col("period_s")) else {
+        return Err(LogError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: format!(
+                "header must have `set` and `period_s` columns (found: {})",
+                header.join(", ")
+            ),
+        });
+    };
+    let cols = Columns {
+        set,
+        period,
+        repeat: col("repeat"),
+        supersedes: col("supersedes"),
+        note: col("note"),
+        typed: col("typed"),
+        operator: col("operator"),
+        entered_at: col("entered_at"),
+    };
+    Ok((header, cols))
+}
+
+/// True when a last line without its newline is still a whole row: every field, a set,
+/// a valid period and (with that column) a complete `entered_at`, written last.
+fn is_complete_row(header_line: &str, fragment: &str, n_fields: usize, cols: Columns) -> bool {
+    let mut r = reader(&format!("{header_line}\n{fragment}\n"))
+        .into_records()
+        .collect::<Vec<_>>();
+    match r.pop() {
+        Some(Ok(rec)) if r.is_empty() => {
+            let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("");
+            rec.len() == n_fields
+                && !cell(Some(cols.set)).is_empty()
+                && crate::measure::session::parse_period(cell(Some(cols.period))).is_ok()
+                && cols
+                    .entered_at
+                    .is_none_or(|_| is_complete_timestamp(cell(cols.entered_at)))
+        }
+        _ => false,
+    }
+}
+
+/// Repairs a last line without its newline from byte `keep` on: a complete row (or a
+/// comment) gets its newline, a torn one moves to `<name>.torn`. Returns the note.
+fn finish_last_line(
+    file: &mut File,
+    text: &mut String,
+    keep: usize,
+    complete: bool,
+    eol: &str,
+    path: &Path,
+) -> Result<String, LogError> {
+    let fragment = text[keep..].to_string();
+    let line_no = text[..keep].matches('\n').count() as u64 + 1;
+    if complete || fragment.trim_start().starts_with('#') {
+        file.write_all(eol.as_bytes()).map_err(io_error(path, "write"))?;
+        file.sync_data().map_err(io_error(path, "sync"))?;
+        text.push_str(eol);
+        return Ok(format!(
+            "{}:{line_no}: the last line had no final newline; it is kept and the newline added",
+            path.display()
+        ));
+    }
+    let side = set_aside(&fragment, path)?;
+    file.set_len(keep as u64).map_err(io_error(path, "truncate"))?;
+    file.sync_data().map_err(io_error(path, "sync"))?;
+    text.truncate(keep);
+    Ok(format!(
+        "{}:{line_no}: an unfinished last line {fragment:?} (a reading torn mid-write, never confirmed) is not a complete row; it was moved to {}",
+        path.display(),
+        side.display()
+    ))
+}
+
+/// Appends a torn fragment to `<name>.torn` beside the periods file, synced.
+fn set_aside(fragment: &str, path: &Path) -> Result<PathBuf, LogError> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("periods.csv");
+    let side = path.with_file_name(format!("{name}.torn"));
+    let write_err = |source| LogError::Io {
+        path: side.clone(),
+        action: "write",
+        source,
+    };
+    let mut f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&side)
+        .map_err(write_err)?;
+    f.write_all(format!("{fragment}\n").as_bytes())
+        .and_then(|_| f.sync_all())
+        .map_err(write_err)?;
+    Ok(side)
+}
+
+/// Every row of the file (after the optional BOM).
+fn read_rows(body: &str, cols: Columns, path: &Path) -> Result<Vec<LogRow>, LogError> {
+    let mut rows = Vec::new();
+    let mut rdr = reader(body);
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| LogError::Csv {
+            path: path.to_path_buf(),
+            line: e.position().map_or(0, |p| p.line()),
+            message: match e.kind() {
+                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                    format!("row has {len} fields, the header has {expected_len}")
+                }
+                _ => e.to_string(),
+            },
+        })?;
+        rows.push(log_row(&rec, cols, path)?);
+    }
+    Ok(rows)
+}
+
+/// One record as a row: `repeat` and `supersedes` whole numbers when given.
+fn log_row(rec: &csv::StringRecord, cols: Columns, path: &Path) -> Result<LogRow, LogError> {
+    let line = rec.position().map_or(0, |p| p.line());
+    let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("").to_string();
+    let whole = |c: Option<usize>, what: &str| -> Result<Option<u64>, LogError> {
+        let v = cell(c);
+        if v.is_empty() {
+            return Ok(None);
+        }
+        v.parse().map(Some).map_err(|_| LogError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!("{what} = \"{v}\" is not a whole number"),
+        })
+    };
+    let period_text = cell(Some(cols.period));
+    Ok(LogRow {
+        line,
+        set: cell(Some(cols.set)),
+        repeat: whole(cols.repeat, "repeat")?,
+        period_s: crate::measure::session::parse_period(&period_text).ok(),
+        period_text,
+        supersedes: whole(cols.supersedes, "supersedes")?,
+    })
+}
+
+/// A note for every row whose period is not valid (and is not a withdrawal).
+fn invalid_period_notes(rows: &[LogRow], path: &Path) -> Vec<String> {
+    rows.iter()
+        .filter(|r| r.period_s.is_none() && (r.supersedes.is_none() || !r.period_text.is_empty()))
+        .map(|r| {
+            format!(
+                "{}:{}: period_s = \"{}\" is not a valid period; `measure` refuses the file until this line is fixed by hand",
+                path.display(),
+                r.line,
+                r.period_text
+            )
+        })
+        .collect()
+}
+
 impl PeriodLog {
     /// Opens (creating it with [`PERIODS_HEADER`] if missing or empty) and locks the
     /// periods file, repairs a missing final newline and reads every row.
     pub fn open(path: &Path, operator: &str) -> Result<(PeriodLog, OpenReport), LogError> {
-        let io = |action: &'static str| {
-            let path = path.to_path_buf();
-            move |source| LogError::Io { path, action, source }
-        };
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("periods.csv");
         let holder_path = path.with_file_name(format!(".{name}.enter"));
-        let mut file = OpenOptions::new()
-            .read(true)
-            .append(true)
-            .create(true)
-            .open(path)
-            .map_err(io("open"))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let holder = std::fs::read_to_string(&holder_path)
-                    .map(|h| h.trim().to_string())
-                    .unwrap_or_else(|_| "holder unknown".into());
-                return Err(LogError::Locked {
-                    path: path.to_path_buf(),
-                    holder,
-                });
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(io("lock")(e)),
-        }
-        // Informational only: the lock is the flock above.
-        let _ = crate::io::write_atomic(
-            &holder_path,
-            format!(
-                "pid {}, operator \"{operator}\", since {}\n",
-                std::process::id(),
-                rfc3339_utc(std::time::SystemTime::now())
-            )
-            .as_bytes(),
-        );
-        let mut bytes = Vec::new();
-        file.read_to_end(&mut bytes).map_err(io("read"))?;
-        let mut text = String::from_utf8(bytes).map_err(|e| {
-            io("read")(std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("not UTF-8 text ({e})"),
-            ))
-        })?;
+        let mut file = lock_file(path, &holder_path, operator)?;
+        let mut text = read_utf8(&mut file, path)?;
         let bom = if text.starts_with('\u{feff}') { 3 } else { 0 };
         let mut report = OpenReport::default();
         if text[bom..].trim().is_empty() {
             // Nothing but whitespace: no reading to keep; start with the full header.
-            file.set_len(0).map_err(io("truncate"))?;
-            text.clear();
-            let mut w = csv::Writer::from_writer(Vec::new());
-            w.write_record(PERIODS_HEADER).map_err(|e| io("write")(e.into()))?;
-            let head = w.into_inner().map_err(|e| io("write")(e.into_error()))?;
-            file.write_all(&head).map_err(io("write"))?;
-            file.sync_data().map_err(io("sync"))?;
-            text.push_str(&String::from_utf8_lossy(&head));
+            text = write_new_header(&mut file, path)?;
         }
         let crlf = text.contains("\r\n");
-        let eol = if crlf { "\r\n" } else { "\n" };
-        let body = &text[bom..];
-        let header_line = body.lines().next().unwrap_or("");
-        let header: Vec<String> = reader(header_line)
-            .headers()
-            .map_err(|e| LogError::Csv {
-                path: path.to_path_buf(),
-                line: 1,
-                message: e.to_string(),
-            })?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        let col = |n: &str| header.iter().position(|h| h == n);
-        let (Some(set), Some(period)) = (col("set"), col("period_s")) else {
-            return Err(LogError::Csv {
-                path: path.to_path_buf(),
-                line: 1,
-                message: format!(
-                    "header must have `set` and `period_s` columns (found: {})",
-                    header.join(", ")
-                ),
-            });
-        };
-        let cols = Columns {
-            set,
-            period,
-            repeat: col("repeat"),
-            supersedes: col("supersedes"),
-            note: col("note"),
-            typed: col("typed"),
-            operator: col("operator"),
-            entered_at: col("entered_at"),
-        };
+        let header_line = text[bom..].lines().next().unwrap_or("").to_string();
+        let (header, cols) = read_header(&header_line, path)?;
         if !text.ends_with('\n') {
             let keep = text.rfind('\n').map_or(0, |i| i + 1);
-            let fragment = text[keep..].to_string();
-            let line_no = text[..keep].matches('\n').count() as u64 + 1;
-            let complete = keep <= bom || {
-                let mut r = reader(&format!("{header_line}\n{fragment}\n"))
-                    .into_records()
-                    .collect::<Vec<_>>();
-                match r.pop() {
-                    Some(Ok(rec)) if r.is_empty() => {
-                        let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("");
-                        rec.len() == header.len()
-                            && !cell(Some(cols.set)).is_empty()
-                            && crate::measure::session::parse_period(cell(Some(cols.period))).is_ok()
-                            && cols
-                                .entered_at
-                                .is_none_or(|_| is_complete_timestamp(cell(cols.entered_at)))
-                    }
-                    _ => false,
-                }
-            };
-            if complete || fragment.trim_start().starts_with('#') {
-                file.write_all(eol.as_bytes()).map_err(io("write"))?;
-                file.sync_data().map_err(io("sync"))?;
-                text.push_str(eol);
-                report.notes.push(format!(
-                    "{}:{line_no}: the last line had no final newline; it is kept and the newline added",
-                    path.display()
-                ));
-            } else {
-                let side = path.with_file_name(format!("{name}.torn"));
-                let mut f = OpenOptions::new()
-                    .create(true)
-                    .append(true)
-                    .open(&side)
-                    .map_err(|source| LogError::Io {
-                        path: side.clone(),
-                        action: "write",
-                        source,
-                    })?;
-                f.write_all(format!("{fragment}\n").as_bytes())
-                    .and_then(|_| f.sync_all())
-                    .map_err(|source| LogError::Io {
-                        path: side.clone(),
-                        action: "write",
-                        source,
-                    })?;
-                file.set_len(keep as u64).map_err(io("truncate"))?;
-                file.sync_data().map_err(io("sync"))?;
-                text.truncate(keep);
-                report.notes.push(format!(
-                    "{}:{line_no}: an unfinished last line {fragment:?} (a reading torn mid-write, never confirmed) is not a complete row; it was moved to {}",
-                    path.display(),
-                    side.display()
-                ));
-            }
+            let complete = keep <= bom || is_complete_row(&header_line, &text[keep..], header.len(), cols);
+            let eol = if crlf { "\r\n" } else { "\n" };
+            report
+                .notes
+                .push(finish_last_line(&mut file, &mut text, keep, complete, eol, path)?);
         }
-        let mut rows = Vec::new();
         let next_line = text.matches('\n').count() as u64 + 1;
-        let mut rdr = reader(&text[bom..]);
-        for rec in rdr.records() {
-            let rec = rec.map_err(|e| LogError::Csv {
-                path: path.to_path_buf(),
-                line: e.position().map_or(0, |p| p.line()),
-                message: match e.kind() {
-                    csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-                        format!("row has {len} fields, the header has {expected_len}")
-                    }
-                    _ => e.to_string(),
-                },
-            })?;
-            let line = rec.position().map_or(0, |p| p.line());
-            let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("").to_string();
-            let whole = |c: Option<usize>, what: &str| -> Result<Option<u64>, LogError> {
-                let v = cell(c);
-                if v.is_empty() {
-                    return Ok(None);
-                }
-                v.parse().map(Some).map_err(|_| LogError::Csv {
-                    path: path.to_path_buf(),
-                    line,
-                    message: format!("{what} = \"{v}\" is not a whole number"),
-                })
-            };
-            let period_text = cell(Some(cols.period));
-            rows.push(LogRow {
-                line,
-                set: cell(Some(cols.set)),
-                repeat: whole(cols.repeat, "repeat")?,
-                period_s: crate::measure::session::parse_period(&period_text).ok(),
-                period_text,
-                supersedes: whole(cols.supersedes, "supersedes")?,
-            });
-        }
-        for r in &rows {
-            if r.period_s.is_none() && (r.supersedes.is_none() || !r.period_text.is_empty()) {
-                report.notes.push(format!(
-                    "{}:{}: period_s = \"{}\" is not a valid period; `measure` refuses the file until this line is fixed by hand",
-                    path.display(),
-                    r.line,
-                    r.period_text
-                ));
-            }
-        }
+        let rows = read_rows(&text[bom..], cols, path)?;
+        report.notes.extend(invalid_period_notes(&rows, path));
         Ok((
             PeriodLog {
                 path: path.to_path_buf(),

@@ -396,513 +396,766 @@ impl Session {
     }
 
     /// Checks a session given as TOML text; `path` locates the CSV files.
+    ///
+    /// One section at a time, in this order (the first error found is the one
+    /// reported): table, fixtures, orientations, mass and CoM, periods, timestamps,
+    /// then the sets the session references.
     pub fn from_toml(text: &str, path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
         let f: File = toml::from_str(text).map_err(|e| toml_err(path, text, e))?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let key = |k: &str, v: String, p: &str| SessionError::Key {
-            path: path.to_path_buf(),
-            key: k.to_string(),
-            value: v,
-            problem: p.to_string(),
-        };
         let mut warnings = Vec::new();
-
-        // Table and timer.
-        let t = &f.table;
-        if !(t.timer_u_s.is_finite() && t.timer_u_s >= 0.0) {
-            return Err(key(
-                "table.timer_u_s",
-                t.timer_u_s.to_string(),
-                "must be a non-negative number of seconds",
-            ));
-        }
-        // NOTE: a stopwatch or photogate reads a ~1 s period to well under 0.1 s; more
-        // is a unit mistake (ms for s) that would swamp every other input.
-        if t.timer_u_s > 0.1 {
-            return Err(key(
-                "table.timer_u_s",
-                t.timer_u_s.to_string(),
-                "is above 0.1 s: the unit is seconds (a period reading's standard uncertainty)",
-            ));
-        }
-        let stiffness = match (&t.calibration, t.stiffness_nm_per_rad) {
-            (Some(_), Some(_)) => {
-                return Err(key(
-                    "table.stiffness_nm_per_rad",
-                    t.stiffness_nm_per_rad.map_or(String::new(), |k| k.to_string()),
-                    "give either a stiffness or a [table.calibration], not both",
-                ));
-            }
-            (None, None) => {
-                return Err(key(
-                    "table",
-                    "(no stiffness)".into(),
-                    "missing `stiffness_nm_per_rad` (with `stiffness_u`) or a [table.calibration] section",
-                ));
-            }
-            (None, Some(k)) => {
-                let u = t.stiffness_u.ok_or_else(|| {
-                    key(
-                        "table.stiffness_u",
-                        "(missing)".into(),
-                        "a given stiffness needs its standard uncertainty",
-                    )
-                })?;
-                if !(k.is_finite() && k > 0.0) {
-                    return Err(key(
-                        "table.stiffness_nm_per_rad",
-                        k.to_string(),
-                        "must be a positive number",
-                    ));
-                }
-                if !(u.is_finite() && u >= 0.0) {
-                    return Err(key("table.stiffness_u", u.to_string(), "must be a non-negative number"));
-                }
-                Stiffness::Given { k_nm_per_rad: k, u }
-            }
-            (Some(c), None) => {
-                if !(c.inertia_kg_m2.is_finite() && c.inertia_kg_m2 > 0.0) {
-                    return Err(key(
-                        "table.calibration.inertia_kg_m2",
-                        c.inertia_kg_m2.to_string(),
-                        "must be a positive number",
-                    ));
-                }
-                if !(c.inertia_u_kg_m2.is_finite() && c.inertia_u_kg_m2 >= 0.0) {
-                    return Err(key(
-                        "table.calibration.inertia_u_kg_m2",
-                        c.inertia_u_kg_m2.to_string(),
-                        "must be a non-negative number",
-                    ));
-                }
-                Stiffness::Calibrated {
-                    inertia_kg_m2: c.inertia_kg_m2,
-                    inertia_u_kg_m2: c.inertia_u_kg_m2,
-                    empty_set: c.empty_set.clone(),
-                    loaded_set: c.loaded_set.clone(),
-                }
-            }
-        };
-        if let Some([lo, hi]) = t.period_range_s
-            && !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi)
-        {
-            return Err(key(
-                "table.period_range_s",
-                format!("[{lo}, {hi}]"),
-                "must be [min, max] with 0 ≤ min < max",
-            ));
-        }
-
-        // Fixtures and orientations: names unique, references known.
-        let mut names = BTreeSet::new();
-        let mut fixtures = Vec::new();
-        for (i, fx) in f.fixture.iter().enumerate() {
-            if !names.insert(fx.name.clone()) {
-                return Err(key(
-                    &format!("fixture[{i}].name"),
-                    format!("\"{}\"", fx.name),
-                    "duplicate fixture name",
-                ));
-            }
-            fixtures.push(Fixture {
-                name: fx.name.clone(),
-                tare_set: fx.tare_set.clone(),
-            });
-        }
-        let mut onames = BTreeSet::new();
-        let mut orientations = Vec::new();
-        for (i, o) in f.orientation.iter().enumerate() {
-            if !onames.insert(o.name.clone()) {
-                return Err(key(
-                    &format!("orientation[{i}].name"),
-                    format!("\"{}\"", o.name),
-                    "duplicate orientation name",
-                ));
-            }
-            let fixture = fixtures.iter().position(|fx| fx.name == o.fixture).ok_or_else(|| {
-                key(
-                    &format!("orientation[{i}].fixture"),
-                    format!("\"{}\"", o.fixture),
-                    &format!(
-                        "unknown fixture (known: {})",
-                        fixtures.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })?;
-            let a = Vector3::from(o.axis);
-            let n = a.norm();
-            if !(n.is_finite() && n > 1e-9) {
-                return Err(key(
-                    &format!("orientation[{i}].axis"),
-                    format!("{:?}", o.axis),
-                    "must be a non-zero direction",
-                ));
-            }
-            if (n - 1.0).abs() > 1e-6 {
-                warnings.push(format!(
-                    "{}: orientation \"{}\" axis {:?} has length {n:.6}; normalised",
-                    path.display(),
-                    o.name,
-                    o.axis
-                ));
-            }
-            let p = Vector3::from(o.through_m);
-            if !p.iter().all(|v| v.is_finite()) {
-                return Err(key(
-                    &format!("orientation[{i}].through_m"),
-                    format!("{:?}", o.through_m),
-                    "must be finite",
-                ));
-            }
-            orientations.push(Orientation {
-                name: o.name.clone(),
-                fixture,
-                axis_g: a / n,
-                through_g_m: p,
-            });
-        }
-        if orientations.len() < 6 {
-            return Err(key(
-                "orientation",
-                format!("{} orientation(s)", orientations.len()),
-                "at least 6 orientations (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor",
-            ));
-        }
-
-        // Mass and CoM.
-        let (mut mass_kg, mut mass_u_kg) = match &f.mass {
-            Some(m) => {
-                if !(m.value_kg.is_finite() && m.value_kg > 0.0) {
-                    return Err(key(
-                        "mass.value_kg",
-                        m.value_kg.to_string(),
-                        "must be a positive number",
-                    ));
-                }
-                if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
-                    return Err(key("mass.u_kg", m.u_kg.to_string(), "must be a non-negative number"));
-                }
-                (m.value_kg, m.u_kg)
-            }
-            None => (f64::NAN, f64::NAN),
-        };
-        let com = match (&f.com, &f.com_load_cells) {
-            (Some(_), Some(_)) => {
-                return Err(key(
-                    "com_load_cells",
-                    "(section)".into(),
-                    "give either [com] or [com_load_cells], not both",
-                ));
-            }
-            (None, None) => {
-                return Err(key(
-                    "com",
-                    "(missing)".into(),
-                    "the CoM is needed: give [com] or [com_load_cells]",
-                ));
-            }
-            (Some(c), None) => {
-                for k in 0..3 {
-                    if !c.value_m[k].is_finite() {
-                        return Err(key("com.value_m", format!("{:?}", c.value_m), "must be finite"));
-                    }
-                    // NOTE: a small payload's CoM is within centimetres of G's origin;
-                    // a metre is a unit mistake (mm for m).
-                    if c.value_m[k].abs() > 1.0 {
-                        return Err(key(
-                            "com.value_m",
-                            format!("{:?}", c.value_m),
-                            "is more than 1 m from the origin: the unit is metres",
-                        ));
-                    }
-                    if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
-                        return Err(key("com.u_m", format!("{:?}", c.u_m), "must be non-negative"));
-                    }
-                }
-                ComInput {
-                    value_g_m: Vector3::from(c.value_m),
-                    covariance_m2: Matrix3::from_diagonal(&Vector3::from(c.u_m).component_mul(&Vector3::from(c.u_m))),
-                    source: "[com]".into(),
-                }
-            }
-            (None, Some(lc)) => {
-                let r =
-                    com_from_load_cells(lc).map_err(|e| key("com_load_cells", "(section)".into(), &e.to_string()))?;
-                warnings.extend(r.warnings.iter().map(|w| format!("{}: {w}", path.display())));
-                if f.mass.is_none() {
-                    mass_kg = r.mass_kg;
-                    mass_u_kg = r.mass_u_kg;
-                }
-                ComInput {
-                    value_g_m: r.com_g_m,
-                    covariance_m2: r.covariance_m2,
-                    source: "[com_load_cells]".into(),
-                }
-            }
-        };
-        if !mass_kg.is_finite() {
-            return Err(key(
-                "mass",
-                "(missing)".into(),
-                "give [mass] value_kg and u_kg (or load-cell readings)",
-            ));
-        }
-
-        // Periods.
-        if f.periods.file.trim().is_empty() {
-            return Err(key("periods.file", "\"\"".into(), "is empty: name the periods CSV"));
-        }
-        let periods_path = dir.join(&f.periods.file);
-        let (header, rows) = read_csv(&periods_path)?;
-        let c_set = column(&header, "set", &periods_path)?;
-        let c_per = column(&header, "period_s", &periods_path)?;
-        let c_rep = header.iter().position(|h| h == "repeat");
-        let mut exclude: Vec<(String, u64)> = opts.exclude.clone();
-        for (i, e) in f.periods.exclude.iter().enumerate() {
-            exclude.push(parse_exclude(e).ok_or_else(|| {
-                key(
-                    &format!("periods.exclude[{i}]"),
-                    format!("\"{e}\""),
-                    "expected \"SET:LINE\", e.g. \"Ixx:12\"",
-                )
-            })?);
-        }
-        let mut readings: BTreeMap<String, Vec<Reading>> = BTreeMap::new();
-        let mut seen_repeat: BTreeMap<(String, String), u64> = BTreeMap::new();
-        let audit = supersession(&header, &rows, c_set, c_rep, c_per, &periods_path)?;
-        for (line, row) in &rows {
-            let set = row[c_set].clone();
-            if set.is_empty() {
-                return Err(SessionError::Csv {
-                    path: periods_path.clone(),
-                    line: *line,
-                    message: "`set` is empty".into(),
-                });
-            }
-            // A withdrawal (`undo`) row and a reading a later row supersedes are kept in
-            // the file for the audit trail but are not readings (docs/technician-guide.md).
-            if audit.withdrawals.contains(line) || audit.superseded_lines.contains(line) {
-                if let Some(cr) = c_rep
-                    && let Some(prev) = seen_repeat.insert((set.clone(), row[cr].clone()), *line)
-                {
-                    return Err(SessionError::Csv {
-                        path: periods_path.clone(),
-                        line: *line,
-                        message: format!("duplicate row: set \"{set}\" repeat {} already on line {prev}", row[cr]),
-                    });
-                }
-                continue;
-            }
-            let p = parse_number(&row[c_per], "period_s").map_err(|message| SessionError::Csv {
-                path: periods_path.clone(),
-                line: *line,
-                message,
-            })?;
-            if p <= 0.0 {
-                return Err(SessionError::Csv {
-                    path: periods_path.clone(),
-                    line: *line,
-                    message: format!("period_s = {p} must be positive"),
-                });
-            }
-            if let Some([lo, hi]) = t.period_range_s
-                && !(lo..=hi).contains(&p)
-            {
-                return Err(SessionError::Csv {
-                    path: periods_path.clone(),
-                    line: *line,
-                    message: format!(
-                        "period_s = {p} is outside the session's plausible range [{lo}, {hi}] s (table.period_range_s)"
-                    ),
-                });
-            }
-            if let Some(cr) = c_rep {
-                let r = row[cr].clone();
-                if !r.is_empty() && !r.parse::<u64>().is_ok_and(|n| n >= 1) {
-                    return Err(SessionError::Csv {
-                        path: periods_path.clone(),
-                        line: *line,
-                        message: format!("repeat = \"{r}\" is not a repeat number (1, 2, 3, …)"),
-                    });
-                }
-                if let Some(prev) = seen_repeat.insert((set.clone(), r.clone()), *line) {
-                    return Err(SessionError::Csv {
-                        path: periods_path.clone(),
-                        line: *line,
-                        message: format!("duplicate row: set \"{set}\" repeat {r} already on line {prev}"),
-                    });
-                }
-            }
-            let excluded = exclude.iter().any(|(s, l)| *s == set && l == line);
-            readings.entry(set).or_default().push(Reading {
-                period_s: p,
-                line: *line,
-                excluded,
-            });
-        }
-        for (s, l) in &exclude {
-            if !readings.get(s).is_some_and(|r| r.iter().any(|x| x.line == *l)) {
-                let holds = rows
-                    .iter()
-                    .find(|(line, _)| line == l)
-                    .map_or("no reading".to_string(), |(_, r)| {
-                        format!("a reading of set \"{}\"", r[c_set])
-                    });
-                let why = if audit.superseded_lines.contains(l) || audit.withdrawals.contains(l) {
-                    "that line is superseded (undone or corrected) and not used anyway".to_string()
-                } else {
-                    format!(
-                        "that line holds no reading of that set (line {l} holds {holds}; lines are the editor's, counting from 1 with the header)"
-                    )
-                };
-                return Err(SessionError::Csv {
-                    path: periods_path.clone(),
-                    line: *l,
-                    message: format!("exclude {s}:{l}: {why}"),
-                });
-            }
-        }
-
-        // Timestamp sets.
-        let mut crossings: BTreeMap<String, Vec<Crossing>> = BTreeMap::new();
-        // The editor line of each crossing, per set (for the fit's residual check).
-        let mut crossing_lines: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-        let timestamps_path = f.periods.timestamps_file.as_ref().map(|p| dir.join(p));
-        if let Some(tp) = &timestamps_path {
-            let (h, rows) = read_csv(tp)?;
-            let cs = column(&h, "set", tp)?;
-            let ct = column(&h, "t_s", tp)?;
-            let ca = h.iter().position(|x| x == "amplitude");
-            for (line, row) in &rows {
-                let err = |message: String| SessionError::Csv {
-                    path: tp.clone(),
-                    line: *line,
-                    message,
-                };
-                let t_s = parse_number(&row[ct], "t_s").map_err(err)?;
-                let amplitude = match ca {
-                    Some(c) if !row[c].is_empty() => Some(parse_number(&row[c], "amplitude").map_err(err)?),
-                    _ => None,
-                };
-                let v = crossings.entry(row[cs].clone()).or_default();
-                if let Some(last) = v.last()
-                    && t_s <= last.t_s
-                {
-                    return Err(err(format!(
-                        "t_s = {t_s} is not after the previous crossing ({})",
-                        last.t_s
-                    )));
-                }
-                v.push(Crossing { t_s, amplitude });
-                crossing_lines.entry(row[cs].clone()).or_default().push(*line);
-            }
-            for s in crossings.keys() {
-                if readings.contains_key(s) {
-                    return Err(SessionError::Csv {
-                        path: tp.clone(),
-                        line: 1,
-                        message: format!("set \"{s}\" is given both as periods and as timestamps"),
-                    });
-                }
-            }
-        }
-
-        // Every referenced set must exist, with enough readings.
-        let mut referenced: Vec<(String, String)> = Vec::new();
-        if let Stiffness::Calibrated {
-            empty_set, loaded_set, ..
-        } = &stiffness
-        {
-            referenced.push(("table.calibration.empty_set".into(), empty_set.clone()));
-            referenced.push(("table.calibration.loaded_set".into(), loaded_set.clone()));
-        }
-        for (i, fx) in fixtures.iter().enumerate() {
-            referenced.push((format!("fixture[{i}].tare_set"), fx.tare_set.clone()));
-        }
-        for (i, o) in orientations.iter().enumerate() {
-            referenced.push((format!("orientation[{i}].name"), o.name.clone()));
-        }
-        let mut sets = BTreeMap::new();
-        for (k, s) in &referenced {
-            if sets.contains_key(s) {
-                continue;
-            }
-            if let Some(c) = crossings.get(s) {
-                check_timestamp_fit(
-                    s,
-                    c,
-                    crossing_lines.get(s).map_or(&[][..], |v| v.as_slice()),
-                    t.timer_u_s,
-                    timestamps_path.as_deref().unwrap_or(Path::new("")),
-                )?;
-                let st = fit_timestamps(s, c, t.timer_u_s).ok_or_else(|| SessionError::TooFew {
-                    periods: timestamps_path.clone().unwrap_or_default(),
-                    set: s.clone(),
-                    n: c.len(),
-                })?;
-                sets.insert(s.clone(), st);
-                continue;
-            }
-            let r = readings.get(s).ok_or_else(|| SessionError::MissingSet {
-                path: path.to_path_buf(),
-                key: k.clone(),
-                set: s.clone(),
-                periods: periods_path.clone(),
-            })?;
-            let st = set_stats(s, r, t.timer_u_s);
-            if st.n < 3 {
-                return Err(SessionError::TooFew {
-                    periods: periods_path.clone(),
-                    set: s.clone(),
-                    n: st.n,
-                });
-            }
-            if st.n < 10 {
-                warnings.push(format!(
-                    "{}: set \"{s}\" has {} readings; the procedure asks for 10",
-                    periods_path.display(),
-                    st.n
-                ));
-            }
-            for l in &st.outlier_lines {
-                let v = r.iter().find(|x| x.line == *l).map_or(f64::NAN, |x| x.period_s);
-                warnings.push(format!(
-                    "{}:{l}: set \"{s}\" reading {v} s is an outlier (modified z-score > {}); kept — exclude it with --exclude {s}:{l}",
-                    periods_path.display(),
-                    crate::measure::pendulum::OUTLIER_Z
-                ));
-            }
-            sets.insert(s.clone(), st);
-        }
-        // A set the session never names is reported, not refused: a session measured
-        // with a calibrated table keeps its calibration readings when it moves to a
-        // given stiffness (docs/measurement.md).
-        for s in readings.keys().chain(crossings.keys()) {
-            if !sets.contains_key(s) {
-                warnings.push(format!(
-                    "{}: set \"{s}\" is not used by the session",
-                    periods_path.display()
-                ));
-            }
-        }
+        let stiffness = check_table(&f.table, path)?;
+        let fixtures = check_fixtures(&f.fixture, path)?;
+        let orientations = check_orientations(&f.orientation, &fixtures, path, &mut warnings)?;
+        let (mass, com) = check_mass_and_com(&f, path, &mut warnings)?;
+        let periods = read_periods(&f.periods, f.table.period_range_s, dir, opts, path)?;
+        let timestamps = read_timestamps(&f.periods, dir, &periods.readings)?;
+        let referenced = referenced_sets(&stiffness, &fixtures, &orientations);
+        let sets = set_statistics(
+            &referenced,
+            &periods,
+            &timestamps,
+            f.table.timer_u_s,
+            path,
+            &mut warnings,
+        )?;
+        warnings.extend(unused_set_warnings(&sets, &periods, &timestamps));
         Ok(Session {
             path: path.to_path_buf(),
-            periods_path,
-            timestamps_path,
+            periods_path: periods.path,
+            timestamps_path: timestamps.path,
             info: f.session,
-            mass_kg,
-            mass_u_kg,
+            mass_kg: mass.value_kg,
+            mass_u_kg: mass.u_kg,
             com,
-            timer_u_s: t.timer_u_s,
+            timer_u_s: f.table.timer_u_s,
             stiffness,
             fixtures,
             orientations,
             sets,
-            readings,
+            readings: periods.readings,
             warnings,
             prior: f.prior.as_ref().map(|p| p.check(path)).transpose()?,
         })
     }
+}
+
+/// The error of a session TOML key: its value and what is wrong with it.
+fn key_err(path: &Path, key: &str, value: String, problem: &str) -> SessionError {
+    SessionError::Key {
+        path: path.to_path_buf(),
+        key: key.to_string(),
+        value,
+        problem: problem.to_string(),
+    }
+}
+
+/// The error of a CSV line.
+fn csv_err(path: &Path, line: u64, message: String) -> SessionError {
+    SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message,
+    }
+}
+
+/// `[table]`: the timer uncertainty, the stiffness (given or calibrated) and the
+/// optional plausible period range.
+fn check_table(t: &TableSpec, path: &Path) -> Result<Stiffness, SessionError> {
+    check_timer(t.timer_u_s, path)?;
+    let stiffness = match (&t.calibration, t.stiffness_nm_per_rad) {
+        (Some(_), Some(_)) => {
+            return Err(key_err(
+                path,
+                "table.stiffness_nm_per_rad",
+                t.stiffness_nm_per_rad.map_or(String::new(), |k| k.to_string()),
+                "give either a stiffness or a [table.calibration], not both",
+            ));
+        }
+        (None, None) => {
+            return Err(key_err(
+                path,
+                "table",
+                "(no stiffness)".into(),
+                "missing `stiffness_nm_per_rad` (with `stiffness_u`) or a [table.calibration] section",
+            ));
+        }
+        (None, Some(k)) => given_stiffness(k, t.stiffness_u, path)?,
+        (Some(c), None) => calibrated_stiffness(c, path)?,
+    };
+    if let Some([lo, hi]) = t.period_range_s
+        && !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi)
+    {
+        return Err(key_err(
+            path,
+            "table.period_range_s",
+            format!("[{lo}, {hi}]"),
+            "must be [min, max] with 0 ≤ min < max",
+        ));
+    }
+    Ok(stiffness)
+}
+
+/// `table.timer_u_s`: a non-negative number of seconds, and not milliseconds.
+fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
+    if !(timer_u_s.is_finite() && timer_u_s >= 0.0) {
+        return Err(key_err(
+            path,
+            "table.timer_u_s",
+            timer_u_s.to_string(),
+            "must be a non-negative number of seconds",
+        ));
+    }
+    // NOTE: a stopwatch or photogate reads a ~1 s period to well under 0.1 s; more
+    // is a unit mistake (ms for s) that would swamp every other input.
+    if timer_u_s > 0.1 {
+        return Err(key_err(
+            path,
+            "table.timer_u_s",
+            timer_u_s.to_string(),
+            "is above 0.1 s: the unit is seconds (a period reading's standard uncertainty)",
+        ));
+    }
+    Ok(())
+}
+
+/// `table.stiffness_nm_per_rad` with `table.stiffness_u`.
+fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, SessionError> {
+    let u = u.ok_or_else(|| {
+        key_err(
+            path,
+            "table.stiffness_u",
+            "(missing)".into(),
+            "a given stiffness needs its standard uncertainty",
+        )
+    })?;
+    if !(k.is_finite() && k > 0.0) {
+        return Err(key_err(
+            path,
+            "table.stiffness_nm_per_rad",
+            k.to_string(),
+            "must be a positive number",
+        ));
+    }
+    if !(u.is_finite() && u >= 0.0) {
+        return Err(key_err(
+            path,
+            "table.stiffness_u",
+            u.to_string(),
+            "must be a non-negative number",
+        ));
+    }
+    Ok(Stiffness::Given { k_nm_per_rad: k, u })
+}
+
+/// `[table.calibration]`: the certified body and its two period sets.
+fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, SessionError> {
+    if !(c.inertia_kg_m2.is_finite() && c.inertia_kg_m2 > 0.0) {
+        return Err(key_err(
+            path,
+            "table.calibration.inertia_kg_m2",
+            c.inertia_kg_m2.to_string(),
+            "must be a positive number",
+        ));
+    }
+    if !(c.inertia_u_kg_m2.is_finite() && c.inertia_u_kg_m2 >= 0.0) {
+        return Err(key_err(
+            path,
+            "table.calibration.inertia_u_kg_m2",
+            c.inertia_u_kg_m2.to_string(),
+            "must be a non-negative number",
+        ));
+    }
+    Ok(Stiffness::Calibrated {
+        inertia_kg_m2: c.inertia_kg_m2,
+        inertia_u_kg_m2: c.inertia_u_kg_m2,
+        empty_set: c.empty_set.clone(),
+        loaded_set: c.loaded_set.clone(),
+    })
+}
+
+/// `[[fixture]]`: names unique.
+fn check_fixtures(specs: &[FixtureSpec], path: &Path) -> Result<Vec<Fixture>, SessionError> {
+    let mut names = BTreeSet::new();
+    let mut fixtures = Vec::new();
+    for (i, fx) in specs.iter().enumerate() {
+        if !names.insert(fx.name.clone()) {
+            return Err(key_err(
+                path,
+                &format!("fixture[{i}].name"),
+                format!("\"{}\"", fx.name),
+                "duplicate fixture name",
+            ));
+        }
+        fixtures.push(Fixture {
+            name: fx.name.clone(),
+            tare_set: fx.tare_set.clone(),
+        });
+    }
+    Ok(fixtures)
+}
+
+/// `[[orientation]]`: names unique, fixtures known, at least the six of the full tensor.
+fn check_orientations(
+    specs: &[OrientationSpec],
+    fixtures: &[Fixture],
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Orientation>, SessionError> {
+    let mut names = BTreeSet::new();
+    let mut orientations = Vec::new();
+    for (i, o) in specs.iter().enumerate() {
+        if !names.insert(o.name.clone()) {
+            return Err(key_err(
+                path,
+                &format!("orientation[{i}].name"),
+                format!("\"{}\"", o.name),
+                "duplicate orientation name",
+            ));
+        }
+        orientations.push(check_orientation(i, o, fixtures, path, warnings)?);
+    }
+    if orientations.len() < 6 {
+        return Err(key_err(
+            path,
+            "orientation",
+            format!("{} orientation(s)", orientations.len()),
+            "at least 6 orientations (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor",
+        ));
+    }
+    Ok(orientations)
+}
+
+/// One `[[orientation]]`: its fixture, a non-zero axis (normalised, with a warning
+/// when it was not a unit vector) and a finite point of the shaft axis.
+fn check_orientation(
+    i: usize,
+    o: &OrientationSpec,
+    fixtures: &[Fixture],
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Orientation, SessionError> {
+    let fixture = fixtures.iter().position(|fx| fx.name == o.fixture).ok_or_else(|| {
+        key_err(
+            path,
+            &format!("orientation[{i}].fixture"),
+            format!("\"{}\"", o.fixture),
+            &format!(
+                "unknown fixture (known: {})",
+                fixtures.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        )
+    })?;
+    let a = Vector3::from(o.axis);
+    let n = a.norm();
+    if !(n.is_finite() && n > 1e-9) {
+        return Err(key_err(
+            path,
+            &format!("orientation[{i}].axis"),
+            format!("{:?}", o.axis),
+            "must be a non-zero direction",
+        ));
+    }
+    if (n - 1.0).abs() > 1e-6 {
+        warnings.push(format!(
+            "{}: orientation \"{}\" axis {:?} has length {n:.6}; normalised",
+            path.display(),
+            o.name,
+            o.axis
+        ));
+    }
+    let p = Vector3::from(o.through_m);
+    if !p.iter().all(|v| v.is_finite()) {
+        return Err(key_err(
+            path,
+            &format!("orientation[{i}].through_m"),
+            format!("{:?}", o.through_m),
+            "must be finite",
+        ));
+    }
+    Ok(Orientation {
+        name: o.name.clone(),
+        fixture,
+        axis_g: a / n,
+        through_g_m: p,
+    })
+}
+
+/// The payload mass and its standard uncertainty (kg).
+#[derive(Debug, Clone, Copy)]
+struct Mass {
+    value_kg: f64,
+    u_kg: f64,
+}
+
+/// `[mass]` and `[com]` or `[com_load_cells]` (whose readings give the mass too when
+/// `[mass]` is absent).
+fn check_mass_and_com(f: &File, path: &Path, warnings: &mut Vec<String>) -> Result<(Mass, ComInput), SessionError> {
+    let mut mass = match &f.mass {
+        Some(m) => check_mass(m, path)?,
+        None => Mass {
+            value_kg: f64::NAN,
+            u_kg: f64::NAN,
+        },
+    };
+    let com = match (&f.com, &f.com_load_cells) {
+        (Some(_), Some(_)) => {
+            return Err(key_err(
+                path,
+                "com_load_cells",
+                "(section)".into(),
+                "give either [com] or [com_load_cells], not both",
+            ));
+        }
+        (None, None) => {
+            return Err(key_err(
+                path,
+                "com",
+                "(missing)".into(),
+                "the CoM is needed: give [com] or [com_load_cells]",
+            ));
+        }
+        (Some(c), None) => check_com(c, path)?,
+        (None, Some(lc)) => {
+            let (com, cells_mass) = com_of_load_cells(lc, path, warnings)?;
+            if f.mass.is_none() {
+                mass = cells_mass;
+            }
+            com
+        }
+    };
+    if !mass.value_kg.is_finite() {
+        return Err(key_err(
+            path,
+            "mass",
+            "(missing)".into(),
+            "give [mass] value_kg and u_kg (or load-cell readings)",
+        ));
+    }
+    Ok((mass, com))
+}
+
+/// `[mass]`: a positive value with a non-negative uncertainty.
+fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
+    if !(m.value_kg.is_finite() && m.value_kg > 0.0) {
+        return Err(key_err(
+            path,
+            "mass.value_kg",
+            m.value_kg.to_string(),
+            "must be a positive number",
+        ));
+    }
+    if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
+        return Err(key_err(
+            path,
+            "mass.u_kg",
+            m.u_kg.to_string(),
+            "must be a non-negative number",
+        ));
+    }
+    Ok(Mass {
+        value_kg: m.value_kg,
+        u_kg: m.u_kg,
+    })
+}
+
+/// `[com]`: a finite CoM in metres with independent standard uncertainties.
+fn check_com(c: &ComSpec, path: &Path) -> Result<ComInput, SessionError> {
+    for k in 0..3 {
+        if !c.value_m[k].is_finite() {
+            return Err(key_err(
+                path,
+                "com.value_m",
+                format!("{:?}", c.value_m),
+                "must be finite",
+            ));
+        }
+        // NOTE: a small payload's CoM is within centimetres of G's origin;
+        // a metre is a unit mistake (mm for m).
+        if c.value_m[k].abs() > 1.0 {
+            return Err(key_err(
+                path,
+                "com.value_m",
+                format!("{:?}", c.value_m),
+                "is more than 1 m from the origin: the unit is metres",
+            ));
+        }
+        if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
+            return Err(key_err(path, "com.u_m", format!("{:?}", c.u_m), "must be non-negative"));
+        }
+    }
+    let u = Vector3::from(c.u_m);
+    Ok(ComInput {
+        value_g_m: Vector3::from(c.value_m),
+        covariance_m2: Matrix3::from_diagonal(&u.component_mul(&u)),
+        source: "[com]".into(),
+    })
+}
+
+/// `[com_load_cells]`: the CoM and the mass from the load-cell readings.
+fn com_of_load_cells(
+    lc: &LoadCellSpec,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<(ComInput, Mass), SessionError> {
+    let r = com_from_load_cells(lc).map_err(|e| key_err(path, "com_load_cells", "(section)".into(), &e.to_string()))?;
+    warnings.extend(r.warnings.iter().map(|w| format!("{}: {w}", path.display())));
+    let com = ComInput {
+        value_g_m: r.com_g_m,
+        covariance_m2: r.covariance_m2,
+        source: "[com_load_cells]".into(),
+    };
+    let mass = Mass {
+        value_kg: r.mass_kg,
+        u_kg: r.mass_u_kg,
+    };
+    Ok((com, mass))
+}
+
+/// The periods CSV, read and checked: the readings of every set.
+struct PeriodFile {
+    path: PathBuf,
+    readings: BTreeMap<String, Vec<Reading>>,
+}
+
+/// The columns of a periods CSV that the readings come from.
+#[derive(Debug, Clone, Copy)]
+struct PeriodColumns {
+    set: usize,
+    period: usize,
+    repeat: Option<usize>,
+}
+
+/// `[periods]`: reads the CSV, applies the audit columns and the exclusions (from the
+/// command line and the session), and checks that every exclusion names a reading.
+fn read_periods(
+    spec: &PeriodsSpec,
+    range_s: Option<[f64; 2]>,
+    dir: &Path,
+    opts: &LoadOptions,
+    path: &Path,
+) -> Result<PeriodFile, SessionError> {
+    if spec.file.trim().is_empty() {
+        return Err(key_err(
+            path,
+            "periods.file",
+            "\"\"".into(),
+            "is empty: name the periods CSV",
+        ));
+    }
+    let periods_path = dir.join(&spec.file);
+    let (header, rows) = read_csv(&periods_path)?;
+    let cols = PeriodColumns {
+        set: column(&header, "set", &periods_path)?,
+        period: column(&header, "period_s", &periods_path)?,
+        repeat: header.iter().position(|h| h == "repeat"),
+    };
+    let exclude = exclusions(spec, opts, path)?;
+    let audit = supersession(&header, &rows, cols.set, cols.repeat, cols.period, &periods_path)?;
+    let readings = period_readings(&rows, cols, &audit, &exclude, range_s, &periods_path)?;
+    check_exclusions(&exclude, &readings, &rows, cols.set, &audit, &periods_path)?;
+    Ok(PeriodFile {
+        path: periods_path,
+        readings,
+    })
+}
+
+/// The readings to exclude: `--exclude` first, then `periods.exclude`.
+fn exclusions(spec: &PeriodsSpec, opts: &LoadOptions, path: &Path) -> Result<Vec<(String, u64)>, SessionError> {
+    let mut exclude: Vec<(String, u64)> = opts.exclude.clone();
+    for (i, e) in spec.exclude.iter().enumerate() {
+        exclude.push(parse_exclude(e).ok_or_else(|| {
+            key_err(
+                path,
+                &format!("periods.exclude[{i}]"),
+                format!("\"{e}\""),
+                "expected \"SET:LINE\", e.g. \"Ixx:12\"",
+            )
+        })?);
+    }
+    Ok(exclude)
+}
+
+/// Every row of the periods CSV that is a reading, by set, each checked.
+fn period_readings(
+    rows: &[(u64, Vec<String>)],
+    cols: PeriodColumns,
+    audit: &Audit,
+    exclude: &[(String, u64)],
+    range_s: Option<[f64; 2]>,
+    path: &Path,
+) -> Result<BTreeMap<String, Vec<Reading>>, SessionError> {
+    let mut readings: BTreeMap<String, Vec<Reading>> = BTreeMap::new();
+    let mut seen_repeat: BTreeMap<(String, String), u64> = BTreeMap::new();
+    for (line, row) in rows {
+        let set = row[cols.set].clone();
+        if set.is_empty() {
+            return Err(csv_err(path, *line, "`set` is empty".into()));
+        }
+        // A withdrawal (`undo`) row and a reading a later row supersedes are kept in
+        // the file for the audit trail but are not readings (docs/technician-guide.md).
+        if audit.withdrawals.contains(line) || audit.superseded_lines.contains(line) {
+            if let Some(cr) = cols.repeat
+                && let Some(prev) = seen_repeat.insert((set.clone(), row[cr].clone()), *line)
+            {
+                return Err(csv_err(
+                    path,
+                    *line,
+                    format!("duplicate row: set \"{set}\" repeat {} already on line {prev}", row[cr]),
+                ));
+            }
+            continue;
+        }
+        let p = period_value(&row[cols.period], range_s).map_err(|m| csv_err(path, *line, m))?;
+        if let Some(cr) = cols.repeat {
+            check_repeat(&set, &row[cr], *line, &mut seen_repeat).map_err(|m| csv_err(path, *line, m))?;
+        }
+        let excluded = exclude.iter().any(|(s, l)| *s == set && l == line);
+        readings.entry(set).or_default().push(Reading {
+            period_s: p,
+            line: *line,
+            excluded,
+        });
+    }
+    Ok(readings)
+}
+
+/// One `period_s` cell: a positive number within the session's plausible range.
+fn period_value(cell: &str, range_s: Option<[f64; 2]>) -> Result<f64, String> {
+    let p = parse_number(cell, "period_s")?;
+    if p <= 0.0 {
+        return Err(format!("period_s = {p} must be positive"));
+    }
+    if let Some([lo, hi]) = range_s
+        && !(lo..=hi).contains(&p)
+    {
+        return Err(format!(
+            "period_s = {p} is outside the session's plausible range [{lo}, {hi}] s (table.period_range_s)"
+        ));
+    }
+    Ok(p)
+}
+
+/// One `repeat` cell: empty or a repeat number, not already given for the set.
+fn check_repeat(set: &str, repeat: &str, line: u64, seen: &mut BTreeMap<(String, String), u64>) -> Result<(), String> {
+    if !repeat.is_empty() && !repeat.parse::<u64>().is_ok_and(|n| n >= 1) {
+        return Err(format!("repeat = \"{repeat}\" is not a repeat number (1, 2, 3, …)"));
+    }
+    if let Some(prev) = seen.insert((set.to_string(), repeat.to_string()), line) {
+        return Err(format!(
+            "duplicate row: set \"{set}\" repeat {repeat} already on line {prev}"
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses an exclusion that names no reading of its set.
+fn check_exclusions(
+    exclude: &[(String, u64)],
+    readings: &BTreeMap<String, Vec<Reading>>,
+    rows: &[(u64, Vec<String>)],
+    c_set: usize,
+    audit: &Audit,
+    path: &Path,
+) -> Result<(), SessionError> {
+    for (s, l) in exclude {
+        if readings.get(s).is_some_and(|r| r.iter().any(|x| x.line == *l)) {
+            continue;
+        }
+        let holds = rows
+            .iter()
+            .find(|(line, _)| line == l)
+            .map_or("no reading".to_string(), |(_, r)| {
+                format!("a reading of set \"{}\"", r[c_set])
+            });
+        let why = if audit.superseded_lines.contains(l) || audit.withdrawals.contains(l) {
+            "that line is superseded (undone or corrected) and not used anyway".to_string()
+        } else {
+            format!(
+                "that line holds no reading of that set (line {l} holds {holds}; lines are the editor's, counting from 1 with the header)"
+            )
+        };
+        return Err(csv_err(path, *l, format!("exclude {s}:{l}: {why}")));
+    }
+    Ok(())
+}
+
+/// The optional timestamps CSV: beam crossings by set, with each crossing's editor
+/// line (for the fit's residual check).
+#[derive(Default)]
+struct TimestampFile {
+    path: Option<PathBuf>,
+    crossings: BTreeMap<String, Vec<Crossing>>,
+    lines: BTreeMap<String, Vec<u64>>,
+}
+
+/// `periods.timestamps_file`: crossings in time order, no set given both ways.
+fn read_timestamps(
+    spec: &PeriodsSpec,
+    dir: &Path,
+    readings: &BTreeMap<String, Vec<Reading>>,
+) -> Result<TimestampFile, SessionError> {
+    let mut ts = TimestampFile {
+        path: spec.timestamps_file.as_ref().map(|p| dir.join(p)),
+        ..TimestampFile::default()
+    };
+    let Some(tp) = ts.path.clone() else {
+        return Ok(ts);
+    };
+    let (h, rows) = read_csv(&tp)?;
+    let cs = column(&h, "set", &tp)?;
+    let ct = column(&h, "t_s", &tp)?;
+    let ca = h.iter().position(|x| x == "amplitude");
+    for (line, row) in &rows {
+        let err = |message: String| csv_err(&tp, *line, message);
+        let t_s = parse_number(&row[ct], "t_s").map_err(err)?;
+        let amplitude = match ca {
+            Some(c) if !row[c].is_empty() => Some(parse_number(&row[c], "amplitude").map_err(err)?),
+            _ => None,
+        };
+        let v = ts.crossings.entry(row[cs].clone()).or_default();
+        if let Some(last) = v.last()
+            && t_s <= last.t_s
+        {
+            return Err(err(format!(
+                "t_s = {t_s} is not after the previous crossing ({})",
+                last.t_s
+            )));
+        }
+        v.push(Crossing { t_s, amplitude });
+        ts.lines.entry(row[cs].clone()).or_default().push(*line);
+    }
+    if let Some(s) = ts.crossings.keys().find(|s| readings.contains_key(*s)) {
+        return Err(csv_err(
+            &tp,
+            1,
+            format!("set \"{s}\" is given both as periods and as timestamps"),
+        ));
+    }
+    Ok(ts)
+}
+
+/// Every set the session names, with the key that names it: the calibration sets,
+/// the fixtures' tares and the orientations.
+fn referenced_sets(stiffness: &Stiffness, fixtures: &[Fixture], orientations: &[Orientation]) -> Vec<(String, String)> {
+    let mut referenced: Vec<(String, String)> = Vec::new();
+    if let Stiffness::Calibrated {
+        empty_set, loaded_set, ..
+    } = stiffness
+    {
+        referenced.push(("table.calibration.empty_set".into(), empty_set.clone()));
+        referenced.push(("table.calibration.loaded_set".into(), loaded_set.clone()));
+    }
+    for (i, fx) in fixtures.iter().enumerate() {
+        referenced.push((format!("fixture[{i}].tare_set"), fx.tare_set.clone()));
+    }
+    for (i, o) in orientations.iter().enumerate() {
+        referenced.push((format!("orientation[{i}].name"), o.name.clone()));
+    }
+    referenced
+}
+
+/// The statistics of every referenced set: each must exist, with enough readings.
+fn set_statistics(
+    referenced: &[(String, String)],
+    periods: &PeriodFile,
+    timestamps: &TimestampFile,
+    timer_u_s: f64,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<BTreeMap<String, SetStats>, SessionError> {
+    let mut sets = BTreeMap::new();
+    for (k, s) in referenced {
+        if sets.contains_key(s) {
+            continue;
+        }
+        let st = match timestamps.crossings.get(s) {
+            Some(c) => timestamp_set_stats(s, c, timestamps, timer_u_s)?,
+            None => {
+                let r = periods.readings.get(s).ok_or_else(|| SessionError::MissingSet {
+                    path: path.to_path_buf(),
+                    key: k.clone(),
+                    set: s.clone(),
+                    periods: periods.path.clone(),
+                })?;
+                period_set_stats(s, r, &periods.path, timer_u_s, warnings)?
+            }
+        };
+        sets.insert(s.clone(), st);
+    }
+    Ok(sets)
+}
+
+/// A set given as beam crossings: the checked least-squares period fit.
+fn timestamp_set_stats(
+    s: &str,
+    c: &[Crossing],
+    timestamps: &TimestampFile,
+    timer_u_s: f64,
+) -> Result<SetStats, SessionError> {
+    check_timestamp_fit(
+        s,
+        c,
+        timestamps.lines.get(s).map_or(&[][..], |v| v.as_slice()),
+        timer_u_s,
+        timestamps.path.as_deref().unwrap_or(Path::new("")),
+    )?;
+    fit_timestamps(s, c, timer_u_s).ok_or_else(|| SessionError::TooFew {
+        periods: timestamps.path.clone().unwrap_or_default(),
+        set: s.to_string(),
+        n: c.len(),
+    })
+}
+
+/// A set given as period readings: at least 3 (10 asked), outliers reported and kept.
+fn period_set_stats(
+    s: &str,
+    r: &[Reading],
+    periods_path: &Path,
+    timer_u_s: f64,
+    warnings: &mut Vec<String>,
+) -> Result<SetStats, SessionError> {
+    let st = set_stats(s, r, timer_u_s);
+    if st.n < 3 {
+        return Err(SessionError::TooFew {
+            periods: periods_path.to_path_buf(),
+            set: s.to_string(),
+            n: st.n,
+        });
+    }
+    if st.n < 10 {
+        warnings.push(format!(
+            "{}: set \"{s}\" has {} readings; the procedure asks for 10",
+            periods_path.display(),
+            st.n
+        ));
+    }
+    for l in &st.outlier_lines {
+        let v = r.iter().find(|x| x.line == *l).map_or(f64::NAN, |x| x.period_s);
+        warnings.push(format!(
+            "{}:{l}: set \"{s}\" reading {v} s is an outlier (modified z-score > {}); kept — exclude it with --exclude {s}:{l}",
+            periods_path.display(),
+            crate::measure::pendulum::OUTLIER_Z
+        ));
+    }
+    Ok(st)
+}
+
+/// A set the session never names is reported, not refused: a session measured with a
+/// calibrated table keeps its calibration readings when it moves to a given stiffness
+/// (docs/measurement.md).
+fn unused_set_warnings(
+    sets: &BTreeMap<String, SetStats>,
+    periods: &PeriodFile,
+    timestamps: &TimestampFile,
+) -> Vec<String> {
+    periods
+        .readings
+        .keys()
+        .chain(timestamps.crossings.keys())
+        .filter(|s| !sets.contains_key(*s))
+        .map(|s| format!("{}: set \"{s}\" is not used by the session", periods.path.display()))
+        .collect()
 }
 
 /// Refuses a timestamp run whose least-squares fit leaves a crossing more than

@@ -310,6 +310,8 @@ fn measured_state_jacobian(jacobian: &DMatrix<f64>) -> DMatrix<f64> {
 struct Model {
     calibrated: bool,
     cal_sets: Option<(usize, usize)>,
+    /// The stiffness k (N·m/rad) or, calibrated, the calibration body's MOI (kg·m²).
+    k_input: Uncertain,
     tare_of_orientation: Vec<usize>,
     body_set: Vec<usize>,
     fixture_tare: Vec<usize>,
@@ -402,13 +404,97 @@ fn derived(e: &DVector<f64>) -> DVector<f64> {
 
 /// Computes the tensor, its covariance (GUM and Monte Carlo), principal properties,
 /// budget and warnings from a checked session.
+///
+/// The steps, in order (the first error found is the one reported): input layout,
+/// weighted least squares, linear propagation, fusion with a CAD prior, physical
+/// consistency, χ² of redundant axes, stiffness and tares, Monte Carlo, principal axes,
+/// budget.
 pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, MeasureError> {
     if opts.mc_draws > MAX_MC_DRAWS {
         return Err(MeasureError::TooManyDraws(opts.mc_draws));
     }
     let path = session.path.display().to_string();
+    let (mut model, condition) = compile_model(session, &path)?;
+    let (x, cov, inputs) = input_vector(session, &model);
+    let mut warnings = session.warnings.clone();
+    let om = model.orientation_moments(&x);
+    check_shaft_moments(session, &om, &path)?;
+    let lin_o = weight_least_squares(&mut model, &x, &cov, condition, &path)?;
+    let lin = propagate_tensor(&model, &x, &cov, &path)?;
+    let e_meas: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
+    check_hard_physical(&e_meas, &path)?;
+    let st = fused_state(session, &model, &lin, &x, &cov, &path)?;
+    if let Some(ps) = &st.prior_summary {
+        warnings.extend(prior_warnings(ps, &path));
+    }
+    let e: [f64; 6] = std::array::from_fn(|i| st.mean[i]);
+    let cov6 = st.covariance.view((0, 0), (6, 6)).into_owned();
+    if st.fusion.is_some() {
+        check_hard_physical(&e, &path)?;
+    }
+    let physical = physical_margins(
+        &e_meas,
+        &lin.covariance,
+        st.fusion.as_ref().map(|_| (&e, &cov6)),
+        &path,
+        &mut warnings,
+    )?;
+    let tensor_u: [f64; 6] = std::array::from_fn(|i| cov6[(i, i)].max(0.0).sqrt());
+    let i_cm = model.about_com(&x);
+    let resid = &model.a * &lin.value - &i_cm;
+    let chi2 = chi2_check(&resid, &model.weights, &path, &mut warnings);
+    let orientations = orientation_results(session, &model, &om, &i_cm, &lin_o, &resid);
+    let (stiffness_nm_per_rad, setups) = stiffness_and_tares(session, &model, &x, &cov);
+    let mc = monte_carlo(&model, &x, &cov, st.fusion.as_ref(), opts);
+    if let Some(m) = &mc {
+        warnings.extend(mc_linear_warnings(m, &tensor_u));
+    }
+    let principal = principal_properties(&e, &cov6, mc.as_ref(), &path, &mut warnings)?;
+    let poi_resolved = resolved_pois(&e, &tensor_u, &mut warnings);
+    let budget = budget(&inputs, &lin, st.fusion.as_ref(), &st.s_meas, &cov6);
+    let (mean_f, cov_f) = (&st.mean, &st.covariance);
+    Ok(Measurement {
+        mass_kg: Uncertain {
+            value: mean_f[6],
+            u: cov_f[(6, 6)].max(0.0).sqrt(),
+        },
+        com_m: std::array::from_fn(|i| Uncertain {
+            value: mean_f[7 + i],
+            u: cov_f[(7 + i, 7 + i)].max(0.0).sqrt(),
+        }),
+        com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| cov_f[(7 + i, 7 + k)])),
+        stiffness_nm_per_rad,
+        setups,
+        orientations,
+        tensor: e,
+        tensor_u,
+        covariance: std::array::from_fn(|i| std::array::from_fn(|k| cov6[(i, k)])),
+        mc: mc.as_ref().map(mc_summary),
+        principal,
+        poi_resolved,
+        chi2,
+        inputs,
+        budget,
+        warnings,
+        prior: st.prior_summary,
+        physical,
+        fusion: st.fusion,
+        jacobian: lin.jacobian,
+        input_covariance: cov,
+    })
+}
+
+/// The position of a set in the input vector (the sets by name come first).
+fn set_position(set_index: &[String], s: &str) -> usize {
+    set_index.iter().position(|x| x == s).unwrap_or(0)
+}
+
+/// The input layout and the unweighted least-squares design of a session, with the
+/// design's condition number; refuses a calibration whose loaded period is not longer
+/// than the empty one and axes that do not determine the six elements.
+fn compile_model(session: &Session, path: &str) -> Result<(Model, f64), MeasureError> {
     let set_index: Vec<String> = session.sets.keys().cloned().collect();
-    let pos = |s: &str| set_index.iter().position(|x| x == s).unwrap_or(0);
+    let pos = |s: &str| set_position(&set_index, s);
     let (calibrated, cal_sets, k_value, k_u) = match &session.stiffness {
         Stiffness::Given { k_nm_per_rad, u } => (false, None, *k_nm_per_rad, *u),
         Stiffness::Calibrated {
@@ -420,7 +506,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             let (te, tl) = (session.sets[empty_set].mean_s, session.sets[loaded_set].mean_s);
             if tl <= te {
                 return Err(MeasureError::Calibration {
-                    path,
+                    path: path.to_string(),
                     empty: empty_set.clone(),
                     empty_s: te,
                     loaded: loaded_set.clone(),
@@ -435,38 +521,62 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             )
         }
     };
-    let n_sets = set_index.len();
     let axes: Vec<Vector3<f64>> = session.orientations.iter().map(|o| o.axis_g).collect();
     let no = axes.len();
     let a = DMatrix::from_fn(no, 6, |r, c| design_row(&axes[r])[c]);
     let sv = a.clone().svd(false, false).singular_values;
     let condition = sv.max() / sv.min().max(f64::MIN_POSITIVE);
     if sv.min() < 1e-6 * sv.max() {
-        return Err(MeasureError::DependentAxes { path, condition });
+        return Err(MeasureError::DependentAxes {
+            path: path.to_string(),
+            condition,
+        });
     }
-    // Input vector and covariance.
+    let model = Model {
+        calibrated,
+        cal_sets,
+        k_input: Uncertain { value: k_value, u: k_u },
+        tare_of_orientation: session.orientations.iter().map(|o| o.fixture).collect(),
+        body_set: session.orientations.iter().map(|o| pos(&o.name)).collect(),
+        fixture_tare: session.fixtures.iter().map(|f| pos(&f.tare_set)).collect(),
+        axes,
+        through: session.orientations.iter().map(|o| o.through_g_m).collect(),
+        n_sets: set_index.len(),
+        ls: DMatrix::zeros(6, no),
+        a,
+        weights: DVector::from_element(no, 1.0),
+    };
+    Ok((model, condition))
+}
+
+/// The input vector x, its covariance and the named inputs: the mean period of every
+/// set (by name), the stiffness or calibration body, the mass and the CoM (its 3×3
+/// covariance kept).
+fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, DMatrix<f64>, Vec<Input>) {
+    let n_sets = model.n_sets;
     let mut x = vec![0.0; n_sets + 5];
     let mut cov = DMatrix::zeros(n_sets + 5, n_sets + 5);
     let mut inputs = Vec::new();
-    for (i, s) in set_index.iter().enumerate() {
-        x[i] = session.sets[s].mean_s;
-        cov[(i, i)] = session.sets[s].u_mean_s.powi(2);
+    for (i, (s, st)) in session.sets.iter().enumerate() {
+        x[i] = st.mean_s;
+        cov[(i, i)] = st.u_mean_s.powi(2);
         inputs.push(Input {
             name: format!("T[{s}]"),
             value: x[i],
-            u: session.sets[s].u_mean_s,
+            u: st.u_mean_s,
         });
     }
-    x[n_sets] = k_value;
-    cov[(n_sets, n_sets)] = k_u * k_u;
+    let k = model.k_input;
+    x[n_sets] = k.value;
+    cov[(n_sets, n_sets)] = k.u * k.u;
     inputs.push(Input {
-        name: if calibrated {
+        name: if model.calibrated {
             "I_c (calibration body)".into()
         } else {
             "k (stiffness)".into()
         },
-        value: k_value,
-        u: k_u,
+        value: k.value,
+        u: k.u,
     });
     x[n_sets + 1] = session.mass_kg;
     cov[(n_sets + 1, n_sets + 1)] = session.mass_u_kg.powi(2);
@@ -486,29 +596,18 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             u: session.com.covariance_m2[(i, i)].max(0.0).sqrt(),
         });
     }
-    let x = DVector::from_vec(x);
-    let mut model = Model {
-        calibrated,
-        cal_sets,
-        tare_of_orientation: session.orientations.iter().map(|o| o.fixture).collect(),
-        body_set: session.orientations.iter().map(|o| pos(&o.name)).collect(),
-        fixture_tare: session.fixtures.iter().map(|f| pos(&f.tare_set)).collect(),
-        axes: axes.clone(),
-        through: session.orientations.iter().map(|o| o.through_g_m).collect(),
-        n_sets,
-        ls: DMatrix::zeros(6, no),
-        a: a.clone(),
-        weights: DVector::from_element(no, 1.0),
-    };
-    // Checks on the intermediate MOIs.
-    let mut warnings = session.warnings.clone();
-    let om = model.orientation_moments(&x);
+    (DVector::from_vec(x), cov, inputs)
+}
+
+/// Refuses an orientation whose MOI about the shaft is not positive (its period not
+/// longer than its fixture's tare).
+fn check_shaft_moments(session: &Session, om: &[(f64, f64)], path: &str) -> Result<(), MeasureError> {
     for (o, (i_shaft, _)) in om.iter().enumerate() {
         if *i_shaft <= 0.0 {
             let or = &session.orientations[o];
             let tare = &session.fixtures[or.fixture].tare_set;
             return Err(MeasureError::NonPositive {
-                path,
+                path: path.to_string(),
                 orientation: or.name.clone(),
                 value: *i_shaft,
                 tare: tare.clone(),
@@ -517,40 +616,86 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             });
         }
     }
-    // Weights: 1/u² of each about-CoM MOI (linear, correlations ignored for the
-    // weights only; the covariance below keeps them).
-    let lin_o = propagate_linear(&|x| model.about_com(x), &x, &cov);
+    Ok(())
+}
+
+/// Sets the model's least-squares weights and operator; returns the linear propagation
+/// of the about-CoM MOIs the weights come from.
+// NOTE: weights are 1/u² of each about-CoM MOI (linear, correlations ignored for the
+// weights only; the covariance of the tensor keeps them).
+fn weight_least_squares(
+    model: &mut Model,
+    x: &DVector<f64>,
+    cov: &DMatrix<f64>,
+    condition: f64,
+    path: &str,
+) -> Result<Linear, MeasureError> {
+    let lin_o = propagate_linear(&|x| model.about_com(x), x, cov);
+    let no = model.axes.len();
     let w = DVector::from_iterator(no, lin_o.u().iter().map(|u| 1.0 / u.max(1e-30).powi(2)));
-    let aw = a.transpose() * DMatrix::from_diagonal(&w);
-    let ls = (&aw * &a)
+    let aw = model.a.transpose() * DMatrix::from_diagonal(&w);
+    model.ls = (&aw * &model.a)
         .try_inverse()
         .map(|inv| inv * &aw)
         .ok_or(MeasureError::DependentAxes {
-            path: path.clone(),
+            path: path.to_string(),
             condition,
         })?;
-    model.ls = ls;
-    model.weights = w.clone();
-    let lin: Linear = propagate_linear(&|x| model.tensor(x), &x, &cov);
-    // An overflowed propagation would print as "± 0" and pass: refuse it here.
+    model.weights = w;
+    Ok(lin_o)
+}
+
+/// The tensor's linear (GUM) propagation; refuses an overflowed one, which would print
+/// as "± 0" and pass.
+fn propagate_tensor(model: &Model, x: &DVector<f64>, cov: &DMatrix<f64>, path: &str) -> Result<Linear, MeasureError> {
+    let lin: Linear = propagate_linear(&|x| model.tensor(x), x, cov);
     if !(lin.covariance.iter().all(|v| v.is_finite()) && cov.iter().all(|v| v.is_finite())) {
-        return Err(MeasureError::NonFiniteCovariance { path });
+        return Err(MeasureError::NonFiniteCovariance { path: path.to_string() });
     }
-    let e_meas: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
-    let not_physical = |e: &[f64; 6], err: InertiaError| MeasureError::NotPhysical {
-        path: path.clone(),
+    Ok(lin)
+}
+
+/// The error of a tensor that is not a physical body.
+fn not_physical(path: &str, e: &[f64; 6], err: InertiaError) -> MeasureError {
+    MeasureError::NotPhysical {
+        path: path.to_string(),
         elements: e.iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>().join(", "),
         reason: err.to_string(),
-    };
-    // Positive definiteness and finiteness are hard checks; the triangle inequality
-    // is tested against its uncertainty below (src/measure/physical.rs).
-    match check_physical(&tensor_from_elements(&e_meas)) {
-        Ok(_) | Err(InertiaError::Triangle { .. }) => {}
-        Err(err) => return Err(not_physical(&e_meas, err)),
     }
-    // The measured state (tensor, mass, CoM) and, with a prior, its fusion.
+}
+
+/// Positive definiteness and finiteness are hard checks; the triangle inequality is
+/// tested against its uncertainty in [`physical_margins`] (src/measure/physical.rs).
+fn check_hard_physical(e: &[f64; 6], path: &str) -> Result<(), MeasureError> {
+    match check_physical(&tensor_from_elements(e)) {
+        Ok(_) | Err(InertiaError::Triangle { .. }) => Ok(()),
+        Err(err) => Err(not_physical(path, e, err)),
+    }
+}
+
+/// The ten-entry state (tensor, mass, CoM): as measured, and fused with the CAD prior
+/// when the session uses one.
+struct FusedState {
+    /// Jacobian (10 × n) of the measured state with respect to the inputs.
+    s_meas: DMatrix<f64>,
+    /// The state the measurement reports: fused, or as measured.
+    mean: DVector<f64>,
+    covariance: DMatrix<f64>,
+    fusion: Option<Fusion>,
+    prior_summary: Option<PriorSummary>,
+}
+
+/// The measured state and, with a prior, its fusion and the side-by-side summary.
+fn fused_state(
+    session: &Session,
+    model: &Model,
+    lin: &Linear,
+    x: &DVector<f64>,
+    cov: &DMatrix<f64>,
+    path: &str,
+) -> Result<FusedState, MeasureError> {
     let s_meas = measured_state_jacobian(&lin.jacobian);
-    let mut mean_meas: Vec<f64> = e_meas.to_vec();
+    let mut mean_meas: Vec<f64> = lin.value.iter().take(6).copied().collect();
     mean_meas.extend_from_slice(&[
         x[model.idx_mass()],
         x[model.idx_com()],
@@ -558,27 +703,40 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         x[model.idx_com() + 2],
     ]);
     let mean_meas = DVector::from_vec(mean_meas);
-    let cov_meas = &s_meas * &cov * s_meas.transpose();
+    let cov_meas = &s_meas * cov * s_meas.transpose();
     let fusion = match &session.prior {
         Some(p) if p.used.iter().any(|u| *u) => {
             Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
-                path: path.clone(),
+                path: path.to_string(),
                 source,
             })?)
         }
         _ => None,
     };
-    let (mean_f, cov_f) = match &fusion {
+    let (mean, covariance) = match &fusion {
         Some(f) => (f.mean.clone(), f.covariance.clone()),
         None => (mean_meas.clone(), cov_meas.clone()),
     };
     let prior_summary = session
         .prior
         .as_ref()
-        .map(|p| crate::measure::prior::summarize(p, &mean_meas, &cov_meas, &mean_f, &cov_f));
-    if let Some(ps) = &prior_summary {
-        for r in ps.rows.iter().filter(|r| ps.flagged.contains(&r.quantity)) {
-            warnings.push(format!(
+        .map(|p| crate::measure::prior::summarize(p, &mean_meas, &cov_meas, &mean, &covariance));
+    Ok(FusedState {
+        s_meas,
+        mean,
+        covariance,
+        fusion,
+        prior_summary,
+    })
+}
+
+/// A warning for every entry where the measurement and the CAD prior disagree.
+fn prior_warnings(ps: &PriorSummary, path: &str) -> Vec<String> {
+    ps.rows
+        .iter()
+        .filter(|r| ps.flagged.contains(&r.quantity))
+        .map(|r| {
+            format!(
                 "{path}: {}: measured {:.4e} ± {:.1e} and CAD {:.4e} ± {:.1e} disagree, E_n = {:+.1} (|E_n| > {EN_FLAG}): a likely measurement or model error (a POI sign, a wrong fixture, a part missing in CAD){}",
                 r.quantity,
                 r.measured,
@@ -587,24 +745,27 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
                 r.cad_u.unwrap_or(f64::NAN),
                 r.en.unwrap_or(f64::NAN),
                 if r.used { " — and it was fused: remove it from prior.use until resolved" } else { "" }
-            ));
-        }
-    }
-    let e: [f64; 6] = std::array::from_fn(|i| mean_f[i]);
-    let cov6 = cov_f.view((0, 0), (6, 6)).into_owned();
-    if fusion.is_some() {
-        match check_physical(&tensor_from_elements(&e)) {
-            Ok(_) | Err(InertiaError::Triangle { .. }) => {}
-            Err(err) => return Err(not_physical(&e, err)),
-        }
-    }
-    // Physical consistency with uncertainty: the binding triangle inequality of the
-    // measured tensor and of the fused one, against K_PHYSICAL times its u.
+            )
+        })
+        .collect()
+}
+
+/// Physical consistency with uncertainty: the binding triangle inequality of the
+/// measured tensor and of the fused one (`fused`: its elements and covariance),
+/// against K_PHYSICAL times its u. Violated beyond that is an error; within it, a
+/// warning.
+fn physical_margins(
+    e_meas: &[f64; 6],
+    cov_meas: &DMatrix<f64>,
+    fused: Option<(&[f64; 6], &DMatrix<f64>)>,
+    path: &str,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<(String, TriangleMargin)>, MeasureError> {
     let mut physical = Vec::new();
-    let margin_m = triangle_margin(&e_meas, &lin.covariance);
-    let margin_f = fusion.as_ref().and_then(|_| triangle_margin(&e, &cov6));
+    let margin_m = triangle_margin(e_meas, cov_meas);
+    let margin_f = fused.and_then(|(e, c)| triangle_margin(e, c));
     let unphysical = |which: &str, t: &TriangleMargin| MeasureError::Unphysical {
-        path: path.clone(),
+        path: path.to_string(),
         which: which.to_string(),
         inequality: t.inequality.clone(),
         shortfall: -t.margin_kg_m2,
@@ -647,40 +808,62 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         }
         physical.push(("fused".to_string(), t.clone()));
     }
-    let j = tensor_from_elements(&e);
-    let tensor_u: [f64; 6] = std::array::from_fn(|i| cov6[(i, i)].max(0.0).sqrt());
-    let covariance: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|k| cov6[(i, k)]));
-    // Residuals and χ² (redundant axes).
-    let i_cm = model.about_com(&x);
-    let resid = &model.a * &lin.value - &i_cm;
-    let chi2 = if no > 6 {
-        let c2: f64 = (0..no).map(|o| resid[o].powi(2) * w[o]).sum();
-        let dof = no - 6;
-        if let Ok(d) = ChiSquared::new(dof as f64) {
-            let p = 1.0 - d.cdf(c2);
-            if p < 0.01 {
-                warnings.push(format!(
-                    "{path}: the {no} orientations are inconsistent: χ² = {c2:.2} for {dof} degrees of freedom (p = {p:.2e}); check axes and mounting points"
-                ));
-            }
+    Ok(physical)
+}
+
+/// χ² of the weighted residuals over redundant orientations (more than six), with a
+/// warning when the axes are inconsistent.
+// NOTE: p < 0.01 flags an inconsistency: one false alarm in a hundred sessions.
+fn chi2_check(resid: &DVector<f64>, w: &DVector<f64>, path: &str, warnings: &mut Vec<String>) -> Option<(f64, usize)> {
+    let no = resid.len();
+    if no <= 6 {
+        return None;
+    }
+    let c2: f64 = (0..no).map(|o| resid[o].powi(2) * w[o]).sum();
+    let dof = no - 6;
+    if let Ok(d) = ChiSquared::new(dof as f64) {
+        let p = 1.0 - d.cdf(c2);
+        if p < 0.01 {
+            warnings.push(format!(
+                "{path}: the {no} orientations are inconsistent: χ² = {c2:.2} for {dof} degrees of freedom (p = {p:.2e}); check axes and mounting points"
+            ));
         }
-        Some((c2, dof))
-    } else {
-        None
-    };
-    let orientations: Vec<OrientationResult> = (0..no)
+    }
+    Some((c2, dof))
+}
+
+/// Each orientation's MOIs: about the shaft, the parallel-axis term, about the CoM with
+/// its u, and the least-squares residual.
+fn orientation_results(
+    session: &Session,
+    model: &Model,
+    om: &[(f64, f64)],
+    i_cm: &DVector<f64>,
+    lin_o: &Linear,
+    resid: &DVector<f64>,
+) -> Vec<OrientationResult> {
+    let u = lin_o.u();
+    (0..model.axes.len())
         .map(|o| OrientationResult {
             name: session.orientations[o].name.clone(),
-            axis_g: axes[o].into(),
+            axis_g: model.axes[o].into(),
             about_shaft_kg_m2: om[o].0,
             parallel_axis_kg_m2: om[o].1,
             about_com_kg_m2: i_cm[o],
-            u_kg_m2: lin_o.u()[o],
+            u_kg_m2: u[o],
             residual_kg_m2: -resid[o],
         })
-        .collect();
-    // Stiffness and setups with uncertainty.
-    let k_lin = propagate_linear(&|x| DVector::from_vec(vec![model.stiffness(x)]), &x, &cov);
+        .collect()
+}
+
+/// The table stiffness and each fixture's tare MOI, with their uncertainties.
+fn stiffness_and_tares(
+    session: &Session,
+    model: &Model,
+    x: &DVector<f64>,
+    cov: &DMatrix<f64>,
+) -> (Uncertain, Vec<(String, Uncertain)>) {
+    let k_lin = propagate_linear(&|x| DVector::from_vec(vec![model.stiffness(x)]), x, cov);
     let setups = session
         .fixtures
         .iter()
@@ -691,8 +874,8 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
                     let t = x[model.fixture_tare[fi]];
                     DVector::from_vec(vec![model.stiffness(x) * t * t / FOUR_PI2])
                 },
-                &x,
-                &cov,
+                x,
+                cov,
             );
             (
                 f.name.clone(),
@@ -703,60 +886,87 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             )
         })
         .collect();
-    // Monte Carlo propagation.
-    // The draws are of the ten-entry state; with a prior each draw is fused with a
-    // draw of the prior, x_f = G x + K (p + Σ_p^½ z), whose mean and covariance are
-    // those of the linear fusion (src/measure/prior.rs).
+    let k = Uncertain {
+        value: k_lin.value[0],
+        u: k_lin.u()[0],
+    };
+    (k, setups)
+}
+
+/// Monte Carlo propagation of the ten-entry state (none below two draws).
+///
+/// With a prior each draw is fused with a draw of the prior,
+/// x_f = G x + K (p + Σ_p^½ z), whose mean and covariance are those of the linear
+/// fusion (src/measure/prior.rs).
+fn monte_carlo(
+    model: &Model,
+    x: &DVector<f64>,
+    cov: &DMatrix<f64>,
+    fusion: Option<&Fusion>,
+    opts: &MeasureOptions,
+) -> Option<MonteCarlo> {
+    if opts.mc_draws <= 1 {
+        return None;
+    }
     let state = |x: &DVector<f64>| {
         let t = model.tensor(x);
         let (im, ic) = (model.idx_mass(), model.idx_com());
         DVector::from_iterator(10, t.iter().copied().chain([x[im], x[ic], x[ic + 1], x[ic + 2]]))
     };
-    let mc = if opts.mc_draws > 1 {
-        let mut rng = crate::montecarlo::run_rng(opts.seed, 0x6d65_6173);
-        let raw = propagate_mc(&state, &x, &cov, opts.mc_draws, &mut rng);
-        Some(match &fusion {
-            None => raw,
-            Some(f) => {
-                use rand::RngExt;
-                let up: Vec<f64> = (0..f.p.len()).map(|i| f.prior_covariance[(i, i)].sqrt()).collect();
-                let fused: Vec<DVector<f64>> = raw
-                    .samples
-                    .iter()
-                    .map(|s| {
-                        let pd = DVector::from_iterator(
-                            f.p.len(),
-                            (0..f.p.len()).map(|i| f.p[i] + up[i] * rng.sample::<f64, _>(rand_distr::StandardNormal)),
-                        );
-                        &f.g * s + &f.k * pd
-                    })
-                    .collect();
-                summarize(fused)
-            }
-        })
-    } else {
-        None
+    let mut rng = crate::montecarlo::run_rng(opts.seed, 0x6d65_6173);
+    let raw = propagate_mc(&state, x, cov, opts.mc_draws, &mut rng);
+    let Some(f) = fusion else {
+        return Some(raw);
     };
-    if let Some(m) = &mc {
-        for i in 0..6 {
+    use rand::RngExt;
+    let up: Vec<f64> = (0..f.p.len()).map(|i| f.prior_covariance[(i, i)].sqrt()).collect();
+    let fused: Vec<DVector<f64>> = raw
+        .samples
+        .iter()
+        .map(|s| {
+            let pd = DVector::from_iterator(
+                f.p.len(),
+                (0..f.p.len()).map(|i| f.p[i] + up[i] * rng.sample::<f64, _>(rand_distr::StandardNormal)),
+            );
+            &f.g * s + &f.k * pd
+        })
+        .collect();
+    Some(summarize(fused))
+}
+
+/// A warning for every element whose Monte Carlo and linear u differ by more than 10 %.
+fn mc_linear_warnings(m: &MonteCarlo, tensor_u: &[f64; 6]) -> Vec<String> {
+    (0..6)
+        .filter_map(|i| {
             let r = m.std[i] / tensor_u[i];
-            if (r - 1.0).abs() > 0.10 {
-                warnings.push(format!(
+            ((r - 1.0).abs() > 0.10).then(|| {
+                format!(
                     "{}: Monte Carlo and linear uncertainty disagree by {:+.0} % (u = {:.3e} vs {:.3e} kg·m²): the model is nonlinear at this uncertainty",
                     ELEMENT_NAMES[i],
                     (r - 1.0) * 100.0,
                     m.std[i],
                     tensor_u[i]
-                ));
-            }
-        }
-    }
-    // Derived quantities.
-    let ev = DVector::from_row_slice(&e);
-    let d_lin = propagate_linear(&derived, &ev, &cov6);
-    let d_mc: Option<MonteCarlo> = mc.as_ref().map(|m| summarize(m.samples.iter().map(derived).collect()));
+                )
+            })
+        })
+        .collect()
+}
+
+/// Principal moments and axes, tilt, inertia ratios and Ixx − Iyy, each with its u
+/// propagated from the tensor covariance (the tilt's by Monte Carlo when there is one);
+/// warns when z is not the major axis.
+fn principal_properties(
+    e: &[f64; 6],
+    cov6: &DMatrix<f64>,
+    mc: Option<&MonteCarlo>,
+    path: &str,
+    warnings: &mut Vec<String>,
+) -> Result<Principal, MeasureError> {
+    let ev = DVector::from_row_slice(e);
+    let d_lin = propagate_linear(&derived, &ev, cov6);
+    let d_mc: Option<MonteCarlo> = mc.map(|m| summarize(m.samples.iter().map(derived).collect()));
     let du = d_lin.u();
-    let pf = principal_frame(&j).map_err(|err| not_physical(&e, err))?;
+    let pf = principal_frame(&tensor_from_elements(e)).map_err(|err| not_physical(path, e, err))?;
     let tilt_u = d_mc.as_ref().map_or(du[3], |m| m.std[3]);
     let principal = Principal {
         moments: [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z],
@@ -785,6 +995,12 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             principal.moments
         ));
     }
+    Ok(principal)
+}
+
+/// Which POIs the measurement resolves (|P| ≥ 2u), with a warning for each it does not.
+// NOTE: 2u is the ~95 % coverage of a Gaussian: below it the sign is not known.
+fn resolved_pois(e: &[f64; 6], tensor_u: &[f64; 6], warnings: &mut Vec<String>) -> [bool; 3] {
     let poi_resolved: [bool; 3] = std::array::from_fn(|i| e[3 + i].abs() >= 2.0 * tensor_u[3 + i]);
     for i in 0..3 {
         if !poi_resolved[i] {
@@ -796,71 +1012,52 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
             ));
         }
     }
-    // Budget: share of each element's variance from each input (of the fused
-    // elements with a prior: Jacobian G·S, plus the prior's K Σ_p Kᵀ as one row).
-    let jf = match &fusion {
-        Some(f) => (&f.g * &s_meas).rows(0, 6).into_owned(),
+    poi_resolved
+}
+
+/// Budget: share of each element's variance from each input (of the fused elements
+/// with a prior: Jacobian G·S, plus the prior's K Σ_p Kᵀ as one row).
+fn budget(
+    inputs: &[Input],
+    lin: &Linear,
+    fusion: Option<&Fusion>,
+    s_meas: &DMatrix<f64>,
+    cov6: &DMatrix<f64>,
+) -> Vec<BudgetRow> {
+    let jf = match fusion {
+        Some(f) => (&f.g * s_meas).rows(0, 6).into_owned(),
         None => lin.jacobian.clone(),
+    };
+    let share_of = |i: usize, var: f64| {
+        let v = cov6[(i, i)];
+        if v > 0.0 { var / v } else { 0.0 }
     };
     let mut budget: Vec<BudgetRow> = inputs
         .iter()
         .enumerate()
         .map(|(k, inp)| BudgetRow {
             input: inp.name.clone(),
-            share: std::array::from_fn(|i| {
-                let v = cov6[(i, i)];
-                if v > 0.0 { (jf[(i, k)] * inp.u).powi(2) / v } else { 0.0 }
-            }),
+            share: std::array::from_fn(|i| share_of(i, (jf[(i, k)] * inp.u).powi(2))),
         })
         .collect();
-    if let Some(f) = &fusion {
+    if let Some(f) = fusion {
         let kp = &f.k * &f.prior_covariance * f.k.transpose();
         budget.push(BudgetRow {
             input: "CAD prior".into(),
-            share: std::array::from_fn(|i| {
-                let v = cov6[(i, i)];
-                if v > 0.0 { kp[(i, i)] / v } else { 0.0 }
-            }),
+            share: std::array::from_fn(|i| share_of(i, kp[(i, i)])),
         });
     }
-    let mc_summary = mc.as_ref().map(|m| McSummary {
+    budget
+}
+
+/// The Monte Carlo summary of the six tensor elements.
+fn mc_summary(m: &MonteCarlo) -> McSummary {
+    McSummary {
         draws: m.draws,
         value: std::array::from_fn(|i| m.mean[i]),
         u: std::array::from_fn(|i| m.std[i]),
         interval95: std::array::from_fn(|i| [m.interval95[i].0, m.interval95[i].1]),
-    });
-    Ok(Measurement {
-        mass_kg: Uncertain {
-            value: mean_f[6],
-            u: cov_f[(6, 6)].max(0.0).sqrt(),
-        },
-        com_m: std::array::from_fn(|i| Uncertain {
-            value: mean_f[7 + i],
-            u: cov_f[(7 + i, 7 + i)].max(0.0).sqrt(),
-        }),
-        com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| cov_f[(7 + i, 7 + k)])),
-        stiffness_nm_per_rad: Uncertain {
-            value: k_lin.value[0],
-            u: k_lin.u()[0],
-        },
-        setups,
-        orientations,
-        tensor: e,
-        tensor_u,
-        covariance,
-        mc: mc_summary,
-        principal,
-        poi_resolved,
-        chi2,
-        inputs,
-        budget,
-        warnings,
-        prior: prior_summary,
-        physical,
-        fusion,
-        jacobian: lin.jacobian,
-        input_covariance: cov,
-    })
+    }
 }
 
 /// One row of a measurement plan.

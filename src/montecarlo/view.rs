@@ -36,7 +36,7 @@ pub struct RequirementsView {
     pub level: &'static str,
 }
 
-/// What a study is and what it produced.
+/// Which study ran: its scenario, run count, seed and first run index.
 #[derive(Debug, Clone, Copy)]
 pub struct StudyRun<'a> {
     pub scenario: &'a str,
@@ -74,12 +74,5 @@ impl<'a> SimulationView<'a> {
             verdict,
             warnings,
         }
-    }
-
-    /// The document as a JSON value.
-    // NOTE: serialised through `serde_json::Value`, whose maps sort their keys: the
-    // document keeps the key order (alphabetical at every level) it has always had.
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::to_value(self).expect("a simulation view serialises")
     }
 }
