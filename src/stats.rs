@@ -174,6 +174,148 @@ impl Summary {
     }
 }
 
+/// A statistic at a requirement level with its 95 % confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimated {
+    /// The statistic on the whole sample.
+    pub value: f64,
+    /// 95 % confidence interval (bounds `None` where the sample cannot support them).
+    pub ci95: Interval,
+}
+
+/// Two studies compared at one level on common random numbers: run i of `a` and run
+/// i of `b` saw the same dispersed conditions, so the scatter they share cancels in
+/// the difference (docs/balancing.md, "The check and the ranking").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Paired {
+    /// The level both are judged at.
+    pub level: Level,
+    /// Runs used: those whose values are finite in both studies.
+    pub runs: usize,
+    pub a: Estimated,
+    pub b: Estimated,
+    /// b − a at the level, with the interval of the paired runs.
+    pub difference: Estimated,
+}
+
+impl Paired {
+    /// Whether the paired interval of b − a contains zero (the two agree within the
+    /// Monte Carlo noise); `true` when the interval is unknown.
+    pub fn agree(&self) -> bool {
+        let ci = self.difference.ci95;
+        ci.lo.is_none_or(|lo| lo <= 0.0) && ci.hi.is_none_or(|hi| hi >= 0.0)
+    }
+}
+
+/// The level statistic of a sample in any order (what [`Summary::at`] gives), without
+/// the rest of the summary: the inner loop of the bootstrap.
+fn level_statistic(values: &mut [f64], level: Level) -> f64 {
+    let n = values.len();
+    let mean_std = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / n as f64;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
+        (m, var.sqrt())
+    };
+    let quantile = |v: &mut [f64], p: f64| {
+        // Type 7: the order statistics at floor(h) and floor(h) + 1.
+        let h = (n - 1) as f64 * p;
+        let lo = h.floor() as usize;
+        let (_, &mut x_lo, rest) = v.select_nth_unstable_by(lo, f64::total_cmp);
+        let x_hi = rest.iter().copied().fold(f64::INFINITY, f64::min);
+        if lo + 1 < n {
+            x_lo + (h - lo as f64) * (x_hi - x_lo)
+        } else {
+            x_lo
+        }
+    };
+    match level {
+        Level::Mean => mean_std(values).0,
+        Level::P95Lognormal => {
+            let (m, s) = mean_std(values);
+            lognormal_percentile(m, s, 0.95)
+        }
+        Level::P997Lognormal => {
+            let (m, s) = mean_std(values);
+            lognormal_percentile(m, s, 0.997)
+        }
+        Level::P95 => quantile(values, 0.95),
+        Level::P997 => quantile(values, 0.997),
+    }
+}
+
+/// Compares two studies of the same runs at `level`: each one's statistic and the
+/// difference b − a, with 95 % confidence intervals from a paired bootstrap (the same
+/// resampled run indices for both, so what the runs share cancels).
+///
+/// NOTE: 1000 bootstrap resamples (seeded from `seed`, so the result is reproducible)
+/// put the 2.5 % and 97.5 % points of the bootstrap distribution within a few per cent
+/// of its width; a percentile interval needs no normality of the level statistic.
+/// For the empirical levels the intervals are `None` when the sample cannot bound
+/// that percentile ([`quantile_ci_sorted`]), as in the statistics tables.
+pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
+    const RESAMPLES: usize = 1000;
+    let (a, b): (Vec<f64>, Vec<f64>) = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| (*x, *y))
+        .unzip();
+    let n = a.len();
+    let (va, vb) = (Summary::from_values(&a).at(level), Summary::from_values(&b).at(level));
+    let none = Interval { lo: None, hi: None };
+    let tail = match level {
+        Level::P95 => Some(0.95),
+        Level::P997 => Some(0.997),
+        _ => None,
+    };
+    let mut sorted = a.clone();
+    sorted.sort_by(f64::total_cmp);
+    let bounded = n >= 2 && tail.is_none_or(|p| quantile_ci_sorted(&sorted, p).hi.is_some());
+    let (mut ra, mut rb, mut rd) = (Vec::new(), Vec::new(), Vec::new());
+    if bounded {
+        use rand::RngExt;
+        let mut rng = crate::montecarlo::run_rng(seed, 0x7061_6972_6564);
+        let (mut xa, mut xb) = (vec![0.0; n], vec![0.0; n]);
+        for _ in 0..RESAMPLES {
+            for k in 0..n {
+                let i = rng.random_range(0..n);
+                xa[k] = a[i];
+                xb[k] = b[i];
+            }
+            let (sa, sb) = (level_statistic(&mut xa, level), level_statistic(&mut xb, level));
+            ra.push(sa);
+            rb.push(sb);
+            rd.push(sb - sa);
+        }
+    }
+    let ci = |v: &mut Vec<f64>| {
+        if v.is_empty() {
+            return none;
+        }
+        v.sort_by(f64::total_cmp);
+        Interval {
+            lo: Some(quantile_sorted(v, 0.025)),
+            hi: Some(quantile_sorted(v, 0.975)),
+        }
+    };
+    Paired {
+        level,
+        runs: n,
+        a: Estimated {
+            value: va,
+            ci95: ci(&mut ra),
+        },
+        b: Estimated {
+            value: vb,
+            ci95: ci(&mut rb),
+        },
+        difference: Estimated {
+            value: vb - va,
+            ci95: ci(&mut rd),
+        },
+    }
+}
+
 /// The statistic a requirement is judged at (docs/scenarios.md, "Requirements check").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -257,5 +399,54 @@ mod tests {
         let (lo, hi) = (ci.lo.unwrap(), ci.hi.unwrap());
         assert!(lo < 950.0 && hi > 951.0 && hi - lo < 40.0, "{lo} {hi}");
         assert_eq!(quantile_ci_sorted(&v, 0.997).hi, None);
+    }
+
+    #[test]
+    fn level_statistic_agrees_with_the_summary() {
+        let v: Vec<f64> = (0..997).map(|k| ((k * 7919) % 1000) as f64 / 100.0 + 0.5).collect();
+        let s = Summary::from_values(&v);
+        for level in [
+            Level::Mean,
+            Level::P95,
+            Level::P997,
+            Level::P95Lognormal,
+            Level::P997Lognormal,
+        ] {
+            let got = level_statistic(&mut v.clone(), level);
+            assert!(
+                (got - s.at(level)).abs() < 1e-12 * s.at(level),
+                "{level:?}: {got} vs {}",
+                s.at(level)
+            );
+        }
+    }
+
+    #[test]
+    fn paired_difference_cancels_what_the_runs_share() {
+        // b = a + 0.1 run by run: the paired difference is 0.1 exactly at the mean, and
+        // its interval is far narrower than either study's own.
+        let a: Vec<f64> = (0..2000).map(|k| 1.0 + ((k * 7919) % 2000) as f64 / 1000.0).collect();
+        let b: Vec<f64> = a.iter().map(|x| x + 0.1).collect();
+        let p = paired(&a, &b, Level::Mean, 1);
+        assert!((p.difference.value - 0.1).abs() < 1e-12);
+        let (lo, hi) = (p.difference.ci95.lo.unwrap(), p.difference.ci95.hi.unwrap());
+        assert!((lo - 0.1).abs() < 1e-9 && (hi - 0.1).abs() < 1e-9, "{lo} {hi}");
+        let w = p.a.ci95.hi.unwrap() - p.a.ci95.lo.unwrap();
+        assert!(w > 0.02, "{w}");
+        assert!(!p.agree());
+        // Identical studies: difference 0 with a zero-width interval, in agreement.
+        let p = paired(&a, &a, Level::P997Lognormal, 1);
+        assert_eq!(p.difference.value, 0.0);
+        assert_eq!(
+            p.difference.ci95,
+            Interval {
+                lo: Some(0.0),
+                hi: Some(0.0)
+            }
+        );
+        assert!(p.agree());
+        // Too few runs to bound an empirical 99.7 %: no interval.
+        let p = paired(&a[..500], &b[..500], Level::P997, 1);
+        assert_eq!(p.difference.ci95.hi, None);
     }
 }

@@ -62,6 +62,25 @@ pub struct FloorView<'a> {
     pub passes: bool,
     pub required_uncertainty_factor: Option<f64>,
     pub advice: Option<&'a str>,
+    /// κ_max at the requirement level, floor against the recommended candidate on
+    /// common random numbers, with 95 % CIs (null without a candidate).
+    pub versus_recommended: Option<FloorComparisonView>,
+}
+
+/// [`crate::balance::check::FloorComparison`] for JSON: `floor`, `recommended` and
+/// `difference` (recommended − floor) each `{value, ci95: {lo, hi}}` in degrees.
+#[derive(Debug, Serialize)]
+pub struct FloorComparisonView {
+    pub level: &'static str,
+    pub paired_runs: usize,
+    pub floor_deg: crate::stats::Estimated,
+    pub recommended_deg: crate::stats::Estimated,
+    pub difference_deg: crate::stats::Estimated,
+    /// The paired interval of the difference contains zero.
+    pub within_noise: bool,
+    pub below_floor: bool,
+    /// Why the recommendation is below the floor, when it is.
+    pub explanation: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -274,6 +293,16 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
             passes: o.floor.verdict.passes,
             required_uncertainty_factor: o.floor.required_uncertainty_factor,
             advice: o.floor.advice.as_deref(),
+            versus_recommended: o.floor_comparison.as_ref().map(|f| FloorComparisonView {
+                level: f.coning.level.key(),
+                paired_runs: f.coning.runs,
+                floor_deg: f.coning.a,
+                recommended_deg: f.coning.b,
+                difference_deg: f.coning.difference,
+                within_noise: f.coning.agree(),
+                below_floor: f.below_floor(),
+                explanation: f.explanation(),
+            }),
         },
         candidates: o.candidates.iter().map(|c| candidate_view(hw, c)).collect(),
         requirements: RequirementsView {

@@ -2,7 +2,7 @@
 //! candidates → uncertainty-aware prediction → Monte Carlo check of the unbalanced
 //! payload, the measurement floor and every candidate → ranking and advice.
 
-use super::check::{RunValues, check, check_values, required_uncertainty_factor};
+use super::check::{FloorComparison, RunValues, check_values, required_uncertainty_factor};
 use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::predict;
@@ -63,6 +63,9 @@ pub struct Unbalanced {
 #[derive(Debug, Clone)]
 pub struct Floor {
     pub stats: StudyStats,
+    /// Per-run (κ_max, β_max): run i saw the same dispersions as run i of every
+    /// candidate ([`super::check`], common random numbers).
+    pub values: RunValues,
     /// κ and β rows only: the floor is not a configuration ([`crate::verdict::study`]).
     pub verdict: Verdict,
     /// Factor by which the measurement uncertainty must shrink for the floor to pass.
@@ -81,6 +84,9 @@ pub struct Outcome {
     /// Ranked: every candidate that passes before any that does not.
     pub candidates: Vec<Candidate>,
     pub warnings: Vec<String>,
+    /// The floor against the recommended candidate, paired run by run (`None` without
+    /// a candidate).
+    pub floor_comparison: Option<FloorComparison>,
     /// The measured mass properties with their covariance.
     pub measured: Estimate,
     /// Whether this was a trim of installed weights (`--installed`).
@@ -232,11 +238,12 @@ fn floor(
     est: &Estimate,
     opts: &Options,
 ) -> Result<Floor, DesignError> {
-    let stats = check(hw, est, opts.runs, opts.seed).map_err(DesignError::Check)?;
+    let (stats, values) = check_values(hw, est, opts.runs, opts.seed).map_err(DesignError::Check)?;
     let verdict = verdict::study(&hw.requirements, &stats);
     if verdict.passes {
         return Ok(Floor {
             stats,
+            values,
             verdict,
             required_uncertainty_factor: Some(1.0),
             advice: None,
@@ -272,6 +279,7 @@ fn floor(
     };
     Ok(Floor {
         stats,
+        values,
         verdict,
         required_uncertainty_factor: f,
         advice: Some(advice),
@@ -303,6 +311,9 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         .map(|c| candidate(&problem, hw, &measured, c, opts))
         .collect::<Result<Vec<_>, _>>()?;
     rank(&mut candidates, hw, trimming);
+    let floor_comparison = candidates
+        .first()
+        .map(|c| FloorComparison::new(&floor.values, &c.values, hw.requirements.level, opts.seed));
     for w in unbalanced.stats.warnings(opts.runs, hw.requirements.level) {
         warnings.push(format!("unbalanced payload check: {w}"));
     }
@@ -318,6 +329,7 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         floor,
         candidates,
         warnings,
+        floor_comparison,
         measured,
         trimming,
         installed: problem.installed.clone(),

@@ -247,6 +247,12 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         ));
     }
     outln!("{t}");
+    if let Some(f) = &o.floor_comparison {
+        outln!("{}", f.describe());
+        if let Some(why) = f.explanation() {
+            outln!("below the floor: {why}");
+        }
+    }
     if let Some(a) = &o.floor.advice {
         outln!("advice: {a}");
     }

@@ -58,8 +58,8 @@ pub struct MeasuredMassProperties {
     pub mean: SVector<f64, 7>,
     /// Covariance of `mean`'s entries.
     pub covariance: SMatrix<f64, 7, 7>,
-    // Factor F with F Fᵀ = covariance (from the symmetric eigen-decomposition, so a
-    // singular covariance, e.g. a zero mass variance, is fine).
+    // Factor F with F Fᵀ = covariance: the symmetric square root (from the eigen-
+    // decomposition, so a singular covariance, e.g. a zero mass variance, is fine).
     factor: SMatrix<f64, 7, 7>,
 }
 
@@ -69,7 +69,12 @@ impl MeasuredMassProperties {
     ///
     /// NOTE: the covariance is factored through its eigen-decomposition (not Cholesky)
     /// so positive *semi*-definite inputs work; eigenvalues down to −1e-12·max are
-    /// treated as round-off and clipped to zero.
+    /// treated as round-off and clipped to zero. The factor is the symmetric square
+    /// root V √Λ Vᵀ, which is unique and continuous in the covariance (V √Λ alone is
+    /// not: the eigenvectors' signs and order, and any basis of a repeated eigenvalue,
+    /// are arbitrary), so two studies with nearly the same covariance turn the same
+    /// normal draws into nearly the same deviations (common random numbers,
+    /// docs/balancing.md "The check and the ranking").
     pub fn new(
         tensor_mean: [f64; 6],
         tensor_cov: [[f64; 6]; 6],
@@ -106,7 +111,7 @@ impl MeasuredMassProperties {
             }
             sq[k] = l.max(0.0).sqrt();
         }
-        let factor = eig.eigenvectors * SMatrix::<f64, 7, 7>::from_diagonal(&sq);
+        let factor = eig.eigenvectors * SMatrix::<f64, 7, 7>::from_diagonal(&sq) * eig.eigenvectors.transpose();
         Ok(Self {
             mean,
             covariance: sym,
@@ -120,14 +125,21 @@ impl MeasuredMassProperties {
     }
 
     /// Draws a physically valid (tensor, mass); returns the number of rejected draws.
+    /// The first attempt takes seven normals from `rng`, every redraw after a
+    /// rejection takes them from `retry`, so `rng`'s later numbers do not depend on how
+    /// many draws were rejected.
     ///
     /// NOTE: after 10 000 consecutive rejections the mean itself is returned and the
     /// count reports it: the covariance is then far too wide for the tensor and the
     /// study's rejection count makes that visible.
-    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> (Matrix3<f64>, f64, u32) {
+    pub fn draw<R: Rng + ?Sized, Q: Rng + ?Sized>(&self, rng: &mut R, retry: &mut Q) -> (Matrix3<f64>, f64, u32) {
         let mut rejected = 0u32;
         loop {
-            let z = SVector::<f64, 7>::from_fn(|_, _| rng.sample(StandardNormal));
+            let z = if rejected == 0 {
+                SVector::<f64, 7>::from_fn(|_, _| rng.sample(StandardNormal))
+            } else {
+                SVector::<f64, 7>::from_fn(|_, _| retry.sample(StandardNormal))
+            };
             let x = self.mean + self.factor * z;
             let j = tensor_from_elements(&[x[0], x[1], x[2], x[3], x[4], x[5]]);
             if x[6] > 0.0 && check_physical(&j).is_ok() {
@@ -221,8 +233,10 @@ impl DispersionModel {
         r.piston_area_m2 * dp_pa * r.lever_arm_m * r.ejection_duration_s / r.main_payload_transverse_moi_kg_m2
     }
 
-    /// Draws one run's inputs from `rng`.
-    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> RunInputs {
+    /// Draws one run's inputs from `rng`; rejected mass-property draws are redrawn from
+    /// `retry` ([`MeasuredMassProperties::draw`]), so every other draw of the run is the
+    /// same whatever the mass-property model rejects.
+    pub fn draw<R: Rng + ?Sized, Q: Rng + ?Sized>(&self, rng: &mut R, retry: &mut Q) -> RunInputs {
         let rc = self.rc_std;
         let uf = self.uf;
         let mut n = || -> f64 { rng.sample(StandardNormal) };
@@ -251,7 +265,7 @@ impl DispersionModel {
                     (tensor_from_thesis_elements(ixx, iyy, izz, ixy, ixz, iyz), t.mass_kg, 0)
                 }
             }
-            MassModel::Measured(m) => m.draw(rng),
+            MassModel::Measured(m) => m.draw(rng, retry),
         };
         let mut u = || -> f64 { rng.random::<f64>() };
         // Angular-rate perturbation (ang_rate_pert).
@@ -320,7 +334,7 @@ impl DispersionModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::montecarlo::study::run_rng;
+    use crate::montecarlo::study::{retry_rng, run_rng};
     use std::path::Path;
 
     fn baseline() -> DispersionModel {
@@ -342,7 +356,9 @@ mod tests {
     fn draws_have_the_stated_distributions() {
         let d = baseline();
         let n = 20_000;
-        let draws: Vec<RunInputs> = (0..n).map(|i| d.draw(&mut run_rng(7, i))).collect();
+        let draws: Vec<RunInputs> = (0..n)
+            .map(|i| d.draw(&mut run_rng(7, i), &mut retry_rng(7, i)))
+            .collect();
         // Ixx: mean nominal, std = 1 %·(1/3)·Ixx.
         let ixx: Vec<f64> = draws.iter().map(|r| r.tensor_g_kg_m2[(0, 0)]).collect();
         let (m, s) = mean_std(&ixx);
@@ -376,9 +392,9 @@ mod tests {
     #[test]
     fn switching_a_group_off_leaves_the_other_draws_unchanged() {
         let mut d = baseline();
-        let a = d.draw(&mut run_rng(3, 5));
+        let a = d.draw(&mut run_rng(3, 5), &mut retry_rng(3, 5));
         d.pointing.enabled = false;
-        let b = d.draw(&mut run_rng(3, 5));
+        let b = d.draw(&mut run_rng(3, 5), &mut retry_rng(3, 5));
         assert_eq!(a.tensor_g_kg_m2, b.tensor_g_kg_m2);
         assert_eq!(a.init.omega_g0_rad_s, b.init.omega_g0_rad_s);
         assert_eq!(b.init.attitude_error_313_rad, [0.0; 3]);
@@ -399,7 +415,7 @@ mod tests {
         let mut x = Vec::new();
         let mut y = Vec::new();
         for i in 0..n {
-            let (j, _, rej) = m.draw(&mut run_rng(1, i));
+            let (j, _, rej) = m.draw(&mut run_rng(1, i), &mut retry_rng(1, i));
             assert_eq!(rej, 0);
             x.push(j[(0, 0)]);
             y.push(j[(1, 1)]);
@@ -412,7 +428,9 @@ mod tests {
         let mut wide = [[0.0; 6]; 6];
         wide[2][2] = (0.01f64).powi(2);
         let m = MeasuredMassProperties::new([0.01, 0.01, 0.0195, 0.0, 0.0, 0.0], wide, 3.4, 0.0).unwrap();
-        let total: u32 = (0..1000).map(|i| m.draw(&mut run_rng(2, i)).2).sum();
+        let total: u32 = (0..1000)
+            .map(|i| m.draw(&mut run_rng(2, i), &mut retry_rng(2, i)).2)
+            .sum();
         assert!(total > 100, "rejections {total}");
         // Not PSD.
         let mut bad = [[0.0; 6]; 6];

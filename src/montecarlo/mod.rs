@@ -42,4 +42,4 @@ pub fn check_run_range(first: u64, runs: u64) -> Result<(), String> {
 
 pub use dispersion::{DispersionModel, MassModel, MeasuredMassProperties, RunInputs, ThesisMassProperties};
 pub use scenario::{Scenario, ScenarioError};
-pub use study::{RunRecord, Study, StudyRuns, StudyStats, run_rng};
+pub use study::{RunRecord, Study, StudyRuns, StudyStats, retry_rng, run_rng};

@@ -44,6 +44,16 @@ pub fn run_rng(seed: u64, index: u64) -> Pcg64 {
     )
 }
 
+/// The PRNG of run `index`'s redraws after a rejected mass-property draw.
+///
+/// NOTE: a stream of its own (the seed mixed with a fixed tag): a rejection then does
+/// not shift the run's later draws (rates, velocity, pointing), so two studies with
+/// the same seed share every dispersion but the mass properties run by run, however
+/// many draws either rejects — common random numbers (docs/balancing.md).
+pub fn retry_rng(seed: u64, index: u64) -> Pcg64 {
+    run_rng(splitmix64(seed ^ 0x7265_6a65_6374_6564), index)
+}
+
 /// One run's outcome, keyed by its index so parallel order does not matter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RunRecord {
@@ -97,7 +107,8 @@ impl Study {
 
     /// Draws the inputs of run `index`.
     pub fn inputs(&self, seed: u64, index: u64) -> RunInputs {
-        self.dispersion.draw(&mut run_rng(seed, index))
+        self.dispersion
+            .draw(&mut run_rng(seed, index), &mut retry_rng(seed, index))
     }
 
     fn frame(&self, inputs: &RunInputs) -> PrincipalFrame {

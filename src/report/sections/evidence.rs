@@ -95,7 +95,44 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
         Block::Para("B-field angle β_max statistics:".into()),
         Block::Table(study(1)),
     ];
+    if let Some(f) = &o.floor_comparison {
+        s.blocks.extend(paired_blocks(f));
+    }
     Ok(s)
+}
+
+/// The floor and the recommendation paired run by run: both at the level with their
+/// intervals, the difference with the paired interval, and why when below the floor.
+fn paired_blocks(f: &crate::balance::check::FloorComparison) -> Vec<Block> {
+    let p = &f.coning;
+    let mut t = Table::new(&["κ_max", &format!("at {} (deg)", p.level.label()), "95 % CI (deg)"]);
+    for (name, e) in [
+        ("floor (perfect correction)", &p.a),
+        ("recommended", &p.b),
+        ("recommended − floor (paired)", &p.difference),
+    ] {
+        t.row(vec![name.into(), crate::report::sig(e.value, 3), interval(&e.ci95)]);
+    }
+    let mut blocks = vec![
+        Block::Para(format!(
+            "Floor against recommendation on common random numbers: run i of both studies saw the same rates, \
+             pointing and velocity, and the same normal draws for the mass properties (each through its own \
+             covariance), so their difference is measured run by run ({} paired runs; bootstrap 95 % intervals \
+             over the runs, the same resampled runs for both):",
+            p.runs
+        )),
+        Block::Table(t),
+    ];
+    blocks.push(Block::Para(match f.explanation() {
+        Some(why) => format!("Below the floor: {why}."),
+        None if p.agree() => {
+            "The recommendation is at the floor: the paired interval of the difference contains zero.".into()
+        }
+        None => "The recommendation cones more than the floor by more than the Monte Carlo noise: the weights' \
+                 residuals and tolerances cost coning that a perfect correction would not."
+            .into(),
+    }));
+    blocks
 }
 
 fn stats_table(rows: &[(&str, Summary, f64)], level: Level) -> Table {

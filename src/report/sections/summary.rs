@@ -1,7 +1,7 @@
 //! Summary verdict: one paragraph, the requirement table, the warning list.
 
 use super::{Ctx, section};
-use crate::report::format::{interval, pass_fail, pm, sig};
+use crate::report::format::{pass_fail, pm, sig};
 use crate::report::render::{Block, Section, Table};
 use crate::report::warnings::{self, Warning};
 use crate::verdict::Row;
@@ -49,26 +49,13 @@ fn summary_text(c: &Ctx) -> String {
         sig(k_rec, 3),
         sig(k_floor, 3),
     );
-    if k_rec < k_floor {
-        // NOTE: floor and candidate are separate Monte Carlo studies of different mass
-        // properties; the sentence says which of two reasons explains "below the floor".
-        let (a, b) = (&best.stats.coning_deg.mean_ci95, &o.floor.stats.coning_deg.mean_ci95);
-        let overlap = match (a.lo, a.hi, b.lo, b.hi) {
-            (Some(al), Some(ah), Some(bl), Some(bh)) => al <= bh && bl <= ah,
-            _ => true,
-        };
-        t.push_str(&format!(
-            " The recommended value is below the floor: each is a Monte Carlo estimate with its own scatter \
-             (mean κ_max 95 % confidence intervals: recommended {}, floor {}), {}",
-            interval(a),
-            interval(b),
-            if overlap {
-                "and the two agree within it."
-            } else {
-                "and they differ by more than that: the floor corrects POIs and CoM exactly at the continuous \
-                 optimum's moments, and a candidate with other moments (another inertia ratio) can cone less."
-            }
-        ));
+    if let Some(f) = &o.floor_comparison {
+        // NOTE: floor and candidate run on common random numbers (src/balance/check.rs),
+        // so their difference has the paired runs' interval, not the two studies' own.
+        t.push_str(&format!(" Paired run by run, {}.", f.describe()));
+        if let Some(why) = f.explanation() {
+            t.push_str(&format!(" Why below the floor: {why}."));
+        }
     }
     let rho = hw.targets.min_inertia_ratio;
     let (rx, ry) = (o.measured.ratio_zz_xx(), o.measured.ratio_zz_yy());
