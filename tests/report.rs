@@ -513,3 +513,204 @@ fn report_never_overwrites_its_installed_input() {
         .collect();
     assert_eq!(names.len(), 1, "no temporary directory left: {names:?}");
 }
+
+/// `report AFTER --installed I --verify-before BEFORE` into `dir`: the shipped pair.
+fn report_with_verification(after: &str, dir: &Path, extra: &[&str]) -> crate::util::Run {
+    let session = format!("data/example/{after}-session.toml");
+    let mut args = vec![
+        "report",
+        session.as_str(),
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        "data/example/installed.csv",
+        "--verify-before",
+        "data/example/session.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--runs",
+        "200",
+        "--candidates",
+        "2",
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// `verify --json` on the same pair: the numbers the report's section must show.
+fn verify_json(after: &str) -> serde_json::Value {
+    let session = format!("data/example/{after}-session.toml");
+    json(&run(&[
+        "verify",
+        "data/example/session.toml",
+        session.as_str(),
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        "data/example/installed.csv",
+        "--json",
+    ]))
+}
+
+/// Given the session measured before the installation, the report has the
+/// verification section with `verify`'s numbers (the same library call) in HTML,
+/// Markdown and JSON; the correct shipped installation is consistent and the light
+/// weights are reported as too small to detect.
+#[test]
+fn report_includes_the_verification_of_a_correct_installation() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after", d.path(), &["--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let doc = json(&r);
+    let v = &doc["verification"];
+    assert_eq!(
+        v,
+        &verify_json("after"),
+        "report.json's verification is verify --json's document"
+    );
+    assert_eq!(v["consistent"], true);
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    assert!(
+        html.contains("<section id=\"verification\">"),
+        "no verification section"
+    );
+    assert!(html.contains("href=\"#verification\""), "not in the navigation");
+    for text in [&html, &md] {
+        assert!(text.contains("Verification of the installation"));
+        assert!(text.contains("CONSISTENT: the payload is as installed"));
+        assert!(text.contains("Too small to detect at these sessions' uncertainty"));
+        assert!(text.contains("consistent when χ² ≤ 23.21"));
+        for e in ["Ixx", "Pyz", "CoM z"] {
+            assert!(text.contains(e), "element {e}");
+        }
+    }
+    // The section sits right after the summary; the before session is an input.
+    let pos = |id: &str| html.find(&format!("<section id=\"{id}\">")).unwrap();
+    assert!(pos("summary") < pos("verification") && pos("verification") < pos("measurement"));
+    let inputs: Vec<&str> = doc["provenance"]["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["file"].as_str().unwrap())
+        .collect();
+    assert!(inputs.contains(&"data/example/session.toml"), "{inputs:?}");
+    assert!(inputs.contains(&"data/example/periods.csv"), "{inputs:?}");
+    // Without the flag, no section and no key.
+    let plain = tempfile::tempdir().unwrap();
+    let r = run(&[
+        "report",
+        "data/example/after-session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--installed",
+        "data/example/installed.csv",
+        "--out",
+        plain.path().to_str().unwrap(),
+        "--runs",
+        "200",
+        "--candidates",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(json(&r).get("verification").is_none());
+}
+
+/// The shipped mistake (L04's W-M6-16 in L14): the section says INCONSISTENT and
+/// names the mirror hole as the top diagnosis; the summary and the warning list say so.
+#[test]
+fn report_names_the_top_diagnosis_of_an_inconsistent_installation() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after-mirror", d.path(), &["--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let doc = json(&r);
+    let v = &doc["verification"];
+    assert_eq!(v, &verify_json("after-mirror"));
+    assert_eq!(v["consistent"], false);
+    let top = &v["diagnosis"][0];
+    assert_eq!(
+        (
+            top["mistake"].as_str(),
+            top["hole"].as_str(),
+            top["actual_hole"].as_str()
+        ),
+        (Some("mirror-hole"), Some("L04"), Some("L14")),
+        "{top}"
+    );
+    let high: Vec<&serde_json::Value> = doc["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|w| w["section"] == "verification" && w["severity"] == "high")
+        .collect();
+    assert_eq!(high.len(), 1, "{:?}", doc["warnings"]);
+    assert!(high[0]["text"].as_str().unwrap().contains("listed in L04 is in L14"));
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    for text in [&html, &md] {
+        assert!(text.contains("INCONSISTENT: the re-measurement does not match the installation record"));
+        assert!(text.contains("Most likely single mistakes"));
+        assert!(text.contains("W-M6-16 listed in L04 is in L14 (diametrically opposite)"));
+        assert!(text.contains("most likely W-M6-16 listed in L04 is in L14"), "summary");
+    }
+}
+
+/// `--verify-before` needs the installation record.
+#[test]
+fn report_verify_before_requires_installed() {
+    let d = tempfile::tempdir().unwrap();
+    let r = run(&[
+        "report",
+        "data/example/after-session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--verify-before",
+        "data/example/session.toml",
+        "--out",
+        d.path().to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--installed"), "{}", r.stderr);
+}
+
+/// The floor and the recommendation are paired run by run: report.json gives both
+/// at the level with their intervals and the paired difference, and the summary and
+/// evidence sections state them.
+#[test]
+fn report_states_the_paired_floor_comparison() {
+    let d = tempfile::tempdir().unwrap();
+    let r = demo(d.path());
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
+    let f = &doc["balance"]["floor"]["versus_recommended"];
+    assert_eq!(f["level"], "p997_lognormal");
+    assert_eq!(f["paired_runs"], 300);
+    let val = |k: &str| f[k]["value"].as_f64().unwrap();
+    let (lo, hi) = (
+        f["difference_deg"]["ci95"]["lo"].as_f64().unwrap(),
+        f["difference_deg"]["ci95"]["hi"].as_f64().unwrap(),
+    );
+    assert!((val("recommended_deg") - val("floor_deg") - val("difference_deg")).abs() < 1e-12);
+    assert!(lo <= val("difference_deg") && val("difference_deg") <= hi);
+    // Common random numbers: the paired interval is far narrower than the floor's own.
+    let floor_width = f["floor_deg"]["ci95"]["hi"].as_f64().unwrap() - f["floor_deg"]["ci95"]["lo"].as_f64().unwrap();
+    assert!(hi - lo < 0.5 * floor_width, "{f}");
+    assert_eq!(f["below_floor"], val("difference_deg") < 0.0);
+    assert_eq!(f["explanation"].is_string(), val("difference_deg") < 0.0);
+    // The floor value is the floor study's own statistic.
+    assert_eq!(
+        f["floor_deg"]["value"],
+        doc["balance"]["floor"]["coning_deg"]["p997_lognormal"]
+    );
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    assert!(
+        md.contains("on common random numbers (300 paired runs, 95 % CIs)"),
+        "summary"
+    );
+    assert!(md.contains("| recommended − floor (paired) |"), "evidence table");
+    if val("difference_deg") < 0.0 {
+        assert!(md.contains("Why below the floor:") && md.contains("Below the floor:"));
+    }
+}

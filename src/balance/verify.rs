@@ -1009,6 +1009,74 @@ impl Verification {
     }
 }
 
+impl VerificationView {
+    /// The verdict in words, as every output states it.
+    pub fn verdict_text(&self) -> &'static str {
+        if self.consistent {
+            "CONSISTENT: the payload is as installed"
+        } else {
+            "INCONSISTENT: the re-measurement does not match the installation record"
+        }
+    }
+
+    /// The joint test's outcome: χ², p, max |En| and the verdict.
+    pub fn outcome_text(&self) -> String {
+        format!(
+            "χ² = {:.2} (p = {}), max |En| = {:.2} → {}",
+            self.test.chi2,
+            crate::report::sig(self.test.p_value, 2),
+            self.test.max_abs_en,
+            self.verdict_text()
+        )
+    }
+
+    /// Which installed weights' absence this test would not see, with their detection
+    /// probabilities — or that every one would be seen.
+    pub fn detectability_text(&self) -> String {
+        let list: Vec<String> = self
+            .detectability
+            .iter()
+            .filter(|d| !d.detectable)
+            .map(|d| format!("{} {} (P(detect) = {:.2})", d.hole, d.part, d.detection_probability))
+            .collect();
+        if list.is_empty() {
+            "every installed weight's absence would be detected (χ² beyond the threshold)".into()
+        } else {
+            format!(
+                "too small to detect at these sessions' uncertainty (removal would not move χ² beyond {:.2}): {}",
+                self.test.chi2_threshold,
+                list.join(", ")
+            )
+        }
+    }
+
+    /// The installation as changes per hole: "U01: +B-M6-06", "L04: −W-M6-16", "U03: A → B".
+    pub fn changes_text(&self) -> String {
+        self.changes
+            .iter()
+            .map(|c| match (&c.removed, &c.installed) {
+                (None, Some(p)) => format!("{}: +{p}", c.hole),
+                (Some(r), None) => format!("{}: −{r}", c.hole),
+                (Some(r), Some(p)) => format!("{}: {r} → {p}", c.hole),
+                (None, None) => c.hole.clone(),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// Which inputs the sessions share, in words.
+    pub fn shared_text(&self) -> String {
+        if self.shared_inputs.is_empty() {
+            "shared inputs: none (sessions treated as independent)".into()
+        } else {
+            format!(
+                "shared inputs (correlated between the sessions): {}",
+                self.shared_inputs.join("; ")
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

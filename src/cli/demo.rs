@@ -77,6 +77,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         candidates: 5,
         installed: None,
         exclude: &[],
+        verify_before: None,
+        before_installed: None,
     })?;
     let text = summary(&p, &args, t0.elapsed().as_secs_f64());
     let passes = p.outcome.passes();

@@ -5,9 +5,10 @@ use super::measure::load_and_measure;
 use super::output::print_json;
 use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
 use spinbal::balance::workflow::{self, Options};
 use spinbal::report::pdf::{Paper, write_pdf};
-use spinbal::report::{ReportData, build, typical_trace, write};
+use spinbal::report::{ReportData, Verified, build, typical_trace, write};
 use std::path::{Path, PathBuf};
 
 /// Write the balance report (HTML, Markdown, installation CSV, JSON, SVG plots).
@@ -20,10 +21,16 @@ provenance with SHA-256 of every input), report.md (the same as Markdown, plots 
 installation.csv (hole, station, plane, part, material, mass_kg for the technician), report.json \
 (all the numbers) and the SVG plots. report.html prints to clean A4 or Letter pages; --pdf writes \
 report.pdf through headless Chromium (chromium, chromium-browser or google-chrome on PATH, or \
-SPINBAL_CHROMIUM) and fails with exit 2, naming the program, when none is installed.",
+SPINBAL_CHROMIUM) and fails with exit 2, naming the program, when none is installed.\n\n\
+After an installation, give the session measured after it with --installed (the weights now in \
+the payload) and the session measured before it with --verify-before: the report then has a \
+verification section — the same comparison, joint test, verdict and ranked diagnosis as \
+`spinbal verify BEFORE SESSION --installed INSTALLED` — and report.json a `verification` key.",
     after_help = "EXAMPLES:\n  spinbal report data/example/session.toml --payload data/example/payload.toml --out report/\n  \
 spinbal report remeasured.toml --payload payload.toml --installed installed.csv --runs 5000 --seed 3\n  \
-spinbal report session.toml --payload payload.toml --out report/ --pdf --paper letter"
+spinbal report session.toml --payload payload.toml --out report/ --pdf --paper letter\n  \
+spinbal report data/example/after-session.toml --payload data/example/payload.toml \\\n      \
+--installed data/example/installed.csv --verify-before data/example/session.toml --out report-after/"
 )]
 pub struct Args {
     /// Session TOML file.
@@ -49,6 +56,14 @@ pub struct Args {
     /// Exclude a reading, as SET:LINE (repeatable; the line an editor shows).
     #[arg(long, value_name = "SET:LINE")]
     pub exclude: Vec<String>,
+    /// Session measured before the installation: adds the verification of the
+    /// installation (`--installed`) against this report's session, as `spinbal verify`.
+    #[arg(long, value_name = "BEFORE.toml", requires = "installed")]
+    pub verify_before: Option<PathBuf>,
+    /// Weights already in the payload at the before-measurement (CSV `hole,part`;
+    /// default: the holes' `occupied` column), as `verify --before-installed`.
+    #[arg(long, value_name = "FILE", requires = "verify_before")]
+    pub before_installed: Option<PathBuf>,
     /// Print report.json on stdout as well.
     #[arg(long)]
     pub json: bool,
@@ -99,6 +114,9 @@ pub struct Request<'a> {
     pub candidates: usize,
     pub installed: Option<&'a Path>,
     pub exclude: &'a [String],
+    /// The session measured before the installation (adds the verification section).
+    pub verify_before: Option<&'a Path>,
+    pub before_installed: Option<&'a Path>,
 }
 
 /// Runs the whole workflow and writes the report.
@@ -115,10 +133,18 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         seed: r.seed.unwrap_or(hw.check.seed),
         installed: inst,
     };
+    let verification = match r.verify_before {
+        Some(before) => Some(verification(r, before, &hw, &s, &m, &opts.installed)?),
+        None => None,
+    };
     let o = workflow::run(&s, &m, &hw, &opts)?;
+    let mut extra_inputs: Vec<PathBuf> = r.installed.map(Path::to_path_buf).into_iter().collect();
+    if let Some((files, _)) = &verification {
+        extra_inputs.extend(files.iter().cloned());
+    }
     let mut inputs = s.input_files();
     inputs.extend(hw.input_files());
-    inputs.extend(r.installed.map(Path::to_path_buf));
+    inputs.extend(extra_inputs.iter().cloned());
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
@@ -132,7 +158,8 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         seed: opts.seed,
         trace,
         trace_run,
-        extra_inputs: r.installed.map(Path::to_path_buf).into_iter().collect(),
+        extra_inputs,
+        verification: verification.map(|(_, v)| v),
     };
     let built = build(&data)?;
     let outputs: Vec<PathBuf> = built.files.iter().map(|(n, _)| r.out.join(n)).collect();
@@ -150,6 +177,53 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     })
 }
 
+/// `spinbal verify BEFORE SESSION --installed …` for the report: the before session's
+/// input files and the verification.
+fn verification(
+    r: &Request,
+    before: &Path,
+    hw: &Hardware,
+    after_session: &spinbal::measure::session::Session,
+    after: &spinbal::measure::Measurement,
+    installed: &[(usize, usize)],
+) -> anyhow::Result<(Vec<PathBuf>, Verified)> {
+    let before_listed = match r.before_installed {
+        Some(p) => read_installed(p, hw)?,
+        None => Vec::new(),
+    };
+    // Linear (GUM) propagation only, as `verify`: the comparison is linear.
+    let (bs, bm) = load_and_measure(before, &[], 0, 1)?;
+    let sessions = Sessions {
+        before_session: &bs,
+        before: &bm,
+        after_session,
+        after,
+    };
+    let v = verify(
+        &sessions,
+        hw,
+        &Installation::new(hw, &before_listed, installed),
+        &VerifyOptions::default(),
+    )?;
+    for w in bm
+        .warnings
+        .iter()
+        .map(|w| format!("before session: {w}"))
+        .chain(v.warnings.iter().cloned())
+    {
+        eprintln!("warning: {w}");
+    }
+    let mut files = bs.input_files();
+    files.extend(r.before_installed.map(Path::to_path_buf));
+    Ok((
+        files,
+        Verified {
+            before_session: before.to_path_buf(),
+            view: v.view(hw),
+        },
+    ))
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let p = produce(&Request {
         session: &args.session,
@@ -160,6 +234,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         candidates: args.candidates,
         installed: args.installed.as_deref(),
         exclude: &args.exclude,
+        verify_before: args.verify_before.as_deref(),
+        before_installed: args.before_installed.as_deref(),
     })?;
     if args.pdf {
         let pdf = p.out.join("report.pdf");

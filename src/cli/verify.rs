@@ -83,25 +83,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 }
 
 fn print_view(v: &spinbal::balance::verify::VerificationView) {
-    let changes: Vec<String> = v
-        .changes
-        .iter()
-        .map(|c| match (&c.removed, &c.installed) {
-            (None, Some(p)) => format!("{}: +{p}", c.hole),
-            (Some(r), None) => format!("{}: −{r}", c.hole),
-            (Some(r), Some(p)) => format!("{}: {r} → {p}", c.hole),
-            (None, None) => c.hole.clone(),
-        })
-        .collect();
-    outln!("installation: {}", changes.join(", "));
-    if v.shared_inputs.is_empty() {
-        outln!("shared inputs: none (sessions treated as independent)");
-    } else {
-        outln!(
-            "shared inputs (correlated between the sessions): {}",
-            v.shared_inputs.join("; ")
-        );
-    }
+    outln!("installation: {}", v.changes_text());
+    outln!("{}", v.shared_text());
     let mut t = table(&[
         "element",
         "unit",
@@ -122,17 +105,7 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
     }
     outln!("{t}");
     outln!("test: {}", v.test.description);
-    outln!(
-        "χ² = {:.2} (p = {}), max |En| = {:.2} → {}",
-        v.test.chi2,
-        sig(v.test.p_value, 2),
-        v.test.max_abs_en,
-        if v.consistent {
-            "CONSISTENT: the payload is as installed"
-        } else {
-            "INCONSISTENT: the re-measurement does not match the installation record"
-        }
-    );
+    outln!("{}", v.outcome_text());
     if !v.diagnosis.is_empty() {
         let mut t = table(&[
             "rank",
@@ -158,19 +131,5 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
         }
         outln!("most likely single mistakes:\n{t}");
     }
-    if v.undetectable.is_empty() {
-        outln!("every installed weight's absence would be detected (χ² beyond the threshold)");
-    } else {
-        let list: Vec<String> = v
-            .detectability
-            .iter()
-            .filter(|d| !d.detectable)
-            .map(|d| format!("{} {} (P(detect) = {:.2})", d.hole, d.part, d.detection_probability))
-            .collect();
-        outln!(
-            "too small to detect at these sessions' uncertainty (removal would not move χ² beyond {:.2}): {}",
-            v.test.chi2_threshold,
-            list.join(", ")
-        );
-    }
+    outln!("{}", v.detectability_text());
 }

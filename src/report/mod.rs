@@ -6,7 +6,7 @@
 //! |---|---|
 //! | [`format`] | numbers rounded to their uncertainty, dates, escaping |
 //! | [`render`] | the section / table / figure model, rendered to HTML and Markdown |
-//! | [`sections`] | one function per section: summary, measurement, design, evidence, holes, provenance, sign-off |
+//! | [`sections`] | one function per section: summary, verification (when given the before session), measurement, design, evidence, holes, provenance, sign-off |
 //! | [`warnings`] | the warning list with severity and section |
 //! | [`plot`] | SVG histograms, traces, hole maps |
 //! | [`pdf`] | `report.pdf` through headless Chromium |
@@ -94,6 +94,15 @@ pub struct ReportData<'a> {
     pub trace_run: u64,
     /// Extra input files to list (e.g. the installed-weights CSV).
     pub extra_inputs: Vec<PathBuf>,
+    /// The verification of the installation, when the report was given the session
+    /// measured before it (`report --verify-before`).
+    pub verification: Option<Verified>,
+}
+
+/// A verification for the report: the before session's path and `verify`'s view.
+pub struct Verified {
+    pub before_session: PathBuf,
+    pub view: crate::balance::verify::VerificationView,
 }
 
 /// A built report: every file in memory, and `report.json`'s document.
@@ -131,6 +140,9 @@ struct ReportView<'a> {
     trace_run: u64,
     /// Every warning with its severity and section.
     warnings: &'a [warnings::Warning],
+    /// `verify --json`'s document, when the report was given the before session.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    verification: Option<&'a crate::balance::verify::VerificationView>,
 }
 
 #[derive(Serialize)]
@@ -148,7 +160,11 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         best,
         level: d.hw.requirements.level,
     };
-    let warns = warnings::collect(d.measurement, d.outcome);
+    let mut warns = warnings::collect(d.measurement, d.outcome);
+    if let Some(v) = &d.verification {
+        warns.extend(warnings::verification(&v.view));
+        warns.sort_by_key(|w| w.severity);
+    }
     let inputs = sections::inputs(d)?;
     let date = today_utc();
     let payload = sections::payload(d);
@@ -161,15 +177,22 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
             sections::BUILD_ID_SHORT
         ),
         passes: d.outcome.passes(),
-        sections: vec![
-            sections::summary(&c, &warns),
-            sections::measurement(&c)?,
-            sections::design(&c),
-            sections::evidence(&c)?,
-            sections::holes(&c)?,
-            sections::provenance(&c, &inputs, &date),
-            sections::signoff(&c, &date),
-        ],
+        sections: [sections::summary(&c, &warns)]
+            .into_iter()
+            .chain(
+                d.verification
+                    .as_ref()
+                    .map(|v| sections::verification(&c, &v.before_session.display().to_string(), &v.view)),
+            )
+            .chain([
+                sections::measurement(&c)?,
+                sections::design(&c),
+                sections::evidence(&c)?,
+                sections::holes(&c)?,
+                sections::provenance(&c, &inputs, &date),
+                sections::signoff(&c, &date),
+            ])
+            .collect(),
     };
     let json = serde_json::to_value(ReportView {
         spinbal_version: env!("CARGO_PKG_VERSION"),
@@ -185,6 +208,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         balance: outcome_view(d.hw, d.outcome),
         trace_run: d.trace_run,
         warnings: &warns,
+        verification: d.verification.as_ref().map(|v| &v.view),
     })?;
     let mut files: Vec<(String, Vec<u8>)> = vec![
         ("report.html".into(), render::html(&doc).into_bytes()),

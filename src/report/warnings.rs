@@ -14,7 +14,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, Serialize)]
 pub struct Warning {
     pub severity: Severity,
-    /// Section id: `measurement`, `design` or `evidence`.
+    /// Section id: `measurement`, `design`, `evidence` or `verification`.
     pub section: &'static str,
     pub text: String,
 }
@@ -73,6 +73,47 @@ pub fn collect(m: &Measurement, o: &Outcome) -> Vec<Warning> {
         text: t.clone(),
     }));
     w.sort_by_key(|w| w.severity);
+    w
+}
+
+/// The verification's warnings: an inconsistent installation (high, with the top
+/// diagnosis), weights too light to verify (low), and `verify`'s own (medium).
+pub fn verification(v: &crate::balance::verify::VerificationView) -> Vec<Warning> {
+    let mut w = Vec::new();
+    if !v.consistent {
+        w.push(Warning {
+            severity: Severity::High,
+            section: "verification",
+            text: format!(
+                "{}; most likely: {}",
+                v.outcome_text(),
+                v.diagnosis
+                    .first()
+                    .map_or("no single mistake was tried".into(), |d| format!(
+                        "{} ({}{})",
+                        d.description,
+                        d.mistake,
+                        if d.explains {
+                            ", explains the data"
+                        } else {
+                            ", does not explain the data alone"
+                        }
+                    ))
+            ),
+        });
+    }
+    if v.detectability.iter().any(|d| !d.detectable) {
+        w.push(Warning {
+            severity: Severity::Low,
+            section: "verification",
+            text: v.detectability_text(),
+        });
+    }
+    w.extend(v.warnings.iter().map(|t| Warning {
+        severity: Severity::Medium,
+        section: "verification",
+        text: t.clone(),
+    }));
     w
 }
 

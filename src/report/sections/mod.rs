@@ -8,6 +8,7 @@ mod measurement;
 pub(crate) mod provenance;
 mod signoff;
 mod summary;
+mod verification;
 
 pub use design::design;
 pub use evidence::evidence;
@@ -16,6 +17,7 @@ pub use measurement::{measurement, readings_plots};
 pub use provenance::{BUILD_ID, BUILD_ID_SHORT, Input, inputs, provenance, sha256_file};
 pub use signoff::signoff;
 pub use summary::summary;
+pub use verification::verification;
 
 use super::ReportData;
 use super::render::Section;
@@ -31,8 +33,9 @@ pub struct Ctx<'a> {
 }
 
 /// (id, title) of every section, in order.
-pub const SECTIONS: [(&str, &str); 7] = [
+pub const SECTIONS: [(&str, &str); 8] = [
     ("summary", "Summary verdict"),
+    ("verification", "Verification of the installation"),
     ("measurement", "Measurement"),
     ("design", "Balance design"),
     ("evidence", "Monte Carlo evidence"),

@@ -66,6 +66,25 @@ fn summary_text(c: &Ctx) -> String {
             pm(ry.value, ry.u)
         ));
     }
+    if let Some(v) = &d.verification {
+        t.push_str(&format!(
+            " Installation checked against the session measured before it: {}",
+            v.view.verdict_text()
+        ));
+        match v.view.diagnosis.first() {
+            Some(top) => t.push_str(&format!(
+                "; most likely {} (see the verification section).",
+                top.description
+            )),
+            None => t.push('.'),
+        }
+        if !v.view.consistent {
+            t.push_str(
+                " The design below starts from the installation record, which the re-measurement contradicts: \
+                 correct the installation (or the record) first.",
+            );
+        }
+    }
     if let Some(a) = &o.floor.advice {
         t.push_str(&format!(" Advice: {a}"));
     }

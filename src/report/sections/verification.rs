@@ -1,0 +1,84 @@
+//! Verification of the installation: the report's session (measured after the
+//! installation) against the prediction from the before session plus the installation
+//! record — the same comparison, test and diagnosis as `spinbal verify`
+//! ([`crate::balance::verify::verify`], docs/balancing.md "Verification after
+//! installation").
+
+use super::{Ctx, section};
+use crate::balance::verify::VerificationView;
+use crate::report::format::{pm, sig};
+use crate::report::render::{Block, Section, Table, Tone};
+
+pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
+    let mut s = section("verification");
+    s.blocks.push(Block::Para(format!(
+        "This report's session ({}) was measured after the installation; the before session ({before}) plus \
+         the installation record predicts it. Installation: {}. {}.",
+        c.d.session.path.display(),
+        v.changes_text(),
+        capitalise(&v.shared_text()),
+    )));
+    let mut t = Table::new(&[
+        "element",
+        "unit",
+        "predicted ± u",
+        "measured ± u",
+        "u(difference)",
+        "En",
+    ]);
+    for e in &v.elements {
+        t.row(vec![
+            e.name.to_string(),
+            e.unit.to_string(),
+            pm(e.predicted, e.u_predicted),
+            pm(e.measured, e.u_measured),
+            sig(e.u_difference, 2),
+            format!("{:+.2}", e.en),
+        ]);
+    }
+    s.blocks.push(Block::Table(t));
+    s.blocks.push(Block::Para(format!("Test: {}.", v.test.description)));
+    s.blocks.push(Block::Callout {
+        tone: if v.consistent { Tone::Ok } else { Tone::Caution },
+        text: v.outcome_text(),
+    });
+    if !v.diagnosis.is_empty() {
+        s.blocks.push(Block::Para(
+            "Most likely single mistakes, best first (ranked by χ² after correcting for the mistake; \"explains\": \
+             the corrected comparison passes the same test):"
+                .into(),
+        ));
+        let mut t = Table::new(&[
+            "rank",
+            "mistake",
+            "hole",
+            "part",
+            "what",
+            "χ² after",
+            "max |En| after",
+            "explains",
+        ]);
+        for (i, d) in v.diagnosis.iter().enumerate() {
+            t.row(vec![
+                (i + 1).to_string(),
+                d.mistake.to_string(),
+                d.hole.clone(),
+                d.part.clone(),
+                d.description.clone(),
+                format!("{:.2}", d.chi2_after),
+                format!("{:.2}", d.max_abs_en_after),
+                if d.explains { "yes" } else { "no" }.to_string(),
+            ]);
+        }
+        s.blocks.push(Block::Table(t));
+    }
+    s.blocks
+        .push(Block::Para(format!("{}.", capitalise(&v.detectability_text()))));
+    s
+}
+
+/// The sentence with its first letter in upper case.
+fn capitalise(t: &str) -> String {
+    let mut c = t.chars();
+    c.next().map_or(String::new(), |f| f.to_uppercase().chain(c).collect())
+}
