@@ -1330,6 +1330,129 @@ mod tests {
         }
     }
 
+    /// At the shipped example's precision (`Truth::example_like`: σ = 0.3 ms, 10
+    /// readings per set, mass to 0.5 g, CoM to 50 µm, as data/example/session.toml),
+    /// 30 seeds per mistake type: how often each is flagged and how often it is the top
+    /// diagnosis, the mean χ² − ν (an estimate of the noncentrality λ) and the
+    /// detection probability that λ implies; a light weight's absence is stated as too
+    /// small to detect (docs/balancing.md records the numbers).
+    #[test]
+    fn detection_at_the_example_precision() {
+        let hw = hardware();
+        let l = listed(&hw);
+        let u03 = hole(&hw, "U03");
+        // The light case: a 1.45 g brass weight listed in U05 but not installed.
+        let (u05, b06) = (hole(&hw, "U05"), part(&hw, "B-M6-06"));
+        let light: Vec<(usize, usize)> = [l.clone(), vec![(u05, b06)]].concat();
+        let (u13, l03, u04, u16) = (hole(&hw, "U13"), hole(&hw, "L03"), hole(&hw, "U04"), hole(&hw, "U16"));
+        // (name, listed, actually installed, the mistake's kind and where it is).
+        type Row<'a> = (&'a str, Vec<(usize, usize)>, Vec<(usize, usize)>, MistakeKind, usize);
+        let cases: Vec<Row> = vec![
+            (
+                "mirror (opposite)",
+                l.clone(),
+                swap_hole(&l, u03, u13),
+                MistakeKind::MirrorHole,
+                u13,
+            ),
+            (
+                "mirror (other plane)",
+                l.clone(),
+                swap_hole(&l, u03, l03),
+                MistakeKind::MirrorHole,
+                l03,
+            ),
+            (
+                "neighbour",
+                l.clone(),
+                swap_hole(&l, u03, u04),
+                MistakeKind::NeighbourHole,
+                u04,
+            ),
+            (
+                "wrong part",
+                l.clone(),
+                swap_part(&l, u03, part(&hw, "B-M6-10")),
+                MistakeKind::WrongPart,
+                u03,
+            ),
+            (
+                "missing",
+                l.clone(),
+                l.iter().copied().filter(|&(h, _)| h != u03).collect(),
+                MistakeKind::MissingWeight,
+                u03,
+            ),
+            (
+                "extra",
+                l.clone(),
+                [l.clone(), vec![(u16, part(&hw, "W-M6-16"))]].concat(),
+                MistakeKind::ExtraWeight,
+                u16,
+            ),
+            (
+                "missing light (1.45 g)",
+                light.clone(),
+                l.clone(),
+                MistakeKind::MissingWeight,
+                u05,
+            ),
+        ];
+        let n = 30;
+        let t = Truth::example_like();
+        let threshold = Test::new(ALPHA, 10, 10).chi2_threshold;
+        for (name, listed, actual, kind, where_) in cases {
+            // Flagged; top diagnosis of the right kind at the right hole; exactly right
+            // (also the right part for a wrong part).
+            let (mut detected, mut top, mut exact, mut chi2_sum) = (0, 0, 0, 0.0);
+            let mut stated_light = 0;
+            for i in 0..n {
+                let v = verify_pair(&t, &hw, &listed, &actual, 6000 + i, false);
+                chi2_sum += v.comparison.chi2;
+                let view = v.view(&hw);
+                if view.undetectable.iter().any(|h| h == "U05") {
+                    stated_light += 1;
+                    assert!(view.detectability_text().contains("too small to detect"));
+                    assert!(view.detectability_text().contains("U05 B-M6-06"));
+                }
+                if !v.consistent {
+                    detected += 1;
+                    let d = &v.diagnosis[0].mistake;
+                    if d.kind == kind && d.actual_hole.unwrap_or(d.hole) == where_ {
+                        top += 1;
+                    }
+                    let implied = d.apply(&Installation::new(&hw, &[], &listed).after);
+                    if implied == Installation::new(&hw, &[], &actual).after {
+                        exact += 1;
+                    } else {
+                        eprintln!("  {name}, seed {}: top diagnosis {}", 6000 + i, d.describe(&hw));
+                    }
+                }
+            }
+            let lambda = (chi2_sum / n as f64 - 10.0).max(0.0);
+            let p = noncentral_chi2_sf(10, lambda, threshold);
+            eprintln!(
+                "{name}: detected {detected}/{n}, top diagnosis (kind and hole) {top}/{detected}, exact {exact}/{detected}, \
+                 mean χ² − ν = {lambda:.1}, P(detect | λ) = {p:.2}"
+            );
+            if name.starts_with("missing light") {
+                // Below the detectable size: stated as such on every seed, and rarely
+                // flagged (P(detect) ≈ 0.3).
+                assert_eq!(stated_light, n, "{name}");
+                assert!(detected <= n / 2, "{name}: {detected}/{n}");
+            } else {
+                // NOTE: every 8.15 g mistake here has λ ≥ 60 at the example's precision,
+                // so detection is certain. Naming it is harder than at the precise
+                // session: the neighbour hole is confused with moving the opposite
+                // weight the other way (measured 25 of 30 right), and a wrong part is
+                // found in the right hole but the lighter parts (1.45–2.6 g) are not
+                // told apart; 80 % of the right kind at the right hole is the bound.
+                assert!(detected == n, "{name}: {detected}/{n}");
+                assert!(top as f64 >= 0.8 * detected as f64, "{name}: {top}/{detected}");
+            }
+        }
+    }
+
     /// A light weight's absence at the example's precision is flagged as undetectable;
     /// at the precise session it is detectable.
     #[test]
