@@ -139,6 +139,12 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
             best.stats.b_field_deg.at(level),
             o.floor.stats.coning_deg.at(level)
         );
+        if let Some(f) = &o.floor_comparison {
+            say!("  floor    : {}", f.describe());
+            if let Some(why) = f.explanation() {
+                say!("  floor    : {why}");
+            }
+        }
         for r in &best.verdict.rows {
             say!(
                 "  {:<44} {:>20}  {:<10} {}",
