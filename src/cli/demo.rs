@@ -77,6 +77,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         candidates: 5,
         installed: None,
         exclude: &[],
+        verify_before: None,
+        before_installed: None,
     })?;
     let text = summary(&p, &args, t0.elapsed().as_secs_f64());
     let passes = p.outcome.passes();
@@ -146,6 +148,12 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
             best.stats.b_field_deg.at(level),
             o.floor.stats.coning_deg.at(level)
         );
+        if let Some(f) = &o.floor_comparison {
+            say!("  floor    : {}", f.describe());
+            if let Some(why) = f.explanation() {
+                say!("  floor    : {why}");
+            }
+        }
         for r in &best.verdict.rows {
             say!(
                 "  {:<44} {:>20}  {:<10} {}",
