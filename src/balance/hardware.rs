@@ -130,7 +130,7 @@ pub struct Check {
     /// Default hole position standard uncertainty (m) when holes.csv has none.
     #[serde(default = "d_pos_u")]
     pub hole_position_u_m: f64,
-    /// Node limit of the exact discrete search (nodes expanded).
+    /// Node limit of the exact discrete search (head nodes, docs/balancing.md).
     #[serde(default = "d_nodes")]
     pub max_nodes: usize,
     /// Wall-time limit of the exact discrete search (s); a search stopped by it says so
@@ -148,13 +148,11 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
-// NOTE: 200 node expansions (deterministic: the same input gives the same candidates on
-// any machine) and a 60 s wall-time safety net; see docs/performance.md for the times.
-// NOTE: 20 node expansions keep `balance` on the example at a few seconds on two
-// cores; 200 found the same candidates in 10 s (docs/performance.md). Raise it (and
-// `max_search_s`) for a longer proof attempt.
+// NOTE: 10 million head nodes of the exact search (deterministic: the same input gives
+// the same candidates on any machine); the shipped example needs 1.8 million to prove
+// its optimum (docs/performance.md). The 60 s wall-time limit is a safety net.
 fn d_nodes() -> usize {
-    20
+    10_000_000
 }
 fn d_search_s() -> f64 {
     60.0

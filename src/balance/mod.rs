@@ -15,6 +15,7 @@ mod relax;
 pub mod search;
 pub mod sheet;
 mod sqp;
+mod tail;
 mod trim;
 pub mod update;
 pub mod verify;

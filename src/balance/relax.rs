@@ -35,11 +35,58 @@ pub(super) fn add(a: &Vr, b: &Vr) -> Vr {
     std::array::from_fn(|i| a[i] + b[i])
 }
 
-/// One option of a free hole: its residual step (scaled) and cost.
+/// One option of a free hole: its residual step (scaled) v = scale · dir of its hole,
+/// and its cost.
 #[derive(Debug, Clone)]
 pub(super) struct Item {
     pub v: Vr,
     pub cost: f64,
+    /// The mass change (kg): v = scale · the hole's direction.
+    pub scale: f64,
+}
+
+/// The options of every search position. In the linearised model every option of a
+/// hole moves the residual along the same direction (the hole's Jacobian column) by its
+/// mass change, so z · v costs one dot product per hole, not per option.
+#[derive(Debug, Clone)]
+pub(super) struct Steps {
+    pub items: Vec<Vec<Item>>,
+    /// Residual step per kg of each position (scaled, per kg).
+    pub dir: Vec<Vr>,
+}
+
+impl Steps {
+    /// Positions with direction `dir[q]` and options (mass change kg, cost).
+    pub fn new(dir: Vec<Vr>, options: &[Vec<(f64, f64)>]) -> Self {
+        let items = dir
+            .iter()
+            .zip(options)
+            .map(|(d, opts)| {
+                opts.iter()
+                    .map(|&(scale, cost)| Item {
+                        v: std::array::from_fn(|i| scale * d[i]),
+                        cost,
+                        scale,
+                    })
+                    .collect()
+            })
+            .collect();
+        Self { items, dir }
+    }
+
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// min over the options of position q of z · v + c, with its option.
+    pub fn best(&self, q: usize, z: &Vr) -> Option<(f64, usize)> {
+        let zg = dot(z, &self.dir[q]);
+        self.items[q]
+            .iter()
+            .enumerate()
+            .map(|(o, it)| (it.scale * zg + it.cost, o))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
 }
 
 /// A vertex of the relaxation: Σ v and Σ c of one valid choice.
@@ -52,21 +99,10 @@ struct Vertex {
 /// Linear minimisation oracle: the choice of exactly `left` holes among positions
 /// `next..` (one option each) minimising Σ (v·z + c). Returns (Σ v, Σ c); `None` when
 /// fewer than `left` holes are free.
-fn lmo(
-    items: &[Vec<Item>],
-    next: usize,
-    left: usize,
-    z: &Vr,
-    scratch: &mut Vec<(f64, usize, usize)>,
-) -> Option<Vertex> {
+fn lmo(steps: &Steps, next: usize, left: usize, z: &Vr, scratch: &mut Vec<(f64, usize, usize)>) -> Option<Vertex> {
     scratch.clear();
-    for (q, opts) in items.iter().enumerate().skip(next) {
-        let best = opts
-            .iter()
-            .enumerate()
-            .map(|(o, it)| (dot(&it.v, z) + it.cost, o))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((m, o)) = best {
+    for q in next..steps.len() {
+        if let Some((m, o)) = steps.best(q, z) {
             scratch.push((m, q, o));
         }
     }
@@ -80,7 +116,7 @@ fn lmo(
     let mut u = [0.0; NR];
     let mut g = 0.0;
     for &(_, q, o) in &scratch[..left] {
-        let it = &items[q][o];
+        let it = &steps.items[q][o];
         u = add(&u, &it.v);
         g += it.cost;
     }
@@ -101,7 +137,7 @@ pub(super) struct Bound {
 /// `None`: no valid completion.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn bound(
-    items: &[Vec<Item>],
+    steps: &Steps,
     a: &Vr,
     base: f64,
     next: usize,
@@ -111,7 +147,7 @@ pub(super) fn bound(
     max_iter: usize,
 ) -> Option<Bound> {
     let mut scratch = Vec::new();
-    let s0 = lmo(items, next, left, z0, &mut scratch)?;
+    let s0 = lmo(steps, next, left, z0, &mut scratch)?;
     let objective = |s: &Vertex| {
         let w = add(a, &s.u);
         0.5 * dot(&w, &w) + s.g + base
@@ -131,7 +167,7 @@ pub(super) fn bound(
             break;
         }
         let w = add(a, &u);
-        let s = lmo(items, next, left, &w, &mut scratch)?;
+        let s = lmo(steps, next, left, &w, &mut scratch)?;
         let primal = 0.5 * dot(&w, &w) + g + base;
         let phi = dot(&w, a) - 0.5 * dot(&w, &w) + dot(&w, &s.u) + s.g + base;
         if phi > best.value {
@@ -205,11 +241,11 @@ pub(super) fn bound(
 /// residual, so the Hessian is the identity on w and the QP stays sparse and well scaled
 /// (residuals O(1–100), y ∈ [0, 1]). `None` when the solver fails: the caller keeps its
 /// Frank–Wolfe bound, which is valid for any z.
-pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: usize) -> Option<Vr> {
+pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize) -> Option<Vr> {
     use super::qp::{Qp, solve};
     use nalgebra::{DMatrix, DVector};
-    let cols: Vec<(usize, usize)> = (next..items.len())
-        .flat_map(|q| (0..items[q].len()).map(move |o| (q, o)))
+    let cols: Vec<(usize, usize)> = (next..steps.len())
+        .flat_map(|q| (0..steps.items[q].len()).map(move |o| (q, o)))
         .collect();
     let m = cols.len();
     let n = nr + m;
@@ -221,7 +257,7 @@ pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: us
         if i < nr {
             0.0
         } else {
-            items[cols[i - nr].0][cols[i - nr].1].cost
+            steps.items[cols[i - nr].0][cols[i - nr].1].cost
         }
     });
     let mut eq = Vec::new();
@@ -231,7 +267,7 @@ pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: us
             if i < nr {
                 if i == r { 1.0 } else { 0.0 }
             } else {
-                -items[cols[i - nr].0][cols[i - nr].1].v[r]
+                -steps.items[cols[i - nr].0][cols[i - nr].1].v[r]
             }
         });
         eq.push((row, *a_r));
@@ -246,7 +282,7 @@ pub(super) fn qp_z(items: &[Vec<Item>], a: &Vr, nr: usize, next: usize, left: us
         ineq.push((row, 0.0));
     }
     // Inequality block 2: at most one option per hole, Σ_o y_(q,o) ≤ 1 (so y ≤ 1 too).
-    for q in next..items.len() {
+    for q in next..steps.len() {
         let row = DVector::from_fn(n, |i, _| if i >= nr && cols[i - nr].0 == q { 1.0 } else { 0.0 });
         ineq.push((row, 1.0));
     }
@@ -268,16 +304,17 @@ mod tests {
     /// and for one weight from two holes on a line it is the convex-hull value.
     #[test]
     fn bound_is_below_every_choice_and_tight_on_a_hull() {
-        let it = |x: f64, y: f64, c: f64| Item {
-            v: [x, y, 0.0, 0.0, 0.0, 0.0, 0.0],
-            cost: c,
-        };
-        let items = vec![
-            vec![it(1.0, 0.0, 0.1), it(2.0, 0.5, 0.2)],
-            vec![it(-1.0, 1.0, 0.1)],
-            vec![it(0.0, -2.0, 0.3), it(0.5, -1.0, 0.05)],
-            vec![it(-0.5, -0.5, 0.0)],
-        ];
+        // Each hole moves the residual along its own direction by its options' masses.
+        let d = |x: f64, y: f64| -> Vr { [x, y, 0.0, 0.0, 0.0, 0.0, 0.0] };
+        let items = Steps::new(
+            vec![d(1.0, 0.0), d(-1.0, 1.0), d(0.0, -2.0), d(-0.5, -0.5)],
+            &[
+                vec![(1.0, 0.1), (2.0, 0.2)],
+                vec![(1.0, 0.1)],
+                vec![(1.0, 0.3), (0.5, 0.05)],
+                vec![(1.0, 0.0)],
+            ],
+        );
         let a: Vr = [-1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
         for left in 1..=3 {
             // True minimum by enumeration of exactly `left` holes.
@@ -293,7 +330,7 @@ mod tests {
                         best = best.min(0.5 * dot(&r, &r) + c);
                         continue;
                     }
-                    for o in &items[holes[d]] {
+                    for o in &items.items[holes[d]] {
                         stack.push((d + 1, add(&r, &o.v), c + o.cost));
                     }
                 }
@@ -315,7 +352,7 @@ mod tests {
         }
         // One weight, holes 0 (option 0) and 1: hull of (1,0,c .1) and (−1,1,c .1) from
         // a = (0,0): minimise ½‖(1−2t, t)‖² + 0.1 → t = 0.4, value ½(0.04+0.16)+0.1 = 0.2.
-        let items2 = vec![vec![it(1.0, 0.0, 0.1)], vec![it(-1.0, 1.0, 0.1)]];
+        let items2 = Steps::new(vec![d(1.0, 0.0), d(-1.0, 1.0)], &[vec![(1.0, 0.1)], vec![(1.0, 0.1)]]);
         let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, &[0.0; NR], f64::INFINITY, 500).unwrap();
         assert!((b.value - 0.2).abs() < 1e-8, "{}", b.value);
         assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, &[0.0; NR], f64::INFINITY, 500).is_none());

@@ -1,5 +1,5 @@
 //! The exact discrete search (docs/balancing.md, "Exact discrete search"): the K best
-//! weight configurations of the linearised objective, proven by best-first
+//! weight configurations of the linearised objective, proven by a meet-in-the-middle
 //! branch-and-bound split by the number of changed holes k, then re-evaluated with the
 //! exact update.
 //!
@@ -11,16 +11,24 @@
 //!
 //! linearised at the incumbent d* (so exact there). For a fixed k the per-weight cost μk
 //! is a constant, which removes the weak per-weight relaxation of a single search over
-//! all k. A node fixes the first weights in hole order and places the rest among the
-//! later holes; its bound is the count-constrained convex-hull relaxation of
-//! [`super::relax`]. Nodes are expanded lowest bound first, across every k, so the
-//! smallest open bound is a proven lower bound on the linearised optimum at any time.
+//! all k. A configuration at search positions q₁ < … < q_k is split into its head (the
+//! first k − t weights) and its tail (the last t ≤ 3). Heads are enumerated depth first,
+//! each node bounded by the count-constrained convex-hull relaxation of [`super::relax`]
+//! (at the parent's z for a first bound, refined by Frank–Wolfe above the last head
+//! level); every head that passes is completed by one query of the tail tables of
+//! [`super::tail`], whose bound is exact. The relaxation cannot see that a few discrete
+//! weights reach only some residuals — the gap between the relaxation and the optimum —
+//! and the tail query is where that gap is closed.
 //!
-//! Every configuration whose linearised objective is within a band δ of the K-th best is
-//! kept and re-evaluated exactly; the K candidates are the K best by the exact objective.
+//! The children of each count's root are searched in parallel (rayon), each branch
+//! against its own copy of the pool, so the result and the counts do not depend on the
+//! number of threads. Every configuration whose linearised objective is within a band δ
+//! of the K-th best is kept and re-evaluated exactly; the K candidates are the K best by
+//! the exact objective.
 
 use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
-use super::relax::{Item, NR, Vr, add, bound, dot, qp_z};
+use super::relax::{NR, Steps, Vr, add, bound, dot, qp_z};
+use super::tail::{Tables, Tail, Visit};
 use serde::Serialize;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -31,6 +39,8 @@ use std::time::Instant;
 pub struct SearchStats {
     /// Branch-and-bound nodes expanded.
     pub nodes: usize,
+    /// Tail-table queries of the exact search (one per head that passed its bound).
+    pub tail_queries: usize,
     /// Relaxation QP solves of the search (one per refined node).
     pub qp_solves: usize,
     /// Relaxation QPs the solver failed on: those nodes kept a weaker, still valid bound.
@@ -92,7 +102,7 @@ struct Space {
     holes: Vec<usize>,
     /// Option index (into `Problem::options`) of each item.
     opt_of: Vec<Vec<usize>>,
-    items: Vec<Vec<Item>>,
+    items: Steps,
     /// Linearised scaled residual with nothing changed.
     rc: Vr,
     /// Per change cost μ.
@@ -101,6 +111,8 @@ struct Space {
     nr: usize,
     /// Every option adds mass (plain design): a node over the budget is pruned.
     monotone: bool,
+    /// Tail tables of 1, 2, 3 weights (as many as fit in memory).
+    tails: Vec<Tables>,
 }
 
 /// A configuration found by the search: linearised objective and exact evaluation.
@@ -152,11 +164,13 @@ struct Run {
     lower_bound: f64,
     complete: bool,
     nodes: usize,
+    queries: usize,
     qp_solves: usize,
     qp_failures: usize,
 }
 
 /// The pool of the K best leaves plus every leaf within `band` of the K-th.
+#[derive(Debug, Clone)]
 struct Pool {
     keep: usize,
     band: f64,
@@ -199,23 +213,20 @@ impl Problem<'_> {
         for (k, rck) in rc.iter_mut().enumerate().take(nr) {
             *rck = r0[k] - (0..d_star.len()).map(|h| g[(k, h)] * d_star[h]).sum::<f64>();
         }
-        let mut items = Vec::new();
+        let mut options = Vec::new();
+        let mut dir = Vec::new();
         let mut opt_of = Vec::new();
         for &h in order {
             let idx: Vec<usize> = (1..opts[h].len()).collect();
-            items.push(
+            dir.push(std::array::from_fn(|k| if k < nr { g[(k, h)] } else { 0.0 }));
+            options.push(
                 idx.iter()
-                    .map(|&o| {
-                        let dm = opts[h][o].delta_kg;
-                        Item {
-                            v: std::array::from_fn(|k| if k < nr { g[(k, h)] * dm } else { 0.0 }),
-                            cost: t.mass_cost_per_kg * dm,
-                        }
-                    })
-                    .collect(),
+                    .map(|&o| (opts[h][o].delta_kg, t.mass_cost_per_kg * opts[h][o].delta_kg))
+                    .collect::<Vec<_>>(),
             );
             opt_of.push(idx);
         }
+        let items = Steps::new(dir, &options);
         Space {
             holes: order.to_vec(),
             opt_of,
@@ -224,7 +235,32 @@ impl Problem<'_> {
             mu: t.change_cost,
             nr,
             monotone: opts.iter().flatten().all(|o| o.delta_kg >= 0.0),
+            tails: Vec::new(),
         }
+    }
+
+    /// The tail tables of the exact search: every tail of t = 1, 2, 3 weights that keeps
+    /// stock and (plain design) the budget, while the tables fit in memory.
+    fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
+        let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
+        let admissible = |picks: &[(u16, u8)]| {
+            let mut used = vec![0usize; self.hw.parts.len()];
+            let mut mass = 0.0;
+            for &(q, o) in picks {
+                let opt = &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
+                if let Some(p) = opt.part {
+                    used[p] += 1;
+                }
+                mass += opt.delta_kg;
+            }
+            used.iter().zip(&self.hw.parts).all(|(u, p)| *u <= p.stock) && (!sp.monotone || mass <= budget)
+        };
+        // NOTE: at most 4e6 tails per table (~320 MB): 40 holes with 6 parts each make
+        // 2.1e6 tails of three weights; beyond the limit the tails stay shorter.
+        (1..=3)
+            .take_while(|&t| Tables::size(&sp.items.items, t) <= 4e6)
+            .map(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
+            .collect()
     }
 
     /// Exact evaluation of a node's fixed items as a complete configuration.
@@ -281,6 +317,38 @@ struct State {
 }
 
 impl State {
+    /// A copy for a parallel branch: the same pool and limits, fresh records.
+    fn fork(&self) -> Self {
+        Self {
+            pool: self.pool.clone(),
+            heap: BinaryHeap::new(),
+            best_k: self.best_k.clone(),
+            cut_k: vec![f64::INFINITY; self.cut_k.len()],
+            qp_solves: 0,
+            qp_failures: 0,
+            deadline: self.deadline,
+        }
+    }
+
+    /// Takes in what a parallel branch found and pruned.
+    fn merge(&mut self, other: State) {
+        for leaf in other.pool.leaves {
+            self.pool.insert(leaf);
+        }
+        for (k, leaf) in other.best_k.into_iter().enumerate() {
+            if let Some(l) = leaf
+                && self.best_k[k].as_ref().is_none_or(|b| l.lin < b.lin)
+            {
+                self.best_k[k] = Some(l);
+            }
+        }
+        for (k, c) in other.cut_k.into_iter().enumerate() {
+            self.cut(k, c);
+        }
+        self.qp_solves += other.qp_solves;
+        self.qp_failures += other.qp_failures;
+    }
+
     fn cut(&mut self, k: usize, b: f64) {
         self.cut_k[k] = self.cut_k[k].min(b);
     }
@@ -290,6 +358,92 @@ impl State {
             self.best_k[k] = Some(leaf.clone());
         }
         self.pool.insert(leaf);
+    }
+}
+
+/// Limits of an exact search at one count: head nodes and tail queries so far.
+struct Budget {
+    /// Head nodes and tail queries of this thread.
+    nodes: usize,
+    queries: usize,
+    max_nodes: usize,
+    deadline: Instant,
+    /// Head nodes of every thread, counted in steps of 64.
+    shared: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    /// The limit was met (sticky, so every level of the search stops).
+    stopped: bool,
+}
+
+impl Budget {
+    fn new(max_nodes: usize, deadline: Instant) -> Self {
+        Self {
+            nodes: 0,
+            queries: 0,
+            max_nodes,
+            deadline,
+            shared: Default::default(),
+            stopped: false,
+        }
+    }
+
+    /// A budget for another thread, counting against the same limits.
+    fn fork(&self) -> Self {
+        Self {
+            nodes: 0,
+            queries: 0,
+            stopped: self.stopped,
+            shared: self.shared.clone(),
+            ..*self
+        }
+    }
+
+    /// Counts one head node; `true` once the node or time limit is met.
+    fn tick(&mut self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.nodes += 1;
+        // NOTE: the shared count and the clock are read every 64 nodes (a node costs
+        // ≥ 1 µs, a read ~25 ns).
+        if !self.stopped && self.nodes.is_multiple_of(64) {
+            let all = self.shared.fetch_add(64, Relaxed) + 64;
+            self.stopped = all >= self.max_nodes || Instant::now() >= self.deadline;
+        }
+        self.stopped
+    }
+}
+
+/// The visitor of one head's tail query: every tail below the threshold completes the
+/// head into a configuration offered to the pool.
+struct Offer<'s, 'p> {
+    problem: &'s Problem<'p>,
+    opts: &'s [Vec<HoleOption>],
+    sp: &'s Space,
+    st: &'s mut State,
+    lim: &'s mut Budget,
+    k: usize,
+    head: &'s [(u16, u8)],
+}
+
+impl Visit for Offer<'_, '_> {
+    fn threshold(&self) -> f64 {
+        // A search stopped by its limits prunes everything left.
+        if self.lim.stopped {
+            f64::NEG_INFINITY
+        } else {
+            self.st.pool.threshold()
+        }
+    }
+    fn hit(&mut self, tail: &Tail, objective: f64) {
+        // Each exact evaluation counts as a node: a loose threshold cannot run away.
+        self.lim.tick();
+        let mut fixed = self.head.to_vec();
+        fixed.extend_from_slice(tail.picks());
+        self.problem
+            .offer(self.opts, self.sp, self.st, self.k, &fixed, objective);
+    }
+    fn pruned(&mut self, bound: f64) {
+        if !self.lim.stopped {
+            self.st.cut(self.k, bound);
+        }
     }
 }
 
@@ -326,10 +480,8 @@ impl Problem<'_> {
         let kids_left = node.k - node.fixed.len() - 1;
         let z = node.z;
         let zz = 0.5 * dot(&z, &z);
-        let m: Vec<f64> = sp
-            .items
-            .iter()
-            .map(|it| it.iter().map(|x| dot(&x.v, &z) + x.cost).fold(f64::INFINITY, f64::min))
+        let m: Vec<f64> = (0..sp.items.len())
+            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
             .collect();
         let suffix = suffix_smallest(&m, kids_left);
         #[allow(clippy::needless_range_loop)]
@@ -337,7 +489,7 @@ impl Problem<'_> {
             if npos - (q + 1) < kids_left {
                 break;
             }
-            for (o, it) in sp.items[q].iter().enumerate() {
+            for (o, it) in sp.items.items[q].iter().enumerate() {
                 let mut fixed = node.fixed.clone();
                 fixed.push((q as u16, o as u8));
                 let a = add(&node.a, &it.v);
@@ -427,6 +579,259 @@ impl Problem<'_> {
         }
     }
 
+    /// The exact search at `k` weights (module docs): heads depth first, each child
+    /// bounded at its parent's z (and refined by Frank–Wolfe above the last head level),
+    /// tails of `tails.t` weights from the tables. Returns `None` when every head was
+    /// searched (the count is proven), otherwise the smallest bound left open.
+    fn exact_heads(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        tails: &Tables,
+        node: &Node,
+        lim: &mut Budget,
+    ) -> Option<f64> {
+        let h = node.k - tails.t;
+        if node.fixed.len() == h {
+            lim.queries += 1;
+            let mut v = Offer {
+                problem: self,
+                opts,
+                sp,
+                st,
+                lim,
+                k: node.k,
+                head: &node.fixed,
+            };
+            tails.query(node.next, &node.a, node.cost, &mut v);
+            return lim.stopped.then_some(node.bound);
+        }
+        if node.fixed.len() + 1 == h {
+            return self.last_heads(opts, sp, st, tails, node, lim);
+        }
+        let mut kids = Vec::new();
+        self.expand_heads(sp, node, st, &mut kids);
+        kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
+        if node.fixed.is_empty() && rayon::current_num_threads() > 1 {
+            return self.parallel_heads(opts, sp, st, tails, kids, lim);
+        }
+        for i in 0..kids.len() {
+            if let Some(open) = self.head_child(opts, sp, st, tails, kids[i].clone(), lim) {
+                let rest = kids.get(i + 1).map_or(f64::INFINITY, |n| n.bound);
+                return Some(open.min(rest));
+            }
+        }
+        None
+    }
+
+    /// Searches one child of a head node: pruned on its bound, refined, then searched.
+    /// Returns the smallest bound left open when a limit stopped it.
+    fn head_child(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        tails: &Tables,
+        mut kid: Node,
+        lim: &mut Budget,
+    ) -> Option<f64> {
+        if lim.tick() {
+            return Some(kid.bound);
+        }
+        let thr = st.pool.threshold();
+        if kid.bound >= thr {
+            st.cut(kid.k, kid.bound);
+            return None;
+        }
+        // NOTE: Frank–Wolfe refinement (30 iterations from the parent's z) of every node
+        // above the heads: it tightens the first bounds of its children; the heads
+        // themselves go to the tail query, which prunes on its own exact bound.
+        let left = kid.k - kid.fixed.len();
+        match bound(&sp.items, &kid.a, kid.cost, kid.next, left, &kid.z, thr, 30) {
+            Some(b) => {
+                kid.bound = kid.bound.max(b.value);
+                kid.z = b.z;
+                if kid.bound >= thr {
+                    st.cut(kid.k, kid.bound);
+                    return None;
+                }
+            }
+            None => return None,
+        }
+        self.exact_heads(opts, sp, st, tails, &kid, lim)
+    }
+
+    /// The children of a count's root searched in parallel. Each branch starts from a
+    /// copy of the pool and prunes against its own threshold only, so what each branch
+    /// explores does not depend on the number of threads or their timing: the same input
+    /// gives the same candidates and counts on any machine (unless a limit stops it).
+    fn parallel_heads(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        tails: &Tables,
+        kids: Vec<Node>,
+        lim: &mut Budget,
+    ) -> Option<f64> {
+        use rayon::prelude::*;
+        let thr = st.pool.threshold();
+        let (live, dead): (Vec<Node>, Vec<Node>) = kids.into_iter().partition(|k| k.bound < thr);
+        for d in &dead {
+            st.cut(d.k, d.bound);
+        }
+        let fork = st.fork();
+        let branches: Vec<(State, Budget, Option<f64>)> = live
+            .into_par_iter()
+            .map(|kid| {
+                let (mut st2, mut lim2) = (fork.fork(), lim.fork());
+                let open = self.head_child(opts, sp, &mut st2, tails, kid, &mut lim2);
+                (st2, lim2, open)
+            })
+            .collect();
+        let mut open: Option<f64> = None;
+        for (st2, lim2, o) in branches {
+            st.merge(st2);
+            lim.nodes += lim2.nodes;
+            lim.queries += lim2.queries;
+            lim.stopped |= lim2.stopped;
+            if let Some(o) = o {
+                open = Some(open.map_or(o, |x: f64| x.min(o)));
+            }
+        }
+        open
+    }
+
+    /// The last head level, without building nodes (it is where the search spends its
+    /// time): every child (one more weight at a later position) bounded by φ at this
+    /// node's z, and the tails of each child that passes queried at once.
+    fn last_heads(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        tails: &Tables,
+        node: &Node,
+        lim: &mut Budget,
+    ) -> Option<f64> {
+        let npos = sp.items.len();
+        let z = node.z;
+        let zz = 0.5 * dot(&z, &z);
+        let m: Vec<f64> = (0..npos)
+            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
+            .collect();
+        let suffix = suffix_smallest(&m, tails.t);
+        let mut head = node.fixed.clone();
+        let base = dot(&z, &node.a) - zz + node.cost;
+        for (q, rest) in suffix.iter().enumerate().skip(node.next) {
+            let Some(rest) = *rest else { break };
+            if lim.tick() {
+                return Some(node.bound);
+            }
+            let zg = dot(&z, &sp.items.dir[q]);
+            for (o, it) in sp.items.items[q].iter().enumerate() {
+                let b = (base + it.scale * zg + it.cost + rest).max(node.bound);
+                if b >= st.pool.threshold() {
+                    st.cut(node.k, b);
+                    continue;
+                }
+                lim.queries += 1;
+                let a = add(&node.a, &it.v);
+                head.push((q as u16, o as u8));
+                let mut v = Offer {
+                    problem: self,
+                    opts,
+                    sp,
+                    st,
+                    lim,
+                    k: node.k,
+                    head: &head,
+                };
+                tails.query(q + 1, &a, node.cost + it.cost, &mut v);
+                head.pop();
+                if lim.stopped {
+                    return Some(node.bound);
+                }
+            }
+        }
+        None
+    }
+
+    /// The children of a head node: one more head weight at a later position, each
+    /// bounded by φ at the parent's z (valid for any z, docs of [`super::relax`]).
+    fn expand_heads(&self, sp: &Space, node: &Node, st: &mut State, sink: &mut Vec<Node>) {
+        let kids_left = node.k - node.fixed.len() - 1;
+        let z = node.z;
+        let zz = 0.5 * dot(&z, &z);
+        let m: Vec<f64> = (0..sp.items.len())
+            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
+            .collect();
+        let suffix = suffix_smallest(&m, kids_left);
+        let thr = st.pool.threshold();
+        for (q, rest) in suffix.iter().enumerate().skip(node.next) {
+            let Some(rest) = *rest else { break };
+            for (o, it) in sp.items.items[q].iter().enumerate() {
+                let a = add(&node.a, &it.v);
+                let cost = node.cost + it.cost;
+                let b = (dot(&z, &a) - zz + rest + cost).max(node.bound);
+                if b >= thr {
+                    st.cut(node.k, b);
+                    continue;
+                }
+                let mut fixed = node.fixed.clone();
+                fixed.push((q as u16, o as u8));
+                sink.push(Node {
+                    bound: b,
+                    strong: false,
+                    k: node.k,
+                    next: q + 1,
+                    fixed,
+                    a,
+                    cost,
+                    z,
+                });
+            }
+        }
+    }
+
+    /// The exact meet-in-the-middle search from each count's root (module docs), lowest
+    /// root bound first; returns (head nodes, tail queries, complete). A count stopped by a limit
+    /// leaves its open bound in `st.heap`.
+    fn exact(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        mut roots: Vec<Node>,
+        lim: Limits,
+    ) -> (usize, usize, bool) {
+        roots.sort_by(|a, b| a.bound.total_cmp(&b.bound));
+        let mut budget = Budget::new(lim.max_nodes, lim.deadline);
+        let mut complete = true;
+        for root in roots {
+            if root.bound >= st.pool.threshold() {
+                st.cut(root.k, root.bound);
+                continue;
+            }
+            if !complete {
+                st.heap.push(root);
+                continue;
+            }
+            let Some(tails) = sp.tails.get(root.k.min(sp.tails.len()).wrapping_sub(1)) else {
+                complete = false;
+                st.heap.push(root);
+                continue;
+            };
+            let res = self.exact_heads(opts, sp, st, tails, &root, &mut budget);
+            if let Some(open) = res {
+                complete = false;
+                st.heap.push(Node { bound: open, ..root });
+            }
+        }
+        (budget.nodes, budget.queries, complete)
+    }
+
     /// Best-first branch-and-bound over the counts `ks`, from the leaves in `pool`.
     fn branch_and_bound(
         &self,
@@ -473,44 +878,20 @@ impl Problem<'_> {
             });
         }
         // NOTE: a beam of 64 per count: ~64·k refinements, milliseconds on 40 holes.
+        let mut roots = Vec::new();
         for root in st.heap.clone().into_sorted_vec().into_iter().rev() {
-            if Instant::now() >= lim.deadline {
-                break;
-            }
             let mut r = root;
+            if Instant::now() >= lim.deadline {
+                roots.push(r);
+                continue;
+            }
             if self.refine(opts, sp, &mut st, &mut r, true) {
+                roots.push(r.clone());
                 self.dive(opts, sp, &mut st, r, 64);
             }
         }
-        let (mut nodes, mut pops, mut complete) = (0, 0usize, true);
-        while let Some(mut node) = st.heap.pop() {
-            let thr = st.pool.threshold();
-            if node.bound >= thr {
-                // Every open node is at least as high: all pruned.
-                st.cut(node.k, node.bound);
-                break;
-            }
-            // NOTE: the clock is read every 16 pops (a read costs ~25 ns, a pop ≥ 1 µs).
-            pops += 1;
-            if nodes >= lim.max_nodes || (pops % 16 == 0 && Instant::now() >= lim.deadline) {
-                complete = false;
-                st.heap.push(node);
-                break;
-            }
-            if !node.strong {
-                if !self.refine(opts, sp, &mut st, &mut node, true) {
-                    continue;
-                }
-                if st.heap.peek().is_some_and(|top| top.bound < node.bound) {
-                    st.heap.push(node);
-                    continue;
-                }
-            }
-            nodes += 1;
-            let mut kids = Vec::new();
-            self.expand(opts, sp, &node, &mut st, &mut kids);
-            st.heap.extend(kids);
-        }
+        st.heap.clear();
+        let (nodes, queries, complete) = self.exact(opts, sp, &mut st, roots, lim);
         let open = st.heap.peek().map_or(f64::INFINITY, |n| n.bound);
         for n in std::mem::take(&mut st.heap) {
             st.cut(n.k, n.bound);
@@ -523,6 +904,7 @@ impl Problem<'_> {
             cut_k: st.cut_k,
             complete,
             nodes,
+            queries,
             qp_solves: st.qp_solves,
             qp_failures: st.qp_failures,
         }
@@ -536,8 +918,8 @@ impl Problem<'_> {
         let mut cost = 0.0;
         for (q, &h) in sp.holes.iter().enumerate() {
             if let Some(o) = sp.opt_of[q].iter().position(|&x| x == choice[h]) {
-                a = add(&a, &sp.items[q][o].v);
-                cost += sp.items[q][o].cost + sp.mu;
+                a = add(&a, &sp.items.items[q][o].v);
+                cost += sp.items.items[q][o].cost + sp.mu;
             }
         }
         debug_assert!(choice.len() == opts.len());
@@ -647,7 +1029,8 @@ impl Problem<'_> {
             Some(c) => (0..self.n()).map(|h| opts[h][c.choice[h]].delta_kg).collect(),
             None => cont.mass_by_hole_kg.clone(),
         };
-        let sp = self.space(&opts, &d_star, &order);
+        let mut sp = self.space(&opts, &d_star, &order);
+        sp.tails = self.tail_tables(&opts, &sp);
         // NOTE: band δ = 1e-3 of the incumbent's objective (at least 1e-6): every
         // configuration within δ of the K-th best linearised objective is re-evaluated
         // exactly, which covers linearisation errors up to δ/2 (measured: ~1e-7 on the
@@ -687,7 +1070,9 @@ impl Problem<'_> {
             return Err(DesignError::NoCandidate(self.no_candidate_message(&opts, cont)));
         }
         let best_lin = leaves[0].lin;
-        let lin_err = leaves
+        // Over the K best and every configuration within the band: the ones ranked.
+        let lin_err = run
+            .pool
             .iter()
             .map(|l| (l.config.objective - l.lin).abs())
             .fold(0.0, f64::max);
@@ -697,6 +1082,7 @@ impl Problem<'_> {
         let proven_gap = (best_lin - run.lower_bound).max(0.0);
         let stats = SearchStats {
             nodes: run.nodes,
+            tail_queries: run.queries,
             qp_solves: run.qp_solves,
             qp_failures: run.qp_failures,
             complete: run.complete,
@@ -729,10 +1115,16 @@ impl Problem<'_> {
                         band: 0.0,
                         leaves: run.best_k.get(k).cloned().flatten().into_iter().collect(),
                     };
-                    // NOTE: each count gets an equal share of the node limit.
+                    // Each count left gets an equal share of the time left, so one hard
+                    // count cannot starve the others.
+                    let now = Instant::now();
+                    let left = (kmax + 1 - k) as u32;
+                    // NOTE: 1 % of the node limit per count: the front's extra counts are
+                    // the ones the main search ruled out, kept short (a fraction of a
+                    // second each on the example) and marked unproven when cut off.
                     let share = Limits {
-                        max_nodes: lim.max_nodes / kmax.max(1),
-                        ..lim
+                        max_nodes: (lim.max_nodes / 100).max(1),
+                        deadline: now + lim.deadline.saturating_duration_since(now) / left,
                     };
                     let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
                     let l = r.best_k.get(k).cloned().flatten();
@@ -787,7 +1179,7 @@ impl Problem<'_> {
         for &(q, o) in start {
             x[q as usize] = Some(o);
         }
-        let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items[q][o as usize]);
+        let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items.items[q][o as usize]);
         let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
         let (mut a, mut cost) = (sp.rc, 0.0);
         for (q, o) in x.iter().enumerate() {
@@ -853,14 +1245,14 @@ impl Problem<'_> {
                 }
             };
             for q in 0..npos {
-                let tos = std::iter::once(None).chain((0..sp.items[q].len()).map(|o| Some(o as u8)));
+                let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
                 for to in tos.filter(|t| *t != x[q]) {
                     let (a2, c2, dm) = step(&x, &a, cost, q, to);
                     consider(f(&a2, c2), dm, vec![(q, to)], &x, &used);
                     // Change a second, later position too (moving a weight, trading one
                     // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
                     for q2 in q + 1..npos {
-                        let tos2 = std::iter::once(None).chain((0..sp.items[q2].len()).map(|o| Some(o as u8)));
+                        let tos2 = std::iter::once(None).chain((0..sp.items.items[q2].len()).map(|o| Some(o as u8)));
                         for to2 in tos2.filter(|t| *t != x[q2]) {
                             let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
                             consider(f(&a3, c3), dm + dm2, vec![(q, to), (q2, to2)], &x, &used);
@@ -946,15 +1338,18 @@ mod tests {
 
     /// The shipped example against the independent reference optimum (a MIQP/MINLP
     /// solve of the same objective, docs/balancing.md): objective 0.390196 with six
-    /// weights, 34.05 g. Not met yet: within 60 s the search finds 0.504 (6 weights) and
-    /// proves a lower bound of 0.332 (docs/balancing.md, "Exact discrete search").
+    /// weights, 34.05 g, proven optimal. The node limit (not the generous time limit)
+    /// decides, so the test is the same on a loaded machine.
     #[test]
-    #[ignore = "issue 14 target not met yet: the search does not reach the reference optimum"]
     fn val_example_optimum_matches_the_independent_reference() {
         let (hw, b) = example();
         let p = plain(&hw, b);
         let cont = p.continuous().unwrap();
-        let (cands, stats) = p.discrete_within(&cont, 5, 10_000_000, 60.0).unwrap();
+        let (cands, stats) = p.discrete_within(&cont, 5, 100_000_000, 600.0).unwrap();
+        eprintln!(
+            "{:.2} s, {} head nodes, {} tail queries",
+            stats.elapsed_s, stats.nodes, stats.tail_queries
+        );
         let best = &cands[0];
         assert!(stats.complete && stats.proven_gap_relative <= 1e-6, "{stats:?}");
         assert!(best.objective <= 0.3902, "objective {}", best.objective);

@@ -1,0 +1,351 @@
+//! Tail tables of the exact discrete search (docs/balancing.md, "Exact discrete search").
+//!
+//! The search is a meet in the middle. A configuration of k weights at search positions
+//! q₁ < … < q_k is its head (the first h weights, enumerated depth first with the bound
+//! of [`super::relax`]) plus its tail (the last t = k − h ≤ 3 weights). Every tail —
+//! every combination of t options at t distinct positions — is tabulated once in a
+//! kd-tree, split first by the tail's first position (a head takes only tails after its
+//! last position) and then by its residual step u (scaled), that keeps the smallest tail
+//! cost of every box. For a head with scaled residual a and cost b, every tail in a box
+//! satisfies
+//!
+//! ```text
+//! b + ½‖a + u‖² + c_u  ≥  b + ½ dist²(−a, box) + min_box c
+//! ```
+//!
+//! so a query prunes whole boxes on the objective's own bound and visits only tails that
+//! can beat the threshold. Unlike the convex-hull bound, this one is exact: it sees that
+//! a sum of a few discrete weights cannot land just anywhere in the residual space, which
+//! is the gap between the relaxation and the discrete optimum (docs/balancing.md).
+
+use super::relax::{Item, NR, Vr, add, dot};
+
+/// One tail: its summed residual step and cost, and its (position, item) picks.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Tail {
+    pub u: Vr,
+    pub cost: f64,
+    picks: [(u16, u8); 3],
+    n: u8,
+}
+
+impl Tail {
+    /// The (position, item) picks of this tail.
+    pub fn picks(&self) -> &[(u16, u8)] {
+        &self.picks[..self.n as usize]
+    }
+}
+
+/// A kd-tree box: bounds of u, the smallest cost, the tails it holds and its children.
+#[derive(Debug, Clone)]
+struct Node {
+    lo: Vr,
+    hi: Vr,
+    min_cost: f64,
+    start: u32,
+    end: u32,
+    kids: Option<(u32, u32)>,
+    /// Largest first position of the box's tails: a query for tails from position
+    /// `from` on skips the box when it is smaller.
+    first_max: u16,
+}
+
+/// What a query reports to: the threshold it must beat, the tails that beat it, and the
+/// smallest bound of what it pruned (the search's proof of optimality per count).
+pub(super) trait Visit {
+    fn threshold(&self) -> f64;
+    fn hit(&mut self, tail: &Tail, objective: f64);
+    fn pruned(&mut self, bound: f64);
+}
+
+/// Tails as a kd-tree.
+#[derive(Debug)]
+struct Tree {
+    tails: Vec<Tail>,
+    nodes: Vec<Node>,
+}
+
+// NOTE: 16 tails per leaf: a leaf costs 16 distance evaluations (~50 ns), about what
+// descending one more level costs, and keeps the node array at 1/8 of the tails.
+const LEAF: usize = 16;
+
+impl Tree {
+    fn new(mut tails: Vec<Tail>, nr: usize) -> Self {
+        let mut nodes = Vec::with_capacity(2 * tails.len() / LEAF + 1);
+        if !tails.is_empty() {
+            build(&mut tails, 0, 0, nr, &mut nodes);
+        }
+        Self { tails, nodes }
+    }
+
+    /// Reports every tail with b + ½‖a + u‖² + c below the visitor's threshold.
+    fn query(&self, from: usize, a: &Vr, b: f64, nr: usize, v: &mut impl Visit) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let p: Vr = std::array::from_fn(|i| -a[i]);
+        let root = box_bound(&self.nodes[0], &p, nr) + b;
+        let q = Query {
+            from: from as u16,
+            a,
+            b,
+            p: &p,
+            nr,
+        };
+        self.visit(0, root, &q, v);
+    }
+
+    fn visit(&self, i: usize, lb: f64, q: &Query, v: &mut impl Visit) {
+        let n = &self.nodes[i];
+        if n.first_max < q.from {
+            return;
+        }
+        if lb >= v.threshold() {
+            v.pruned(lb);
+            return;
+        }
+        let (a, b, p, nr) = (q.a, q.b, q.p, q.nr);
+        match n.kids {
+            None => {
+                for t in self.tails[n.start as usize..n.end as usize]
+                    .iter()
+                    .filter(|t| t.picks[0].0 >= q.from)
+                {
+                    let w = add(a, &t.u);
+                    let f = b + 0.5 * dot(&w, &w) + t.cost;
+                    if f < v.threshold() {
+                        v.hit(t, f);
+                    } else {
+                        v.pruned(f);
+                    }
+                }
+            }
+            Some((l, r)) => {
+                let (l, r) = (l as usize, r as usize);
+                let (bl, br) = (
+                    box_bound(&self.nodes[l], p, nr) + b,
+                    box_bound(&self.nodes[r], p, nr) + b,
+                );
+                // Nearer box first: its hits lower the threshold for the other.
+                if bl <= br {
+                    self.visit(l, bl, q, v);
+                    self.visit(r, br, q, v);
+                } else {
+                    self.visit(r, br, q, v);
+                    self.visit(l, bl, q, v);
+                }
+            }
+        }
+    }
+}
+
+/// One query: tails from position `from` on, completing a head of scaled residual `a`
+/// (p = −a) and cost `b`.
+struct Query<'q> {
+    from: u16,
+    a: &'q Vr,
+    b: f64,
+    p: &'q Vr,
+    nr: usize,
+}
+
+/// ½ dist²(p, box) + the box's smallest cost: a lower bound of ½‖u − p‖² + c over it.
+fn box_bound(n: &Node, p: &Vr, nr: usize) -> f64 {
+    let d2: f64 = (0..nr)
+        .map(|i| {
+            let e = (n.lo[i] - p[i]).max(p[i] - n.hi[i]).max(0.0);
+            e * e
+        })
+        .sum();
+    0.5 * d2 + n.min_cost
+}
+
+// NOTE: the top 3 levels split on the first position (8 blocks of positions), the rest
+// on the widest residual dimension: a query for tails from a position on then skips
+// whole blocks, and one tree serves every head.
+const POSITION_LEVELS: usize = 3;
+
+/// Builds the subtree over `tails` (at `offset` in the tree's array) at `level`; returns
+/// its index.
+fn build(tails: &mut [Tail], offset: usize, level: usize, nr: usize, nodes: &mut Vec<Node>) -> u32 {
+    let mut lo = [f64::INFINITY; NR];
+    let mut hi = [f64::NEG_INFINITY; NR];
+    let mut min_cost = f64::INFINITY;
+    for t in tails.iter() {
+        for i in 0..nr {
+            lo[i] = lo[i].min(t.u[i]);
+            hi[i] = hi[i].max(t.u[i]);
+        }
+        min_cost = min_cost.min(t.cost);
+    }
+    let first_max = tails.iter().map(|t| t.picks[0].0).max().unwrap_or(0);
+    for i in nr..NR {
+        (lo[i], hi[i]) = (0.0, 0.0);
+    }
+    let me = nodes.len();
+    nodes.push(Node {
+        lo,
+        hi,
+        min_cost,
+        start: offset as u32,
+        end: (offset + tails.len()) as u32,
+        kids: None,
+        first_max,
+    });
+    if tails.len() > LEAF {
+        let mid = tails.len() / 2;
+        if level < POSITION_LEVELS {
+            tails.select_nth_unstable_by_key(mid, |t| t.picks[0].0);
+        } else {
+            // Split the widest dimension at its median.
+            let dim = (0..nr)
+                .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
+                .unwrap_or(0);
+            tails.select_nth_unstable_by(mid, |x, y| x.u[dim].total_cmp(&y.u[dim]));
+        }
+        let (left, right) = tails.split_at_mut(mid);
+        let l = build(left, offset, level + 1, nr, nodes);
+        let r = build(right, offset + mid, level + 1, nr, nodes);
+        nodes[me].kids = Some((l, r));
+    }
+    me as u32
+}
+
+/// Every admissible tail of exactly `t` weights, as one kd-tree.
+#[derive(Debug)]
+pub(super) struct Tables {
+    pub t: usize,
+    nr: usize,
+    tree: Tree,
+}
+
+impl Tables {
+    /// Number of tails of `t` weights over `items` (before the admissibility filter).
+    pub fn size(items: &[Vec<Item>], t: usize) -> f64 {
+        // Elementary symmetric polynomial of the option counts, e_t(n₁, …, n_P).
+        let mut e = [1.0, 0.0, 0.0, 0.0];
+        for it in items {
+            let n = it.len() as f64;
+            for j in (1..=t.min(3)).rev() {
+                e[j] += e[j - 1] * n;
+            }
+        }
+        e[t.min(3)]
+    }
+
+    /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget).
+    pub fn new(items: &[Vec<Item>], t: usize, nr: usize, admissible: impl Fn(&[(u16, u8)]) -> bool) -> Self {
+        assert!((1..=3).contains(&t), "tails of 1 to 3 weights");
+        let mut tails = Vec::new();
+        let mut picks = Vec::with_capacity(t);
+        for first in 0..items.len() {
+            collect(items, t, first, &mut picks, &mut tails, &admissible);
+        }
+        Self {
+            t,
+            nr,
+            tree: Tree::new(tails, nr),
+        }
+    }
+
+    /// Reports every tail whose first position is ≥ `from` and whose objective with a
+    /// head of scaled residual `a` and cost `b` is below the visitor's threshold.
+    pub fn query(&self, from: usize, a: &Vr, b: f64, v: &mut impl Visit) {
+        self.tree.query(from, a, b, self.nr, v);
+    }
+}
+
+/// Appends every tail of `t` picks starting with position `first` to `out`.
+fn collect(
+    items: &[Vec<Item>],
+    t: usize,
+    first: usize,
+    picks: &mut Vec<(u16, u8)>,
+    out: &mut Vec<Tail>,
+    admissible: &impl Fn(&[(u16, u8)]) -> bool,
+) {
+    let positions: Vec<usize> = match picks.last() {
+        None => vec![first],
+        Some(&(q, _)) => (q as usize + 1..items.len()).collect(),
+    };
+    for q in positions {
+        for o in 0..items[q].len() {
+            picks.push((q as u16, o as u8));
+            if picks.len() == t {
+                if admissible(picks) {
+                    let mut tail = Tail {
+                        u: [0.0; NR],
+                        cost: 0.0,
+                        picks: [(0, 0); 3],
+                        n: t as u8,
+                    };
+                    for (j, &(q, o)) in picks.iter().enumerate() {
+                        let it = &items[q as usize][o as usize];
+                        tail.u = add(&tail.u, &it.v);
+                        tail.cost += it.cost;
+                        tail.picks[j] = (q, o);
+                    }
+                    out.push(tail);
+                }
+            } else {
+                collect(items, t, first, picks, out, admissible);
+            }
+            picks.pop();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct All {
+        thr: f64,
+        hits: Vec<(Vec<(u16, u8)>, f64)>,
+    }
+    impl Visit for All {
+        fn threshold(&self) -> f64 {
+            self.thr
+        }
+        fn hit(&mut self, t: &Tail, f: f64) {
+            self.hits.push((t.picks().to_vec(), f));
+        }
+        fn pruned(&mut self, _: f64) {}
+    }
+
+    /// A query returns exactly the tails below the threshold, found by enumeration.
+    #[test]
+    fn query_returns_exactly_the_tails_below_the_threshold() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let items: Vec<Vec<Item>> = (0..9)
+            .map(|_| {
+                (0..rng.random_range(1..4))
+                    .map(|_| Item {
+                        v: std::array::from_fn(|i| if i < 6 { rng.random_range(-1.0..1.0) } else { 0.0 }),
+                        cost: rng.random_range(0.0..0.1),
+                        scale: 1.0,
+                    })
+                    .collect()
+            })
+            .collect();
+        for t in 1..=3 {
+            let tables = Tables::new(&items, t, 6, |_| true);
+            assert_eq!(tables.tree.tails.len() as f64, Tables::size(&items, t));
+            let a: Vr = [0.3, -0.2, 0.5, 0.0, 0.1, -0.4, 0.0];
+            for from in [0, 2, 5] {
+                let mut v = All { thr: 1.2, hits: vec![] };
+                tables.query(from, &a, 0.05, &mut v);
+                let mut want = 0;
+                for tl in tables.tree.tails.iter().filter(|tl| tl.picks[0].0 as usize >= from) {
+                    let w = add(&a, &tl.u);
+                    if 0.05 + 0.5 * dot(&w, &w) + tl.cost < 1.2 {
+                        want += 1;
+                    }
+                }
+                assert_eq!(v.hits.len(), want, "t {t} from {from}");
+                assert!(v.hits.iter().all(|(p, f)| *f < 1.2 && p[0].0 as usize >= from));
+            }
+        }
+    }
+}
