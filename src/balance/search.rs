@@ -94,6 +94,10 @@ pub struct FrontPoint {
 struct Limits {
     max_nodes: usize,
     deadline: Instant,
+    /// Search each count's root children in parallel. Their branches share the node
+    /// limit through one counter, so where a *node-limited* parallel search stops depends
+    /// on timing; the front's short, node-limited searches therefore run sequentially.
+    parallel: bool,
 }
 
 /// The search space: free holes in order, their options as residual steps.
@@ -372,6 +376,8 @@ struct Budget {
     shared: std::sync::Arc<std::sync::atomic::AtomicUsize>,
     /// The limit was met (sticky, so every level of the search stops).
     stopped: bool,
+    /// Search the root's children in parallel ([`Limits::parallel`]).
+    parallel: bool,
 }
 
 impl Budget {
@@ -383,6 +389,7 @@ impl Budget {
             deadline,
             shared: Default::default(),
             stopped: false,
+            parallel: true,
         }
     }
 
@@ -613,7 +620,7 @@ impl Problem<'_> {
         let mut kids = Vec::new();
         self.expand_heads(sp, node, st, &mut kids);
         kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
-        if node.fixed.is_empty() && rayon::current_num_threads() > 1 {
+        if node.fixed.is_empty() && lim.parallel {
             return self.parallel_heads(opts, sp, st, tails, kids, lim);
         }
         for i in 0..kids.len() {
@@ -662,7 +669,8 @@ impl Problem<'_> {
         self.exact_heads(opts, sp, st, tails, &kid, lim)
     }
 
-    /// The children of a count's root searched in parallel. Each branch starts from a
+    /// The children of a count's root, searched in parallel (on any number of threads,
+    /// one included, the same way). Each branch starts from a
     /// copy of the pool and prunes against its own threshold only, so what each branch
     /// explores does not depend on the number of threads or their timing: the same input
     /// gives the same candidates and counts on any machine (unless a limit stops it).
@@ -808,6 +816,7 @@ impl Problem<'_> {
     ) -> (usize, usize, bool) {
         roots.sort_by(|a, b| a.bound.total_cmp(&b.bound));
         let mut budget = Budget::new(lim.max_nodes, lim.deadline);
+        budget.parallel = lim.parallel;
         let mut complete = true;
         for root in roots {
             if root.bound >= st.pool.threshold() {
@@ -1048,7 +1057,11 @@ impl Problem<'_> {
         }
         let kmax = self.hw.targets.max_weights.min(order.len());
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
-        let lim = Limits { max_nodes, deadline };
+        let lim = Limits {
+            max_nodes,
+            deadline,
+            parallel: true,
+        };
         let run = self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim);
         let front = if self.installed.iter().all(|p| p.is_none()) {
             self.front(&opts, &sp, &run, kmax, lim)
@@ -1119,12 +1132,13 @@ impl Problem<'_> {
                     // count cannot starve the others.
                     let now = Instant::now();
                     let left = (kmax + 1 - k) as u32;
-                    // NOTE: 1 % of the node limit per count: the front's extra counts are
+                    // NOTE: 0.2 % of the node limit per count: the front's extra counts are
                     // the ones the main search ruled out, kept short (a fraction of a
                     // second each on the example) and marked unproven when cut off.
                     let share = Limits {
-                        max_nodes: (lim.max_nodes / 100).max(1),
+                        max_nodes: (lim.max_nodes / 500).max(1),
                         deadline: now + lim.deadline.saturating_duration_since(now) / left,
+                        parallel: false,
                     };
                     let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
                     let l = r.best_k.get(k).cloned().flatten();

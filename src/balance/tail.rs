@@ -71,10 +71,11 @@ const LEAF: usize = 16;
 
 impl Tree {
     fn new(mut tails: Vec<Tail>, nr: usize) -> Self {
-        let mut nodes = Vec::with_capacity(2 * tails.len() / LEAF + 1);
-        if !tails.is_empty() {
-            build(&mut tails, 0, 0, nr, &mut nodes);
-        }
+        let nodes = if tails.is_empty() {
+            Vec::new()
+        } else {
+            build(&mut tails, 0, 0, nr)
+        };
         Self { tails, nodes }
     }
 
@@ -165,50 +166,81 @@ fn box_bound(n: &Node, p: &Vr, nr: usize) -> f64 {
 // whole blocks, and one tree serves every head.
 const POSITION_LEVELS: usize = 3;
 
-/// Builds the subtree over `tails` (at `offset` in the tree's array) at `level`; returns
-/// its index.
-fn build(tails: &mut [Tail], offset: usize, level: usize, nr: usize, nodes: &mut Vec<Node>) -> u32 {
-    let mut lo = [f64::INFINITY; NR];
-    let mut hi = [f64::NEG_INFINITY; NR];
-    let mut min_cost = f64::INFINITY;
-    for t in tails.iter() {
-        for i in 0..nr {
-            lo[i] = lo[i].min(t.u[i]);
-            hi[i] = hi[i].max(t.u[i]);
-        }
-        min_cost = min_cost.min(t.cost);
+/// The box of `tails`: bounds of u, smallest cost, largest first position.
+fn bounding_node(tails: &[Tail], offset: usize, nr: usize) -> Node {
+    let mut lo = [0.0; NR];
+    let mut hi = [0.0; NR];
+    for i in 0..nr {
+        lo[i] = tails.iter().map(|t| t.u[i]).fold(f64::INFINITY, f64::min);
+        hi[i] = tails.iter().map(|t| t.u[i]).fold(f64::NEG_INFINITY, f64::max);
     }
-    let first_max = tails.iter().map(|t| t.picks[0].0).max().unwrap_or(0);
-    for i in nr..NR {
-        (lo[i], hi[i]) = (0.0, 0.0);
-    }
-    let me = nodes.len();
-    nodes.push(Node {
+    Node {
         lo,
         hi,
-        min_cost,
+        min_cost: tails.iter().map(|t| t.cost).fold(f64::INFINITY, f64::min),
         start: offset as u32,
         end: (offset + tails.len()) as u32,
         kids: None,
-        first_max,
-    });
-    if tails.len() > LEAF {
-        let mid = tails.len() / 2;
-        if level < POSITION_LEVELS {
-            tails.select_nth_unstable_by_key(mid, |t| t.picks[0].0);
-        } else {
-            // Split the widest dimension at its median.
-            let dim = (0..nr)
-                .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
-                .unwrap_or(0);
-            tails.select_nth_unstable_by(mid, |x, y| x.u[dim].total_cmp(&y.u[dim]));
-        }
-        let (left, right) = tails.split_at_mut(mid);
-        let l = build(left, offset, level + 1, nr, nodes);
-        let r = build(right, offset + mid, level + 1, nr, nodes);
-        nodes[me].kids = Some((l, r));
+        first_max: tails.iter().map(|t| t.picks[0].0).max().unwrap_or(0),
     }
-    me as u32
+}
+
+/// Splits `tails` at its median: by first position at the top levels, then along the
+/// widest residual dimension of the box `n`. Returns the split index.
+fn split(tails: &mut [Tail], n: &Node, level: usize, nr: usize) -> usize {
+    let mid = tails.len() / 2;
+    if level < POSITION_LEVELS {
+        tails.select_nth_unstable_by_key(mid, |t| t.picks[0].0);
+    } else {
+        let dim = (0..nr)
+            .max_by(|&x, &y| (n.hi[x] - n.lo[x]).total_cmp(&(n.hi[y] - n.lo[y])))
+            .unwrap_or(0);
+        tails.select_nth_unstable_by(mid, |x, y| x.u[dim].total_cmp(&y.u[dim]));
+    }
+    mid
+}
+
+// NOTE: subtrees of more than 2¹⁶ tails are built on two threads (rayon::join): the
+// example's 2.1 million three-weight tails take ~1 s on one core.
+const PARALLEL_BUILD: usize = 1 << 16;
+
+/// Builds the subtree over `tails` (at `offset` in the tree's array) at `level`, as its
+/// own node array with the root first.
+fn build(tails: &mut [Tail], offset: usize, level: usize, nr: usize) -> Vec<Node> {
+    let root = bounding_node(tails, offset, nr);
+    if tails.len() <= LEAF {
+        return vec![root];
+    }
+    let mid = split(tails, &root, level, nr);
+    let (left, right) = tails.split_at_mut(mid);
+    let (l, r) = if left.len() > PARALLEL_BUILD {
+        rayon::join(
+            || build(left, offset, level + 1, nr),
+            || build(right, offset + mid, level + 1, nr),
+        )
+    } else {
+        (
+            build(left, offset, level + 1, nr),
+            build(right, offset + mid, level + 1, nr),
+        )
+    };
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node {
+        kids: Some((1, 1 + l.len() as u32)),
+        ..root
+    });
+    let nl = l.len() as u32;
+    append(&mut nodes, l, 1);
+    append(&mut nodes, r, 1 + nl);
+    nodes
+}
+
+/// Appends a subtree's nodes, their child indices shifted to where the subtree lands.
+fn append(nodes: &mut Vec<Node>, part: Vec<Node>, shift: u32) {
+    nodes.extend(part.into_iter().map(|n| Node {
+        kids: n.kids.map(|(a, b)| (a + shift, b + shift)),
+        ..n
+    }));
 }
 
 /// Every admissible tail of exactly `t` weights, as one kd-tree.
@@ -234,13 +266,17 @@ impl Tables {
     }
 
     /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget).
-    pub fn new(items: &[Vec<Item>], t: usize, nr: usize, admissible: impl Fn(&[(u16, u8)]) -> bool) -> Self {
+    pub fn new(items: &[Vec<Item>], t: usize, nr: usize, admissible: impl Fn(&[(u16, u8)]) -> bool + Sync) -> Self {
         assert!((1..=3).contains(&t), "tails of 1 to 3 weights");
-        let mut tails = Vec::new();
-        let mut picks = Vec::with_capacity(t);
-        for first in 0..items.len() {
-            collect(items, t, first, &mut picks, &mut tails, &admissible);
-        }
+        use rayon::prelude::*;
+        let tails: Vec<Tail> = (0..items.len())
+            .into_par_iter()
+            .flat_map_iter(|first| {
+                let (mut out, mut picks) = (Vec::new(), Vec::with_capacity(t));
+                collect(items, t, first, &mut picks, &mut out, &admissible);
+                out
+            })
+            .collect();
         Self {
             t,
             nr,
@@ -262,7 +298,7 @@ fn collect(
     first: usize,
     picks: &mut Vec<(u16, u8)>,
     out: &mut Vec<Tail>,
-    admissible: &impl Fn(&[(u16, u8)]) -> bool,
+    admissible: &(impl Fn(&[(u16, u8)]) -> bool + Sync),
 ) {
     let positions: Vec<usize> = match picks.last() {
         None => vec![first],

@@ -92,6 +92,21 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
         t / iters as f64,
         format!("continuous SQP: {iters} QPs in {:.2} ms", t * 1e3),
     ));
+    let cont = problem.continuous()?;
+    let mut stats = None;
+    let t = best_of(repeat.min(3), || {
+        stats = Some(problem.discrete(&cont, 5, hw.check.max_nodes)?.1);
+        Ok(())
+    })?;
+    let detail = stats.map_or(String::new(), |s| {
+        format!(
+            "K = 5; {} head nodes, {} tail queries, {}",
+            s.nodes,
+            s.tail_queries,
+            if s.complete { "proven optimal" } else { "not proven" }
+        )
+    });
+    out.push(("exact discrete search (40 holes)".into(), t, detail));
     let opts = Options {
         candidates: 5,
         runs: 1000,

@@ -723,12 +723,10 @@ fn fused_state(
     let mean_meas = DVector::from_vec(mean_meas);
     let cov_meas = &s_meas * cov * s_meas.transpose();
     let fusion = match &session.prior {
-        Some(p) if p.fuses_any() => {
-            Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
-                path: path.to_string(),
-                source,
-            })?)
-        }
+        Some(p) if p.fuses_any() => Some(fuse(&mean_meas, &cov_meas, p).map_err(|source| MeasureError::Fusion {
+            path: path.to_string(),
+            source,
+        })?),
         _ => None,
     };
     let (mean, covariance) = match &fusion {
