@@ -326,7 +326,7 @@ fn report_reads_as_a_review_board_document() {
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
     for text in [&html, &md] {
         assert!(!text.contains("p997_lognormal") && !text.contains("p95_lognormal"));
-        assert!(text.contains("Branch-and-bound search: "));
+        assert!(text.contains("Exact search: "));
         assert!(text.contains("Prepared by") && text.contains("Checked by") && text.contains("Approved by"));
         assert!(text.contains(&format!("spinbal {} (", env!("CARGO_PKG_VERSION"))));
     }

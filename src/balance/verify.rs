@@ -688,7 +688,22 @@ pub struct Verification {
     pub diagnosis: Vec<Diagnosis>,
     /// Every installed weight of this installation: would its absence show?
     pub detectability: Vec<Detectability>,
+    /// The single mistakes of every kind (mirror, neighbour, wrong part, missing,
+    /// extra) this test would not see, smallest noncentrality first.
+    pub undetectable: Vec<UndetectableMistake>,
+    /// How many single-mistake hypotheses were judged.
+    pub hypotheses_judged: usize,
     pub warnings: Vec<String>,
+}
+
+/// A single mistake too small to detect at these sessions' uncertainty.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UndetectableMistake {
+    pub mistake: Mistake,
+    /// λ = δᵀ Σ_d⁻¹ δ ≤ the χ² threshold.
+    pub noncentrality: f64,
+    /// P(χ² > threshold) were it made.
+    pub detection_probability: f64,
 }
 
 /// Options of [`verify`].
@@ -776,31 +791,17 @@ pub fn verify(
         let (lambda, _) = cmp.quadratic(&delta);
         Ok((c, lambda))
     };
-    let mut detectability = Vec::new();
-    for ch in &changes {
-        if let Some(p) = ch.installed {
-            let m = Mistake {
-                kind: MistakeKind::MissingWeight,
-                hole: ch.hole,
-                part: p,
-                actual_hole: None,
-                actual_part: None,
-                relation: None,
-            };
-            let (_, lambda) = shift(&m)?;
-            detectability.push(Detectability {
-                hole: ch.hole,
-                part: p,
-                noncentrality: lambda,
-                detection_probability: noncentral_chi2_sf(test.dof, lambda, test.chi2_threshold),
-                detectable: lambda > test.chi2_threshold,
-            });
-        }
+    let detectability = weight_detectability(&changes, &test, &shift)?;
+    let mut judged = Vec::new();
+    for m in hypotheses(hw, inst) {
+        let (c, lambda) = shift(&m)?;
+        judged.push((m, c, lambda));
     }
+    let undetectable = undetectable_mistakes(&judged, &test);
+    let hypotheses_judged = judged.len();
     let mut diagnosis = Vec::new();
     if !consistent {
-        for m in hypotheses(hw, inst) {
-            let (c, lambda) = shift(&m)?;
+        for (m, c, lambda) in judged {
             diagnosis.push(Diagnosis {
                 chi2_after: c.chi2,
                 max_abs_en_after: c.max_abs_en(),
@@ -828,8 +829,56 @@ pub fn verify(
         changes,
         diagnosis,
         detectability,
+        undetectable,
+        hypotheses_judged,
         warnings,
     })
+}
+
+/// Whether each installed weight's absence would show: λ of its removal (module docs).
+fn weight_detectability(
+    changes: &[Change],
+    test: &Test,
+    shift: &impl Fn(&Mistake) -> Result<(Comparison, f64), VerifyError>,
+) -> Result<Vec<Detectability>, VerifyError> {
+    let mut detectability = Vec::new();
+    for ch in changes {
+        if let Some(p) = ch.installed {
+            let m = Mistake {
+                kind: MistakeKind::MissingWeight,
+                hole: ch.hole,
+                part: p,
+                actual_hole: None,
+                actual_part: None,
+                relation: None,
+            };
+            let (_, lambda) = shift(&m)?;
+            detectability.push(Detectability {
+                hole: ch.hole,
+                part: p,
+                noncentrality: lambda,
+                detection_probability: noncentral_chi2_sf(test.dof, lambda, test.chi2_threshold),
+                detectable: lambda > test.chi2_threshold,
+            });
+        }
+    }
+    Ok(detectability)
+}
+
+/// The judged single mistakes (mistake, corrected comparison, λ) the test would not
+/// see (λ ≤ the χ² threshold), smallest λ first.
+fn undetectable_mistakes(judged: &[(Mistake, Comparison, f64)], test: &Test) -> Vec<UndetectableMistake> {
+    let mut undetectable: Vec<UndetectableMistake> = judged
+        .iter()
+        .filter(|(_, _, lambda)| *lambda <= test.chi2_threshold)
+        .map(|(m, _, lambda)| UndetectableMistake {
+            mistake: m.clone(),
+            noncentrality: *lambda,
+            detection_probability: noncentral_chi2_sf(test.dof, *lambda, test.chi2_threshold),
+        })
+        .collect();
+    undetectable.sort_by(|a, b| a.noncentrality.total_cmp(&b.noncentrality));
+    undetectable
 }
 
 // ---------------------------------------------------------------------------------
@@ -912,6 +961,11 @@ pub struct VerificationView {
     pub detectability: Vec<DetectabilityView>,
     /// Holes whose weight's absence the test would not see.
     pub undetectable: Vec<String>,
+    /// Single mistakes of any kind the test would not see (described, with P(detect)),
+    /// smallest noncentrality first.
+    pub undetectable_mistakes: Vec<String>,
+    /// How many single-mistake hypotheses were judged.
+    pub hypotheses_judged: usize,
     pub warnings: Vec<String>,
 }
 
@@ -1004,6 +1058,18 @@ impl Verification {
                 .filter(|d| !d.detectable)
                 .map(|d| hole(d.hole))
                 .collect(),
+            undetectable_mistakes: self
+                .undetectable
+                .iter()
+                .map(|u| {
+                    format!(
+                        "{} (P(detect) = {:.2})",
+                        u.mistake.describe(hw),
+                        u.detection_probability
+                    )
+                })
+                .collect(),
+            hypotheses_judged: self.hypotheses_judged,
             warnings: self.warnings.clone(),
         }
     }
@@ -1048,6 +1114,27 @@ impl VerificationView {
                 list.join(", ")
             )
         }
+    }
+
+    /// Which single mistakes of any kind (mirror or neighbour hole, wrong part, missing or
+    /// extra weight) this test would not see — or that it would see every one.
+    pub fn mistakes_text(&self) -> String {
+        let n = self.undetectable_mistakes.len();
+        if n == 0 {
+            return format!(
+                "each of the {} single mistakes judged (mirror or neighbouring hole, wrong part, missing or extra weight) \
+                 would be detected",
+                self.hypotheses_judged
+            );
+        }
+        // NOTE: five listed, the least visible first; the JSON has them all.
+        let shown: Vec<&str> = self.undetectable_mistakes.iter().take(5).map(String::as_str).collect();
+        format!(
+            "{n} of the {} single mistakes judged are too small to detect at these sessions' uncertainty{}: {}",
+            self.hypotheses_judged,
+            if n > 5 { " (the five least visible)" } else { "" },
+            shown.join("; ")
+        )
     }
 
     /// The installation as changes per hole: "U01: +B-M6-06", "L04: −W-M6-16", "U03: A → B".
@@ -1414,6 +1501,13 @@ mod tests {
                     stated_light += 1;
                     assert!(view.detectability_text().contains("too small to detect"));
                     assert!(view.detectability_text().contains("U05 B-M6-06"));
+                    // The light weight's other mistakes are as invisible as its absence.
+                    assert!(
+                        view.mistakes_text().contains("too small to detect"),
+                        "{}",
+                        view.mistakes_text()
+                    );
+                    assert!(view.undetectable_mistakes.iter().any(|m| m.contains("U05")));
                 }
                 if !v.consistent {
                     detected += 1;

@@ -132,4 +132,5 @@ fn print_view(v: &spinbal::balance::verify::VerificationView) {
         outln!("most likely single mistakes:\n{t}");
     }
     outln!("{}", v.detectability_text());
+    outln!("{}", v.mistakes_text());
 }

@@ -703,33 +703,8 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
     let current_v = model
         .covariance(&cands, &current, true)
         .ok_or(DesignError::Singular { path: path.clone() })?;
-    // One search per group of fixtures the change budget allows; the best φ wins.
-    let mut best: Option<(Vec<usize>, f64)> = None;
-    for group in fixture_groups(session.fixtures.len(), opts.budget_changes) {
-        let allowed: Vec<bool> = cands.iter().map(|c| group[c.fixture]).collect();
-        if rank(&cands, &allowed.iter().map(|&a| a as usize).collect::<Vec<_>>()) < 6 {
-            continue;
-        }
-        // Start: the session's axes in the group at the minimum; when the budget
-        // cannot hold them, the session's design scaled (the exchange still improves it).
-        let mut start: Vec<usize> = cands
-            .iter()
-            .zip(&allowed)
-            .map(|(c, &a)| if c.in_session && a { MIN_REPEATS } else { 0 })
-            .collect();
-        if start.iter().sum::<usize>() > budget {
-            start = current
-                .iter()
-                .zip(&allowed)
-                .map(|(&n, &a)| if a { n } else { 0 })
-                .collect();
-        }
-        let (n, phi) = search(&model, &cands, &allowed, start, budget);
-        if phi.is_finite() && best.as_ref().is_none_or(|(_, b)| phi < *b) {
-            best = Some((n, phi));
-        }
-    }
-    let (n, _) = best.ok_or_else(|| match opts.budget_changes {
+    let best = best_over_fixture_groups(session, &model, &cands, &current, budget, opts.budget_changes);
+    let n = best.ok_or_else(|| match opts.budget_changes {
         Some(budget) => DesignError::Changes {
             path: path.clone(),
             budget,
@@ -765,36 +740,19 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
         .collect();
     let changes = fixture_changes(&cands, &n);
     let current_changes = fixture_changes(&cands, &current);
-    let mut summary = vec![added_dropped_sentence(budget, &orientations, &cands, &n)];
-    let mut sequence: Vec<&str> = orientations.iter().map(|o| o.fixture.as_str()).collect();
-    sequence.dedup();
-    summary.push(format!(
-        "fixture changes: {changes} ({}){}; the session's design: {current_changes}",
-        sequence.join(" → "),
-        opts.budget_changes.map_or(String::new(), |b| format!(", budget {b}"))
-    ));
-    let (pe, ce) = (predicted_u.elements(), current_u.elements());
-    for i in 3..6 {
-        summary.push(format!(
-            "u({}) from {:.2e} to {:.2e} kg·m²",
-            ELEMENT_NAMES[i], ce[i], pe[i]
-        ));
-    }
-    summary.push(format!(
-        "u(Ixx − Iyy) from {:.2e} to {:.2e} kg·m²",
-        current_u.ixx_minus_iyy, predicted_u.ixx_minus_iyy
-    ));
-    summary.push(noise.sentence());
-    if let Some(w) = &prior.predicted_u_without {
-        summary.push(format!(
-            "with the CAD prior (fused {}): the u above are posterior u; the readings alone give u(Pxy, Pxz, Pyz) = ({:.2e}, {:.2e}, {:.2e}), u(Ixx − Iyy) = {:.2e} kg·m²",
-            prior.fused.join(", "),
-            w.pxy,
-            w.pxz,
-            w.pyz,
-            w.ixx_minus_iyy
-        ));
-    }
+    let summary = summary_sentences(&SummaryInputs {
+        budget,
+        budget_changes: opts.budget_changes,
+        orientations: &orientations,
+        cands: &cands,
+        n: &n,
+        changes,
+        current_changes,
+        predicted_u: &predicted_u,
+        current_u: &current_u,
+        noise: &noise,
+        prior: &prior,
+    });
     Ok(Design {
         orientations,
         predicted_u,
@@ -807,6 +765,98 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
         prior,
         summary,
     })
+}
+
+/// The best design over every group of fixtures the change budget allows (one search
+/// per group, lowest φ wins); `None` when no group determines the tensor.
+fn best_over_fixture_groups(
+    session: &Session,
+    model: &Model,
+    cands: &[Candidate],
+    current: &[usize],
+    budget: usize,
+    budget_changes: Option<usize>,
+) -> Option<Vec<usize>> {
+    // One search per group of fixtures the change budget allows; the best φ wins.
+    let mut best: Option<(Vec<usize>, f64)> = None;
+    for group in fixture_groups(session.fixtures.len(), budget_changes) {
+        let allowed: Vec<bool> = cands.iter().map(|c| group[c.fixture]).collect();
+        if rank(cands, &allowed.iter().map(|&a| a as usize).collect::<Vec<_>>()) < 6 {
+            continue;
+        }
+        // Start: the session's axes in the group at the minimum; when the budget
+        // cannot hold them, the session's design scaled (the exchange still improves it).
+        let mut start: Vec<usize> = cands
+            .iter()
+            .zip(&allowed)
+            .map(|(c, &a)| if c.in_session && a { MIN_REPEATS } else { 0 })
+            .collect();
+        if start.iter().sum::<usize>() > budget {
+            start = current
+                .iter()
+                .zip(&allowed)
+                .map(|(&n, &a)| if a { n } else { 0 })
+                .collect();
+        }
+        let (n, phi) = search(model, cands, &allowed, start, budget);
+        if phi.is_finite() && best.as_ref().is_none_or(|(_, b)| phi < *b) {
+            best = Some((n, phi));
+        }
+    }
+    best.map(|(n, _)| n)
+}
+
+/// What the planner's summary sentences are about.
+struct SummaryInputs<'a> {
+    budget: usize,
+    budget_changes: Option<usize>,
+    orientations: &'a [DesignOrientation],
+    cands: &'a [Candidate],
+    n: &'a [usize],
+    changes: usize,
+    current_changes: usize,
+    predicted_u: &'a ElementU,
+    current_u: &'a ElementU,
+    noise: &'a ReadingNoise,
+    prior: &'a PriorUse,
+}
+
+/// The planner's summary: readings added and dropped, fixture changes, what the design
+/// buys per element, the noise model and the prior.
+fn summary_sentences(x: &SummaryInputs) -> Vec<String> {
+    let mut summary = vec![added_dropped_sentence(x.budget, x.orientations, x.cands, x.n)];
+    let mut sequence: Vec<&str> = x.orientations.iter().map(|o| o.fixture.as_str()).collect();
+    sequence.dedup();
+    summary.push(format!(
+        "fixture changes: {} ({}){}; the session's design: {}",
+        x.changes,
+        sequence.join(" → "),
+        x.budget_changes.map_or(String::new(), |b| format!(", budget {b}")),
+        x.current_changes
+    ));
+    let (pe, ce) = (x.predicted_u.elements(), x.current_u.elements());
+    for i in 3..6 {
+        summary.push(format!(
+            "u({}) from {:.2e} to {:.2e} kg·m²",
+            ELEMENT_NAMES[i], ce[i], pe[i]
+        ));
+    }
+    summary.push(format!(
+        "u(Ixx − Iyy) from {:.2e} to {:.2e} kg·m²",
+        x.current_u.ixx_minus_iyy, x.predicted_u.ixx_minus_iyy
+    ));
+    summary.push(x.noise.sentence());
+    if let Some(w) = &x.prior.predicted_u_without {
+        summary.push(format!(
+            "with the CAD prior (fused {}): the u above are posterior u; the readings alone give u(Pxy, Pxz, Pyz) = ({:.2e}, {:.2e}, {:.2e}), u(Ixx − Iyy) = {:.2e} kg·m²",
+            x.prior.fused.join(", "),
+            w.pxy,
+            w.pxz,
+            w.pyz,
+            w.ixx_minus_iyy
+        ));
+    }
+    summary
 }
 
 /// "N body readings: adding …, dropping …".

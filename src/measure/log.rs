@@ -396,12 +396,14 @@ impl PeriodLog {
         let holder_path = path.with_file_name(format!(".{name}.enter"));
         let mut file = lock_file(path, &holder_path, operator)?;
         let mut text = read_utf8(&mut file, path)?;
-        let bom = if text.starts_with('\u{feff}') { 3 } else { 0 };
+        let bom_len = |t: &str| if t.starts_with('\u{feff}') { 3 } else { 0 };
         let mut report = OpenReport::default();
-        if text[bom..].trim().is_empty() {
+        if text[bom_len(&text)..].trim().is_empty() {
             // Nothing but whitespace: no reading to keep; start with the full header.
             text = write_new_header(&mut file, path)?;
         }
+        // The new header has no BOM: measured after any rewrite.
+        let bom = bom_len(&text);
         let crlf = text.contains("\r\n");
         let header_line = text[bom..].lines().next().unwrap_or("").to_string();
         let (header, cols) = read_header(&header_line, path)?;
@@ -590,6 +592,26 @@ mod tests {
             std::fs::read_to_string(&p).unwrap(),
             "set,repeat,period_s\nIxx,1,1.6238\nIxx,2,1.6235\nIxx,3,1.6240\n"
         );
+    }
+
+    /// A file holding only a BOM and blank lines gets a fresh header (without the BOM),
+    /// read back whole: the BOM's length is not skipped twice.
+    #[test]
+    fn a_bom_only_file_gets_a_whole_header() {
+        let (_d, p) = log_with("\u{feff}\n  \n");
+        let (mut log, _) = PeriodLog::open(&p, "t").unwrap();
+        log.append(NewRow {
+            set: "Ixx",
+            period_text: "1.6240",
+            ..Default::default()
+        })
+        .unwrap();
+        assert_eq!(log.active("Ixx").len(), 1);
+        drop(log);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with("set,"), "{text:?}");
+        let (log, _) = PeriodLog::open(&p, "t").unwrap();
+        assert_eq!(log.active("Ixx").len(), 1);
     }
 
     #[test]

@@ -222,6 +222,21 @@ impl PriorSpec {
                 ));
             }
         }
+        let used = self.used_quantities(&value, &key)?;
+        Ok(Prior {
+            source: self.source.clone(),
+            value,
+            u,
+            used,
+        })
+    }
+
+    /// The quantities `use` fuses (names or groups), each one the prior gives a value for.
+    fn used_quantities(
+        &self,
+        value: &[Option<f64>; 10],
+        key: &impl Fn(&str, String, &str) -> SessionError,
+    ) -> Result<[bool; 10], SessionError> {
         let mut used = [false; 10];
         for name in &self.use_ {
             let idx: Vec<usize> = if let Some(i) = STATE_NAMES.iter().position(|n| n == name) {
@@ -249,12 +264,7 @@ impl PriorSpec {
                 used[i] = true;
             }
         }
-        Ok(Prior {
-            source: self.source.clone(),
-            value,
-            u,
-            used,
-        })
+        Ok(used)
     }
 }
 

@@ -41,15 +41,17 @@ pub fn design(c: &Ctx) -> Section {
 fn search_status(o: &Outcome) -> Block {
     let s = &o.search;
     let counts = format!(
-        "{} nodes, {} QP solves over {} holes",
-        s.nodes, s.qp_solves, s.holes_searched
+        "{} head nodes, {} tail queries over {} holes",
+        s.nodes, s.tail_queries, s.holes_searched
     );
     if s.complete {
         Block::Callout {
             tone: Tone::Ok,
             text: format!(
-                "Branch-and-bound search: complete ({counts}). The candidates are proven the best over the searched \
-                 holes; the best is {} above the continuous lower bound.",
+                "Exact search: complete ({counts}). The candidates are the proven {} best configurations of \
+                 the design objective over every hole and weight count (docs/balancing.md); the best is {} above the \
+                 continuous lower bound.",
+                o.candidates.len(),
                 sig(s.gap, 3)
             ),
         }
@@ -57,10 +59,10 @@ fn search_status(o: &Outcome) -> Block {
         Block::Callout {
             tone: Tone::Caution,
             text: format!(
-                "Branch-and-bound search: stopped at its node limit ({counts}). The candidates are the best found, \
+                "Exact search: stopped at its node or time limit ({counts}). The candidates are the best found, \
                  not proven best: the best may be up to {} (objective units) worse than the optimum over the searched \
-                 holes, and is {} above the continuous lower bound. Raise [check] max_nodes in the payload file to \
-                 search further.",
+                 holes, and is {} above the continuous lower bound. Raise [check] max_nodes or max_search_s in the payload \
+                 file to search further.",
                 sig(s.proven_gap, 3),
                 sig(s.gap, 3)
             ),

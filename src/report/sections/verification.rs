@@ -74,6 +74,8 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
     }
     s.blocks
         .push(Block::Para(format!("{}.", capitalise(&v.detectability_text()))));
+    s.blocks
+        .push(Block::Para(format!("{}.", capitalise(&v.mistakes_text()))));
     s
 }
 
