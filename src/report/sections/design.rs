@@ -25,6 +25,12 @@ pub fn design(c: &Ctx) -> Section {
         )),
         search_status(o),
         Block::Table(candidates_table(c)),
+        Block::Para(
+            "Weights versus residual: the best configuration for each number of weights (design objective; \
+             proven = no configuration with that many weights does better, docs/balancing.md):"
+                .into(),
+        ),
+        Block::Table(front_table(o)),
         Block::Para("Recommended installation (also installation.csv):".into()),
         Block::Table(installation_table(hw, &c.d.outcome.installed, c.best)),
         Block::Para(
@@ -101,6 +107,31 @@ fn candidates_table(c: &Ctx) -> Table {
             sig(k.stats.coning_deg.at(level), 3),
             sig(k.stats.b_field_deg.at(level), 3),
             pass_fail(k.passes()),
+        ]);
+    }
+    t
+}
+
+/// The weights-versus-residual front (`front` in the JSON): one row per weight count.
+fn front_table(o: &Outcome) -> Table {
+    let mut t = Table::new(&[
+        "weights",
+        "objective",
+        "largest |residual| / tolerance",
+        "added (g)",
+        "proven best at this count",
+    ]);
+    for p in &o.search.front {
+        t.row(vec![
+            p.weights.to_string(),
+            sig(p.objective, 4),
+            format!("{:.2}", p.max_residual_ratio),
+            format!("{:.2}", p.added_mass_kg * 1e3),
+            if p.proven {
+                "yes".into()
+            } else {
+                format!("no (lower bound {})", sig(p.lower_bound, 4))
+            },
         ]);
     }
     t
