@@ -246,19 +246,7 @@ impl Problem<'_> {
     /// The tail tables of the exact search: every tail of t = 1, 2, 3 weights that keeps
     /// stock and (plain design) the budget, while the tables fit in memory.
     fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
-        let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
-        let admissible = |picks: &[(u16, u8)]| {
-            let mut used = vec![0usize; self.hw.parts.len()];
-            let mut mass = 0.0;
-            for &(q, o) in picks {
-                let opt = &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
-                if let Some(p) = opt.part {
-                    used[p] += 1;
-                }
-                mass += opt.delta_kg;
-            }
-            used.iter().zip(&self.hw.parts).all(|(u, p)| *u <= p.stock) && (!sp.monotone || mass <= budget)
-        };
+        let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
         // NOTE: at most 4e6 tails per table (~320 MB): 40 holes with 6 parts each make
         // 2.1e6 tails of three weights; beyond the limit the tails stay shorter.
         (1..=3)
@@ -290,6 +278,15 @@ impl Problem<'_> {
         used.iter().zip(&self.hw.parts).any(|(u, p)| *u > p.stock)
             || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
     }
+}
+
+/// For every position q, the inner minimum of φ at z for `n` more weights after q: the
+/// sum of the `n` smallest per-position minima min_o (z·v + c) over positions > q.
+fn completion_bounds(sp: &Space, z: &Vr, n: usize) -> Vec<Option<f64>> {
+    let m: Vec<f64> = (0..sp.items.len())
+        .map(|q| sp.items.best(q, z).map_or(f64::INFINITY, |b| b.0))
+        .collect();
+    suffix_smallest(&m, n)
 }
 
 /// Sum of the `n` smallest of `m[q + 1..]` for every q (`None` when fewer than n), for
@@ -487,10 +484,7 @@ impl Problem<'_> {
         let kids_left = node.k - node.fixed.len() - 1;
         let z = node.z;
         let zz = 0.5 * dot(&z, &z);
-        let m: Vec<f64> = (0..sp.items.len())
-            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
-            .collect();
-        let suffix = suffix_smallest(&m, kids_left);
+        let suffix = completion_bounds(sp, &z, kids_left);
         #[allow(clippy::needless_range_loop)]
         for q in node.next..npos {
             if npos - (q + 1) < kids_left {
@@ -618,7 +612,7 @@ impl Problem<'_> {
             return self.last_heads(opts, sp, st, tails, node, lim);
         }
         let mut kids = Vec::new();
-        self.expand_heads(sp, node, st, &mut kids);
+        self.expand(opts, sp, node, st, &mut kids);
         kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
         if node.fixed.is_empty() && lim.parallel {
             return self.parallel_heads(opts, sp, st, tails, kids, lim);
@@ -723,13 +717,9 @@ impl Problem<'_> {
         node: &Node,
         lim: &mut Budget,
     ) -> Option<f64> {
-        let npos = sp.items.len();
         let z = node.z;
         let zz = 0.5 * dot(&z, &z);
-        let m: Vec<f64> = (0..npos)
-            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
-            .collect();
-        let suffix = suffix_smallest(&m, tails.t);
+        let suffix = completion_bounds(sp, &z, tails.t);
         let mut head = node.fixed.clone();
         let base = dot(&z, &node.a) - zz + node.cost;
         for (q, rest) in suffix.iter().enumerate().skip(node.next) {
@@ -764,43 +754,6 @@ impl Problem<'_> {
             }
         }
         None
-    }
-
-    /// The children of a head node: one more head weight at a later position, each
-    /// bounded by φ at the parent's z (valid for any z, docs of [`super::relax`]).
-    fn expand_heads(&self, sp: &Space, node: &Node, st: &mut State, sink: &mut Vec<Node>) {
-        let kids_left = node.k - node.fixed.len() - 1;
-        let z = node.z;
-        let zz = 0.5 * dot(&z, &z);
-        let m: Vec<f64> = (0..sp.items.len())
-            .map(|q| sp.items.best(q, &z).map_or(f64::INFINITY, |b| b.0))
-            .collect();
-        let suffix = suffix_smallest(&m, kids_left);
-        let thr = st.pool.threshold();
-        for (q, rest) in suffix.iter().enumerate().skip(node.next) {
-            let Some(rest) = *rest else { break };
-            for (o, it) in sp.items.items[q].iter().enumerate() {
-                let a = add(&node.a, &it.v);
-                let cost = node.cost + it.cost;
-                let b = (dot(&z, &a) - zz + rest + cost).max(node.bound);
-                if b >= thr {
-                    st.cut(node.k, b);
-                    continue;
-                }
-                let mut fixed = node.fixed.clone();
-                fixed.push((q as u16, o as u8));
-                sink.push(Node {
-                    bound: b,
-                    strong: false,
-                    k: node.k,
-                    next: q + 1,
-                    fixed,
-                    a,
-                    cost,
-                    z,
-                });
-            }
-        }
     }
 
     /// The exact meet-in-the-middle search from each count's root (module docs), lowest

@@ -2,9 +2,10 @@
 
 use super::Outcome;
 use super::measure::load_and_measure;
-use super::output::{pm, print_json, sig, table};
+use super::output::{print_json, table};
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
+use spinbal::report::sections::verification::{DIAGNOSIS_HEADER, ELEMENT_HEADER, diagnosis_rows, element_rows};
 use std::path::PathBuf;
 
 /// Verify an installation: predicted after-state vs the re-measurement.
@@ -85,49 +86,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 fn print_view(v: &spinbal::balance::verify::VerificationView) {
     outln!("installation: {}", v.changes_text());
     outln!("{}", v.shared_text());
-    let mut t = table(&[
-        "element",
-        "unit",
-        "predicted ± u",
-        "measured ± u",
-        "u(difference)",
-        "En",
-    ]);
-    for e in &v.elements {
-        t.add_row(vec![
-            e.name.to_string(),
-            e.unit.to_string(),
-            pm(e.predicted, e.u_predicted),
-            pm(e.measured, e.u_measured),
-            sig(e.u_difference, 2),
-            format!("{:+.2}", e.en),
-        ]);
+    let mut t = table(&ELEMENT_HEADER);
+    for r in element_rows(v) {
+        t.add_row(r);
     }
     outln!("{t}");
     outln!("test: {}", v.test.description);
     outln!("{}", v.outcome_text());
     if !v.diagnosis.is_empty() {
-        let mut t = table(&[
-            "rank",
-            "mistake",
-            "hole",
-            "part",
-            "what",
-            "χ² after",
-            "max |En| after",
-            "explains",
-        ]);
-        for (i, d) in v.diagnosis.iter().enumerate() {
-            t.add_row(vec![
-                (i + 1).to_string(),
-                d.mistake.to_string(),
-                d.hole.clone(),
-                d.part.clone(),
-                d.description.clone(),
-                format!("{:.2}", d.chi2_after),
-                format!("{:.2}", d.max_abs_en_after),
-                if d.explains { "yes" } else { "no" }.to_string(),
-            ]);
+        let mut t = table(&DIAGNOSIS_HEADER);
+        for r in diagnosis_rows(v) {
+            t.add_row(r);
         }
         outln!("most likely single mistakes:\n{t}");
     }

@@ -8,7 +8,7 @@ mod measurement;
 pub(crate) mod provenance;
 mod signoff;
 mod summary;
-mod verification;
+pub mod verification;
 
 pub use design::design;
 pub use evidence::evidence;

@@ -18,23 +18,9 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
         v.changes_text(),
         capitalise(&v.shared_text()),
     )));
-    let mut t = Table::new(&[
-        "element",
-        "unit",
-        "predicted ± u",
-        "measured ± u",
-        "u(difference)",
-        "En",
-    ]);
-    for e in &v.elements {
-        t.row(vec![
-            e.name.to_string(),
-            e.unit.to_string(),
-            pm(e.predicted, e.u_predicted),
-            pm(e.measured, e.u_measured),
-            sig(e.u_difference, 2),
-            format!("{:+.2}", e.en),
-        ]);
+    let mut t = Table::new(&ELEMENT_HEADER);
+    for r in element_rows(v) {
+        t.row(r);
     }
     s.blocks.push(Block::Table(t));
     s.blocks.push(Block::Para(format!("Test: {}.", v.test.description)));
@@ -48,27 +34,9 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
              the corrected comparison passes the same test):"
                 .into(),
         ));
-        let mut t = Table::new(&[
-            "rank",
-            "mistake",
-            "hole",
-            "part",
-            "what",
-            "χ² after",
-            "max |En| after",
-            "explains",
-        ]);
-        for (i, d) in v.diagnosis.iter().enumerate() {
-            t.row(vec![
-                (i + 1).to_string(),
-                d.mistake.to_string(),
-                d.hole.clone(),
-                d.part.clone(),
-                d.description.clone(),
-                format!("{:.2}", d.chi2_after),
-                format!("{:.2}", d.max_abs_en_after),
-                if d.explains { "yes" } else { "no" }.to_string(),
-            ]);
+        let mut t = Table::new(&DIAGNOSIS_HEADER);
+        for r in diagnosis_rows(v) {
+            t.row(r);
         }
         s.blocks.push(Block::Table(t));
     }
@@ -83,4 +51,63 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
 fn capitalise(t: &str) -> String {
     let mut c = t.chars();
     c.next().map_or(String::new(), |f| f.to_uppercase().chain(c).collect())
+}
+
+/// Columns of the element table (terminal and report).
+pub const ELEMENT_HEADER: [&str; 6] = [
+    "element",
+    "unit",
+    "predicted ± u",
+    "measured ± u",
+    "u(difference)",
+    "En",
+];
+
+/// The element table's rows: predicted and measured with u, u of the difference, En.
+pub fn element_rows(v: &VerificationView) -> Vec<Vec<String>> {
+    v.elements
+        .iter()
+        .map(|e| {
+            vec![
+                e.name.to_string(),
+                e.unit.to_string(),
+                pm(e.predicted, e.u_predicted),
+                pm(e.measured, e.u_measured),
+                sig(e.u_difference, 2),
+                format!("{:+.2}", e.en),
+            ]
+        })
+        .collect()
+}
+
+/// Columns of the diagnosis table (terminal and report).
+pub const DIAGNOSIS_HEADER: [&str; 8] = [
+    "rank",
+    "mistake",
+    "hole",
+    "part",
+    "what",
+    "χ² after",
+    "max |En| after",
+    "explains",
+];
+
+/// The diagnosis table's rows, best first.
+pub fn diagnosis_rows(v: &VerificationView) -> Vec<Vec<String>> {
+    v.diagnosis
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            vec![
+                (i + 1).to_string(),
+                d.mistake.to_string(),
+                d.hole.clone(),
+                d.part.clone(),
+                d.description.clone(),
+                format!("{:.2}", d.chi2_after),
+                format!("{:.2}", d.max_abs_en_after),
+                if d.explains { "yes" } else { "no" }.to_string(),
+            ]
+        })
+        .collect()
 }
