@@ -53,6 +53,8 @@ pub(super) struct Steps {
     pub items: Vec<Vec<Item>>,
     /// Residual step per kg of each position (scaled, per kg).
     pub dir: Vec<Vr>,
+    /// Lower envelope of each position's lines x ↦ scale·x + cost ([`envelope`]).
+    envelope: Vec<Vec<(f64, u8)>>,
 }
 
 impl Steps {
@@ -70,8 +72,9 @@ impl Steps {
                     })
                     .collect()
             })
-            .collect();
-        Self { items, dir }
+            .collect::<Vec<Vec<Item>>>();
+        let envelope = items.iter().map(|opts| envelope(opts)).collect();
+        Self { items, dir, envelope }
     }
 
     pub fn len(&self) -> usize {
@@ -79,14 +82,59 @@ impl Steps {
     }
 
     /// min over the options of position q of z · v + c, with its option.
+    ///
+    /// z · v_o + c_o = scale_o · (z · dir) + c_o is a line in x = z · dir, so the best
+    /// option is read off the position's lower envelope: O(1) per position instead of
+    /// one evaluation per option (with costs ∝ mass, the envelope has two lines).
     pub fn best(&self, q: usize, z: &Vr) -> Option<(f64, usize)> {
         let zg = dot(z, &self.dir[q]);
-        self.items[q]
+        let env = &self.envelope[q];
+        let o = env.iter().rev().find(|e| zg >= e.0).or(env.first())?.1 as usize;
+        let it = &self.items[q][o];
+        Some((it.scale * zg + it.cost, o))
+    }
+}
+
+/// Lower envelope of the lines x ↦ scale_o·x + cost_o: (x from which option o is the
+/// minimiser, o), ascending in x, the first from −∞. Between two consecutive crossings
+/// of any two lines the order of the lines is fixed, so the minimiser at one point of
+/// each such interval (the first option on exact ties, as a scan would give) holds on
+/// the whole interval.
+fn envelope(items: &[Item]) -> Vec<(f64, u8)> {
+    let argmin = |x: f64| {
+        items
             .iter()
             .enumerate()
-            .map(|(o, it)| (it.scale * zg + it.cost, o))
+            .map(|(o, it)| (it.scale * x + it.cost, o))
             .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|m| m.1 as u8)
+    };
+    let mut xs: Vec<f64> = Vec::new();
+    for (i, p) in items.iter().enumerate() {
+        for r in &items[i + 1..] {
+            let x = (r.cost - p.cost) / (p.scale - r.scale);
+            if x.is_finite() {
+                xs.push(x);
+            }
+        }
     }
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    // NOTE: sample points one unit (or |x|) beyond the outermost crossings and at the
+    // midpoints between crossings: any point strictly inside an interval will do.
+    let beyond = |x: f64| x.abs().max(1.0);
+    let first = xs.first().map_or(0.0, |&x| x - beyond(x));
+    let Some(o0) = argmin(first) else { return Vec::new() };
+    let mut env = vec![(f64::NEG_INFINITY, o0)];
+    for (i, &x) in xs.iter().enumerate() {
+        let probe = xs.get(i + 1).map_or(x + beyond(x), |&y| 0.5 * (x + y));
+        if let Some(o) = argmin(probe)
+            && env.last().is_some_and(|e| e.1 != o)
+        {
+            env.push((x, o));
+        }
+    }
+    env
 }
 
 /// A vertex of the relaxation: Σ v and Σ c of one valid choice.
@@ -299,6 +347,24 @@ pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize) -
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The envelope lookup gives the minimum of a scan over the options, for any
+        /// masses and costs (proportional or not).
+        #[test]
+        fn best_matches_a_scan(
+            opts in proptest::collection::vec((-0.02f64..0.02, -1.0f64..1.0), 1..7),
+            x in -100.0f64..100.0,
+        ) {
+            let steps = Steps::new(vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]], std::slice::from_ref(&opts));
+            let z = [x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let (got, o) = steps.best(0, &z).unwrap();
+            let scan = opts.iter().map(|(s, c)| s * x + c).fold(f64::INFINITY, f64::min);
+            prop_assert!((got - scan).abs() <= 1e-12 * (1.0 + scan.abs()), "{got} vs {scan}");
+            prop_assert!((opts[o].0 * x + opts[o].1 - got).abs() <= 1e-15 * (1.0 + got.abs()));
+        }
+    }
 
     /// Brute force over every valid choice: the bound never exceeds the true minimum,
     /// and for one weight from two holes on a line it is the convex-hull value.

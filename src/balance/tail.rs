@@ -168,20 +168,28 @@ const POSITION_LEVELS: usize = 3;
 
 /// The box of `tails`: bounds of u, smallest cost, largest first position.
 fn bounding_node(tails: &[Tail], offset: usize, nr: usize) -> Node {
+    // One pass over the tails (they are ~80 bytes each and the top boxes hold millions).
     let mut lo = [0.0; NR];
     let mut hi = [0.0; NR];
-    for i in 0..nr {
-        lo[i] = tails.iter().map(|t| t.u[i]).fold(f64::INFINITY, f64::min);
-        hi[i] = tails.iter().map(|t| t.u[i]).fold(f64::NEG_INFINITY, f64::max);
+    lo[..nr].fill(f64::INFINITY);
+    hi[..nr].fill(f64::NEG_INFINITY);
+    let (mut min_cost, mut first_max) = (f64::INFINITY, 0u16);
+    for t in tails {
+        for i in 0..nr {
+            lo[i] = lo[i].min(t.u[i]);
+            hi[i] = hi[i].max(t.u[i]);
+        }
+        min_cost = min_cost.min(t.cost);
+        first_max = first_max.max(t.picks[0].0);
     }
     Node {
         lo,
         hi,
-        min_cost: tails.iter().map(|t| t.cost).fold(f64::INFINITY, f64::min),
+        min_cost,
         start: offset as u32,
         end: (offset + tails.len()) as u32,
         kids: None,
-        first_max: tails.iter().map(|t| t.picks[0].0).max().unwrap_or(0),
+        first_max,
     }
 }
 

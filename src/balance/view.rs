@@ -97,11 +97,19 @@ pub struct WeightView<'a> {
 #[derive(Debug, Serialize)]
 pub struct FrontView<'a> {
     pub weights: usize,
+    /// Exact objective.
     pub objective: f64,
+    /// The linearised objective: what `proven` and `lower_bound` refer to.
+    pub linearised_objective: f64,
     pub max_residual_ratio: f64,
     pub added_mass_kg: f64,
     pub proven: bool,
+    /// Proven lower bound of the linearised objective at this count.
     pub lower_bound: f64,
+    /// The Monte Carlo check of this configuration (same runs as every candidate).
+    pub coning_deg: &'a Summary,
+    pub b_field_deg: &'a Summary,
+    pub passes: bool,
     pub configuration: Vec<InstalledView<'a>>,
 }
 
@@ -259,16 +267,20 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
         },
         search: &o.search,
         front: o
-            .search
             .front
             .iter()
-            .map(|f| FrontView {
+            .map(|c| (&c.point, c))
+            .map(|(f, c)| FrontView {
                 weights: f.weights,
                 objective: f.objective,
+                linearised_objective: f.linearised_objective,
                 max_residual_ratio: f.max_residual_ratio,
                 added_mass_kg: f.added_mass_kg,
                 proven: f.proven,
                 lower_bound: f.lower_bound,
+                coning_deg: &c.stats.coning_deg,
+                b_field_deg: &c.stats.b_field_deg,
+                passes: c.verdict.passes,
                 configuration: f
                     .config
                     .weights

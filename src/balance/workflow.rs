@@ -3,7 +3,7 @@
 //! payload, the measurement floor and every candidate → ranking and advice.
 
 use super::check::{FloorComparison, RunValues, check_values, required_uncertainty_factor};
-use super::design::{Configuration, Continuous, DesignError, Problem, SearchStats};
+use super::design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::predict;
 use super::sheet::{Action, actions};
@@ -74,6 +74,16 @@ pub struct Floor {
     pub advice: Option<String>,
 }
 
+/// A point of the weights-versus-residual front with its Monte Carlo check (the same
+/// seed as every candidate: common random numbers).
+#[derive(Debug, Clone)]
+pub struct FrontCheck {
+    pub point: FrontPoint,
+    pub stats: StudyStats,
+    /// The one verdict ([`crate::verdict::configuration`]).
+    pub verdict: Verdict,
+}
+
 /// Everything the balance workflow found.
 #[derive(Debug, Clone)]
 pub struct Outcome {
@@ -83,6 +93,8 @@ pub struct Outcome {
     pub floor: Floor,
     /// Ranked: every candidate that passes before any that does not.
     pub candidates: Vec<Candidate>,
+    /// The weights-versus-residual front, each point checked (empty for a trim).
+    pub front: Vec<FrontCheck>,
     pub warnings: Vec<String>,
     /// The floor against the recommended candidate, paired run by run (`None` without
     /// a candidate).
@@ -208,6 +220,30 @@ fn candidate(
     })
 }
 
+/// Checks a front point; a point that is also a candidate reuses the candidate's study
+/// (same seed, so the same runs).
+fn front_check(
+    problem: &Problem,
+    hw: &Hardware,
+    measured: &Estimate,
+    point: &FrontPoint,
+    candidates: &[Candidate],
+    opts: &Options,
+) -> Result<FrontCheck, DesignError> {
+    let (stats, verdict) = match candidates.iter().find(|c| c.config.choice == point.config.choice) {
+        Some(c) => (c.stats.clone(), c.verdict.clone()),
+        None => {
+            let c = candidate(problem, hw, measured, point.config.clone(), opts)?;
+            (c.stats, c.verdict)
+        }
+    };
+    Ok(FrontCheck {
+        point: point.clone(),
+        stats,
+        verdict,
+    })
+}
+
 /// Ranks candidates: passing before failing; a trim then the smallest change; then
 /// coning at the requirement level, added mass, number of weights.
 fn rank(candidates: &mut [Candidate], hw: &Hardware, trimming: bool) {
@@ -311,6 +347,11 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         .map(|c| candidate(&problem, hw, &measured, c, opts))
         .collect::<Result<Vec<_>, _>>()?;
     rank(&mut candidates, hw, trimming);
+    let front = search
+        .front
+        .iter()
+        .map(|p| front_check(&problem, hw, &measured, p, &candidates, opts))
+        .collect::<Result<Vec<_>, _>>()?;
     let floor_comparison = candidates
         .first()
         .map(|c| FloorComparison::new(&floor.values, &c.values, hw.requirements.level, opts.seed));
@@ -328,6 +369,7 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         unbalanced,
         floor,
         candidates,
+        front,
         warnings,
         floor_comparison,
         measured,

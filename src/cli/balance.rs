@@ -260,36 +260,13 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
 
 /// The weights-versus-residual front: the best configuration per number of weights.
 fn print_front(hw: &Hardware, o: &workflow::Outcome) {
-    if o.search.front.is_empty() {
+    use spinbal::report::sections::design::{FRONT_HEADER, front_rows};
+    if o.front.is_empty() {
         return;
     }
-    let mut t = table(&[
-        "weights",
-        "objective",
-        "largest |residual| / tolerance",
-        "added (g)",
-        "proven best",
-        "configuration (hole: part)",
-    ]);
-    for f in &o.search.front {
-        let w: Vec<String> = f
-            .config
-            .weights
-            .iter()
-            .map(|&(h, p)| format!("{}: {}", hw.holes[h].id, hw.parts[p].id))
-            .collect();
-        t.add_row(vec![
-            f.weights.to_string(),
-            sig(f.objective, 4),
-            sig(f.max_residual_ratio, 3),
-            format!("{:.2}", f.added_mass_kg * 1e3),
-            if f.proven {
-                "yes".to_string()
-            } else {
-                format!("no (bound {})", sig(f.lower_bound, 4))
-            },
-            w.join(", "),
-        ]);
+    let mut t = table(&FRONT_HEADER);
+    for r in front_rows(hw, o) {
+        t.add_row(r);
     }
     println!("weights versus residual (best configuration per number of weights):\n{t}");
 }

@@ -27,10 +27,11 @@ pub fn design(c: &Ctx) -> Section {
         Block::Table(candidates_table(c)),
         Block::Para(
             "Weights versus residual: the best configuration for each number of weights (design objective; \
-             proven = no configuration with that many weights does better, docs/balancing.md):"
+             proven = no configuration with that many weights does better on the linearised objective; κ from \
+             the same Monte Carlo runs as the candidates; docs/balancing.md):"
                 .into(),
         ),
-        Block::Table(front_table(o)),
+        Block::Table(front_table(hw, o)),
         Block::Para("Recommended installation (also installation.csv):".into()),
         Block::Table(installation_table(hw, &c.d.outcome.installed, c.best)),
         Block::Para(
@@ -112,27 +113,57 @@ fn candidates_table(c: &Ctx) -> Table {
     t
 }
 
-/// The weights-versus-residual front (`front` in the JSON): one row per weight count.
-fn front_table(o: &Outcome) -> Table {
-    let mut t = Table::new(&[
-        "weights",
-        "objective",
-        "largest |residual| / tolerance",
-        "added (g)",
-        "proven best at this count",
-    ]);
-    for p in &o.search.front {
-        t.row(vec![
-            p.weights.to_string(),
-            sig(p.objective, 4),
-            format!("{:.2}", p.max_residual_ratio),
-            format!("{:.2}", p.added_mass_kg * 1e3),
-            if p.proven {
-                "yes".into()
-            } else {
-                format!("no (lower bound {})", sig(p.lower_bound, 4))
-            },
-        ]);
+/// Columns of the weights-versus-residual front (`front` in the JSON), shared by the
+/// terminal and the report.
+pub const FRONT_HEADER: [&str; 7] = [
+    "weights",
+    "objective",
+    "largest |residual| / tolerance",
+    "added (g)",
+    "κ at the requirement level (deg)",
+    "proven best at this count",
+    "configuration (hole: part)",
+];
+
+/// One row per weight count of the front: the best configuration, its Monte Carlo κ at
+/// the requirement level and whether the count is proven.
+pub fn front_rows(hw: &Hardware, o: &Outcome) -> Vec<Vec<String>> {
+    let level = hw.requirements.level;
+    o.front
+        .iter()
+        .map(|c| {
+            let p = &c.point;
+            let weights: Vec<String> = p
+                .config
+                .weights
+                .iter()
+                .map(|&(h, part)| format!("{}: {}", hw.holes[h].id, hw.parts[part].id))
+                .collect();
+            vec![
+                p.weights.to_string(),
+                sig(p.objective, 4),
+                format!("{:.2}", p.max_residual_ratio),
+                format!("{:.2}", p.added_mass_kg * 1e3),
+                format!(
+                    "{:.2} ({})",
+                    c.stats.coning_deg.at(level),
+                    if c.verdict.passes { "pass" } else { "FAIL" }
+                ),
+                if p.proven {
+                    "yes".into()
+                } else {
+                    format!("no (lower bound {})", sig(p.lower_bound, 4))
+                },
+                weights.join(", "),
+            ]
+        })
+        .collect()
+}
+
+fn front_table(hw: &Hardware, o: &Outcome) -> Table {
+    let mut t = Table::new(&FRONT_HEADER);
+    for r in front_rows(hw, o) {
+        t.row(r);
     }
     t
 }

@@ -1,7 +1,7 @@
 //! One function per report section, each building its [`Section`] from the typed
 //! results (`docs/engineer-guide.md` §3 describes what each shows).
 
-mod design;
+pub mod design;
 mod evidence;
 mod holes;
 mod measurement;
