@@ -899,10 +899,24 @@ impl Problem<'_> {
                     .unwrap_or(0)
             })
             .collect();
-        let start = self
-            .evaluate(opts, &rounded)
-            .or_else(|| self.evaluate(opts, &vec![0; self.n()]))?;
-        Some(self.polish(opts, start))
+        // Over the budget, the stock or the weight count: drop the smallest change until
+        // the configuration is valid (a heavily unbalanced payload rounds to too much).
+        let mut choice = rounded;
+        loop {
+            if let Some(c) = self.evaluate(opts, &choice) {
+                return Some(self.polish(opts, c));
+            }
+            let smallest = (0..self.n()).filter(|&h| choice[h] != 0).min_by(|&a, &b| {
+                opts[a][choice[a]]
+                    .delta_kg
+                    .abs()
+                    .total_cmp(&opts[b][choice[b]].delta_kg.abs())
+            });
+            match smallest {
+                Some(h) => choice[h] = 0,
+                None => return None,
+            }
+        }
     }
 
     /// Best-improvement local search from `cur` by single-hole moves (add, remove, swap).
@@ -1020,11 +1034,14 @@ impl Problem<'_> {
             t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0)),
         );
         sp.tails = self.tail_tables(&opts, &sp);
-        // NOTE: band δ = 1e-3 of the incumbent's objective (at least 1e-6): every
-        // configuration within δ of the K-th best linearised objective is re-evaluated
-        // exactly, which covers linearisation errors up to δ/2 (measured: ~1e-7 on the
-        // example when linearised at the incumbent).
-        let band = inc.as_ref().map_or(1e-6, |c| (5e-2 * c.objective.abs()).max(1e-6));
+        // NOTE: band δ = 5 % of the incumbent's objective (of the continuous optimum
+        // without one; at least 1e-6): every configuration within δ of the K-th best
+        // linearised objective is re-evaluated exactly, which covers linearisation errors
+        // up to δ/2. Measured on the example: largest error 1.9e-3 (the POIs' bilinear
+        // CoM term, docs/balancing.md) against δ/2 = 0.0126; widening δ from 5e-4 to
+        // 0.025 added 0.2 % head nodes.
+        let scale = inc.as_ref().map_or(cont.objective, |c| c.objective);
+        let band = (5e-2 * scale.abs()).max(1e-6);
         let mut pool = Pool {
             keep: k,
             band,
@@ -1131,60 +1148,79 @@ impl Problem<'_> {
     /// from the search's own leaves where they are proven, otherwise from a search at
     /// that count alone (within the remaining limits).
     fn front(&self, opts: &[Vec<HoleOption>], sp: &Space, run: &Run, kmax: usize, lim: Limits) -> Vec<FrontPoint> {
-        let mut out = Vec::new();
+        use rayon::prelude::*;
+        // What the main search settled, and a seed for every other count: the main
+        // search's best at that count or the previous count's grown by one weight.
+        let mut settled: Vec<Option<(Leaf, f64)>> = vec![None; kmax + 1];
+        let mut seeds: Vec<Option<Leaf>> = vec![None; kmax + 1];
         let mut prev: Option<Leaf> = None;
         for k in 1..=kmax {
             let known = run.best_k.get(k).cloned().flatten();
             let cut = run.cut_k.get(k).copied().unwrap_or(f64::INFINITY);
-            let (leaf, lower, proven) = match known {
-                Some(l) if l.lin <= cut => (Some(l.clone()), l.lin, true),
+            match known {
+                Some(l) if l.lin <= cut => {
+                    settled[k] = Some((l.clone(), l.lin));
+                    prev = Some(l);
+                }
                 _ => {
-                    // Seeds: the main search's best at this count, and the previous
-                    // count's best grown by one weight.
                     let grown = prev
                         .as_ref()
                         .and_then(|p| self.grow(opts, sp, &p.config.choice, lim.deadline));
-                    let seed = known.into_iter().chain(grown).min_by(|a, b| a.lin.total_cmp(&b.lin));
-                    let pool = Pool {
-                        keep: 1,
-                        band: 0.0,
-                        leaves: seed.into_iter().collect(),
-                    };
-                    // Each count left gets an equal share of the time left, so one hard
-                    // count cannot starve the others.
-                    let now = Instant::now();
-                    let left = (kmax + 1 - k) as u32;
-                    // NOTE: 0.2 % of the node limit per count: the front's extra counts are
-                    // the ones the main search ruled out, kept short (a fraction of a
-                    // second each on the example) and marked unproven when cut off.
-                    let share = Limits {
-                        max_nodes: (lim.max_nodes / 500).max(1),
-                        deadline: now + lim.deadline.saturating_duration_since(now) / left,
-                        parallel: false,
-                    };
-                    let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
-                    let l = r.best_k.get(k).cloned().flatten();
-                    // Proven at this count only if no pruned or open node of k could
-                    // beat it (the pool may hold other counts' leaves).
-                    let cut = r.cut_k.get(k).copied().unwrap_or(f64::INFINITY);
-                    let proven = l.as_ref().is_some_and(|l| l.lin <= cut);
-                    (l, cut, proven)
+                    seeds[k] = known.into_iter().chain(grown).min_by(|a, b| a.lin.total_cmp(&b.lin));
+                    prev = seeds[k].clone();
                 }
-            };
-            prev = leaf.clone();
-            if let Some(l) = leaf {
-                let c = l.config;
-                out.push(FrontPoint {
-                    weights: c.weights.len(),
-                    objective: c.objective,
-                    linearised_objective: l.lin,
-                    max_residual_ratio: c.residuals.iter().map(|r| r.abs()).fold(0.0, f64::max),
-                    added_mass_kg: c.weights_mass_kg,
-                    proven,
-                    lower_bound: lower.min(l.lin),
-                    config: c,
-                });
             }
+        }
+        // The other counts: one short search each, in parallel. Each is sequential and
+        // limited by its own node count, so its result does not depend on the threads.
+        let open: Vec<usize> = (1..=kmax).filter(|&k| settled[k].is_none()).collect();
+        let searched: Vec<(usize, Option<Settled>)> = open
+            .into_par_iter()
+            .map(|k| {
+                let pool = Pool {
+                    keep: 1,
+                    band: 0.0,
+                    leaves: seeds[k].clone().into_iter().collect(),
+                };
+                // NOTE: 0.2 % of the node limit per count: the front's extra counts are
+                // the ones the main search ruled out, kept short (a fraction of a
+                // second each on the example) and marked unproven when cut off.
+                let share = Limits {
+                    max_nodes: (lim.max_nodes / 500).max(1),
+                    deadline: lim.deadline,
+                    parallel: false,
+                };
+                let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
+                // Proven at this count only if no pruned or open node of k could beat
+                // it (the pool may hold other counts' leaves).
+                let cut = r.cut_k.get(k).copied().unwrap_or(f64::INFINITY);
+                let found = r.best_k.get(k).cloned().flatten().map(|l| {
+                    let proven = l.lin <= cut;
+                    (l, cut, proven)
+                });
+                (k, found)
+            })
+            .collect();
+        let mut points: Vec<Option<Settled>> = settled
+            .into_iter()
+            .map(|s| s.map(|(l, lower)| (l, lower, true)))
+            .collect();
+        for (k, found) in searched {
+            points[k] = found;
+        }
+        let mut out = Vec::new();
+        for (l, lower, proven) in points.into_iter().flatten() {
+            let c = l.config;
+            out.push(FrontPoint {
+                weights: c.weights.len(),
+                objective: c.objective,
+                linearised_objective: l.lin,
+                max_residual_ratio: c.residuals.iter().map(|r| r.abs()).fold(0.0, f64::max),
+                added_mass_kg: c.weights_mass_kg,
+                proven,
+                lower_bound: lower.min(l.lin),
+                config: c,
+            });
         }
         // From the smallest count that meets every tolerance (all counts if none does).
         if let Some(first) = out.iter().position(|p| p.max_residual_ratio <= 1.0) {
@@ -1193,6 +1229,9 @@ impl Problem<'_> {
         out
     }
 }
+
+/// A front count's best leaf, its proven lower bound and whether it is proven.
+type Settled = (Leaf, f64, bool);
 
 /// A configuration in search positions: the item of each position, if any.
 type Assign = Vec<Option<u8>>;
@@ -1370,6 +1409,20 @@ mod tests {
             }
             assert!(cont.objective <= got[0] + 1e-6);
         }
+    }
+
+    /// A continuous optimum that rounds to more than the budget still gives an incumbent
+    /// (the smallest changes dropped until it is valid), which sets the band.
+    #[test]
+    fn an_over_budget_rounding_still_gives_an_incumbent() {
+        let mut hw = small_hw(6, &[(0.00385, 6), (0.00815, 6)]);
+        hw.targets.max_added_mass_kg = 0.02;
+        let p = plain(&hw, base());
+        let opts = p.options();
+        let mut cont = p.continuous().unwrap();
+        cont.mass_by_hole_kg = vec![0.00815; 6];
+        let inc = p.incumbent(&opts, &cont).expect("an incumbent");
+        assert!(inc.weights_mass_kg <= 0.02 + 1e-12, "{}", inc.weights_mass_kg);
     }
 
     #[test]
