@@ -13,8 +13,14 @@ const SECTIONS: [&str; 7] = [
     "provenance",
     "signoff",
 ];
-const FIGURES: [&str; 4] = ["coning_hist.svg", "b_field_hist.svg", "trace.svg", "hole_map.svg"];
-const FILES: [&str; 8] = [
+const FIGURES: [&str; 5] = [
+    "coning_hist.svg",
+    "b_field_hist.svg",
+    "trace.svg",
+    "hole_map.svg",
+    "front.svg",
+];
+const FILES: [&str; 9] = [
     "report.html",
     "report.md",
     "installation.csv",
@@ -23,6 +29,7 @@ const FILES: [&str; 8] = [
     "b_field_hist.svg",
     "trace.svg",
     "hole_map.svg",
+    "front.svg",
 ];
 
 fn demo(dir: &Path) -> crate::util::Run {

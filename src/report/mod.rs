@@ -186,7 +186,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
             )
             .chain([
                 sections::measurement(&c)?,
-                sections::design(&c),
+                sections::design(&c)?,
                 sections::evidence(&c)?,
                 sections::holes(&c)?,
                 sections::provenance(&c, &inputs, &date),

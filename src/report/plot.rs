@@ -1,5 +1,6 @@
 //! SVG plots (plotters, SVG backend): histograms of κ_max/β_max with the log-normal
-//! fit and the requirement line, κ(t)/β(t) traces, and the hole map.
+//! fit and the requirement line, κ(t)/β(t) traces, the weights-versus-residual front,
+//! and the hole map.
 //!
 //! Every function returns the SVG document as a `String`, so the report can inline it
 //! and the CLI can write it to a file.
@@ -301,6 +302,90 @@ pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotErr
     Ok(svg)
 }
 
+/// One point of the weights-versus-residual front for [`front_svg`].
+pub struct FrontMark {
+    pub weights: usize,
+    /// Largest |residual| / tolerance.
+    pub ratio: f64,
+    /// The proven best at this count (filled), or the best found (open).
+    pub proven: bool,
+}
+
+/// The weights-versus-residual front: largest |residual|/tolerance against the number
+/// of weights (filled: proven best at that count; open: best found), with the tolerance
+/// line at 1.
+pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError> {
+    let w0 = points.iter().map(|p| p.weights).min().unwrap_or(0) as f64;
+    let w1 = points.iter().map(|p| p.weights).max().unwrap_or(1) as f64;
+    // NOTE: 15 % headroom above the larger of the points and the tolerance line.
+    let y_max = points.iter().map(|p| p.ratio).fold(1.0f64, f64::max) * 1.15;
+    let (cp, ct) = (PALETTE[1], PALETTE[0]);
+    let legend = [
+        LegendEntry {
+            label: "best found (filled: proven best)".into(),
+            swatch: Swatch::Bar(cp),
+        },
+        LegendEntry {
+            label: "tolerance (|residual| = 1)".into(),
+            swatch: Swatch::Line(ct),
+        },
+    ];
+    // NOTE: 300 px: a small figure beside the front table it illustrates.
+    let plot_h = 300;
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
+        root.fill(&WHITE).map_err(err(title))?;
+        let (top, bottom) = root.split_vertically(plot_h);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(title, font(TITLE_PX))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(56)
+            .build_cartesian_2d((w0 - 0.5)..(w1 + 0.5), 0.0..y_max)
+            .map_err(err(title))?;
+        chart
+            .configure_mesh()
+            .x_desc("number of weights")
+            .y_desc("largest |residual| / tolerance")
+            .x_labels((w1 - w0) as usize + 2)
+            .x_label_formatter(&|x| {
+                if x.fract().abs() < 1e-9 {
+                    format!("{x:.0}")
+                } else {
+                    String::new()
+                }
+            })
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err(title))?;
+        chart
+            .draw_series(LineSeries::new(
+                vec![(w0 - 0.5, 1.0), (w1 + 0.5, 1.0)],
+                ct.stroke_width(2),
+            ))
+            .map_err(err(title))?;
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().map(|p| (p.weights as f64, p.ratio)),
+                cp.mix(0.6).stroke_width(1),
+            ))
+            .map_err(err(title))?;
+        chart
+            .draw_series(points.iter().map(|p| {
+                let style = if p.proven { cp.filled() } else { cp.stroke_width(2) };
+                Circle::new((p.weights as f64, p.ratio), 6, style)
+            }))
+            .map_err(err(title))?;
+        draw_legend(&bottom, &legend, title)?;
+        root.present().map_err(err(title))?;
+    }
+    Ok(svg)
+}
+
 /// One set's readings against their order of entry, with the median and the outlier
 /// band median ± 3.5 robust σ (the modified z-score limit of `measure`,
 /// docs/measurement.md); readings outside the band are drawn as open circles.
@@ -593,6 +678,29 @@ mod tests {
             .collect()
     }
 
+    fn front_marks() -> Vec<FrontMark> {
+        (5..=12)
+            .map(|w| FrontMark {
+                weights: w,
+                ratio: 0.5 / (w as f64 - 4.0),
+                proven: w <= 7,
+            })
+            .collect()
+    }
+
+    /// One marker per count, filled for the proven counts only.
+    #[test]
+    fn front_draws_a_marker_per_count() {
+        let svg = front_svg("f", &front_marks()).unwrap();
+        let circles: Vec<&str> = svg.split("<circle").skip(1).collect();
+        assert_eq!(circles.len(), 8, "{svg}");
+        let filled = circles
+            .iter()
+            .filter(|c| !c.split("/>").next().unwrap_or("").contains("fill=\"none\""))
+            .count();
+        assert_eq!(filled, 3, "{svg}");
+    }
+
     #[test]
     fn every_text_is_at_least_11_px() {
         let v: Vec<f64> = (1..200).map(|k| 1.0 + (k as f64 * 0.37).sin().abs()).collect();
@@ -619,7 +727,8 @@ mod tests {
             })
             .collect();
         let map = hole_map_svg("m", &holes).unwrap();
-        for svg in [&hist, &trace, &map] {
+        let front = front_svg("f", &front_marks()).unwrap();
+        for svg in [&hist, &trace, &map, &front] {
             let sizes = font_sizes(svg);
             assert!(!sizes.is_empty());
             assert!(sizes.iter().all(|&s| s >= 11.0), "{sizes:?}");

@@ -6,10 +6,11 @@ use crate::balance::design::residual_names;
 use crate::balance::hardware::Hardware;
 use crate::balance::workflow::{Candidate, Outcome};
 use crate::mass_properties::Estimate;
+use crate::report::ReportError;
 use crate::report::format::{pass_fail, pm, sig};
 use crate::report::render::{Block, Section, Table, Tone};
 
-pub fn design(c: &Ctx) -> Section {
+pub fn design(c: &Ctx) -> Result<Section, ReportError> {
     let (hw, o) = (c.d.hw, c.d.outcome);
     let [cont_line, _] = o.design_summary();
     let mut before_after = Table::new(&["quantity", "as measured", "after balancing (predicted)"]);
@@ -32,6 +33,9 @@ pub fn design(c: &Ctx) -> Section {
                 .into(),
         ),
         Block::Table(front_table(hw, o)),
+    ];
+    s.blocks.extend(front_figure(o)?);
+    s.blocks.extend([
         Block::Para("Recommended installation (also installation.csv):".into()),
         Block::Table(installation_table(hw, &c.d.outcome.installed, c.best)),
         Block::Para(
@@ -40,8 +44,8 @@ pub fn design(c: &Ctx) -> Section {
                 .into(),
         ),
         Block::Table(before_after),
-    ];
-    s
+    ]);
+    Ok(s)
 }
 
 /// The branch-and-bound status in plain words: proven best, or best found.
@@ -158,6 +162,30 @@ pub fn front_rows(hw: &Hardware, o: &Outcome) -> Vec<Vec<String>> {
             ]
         })
         .collect()
+}
+
+/// The front as a figure (none for a trim, which has no front).
+fn front_figure(o: &Outcome) -> Result<Option<Block>, ReportError> {
+    use crate::report::plot::{FrontMark, front_svg};
+    if o.front.is_empty() {
+        return Ok(None);
+    }
+    let marks: Vec<FrontMark> = o
+        .front
+        .iter()
+        .map(|c| FrontMark {
+            weights: c.point.weights,
+            ratio: c.point.max_residual_ratio,
+            proven: c.point.proven,
+        })
+        .collect();
+    Ok(Some(Block::Figure {
+        file: "front.svg".into(),
+        caption: "Largest |residual| / tolerance of the best configuration for each number of weights (filled: \
+                  proven best at that count; open: best found)."
+            .into(),
+        svg: front_svg("weights versus residual", &marks)?,
+    }))
 }
 
 fn front_table(hw: &Hardware, o: &Outcome) -> Table {
