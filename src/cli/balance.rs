@@ -185,12 +185,6 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         print_actions(hw, o);
     }
     for cand in &o.candidates {
-        let w: Vec<String> = cand
-            .config
-            .weights
-            .iter()
-            .map(|&(h, p)| format!("{}: {}", hw.holes[h].id, hw.parts[p].id))
-            .collect();
         let (rx, ry) = (cand.prediction.ratio_zz_xx(), cand.prediction.ratio_zz_yy());
         let r: Vec<String> = names
             .iter()
@@ -200,7 +194,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         t.add_row(row_with_verdict(
             vec![
                 cand.rank.to_string(),
-                w.join(", "),
+                spinbal::report::sections::design::weights_text(hw, &cand.config.weights),
                 format!("{:.2}", cand.config.weights_mass_kg * 1e3),
                 r.join(", "),
                 format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),

@@ -137,12 +137,6 @@ pub fn front_rows(hw: &Hardware, o: &Outcome) -> Vec<Vec<String>> {
         .iter()
         .map(|c| {
             let p = &c.point;
-            let weights: Vec<String> = p
-                .config
-                .weights
-                .iter()
-                .map(|&(h, part)| format!("{}: {}", hw.holes[h].id, hw.parts[part].id))
-                .collect();
             vec![
                 p.weights.to_string(),
                 sig(p.objective, 4),
@@ -158,7 +152,7 @@ pub fn front_rows(hw: &Hardware, o: &Outcome) -> Vec<Vec<String>> {
                 } else {
                     format!("no (lower bound {})", sig(p.lower_bound, 4))
                 },
-                weights.join(", "),
+                weights_text(hw, &p.config.weights),
             ]
         })
         .collect()
@@ -186,6 +180,15 @@ fn front_figure(o: &Outcome) -> Result<Option<Block>, ReportError> {
             .into(),
         svg: front_svg("weights versus residual", &marks)?,
     }))
+}
+
+/// A configuration's weights as "hole: part, …" (terminal and report).
+pub fn weights_text(hw: &Hardware, weights: &[(usize, usize)]) -> String {
+    let w: Vec<String> = weights
+        .iter()
+        .map(|&(h, p)| format!("{}: {}", hw.holes[h].id, hw.parts[p].id))
+        .collect();
+    w.join(", ")
 }
 
 fn front_table(hw: &Hardware, o: &Outcome) -> Table {
