@@ -1233,6 +1233,16 @@ impl Problem<'_> {
 /// A front count's best leaf, its proven lower bound and whether it is proven.
 type Settled = (Leaf, f64, bool);
 
+/// The local search's state: the assignment, its linearised residual and cost, the
+/// parts it uses and its added mass.
+struct Local {
+    x: Assign,
+    a: Vr,
+    cost: f64,
+    used: Vec<usize>,
+    mass: f64,
+}
+
 /// A configuration in search positions: the item of each position, if any.
 type Assign = Vec<Option<u8>>;
 
@@ -1240,6 +1250,33 @@ type Assign = Vec<Option<u8>>;
 type Moves = Vec<(usize, Option<u8>)>;
 
 impl Problem<'_> {
+    /// The local search's state at the items `start`.
+    fn local_start(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[(u16, u8)]) -> Local {
+        let mut st = Local {
+            x: vec![None; sp.items.len()],
+            a: sp.rc,
+            cost: 0.0,
+            used: vec![0; self.hw.parts.len()],
+            mass: 0.0,
+        };
+        for &(q, o) in start {
+            st.x[q as usize] = Some(o);
+        }
+        // In position order, so the sums do not depend on the order of `start`.
+        for (q, o) in st.x.iter().enumerate() {
+            let Some(o) = *o else { continue };
+            let it = &sp.items.items[q][o as usize];
+            let opt = &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
+            st.a = add(&st.a, &it.v);
+            st.cost += it.cost + sp.mu;
+            if let Some(p) = opt.part {
+                st.used[p] += 1;
+            }
+            st.mass += opt.delta_kg;
+        }
+        st
+    }
+
     /// Local search on the linearised objective (cheap: O(nr) per move): best
     /// improvement over changes of one position (add, remove, swap a part) and of any two
     /// positions together, within stock and (plain design) budget; with `keep_count`
@@ -1254,29 +1291,15 @@ impl Problem<'_> {
         keep_count: bool,
     ) -> (Vec<(u16, u8)>, f64) {
         let npos = sp.items.len();
-        let mut x: Assign = vec![None; npos];
-        for &(q, o) in start {
-            x[q as usize] = Some(o);
-        }
         let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items.items[q][o as usize]);
         let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
-        let (mut a, mut cost) = (sp.rc, 0.0);
-        for (q, o) in x.iter().enumerate() {
-            if let Some(it) = item(q, *o) {
-                a = add(&a, &it.v);
-                cost += it.cost + sp.mu;
-            }
-        }
-        let mut used = vec![0usize; self.hw.parts.len()];
-        let mut mass = 0.0;
-        for (q, o) in x.iter().enumerate() {
-            if let Some(o) = o {
-                if let Some(p) = opt(q, *o).part {
-                    used[p] += 1;
-                }
-                mass += opt(q, *o).delta_kg;
-            }
-        }
+        let Local {
+            mut x,
+            mut a,
+            mut cost,
+            mut used,
+            mut mass,
+        } = self.local_start(opts, sp, start);
         let f = |a: &Vr, c: f64| 0.5 * dot(a, a) + c;
         let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
         // One change: position q from x[q] to `to`; returns (a, cost, Δmass) afterwards.

@@ -265,29 +265,14 @@ pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotErr
         },
     ];
     // NOTE: 320 px: the trace, its caption and the κ statistics share a printed page.
-    let plot_h = 320;
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
-        root.fill(&WHITE).map_err(err(title))?;
-        let (top, bottom) = root.split_vertically(plot_h);
-        let mut chart = ChartBuilder::on(&top)
-            .caption(title, font(TITLE_PX))
-            .margin(12)
-            .x_label_area_size(48)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..t_max, 0.0..y_max)
-            .map_err(err(title))?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("angle (deg)")
-            .label_style(font(TICK_PX))
-            .axis_desc_style(font(AXIS_PX))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(err(title))?;
+    let axes = Axes {
+        x: 0.0..t_max,
+        y: 0.0..y_max,
+        x_desc: "time (s)",
+        y_desc: "angle (deg)",
+        integer_x: false,
+    };
+    xy_figure(title, 320, &legend, axes, |chart| {
         let k: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.kappa_deg)).collect();
         let b: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.beta_deg)).collect();
         chart
@@ -296,7 +281,69 @@ pub fn trace_svg(title: &str, samples: &[TraceSample]) -> Result<String, PlotErr
         chart
             .draw_series(LineSeries::new(b, cb.stroke_width(2)))
             .map_err(err(title))?;
-        draw_legend(&bottom, &legend, title)?;
+        Ok(())
+    })
+}
+
+/// The axes of an x–y figure: ranges, descriptions, and whether x ticks are integers.
+struct Axes<'d> {
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    x_desc: &'d str,
+    y_desc: &'d str,
+    integer_x: bool,
+}
+
+/// The canvas every x–y figure shares: a titled chart `plot_h` px high on the common
+/// width, its mesh in the common fonts, and the legend strip below; `draw` adds the
+/// series.
+fn xy_figure(
+    title: &str,
+    plot_h: u32,
+    legend: &[LegendEntry],
+    axes: Axes<'_>,
+    draw: impl FnOnce(
+        &mut ChartContext<
+            '_,
+            SVGBackend<'_>,
+            Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+        >,
+    ) -> Result<(), PlotError>,
+) -> Result<String, PlotError> {
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
+        root.fill(&WHITE).map_err(err(title))?;
+        let (top, bottom) = root.split_vertically(plot_h);
+        let (x0, x1) = (axes.x.start, axes.x.end);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(title, font(TITLE_PX))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(56)
+            .build_cartesian_2d(axes.x, axes.y)
+            .map_err(err(title))?;
+        let integer = |x: &f64| {
+            if x.fract().abs() < 1e-9 {
+                format!("{x:.0}")
+            } else {
+                String::new()
+            }
+        };
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc(axes.x_desc)
+            .y_desc(axes.y_desc)
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
+            .light_line_style(WHITE.mix(0.0));
+        if axes.integer_x {
+            mesh.x_labels((x1 - x0).round() as usize + 1)
+                .x_label_formatter(&integer);
+        }
+        mesh.draw().map_err(err(title))?;
+        draw(&mut chart)?;
+        draw_legend(&bottom, legend, title)?;
         root.present().map_err(err(title))?;
     }
     Ok(svg)
@@ -331,37 +378,14 @@ pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError>
         },
     ];
     // NOTE: 300 px: a small figure beside the front table it illustrates.
-    let plot_h = 300;
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
-        root.fill(&WHITE).map_err(err(title))?;
-        let (top, bottom) = root.split_vertically(plot_h);
-        let mut chart = ChartBuilder::on(&top)
-            .caption(title, font(TITLE_PX))
-            .margin(12)
-            .x_label_area_size(48)
-            .y_label_area_size(56)
-            .build_cartesian_2d((w0 - 0.5)..(w1 + 0.5), 0.0..y_max)
-            .map_err(err(title))?;
-        chart
-            .configure_mesh()
-            .x_desc("number of weights")
-            .y_desc("largest |residual| / tolerance")
-            .x_labels((w1 - w0) as usize + 2)
-            .x_label_formatter(&|x| {
-                if x.fract().abs() < 1e-9 {
-                    format!("{x:.0}")
-                } else {
-                    String::new()
-                }
-            })
-            .label_style(font(TICK_PX))
-            .axis_desc_style(font(AXIS_PX))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(err(title))?;
+    let axes = Axes {
+        x: (w0 - 0.5)..(w1 + 0.5),
+        y: 0.0..y_max,
+        x_desc: "number of weights",
+        y_desc: "largest |residual| / tolerance",
+        integer_x: true,
+    };
+    xy_figure(title, 300, &legend, axes, |chart| {
         chart
             .draw_series(LineSeries::new(
                 vec![(w0 - 0.5, 1.0), (w1 + 0.5, 1.0)],
@@ -380,10 +404,8 @@ pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError>
                 Circle::new((p.weights as f64, p.ratio), 6, style)
             }))
             .map_err(err(title))?;
-        draw_legend(&bottom, &legend, title)?;
-        root.present().map_err(err(title))?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }
 
 /// One set's readings against their order of entry, with the median and the outlier
