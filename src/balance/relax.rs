@@ -18,8 +18,20 @@
 //! It is maximised by Frank–Wolfe with away steps on the primal in the (nr + 1)-dimensional
 //! space of (a + V y, cᵀy): its duality gap is exactly the bound's slack.
 //!
-//! Stock, the added-mass budget, the weight count of a trim and the inertia ratios are
-//! left out of the bound (it stays valid, only weaker) and enforced exactly at the leaves.
+//! The added-mass budget enters by its Lagrange multiplier ν ≥ 0. With m_j the mass
+//! change of option j and R the mass the node may still add (the budget less what is
+//! installed or fixed), every valid completion has mᵀy ≤ R, so
+//!
+//! ```text
+//! f(y) ≥ f(y) + ν (mᵀy − R) ≥ φ(z, ν) = zᵀa − ½‖z‖² + min_{y∈Y} (Vᵀz + c + ν m)ᵀ y − ν R + base
+//! ```
+//!
+//! i.e. the inner minimum with every option's line x ↦ m·x + c read at x = z·dir + ν, and
+//! −νR added. Any (z, ν ≥ 0) gives a valid bound; maximising over ν too gives the hull
+//! relaxation *with* the budget, the one that matters when a heavy imbalance needs more
+//! mass than the budget allows (without it the bound reaches a small residual with far too
+//! much mass). Stock, the weight count of a trim and the inertia ratios are left out of
+//! the bound (it stays valid, only weaker) and enforced exactly at the leaves.
 
 /// Largest residual dimension: CoM x, y, z, Pxy, Pxz, Pyz, Ixx − Iyy.
 pub(super) const NR: usize = 7;
@@ -81,17 +93,38 @@ impl Steps {
         self.items.len()
     }
 
-    /// min over the options of position q of z · v + c, with its option.
+    /// min over the options of position q of z · v + c + ν·m, with its option.
     ///
-    /// z · v_o + c_o = scale_o · (z · dir) + c_o is a line in x = z · dir, so the best
-    /// option is read off the position's lower envelope: O(1) per position instead of
-    /// one evaluation per option (with costs ∝ mass, the envelope has two lines).
-    pub fn best(&self, q: usize, z: &Vr) -> Option<(f64, usize)> {
-        let zg = dot(z, &self.dir[q]);
+    /// z · v_o + c_o + ν m_o = scale_o · (z · dir + ν) + c_o is a line in x = z · dir + ν,
+    /// so the best option is read off the position's lower envelope: O(1) per position
+    /// instead of one evaluation per option (with costs ∝ mass, the envelope has two
+    /// lines).
+    pub fn best(&self, q: usize, z: &Vr, nu: f64) -> Option<(f64, usize)> {
+        self.best_at(q, dot(z, &self.dir[q]) + nu)
+    }
+
+    /// min over the options of position q of scale · x + cost, with its option.
+    pub fn best_at(&self, q: usize, x: f64) -> Option<(f64, usize)> {
         let env = &self.envelope[q];
-        let o = env.iter().rev().find(|e| zg >= e.0).or(env.first())?.1 as usize;
+        let o = env.iter().rev().find(|e| x >= e.0).or(env.first())?.1 as usize;
         let it = &self.items[q][o];
-        Some((it.scale * zg + it.cost, o))
+        Some((it.scale * x + it.cost, o))
+    }
+}
+
+/// A point of the bound's dual: the residual multiplier z and the budget's ν ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Dual {
+    pub z: Vr,
+    pub nu: f64,
+}
+
+impl Dual {
+    pub const ZERO: Dual = Dual { z: [0.0; NR], nu: 0.0 };
+
+    /// The budget's term −νR of φ (0 for ν = 0, also when no budget is set).
+    pub fn budget_term(&self, room_kg: f64) -> f64 {
+        if self.nu == 0.0 { 0.0 } else { -self.nu * room_kg }
     }
 }
 
@@ -137,52 +170,126 @@ fn envelope(items: &[Item]) -> Vec<(f64, u8)> {
     env
 }
 
-/// A vertex of the relaxation: Σ v and Σ c of one valid choice.
+/// A vertex of the relaxation: Σ v, Σ c + ν Σ m (the cost with the budget's
+/// multiplier) and Σ m of one valid choice.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Vertex {
     u: Vr,
     g: f64,
+    m: f64,
 }
 
 /// Linear minimisation oracle: the choice of exactly `left` holes among positions
-/// `next..` (one option each) minimising Σ (v·z + c). Returns (Σ v, Σ c); `None` when
-/// fewer than `left` holes are free.
-fn lmo(steps: &Steps, next: usize, left: usize, z: &Vr, scratch: &mut Vec<(f64, usize, usize)>) -> Option<Vertex> {
+/// `next..` (one option each) minimising Σ (v·z + c + ν m). `None` when fewer than
+/// `left` holes are free.
+fn lmo(
+    steps: &Steps,
+    next: usize,
+    left: usize,
+    z: &Vr,
+    nu: f64,
+    scratch: &mut Vec<(f64, usize, usize)>,
+) -> Option<Vertex> {
     scratch.clear();
     for q in next..steps.len() {
-        if let Some((m, o)) = steps.best(q, z) {
+        if let Some((m, o)) = steps.best(q, z, nu) {
             scratch.push((m, q, o));
         }
     }
+    vertex(steps, left, scratch)
+}
+
+/// The `left` smallest entries of `scratch` (value, position, option) as a vertex.
+fn vertex(steps: &Steps, left: usize, scratch: &mut [(f64, usize, usize)]) -> Option<Vertex> {
     if scratch.len() < left {
         return None;
     }
     if left == 0 {
-        return Some(Vertex { u: [0.0; NR], g: 0.0 });
+        return Some(Vertex {
+            u: [0.0; NR],
+            g: 0.0,
+            m: 0.0,
+        });
     }
     scratch.select_nth_unstable_by(left - 1, |a, b| a.0.total_cmp(&b.0));
     let mut u = [0.0; NR];
-    let mut g = 0.0;
+    let (mut c, mut m) = (0.0, 0.0);
     for &(_, q, o) in &scratch[..left] {
         let it = &steps.items[q][o];
         u = add(&u, &it.v);
-        g += it.cost;
+        c += it.cost;
+        m += it.scale;
     }
-    Some(Vertex { u, g })
+    Some(Vertex { u, g: c, m })
 }
 
-/// The best lower bound found and the z that gives it, and the best vertex met on the
-/// way: a complete choice (position, option) with its objective, a free incumbent.
+/// The budget's best multiplier at a fixed z: maximises the concave, piecewise linear
+/// h(ν) = min_y (Vᵀz + c + ν m)ᵀ y − ν R over ν ≥ 0 by bisection on its slope
+/// (the mass of the minimiser − R). Returns (ν, h(ν)); `None` when every completion
+/// outweighs R (the node has no valid completion).
+fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f64) -> Option<(f64, f64)> {
+    debug_assert!(room_kg.is_finite() && left > 0);
+    let zg: Vec<f64> = (next..steps.len()).map(|q| dot(z, &steps.dir[q])).collect();
+    let mut scratch = Vec::with_capacity(zg.len());
+    let mut at = |nu: f64| -> Option<(f64, f64)> {
+        scratch.clear();
+        for (i, x) in zg.iter().enumerate() {
+            if let Some((v, o)) = steps.best_at(next + i, x + nu) {
+                scratch.push((v, next + i, o));
+            }
+        }
+        let v = vertex(steps, left, &mut scratch)?;
+        let value: f64 = scratch[..left].iter().map(|e| e.0).sum::<f64>() - nu * room_kg;
+        Some((value, v.m - room_kg))
+    };
+    let (h0, slope0) = at(0.0)?;
+    if slope0 <= 0.0 {
+        return Some((0.0, h0));
+    }
+    // NOTE: bracket by doubling from the caller's ν (or 1 per kg; x = z·dir is
+    // O(10²–10⁴) per kg), at most 64 doublings; then 24 bisections: ν to 6e-8 of
+    // the bracket, far below what moves the bound (any ν ≥ 0 is valid).
+    let mut lo = 0.0;
+    let mut hi = nu0.max(1.0);
+    let mut found = false;
+    for _ in 0..64 {
+        let (_, s) = at(hi)?;
+        if s <= 0.0 {
+            found = true;
+            break;
+        }
+        lo = hi;
+        hi *= 2.0;
+    }
+    if !found {
+        return None;
+    }
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        let (_, s) = at(mid)?;
+        if s > 0.0 { lo = mid } else { hi = mid }
+    }
+    // The maximum of a concave piecewise-linear function lies at the kink between lo
+    // (slope > 0) and hi (slope ≤ 0): take the better end.
+    let (hl, _) = at(lo)?;
+    let (hh, _) = at(hi)?;
+    Some(if hh >= hl { (hi, hh) } else { (lo, hl) })
+}
+
+/// The best lower bound found and the dual point that gives it, and the best vertex
+/// within the budget met on the way: a complete choice (position, option) with its
+/// objective, a free incumbent (∞ when none was met).
 pub(super) struct Bound {
     pub value: f64,
-    pub z: Vr,
+    pub dual: Dual,
     pub vertex: Vec<(usize, usize)>,
     pub vertex_objective: f64,
 }
 
-/// Maximises φ over z by at most `max_iter` away-step Frank–Wolfe iterations, starting
-/// from `z0`; stops early once the bound reaches `stop_at` (the node is pruned anyway).
-/// `None`: no valid completion.
+/// Maximises φ over ν at the starting z ([`best_nu`]), then over z (ν fixed) by at most
+/// `max_iter` away-step Frank–Wolfe iterations, then over ν again at the best z; stops early once the
+/// bound reaches `stop_at` (the node is pruned anyway). `room_kg`: the mass the
+/// completion may add (∞: no budget). `None`: no valid completion.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn bound(
     steps: &Steps,
@@ -190,22 +297,40 @@ pub(super) fn bound(
     base: f64,
     next: usize,
     left: usize,
-    z0: &Vr,
+    room_kg: f64,
+    start: &Dual,
     stop_at: f64,
     max_iter: usize,
 ) -> Option<Bound> {
+    let z0 = &start.z;
+    // The multiplier first at the starting z: Frank–Wolfe then works on the budgeted
+    // Lagrangian (from ν = 0 it would head for the unbudgeted optimum, where no ν helps).
+    let nu = match (room_kg.is_finite(), left > 0) {
+        (true, true) => best_nu(steps, next, left, z0, room_kg, start.nu)?.0,
+        _ => 0.0,
+    };
+    let shift = Dual { z: *z0, nu }.budget_term(room_kg);
     let mut scratch = Vec::new();
-    let s0 = lmo(steps, next, left, z0, &mut scratch)?;
+    let mut s0 = lmo(steps, next, left, z0, nu, &mut scratch)?;
+    // The vertex's own objective (without the multiplier), ∞ over the budget.
     let objective = |s: &Vertex| {
+        if s.m > room_kg {
+            return f64::INFINITY;
+        }
         let w = add(a, &s.u);
         0.5 * dot(&w, &w) + s.g + base
     };
     let pick = |scratch: &[(f64, usize, usize)]| scratch[..left].iter().map(|x| (x.1, x.2)).collect::<Vec<_>>();
+    // With the multiplier, the vertex's cost is c + ν m.
+    let cost = |s: &Vertex| s.g + nu * s.m;
+    let vertex_objective = objective(&s0);
+    // From here on a vertex's g is its cost with the multiplier (ν is fixed below).
+    s0.g = cost(&s0);
     let mut best = Bound {
-        value: dot(z0, a) - 0.5 * dot(z0, z0) + dot(z0, &s0.u) + s0.g + base,
-        z: *z0,
+        value: dot(z0, a) - 0.5 * dot(z0, z0) + dot(z0, &s0.u) + s0.g + base + shift,
+        dual: Dual { z: *z0, nu },
         vertex: pick(&scratch),
-        vertex_objective: objective(&s0),
+        vertex_objective,
     };
     // Active set: vertices with their convex weights; primal point P = Σ α (u, g).
     let mut active: Vec<(Vertex, f64)> = vec![(s0, 1.0)];
@@ -215,14 +340,15 @@ pub(super) fn bound(
             break;
         }
         let w = add(a, &u);
-        let s = lmo(steps, next, left, &w, &mut scratch)?;
-        let primal = 0.5 * dot(&w, &w) + g + base;
-        let phi = dot(&w, a) - 0.5 * dot(&w, &w) + dot(&w, &s.u) + s.g + base;
+        let mut s = lmo(steps, next, left, &w, nu, &mut scratch)?;
+        let fs = objective(&s);
+        s.g = cost(&s);
+        let primal = 0.5 * dot(&w, &w) + g + base + shift;
+        let phi = dot(&w, a) - 0.5 * dot(&w, &w) + dot(&w, &s.u) + s.g + base + shift;
         if phi > best.value {
             best.value = phi;
-            best.z = w;
+            best.dual.z = w;
         }
-        let fs = objective(&s);
         if fs < best.vertex_objective {
             best.vertex_objective = fs;
             best.vertex = pick(&scratch);
@@ -282,6 +408,19 @@ pub(super) fn bound(
         // NOTE: weights below 1e-12 are dropped (a vertex left by a full away step).
         active.retain(|x| x.1 > 1e-12);
     }
+    // The budget's multiplier at the best z, when the budget can bind.
+    if best.value < stop_at && room_kg.is_finite() && left > 0 {
+        let z = best.dual.z;
+        let Some((nu2, h)) = best_nu(steps, next, left, &z, room_kg, nu) else {
+            // Every completion outweighs the budget: no valid completion.
+            return None;
+        };
+        let value = dot(&z, a) - 0.5 * dot(&z, &z) + h + base;
+        if value > best.value {
+            best.value = value;
+            best.dual.nu = nu2;
+        }
+    }
     Some(best)
 }
 
@@ -289,7 +428,7 @@ pub(super) fn bound(
 /// residual, so the Hessian is the identity on w and the QP stays sparse and well scaled
 /// (residuals O(1–100), y ∈ [0, 1]). `None` when the solver fails: the caller keeps its
 /// Frank–Wolfe bound, which is valid for any z.
-pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize) -> Option<Vr> {
+pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize, room_kg: f64) -> Option<Vr> {
     use super::qp::{Qp, solve};
     use nalgebra::{DMatrix, DVector};
     let cols: Vec<(usize, usize)> = (next..steps.len())
@@ -334,6 +473,17 @@ pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize) -
         let row = DVector::from_fn(n, |i, _| if i >= nr && cols[i - nr].0 == q { 1.0 } else { 0.0 });
         ineq.push((row, 1.0));
     }
+    // Inequality block 3: the budget, Σ m y ≤ R (in grams: rows O(1–100) like the rest).
+    if room_kg.is_finite() {
+        let row = DVector::from_fn(n, |i, _| {
+            if i < nr {
+                0.0
+            } else {
+                1e3 * steps.items[cols[i - nr].0][cols[i - nr].1].scale
+            }
+        });
+        ineq.push((row, 1e3 * room_kg));
+    }
     let sol = solve(&Qp {
         hessian,
         gradient,
@@ -359,7 +509,7 @@ mod tests {
         ) {
             let steps = Steps::new(vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]], std::slice::from_ref(&opts));
             let z = [x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-            let (got, o) = steps.best(0, &z).unwrap();
+            let (got, o) = steps.best(0, &z, 0.0).unwrap();
             let scan = opts.iter().map(|(s, c)| s * x + c).fold(f64::INFINITY, f64::min);
             prop_assert!((got - scan).abs() <= 1e-12 * (1.0 + scan.abs()), "{got} vs {scan}");
             prop_assert!((opts[o].0 * x + opts[o].1 - got).abs() <= 1e-15 * (1.0 + got.abs()));
@@ -401,9 +551,10 @@ mod tests {
                     }
                 }
             }
-            let b = bound(&items, &a, 0.0, 0, left, &[0.0; NR], f64::INFINITY, 500).unwrap();
-            let zq = qp_z(&items, &a, 2, 0, left).unwrap();
-            let bq = bound(&items, &a, 0.0, 0, left, &zq, f64::INFINITY, 0).unwrap();
+            let inf = f64::INFINITY;
+            let b = bound(&items, &a, 0.0, 0, left, inf, &Dual::ZERO, inf, 500).unwrap();
+            let zq = qp_z(&items, &a, 2, 0, left, inf).unwrap();
+            let bq = bound(&items, &a, 0.0, 0, left, inf, &Dual { z: zq, nu: 0.0 }, inf, 0).unwrap();
             assert!(
                 bq.value <= best + 1e-12 && bq.value >= b.value - 1e-6,
                 "left {left}: {} vs {}",
@@ -419,8 +570,97 @@ mod tests {
         // One weight, holes 0 (option 0) and 1: hull of (1,0,c .1) and (−1,1,c .1) from
         // a = (0,0): minimise ½‖(1−2t, t)‖² + 0.1 → t = 0.4, value ½(0.04+0.16)+0.1 = 0.2.
         let items2 = Steps::new(vec![d(1.0, 0.0), d(-1.0, 1.0)], &[vec![(1.0, 0.1)], vec![(1.0, 0.1)]]);
-        let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, &[0.0; NR], f64::INFINITY, 500).unwrap();
+        let inf = f64::INFINITY;
+        let b = bound(&items2, &[0.0; NR], 0.0, 0, 1, inf, &Dual::ZERO, inf, 500).unwrap();
         assert!((b.value - 0.2).abs() < 1e-8, "{}", b.value);
-        assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, &[0.0; NR], f64::INFINITY, 500).is_none());
+        assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, inf, &Dual::ZERO, inf, 500).is_none());
+    }
+
+    /// Every valid choice of exactly `left` holes of `steps` with mass ≤ `room`: the
+    /// smallest objective from `a` (∞ when there is none).
+    fn brute_force(steps: &Steps, a: &Vr, left: usize, room: f64) -> f64 {
+        let n = steps.len();
+        let mut best = f64::INFINITY;
+        let mut stack = vec![(0usize, 0usize, *a, 0.0, 0.0)];
+        while let Some((q, used, r, c, m)) = stack.pop() {
+            if used == left {
+                if m <= room {
+                    best = best.min(0.5 * dot(&r, &r) + c);
+                }
+                continue;
+            }
+            if q == n {
+                continue;
+            }
+            stack.push((q + 1, used, r, c, m));
+            for it in &steps.items[q] {
+                stack.push((q + 1, used + 1, add(&r, &it.v), c + it.cost, m + it.scale));
+            }
+        }
+        best
+    }
+
+    proptest! {
+        /// With a mass budget the bound stays below the best choice within it, on random
+        /// layouts and budgets, from any starting multiplier; with the QP's z it is at
+        /// least the bound without the budget.
+        #[test]
+        fn budget_bound_is_below_every_choice_within_the_budget(
+            dirs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 3), 4..7),
+            masses in proptest::collection::vec(proptest::collection::vec(0.1f64..1.0, 1..3), 7),
+            a3 in proptest::collection::vec(-2.0f64..2.0, 3),
+            left in 1usize..4,
+            room in 0.2f64..3.0,
+            nu0 in 0.0f64..5.0,
+        ) {
+            let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
+            let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
+                .iter()
+                .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
+                .collect();
+            let steps = Steps::new(dir, &opts);
+            let a: Vr = [a3[0], a3[1], a3[2], 0.0, 0.0, 0.0, 0.0];
+            let want = brute_force(&steps, &a, left, room);
+            let inf = f64::INFINITY;
+            let start = Dual { z: [0.0; NR], nu: nu0 };
+            match bound(&steps, &a, 0.0, 0, left, room, &start, inf, 200) {
+                Some(b) => {
+                    prop_assert!(b.value <= want + 1e-9, "bound {} > optimum {want}", b.value);
+                    prop_assert!(b.vertex_objective >= want - 1e-12);
+                }
+                None => prop_assert!(want.is_infinite(), "no completion reported, optimum {want}"),
+            }
+            if want.is_finite() && let Some(z) = qp_z(&steps, &a, 3, 0, left, room) {
+                let free = bound(&steps, &a, 0.0, 0, left, inf, &Dual::ZERO, inf, 200).unwrap();
+                let with = bound(&steps, &a, 0.0, 0, left, room, &Dual { z, nu: 0.0 }, inf, 200).unwrap();
+                prop_assert!(with.value <= want + 1e-9);
+                prop_assert!(with.value >= free.value - 1e-7, "{} < {}", with.value, free.value);
+            }
+        }
+    }
+
+    /// Where the budget binds, the multiplier lifts the bound to the budget's hull: one
+    /// weight of mass 1 or 2 along +x from a = (−2, 0); unbudgeted the heavy one reaches
+    /// the origin (bound 0 + its cost), with room 1 only the light one fits. From the
+    /// unbudgeted optimum z = 0 no ν helps (φ(0, ν) = 0 for all ν): the search starts
+    /// from the budgeted QP's z, which this test takes too.
+    #[test]
+    fn a_binding_budget_tightens_the_bound() {
+        let steps = Steps::new(
+            vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            &[vec![(1.0, 0.0), (2.0, 0.0)]],
+        );
+        let a: Vr = [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let inf = f64::INFINITY;
+        let free = bound(&steps, &a, 0.0, 0, 1, inf, &Dual::ZERO, inf, 200).unwrap();
+        assert!(free.value.abs() < 1e-9, "{}", free.value);
+        let z = qp_z(&steps, &a, 1, 0, 1, 1.0).unwrap();
+        let tight = bound(&steps, &a, 0.0, 0, 1, 1.0, &Dual { z, nu: 0.0 }, inf, 200).unwrap();
+        // Only the 1-mass option fits: ½·(−1)² = 0.5, which the hull with m ≤ 1 attains.
+        assert!((tight.value - 0.5).abs() < 1e-6, "{}", tight.value);
+        assert!(tight.dual.nu > 0.0);
+        assert!((tight.vertex_objective - 0.5).abs() < 1e-12);
+        // Room below the lightest option: no valid completion.
+        assert!(bound(&steps, &a, 0.0, 0, 1, 0.5, &Dual::ZERO, inf, 200).is_none());
     }
 }

@@ -27,7 +27,7 @@
 //! the exact objective.
 
 use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
-use super::relax::{NR, Steps, Vr, add, bound, dot, qp_z};
+use super::relax::{Dual, NR, Steps, Vr, add, bound, dot, qp_z};
 use super::tail::{Tables, Tail, Visit};
 use serde::Serialize;
 use std::cmp::Ordering;
@@ -117,6 +117,9 @@ struct Space {
     nr: usize,
     /// Every option adds mass (plain design): a node over the budget is pruned.
     monotone: bool,
+    /// Mass the changes may add in all (kg): the budget less the installed weights, with
+    /// the leaves' 1e-12 relative slack.
+    room_kg: f64,
     /// Tail tables of 1, 2, 3 weights (as many as fit in memory).
     tails: Vec<Tables>,
 }
@@ -139,7 +142,9 @@ struct Node {
     fixed: Vec<(u16, u8)>,
     a: Vr,
     cost: f64,
-    z: Vr,
+    /// Mass change of the fixed items (kg).
+    mass: f64,
+    dual: Dual,
 }
 
 impl PartialEq for Node {
@@ -241,6 +246,7 @@ impl Problem<'_> {
             mu: t.change_cost,
             nr,
             monotone: opts.iter().flatten().all(|o| o.delta_kg >= 0.0),
+            room_kg: t.max_added_mass_kg * (1.0 + 1e-12) - self.installed_mass(),
             tails: Vec::new(),
         }
     }
@@ -284,9 +290,9 @@ impl Problem<'_> {
 
 /// For every position q, the inner minimum of φ at z for `n` more weights after q: the
 /// sum of the `n` smallest per-position minima min_o (z·v + c) over positions > q.
-fn completion_bounds(sp: &Space, z: &Vr, n: usize) -> Vec<Option<f64>> {
+fn completion_bounds(sp: &Space, d: &Dual, n: usize) -> Vec<Option<f64>> {
     let m: Vec<f64> = (0..sp.items.len())
-        .map(|q| sp.items.best(q, z).map_or(f64::INFINITY, |b| b.0))
+        .map(|q| sp.items.best(q, &d.z, d.nu).map_or(f64::INFINITY, |b| b.0))
         .collect();
     suffix_smallest(&m, n)
 }
@@ -474,9 +480,13 @@ impl Problem<'_> {
             return;
         }
         let best = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
-        if let Some(leaf) = self.leaf(opts, sp, fixed, lin) {
-            st.record(k, leaf);
-        }
+        // An invalid configuration (over the weight count or the budget with the
+        // installed weights, or below an inertia ratio) is not improved: with installed
+        // weights most heads are, and improving each cost ~1 ms.
+        let Some(leaf) = self.leaf(opts, sp, fixed, lin) else {
+            return;
+        };
+        st.record(k, leaf);
         if lin < best {
             let (better, lin2) = self.improve(opts, sp, fixed, st.deadline, false);
             if lin2 < lin
@@ -496,9 +506,9 @@ impl Problem<'_> {
     fn expand(&self, opts: &[Vec<HoleOption>], sp: &Space, node: &Node, st: &mut State, sink: &mut Vec<Node>) {
         let npos = sp.items.len();
         let kids_left = node.k - node.fixed.len() - 1;
-        let z = node.z;
+        let (d, z) = (node.dual, node.dual.z);
         let zz = 0.5 * dot(&z, &z);
-        let suffix = completion_bounds(sp, &z, kids_left);
+        let suffix = completion_bounds(sp, &d, kids_left);
         #[allow(clippy::needless_range_loop)]
         for q in node.next..npos {
             if npos - (q + 1) < kids_left {
@@ -509,13 +519,14 @@ impl Problem<'_> {
                 fixed.push((q as u16, o as u8));
                 let a = add(&node.a, &it.v);
                 let cost = node.cost + it.cost;
+                let mass = node.mass + it.scale;
                 let thr = st.pool.threshold();
                 if kids_left == 0 {
                     self.offer(opts, sp, st, node.k, &fixed, 0.5 * dot(&a, &a) + cost);
                     continue;
                 }
                 let Some(rest) = suffix[q] else { continue };
-                let b = (dot(&z, &a) - zz + rest + cost).max(node.bound);
+                let b = (dot(&z, &a) - zz + rest + cost + d.budget_term(sp.room_kg - mass)).max(node.bound);
                 if b >= thr {
                     st.cut(node.k, b);
                 } else if !self.node_violates(opts, sp, &fixed) {
@@ -527,7 +538,8 @@ impl Problem<'_> {
                         fixed,
                         a,
                         cost,
-                        z,
+                        mass,
+                        dual: d,
                     });
                 }
             }
@@ -542,15 +554,19 @@ impl Problem<'_> {
         // NOTE: 100 Frank–Wolfe iterations from the parent's z prune most children
         // cheaply; a node that survives them gets the relaxation QP's z (`use_qp`), whose
         // bound is the relaxation's optimum, and 20 more iterations from there.
-        let Some(mut b) = bound(&sp.items, &node.a, node.cost, node.next, left, &node.z, thr, 100) else {
+        let room = sp.room_kg - node.mass;
+        let Some(mut b) = bound(
+            &sp.items, &node.a, node.cost, node.next, left, room, &node.dual, thr, 100,
+        ) else {
             return false;
         };
         if use_qp && b.value < thr {
             st.qp_solves += 1;
             // A failed QP keeps the Frank–Wolfe bound: weaker, still valid.
-            match qp_z(&sp.items, &node.a, sp.nr, node.next, left) {
+            match qp_z(&sp.items, &node.a, sp.nr, node.next, left, room) {
                 Some(z) => {
-                    if let Some(bq) = bound(&sp.items, &node.a, node.cost, node.next, left, &z, thr, 20)
+                    let start = Dual { z, nu: b.dual.nu };
+                    if let Some(bq) = bound(&sp.items, &node.a, node.cost, node.next, left, room, &start, thr, 20)
                         && bq.value > b.value
                     {
                         b = bq;
@@ -566,7 +582,7 @@ impl Problem<'_> {
             self.offer(opts, sp, st, node.k, &fixed, b.vertex_objective);
         }
         node.bound = node.bound.max(b.value);
-        node.z = b.z;
+        node.dual = b.dual;
         node.strong = true;
         if node.bound >= st.pool.threshold() {
             st.cut(node.k, node.bound);
@@ -600,7 +616,7 @@ impl Problem<'_> {
                 k: node.k,
                 head: &node.fixed,
             };
-            tails.query(node.next, &node.a, node.cost, &mut v);
+            tails.query(node.next, &node.a, node.cost, sp.room_kg - node.mass, &mut v);
             return lim.stopped.then_some(node.bound);
         }
         if node.fixed.len() + 1 == h {
@@ -644,10 +660,11 @@ impl Problem<'_> {
         // above the heads: it tightens the first bounds of its children; the heads
         // themselves go to the tail query, which prunes on its own exact bound.
         let left = kid.k - kid.fixed.len();
-        match bound(&sp.items, &kid.a, kid.cost, kid.next, left, &kid.z, thr, 30) {
+        let room = sp.room_kg - kid.mass;
+        match bound(&sp.items, &kid.a, kid.cost, kid.next, left, room, &kid.dual, thr, 30) {
             Some(b) => {
                 kid.bound = kid.bound.max(b.value);
-                kid.z = b.z;
+                kid.dual = b.dual;
                 if kid.bound >= thr {
                     st.cut(kid.k, kid.bound);
                     return None;
@@ -712,17 +729,19 @@ impl Problem<'_> {
         node: &Node,
         lim: &mut Budget,
     ) -> Option<f64> {
-        let z = node.z;
+        let (d, z) = (node.dual, node.dual.z);
         let zz = 0.5 * dot(&z, &z);
-        let suffix = completion_bounds(sp, &z, tails.t);
+        let suffix = completion_bounds(sp, &d, tails.t);
         let mut head = node.fixed.clone();
-        let base = dot(&z, &node.a) - zz + node.cost;
+        let room = sp.room_kg - node.mass;
+        // φ at the node's dual point; a child's fixed mass m adds ν m ([`Dual`]).
+        let base = dot(&z, &node.a) - zz + node.cost + d.budget_term(room);
         for (q, rest) in suffix.iter().enumerate().skip(node.next) {
             let Some(rest) = *rest else { break };
             if lim.tick() {
                 return Some(node.bound);
             }
-            let zg = dot(&z, &sp.items.dir[q]);
+            let zg = dot(&z, &sp.items.dir[q]) + d.nu;
             for (o, it) in sp.items.items[q].iter().enumerate() {
                 let b = (base + it.scale * zg + it.cost + rest).max(node.bound);
                 if b >= st.pool.threshold() {
@@ -741,7 +760,7 @@ impl Problem<'_> {
                     k: node.k,
                     head: &head,
                 };
-                tails.query(q + 1, &a, node.cost + it.cost, &mut v);
+                tails.query(q + 1, &a, node.cost + it.cost, room - it.scale, &mut v);
                 head.pop();
                 if lim.stopped {
                     return Some(node.bound);
@@ -831,7 +850,8 @@ impl Problem<'_> {
                 fixed: Vec::new(),
                 a: sp.rc,
                 cost: base,
-                z: [0.0; NR],
+                mass: 0.0,
+                dual: Dual::ZERO,
             });
         }
         // NOTE: no beam dive before the exact search: measured on the example, a dive of
@@ -1034,24 +1054,18 @@ impl Problem<'_> {
             t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0)),
         );
         sp.tails = self.tail_tables(&opts, &sp);
-        // NOTE: band δ = 5 % of the incumbent's objective (of the continuous optimum
-        // without one; at least 1e-6): every configuration within δ of the K-th best
-        // linearised objective is re-evaluated exactly, which covers linearisation errors
-        // up to δ/2. Measured on the example: largest error 1.9e-3 (the POIs' bilinear
-        // CoM term, docs/balancing.md) against δ/2 = 0.0126; widening δ from 5e-4 to
-        // 0.025 added 0.2 % head nodes.
-        let scale = inc.as_ref().map_or(cont.objective, |c| c.objective);
-        let band = (5e-2 * scale.abs()).max(1e-6);
-        let mut pool = Pool {
-            keep: k,
-            band,
-            leaves: Vec::new(),
-        };
-        if let Some(c) = &inc {
-            for l in self.seeds(&opts, &sp, c) {
-                pool.insert(l);
-            }
-        }
+        // NOTE: band δ = min(5 % of the incumbent's objective, μ + 0.1 % of it), at least
+        // 1e-6 (the continuous optimum's objective without an incumbent): every
+        // configuration within δ of the K-th best linearised objective is re-evaluated
+        // exactly, which covers linearisation errors up to δ/2. The error is second order
+        // in the configuration's distance from the linearisation point, not proportional
+        // to the objective: measured largest errors 1.9e-3 on the example (δ = 0.025),
+        // 1.2e-3 on the heavy imbalance of docs/balancing.md (δ was 0.086, now 0.052) and
+        // 0.034 with the CoM 5 mm off axis (δ was 22: the search enumerated everything
+        // within it; now 0.49). μ, one weight's cost, is the scale at which an error
+        // would reorder what an engineer chooses between.
+        let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
+        let band0 = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
         let kmax = self.hw.targets.max_weights.min(order.len());
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let lim = Limits {
@@ -1059,7 +1073,40 @@ impl Problem<'_> {
             deadline,
             parallel: true,
         };
-        let run = self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim);
+        let search = |band: f64| {
+            let mut pool = Pool {
+                keep: k,
+                band,
+                leaves: Vec::new(),
+            };
+            if let Some(c) = &inc {
+                for l in self.seeds(&opts, &sp, c) {
+                    pool.insert(l);
+                }
+            }
+            self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim)
+        };
+        let pool_error = |run: &Run| {
+            run.pool
+                .iter()
+                .map(|l| (l.config.objective - l.lin).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut band = band0;
+        let mut run = search(band);
+        // A larger error than the band covers: search once more with δ = 4 × that error
+        // (the guarantee of docs/balancing.md then holds for errors up to twice it).
+        let e = pool_error(&run);
+        if run.complete && e > 0.5 * band && Instant::now() < deadline {
+            band = 4.0 * e;
+            let again = search(band);
+            let (nodes, queries) = (run.nodes + again.nodes, run.queries + again.queries);
+            run = Run {
+                nodes,
+                queries,
+                ..again
+            };
+        }
         let front = if self.installed.iter().all(|p| p.is_none()) {
             self.front(&opts, &sp, &run, kmax, lim)
         } else {
@@ -1081,11 +1128,7 @@ impl Problem<'_> {
         }
         let best_lin = leaves[0].lin;
         // Over the K best and every configuration within the band: the ones ranked.
-        let lin_err = run
-            .pool
-            .iter()
-            .map(|l| (l.config.objective - l.lin).abs())
-            .fold(0.0, f64::max);
+        let lin_err = pool_error(&run);
         leaves.sort_by(|a, b| a.config.objective.total_cmp(&b.config.objective));
         leaves.truncate(k);
         let pool: Vec<Configuration> = leaves.into_iter().map(|l| l.config).collect();

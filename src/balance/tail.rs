@@ -14,26 +14,40 @@
 //! ```
 //!
 //! so a query prunes whole boxes on the objective's own bound and visits only tails that
-//! can beat the threshold. Unlike the convex-hull bound, this one is exact: it sees that
+//! can beat the threshold. Each box also keeps its lightest tail's mass, so a query skips
+//! the boxes and tails that would break the budget left to the head. Unlike the convex-hull bound, this one is exact: it sees that
 //! a sum of a few discrete weights cannot land just anywhere in the residual space, which
 //! is the gap between the relaxation and the discrete optimum (docs/balancing.md).
 
 use super::relax::{Item, NR, Vr, add, dot};
 
-/// One tail: its summed residual step and cost, and its (position, item) picks.
+/// One tail: its summed residual step, cost and mass change, and its (position, item)
+/// picks.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Tail {
     pub u: Vr,
     pub cost: f64,
+    /// Mass change (kg), rounded down to f32 so a tail is never skipped that fits: the
+    /// leaves check the budget exactly. (f32 keeps the tail at 80 bytes.)
+    mass_lo: f32,
+    /// Unused picks are (`NONE`, 0).
     picks: [(u16, u8); 3],
-    n: u8,
 }
+
+const NONE: u16 = u16::MAX;
 
 impl Tail {
     /// The (position, item) picks of this tail.
     pub fn picks(&self) -> &[(u16, u8)] {
-        &self.picks[..self.n as usize]
+        let n = self.picks.iter().take_while(|p| p.0 != NONE).count();
+        &self.picks[..n]
     }
+}
+
+/// `x` rounded down to an f32.
+fn f32_below(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x { f.next_down() } else { f }
 }
 
 /// A kd-tree box: bounds of u, the smallest cost, the tails it holds and its children.
@@ -42,6 +56,8 @@ struct Node {
     lo: Vr,
     hi: Vr,
     min_cost: f64,
+    /// Smallest (rounded-down) mass change of the box's tails (kg).
+    min_mass: f32,
     start: u32,
     end: u32,
     kids: Option<(u32, u32)>,
@@ -79,8 +95,9 @@ impl Tree {
         Self { tails, nodes }
     }
 
-    /// Reports every tail with b + ½‖a + u‖² + c below the visitor's threshold.
-    fn query(&self, from: usize, a: &Vr, b: f64, nr: usize, v: &mut impl Visit) {
+    /// Reports every tail with b + ½‖a + u‖² + c below the visitor's threshold and mass
+    /// within `room_kg`.
+    fn query(&self, from: usize, a: &Vr, b: f64, room_kg: f64, nr: usize, v: &mut impl Visit) {
         if self.nodes.is_empty() {
             return;
         }
@@ -90,6 +107,7 @@ impl Tree {
             from: from as u16,
             a,
             b,
+            room_kg,
             p: &p,
             nr,
         };
@@ -98,7 +116,8 @@ impl Tree {
 
     fn visit(&self, i: usize, lb: f64, q: &Query, v: &mut impl Visit) {
         let n = &self.nodes[i];
-        if n.first_max < q.from {
+        // No tail of the box fits the budget: nothing to prune, there is nothing there.
+        if n.first_max < q.from || n.min_mass as f64 > q.room_kg {
             return;
         }
         if lb >= v.threshold() {
@@ -110,7 +129,7 @@ impl Tree {
             None => {
                 for t in self.tails[n.start as usize..n.end as usize]
                     .iter()
-                    .filter(|t| t.picks[0].0 >= q.from)
+                    .filter(|t| t.picks[0].0 >= q.from && t.mass_lo as f64 <= q.room_kg)
                 {
                     let w = add(a, &t.u);
                     let f = b + 0.5 * dot(&w, &w) + t.cost;
@@ -146,6 +165,7 @@ struct Query<'q> {
     from: u16,
     a: &'q Vr,
     b: f64,
+    room_kg: f64,
     p: &'q Vr,
     nr: usize,
 }
@@ -173,19 +193,21 @@ fn bounding_node(tails: &[Tail], offset: usize, nr: usize) -> Node {
     let mut hi = [0.0; NR];
     lo[..nr].fill(f64::INFINITY);
     hi[..nr].fill(f64::NEG_INFINITY);
-    let (mut min_cost, mut first_max) = (f64::INFINITY, 0u16);
+    let (mut min_cost, mut min_mass, mut first_max) = (f64::INFINITY, f32::INFINITY, 0u16);
     for t in tails {
         for i in 0..nr {
             lo[i] = lo[i].min(t.u[i]);
             hi[i] = hi[i].max(t.u[i]);
         }
         min_cost = min_cost.min(t.cost);
+        min_mass = min_mass.min(t.mass_lo);
         first_max = first_max.max(t.picks[0].0);
     }
     Node {
         lo,
         hi,
         min_cost,
+        min_mass,
         start: offset as u32,
         end: (offset + tails.len()) as u32,
         kids: None,
@@ -292,10 +314,11 @@ impl Tables {
         }
     }
 
-    /// Reports every tail whose first position is ≥ `from` and whose objective with a
-    /// head of scaled residual `a` and cost `b` is below the visitor's threshold.
-    pub fn query(&self, from: usize, a: &Vr, b: f64, v: &mut impl Visit) {
-        self.tree.query(from, a, b, self.nr, v);
+    /// Reports every tail whose first position is ≥ `from`, whose mass change fits in
+    /// `room_kg` and whose objective with a head of scaled residual `a` and cost `b` is
+    /// below the visitor's threshold.
+    pub fn query(&self, from: usize, a: &Vr, b: f64, room_kg: f64, v: &mut impl Visit) {
+        self.tree.query(from, a, b, room_kg, self.nr, v);
     }
 }
 
@@ -320,15 +343,18 @@ fn collect(
                     let mut tail = Tail {
                         u: [0.0; NR],
                         cost: 0.0,
-                        picks: [(0, 0); 3],
-                        n: t as u8,
+                        mass_lo: 0.0,
+                        picks: [(NONE, 0); 3],
                     };
+                    let mut mass = 0.0;
                     for (j, &(q, o)) in picks.iter().enumerate() {
                         let it = &items[q as usize][o as usize];
                         tail.u = add(&tail.u, &it.v);
                         tail.cost += it.cost;
+                        mass += it.scale;
                         tail.picks[j] = (q, o);
                     }
+                    tail.mass_lo = f32_below(mass);
                     out.push(tail);
                 }
             } else {
@@ -368,7 +394,7 @@ mod tests {
                     .map(|_| Item {
                         v: std::array::from_fn(|i| if i < 6 { rng.random_range(-1.0..1.0) } else { 0.0 }),
                         cost: rng.random_range(0.0..0.1),
-                        scale: 1.0,
+                        scale: rng.random_range(0.001..0.01),
                     })
                     .collect()
             })
@@ -377,18 +403,25 @@ mod tests {
             let tables = Tables::new(&items, t, 6, |_| true);
             assert_eq!(tables.tree.tails.len() as f64, Tables::size(&items, t));
             let a: Vr = [0.3, -0.2, 0.5, 0.0, 0.1, -0.4, 0.0];
+            let mass = |p: &[(u16, u8)]| -> f64 { p.iter().map(|&(q, o)| items[q as usize][o as usize].scale).sum() };
             for from in [0, 2, 5] {
-                let mut v = All { thr: 1.2, hits: vec![] };
-                tables.query(from, &a, 0.05, &mut v);
-                let mut want = 0;
-                for tl in tables.tree.tails.iter().filter(|tl| tl.picks[0].0 as usize >= from) {
-                    let w = add(&a, &tl.u);
-                    if 0.05 + 0.5 * dot(&w, &w) + tl.cost < 1.2 {
-                        want += 1;
+                for room in [f64::INFINITY, 0.012, 0.004] {
+                    let mut v = All { thr: 1.2, hits: vec![] };
+                    tables.query(from, &a, 0.05, room, &mut v);
+                    let mut want = 0;
+                    for tl in tables.tree.tails.iter().filter(|tl| tl.picks[0].0 as usize >= from) {
+                        let w = add(&a, &tl.u);
+                        if 0.05 + 0.5 * dot(&w, &w) + tl.cost < 1.2 && mass(tl.picks()) <= room {
+                            want += 1;
+                        }
                     }
+                    assert_eq!(v.hits.len(), want, "t {t} from {from} room {room}");
+                    assert!(
+                        v.hits
+                            .iter()
+                            .all(|(p, f)| *f < 1.2 && p[0].0 as usize >= from && mass(p) <= room)
+                    );
                 }
-                assert_eq!(v.hits.len(), want, "t {t} from {from}");
-                assert!(v.hits.iter().all(|(p, f)| *f < 1.2 && p[0].0 as usize >= from));
             }
         }
     }
