@@ -1452,17 +1452,23 @@ mod tests {
     /// with every part, several stocks and counts: the K best objectives agree.
     #[test]
     fn exact_search_matches_brute_force_on_small_layouts() {
-        type Case<'a> = (usize, &'a [(f64, usize)], usize);
-        let cases: [Case; 5] = [
-            (4, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
-            (6, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12),
-            (6, &[(0.00305, 10), (0.0051, 10)], 3),
-            (8, &[(0.00145, 1), (0.0024, 2), (0.00815, 2)], 4),
-            (8, &[(0.00385, 10)], 12),
+        // (holes, parts (mass, stock), max weights, added-mass budget (kg)); the last
+        // three budgets bind (the budget's multiplier in the bound, docs/balancing.md).
+        type Case<'a> = (usize, &'a [(f64, usize)], usize, f64);
+        let cases: [Case; 8] = [
+            (4, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12, 0.06),
+            (6, &[(0.00145, 2), (0.00385, 2), (0.00815, 1)], 12, 0.06),
+            (6, &[(0.00305, 10), (0.0051, 10)], 3, 0.06),
+            (8, &[(0.00145, 1), (0.0024, 2), (0.00815, 2)], 4, 0.06),
+            (8, &[(0.00385, 10)], 12, 0.06),
+            (6, &[(0.00145, 2), (0.00385, 2), (0.00815, 2)], 12, 0.006),
+            (8, &[(0.00145, 2), (0.0024, 2), (0.00815, 2)], 12, 0.0105),
+            (8, &[(0.00305, 4), (0.0051, 4), (0.00815, 4)], 12, 0.016),
         ];
-        for (n, parts, max_w) in cases {
+        for (n, parts, max_w, budget) in cases {
             let mut hw = small_hw(n, parts);
             hw.targets.max_weights = max_w;
+            hw.targets.max_added_mass_kg = budget;
             let p = plain(&hw, base());
             let cont = p.continuous().unwrap();
             let (cands, stats) = p.discrete_within(&cont, 5, 1_000_000, 60.0).unwrap();
