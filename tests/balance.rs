@@ -305,3 +305,79 @@ fn trim_actions_applied_to_installed_give_the_candidate() {
         assert_eq!(state, weights, "rank {}", c["rank"]);
     }
 }
+
+/// Runs `balance --json` on one thread (a node-limited search is then deterministic) with
+/// `session` and the example's payload file `payload` from the fixture, capped at
+/// `max_nodes` head nodes.
+fn capped_balance(f: &Fixture, session: &str, payload: &str, max_nodes: usize) -> (serde_json::Value, String) {
+    let p = f.read(payload);
+    f.write(payload, &format!("{p}\n[check]\nmax_nodes = {max_nodes}\n"));
+    let out = crate::util::spinbal()
+        .env("RAYON_NUM_THREADS", "1")
+        .args([
+            "balance",
+            f.path(session).to_str().unwrap(),
+            "--payload",
+            f.path(payload).to_str().unwrap(),
+            "--json",
+            "--runs",
+            "2",
+            "--mc-draws",
+            "0",
+            "--candidates",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    let r = crate::util::Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
+    (json(&r), r.stderr)
+}
+
+/// The stress fixture `data/stress/heavy-session.toml` (9–11 weights needed, the 60 g
+/// budget binds): the search's bound carries the budget. Without its multiplier the
+/// open bound after 300 000 head nodes was 0.517 (the relaxation spent several times the
+/// budget, docs/performance.md); with it 0.92.
+#[test]
+fn a_heavy_imbalance_bound_carries_the_budget() {
+    let f = Fixture::example();
+    let s = std::fs::read_to_string("data/stress/heavy-session.toml").unwrap();
+    f.write(
+        "heavy-session.toml",
+        &s.replace("../example/periods.csv", "periods.csv"),
+    );
+    let (v, stderr) = capped_balance(&f, "heavy-session.toml", "payload.toml", 300_000);
+    let s = &v["search"];
+    assert_eq!(s["complete"], false);
+    let open = s["open_bound"].as_f64().unwrap();
+    assert!(open > 0.8, "open bound {open}: the budget is not in the bound");
+    let best = v["candidates"][0]["objective"].as_f64().unwrap();
+    assert!(open <= best, "bound {open} above the best {best}");
+    assert!(stderr.contains("the exact search stopped at its limit"), "{stderr}");
+}
+
+/// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched; a
+/// search stopped at its node limit states a proven gap consistent with its bound.
+#[test]
+fn the_80_hole_layout_states_its_proven_gap() {
+    let f = Fixture::example();
+    for name in ["payload-80.toml", "holes-80.csv"] {
+        let t = std::fs::read_to_string(format!("data/stress/{name}")).unwrap();
+        f.write(name, &t.replace("../example/weights.csv", "weights.csv"));
+    }
+    let (v, stderr) = capped_balance(&f, "session.toml", "payload-80.toml", 50_000);
+    let s = &v["search"];
+    assert_eq!(s["holes_searched"], 80);
+    assert_eq!(s["complete"], false);
+    let (open, gap) = (s["open_bound"].as_f64().unwrap(), s["proven_gap"].as_f64().unwrap());
+    let rel = s["proven_gap_relative"].as_f64().unwrap();
+    assert!(gap > 0.0 && open > 0.0, "{s}");
+    // proven_gap = best linearised objective − open bound, relative to the best.
+    let best_lin = open + gap;
+    assert!((rel - gap / best_lin).abs() < 1e-12, "{s}");
+    assert!(stderr.contains("not proven best"), "{stderr}");
+}
