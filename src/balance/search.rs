@@ -118,7 +118,7 @@ struct Space {
     /// Every option adds mass (plain design): a node over the budget is pruned.
     monotone: bool,
     /// Mass the changes may add in all (kg): the budget less the installed weights, with
-    /// the leaves' 1e-12 relative slack.
+    /// the leaves' 1e-12 relative slack and 1 µg more.
     room_kg: f64,
     /// Tail tables of 1, 2, 3 weights (as many as fit in memory).
     tails: Vec<Tables>,
@@ -246,7 +246,9 @@ impl Problem<'_> {
             mu: t.change_cost,
             nr,
             monotone: opts.iter().flatten().all(|o| o.delta_kg >= 0.0),
-            room_kg: t.max_added_mass_kg * (1.0 + 1e-12) - self.installed_mass(),
+            // NOTE: + 1 µg so the search's room is never tighter than the leaves' check
+            // (`evaluate`) by rounding of a different summation order.
+            room_kg: t.max_added_mass_kg * (1.0 + 1e-12) + 1e-9 - self.installed_mass(),
             tails: Vec::new(),
         }
     }
@@ -1073,7 +1075,9 @@ impl Problem<'_> {
             deadline,
             parallel: true,
         };
-        let search = |band: f64| {
+        // One search from the seeds and the `known` leaves (all linearised at the same
+        // point, so their objectives stay valid) within `lim`.
+        let search = |band: f64, known: &[Leaf], lim: Limits| {
             let mut pool = Pool {
                 keep: k,
                 band,
@@ -1084,6 +1088,9 @@ impl Problem<'_> {
                     pool.insert(l);
                 }
             }
+            for l in known {
+                pool.insert(l.clone());
+            }
             self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim)
         };
         let pool_error = |run: &Run| {
@@ -1093,19 +1100,25 @@ impl Problem<'_> {
                 .fold(0.0, f64::max)
         };
         let mut band = band0;
-        let mut run = search(band);
+        let mut run = search(band, &[], lim);
         // A larger error than the band covers: search once more with δ = 4 × that error
-        // (the guarantee of docs/balancing.md then holds for errors up to twice it).
+        // (the guarantee of docs/balancing.md then holds for errors up to twice it),
+        // within what is left of the node limit. Kept only if it completes: otherwise the
+        // first, complete search stands and the warning says the band was too narrow.
         let e = pool_error(&run);
-        if run.complete && e > 0.5 * band && Instant::now() < deadline {
-            band = 4.0 * e;
-            let again = search(band);
-            let (nodes, queries) = (run.nodes + again.nodes, run.queries + again.queries);
-            run = Run {
-                nodes,
-                queries,
-                ..again
-            };
+        let left = lim.max_nodes.saturating_sub(run.nodes);
+        if run.complete && e > 0.5 * band && left > 0 && Instant::now() < deadline {
+            let again = search(4.0 * e, &run.pool, Limits { max_nodes: left, ..lim });
+            if again.complete {
+                band = 4.0 * e;
+                run = Run {
+                    nodes: run.nodes + again.nodes,
+                    queries: run.queries + again.queries,
+                    qp_solves: run.qp_solves + again.qp_solves,
+                    qp_failures: run.qp_failures + again.qp_failures,
+                    ..again
+                };
+            }
         }
         let front = if self.installed.iter().all(|p| p.is_none()) {
             self.front(&opts, &sp, &run, kmax, lim)
@@ -1495,6 +1508,28 @@ mod tests {
         cont.mass_by_hole_kg = vec![0.00815; 6];
         let inc = p.incumbent(&opts, &cont).expect("an incumbent");
         assert!(inc.weights_mass_kg <= 0.02 + 1e-12, "{}", inc.weights_mass_kg);
+    }
+
+    /// A band narrower than twice the linearisation error is widened by one more search
+    /// (δ = 4 × the error), after which the K candidates are the brute-force K best of
+    /// the exact objective. Without a per-weight cost (μ = 0) the band starts at 0.1 % of
+    /// the objective, below the errors of this layout's heavy weights.
+    #[test]
+    fn a_narrow_band_is_widened_to_the_linearisation_error() {
+        let mut hw = small_hw(8, &[(0.00385, 4), (0.00815, 4)]);
+        hw.targets.change_cost = 0.0;
+        let p = plain(&hw, base());
+        let cont = p.continuous().unwrap();
+        let inc = p.incumbent(&p.options(), &cont).unwrap();
+        let band0 = 1e-3 * inc.objective.abs();
+        let (cands, stats) = p.discrete_within(&cont, 5, 1_000_000, 60.0).unwrap();
+        assert!(stats.complete, "{stats:?}");
+        assert!(stats.band > band0, "band {} not widened from about {band0}", stats.band);
+        assert!(stats.linearisation_error <= 0.5 * stats.band, "{stats:?}");
+        let bf = brute_force(&p, 5);
+        for (c, b) in cands.iter().zip(&bf) {
+            assert!((c.objective - b).abs() < 1e-9, "{} vs {b}", c.objective);
+        }
     }
 
     #[test]
