@@ -357,7 +357,10 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
     assert!(open > 0.8, "open bound {open}: the budget is not in the bound");
     let best = v["candidates"][0]["objective"].as_f64().unwrap();
     assert!(open <= best, "bound {open} above the best {best}");
-    assert!(stderr.contains("the exact search stopped at its limit"), "{stderr}");
+    assert!(
+        stderr.contains("the exact search stopped at its node limit ([check] max_nodes = 300000, after"),
+        "{stderr}"
+    );
 }
 
 /// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched; a
@@ -380,4 +383,39 @@ fn the_80_hole_layout_states_its_proven_gap() {
     let best_lin = open + gap;
     assert!((rel - gap / best_lin).abs() < 1e-12, "{s}");
     assert!(stderr.contains("not proven best"), "{stderr}");
+}
+
+/// A search stopped by its wall-time limit says so, not "node limit".
+#[test]
+fn a_search_stopped_by_time_says_so() {
+    let f = Fixture::example();
+    let s = std::fs::read_to_string("data/stress/heavy-session.toml").unwrap();
+    f.write(
+        "heavy-session.toml",
+        &s.replace("../example/periods.csv", "periods.csv"),
+    );
+    let p = f.read("payload.toml");
+    f.write("payload.toml", &format!("{p}\n[check]\nmax_search_s = 0.2\n"));
+    let r = run(&[
+        "balance",
+        f.path("heavy-session.toml").to_str().unwrap(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+        "--json",
+        "--runs",
+        "2",
+        "--mc-draws",
+        "0",
+        "--candidates",
+        "1",
+    ]);
+    let v = json(&r);
+    assert_eq!(v["search"]["complete"], false);
+    assert_eq!(v["search"]["stopped_by"], "time");
+    assert!(
+        r.stderr
+            .contains("the exact search stopped at its time limit ([check] max_search_s = 0.2 s, after"),
+        "{}",
+        r.stderr
+    );
 }

@@ -286,9 +286,9 @@ impl Problem<'_> {
                 let best = if k == 0 { e[2] / e[0] } else { e[2] / e[1] };
                 if m0[k] + gm[k].dot(&DVector::from_row_slice(&d)) < 0.0 {
                     msgs.push(format!(
-                        "the inertia ratio {} cannot exceed {best:.4} with the available holes and {:.0} g (required ≥ {})",
+                        "the inertia ratio {} cannot exceed {best:.4} with the available holes and {} g (required ≥ {})",
                         names[k],
-                        t.max_added_mass_kg * 1e3,
+                        grams(t.max_added_mass_kg),
                         t.min_inertia_ratio
                     ));
                 }
@@ -296,10 +296,10 @@ impl Problem<'_> {
         }
         if msgs.is_empty() {
             msgs.push(format!(
-                "the inertia ratios {} ≥ {} cannot both be met with the available holes and {:.0} g",
+                "the inertia ratios {} ≥ {} cannot both be met with the available holes and {} g",
                 names.join(" and "),
                 t.min_inertia_ratio,
-                t.max_added_mass_kg * 1e3
+                grams(t.max_added_mass_kg)
             ));
         }
         DesignError::Infeasible(msgs.join("; "))
@@ -395,10 +395,27 @@ impl Problem<'_> {
                     .into(),
             );
         }
-        if !in_stock.is_empty() && t.max_added_mass_kg - self.installed_mass() < lightest_kg {
+        let installed_kg = self.installed_mass();
+        if installed_kg > t.max_added_mass_kg * (1.0 + 1e-12) {
+            // A trim over the budget must remove weights first.
+            v.push(format!(
+                "the installed weights ({:.2} g) exceed the added-mass budget ({:.2} g): a trim must remove at least {:.2} g",
+                installed_kg * 1e3,
+                t.max_added_mass_kg * 1e3,
+                (installed_kg - t.max_added_mass_kg) * 1e3
+            ));
+        } else if !in_stock.is_empty() && installed_kg == 0.0 && t.max_added_mass_kg < lightest_kg {
             v.push(format!(
                 "the added-mass budget ({:.2} g) is below the lightest part in stock ({:.2} g)",
                 t.max_added_mass_kg * 1e3,
+                lightest_kg * 1e3
+            ));
+        } else if !in_stock.is_empty() && t.max_added_mass_kg - installed_kg < lightest_kg {
+            v.push(format!(
+                "the added-mass budget ({:.2} g) leaves {:.2} g beside the installed weights ({:.2} g), less than the lightest part in stock ({:.2} g): only removals and lighter swaps fit",
+                t.max_added_mass_kg * 1e3,
+                (t.max_added_mass_kg - installed_kg) * 1e3,
+                installed_kg * 1e3,
                 lightest_kg * 1e3
             ));
         }
@@ -420,6 +437,17 @@ impl Problem<'_> {
             t.max_weights,
             cont.added_mass_kg * 1e3
         )
+    }
+}
+
+/// A mass in grams for a message: whole grams when whole, else to 0.01 g (a 1.45 g
+/// budget must not read "1 g").
+fn grams(kg: f64) -> String {
+    let g = kg * 1e3;
+    if (g - g.round()).abs() < 5e-4 {
+        format!("{:.0}", g)
+    } else {
+        format!("{g:.2}")
     }
 }
 

@@ -63,6 +63,9 @@ pub struct SearchStats {
     /// Band δ of linearised objective above the K-th best within which every
     /// configuration was re-evaluated exactly.
     pub band: f64,
+    /// Which limit stopped an incomplete search: "nodes" (`[check] max_nodes`) or "time"
+    /// (`[check] max_search_s`); null when complete.
+    pub stopped_by: Option<&'static str>,
     /// Wall time of the search (s); not in the JSON, which must not depend on the
     /// machine (the same seed gives the same document).
     #[serde(skip)]
@@ -1068,7 +1071,11 @@ impl Problem<'_> {
         // would reorder what an engineer chooses between.
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
         let band0 = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
-        let kmax = self.hw.targets.max_weights.min(order.len());
+        // A change is a weight added to an empty hole, or an installed weight removed or
+        // swapped: a configuration of at most `max_weights` weights with n₀ installed
+        // changes at most max_weights + n₀ holes (a trim may remove some to add others).
+        let installed = self.installed.iter().filter(|p| p.is_some()).count();
+        let kmax = (self.hw.targets.max_weights + installed).min(order.len());
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let lim = Limits {
             max_nodes,
@@ -1159,6 +1166,7 @@ impl Problem<'_> {
             proven_gap_relative: proven_gap / best_lin.abs().max(f64::MIN_POSITIVE),
             linearisation_error: lin_err,
             band,
+            stopped_by: (!run.complete).then(|| if Instant::now() >= deadline { "time" } else { "nodes" }),
             elapsed_s: t0.elapsed().as_secs_f64(),
             front,
         };
@@ -1508,6 +1516,40 @@ mod tests {
         cont.mass_by_hole_kg = vec![0.00815; 6];
         let inc = p.incumbent(&opts, &cont).expect("an incumbent");
         assert!(inc.weights_mass_kg <= 0.02 + 1e-12, "{}", inc.weights_mass_kg);
+    }
+
+    /// A trim may change more holes than `max_weights` (remove some weights, add
+    /// others) and stay within it: the search covers every count of changes up to
+    /// max_weights + the installed weights, and its K best equal brute force's.
+    #[test]
+    fn a_trim_may_change_more_holes_than_max_weights() {
+        let mut hw = small_hw(6, &[(0.00145, 4), (0.00385, 4), (0.00815, 4)]);
+        hw.targets.max_weights = 3;
+        let bare = base();
+        let installed = vec![Some(2), Some(2), Some(2), None, None, None];
+        let masses: Vec<(f64, nalgebra::Vector3<f64>)> = installed
+            .iter()
+            .enumerate()
+            .filter_map(|(h, p): (usize, &Option<usize>)| p.map(|p| (hw.parts[p].mass_kg, hw.holes[h].position_g_m)))
+            .collect();
+        let p = Problem {
+            base: bare.with_masses(&masses),
+            hw: &hw,
+            installed,
+        };
+        let cont = p.continuous().unwrap();
+        let (cands, stats) = p.discrete_within(&cont, 5, 1_000_000, 60.0).unwrap();
+        assert!(stats.complete && stats.proven_gap == 0.0, "{stats:?}");
+        let bf = brute_force(&p, 5);
+        let got: Vec<f64> = cands.iter().map(|c| c.objective).collect();
+        assert_eq!(got.len(), bf.len());
+        for (a, b) in got.iter().zip(&bf) {
+            assert!((a - b).abs() < 1e-9, "search {got:?} vs brute force {bf:?}");
+        }
+        assert!(
+            cands.iter().any(|c| c.changed_holes.len() > 3),
+            "no candidate changes more than max_weights holes: the case does not test it"
+        );
     }
 
     /// A band narrower than twice the linearisation error is widened by one more search

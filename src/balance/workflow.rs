@@ -162,8 +162,12 @@ fn design(
         }
     }
     if !search.complete {
+        let limit = match search.stopped_by {
+            Some("time") => format!("time limit ([check] max_search_s = {} s", problem.hw.check.max_search_s),
+            _ => format!("node limit ([check] max_nodes = {}", problem.hw.check.max_nodes),
+        };
         warnings.push(format!(
-            "the exact search stopped at its limit ({} nodes): the best candidate is proven within {} of the optimum, not proven best",
+            "the exact search stopped at its {limit}, after {} nodes): the best candidate is proven within {} of the optimum, not proven best",
             search.nodes,
             crate::report::sig(search.proven_gap, 3)
         ));
