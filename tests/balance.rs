@@ -419,3 +419,42 @@ fn a_search_stopped_by_time_says_so() {
         r.stderr
     );
 }
+
+/// An installed weight outside its hole's limits is kept, with a warning naming it.
+#[test]
+fn an_installed_weight_outside_its_holes_limits_is_named() {
+    let f = Fixture::example();
+    let holes = f.read("holes.csv");
+    let holes: String = holes
+        .lines()
+        .map(|l| {
+            if l.starts_with("U05,") {
+                l.replace(",0.0100", ",0.0050")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    f.write("holes.csv", &(holes + "\n"));
+    f.write("inst.csv", "hole,part\nU05,W-M6-16\n");
+    let r = run(&[
+        "balance",
+        &f.session(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+        "--installed",
+        f.path("inst.csv").to_str().unwrap(),
+        "--runs",
+        "10",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr.contains(
+            "installed W-M6-16 (8.15 g, 16 mm) in U05 is outside the hole's limits (max 5.00 g): kept as installed"
+        ),
+        "{}",
+        r.stderr
+    );
+}

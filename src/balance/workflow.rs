@@ -146,6 +146,24 @@ fn design(
     opts: &Options,
     warnings: &mut Vec<String>,
 ) -> Result<(Continuous, Vec<Configuration>, SearchStats), DesignError> {
+    // An installed weight stays where the technician put it, even where the design
+    // rules would not place it: say so, since a trim may keep it.
+    for (h, p) in problem.installed.iter().enumerate() {
+        if let Some(p) = *p
+            && !problem.hw.fits(h, p)
+        {
+            let (hole, part) = (&problem.hw.holes[h], &problem.hw.parts[p]);
+            warnings.push(format!(
+                "installed {} ({:.2} g, {} mm) in {} is outside the hole's limits (max {:.2} g{}): kept as installed, never added by a design",
+                part.id,
+                part.mass_kg * 1e3,
+                part.length_mm,
+                hole.id,
+                hole.max_mass_kg * 1e3,
+                hole.max_length_mm.map_or(String::new(), |l| format!(", {l} mm"))
+            ));
+        }
+    }
     let continuous = problem.continuous()?;
     if continuous.almost_solved {
         warnings.push("the QP solver reached only reduced accuracy (AlmostSolved) on some iteration".into());
