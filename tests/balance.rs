@@ -306,15 +306,27 @@ fn trim_actions_applied_to_installed_give_the_candidate() {
     }
 }
 
+/// A copy of the example with the stress session `data/stress/heavy-session.toml`
+/// (9–11 weights needed, the 60 g budget binds) beside it as `heavy-session.toml`.
+fn heavy_fixture() -> Fixture {
+    let f = Fixture::example();
+    let s = std::fs::read_to_string("data/stress/heavy-session.toml").unwrap();
+    f.write(
+        "heavy-session.toml",
+        &s.replace("../example/periods.csv", "periods.csv"),
+    );
+    f
+}
+
 /// Runs `balance --json` on one thread (a node-limited search is then deterministic) with
-/// `session` and the example's payload file `payload` from the fixture, capped at
-/// `max_nodes` head nodes.
-fn capped_balance(f: &Fixture, session: &str, payload: &str, max_nodes: usize) -> (serde_json::Value, String) {
+/// `session` and the payload file `payload` from the fixture, `check` (a line of the
+/// payload's `[check]` table) appended to the payload.
+fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (serde_json::Value, String) {
     let p = f.read(payload);
-    f.write(payload, &format!("{p}\n[check]\nmax_nodes = {max_nodes}\n"));
-    let out = crate::util::spinbal()
-        .env("RAYON_NUM_THREADS", "1")
-        .args([
+    f.write(payload, &format!("{p}\n[check]\n{check}\n"));
+    let r = crate::util::run_env(
+        &[("RAYON_NUM_THREADS", "1")],
+        &[
             "balance",
             f.path(session).to_str().unwrap(),
             "--payload",
@@ -326,39 +338,28 @@ fn capped_balance(f: &Fixture, session: &str, payload: &str, max_nodes: usize) -
             "0",
             "--candidates",
             "1",
-        ])
-        .output()
-        .unwrap();
-    let r = crate::util::Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
+        ],
+    );
     assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
     (json(&r), r.stderr)
 }
 
-/// The stress fixture `data/stress/heavy-session.toml` (9–11 weights needed, the 60 g
-/// budget binds): the search's bound carries the budget. Without its multiplier the
-/// open bound after 300 000 head nodes was 0.517 (the relaxation spent several times the
-/// budget, docs/performance.md); with it 0.92.
+/// The heavy stress case: the search's bound carries the budget. Without its multiplier
+/// the open bound after 300 000 head nodes was 0.517 (the relaxation spent several times
+/// the budget, docs/performance.md); with it 0.92.
 #[test]
 fn a_heavy_imbalance_bound_carries_the_budget() {
-    let f = Fixture::example();
-    let s = std::fs::read_to_string("data/stress/heavy-session.toml").unwrap();
-    f.write(
-        "heavy-session.toml",
-        &s.replace("../example/periods.csv", "periods.csv"),
-    );
-    let (v, stderr) = capped_balance(&f, "heavy-session.toml", "payload.toml", 300_000);
+    let f = heavy_fixture();
+    let (v, stderr) = limited_balance(&f, "heavy-session.toml", "payload.toml", "max_nodes = 300000");
     let s = &v["search"];
     assert_eq!(s["complete"], false);
+    assert_eq!(s["stopped_by"], "nodes");
     let open = s["open_bound"].as_f64().unwrap();
     assert!(open > 0.8, "open bound {open}: the budget is not in the bound");
     let best = v["candidates"][0]["objective"].as_f64().unwrap();
     assert!(open <= best, "bound {open} above the best {best}");
     assert!(
-        stderr.contains("the exact search stopped at its node limit ([check] max_nodes = 300000, after"),
+        stderr.contains("the exact search stopped at its node limit ([check] max_nodes = 300000) after"),
         "{stderr}"
     );
 }
@@ -372,7 +373,7 @@ fn the_80_hole_layout_states_its_proven_gap() {
         let t = std::fs::read_to_string(format!("data/stress/{name}")).unwrap();
         f.write(name, &t.replace("../example/weights.csv", "weights.csv"));
     }
-    let (v, stderr) = capped_balance(&f, "session.toml", "payload-80.toml", 50_000);
+    let (v, stderr) = limited_balance(&f, "session.toml", "payload-80.toml", "max_nodes = 50000");
     let s = &v["search"];
     assert_eq!(s["holes_searched"], 80);
     assert_eq!(s["complete"], false);
@@ -388,35 +389,13 @@ fn the_80_hole_layout_states_its_proven_gap() {
 /// A search stopped by its wall-time limit says so, not "node limit".
 #[test]
 fn a_search_stopped_by_time_says_so() {
-    let f = Fixture::example();
-    let s = std::fs::read_to_string("data/stress/heavy-session.toml").unwrap();
-    f.write(
-        "heavy-session.toml",
-        &s.replace("../example/periods.csv", "periods.csv"),
-    );
-    let p = f.read("payload.toml");
-    f.write("payload.toml", &format!("{p}\n[check]\nmax_search_s = 0.2\n"));
-    let r = run(&[
-        "balance",
-        f.path("heavy-session.toml").to_str().unwrap(),
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-        "--json",
-        "--runs",
-        "2",
-        "--mc-draws",
-        "0",
-        "--candidates",
-        "1",
-    ]);
-    let v = json(&r);
+    let f = heavy_fixture();
+    let (v, stderr) = limited_balance(&f, "heavy-session.toml", "payload.toml", "max_search_s = 0.2");
     assert_eq!(v["search"]["complete"], false);
     assert_eq!(v["search"]["stopped_by"], "time");
     assert!(
-        r.stderr
-            .contains("the exact search stopped at its time limit ([check] max_search_s = 0.2 s, after"),
-        "{}",
-        r.stderr
+        stderr.contains("the exact search stopped at its time limit ([check] max_search_s = 0.2 s) after"),
+        "{stderr}"
     );
 }
 

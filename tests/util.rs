@@ -20,7 +20,16 @@ pub struct Run {
 }
 
 pub fn run(args: &[&str]) -> Run {
-    let out = spinbal().args(args).output().expect("runs");
+    run_env(&[], args)
+}
+
+/// [`run`] with environment variables set.
+pub fn run_env(env: &[(&str, &str)], args: &[&str]) -> Run {
+    let mut c = spinbal();
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let out = c.args(args).output().expect("runs");
     Run {
         code: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),

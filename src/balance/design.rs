@@ -7,4 +7,4 @@ pub use super::problem::{
     Configuration, Continuous, DesignError, HoleOption, Problem, meets_targets, ratio_margins, residual_names,
     residuals,
 };
-pub use super::search::{FrontPoint, SearchStats};
+pub use super::search::{FrontPoint, Limit, SearchStats};

@@ -287,8 +287,8 @@ pub(super) struct Bound {
 }
 
 /// Maximises φ over ν at the starting z ([`best_nu`]), then over z (ν fixed) by at most
-/// `max_iter` away-step Frank–Wolfe iterations, then over ν again at the best z; stops early once the
-/// bound reaches `stop_at` (the node is pruned anyway). `room_kg`: the mass the
+/// `max_iter` away-step Frank–Wolfe iterations ([`away_step`]), then over ν again at the
+/// best z; stops early once the bound reaches `stop_at` (the node is pruned anyway). `room_kg`: the mass the
 /// completion may add (∞: no budget). `None`: no valid completion.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn bound(
@@ -303,13 +303,16 @@ pub(super) fn bound(
     max_iter: usize,
 ) -> Option<Bound> {
     let z0 = &start.z;
+    let budgeted = room_kg.is_finite() && left > 0;
     // The multiplier first at the starting z: Frank–Wolfe then works on the budgeted
     // Lagrangian (from ν = 0 it would head for the unbudgeted optimum, where no ν helps).
-    let nu = match (room_kg.is_finite(), left > 0) {
-        (true, true) => best_nu(steps, next, left, z0, room_kg, start.nu)?.0,
-        _ => 0.0,
+    let nu = if budgeted {
+        best_nu(steps, next, left, z0, room_kg, start.nu)?.0
+    } else {
+        0.0
     };
-    let shift = Dual { z: *z0, nu }.budget_term(room_kg);
+    let dual0 = Dual { z: *z0, nu };
+    let shift = dual0.budget_term(room_kg);
     let mut scratch = Vec::new();
     let mut s0 = lmo(steps, next, left, z0, nu, &mut scratch)?;
     // The vertex's own objective (without the multiplier), ∞ over the budget.
@@ -328,7 +331,7 @@ pub(super) fn bound(
     s0.g = cost(&s0);
     let mut best = Bound {
         value: dot(z0, a) - 0.5 * dot(z0, z0) + dot(z0, &s0.u) + s0.g + base + shift,
-        dual: Dual { z: *z0, nu },
+        dual: dual0,
         vertex: pick(&scratch),
         vertex_objective,
     };
@@ -358,58 +361,12 @@ pub(super) fn bound(
         if primal - best.value <= 1e-10 + 1e-9 * primal.abs() {
             break;
         }
-        // Frank–Wolfe direction towards s, away direction from the worst active vertex.
-        let slope = |du: &Vr, dg: f64| dot(&w, du) + dg;
-        let dfw: Vr = std::array::from_fn(|i| s.u[i] - u[i]);
-        let gfw = -slope(&dfw, s.g - g);
-        let (ia, va) = active
-            .iter()
-            .enumerate()
-            .max_by(|x, y| (dot(&w, &x.1.0.u) + x.1.0.g).total_cmp(&(dot(&w, &y.1.0.u) + y.1.0.g)))
-            .map(|(i, v)| (i, v.0))
-            .unwrap_or((0, s0));
-        let daw: Vr = std::array::from_fn(|i| u[i] - va.u[i]);
-        let gaw = -slope(&daw, g - va.g);
-        let alpha_a = active.get(ia).map_or(0.0, |x| x.1);
-        let fw = gfw >= gaw || active.len() == 1 || alpha_a >= 1.0;
-        let (du, dg, tmax) = if fw {
-            (dfw, s.g - g, 1.0)
-        } else {
-            (daw, g - va.g, alpha_a / (1.0 - alpha_a))
-        };
-        let curv = dot(&du, &du);
-        let sl = slope(&du, dg);
-        let t = if curv > 0.0 {
-            (-sl / curv).clamp(0.0, tmax)
-        } else if sl < 0.0 {
-            tmax
-        } else {
-            0.0
-        };
-        if t <= 0.0 {
+        if !away_step(&mut active, &mut u, &mut g, &w, s, s0) {
             break;
         }
-        u = std::array::from_fn(|i| u[i] + t * du[i]);
-        g += t * dg;
-        if fw {
-            for x in active.iter_mut() {
-                x.1 *= 1.0 - t;
-            }
-            match active.iter_mut().find(|x| x.0 == s) {
-                Some(x) => x.1 += t,
-                None => active.push((s, t)),
-            }
-        } else {
-            for x in active.iter_mut() {
-                x.1 *= 1.0 + t;
-            }
-            active[ia].1 -= t;
-        }
-        // NOTE: weights below 1e-12 are dropped (a vertex left by a full away step).
-        active.retain(|x| x.1 > 1e-12);
     }
     // The budget's multiplier at the best z, when the budget can bind.
-    if best.value < stop_at && room_kg.is_finite() && left > 0 {
+    if best.value < stop_at && budgeted {
         let z = best.dual.z;
         let Some((nu2, h)) = best_nu(steps, next, left, &z, room_kg, nu) else {
             // Every completion outweighs the budget: no valid completion.
@@ -422,6 +379,63 @@ pub(super) fn bound(
         }
     }
     Some(best)
+}
+
+/// One away-step Frank–Wolfe update of the primal point (u, g) = Σ α (vertex u, g) at the
+/// gradient w: towards the LMO vertex `s` or away from the worst active vertex, with the
+/// exact line search of the quadratic. `s0` stands in for an empty active set. `false`
+/// when no step is taken (the point is optimal along both directions).
+fn away_step(active: &mut Vec<(Vertex, f64)>, u: &mut Vr, g: &mut f64, w: &Vr, s: Vertex, s0: Vertex) -> bool {
+    // Frank–Wolfe direction towards s, away direction from the worst active vertex.
+    let slope = |du: &Vr, dg: f64| dot(w, du) + dg;
+    let dfw: Vr = std::array::from_fn(|i| s.u[i] - u[i]);
+    let gfw = -slope(&dfw, s.g - *g);
+    let (ia, va) = active
+        .iter()
+        .enumerate()
+        .max_by(|x, y| (dot(w, &x.1.0.u) + x.1.0.g).total_cmp(&(dot(w, &y.1.0.u) + y.1.0.g)))
+        .map(|(i, v)| (i, v.0))
+        .unwrap_or((0, s0));
+    let daw: Vr = std::array::from_fn(|i| u[i] - va.u[i]);
+    let gaw = -slope(&daw, *g - va.g);
+    let alpha_a = active.get(ia).map_or(0.0, |x| x.1);
+    let fw = gfw >= gaw || active.len() == 1 || alpha_a >= 1.0;
+    let (du, dg, tmax) = if fw {
+        (dfw, s.g - *g, 1.0)
+    } else {
+        (daw, *g - va.g, alpha_a / (1.0 - alpha_a))
+    };
+    let curv = dot(&du, &du);
+    let sl = slope(&du, dg);
+    let t = if curv > 0.0 {
+        (-sl / curv).clamp(0.0, tmax)
+    } else if sl < 0.0 {
+        tmax
+    } else {
+        0.0
+    };
+    if t <= 0.0 {
+        return false;
+    }
+    *u = std::array::from_fn(|i| u[i] + t * du[i]);
+    *g += t * dg;
+    if fw {
+        for x in active.iter_mut() {
+            x.1 *= 1.0 - t;
+        }
+        match active.iter_mut().find(|x| x.0 == s) {
+            Some(x) => x.1 += t,
+            None => active.push((s, t)),
+        }
+    } else {
+        for x in active.iter_mut() {
+            x.1 *= 1.0 + t;
+        }
+        active[ia].1 -= t;
+    }
+    // NOTE: weights below 1e-12 are dropped (a vertex left by a full away step).
+    active.retain(|x| x.1 > 1e-12);
+    true
 }
 
 /// The relaxation's optimal z = a + V y* from clarabel: variables (w, y) with w the scaled

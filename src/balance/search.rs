@@ -63,9 +63,8 @@ pub struct SearchStats {
     /// Band δ of linearised objective above the K-th best within which every
     /// configuration was re-evaluated exactly.
     pub band: f64,
-    /// Which limit stopped an incomplete search: "nodes" (`[check] max_nodes`) or "time"
-    /// (`[check] max_search_s`); null when complete.
-    pub stopped_by: Option<&'static str>,
+    /// Which limit stopped an incomplete search; null when complete.
+    pub stopped_by: Option<Limit>,
     /// Wall time of the search (s); not in the JSON, which must not depend on the
     /// machine (the same seed gives the same document).
     #[serde(skip)]
@@ -73,6 +72,16 @@ pub struct SearchStats {
     /// Best configuration per number of weights (the weights-versus-residual front).
     #[serde(skip)]
     pub front: Vec<FrontPoint>,
+}
+
+/// The limit that stopped a search (`"nodes"` or `"time"` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Limit {
+    /// `[check] max_nodes`.
+    Nodes,
+    /// `[check] max_search_s`.
+    Time,
 }
 
 /// The best configuration with a given number of weights.
@@ -181,6 +190,16 @@ struct Run {
     queries: usize,
     qp_solves: usize,
     qp_failures: usize,
+}
+
+impl Run {
+    /// Largest |exact − linearised| objective over the configurations re-evaluated.
+    fn linearisation_error(&self) -> f64 {
+        self.pool
+            .iter()
+            .map(|l| (l.config.objective - l.lin).abs())
+            .fold(0.0, f64::max)
+    }
 }
 
 /// The pool of the K best leaves plus every leaf within `band` of the K-th.
@@ -1034,6 +1053,72 @@ impl Problem<'_> {
         self.discrete_within(cont, k, max_nodes, self.hw.check.max_search_s)
     }
 
+    /// The branch-and-bound over counts 0..=`kmax` for the K = `k` best, seeded with the
+    /// incumbent's neighbourhood, with the re-evaluation band δ set from the incumbent's
+    /// objective `scale` and widened once if the linearisation error needs it. Returns
+    /// the run and the band it used.
+    #[allow(clippy::too_many_arguments)]
+    fn banded_search(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        inc: Option<&Configuration>,
+        k: usize,
+        kmax: usize,
+        scale: f64,
+        lim: Limits,
+    ) -> (Run, f64) {
+        // One search from the seeds and the `known` leaves (all linearised at the same
+        // point, so their objectives stay valid) within `lim`.
+        let search = |band: f64, known: &[Leaf], lim: Limits| {
+            let mut pool = Pool {
+                keep: k,
+                band,
+                leaves: Vec::new(),
+            };
+            for l in inc.map(|c| self.seeds(opts, sp, c)).unwrap_or_default() {
+                pool.insert(l);
+            }
+            for l in known {
+                pool.insert(l.clone());
+            }
+            self.branch_and_bound(opts, sp, 0..=kmax, pool, lim)
+        };
+        // NOTE: band δ = min(5 % of the incumbent's objective, μ + 0.1 % of it), at least
+        // 1e-6 (the continuous optimum's objective without an incumbent): every
+        // configuration within δ of the K-th best linearised objective is re-evaluated
+        // exactly, which covers linearisation errors up to δ/2. The error is second order
+        // in the configuration's distance from the linearisation point, not proportional
+        // to the objective: measured largest errors 1.9e-3 on the example (δ = 0.025),
+        // 1.2e-3 on the heavy imbalance of docs/balancing.md (δ was 0.086, now 0.052) and
+        // 0.034 with the CoM 5 mm off axis (δ was 22: the search enumerated everything
+        // within it; now 0.49). μ, one weight's cost, is the scale at which an error
+        // would reorder what an engineer chooses between.
+        let band = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
+        let run = search(band, &[], lim);
+        // A larger error than the band covers: search once more with δ = 4 × that error
+        // (the guarantee of docs/balancing.md then holds for errors up to twice it),
+        // within what is left of the node limit. Kept only if it completes: otherwise the
+        // first, complete search stands and the warning says the band was too narrow.
+        let e = run.linearisation_error();
+        let left = lim.max_nodes.saturating_sub(run.nodes);
+        if !(run.complete && e > 0.5 * band && left > 0 && Instant::now() < lim.deadline) {
+            return (run, band);
+        }
+        let again = search(4.0 * e, &run.pool, Limits { max_nodes: left, ..lim });
+        if !again.complete {
+            return (run, band);
+        }
+        let merged = Run {
+            nodes: run.nodes + again.nodes,
+            queries: run.queries + again.queries,
+            qp_solves: run.qp_solves + again.qp_solves,
+            qp_failures: run.qp_failures + again.qp_failures,
+            ..again
+        };
+        (merged, 4.0 * e)
+    }
+
     /// [`Problem::discrete`] with an explicit time limit (s).
     pub fn discrete_within(
         &self,
@@ -1052,82 +1137,22 @@ impl Problem<'_> {
                 .total_cmp(&cont.mass_by_hole_kg[a].abs())
                 .then(a.cmp(&b))
         });
-        let (inc, mut sp) = self.linearisation_point(
-            &opts,
-            cont,
-            &order,
-            t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0)),
-        );
+        let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
+        let (inc, mut sp) = self.linearisation_point(&opts, cont, &order, deadline);
         sp.tails = self.tail_tables(&opts, &sp);
-        // NOTE: band δ = min(5 % of the incumbent's objective, μ + 0.1 % of it), at least
-        // 1e-6 (the continuous optimum's objective without an incumbent): every
-        // configuration within δ of the K-th best linearised objective is re-evaluated
-        // exactly, which covers linearisation errors up to δ/2. The error is second order
-        // in the configuration's distance from the linearisation point, not proportional
-        // to the objective: measured largest errors 1.9e-3 on the example (δ = 0.025),
-        // 1.2e-3 on the heavy imbalance of docs/balancing.md (δ was 0.086, now 0.052) and
-        // 0.034 with the CoM 5 mm off axis (δ was 22: the search enumerated everything
-        // within it; now 0.49). μ, one weight's cost, is the scale at which an error
-        // would reorder what an engineer chooses between.
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
-        let band0 = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
         // A change is a weight added to an empty hole, or an installed weight removed or
         // swapped: a configuration of at most `max_weights` weights with n₀ installed
         // changes at most max_weights + n₀ holes (a trim may remove some to add others).
         let installed = self.installed.iter().filter(|p| p.is_some()).count();
         let kmax = (self.hw.targets.max_weights + installed).min(order.len());
-        let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let lim = Limits {
             max_nodes,
             deadline,
             parallel: true,
         };
-        // One search from the seeds and the `known` leaves (all linearised at the same
-        // point, so their objectives stay valid) within `lim`.
-        let search = |band: f64, known: &[Leaf], lim: Limits| {
-            let mut pool = Pool {
-                keep: k,
-                band,
-                leaves: Vec::new(),
-            };
-            if let Some(c) = &inc {
-                for l in self.seeds(&opts, &sp, c) {
-                    pool.insert(l);
-                }
-            }
-            for l in known {
-                pool.insert(l.clone());
-            }
-            self.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim)
-        };
-        let pool_error = |run: &Run| {
-            run.pool
-                .iter()
-                .map(|l| (l.config.objective - l.lin).abs())
-                .fold(0.0, f64::max)
-        };
-        let mut band = band0;
-        let mut run = search(band, &[], lim);
-        // A larger error than the band covers: search once more with δ = 4 × that error
-        // (the guarantee of docs/balancing.md then holds for errors up to twice it),
-        // within what is left of the node limit. Kept only if it completes: otherwise the
-        // first, complete search stands and the warning says the band was too narrow.
-        let e = pool_error(&run);
-        let left = lim.max_nodes.saturating_sub(run.nodes);
-        if run.complete && e > 0.5 * band && left > 0 && Instant::now() < deadline {
-            let again = search(4.0 * e, &run.pool, Limits { max_nodes: left, ..lim });
-            if again.complete {
-                band = 4.0 * e;
-                run = Run {
-                    nodes: run.nodes + again.nodes,
-                    queries: run.queries + again.queries,
-                    qp_solves: run.qp_solves + again.qp_solves,
-                    qp_failures: run.qp_failures + again.qp_failures,
-                    ..again
-                };
-            }
-        }
-        let front = if self.installed.iter().all(|p| p.is_none()) {
+        let (run, band) = self.banded_search(&opts, &sp, inc.as_ref(), k, kmax, scale, lim);
+        let front = if installed == 0 {
             self.front(&opts, &sp, &run, kmax, lim)
         } else {
             Vec::new()
@@ -1148,7 +1173,7 @@ impl Problem<'_> {
         }
         let best_lin = leaves[0].lin;
         // Over the K best and every configuration within the band: the ones ranked.
-        let lin_err = pool_error(&run);
+        let lin_err = run.linearisation_error();
         leaves.sort_by(|a, b| a.config.objective.total_cmp(&b.config.objective));
         leaves.truncate(k);
         let pool: Vec<Configuration> = leaves.into_iter().map(|l| l.config).collect();
@@ -1166,7 +1191,13 @@ impl Problem<'_> {
             proven_gap_relative: proven_gap / best_lin.abs().max(f64::MIN_POSITIVE),
             linearisation_error: lin_err,
             band,
-            stopped_by: (!run.complete).then(|| if Instant::now() >= deadline { "time" } else { "nodes" }),
+            stopped_by: (!run.complete).then(|| {
+                if Instant::now() >= lim.deadline {
+                    Limit::Time
+                } else {
+                    Limit::Nodes
+                }
+            }),
             elapsed_s: t0.elapsed().as_secs_f64(),
             front,
         };

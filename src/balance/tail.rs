@@ -15,9 +15,10 @@
 //!
 //! so a query prunes whole boxes on the objective's own bound and visits only tails that
 //! can beat the threshold. Each box also keeps its lightest tail's mass, so a query skips
-//! the boxes and tails that would break the budget left to the head. Unlike the convex-hull bound, this one is exact: it sees that
-//! a sum of a few discrete weights cannot land just anywhere in the residual space, which
-//! is the gap between the relaxation and the discrete optimum (docs/balancing.md).
+//! the boxes and tails that would break the budget left to the head. Unlike the
+//! convex-hull bound, this one is exact: it sees that a sum of a few discrete weights
+//! cannot land just anywhere in the residual space, which is the gap between the
+//! relaxation and the discrete optimum (docs/balancing.md).
 
 use super::relax::{Item, NR, Vr, add, dot};
 

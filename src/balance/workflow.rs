@@ -3,7 +3,7 @@
 //! payload, the measurement floor and every candidate → ranking and advice.
 
 use super::check::{FloorComparison, RunValues, check_values, required_uncertainty_factor};
-use super::design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
+use super::design::{Configuration, Continuous, DesignError, FrontPoint, Limit, Problem, SearchStats};
 use super::hardware::Hardware;
 use super::predict::predict;
 use super::sheet::{Action, actions};
@@ -181,11 +181,14 @@ fn design(
     }
     if !search.complete {
         let limit = match search.stopped_by {
-            Some("time") => format!("time limit ([check] max_search_s = {} s", problem.hw.check.max_search_s),
-            _ => format!("node limit ([check] max_nodes = {}", problem.hw.check.max_nodes),
+            Some(Limit::Time) => format!(
+                "time limit ([check] max_search_s = {} s)",
+                problem.hw.check.max_search_s
+            ),
+            _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
         };
         warnings.push(format!(
-            "the exact search stopped at its {limit}, after {} nodes): the best candidate is proven within {} of the optimum, not proven best",
+            "the exact search stopped at its {limit} after {} nodes: the best candidate is proven within {} of the optimum, not proven best",
             search.nodes,
             crate::report::sig(search.proven_gap, 3)
         ));
