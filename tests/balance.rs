@@ -107,33 +107,6 @@ fn best_candidate_meets_ratio_and_tolerances() {
 }
 
 #[test]
-fn balance_is_deterministic_across_threads() {
-    let args = [
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        "data/example/payload.toml",
-        "--json",
-        "--runs",
-        "200",
-        "--candidates",
-        "2",
-    ];
-    let a = crate::util::spinbal()
-        .args(args)
-        .env("RAYON_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    let b = crate::util::spinbal()
-        .args(args)
-        .env("RAYON_NUM_THREADS", "4")
-        .output()
-        .unwrap();
-    assert!(a.status.success());
-    assert_eq!(a.stdout, b.stdout);
-}
-
-#[test]
 fn trim_proposes_a_small_change_to_an_installed_configuration() {
     let f = Fixture::example();
     // Pretend the recommended weights were installed, but one of them in the wrong hole.
@@ -417,6 +390,8 @@ fn an_installed_weight_outside_its_holes_limits_is_named() {
         .join("\n");
     f.write("holes.csv", &(holes + "\n"));
     f.write("inst.csv", "hole,part\nU05,W-M6-16\n");
+    // The warning comes from reading the installation; the search's proof is not under test.
+    f.cap_search(20_000);
     let r = run(&[
         "balance",
         &f.session(),

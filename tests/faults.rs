@@ -1,15 +1,24 @@
 //! Fault injection: a kill at every step of writing a report set leaves the old set or
 //! the new one, never a mix; a full disk is exit 2 naming the file (docs/errors.md).
 
-use crate::util::{run, spinbal};
+use crate::util::{Fixture, run, spinbal};
 use std::path::Path;
 
-fn report_args<'a>(out: &'a str, seed: &'a str) -> Vec<&'a str> {
+/// The example with a capped search: what is under test is how the set is written, and
+/// each of the five reports would otherwise spend seconds proving the optimum.
+fn capped_example() -> (Fixture, String, String) {
+    let f = Fixture::example();
+    f.cap_search(20_000);
+    let (session, payload) = (f.session(), f.path("payload.toml").display().to_string());
+    (f, session, payload)
+}
+
+fn report_args<'a>(fx: &'a (Fixture, String, String), out: &'a str, seed: &'a str) -> Vec<&'a str> {
     vec![
         "report",
-        "data/example/session.toml",
+        &fx.1,
         "--payload",
-        "data/example/payload.toml",
+        &fx.2,
         "--runs",
         "20",
         "--candidates",
@@ -60,12 +69,13 @@ fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("rep");
     let out_s = out.to_str().unwrap();
-    assert_eq!(run(&report_args(out_s, "1")).code, 0);
+    let fx = capped_example();
+    assert_eq!(run(&report_args(&fx, out_s, "1")).code, 0);
     assert_eq!(set_seed(&out), 1);
     for (k, point) in ["set built", "set swapped"].iter().enumerate() {
         let seed = (10 + k).to_string();
         let o = spinbal()
-            .args(report_args(out_s, &seed))
+            .args(report_args(&fx, out_s, &seed))
             .env("SPINBAL_FAULT_AT", point)
             .output()
             .unwrap();
@@ -74,7 +84,7 @@ fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
         let expect = if *point == "set swapped" { 10 + k as u64 } else { 1 };
         assert_eq!(set_seed(&out), expect, "after a kill at {point}");
         // The next run repairs what the kill left and leaves nothing behind.
-        assert_eq!(run(&report_args(out_s, "1")).code, 0);
+        assert_eq!(run(&report_args(&fx, out_s, "1")).code, 0);
         assert_eq!(set_seed(&out), 1);
         assert!(leftovers(d.path()).is_empty(), "{:?}", leftovers(d.path()));
     }
@@ -114,7 +124,8 @@ fn a_full_disk_is_exit_2_naming_the_file() {
         return;
     }
     let out = mnt.join("rep");
-    let r = run(&report_args(out.to_str().unwrap(), "1"));
+    let fx = capped_example();
+    let r = run(&report_args(&fx, out.to_str().unwrap(), "1"));
     let listing = leftovers(&mnt);
     let _ = std::process::Command::new("umount").arg(&mnt).status();
     assert_eq!(r.code, 2, "{}", r.stderr);

@@ -116,6 +116,8 @@ fn with_threads(args: &[&str], threads: &str) -> Vec<u8> {
     out.stdout
 }
 
+/// Includes the complete exact search of `balance` on the example (proven at every
+/// thread count: a node-limited search is deterministic on one thread only).
 #[test]
 fn every_subcommand_is_identical_for_1_2_and_4_threads() {
     let cases: Vec<Vec<&str>> = vec![

@@ -86,6 +86,14 @@ impl Fixture {
         self.write(name, &t.replacen(from, to, 1));
     }
 
+    /// Appends `[check] max_nodes = N` to the fixture's payload: for tests of what
+    /// surrounds the search (a verdict, a warning, a file), not of its proof, which
+    /// would otherwise spend seconds proving the optimum on every run.
+    pub fn cap_search(&self, max_nodes: u64) {
+        let p = self.read("payload.toml");
+        self.write("payload.toml", &format!("{p}\n[check]\nmax_nodes = {max_nodes}\n"));
+    }
+
     /// Keeps only the CSV lines for which `keep(line)` is true (header always kept).
     pub fn filter_periods(&self, keep: impl Fn(&str) -> bool) {
         let t = self.read("periods.csv");
