@@ -116,6 +116,14 @@ impl Outcome {
         self.candidates.first()
     }
 
+    /// Monte Carlo studies of `runs` runs the check stage ran: the unbalanced payload, the
+    /// floor, every candidate and every front point that is not a candidate (a failing
+    /// floor's bisection adds studies of at most 500 runs, not counted).
+    pub fn studies(&self) -> usize {
+        let own_front = self.front.iter().filter(|f| twin(&f.point, &self.candidates).is_none());
+        2 + self.candidates.len() + own_front.count()
+    }
+
     /// The overall verdict: the recommended candidate's (no candidate never passes).
     pub fn passes(&self) -> bool {
         self.recommended().is_some_and(Candidate::passes)
@@ -255,7 +263,7 @@ fn front_check(
     candidates: &[Candidate],
     opts: &Options,
 ) -> Result<FrontCheck, DesignError> {
-    let (stats, verdict) = match candidates.iter().find(|c| c.config.choice == point.config.choice) {
+    let (stats, verdict) = match twin(point, candidates) {
         Some(c) => (c.stats.clone(), c.verdict.clone()),
         None => {
             let c = candidate(problem, hw, measured, point.config.clone(), opts)?;
@@ -267,6 +275,11 @@ fn front_check(
         stats,
         verdict,
     })
+}
+
+/// The candidate that is the same configuration as a front point, if any.
+fn twin<'c>(point: &FrontPoint, candidates: &'c [Candidate]) -> Option<&'c Candidate> {
+    candidates.iter().find(|c| c.config.choice == point.config.choice)
 }
 
 /// Ranks candidates: passing before failing; a trim then the smallest change; then
@@ -347,8 +360,25 @@ fn floor(
     })
 }
 
-/// Runs the whole balance workflow.
+/// The design stage's result: what the check stage takes (the Monte Carlo studies of
+/// the unbalanced payload, the floor, the candidates and the front).
+#[derive(Debug, Clone)]
+pub struct Designed {
+    measured: Estimate,
+    continuous: Continuous,
+    configs: Vec<Configuration>,
+    search: SearchStats,
+    warnings: Vec<String>,
+}
+
+/// Runs the whole balance workflow: [`design_stage`], then [`check_stage`].
 pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Outcome, DesignError> {
+    let designed = design_stage(m, hw, opts)?;
+    check_stage(session, m, hw, opts, designed)
+}
+
+/// The continuous design and the exact discrete search (or the trim).
+pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Designed, DesignError> {
     crate::montecarlo::check_runs(opts.runs).map_err(|e| DesignError::Check(format!("--runs: {e}")))?;
     let measured = m.estimate();
     if !measured.is_finite() {
@@ -357,9 +387,34 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
         ));
     }
     let problem = problem(&measured, hw, opts);
-    let trimming = problem.installed.iter().any(|p| p.is_some());
     let mut warnings = Vec::new();
     let (continuous, configs, search) = design(&problem, opts, &mut warnings)?;
+    Ok(Designed {
+        measured,
+        continuous,
+        configs,
+        search,
+        warnings,
+    })
+}
+
+/// Every Monte Carlo check of a design, the ranking and the warnings of the checks.
+pub fn check_stage(
+    session: &Session,
+    m: &Measurement,
+    hw: &Hardware,
+    opts: &Options,
+    designed: Designed,
+) -> Result<Outcome, DesignError> {
+    let Designed {
+        measured,
+        continuous,
+        configs,
+        search,
+        mut warnings,
+    } = designed;
+    let problem = problem(&measured, hw, opts);
+    let trimming = problem.installed.iter().any(|p| p.is_some());
     let (stats, values) = check_values(hw, &measured, opts.runs, opts.seed).map_err(DesignError::Check)?;
     let unbalanced = Unbalanced {
         verdict: verdict::configuration(&hw.requirements, &hw.targets, &measured, &stats, None),
@@ -438,5 +493,53 @@ impl Outcome {
                 sig(s.linearisation_error, 2)
             ),
         ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::session::LoadOptions;
+    use crate::measure::{MeasureOptions, measure};
+    use std::path::Path;
+
+    /// The two stages are the workflow, and `studies` counts one study per distinct
+    /// configuration checked: the front's own points, not its repeats of candidates.
+    #[test]
+    fn stages_make_the_workflow_and_studies_count_each_configuration_once() {
+        let session = Session::load(Path::new("data/example/session.toml"), &LoadOptions::default()).unwrap();
+        let m = measure(
+            &session,
+            &MeasureOptions {
+                mc_draws: 2000,
+                seed: 1,
+            },
+        )
+        .unwrap();
+        let mut hw = Hardware::load(Path::new("data/example/payload.toml")).unwrap();
+        // NOTE: 20 000 nodes: the proof is not under test, and both checks take one design.
+        hw.check.max_nodes = 20_000;
+        let opts = Options {
+            candidates: 3,
+            runs: 20,
+            seed: 1,
+            installed: Vec::new(),
+        };
+        let designed = design_stage(&m, &hw, &opts).unwrap();
+        let a = check_stage(&session, &m, &hw, &opts, designed.clone()).unwrap();
+        let b = check_stage(&session, &m, &hw, &opts, designed).unwrap();
+        let objectives = |o: &Outcome| o.candidates.iter().map(|c| c.config.objective).collect::<Vec<_>>();
+        assert_eq!(objectives(&a), objectives(&b));
+        assert_eq!(a.warnings, b.warnings);
+        let own = a
+            .front
+            .iter()
+            .filter(|f| !a.candidates.iter().any(|c| c.config.weights == f.point.config.weights))
+            .count();
+        assert!(
+            !a.front.is_empty() && own < a.front.len(),
+            "the example's front repeats a candidate"
+        );
+        assert_eq!(a.studies(), 2 + a.candidates.len() + own);
     }
 }

@@ -52,7 +52,7 @@ fn best_of(repeat: usize, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::
 fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>> {
     use spinbal::balance::design::Problem;
     use spinbal::balance::hardware::Hardware;
-    use spinbal::balance::workflow::{Options, run as run_balance};
+    use spinbal::balance::workflow::{Options, check_stage, design_stage, run as run_balance};
     use spinbal::measure::session::{LoadOptions, Session};
     use spinbal::measure::{MeasureOptions, measure};
     let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));
@@ -113,14 +113,25 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
         seed: 1,
         installed: Vec::new(),
     };
+    let mut studies = 0;
     let t = best_of(repeat.min(3), || {
-        run_balance(&session, &m, &hw, &opts)?;
+        studies = run_balance(&session, &m, &hw, &opts)?.studies();
         Ok(())
     })?;
     out.push((
-        "balance: K = 5, 1000 runs each (7 studies)".into(),
+        "balance: K = 5, 1000 runs each".into(),
         t,
-        "design + B&B + checks + floor".into(),
+        format!("design + search + {studies} studies"),
+    ));
+    let designed = design_stage(&m, &hw, &opts)?;
+    let t = best_of(repeat, || {
+        check_stage(&session, &m, &hw, &opts, designed.clone())?;
+        Ok(())
+    })?;
+    out.push((
+        "balance after the search".into(),
+        t,
+        format!("{studies} studies of 1000 runs (unbalanced, floor, K = 5 candidates, other front points), ranking"),
     ));
     let _ = std::fs::remove_dir_all(&dir);
     Ok(out)
