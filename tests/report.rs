@@ -36,6 +36,19 @@ fn demo(dir: &Path) -> crate::util::Run {
     run(&["demo", "--out", dir.to_str().unwrap(), "--runs", "300"])
 }
 
+/// One `demo --runs 300` shared by the tests of this process that only read its set (the
+/// demo is deterministic: `second_demo_run_gives_byte_identical_json` runs it twice).
+/// NOTE: a static is never dropped, so the set stays in Cargo's scratch directory
+/// (`target/tmp`), one per test process, for `cargo clean`.
+fn shared_demo() -> &'static (tempfile::TempDir, crate::util::Run) {
+    static DEMO: std::sync::OnceLock<(tempfile::TempDir, crate::util::Run)> = std::sync::OnceLock::new();
+    DEMO.get_or_init(|| {
+        let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("scratch directory");
+        let r = demo(d.path());
+        (d, r)
+    })
+}
+
 /// Every opening tag of `tag` has its closing tag.
 fn balanced(html: &str, tag: &str) -> bool {
     let open = html.matches(&format!("<{tag}>")).count() + html.matches(&format!("<{tag} ")).count();
@@ -44,8 +57,7 @@ fn balanced(html: &str, tag: &str) -> bool {
 
 #[test]
 fn demo_writes_every_file_and_section() {
-    let d = tempfile::tempdir().unwrap();
-    let r = demo(d.path());
+    let (d, r) = shared_demo();
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(
         r.stdout.contains("verdict: PASS") && r.stdout.contains("report.html"),
@@ -113,9 +125,9 @@ fn demo_writes_every_file_and_section() {
 
 #[test]
 fn second_demo_run_gives_byte_identical_json() {
-    let a = tempfile::tempdir().unwrap();
+    let (a, ra) = shared_demo();
     let b = tempfile::tempdir().unwrap();
-    assert_eq!(demo(a.path()).code, 0);
+    assert_eq!(ra.code, 0);
     assert_eq!(demo(b.path()).code, 0);
     let ja = std::fs::read(a.path().join("report.json")).unwrap();
     let jb = std::fs::read(b.path().join("report.json")).unwrap();
@@ -161,9 +173,10 @@ fn report_renders_in_chromium() {
         eprintln!("chromium not installed: render check not run");
         return;
     };
-    let d = tempfile::tempdir().unwrap();
-    assert_eq!(demo(d.path()).code, 0);
-    let png = d.path().join("shot.png");
+    let (d, r) = shared_demo();
+    assert_eq!(r.code, 0);
+    let shots = tempfile::tempdir().unwrap();
+    let png = shots.path().join("shot.png");
     let profile = tempfile::tempdir().unwrap();
     let status = std::process::Command::new(chromium)
         .args([
@@ -220,6 +233,10 @@ fn completions_and_help_examples() {
 fn every_subcommand_accepts_json() {
     let d = tempfile::tempdir().unwrap();
     let dd = |s: &str| d.path().join(s).display().to_string();
+    // The JSON contract is under test, not the search's proof: a capped payload.
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let capped = f.path("payload.toml").display().to_string();
     let cases: Vec<Vec<String>> = vec![
         vec!["validate".into(), "--quiet".into()],
         vec![
@@ -244,7 +261,7 @@ fn every_subcommand_accepts_json() {
             "balance".into(),
             "data/example/session.toml".into(),
             "--payload".into(),
-            "data/example/payload.toml".into(),
+            capped.clone(),
             "--runs".into(),
             "20".into(),
             "--candidates".into(),
@@ -254,7 +271,7 @@ fn every_subcommand_accepts_json() {
             "report".into(),
             "data/example/session.toml".into(),
             "--payload".into(),
-            "data/example/payload.toml".into(),
+            capped.clone(),
             "--runs".into(),
             "20".into(),
             "--candidates".into(),
@@ -521,14 +538,19 @@ fn report_never_overwrites_its_installed_input() {
     assert_eq!(names.len(), 1, "no temporary directory left: {names:?}");
 }
 
-/// `report AFTER --installed I --verify-before BEFORE` into `dir`: the shipped pair.
+/// `report AFTER --installed I --verify-before BEFORE` into `dir`: the shipped pair, with
+/// the example's payload capped at 20 000 search nodes (the verification is under test,
+/// and the mirror case's trim would run into its 10⁷-node limit: 15-30 s).
 fn report_with_verification(after: &str, dir: &Path, extra: &[&str]) -> crate::util::Run {
     let session = format!("data/example/{after}-session.toml");
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let payload = f.path("payload.toml").display().to_string();
     let mut args = vec![
         "report",
         session.as_str(),
         "--payload",
-        "data/example/payload.toml",
+        payload.as_str(),
         "--installed",
         "data/example/installed.csv",
         "--verify-before",
@@ -686,8 +708,7 @@ fn report_verify_before_requires_installed() {
 /// evidence sections state them.
 #[test]
 fn report_states_the_paired_floor_comparison() {
-    let d = tempfile::tempdir().unwrap();
-    let r = demo(d.path());
+    let (d, r) = shared_demo();
     assert_eq!(r.code, 0, "{}", r.stderr);
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
