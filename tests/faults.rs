@@ -73,7 +73,9 @@ fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
     assert_eq!(run(&report_args(&fx, out_s, "1")).code, 0);
     assert_eq!(set_seed(&out), 1);
     for (k, point) in ["set built", "set swapped"].iter().enumerate() {
-        let seed = (10 + k).to_string();
+        // NOTE: seeds 2 and 3, not 10 and 11: `set_seed` looks for "seed N" in the text,
+        // and "seed 1" is a prefix of "seed 10".
+        let seed = (2 + k).to_string();
         let o = spinbal()
             .args(report_args(&fx, out_s, &seed))
             .env("SPINBAL_FAULT_AT", point)
@@ -81,7 +83,7 @@ fn a_kill_at_every_step_leaves_the_old_set_or_the_new_one() {
             .unwrap();
         assert!(!o.status.success(), "the fault at {point} must kill the run");
         // Killed before the swap: the old set, whole; after it: the new one, whole.
-        let expect = if *point == "set swapped" { 10 + k as u64 } else { 1 };
+        let expect = if *point == "set swapped" { 2 + k as u64 } else { 1 };
         assert_eq!(set_seed(&out), expect, "after a kill at {point}");
         // The next run repairs what the kill left and leaves nothing behind.
         assert_eq!(run(&report_args(&fx, out_s, "1")).code, 0);

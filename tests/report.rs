@@ -539,8 +539,9 @@ fn report_never_overwrites_its_installed_input() {
 }
 
 /// `report AFTER --installed I --verify-before BEFORE` into `dir`: the shipped pair, with
-/// the example's payload capped at 20 000 search nodes (the verification is under test,
-/// and the mirror case's trim would run into its 10⁷-node limit: 15-30 s).
+/// the example's payload capped at 20 000 search nodes (the verification is under test;
+/// for the mirror case the exact search before the trim runs into its 10⁷-node limit:
+/// 15-30 s).
 fn report_with_verification(after: &str, dir: &Path, extra: &[&str]) -> crate::util::Run {
     let session = format!("data/example/{after}-session.toml");
     let f = crate::util::Fixture::example();

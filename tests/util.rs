@@ -91,6 +91,7 @@ impl Fixture {
     /// would otherwise spend seconds proving the optimum on every run.
     pub fn cap_search(&self, max_nodes: u64) {
         let p = self.read("payload.toml");
+        assert!(!p.contains("[check]"), "the payload has a [check] table already");
         self.write("payload.toml", &format!("{p}\n[check]\nmax_nodes = {max_nodes}\n"));
     }
 

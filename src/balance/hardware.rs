@@ -148,9 +148,10 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
-// NOTE: 10 million head nodes of the exact search (deterministic: the same input gives
-// the same candidates on any machine); the shipped example needs 1.8 million to prove
-// its optimum (docs/performance.md). The 60 s wall-time limit is a safety net.
+// NOTE: 10 million head nodes of the exact search; the shipped example needs 1.8 million
+// to prove its optimum (docs/performance.md). A search that completes gives the same
+// candidates on any machine and thread count; one stopped by a limit does so on one
+// thread only. The 60 s wall-time limit is a safety net.
 fn d_nodes() -> usize {
     10_000_000
 }

@@ -364,6 +364,8 @@ fn floor(
 /// the unbalanced payload, the floor, the candidates and the front).
 #[derive(Debug, Clone)]
 pub struct Designed {
+    /// The part installed in each hole (the design's trim, if any).
+    installed: Vec<Option<usize>>,
     measured: Estimate,
     continuous: Continuous,
     configs: Vec<Configuration>,
@@ -390,6 +392,7 @@ pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<De
     let mut warnings = Vec::new();
     let (continuous, configs, search) = design(&problem, opts, &mut warnings)?;
     Ok(Designed {
+        installed: problem.installed.clone(),
         measured,
         continuous,
         configs,
@@ -398,7 +401,8 @@ pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<De
     })
 }
 
-/// Every Monte Carlo check of a design, the ranking and the warnings of the checks.
+/// Every Monte Carlo check of a design, the ranking and the warnings of the checks. The
+/// design's own installation is used; `opts.installed` is not read again.
 pub fn check_stage(
     session: &Session,
     m: &Measurement,
@@ -406,14 +410,20 @@ pub fn check_stage(
     opts: &Options,
     designed: Designed,
 ) -> Result<Outcome, DesignError> {
+    crate::montecarlo::check_runs(opts.runs).map_err(|e| DesignError::Check(format!("--runs: {e}")))?;
     let Designed {
+        installed,
         measured,
         continuous,
         configs,
         search,
         mut warnings,
     } = designed;
-    let problem = problem(&measured, hw, opts);
+    let problem = Problem {
+        base: measured.value,
+        hw,
+        installed,
+    };
     let trimming = problem.installed.iter().any(|p| p.is_some());
     let (stats, values) = check_values(hw, &measured, opts.runs, opts.seed).map_err(DesignError::Check)?;
     let unbalanced = Unbalanced {
@@ -517,7 +527,8 @@ mod tests {
         )
         .unwrap();
         let mut hw = Hardware::load(Path::new("data/example/payload.toml")).unwrap();
-        // NOTE: 20 000 nodes: the proof is not under test, and both checks take one design.
+        // NOTE: 20 000 nodes: the proof is not under test. One thread: a search stopped by
+        // its node limit is deterministic there only, and `run` repeats the search.
         hw.check.max_nodes = 20_000;
         let opts = Options {
             candidates: 3,
@@ -525,21 +536,40 @@ mod tests {
             seed: 1,
             installed: Vec::new(),
         };
-        let designed = design_stage(&m, &hw, &opts).unwrap();
-        let a = check_stage(&session, &m, &hw, &opts, designed.clone()).unwrap();
-        let b = check_stage(&session, &m, &hw, &opts, designed).unwrap();
-        let objectives = |o: &Outcome| o.candidates.iter().map(|c| c.config.objective).collect::<Vec<_>>();
-        assert_eq!(objectives(&a), objectives(&b));
-        assert_eq!(a.warnings, b.warnings);
-        let own = a
-            .front
-            .iter()
-            .filter(|f| !a.candidates.iter().any(|c| c.config.weights == f.point.config.weights))
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let (whole, staged) = pool.install(|| {
+            let whole = run(&session, &m, &hw, &opts).unwrap();
+            let designed = design_stage(&m, &hw, &opts).unwrap();
+            (whole, check_stage(&session, &m, &hw, &opts, designed).unwrap())
+        });
+        let checked = |o: &Outcome| {
+            let mut v: Vec<(Vec<usize>, bool, u64)> = (o.candidates.iter())
+                .map(|c| {
+                    (
+                        c.config.choice.clone(),
+                        c.passes(),
+                        c.stats.coning_deg.at(hw.requirements.level).to_bits(),
+                    )
+                })
+                .collect();
+            v.extend(
+                o.front
+                    .iter()
+                    .map(|f| (f.point.config.choice.clone(), f.verdict.passes, 0)),
+            );
+            v
+        };
+        assert_eq!(checked(&whole), checked(&staged));
+        assert_eq!(whole.warnings, staged.warnings);
+        let own = (whole.front.iter())
+            .filter(|f| {
+                !whole
+                    .candidates
+                    .iter()
+                    .any(|c| c.config.choice == f.point.config.choice)
+            })
             .count();
-        assert!(
-            !a.front.is_empty() && own < a.front.len(),
-            "the example's front repeats a candidate"
-        );
-        assert_eq!(a.studies(), 2 + a.candidates.len() + own);
+        assert!(own < whole.front.len(), "the example's front repeats a candidate");
+        assert_eq!(whole.studies(), 2 + whole.candidates.len() + own);
     }
 }

@@ -119,7 +119,7 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
         Ok(())
     })?;
     out.push((
-        "balance: K = 5, 1000 runs each".into(),
+        format!("balance: K = {}, {} runs each", opts.candidates, opts.runs),
         t,
         format!("design + search + {studies} studies"),
     ));
@@ -131,7 +131,10 @@ fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>>
     out.push((
         "balance after the search".into(),
         t,
-        format!("{studies} studies of 1000 runs (unbalanced, floor, K = 5 candidates, other front points), ranking"),
+        format!(
+            "{studies} studies of {} runs (unbalanced, floor, K = {} candidates, other front points), ranking",
+            opts.runs, opts.candidates
+        ),
     ));
     let _ = std::fs::remove_dir_all(&dir);
     Ok(out)
