@@ -106,6 +106,46 @@ fn best_candidate_meets_ratio_and_tolerances() {
     assert!(used.values().all(|n| *n <= 10));
 }
 
+/// Under a trim the candidates are the trim's smallest changes, not the search's best:
+/// a stopped search's warning says what its proven gap is of.
+#[test]
+fn a_stopped_search_under_a_trim_says_the_candidates_are_the_trims() {
+    let f = Fixture::example();
+    f.cap_search(20_000);
+    let r = run(&[
+        "balance",
+        f.path("after-mirror-session.toml").to_str().unwrap(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+        "--installed",
+        f.path("installed.csv").to_str().unwrap(),
+        "--json",
+        "--runs",
+        "20",
+        "--candidates",
+        "1",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let changes = json(&r)["candidates"][0]["changes"].as_array().unwrap().len();
+    assert!(changes > 0, "the candidate is a trim's change of the installation");
+    assert!(
+        r.stderr.contains("its lowest-objective configuration is proven within"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr
+            .contains("the candidates are the trim's smallest changes that meet every tolerance"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("the best candidate is proven within"),
+        "{}",
+        r.stderr
+    );
+}
+
 #[test]
 fn trim_proposes_a_small_change_to_an_installed_configuration() {
     let f = Fixture::example();

@@ -178,9 +178,14 @@ fn design(
     }
     let k = opts.candidates.max(1);
     let (mut configs, search) = problem.discrete(&continuous, k, problem.hw.check.max_nodes)?;
+    // Whether the candidates are the trim's (smallest change), not the search's.
+    let mut trimmed = false;
     if problem.installed.iter().any(|p| p.is_some()) {
         match problem.trim(k) {
-            Some(t) => configs = t,
+            Some(t) => {
+                configs = t;
+                trimmed = true;
+            }
             None => warnings.push(
                 "no change of at most max_weights holes meets every tolerance: showing the best configurations instead"
                     .into(),
@@ -195,11 +200,19 @@ fn design(
             ),
             _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
         };
-        warnings.push(format!(
-            "the exact search stopped at its {limit} after {} nodes: the best candidate is proven within {} of the optimum, not proven best",
-            search.nodes,
-            crate::report::sig(search.proven_gap, 3)
-        ));
+        let gap = crate::report::sig(search.proven_gap, 3);
+        warnings.push(if trimmed {
+            // The trim's candidates do not come from the search: say what the gap is of.
+            format!(
+                "the exact search stopped at its {limit} after {} nodes: its lowest-objective configuration is proven within {gap} of the optimum, not proven best; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it",
+                search.nodes
+            )
+        } else {
+            format!(
+                "the exact search stopped at its {limit} after {} nodes: the best candidate is proven within {gap} of the optimum, not proven best",
+                search.nodes
+            )
+        });
     }
     if search.linearisation_error > 0.5 * search.band {
         warnings.push(format!(
