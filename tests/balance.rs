@@ -335,8 +335,7 @@ fn heavy_fixture() -> Fixture {
 /// `session` and the payload file `payload` from the fixture, `check` (a line of the
 /// payload's `[check]` table) appended to the payload.
 fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (serde_json::Value, String) {
-    let p = f.read(payload);
-    f.write(payload, &format!("{p}\n[check]\n{check}\n"));
+    f.check(payload, check);
     let r = crate::util::run_env(
         &[("RAYON_NUM_THREADS", "1")],
         &[
@@ -416,19 +415,11 @@ fn a_search_stopped_by_time_says_so() {
 #[test]
 fn an_installed_weight_outside_its_holes_limits_is_named() {
     let f = Fixture::example();
-    let holes = f.read("holes.csv");
-    let holes: String = holes
-        .lines()
-        .map(|l| {
-            if l.starts_with("U05,") {
-                l.replace(",0.0100", ",0.0050")
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    f.write("holes.csv", &(holes + "\n"));
+    f.replace(
+        "holes.csv",
+        "U05,5,upper,0.026266,0.080840,0.035000,0.0100",
+        "U05,5,upper,0.026266,0.080840,0.035000,0.0050",
+    );
     f.write("inst.csv", "hole,part\nU05,W-M6-16\n");
     // The warning comes from reading the installation; the search's proof is not under test.
     f.cap_search(20_000);

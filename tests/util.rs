@@ -86,13 +86,18 @@ impl Fixture {
         self.write(name, &t.replacen(from, to, 1));
     }
 
-    /// Appends `[check] max_nodes = N` to the fixture's payload: for tests of what
+    /// Appends a `[check]` table holding `line` to the payload file `payload`.
+    pub fn check(&self, payload: &str, line: &str) {
+        let p = self.read(payload);
+        assert!(!p.contains("[check]"), "{payload} has a [check] table already");
+        self.write(payload, &format!("{p}\n[check]\n{line}\n"));
+    }
+
+    /// Caps the search of the fixture's payload at `max_nodes`: for tests of what
     /// surrounds the search (a verdict, a warning, a file), not of its proof, which
     /// would otherwise spend seconds proving the optimum on every run.
     pub fn cap_search(&self, max_nodes: u64) {
-        let p = self.read("payload.toml");
-        assert!(!p.contains("[check]"), "the payload has a [check] table already");
-        self.write("payload.toml", &format!("{p}\n[check]\nmax_nodes = {max_nodes}\n"));
+        self.check("payload.toml", &format!("max_nodes = {max_nodes}"));
     }
 
     /// Keeps only the CSV lines for which `keep(line)` is true (header always kept).

@@ -190,9 +190,22 @@ fn lmo(
     nu: f64,
     scratch: &mut Vec<(f64, usize, usize)>,
 ) -> Option<Vertex> {
+    let x = (next..steps.len()).map(|q| dot(z, &steps.dir[q]) + nu);
+    lmo_at(steps, next, left, x, scratch)
+}
+
+/// [`lmo`] with each position's line argument x_q = z · dir_q + ν given, from `next` on;
+/// leaves each position's (minimum, position, option) in `scratch`.
+fn lmo_at(
+    steps: &Steps,
+    next: usize,
+    left: usize,
+    x: impl Iterator<Item = f64>,
+    scratch: &mut Vec<(f64, usize, usize)>,
+) -> Option<Vertex> {
     scratch.clear();
-    for q in next..steps.len() {
-        if let Some((m, o)) = steps.best(q, z, nu) {
+    for (q, x) in (next..).zip(x) {
+        if let Some((m, o)) = steps.best_at(q, x) {
             scratch.push((m, q, o));
         }
     }
@@ -232,13 +245,7 @@ fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f
     let zg: Vec<f64> = (next..steps.len()).map(|q| dot(z, &steps.dir[q])).collect();
     let mut scratch = Vec::with_capacity(zg.len());
     let mut at = |nu: f64| -> Option<(f64, f64)> {
-        scratch.clear();
-        for (i, x) in zg.iter().enumerate() {
-            if let Some((v, o)) = steps.best_at(next + i, x + nu) {
-                scratch.push((v, next + i, o));
-            }
-        }
-        let v = vertex(steps, left, &mut scratch)?;
+        let v = lmo_at(steps, next, left, zg.iter().map(|x| x + nu), &mut scratch)?;
         let value: f64 = scratch[..left].iter().map(|e| e.0).sum::<f64>() - nu * room_kg;
         Some((value, v.m - room_kg))
     };

@@ -1152,6 +1152,9 @@ impl Problem<'_> {
             parallel: true,
         };
         let (run, band) = self.banded_search(&opts, &sp, inc.as_ref(), k, kmax, scale, lim);
+        // When the search ended: a search stopped then at or past the deadline was stopped
+        // by the time limit (the front's searches below take time of their own).
+        let searched = Instant::now();
         let front = if installed == 0 {
             self.front(&opts, &sp, &run, kmax, lim)
         } else {
@@ -1192,7 +1195,7 @@ impl Problem<'_> {
             linearisation_error: lin_err,
             band,
             stopped_by: (!run.complete).then(|| {
-                if Instant::now() >= lim.deadline {
+                if searched >= lim.deadline {
                     Limit::Time
                 } else {
                     Limit::Nodes
@@ -1556,15 +1559,13 @@ mod tests {
     fn a_trim_may_change_more_holes_than_max_weights() {
         let mut hw = small_hw(6, &[(0.00145, 4), (0.00385, 4), (0.00815, 4)]);
         hw.targets.max_weights = 3;
-        let bare = base();
         let installed = vec![Some(2), Some(2), Some(2), None, None, None];
-        let masses: Vec<(f64, nalgebra::Vector3<f64>)> = installed
+        let added: Vec<f64> = installed
             .iter()
-            .enumerate()
-            .filter_map(|(h, p): (usize, &Option<usize>)| p.map(|p| (hw.parts[p].mass_kg, hw.holes[h].position_g_m)))
+            .map(|p| p.map_or(0.0, |p| hw.parts[p].mass_kg))
             .collect();
         let p = Problem {
-            base: bare.with_masses(&masses),
+            base: plain(&hw, base()).apply(&added),
             hw: &hw,
             installed,
         };
@@ -1600,6 +1601,7 @@ mod tests {
         assert!(stats.band > band0, "band {} not widened from about {band0}", stats.band);
         assert!(stats.linearisation_error <= 0.5 * stats.band, "{stats:?}");
         let bf = brute_force(&p, 5);
+        assert_eq!(cands.len(), bf.len());
         for (c, b) in cands.iter().zip(&bf) {
             assert!((c.objective - b).abs() < 1e-9, "{} vs {b}", c.objective);
         }

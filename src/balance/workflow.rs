@@ -200,19 +200,20 @@ fn design(
             ),
             _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
         };
-        let gap = crate::report::sig(search.proven_gap, 3);
-        warnings.push(if trimmed {
-            // The trim's candidates do not come from the search: say what the gap is of.
-            format!(
-                "the exact search stopped at its {limit} after {} nodes: its lowest-objective configuration is proven within {gap} of the optimum, not proven best; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it",
-                search.nodes
+        // The trim's candidates do not come from the search: say what the gap is of.
+        let (subject, trim_clause) = if trimmed {
+            (
+                "its lowest-objective configuration",
+                "; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it",
             )
         } else {
-            format!(
-                "the exact search stopped at its {limit} after {} nodes: the best candidate is proven within {gap} of the optimum, not proven best",
-                search.nodes
-            )
-        });
+            ("the best candidate", "")
+        };
+        warnings.push(format!(
+            "the exact search stopped at its {limit} after {} nodes: {subject} is proven within {} of the optimum, not proven best{trim_clause}",
+            search.nodes,
+            crate::report::sig(search.proven_gap, 3)
+        ));
     }
     if search.linearisation_error > 0.5 * search.band {
         warnings.push(format!(
