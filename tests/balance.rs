@@ -336,6 +336,11 @@ fn heavy_fixture() -> Fixture {
 /// payload's `[check]` table) appended to the payload.
 fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (serde_json::Value, String) {
     f.check(payload, check);
+    run_limited(f, session, payload)
+}
+
+/// `balance --json` of the fixture as [`limited_balance`] runs it, with the payload as it is.
+fn run_limited(f: &Fixture, session: &str, payload: &str) -> (serde_json::Value, String) {
     let r = crate::util::run_env(
         &[("RAYON_NUM_THREADS", "1")],
         &[
@@ -377,7 +382,8 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
 }
 
 /// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched; a
-/// search stopped at its node limit states a proven gap consistent with its bound.
+/// search stopped at its node limit states a proven gap consistent with its bound, or,
+/// when what it left open cannot beat its best, that the best is proven.
 #[test]
 fn the_80_hole_layout_states_its_proven_gap() {
     let f = Fixture::example();
@@ -396,6 +402,19 @@ fn the_80_hole_layout_states_its_proven_gap() {
     let best_lin = open + gap;
     assert!((rel - gap / best_lin).abs() < 1e-12, "{s}");
     assert!(stderr.contains("not proven best"), "{stderr}");
+    // A million nodes finish every count up to six weights (the optimum has six) and stop
+    // among the seven-weight heads, whose bounds start above it: the best is proven, the
+    // ranking below it is not, and the warning says so rather than "within 0".
+    f.replace("payload-80.toml", "max_nodes = 50000", "max_nodes = 1000000");
+    let (v, stderr) = run_limited(&f, "session.toml", "payload-80.toml");
+    let s = &v["search"];
+    assert_eq!(s["complete"], false, "{s}");
+    assert_eq!(s["proven_gap"], 0.0, "{s}");
+    assert!(
+        stderr.contains("the best candidate is proven optimal, the ranking below it is not proven"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("not proven best"), "{stderr}");
 }
 
 /// A search stopped by its wall-time limit says so, not "node limit".

@@ -148,12 +148,12 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
-// NOTE: 10 million head nodes of the exact search; the shipped example needs 1.8 million
-// to prove its optimum (docs/performance.md). A search that completes gives the same
-// candidates on any machine and thread count; one stopped by a limit does so on one
-// thread only. The 60 s wall-time limit is a safety net.
+// NOTE: 25 million head nodes of the exact search; the shipped example needs 1.8 million
+// to prove its K best, the 80-hole stress layout 18.3 million (docs/performance.md). A
+// search that completes gives the same candidates on any machine and thread count; one
+// stopped by a limit does so on one thread only. The 60 s wall-time limit is a safety net.
 fn d_nodes() -> usize {
-    10_000_000
+    25_000_000
 }
 fn d_search_s() -> f64 {
     60.0

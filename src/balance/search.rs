@@ -28,7 +28,7 @@
 
 use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
 use super::relax::{Dual, NR, Steps, Vr, add, bound, dot, qp_z};
-use super::tail::{Tables, Tail, Visit};
+use super::tail::{Tables, Visit};
 use serde::Serialize;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -72,6 +72,16 @@ pub struct SearchStats {
     /// Best configuration per number of weights (the weights-versus-residual front).
     #[serde(skip)]
     pub front: Vec<FrontPoint>,
+}
+
+impl SearchStats {
+    /// The lowest-objective configuration is the proven optimum of the linearised
+    /// objective: the search completed, or nothing it left open can beat it
+    /// (`proven_gap` 0). A stopped search may prove its best and still leave the ranking
+    /// of the other K − 1 open.
+    pub fn best_proven(&self) -> bool {
+        self.complete || self.proven_gap <= 0.0
+    }
 }
 
 /// The limit that stopped a search (`"nodes"` or `"time"` in the JSON).
@@ -279,11 +289,13 @@ impl Problem<'_> {
     /// stock and (plain design) the budget, while the tables fit in memory.
     fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
         let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
-        // NOTE: at most 4e6 tails per table (~320 MB): 40 holes with 6 parts each make
-        // 2.1e6 tails of three weights; beyond the limit the tails stay shorter.
+        // NOTE: at most 512 MB per table (21 bytes a tail): 40 holes with 6 parts each make
+        // 2.1e6 tails of three weights (45 MB), 80 holes 17.7e6 (370 MB; three-weight tails
+        // there cut the 80-hole search from beyond 2e8 head nodes to 1.8e7,
+        // docs/performance.md); beyond the limit (160 holes: 1.4e8) the tails stay shorter.
         (1..=3)
-            .take_while(|&t| Tables::size(&sp.items.items, t) <= 4e6)
-            .map(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
+            .take_while(|&t| Tables::bytes(Tables::size(&sp.items.items, t)) <= 512e6)
+            .map_while(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
             .collect()
     }
 
@@ -480,11 +492,11 @@ impl Visit for Offer<'_, '_> {
             self.st.pool.threshold()
         }
     }
-    fn hit(&mut self, tail: &Tail, objective: f64) {
+    fn hit(&mut self, picks: &[(u16, u8)], objective: f64) {
         // Each exact evaluation counts as a node: a loose threshold cannot run away.
         self.lim.tick();
         let mut fixed = self.head.to_vec();
-        fixed.extend_from_slice(tail.picks());
+        fixed.extend_from_slice(picks);
         self.problem
             .offer(self.opts, self.sp, self.st, self.k, &fixed, objective);
     }

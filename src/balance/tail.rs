@@ -22,26 +22,100 @@
 
 use super::relax::{Item, NR, Vr, add, dot};
 
-/// One tail: its summed residual step, cost and mass change, and its (position, item)
-/// picks.
+/// One tail as stored: the flat item index ([`Items`]) of each pick, 6 bytes; its
+/// residual step, cost and mass are recomputed from the items when it is visited
+/// ([`Items::expand`]). At 80 bytes with the step stored, the 17.7 million three-weight
+/// tails of 80 holes needed 1.4 GB and 12 s to build; the items (≈ 35 kB there) stay in
+/// the L1 cache.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Tail {
-    pub u: Vr,
-    pub cost: f64,
-    /// Mass change (kg), rounded down to f32 so a tail is never skipped that fits: the
-    /// leaves check the budget exactly. (f32 keeps the tail at 80 bytes.)
-    mass_lo: f32,
-    /// Unused picks are (`NONE`, 0).
-    picks: [(u16, u8); 3],
+struct Tail {
+    /// Flat item index of each pick, in position order; unused picks are `NONE`.
+    i: [u16; 3],
 }
 
 const NONE: u16 = u16::MAX;
 
-impl Tail {
-    /// The (position, item) picks of this tail.
-    pub fn picks(&self) -> &[(u16, u8)] {
-        let n = self.picks.iter().take_while(|p| p.0 != NONE).count();
-        &self.picks[..n]
+/// The items of every position in one flat array, in position order, so a tail's first
+/// position is ≥ q exactly when its first index is ≥ `offset[q]`.
+#[derive(Debug)]
+struct Items {
+    flat: Vec<Item>,
+    /// First flat index of each position, and the count at the end.
+    offset: Vec<u16>,
+    /// Position of each flat index.
+    position: Vec<u16>,
+}
+
+impl Items {
+    /// `None` when the items do not fit 16-bit indices (more than 65 534 options).
+    fn new(items: &[Vec<Item>]) -> Option<Self> {
+        let mut offset = Vec::with_capacity(items.len() + 1);
+        let mut position = Vec::new();
+        let mut flat = Vec::new();
+        for (q, it) in items.iter().enumerate() {
+            offset.push(u16::try_from(flat.len()).ok()?);
+            flat.extend(it.iter().cloned());
+            position.extend(std::iter::repeat_n(u16::try_from(q).ok()?, it.len()));
+        }
+        let n = u16::try_from(flat.len()).ok().filter(|&n| n < NONE)?;
+        offset.push(n);
+        Some(Self { flat, offset, position })
+    }
+
+    /// The first flat index of position `q` (the count past the last position).
+    fn first_index(&self, q: usize) -> u16 {
+        self.offset[q.min(self.offset.len() - 1)]
+    }
+
+    /// A tail's (position, item) picks, and how many there are.
+    fn picks(&self, t: &Tail) -> ([(u16, u8); 3], usize) {
+        let n = t.i.iter().take_while(|&&i| i != NONE).count();
+        let picks = std::array::from_fn(|j| {
+            if j < n {
+                let q = self.position[t.i[j] as usize];
+                (q, (t.i[j] - self.offset[q as usize]) as u8)
+            } else {
+                (NONE, 0)
+            }
+        });
+        (picks, n)
+    }
+
+    /// A tail's summed residual step u, cost and mass change (kg), summed from zero in
+    /// pick order (the same bits whenever it is recomputed).
+    #[inline]
+    fn expand(&self, t: &Tail) -> (Vr, f64, f64) {
+        let (mut u, mut cost, mut mass) = ([0.0; NR], 0.0, 0.0);
+        for &i in t.i.iter().take_while(|&&i| i != NONE) {
+            let it = &self.flat[i as usize];
+            u = add(&u, &it.v);
+            cost += it.cost;
+            mass += it.scale;
+        }
+        (u, cost, mass)
+    }
+
+    /// [`Items::expand`] of a tail of exactly `T` picks (the same bits).
+    #[inline]
+    fn expand_n<const T: usize>(&self, t: &Tail) -> (Vr, f64, f64) {
+        let (mut u, mut cost, mut mass) = ([0.0; NR], 0.0, 0.0);
+        for j in 0..T {
+            let it = &self.flat[t.i[j] as usize];
+            u = add(&u, &it.v);
+            cost += it.cost;
+            mass += it.scale;
+        }
+        (u, cost, mass)
+    }
+
+    /// Component `dim` of a tail's step, the same bits as `expand(t).0[dim]`.
+    #[inline]
+    fn step(&self, t: &Tail, dim: usize) -> f64 {
+        let mut x = 0.0;
+        for &i in t.i.iter().take_while(|&&i| i != NONE) {
+            x += self.flat[i as usize].v[dim];
+        }
+        x
     }
 }
 
@@ -51,19 +125,27 @@ fn f32_below(x: f64) -> f32 {
     if f as f64 > x { f.next_down() } else { f }
 }
 
-/// A kd-tree box: bounds of u, the smallest cost, the tails it holds and its children.
-#[derive(Debug, Clone)]
+/// `x` rounded up to an f32.
+fn f32_above(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { f.next_up() } else { f }
+}
+
+/// A kd-tree box: bounds of u (rounded outwards to f32, so the box still holds its
+/// tails and its bound stays a lower bound), the smallest cost, the tails it holds and
+/// its children. The left child is the next node; `right` is 0 for a leaf.
+#[derive(Debug, Clone, Copy)]
 struct Node {
-    lo: Vr,
-    hi: Vr,
+    lo: [f32; NR],
+    hi: [f32; NR],
     min_cost: f64,
-    /// Smallest (rounded-down) mass change of the box's tails (kg).
+    /// Smallest mass change of the box's tails (kg), rounded down.
     min_mass: f32,
     start: u32,
     end: u32,
-    kids: Option<(u32, u32)>,
-    /// Largest first position of the box's tails: a query for tails from position
-    /// `from` on skips the box when it is smaller.
+    right: u32,
+    /// Largest first flat index of the box's tails: a query for tails from position q
+    /// on skips the box when it is below q's first index.
     first_max: u16,
 }
 
@@ -71,46 +153,50 @@ struct Node {
 /// smallest bound of what it pruned (the search's proof of optimality per count).
 pub(super) trait Visit {
     fn threshold(&self) -> f64;
-    fn hit(&mut self, tail: &Tail, objective: f64);
+    /// A tail (its (position, item) picks) whose objective beats the threshold.
+    fn hit(&mut self, picks: &[(u16, u8)], objective: f64);
     fn pruned(&mut self, bound: f64);
 }
 
 /// Tails as a kd-tree.
 #[derive(Debug)]
 struct Tree {
+    /// Picks per tail.
+    t: usize,
+    items: Items,
     tails: Vec<Tail>,
     nodes: Vec<Node>,
 }
 
 // NOTE: 16 tails per leaf: a leaf costs 16 distance evaluations (~50 ns), about what
-// descending one more level costs, and keeps the node array at 1/8 of the tails.
+// descending one more level costs, and keeps the node array at 1/6 of the tails.
 const LEAF: usize = 16;
 
 impl Tree {
-    fn new(mut tails: Vec<Tail>, nr: usize) -> Self {
-        let nodes = if tails.is_empty() {
-            Vec::new()
-        } else {
-            build(&mut tails, 0, 0, nr)
-        };
-        Self { tails, nodes }
+    fn new(t: usize, items: Items, mut tails: Vec<Tail>, nr: usize) -> Self {
+        let mut sizes = std::collections::HashMap::new();
+        let count = node_count(tails.len(), &mut sizes);
+        let mut nodes = vec![EMPTY; count];
+        if !tails.is_empty() {
+            build(&items, &mut tails, &mut nodes, 0, 0, 0, nr, &sizes);
+        }
+        Self { t, items, tails, nodes }
     }
 
     /// Reports every tail with b + ½‖a + u‖² + c below the visitor's threshold and mass
     /// within `room_kg`.
-    fn query(&self, from: usize, a: &Vr, b: f64, room_kg: f64, nr: usize, v: &mut impl Visit) {
+    fn query(&self, from: usize, a: &Vr, b: f64, room_kg: f64, v: &mut impl Visit) {
         if self.nodes.is_empty() {
             return;
         }
         let p: Vr = std::array::from_fn(|i| -a[i]);
-        let root = box_bound(&self.nodes[0], &p, nr) + b;
+        let root = box_bound(&self.nodes[0], &p) + b;
         let q = Query {
-            from: from as u16,
+            from: self.items.first_index(from),
             a,
             b,
             room_kg,
             p: &p,
-            nr,
         };
         self.visit(0, root, &q, v);
     }
@@ -125,60 +211,75 @@ impl Tree {
             v.pruned(lb);
             return;
         }
-        let (a, b, p, nr) = (q.a, q.b, q.p, q.nr);
-        match n.kids {
-            None => {
-                for t in self.tails[n.start as usize..n.end as usize]
-                    .iter()
-                    .filter(|t| t.picks[0].0 >= q.from && t.mass_lo as f64 <= q.room_kg)
-                {
-                    let w = add(a, &t.u);
-                    let f = b + 0.5 * dot(&w, &w) + t.cost;
-                    if f < v.threshold() {
-                        v.hit(t, f);
-                    } else {
-                        v.pruned(f);
-                    }
-                }
+        let (b, p) = (q.b, q.p);
+        if n.right == 0 {
+            let tails = &self.tails[n.start as usize..n.end as usize];
+            match self.t {
+                1 => self.scan::<1>(tails, q, v),
+                2 => self.scan::<2>(tails, q, v),
+                _ => self.scan::<3>(tails, q, v),
             }
-            Some((l, r)) => {
-                let (l, r) = (l as usize, r as usize);
-                let (bl, br) = (
-                    box_bound(&self.nodes[l], p, nr) + b,
-                    box_bound(&self.nodes[r], p, nr) + b,
-                );
-                // Nearer box first: its hits lower the threshold for the other.
-                if bl <= br {
-                    self.visit(l, bl, q, v);
-                    self.visit(r, br, q, v);
-                } else {
-                    self.visit(r, br, q, v);
-                    self.visit(l, bl, q, v);
-                }
+            return;
+        }
+        let (l, r) = (i + 1, n.right as usize);
+        let (bl, br) = (box_bound(&self.nodes[l], p) + b, box_bound(&self.nodes[r], p) + b);
+        // Nearer box first: its hits lower the threshold for the other.
+        if bl <= br {
+            self.visit(l, bl, q, v);
+            self.visit(r, br, q, v);
+        } else {
+            self.visit(r, br, q, v);
+            self.visit(l, bl, q, v);
+        }
+    }
+
+    /// A leaf's tails of `T` picks: each that starts at or after the query's first
+    /// index and fits its mass room is a hit when it beats the threshold.
+    #[inline]
+    fn scan<const T: usize>(&self, tails: &[Tail], q: &Query, v: &mut impl Visit) {
+        for t in tails.iter().filter(|t| t.i[0] >= q.from) {
+            let (u, cost, mass) = self.items.expand_n::<T>(t);
+            // The mass rounded down as the box's: a tail is never skipped that fits (the
+            // leaves check the budget exactly).
+            if mass > q.room_kg && f32_below(mass) as f64 > q.room_kg {
+                continue;
+            }
+            let w = add(q.a, &u);
+            let f = q.b + 0.5 * dot(&w, &w) + cost;
+            if f < v.threshold() {
+                let (picks, len) = self.items.picks(t);
+                v.hit(&picks[..len], f);
+            } else {
+                v.pruned(f);
             }
         }
     }
 }
 
-/// One query: tails from position `from` on, completing a head of scaled residual `a`
-/// (p = −a) and cost `b`.
+/// One query: tails from the first flat index `from` on, completing a head of scaled
+/// residual `a` (p = −a) and cost `b`.
 struct Query<'q> {
     from: u16,
     a: &'q Vr,
     b: f64,
     room_kg: f64,
     p: &'q Vr,
-    nr: usize,
 }
 
 /// ½ dist²(p, box) + the box's smallest cost: a lower bound of ½‖u − p‖² + c over it.
-fn box_bound(n: &Node, p: &Vr, nr: usize) -> f64 {
-    let d2: f64 = (0..nr)
-        .map(|i| {
-            let e = (n.lo[i] - p[i]).max(p[i] - n.hi[i]).max(0.0);
-            e * e
-        })
-        .sum();
+/// Over all `NR` dimensions: beyond the residual dimension the box, p and u are 0, so
+/// those terms add exact zeros (a fixed length the compiler unrolls).
+#[inline]
+fn box_bound(n: &Node, p: &Vr) -> f64 {
+    let mut d2 = 0.0;
+    for ((&lo, &hi), &p) in n.lo.iter().zip(&n.hi).zip(p) {
+        // NOTE: comparisons, not f64::max: the inputs are finite, and max's NaN rules
+        // cost as much as the arithmetic here.
+        let (below, above) = (lo as f64 - p, p - hi as f64);
+        let e = if below > above { below } else { above };
+        let e = if e > 0.0 { e } else { 0.0 };
+        d2 += e * e;
+    }
     0.5 * d2 + n.min_cost
 }
 
@@ -187,98 +288,136 @@ fn box_bound(n: &Node, p: &Vr, nr: usize) -> f64 {
 // whole blocks, and one tree serves every head.
 const POSITION_LEVELS: usize = 3;
 
-/// The box of `tails`: bounds of u, smallest cost, largest first position.
-fn bounding_node(tails: &[Tail], offset: usize, nr: usize) -> Node {
-    // One pass over the tails (they are ~80 bytes each and the top boxes hold millions).
+/// A node before it is built.
+const EMPTY: Node = Node {
+    lo: [0.0; NR],
+    hi: [0.0; NR],
+    min_cost: 0.0,
+    min_mass: 0.0,
+    start: 0,
+    end: 0,
+    right: 0,
+    first_max: 0,
+};
+
+/// Number of nodes of the tree over `n` tails (median splits down to `LEAF`), with the
+/// count of every subtree size met on the way in `sizes`.
+fn node_count(n: usize, sizes: &mut std::collections::HashMap<usize, usize>) -> usize {
+    if let Some(&c) = sizes.get(&n) {
+        return c;
+    }
+    let c = if n == 0 {
+        0
+    } else if n <= LEAF {
+        1
+    } else {
+        1 + node_count(n / 2, sizes) + node_count(n - n / 2, sizes)
+    };
+    sizes.insert(n, c);
+    c
+}
+
+/// The box of `tails` (bounds of u in f64, smallest cost and mass, largest first
+/// index), and the node that stores it.
+fn bounding_node(items: &Items, tails: &[Tail], offset: usize, nr: usize) -> ([f64; NR], [f64; NR], Node) {
     let mut lo = [0.0; NR];
     let mut hi = [0.0; NR];
     lo[..nr].fill(f64::INFINITY);
     hi[..nr].fill(f64::NEG_INFINITY);
-    let (mut min_cost, mut min_mass, mut first_max) = (f64::INFINITY, f32::INFINITY, 0u16);
+    let (mut min_cost, mut min_mass, mut first_max) = (f64::INFINITY, f64::INFINITY, 0u16);
     for t in tails {
+        let (u, cost, mass) = items.expand(t);
         for i in 0..nr {
-            lo[i] = lo[i].min(t.u[i]);
-            hi[i] = hi[i].max(t.u[i]);
+            lo[i] = lo[i].min(u[i]);
+            hi[i] = hi[i].max(u[i]);
         }
-        min_cost = min_cost.min(t.cost);
-        min_mass = min_mass.min(t.mass_lo);
-        first_max = first_max.max(t.picks[0].0);
+        min_cost = min_cost.min(cost);
+        min_mass = min_mass.min(mass);
+        first_max = first_max.max(t.i[0]);
     }
-    Node {
-        lo,
-        hi,
+    let node = Node {
+        lo: std::array::from_fn(|i| f32_below(lo[i])),
+        hi: std::array::from_fn(|i| f32_above(hi[i])),
         min_cost,
-        min_mass,
+        min_mass: f32_below(min_mass),
         start: offset as u32,
         end: (offset + tails.len()) as u32,
-        kids: None,
+        right: 0,
         first_max,
-    }
+    };
+    (lo, hi, node)
 }
 
 /// Splits `tails` at its median: by first position at the top levels, then along the
-/// widest residual dimension of the box `n`. Returns the split index.
-fn split(tails: &mut [Tail], n: &Node, level: usize, nr: usize) -> usize {
+/// widest residual dimension of the box [`lo`, `hi`]. Returns the split index.
+fn split(items: &Items, tails: &mut [Tail], lo: &[f64; NR], hi: &[f64; NR], level: usize, nr: usize) -> usize {
     let mid = tails.len() / 2;
     if level < POSITION_LEVELS {
-        tails.select_nth_unstable_by_key(mid, |t| t.picks[0].0);
+        tails.select_nth_unstable_by_key(mid, |t| t.i[0]);
     } else {
         let dim = (0..nr)
-            .max_by(|&x, &y| (n.hi[x] - n.lo[x]).total_cmp(&(n.hi[y] - n.lo[y])))
+            .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
             .unwrap_or(0);
-        tails.select_nth_unstable_by(mid, |x, y| x.u[dim].total_cmp(&y.u[dim]));
+        tails.select_nth_unstable_by(mid, |x, y| items.step(x, dim).total_cmp(&items.step(y, dim)));
     }
     mid
 }
 
-// NOTE: subtrees of more than 2¹⁶ tails are built on two threads (rayon::join): the
-// example's 2.1 million three-weight tails take ~1 s on one core.
+// NOTE: subtrees of more than 2¹⁶ tails are built on two threads (rayon::join).
 const PARALLEL_BUILD: usize = 1 << 16;
 
-/// Builds the subtree over `tails` (at `offset` in the tree's array) at `level`, as its
-/// own node array with the root first.
-fn build(tails: &mut [Tail], offset: usize, level: usize, nr: usize) -> Vec<Node> {
-    let root = bounding_node(tails, offset, nr);
+/// Builds the subtree over `tails` (at `offset` in the tree's tail array) at `level`
+/// into `nodes`, its root first at index `base` of the tree's node array; `sizes` gives
+/// the node count of every subtree size ([`node_count`]).
+#[allow(clippy::too_many_arguments)]
+fn build(
+    items: &Items,
+    tails: &mut [Tail],
+    nodes: &mut [Node],
+    offset: usize,
+    base: usize,
+    level: usize,
+    nr: usize,
+    sizes: &std::collections::HashMap<usize, usize>,
+) {
+    let (lo, hi, root) = bounding_node(items, tails, offset, nr);
     if tails.len() <= LEAF {
-        return vec![root];
+        nodes[0] = root;
+        return;
     }
-    let mid = split(tails, &root, level, nr);
+    let mid = split(items, tails, &lo, &hi, level, nr);
     let (left, right) = tails.split_at_mut(mid);
-    let (l, r) = if left.len() > PARALLEL_BUILD {
-        rayon::join(
-            || build(left, offset, level + 1, nr),
-            || build(right, offset + mid, level + 1, nr),
-        )
-    } else {
-        (
-            build(left, offset, level + 1, nr),
-            build(right, offset + mid, level + 1, nr),
+    let n_left = sizes[&left.len()];
+    nodes[0] = Node {
+        right: (base + 1 + n_left) as u32,
+        ..root
+    };
+    let (nl, nr_nodes) = nodes[1..].split_at_mut(n_left);
+    let mut go_left = move || build(items, left, nl, offset, base + 1, level + 1, nr, sizes);
+    let mut go_right = move || {
+        build(
+            items,
+            right,
+            nr_nodes,
+            offset + mid,
+            base + 1 + n_left,
+            level + 1,
+            nr,
+            sizes,
         )
     };
-    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
-    nodes.push(Node {
-        kids: Some((1, 1 + l.len() as u32)),
-        ..root
-    });
-    let nl = l.len() as u32;
-    append(&mut nodes, l, 1);
-    append(&mut nodes, r, 1 + nl);
-    nodes
-}
-
-/// Appends a subtree's nodes, their child indices shifted to where the subtree lands.
-fn append(nodes: &mut Vec<Node>, part: Vec<Node>, shift: u32) {
-    nodes.extend(part.into_iter().map(|n| Node {
-        kids: n.kids.map(|(a, b)| (a + shift, b + shift)),
-        ..n
-    }));
+    if mid > PARALLEL_BUILD {
+        rayon::join(go_left, go_right);
+    } else {
+        go_left();
+        go_right();
+    }
 }
 
 /// Every admissible tail of exactly `t` weights, as one kd-tree.
 #[derive(Debug)]
 pub(super) struct Tables {
     pub t: usize,
-    nr: usize,
     tree: Tree,
 }
 
@@ -296,36 +435,49 @@ impl Tables {
         e[t.min(3)]
     }
 
-    /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget).
-    pub fn new(items: &[Vec<Item>], t: usize, nr: usize, admissible: impl Fn(&[(u16, u8)]) -> bool + Sync) -> Self {
+    /// Memory of a table of `tails` tails (bytes): the tails and about one node per
+    /// six of them (leaves of 8 to 16 tails, as many inner nodes).
+    pub fn bytes(tails: f64) -> f64 {
+        tails * (std::mem::size_of::<Tail>() as f64 + std::mem::size_of::<Node>() as f64 / 6.0)
+    }
+
+    /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget);
+    /// `None` when the items do not fit the 16-bit indices of [`Tail`].
+    pub fn new(
+        items: &[Vec<Item>],
+        t: usize,
+        nr: usize,
+        admissible: impl Fn(&[(u16, u8)]) -> bool + Sync,
+    ) -> Option<Self> {
         assert!((1..=3).contains(&t), "tails of 1 to 3 weights");
         use rayon::prelude::*;
+        let flat = Items::new(items)?;
         let tails: Vec<Tail> = (0..items.len())
             .into_par_iter()
             .flat_map_iter(|first| {
                 let (mut out, mut picks) = (Vec::new(), Vec::with_capacity(t));
-                collect(items, t, first, &mut picks, &mut out, &admissible);
+                collect(items, &flat, t, first, &mut picks, &mut out, &admissible);
                 out
             })
             .collect();
-        Self {
+        Some(Self {
             t,
-            nr,
-            tree: Tree::new(tails, nr),
-        }
+            tree: Tree::new(t, flat, tails, nr),
+        })
     }
 
     /// Reports every tail whose first position is ≥ `from`, whose mass change fits in
     /// `room_kg` and whose objective with a head of scaled residual `a` and cost `b` is
     /// below the visitor's threshold.
     pub fn query(&self, from: usize, a: &Vr, b: f64, room_kg: f64, v: &mut impl Visit) {
-        self.tree.query(from, a, b, room_kg, self.nr, v);
+        self.tree.query(from, a, b, room_kg, v);
     }
 }
 
 /// Appends every tail of `t` picks starting with position `first` to `out`.
 fn collect(
     items: &[Vec<Item>],
+    flat: &Items,
     t: usize,
     first: usize,
     picks: &mut Vec<(u16, u8)>,
@@ -341,25 +493,14 @@ fn collect(
             picks.push((q as u16, o as u8));
             if picks.len() == t {
                 if admissible(picks) {
-                    let mut tail = Tail {
-                        u: [0.0; NR],
-                        cost: 0.0,
-                        mass_lo: 0.0,
-                        picks: [(NONE, 0); 3],
-                    };
-                    let mut mass = 0.0;
+                    let mut tail = Tail { i: [NONE; 3] };
                     for (j, &(q, o)) in picks.iter().enumerate() {
-                        let it = &items[q as usize][o as usize];
-                        tail.u = add(&tail.u, &it.v);
-                        tail.cost += it.cost;
-                        mass += it.scale;
-                        tail.picks[j] = (q, o);
+                        tail.i[j] = flat.offset[q as usize] + o as u16;
                     }
-                    tail.mass_lo = f32_below(mass);
                     out.push(tail);
                 }
             } else {
-                collect(items, t, first, picks, out, admissible);
+                collect(items, flat, t, first, picks, out, admissible);
             }
             picks.pop();
         }
@@ -378,8 +519,8 @@ mod tests {
         fn threshold(&self) -> f64 {
             self.thr
         }
-        fn hit(&mut self, t: &Tail, f: f64) {
-            self.hits.push((t.picks().to_vec(), f));
+        fn hit(&mut self, picks: &[(u16, u8)], f: f64) {
+            self.hits.push((picks.to_vec(), f));
         }
         fn pruned(&mut self, _: f64) {}
     }
@@ -401,7 +542,7 @@ mod tests {
             })
             .collect();
         for t in 1..=3 {
-            let tables = Tables::new(&items, t, 6, |_| true);
+            let tables = Tables::new(&items, t, 6, |_| true).expect("16-bit indices");
             assert_eq!(tables.tree.tails.len() as f64, Tables::size(&items, t));
             let a: Vr = [0.3, -0.2, 0.5, 0.0, 0.1, -0.4, 0.0];
             let mass = |p: &[(u16, u8)]| -> f64 { p.iter().map(|&(q, o)| items[q as usize][o as usize].scale).sum() };
@@ -410,9 +551,17 @@ mod tests {
                     let mut v = All { thr: 1.2, hits: vec![] };
                     tables.query(from, &a, 0.05, room, &mut v);
                     let mut want = 0;
-                    for tl in tables.tree.tails.iter().filter(|tl| tl.picks[0].0 as usize >= from) {
-                        let w = add(&a, &tl.u);
-                        if 0.05 + 0.5 * dot(&w, &w) + tl.cost < 1.2 && mass(tl.picks()) <= room {
+                    let items = &tables.tree.items;
+                    for tl in tables
+                        .tree
+                        .tails
+                        .iter()
+                        .filter(|tl| items.picks(tl).0[0].0 as usize >= from)
+                    {
+                        let (u, cost, _) = items.expand(tl);
+                        let (picks, n) = items.picks(tl);
+                        let w = add(&a, &u);
+                        if 0.05 + 0.5 * dot(&w, &w) + cost < 1.2 && mass(&picks[..n]) <= room {
                             want += 1;
                         }
                     }

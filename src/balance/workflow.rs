@@ -209,10 +209,17 @@ fn design(
         } else {
             ("the best candidate", "")
         };
+        let proof = if search.best_proven() {
+            format!("{subject} is proven optimal, the ranking below it is not proven")
+        } else {
+            format!(
+                "{subject} is proven within {} of the optimum, not proven best",
+                crate::report::sig(search.proven_gap, 3)
+            )
+        };
         warnings.push(format!(
-            "the exact search stopped at its {limit} after {} nodes: {subject} is proven within {} of the optimum, not proven best{trim_clause}",
-            search.nodes,
-            crate::report::sig(search.proven_gap, 3)
+            "the exact search stopped at its {limit} after {} nodes: {proof}{trim_clause}",
+            search.nodes
         ));
     }
     if search.linearisation_error > 0.5 * search.band {
@@ -509,6 +516,8 @@ impl Outcome {
                 s.holes_searched,
                 if s.complete {
                     "complete"
+                } else if s.best_proven() {
+                    "stopped at its limit: best proven optimal, the ranking below it not proven"
                 } else {
                     "stopped at its limit: best found, not proven best"
                 },
