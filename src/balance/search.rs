@@ -310,17 +310,16 @@ impl Problem<'_> {
 
     /// Whether fixing these items already breaks stock or (plain design) the budget.
     fn node_violates(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[(u16, u8)]) -> bool {
-        let mut used = vec![0usize; self.hw.parts.len()];
-        let mut mass = 0.0;
-        for &(q, o) in fixed {
-            let opt = &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
-            if let Some(p) = opt.part {
-                used[p] += 1;
-            }
-            mass += opt.delta_kg;
-        }
-        used.iter().zip(&self.hw.parts).any(|(u, p)| *u > p.stock)
-            || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
+        let opt = |&(q, o): &(u16, u8)| &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
+        // Stock: a part used more often than stocked is over it at its last use. Counted
+        // over the (≤ 15) picks without a table: this runs for every tail and child.
+        let over_stock = fixed.iter().enumerate().any(|(j, x)| {
+            opt(x)
+                .part
+                .is_some_and(|p| fixed[..=j].iter().filter(|y| opt(y).part == Some(p)).count() > self.hw.parts[p].stock)
+        });
+        let mass: f64 = fixed.iter().map(|x| opt(x).delta_kg).fold(0.0, |m, d| m + d);
+        over_stock || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
     }
 }
 

@@ -178,7 +178,8 @@ impl Tree {
         let count = node_count(tails.len(), &mut sizes);
         let mut nodes = vec![EMPTY; count];
         if !tails.is_empty() {
-            build(&items, &mut tails, &mut nodes, 0, 0, 0, nr, &sizes);
+            let everywhere = ([f64::NEG_INFINITY; NR], [f64::INFINITY; NR]);
+            build(&items, &mut tails, &mut nodes, 0, 0, 0, nr, &sizes, everywhere);
         }
         Self { t, items, tails, nodes }
     }
@@ -348,19 +349,41 @@ fn bounding_node(items: &Items, tails: &[Tail], offset: usize, nr: usize) -> ([f
     (lo, hi, node)
 }
 
-/// Splits `tails` at its median: by first position at the top levels, then along the
-/// widest residual dimension of the box [`lo`, `hi`]. Returns the split index.
-fn split(items: &Items, tails: &mut [Tail], lo: &[f64; NR], hi: &[f64; NR], level: usize, nr: usize) -> usize {
+/// Bounds of the residual step of a set of tails, in f64 (a box, or a kd-tree cell).
+type Cell = ([f64; NR], [f64; NR]);
+
+/// Splits `tails` at its median: by first index at the top levels, then along the
+/// widest dimension of `cell`; returns the split index and the two halves' cells.
+fn split(items: &Items, tails: &mut [Tail], cell: &Cell, level: usize, nr: usize) -> (usize, Cell, Cell) {
     let mid = tails.len() / 2;
     if level < POSITION_LEVELS {
         tails.select_nth_unstable_by_key(mid, |t| t.i[0]);
-    } else {
-        let dim = (0..nr)
-            .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
-            .unwrap_or(0);
-        tails.select_nth_unstable_by(mid, |x, y| items.step(x, dim).total_cmp(&items.step(y, dim)));
+        return (mid, *cell, *cell);
     }
-    mid
+    let (lo, hi) = cell;
+    let dim = (0..nr)
+        .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
+        .unwrap_or(0);
+    tails.select_nth_unstable_by(mid, |x, y| items.step(x, dim).total_cmp(&items.step(y, dim)));
+    let m = items.step(&tails[mid], dim);
+    let (mut left, mut right) = (*cell, *cell);
+    left.1[dim] = m;
+    right.0[dim] = m;
+    (mid, left, right)
+}
+
+/// The smallest box holding two nodes' boxes, over the tails of both.
+fn union(l: &Node, r: &Node, right: u32) -> Node {
+    Node {
+        lo: std::array::from_fn(|i| l.lo[i].min(r.lo[i])),
+        hi: std::array::from_fn(|i| l.hi[i].max(r.hi[i])),
+        min_cost: l.min_cost.min(r.min_cost),
+        min_mass: l.min_mass.min(r.min_mass),
+        start: l.start,
+        end: r.end,
+        right,
+        first_max: l.first_max.max(r.first_max),
+    }
 }
 
 // NOTE: subtrees of more than 2¹⁶ tails are built on two threads (rayon::join).
@@ -368,7 +391,11 @@ const PARALLEL_BUILD: usize = 1 << 16;
 
 /// Builds the subtree over `tails` (at `offset` in the tree's tail array) at `level`
 /// into `nodes`, its root first at index `base` of the tree's node array; `sizes` gives
-/// the node count of every subtree size ([`node_count`]).
+/// the node count of every subtree size ([`node_count`]). Below the position levels a
+/// node splits the widest dimension of its cell — its parent's cell cut at the parent's
+/// median, computed exactly once where the position levels end — and its stored box is
+/// the union of its children's: the boxes are the tight ones (f32 rounding is monotone)
+/// for one pass over the tails per leaf instead of one per level.
 #[allow(clippy::too_many_arguments)]
 fn build(
     items: &Items,
@@ -379,39 +406,46 @@ fn build(
     level: usize,
     nr: usize,
     sizes: &std::collections::HashMap<usize, usize>,
+    cell: Cell,
 ) {
-    let (lo, hi, root) = bounding_node(items, tails, offset, nr);
     if tails.len() <= LEAF {
-        nodes[0] = root;
+        nodes[0] = bounding_node(items, tails, offset, nr).2;
         return;
     }
-    let mid = split(items, tails, &lo, &hi, level, nr);
+    let cell = if level == POSITION_LEVELS {
+        let (lo, hi, _) = bounding_node(items, tails, offset, nr);
+        (lo, hi)
+    } else {
+        cell
+    };
+    let (mid, left_cell, right_cell) = split(items, tails, &cell, level, nr);
     let (left, right) = tails.split_at_mut(mid);
     let n_left = sizes[&left.len()];
-    nodes[0] = Node {
-        right: (base + 1 + n_left) as u32,
-        ..root
-    };
-    let (nl, nr_nodes) = nodes[1..].split_at_mut(n_left);
-    let mut go_left = move || build(items, left, nl, offset, base + 1, level + 1, nr, sizes);
-    let mut go_right = move || {
-        build(
-            items,
-            right,
-            nr_nodes,
-            offset + mid,
-            base + 1 + n_left,
-            level + 1,
-            nr,
-            sizes,
-        )
-    };
-    if mid > PARALLEL_BUILD {
-        rayon::join(go_left, go_right);
-    } else {
-        go_left();
-        go_right();
+    let (head, rest) = nodes.split_at_mut(1);
+    let (nl, nr_nodes) = rest.split_at_mut(n_left);
+    {
+        let mut go_left = || build(items, left, nl, offset, base + 1, level + 1, nr, sizes, left_cell);
+        let mut go_right = || {
+            build(
+                items,
+                right,
+                nr_nodes,
+                offset + mid,
+                base + 1 + n_left,
+                level + 1,
+                nr,
+                sizes,
+                right_cell,
+            )
+        };
+        if mid > PARALLEL_BUILD {
+            rayon::join(go_left, go_right);
+        } else {
+            go_left();
+            go_right();
+        }
     }
+    head[0] = union(&nl[0], &nr_nodes[0], (base + 1 + n_left) as u32);
 }
 
 /// Every admissible tail of exactly `t` weights, as one kd-tree.
@@ -523,6 +557,50 @@ mod tests {
             self.hits.push((picks.to_vec(), f));
         }
         fn pruned(&mut self, _: f64) {}
+    }
+
+    /// Every box holds its tails (steps, smallest cost and mass, largest first index) and
+    /// every inner box is the union of its children's, with the tails split between them:
+    /// 20 positions of 1–3 items make 10 296 three-weight tails in 2047 nodes (10 levels,
+    /// 7 of them below the position levels).
+    #[test]
+    fn every_box_holds_its_tails_and_is_the_union_of_its_children() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let items: Vec<Vec<Item>> = (0..20)
+            .map(|_| {
+                (0..rng.random_range(1..4))
+                    .map(|_| Item {
+                        v: std::array::from_fn(|i| if i < 6 { rng.random_range(-1.0..1.0) } else { 0.0 }),
+                        cost: rng.random_range(0.0..0.1),
+                        scale: rng.random_range(0.001..0.01),
+                    })
+                    .collect()
+            })
+            .collect();
+        let tree = Tables::new(&items, 3, 6, |_| true).expect("16-bit indices").tree;
+        assert_eq!((tree.tails.len(), tree.nodes.len()), (10296, 2047));
+        for (i, n) in tree.nodes.iter().enumerate() {
+            if n.right == 0 {
+                for t in &tree.tails[n.start as usize..n.end as usize] {
+                    let (u, cost, mass) = tree.items.expand(t);
+                    assert!(
+                        (0..NR).all(|d| n.lo[d] as f64 <= u[d] && u[d] <= n.hi[d] as f64),
+                        "node {i}"
+                    );
+                    assert!(n.min_cost <= cost && n.min_mass as f64 <= mass && t.i[0] <= n.first_max);
+                }
+                continue;
+            }
+            let (l, r) = (&tree.nodes[i + 1], &tree.nodes[n.right as usize]);
+            assert_eq!((n.start, l.end, n.end), (l.start, r.start, r.end), "node {i}");
+            for d in 0..NR {
+                assert_eq!(n.lo[d], l.lo[d].min(r.lo[d]), "node {i}");
+                assert_eq!(n.hi[d], l.hi[d].max(r.hi[d]), "node {i}");
+            }
+            assert_eq!(n.min_cost, l.min_cost.min(r.min_cost));
+            assert_eq!(n.first_max, l.first_max.max(r.first_max));
+        }
     }
 
     /// A query returns exactly the tails below the threshold, found by enumeration.
