@@ -144,6 +144,16 @@ fn a_stopped_search_under_a_trim_says_the_candidates_are_the_trims() {
         "{}",
         r.stderr
     );
+    // Beside the trim's proposal the search has a fifth of the node limit, and says so.
+    let nodes = json(&r)["search"]["nodes"].as_u64().unwrap();
+    assert!(nodes < 20_000, "{nodes}");
+    assert!(
+        r.stderr.contains(
+            "stopped at its node limit beside a trim's proposal (4000 nodes, a fifth of [check] max_nodes = 20000)"
+        ),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]

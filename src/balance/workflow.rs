@@ -148,6 +148,15 @@ fn problem<'a>(measured: &Estimate, hw: &'a Hardware, opts: &Options) -> Problem
     }
 }
 
+/// The node limit of the exact search: `[check] max_nodes`, or a fifth of it beside a
+/// trim whose smallest change meets every tolerance (the candidates do not depend on the
+/// search then).
+fn search_nodes(max_nodes: usize, trimmed: bool) -> usize {
+    // NOTE: a fifth: the shipped mirror installation's trim searched 25 million nodes
+    // (28 s) to the same proposal; 5 million (about 6 s) still state the optimum's gap.
+    if trimmed { (max_nodes / 5).max(1) } else { max_nodes }
+}
+
 /// Continuous optimum and discrete configurations (a trim when weights are installed).
 fn design(
     problem: &Problem,
@@ -177,26 +186,37 @@ fn design(
         warnings.push("the QP solver reached only reduced accuracy (AlmostSolved) on some iteration".into());
     }
     let k = opts.candidates.max(1);
-    let (mut configs, search) = problem.discrete(&continuous, k, problem.hw.check.max_nodes)?;
-    // Whether the candidates are the trim's (smallest change), not the search's.
-    let mut trimmed = false;
-    if problem.installed.iter().any(|p| p.is_some()) {
-        match problem.trim(k) {
-            Some(t) => {
-                configs = t;
-                trimmed = true;
-            }
-            None => warnings.push(
+    // A trim's candidates are its smallest changes that meet every tolerance; the exact
+    // search beside them is only the optimum for comparison (and the fallback when no
+    // small change meets them).
+    let trim = if problem.installed.iter().any(|p| p.is_some()) {
+        let t = problem.trim(k);
+        if t.is_none() {
+            warnings.push(
                 "no change of at most max_weights holes meets every tolerance: showing the best configurations instead"
                     .into(),
-            ),
+            );
         }
+        t
+    } else {
+        None
+    };
+    let max_nodes = search_nodes(problem.hw.check.max_nodes, trim.is_some());
+    let (mut configs, search) = problem.discrete(&continuous, k, max_nodes)?;
+    // Whether the candidates are the trim's (smallest change), not the search's.
+    let trimmed = trim.is_some();
+    if let Some(t) = trim {
+        configs = t;
     }
     if !search.complete {
         let limit = match search.stopped_by {
             Some(Limit::Time) => format!(
                 "time limit ([check] max_search_s = {} s)",
                 problem.hw.check.max_search_s
+            ),
+            _ if max_nodes < problem.hw.check.max_nodes => format!(
+                "node limit beside a trim's proposal ({max_nodes} nodes, a fifth of [check] max_nodes = {})",
+                problem.hw.check.max_nodes
             ),
             _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
         };
