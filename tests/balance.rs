@@ -346,11 +346,6 @@ fn heavy_fixture() -> Fixture {
 /// payload's `[check]` table) appended to the payload.
 fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (serde_json::Value, String) {
     f.check(payload, check);
-    run_limited(f, session, payload)
-}
-
-/// `balance --json` of the fixture as [`limited_balance`] runs it, with the payload as it is.
-fn run_limited(f: &Fixture, session: &str, payload: &str) -> (serde_json::Value, String) {
     let r = crate::util::run_env(
         &[("RAYON_NUM_THREADS", "1")],
         &[
@@ -385,41 +380,39 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
     assert!(open > 0.8, "open bound {open}: the budget is not in the bound");
     let best = v["candidates"][0]["objective"].as_f64().unwrap();
     assert!(open <= best, "bound {open} above the best {best}");
+    // A stopped search states a proven gap consistent with its bound: proven_gap = best
+    // linearised objective − open bound, relative to the best.
+    let (gap, rel) = (
+        s["proven_gap"].as_f64().unwrap(),
+        s["proven_gap_relative"].as_f64().unwrap(),
+    );
+    assert!(gap > 0.0, "{s}");
+    assert!((rel - gap / (open + gap)).abs() < 1e-12, "{s}");
     assert!(
         stderr.contains("the exact search stopped at its node limit ([check] max_nodes = 300000) after"),
         "{stderr}"
     );
+    assert!(stderr.contains("not proven best"), "{stderr}");
 }
 
-/// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched; a
-/// search stopped at its node limit states a proven gap consistent with its bound, or,
-/// when what it left open cannot beat its best, that the best is proven.
+/// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched with
+/// three-weight tails. A million nodes finish every count up to six weights (the optimum
+/// has six) and stop among the seven-weight heads, whose bounds start above it: nothing
+/// left open can beat the best, so the best is proven and the ranking below it is not,
+/// and the warning says so rather than "proven within 0 …, not proven best".
 #[test]
-fn the_80_hole_layout_states_its_proven_gap() {
+fn the_80_hole_layout_proves_its_best_before_its_ranking() {
     let f = Fixture::example();
     for name in ["payload-80.toml", "holes-80.csv"] {
         let t = std::fs::read_to_string(format!("data/stress/{name}")).unwrap();
         f.write(name, &t.replace("../example/weights.csv", "weights.csv"));
     }
-    let (v, stderr) = limited_balance(&f, "session.toml", "payload-80.toml", "max_nodes = 50000");
+    let (v, stderr) = limited_balance(&f, "session.toml", "payload-80.toml", "max_nodes = 1000000");
     let s = &v["search"];
     assert_eq!(s["holes_searched"], 80);
-    assert_eq!(s["complete"], false);
-    let (open, gap) = (s["open_bound"].as_f64().unwrap(), s["proven_gap"].as_f64().unwrap());
-    let rel = s["proven_gap_relative"].as_f64().unwrap();
-    assert!(gap > 0.0 && open > 0.0, "{s}");
-    // proven_gap = best linearised objective − open bound, relative to the best.
-    let best_lin = open + gap;
-    assert!((rel - gap / best_lin).abs() < 1e-12, "{s}");
-    assert!(stderr.contains("not proven best"), "{stderr}");
-    // A million nodes finish every count up to six weights (the optimum has six) and stop
-    // among the seven-weight heads, whose bounds start above it: the best is proven, the
-    // ranking below it is not, and the warning says so rather than "within 0".
-    f.replace("payload-80.toml", "max_nodes = 50000", "max_nodes = 1000000");
-    let (v, stderr) = run_limited(&f, "session.toml", "payload-80.toml");
-    let s = &v["search"];
     assert_eq!(s["complete"], false, "{s}");
     assert_eq!(s["proven_gap"], 0.0, "{s}");
+    assert_eq!(s["proven_gap_relative"], 0.0, "{s}");
     assert!(
         stderr.contains("the best candidate is proven optimal, the ranking below it is not proven"),
         "{stderr}"
