@@ -398,8 +398,9 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
 /// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched with
 /// three-weight tails. A million nodes finish every count up to six weights (the optimum
 /// has six) and stop among the seven-weight heads, whose bounds start above it: nothing
-/// left open can beat the best, so the best is proven and the ranking below it is not,
-/// and the warning says so rather than "proven within 0 …, not proven best".
+/// left open can beat the best on the linearised objective (proven gap 0), and the
+/// warning says so rather than "proven within 0 …, not proven best", without claiming
+/// the exact ranking, which a stopped search has not re-evaluated.
 #[test]
 fn the_80_hole_layout_proves_its_best_before_its_ranking() {
     let f = Fixture::example();
@@ -414,7 +415,10 @@ fn the_80_hole_layout_proves_its_best_before_its_ranking() {
     assert_eq!(s["proven_gap"], 0.0, "{s}");
     assert_eq!(s["proven_gap_relative"], 0.0, "{s}");
     assert!(
-        stderr.contains("the best candidate is proven optimal, the ranking below it is not proven"),
+        stderr.contains(
+            "nothing it left open can beat the lowest-objective candidate on the linearised objective (proven gap 0); \
+             the ranking below it is not proven"
+        ),
         "{stderr}"
     );
     assert!(!stderr.contains("not proven best"), "{stderr}");

@@ -39,6 +39,9 @@ pub enum DesignError {
     /// No discrete configuration satisfies every constraint.
     #[error("{0}")]
     NoCandidate(String),
+    /// The layout has more hole options than the exact search can index.
+    #[error("{0}")]
+    TooLarge(String),
     /// A Monte Carlo check could not be set up (e.g. a covariance that is not
     /// positive semi-definite).
     #[error("Monte Carlo check: {0}")]

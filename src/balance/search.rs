@@ -289,10 +289,11 @@ impl Problem<'_> {
     /// stock and (plain design) the budget, while the tables fit in memory.
     fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
         let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
-        // NOTE: at most 512 MB per table (21 bytes a tail): 40 holes with 6 parts each make
-        // 2.1e6 tails of three weights (45 MB), 80 holes 17.7e6 (370 MB; three-weight tails
-        // there cut the 80-hole search from beyond 2e8 head nodes to 1.8e7,
-        // docs/performance.md); beyond the limit (160 holes: 1.4e8) the tails stay shorter.
+        // NOTE: at most 512 MB per table ([`Tables::bytes`]): 40 holes with 6 parts each
+        // make 2.1e6 tails of three weights (42 MB), 80 holes 17.7e6 (462 MB; three-weight
+        // tails there cut the 80-hole search from beyond 2e8 head nodes to 1.8e7,
+        // docs/performance.md); beyond the limit (160 holes: 1.4e8, 3.8 GB) the tails stay
+        // shorter.
         (1..=3)
             .take_while(|&t| Tables::bytes(Tables::size(&sp.items.items, t)) <= 512e6)
             .map_while(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
@@ -321,6 +322,21 @@ impl Problem<'_> {
         let mass: f64 = fixed.iter().map(|x| opt(x).delta_kg).fold(0.0, |m, d| m + d);
         over_stock || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
     }
+}
+
+/// The tail tables index the options (a hole and a change of its part) in 16 bits
+/// ([`super::tail`]): a layout with more cannot be searched, and says so rather than
+/// stopping without tables.
+fn too_large(opts: &[Vec<HoleOption>]) -> Result<(), DesignError> {
+    let n: usize = opts.iter().map(|o| o.len().saturating_sub(1)).sum();
+    // NOTE: u16::MAX is the tables' "no pick" marker.
+    if n >= u16::MAX as usize {
+        return Err(DesignError::TooLarge(format!(
+            "the exact search indexes at most {} hole options (a hole and a part that fits it); this layout has {n}",
+            u16::MAX - 1
+        )));
+    }
+    Ok(())
 }
 
 /// For every position q, the inner minimum of φ at z for `n` more weights after q: the
@@ -1141,6 +1157,7 @@ impl Problem<'_> {
         let t0 = Instant::now();
         let k = k.max(1);
         let opts = self.options();
+        too_large(&opts)?;
         let mut order: Vec<usize> = (0..self.n()).filter(|&h| opts[h].len() > 1).collect();
         order.sort_by(|&a, &b| {
             cont.mass_by_hole_kg[b]
@@ -1505,6 +1522,31 @@ impl Problem<'_> {
 mod tests {
     use super::super::fixtures::{base, brute_force, example, small_hw};
     use super::*;
+
+    /// More options than the tables' 16-bit indices hold is an error naming the count,
+    /// not a search without tables; one fewer is searched.
+    #[test]
+    fn a_layout_beyond_the_tables_indices_is_named() {
+        let hole = |n: usize| {
+            (0..=n)
+                .map(|i| HoleOption {
+                    part: i.checked_sub(1),
+                    delta_kg: 0.001 * i as f64,
+                    changed: i > 0,
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut opts = vec![hole(6); 10_922];
+        opts.push(hole(2));
+        assert_eq!(opts.iter().map(|o| o.len() - 1).sum::<usize>(), 65_534);
+        assert!(too_large(&opts).is_ok());
+        opts.push(hole(1));
+        let e = too_large(&opts).unwrap_err().to_string();
+        assert!(
+            e.contains("at most 65534 hole options") && e.contains("this layout has 65535"),
+            "{e}"
+        );
+    }
 
     fn plain<'a>(hw: &'a super::super::hardware::Hardware, b: super::super::update::MassProperties) -> Problem<'a> {
         Problem {

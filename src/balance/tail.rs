@@ -25,8 +25,8 @@ use super::relax::{Item, NR, Vr, add, dot};
 /// One tail as stored: the flat item index ([`Items`]) of each pick, 6 bytes; its
 /// residual step, cost and mass are recomputed from the items when it is visited
 /// ([`Items::expand`]). At 80 bytes with the step stored, the 17.7 million three-weight
-/// tails of 80 holes needed 1.4 GB and 12 s to build; the items (≈ 35 kB there) stay in
-/// the L1 cache.
+/// tails of 80 holes needed 1.4 GB and 12 s to build (now 462 MB with the tree's
+/// nodes); the items (≈ 35 kB there) stay in the L1 cache.
 #[derive(Debug, Clone, Copy)]
 struct Tail {
     /// Flat item index of each pick, in position order; unused picks are `NONE`.
@@ -169,7 +169,7 @@ struct Tree {
 }
 
 // NOTE: 16 tails per leaf: a leaf costs 16 distance evaluations (~50 ns), about what
-// descending one more level costs, and keeps the node array at 1/6 of the tails.
+// descending one more level costs; leaves of median splits hold 8.5 to 16 tails.
 const LEAF: usize = 16;
 
 impl Tree {
@@ -469,10 +469,12 @@ impl Tables {
         e[t.min(3)]
     }
 
-    /// Memory of a table of `tails` tails (bytes): the tails and about one node per
-    /// six of them (leaves of 8 to 16 tails, as many inner nodes).
+    /// Memory of a table of `tails` tails (bytes): the tails and the nodes of their tree
+    /// (one per 4.25 to 8 tails, by where the count falls between powers of two).
     pub fn bytes(tails: f64) -> f64 {
-        tails * (std::mem::size_of::<Tail>() as f64 + std::mem::size_of::<Node>() as f64 / 6.0)
+        let n = tails.min(u32::MAX as f64) as usize;
+        let nodes = node_count(n, &mut std::collections::HashMap::new());
+        (n * std::mem::size_of::<Tail>() + nodes * std::mem::size_of::<Node>()) as f64
     }
 
     /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget);
@@ -601,6 +603,32 @@ mod tests {
             assert_eq!(n.min_cost, l.min_cost.min(r.min_cost));
             assert_eq!(n.first_max, l.first_max.max(r.first_max));
         }
+    }
+
+    /// The memory of a table: 6 bytes a tail and 88 a node, the node count of the tree
+    /// that is built (80 holes: 17 746 560 tails, 4 035 839 nodes, 462 MB).
+    #[test]
+    fn table_bytes_count_the_tree_that_is_built() {
+        assert_eq!((std::mem::size_of::<Tail>(), std::mem::size_of::<Node>()), (6, 88));
+        let items = vec![
+            vec![
+                Item {
+                    v: [0.0; NR],
+                    cost: 0.0,
+                    scale: 0.0
+                };
+                3
+            ];
+            30
+        ];
+        let tree = Tables::new(&items, 3, 6, |_| true).expect("16-bit indices").tree;
+        assert_eq!(
+            Tables::bytes(tree.tails.len() as f64),
+            (6 * tree.tails.len() + 88 * tree.nodes.len()) as f64
+        );
+        let n = 17_746_560;
+        assert_eq!(node_count(n, &mut Default::default()), 4_035_839);
+        assert!((Tables::bytes(n as f64) / 1e6 - 461.63).abs() < 0.01);
     }
 
     /// A query returns exactly the tails below the threshold, found by enumeration.

@@ -103,6 +103,9 @@ pub struct Outcome {
     pub measured: Estimate,
     /// Whether this was a trim of installed weights (`--installed`).
     pub trimming: bool,
+    /// The candidates are the trim's smallest changes that meet every tolerance, not the
+    /// exact search's (a trim that found one).
+    pub trimmed: bool,
     /// The part installed in each hole when the payload was measured.
     pub installed: Vec<Option<usize>>,
     /// Monte Carlo runs per study and the seed every study shared.
@@ -162,7 +165,7 @@ fn design(
     problem: &Problem,
     opts: &Options,
     warnings: &mut Vec<String>,
-) -> Result<(Continuous, Vec<Configuration>, SearchStats), DesignError> {
+) -> Result<(Continuous, Vec<Configuration>, SearchStats, bool), DesignError> {
     // An installed weight stays where the technician put it, even where the design
     // rules would not place it: say so, since a trim may keep it.
     for (h, p) in problem.installed.iter().enumerate() {
@@ -220,26 +223,10 @@ fn design(
             ),
             _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
         };
-        // The trim's candidates do not come from the search: say what the gap is of.
-        let (subject, trim_clause) = if trimmed {
-            (
-                "its lowest-objective configuration",
-                "; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it",
-            )
-        } else {
-            ("the best candidate", "")
-        };
-        let proof = if search.best_proven() {
-            format!("{subject} is proven optimal, the ranking below it is not proven")
-        } else {
-            format!(
-                "{subject} is proven within {} of the optimum, not proven best",
-                crate::report::sig(search.proven_gap, 3)
-            )
-        };
         warnings.push(format!(
-            "the exact search stopped at its {limit} after {} nodes: {proof}{trim_clause}",
-            search.nodes
+            "the exact search stopped at its {limit} after {} nodes: {}",
+            search.nodes,
+            stopped_search_proof(&search, trimmed)
         ));
     }
     if search.linearisation_error > 0.5 * search.band {
@@ -249,7 +236,37 @@ fn design(
             crate::report::sig(search.band, 2)
         ));
     }
-    Ok((continuous, configs, search))
+    Ok((continuous, configs, search, trimmed))
+}
+
+/// What a search stopped by a limit has proven, in words: the one statement of the
+/// warning, the terminal summary and the report. The subject is the lowest-objective
+/// candidate, or under a trim whose smallest change meets every tolerance the search's
+/// lowest-objective configuration (the candidates are then the trim's). With nothing
+/// left open below it (`SearchStats::best_proven`) it is the optimum of the linearised
+/// objective; the exact re-ranking within the band and the ranking below it are not.
+pub fn stopped_search_proof(search: &SearchStats, trimmed: bool) -> String {
+    let subject = if trimmed {
+        "its lowest-objective configuration"
+    } else {
+        "the lowest-objective candidate"
+    };
+    let proof = if search.best_proven() {
+        format!(
+            "nothing it left open can beat {subject} on the linearised objective (proven gap 0); the ranking below it is not proven"
+        )
+    } else {
+        format!(
+            "{subject} is proven within {} of the optimum, not proven best",
+            crate::report::sig(search.proven_gap, 3)
+        )
+    };
+    let trim_clause = if trimmed {
+        "; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it"
+    } else {
+        ""
+    };
+    format!("{proof}{trim_clause}")
 }
 
 /// The floor's mass properties: the continuous optimum's moments with POIs and CoM
@@ -411,6 +428,8 @@ pub struct Designed {
     continuous: Continuous,
     configs: Vec<Configuration>,
     search: SearchStats,
+    /// The candidates are a trim's smallest changes, not the search's.
+    trimmed: bool,
     warnings: Vec<String>,
 }
 
@@ -431,13 +450,14 @@ pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<De
     }
     let problem = problem(&measured, hw, opts);
     let mut warnings = Vec::new();
-    let (continuous, configs, search) = design(&problem, opts, &mut warnings)?;
+    let (continuous, configs, search, trimmed) = design(&problem, opts, &mut warnings)?;
     Ok(Designed {
         installed: problem.installed.clone(),
         measured,
         continuous,
         configs,
         search,
+        trimmed,
         warnings,
     })
 }
@@ -458,6 +478,7 @@ pub fn check_stage(
         continuous,
         configs,
         search,
+        trimmed,
         mut warnings,
     } = designed;
     let problem = Problem {
@@ -505,6 +526,7 @@ pub fn check_stage(
         floor_comparison,
         measured,
         trimming,
+        trimmed,
         installed: problem.installed.clone(),
         runs: opts.runs,
         seed: opts.seed,
@@ -529,20 +551,16 @@ impl Outcome {
                 sig(c.linearisation_error, 2)
             ),
             format!(
-                "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {}; \
-                 the best candidate is proven within {} of the optimum of the linearised objective \
+                "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {} \
                  (linearisation error {}).",
                 s.nodes,
                 s.holes_searched,
                 if s.complete {
-                    "complete"
-                } else if s.best_proven() {
-                    "stopped at its limit: best proven optimal, the ranking below it not proven"
+                    "complete, the candidates proven best".to_string()
                 } else {
-                    "stopped at its limit: best found, not proven best"
+                    format!("stopped at its limit: {}", stopped_search_proof(s, self.trimmed))
                 },
                 sig(s.gap, 3),
-                sig(s.proven_gap, 3),
                 sig(s.linearisation_error, 2)
             ),
         ]

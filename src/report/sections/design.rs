@@ -66,26 +66,14 @@ fn search_status(o: &Outcome) -> Block {
                 sig(s.gap, 3)
             ),
         }
-    } else if s.best_proven() {
-        Block::Callout {
-            tone: Tone::Caution,
-            text: format!(
-                "Exact search: stopped at its node or time limit ({counts}). The lowest-objective configuration is \
-                 the proven optimum over the searched holes (nothing the search left open can beat it) and is {} above \
-                 the continuous lower bound; the other candidates are the best found, their ranking not proven. Raise \
-                 [check] max_nodes or max_search_s in the payload file to search further.",
-                sig(s.gap, 3)
-            ),
-        }
     } else {
         Block::Callout {
             tone: Tone::Caution,
             text: format!(
-                "Exact search: stopped at its node or time limit ({counts}). The candidates are the best found, \
-                 not proven best: the best may be up to {} (objective units) worse than the optimum over the searched \
-                 holes, and is {} above the continuous lower bound. Raise [check] max_nodes or max_search_s in the payload \
-                 file to search further.",
-                sig(s.proven_gap, 3),
+                "Exact search: stopped at its node or time limit ({counts}): {}. The best is {} above the \
+                 continuous lower bound. Raise [check] max_nodes or max_search_s in the payload file to search \
+                 further.",
+                crate::balance::workflow::stopped_search_proof(s, o.trimmed),
                 sig(s.gap, 3)
             ),
         }
