@@ -561,15 +561,11 @@ mod tests {
         fn pruned(&mut self, _: f64) {}
     }
 
-    /// Every box holds its tails (steps, smallest cost and mass, largest first index) and
-    /// every inner box is the union of its children's, with the tails split between them:
-    /// 20 positions of 1–3 items make 10 296 three-weight tails in 2047 nodes (10 levels,
-    /// 7 of them below the position levels).
-    #[test]
-    fn every_box_holds_its_tails_and_is_the_union_of_its_children() {
+    /// `positions` positions of 1–3 items with random 6-dimensional steps, costs and masses.
+    fn random_items(positions: usize, seed: u64) -> Vec<Vec<Item>> {
         use rand::{RngExt, SeedableRng};
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
-        let items: Vec<Vec<Item>> = (0..20)
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        (0..positions)
             .map(|_| {
                 (0..rng.random_range(1..4))
                     .map(|_| Item {
@@ -579,7 +575,16 @@ mod tests {
                     })
                     .collect()
             })
-            .collect();
+            .collect()
+    }
+
+    /// Every box holds its tails (steps, smallest cost and mass, largest first index) and
+    /// every inner box is the union of its children's, with the tails split between them:
+    /// 20 positions of 1–3 items make 10 296 three-weight tails in 2047 nodes (10 levels,
+    /// 7 of them below the position levels).
+    #[test]
+    fn every_box_holds_its_tails_and_is_the_union_of_its_children() {
+        let items = random_items(20, 7);
         let tree = Tables::new(&items, 3, 6, |_| true).expect("16-bit indices").tree;
         assert_eq!((tree.tails.len(), tree.nodes.len()), (10296, 2047));
         for (i, n) in tree.nodes.iter().enumerate() {
@@ -634,19 +639,7 @@ mod tests {
     /// A query returns exactly the tails below the threshold, found by enumeration.
     #[test]
     fn query_returns_exactly_the_tails_below_the_threshold() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
-        let items: Vec<Vec<Item>> = (0..9)
-            .map(|_| {
-                (0..rng.random_range(1..4))
-                    .map(|_| Item {
-                        v: std::array::from_fn(|i| if i < 6 { rng.random_range(-1.0..1.0) } else { 0.0 }),
-                        cost: rng.random_range(0.0..0.1),
-                        scale: rng.random_range(0.001..0.01),
-                    })
-                    .collect()
-            })
-            .collect();
+        let items = random_items(9, 3);
         for t in 1..=3 {
             let tables = Tables::new(&items, t, 6, |_| true).expect("16-bit indices");
             assert_eq!(tables.tree.tails.len() as f64, Tables::size(&items, t));
