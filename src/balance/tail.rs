@@ -488,14 +488,20 @@ impl Tables {
         assert!((1..=3).contains(&t), "tails of 1 to 3 weights");
         use rayon::prelude::*;
         let flat = Items::new(items)?;
-        let tails: Vec<Tail> = (0..items.len())
+        let blocks: Vec<Vec<Tail>> = (0..items.len())
             .into_par_iter()
-            .flat_map_iter(|first| {
+            .map(|first| {
                 let (mut out, mut picks) = (Vec::new(), Vec::with_capacity(t));
                 collect(items, &flat, t, first, &mut picks, &mut out, &admissible);
                 out
             })
             .collect();
+        // One allocation of the exact size, each block freed once copied: the tails are
+        // in memory about once, not twice as a vector grown by doubling would hold them.
+        let mut tails = Vec::with_capacity(blocks.iter().map(Vec::len).sum());
+        for b in blocks {
+            tails.extend_from_slice(&b);
+        }
         Some(Self {
             t,
             tree: Tree::new(t, flat, tails, nr),
