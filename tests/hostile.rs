@@ -359,6 +359,7 @@ fn payload_section_cases() -> Vec<Case> {
         ("check", "runs", vec!["0", "1", "100000000000000000", "-3"]),
         ("check", "hole_position_u_m", vec!["-1", "nan"]),
         ("check", "max_nodes", vec!["0", "-1"]),
+        ("check", "max_search_s", vec!["-1", "nan", "inf", "1e20"]),
         ("requirements", "level", vec!["\"P997\""]),
     ];
     let mut v = Vec::new();

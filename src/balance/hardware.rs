@@ -297,6 +297,15 @@ impl Hardware {
         if f.check.max_nodes == 0 {
             return Err(key("check.max_nodes", "0".into(), "must be at least 1"));
         }
+        // NOTE: at most 10⁹ s (32 years): the deadline is an Instant, which cannot hold
+        // an infinite or overflowing span.
+        if !(f.check.max_search_s.is_finite() && (0.0..=1e9).contains(&f.check.max_search_s)) {
+            return Err(key(
+                "check.max_search_s",
+                f.check.max_search_s.to_string(),
+                "must be a number of seconds from 0 to 1e9",
+            ));
+        }
         // The same per-type checks as scenario files (docs/scenarios.md).
         let section = |name: &str, r: Result<(), crate::montecarlo::scenario::Invalid>| {
             r.map_err(|e| key(&format!("{name}.{}", e.key), e.value, &e.problem))

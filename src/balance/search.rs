@@ -328,6 +328,18 @@ impl Problem<'_> {
 /// ([`super::tail`]): a layout with more cannot be searched, and says so rather than
 /// stopping without tables.
 fn too_large(opts: &[Vec<HoleOption>]) -> Result<(), DesignError> {
+    // A node's picks index a hole's changes in 8 bits.
+    if let Some(most) = opts
+        .iter()
+        .map(|o| o.len().saturating_sub(1))
+        .max()
+        .filter(|&m| m > 256)
+    {
+        return Err(DesignError::TooLarge(format!(
+            "the exact search indexes at most 256 changes of one hole (the parts that fit it, and a removal); \
+             a hole of this layout has {most}"
+        )));
+    }
     let n: usize = opts.iter().map(|o| o.len().saturating_sub(1)).sum();
     // NOTE: u16::MAX is the tables' "no pick" marker.
     if n >= u16::MAX as usize {
@@ -1544,6 +1556,14 @@ mod tests {
         let e = too_large(&opts).unwrap_err().to_string();
         assert!(
             e.contains("at most 65534 hole options") && e.contains("this layout has 65535"),
+            "{e}"
+        );
+        // One hole of 257 changes would wrap its 8-bit item index (the search then
+        // claimed a complete, wrong optimum): refused; 256 are searched.
+        assert!(too_large(&[hole(256), hole(3)]).is_ok());
+        let e = too_large(&[hole(3), hole(257)]).unwrap_err().to_string();
+        assert!(
+            e.contains("at most 256 changes of one hole") && e.contains("has 257"),
             "{e}"
         );
     }

@@ -231,12 +231,25 @@ fn design(
     }
     if search.linearisation_error > 0.5 * search.band {
         warnings.push(format!(
-            "linearisation error {} exceeds half the re-evaluation band ({}): the exact ranking of the candidates is not guaranteed",
+            "linearisation error {} exceeds half the re-evaluation band ({} of {}): the exact ranking of the candidates is not guaranteed",
             crate::report::sig(search.linearisation_error, 2),
+            crate::report::sig(0.5 * search.band, 2),
             crate::report::sig(search.band, 2)
         ));
     }
     Ok((continuous, configs, search, trimmed))
+}
+
+/// What a complete search has proven, in words (the terminal summary's and, under a
+/// trim, the report's): the K best configurations, or under a trim whose smallest change
+/// meets every tolerance the optimum the trim's candidates are compared with.
+pub fn complete_search_proof(trimmed: bool) -> &'static str {
+    if trimmed {
+        "its lowest-objective configuration is the proven optimum; the candidates are the trim's smallest changes \
+         that meet every tolerance, which do not depend on it"
+    } else {
+        "the candidates proven best"
+    }
 }
 
 /// What a search stopped by a limit has proven, in words: the one statement of the
@@ -556,7 +569,7 @@ impl Outcome {
                 s.nodes,
                 s.holes_searched,
                 if s.complete {
-                    "complete, the candidates proven best".to_string()
+                    format!("complete: {}", complete_search_proof(self.trimmed))
                 } else {
                     format!("stopped at its limit: {}", stopped_search_proof(s, self.trimmed))
                 },

@@ -55,7 +55,16 @@ fn search_status(o: &Outcome) -> Block {
         "{} head nodes, {} tail queries over {} holes",
         s.nodes, s.tail_queries, s.holes_searched
     );
-    if s.complete {
+    if s.complete && o.trimmed {
+        Block::Callout {
+            tone: Tone::Ok,
+            text: format!(
+                "Exact search: complete ({counts}): {}. Its optimum is {} above the continuous lower bound.",
+                crate::balance::workflow::complete_search_proof(true),
+                sig(s.gap, 3)
+            ),
+        }
+    } else if s.complete {
         Block::Callout {
             tone: Tone::Ok,
             text: format!(
