@@ -469,3 +469,27 @@ fn an_installed_weight_outside_its_holes_limits_is_named() {
         r.stderr
     );
 }
+
+/// With one of each part in stock at most six weights exist, whatever `max_weights`
+/// (12) allows: the search runs the counts that can exist and completes. It used to
+/// search seven to twelve weights too, whose relaxation held the open bound at 0.38
+/// against a proven best of 16.6, and stop at its node limit with a 98 % gap.
+#[test]
+fn counts_beyond_the_stock_are_not_searched() {
+    let f = Fixture::example();
+    let w = f.read("weights.csv");
+    f.write("weights.csv", &w.replace(",10\n", ",1\n"));
+    let (v, stderr) = limited_balance(&f, "session.toml", "payload.toml", "max_nodes = 25000000");
+    let s = &v["search"];
+    assert_eq!(s["complete"], true, "{s} {stderr}");
+    assert_eq!(s["proven_gap"], 0.0, "{s}");
+    let weights = v["candidates"][0]["weights"].as_array().unwrap().len();
+    assert!(weights <= 6, "{weights} weights from six parts");
+    assert!(
+        v["front"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| p["weights"].as_u64().unwrap() <= 6)
+    );
+}

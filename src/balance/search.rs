@@ -1185,7 +1185,13 @@ impl Problem<'_> {
         // swapped: a configuration of at most `max_weights` weights with n₀ installed
         // changes at most max_weights + n₀ holes (a trim may remove some to add others).
         let installed = self.installed.iter().filter(|p| p.is_some()).count();
-        let kmax = (self.hw.targets.max_weights + installed).min(order.len());
+        // Each added or swapped-in weight takes one from stock, so at most the stock plus
+        // the removals of installed weights: counts beyond cannot exist, and their
+        // relaxation would only hold the open bound down.
+        let stock: usize = self.hw.parts.iter().map(|p| p.stock).sum();
+        let kmax = (self.hw.targets.max_weights + installed)
+            .min(order.len())
+            .min(stock.saturating_add(installed));
         let lim = Limits {
             max_nodes,
             deadline,
