@@ -249,63 +249,8 @@ impl Hardware {
             value: v,
             problem: p.into(),
         };
-        let t = &f.targets;
-        for (k, v) in [
-            ("targets.com_xy_m", t.com_xy_m),
-            ("targets.poi_kg_m2", t.poi_kg_m2),
-            ("targets.ixx_minus_iyy_kg_m2", t.ixx_minus_iyy_kg_m2),
-            ("targets.max_added_mass_kg", t.max_added_mass_kg),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(key(k, v.to_string(), "must be a positive number"));
-            }
-        }
-        if let Some(z) = t.com_z_m
-            && !(z.is_finite() && z > 0.0)
-        {
-            return Err(key("targets.com_z_m", z.to_string(), "must be a positive number"));
-        }
-        if !(t.min_inertia_ratio.is_finite() && t.min_inertia_ratio > 0.0) {
-            return Err(key(
-                "targets.min_inertia_ratio",
-                t.min_inertia_ratio.to_string(),
-                "must be positive",
-            ));
-        }
-        if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
-            return Err(key(
-                "targets.mass_cost_per_kg",
-                t.mass_cost_per_kg.to_string(),
-                "must be non-negative",
-            ));
-        }
-        if !(t.change_cost.is_finite() && t.change_cost >= 0.0) {
-            return Err(key(
-                "targets.change_cost",
-                t.change_cost.to_string(),
-                "must be non-negative",
-            ));
-        }
-        crate::montecarlo::check_runs(f.check.runs).map_err(|p| key("check.runs", f.check.runs.to_string(), &p))?;
-        if !(f.check.hole_position_u_m.is_finite() && f.check.hole_position_u_m >= 0.0) {
-            return Err(key(
-                "check.hole_position_u_m",
-                f.check.hole_position_u_m.to_string(),
-                "must be a non-negative number",
-            ));
-        }
-        if f.check.max_nodes == 0 {
-            return Err(key("check.max_nodes", "0".into(), "must be at least 1"));
-        }
-        // NOTE: at most 10⁹ s (32 years): the deadline is an Instant, which cannot hold
-        // an infinite or overflowing span.
-        if !(f.check.max_search_s.is_finite() && (0.0..=1e9).contains(&f.check.max_search_s)) {
-            return Err(key(
-                "check.max_search_s",
-                f.check.max_search_s.to_string(),
-                "must be a number of seconds from 0 to 1e9",
-            ));
-        }
+        validate_targets(&f.targets, &key)?;
+        validate_check(&f.check, &key)?;
         // The same per-type checks as scenario files (docs/scenarios.md).
         let section = |name: &str, r: Result<(), crate::montecarlo::scenario::Invalid>| {
             r.map_err(|e| key(&format!("{name}.{}", e.key), e.value, &e.problem))
@@ -330,10 +275,10 @@ impl Hardware {
         }
         // NOTE: balance weights for a small payload are grams to tens of grams; a
         // kilogram budget is a unit mistake (g for kg).
-        if t.max_added_mass_kg > 1.0 {
+        if f.targets.max_added_mass_kg > 1.0 {
             return Err(key(
                 "targets.max_added_mass_kg",
-                t.max_added_mass_kg.to_string(),
+                f.targets.max_added_mass_kg.to_string(),
                 "is above 1 kg: the unit is kilograms",
             ));
         }
@@ -566,6 +511,75 @@ pub fn read_installed(path: &Path, hw: &Hardware) -> Result<Vec<(usize, usize)>,
         out.push((hole, part));
     }
     Ok(out)
+}
+
+/// A file's key error: the key, its value, what is wrong.
+type KeyError<'a> = dyn Fn(&str, String, &str) -> SessionError + 'a;
+
+/// The `[targets]` table's ranges: tolerances and budgets positive, costs non-negative.
+fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
+    for (k, v) in [
+        ("targets.com_xy_m", t.com_xy_m),
+        ("targets.poi_kg_m2", t.poi_kg_m2),
+        ("targets.ixx_minus_iyy_kg_m2", t.ixx_minus_iyy_kg_m2),
+        ("targets.max_added_mass_kg", t.max_added_mass_kg),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(key(k, v.to_string(), "must be a positive number"));
+        }
+    }
+    if let Some(z) = t.com_z_m
+        && !(z.is_finite() && z > 0.0)
+    {
+        return Err(key("targets.com_z_m", z.to_string(), "must be a positive number"));
+    }
+    if !(t.min_inertia_ratio.is_finite() && t.min_inertia_ratio > 0.0) {
+        return Err(key(
+            "targets.min_inertia_ratio",
+            t.min_inertia_ratio.to_string(),
+            "must be positive",
+        ));
+    }
+    if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
+        return Err(key(
+            "targets.mass_cost_per_kg",
+            t.mass_cost_per_kg.to_string(),
+            "must be non-negative",
+        ));
+    }
+    if !(t.change_cost.is_finite() && t.change_cost >= 0.0) {
+        return Err(key(
+            "targets.change_cost",
+            t.change_cost.to_string(),
+            "must be non-negative",
+        ));
+    }
+    Ok(())
+}
+
+/// The `[check]` table's ranges: runs, hole position u, the search's node and time limits.
+fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
+    crate::montecarlo::check_runs(c.runs).map_err(|p| key("check.runs", c.runs.to_string(), &p))?;
+    if !(c.hole_position_u_m.is_finite() && c.hole_position_u_m >= 0.0) {
+        return Err(key(
+            "check.hole_position_u_m",
+            c.hole_position_u_m.to_string(),
+            "must be a non-negative number",
+        ));
+    }
+    if c.max_nodes == 0 {
+        return Err(key("check.max_nodes", "0".into(), "must be at least 1"));
+    }
+    // NOTE: at most 10⁹ s (32 years): the deadline is an Instant, which cannot hold
+    // an infinite or overflowing span.
+    if !(c.max_search_s.is_finite() && (0.0..=1e9).contains(&c.max_search_s)) {
+        return Err(key(
+            "check.max_search_s",
+            c.max_search_s.to_string(),
+            "must be a number of seconds from 0 to 1e9",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -240,13 +240,23 @@ fn design(
     Ok((continuous, configs, search, trimmed))
 }
 
+/// Under a trim that found a change meeting every tolerance: whose the candidates are
+/// (one text for the complete and the stopped search).
+macro_rules! trim_clause {
+    () => {
+        "the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it"
+    };
+}
+
 /// What a complete search has proven, in words (the terminal summary's and, under a
 /// trim, the report's): the K best configurations, or under a trim whose smallest change
 /// meets every tolerance the optimum the trim's candidates are compared with.
 pub fn complete_search_proof(trimmed: bool) -> &'static str {
     if trimmed {
-        "its lowest-objective configuration is the proven optimum; the candidates are the trim's smallest changes \
-         that meet every tolerance, which do not depend on it"
+        concat!(
+            "its lowest-objective configuration is the proven optimum; ",
+            trim_clause!()
+        )
     } else {
         "the candidates proven best"
     }
@@ -274,12 +284,11 @@ pub fn stopped_search_proof(search: &SearchStats, trimmed: bool) -> String {
             crate::report::sig(search.proven_gap, 3)
         )
     };
-    let trim_clause = if trimmed {
-        "; the candidates are the trim's smallest changes that meet every tolerance, which do not depend on it"
+    if trimmed {
+        format!("{proof}; {}", trim_clause!())
     } else {
-        ""
-    };
-    format!("{proof}{trim_clause}")
+        proof
+    }
 }
 
 /// The floor's mass properties: the continuous optimum's moments with POIs and CoM
