@@ -360,6 +360,7 @@ fn payload_section_cases() -> Vec<Case> {
         ("check", "hole_position_u_m", vec!["-1", "nan"]),
         ("check", "max_nodes", vec!["0", "-1"]),
         ("check", "max_search_s", vec!["-1", "nan", "inf", "1e20"]),
+        ("check", "max_table_mb", vec!["0", "-1", "nan", "inf", "1e20"]),
         ("requirements", "level", vec!["\"P997\""]),
     ];
     let mut v = Vec::new();

@@ -137,6 +137,10 @@ pub struct Check {
     /// and states its proven gap.
     #[serde(default = "d_search_s")]
     pub max_search_s: f64,
+    /// Memory limit of each tail table of the exact search (MB, docs/balancing.md): the
+    /// longest tails whose table fits are used.
+    #[serde(default = "d_table_mb")]
+    pub max_table_mb: f64,
 }
 
 fn d_runs() -> u64 {
@@ -158,6 +162,13 @@ fn d_nodes() -> usize {
 fn d_search_s() -> f64 {
     60.0
 }
+// NOTE: 512 MB: 40 holes with 6 parts each make 2.1e6 tails of three weights (42 MB),
+// 80 holes 17.7e6 (462 MB; three-weight tails cut the 80-hole search from beyond 2e8
+// head nodes to 1.8e7, docs/performance.md); 160 holes would need 3.8 GB and get
+// two-weight tails unless the limit is raised.
+fn d_table_mb() -> f64 {
+    512.0
+}
 
 impl Default for Check {
     fn default() -> Self {
@@ -167,6 +178,7 @@ impl Default for Check {
             hole_position_u_m: d_pos_u(),
             max_nodes: d_nodes(),
             max_search_s: d_search_s(),
+            max_table_mb: d_table_mb(),
         }
     }
 }
@@ -577,6 +589,15 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
             "check.max_search_s",
             c.max_search_s.to_string(),
             "must be a number of seconds from 0 to 1e9",
+        ));
+    }
+    // NOTE: at most 10⁶ MB (1 TB): the table's indices are 16-bit and its sizes are
+    // counted in f64, so the limit only guards against typos such as 1e20.
+    if !(c.max_table_mb.is_finite() && (1.0..=1e6).contains(&c.max_table_mb)) {
+        return Err(key(
+            "check.max_table_mb",
+            c.max_table_mb.to_string(),
+            "must be a number of megabytes from 1 to 1e6",
         ));
     }
     Ok(())

@@ -289,13 +289,11 @@ impl Problem<'_> {
     /// stock and (plain design) the budget, while the tables fit in memory.
     fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
         let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
-        // NOTE: at most 512 MB per table ([`Tables::bytes`]): 40 holes with 6 parts each
-        // make 2.1e6 tails of three weights (42 MB), 80 holes 17.7e6 (462 MB; three-weight
-        // tails there cut the 80-hole search from beyond 2e8 head nodes to 1.8e7,
-        // docs/performance.md); beyond the limit (160 holes: 1.4e8, 3.8 GB) the tails stay
-        // shorter.
+        // Each table's memory ([`Tables::bytes`]) within `[check] max_table_mb` (default
+        // 512 MB); beyond it the tails stay shorter.
+        let limit_bytes = self.hw.check.max_table_mb * 1e6;
         (1..=3)
-            .take_while(|&t| Tables::bytes(Tables::size(&sp.items.items, t)) <= 512e6)
+            .take_while(|&t| Tables::bytes(Tables::size(&sp.items.items, t)) <= limit_bytes)
             .map_while(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
             .collect()
     }
@@ -1572,6 +1570,25 @@ mod tests {
             e.contains("at most 256 changes of one hole") && e.contains("has 257"),
             "{e}"
         );
+    }
+
+    /// `[check] max_table_mb` sets the longest tails: on the example the default keeps
+    /// the three-weight table (42 MB), a 1 MB limit stops at two-weight tails.
+    #[test]
+    fn the_table_memory_limit_sets_the_tail_length() {
+        let (mut hw, b) = example();
+        let lengths = |hw: &super::super::hardware::Hardware| {
+            let p = plain(hw, b);
+            let opts = p.options();
+            let cont = p.continuous().unwrap();
+            let order: Vec<usize> = (0..p.n()).filter(|&h| opts[h].len() > 1).collect();
+            let deadline = Instant::now() + std::time::Duration::from_secs(60);
+            let (_, sp) = p.linearisation_point(&opts, &cont, &order, deadline);
+            p.tail_tables(&opts, &sp).iter().map(|t| t.t).collect::<Vec<_>>()
+        };
+        assert_eq!(lengths(&hw), [1, 2, 3]);
+        hw.check.max_table_mb = 1.0;
+        assert_eq!(lengths(&hw), [1, 2]);
     }
 
     fn plain<'a>(hw: &'a super::super::hardware::Hardware, b: super::super::update::MassProperties) -> Problem<'a> {
