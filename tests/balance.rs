@@ -206,11 +206,14 @@ fn trim_proposes_a_small_change_to_an_installed_configuration() {
 #[test]
 fn plot_writes_hole_map_and_histograms() {
     let d = tempfile::tempdir().unwrap();
+    // The plots are under test, not the search's proof.
+    let f = Fixture::example();
+    f.cap_search(20_000);
     let r = run(&[
         "balance",
         "data/example/session.toml",
         "--payload",
-        "data/example/payload.toml",
+        f.path("payload.toml").to_str().unwrap(),
         "--runs",
         "100",
         "--candidates",

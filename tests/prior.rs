@@ -93,6 +93,10 @@ fn a_tensor_violating_the_triangle_inequality_beyond_3u_exits_2() {
 #[test]
 fn report_measurement_section_shows_the_prior() {
     let d = tempfile::tempdir().unwrap();
+    // The measurement section is under test: the search is capped.
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let payload = f.path("payload.toml").display().to_string();
     for (session, expect) in [
         ("data/example/session-cad.toml", "CAD prior ("),
         ("data/example/session.toml", "CAD prior: none"),
@@ -102,7 +106,7 @@ fn report_measurement_section_shows_the_prior() {
             "report",
             session,
             "--payload",
-            "data/example/payload.toml",
+            &payload,
             "--runs",
             "20",
             "--candidates",

@@ -1,7 +1,7 @@
 //! `spinbal demo` / `spinbal report`: every file, every section and figure, a
 //! self-contained HTML, byte-identical JSON for the same seed, and a real render.
 
-use crate::util::{json, run};
+use crate::util::{json, run, shared_demo, strict_demo};
 use std::path::Path;
 
 const SECTIONS: [&str; 7] = [
@@ -31,23 +31,6 @@ const FILES: [&str; 9] = [
     "hole_map.svg",
     "front.svg",
 ];
-
-fn demo(dir: &Path) -> crate::util::Run {
-    run(&["demo", "--out", dir.to_str().unwrap(), "--runs", "300"])
-}
-
-/// One `demo --runs 300` shared by the tests of this process that only read its set (the
-/// demo is deterministic: `second_demo_run_gives_byte_identical_json` runs it twice).
-/// NOTE: a static is never dropped, so the set stays in Cargo's scratch directory
-/// (`target/tmp`), one per test process, for `cargo clean`.
-fn shared_demo() -> &'static (tempfile::TempDir, crate::util::Run) {
-    static DEMO: std::sync::OnceLock<(tempfile::TempDir, crate::util::Run)> = std::sync::OnceLock::new();
-    DEMO.get_or_init(|| {
-        let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("scratch directory");
-        let r = demo(d.path());
-        (d, r)
-    })
-}
 
 /// Every opening tag of `tag` has its closing tag.
 fn balanced(html: &str, tag: &str) -> bool {
@@ -123,12 +106,14 @@ fn demo_writes_every_file_and_section() {
     assert!(d.path().join("inputs/session.toml").exists());
 }
 
+/// Two demo runs (the second with `--strict --json`, which change only stdout and the
+/// exit code) write byte-identical sets.
 #[test]
 fn second_demo_run_gives_byte_identical_json() {
     let (a, ra) = shared_demo();
-    let b = tempfile::tempdir().unwrap();
+    let (b, rb) = strict_demo();
     assert_eq!(ra.code, 0);
-    assert_eq!(demo(b.path()).code, 0);
+    assert_eq!(rb.code, 0);
     let ja = std::fs::read(a.path().join("report.json")).unwrap();
     let jb = std::fs::read(b.path().join("report.json")).unwrap();
     // The input paths differ (two temporary directories); everything else must not.
@@ -143,11 +128,15 @@ fn second_demo_run_gives_byte_identical_json() {
 #[test]
 fn report_command_with_json() {
     let d = tempfile::tempdir().unwrap();
+    // The command's JSON and files are under test, not the search's proof.
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let payload = f.path("payload.toml").display().to_string();
     let r = run(&[
         "report",
-        "data/example/session.toml",
+        &f.session(),
         "--payload",
-        "data/example/payload.toml",
+        &payload,
         "--out",
         d.path().to_str().unwrap(),
         "--runs",
@@ -279,7 +268,6 @@ fn every_subcommand_accepts_json() {
             "--out".into(),
             dd("rep"),
         ],
-        vec!["demo".into(), "--runs".into(), "20".into(), "--out".into(), dd("demo")],
         vec!["template".into(), dd("tpl")],
         vec![
             "bench".into(),
@@ -298,6 +286,10 @@ fn every_subcommand_accepts_json() {
         assert!(r.code == 0 || r.code == 1, "{a:?}: exit {} {}", r.code, r.stderr);
         let _ = json(&r);
     }
+    // demo --json: the shared `demo --strict --json` run.
+    let r = &crate::util::strict_demo().1;
+    assert!(r.code == 0 || r.code == 1, "demo --json: exit {} {}", r.code, r.stderr);
+    let _ = json(r);
     // enter: prompts to stderr, the JSON summary on stdout.
     let out = crate::util::spinbal()
         .args(["enter", &dd("tpl/session.toml"), "--repeats", "3", "--json"])
@@ -311,12 +303,17 @@ fn every_subcommand_accepts_json() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty reading"));
 }
 
+/// `report` of the example into `dir`, its search capped at 20 000 nodes (what surrounds
+/// the report, the PDF, is under test, not the search's proof).
 fn report_into(dir: &Path, extra: &[&str]) -> crate::util::Run {
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let (session, payload) = (f.session(), f.path("payload.toml").display().to_string());
     let mut args = vec![
         "report",
-        "data/example/session.toml",
+        &session,
         "--payload",
-        "data/example/payload.toml",
+        &payload,
         "--out",
         dir.to_str().unwrap(),
         "--runs",
@@ -343,8 +340,7 @@ fn has_e_notation(text: &str) -> bool {
 /// section, branch-and-bound status, sign-off, build identifier, print stylesheet.
 #[test]
 fn report_reads_as_a_review_board_document() {
-    let d = tempfile::tempdir().unwrap();
-    let r = report_into(d.path(), &[]);
+    let (d, r) = shared_demo();
     assert_eq!(r.code, 0, "{}", r.stderr);
     let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
@@ -354,11 +350,13 @@ fn report_reads_as_a_review_board_document() {
         assert!(text.contains("Prepared by") && text.contains("Checked by") && text.contains("Approved by"));
         assert!(text.contains(&format!("spinbal {} (", env!("CARGO_PKG_VERSION"))));
     }
-    // Checksums are hex, not numbers; the continuous-optimum sentence comes from
-    // `Outcome::design_summary` (src/balance/workflow.rs), shared with the terminal.
+    // Checksums are hex, not numbers (the provenance rows: a file and its SHA-256); the
+    // continuous-optimum sentence comes from `Outcome::design_summary`
+    // (src/balance/workflow.rs), shared with the terminal.
+    let checksum = |c: &str| c.trim().len() == 64 && c.trim().chars().all(|x| x.is_ascii_hexdigit());
     for line in md
         .lines()
-        .filter(|l| !l.contains("SHA-256") && !l.starts_with("| data/"))
+        .filter(|l| !l.contains("SHA-256") && !l.split('|').any(checksum))
     {
         let line = line.split("linearisation error").next().unwrap_or("");
         assert!(!has_e_notation(line), "e-notation in the Markdown report: {line}");
@@ -405,12 +403,14 @@ fn report_pdf_when_chromium_is_installed() {
 fn report_pdf_without_chromium_exits_2_naming_it() {
     let d = tempfile::tempdir().unwrap();
     let empty = tempfile::tempdir().unwrap();
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
     let out = crate::util::spinbal()
         .args([
             "report",
-            "data/example/session.toml",
+            &f.session(),
             "--payload",
-            "data/example/payload.toml",
+            f.path("payload.toml").to_str().unwrap(),
             "--out",
             d.path().to_str().unwrap(),
             "--runs",
@@ -440,11 +440,15 @@ fn report_pdf_without_chromium_exits_2_naming_it() {
 fn installation_sheet_round_trips_as_installed() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("rep");
+    // The round trip holds for any candidate: the search is capped.
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let payload = f.path("payload.toml").display().to_string();
     let r = run(&[
         "report",
         "data/example/session.toml",
         "--payload",
-        "data/example/payload.toml",
+        &payload,
         "--runs",
         "100",
         "--candidates",
@@ -472,7 +476,7 @@ fn installation_sheet_round_trips_as_installed() {
         "balance",
         "data/example/session.toml",
         "--payload",
-        "data/example/payload.toml",
+        &payload,
         "--runs",
         "50",
         "--candidates",

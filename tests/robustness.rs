@@ -116,8 +116,10 @@ fn with_threads(args: &[&str], threads: &str) -> Vec<u8> {
     out.stdout
 }
 
-/// Includes the complete exact search of `balance` on the example (proven at every
-/// thread count: a node-limited search is deterministic on one thread only).
+/// Includes the complete exact search on the example (proven at every thread count: a
+/// node-limited search is deterministic on one thread only). `balance --json` prints the
+/// document that is report.json's `balance` section, so one search per thread count
+/// covers both: `balance` on one thread, `report` on two and four.
 #[test]
 fn every_subcommand_is_identical_for_1_2_and_4_threads() {
     let cases: Vec<Vec<&str>> = vec![
@@ -131,48 +133,43 @@ fn every_subcommand_is_identical_for_1_2_and_4_threads() {
             "150",
             "--json",
         ],
-        vec![
-            "balance",
-            "data/example/session.toml",
-            "--payload",
-            "data/example/payload.toml",
-            "--json",
-            "--runs",
-            "100",
-            "--candidates",
-            "2",
-        ],
     ];
     for a in &cases {
         let one = with_threads(a, "1");
         assert_eq!(one, with_threads(a, "2"), "{a:?}: 1 vs 2 threads");
         assert_eq!(one, with_threads(a, "4"), "{a:?}: 1 vs 4 threads");
     }
-    // report/demo: the JSON file.
-    let d1 = tempfile::tempdir().unwrap();
+    let example = ["data/example/session.toml", "--payload", "data/example/payload.toml"];
+    let limits = ["--runs", "100", "--candidates", "2"];
+    let balance: Vec<&str> = ["balance"]
+        .iter()
+        .chain(&example)
+        .chain(&limits)
+        .chain(&["--json"])
+        .copied()
+        .collect();
+    let one: serde_json::Value = serde_json::from_slice(&with_threads(&balance, "1")).unwrap();
+    let d2 = tempfile::tempdir().unwrap();
     let d4 = tempfile::tempdir().unwrap();
-    for (d, t) in [(&d1, "1"), (&d4, "4")] {
+    let mut reports = Vec::new();
+    for (d, t) in [(&d2, "2"), (&d4, "4")] {
         let out = spinbal()
-            .args([
-                "report",
-                "data/example/session.toml",
-                "--payload",
-                "data/example/payload.toml",
-                "--runs",
-                "100",
-                "--candidates",
-                "2",
-                "--out",
-            ])
+            .arg("report")
+            .args(example)
+            .args(limits)
+            .arg("--out")
             .arg(d.path())
             .env("RAYON_NUM_THREADS", t)
             .output()
             .unwrap();
-        assert!(out.status.success());
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        reports.push(std::fs::read(d.path().join("report.json")).unwrap());
     }
+    assert_eq!(reports[0], reports[1], "report.json: 2 vs 4 threads");
+    let report: serde_json::Value = serde_json::from_slice(&reports[0]).unwrap();
     assert_eq!(
-        std::fs::read(d1.path().join("report.json")).unwrap(),
-        std::fs::read(d4.path().join("report.json")).unwrap()
+        one, report["balance"],
+        "balance on 1 thread vs report.json's balance on 2"
     );
 }
 

@@ -47,6 +47,32 @@ pub fn json(r: &Run) -> serde_json::Value {
     })
 }
 
+/// `demo --runs 300 --out DIR` (plus `extra`) into a fresh scratch directory.
+fn demo_run(extra: &[&str]) -> (tempfile::TempDir, Run) {
+    let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("scratch directory");
+    let mut args = vec!["demo", "--out", d.path().to_str().expect("utf-8 path"), "--runs", "300"];
+    args.extend(extra);
+    let r = run(&args);
+    (d, r)
+}
+
+/// One `demo --runs 300` shared by the tests of this process that only read its set (the
+/// demo is deterministic: `second_demo_run_gives_byte_identical_json` compares it with
+/// [`strict_demo`]).
+/// NOTE: a static is never dropped, so the set stays in Cargo's scratch directory
+/// (`target/tmp`), one per test process, for `cargo clean`.
+pub fn shared_demo() -> &'static (tempfile::TempDir, Run) {
+    static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
+    DEMO.get_or_init(|| demo_run(&[]))
+}
+
+/// The same demo with `--strict --json` (the JSON on stdout, the verdict in the exit
+/// code), shared like [`shared_demo`]: its files must be the same.
+pub fn strict_demo() -> &'static (tempfile::TempDir, Run) {
+    static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
+    DEMO.get_or_init(|| demo_run(&["--strict", "--json"]))
+}
+
 /// A copy of `data/example` in a temporary directory.
 pub struct Fixture {
     pub dir: tempfile::TempDir,

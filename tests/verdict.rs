@@ -55,6 +55,9 @@ fn com_far_off_axis_fails_everywhere_alike() {
 #[test]
 fn example_passes_everywhere_alike() {
     let f = Fixture::example();
+    // NOTE: the agreement of the verdicts is under test, not the proof: at 200 000 nodes
+    // the search has found the example's optimum (it is proven after 1.8 million).
+    f.cap_search(200_000);
     let (bc, bp, rc, rp, failing) = both(&f, &[]);
     assert!(bp && rp && failing.is_empty(), "{failing:?}");
     assert_eq!((bc, rc), (0, 0));
@@ -62,12 +65,15 @@ fn example_passes_everywhere_alike() {
 
 #[test]
 fn unbalanced_row_fails_on_its_inertia_ratio() {
-    // As measured, Izz/Ixx = 1.2479 < 1.25: the "unbalanced" verdict must say so.
+    // As measured, Izz/Ixx = 1.2479 < 1.25: the "unbalanced" verdict must say so. It
+    // judges the payload as measured, so the search is capped.
+    let f = Fixture::example();
+    f.cap_search(20_000);
     let r = run(&[
         "balance",
-        "data/example/session.toml",
+        &f.session(),
         "--payload",
-        "data/example/payload.toml",
+        f.path("payload.toml").to_str().unwrap(),
         "--runs",
         "100",
         "--candidates",
@@ -107,10 +113,8 @@ fn regex_lite_replace(text: &str, key: &str, line: &str) -> String {
 
 #[test]
 fn demo_strict_agrees_with_its_report() {
-    let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("demo").display().to_string();
-    let r = run(&["demo", "--out", &out, "--runs", "200", "--strict", "--json"]);
-    let j = json(&r);
+    let r = &crate::util::strict_demo().1;
+    let j = json(r);
     let report_passes = j["report"]["verdict"]["passes"].as_bool().unwrap();
     assert_eq!(j["passes"].as_bool().unwrap(), report_passes);
     assert_eq!(r.code, if report_passes { 0 } else { 1 });

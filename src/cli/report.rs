@@ -8,7 +8,7 @@ use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
 use spinbal::balance::workflow::{self, Options};
 use spinbal::report::pdf::{Paper, write_pdf};
-use spinbal::report::{ReportData, Verified, build, typical_trace, write};
+use spinbal::report::{ALWAYS_WRITTEN, ReportData, Verified, build, typical_trace, write};
 use std::path::{Path, PathBuf};
 
 /// Write the balance report (HTML, Markdown, installation CSV, JSON, SVG plots).
@@ -137,7 +137,6 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         Some(before) => Some(verification(r, before, &hw, &s, &m, &opts.installed)?),
         None => None,
     };
-    let o = workflow::run(&s, &m, &hw, &opts)?;
     let mut extra_inputs: Vec<PathBuf> = r.installed.map(Path::to_path_buf).into_iter().collect();
     if let Some((files, _)) = &verification {
         extra_inputs.extend(files.iter().cloned());
@@ -145,6 +144,16 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     let mut inputs = s.input_files();
     inputs.extend(hw.input_files());
     inputs.extend(extra_inputs.iter().cloned());
+    // A wrong --out fails before the search and the Monte Carlo studies, not after: an
+    // input where every report writes, then a directory that cannot take the set. Every
+    // written file is checked against the inputs again once the set is built (below).
+    let always: Vec<PathBuf> = ALWAYS_WRITTEN.iter().map(|n| r.out.join(n)).collect();
+    spinbal::io::refuse_overwriting_inputs(
+        &always.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
+    spinbal::io::check_output_dir(r.out)?;
+    let o = workflow::run(&s, &m, &hw, &opts)?;
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }

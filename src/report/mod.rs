@@ -210,27 +210,29 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         warnings: &warns,
         verification: d.verification.as_ref().map(|v| &v.view),
     })?;
+    let [html, md, sheet, json_name] = ALWAYS_WRITTEN.map(String::from);
     let mut files: Vec<(String, Vec<u8>)> = vec![
-        ("report.html".into(), render::html(&doc).into_bytes()),
-        ("report.md".into(), render::markdown(&doc).into_bytes()),
+        (html, render::html(&doc).into_bytes()),
+        (md, render::markdown(&doc).into_bytes()),
         (
-            "installation.csv".into(),
+            sheet,
             crate::balance::sheet::installation_csv(&crate::balance::sheet::sheet_rows(
                 d.hw,
                 &d.outcome.installed,
                 &best.config.weights,
             )),
         ),
-        (
-            "report.json".into(),
-            (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
-        ),
+        (json_name, (serde_json::to_string_pretty(&json)? + "\n").into_bytes()),
     ];
     for (file, svg) in doc.figures() {
         files.push((file.to_string(), svg.as_bytes().to_vec()));
     }
     Ok(Built { files, json })
 }
+
+/// The files every report set holds (its figures and copied inputs vary): what an input
+/// must not be before the workflow runs.
+pub const ALWAYS_WRITTEN: [&str; 4] = ["report.html", "report.md", "installation.csv", "report.json"];
 
 /// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]).
 pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), ReportError> {
