@@ -16,9 +16,16 @@ fn balance_json(extra: &[&str]) -> serde_json::Value {
     json(&r)
 }
 
+/// `balance --json --runs 300` of the example (K = 5, the complete search), run once per
+/// test process for the tests that only read it (the output is deterministic).
+fn example_balance() -> &'static serde_json::Value {
+    static V: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    V.get_or_init(|| balance_json(&[]))
+}
+
 #[test]
 fn balance_json_has_the_contract_keys_and_k_candidates() {
-    let v = balance_json(&[]);
+    let v = example_balance();
     for k in ["objective", "added_mass_kg", "mass_kg_by_hole"] {
         assert!(!v["continuous"][k].is_null(), "continuous.{k}");
     }
@@ -57,7 +64,7 @@ fn balance_json_has_the_contract_keys_and_k_candidates() {
 /// tolerance (or to the measurement floor: within 2 u of zero).
 #[test]
 fn best_candidate_meets_ratio_and_tolerances() {
-    let v = balance_json(&[]);
+    let v = example_balance();
     let best = &v["candidates"][0];
     let p = &best["predicted"];
     let e: Vec<f64> = p["inertia"]["value"]
@@ -160,7 +167,7 @@ fn a_stopped_search_under_a_trim_says_the_candidates_are_the_trims() {
 fn trim_proposes_a_small_change_to_an_installed_configuration() {
     let f = Fixture::example();
     // Pretend the recommended weights were installed, but one of them in the wrong hole.
-    let v = balance_json(&["--candidates", "1"]);
+    let v = example_balance();
     let mut csv = String::from("hole,part\n");
     for w in v["candidates"][0]["weights"].as_array().unwrap().iter().skip(1) {
         csv.push_str(&format!(
@@ -170,11 +177,14 @@ fn trim_proposes_a_small_change_to_an_installed_configuration() {
         ));
     }
     f.write("installed.csv", &csv);
+    // The trim's proposal is under test: its candidates do not depend on the search
+    // beside it (docs/balancing.md), which is capped.
+    f.cap_search(20_000);
     let r = run(&[
         "balance",
         "data/example/session.toml",
         "--payload",
-        "data/example/payload.toml",
+        f.path("payload.toml").to_str().unwrap(),
         "--installed",
         f.path("installed.csv").to_str().unwrap(),
         "--json",

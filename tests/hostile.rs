@@ -489,11 +489,11 @@ fn layout_cases() -> Vec<Case> {
                     let t = fx.read(file);
                     fx.write(file, &f(&t));
                     // NOTE: these cases test that the file is read, not the search: a
-                    // 20 000-node search (exit 0, with its warning) instead of the full
-                    // proof keeps the 14 balance runs at a fraction of a second each.
+                    // 20 000-node search with two-weight tails (exit 0, with its warning)
+                    // instead of the full proof keeps the 14 balance runs at a fraction
+                    // of a second each.
                     if file != "periods.csv" {
-                        let p = fx.read("payload.toml");
-                        fx.write("payload.toml", &format!("{p}\n[check]\nmax_nodes = 20000\n"));
+                        fx.cap_search(20_000);
                     }
                 }),
                 args: args(),

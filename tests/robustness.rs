@@ -116,10 +116,7 @@ fn with_threads(args: &[&str], threads: &str) -> Vec<u8> {
     out.stdout
 }
 
-/// Includes the complete exact search on the example (proven at every thread count: a
-/// node-limited search is deterministic on one thread only). `balance --json` prints the
-/// document that is report.json's `balance` section, so one search per thread count
-/// covers both: `balance` on one thread, `report` on two and four.
+/// The subcommands without the search; `balance` and `report` below.
 #[test]
 fn every_subcommand_is_identical_for_1_2_and_4_threads() {
     let cases: Vec<Vec<&str>> = vec![
@@ -139,38 +136,51 @@ fn every_subcommand_is_identical_for_1_2_and_4_threads() {
         assert_eq!(one, with_threads(a, "2"), "{a:?}: 1 vs 2 threads");
         assert_eq!(one, with_threads(a, "4"), "{a:?}: 1 vs 4 threads");
     }
-    let example = ["data/example/session.toml", "--payload", "data/example/payload.toml"];
-    let limits = ["--runs", "100", "--candidates", "2"];
-    let balance: Vec<&str> = ["balance"]
-        .iter()
-        .chain(&example)
-        .chain(&limits)
-        .chain(&["--json"])
-        .copied()
-        .collect();
+}
+
+/// Includes the complete exact search on the example (proven at every thread count: a
+/// node-limited search is deterministic on one thread only). `balance --json` prints the
+/// document that is report.json's `balance` section, and the demo is the report of the
+/// example, so one search per thread count covers all three: `balance` on one thread,
+/// the shared demo on two (the tests' default) and `report` on four.
+#[test]
+fn balance_and_report_are_identical_for_1_2_and_4_threads() {
+    let balance = [
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/payload.toml",
+        "--runs",
+        "300",
+        "--json",
+    ];
     let one: serde_json::Value = serde_json::from_slice(&with_threads(&balance, "1")).unwrap();
-    let d2 = tempfile::tempdir().unwrap();
     let d4 = tempfile::tempdir().unwrap();
-    let mut reports = Vec::new();
-    for (d, t) in [(&d2, "2"), (&d4, "4")] {
-        let out = spinbal()
-            .arg("report")
-            .args(example)
-            .args(limits)
-            .arg("--out")
-            .arg(d.path())
-            .env("RAYON_NUM_THREADS", t)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        reports.push(std::fs::read(d.path().join("report.json")).unwrap());
+    let out = spinbal()
+        .args([
+            "report",
+            "data/example/session.toml",
+            "--payload",
+            "data/example/payload.toml",
+        ])
+        .args(["--runs", "300", "--out"])
+        .arg(d4.path())
+        .env("RAYON_NUM_THREADS", "4")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let read = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap()
+    };
+    let (demo, r) = crate::util::shared_demo();
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let (four, two) = (read(d4.path()), read(demo.path()));
+    assert_eq!(one, two["balance"], "balance on 1 thread vs the demo's on 2");
+    assert_eq!(one, four["balance"], "balance on 1 thread vs report.json's on 4");
+    // The rest of report.json, but for the input paths (the demo's are its copies).
+    for k in ["verdict", "trace_run"] {
+        assert_eq!(two[k], four[k], "report.json {k}: 2 vs 4 threads");
     }
-    assert_eq!(reports[0], reports[1], "report.json: 2 vs 4 threads");
-    let report: serde_json::Value = serde_json::from_slice(&reports[0]).unwrap();
-    assert_eq!(
-        one, report["balance"],
-        "balance on 1 thread vs report.json's balance on 2"
-    );
 }
 
 /// A file rewritten while `measure` reads it: the tool reads each file once into

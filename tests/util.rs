@@ -119,11 +119,14 @@ impl Fixture {
         self.write(payload, &format!("{p}\n[check]\n{line}\n"));
     }
 
-    /// Caps the search of the fixture's payload at `max_nodes`: for tests of what
-    /// surrounds the search (a verdict, a warning, a file), not of its proof, which
-    /// would otherwise spend seconds proving the optimum on every run.
+    /// Caps the search of the fixture's payload at `max_nodes` with two-weight tails
+    /// (`max_table_mb = 1`): for tests of what surrounds the search (a verdict, a
+    /// warning, a file), not of its proof, which would otherwise spend seconds proving
+    /// the optimum on every run.
+    /// NOTE: the example's three-weight table (42 MB) takes 0.5 CPU s to build, most of
+    /// a capped run; its two-weight table takes milliseconds.
     pub fn cap_search(&self, max_nodes: u64) {
-        self.check("payload.toml", &format!("max_nodes = {max_nodes}"));
+        self.check("payload.toml", &format!("max_nodes = {max_nodes}\nmax_table_mb = 1"));
     }
 
     /// Keeps only the CSV lines for which `keep(line)` is true (header always kept).
