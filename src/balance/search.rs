@@ -82,6 +82,13 @@ impl SearchStats {
     pub fn best_proven(&self) -> bool {
         self.complete || self.proven_gap <= 0.0
     }
+
+    /// The exact ranking of the candidates is guaranteed: every configuration that could
+    /// reorder them by its linearisation error was re-evaluated, i.e. the largest error
+    /// met is within half the band δ (docs/balancing.md, "the guarantee").
+    pub fn ranking_guaranteed(&self) -> bool {
+        self.linearisation_error <= 0.5 * self.band
+    }
 }
 
 /// The limit that stopped a search (`"nodes"` or `"time"` in the JSON).

@@ -212,24 +212,14 @@ fn design(
         configs = t;
     }
     if !search.complete {
-        let limit = match search.stopped_by {
-            Some(Limit::Time) => format!(
-                "time limit ([check] max_search_s = {} s)",
-                problem.hw.check.max_search_s
-            ),
-            _ if max_nodes < problem.hw.check.max_nodes => format!(
-                "node limit beside a trim's proposal ({max_nodes} nodes, a fifth of [check] max_nodes = {})",
-                problem.hw.check.max_nodes
-            ),
-            _ => format!("node limit ([check] max_nodes = {})", problem.hw.check.max_nodes),
-        };
         warnings.push(format!(
-            "the exact search stopped at its {limit} after {} nodes: {}",
-            search.nodes,
+            "the exact search stopped at its {} after {}: {}",
+            stop_limit(&problem.hw.check, &search, trimmed),
+            node_count(search.nodes),
             stopped_search_proof(&search, trimmed)
         ));
     }
-    if search.linearisation_error > 0.5 * search.band {
+    if !search.ranking_guaranteed() {
         warnings.push(format!(
             "linearisation error {} exceeds half the re-evaluation band ({} of {}): the exact ranking of the candidates is not guaranteed",
             crate::report::sig(search.linearisation_error, 2),
@@ -238,6 +228,27 @@ fn design(
         ));
     }
     Ok((continuous, configs, search, trimmed))
+}
+
+/// "1 node", "N nodes".
+fn node_count(n: usize) -> String {
+    if n == 1 { "1 node".into() } else { format!("{n} nodes") }
+}
+
+/// The limit that stopped a search, in words with the key that sets it (the warning's
+/// and the report's): its time limit, its node limit, or beside a trim whose smallest
+/// change meets every tolerance its share of the node limit ([`search_nodes`]).
+pub fn stop_limit(check: &super::hardware::Check, search: &SearchStats, trimmed: bool) -> String {
+    let max_nodes = search_nodes(check.max_nodes, trimmed);
+    match search.stopped_by {
+        Some(Limit::Time) => format!("time limit ([check] max_search_s = {} s)", check.max_search_s),
+        _ if max_nodes < check.max_nodes => format!(
+            "node limit beside a trim's proposal ({}, a fifth of [check] max_nodes = {})",
+            node_count(max_nodes),
+            check.max_nodes
+        ),
+        _ => format!("node limit ([check] max_nodes = {})", check.max_nodes),
+    }
 }
 
 /// Under a trim that found a change meeting every tolerance: whose the candidates are
@@ -251,15 +262,49 @@ macro_rules! trim_clause {
 /// What a complete search has proven, in words (the terminal summary's and, under a
 /// trim, the report's): the K best configurations, or under a trim whose smallest change
 /// meets every tolerance the optimum the trim's candidates are compared with.
-pub fn complete_search_proof(trimmed: bool) -> &'static str {
-    if trimmed {
-        concat!(
-            "its lowest-objective configuration is the proven optimum; ",
-            trim_clause!()
-        )
-    } else {
-        "the candidates proven best"
+/// A linearisation error beyond half the band adds that the exact ranking is not
+/// guaranteed ([`SearchStats::ranking_guaranteed`]).
+pub fn complete_search_proof(search: &SearchStats, trimmed: bool) -> String {
+    if !trimmed {
+        return format!("the candidates proven best{}", ranking_caveat(search));
     }
+    let exact = if search.ranking_guaranteed() {
+        String::new()
+    } else {
+        format!(
+            " on the linearised objective, not guaranteed on the exact one ({})",
+            band_excess(search)
+        )
+    };
+    format!(
+        concat!(
+            "its lowest-objective configuration is the proven optimum{}; ",
+            trim_clause!()
+        ),
+        exact
+    )
+}
+
+/// " on the linearised objective; their exact ranking is not guaranteed (…)" when the
+/// linearisation error exceeds half the re-evaluation band, else nothing: the complete
+/// search's statement of its K best (terminal and report).
+pub fn ranking_caveat(search: &SearchStats) -> String {
+    if search.ranking_guaranteed() {
+        return String::new();
+    }
+    format!(
+        " on the linearised objective; their exact ranking is not guaranteed ({})",
+        band_excess(search)
+    )
+}
+
+/// "linearisation error E beyond half the re-evaluation band, H".
+fn band_excess(search: &SearchStats) -> String {
+    format!(
+        "linearisation error {} beyond half the re-evaluation band, {}",
+        crate::report::sig(search.linearisation_error, 2),
+        crate::report::sig(0.5 * search.band, 2)
+    )
 }
 
 /// What a search stopped by a limit has proven, in words: the one statement of the
@@ -578,7 +623,7 @@ impl Outcome {
                 s.nodes,
                 s.holes_searched,
                 if s.complete {
-                    format!("complete: {}", complete_search_proof(self.trimmed))
+                    format!("complete: {}", complete_search_proof(s, self.trimmed))
                 } else {
                     format!("stopped at its limit: {}", stopped_search_proof(s, self.trimmed))
                 },
@@ -595,6 +640,75 @@ mod tests {
     use crate::measure::session::LoadOptions;
     use crate::measure::{MeasureOptions, measure};
     use std::path::Path;
+
+    fn stats(complete: bool, stopped_by: Option<Limit>, linearisation_error: f64, band: f64) -> SearchStats {
+        SearchStats {
+            nodes: 1,
+            tail_queries: 0,
+            qp_solves: 0,
+            qp_failures: 0,
+            complete,
+            holes_searched: 40,
+            gap: 0.3,
+            open_bound: 0.39,
+            proven_gap: if complete { 0.0 } else { 0.01 },
+            proven_gap_relative: 0.0,
+            linearisation_error,
+            band,
+            stopped_by,
+            elapsed_s: 0.0,
+            front: Vec::new(),
+        }
+    }
+
+    /// A complete search whose linearisation error exceeds half its band says that the
+    /// exact ranking is not guaranteed, in the same statement as the proof; within the
+    /// band it says nothing more.
+    #[test]
+    fn a_complete_search_names_an_unguaranteed_ranking() {
+        let ok = stats(true, None, 1e-3, 0.025);
+        assert!(ok.ranking_guaranteed());
+        assert_eq!(complete_search_proof(&ok, false), "the candidates proven best");
+        let wide = stats(true, None, 0.02, 0.025);
+        assert!(!wide.ranking_guaranteed());
+        let excess = "(linearisation error 0.020 beyond half the re-evaluation band, 0.013)";
+        let t = complete_search_proof(&wide, false);
+        assert!(
+            t.ends_with(&format!("their exact ranking is not guaranteed {excess}")),
+            "{t}"
+        );
+        let t = complete_search_proof(&wide, true);
+        assert!(
+            t.starts_with(&format!(
+                "its lowest-objective configuration is the proven optimum on the linearised objective, not guaranteed on the exact one {excess}; the candidates are the trim's"
+            )),
+            "{t}"
+        );
+    }
+
+    /// The limit that stopped a search is named with its key, a trim's share with its
+    /// count ("1 node", not "1 nodes").
+    #[test]
+    fn the_stop_limit_names_its_key() {
+        let check = crate::balance::hardware::Check {
+            max_nodes: 5,
+            max_search_s: 2.5,
+            ..Default::default()
+        };
+        let time = stats(false, Some(Limit::Time), 0.0, 0.025);
+        assert_eq!(
+            stop_limit(&check, &time, false),
+            "time limit ([check] max_search_s = 2.5 s)"
+        );
+        let nodes = stats(false, Some(Limit::Nodes), 0.0, 0.025);
+        assert_eq!(stop_limit(&check, &nodes, false), "node limit ([check] max_nodes = 5)");
+        assert_eq!(
+            stop_limit(&check, &nodes, true),
+            "node limit beside a trim's proposal (1 node, a fifth of [check] max_nodes = 5)"
+        );
+        assert_eq!(node_count(1), "1 node");
+        assert_eq!(node_count(2), "2 nodes");
+    }
 
     /// The two stages are the workflow, and `studies` counts one study per distinct
     /// configuration checked: the front's own points, not its repeats of candidates.

@@ -4,7 +4,7 @@
 use super::{Ctx, section};
 use crate::balance::design::residual_names;
 use crate::balance::hardware::Hardware;
-use crate::balance::workflow::{Candidate, Outcome};
+use crate::balance::workflow::{self, Candidate, Outcome};
 use crate::mass_properties::Estimate;
 use crate::report::ReportError;
 use crate::report::format::{pass_fail, pm, sig};
@@ -24,7 +24,7 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
             sig(hw.targets.poi_kg_m2, 2),
             sig(hw.targets.ixx_minus_iyy_kg_m2, 2)
         )),
-        search_status(o),
+        search_status(o, &hw.check),
         Block::Table(candidates_table(c)),
         Block::Para(
             "Weights versus residual: the best configuration for each number of weights (design objective; \
@@ -49,29 +49,36 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
 }
 
 /// The branch-and-bound status in plain words: proven best, or best found.
-fn search_status(o: &Outcome) -> Block {
+fn search_status(o: &Outcome, check: &crate::balance::hardware::Check) -> Block {
     let s = &o.search;
     let counts = format!(
         "{} head nodes, {} tail queries over {} holes",
         s.nodes, s.tail_queries, s.holes_searched
     );
+    // A complete search whose exact ranking is not guaranteed is a caution, not a proof.
+    let complete_tone = if s.ranking_guaranteed() {
+        Tone::Ok
+    } else {
+        Tone::Caution
+    };
     if s.complete && o.trimmed {
         Block::Callout {
-            tone: Tone::Ok,
+            tone: complete_tone,
             text: format!(
                 "Exact search: complete ({counts}): {}. Its optimum is {} above the continuous lower bound.",
-                crate::balance::workflow::complete_search_proof(true),
+                workflow::complete_search_proof(s, true),
                 sig(s.gap, 3)
             ),
         }
     } else if s.complete {
         Block::Callout {
-            tone: Tone::Ok,
+            tone: complete_tone,
             text: format!(
                 "Exact search: complete ({counts}). The candidates are the proven {} best configurations of \
-                 the design objective over every hole and weight count (docs/balancing.md); the best is {} above the \
-                 continuous lower bound.",
+                 the design objective over every hole and weight count{} (docs/balancing.md); the best is {} above \
+                 the continuous lower bound.",
                 o.candidates.len(),
+                workflow::ranking_caveat(s),
                 sig(s.gap, 3)
             ),
         }
@@ -79,10 +86,10 @@ fn search_status(o: &Outcome) -> Block {
         Block::Callout {
             tone: Tone::Caution,
             text: format!(
-                "Exact search: stopped at its node or time limit ({counts}): {}. The best is {} above the \
-                 continuous lower bound. Raise [check] max_nodes or max_search_s in the payload file to search \
-                 further.",
-                crate::balance::workflow::stopped_search_proof(s, o.trimmed),
+                "Exact search: stopped at its {} ({counts}): {}. The best is {} above the continuous lower bound. \
+                 Raise [check] max_nodes or max_search_s in the payload file to search further.",
+                workflow::stop_limit(check, s, o.trimmed),
+                workflow::stopped_search_proof(s, o.trimmed),
                 sig(s.gap, 3)
             ),
         }
