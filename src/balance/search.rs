@@ -1480,14 +1480,22 @@ impl Problem<'_> {
             }
             u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
         };
-        // NOTE: at most 200 improving moves; each lowers the objective.
+        // NOTE: at most 200 improving moves, each lowering the objective, and passes of
+        // at most 2·10⁶ moves evaluated in all (a pass over the example's 40 holes and 6
+        // parts is 39 000 moves, so 51 passes, more than it ever takes; one over 60 parts
+        // per hole 2.9 million: one pass): a budget in moves, not only in time, so that
+        // what a search finds does not depend on the machine's speed, and a large layout
+        // does not spend the search's time limit here.
+        let mut evaluated = 0usize;
         for _ in 0..200 {
-            if Instant::now() >= deadline {
+            if Instant::now() >= deadline || evaluated >= 2_000_000 {
                 break;
             }
             let cur = f(&a, cost);
             let mut best: Option<(f64, Moves)> = None;
-            let mut consider = |val: f64, dm: f64, moves: Moves, x: &Assign, used: &[usize]| {
+            // The moves are copied only when they improve on the best so far: most of the
+            // ~40 000 pairs per pass are worse, and allocating each cost more than its test.
+            let mut consider = |val: f64, dm: f64, moves: &[(usize, Option<u8>)], x: &Assign, used: &[usize]| {
                 let count_kept = || {
                     let added: i32 = moves
                         .iter()
@@ -1498,23 +1506,25 @@ impl Problem<'_> {
                 if val < best.as_ref().map_or(cur - 1e-12, |b| b.0)
                     && (!keep_count || count_kept())
                     && (!sp.monotone || mass + dm <= budget)
-                    && stock_ok(used, &moves, x)
+                    && stock_ok(used, moves, x)
                 {
-                    best = Some((val, moves));
+                    best = Some((val, moves.to_vec()));
                 }
             };
+            let options = npos + sp.items.items.iter().map(Vec::len).sum::<usize>();
+            evaluated += options * options / 2;
             for q in 0..npos {
                 let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
                 for to in tos.filter(|t| *t != x[q]) {
                     let (a2, c2, dm) = step(&x, &a, cost, q, to);
-                    consider(f(&a2, c2), dm, vec![(q, to)], &x, &used);
+                    consider(f(&a2, c2), dm, &[(q, to)], &x, &used);
                     // Change a second, later position too (moving a weight, trading one
                     // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
                     for q2 in q + 1..npos {
                         let tos2 = std::iter::once(None).chain((0..sp.items.items[q2].len()).map(|o| Some(o as u8)));
                         for to2 in tos2.filter(|t| *t != x[q2]) {
                             let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
-                            consider(f(&a3, c3), dm + dm2, vec![(q, to), (q2, to2)], &x, &used);
+                            consider(f(&a3, c3), dm + dm2, &[(q, to), (q2, to2)], &x, &used);
                         }
                     }
                 }
