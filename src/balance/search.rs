@@ -254,6 +254,13 @@ impl Pool {
 }
 
 impl Problem<'_> {
+    /// Whether the exact search can index this layout's options ([`too_large`]): checked
+    /// before the continuous QP and the trim, which would otherwise run (minutes and
+    /// gigabytes on ~10⁴ holes) before the search refuses.
+    pub fn check_searchable(&self) -> Result<(), DesignError> {
+        too_large(&self.options())
+    }
+
     /// The search space linearised at the mass changes `d_star` (kg per hole).
     fn space(&self, opts: &[Vec<HoleOption>], d_star: &[f64], order: &[usize]) -> Space {
         let t = &self.hw.targets;

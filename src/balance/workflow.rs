@@ -184,6 +184,7 @@ fn design(
             ));
         }
     }
+    problem.check_searchable()?;
     let continuous = problem.continuous()?;
     if continuous.almost_solved {
         warnings.push("the QP solver reached only reduced accuracy (AlmostSolved) on some iteration".into());
