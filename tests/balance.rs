@@ -1,4 +1,4 @@
-use crate::util::{Fixture, assert_bad_input, json, run};
+use crate::util::{Fixture, assert_bad_input, example_balance, json, run};
 
 fn balance_json(extra: &[&str]) -> serde_json::Value {
     let mut a = vec![
@@ -14,13 +14,6 @@ fn balance_json(extra: &[&str]) -> serde_json::Value {
     let r = run(&a);
     assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
     json(&r)
-}
-
-/// `balance --json --runs 300` of the example (K = 5, the complete search), run once per
-/// test process for the tests that only read it (the output is deterministic).
-fn example_balance() -> &'static serde_json::Value {
-    static V: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
-    V.get_or_init(|| balance_json(&[]))
 }
 
 #[test]

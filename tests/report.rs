@@ -106,8 +106,8 @@ fn demo_writes_every_file_and_section() {
     assert!(d.path().join("inputs/session.toml").exists());
 }
 
-/// Two demo runs (the second with `--strict --json`, which change only stdout and the
-/// exit code) write byte-identical sets.
+/// Two demo runs (the second on four threads and with `--strict --json`, which change
+/// only stdout and the exit code) write byte-identical sets.
 #[test]
 fn second_demo_run_gives_byte_identical_json() {
     let (a, ra) = shared_demo();

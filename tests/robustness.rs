@@ -141,43 +141,22 @@ fn every_subcommand_is_identical_for_1_2_and_4_threads() {
 /// Includes the complete exact search on the example (proven at every thread count: a
 /// node-limited search is deterministic on one thread only). `balance --json` prints the
 /// document that is report.json's `balance` section, and the demo is the report of the
-/// example, so one search per thread count covers all three: `balance` on one thread,
-/// the shared demo on two (the tests' default) and `report` on four.
+/// example, so the shared runs cover all three: `balance` on one thread
+/// (`example_balance`), the demo on two (the tests' default, `shared_demo`) and on four
+/// (`strict_demo`).
 #[test]
 fn balance_and_report_are_identical_for_1_2_and_4_threads() {
-    let balance = [
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        "data/example/payload.toml",
-        "--runs",
-        "300",
-        "--json",
-    ];
-    let one: serde_json::Value = serde_json::from_slice(&with_threads(&balance, "1")).unwrap();
-    let d4 = tempfile::tempdir().unwrap();
-    let out = spinbal()
-        .args([
-            "report",
-            "data/example/session.toml",
-            "--payload",
-            "data/example/payload.toml",
-        ])
-        .args(["--runs", "300", "--out"])
-        .arg(d4.path())
-        .env("RAYON_NUM_THREADS", "4")
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let one = crate::util::example_balance();
     let read = |d: &std::path::Path| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap()
     };
-    let (demo, r) = crate::util::shared_demo();
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let (four, two) = (read(d4.path()), read(demo.path()));
-    assert_eq!(one, two["balance"], "balance on 1 thread vs the demo's on 2");
-    assert_eq!(one, four["balance"], "balance on 1 thread vs report.json's on 4");
-    // The rest of report.json, but for the input paths (the demo's are its copies).
+    let ((d2, r2), (d4, r4)) = (crate::util::shared_demo(), crate::util::strict_demo());
+    assert_eq!(r2.code, 0, "{}", r2.stderr);
+    assert_eq!(r4.code, 0, "{}", r4.stderr);
+    let (two, four) = (read(d2.path()), read(d4.path()));
+    assert_eq!(*one, two["balance"], "balance on 1 thread vs the demo's on 2");
+    assert_eq!(*one, four["balance"], "balance on 1 thread vs the demo's on 4");
+    // The rest of report.json, but for the input paths (each demo's are its copies).
     for k in ["verdict", "trace_run"] {
         assert_eq!(two[k], four[k], "report.json {k}: 2 vs 4 threads");
     }

@@ -47,12 +47,13 @@ pub fn json(r: &Run) -> serde_json::Value {
     })
 }
 
-/// `demo --runs 300 --out DIR` (plus `extra`) into a fresh scratch directory.
-fn demo_run(extra: &[&str]) -> (tempfile::TempDir, Run) {
+/// `demo --runs 300 --out DIR` (plus `extra`) into a fresh scratch directory, with the
+/// environment `env`.
+fn demo_run(env: &[(&str, &str)], extra: &[&str]) -> (tempfile::TempDir, Run) {
     let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("scratch directory");
     let mut args = vec!["demo", "--out", d.path().to_str().expect("utf-8 path"), "--runs", "300"];
     args.extend(extra);
-    let r = run(&args);
+    let r = run_env(env, &args);
     (d, r)
 }
 
@@ -63,14 +64,40 @@ fn demo_run(extra: &[&str]) -> (tempfile::TempDir, Run) {
 /// (`target/tmp`), one per test process, for `cargo clean`.
 pub fn shared_demo() -> &'static (tempfile::TempDir, Run) {
     static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
-    DEMO.get_or_init(|| demo_run(&[]))
+    DEMO.get_or_init(|| demo_run(&[], &[]))
 }
 
 /// The same demo with `--strict --json` (the JSON on stdout, the verdict in the exit
-/// code), shared like [`shared_demo`]: its files must be the same.
+/// code) on four threads, shared like [`shared_demo`]: its files must be the same
+/// (`second_demo_run_gives_byte_identical_json`, and the thread-count test of
+/// tests/robustness.rs).
 pub fn strict_demo() -> &'static (tempfile::TempDir, Run) {
     static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
-    DEMO.get_or_init(|| demo_run(&["--strict", "--json"]))
+    DEMO.get_or_init(|| demo_run(&[("RAYON_NUM_THREADS", "4")], &["--strict", "--json"]))
+}
+
+/// `balance --json --runs 300` of the example (K = 5, the complete search) on one
+/// thread, run once per test process for the tests that only read it (the output is
+/// deterministic; on one thread it is also the thread-count test's reference, against
+/// the demos on two and four).
+pub fn example_balance() -> &'static serde_json::Value {
+    static V: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    V.get_or_init(|| {
+        let r = run_env(
+            &[("RAYON_NUM_THREADS", "1")],
+            &[
+                "balance",
+                "data/example/session.toml",
+                "--payload",
+                "data/example/payload.toml",
+                "--json",
+                "--runs",
+                "300",
+            ],
+        );
+        assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
+        json(&r)
+    })
 }
 
 /// A copy of `data/example` in a temporary directory.
