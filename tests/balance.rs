@@ -1,21 +1,5 @@
 use crate::util::{Fixture, assert_bad_input, example_balance, json, run};
 
-fn balance_json(extra: &[&str]) -> serde_json::Value {
-    let mut a = vec![
-        "balance",
-        "data/example/session.toml",
-        "--payload",
-        "data/example/payload.toml",
-        "--json",
-        "--runs",
-        "300",
-    ];
-    a.extend(extra);
-    let r = run(&a);
-    assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
-    json(&r)
-}
-
 #[test]
 fn balance_json_has_the_contract_keys_and_k_candidates() {
     let v = example_balance();
