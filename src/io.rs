@@ -150,9 +150,6 @@ pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
 /// The file in an output directory that lists the entries spinbal wrote there.
 pub const SET_MANIFEST: &str = ".spinbal-set";
 
-/// The directory an output set goes to, absolute, refusing what must never be swapped
-/// out: the current directory (and so any ancestor of it) and a directory holding
-/// entries spinbal did not write (a home directory, a folder of inputs).
 /// Whether `dir` can take a file set ([`write_set_atomic`]'s rules: new, empty, or a set
 /// spinbal wrote; not a file, a root or the current directory), checked before the work
 /// that fills it so that a wrong `--out` fails at once. Reads only.
@@ -160,6 +157,9 @@ pub fn check_output_dir(dir: &Path) -> Result<(), OutputError> {
     set_target(dir).map(|_| ())
 }
 
+/// The directory an output set goes to, absolute, refusing what must never be swapped
+/// out: the current directory (and so any ancestor of it) and a directory holding
+/// entries spinbal did not write (a home directory, a folder of inputs).
 fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
     let abs = if dir.is_absolute() {
         dir.to_path_buf()

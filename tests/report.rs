@@ -107,7 +107,8 @@ fn demo_writes_every_file_and_section() {
 }
 
 /// Two demo runs (the second on four threads and with `--strict --json`, which change
-/// only stdout and the exit code) write byte-identical sets.
+/// only stdout and the exit code) write the same report.json (but for the input paths)
+/// and a byte-identical installation sheet.
 #[test]
 fn second_demo_run_gives_byte_identical_json() {
     let (a, ra) = shared_demo();

@@ -62,9 +62,11 @@ fn demo_run(env: &[(&str, &str)], extra: &[&str]) -> (tempfile::TempDir, Run) {
 /// [`strict_demo`]).
 /// NOTE: a static is never dropped, so the set stays in Cargo's scratch directory
 /// (`target/tmp`), one per test process, for `cargo clean`.
+/// It runs on two threads whatever the machine (the thread-count test of
+/// tests/robustness.rs compares it with one and four).
 pub fn shared_demo() -> &'static (tempfile::TempDir, Run) {
     static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
-    DEMO.get_or_init(|| demo_run(&[], &[]))
+    DEMO.get_or_init(|| demo_run(&[("RAYON_NUM_THREADS", "2")], &[]))
 }
 
 /// The same demo with `--strict --json` (the JSON on stdout, the verdict in the exit

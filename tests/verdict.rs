@@ -55,8 +55,9 @@ fn com_far_off_axis_fails_everywhere_alike() {
 #[test]
 fn example_passes_everywhere_alike() {
     let f = Fixture::example();
-    // NOTE: the agreement of the verdicts is under test, not the proof: at 200 000 nodes
-    // the search has found the example's optimum (it is proven after 1.8 million).
+    // NOTE: the agreement of the verdicts is under test, not the proof: the search is
+    // capped at 200 000 nodes with two-weight tails, whose best passes as the proven
+    // optimum does.
     f.cap_search(200_000);
     let (bc, bp, rc, rp, failing) = both(&f, &[]);
     assert!(bp && rp && failing.is_empty(), "{failing:?}");

@@ -569,7 +569,8 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
     Ok(())
 }
 
-/// The `[check]` table's ranges: runs, hole position u, the search's node and time limits.
+/// The `[check]` table's ranges: runs, hole position u, the search's node, time and
+/// table-memory limits.
 fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     crate::montecarlo::check_runs(c.runs).map_err(|p| key("check.runs", c.runs.to_string(), &p))?;
     if !(c.hole_position_u_m.is_finite() && c.hole_position_u_m >= 0.0) {
@@ -591,8 +592,8 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
             "must be a number of seconds from 0 to 1e9",
         ));
     }
-    // NOTE: at most 10⁶ MB (1 TB): the table's indices are 16-bit and its sizes are
-    // counted in f64, so the limit only guards against typos such as 1e20.
+    // NOTE: 1 MB to 10⁶ MB (1 TB): a typo such as 1e20 is refused; a table of more than
+    // 2³² tails is never built whatever the limit (its tree indexes them in 32 bits).
     if !(c.max_table_mb.is_finite() && (1.0..=1e6).contains(&c.max_table_mb)) {
         return Err(key(
             "check.max_table_mb",

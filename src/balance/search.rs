@@ -83,11 +83,38 @@ impl SearchStats {
         self.complete || self.proven_gap <= 0.0
     }
 
-    /// The exact ranking of the candidates is guaranteed: every configuration that could
-    /// reorder them by its linearisation error was re-evaluated, i.e. the largest error
-    /// met is within half the band δ (docs/balancing.md, "the guarantee").
-    pub fn ranking_guaranteed(&self) -> bool {
+    /// The largest linearisation error met is within half the re-evaluation band δ. For a
+    /// complete search the K candidates are then the K best of the exact objective
+    /// (docs/balancing.md, "What is guaranteed"); a stopped search has not proven its
+    /// ranking either way ([`SearchStats::best_proven`]).
+    pub fn within_half_band(&self) -> bool {
         self.linearisation_error <= 0.5 * self.band
+    }
+}
+
+#[cfg(test)]
+impl SearchStats {
+    /// Statistics of a search on the example's 40 holes for the tests of the statements
+    /// made about it: complete or stopped by `stopped_by`, with its linearisation error
+    /// and band.
+    pub(crate) fn fixture(complete: bool, stopped_by: Option<Limit>, linearisation_error: f64, band: f64) -> Self {
+        SearchStats {
+            nodes: 1,
+            tail_queries: 0,
+            qp_solves: 0,
+            qp_failures: 0,
+            complete,
+            holes_searched: 40,
+            gap: 0.3,
+            open_bound: 0.39,
+            proven_gap: if complete { 0.0 } else { 0.01 },
+            proven_gap_relative: 0.0,
+            linearisation_error,
+            band,
+            stopped_by,
+            elapsed_s: 0.0,
+            front: Vec::new(),
+        }
     }
 }
 
@@ -304,10 +331,15 @@ impl Problem<'_> {
     fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
         let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
         // Each table's memory ([`Tables::bytes`]) within `[check] max_table_mb` (default
-        // 512 MB); beyond it the tails stay shorter.
+        // 512 MB); beyond it the tails stay shorter. The one-weight table (one tail per
+        // option, at most 65 534) is always built, so that every count can be searched.
+        // NOTE: a table indexes its tails in 32 bits, so one of more is never built.
         let limit_bytes = self.hw.check.max_table_mb * 1e6;
         (1..=3)
-            .take_while(|&t| Tables::bytes(Tables::size(&sp.items.items, t)) <= limit_bytes)
+            .take_while(|&t| {
+                let tails = Tables::size(&sp.items.items, t);
+                t == 1 || (tails <= u32::MAX as f64 && Tables::bytes(tails) <= limit_bytes)
+            })
             .map_while(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
             .collect()
     }
@@ -1487,15 +1519,17 @@ impl Problem<'_> {
             }
             u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
         };
-        // NOTE: at most 200 improving moves, each lowering the objective, and passes of
-        // at most 2·10⁶ moves evaluated in all (a pass over the example's 40 holes and 6
-        // parts is 39 000 moves, so 51 passes, more than it ever takes; one over 60 parts
-        // per hole 2.9 million: one pass): a budget in moves, not only in time, so that
-        // what a search finds does not depend on the machine's speed, and a large layout
-        // does not spend the search's time limit here.
+        // NOTE: at most 200 improving moves, each lowering the objective, and at most
+        // 2·10⁶ moves evaluated in all, counted move by move (a pass over the example's
+        // 40 holes and 6 parts is about 28 000 moves, so some 70 passes, more than it ever
+        // takes; one over 60 parts per hole about 2.8 million, so the budget ends the
+        // first pass): a budget in moves, not only in time, so that what a search finds
+        // does not depend on the machine's speed, and a large layout does not spend the
+        // search's time limit here. The best move met when a limit ends a pass is made.
+        const MAX_EVALUATED: usize = 2_000_000;
         let mut evaluated = 0usize;
         for _ in 0..200 {
-            if Instant::now() >= deadline || evaluated >= 2_000_000 {
+            if Instant::now() >= deadline || evaluated >= MAX_EVALUATED {
                 break;
             }
             let cur = f(&a, cost);
@@ -1518,12 +1552,14 @@ impl Problem<'_> {
                     best = Some((val, moves.to_vec()));
                 }
             };
-            let options = npos + sp.items.items.iter().map(Vec::len).sum::<usize>();
-            evaluated += options * options / 2;
             for q in 0..npos {
+                if evaluated >= MAX_EVALUATED || Instant::now() >= deadline {
+                    break;
+                }
                 let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
                 for to in tos.filter(|t| *t != x[q]) {
                     let (a2, c2, dm) = step(&x, &a, cost, q, to);
+                    evaluated += 1;
                     consider(f(&a2, c2), dm, &[(q, to)], &x, &used);
                     // Change a second, later position too (moving a weight, trading one
                     // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
@@ -1531,6 +1567,7 @@ impl Problem<'_> {
                         let tos2 = std::iter::once(None).chain((0..sp.items.items[q2].len()).map(|o| Some(o as u8)));
                         for to2 in tos2.filter(|t| *t != x[q2]) {
                             let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
+                            evaluated += 1;
                             consider(f(&a3, c3), dm + dm2, &[(q, to), (q2, to2)], &x, &used);
                         }
                     }

@@ -220,13 +220,13 @@ fn design(
             stopped_search_proof(&search, trimmed)
         ));
     }
-    if !search.ranking_guaranteed() {
-        warnings.push(format!(
-            "linearisation error {} exceeds half the re-evaluation band ({} of {}): the exact ranking of the candidates is not guaranteed",
-            crate::report::sig(search.linearisation_error, 2),
-            crate::report::sig(0.5 * search.band, 2),
-            crate::report::sig(search.band, 2)
-        ));
+    if !search.within_half_band() {
+        let what = if trimmed {
+            "the search's lowest-objective configuration is not guaranteed on the exact objective"
+        } else {
+            "the exact ranking of the candidates is not guaranteed"
+        };
+        warnings.push(format!("{}: {what}", band_excess(&search)));
     }
     Ok((continuous, configs, search, trimmed))
 }
@@ -264,18 +264,15 @@ macro_rules! trim_clause {
 /// trim, the report's): the K best configurations, or under a trim whose smallest change
 /// meets every tolerance the optimum the trim's candidates are compared with.
 /// A linearisation error beyond half the band adds that the exact ranking is not
-/// guaranteed ([`SearchStats::ranking_guaranteed`]).
+/// guaranteed ([`SearchStats::within_half_band`]).
 pub fn complete_search_proof(search: &SearchStats, trimmed: bool) -> String {
     if !trimmed {
         return format!("the candidates proven best{}", ranking_caveat(search));
     }
-    let exact = if search.ranking_guaranteed() {
+    let exact = if search.within_half_band() {
         String::new()
     } else {
-        format!(
-            " on the linearised objective, not guaranteed on the exact one ({})",
-            band_excess(search)
-        )
+        format!(", but not guaranteed on the exact objective: {}", band_excess(search))
     };
     format!(
         concat!(
@@ -286,25 +283,24 @@ pub fn complete_search_proof(search: &SearchStats, trimmed: bool) -> String {
     )
 }
 
-/// " on the linearised objective; their exact ranking is not guaranteed (…)" when the
-/// linearisation error exceeds half the re-evaluation band, else nothing: the complete
-/// search's statement of its K best (terminal and report).
+/// ", but their exact ranking is not guaranteed: …" when the linearisation error exceeds
+/// half the re-evaluation band, else nothing: the complete search's statement of its K
+/// best (terminal and report).
 pub fn ranking_caveat(search: &SearchStats) -> String {
-    if search.ranking_guaranteed() {
+    if search.within_half_band() {
         return String::new();
     }
-    format!(
-        " on the linearised objective; their exact ranking is not guaranteed ({})",
-        band_excess(search)
-    )
+    format!(", but their exact ranking is not guaranteed: {}", band_excess(search))
 }
 
-/// "linearisation error E beyond half the re-evaluation band, H".
+/// "linearisation error E exceeds half the re-evaluation band (H of B)": the warning's and
+/// the complete search's statement of it.
 fn band_excess(search: &SearchStats) -> String {
     format!(
-        "linearisation error {} beyond half the re-evaluation band, {}",
+        "linearisation error {} exceeds half the re-evaluation band ({} of {})",
         crate::report::sig(search.linearisation_error, 2),
-        crate::report::sig(0.5 * search.band, 2)
+        crate::report::sig(0.5 * search.band, 2),
+        crate::report::sig(search.band, 2)
     )
 }
 
@@ -643,23 +639,7 @@ mod tests {
     use std::path::Path;
 
     fn stats(complete: bool, stopped_by: Option<Limit>, linearisation_error: f64, band: f64) -> SearchStats {
-        SearchStats {
-            nodes: 1,
-            tail_queries: 0,
-            qp_solves: 0,
-            qp_failures: 0,
-            complete,
-            holes_searched: 40,
-            gap: 0.3,
-            open_bound: 0.39,
-            proven_gap: if complete { 0.0 } else { 0.01 },
-            proven_gap_relative: 0.0,
-            linearisation_error,
-            band,
-            stopped_by,
-            elapsed_s: 0.0,
-            front: Vec::new(),
-        }
+        SearchStats::fixture(complete, stopped_by, linearisation_error, band)
     }
 
     /// A complete search whose linearisation error exceeds half its band says that the
@@ -668,20 +648,20 @@ mod tests {
     #[test]
     fn a_complete_search_names_an_unguaranteed_ranking() {
         let ok = stats(true, None, 1e-3, 0.025);
-        assert!(ok.ranking_guaranteed());
+        assert!(ok.within_half_band());
         assert_eq!(complete_search_proof(&ok, false), "the candidates proven best");
         let wide = stats(true, None, 0.02, 0.025);
-        assert!(!wide.ranking_guaranteed());
-        let excess = "(linearisation error 0.020 beyond half the re-evaluation band, 0.013)";
+        assert!(!wide.within_half_band());
+        let excess = "linearisation error 0.020 exceeds half the re-evaluation band (0.013 of 0.025)";
         let t = complete_search_proof(&wide, false);
-        assert!(
-            t.ends_with(&format!("their exact ranking is not guaranteed {excess}")),
-            "{t}"
+        assert_eq!(
+            t,
+            format!("the candidates proven best, but their exact ranking is not guaranteed: {excess}")
         );
         let t = complete_search_proof(&wide, true);
         assert!(
             t.starts_with(&format!(
-                "its lowest-objective configuration is the proven optimum on the linearised objective, not guaranteed on the exact one {excess}; the candidates are the trim's"
+                "its lowest-objective configuration is the proven optimum, but not guaranteed on the exact objective: {excess}; the candidates are the trim's"
             )),
             "{t}"
         );

@@ -84,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let passes = p.outcome.passes();
     if args.json {
         eprint!("{text}");
-        let files: Vec<String> = ["report.html", "report.md", "installation.csv", "report.json"]
+        let files: Vec<String> = spinbal::report::ALWAYS_WRITTEN
             .iter()
             .map(|f| p.out.join(f).display().to_string())
             .collect();

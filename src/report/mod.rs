@@ -210,19 +210,21 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         warnings: &warns,
         verification: d.verification.as_ref().map(|v| &v.view),
     })?;
-    let [html, md, sheet, json_name] = ALWAYS_WRITTEN.map(String::from);
     let mut files: Vec<(String, Vec<u8>)> = vec![
-        (html, render::html(&doc).into_bytes()),
-        (md, render::markdown(&doc).into_bytes()),
+        (REPORT_HTML.into(), render::html(&doc).into_bytes()),
+        (REPORT_MD.into(), render::markdown(&doc).into_bytes()),
         (
-            sheet,
+            INSTALLATION_CSV.into(),
             crate::balance::sheet::installation_csv(&crate::balance::sheet::sheet_rows(
                 d.hw,
                 &d.outcome.installed,
                 &best.config.weights,
             )),
         ),
-        (json_name, (serde_json::to_string_pretty(&json)? + "\n").into_bytes()),
+        (
+            REPORT_JSON.into(),
+            (serde_json::to_string_pretty(&json)? + "\n").into_bytes(),
+        ),
     ];
     for (file, svg) in doc.figures() {
         files.push((file.to_string(), svg.as_bytes().to_vec()));
@@ -230,9 +232,14 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
     Ok(Built { files, json })
 }
 
-/// The files every report set holds (its figures and copied inputs vary): what an input
-/// must not be before the workflow runs.
-pub const ALWAYS_WRITTEN: [&str; 4] = ["report.html", "report.md", "installation.csv", "report.json"];
+/// The report's files (besides its figures, which vary with its sections).
+pub const REPORT_HTML: &str = "report.html";
+pub const REPORT_MD: &str = "report.md";
+pub const INSTALLATION_CSV: &str = "installation.csv";
+pub const REPORT_JSON: &str = "report.json";
+
+/// The files every report set holds: what an input must not be before the workflow runs.
+pub const ALWAYS_WRITTEN: [&str; 4] = [REPORT_HTML, REPORT_MD, INSTALLATION_CSV, REPORT_JSON];
 
 /// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]).
 pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), ReportError> {

@@ -50,18 +50,24 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
 
 /// The branch-and-bound status in plain words: proven best, or best found.
 fn search_status(o: &Outcome, check: &crate::balance::hardware::Check) -> Block {
-    let s = &o.search;
+    search_callout(&o.search, o.trimmed, o.candidates.len(), check)
+}
+
+/// [`search_status`] of a search `s` with `candidates` candidates (a trim's when
+/// `trimmed`).
+fn search_callout(
+    s: &crate::balance::design::SearchStats,
+    trimmed: bool,
+    candidates: usize,
+    check: &crate::balance::hardware::Check,
+) -> Block {
     let counts = format!(
         "{} head nodes, {} tail queries over {} holes",
         s.nodes, s.tail_queries, s.holes_searched
     );
     // A complete search whose exact ranking is not guaranteed is a caution, not a proof.
-    let complete_tone = if s.ranking_guaranteed() {
-        Tone::Ok
-    } else {
-        Tone::Caution
-    };
-    if s.complete && o.trimmed {
+    let complete_tone = if s.within_half_band() { Tone::Ok } else { Tone::Caution };
+    if s.complete && trimmed {
         Block::Callout {
             tone: complete_tone,
             text: format!(
@@ -75,9 +81,9 @@ fn search_status(o: &Outcome, check: &crate::balance::hardware::Check) -> Block 
             tone: complete_tone,
             text: format!(
                 "Exact search: complete ({counts}). The candidates are the proven {} best configurations of \
-                 the design objective over every hole and weight count{} (docs/balancing.md); the best is {} above \
+                 the design objective (docs/balancing.md) over every hole and weight count{}; the best is {} above \
                  the continuous lower bound.",
-                o.candidates.len(),
+                candidates,
                 workflow::ranking_caveat(s),
                 sig(s.gap, 3)
             ),
@@ -86,10 +92,10 @@ fn search_status(o: &Outcome, check: &crate::balance::hardware::Check) -> Block 
         Block::Callout {
             tone: Tone::Caution,
             text: format!(
-                "Exact search: stopped at its {} ({counts}): {}. The best is {} above the continuous lower bound. \
-                 Raise [check] max_nodes or max_search_s in the payload file to search further.",
-                workflow::stop_limit(check, s, o.trimmed),
-                workflow::stopped_search_proof(s, o.trimmed),
+                "Exact search: stopped at its {} after {counts}: {}. The best is {} above the continuous lower \
+                 bound. Raise [check] max_nodes or max_search_s in the payload file to search further.",
+                workflow::stop_limit(check, s, trimmed),
+                workflow::stopped_search_proof(s, trimmed),
                 sig(s.gap, 3)
             ),
         }
@@ -274,5 +280,53 @@ fn before_after_rows(t: &mut Table, measured: &Estimate, pred: &Estimate) {
         ("Izz/Iyy", measured.ratio_zz_yy(), pred.ratio_zz_yy()),
     ] {
         t.row(vec![label.into(), pm(a.value, a.u), pm(b.value, b.u)]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::balance::design::{Limit, SearchStats};
+    use crate::balance::hardware::Check;
+
+    fn callout(s: &SearchStats, trimmed: bool) -> (bool, String) {
+        let check = Check {
+            max_nodes: 20_000,
+            ..Default::default()
+        };
+        match search_callout(s, trimmed, 5, &check) {
+            Block::Callout { tone, text } => (tone == Tone::Ok, text),
+            _ => panic!("the search status is a callout"),
+        }
+    }
+
+    /// The report's statement of the search: green only for a complete search whose
+    /// ranking holds on the exact objective; a stopped one names its limit and key.
+    #[test]
+    fn the_search_callout_names_its_limit_and_its_caveat() {
+        let (ok, t) = callout(&SearchStats::fixture(true, None, 1e-3, 0.025), false);
+        assert!(
+            ok && t.contains("the proven 5 best configurations") && !t.contains("not guaranteed"),
+            "{t}"
+        );
+        let (ok, t) = callout(&SearchStats::fixture(true, None, 0.02, 0.025), false);
+        assert!(
+            !ok && t.contains("but their exact ranking is not guaranteed: linearisation error 0.020"),
+            "{t}"
+        );
+        let (ok, t) = callout(&SearchStats::fixture(true, None, 0.02, 0.025), true);
+        assert!(!ok && t.contains("not guaranteed on the exact objective"), "{t}");
+        let (ok, t) = callout(&SearchStats::fixture(false, Some(Limit::Nodes), 0.0, 0.025), false);
+        assert!(
+            !ok && t
+                .starts_with("Exact search: stopped at its node limit ([check] max_nodes = 20000) after 1 head nodes"),
+            "{t}"
+        );
+        assert!(!t.contains("node or time"), "{t}");
+        let (_, t) = callout(&SearchStats::fixture(false, Some(Limit::Time), 0.0, 0.025), false);
+        assert!(
+            t.starts_with("Exact search: stopped at its time limit ([check] max_search_s = 60 s)"),
+            "{t}"
+        );
     }
 }
