@@ -93,7 +93,9 @@ pub enum OutputError {
     WouldReplaceInput { output: PathBuf, input: PathBuf },
     #[error("{dir}: not usable as an output directory: {reason}")]
     NotAnOutputDir { dir: PathBuf, reason: String },
-    #[error("{path}: cannot write: {source}")]
+    // The cause is the error's source: the CLI prints the chain ("…: cannot write: File
+    // exists (os error 17)"), so naming it here too printed it twice.
+    #[error("{path}: cannot write")]
     Write {
         path: PathBuf,
         #[source]
@@ -185,6 +187,19 @@ fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
             dir: dir.to_path_buf(),
             reason: "is the current directory (or holds it): write the report into a subdirectory, e.g. --out report"
                 .into(),
+        });
+    }
+    // A dangling symbolic link, or a path under a file, cannot become a directory.
+    if !abs.exists() && fs::symlink_metadata(&abs).is_ok() {
+        return Err(OutputError::NotAnOutputDir {
+            dir: dir.to_path_buf(),
+            reason: "is a symbolic link to nothing".into(),
+        });
+    }
+    if let Some(file) = abs.ancestors().skip(1).find(|a| a.exists()).filter(|a| !a.is_dir()) {
+        return Err(OutputError::NotAnOutputDir {
+            dir: dir.to_path_buf(),
+            reason: format!("lies under the file {}", file.display()),
         });
     }
     let mut owned = Vec::new();

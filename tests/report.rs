@@ -748,3 +748,35 @@ fn report_states_the_paired_floor_comparison() {
         assert!(md.contains("Why below the floor:") && md.contains("Below the floor:"));
     }
 }
+
+/// An --out under a file, or a symbolic link to nothing, is refused before the workflow,
+/// naming why, with nothing written.
+#[test]
+fn report_refuses_an_out_that_cannot_be_a_directory() {
+    let f = crate::util::Fixture::example();
+    let link = f.path("dangling");
+    std::os::unix::fs::symlink(f.path("nothing-here"), &link).unwrap();
+    let under = f.path("holes.csv").join("rep");
+    for (out, why) in [(under, "lies under the file"), (link, "is a symbolic link to nothing")] {
+        let r = run(&[
+            "report",
+            &f.session(),
+            "--payload",
+            f.path("payload.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        crate::util::assert_bad_input(&r, &["not usable as an output directory", why]);
+        assert!(!r.stderr.contains("os error"), "{}", r.stderr);
+    }
+    let mut names: Vec<String> = std::fs::read_dir(f.dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(
+        !names.iter().any(|n| n.starts_with('.')),
+        "nothing left behind: {names:?}"
+    );
+}

@@ -65,6 +65,11 @@ pub struct SearchStats {
     pub band: f64,
     /// Which limit stopped an incomplete search; null when complete.
     pub stopped_by: Option<Limit>,
+    /// The longest tails of the tail tables (1 to 3 weights; docs/balancing.md).
+    pub tail_weights: usize,
+    /// Memory of the table of one weight longer (MB, `Tables::bytes`) when
+    /// `[check] max_table_mb` kept it from being built; null otherwise.
+    pub longer_table_mb: Option<f64>,
     /// Wall time of the search (s); not in the JSON, which must not depend on the
     /// machine (the same seed gives the same document).
     #[serde(skip)]
@@ -112,6 +117,8 @@ impl SearchStats {
             linearisation_error,
             band,
             stopped_by,
+            tail_weights: 3,
+            longer_table_mb: None,
             elapsed_s: 0.0,
             front: Vec::new(),
         }
@@ -1224,6 +1231,13 @@ impl Problem<'_> {
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let (inc, mut sp) = self.linearisation_point(&opts, cont, &order, deadline);
         sp.tails = self.tail_tables(&opts, &sp);
+        let tail_weights = sp.tails.len();
+        // The table the memory limit left out, if one was (fewer positions than its
+        // weights, or more than 2³² tails, are not the limit's doing).
+        let longer_table_mb = (tail_weights < 3 && order.len() > tail_weights)
+            .then(|| Tables::size(&sp.items.items, tail_weights + 1))
+            .filter(|&n| n <= u32::MAX as f64)
+            .map(|n| Tables::bytes(n) / 1e6);
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
         // A change is a weight added to an empty hole, or an installed weight removed or
         // swapped: a configuration of at most `max_weights` weights with n₀ installed
@@ -1291,6 +1305,8 @@ impl Problem<'_> {
                     Limit::Nodes
                 }
             }),
+            tail_weights,
+            longer_table_mb,
             elapsed_s: t0.elapsed().as_secs_f64(),
             front,
         };

@@ -220,6 +220,18 @@ fn design(
             stopped_search_proof(&search, trimmed)
         ));
     }
+    // A stopped search whose tails the memory limit shortened: the key that would let
+    // it search deeper (160 holes by default: three-weight tails need 3.8 GB).
+    if let (false, Some(mb)) = (search.complete, search.longer_table_mb) {
+        warnings.push(format!(
+            "the exact search's tails stop at {} weights: {}-weight tails would take {} MB, above [check] max_table_mb = {}; \
+             on a machine with the memory, raising it lets the search prove more",
+            search.tail_weights,
+            search.tail_weights + 1,
+            crate::report::sig(mb, 2),
+            problem.hw.check.max_table_mb
+        ));
+    }
     if !search.within_half_band() {
         let what = if trimmed {
             "the search's lowest-objective configuration is not guaranteed on the exact objective"
@@ -233,7 +245,16 @@ fn design(
 
 /// "1 node", "N nodes".
 fn node_count(n: usize) -> String {
-    if n == 1 { "1 node".into() } else { format!("{n} nodes") }
+    plural(n, "node")
+}
+
+/// "1 hole", "N holes": a count and its noun.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }
 
 /// The limit that stopped a search, in words with the key that sets it (the warning's
@@ -606,23 +627,25 @@ impl Outcome {
         let sig = crate::report::sig;
         [
             format!(
-                "Continuous optimum (sequential QP, clarabel): {} g over {} holes, objective {} ({} iterations; \
+                "Continuous optimum (sequential QP, clarabel): {} g over {}, objective {} ({} iterations; \
                  linearisation error {}).",
                 sig(c.added_mass_kg * 1e3, 3),
-                c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(),
+                plural(c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(), "hole"),
                 sig(c.objective, 3),
                 c.iterations,
                 sig(c.linearisation_error, 2)
             ),
             format!(
-                "Exact discrete search: {} nodes over {} holes, {}; gap to the continuous lower bound {} \
+                "Exact discrete search: {} over {}, {}; gap to the continuous lower bound {} \
                  (linearisation error {}).",
-                s.nodes,
-                s.holes_searched,
-                if s.complete {
-                    format!("complete: {}", complete_search_proof(s, self.trimmed))
-                } else {
-                    format!("stopped at its limit: {}", stopped_search_proof(s, self.trimmed))
+                node_count(s.nodes),
+                plural(s.holes_searched, "hole"),
+                match s.stopped_by {
+                    None => format!("complete: {}", complete_search_proof(s, self.trimmed)),
+                    Some(Limit::Time) =>
+                        format!("stopped at its time limit: {}", stopped_search_proof(s, self.trimmed)),
+                    Some(Limit::Nodes) =>
+                        format!("stopped at its node limit: {}", stopped_search_proof(s, self.trimmed)),
                 },
                 sig(s.gap, 3),
                 sig(s.linearisation_error, 2)

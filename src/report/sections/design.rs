@@ -62,8 +62,14 @@ fn search_callout(
     check: &crate::balance::hardware::Check,
 ) -> Block {
     let counts = format!(
-        "{} head nodes, {} tail queries over {} holes",
-        s.nodes, s.tail_queries, s.holes_searched
+        "{}, {} over {}",
+        workflow::plural(s.nodes, "head node"),
+        if s.tail_queries == 1 {
+            "1 tail query".to_string()
+        } else {
+            format!("{} tail queries", s.tail_queries)
+        },
+        workflow::plural(s.holes_searched, "hole")
     );
     // A complete search whose exact ranking is not guaranteed is a caution, not a proof.
     let complete_tone = if s.within_half_band() { Tone::Ok } else { Tone::Caution };
@@ -92,11 +98,22 @@ fn search_callout(
         Block::Callout {
             tone: Tone::Caution,
             text: format!(
-                "Exact search: stopped at its {} after {counts}: {}. The best is {} above the continuous lower \
-                 bound. Raise [check] max_nodes or max_search_s in the payload file to search further.",
+                "Exact search: stopped at its {} after {counts}: {}. {} {} above the continuous lower bound.{}",
                 workflow::stop_limit(check, s, trimmed),
                 workflow::stopped_search_proof(s, trimmed),
-                sig(s.gap, 3)
+                if trimmed {
+                    "Its lowest-objective configuration is"
+                } else {
+                    "The best candidate is"
+                },
+                sig(s.gap, 3),
+                // Under a trim the candidates do not depend on the search: no advice to
+                // search further.
+                if trimmed {
+                    ""
+                } else {
+                    " Raise [check] max_nodes or max_search_s in the payload file to search further."
+                }
             ),
         }
     }
@@ -319,7 +336,7 @@ mod tests {
         let (ok, t) = callout(&SearchStats::fixture(false, Some(Limit::Nodes), 0.0, 0.025), false);
         assert!(
             !ok && t
-                .starts_with("Exact search: stopped at its node limit ([check] max_nodes = 20000) after 1 head nodes"),
+                .starts_with("Exact search: stopped at its node limit ([check] max_nodes = 20000) after 1 head node, 0 tail queries over 40 holes"),
             "{t}"
         );
         assert!(!t.contains("node or time"), "{t}");
