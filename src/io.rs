@@ -64,24 +64,43 @@ where
 /// lone `\n` and lone `\r` ends a line, as in every common editor. Every line number
 /// spinbal cites (errors, warnings, `--exclude SET:LINE`) comes from here.
 pub fn editor_line(text: &str, byte: usize) -> u64 {
-    let b = text.as_bytes();
-    let end = byte.min(b.len());
-    let mut line = 1u64;
-    let mut i = 0;
-    while i < end {
-        match b[i] {
-            b'\r' => {
-                line += 1;
-                if i + 1 < end && b[i + 1] == b'\n' {
-                    i += 1;
+    EditorLines::new(text).line(byte)
+}
+
+/// The line breaks of a text, indexed once so that the line of every record of a file
+/// costs a binary search, not a count from the start ([`editor_line`]'s rules; a
+/// 44 000-row holes.csv spent 75 % of its reading counting).
+pub struct EditorLines {
+    /// Byte offset where each line break starts (the `\r` of a `\r\n`).
+    breaks: Vec<usize>,
+}
+
+impl EditorLines {
+    pub fn new(text: &str) -> Self {
+        let b = text.as_bytes();
+        let mut breaks = Vec::new();
+        let mut i = 0;
+        while i < b.len() {
+            match b[i] {
+                b'\r' => {
+                    breaks.push(i);
+                    if b.get(i + 1) == Some(&b'\n') {
+                        i += 1;
+                    }
                 }
+                b'\n' => breaks.push(i),
+                _ => {}
             }
-            b'\n' => line += 1,
-            _ => {}
+            i += 1;
         }
-        i += 1;
+        Self { breaks }
     }
-    line
+
+    /// The 1-based editor line of byte offset `byte`: one more than the breaks that
+    /// start before it.
+    pub fn line(&self, byte: usize) -> u64 {
+        1 + self.breaks.partition_point(|&s| s < byte) as u64
+    }
 }
 
 /// Errors of the output guards and the atomic file-set writer.
@@ -416,6 +435,31 @@ pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// The indexed lines equal a count from the start, break by break (`\r\n`, lone
+        /// `\n`, lone `\r`), at every byte offset, including between a `\r` and its `\n`.
+        #[test]
+        fn indexed_lines_equal_a_count_from_the_start(text in "[a\r\n]{0,40}") {
+            let lines = EditorLines::new(&text);
+            let b = text.as_bytes();
+            for byte in 0..=b.len() + 1 {
+                let (mut line, mut i) = (1u64, 0);
+                while i < byte.min(b.len()) {
+                    if b[i] == b'\r' {
+                        line += 1;
+                        if i + 1 < byte.min(b.len()) && b[i + 1] == b'\n' {
+                            i += 1;
+                        }
+                    } else if b[i] == b'\n' {
+                        line += 1;
+                    }
+                    i += 1;
+                }
+                proptest::prop_assert_eq!(lines.line(byte), line, "{:?} at {}", text, byte);
+            }
+        }
+    }
 
     #[test]
     fn editor_lines_for_every_line_ending() {

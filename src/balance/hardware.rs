@@ -409,6 +409,7 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
         opt("position_u_m"),
     );
     let mut out: Vec<Hole> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for (line, r) in rows {
         let id = r[ci].to_string();
         if id.is_empty() {
@@ -418,7 +419,8 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 message: "`hole` is empty: every hole needs an id".into(),
             });
         }
-        if out.iter().any(|x| x.id == id) {
+        // A set: a list search made reading 44 000 holes quadratic.
+        if !seen.insert(id.to_string()) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),
                 line,

@@ -280,7 +280,7 @@ fn lone_cr_to_lf(text: &str) -> String {
 /// The editor line of the record the csv reader starts at `byte`: the reader's
 /// position is where it began reading, before the blank and `#` comment lines it
 /// skipped, so those are skipped here too.
-fn record_line(text: &str, byte: usize) -> u64 {
+fn record_line(text: &str, lines: &crate::io::EditorLines, byte: usize) -> u64 {
     let b = text.as_bytes();
     let mut i = byte.min(b.len());
     loop {
@@ -302,7 +302,7 @@ fn record_line(text: &str, byte: usize) -> u64 {
             i += 1;
         }
     }
-    crate::io::editor_line(text, i)
+    lines.line(i)
 }
 
 /// A CSV file: its header and its rows with their line numbers.
@@ -325,6 +325,7 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
     // offsets and editor lines are unchanged, and the csv reader's comment and record
     // handling (which ends comments at LF only) sees ordinary lines.
     let text = lone_cr_to_lf(&text);
+    let lines = crate::io::EditorLines::new(&text);
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(false)
@@ -345,14 +346,14 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         if !h.is_empty() && header[..i].contains(h) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),
-                line: record_line(&text, 0),
+                line: record_line(&text, &lines, 0),
                 message: format!("the header names column `{h}` twice"),
             });
         }
     }
     // Lines are the editor's: from each record's byte offset, for any line ending
     // (the csv crate's own line counter is off by one after CRLF).
-    let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, p.byte() as usize));
+    let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, &lines, p.byte() as usize));
     let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| SessionError::Csv {
