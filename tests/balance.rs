@@ -489,22 +489,13 @@ fn counts_beyond_the_stock_are_not_searched() {
 #[test]
 fn shortened_tails_name_the_table_limit() {
     let f = Fixture::example();
-    f.cap_search(20_000);
-    let r = run(&[
-        "balance",
-        &f.session(),
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-        "--json",
-        "--runs",
-        "2",
-        "--mc-draws",
-        "0",
-        "--candidates",
-        "1",
-    ]);
-    assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
-    let s = &json(&r)["search"];
+    let (v, stderr) = limited_balance(
+        &f,
+        "session.toml",
+        "payload.toml",
+        "max_nodes = 20000\nmax_table_mb = 1",
+    );
+    let s = &v["search"];
     assert_eq!(s["tail_weights"], 2, "{s}");
     let mb = s["longer_table_mb"].as_f64().unwrap();
     assert!(
@@ -512,10 +503,8 @@ fn shortened_tails_name_the_table_limit() {
         "the example's three-weight table is about 42 MB: {mb}"
     );
     assert!(
-        r.stderr
-            .contains("the exact search's tails stop at 2 weights: 3-weight tails would take")
-            && r.stderr.contains("above [check] max_table_mb = 1;"),
-        "{}",
-        r.stderr
+        stderr.contains("the exact search's tails stop at 2 weights: 3-weight tails would take")
+            && stderr.contains("above [check] max_table_mb = 1;"),
+        "{stderr}"
     );
 }
