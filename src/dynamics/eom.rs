@@ -646,7 +646,8 @@ struct BatchMinima<const L: usize> {
     drift: [f64; L],
 }
 
-/// ω̇, ė of every lane: the expressions of `rot_derivative` with M = 0.
+/// ω̇ and 2ė of every lane: the expressions of `rot_derivative` with M = 0, the
+/// quaternion rows without their ½ (folded into their steps in `batch_body`).
 #[inline(always)]
 fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
     let mut d = [[0.0; L]; 7];
@@ -658,10 +659,14 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64
         d[0][l] = g[0][l] * w2 * w3 + 0.0 * inv[0][l];
         d[1][l] = g[1][l] * w3 * w1 + 0.0 * inv[1][l];
         d[2][l] = g[2][l] * w1 * w2 + 0.0 * inv[2][l];
-        d[3][l] = 0.5 * (-w1 * e1 - w2 * e2 - w3 * e3);
-        d[4][l] = 0.5 * (w1 * e0 + w3 * e2 - w2 * e3);
-        d[5][l] = 0.5 * (w2 * e0 - w3 * e1 + w1 * e3);
-        d[6][l] = 0.5 * (w3 * e0 + w2 * e1 - w1 * e2);
+        // NOTE: twice ė: the ½ is folded into the step sizes of the quaternion rows
+        // (`batch_body`). Scaling by a power of two is exact, so hq·(2ė) with hq = ½h
+        // rounds as h·ė does and the result is the scalar path's to the bit (short of
+        // subnormal rates, which a spinning body never has).
+        d[3][l] = -w1 * e1 - w2 * e2 - w3 * e3;
+        d[4][l] = w1 * e0 + w3 * e2 - w2 * e3;
+        d[5][l] = w2 * e0 - w3 * e1 + w1 * e3;
+        d[6][l] = w3 * e0 + w2 * e1 - w1 * e2;
     }
     d
 }
@@ -806,29 +811,36 @@ fn batch_body<const L: usize, const SKIP: bool>(
         let h = if k + 1 == n { t_final_s - t } else { dt_s };
         let hh = 0.5 * h;
         let h6 = h / 6.0;
+        // The step of each row: the quaternion rows' derivatives are twice ė
+        // ([`batch_deriv`]), so their steps are halved (exactly).
+        let row = |s: usize, step: f64| if s < 3 { step } else { 0.5 * step };
         let k1 = batch_deriv(&c.gyro, &c.inv, &y);
         let mut tmp = [[0.0; L]; 7];
         for s in 0..7 {
+            let hs = row(s, hh);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + hh * k1[s][l];
+                tmp[s][l] = y[s][l] + hs * k1[s][l];
             }
         }
         let k2 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
+            let hs = row(s, hh);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + hh * k2[s][l];
+                tmp[s][l] = y[s][l] + hs * k2[s][l];
             }
         }
         let k3 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
+            let hs = row(s, h);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + h * k3[s][l];
+                tmp[s][l] = y[s][l] + hs * k3[s][l];
             }
         }
         let k4 = batch_deriv(&c.gyro, &c.inv, &tmp);
         for s in 0..7 {
+            let hs = row(s, h6);
             for l in 0..L {
-                y[s][l] += h6 * (k1[s][l] + 2.0 * (k2[s][l] + k3[s][l]) + k4[s][l]);
+                y[s][l] += hs * (k1[s][l] + 2.0 * (k2[s][l] + k3[s][l]) + k4[s][l]);
             }
         }
         if SKIP {
