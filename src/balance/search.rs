@@ -340,13 +340,9 @@ impl Problem<'_> {
         // Each table's memory ([`Tables::bytes`]) within `[check] max_table_mb` (default
         // 512 MB); beyond it the tails stay shorter. The one-weight table (one tail per
         // option, at most 65 534) is always built, so that every count can be searched.
-        // NOTE: a table indexes its tails in 32 bits, so one of more is never built.
         let limit_bytes = self.hw.check.max_table_mb * 1e6;
         (1..=3)
-            .take_while(|&t| {
-                let tails = Tables::size(&sp.items.items, t);
-                t == 1 || (tails <= u32::MAX as f64 && Tables::bytes(tails) <= limit_bytes)
-            })
+            .take_while(|&t| t == 1 || table_bytes(sp, t).is_some_and(|b| b <= limit_bytes))
             .map_while(|t| Tables::new(&sp.items.items, t, sp.nr, admissible))
             .collect()
     }
@@ -373,6 +369,14 @@ impl Problem<'_> {
         let mass: f64 = fixed.iter().map(|x| opt(x).delta_kg).fold(0.0, |m, d| m + d);
         over_stock || (sp.monotone && mass > self.hw.targets.max_added_mass_kg * (1.0 + 1e-12))
     }
+}
+
+/// The memory of the table of `t`-weight tails of `sp` (bytes, [`Tables::bytes`]);
+/// `None` for more than 2³² tails, which its tree cannot index (32-bit offsets), so such
+/// a table is never built.
+fn table_bytes(sp: &Space, t: usize) -> Option<f64> {
+    let tails = Tables::size(&sp.items.items, t);
+    (tails <= u32::MAX as f64).then(|| Tables::bytes(tails))
 }
 
 /// The tail tables index the options (a hole and a change of its part) in 16 bits
@@ -1235,9 +1239,9 @@ impl Problem<'_> {
         // The table the memory limit left out, if one was (fewer positions than its
         // weights, or more than 2³² tails, are not the limit's doing).
         let longer_table_mb = (tail_weights < 3 && order.len() > tail_weights)
-            .then(|| Tables::size(&sp.items.items, tail_weights + 1))
-            .filter(|&n| n <= u32::MAX as f64)
-            .map(|n| Tables::bytes(n) / 1e6);
+            .then(|| table_bytes(&sp, tail_weights + 1))
+            .flatten()
+            .map(|b| b / 1e6);
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
         // A change is a weight added to an empty hole, or an installed weight removed or
         // swapped: a configuration of at most `max_weights` weights with n₀ installed

@@ -250,10 +250,15 @@ fn node_count(n: usize) -> String {
 
 /// "1 hole", "N holes": a count and its noun.
 pub fn plural(n: usize, noun: &str) -> String {
+    counted(n, noun, &format!("{noun}s"))
+}
+
+/// "1 tail query", "N tail queries": a count with the noun's singular or plural.
+pub fn counted(n: usize, one: &str, many: &str) -> String {
     if n == 1 {
-        format!("1 {noun}")
+        format!("1 {one}")
     } else {
-        format!("{n} {noun}s")
+        format!("{n} {many}")
     }
 }
 
@@ -661,19 +666,15 @@ mod tests {
     use crate::measure::{MeasureOptions, measure};
     use std::path::Path;
 
-    fn stats(complete: bool, stopped_by: Option<Limit>, linearisation_error: f64, band: f64) -> SearchStats {
-        SearchStats::fixture(complete, stopped_by, linearisation_error, band)
-    }
-
     /// A complete search whose linearisation error exceeds half its band says that the
     /// exact ranking is not guaranteed, in the same statement as the proof; within the
     /// band it says nothing more.
     #[test]
     fn a_complete_search_names_an_unguaranteed_ranking() {
-        let ok = stats(true, None, 1e-3, 0.025);
+        let ok = SearchStats::fixture(true, None, 1e-3, 0.025);
         assert!(ok.within_half_band());
         assert_eq!(complete_search_proof(&ok, false), "the candidates proven best");
-        let wide = stats(true, None, 0.02, 0.025);
+        let wide = SearchStats::fixture(true, None, 0.02, 0.025);
         assert!(!wide.within_half_band());
         let excess = "linearisation error 0.020 exceeds half the re-evaluation band (0.013 of 0.025)";
         let t = complete_search_proof(&wide, false);
@@ -699,12 +700,12 @@ mod tests {
             max_search_s: 2.5,
             ..Default::default()
         };
-        let time = stats(false, Some(Limit::Time), 0.0, 0.025);
+        let time = SearchStats::fixture(false, Some(Limit::Time), 0.0, 0.025);
         assert_eq!(
             stop_limit(&check, &time, false),
             "time limit ([check] max_search_s = 2.5 s)"
         );
-        let nodes = stats(false, Some(Limit::Nodes), 0.0, 0.025);
+        let nodes = SearchStats::fixture(false, Some(Limit::Nodes), 0.0, 0.025);
         assert_eq!(stop_limit(&check, &nodes, false), "node limit ([check] max_nodes = 5)");
         assert_eq!(
             stop_limit(&check, &nodes, true),

@@ -64,11 +64,7 @@ fn search_callout(
     let counts = format!(
         "{}, {} over {}",
         workflow::plural(s.nodes, "head node"),
-        if s.tail_queries == 1 {
-            "1 tail query".to_string()
-        } else {
-            format!("{} tail queries", s.tail_queries)
-        },
+        workflow::counted(s.tail_queries, "tail query", "tail queries"),
         workflow::plural(s.holes_searched, "hole")
     );
     // A complete search whose exact ranking is not guaranteed is a caution, not a proof.
