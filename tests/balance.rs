@@ -228,6 +228,14 @@ fn bad_payload_files_exit_2() {
             "poi_kg_m2 = -2.0e-6",
             &["payload.toml", "targets.poi_kg_m2", "positive"][..],
         ),
+        // A tolerance finer than any measurement: refused, the value in exponent form
+        // (it used to overflow the QP's objective, "QP solver stopped: NumericalError").
+        (
+            "payload.toml",
+            "com_xy_m = 0.000127",
+            "com_xy_m = 1e-300",
+            &["payload.toml", "`targets.com_xy_m` = 1e-300: must be at least 1e-9 m"][..],
+        ),
         (
             "holes.csv",
             "U01,1,upper,0.085000",

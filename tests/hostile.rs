@@ -235,14 +235,15 @@ fn session_keys() -> KeyGrid {
 
 fn payload_keys() -> KeyGrid {
     let pos = ["-1", "0", "nan", "inf"];
+    let tol = ["-1", "0", "nan", "inf", "1e-300", "1e-13"];
     vec![
-        ("payload.toml", "com_xy_m = 0.000127", "com_xy_m", pos.to_vec()),
-        ("payload.toml", "poi_kg_m2 = 2.0e-6", "poi_kg_m2", pos.to_vec()),
+        ("payload.toml", "com_xy_m = 0.000127", "com_xy_m", tol.to_vec()),
+        ("payload.toml", "poi_kg_m2 = 2.0e-6", "poi_kg_m2", tol.to_vec()),
         (
             "payload.toml",
             "ixx_minus_iyy_kg_m2 = 1.0e-5",
             "ixx_minus_iyy_kg_m2",
-            pos.to_vec(),
+            tol.to_vec(),
         ),
         (
             "payload.toml",

@@ -290,7 +290,7 @@ impl Hardware {
         if f.targets.max_added_mass_kg > 1.0 {
             return Err(key(
                 "targets.max_added_mass_kg",
-                f.targets.max_added_mass_kg.to_string(),
+                crate::error::value_text(f.targets.max_added_mass_kg),
                 "is above 1 kg: the unit is kilograms",
             ));
         }
@@ -539,32 +539,59 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
         ("targets.max_added_mass_kg", t.max_added_mass_kg),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(key(k, v.to_string(), "must be a positive number"));
+            return Err(key(k, crate::error::value_text(v), "must be a positive number"));
         }
     }
     if let Some(z) = t.com_z_m
         && !(z.is_finite() && z > 0.0)
     {
-        return Err(key("targets.com_z_m", z.to_string(), "must be a positive number"));
+        return Err(key(
+            "targets.com_z_m",
+            crate::error::value_text(z),
+            "must be a positive number",
+        ));
+    }
+    // NOTE: floors of 1 nm and 1e-12 kg·m², far below what a mass-properties measurement
+    // resolves (the example's CoM is ±50 µm): residuals are divided by their tolerance and squared,
+    // so a tolerance of 1e-300 overflowed the objective (the QP stopped with
+    // `NumericalError`), and the search's linear model is meaningless long before.
+    for (k, v, floor, unit) in [
+        ("targets.com_xy_m", Some(t.com_xy_m), 1e-9, "m"),
+        ("targets.com_z_m", t.com_z_m, 1e-9, "m"),
+        ("targets.poi_kg_m2", Some(t.poi_kg_m2), 1e-12, "kg·m²"),
+        (
+            "targets.ixx_minus_iyy_kg_m2",
+            Some(t.ixx_minus_iyy_kg_m2),
+            1e-12,
+            "kg·m²",
+        ),
+    ] {
+        if let Some(v) = v.filter(|&v| v < floor) {
+            return Err(key(
+                k,
+                crate::error::value_text(v),
+                &format!("must be at least {floor:e} {unit}: a tolerance finer than any measurement resolves"),
+            ));
+        }
     }
     if !(t.min_inertia_ratio.is_finite() && t.min_inertia_ratio > 0.0) {
         return Err(key(
             "targets.min_inertia_ratio",
-            t.min_inertia_ratio.to_string(),
+            crate::error::value_text(t.min_inertia_ratio),
             "must be positive",
         ));
     }
     if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
         return Err(key(
             "targets.mass_cost_per_kg",
-            t.mass_cost_per_kg.to_string(),
+            crate::error::value_text(t.mass_cost_per_kg),
             "must be non-negative",
         ));
     }
     if !(t.change_cost.is_finite() && t.change_cost >= 0.0) {
         return Err(key(
             "targets.change_cost",
-            t.change_cost.to_string(),
+            crate::error::value_text(t.change_cost),
             "must be non-negative",
         ));
     }
@@ -578,7 +605,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.hole_position_u_m.is_finite() && c.hole_position_u_m >= 0.0) {
         return Err(key(
             "check.hole_position_u_m",
-            c.hole_position_u_m.to_string(),
+            crate::error::value_text(c.hole_position_u_m),
             "must be a non-negative number",
         ));
     }
@@ -590,7 +617,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.max_search_s.is_finite() && (0.0..=1e9).contains(&c.max_search_s)) {
         return Err(key(
             "check.max_search_s",
-            c.max_search_s.to_string(),
+            crate::error::value_text(c.max_search_s),
             "must be a number of seconds from 0 to 1e9",
         ));
     }
@@ -599,7 +626,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.max_table_mb.is_finite() && (1.0..=1e6).contains(&c.max_table_mb)) {
         return Err(key(
             "check.max_table_mb",
-            c.max_table_mb.to_string(),
+            crate::error::value_text(c.max_table_mb),
             "must be a number of megabytes from 1 to 1e6",
         ));
     }

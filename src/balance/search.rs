@@ -253,7 +253,8 @@ impl Run {
     }
 }
 
-/// The pool of the K best leaves plus every leaf within `band` of the K-th.
+/// The pool of the K best leaves plus every leaf within `band` of the K-th, at most
+/// [`MAX_BANDED`] of them beyond the K.
 #[derive(Debug, Clone)]
 struct Pool {
     keep: usize,
@@ -261,13 +262,38 @@ struct Pool {
     leaves: Vec<Leaf>,
 }
 
+/// Most leaves the pool keeps beyond the K best.
+///
+/// A tolerance far below the hardware's (`[targets] com_xy_m = 1e-10`) makes the objective
+/// ~10¹² and puts thousands of configurations within the band (6 752 at 1e-8): every one
+/// was evaluated exactly and compared with the others, and the search ran for minutes. A
+/// full pool prunes at its last leaf, so the band it covers shrinks to
+/// [`Pool::covered_band`], which the search then states.
+// NOTE: 1000, eight times the most measured on the shipped data (118 on 80 holes).
+const MAX_BANDED: usize = 1000;
+
 impl Pool {
     /// Prune threshold: nodes whose bound reaches it cannot enter the pool.
     fn threshold(&self) -> f64 {
         if self.leaves.len() < self.keep {
             f64::INFINITY
+        } else if self.leaves.len() >= self.keep + MAX_BANDED {
+            self.leaves[self.leaves.len() - 1]
+                .lin
+                .min(self.leaves[self.keep - 1].lin + self.band)
         } else {
             self.leaves[self.keep - 1].lin + self.band
+        }
+    }
+
+    /// The band above the K-th best within which every configuration is in the pool:
+    /// `band`, or less once the pool is full ([`MAX_BANDED`]). Every leaf evicted from a
+    /// full pool, and every node pruned, was at or above its last leaf then, and the last
+    /// leaf only falls, so nothing below the last leaf is missing.
+    fn covered_band(leaves: &[Leaf], keep: usize, band: f64) -> f64 {
+        match (leaves.get(keep.max(1) - 1), leaves.len() >= keep + MAX_BANDED) {
+            (Some(kth), true) => band.min(leaves[leaves.len() - 1].lin - kth.lin),
+            _ => band,
         }
     }
 
@@ -277,13 +303,16 @@ impl Pool {
         }
         let pos = self.leaves.partition_point(|l| l.lin <= leaf.lin);
         self.leaves.insert(pos, leaf);
-        let t = self.threshold();
         let keep = self.keep;
-        let mut i = 0;
-        self.leaves.retain(|l| {
-            i += 1;
-            i <= keep || l.lin < t
-        });
+        if self.leaves.len() > keep {
+            let t = self.leaves[keep - 1].lin + self.band;
+            let mut i = 0;
+            self.leaves.retain(|l| {
+                i += 1;
+                i <= keep || l.lin < t
+            });
+        }
+        self.leaves.truncate(keep + MAX_BANDED);
     }
 }
 
@@ -1190,6 +1219,8 @@ impl Problem<'_> {
         // would reorder what an engineer chooses between.
         let band = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
         let run = search(band, &[], lim);
+        // What a full pool covered ([`MAX_BANDED`]), which the statements then use.
+        let band = Pool::covered_band(&run.pool, k, band);
         // A larger error than the band covers: search once more with δ = 4 × that error
         // (the guarantee of docs/balancing.md then holds for errors up to twice it),
         // within what is left of the node limit. Kept only if it completes: otherwise the
@@ -1203,6 +1234,7 @@ impl Problem<'_> {
         if !again.complete {
             return (run, band);
         }
+        let widened = Pool::covered_band(&again.pool, k, 4.0 * e);
         let merged = Run {
             nodes: run.nodes + again.nodes,
             queries: run.queries + again.queries,
@@ -1210,7 +1242,7 @@ impl Problem<'_> {
             qp_failures: run.qp_failures + again.qp_failures,
             ..again
         };
-        (merged, 4.0 * e)
+        (merged, widened)
     }
 
     /// [`Problem::discrete`] with an explicit time limit (s).
@@ -1678,6 +1710,41 @@ mod tests {
             hw,
             installed: vec![None; hw.holes.len()],
         }
+    }
+
+    /// A pool fed more leaves within its band than it keeps: it holds the K best and
+    /// [`MAX_BANDED`] more, prunes at its last leaf, and every leaf offered below that
+    /// last leaf is in it, so the band it states ([`Pool::covered_band`]) is covered.
+    #[test]
+    fn a_full_pool_states_the_band_it_covers() {
+        let (hw, b) = example();
+        let p = plain(&hw, b);
+        let opts = p.options();
+        let config = p.incumbent(&opts, &p.continuous().unwrap()).unwrap();
+        let (keep, band) = (5, 1.0);
+        let mut pool = Pool {
+            keep,
+            band,
+            leaves: Vec::new(),
+        };
+        // Objectives 0.5 down to 0.5 − 0.2 in a scrambled order, all within the band.
+        let n = keep + MAX_BANDED + 500;
+        let lin = |i: usize| 0.5 - 0.2 * ((i * 7919) % n) as f64 / n as f64;
+        for i in 0..n {
+            let mut c = config.clone();
+            c.choice[0] = i;
+            pool.insert(Leaf { lin: lin(i), config: c });
+        }
+        assert_eq!(pool.leaves.len(), keep + MAX_BANDED);
+        let last = pool.leaves.last().unwrap().lin;
+        assert_eq!(pool.threshold(), last);
+        let covered = Pool::covered_band(&pool.leaves, keep, band);
+        assert!((covered - (last - pool.leaves[keep - 1].lin)).abs() < 1e-15 && covered < band);
+        let below = (0..n).filter(|&i| lin(i) < last).count();
+        assert_eq!(below, keep + MAX_BANDED - 1, "every leaf below the last one is kept");
+        // A pool that is not full covers its whole band.
+        pool.leaves.truncate(keep + 3);
+        assert_eq!(Pool::covered_band(&pool.leaves, keep, band), band);
     }
 
     /// The exact search against enumeration of every choice, on layouts of 4–8 holes

@@ -469,7 +469,7 @@ fn check_table(t: &TableSpec, path: &Path) -> Result<Stiffness, SessionError> {
             return Err(key_err(
                 path,
                 "table.stiffness_nm_per_rad",
-                t.stiffness_nm_per_rad.map_or(String::new(), |k| k.to_string()),
+                t.stiffness_nm_per_rad.map_or(String::new(), crate::error::value_text),
                 "give either a stiffness or a [table.calibration], not both",
             ));
         }
@@ -503,7 +503,7 @@ fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
         return Err(key_err(
             path,
             "table.timer_u_s",
-            timer_u_s.to_string(),
+            crate::error::value_text(timer_u_s),
             "must be a non-negative number of seconds",
         ));
     }
@@ -513,7 +513,7 @@ fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
         return Err(key_err(
             path,
             "table.timer_u_s",
-            timer_u_s.to_string(),
+            crate::error::value_text(timer_u_s),
             "is above 0.1 s: the unit is seconds (a period reading's standard uncertainty)",
         ));
     }
@@ -534,7 +534,7 @@ fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, Ses
         return Err(key_err(
             path,
             "table.stiffness_nm_per_rad",
-            k.to_string(),
+            crate::error::value_text(k),
             "must be a positive number",
         ));
     }
@@ -542,7 +542,7 @@ fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, Ses
         return Err(key_err(
             path,
             "table.stiffness_u",
-            u.to_string(),
+            crate::error::value_text(u),
             "must be a non-negative number",
         ));
     }
@@ -555,7 +555,7 @@ fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, S
         return Err(key_err(
             path,
             "table.calibration.inertia_kg_m2",
-            c.inertia_kg_m2.to_string(),
+            crate::error::value_text(c.inertia_kg_m2),
             "must be a positive number",
         ));
     }
@@ -563,7 +563,7 @@ fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, S
         return Err(key_err(
             path,
             "table.calibration.inertia_u_kg_m2",
-            c.inertia_u_kg_m2.to_string(),
+            crate::error::value_text(c.inertia_u_kg_m2),
             "must be a non-negative number",
         ));
     }
@@ -742,7 +742,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         return Err(key_err(
             path,
             "mass.value_kg",
-            m.value_kg.to_string(),
+            crate::error::value_text(m.value_kg),
             "must be a positive number",
         ));
     }
@@ -750,7 +750,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         return Err(key_err(
             path,
             "mass.u_kg",
-            m.u_kg.to_string(),
+            crate::error::value_text(m.u_kg),
             "must be a non-negative number",
         ));
     }

@@ -673,9 +673,13 @@ fn non_negative(key: &str, v: f64, positive: bool) -> Result<(), Invalid> {
     if v.is_finite() && (v > 0.0 || (!positive && v == 0.0)) {
         Ok(())
     } else if positive {
-        Err(invalid(key, v, "must be a positive number"))
+        Err(invalid(key, crate::error::value_text(v), "must be a positive number"))
     } else {
-        Err(invalid(key, v, "must be a non-negative number"))
+        Err(invalid(
+            key,
+            crate::error::value_text(v),
+            "must be a non-negative number",
+        ))
     }
 }
 
@@ -699,7 +703,7 @@ impl Simulation {
         if self.t_final_s / self.dt_s > MAX_STEPS_PER_RUN {
             return Err(invalid(
                 "dt_s",
-                self.dt_s,
+                crate::error::value_text(self.dt_s),
                 "more than 1e8 steps per run; use a larger step",
             ));
         }
@@ -717,7 +721,7 @@ impl Ejection {
         if self.spin_hz > 100.0 {
             return Err(invalid(
                 "spin_hz",
-                self.spin_hz,
+                crate::error::value_text(self.spin_hz),
                 "is above 100 Hz: the unit is Hz (revolutions per second)",
             ));
         }
@@ -784,7 +788,11 @@ impl Requirements {
         // NOTE: angles are at most 180°; a larger limit is a unit mistake.
         for (k, v) in [("coning_deg", self.coning_deg), ("b_field_deg", self.b_field_deg)] {
             if v > 180.0 {
-                return Err(invalid(k, v, "is above 180°: the unit is degrees"));
+                return Err(invalid(
+                    k,
+                    crate::error::value_text(v),
+                    "is above 180°: the unit is degrees",
+                ));
             }
         }
         Ok(())
