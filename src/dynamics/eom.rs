@@ -627,8 +627,6 @@ fn batch_avx2<const L: usize, const SKIP: bool>(
 struct BatchConsts<const L: usize> {
     /// (I2 − I3)/I1 etc.
     gyro: [[f64; L]; 3],
-    /// 1/I.
-    inv: [[f64; L]; 3],
     /// Principal moments I (kg·m²) for H = I∘ω.
     mom: [[f64; L]; 3],
     /// Boom axis in P.
@@ -649,20 +647,20 @@ struct BatchMinima<const L: usize> {
 /// ω̇ and 2ė of every lane: the expressions of `rot_derivative` with M = 0, the
 /// quaternion rows without their ½ (folded into their steps in `batch_body`).
 #[inline(always)]
-fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], inv: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
+fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L]; 7] {
     let mut d = [[0.0; L]; 7];
     for l in 0..L {
         let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
         let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-        // NOTE: the `+ 0·(1/I)` is kept so the rounding (−0 + 0 = +0, NaN for a NaN
-        // body) matches the scalar path exactly.
-        d[0][l] = g[0][l] * w2 * w3 + 0.0 * inv[0][l];
-        d[1][l] = g[1][l] * w3 * w1 + 0.0 * inv[1][l];
-        d[2][l] = g[2][l] * w1 * w2 + 0.0 * inv[2][l];
-        // NOTE: twice ė: the ½ is folded into the step sizes of the quaternion rows
-        // (`batch_body`). Scaling by a power of two is exact, so hq·(2ė) with hq = ½h
-        // rounds as h·ė does and the result is the scalar path's to the bit (short of
-        // subnormal rates, which a spinning body never has).
+        // NOTE: `+ 0.0` where the scalar path adds M·(1/I) = 0·(1/I): the same bits for
+        // every finite positive 1/I (0·(1/I) = +0, and x + 0 turns −0 into +0 as there),
+        // without three multiplications per evaluation. For a non-positive or infinite
+        // 1/I the two differ at most in the sign of a zero, or ∞ against NaN in a run that
+        // is non-finite either way; neither reaches κ, β or the drift (test
+        // `a_batch_with_a_degenerate_moment_equals_the_scalar_path`).
+        d[0][l] = g[0][l] * w2 * w3 + 0.0;
+        d[1][l] = g[1][l] * w3 * w1 + 0.0;
+        d[2][l] = g[2][l] * w1 * w2 + 0.0;
         d[3][l] = -w1 * e1 - w2 * e2 - w3 * e3;
         d[4][l] = w1 * e0 + w3 * e2 - w2 * e3;
         d[5][l] = w2 * e0 - w3 * e1 + w1 * e3;
@@ -778,7 +776,6 @@ fn batch_body<const L: usize, const SKIP: bool>(
 ) -> [RunResult; L] {
     let mut c = BatchConsts {
         gyro: [[0.0; L]; 3],
-        inv: [[0.0; L]; 3],
         mom: [[0.0; L]; 3],
         boom: [[0.0; L]; 3],
         axis: [[0.0; L]; 3],
@@ -789,7 +786,6 @@ fn batch_body<const L: usize, const SKIP: bool>(
         let m = RotationalModel::new(moments_kg_m2[l], ZeroMoment);
         for k in 0..3 {
             c.gyro[k][l] = m.gyro[k];
-            c.inv[k][l] = m.inv_i[k];
             c.mom[k][l] = probes[l].moments[k];
             c.boom[k][l] = probes[l].boom_p[k];
             c.axis[k][l] = probes[l].axis_p[k];
@@ -814,7 +810,7 @@ fn batch_body<const L: usize, const SKIP: bool>(
         // The step of each row: the quaternion rows' derivatives are twice ė
         // ([`batch_deriv`]), so their steps are halved (exactly).
         let row = |s: usize, step: f64| if s < 3 { step } else { 0.5 * step };
-        let k1 = batch_deriv(&c.gyro, &c.inv, &y);
+        let k1 = batch_deriv(&c.gyro, &y);
         let mut tmp = [[0.0; L]; 7];
         for s in 0..7 {
             let hs = row(s, hh);
@@ -822,21 +818,21 @@ fn batch_body<const L: usize, const SKIP: bool>(
                 tmp[s][l] = y[s][l] + hs * k1[s][l];
             }
         }
-        let k2 = batch_deriv(&c.gyro, &c.inv, &tmp);
+        let k2 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, hh);
             for l in 0..L {
                 tmp[s][l] = y[s][l] + hs * k2[s][l];
             }
         }
-        let k3 = batch_deriv(&c.gyro, &c.inv, &tmp);
+        let k3 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, h);
             for l in 0..L {
                 tmp[s][l] = y[s][l] + hs * k3[s][l];
             }
         }
-        let k4 = batch_deriv(&c.gyro, &c.inv, &tmp);
+        let k4 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, h6);
             for l in 0..L {
@@ -1090,6 +1086,40 @@ mod tests {
         let a = run_rotational_batch([i; 2], [probe; 2], [y0; 2], 0.3, 0.001);
         let b = run_rotational_batch_on::<2, false>(Kernel::Baseline, [i; 2], [probe; 2], [y0; 2], 0.3, 0.001);
         assert_eq!(a, b);
+    }
+
+    /// Lanes where the batch's `+ 0.0` and the scalar path's `+ 0·(1/I)` differ (a
+    /// negative moment: 0·(1/I) = −0; a zero moment: 0·∞ = NaN), with rates of −0, give
+    /// the scalar path's κ, β and drift bit for bit on every kernel path, as does the
+    /// physical lane beside them.
+    #[test]
+    fn a_batch_with_a_degenerate_moment_equals_the_scalar_path() {
+        use crate::dynamics::kernel::Kernel;
+        let pf = cad();
+        let i = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let moments = [[-i[0], i[1], i[2]], [0.0, i[1], i[2]], i];
+        let probe = AngleProbe::new(&pf, Vector3::z(), BetaAxis::Boom);
+        let mut y0 = EjectionInit::nominal().state7(&pf);
+        (y0[0], y0[1]) = (-0.0, -0.0);
+        let s = RunSettings {
+            t_final_s: 0.05,
+            dt_s: 0.001,
+            method: Method::Rk4,
+        };
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        for kernel in Kernel::ALL.into_iter().filter(|k| k.supported()) {
+            let batch = run_rotational_batch_on::<3, false>(kernel, moments, [probe; 3], [y0; 3], s.t_final_s, s.dt_s);
+            for (k, m) in moments.iter().enumerate() {
+                let one = run_rotational(&RotationalModel::new(*m, ZeroMoment), &probe, y0, &s);
+                assert!(
+                    same(batch[k].kappa_max_deg, one.kappa_max_deg)
+                        && same(batch[k].beta_max_deg, one.beta_max_deg)
+                        && same(batch[k].quat_norm_drift, one.quat_norm_drift),
+                    "{kernel}, lane {k}: {:?} against {one:?}",
+                    batch[k]
+                );
+            }
+        }
     }
 
     /// The CAD tensor with no dispersion cones ≈ 2.37° (Table 5.2 pointing row).
