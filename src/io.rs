@@ -261,9 +261,12 @@ fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
 /// one at `dir` (and at worst a hidden `.NAME.new-*`/`.NAME.old-*` directory beside
 /// it, removed or restored by the next run); an error removes the temporary
 /// directory. File names may contain `/` (a subdirectory of the set). `dir` must be
-/// new, empty, or a set spinbal wrote (listed in [`SET_MANIFEST`]); entries of an
-/// earlier set that the new one does not replace are carried over.
-pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), OutputError> {
+/// new, empty, or a set spinbal wrote (listed in [`SET_MANIFEST`]). The new set replaces
+/// the earlier one whole, except its top-level entries named in `keep`, which are carried
+/// over unless the new set writes them (the demo's `inputs/` under the report made from
+/// them): a report of a trim over a design report does not leave the design's front
+/// figure beside it.
+pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) -> Result<(), OutputError> {
     let err = |path: &Path| {
         let path = path.to_path_buf();
         move |source| OutputError::Write { path, source }
@@ -285,7 +288,7 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), O
     let result = (|| {
         fs::create_dir(&tmp).map_err(err(&tmp))?;
         for n in &owned {
-            if !manifest.contains(n) && abs.join(n).exists() {
+            if !manifest.contains(n) && keep.contains(&n.as_str()) && abs.join(n).exists() {
                 copy_all(&abs.join(n), &tmp.join(n)).map_err(err(&abs.join(n)))?;
                 manifest.push(n.clone());
             }
@@ -485,14 +488,29 @@ mod tests {
     fn file_set_appears_whole_and_leaves_nothing_behind() {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("rep");
-        write_set_atomic(&out, &[("a".into(), b"1".to_vec()), ("in/x".into(), b"1".to_vec())]).unwrap();
-        write_set_atomic(&out, &[("a".into(), b"2".to_vec()), ("b".into(), b"2".to_vec())]).unwrap();
+        write_set_atomic(
+            &out,
+            &[("a".into(), b"1".to_vec()), ("in/x".into(), b"1".to_vec())],
+            &[],
+        )
+        .unwrap();
+        write_set_atomic(
+            &out,
+            &[("a".into(), b"2".to_vec()), ("b".into(), b"2".to_vec())],
+            &["in"],
+        )
+        .unwrap();
         assert_eq!(fs::read_to_string(out.join("a")).unwrap(), "2");
         assert_eq!(
             fs::read_to_string(out.join("in/x")).unwrap(),
             "1",
-            "an earlier set's entry is kept"
+            "an earlier set's entry named to keep is kept"
         );
+        // One not named is not: a set replaces the earlier set whole.
+        write_set_atomic(&out, &[("a".into(), b"2".to_vec())], &["b"]).unwrap();
+        assert!(!out.join("in").exists());
+        assert_eq!(fs::read_to_string(out.join("b")).unwrap(), "2");
+        write_set_atomic(&out, &[("a".into(), b"2".to_vec()), ("b".into(), b"2".to_vec())], &[]).unwrap();
         let names: Vec<_> = fs::read_dir(d.path())
             .unwrap()
             .flatten()
@@ -501,22 +519,22 @@ mod tests {
         assert_eq!(names.len(), 1, "{names:?}");
         // A file spinbal did not write makes the directory unusable, and stays.
         fs::write(out.join("mine.txt"), "keep").unwrap();
-        let e = write_set_atomic(&out, &[("a".into(), b"3".to_vec())]).unwrap_err();
+        let e = write_set_atomic(&out, &[("a".into(), b"3".to_vec())], &[]).unwrap_err();
         assert!(e.to_string().contains("mine.txt"), "{e}");
         assert_eq!(fs::read_to_string(out.join("a")).unwrap(), "2");
         fs::remove_file(out.join("mine.txt")).unwrap();
         // The current directory is never swapped out.
         let cwd = std::env::current_dir().unwrap();
         assert!(
-            write_set_atomic(&cwd, &[])
+            write_set_atomic(&cwd, &[], &[])
                 .unwrap_err()
                 .to_string()
                 .contains("current directory")
         );
         // A stale backup from a run killed mid-swap is restored when the target is gone.
         fs::rename(&out, d.path().join(".rep.old-1")).unwrap();
-        write_set_atomic(&d.path().join("other"), &[]).unwrap();
-        write_set_atomic(&out, &[("c".into(), b"3".to_vec())]).unwrap();
+        write_set_atomic(&d.path().join("other"), &[], &[]).unwrap();
+        write_set_atomic(&out, &[("c".into(), b"3".to_vec())], &["a"]).unwrap();
         assert_eq!(
             fs::read_to_string(out.join("a")).unwrap(),
             "2",

@@ -749,6 +749,31 @@ fn report_states_the_paired_floor_comparison() {
     }
 }
 
+/// A report written over an earlier set replaces it whole: a figure of that set's
+/// (readings of a set this session does not have) and its `inputs/` (the copies a demo
+/// made, which this report was not made from) are gone; the demo's own report, made
+/// from its `inputs/`, keeps them (`shared_demo`).
+#[test]
+fn a_report_replaces_an_earlier_set_whole() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    let earlier = [
+        ("inputs/session.toml".to_string(), b"# a demo's copy\n".to_vec()),
+        ("readings-gone.svg".to_string(), b"<svg/>\n".to_vec()),
+    ];
+    spinbal::io::write_set_atomic(&out, &earlier, &[]).unwrap();
+    let r = report_into(&out, &[]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(out.join("report.html").exists());
+    assert!(!out.join("inputs").exists(), "a stale inputs/ beside the report");
+    assert!(
+        !out.join("readings-gone.svg").exists(),
+        "a stale figure beside the report"
+    );
+    let (demo, _) = shared_demo();
+    assert!(demo.path().join("inputs/session.toml").exists());
+}
+
 /// An --out under a file, or a symbolic link to nothing, is refused before the workflow,
 /// naming why, with nothing written.
 #[test]

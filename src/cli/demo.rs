@@ -53,20 +53,21 @@ pub fn write_example(dir: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes the shipped example into `out/inputs/` as part of the demo's output set, so
-/// the report set written next into `out` carries it over.
+/// Writes the shipped example into `out/inputs/` as the demo's output set (replacing an
+/// earlier set whole); the report written next into `out` is made from these files and
+/// keeps them ([`spinbal::report::write`]).
 fn write_example_set(out: &std::path::Path) -> anyhow::Result<()> {
     let files: Vec<(String, Vec<u8>)> = EXAMPLE
         .iter()
-        .map(|(n, t)| (format!("inputs/{n}"), t.as_bytes().to_vec()))
+        .map(|(n, t)| (format!("{}/{n}", spinbal::report::INPUTS_DIR), t.as_bytes().to_vec()))
         .collect();
-    spinbal::io::write_set_atomic(out, &files)?;
+    spinbal::io::write_set_atomic(out, &files, &[])?;
     Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
-    let inputs = args.out.join("inputs");
+    let inputs = args.out.join(spinbal::report::INPUTS_DIR);
     write_example_set(&args.out)?;
     let p = produce(&super::report::Request {
         session: &inputs.join("session.toml"),

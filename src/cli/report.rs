@@ -176,7 +176,11 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         &outputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
     )?;
-    write(r.out, &built.files)?;
+    write(
+        r.out,
+        &built.files,
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     Ok(Produced {
         out: r.out.to_path_buf(),
         json: built.json,

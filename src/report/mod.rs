@@ -241,7 +241,30 @@ pub const REPORT_JSON: &str = "report.json";
 /// The files every report set holds: what an input must not be before the workflow runs.
 pub const ALWAYS_WRITTEN: [&str; 4] = [REPORT_HTML, REPORT_MD, INSTALLATION_CSV, REPORT_JSON];
 
-/// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]).
-pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), ReportError> {
-    crate::io::write_set_atomic(dir, files).map_err(ReportError::Output)
+/// The directory of a set's input copies (`demo` writes the example there and reports
+/// from it).
+pub const INPUTS_DIR: &str = "inputs";
+
+/// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]),
+/// made from the files `inputs`. It replaces an earlier set whole, figures included
+/// (which vary with the sections), except an `inputs/` this report was made from (the
+/// demo's): a report never sits beside figures or input copies that are not its own.
+pub fn write(dir: &Path, files: &[(String, Vec<u8>)], inputs: &[&Path]) -> Result<(), ReportError> {
+    let keep: &[&str] = if made_from_set_inputs(dir, inputs) {
+        &[INPUTS_DIR]
+    } else {
+        &[]
+    };
+    crate::io::write_set_atomic(dir, files, keep).map_err(ReportError::Output)
+}
+
+/// Whether any of `inputs` lies in `dir/inputs/` (compared as canonical paths).
+fn made_from_set_inputs(dir: &Path, inputs: &[&Path]) -> bool {
+    let Ok(set_inputs) = std::fs::canonicalize(dir.join(INPUTS_DIR)) else {
+        return false;
+    };
+    inputs
+        .iter()
+        .filter_map(|p| std::fs::canonicalize(p).ok())
+        .any(|p| p.starts_with(&set_inputs))
 }
