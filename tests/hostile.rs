@@ -81,6 +81,15 @@ fn run_all(cases: Vec<Case>) -> usize {
             }
             _ => {}
         }
+        // A number is quoted readably: 1e-300, never three hundred digits.
+        let longest_digits = stderr
+            .split(|ch: char| !ch.is_ascii_digit())
+            .map(str::len)
+            .max()
+            .unwrap_or(0);
+        if longest_digits > 24 {
+            why.push(format!("a number of {longest_digits} digits in the message"));
+        }
         let after = snapshot(&f);
         for (name, bytes) in &before {
             if after.get(name) != Some(bytes) {
@@ -234,7 +243,6 @@ fn session_keys() -> KeyGrid {
 }
 
 fn payload_keys() -> KeyGrid {
-    let pos = ["-1", "0", "nan", "inf"];
     let tol = ["-1", "0", "nan", "inf", "1e-300", "1e-13"];
     vec![
         ("payload.toml", "com_xy_m = 0.000127", "com_xy_m", tol.to_vec()),
@@ -249,7 +257,7 @@ fn payload_keys() -> KeyGrid {
             "payload.toml",
             "min_inertia_ratio = 1.25",
             "min_inertia_ratio",
-            pos.to_vec(),
+            vec!["-1", "0", "nan", "inf", "2.5", "1e300"],
         ),
         (
             "payload.toml",
@@ -726,10 +734,13 @@ fn scenario_cases() -> Vec<Case> {
         ("body", "ixx", vec!["-1", "0", "nan", "\"x\""]),
         ("body", "mass_kg", vec!["-1", "0", "inf"]),
         ("simulation", "dt_s", vec!["0", "-0.01", "nan", "1e-12"]),
-        ("simulation", "t_final_s", vec!["0", "-1"]),
+        ("simulation", "t_final_s", vec!["0", "-1", "1e300"]),
         ("ejection", "spin_hz", vec!["-2", "nan", "0"]),
         ("ejection", "b_field_i", vec!["[0, 0, 0]", "[1, 2]", "[1, 2, 3, 4]"]),
         ("dispersion", "rc_std", vec!["-1"]),
+        ("dispersion.rates", "piston_area_m2", vec!["-1", "nan"]),
+        ("dispersion.rates", "ejection_duration_s", vec!["-1", "inf"]),
+        ("body", "ixx", vec!["-1e-300"]),
         ("requirements", "coning_deg", vec!["-5", "0", "nan"]),
         ("study", "runs", vec!["0", "1", "100000000000000000"]),
     ];

@@ -581,6 +581,15 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
             "must be positive",
         ));
     }
+    // Izz ≤ Ixx + Iyy for every rigid body, so Izz/Ixx ≥ ρ and Izz/Iyy ≥ ρ together give
+    // Izz ≤ 2 Izz/ρ: no payload can meet a ratio above 2.
+    if t.min_inertia_ratio > 2.0 {
+        return Err(key(
+            "targets.min_inertia_ratio",
+            crate::error::value_text(t.min_inertia_ratio),
+            "must be at most 2: no rigid body has both Izz/Ixx and Izz/Iyy above 2 (Izz ≤ Ixx + Iyy)",
+        ));
+    }
     if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
         return Err(key(
             "targets.mass_cost_per_kg",

@@ -67,33 +67,12 @@ fn csc(rows: usize, cols: usize, dense: impl Fn(usize, usize) -> f64, upper_only
     CscMatrix::new_from_triplets(rows, cols, ri, ci, v)
 }
 
-/// The factor the objective is divided by before the solver sees it: 1 when its largest
-/// coefficient (of H and g) is within 10⁻⁴…10⁴, otherwise that coefficient.
-///
-/// The callers scale their variables so that a payload's QPs are O(1)–O(10) (grams,
-/// docs/balancing.md); what they cannot scale is a tolerance far from the hardware's, and
-/// the objective grows as its inverse square: `[targets] com_xy_m = 1e-15` put Hessian
-/// entries near 10²³ and clarabel stopped with `NumericalError`. Dividing the objective
-/// leaves the minimiser unchanged.
-// NOTE: 10⁴ either way leaves every QP of the shipped data as it was (bit for bit), so
-// only an objective far out of scale is touched.
-fn objective_scale(qp: &Qp) -> f64 {
-    let m = qp.hessian.amax().max(qp.gradient.amax());
-    if m.is_finite() && m > 0.0 && !(1e-4..=1e4).contains(&m) {
-        m
-    } else {
-        1.0
-    }
-}
-
 /// Solves the QP with clarabel.
 pub fn solve(qp: &Qp) -> Result<QpSolution, QpError> {
     let n = qp.gradient.len();
-    let s = objective_scale(qp);
-    // P: upper triangle of the Hessian, q: the gradient, both divided by s (the same
-    // minimiser; the objective below is the unscaled one).
-    let p = csc(n, n, |r, c| qp.hessian[(r, c)] / s, true);
-    let q: Vec<f64> = qp.gradient.iter().map(|g| g / s).collect();
+    // P: upper triangle of the Hessian.
+    let p = csc(n, n, |r, c| qp.hessian[(r, c)], true);
+    let q: Vec<f64> = qp.gradient.iter().copied().collect();
     // A, b: equality rows first (zero cone), then inequality rows (non-negative cone).
     let rows: Vec<&(DVector<f64>, f64)> = qp.eq.iter().chain(qp.ineq.iter()).collect();
     let a = csc(rows.len(), n, |r, c| rows[r].0[c], false);
@@ -158,32 +137,6 @@ mod tests {
         q2.eq.push((DVector::from_vec(vec![1.0, 0.0]), 0.2));
         let s = solve(&q2).unwrap();
         assert!((s.x[1] - 0.8).abs() < 1e-7);
-    }
-
-    /// The objective of the hand-solvable QP multiplied by 10²⁰ or 10⁻²⁰ has the same
-    /// minimiser and is solved, with the objective in the caller's units. Before the
-    /// objective was rescaled, clarabel returned x = (⅓, ⅓) as solved at 10⁻²⁰.
-    #[test]
-    fn an_objective_far_out_of_scale_is_solved() {
-        for f in [1e20, 1e-20] {
-            let qp = Qp {
-                hessian: DMatrix::identity(2, 2) * f,
-                gradient: DVector::from_vec(vec![-f, -f]),
-                ineq: vec![
-                    (DVector::from_vec(vec![1.0, 1.0]), 1.0),
-                    (DVector::from_vec(vec![-1.0, 0.0]), 0.0),
-                    (DVector::from_vec(vec![0.0, -1.0]), 0.0),
-                ],
-                eq: vec![],
-            };
-            let s = solve(&qp).unwrap();
-            assert!(
-                (s.x[0] - 0.5).abs() < 1e-7 && (s.x[1] - 0.5).abs() < 1e-7,
-                "{f}: {:?}",
-                s.x
-            );
-            assert!((s.objective / f - (0.25 - 1.0)).abs() < 1e-7);
-        }
     }
 
     /// x ≥ 1 and x ≤ 0 together: infeasible.

@@ -268,7 +268,10 @@ pub fn counted(n: usize, one: &str, many: &str) -> String {
 pub fn stop_limit(check: &super::hardware::Check, search: &SearchStats, trimmed: bool) -> String {
     let max_nodes = search_nodes(check.max_nodes, trimmed);
     match search.stopped_by {
-        Some(Limit::Time) => format!("time limit ([check] max_search_s = {} s)", check.max_search_s),
+        Some(Limit::Time) => format!(
+            "time limit ([check] max_search_s = {} s)",
+            crate::error::value_text(check.max_search_s)
+        ),
         _ if max_nodes < check.max_nodes => format!(
             "node limit beside a trim's proposal ({}, a fifth of [check] max_nodes = {})",
             node_count(max_nodes),

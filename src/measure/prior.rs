@@ -157,7 +157,7 @@ impl PriorSpec {
             if v.is_finite() && v > 0.0 {
                 Ok(v)
             } else {
-                Err(key(k, v.to_string(), "must be a positive number"))
+                Err(key(k, crate::error::value_text(v), "must be a positive number"))
             }
         };
         let moi = match (self.moi_u_rel, self.moi_u_kg_m2) {
@@ -188,7 +188,11 @@ impl PriorSpec {
         u[3..6].copy_from_slice(&[poi; 3]);
         if let Some(m) = self.mass_kg {
             if !(m.is_finite() && m > 0.0) {
-                return Err(key("mass_kg", m.to_string(), "must be a positive number of kg"));
+                return Err(key(
+                    "mass_kg",
+                    crate::error::value_text(m),
+                    "must be a positive number of kg",
+                ));
             }
             value[6] = Some(m);
             u[6] = match (self.mass_u_rel, self.mass_u_kg) {

@@ -581,7 +581,7 @@ impl Scenario {
         let bad = |key: &str, value: f64, problem: &str| ScenarioError::Invalid {
             path: path.to_path_buf(),
             key: key.to_string(),
-            value: format!("{value}"),
+            value: crate::error::value_text(value),
             problem: problem.to_string(),
         };
         let b = &self.body;
@@ -704,7 +704,10 @@ impl Simulation {
             return Err(invalid(
                 "dt_s",
                 crate::error::value_text(self.dt_s),
-                "more than 1e8 steps per run; use a larger step",
+                &format!(
+                    "with t_final_s = {} s that is more than 1e8 steps per run; use a larger step or a shorter run",
+                    crate::error::value_text(self.t_final_s)
+                ),
             ));
         }
         Ok(())
@@ -766,6 +769,8 @@ impl Dispersion {
             ("rates.pressure_imbalance_psi", self.rates.pressure_imbalance_psi),
             ("rates.tipoff_deg_s", self.rates.tipoff_deg_s),
             ("rates.lever_arm_m", self.rates.lever_arm_m),
+            ("rates.piston_area_m2", self.rates.piston_area_m2),
+            ("rates.ejection_duration_s", self.rates.ejection_duration_s),
             ("pointing.roll_deg", self.pointing.roll_deg),
             ("pointing.pointing_deg", self.pointing.pointing_deg),
             ("velocity.error", self.velocity.error),
