@@ -110,6 +110,10 @@ impl Row {
         let limit = match self.unit {
             "flag" => return "yes".into(),
             "kg" => format!("{} g", self.limit * 1e3),
+            // A small limit (the drift's 1e-6) as a power of ten, not "0.000001".
+            _ if self.limit != 0.0 && self.limit.abs() < 1e-3 => {
+                format!("{}{unit}", crate::report::sig(self.limit, 1))
+            }
             _ => format!("{}{unit}", self.limit),
         };
         format!("{} {limit}", self.relation.symbol())
@@ -191,8 +195,26 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
             0.0,
             "runs",
         ),
+        // An integration that blew up can leave finite but meaningless angles (spin_hz
+        // = 100 with dt_s = 0.01: drift ∞, every run "finite"); its statistics must not
+        // pass.
+        Row::new(
+            "quat_norm_drift",
+            "largest quaternion norm drift (integration accuracy)".into(),
+            stats.max_quat_norm_drift,
+            None,
+            Relation::AtMost,
+            MAX_QUAT_NORM_DRIFT,
+            "",
+        ),
     ]
 }
+
+/// Largest quaternion norm drift of a study whose angles count: the study's warning
+/// threshold and a verdict row.
+// NOTE: 1e-6 relative drift of |q| is where RK4's attitude error starts to show in κ at
+// the 0.01° level (docs/validation.md); every shipped scenario drifts 2–3.5e-12.
+pub const MAX_QUAT_NORM_DRIFT: f64 = 1e-6;
 
 /// The mass-property rows: both inertia ratios with their propagated u, and every
 /// residual against its tolerance (scaled: 1 = the tolerance).
@@ -413,6 +435,29 @@ mod tests {
         }
     }
 
+    /// A study whose integration blew up (drift ∞ or just over 1e-6, the angles finite)
+    /// fails on its drift row alone; the 3e-12 of a shipped scenario passes it.
+    #[test]
+    fn a_study_with_a_drifting_integration_fails() {
+        let (req, t, est, _, inst) = passing();
+        for (drift, passes) in [(3.4e-12, true), (1.1e-6, false), (f64::INFINITY, false)] {
+            let runs = StudyRuns {
+                first: 0,
+                kappa_beta_deg: vec![(1.0, 4.0); 50],
+                rejections: 0,
+                non_major_axis_runs: 0,
+                max_quat_norm_drift: drift,
+            };
+            let v = configuration(&req, &t, &est, &StudyStats::from_runs(&runs), Some(inst));
+            assert_eq!(v.passes, passes, "drift {drift}");
+            assert_eq!(
+                v.row("quat_norm_drift").map(|r| r.passes),
+                Some(passes),
+                "drift {drift}"
+            );
+        }
+    }
+
     #[test]
     fn non_finite_run_or_estimate_fails() {
         let (req, t, mut est, stats, inst) = passing();
@@ -436,7 +481,11 @@ mod tests {
         let (req, _, _, stats, _) = passing();
         let v = study(&req, &stats);
         assert!(v.passes);
-        assert_eq!(v.rows.len(), 3);
+        let keys: Vec<&str> = v.rows.iter().map(|r| r.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            ["coning_deg", "b_field_deg", "non_finite_runs", "quat_norm_drift"]
+        );
     }
 
     #[test]

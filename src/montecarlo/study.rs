@@ -420,12 +420,11 @@ impl StudyStats {
                 self.non_finite_runs, runs
             ));
         }
-        // NOTE: 1e-6 relative drift of |q| is where RK4's attitude error starts to show
-        // in κ at the 0.01° level (docs/validation.md).
-        if self.max_quat_norm_drift > 1e-6 {
+        if self.max_quat_norm_drift > crate::verdict::MAX_QUAT_NORM_DRIFT {
             w.push(format!(
-                "quaternion norm drift up to {:.2e}: reduce dt",
-                self.max_quat_norm_drift
+                "quaternion norm drift up to {:.2e}: reduce dt (the verdict fails above {:e})",
+                self.max_quat_norm_drift,
+                crate::verdict::MAX_QUAT_NORM_DRIFT
             ));
         }
         // NOTE: an empirical 99.7 % needs ≥ ~2000 runs for its order statistic to have
