@@ -149,7 +149,12 @@ fn session_keys() -> KeyGrid {
     let pos = ["-1", "0", "nan", "inf", "-inf", "-1e-9"];
     let nonneg = ["-1", "nan", "inf", "-1e-300"];
     vec![
-        ("session.toml", "value_kg = 3.39826", "value_kg", pos.to_vec()),
+        (
+            "session.toml",
+            "value_kg = 3.39826",
+            "value_kg",
+            vec!["-1", "0", "nan", "inf", "-inf", "-1e-9", "3398.26", "1e300"],
+        ),
         ("session.toml", "u_kg = 0.0005", "u_kg", nonneg.to_vec()),
         (
             "session.toml",

@@ -736,7 +736,13 @@ fn check_mass_and_com(f: &File, path: &Path, warnings: &mut Vec<String>) -> Resu
     Ok((mass, com))
 }
 
-/// `[mass]`: a positive value with a non-negative uncertainty.
+/// Heaviest payload a session may give (kg).
+// NOTE: a tonne: the torsion tables this tool reads carry payloads of a few kg to tens of
+// kg; above a tonne is a unit mistake (grams as kg). `value_kg = 1e300` was reported as
+// "the orientation axes are not independent" (the tensor overflowed).
+const MAX_MASS_KG: f64 = 1000.0;
+
+/// `[mass]`: a positive value up to [`MAX_MASS_KG`] with a non-negative uncertainty.
 fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
     if !(m.value_kg.is_finite() && m.value_kg > 0.0) {
         return Err(key_err(
@@ -744,6 +750,14 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
             "mass.value_kg",
             crate::error::value_text(m.value_kg),
             "must be a positive number",
+        ));
+    }
+    if m.value_kg > MAX_MASS_KG {
+        return Err(key_err(
+            path,
+            "mass.value_kg",
+            crate::error::value_text(m.value_kg),
+            "must be at most 1000 kg: is it in grams?",
         ));
     }
     if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
