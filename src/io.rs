@@ -168,8 +168,22 @@ pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// The file in an output directory that lists the entries spinbal wrote there.
+/// The file in an output directory that lists the files spinbal wrote there, one path
+/// relative to the directory per line (`inputs/session.toml`). A line naming a directory
+/// (a manifest written before 2026-12-17) owns all of it.
 pub const SET_MANIFEST: &str = ".spinbal-set";
+
+/// The files under `root/rel` as paths relative to `root` (`rel` itself for a file).
+fn files_under(root: &Path, rel: &str) -> Vec<String> {
+    let p = root.join(rel);
+    match fs::read_dir(&p) {
+        Ok(entries) if p.is_dir() => entries
+            .flatten()
+            .flat_map(|e| files_under(root, &format!("{rel}/{}", e.file_name().to_string_lossy())))
+            .collect(),
+        _ => vec![rel.to_string()],
+    }
+}
 
 /// Whether `dir` can take a file set ([`write_set_atomic`]'s rules: new, empty, or a set
 /// spinbal wrote; not a file, a root or the current directory), checked before the work
@@ -232,6 +246,9 @@ fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
         owned = fs::read_to_string(abs.join(SET_MANIFEST))
             .map(|t| t.lines().map(str::to_string).collect())
             .unwrap_or_default();
+        // Every file, in subdirectories too, must be one the manifest lists (or lie in a
+        // directory it lists whole): a file a user added to `inputs/` is not spinbal's to
+        // replace.
         let foreign: Vec<String> = fs::read_dir(&abs)
             .map_err(|source| OutputError::Write {
                 path: dir.to_path_buf(),
@@ -240,6 +257,8 @@ fn set_target(dir: &Path) -> Result<(PathBuf, Vec<String>), OutputError> {
             .flatten()
             .map(|e| e.file_name().to_string_lossy().to_string())
             .filter(|n| n != SET_MANIFEST && !owned.contains(n))
+            .flat_map(|n| files_under(&abs, &n))
+            .filter(|f| !owned.contains(f))
             .collect();
         if !foreign.is_empty() {
             return Err(OutputError::NotAnOutputDir {
@@ -284,13 +303,17 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
     let tmp = parent.join(format!(".{name}.new-{}", std::process::id()));
     let old = parent.join(format!(".{name}.old-{}", std::process::id()));
     let top = |f: &str| f.split('/').next().unwrap_or(f).to_string();
-    let mut manifest: Vec<String> = files.iter().map(|(f, _)| top(f)).collect();
+    let mut manifest: Vec<String> = files.iter().map(|(f, _)| f.clone()).collect();
+    let written: Vec<String> = files.iter().map(|(f, _)| top(f)).collect();
+    let mut kept: Vec<String> = owned.iter().map(|f| top(f)).collect();
+    kept.sort();
+    kept.dedup();
     let result = (|| {
         fs::create_dir(&tmp).map_err(err(&tmp))?;
-        for n in &owned {
-            if !manifest.contains(n) && keep.contains(&n.as_str()) && abs.join(n).exists() {
+        for n in &kept {
+            if !written.contains(n) && keep.contains(&n.as_str()) && abs.join(n).exists() {
                 copy_all(&abs.join(n), &tmp.join(n)).map_err(err(&abs.join(n)))?;
-                manifest.push(n.clone());
+                manifest.extend(files_under(&abs, n));
             }
         }
         manifest.sort();
@@ -506,6 +529,13 @@ mod tests {
             "1",
             "an earlier set's entry named to keep is kept"
         );
+        // A file a user added inside one of the set's directories is not spinbal's: the
+        // directory is refused, naming it, and the file stays.
+        fs::write(out.join("in/mine.txt"), "keep").unwrap();
+        let e = write_set_atomic(&out, &[("a".into(), b"2".to_vec())], &[]).unwrap_err();
+        assert!(e.to_string().contains("in/mine.txt"), "{e}");
+        assert_eq!(fs::read_to_string(out.join("in/mine.txt")).unwrap(), "keep");
+        fs::remove_file(out.join("in/mine.txt")).unwrap();
         // One not named is not: a set replaces the earlier set whole.
         write_set_atomic(&out, &[("a".into(), b"2".to_vec())], &["b"]).unwrap();
         assert!(!out.join("in").exists());

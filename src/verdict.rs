@@ -110,10 +110,6 @@ impl Row {
         let limit = match self.unit {
             "flag" => return "yes".into(),
             "kg" => format!("{} g", self.limit * 1e3),
-            // A small limit (the drift's 1e-6) as a power of ten, not "0.000001".
-            _ if self.limit != 0.0 && self.limit.abs() < 1e-3 => {
-                format!("{}{unit}", crate::report::sig(self.limit, 1))
-            }
             _ => format!("{}{unit}", self.limit),
         };
         format!("{} {limit}", self.relation.symbol())
@@ -197,10 +193,10 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
         ),
         // An integration that blew up can leave finite but meaningless angles (spin_hz
         // = 100 with dt_s = 0.01: drift ∞, every run "finite"); its statistics must not
-        // pass.
+        // pass. A smaller drift only warns ([`crate::montecarlo::study`]).
         Row::new(
             "quat_norm_drift",
-            "largest quaternion norm drift (integration accuracy)".into(),
+            "largest quaternion norm drift (integration failed above)".into(),
             stats.max_quat_norm_drift,
             None,
             Relation::AtMost,
@@ -210,11 +206,11 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
     ]
 }
 
-/// Largest quaternion norm drift of a study whose angles count: the study's warning
-/// threshold and a verdict row.
-// NOTE: 1e-6 relative drift of |q| is where RK4's attitude error starts to show in κ at
-// the 0.01° level (docs/validation.md); every shipped scenario drifts 2–3.5e-12.
-pub const MAX_QUAT_NORM_DRIFT: f64 = 1e-6;
+/// Largest quaternion norm drift of a study whose angles count (the verdict row).
+// NOTE: 1 %: the attitude integration has failed, not merely lost digits. RK4's drift
+// over N steps is about N (ωh/2)⁶/144: with dt_s = 1 ms and 5 s it is ~5e-4 at 50 Hz
+// (valid, warned) and ~0.03 at 100 Hz; every shipped scenario drifts 2–3.5e-12.
+pub const MAX_QUAT_NORM_DRIFT: f64 = 1e-2;
 
 /// The mass-property rows: both inertia ratios with their propagated u, and every
 /// residual against its tolerance (scaled: 1 = the tolerance).
@@ -435,12 +431,13 @@ mod tests {
         }
     }
 
-    /// A study whose integration blew up (drift ∞ or just over 1e-6, the angles finite)
-    /// fails on its drift row alone; the 3e-12 of a shipped scenario passes it.
+    /// A study whose integration failed (drift ∞ or just over 1 %, the angles finite)
+    /// fails on its drift row alone; the 3e-12 of a shipped scenario and the 5e-4 of a
+    /// 50 Hz spin at 1 ms steps (warned) pass it.
     #[test]
     fn a_study_with_a_drifting_integration_fails() {
         let (req, t, est, _, inst) = passing();
-        for (drift, passes) in [(3.4e-12, true), (1.1e-6, false), (f64::INFINITY, false)] {
+        for (drift, passes) in [(3.4e-12, true), (5e-4, true), (0.011, false), (f64::INFINITY, false)] {
             let runs = StudyRuns {
                 first: 0,
                 kappa_beta_deg: vec![(1.0, 4.0); 50],

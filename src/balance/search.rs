@@ -264,11 +264,12 @@ struct Pool {
 
 /// Most leaves the pool keeps beyond the K best.
 ///
-/// A tolerance far below the hardware's (`[targets] com_xy_m = 1e-10`) makes the objective
-/// ~10¹² and puts thousands of configurations within the band (6 752 at 1e-8): every one
-/// was evaluated exactly and compared with the others, and the search ran for minutes. A
+/// A tolerance far below the hardware's puts thousands of configurations within the band
+/// (6 752 at `[targets] com_xy_m = 1e-8`): every one was evaluated exactly and compared
+/// with the others, and at 1e-10 m (below today's floor) the search ran for minutes. A
 /// full pool prunes at its last leaf, so the band it covers shrinks to
-/// [`Pool::covered_band`], which the search then states.
+/// [`Pool::covered_band`], which the search then states (24.4 s and a band of 41.5
+/// instead of 88 at 1e-8 m).
 // NOTE: 1000, eight times the most measured on the shipped data (118 on 80 holes).
 const MAX_BANDED: usize = 1000;
 
@@ -1217,17 +1218,18 @@ impl Problem<'_> {
         // 0.034 with the CoM 5 mm off axis (δ was 22: the search enumerated everything
         // within it; now 0.49). μ, one weight's cost, is the scale at which an error
         // would reorder what an engineer chooses between.
-        let band = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
-        let run = search(band, &[], lim);
+        let delta = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
+        let run = search(delta, &[], lim);
         // What a full pool covered ([`MAX_BANDED`]), which the statements then use.
-        let band = Pool::covered_band(&run.pool, k, band);
+        let band = Pool::covered_band(&run.pool, k, delta);
         // A larger error than the band covers: search once more with δ = 4 × that error
         // (the guarantee of docs/balancing.md then holds for errors up to twice it),
         // within what is left of the node limit. Kept only if it completes: otherwise the
         // first, complete search stands and the warning says the band was too narrow.
         let e = run.linearisation_error();
         let left = lim.max_nodes.saturating_sub(run.nodes);
-        if !(run.complete && e > 0.5 * band && left > 0 && Instant::now() < lim.deadline) {
+        // A full pool (band < δ) cannot cover a wider band either: no second search.
+        if !(run.complete && band == delta && e > 0.5 * band && left > 0 && Instant::now() < lim.deadline) {
             return (run, band);
         }
         let again = search(4.0 * e, &run.pool, Limits { max_nodes: left, ..lim });

@@ -66,7 +66,8 @@ pub struct Floor {
     /// Per-run (κ_max, β_max): run i saw the same dispersions as run i of every
     /// candidate ([`super::check`], common random numbers).
     pub values: RunValues,
-    /// κ and β rows only: the floor is not a configuration ([`crate::verdict::study`]).
+    /// The Monte Carlo rows only: the floor is not a configuration
+    /// ([`crate::verdict::study`]).
     pub verdict: Verdict,
     /// Factor by which the measurement uncertainty must shrink for the floor to pass.
     pub required_uncertainty_factor: Option<f64>,

@@ -653,11 +653,12 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L
         let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
         let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
         // NOTE: `+ 0.0` where the scalar path adds M·(1/I) = 0·(1/I): the same bits for
-        // every finite positive 1/I (0·(1/I) = +0, and x + 0 turns −0 into +0 as there),
-        // without three multiplications per evaluation. For a non-positive or infinite
-        // 1/I the two differ at most in the sign of a zero, or ∞ against NaN in a run that
-        // is non-finite either way; neither reaches κ, β or the drift (test
-        // `a_batch_with_a_degenerate_moment_equals_the_scalar_path`).
+        // every finite 1/I ≥ +0 (0·(1/I) = +0, and x + 0 turns −0 into +0 as there) and
+        // for a NaN one (g is NaN too), without three multiplications per evaluation.
+        // Physical draws never have another (non-physical ones are rejected); for a
+        // negative or zero moment the two differ at most in the sign of a zero, or ∞
+        // against NaN in a run that is non-finite either way, and neither reaches κ, β or
+        // the drift (test `a_batch_with_a_degenerate_moment_equals_the_scalar_path`).
         d[0][l] = g[0][l] * w2 * w3 + 0.0;
         d[1][l] = g[1][l] * w3 * w1 + 0.0;
         d[2][l] = g[2][l] * w1 * w2 + 0.0;

@@ -757,7 +757,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
             path,
             "mass.value_kg",
             crate::error::value_text(m.value_kg),
-            "must be at most 1000 kg: is it in grams?",
+            &format!("must be at most {MAX_MASS_KG} kg: is it in grams?"),
         ));
     }
     if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {

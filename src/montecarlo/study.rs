@@ -420,12 +420,16 @@ impl StudyStats {
                 self.non_finite_runs, runs
             ));
         }
-        if self.max_quat_norm_drift > crate::verdict::MAX_QUAT_NORM_DRIFT {
+        // NOTE: a warning from 1e-6, six orders above the shipped scenarios' 2–3.5e-12
+        // (the angles have lost digits: reduce dt); the verdict fails from
+        // `verdict::MAX_QUAT_NORM_DRIFT`, where the integration has failed.
+        let drift = self.max_quat_norm_drift;
+        if drift > crate::verdict::MAX_QUAT_NORM_DRIFT || drift.is_nan() {
             w.push(format!(
-                "quaternion norm drift up to {:.2e}: reduce dt (the verdict fails above {:e})",
-                self.max_quat_norm_drift,
-                crate::verdict::MAX_QUAT_NORM_DRIFT
+                "quaternion norm drift up to {drift:.2e}: the attitude integration failed and the verdict fails; reduce dt"
             ));
+        } else if drift > 1e-6 {
+            w.push(format!("quaternion norm drift up to {drift:.2e}: reduce dt"));
         }
         // NOTE: an empirical 99.7 % needs ≥ ~2000 runs for its order statistic to have
         // a two-sided confidence interval.

@@ -247,8 +247,8 @@ pub const INPUTS_DIR: &str = "inputs";
 
 /// Writes the report set into `dir` whole or not at all ([`crate::io::write_set_atomic`]),
 /// made from the files `inputs`. It replaces an earlier set whole, figures included
-/// (which vary with the sections), except an `inputs/` this report was made from (the
-/// demo's): a report never sits beside figures or input copies that are not its own.
+/// (which vary with the sections), except an `inputs/` that holds one of its inputs (the
+/// demo's), which is kept whole.
 pub fn write(dir: &Path, files: &[(String, Vec<u8>)], inputs: &[&Path]) -> Result<(), ReportError> {
     let keep: &[&str] = if made_from_set_inputs(dir, inputs) {
         &[INPUTS_DIR]

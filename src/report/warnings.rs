@@ -22,7 +22,7 @@ pub struct Warning {
 /// (phrase, severity): the first phrase a warning contains decides; else medium.
 // NOTE: high = the numbers may be wrong (inconsistent data, an unstable spin axis,
 // non-finite runs); medium = a stated limitation; low = information.
-const RULES: [(&str, Severity); 16] = [
+const RULES: [(&str, Severity); 17] = [
     ("inconsistent", Severity::High),
     ("mountings disagree", Severity::High),
     ("is not the largest principal moment", Severity::High),
@@ -36,6 +36,7 @@ const RULES: [(&str, Severity); 16] = [
     ("branch-and-bound stopped", Severity::Medium),
     ("reduced accuracy", Severity::Medium),
     ("cannot bound", Severity::Medium),
+    ("the attitude integration failed", Severity::High),
     ("quaternion norm drift", Severity::Medium),
     ("normalised", Severity::Low),
     ("is not used by the session", Severity::Low),
