@@ -516,3 +516,33 @@ fn shortened_tails_name_the_table_limit() {
         "{stderr}"
     );
 }
+
+/// A floor that fails on β alone (a 0.01° B-field requirement) while its κ meets the
+/// coning requirement: the advice names the β row and its value, not κ (it used to read
+/// "even a perfect correction gives κ = 1.99°" beside a 5° limit).
+#[test]
+fn the_floor_advice_names_the_rows_that_fail() {
+    let f = Fixture::example();
+    f.cap_search(20_000);
+    f.replace("payload.toml", "b_field_deg = 25.0", "b_field_deg = 0.01");
+    let r = run(&[
+        "balance",
+        &f.session(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+        "--runs",
+        "200",
+        "--candidates",
+        "1",
+        "--json",
+    ]);
+    let v = json(&r);
+    let floor = &v["floor"];
+    assert_eq!(floor["passes"], false, "{}", r.stderr);
+    let advice = floor["advice"].as_str().unwrap();
+    assert!(
+        advice.contains("B-field angle β") && advice.contains("(≤ 0.01°)"),
+        "{advice}"
+    );
+    assert!(!advice.contains("coning angle κ"), "{advice}");
+}

@@ -475,21 +475,26 @@ fn floor(
             advice: None,
         });
     }
-    let level = hw.requirements.level;
     // NOTE: 500 runs per bisection step: the factor only needs ~10 % accuracy.
     let f = required_uncertainty_factor(hw, est, opts.runs.min(500), opts.seed);
-    let k_floor = stats.coning_deg.at(level);
+    // What fails, row by row: β, non-finite runs or drift can fail a floor whose κ meets
+    // its requirement, and the advice must not then speak of κ.
+    let failing = verdict
+        .rows
+        .iter()
+        .filter(|r| !r.passes)
+        .map(|r| format!("{} = {} ({})", r.label, r.value_text(), r.limit_text()))
+        .collect::<Vec<_>>()
+        .join("; ");
     let advice = match f {
         Some(f) => {
             let u_poi = m.tensor_u[3..].iter().copied().fold(0.0, f64::max);
             let rows = plan(session, m, None, Some(f * u_poi));
             let reps = rows.iter().filter_map(|r| r.repeats_per_set).max();
             format!(
-                "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {} (> {}°). \
+                "measurement-limited: even a perfect correction fails: {failing}. \
                  More weights cannot fix this; the tensor uncertainty must shrink by a factor {:.1} \
                  (POI u to {:.1e} kg·m²){}",
-                level.label(),
-                hw.requirements.coning_deg,
                 1.0 / f,
                 f * u_poi,
                 reps.map_or(String::new(), |n| format!(
@@ -498,9 +503,8 @@ fn floor(
             )
         }
         None => format!(
-            "measurement-limited: even a perfect correction gives κ = {k_floor:.2}° at {}, and a 64× better \
-             measurement would not pass: the dispersions other than mass properties exceed the requirement",
-            level.label()
+            "even a perfect correction fails: {failing}, and a 64× better measurement would not pass: \
+             the dispersions other than mass properties exceed the requirement"
         ),
     };
     Ok(Floor {
