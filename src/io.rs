@@ -304,14 +304,12 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
     let old = parent.join(format!(".{name}.old-{}", std::process::id()));
     let top = |f: &str| f.split('/').next().unwrap_or(f).to_string();
     let mut manifest: Vec<String> = files.iter().map(|(f, _)| f.clone()).collect();
-    let written: Vec<String> = files.iter().map(|(f, _)| top(f)).collect();
-    let mut kept: Vec<String> = owned.iter().map(|f| top(f)).collect();
-    kept.sort();
-    kept.dedup();
     let result = (|| {
         fs::create_dir(&tmp).map_err(err(&tmp))?;
-        for n in &kept {
-            if !written.contains(n) && keep.contains(&n.as_str()) && abs.join(n).exists() {
+        // The earlier set's entries to keep that it owns and the new set does not write.
+        for &n in keep {
+            let ours = owned.iter().any(|f| top(f) == n);
+            if ours && !files.iter().any(|(f, _)| top(f) == n) && abs.join(n).exists() {
                 copy_all(&abs.join(n), &tmp.join(n)).map_err(err(&abs.join(n)))?;
                 manifest.extend(files_under(&abs, n));
             }

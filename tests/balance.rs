@@ -447,17 +447,16 @@ fn an_installed_weight_outside_its_holes_limits_is_named() {
     f.write("inst.csv", "hole,part\nU05,W-M6-16\n");
     // The warning comes from reading the installation; the search's proof is not under test.
     f.cap_search(20_000);
-    let r = run(&[
+    let r = f.run(
         "balance",
-        &f.session(),
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-        "--installed",
-        f.path("inst.csv").to_str().unwrap(),
-        "--runs",
-        "10",
-        "--json",
-    ]);
+        &[
+            "--installed",
+            f.path("inst.csv").to_str().unwrap(),
+            "--runs",
+            "10",
+            "--json",
+        ],
+    );
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(
         r.stderr.contains(
@@ -525,17 +524,7 @@ fn the_floor_advice_names_the_rows_that_fail() {
     let f = Fixture::example();
     f.cap_search(20_000);
     f.replace("payload.toml", "b_field_deg = 25.0", "b_field_deg = 0.01");
-    let r = run(&[
-        "balance",
-        &f.session(),
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-        "--runs",
-        "200",
-        "--candidates",
-        "1",
-        "--json",
-    ]);
+    let r = f.run("balance", &["--runs", "200", "--candidates", "1", "--json"]);
     let v = json(&r);
     let floor = &v["floor"];
     assert_eq!(floor["passes"], false, "{}", r.stderr);

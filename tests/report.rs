@@ -783,14 +783,7 @@ fn report_refuses_an_out_that_cannot_be_a_directory() {
     std::os::unix::fs::symlink(f.path("nothing-here"), &link).unwrap();
     let under = f.path("holes.csv").join("rep");
     for (out, why) in [(under, "lies under the file"), (link, "is a symbolic link to nothing")] {
-        let r = run(&[
-            "report",
-            &f.session(),
-            "--payload",
-            f.path("payload.toml").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let r = f.run("report", &["--out", out.to_str().unwrap()]);
         crate::util::assert_bad_input(&r, &["not usable as an output directory", why]);
         assert!(!r.stderr.contains("os error"), "{}", r.stderr);
     }

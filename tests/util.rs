@@ -126,6 +126,15 @@ impl Fixture {
         self.path("session.toml").display().to_string()
     }
 
+    /// `spinbal COMMAND SESSION --payload PAYLOAD EXTRA…` on the fixture's session and
+    /// payload.
+    pub fn run(&self, command: &str, extra: &[&str]) -> Run {
+        let (session, payload) = (self.session(), self.path("payload.toml").display().to_string());
+        let mut args = vec![command, session.as_str(), "--payload", payload.as_str()];
+        args.extend_from_slice(extra);
+        run(&args)
+    }
+
     pub fn read(&self, name: &str) -> String {
         std::fs::read_to_string(self.path(name)).expect("read")
     }

@@ -70,17 +70,7 @@ fn unbalanced_row_fails_on_its_inertia_ratio() {
     // judges the payload as measured, so the search is capped.
     let f = Fixture::example();
     f.cap_search(20_000);
-    let r = run(&[
-        "balance",
-        &f.session(),
-        "--payload",
-        f.path("payload.toml").to_str().unwrap(),
-        "--runs",
-        "100",
-        "--candidates",
-        "1",
-        "--json",
-    ]);
+    let r = f.run("balance", &["--runs", "100", "--candidates", "1", "--json"]);
     let j = json(&r);
     assert_eq!(j["unbalanced"]["passes"], false);
     let rows = j["unbalanced"]["verdict"]["rows"].as_array().unwrap();
