@@ -354,12 +354,69 @@ impl EjectionInit {
 /// NOTE: the maxima are tracked as *minimum cosines*; one `acos` per run at the end.
 /// NOTE: R(e) is divided by |e|² so β is that of the normalised quaternion; the
 /// quaternion itself is integrated unnormalised, as in the thesis.
+/// NOTE: β's numerator aᵀR(e)b is a quadratic form eᵀQe whose ten coefficients depend
+/// on a and b only, folded once per run ([`BetaForm`]; docs/performance.md, "β as a
+/// quadratic form"): 31 flops per sample with |e|² and the division, 55 through R(e)b.
+/// It rounds differently from R(e)b, so cos β can move by a few units in the
+/// last place.
 #[derive(Debug, Clone, Copy)]
 pub struct AngleProbe {
+    /// Principal moments I (kg·m²), for H = I∘ω.
     moments: [f64; 3],
+    /// Boom axis (G z) in P.
     boom_p: [f64; 3],
-    axis_p: [f64; 3],
-    b_i: [f64; 3],
+    /// Coefficients of aᵀR(e)b as a quadratic form in e ([`BetaForm`]).
+    beta: BetaForm,
+}
+
+/// The ten coefficients of aᵀR(e)b = eᵀQe for fixed unit vectors a (in P) and b (in I),
+/// with R(e) the I → P matrix of [`dcm_from_quat`] (homogeneous quadratic in e).
+///
+/// Expanding R(e)b row by row and dotting with a: the squares carry
+/// q₀₀ = a·b, q₁₁ = a₀b₀ − a₁b₁ − a₂b₂, q₂₂ = −a₀b₀ + a₁b₁ − a₂b₂,
+/// q₃₃ = −a₀b₀ − a₁b₁ + a₂b₂; the products 2(a₁b₂ − a₂b₁) e₀e₁, 2(a₂b₀ − a₀b₂) e₀e₂,
+/// 2(a₀b₁ − a₁b₀) e₀e₃, 2(a₀b₁ + a₁b₀) e₁e₂, 2(a₀b₂ + a₂b₀) e₁e₃, 2(a₁b₂ + a₂b₁) e₂e₃.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BetaForm {
+    /// Row 0 of the upper triangle: e₀², e₀e₁, e₀e₂, e₀e₃.
+    pub q0: [f64; 4],
+    /// Row 1: e₁², e₁e₂, e₁e₃.
+    pub q1: [f64; 3],
+    /// Row 2: e₂², e₂e₃.
+    pub q2: [f64; 2],
+    /// e₃².
+    pub q3: f64,
+}
+
+impl BetaForm {
+    /// The form of aᵀR(e)b.
+    pub fn new(a: [f64; 3], b: [f64; 3]) -> Self {
+        let (p0, p1, p2) = (a[0] * b[0], a[1] * b[1], a[2] * b[2]);
+        Self {
+            q0: [
+                p0 + p1 + p2,
+                2.0 * (a[1] * b[2] - a[2] * b[1]),
+                2.0 * (a[2] * b[0] - a[0] * b[2]),
+                2.0 * (a[0] * b[1] - a[1] * b[0]),
+            ],
+            q1: [
+                p0 - p1 - p2,
+                2.0 * (a[0] * b[1] + a[1] * b[0]),
+                2.0 * (a[0] * b[2] + a[2] * b[0]),
+            ],
+            q2: [-p0 + p1 - p2, 2.0 * (a[1] * b[2] + a[2] * b[1])],
+            q3: -p0 - p1 + p2,
+        }
+    }
+
+    /// eᵀQe, nested by rows (Horner in e₀, e₁, e₂): 14 multiplications, 9 additions.
+    #[inline(always)]
+    pub fn eval(&self, e0: f64, e1: f64, e2: f64, e3: f64) -> f64 {
+        e0 * (self.q0[0] * e0 + self.q0[1] * e1 + self.q0[2] * e2 + self.q0[3] * e3)
+            + e1 * (self.q1[0] * e1 + self.q1[1] * e2 + self.q1[2] * e3)
+            + e2 * (self.q2[0] * e2 + self.q2[1] * e3)
+            + e3 * (self.q3 * e3)
+    }
 }
 
 impl AngleProbe {
@@ -369,14 +426,15 @@ impl AngleProbe {
         let boom = pf.c.row(2);
         let boom_p = [boom[0], boom[1], boom[2]];
         let b = b_i.normalize();
+        let moments = [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z];
+        let axis_p = match axis {
+            BetaAxis::Boom => boom_p,
+            BetaAxis::Principal => [0.0, 0.0, 1.0],
+        };
         Self {
-            moments: [pf.moments_kg_m2.x, pf.moments_kg_m2.y, pf.moments_kg_m2.z],
+            moments,
             boom_p,
-            axis_p: match axis {
-                BetaAxis::Boom => boom_p,
-                BetaAxis::Principal => [0.0, 0.0, 1.0],
-            },
-            b_i: [b.x, b.y, b.z],
+            beta: BetaForm::new(axis_p, [b.x, b.y, b.z]),
         }
     }
 
@@ -393,21 +451,8 @@ impl AngleProbe {
     #[inline(always)]
     pub fn cos_beta(&self, e: &[f64; 4]) -> f64 {
         let [e0, e1, e2, e3] = *e;
-        let [bx, by, bz] = self.b_i;
-        // R·b_I with R from dcm_from_quat, written out.
-        let rb = [
-            (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
-                + 2.0 * (e1 * e2 + e0 * e3) * by
-                + 2.0 * (e1 * e3 - e0 * e2) * bz,
-            2.0 * (e1 * e2 - e0 * e3) * bx
-                + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
-                + 2.0 * (e2 * e3 + e0 * e1) * bz,
-            2.0 * (e1 * e3 + e0 * e2) * bx
-                + 2.0 * (e2 * e3 - e0 * e1) * by
-                + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz,
-        ];
         let n2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-        (rb[0] * self.axis_p[0] + rb[1] * self.axis_p[1] + rb[2] * self.axis_p[2]) / n2
+        self.beta.eval(e0, e1, e2, e3) / n2
     }
 }
 
@@ -631,10 +676,32 @@ struct BatchConsts<const L: usize> {
     mom: [[f64; L]; 3],
     /// Boom axis in P.
     boom: [[f64; L]; 3],
-    /// β axis in P.
-    axis: [[f64; L]; 3],
-    /// B-field direction in I.
-    b: [[f64; L]; 3],
+    /// The β form's coefficients in the order of [`BetaForm::eval`]: q₀₀ q₀₁ q₀₂ q₀₃
+    /// q₁₁ q₁₂ q₁₃ q₂₂ q₂₃ q₃₃.
+    beta: [[f64; L]; 10],
+}
+
+impl<const L: usize> BatchConsts<L> {
+    /// cᵀẑ·H, |H|², aᵀR(e)b and |e|² of lane `l`: the expressions of
+    /// [`AngleProbe::cos_kappa`] and [`AngleProbe::cos_beta`] before their divisions.
+    #[inline(always)]
+    fn parts(&self, y: &[[f64; L]; 7], l: usize) -> [f64; 4] {
+        let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
+        let h = [self.mom[0][l] * w1, self.mom[1][l] * w2, self.mom[2][l] * w3];
+        let dot = self.boom[0][l] * h[0] + self.boom[1][l] * h[1] + self.boom[2][l] * h[2];
+        let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
+        let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
+        let q = |i: usize| self.beta[i][l];
+        let num = BetaForm {
+            q0: [q(0), q(1), q(2), q(3)],
+            q1: [q(4), q(5), q(6)],
+            q2: [q(7), q(8)],
+            q3: q(9),
+        }
+        .eval(e0, e1, e2, e3);
+        [dot, n2, num, q2]
+    }
 }
 
 /// Running minima of cos κ, cos β and the maximum norm drift, per lane.
@@ -672,29 +739,12 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L
 
 /// Samples cos κ, cos β and the norm drift of every lane (the expressions of
 /// [`AngleProbe::cos_kappa`], [`AngleProbe::cos_beta`] and [`run_rotational`]).
-// NOTE: one index runs over the lanes of ten arrays in lockstep, the shape LLVM
-// vectorises; an iterator over one of them would hide that.
-#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn batch_observe<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: &mut BatchMinima<L>) {
     for l in 0..L {
-        let h = [c.mom[0][l] * y[0][l], c.mom[1][l] * y[1][l], c.mom[2][l] * y[2][l]];
-        let dot = c.boom[0][l] * h[0] + c.boom[1][l] * h[1] + c.boom[2][l] * h[2];
-        let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let [dot, n2, num, q2] = c.parts(y, l);
         let ck = if n2 == 0.0 { 1.0 } else { dot / n2.sqrt() };
-        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-        let (bx, by, bz) = (c.b[0][l], c.b[1][l], c.b[2][l]);
-        let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
-            + 2.0 * (e1 * e2 + e0 * e3) * by
-            + 2.0 * (e1 * e3 - e0 * e2) * bz;
-        let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
-            + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
-            + 2.0 * (e2 * e3 + e0 * e1) * bz;
-        let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
-            + 2.0 * (e2 * e3 - e0 * e1) * by
-            + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
-        let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-        let cb = (rb0 * c.axis[0][l] + rb1 * c.axis[1][l] + rb2 * c.axis[2][l]) / q2;
+        let cb = num / q2;
         m.ck[l] = m.ck[l].min(ck);
         m.cb[l] = m.cb[l].min(cb);
         m.drift[l] = m.drift[l].max(0.5 * (q2 - 1.0).abs());
@@ -725,22 +775,7 @@ fn batch_observe_skip<const L: usize>(c: &BatchConsts<L>, y: &[[f64; L]; 7], m: 
     let mut q2 = [0.0; L];
     let mut exact = false;
     for l in 0..L {
-        let h = [c.mom[0][l] * y[0][l], c.mom[1][l] * y[1][l], c.mom[2][l] * y[2][l]];
-        dot[l] = c.boom[0][l] * h[0] + c.boom[1][l] * h[1] + c.boom[2][l] * h[2];
-        n2[l] = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
-        let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-        let (bx, by, bz) = (c.b[0][l], c.b[1][l], c.b[2][l]);
-        let rb0 = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3) * bx
-            + 2.0 * (e1 * e2 + e0 * e3) * by
-            + 2.0 * (e1 * e3 - e0 * e2) * bz;
-        let rb1 = 2.0 * (e1 * e2 - e0 * e3) * bx
-            + (e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3) * by
-            + 2.0 * (e2 * e3 + e0 * e1) * bz;
-        let rb2 = 2.0 * (e1 * e3 + e0 * e2) * bx
-            + 2.0 * (e2 * e3 - e0 * e1) * by
-            + (e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3) * bz;
-        q2[l] = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-        num[l] = rb0 * c.axis[0][l] + rb1 * c.axis[1][l] + rb2 * c.axis[2][l];
+        [dot[l], n2[l], num[l], q2[l]] = c.parts(y, l);
         m.drift[l] = m.drift[l].max(0.5 * (q2[l] - 1.0).abs());
         // NOTE: the bounds of the doc comment above; 1e-14 ≫ 6u is the safety factor.
         let (mk, d, n) = (m.ck[l], dot[l], n2[l]);
@@ -779,18 +814,23 @@ fn batch_body<const L: usize, const SKIP: bool>(
         gyro: [[0.0; L]; 3],
         mom: [[0.0; L]; 3],
         boom: [[0.0; L]; 3],
-        axis: [[0.0; L]; 3],
-        b: [[0.0; L]; 3],
+        beta: [[0.0; L]; 10],
     };
     let mut y = [[0.0; L]; 7];
     for l in 0..L {
         let m = RotationalModel::new(moments_kg_m2[l], ZeroMoment);
+        let p = &probes[l];
+        let f = &p.beta;
+        let form = [
+            f.q0[0], f.q0[1], f.q0[2], f.q0[3], f.q1[0], f.q1[1], f.q1[2], f.q2[0], f.q2[1], f.q3,
+        ];
         for k in 0..3 {
             c.gyro[k][l] = m.gyro[k];
-            c.mom[k][l] = probes[l].moments[k];
-            c.boom[k][l] = probes[l].boom_p[k];
-            c.axis[k][l] = probes[l].axis_p[k];
-            c.b[k][l] = probes[l].b_i[k];
+            c.mom[k][l] = p.moments[k];
+            c.boom[k][l] = p.boom_p[k];
+        }
+        for (i, q) in form.into_iter().enumerate() {
+            c.beta[i][l] = q;
         }
         for k in 0..7 {
             y[k][l] = y0[l][k];
@@ -925,6 +965,32 @@ mod tests {
             let e = quat_from_dcm(&r);
             prop_assert!((dcm_from_quat(&e) - r).norm() < 1e-13);
             prop_assert!((e.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-14);
+        }
+
+        /// The folded β form is aᵀR(e)b with R from `dcm_from_quat`, for unnormalised e
+        /// too (the integrated quaternion drifts), and cos κ is the angle of H = I∘ω.
+        #[test]
+        fn folded_probe_constants_give_the_rotated_dot(
+            e in proptest::array::uniform4(-1.5f64..1.5),
+            a in proptest::array::uniform3(-1.0f64..1.0),
+            b in proptest::array::uniform3(-1.0f64..1.0),
+            w in proptest::array::uniform3(-20.0f64..20.0),
+        ) {
+            let (a, b) = (Vector3::from(a), Vector3::from(b));
+            prop_assume!(a.norm() > 0.1 && b.norm() > 0.1);
+            let (a, b) = (a.normalize(), b.normalize());
+            let direct = a.dot(&(dcm_from_quat(&e) * b));
+            let form = BetaForm::new([a.x, a.y, a.z], [b.x, b.y, b.z]).eval(e[0], e[1], e[2], e[3]);
+            let e2: f64 = e.iter().map(|v| v * v).sum();
+            prop_assert!((form - direct).abs() <= 1e-14 * e2.max(1e-300), "{form} vs {direct}");
+
+            let pf = PrincipalFrame { moments_kg_m2: Vector3::new(0.011, 0.012, 0.016), c: r313(0.3, 0.2, -0.5) };
+            let probe = AngleProbe::new(&pf, b, BetaAxis::Boom);
+            let boom = Vector3::new(pf.c[(2, 0)], pf.c[(2, 1)], pf.c[(2, 2)]);
+            prop_assert!((probe.cos_beta(&e) - boom.dot(&(dcm_from_quat(&e) * b)) / e2).abs() < 1e-13);
+            let h = pf.moments_kg_m2.component_mul(&Vector3::from(w));
+            prop_assume!(h.norm() > 1e-9);
+            prop_assert!((probe.cos_kappa(&w) - boom.dot(&h) / h.norm()).abs() < 1e-14);
         }
     }
 
