@@ -192,3 +192,32 @@ fn files_modified_while_being_read() {
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     writer.join().unwrap();
 }
+
+/// A calibration inertia in the wrong unit scales every moment: the measurement says
+/// which key sets the scale; the example's own numbers give no such warning.
+#[test]
+fn a_calibration_inertia_in_the_wrong_unit_is_warned_about() {
+    let f = Fixture::example();
+    let clean = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(clean.code, 0, "{}", clean.stderr);
+    assert!(!json(&clean)["warnings"].to_string().contains("radius of gyration"));
+    // 0.00612 kg·m² entered in kg·cm² (61.2), then in g·cm² (61200). (Entered 10⁴ times
+    // too small, the tares exceed the payload and the tensor is refused as not physical.)
+    for (value, radius) in [("61.2", "6.252e0 m"), ("61200", "1.977e2 m")] {
+        let f = Fixture::example();
+        f.replace(
+            "session.toml",
+            "inertia_kg_m2 = 0.00612",
+            &format!("inertia_kg_m2 = {value}"),
+        );
+        let r = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let w = json(&r)["warnings"].to_string();
+        assert!(
+            w.contains(&format!("radius of gyration of {radius}"))
+                && w.contains(&format!("table.calibration.inertia_kg_m2 = {value}"))
+                && w.contains("kg·cm²"),
+            "{value}: {w}"
+        );
+    }
+}

@@ -468,6 +468,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         warnings.extend(mc_linear_warnings(m, &tensor_u));
     }
     let principal = principal_properties(&e, &cov6, mc.as_ref(), &path, &mut warnings)?;
+    warnings.extend(gyration_warning(&principal.moments, st.mean[6], session, &path));
     let poi_resolved = resolved_pois(&e, &tensor_u, &mut warnings);
     let budget = budget(&inputs, &lin, st.fusion.as_ref(), &st.s_meas, &cov6);
     let (mean_f, cov_f) = (&st.mean, &st.covariance);
@@ -1012,6 +1013,44 @@ fn principal_properties(
         ));
     }
     Ok(principal)
+}
+
+/// Radii of gyration √(I/M) outside which a measured body is not plausible for a torsion
+/// pendulum: 2 mm and 3 m.
+///
+/// NOTE: a 3.4 kg payload has ≈ 0.06 m, a 1000 kg satellite (the largest mass a session
+/// accepts) ≈ 0.7 m. A calibration inertia entered in kg·cm² (×10⁴) gives this payload
+/// 5.5 m, in g·cm² (×10⁷) 170 m; one entered ×10⁻⁴ too small, 0.6 mm.
+pub const GYRATION_RADIUS_M: std::ops::RangeInclusive<f64> = 2e-3..=3.0;
+
+/// A warning when the principal moments and the mass give a radius of gyration outside
+/// [`GYRATION_RADIUS_M`]: the scale of every moment comes from the stiffness, so it names
+/// where the scale is set (the calibration body's inertia or the given stiffness).
+fn gyration_warning(moments_kg_m2: &[f64; 3], mass_kg: f64, session: &Session, path: &str) -> Option<String> {
+    let largest = moments_kg_m2.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let radius_m = (largest / mass_kg).sqrt();
+    if !radius_m.is_finite() || GYRATION_RADIUS_M.contains(&radius_m) {
+        return None;
+    }
+    let scale = match &session.stiffness {
+        Stiffness::Calibrated { inertia_kg_m2, .. } => format!(
+            "table.calibration.inertia_kg_m2 = {}",
+            crate::error::value_text(*inertia_kg_m2)
+        ),
+        Stiffness::Given { k_nm_per_rad, .. } => {
+            format!(
+                "table.stiffness_nm_per_rad = {}",
+                crate::error::value_text(*k_nm_per_rad)
+            )
+        }
+    };
+    Some(format!(
+        "{path}: the largest principal moment {largest:.4e} kg·m² and the mass {mass_kg:.4} kg give a radius of \
+         gyration of {radius_m:.3e} m, outside {} to {} m for a body on a torsion pendulum: every moment takes its \
+         scale from {scale}; check its units (kg·m² and N·m/rad, not kg·cm² or g·cm²)",
+        GYRATION_RADIUS_M.start(),
+        GYRATION_RADIUS_M.end(),
+    ))
 }
 
 /// Which POIs the measurement resolves (|P| ≥ 2u), with a warning for each it does not.
