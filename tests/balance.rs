@@ -393,25 +393,6 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
     assert!(stderr.contains("not proven best"), "{stderr}");
 }
 
-/// The heavy stress case: the count that holds the best configuration known is searched
-/// first (`Problem::probe`). In order of root bound the nine and ten weights, whose best
-/// are 1.455 and 1.281, took the node limit, and the search met 1.2770 at 25 million
-/// nodes (1.2901 at 10 million); with the probe the eleven-weight optimum of a
-/// 250-million-node search, 1.217972, is met within a fifth of 6 million, and the proven
-/// gap is 18 % rather than 22–26 % (docs/performance.md). One thread: deterministic.
-#[test]
-fn a_heavy_imbalance_searches_its_best_count_first() {
-    let f = heavy_fixture();
-    let (v, _) = limited_balance(&f, "heavy-session.toml", "payload.toml", "max_nodes = 6000000");
-    let s = &v["search"];
-    assert_eq!(s["stopped_by"], "nodes", "{s}");
-    let best = v["candidates"][0]["objective"].as_f64().unwrap();
-    assert!(best < 1.21798, "best {best}");
-    assert_eq!(v["candidates"][0]["weights"].as_array().unwrap().len(), 11);
-    let rel = s["proven_gap_relative"].as_f64().unwrap();
-    assert!(rel < 0.2, "{s}");
-}
-
 /// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched with
 /// three-weight tails. A million nodes finish every count up to six weights (the optimum
 /// has six) and stop among the seven-weight heads, whose bounds start above it: nothing

@@ -31,7 +31,7 @@ use super::relax::{Dual, NR, Steps, Vr, add, bound, dot, qp_z};
 use super::tail::{Tables, Visit};
 use serde::Serialize;
 use std::cmp::Ordering;
-use std::collections::{BTreeSet, BinaryHeap};
+use std::collections::BinaryHeap;
 use std::time::Instant;
 
 /// How the discrete search went.
@@ -473,9 +473,6 @@ fn suffix_smallest(m: &[f64], n: usize) -> Vec<Option<f64>> {
     out
 }
 
-/// A child of a count's root: (count, position, option of its first weight).
-type RootChild = (usize, u16, u8);
-
 /// Mutable state of one branch-and-bound run.
 struct State {
     pool: Pool,
@@ -486,9 +483,6 @@ struct State {
     qp_failures: usize,
     /// The search's wall-time limit: dives and local searches stop at it too.
     deadline: Instant,
-    /// Children of a count's root searched to completion (count, position, option of
-    /// their first weight): [`Problem::probe`]'s, which the main search does not repeat.
-    done: BTreeSet<RootChild>,
 }
 
 impl State {
@@ -502,7 +496,6 @@ impl State {
             qp_solves: 0,
             qp_failures: 0,
             deadline: self.deadline,
-            done: BTreeSet::new(),
         }
     }
 
@@ -846,29 +839,21 @@ impl Problem<'_> {
     ) -> Option<f64> {
         use rayon::prelude::*;
         let thr = st.pool.threshold();
-        let key = |n: &Node| -> RootChild { (n.k, n.fixed[0].0, n.fixed[0].1) };
-        // A child searched to completion before (by the probe) is not searched again: every
-        // configuration below the threshold then, which is at least today's, is in the pool.
-        let kids: Vec<Node> = kids.into_iter().filter(|n| !st.done.contains(&key(n))).collect();
         let (live, dead): (Vec<Node>, Vec<Node>) = kids.into_iter().partition(|k| k.bound < thr);
         for d in &dead {
             st.cut(d.k, d.bound);
         }
         let fork = st.fork();
-        let branches: Vec<(RootChild, State, Budget, Option<f64>)> = live
+        let branches: Vec<(State, Budget, Option<f64>)> = live
             .into_par_iter()
             .map(|kid| {
                 let (mut st2, mut lim2) = (fork.fork(), lim.fork());
-                let id = key(&kid);
                 let open = self.head_child(opts, sp, &mut st2, tails, kid, &mut lim2);
-                (id, st2, lim2, open)
+                (st2, lim2, open)
             })
             .collect();
         let mut open: Option<f64> = None;
-        for (id, st2, lim2, o) in branches {
-            if o.is_none() {
-                st.done.insert(id);
-            }
+        for (st2, lim2, o) in branches {
             st.merge(st2);
             lim.nodes += lim2.nodes;
             lim.queries += lim2.queries;
@@ -933,8 +918,7 @@ impl Problem<'_> {
         None
     }
 
-    /// The exact meet-in-the-middle search from each count's root (module docs): the
-    /// count of the best known configuration first ([`Problem::probe`]), then lowest
+    /// The exact meet-in-the-middle search from each count's root (module docs), lowest
     /// root bound first; returns (head nodes, tail queries, complete). A count stopped by a limit
     /// leaves its open bound in `st.heap`.
     fn exact(
@@ -946,10 +930,8 @@ impl Problem<'_> {
         lim: Limits,
     ) -> (usize, usize, bool) {
         roots.sort_by(|a, b| a.bound.total_cmp(&b.bound));
-        let (probe_nodes, probe_queries) = self.probe(opts, sp, st, &mut roots, lim);
-        let mut budget = Budget::new(lim.max_nodes.saturating_sub(probe_nodes), lim.deadline);
+        let mut budget = Budget::new(lim.max_nodes, lim.deadline);
         budget.parallel = lim.parallel;
-        budget.queries = probe_queries;
         let mut complete = true;
         for root in roots {
             if root.bound >= st.pool.threshold() {
@@ -971,54 +953,7 @@ impl Problem<'_> {
                 st.heap.push(Node { bound: open, ..root });
             }
         }
-        (probe_nodes + budget.nodes, budget.queries, complete)
-    }
-
-    /// Searches first, within a fifth of the node limit and of the time left, the count
-    /// of the best configuration known (from the seeds), so that the other counts are
-    /// pruned against the threshold it sets (docs/balancing.md, "The best count first").
-    /// A count it completes is removed from `roots`; one it stops on stays there, and
-    /// the main search skips the children of its root that were finished
-    /// (`State::done`). Returns (head nodes, tail queries) it spent.
-    ///
-    /// NOTE: measured on the heavy imbalance of docs/balancing.md: in bound order the
-    /// nine-weight count, whose root bound is lowest but whose best is 1.455, took the
-    /// whole node limit, and the eleven weights that hold the best were never searched
-    /// below their root (best 1.2770); searched first, they meet 1.2180 within 3 million
-    /// nodes. A fifth: the share that count needs there. A fifth of the time too: with
-    /// `max_search_s = 10` on 160 holes the node share alone took half the time.
-    fn probe(
-        &self,
-        opts: &[Vec<HoleOption>],
-        sp: &Space,
-        st: &mut State,
-        roots: &mut Vec<Node>,
-        lim: Limits,
-    ) -> (usize, usize) {
-        let known = |k: usize| st.best_k.get(k).and_then(|l| l.as_ref()).map(|l| l.lin);
-        let Some(i) = (0..roots.len())
-            .filter_map(|i| known(roots[i].k).map(|v| (i, v)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i)
-        else {
-            return (0, 0);
-        };
-        let root = roots[i].clone();
-        let Some(tails) = sp.tails.get(root.k.min(sp.tails.len()).wrapping_sub(1)) else {
-            return (0, 0);
-        };
-        // The first root in bound order is searched first anyway, with the whole limit.
-        if i == 0 || root.bound >= st.pool.threshold() {
-            return (0, 0);
-        }
-        let now = Instant::now();
-        let deadline = now + lim.deadline.saturating_duration_since(now) / 5;
-        let mut budget = Budget::new(lim.max_nodes / 5, deadline);
-        budget.parallel = lim.parallel;
-        if self.exact_heads(opts, sp, st, tails, &root, &mut budget).is_none() {
-            roots.remove(i);
-        }
-        (budget.nodes, budget.queries)
+        (budget.nodes, budget.queries, complete)
     }
 
     /// Best-first branch-and-bound over the counts `ks`, from the leaves in `pool`.
@@ -1039,7 +974,6 @@ impl Problem<'_> {
             qp_solves: 0,
             qp_failures: 0,
             deadline: lim.deadline,
-            done: BTreeSet::new(),
         };
         for l in st.pool.leaves.clone() {
             let k = l.config.changed_holes.len();

@@ -1018,9 +1018,11 @@ fn principal_properties(
 /// Radii of gyration √(I/M) outside which a measured body is not plausible for a torsion
 /// pendulum: 2 mm and 3 m.
 ///
-/// NOTE: a 3.4 kg payload has ≈ 0.06 m, a 1000 kg satellite (the largest mass a session
-/// accepts) ≈ 0.7 m. A calibration inertia entered in kg·cm² (×10⁴) gives this payload
-/// 5.5 m, in g·cm² (×10⁷) 170 m; one entered ×10⁻⁴ too small, 0.6 mm.
+/// NOTE: the example payload (3.4 kg) has 0.0625 m from its largest moment, a 1000 kg
+/// satellite (the largest mass a session accepts) ≈ 0.7 m. Its calibration inertia
+/// entered in kg·cm² (×10⁴) gives 6.25 m, in g·cm² (×10⁷) 198 m. A check this coarse
+/// misses factors of 10–1000 (a stiffness in N·cm/rad gives 0.63 m, in N·mm/rad 1.98 m),
+/// and one entered ×10⁻⁴ too small leaves a tensor that is refused as not physical.
 pub const GYRATION_RADIUS_M: std::ops::RangeInclusive<f64> = 2e-3..=3.0;
 
 /// A warning when the principal moments and the mass give a radius of gyration outside
@@ -1032,22 +1034,26 @@ fn gyration_warning(moments_kg_m2: &[f64; 3], mass_kg: f64, session: &Session, p
     if !radius_m.is_finite() || GYRATION_RADIUS_M.contains(&radius_m) {
         return None;
     }
-    let scale = match &session.stiffness {
-        Stiffness::Calibrated { inertia_kg_m2, .. } => format!(
-            "table.calibration.inertia_kg_m2 = {}",
-            crate::error::value_text(*inertia_kg_m2)
+    let (scale, units) = match &session.stiffness {
+        Stiffness::Calibrated { inertia_kg_m2, .. } => (
+            format!(
+                "table.calibration.inertia_kg_m2 = {}",
+                crate::error::value_text(*inertia_kg_m2)
+            ),
+            "kg·m², not kg·cm² or g·cm²",
         ),
-        Stiffness::Given { k_nm_per_rad, .. } => {
+        Stiffness::Given { k_nm_per_rad, .. } => (
             format!(
                 "table.stiffness_nm_per_rad = {}",
                 crate::error::value_text(*k_nm_per_rad)
-            )
-        }
+            ),
+            "N·m/rad, not N·cm/rad or N·mm/rad",
+        ),
     };
     Some(format!(
         "{path}: the largest principal moment {largest:.4e} kg·m² and the mass {mass_kg:.4} kg give a radius of \
          gyration of {radius_m:.3e} m, outside {} to {} m for a body on a torsion pendulum: every moment takes its \
-         scale from {scale}; check its units (kg·m² and N·m/rad, not kg·cm² or g·cm²)",
+         scale from {scale}; check its units ({units})",
         GYRATION_RADIUS_M.start(),
         GYRATION_RADIUS_M.end(),
     ))
