@@ -61,16 +61,7 @@ fn human_summary_lists_sets_tensor_and_principal() {
 #[test]
 fn given_stiffness_session_works() {
     let f = Fixture::example();
-    f.replace(
-        "session.toml",
-        "[table.calibration]\ninertia_kg_m2 = 0.00612\ninertia_u_kg_m2 = 3e-06\nempty_set = \"empty\"\nloaded_set = \"calibration\"\n",
-        "",
-    );
-    f.replace(
-        "session.toml",
-        "timer_u_s = 0.0003",
-        "timer_u_s = 0.0003\nstiffness_nm_per_rad = 0.31\nstiffness_u = 0.0002",
-    );
+    f.given_stiffness(0.31, 0.0002);
     let r = run(&["measure", &f.session(), "--json", "--mc-draws", "2000"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let v = json(&r);

@@ -222,11 +222,7 @@ fn a_calibration_inertia_in_the_wrong_unit_is_warned_about() {
     }
     // A given stiffness 10⁴ times too large: the warning names that key and its unit.
     let f = Fixture::example();
-    f.replace(
-        "session.toml",
-        "[table.calibration]\ninertia_kg_m2 = 0.00612\ninertia_u_kg_m2 = 3e-06\nempty_set = \"empty\"\nloaded_set = \"calibration\"\n",
-        "stiffness_nm_per_rad = 3100.0\nstiffness_u = 1.0\n",
-    );
+    f.given_stiffness(3100.0, 1.0);
     let r = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let w = json(&r)["warnings"].to_string();

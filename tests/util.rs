@@ -150,6 +150,20 @@ impl Fixture {
         self.write(name, &t.replacen(from, to, 1));
     }
 
+    /// Replaces the session's `[table.calibration]` by a given stiffness k ± u (N·m/rad).
+    pub fn given_stiffness(&self, k_nm_per_rad: f64, u: f64) {
+        self.replace(
+            "session.toml",
+            "[table.calibration]\ninertia_kg_m2 = 0.00612\ninertia_u_kg_m2 = 3e-06\nempty_set = \"empty\"\nloaded_set = \"calibration\"\n",
+            "",
+        );
+        self.replace(
+            "session.toml",
+            "timer_u_s = 0.0003",
+            &format!("timer_u_s = 0.0003\nstiffness_nm_per_rad = {k_nm_per_rad}\nstiffness_u = {u}"),
+        );
+    }
+
     /// Appends a `[check]` table holding `line` to the payload file `payload`.
     pub fn check(&self, payload: &str, line: &str) {
         let p = self.read(payload);
