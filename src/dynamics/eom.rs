@@ -378,44 +378,40 @@ pub struct AngleProbe {
 /// 2(a₀b₁ − a₁b₀) e₀e₃, 2(a₀b₁ + a₁b₀) e₁e₂, 2(a₀b₂ + a₂b₀) e₁e₃, 2(a₁b₂ + a₂b₁) e₂e₃.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BetaForm {
-    /// Row 0 of the upper triangle: e₀², e₀e₁, e₀e₂, e₀e₃.
-    pub q0: [f64; 4],
-    /// Row 1: e₁², e₁e₂, e₁e₃.
-    pub q1: [f64; 3],
-    /// Row 2: e₂², e₂e₃.
-    pub q2: [f64; 2],
-    /// e₃².
-    pub q3: f64,
+    /// The upper triangle of Q by rows, as [`BetaForm::eval`] reads it: e₀², e₀e₁,
+    /// e₀e₂, e₀e₃, e₁², e₁e₂, e₁e₃, e₂², e₂e₃, e₃².
+    pub q: [f64; 10],
 }
 
 impl BetaForm {
     /// The form of aᵀR(e)b.
     pub fn new(a: [f64; 3], b: [f64; 3]) -> Self {
         let (p0, p1, p2) = (a[0] * b[0], a[1] * b[1], a[2] * b[2]);
+        let cross = |i: usize, j: usize, sign: f64| 2.0 * (a[i] * b[j] + sign * a[j] * b[i]);
         Self {
-            q0: [
+            q: [
                 p0 + p1 + p2,
-                2.0 * (a[1] * b[2] - a[2] * b[1]),
-                2.0 * (a[2] * b[0] - a[0] * b[2]),
-                2.0 * (a[0] * b[1] - a[1] * b[0]),
-            ],
-            q1: [
+                cross(1, 2, -1.0),
+                cross(2, 0, -1.0),
+                cross(0, 1, -1.0),
                 p0 - p1 - p2,
-                2.0 * (a[0] * b[1] + a[1] * b[0]),
-                2.0 * (a[0] * b[2] + a[2] * b[0]),
+                cross(0, 1, 1.0),
+                cross(0, 2, 1.0),
+                -p0 + p1 - p2,
+                cross(1, 2, 1.0),
+                -p0 - p1 + p2,
             ],
-            q2: [-p0 + p1 - p2, 2.0 * (a[1] * b[2] + a[2] * b[1])],
-            q3: -p0 - p1 + p2,
         }
     }
 
     /// eᵀQe, nested by rows (Horner in e₀, e₁, e₂): 14 multiplications, 9 additions.
     #[inline(always)]
     pub fn eval(&self, e0: f64, e1: f64, e2: f64, e3: f64) -> f64 {
-        e0 * (self.q0[0] * e0 + self.q0[1] * e1 + self.q0[2] * e2 + self.q0[3] * e3)
-            + e1 * (self.q1[0] * e1 + self.q1[1] * e2 + self.q1[2] * e3)
-            + e2 * (self.q2[0] * e2 + self.q2[1] * e3)
-            + e3 * (self.q3 * e3)
+        let q = &self.q;
+        e0 * (q[0] * e0 + q[1] * e1 + q[2] * e2 + q[3] * e3)
+            + e1 * (q[4] * e1 + q[5] * e2 + q[6] * e3)
+            + e2 * (q[7] * e2 + q[8] * e3)
+            + e3 * (q[9] * e3)
     }
 }
 
@@ -676,8 +672,7 @@ struct BatchConsts<const L: usize> {
     mom: [[f64; L]; 3],
     /// Boom axis in P.
     boom: [[f64; L]; 3],
-    /// The β form's coefficients in the order of [`BetaForm::eval`]: q₀₀ q₀₁ q₀₂ q₀₃
-    /// q₁₁ q₁₂ q₁₃ q₂₂ q₂₃ q₃₃.
+    /// The β form's coefficients ([`BetaForm::q`]).
     beta: [[f64; L]; 10],
 }
 
@@ -692,12 +687,8 @@ impl<const L: usize> BatchConsts<L> {
         let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
         let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
         let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-        let q = |i: usize| self.beta[i][l];
         let num = BetaForm {
-            q0: [q(0), q(1), q(2), q(3)],
-            q1: [q(4), q(5), q(6)],
-            q2: [q(7), q(8)],
-            q3: q(9),
+            q: std::array::from_fn(|i| self.beta[i][l]),
         }
         .eval(e0, e1, e2, e3);
         [dot, n2, num, q2]
@@ -820,16 +811,12 @@ fn batch_body<const L: usize, const SKIP: bool>(
     for l in 0..L {
         let m = RotationalModel::new(moments_kg_m2[l], ZeroMoment);
         let p = &probes[l];
-        let f = &p.beta;
-        let form = [
-            f.q0[0], f.q0[1], f.q0[2], f.q0[3], f.q1[0], f.q1[1], f.q1[2], f.q2[0], f.q2[1], f.q3,
-        ];
         for k in 0..3 {
             c.gyro[k][l] = m.gyro[k];
             c.mom[k][l] = p.moments[k];
             c.boom[k][l] = p.boom_p[k];
         }
-        for (i, q) in form.into_iter().enumerate() {
+        for (i, q) in p.beta.q.into_iter().enumerate() {
             c.beta[i][l] = q;
         }
         for k in 0..7 {
