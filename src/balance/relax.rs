@@ -93,6 +93,24 @@ impl Steps {
         self.items.len()
     }
 
+    /// Position q may still take an option (not ruled out by [`Steps::without`]).
+    pub fn live(&self, q: usize) -> bool {
+        !self.envelope[q].is_empty()
+    }
+
+    /// The same positions with those not in `keep` ruled out: their options stay (a
+    /// configuration found elsewhere may hold them) but the bound and the children skip
+    /// them.
+    pub fn without(&self, keep: &[bool]) -> Steps {
+        let mut out = self.clone();
+        for (env, &k) in out.envelope.iter_mut().zip(keep) {
+            if !k {
+                env.clear();
+            }
+        }
+        out
+    }
+
     /// min over the options of position q of z · v + c + ν·m, with its option.
     ///
     /// z · v_o + c_o + ν m_o = scale_o · (z · dir + ν) + c_o is a line in x = z · dir + ν,
@@ -453,6 +471,7 @@ pub(super) fn qp_z(steps: &Steps, a: &Vr, nr: usize, next: usize, left: usize, r
     use super::qp::{Qp, solve};
     use nalgebra::{DMatrix, DVector};
     let cols: Vec<(usize, usize)> = (next..steps.len())
+        .filter(|&q| steps.live(q))
         .flat_map(|q| (0..steps.items[q].len()).map(move |o| (q, o)))
         .collect();
     let m = cols.len();

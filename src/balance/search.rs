@@ -401,6 +401,86 @@ impl Problem<'_> {
     }
 }
 
+impl Space {
+    /// The same positions with only `keep` (ascending) live ([`Steps::without`]).
+    fn masked(&self, keep: &[usize]) -> Space {
+        let mut live = vec![false; self.items.len()];
+        for &q in keep {
+            live[q] = true;
+        }
+        Space {
+            holes: self.holes.clone(),
+            opt_of: self.opt_of.clone(),
+            items: self.items.without(&live),
+            tails: Vec::new(),
+            ..*self
+        }
+    }
+
+    /// The positions that have options, alone (re-indexed), and no tail tables.
+    fn compact(&self) -> Space {
+        let keep: Vec<usize> = (0..self.items.len()).filter(|&q| self.items.live(q)).collect();
+        let options: Vec<Vec<(f64, f64)>> = keep
+            .iter()
+            .map(|&q| self.items.items[q].iter().map(|it| (it.scale, it.cost)).collect())
+            .collect();
+        Space {
+            holes: keep.iter().map(|&q| self.holes[q]).collect(),
+            opt_of: keep.iter().map(|&q| self.opt_of[q].clone()).collect(),
+            items: Steps::new(keep.iter().map(|&q| self.items.dir[q]).collect(), &options),
+            tails: Vec::new(),
+            ..*self
+        }
+    }
+}
+
+/// Positions a count's root rules out (reduced-cost fixing): with φ the root's bound at
+/// its dual point and m_q each position's inner minimum, any configuration that uses
+/// position q has f ≥ φ + max(0, m_q − m₍ₙ₎), m₍ₙ₎ the n-th smallest (the inner minimum
+/// with q forced in). Returns the positions kept and the smallest bound of the others.
+fn root_exclusions(sp: &Space, root: &Node, thr: f64) -> (Vec<usize>, f64) {
+    let (d, n) = (&root.dual, root.k - root.fixed.len());
+    let (all, m): (Vec<usize>, Vec<f64>) = (root.next..sp.items.len())
+        .filter_map(|q| Some((q, sp.items.best(q, &d.z, d.nu)?.0)))
+        .unzip();
+    let mut sorted = m.clone();
+    sorted.sort_by(f64::total_cmp);
+    if n == 0 || sorted.len() < n {
+        return (all, f64::INFINITY);
+    }
+    let nth = sorted[n - 1];
+    let phi = dot(&d.z, &root.a) - 0.5 * dot(&d.z, &d.z)
+        + sorted[..n].iter().sum::<f64>()
+        + root.cost
+        + d.budget_term(sp.room_kg - root.mass);
+    let mut cut = f64::INFINITY;
+    let keep = all
+        .into_iter()
+        .zip(&m)
+        .filter_map(|(q, &mq)| {
+            let b = phi + (mq - nth).max(0.0);
+            // NOTE: a relative 1e-12 margin against the rounding of φ's sum.
+            if b >= thr + 1e-12 * thr.abs() {
+                cut = cut.min(b);
+                None
+            } else {
+                Some(q)
+            }
+        })
+        .collect();
+    (keep, cut)
+}
+
+/// What reduced-cost fixing left of a count's root ([`Problem::narrow`]).
+enum Narrowed {
+    /// No configuration of the count can beat the threshold.
+    Pruned,
+    /// Every position stays.
+    Same,
+    /// The positions kept live, the others ruled out.
+    To(Box<Space>),
+}
+
 /// The memory of the table of `t`-weight tails of `sp` (bytes, [`Tables::bytes`]);
 /// `None` for more than 2³² tails, which its tree cannot index (32-bit offsets), so such
 /// a table is never built.
@@ -662,6 +742,9 @@ impl Problem<'_> {
             if npos - (q + 1) < kids_left {
                 break;
             }
+            if !sp.items.live(q) {
+                continue;
+            }
             for (o, it) in sp.items.items[q].iter().enumerate() {
                 let mut fixed = node.fixed.clone();
                 fixed.push((q as u16, o as u8));
@@ -770,6 +853,19 @@ impl Problem<'_> {
         if node.fixed.len() + 1 == h {
             return self.last_heads(opts, sp, st, tails, node, lim);
         }
+        let narrowed;
+        let sp = if node.fixed.is_empty() {
+            sp
+        } else {
+            match self.narrow(sp, st, node) {
+                Narrowed::Pruned => return None,
+                Narrowed::Same => sp,
+                Narrowed::To(s) => {
+                    narrowed = s;
+                    &narrowed
+                }
+            }
+        };
         let mut kids = Vec::new();
         self.expand(opts, sp, node, st, &mut kids);
         kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
@@ -886,6 +982,9 @@ impl Problem<'_> {
         let base = dot(&z, &node.a) - zz + node.cost + d.budget_term(room);
         for (q, rest) in suffix.iter().enumerate().skip(node.next) {
             let Some(rest) = *rest else { break };
+            if !sp.items.live(q) {
+                continue;
+            }
             if lim.tick() {
                 return Some(node.bound);
             }
@@ -947,13 +1046,48 @@ impl Problem<'_> {
                 st.heap.push(root);
                 continue;
             };
-            let res = self.exact_heads(opts, sp, st, tails, &root, &mut budget);
+            let res = match self.narrow(sp, st, &root) {
+                Narrowed::Pruned => None,
+                Narrowed::Same => self.exact_heads(opts, sp, st, tails, &root, &mut budget),
+                Narrowed::To(sub) => {
+                    // NOTE: the narrowed count gets tables of its own when they hold at
+                    // most half the tails (tighter boxes; built in ≤ 0.13 s on 40 holes),
+                    // otherwise the full tables serve it (valid, looser).
+                    let c = sub.compact();
+                    let own = (Tables::size(&c.items.items, tails.t) <= 0.5 * Tables::size(&sp.items.items, tails.t))
+                        .then(|| {
+                            let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, &c, picks);
+                            Tables::new(&c.items.items, tails.t, c.nr, admissible)
+                        })
+                        .flatten()
+                        .filter(|tb| tb.t == tails.t);
+                    match own {
+                        Some(tb) => self.exact_heads(opts, &c, st, &tb, &root, &mut budget),
+                        None => self.exact_heads(opts, &sub, st, tails, &root, &mut budget),
+                    }
+                }
+            };
             if let Some(open) = res {
                 complete = false;
                 st.heap.push(Node { bound: open, ..root });
             }
         }
         (budget.nodes, budget.queries, complete)
+    }
+
+    /// Reduced-cost fixing at a node ([`root_exclusions`]): the positions it rules out
+    /// for the node's subtree, as a masked space ([`Space::masked`]).
+    fn narrow(&self, sp: &Space, st: &mut State, node: &Node) -> Narrowed {
+        let live = (node.next..sp.items.len()).filter(|&q| sp.items.live(q)).count();
+        let (keep, cut) = root_exclusions(sp, node, st.pool.threshold());
+        if keep.len() == live {
+            return Narrowed::Same;
+        }
+        st.cut(node.k, cut);
+        if keep.len() < node.k - node.fixed.len() {
+            return Narrowed::Pruned;
+        }
+        Narrowed::To(Box::new(sp.masked(&keep)))
     }
 
     /// Best-first branch-and-bound over the counts `ks`, from the leaves in `pool`.
@@ -1923,5 +2057,119 @@ mod tests {
         }
         let six = stats.front.iter().find(|f| f.weights == 6).unwrap();
         assert!(six.proven && (six.objective - best.objective).abs() < 1e-12);
+    }
+
+    /// Every choice of `n` positions from `next` on (one option each) within `room`:
+    /// (positions used, linearised objective with the node's residual `a` and cost).
+    fn choices(sp: &Space, node: &Node, n: usize, room: f64) -> Vec<(Vec<usize>, f64)> {
+        fn go(
+            sp: &Space,
+            q0: usize,
+            n: usize,
+            acc: (Vr, f64, f64),
+            used: &mut Vec<usize>,
+            room: f64,
+            out: &mut Vec<(Vec<usize>, f64)>,
+        ) {
+            if n == 0 {
+                if acc.2 <= room {
+                    out.push((used.clone(), 0.5 * dot(&acc.0, &acc.0) + acc.1));
+                }
+                return;
+            }
+            for q in q0..sp.items.len() {
+                for it in &sp.items.items[q] {
+                    used.push(q);
+                    go(
+                        sp,
+                        q + 1,
+                        n - 1,
+                        (add(&acc.0, &it.v), acc.1 + it.cost, acc.2 + it.scale),
+                        used,
+                        room,
+                        out,
+                    );
+                    used.pop();
+                }
+            }
+        }
+        let mut out = Vec::new();
+        go(
+            sp,
+            node.next,
+            n,
+            (node.a, node.cost, 0.0),
+            &mut Vec::new(),
+            room,
+            &mut out,
+        );
+        out
+    }
+
+    proptest::proptest! {
+        /// Reduced-cost fixing rules out only positions that no choice below the
+        /// threshold uses: on random layouts, nodes, duals (any dual is valid) and
+        /// thresholds, every choice within the budget that uses a ruled-out position has
+        /// an objective at or above the threshold and the bound stated for it.
+        #[test]
+        fn ruled_out_positions_hold_no_choice_below_the_threshold(
+            dirs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 3), 5..8),
+            masses in proptest::collection::vec(proptest::collection::vec(0.1f64..1.0, 1..3), 8),
+            a3 in proptest::collection::vec(-2.0f64..2.0, 3),
+            z3 in proptest::collection::vec(-2.0f64..2.0, 3),
+            nu in 0.0f64..2.0,
+            n in 1usize..4,
+            next in 0usize..2,
+            room in 0.5f64..3.0,
+            quantile in 0.0f64..1.0,
+        ) {
+            let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
+            let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
+                .iter()
+                .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
+                .collect();
+            let npos = dir.len();
+            let sp = Space {
+                holes: (0..npos).collect(),
+                opt_of: opts.iter().map(|o| (1..=o.len()).collect()).collect(),
+                items: Steps::new(dir, &opts),
+                rc: [0.0; NR],
+                mu: 0.0,
+                nr: 3,
+                monotone: true,
+                room_kg: room,
+                tails: Vec::new(),
+            };
+            let node = Node {
+                bound: 0.0,
+                strong: false,
+                k: n,
+                next,
+                fixed: Vec::new(),
+                a: [a3[0], a3[1], a3[2], 0.0, 0.0, 0.0, 0.0],
+                cost: 0.3,
+                mass: 0.0,
+                dual: Dual { z: [z3[0], z3[1], z3[2], 0.0, 0.0, 0.0, 0.0], nu },
+            };
+            // Half the cases at the relaxation's own dual point, where the bound is tight
+            // and positions are ruled out; the others at the random one.
+            let mut node = node;
+            if quantile < 0.5
+                && let Some(b) = bound(&sp.items, &node.a, node.cost, next, n, room, &node.dual, f64::INFINITY, 200)
+            {
+                node.dual = b.dual;
+            }
+            let all = choices(&sp, &node, n, room);
+            proptest::prop_assume!(!all.is_empty());
+            let mut fs: Vec<f64> = all.iter().map(|c| c.1).collect();
+            fs.sort_by(f64::total_cmp);
+            let thr = fs[((fs.len() - 1) as f64 * (2.0 * quantile).fract()) as usize];
+            let (keep, cut) = root_exclusions(&sp, &node, thr);
+            for (used, f) in &all {
+                if used.iter().any(|q| !keep.contains(q)) {
+                    proptest::prop_assert!(*f >= thr && *f >= cut - 1e-9, "{used:?}: {f} below {thr} / {cut}");
+                }
+            }
+        }
     }
 }
