@@ -1051,7 +1051,7 @@ impl Problem<'_> {
                 Narrowed::Same => self.exact_heads(opts, sp, st, tails, &root, &mut budget),
                 Narrowed::To(sub) => {
                     // NOTE: the narrowed count gets tables of its own when they hold at
-                    // most half the tails (tighter boxes; built in ≤ 0.13 s on 40 holes),
+                    // most half the tails (tighter boxes; built in 0.05–0.14 s on 40 holes),
                     // otherwise the full tables serve it (valid, looser).
                     let c = sub.compact();
                     let own = (Tables::size(&c.items.items, tails.t) <= 0.5 * Tables::size(&sp.items.items, tails.t))
@@ -2108,19 +2108,24 @@ mod tests {
 
     proptest::proptest! {
         /// Reduced-cost fixing rules out only positions that no choice below the
-        /// threshold uses: on random layouts, nodes, duals (any dual is valid) and
-        /// thresholds, every choice within the budget that uses a ruled-out position has
-        /// an objective at or above the threshold and the bound stated for it.
+        /// threshold uses: on random layouts (removals too: negative mass changes),
+        /// nodes with weights already fixed (so the count left and the mass room are the
+        /// node's), spaces with positions already ruled out, duals (any dual is valid)
+        /// and thresholds, every choice within the room that uses a ruled-out position
+        /// has an objective at or above the threshold and the bound stated for it.
         #[test]
         fn ruled_out_positions_hold_no_choice_below_the_threshold(
             dirs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 3), 5..8),
-            masses in proptest::collection::vec(proptest::collection::vec(0.1f64..1.0, 1..3), 8),
+            masses in proptest::collection::vec(proptest::collection::vec(-0.5f64..1.0, 1..3), 8),
             a3 in proptest::collection::vec(-2.0f64..2.0, 3),
             z3 in proptest::collection::vec(-2.0f64..2.0, 3),
             nu in 0.0f64..2.0,
             n in 1usize..4,
+            fixed in 0usize..3,
+            fixed_mass in 0.0f64..1.0,
             next in 0usize..2,
             room in 0.5f64..3.0,
+            dead in 0u32..256,
             quantile in 0.0f64..1.0,
         ) {
             let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
@@ -2129,42 +2134,51 @@ mod tests {
                 .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
                 .collect();
             let npos = dir.len();
-            let sp = Space {
+            let full = Space {
                 holes: (0..npos).collect(),
                 opt_of: opts.iter().map(|o| (1..=o.len()).collect()).collect(),
                 items: Steps::new(dir, &opts),
                 rc: [0.0; NR],
                 mu: 0.0,
                 nr: 3,
-                monotone: true,
+                monotone: false,
                 room_kg: room,
                 tails: Vec::new(),
             };
+            // Positions ruled out before (bit q of `dead`, the first two kept).
+            let live: Vec<usize> = (0..npos).filter(|&q| q < 2 || dead & (1 << q) == 0).collect();
+            let sp = full.masked(&live);
             let node = Node {
                 bound: 0.0,
                 strong: false,
-                k: n,
+                k: n + fixed,
                 next,
-                fixed: Vec::new(),
+                // Weights fixed earlier: only their count, residual, cost and mass matter.
+                fixed: vec![(0, 0); fixed],
                 a: [a3[0], a3[1], a3[2], 0.0, 0.0, 0.0, 0.0],
                 cost: 0.3,
-                mass: 0.0,
+                mass: fixed_mass,
                 dual: Dual { z: [z3[0], z3[1], z3[2], 0.0, 0.0, 0.0, 0.0], nu },
             };
+            let left_room = room - fixed_mass;
             // Half the cases at the relaxation's own dual point, where the bound is tight
             // and positions are ruled out; the others at the random one.
             let mut node = node;
             if quantile < 0.5
-                && let Some(b) = bound(&sp.items, &node.a, node.cost, next, n, room, &node.dual, f64::INFINITY, 200)
+                && let Some(b) = bound(&sp.items, &node.a, node.cost, next, n, left_room, &node.dual, f64::INFINITY, 200)
             {
                 node.dual = b.dual;
             }
-            let all = choices(&sp, &node, n, room);
+            let all: Vec<(Vec<usize>, f64)> = choices(&full, &node, n, left_room)
+                .into_iter()
+                .filter(|(used, _)| used.iter().all(|q| live.contains(q)))
+                .collect();
             proptest::prop_assume!(!all.is_empty());
             let mut fs: Vec<f64> = all.iter().map(|c| c.1).collect();
             fs.sort_by(f64::total_cmp);
             let thr = fs[((fs.len() - 1) as f64 * (2.0 * quantile).fract()) as usize];
             let (keep, cut) = root_exclusions(&sp, &node, thr);
+            proptest::prop_assert!(keep.iter().all(|q| live.contains(q) && *q >= next));
             for (used, f) in &all {
                 if used.iter().any(|q| !keep.contains(q)) {
                     proptest::prop_assert!(*f >= thr && *f >= cut - 1e-9, "{used:?}: {f} below {thr} / {cut}");
