@@ -260,17 +260,7 @@ struct Pool {
     keep: usize,
     band: f64,
     leaves: Vec<Leaf>,
-    /// A cap on the threshold for one round of [`Problem::branch_and_bound`]'s schedule
-    /// (∞ outside it).
-    cap: f64,
 }
-
-/// The caps of [`Problem::branch_and_bound`]'s threshold schedule, as fractions of the
-/// way from the lowest root bound to the best known objective.
-// NOTE: one cap, a quarter of the way: it lifts the heavy case's stated bound from 0.98
-// to 1.085 for 0.1 % more nodes on the example; caps at ½ and ¾ found the heavy optimum
-// but cost the 80-hole layout 36 % more nodes (docs/performance.md).
-const CAP_STEPS: [f64; 1] = [0.25];
 
 /// Most leaves the pool keeps beyond the K best.
 ///
@@ -284,14 +274,8 @@ const CAP_STEPS: [f64; 1] = [0.25];
 const MAX_BANDED: usize = 1000;
 
 impl Pool {
-    /// Prune threshold: nodes whose bound reaches it cannot enter the pool (or the
-    /// round's cap, below it).
+    /// Prune threshold: nodes whose bound reaches it cannot enter the pool.
     fn threshold(&self) -> f64 {
-        self.cap.min(self.uncapped())
-    }
-
-    /// The threshold without the round's cap: the K-th best plus the band.
-    fn uncapped(&self) -> f64 {
         if self.leaves.len() < self.keep {
             f64::INFINITY
         } else if self.leaves.len() >= self.keep + MAX_BANDED {
@@ -1167,71 +1151,14 @@ impl Problem<'_> {
             }
         }
         st.heap.clear();
-        // The threshold schedule: every count first under a cap between the lowest root
-        // bound and the best known objective. A capped round that completes with the
-        // K-th best plus the band below its cap is the complete search; one that
-        // completes above it has proven that nothing below the cap was missed (a floor
-        // for the stated bound), and the next round starts with its leaves.
-        let lowest = roots.iter().map(|r| r.bound).fold(f64::INFINITY, f64::min);
-        let known = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
-        // The caps of `CAP_STEPS`, then none (docs/balancing.md, "The threshold schedule").
-        let caps: Vec<f64> = if known.is_finite() && known > lowest {
-            CAP_STEPS
-                .iter()
-                .map(|f| lowest + f * (known - lowest))
-                .chain([f64::INFINITY])
-                .collect()
-        } else {
-            vec![f64::INFINITY]
-        };
-        let cuts = st.cut_k.clone();
-        let (mut nodes, mut queries, mut complete) = (0, 0, true);
-        // A lower bound on the linearised optimum from the rounds that completed.
-        let mut floor = f64::NEG_INFINITY;
-        let mut i = 0;
-        while let Some(&cap) = caps.get(i) {
-            st.pool.cap = cap;
-            st.cut_k = cuts.clone();
-            st.heap.clear();
-            let mut left = Limits {
-                max_nodes: lim.max_nodes.saturating_sub(nodes),
-                ..lim
-            };
-            // NOTE: a capped round may take a quarter of the node limit and of the time
-            // left; one stopped there hands the rest to the uncapped round, which then
-            // has at least half of both (a stopped search must still meet every count:
-            // the front starts at the fewest weights that meet the tolerances).
-            if cap.is_finite() {
-                let now = Instant::now();
-                left.max_nodes = left.max_nodes.min(lim.max_nodes / 4);
-                left.deadline = left.deadline.min(now + lim.deadline.saturating_duration_since(now) / 4);
-            }
-            let (n, q, done) = self.exact(opts, sp, &mut st, roots.clone(), left);
-            nodes += n;
-            queries += q;
-            complete = done;
-            if cap.is_infinite() || (done && st.pool.uncapped() <= cap) {
-                break;
-            }
-            if done {
-                let best = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
-                floor = floor.max(cap.min(best));
-                i += 1;
-            } else {
-                // Stopped at its share: straight to the uncapped round.
-                i = caps.len() - 1;
-            }
-        }
-        st.pool.cap = f64::INFINITY;
+        let (nodes, queries, complete) = self.exact(opts, sp, &mut st, roots, lim);
         let open = st.heap.peek().map_or(f64::INFINITY, |n| n.bound);
         for n in std::mem::take(&mut st.heap) {
             st.cut(n.k, n.bound);
         }
         let best = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
         Run {
-            // A stopped search ends in the uncapped round: its open nodes, and what the
-            // capped rounds that completed proved.
-            lower_bound: if complete { best } else { floor.max(open.min(best)) },
+            lower_bound: if complete { best } else { open.min(best) },
             pool: st.pool.leaves,
             best_k: st.best_k,
             cut_k: st.cut_k,
@@ -1406,7 +1333,6 @@ impl Problem<'_> {
                 keep: k,
                 band,
                 leaves: Vec::new(),
-                cap: f64::INFINITY,
             };
             for l in inc.map(|c| self.seeds(opts, sp, c)).unwrap_or_default() {
                 pool.insert(l);
@@ -1631,7 +1557,6 @@ impl Problem<'_> {
                     keep: 1,
                     band: 0.0,
                     leaves: seeds[k].clone().into_iter().collect(),
-                    cap: f64::INFINITY,
                 };
                 // NOTE: 0.2 % of the node limit per count: the front's extra counts are
                 // the ones the main search ruled out, kept short (a fraction of a
@@ -1937,7 +1862,6 @@ mod tests {
             keep,
             band,
             leaves: Vec::new(),
-            cap: f64::INFINITY,
         };
         // Objectives 0.5 down to 0.5 − 0.2 in a scrambled order, all within the band.
         let n = keep + MAX_BANDED + 500;
@@ -1994,10 +1918,9 @@ mod tests {
         }
     }
 
-    /// A search stopped anywhere, in the threshold schedule's capped round or after it,
-    /// states a lower bound at or below the linearised optimum (the complete search's
-    /// best) and a gap that covers its best: on the brute-force layouts, node limits
-    /// from 1 to 10⁵ on one thread.
+    /// A search stopped anywhere states a lower bound at or below the linearised optimum
+    /// (the complete search's best), and its best is not below that optimum: layouts of
+    /// 16–24 holes, node limits from 1 to 10⁵ on one thread.
     #[test]
     fn a_stopped_search_never_states_a_bound_above_the_optimum() {
         type Case<'a> = (usize, &'a [(f64, usize)], f64);
@@ -2015,7 +1938,6 @@ mod tests {
             let cont = p.continuous().unwrap();
             let (_, full) = one.install(|| p.discrete_within(&cont, 5, 10_000_000, 60.0)).unwrap();
             assert!(full.complete, "{n} holes: {full:?}");
-            eprintln!("{n} holes: {} nodes", full.nodes);
             for limit in [1, 100, 1000, 3000, 10_000, 30_000, 100_000] {
                 let (cands, st) = one.install(|| p.discrete_within(&cont, 5, limit, 60.0)).unwrap();
                 assert!(
@@ -2127,8 +2049,7 @@ mod tests {
         );
         let best = &cands[0];
         assert!(stats.complete && stats.proven_gap_relative <= 1e-6, "{stats:?}");
-        // Stopped after the schedule's capped round: the bound it states, which that
-        // round lifts, stays at or below the linearised optimum.
+        // Stopped early, the bound it states stays at or below the linearised optimum.
         for limit in [3_000, 30_000, 300_000] {
             let (_, st) = p.discrete_within(&cont, 5, limit, 600.0).unwrap();
             assert!(
