@@ -45,6 +45,9 @@ pub struct SearchStats {
     pub qp_solves: usize,
     /// Relaxation QPs the solver failed on: those nodes kept a weaker, still valid bound.
     pub qp_failures: usize,
+    /// Positions ruled out by reduced-cost fixing, summed over the nodes that ruled any
+    /// out (docs/balancing.md, "Positions a node rules out").
+    pub ruled_out: usize,
     /// The search finished: the best candidate is the proven optimum of the linearised
     /// objective (and the K candidates the K best).
     pub complete: bool,
@@ -108,6 +111,7 @@ impl SearchStats {
             tail_queries: 0,
             qp_solves: 0,
             qp_failures: 0,
+            ruled_out: 0,
             complete,
             holes_searched: 40,
             gap: 0.3,
@@ -241,6 +245,7 @@ struct Run {
     queries: usize,
     qp_solves: usize,
     qp_failures: usize,
+    ruled_out: usize,
 }
 
 impl Run {
@@ -561,6 +566,7 @@ struct State {
     cut_k: Vec<f64>,
     qp_solves: usize,
     qp_failures: usize,
+    ruled_out: usize,
     /// The search's wall-time limit: dives and local searches stop at it too.
     deadline: Instant,
 }
@@ -575,6 +581,7 @@ impl State {
             cut_k: vec![f64::INFINITY; self.cut_k.len()],
             qp_solves: 0,
             qp_failures: 0,
+            ruled_out: 0,
             deadline: self.deadline,
         }
     }
@@ -596,6 +603,7 @@ impl State {
         }
         self.qp_solves += other.qp_solves;
         self.qp_failures += other.qp_failures;
+        self.ruled_out += other.ruled_out;
     }
 
     fn cut(&mut self, k: usize, b: f64) {
@@ -1084,6 +1092,7 @@ impl Problem<'_> {
             return Narrowed::Same;
         }
         st.cut(node.k, cut);
+        st.ruled_out += live - keep.len();
         if keep.len() < node.k - node.fixed.len() {
             return Narrowed::Pruned;
         }
@@ -1107,6 +1116,7 @@ impl Problem<'_> {
             cut_k: vec![f64::INFINITY; kmax + 1],
             qp_solves: 0,
             qp_failures: 0,
+            ruled_out: 0,
             deadline: lim.deadline,
         };
         for l in st.pool.leaves.clone() {
@@ -1167,6 +1177,7 @@ impl Problem<'_> {
             queries,
             qp_solves: st.qp_solves,
             qp_failures: st.qp_failures,
+            ruled_out: st.ruled_out,
         }
     }
 }
@@ -1376,6 +1387,7 @@ impl Problem<'_> {
             queries: run.queries + again.queries,
             qp_solves: run.qp_solves + again.qp_solves,
             qp_failures: run.qp_failures + again.qp_failures,
+            ruled_out: run.ruled_out + again.ruled_out,
             ..again
         };
         (merged, widened)
@@ -1462,6 +1474,7 @@ impl Problem<'_> {
             tail_queries: run.queries,
             qp_solves: run.qp_solves,
             qp_failures: run.qp_failures,
+            ruled_out: run.ruled_out,
             complete: run.complete,
             holes_searched: order.len(),
             gap: pool[0].objective - cont.objective,
@@ -1900,6 +1913,7 @@ mod tests {
             (8, &[(0.00145, 2), (0.0024, 2), (0.00815, 2)], 12, 0.0105),
             (8, &[(0.00305, 4), (0.0051, 4), (0.00815, 4)], 12, 0.016),
         ];
+        let mut ruled_out = 0;
         for (n, parts, max_w, budget) in cases {
             let mut hw = small_hw(n, parts);
             hw.targets.max_weights = max_w;
@@ -1907,6 +1921,7 @@ mod tests {
             let p = plain(&hw, base());
             let cont = p.continuous().unwrap();
             let (cands, stats) = p.discrete_within(&cont, 5, 1_000_000, 60.0).unwrap();
+            ruled_out += stats.ruled_out;
             assert!(stats.complete && stats.proven_gap == 0.0, "{n} holes: {stats:?}");
             let bf = brute_force(&p, 5);
             let got: Vec<f64> = cands.iter().map(|c| c.objective).collect();
@@ -1916,6 +1931,8 @@ mod tests {
             }
             assert!(cont.objective <= got[0] + 1e-6);
         }
+        // Reduced-cost fixing took part in the searches compared.
+        assert!(ruled_out > 0, "no position was ruled out");
     }
 
     /// A search stopped anywhere states a lower bound at or below the linearised optimum
