@@ -439,44 +439,57 @@ impl Space {
     }
 }
 
-/// Positions a count's root rules out (reduced-cost fixing): with φ the root's bound at
-/// its dual point and m_q each position's inner minimum, any configuration that uses
-/// position q has f ≥ φ + max(0, m_q − m₍ₙ₎), m₍ₙ₎ the n-th smallest (the inner minimum
-/// with q forced in). Returns the positions kept and the smallest bound of the others.
-fn root_exclusions(sp: &Space, root: &Node, thr: f64) -> (Vec<usize>, f64) {
-    let (d, n) = (&root.dual, root.k - root.fixed.len());
-    let (all, m): (Vec<usize>, Vec<f64>) = (root.next..sp.items.len())
-        .filter_map(|q| Some((q, sp.items.best(q, &d.z, d.nu)?.0)))
-        .unzip();
-    let mut sorted = m.clone();
-    sorted.sort_by(f64::total_cmp);
-    if n == 0 || sorted.len() < n {
-        return (all, f64::INFINITY);
-    }
-    let nth = sorted[n - 1];
-    let phi = dot(&d.z, &root.a) - 0.5 * dot(&d.z, &d.z)
-        + sorted[..n].iter().sum::<f64>()
-        + root.cost
-        + d.budget_term(sp.room_kg - root.mass);
-    let mut cut = f64::INFINITY;
-    let keep = all
-        .into_iter()
-        .zip(&m)
-        .filter_map(|(q, &mq)| {
-            let b = phi + (mq - nth).max(0.0);
-            // NOTE: a relative 1e-12 margin against the rounding of φ's sum.
-            if b >= thr + 1e-12 * thr.abs() {
-                cut = cut.min(b);
-                None
-            } else {
-                Some(q)
-            }
-        })
-        .collect();
-    (keep, cut)
+/// Reduced-cost fixing at a node: with φ the node's bound at its dual point and m_q each
+/// live free position's inner minimum, any configuration below the node that uses q has
+/// f ≥ φ + max(0, m_q − m₍ₙ₎), m₍ₙ₎ the n-th smallest (the inner minimum with q forced
+/// in). Positions where that reaches `thr` are ruled out.
+struct Fixing {
+    /// The live free positions kept, ascending.
+    keep: Vec<usize>,
+    /// How many live free positions were ruled out.
+    ruled_out: usize,
+    /// The smallest bound of those ruled out (∞ when none).
+    cut: f64,
 }
 
-/// What reduced-cost fixing left of a count's root ([`Problem::narrow`]).
+fn ruled_out_positions(sp: &Space, node: &Node, thr: f64) -> Fixing {
+    let (d, n) = (&node.dual, node.k - node.fixed.len());
+    let (live, m): (Vec<usize>, Vec<f64>) = (node.next..sp.items.len())
+        .filter_map(|q| Some((q, sp.items.best(q, &d.z, d.nu)?.0)))
+        .unzip();
+    if n == 0 || live.len() < n {
+        return Fixing {
+            keep: live,
+            ruled_out: 0,
+            cut: f64::INFINITY,
+        };
+    }
+    let mut smallest = m.clone();
+    smallest.select_nth_unstable_by(n - 1, f64::total_cmp);
+    let nth = smallest[n - 1];
+    let phi = dot(&d.z, &node.a) - 0.5 * dot(&d.z, &d.z)
+        + smallest[..n].iter().sum::<f64>()
+        + node.cost
+        + d.budget_term(sp.room_kg - node.mass);
+    let mut out = Fixing {
+        keep: Vec::with_capacity(live.len()),
+        ruled_out: 0,
+        cut: f64::INFINITY,
+    };
+    for (q, mq) in live.into_iter().zip(m) {
+        let b = phi + (mq - nth).max(0.0);
+        // NOTE: a relative 1e-12 margin against the rounding of φ's sum.
+        if b >= thr + 1e-12 * thr.abs() {
+            out.ruled_out += 1;
+            out.cut = out.cut.min(b);
+        } else {
+            out.keep.push(q);
+        }
+    }
+    out
+}
+
+/// What reduced-cost fixing left of a node ([`Problem::narrow`]).
 enum Narrowed {
     /// No configuration of the count can beat the threshold.
     Pruned,
@@ -1058,18 +1071,8 @@ impl Problem<'_> {
                 Narrowed::Pruned => None,
                 Narrowed::Same => self.exact_heads(opts, sp, st, tails, &root, &mut budget),
                 Narrowed::To(sub) => {
-                    // NOTE: the narrowed count gets tables of its own when they hold at
-                    // most half the tails (tighter boxes; built in 0.05–0.14 s on 40 holes),
-                    // otherwise the full tables serve it (valid, looser).
                     let c = sub.compact();
-                    let own = (Tables::size(&c.items.items, tails.t) <= 0.5 * Tables::size(&sp.items.items, tails.t))
-                        .then(|| {
-                            let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, &c, picks);
-                            Tables::new(&c.items.items, tails.t, c.nr, admissible)
-                        })
-                        .flatten()
-                        .filter(|tb| tb.t == tails.t);
-                    match own {
+                    match self.own_tables(opts, sp, &c, tails) {
                         Some(tb) => self.exact_heads(opts, &c, st, &tb, &root, &mut budget),
                         None => self.exact_heads(opts, &sub, st, tails, &root, &mut budget),
                     }
@@ -1083,20 +1086,31 @@ impl Problem<'_> {
         (budget.nodes, budget.queries, complete)
     }
 
-    /// Reduced-cost fixing at a node ([`root_exclusions`]): the positions it rules out
-    /// for the node's subtree, as a masked space ([`Space::masked`]).
+    /// Reduced-cost fixing at a node ([`ruled_out_positions`]): the positions it rules
+    /// out for the node's subtree, as a masked space ([`Space::masked`]).
     fn narrow(&self, sp: &Space, st: &mut State, node: &Node) -> Narrowed {
-        let live = (node.next..sp.items.len()).filter(|&q| sp.items.live(q)).count();
-        let (keep, cut) = root_exclusions(sp, node, st.pool.threshold());
-        if keep.len() == live {
+        let fix = ruled_out_positions(sp, node, st.pool.threshold());
+        if fix.ruled_out == 0 {
             return Narrowed::Same;
         }
-        st.cut(node.k, cut);
-        st.ruled_out += live - keep.len();
-        if keep.len() < node.k - node.fixed.len() {
+        st.cut(node.k, fix.cut);
+        st.ruled_out += fix.ruled_out;
+        if fix.keep.len() < node.k - node.fixed.len() {
             return Narrowed::Pruned;
         }
-        Narrowed::To(Box::new(sp.masked(&keep)))
+        Narrowed::To(Box::new(sp.masked(&fix.keep)))
+    }
+
+    /// Tail tables of their own for a count narrowed to the positions of `c` (compact),
+    /// when they hold at most half the tails of the full `tails`.
+    // NOTE: half: tighter boxes for 0.05–0.14 s of building on 40 holes; above it the
+    // full tables serve the count (valid, looser) and the memory stays near one table.
+    fn own_tables(&self, opts: &[Vec<HoleOption>], sp: &Space, c: &Space, tails: &Tables) -> Option<Tables> {
+        if Tables::size(&c.items.items, tails.t) > 0.5 * Tables::size(&sp.items.items, tails.t) {
+            return None;
+        }
+        let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, c, picks);
+        Tables::new(&c.items.items, tails.t, c.nr, admissible).filter(|tb| tb.t == tails.t)
     }
 
     /// Best-first branch-and-bound over the counts `ks`, from the leaves in `pool`.
@@ -2236,8 +2250,9 @@ mod tests {
             let mut fs: Vec<f64> = all.iter().map(|c| c.1).collect();
             fs.sort_by(f64::total_cmp);
             let thr = fs[((fs.len() - 1) as f64 * (2.0 * quantile).fract()) as usize];
-            let (keep, cut) = root_exclusions(&sp, &node, thr);
+            let Fixing { keep, ruled_out, cut } = ruled_out_positions(&sp, &node, thr);
             proptest::prop_assert!(keep.iter().all(|q| live.contains(q) && *q >= next));
+            proptest::prop_assert_eq!(keep.len() + ruled_out, live.iter().filter(|&&q| q >= next).count());
             for (used, f) in &all {
                 if used.iter().any(|q| !keep.contains(q)) {
                     proptest::prop_assert!(*f >= thr && *f >= cut - 1e-9, "{used:?}: {f} below {thr} / {cut}");
