@@ -65,8 +65,23 @@ pub(super) struct Steps {
     pub items: Vec<Vec<Item>>,
     /// Residual step per kg of each position (scaled, per kg).
     pub dir: Vec<Vr>,
-    /// Lower envelope of each position's lines x ↦ scale·x + cost ([`envelope`]).
-    envelope: Vec<Vec<(f64, u8)>>,
+    /// Lower envelope of each position's lines x ↦ scale·x + cost ([`envelope`]), all
+    /// positions' segments in one array: the lookup runs for every position of every
+    /// bound evaluation, and one contiguous array with the line in the segment avoids two
+    /// pointer chases per position.
+    segments: Vec<Segment>,
+    /// Position q's segments: `segments[span[q].0 .. span[q].1]` (empty once ruled out).
+    span: Vec<(u32, u32)>,
+}
+
+/// One piece of a position's lower envelope: from x = `from` on (until the next piece)
+/// option `o`'s line scale·x + cost is the minimum.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    from: f64,
+    scale: f64,
+    cost: f64,
+    o: u8,
 }
 
 impl Steps {
@@ -85,8 +100,24 @@ impl Steps {
                     .collect()
             })
             .collect::<Vec<Vec<Item>>>();
-        let envelope = items.iter().map(|opts| envelope(opts)).collect();
-        Self { items, dir, envelope }
+        let mut segments = Vec::new();
+        let mut span = Vec::with_capacity(items.len());
+        for opts in &items {
+            let start = segments.len() as u32;
+            segments.extend(envelope(opts).into_iter().map(|(from, o)| Segment {
+                from,
+                scale: opts[o as usize].scale,
+                cost: opts[o as usize].cost,
+                o,
+            }));
+            span.push((start, segments.len() as u32));
+        }
+        Self {
+            items,
+            dir,
+            segments,
+            span,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -95,7 +126,8 @@ impl Steps {
 
     /// Position q may still take an option (not ruled out by [`Steps::without`]).
     pub fn live(&self, q: usize) -> bool {
-        !self.envelope[q].is_empty()
+        let (a, b) = self.span[q];
+        a < b
     }
 
     /// The same positions with those not in `keep` ruled out: their options stay (a
@@ -103,9 +135,9 @@ impl Steps {
     /// them.
     pub fn without(&self, keep: &[bool]) -> Steps {
         let mut out = self.clone();
-        for (env, &k) in out.envelope.iter_mut().zip(keep) {
+        for (span, &k) in out.span.iter_mut().zip(keep) {
             if !k {
-                env.clear();
+                span.1 = span.0;
             }
         }
         out
@@ -123,10 +155,10 @@ impl Steps {
 
     /// min over the options of position q of scale · x + cost, with its option.
     pub fn best_at(&self, q: usize, x: f64) -> Option<(f64, usize)> {
-        let env = &self.envelope[q];
-        let o = env.iter().rev().find(|e| x >= e.0).or(env.first())?.1 as usize;
-        let it = &self.items[q][o];
-        Some((it.scale * x + it.cost, o))
+        let (a, b) = self.span[q];
+        let env = &self.segments[a as usize..b as usize];
+        let s = env.iter().rev().find(|e| x >= e.from).or(env.first())?;
+        Some((s.scale * x + s.cost, s.o as usize))
     }
 }
 
@@ -242,7 +274,7 @@ fn vertex(steps: &Steps, left: usize, scratch: &mut [(f64, usize, usize)]) -> Op
             m: 0.0,
         });
     }
-    scratch.select_nth_unstable_by(left - 1, |a, b| a.0.total_cmp(&b.0));
+    smallest_first(scratch, left);
     let mut u = [0.0; NR];
     let (mut c, mut m) = (0.0, 0.0);
     for &(_, q, o) in &scratch[..left] {
@@ -252,6 +284,43 @@ fn vertex(steps: &Steps, left: usize, scratch: &mut [(f64, usize, usize)]) -> Op
         m += it.scale;
     }
     Some(Vertex { u, g: c, m })
+}
+
+/// Moves the `left` smallest entries (by value) of `scratch` to its front, in ascending
+/// order; the earlier entry wins a tie. `left` ≤ 12 or so and about 40 entries here: an
+/// insertion into a sorted front, which rejects most entries with one comparison, takes
+/// a fifth of `select_nth_unstable_by`'s time (the selection was a fifth of the heavy
+/// search's profile).
+pub(super) fn smallest_first<T: Copy>(scratch: &mut [(f64, T, T)], left: usize) {
+    let n = scratch.len();
+    if left == 0 || n == 0 {
+        return;
+    }
+    let left = left.min(n);
+    let lt = |a: f64, b: f64| a.total_cmp(&b).is_lt();
+    for i in 1..left {
+        let e = scratch[i];
+        let mut j = i;
+        while j > 0 && lt(e.0, scratch[j - 1].0) {
+            scratch[j] = scratch[j - 1];
+            j -= 1;
+        }
+        scratch[j] = e;
+    }
+    for i in left..n {
+        let e = scratch[i];
+        if !lt(e.0, scratch[left - 1].0) {
+            continue;
+        }
+        // The front's largest makes room: it goes to where e was.
+        scratch[i] = scratch[left - 1];
+        let mut j = left - 1;
+        while j > 0 && lt(e.0, scratch[j - 1].0) {
+            scratch[j] = scratch[j - 1];
+            j -= 1;
+        }
+        scratch[j] = e;
+    }
 }
 
 /// The budget's best multiplier at a fixed z: maximises the concave, piecewise linear
@@ -272,33 +341,52 @@ fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f
         return Some((0.0, h0));
     }
     // NOTE: bracket by doubling from the caller's ν (or 1 per kg; x = z·dir is
-    // O(10²–10⁴) per kg), at most 64 doublings; then 24 bisections: ν to 6e-8 of
-    // the bracket, far below what moves the bound (any ν ≥ 0 is valid).
-    let mut lo = 0.0;
+    // O(10²–10⁴) per kg), at most 64 doublings.
+    let (mut lo, mut h_lo, mut s_lo) = (0.0, h0, slope0);
     let mut hi = nu0.max(1.0);
-    let mut found = false;
-    for _ in 0..64 {
-        let (_, s) = at(hi)?;
-        if s <= 0.0 {
-            found = true;
+    let (mut h_hi, mut s_hi);
+    let mut doublings = 0;
+    loop {
+        (h_hi, s_hi) = at(hi)?;
+        if s_hi <= 0.0 {
             break;
         }
-        lo = hi;
+        doublings += 1;
+        if doublings == 64 {
+            return None;
+        }
+        (lo, h_lo, s_lo) = (hi, h_hi, s_hi);
         hi *= 2.0;
     }
-    if !found {
-        return None;
+    // Cutting planes in one dimension: h is concave and piecewise linear, so it lies
+    // below the line through each evaluated point with its slope; the two lines of the
+    // bracket meet at ν* with the value `upper`, an upper bound on max h. Evaluating at
+    // ν* either attains it (ν* is a maximiser) or gives a new line that narrows the
+    // bracket; a piecewise-linear h has finitely many pieces, so this ends at a kink,
+    // typically within a few evaluations where bisection took 24.
+    // NOTE: stop once the best value is within 1e-12 absolute + 1e-10 relative of the
+    // upper bound (below the Frank–Wolfe gap tolerance), or after 40 cuts.
+    let tol = |h: f64| 1e-12 + 1e-10 * h.abs();
+    for _ in 0..40 {
+        if s_hi == 0.0 {
+            return Some((hi, h_hi));
+        }
+        let nu = ((h_hi - h_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)).clamp(lo, hi);
+        let upper = h_lo + s_lo * (nu - lo);
+        if upper - h_lo.max(h_hi) <= tol(upper) || !(nu > lo && nu < hi) {
+            break;
+        }
+        let (h, s) = at(nu)?;
+        if h >= upper - tol(upper) {
+            return Some((nu, h));
+        }
+        if s > 0.0 {
+            (lo, h_lo, s_lo) = (nu, h, s);
+        } else {
+            (hi, h_hi, s_hi) = (nu, h, s);
+        }
     }
-    for _ in 0..24 {
-        let mid = 0.5 * (lo + hi);
-        let (_, s) = at(mid)?;
-        if s > 0.0 { lo = mid } else { hi = mid }
-    }
-    // The maximum of a concave piecewise-linear function lies at the kink between lo
-    // (slope > 0) and hi (slope ≤ 0): take the better end.
-    let (hl, _) = at(lo)?;
-    let (hh, _) = at(hi)?;
-    Some(if hh >= hl { (hi, hh) } else { (lo, hl) })
+    Some(if h_hi >= h_lo { (hi, h_hi) } else { (lo, h_lo) })
 }
 
 /// The best lower bound found and the dual point that gives it, and the best vertex
@@ -702,5 +790,74 @@ mod tests {
         assert!((tight.vertex_objective - 0.5).abs() < 1e-12);
         // Room below the lightest option: no valid completion.
         assert!(bound(&steps, &a, 0.0, 0, 1, 0.5, &Dual::ZERO, inf, 200).is_none());
+    }
+
+    proptest! {
+        /// The `left` smallest come first in ascending order, the earlier entry first on a
+        /// tie, and the rest are a permutation of what was left: against a stable sort.
+        #[test]
+        fn smallest_first_matches_a_stable_sort(
+            vals in proptest::collection::vec(0u8..12, 0..45),
+            left in 0usize..50,
+        ) {
+            let mut got: Vec<(f64, usize, usize)> =
+                vals.iter().enumerate().map(|(i, &v)| (f64::from(v), i, 0)).collect();
+            let mut want = got.clone();
+            want.sort_by(|a, b| a.0.total_cmp(&b.0));
+            smallest_first(&mut got, left);
+            let n = left.min(got.len());
+            prop_assert_eq!(&got[..n], &want[..n]);
+            let mut rest: Vec<_> = got.iter().map(|e| e.1).collect();
+            rest.sort_unstable();
+            prop_assert_eq!(rest, (0..vals.len()).collect::<Vec<_>>());
+        }
+
+        /// The budget's multiplier maximises h(ν) = min over choices of Σ(x_q + ν)m + c −
+        /// νR: no ν of a fine grid over [0, 2ν*] (and beyond the bracket) does better.
+        #[test]
+        fn best_nu_maximises_the_budget_dual(
+            dirs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 3), 4..9),
+            masses in proptest::collection::vec(proptest::collection::vec(0.1f64..1.0, 1..4), 9),
+            z3 in proptest::collection::vec(-3.0f64..3.0, 3),
+            left in 1usize..4,
+            room in 0.2f64..3.0,
+            nu0 in 0.0f64..5.0,
+        ) {
+            let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
+            let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
+                .iter()
+                .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
+                .collect();
+            let steps = Steps::new(dir, &opts);
+            let z: Vr = [z3[0], z3[1], z3[2], 0.0, 0.0, 0.0, 0.0];
+            let h = |nu: f64| {
+                let mut scratch = Vec::new();
+                lmo(&steps, 0, left, &z, nu, &mut scratch).map(|_| {
+                    scratch[..left].iter().map(|e| e.0).sum::<f64>() - nu * room
+                })
+            };
+            match best_nu(&steps, 0, left, &z, room, nu0) {
+                Some((nu, value)) => {
+                    prop_assert!(nu >= 0.0);
+                    let at = h(nu).unwrap();
+                    prop_assert!((at - value).abs() <= 1e-12 * (1.0 + value.abs()), "{at} vs {value}");
+                    let top = 2.0 * nu.max(1.0) + 50.0;
+                    for i in 0..=4000 {
+                        let g = top * f64::from(i) / 4000.0;
+                        let hg = h(g).unwrap();
+                        prop_assert!(hg <= value + 1e-9 * (1.0 + value.abs()), "h({g}) = {hg} > h({nu}) = {value}");
+                    }
+                }
+                // Every choice outweighs the room.
+                None => {
+                    let lightest: f64 = {
+                        let mut m: Vec<f64> = opts.iter().map(|o| o.iter().map(|x| x.0).fold(f64::INFINITY, f64::min)).collect();
+                        m.sort_by(f64::total_cmp);
+                        m[..left].iter().sum()
+                    };
+                    prop_assert!(lightest > room, "no ν reported, lightest {lightest} ≤ room {room}");
+                }
+            }
+        }
     }
 }
