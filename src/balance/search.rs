@@ -1282,16 +1282,28 @@ impl Problem<'_> {
         cont: &Continuous,
         order: &[usize],
         deadline: Instant,
-    ) -> (Option<Configuration>, Space) {
+    ) -> (Option<Configuration>, Space, Vec<Configuration>) {
         let masses = |c: &Configuration| -> Vec<f64> { (0..self.n()).map(|h| opts[h][c.choice[h]].delta_kg).collect() };
         let Some(mut inc) = self.incumbent(opts, cont) else {
-            return (None, self.space(opts, &cont.mass_by_hole_kg, order));
+            return (None, self.space(opts, &cont.mass_by_hole_kg, order), Vec::new());
         };
         let mut sp = self.space(opts, &masses(&inc), order);
+        // The first round leaves the local search's optimum ([`Problem::escape`]); the
+        // other local optima it met seed the pool.
+        let mut others = Vec::new();
         // NOTE: 4 rounds: on the example the point settles in two.
-        for _ in 0..4 {
-            let (fixed, _) = self.improve(opts, &sp, &positions(&sp, &inc.choice), deadline, false);
-            match self.leaf(opts, &sp, &fixed, 0.0) {
+        for round in 0..4 {
+            let fixed = if round == 0 {
+                let met = self.escape(opts, &sp, &positions(&sp, &inc.choice), deadline);
+                others = met
+                    .iter()
+                    .filter_map(|m| Some(self.leaf(opts, &sp, &m.0, m.1)?.config))
+                    .collect();
+                met.into_iter().next().map(|m| m.0)
+            } else {
+                Some(self.improve(opts, &sp, &positions(&sp, &inc.choice), deadline, false).0)
+            };
+            match fixed.and_then(|f| self.leaf(opts, &sp, &f, 0.0)) {
                 Some(l) if l.config.objective < inc.objective - 1e-12 => {
                     inc = l.config;
                     sp = self.space(opts, &masses(&inc), order);
@@ -1299,15 +1311,34 @@ impl Problem<'_> {
                 _ => break,
             }
         }
-        (Some(inc), sp)
+        (Some(inc), sp, others)
     }
 
-    /// The leaves that seed a search: the incumbent and every single-hole move from it.
-    fn seeds(&self, opts: &[Vec<HoleOption>], sp: &Space, inc: &Configuration) -> Vec<Leaf> {
-        let mut out = vec![Leaf {
-            lin: self.linear_objective(opts, sp, &inc.choice),
-            config: inc.clone(),
-        }];
+    /// The leaves that seed a search: the incumbent, every single-hole move from it, the
+    /// best 2K valid changes of one or two holes ([`Problem::two_changes`]) and the other
+    /// local optima the escape met (`others`). The more of them lie near the optimum,
+    /// the lower the threshold the first counts are searched against (on the heavy
+    /// imbalance the K = 5 threshold started at 4.96 with the single-hole moves alone;
+    /// docs/performance.md).
+    fn seeds(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        inc: &Configuration,
+        others: &[Configuration],
+        k: usize,
+    ) -> Vec<Leaf> {
+        let relin = |c: Configuration| Leaf {
+            lin: self.linear_objective(opts, sp, &c.choice),
+            config: c,
+        };
+        let mut out = vec![relin(inc.clone())];
+        out.extend(others.iter().cloned().map(relin));
+        out.extend(
+            self.two_changes(opts, sp, &positions(sp, &inc.choice), 2 * k)
+                .into_iter()
+                .map(|l| relin(l.config)),
+        );
         for h in 0..self.n() {
             for o in (0..opts[h].len()).filter(|&o| o != inc.choice[h]) {
                 let mut ch = inc.choice.clone();
@@ -1336,8 +1367,8 @@ impl Problem<'_> {
         self.discrete_within(cont, k, max_nodes, self.hw.check.max_search_s)
     }
 
-    /// The branch-and-bound over counts 0..=`kmax` for the K = `k` best, seeded with the
-    /// incumbent's neighbourhood, with the re-evaluation band δ set from the incumbent's
+    /// The branch-and-bound over counts 0..=`kmax` for the K = `k` best, seeded with
+    /// `seeds` ([`Problem::seeds`]), with the re-evaluation band δ set from the incumbent's
     /// objective `scale` and widened once if the linearisation error needs it. Returns
     /// the run and the band it used.
     #[allow(clippy::too_many_arguments)]
@@ -1345,7 +1376,7 @@ impl Problem<'_> {
         &self,
         opts: &[Vec<HoleOption>],
         sp: &Space,
-        inc: Option<&Configuration>,
+        seeds: &[Leaf],
         k: usize,
         kmax: usize,
         scale: f64,
@@ -1359,8 +1390,8 @@ impl Problem<'_> {
                 band,
                 leaves: Vec::new(),
             };
-            for l in inc.map(|c| self.seeds(opts, sp, c)).unwrap_or_default() {
-                pool.insert(l);
+            for l in seeds {
+                pool.insert(l.clone());
             }
             for l in known {
                 pool.insert(l.clone());
@@ -1427,7 +1458,7 @@ impl Problem<'_> {
                 .then(a.cmp(&b))
         });
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
-        let (inc, mut sp) = self.linearisation_point(&opts, cont, &order, deadline);
+        let (inc, mut sp, others) = self.linearisation_point(&opts, cont, &order, deadline);
         sp.tails = self.tail_tables(&opts, &sp);
         let tail_weights = sp.tails.len();
         // The table the memory limit left out, if one was (fewer positions than its
@@ -1453,7 +1484,11 @@ impl Problem<'_> {
             deadline,
             parallel: true,
         };
-        let (run, band) = self.banded_search(&opts, &sp, inc.as_ref(), k, kmax, scale, lim);
+        let seeds = inc
+            .as_ref()
+            .map(|c| self.seeds(&opts, &sp, c, &others, k))
+            .unwrap_or_default();
+        let (run, band) = self.banded_search(&opts, &sp, &seeds, k, kmax, scale, lim);
         // When the search ended: a search stopped then at or past the deadline was stopped
         // by the time limit (the front's searches below take time of their own).
         let searched = Instant::now();
@@ -1693,6 +1728,22 @@ impl Problem<'_> {
         deadline: Instant,
         keep_count: bool,
     ) -> (Vec<(u16, u8)>, f64) {
+        let (out, lin, _) = self.improve_within(opts, sp, start, deadline, keep_count, MAX_EVALUATED);
+        (out, lin)
+    }
+
+    /// [`Problem::improve`] within at most `max_evaluated` evaluated moves; returns how
+    /// many it evaluated too.
+    fn improve_within(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        start: &[(u16, u8)],
+        deadline: Instant,
+        keep_count: bool,
+        max_evaluated: usize,
+    ) -> (Vec<(u16, u8)>, f64, usize) {
+        let max_evaluated = max_evaluated.min(MAX_EVALUATED);
         let npos = sp.items.len();
         let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items.items[q][o as usize]);
         let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
@@ -1734,17 +1785,9 @@ impl Problem<'_> {
             }
             u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
         };
-        // NOTE: at most 200 improving moves, each lowering the objective, and at most
-        // 2·10⁶ moves evaluated in all, counted move by move (a pass over the example's
-        // 40 holes and 6 parts is about 28 000 moves, so some 70 passes, more than it ever
-        // takes; one over 60 parts per hole about 2.8 million, so the budget ends the
-        // first pass): a budget in moves, not only in time, so that what a search finds
-        // does not depend on the machine's speed, and a large layout does not spend the
-        // search's time limit here. The best move met when a limit ends a pass is made.
-        const MAX_EVALUATED: usize = 2_000_000;
         let mut evaluated = 0usize;
         for _ in 0..200 {
-            if Instant::now() >= deadline || evaluated >= MAX_EVALUATED {
+            if Instant::now() >= deadline || evaluated >= max_evaluated {
                 break;
             }
             let cur = f(&a, cost);
@@ -1768,7 +1811,7 @@ impl Problem<'_> {
                 }
             };
             for q in 0..npos {
-                if evaluated >= MAX_EVALUATED || Instant::now() >= deadline {
+                if evaluated >= max_evaluated || Instant::now() >= deadline {
                     break;
                 }
                 let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
@@ -1806,9 +1849,228 @@ impl Problem<'_> {
             .enumerate()
             .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
             .collect();
-        (out, f(&a, cost))
+        (out, f(&a, cost), evaluated)
+    }
+
+    /// Leaves the local search's optimum (an iterated local search, docs/balancing.md,
+    /// "The incumbent"): from the optimum of [`Problem::improve`] at `start`, every
+    /// configuration with one or two of its weights removed is improved again, and the
+    /// best valid one met is the next point; when none is better, the best valid change
+    /// of three positions ([`Problem::three_changes`]) and the local search from it. Ends
+    /// when neither improves, after [`ESCAPE_ROUNDS`] points, or when [`ESCAPE_MOVES`]
+    /// moves are spent. Returns the valid local optima met, best first, each once.
+    ///
+    /// On the heavy imbalance of docs/balancing.md the local search alone stops at 1.723
+    /// (11 weights); removals reach 1.351 (10), three changes then 1.277 (11).
+    fn escape(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        start: &[(u16, u8)],
+        deadline: Instant,
+    ) -> Vec<(Vec<(u16, u8)>, f64)> {
+        let mut left = ESCAPE_MOVES;
+        let run = |from: &[(u16, u8)], left: &mut usize| {
+            let (out, lin, used) = self.improve_within(opts, sp, from, deadline, false, *left);
+            *left = left.saturating_sub(used);
+            (out, lin)
+        };
+        let valid = |c: &[(u16, u8)]| self.leaf(opts, sp, c, 0.0).is_some();
+        let mut met: Vec<(Vec<(u16, u8)>, f64)> = Vec::new();
+        let meet = |c: &(Vec<(u16, u8)>, f64), met: &mut Vec<(Vec<(u16, u8)>, f64)>| {
+            if !met.iter().any(|m| m.0 == c.0) {
+                met.push(c.clone());
+            }
+        };
+        let mut cur = run(start, &mut left);
+        if !valid(&cur.0) {
+            return met;
+        }
+        meet(&cur, &mut met);
+        for _ in 0..ESCAPE_ROUNDS {
+            let mut best: Option<(Vec<(u16, u8)>, f64)> = None;
+            'removals: for i in 0..cur.0.len() {
+                for j in i..cur.0.len() {
+                    if left == 0 || Instant::now() >= deadline {
+                        break 'removals;
+                    }
+                    let mut from = cur.0.clone();
+                    from.remove(j);
+                    if j != i {
+                        from.remove(i);
+                    }
+                    let got = run(&from, &mut left);
+                    if valid(&got.0) {
+                        meet(&got, &mut met);
+                        if best.as_ref().is_none_or(|b| got.1 < b.1) {
+                            best = Some(got);
+                        }
+                    }
+                }
+            }
+            let better = |c: &Option<(Vec<(u16, u8)>, f64)>| c.as_ref().is_some_and(|c| c.1 < cur.1 - 1e-12);
+            if !better(&best) {
+                best = self.three_changes(opts, sp, &cur.0, cur.1).map(|c| run(&c, &mut left));
+                if let Some(b) = best.as_ref().filter(|b| valid(&b.0)) {
+                    meet(b, &mut met);
+                }
+            }
+            match best {
+                Some(b) if better(&Some(b.clone())) && valid(&b.0) => cur = b,
+                _ => break,
+            }
+        }
+        met.sort_by(|a, b| a.1.total_cmp(&b.1));
+        met
+    }
+
+    /// The best valid configuration that changes three positions of `cur` (linearised
+    /// objective `lin`) and is better than it, `None` when there is none or the layout has
+    /// more than [`MAX_TRIPLES`] triples. Every triple of single-position changes (add,
+    /// remove, swap a part) at distinct positions is evaluated on the linear model; the
+    /// best [`TRIPLES_KEPT`] below `lin` are checked exactly in order.
+    fn three_changes(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        cur: &[(u16, u8)],
+        lin: f64,
+    ) -> Option<Vec<(u16, u8)>> {
+        let npos = sp.items.len();
+        let mut x: Assign = vec![None; npos];
+        for &(q, o) in cur {
+            x[q as usize] = Some(o);
+        }
+        let Local { a, cost, .. } = self.local_start(opts, sp, cur);
+        let changes = single_changes(sp, &x);
+        let n = changes.len() as f64;
+        if n * n * n / 6.0 > MAX_TRIPLES {
+            return None;
+        }
+        // The best triples below `lin`: (objective, i, j, l), kept to TRIPLES_KEPT by
+        // pruning at the worst kept once twice as many have gathered.
+        let mut kept: Vec<(f64, usize, usize, usize)> = Vec::new();
+        let mut worst = lin - 1e-12;
+        for (i, ci) in changes.iter().enumerate() {
+            for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
+                let aij = add(&add(&a, &ci.2), &cj.2);
+                let cij = cost + ci.3 + cj.3;
+                for (l, cl) in changes.iter().enumerate().skip(j + 1).filter(|(_, c)| c.0 != cj.0) {
+                    let w = add(&aij, &cl.2);
+                    let v = 0.5 * dot(&w, &w) + cij + cl.3;
+                    if v < worst {
+                        kept.push((v, i, j, l));
+                        if kept.len() >= 2 * TRIPLES_KEPT {
+                            kept.sort_by(|p, q| p.0.total_cmp(&q.0));
+                            kept.truncate(TRIPLES_KEPT);
+                            worst = kept[TRIPLES_KEPT - 1].0;
+                        }
+                    }
+                }
+            }
+        }
+        kept.sort_by(|p, q| p.0.total_cmp(&q.0));
+        kept.into_iter().take(TRIPLES_KEPT).find_map(|(_, i, j, l)| {
+            let out = applied(&x, &[&changes[i], &changes[j], &changes[l]]);
+            self.leaf(opts, sp, &out, 0.0).map(|_| out)
+        })
+    }
+
+    /// The `keep` best valid configurations that change one or two positions of `cur`,
+    /// each with its linearised objective: the pool's seeds around the incumbent. Every
+    /// single and pair change is evaluated on the linear model (about 40 000 on the
+    /// example, 6·10⁵ on 160 holes) and checked exactly in order.
+    fn two_changes(&self, opts: &[Vec<HoleOption>], sp: &Space, cur: &[(u16, u8)], keep: usize) -> Vec<Leaf> {
+        let mut x: Assign = vec![None; sp.items.len()];
+        for &(q, o) in cur {
+            x[q as usize] = Some(o);
+        }
+        let Local { a, cost, .. } = self.local_start(opts, sp, cur);
+        let changes = single_changes(sp, &x);
+        let f = |w: &Vr, c: f64| 0.5 * dot(w, w) + c;
+        let mut all: Vec<(f64, usize, Option<usize>)> = Vec::new();
+        for (i, ci) in changes.iter().enumerate() {
+            let ai = add(&a, &ci.2);
+            all.push((f(&ai, cost + ci.3), i, None));
+            for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
+                all.push((f(&add(&ai, &cj.2), cost + ci.3 + cj.3), i, Some(j)));
+            }
+        }
+        all.sort_by(|p, q| p.0.total_cmp(&q.0));
+        // NOTE: at most 64 tries per configuration kept: where most changes break the
+        // weight count or the budget, an exact evaluation of each of 10⁵ would cost more
+        // than the search it seeds.
+        all.into_iter()
+            .take(64 * keep)
+            .filter_map(|(lin, i, j)| {
+                let picked: Vec<&Change> = std::iter::once(&changes[i]).chain(j.map(|j| &changes[j])).collect();
+                self.leaf(opts, sp, &applied(&x, &picked), lin)
+            })
+            .take(keep)
+            .collect()
     }
 }
+
+/// A change of one position: (position, item afterwards, Δ scaled residual, Δ cost).
+type Change = (usize, Option<u8>, Vr, f64);
+
+/// Every change of one position of `x` (add a weight, remove it, swap its part) on the
+/// linear model.
+fn single_changes(sp: &Space, x: &Assign) -> Vec<Change> {
+    let mut out = Vec::new();
+    for (q, &now) in x.iter().enumerate() {
+        let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
+        for to in tos.filter(|&t| t != now) {
+            let (mut dv, mut dc) = ([0.0; NR], 0.0);
+            if let Some(o) = now {
+                let it = &sp.items.items[q][o as usize];
+                dv = std::array::from_fn(|i| dv[i] - it.v[i]);
+                dc -= it.cost + sp.mu;
+            }
+            if let Some(o) = to {
+                let it = &sp.items.items[q][o as usize];
+                dv = add(&dv, &it.v);
+                dc += it.cost + sp.mu;
+            }
+            out.push((q, to, dv, dc));
+        }
+    }
+    out
+}
+
+/// `x` with `changes` made, as (position, item) pairs.
+fn applied(x: &Assign, changes: &[&Change]) -> Vec<(u16, u8)> {
+    let mut y = x.clone();
+    for c in changes {
+        y[c.0] = c.1;
+    }
+    y.iter()
+        .enumerate()
+        .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
+        .collect()
+}
+
+/// NOTE: at most 200 improving moves per local search (each lowers the objective), and
+/// at most 2·10⁶ moves evaluated in all, counted move by move (a pass over the example's
+/// 40 holes and 6 parts is about 28 000 moves, so some 70 passes, more than it ever
+/// takes; one over 60 parts per hole about 2.8 million, so the budget ends the first
+/// pass): a budget in moves, not only in time, so that what a search finds does not
+/// depend on the machine's speed, and a large layout does not spend the search's time
+/// limit here. The best move met when a limit ends a pass is made.
+const MAX_EVALUATED: usize = 2_000_000;
+
+/// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all (about 0.1 s; the
+/// heavy imbalance's escape takes about 1.2·10⁷, and 160 holes spend it in about ten
+/// local searches), and at most 8 points: in moves, so that it does not depend on the
+/// machine's speed.
+const ESCAPE_MOVES: usize = 20_000_000;
+const ESCAPE_ROUNDS: usize = 8;
+
+/// NOTE: at most 3·10⁷ triples (about 0.1 s; 40 holes of the example have 3.6·10⁶, 80
+/// holes 2.9·10⁷, 160 holes 2.3·10⁸, which skip the three-change step), of which the best
+/// 64 are checked exactly: most fail only the weight count or the budget.
+const MAX_TRIPLES: f64 = 3e7;
+const TRIPLES_KEPT: usize = 64;
 
 #[cfg(test)]
 mod tests {
@@ -1859,7 +2121,7 @@ mod tests {
             let cont = p.continuous().unwrap();
             let order: Vec<usize> = (0..p.n()).filter(|&h| opts[h].len() > 1).collect();
             let deadline = Instant::now() + std::time::Duration::from_secs(60);
-            let (_, sp) = p.linearisation_point(&opts, &cont, &order, deadline);
+            let (_, sp, _) = p.linearisation_point(&opts, &cont, &order, deadline);
             p.tail_tables(&opts, &sp).iter().map(|t| t.t).collect::<Vec<_>>()
         };
         assert_eq!(lengths(&hw), [1, 2, 3]);
@@ -1981,6 +2243,123 @@ mod tests {
             }
         }
         assert!(stopped > 0, "no search stopped");
+    }
+
+    /// A small layout's problem, its options and the space linearised at its
+    /// incumbent.
+    fn small_space(hw: &super::super::hardware::Hardware) -> (Problem<'_>, Vec<Vec<HoleOption>>, Space) {
+        let p = plain(hw, base());
+        let opts = p.options();
+        let cont = p.continuous().unwrap();
+        let order: Vec<usize> = (0..p.n()).filter(|&h| opts[h].len() > 1).collect();
+        let deadline = Instant::now() + std::time::Duration::from_secs(60);
+        let (_, sp, _) = p.linearisation_point(&opts, &cont, &order, deadline);
+        (p, opts, sp)
+    }
+
+    /// The linearised objective of search-position items, as the local search sums it.
+    fn items_objective(p: &Problem, opts: &[Vec<HoleOption>], sp: &Space, c: &[(u16, u8)]) -> f64 {
+        let l = p.local_start(opts, sp, c);
+        0.5 * dot(&l.a, &l.a) + l.cost
+    }
+
+    /// The three-change step gives the best valid configuration three changes away when
+    /// it beats the start, and nothing otherwise: against every triple of changes at
+    /// distinct positions, on a layout whose stock and budget let every triple be valid,
+    /// from the empty configuration and from the incumbent.
+    #[test]
+    fn three_changes_is_the_best_triple_of_changes() {
+        let mut hw = small_hw(6, &[(0.00145, 20), (0.00385, 20), (0.00815, 20)]);
+        hw.targets.max_added_mass_kg = 1.0;
+        hw.targets.max_weights = 6;
+        hw.targets.min_inertia_ratio = 1.0;
+        // A per-weight cost of the residuals' size, so that a triple's ranking depends on
+        // what each change adds or removes.
+        hw.targets.change_cost = 40.0;
+        hw.targets.mass_cost_per_kg = 4000.0;
+        let (p, opts, sp) = small_space(&hw);
+        let deadline = Instant::now() + std::time::Duration::from_secs(60);
+        let (inc, _) = p.improve(&opts, &sp, &[], deadline, false);
+        let mut tried = 0;
+        for start in [Vec::new(), inc, vec![(0, 0), (1, 1), (2, 2), (3, 0)]] {
+            let lin = items_objective(&p, &opts, &sp, &start);
+            let mut x: Assign = vec![None; sp.items.len()];
+            for &(q, o) in &start {
+                x[q as usize] = Some(o);
+            }
+            let ch = single_changes(&sp, &x);
+            let mut best = f64::INFINITY;
+            for i in 0..ch.len() {
+                for j in i + 1..ch.len() {
+                    for l in j + 1..ch.len() {
+                        if ch[i].0 == ch[j].0 || ch[j].0 == ch[l].0 || ch[i].0 == ch[l].0 {
+                            continue;
+                        }
+                        let c = applied(&x, &[&ch[i], &ch[j], &ch[l]]);
+                        if p.leaf(&opts, &sp, &c, 0.0).is_some() {
+                            best = best.min(items_objective(&p, &opts, &sp, &c));
+                        }
+                    }
+                }
+            }
+            match p.three_changes(&opts, &sp, &start, lin) {
+                Some(c) => {
+                    let f = items_objective(&p, &opts, &sp, &c);
+                    assert!(
+                        (f - best).abs() <= 1e-12 * (1.0 + best.abs()),
+                        "{f} vs the best triple {best}"
+                    );
+                    assert!(f < lin && p.leaf(&opts, &sp, &c, 0.0).is_some());
+                    let changed = (0..sp.items.len())
+                        .filter(|&q| x[q] != c.iter().find(|e| e.0 as usize == q).map(|e| e.1))
+                        .count();
+                    assert_eq!(changed, 3);
+                    tried += 1;
+                }
+                None => assert!(best >= lin - 1e-12, "missed a triple at {best} below {lin}"),
+            }
+        }
+        assert!(tried > 0, "no start had a better triple: the case does not test it");
+    }
+
+    /// The escape returns valid, distinct local optima of the local search, best
+    /// first, the best no worse than the local search alone from the same start; and
+    /// the pool's seeds hold the incumbent and the best changes of one or two holes.
+    #[test]
+    fn escape_meets_distinct_valid_local_optima_best_first() {
+        let hw = small_hw(8, &[(0.00145, 4), (0.00385, 4), (0.00815, 4)]);
+        let (p, opts, sp) = small_space(&hw);
+        let deadline = Instant::now() + std::time::Duration::from_secs(60);
+        let (_, alone) = p.improve(&opts, &sp, &[], deadline, false);
+        let met = p.escape(&opts, &sp, &[], deadline);
+        assert!(!met.is_empty());
+        assert!(met[0].1 <= alone + 1e-12, "{} > {alone}", met[0].1);
+        for (i, (c, lin)) in met.iter().enumerate() {
+            assert!(p.leaf(&opts, &sp, c, *lin).is_some(), "invalid local optimum {c:?}");
+            assert!((items_objective(&p, &opts, &sp, c) - lin).abs() < 1e-12);
+            let (_, again) = p.improve(&opts, &sp, c, deadline, false);
+            assert!(again >= lin - 1e-12, "not a local optimum: {lin} improves to {again}");
+            if let Some(next) = met.get(i + 1) {
+                assert!(next.1 >= *lin && next.0 != *c);
+            }
+        }
+        let inc = p.leaf(&opts, &sp, &met[0].0, met[0].1).unwrap().config;
+        let others: Vec<Configuration> = met[1..]
+            .iter()
+            .map(|m| p.leaf(&opts, &sp, &m.0, m.1).unwrap().config)
+            .collect();
+        let seeds = p.seeds(&opts, &sp, &inc, &others, 5);
+        assert_eq!(seeds[0].config.choice, inc.choice);
+        let pairs = p.two_changes(&opts, &sp, &met[0].0, 10);
+        assert_eq!(pairs.len(), 10);
+        for w in pairs.windows(2) {
+            assert!(w[0].lin <= w[1].lin);
+        }
+        for l in &pairs {
+            assert!(seeds.iter().any(|s| s.config.choice == l.config.choice));
+            let changed = (0..p.n()).filter(|&h| l.config.choice[h] != inc.choice[h]).count();
+            assert!((1..=2).contains(&changed), "{changed} holes changed");
+        }
     }
 
     /// A continuous optimum that rounds to more than the budget still gives an incumbent
