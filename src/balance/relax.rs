@@ -324,8 +324,9 @@ pub(super) fn smallest_first<T: Copy>(scratch: &mut [(f64, T, T)], left: usize) 
 }
 
 /// The budget's best multiplier at a fixed z: maximises the concave, piecewise linear
-/// h(ν) = min_y (Vᵀz + c + ν m)ᵀ y − ν R over ν ≥ 0 by bisection on its slope
-/// (the mass of the minimiser − R). Returns (ν, h(ν)); `None` when every completion
+/// h(ν) = min_y (Vᵀz + c + ν m)ᵀ y − ν R over ν ≥ 0 by cutting planes on its slope
+/// (the mass of the minimiser − R), from a bracket doubled from `nu0` (1 when `nu0` is
+/// not a finite positive number). Returns (ν, h(ν)); `None` when every completion
 /// outweighs R (the node has no valid completion).
 fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f64) -> Option<(f64, f64)> {
     debug_assert!(room_kg.is_finite() && left > 0);
@@ -343,7 +344,8 @@ fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f
     // NOTE: bracket by doubling from the caller's ν (or 1 per kg; x = z·dir is
     // O(10²–10⁴) per kg), at most 64 doublings.
     let (mut lo, mut h_lo, mut s_lo) = (0.0, h0, slope0);
-    let mut hi = nu0.max(1.0);
+    // A non-finite start would make h(∞) = ∞ − ∞ (callers pass a ν this returned).
+    let mut hi = if nu0.is_finite() { nu0.max(1.0) } else { 1.0 };
     let (mut h_hi, mut s_hi);
     let mut doublings = 0;
     loop {
@@ -813,15 +815,17 @@ mod tests {
         }
 
         /// The budget's multiplier maximises h(ν) = min over choices of Σ(x_q + ν)m + c −
-        /// νR: no ν of a fine grid over [0, 2ν*] (and beyond the bracket) does better.
+        /// νR: no ν of a fine grid over [0, 2ν*] (and beyond the bracket) does better; with
+        /// removals (negative masses, as in a trim), no room, and any starting ν, also
+        /// infinite or NaN ones.
         #[test]
         fn best_nu_maximises_the_budget_dual(
             dirs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 3), 4..9),
-            masses in proptest::collection::vec(proptest::collection::vec(0.1f64..1.0, 1..4), 9),
+            masses in proptest::collection::vec(proptest::collection::vec(-0.5f64..1.0, 1..4), 9),
             z3 in proptest::collection::vec(-3.0f64..3.0, 3),
             left in 1usize..4,
-            room in 0.2f64..3.0,
-            nu0 in 0.0f64..5.0,
+            room in 0.0f64..3.0,
+            nu0 in prop_oneof![0.0f64..5.0, Just(f64::INFINITY), Just(f64::NAN), Just(1e9)],
         ) {
             let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
             let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]

@@ -1298,8 +1298,13 @@ impl Problem<'_> {
                 others = met
                     .iter()
                     .filter_map(|m| Some(self.leaf(opts, &sp, &m.0, m.1)?.config))
-                    .collect();
-                met.into_iter().next().map(|m| m.0)
+                    .collect::<Vec<_>>();
+                // The lowest exact objective of what it met: the linear model may rank
+                // another first.
+                others
+                    .iter()
+                    .min_by(|a, b| a.objective.total_cmp(&b.objective))
+                    .map(|c| positions(&sp, &c.choice))
             } else {
                 Some(self.improve(opts, &sp, &positions(&sp, &inc.choice), deadline, false).0)
             };
@@ -1858,7 +1863,9 @@ impl Problem<'_> {
     /// best valid one met is the next point; when none is better, the best valid change
     /// of three positions ([`Problem::three_changes`]) and the local search from it. Ends
     /// when neither improves, after [`ESCAPE_ROUNDS`] points, or when [`ESCAPE_MOVES`]
-    /// moves are spent. Returns the valid local optima met, best first, each once.
+    /// moves are spent. Returns the valid configurations the local searches ended at,
+    /// best (linearised) first, each once: local optima, except where the move budget
+    /// ended a local search part-way.
     ///
     /// On the heavy imbalance of docs/balancing.md the local search alone stops at 1.723
     /// (11 weights); removals reach 1.351 (10), three changes then 1.277 (11).
@@ -1924,11 +1931,12 @@ impl Problem<'_> {
         met
     }
 
-    /// The best valid configuration that changes three positions of `cur` (linearised
-    /// objective `lin`) and is better than it, `None` when there is none or the layout has
-    /// more than [`MAX_TRIPLES`] triples. Every triple of single-position changes (add,
-    /// remove, swap a part) at distinct positions is evaluated on the linear model; the
-    /// best [`TRIPLES_KEPT`] below `lin` are checked exactly in order.
+    /// A valid configuration that changes three positions of `cur` (linearised objective
+    /// `lin`) and is better than it: every triple of single-position changes (add, remove,
+    /// swap a part) at distinct positions is evaluated on the linear model, and the best
+    /// [`TRIPLES_KEPT`] below `lin` are checked exactly in order; the first valid one is
+    /// the best valid triple unless all of those fail. `None` when none of them is valid
+    /// or the layout has more than [`MAX_TRIPLES`] triples.
     fn three_changes(
         &self,
         opts: &[Vec<HoleOption>],
@@ -1976,32 +1984,51 @@ impl Problem<'_> {
         })
     }
 
-    /// The `keep` best valid configurations that change one or two positions of `cur`,
-    /// each with its linearised objective: the pool's seeds around the incumbent. Every
-    /// single and pair change is evaluated on the linear model (about 40 000 on the
-    /// example, 6·10⁵ on 160 holes) and checked exactly in order.
+    /// Up to `keep` (at most [`TRIPLES_KEPT`]) best valid configurations that change one
+    /// or two positions of `cur`, each with its linearised objective: the pool's seeds
+    /// around the incumbent. Every single and pair change is evaluated on the linear model
+    /// (about 29 000 on the example, 4.6·10⁵ on 160 holes; pairs only up to
+    /// [`MAX_TRIPLES`]), the best 64 per configuration kept are checked exactly in order.
     fn two_changes(&self, opts: &[Vec<HoleOption>], sp: &Space, cur: &[(u16, u8)], keep: usize) -> Vec<Leaf> {
+        let keep = keep.min(TRIPLES_KEPT);
         let mut x: Assign = vec![None; sp.items.len()];
         for &(q, o) in cur {
             x[q as usize] = Some(o);
         }
         let Local { a, cost, .. } = self.local_start(opts, sp, cur);
         let changes = single_changes(sp, &x);
+        let pairs = changes.len() as f64 * changes.len() as f64 / 2.0 <= MAX_TRIPLES;
         let f = |w: &Vr, c: f64| 0.5 * dot(w, w) + c;
-        let mut all: Vec<(f64, usize, Option<usize>)> = Vec::new();
-        for (i, ci) in changes.iter().enumerate() {
-            let ai = add(&a, &ci.2);
-            all.push((f(&ai, cost + ci.3), i, None));
-            for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
-                all.push((f(&add(&ai, &cj.2), cost + ci.3 + cj.3), i, Some(j)));
-            }
-        }
-        all.sort_by(|p, q| p.0.total_cmp(&q.0));
         // NOTE: at most 64 tries per configuration kept: where most changes break the
         // weight count or the budget, an exact evaluation of each of 10⁵ would cost more
-        // than the search it seeds.
-        all.into_iter()
-            .take(64 * keep)
+        // than the search it seeds. The best `tries` are kept by pruning at the worst kept
+        // once twice as many have gathered.
+        let tries = 64 * keep;
+        let mut kept: Vec<(f64, usize, Option<usize>)> = Vec::new();
+        let mut worst = f64::INFINITY;
+        let mut offer = |e: (f64, usize, Option<usize>), kept: &mut Vec<(f64, usize, Option<usize>)>| {
+            if e.0 < worst {
+                kept.push(e);
+                if kept.len() >= 2 * tries {
+                    kept.sort_by(|p, q| p.0.total_cmp(&q.0));
+                    kept.truncate(tries);
+                    worst = kept[tries - 1].0;
+                }
+            }
+        };
+        for (i, ci) in changes.iter().enumerate() {
+            let ai = add(&a, &ci.2);
+            offer((f(&ai, cost + ci.3), i, None), &mut kept);
+            if !pairs {
+                continue;
+            }
+            for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
+                offer((f(&add(&ai, &cj.2), cost + ci.3 + cj.3), i, Some(j)), &mut kept);
+            }
+        }
+        kept.sort_by(|p, q| p.0.total_cmp(&q.0));
+        kept.into_iter()
+            .take(tries)
             .filter_map(|(lin, i, j)| {
                 let picked: Vec<&Change> = std::iter::once(&changes[i]).chain(j.map(|j| &changes[j])).collect();
                 self.leaf(opts, sp, &applied(&x, &picked), lin)
@@ -2059,16 +2086,19 @@ fn applied(x: &Assign, changes: &[&Change]) -> Vec<(u16, u8)> {
 /// limit here. The best move met when a limit ends a pass is made.
 const MAX_EVALUATED: usize = 2_000_000;
 
-/// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all (about 0.1 s; the
-/// heavy imbalance's escape takes about 1.2·10⁷, and 160 holes spend it in about ten
-/// local searches), and at most 8 points: in moves, so that it does not depend on the
-/// machine's speed.
+/// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all (0.1–0.2 s; counted
+/// by a temporary trace: the example's escape takes 1.3·10⁶ moves in 21 local searches,
+/// the heavy imbalance's 1.1·10⁷ in 187, 80 holes 1.3·10⁷ in 56, and 160 holes spend
+/// the whole budget in 21), and at most 8 points: in moves, so that it does not depend on
+/// the machine's speed.
 const ESCAPE_MOVES: usize = 20_000_000;
 const ESCAPE_ROUNDS: usize = 8;
 
-/// NOTE: at most 3·10⁷ triples (about 0.1 s; 40 holes of the example have 3.6·10⁶, 80
-/// holes 2.9·10⁷, 160 holes 2.3·10⁸, which skip the three-change step), of which the best
-/// 64 are checked exactly: most fail only the weight count or the budget.
+/// NOTE: at most 3·10⁷ triples, n³/6 for n single changes (the example's 40 holes have
+/// 240 changes, 2.3·10⁶ triples, 7 ms on the heavy imbalance by a temporary trace; 80
+/// holes about 1.8·10⁷; 160 holes about 1.5·10⁸, which skip the three-change step), of
+/// which the best 64 are checked exactly in order: a triple that breaks stock, the
+/// budget, the weight count or a ratio is passed over.
 const MAX_TRIPLES: f64 = 3e7;
 const TRIPLES_KEPT: usize = 64;
 
