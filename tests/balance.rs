@@ -343,7 +343,13 @@ fn heavy_fixture() -> Fixture {
 /// `session` and the payload file `payload` from the fixture, `check` (a line of the
 /// payload's `[check]` table) appended to the payload.
 fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (serde_json::Value, String) {
+    limited_balance_k(f, session, payload, check, 1)
+}
+
+/// [`limited_balance`] for the K = `k` best.
+fn limited_balance_k(f: &Fixture, session: &str, payload: &str, check: &str, k: usize) -> (serde_json::Value, String) {
     f.check(payload, check);
+    let k = k.to_string();
     let r = crate::util::run_env(
         &[("RAYON_NUM_THREADS", "1")],
         &[
@@ -357,7 +363,7 @@ fn limited_balance(f: &Fixture, session: &str, payload: &str, check: &str) -> (s
             "--mc-draws",
             "0",
             "--candidates",
-            "1",
+            &k,
         ],
     );
     assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
@@ -394,11 +400,12 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
 }
 
 /// The 80-hole stress layout (`data/stress/payload-80.toml`) is read and searched with
-/// three-weight tails. A million nodes finish every count up to six weights (the optimum
-/// has six) and stop among the seven-weight heads, whose bounds start above it: nothing
-/// left open can beat the best on the linearised objective (proven gap 0), and the
-/// warning says so rather than "proven within 0 …, not proven best", without claiming
-/// the exact ranking, which a stopped search has not re-evaluated.
+/// three-weight tails. For the K = 5 best a million nodes finish every count up to six
+/// weights (the optimum has six) and stop among the seven-weight heads, whose bounds
+/// start above it: nothing left open can beat the best on the linearised objective
+/// (proven gap 0), and the warning says so rather than "proven within 0 …, not proven
+/// best", without claiming the exact ranking, which a stopped search has not
+/// re-evaluated. (For K = 1 the search completes within the million: 378 754 nodes.)
 #[test]
 fn the_80_hole_layout_proves_its_best_before_its_ranking() {
     let f = Fixture::example();
@@ -406,7 +413,7 @@ fn the_80_hole_layout_proves_its_best_before_its_ranking() {
         let t = std::fs::read_to_string(format!("data/stress/{name}")).unwrap();
         f.write(name, &t.replace("../example/weights.csv", "weights.csv"));
     }
-    let (v, stderr) = limited_balance(&f, "session.toml", "payload-80.toml", "max_nodes = 1000000");
+    let (v, stderr) = limited_balance_k(&f, "session.toml", "payload-80.toml", "max_nodes = 1000000", 5);
     let s = &v["search"];
     assert_eq!(s["holes_searched"], 80);
     assert_eq!(s["complete"], false, "{s}");

@@ -1403,17 +1403,19 @@ impl Problem<'_> {
             }
             self.branch_and_bound(opts, sp, 0..=kmax, pool, lim)
         };
-        // NOTE: band δ = min(5 % of the incumbent's objective, μ + 0.1 % of it), at least
-        // 1e-6 (the continuous optimum's objective without an incumbent): every
+        // NOTE: band δ = min(5 % of the incumbent's objective, μ/10 + 0.1 % of it), at
+        // least 1e-6 (the continuous optimum's objective without an incumbent): every
         // configuration within δ of the K-th best linearised objective is re-evaluated
-        // exactly, which covers linearisation errors up to δ/2. The error is second order
-        // in the configuration's distance from the linearisation point, not proportional
-        // to the objective: measured largest errors 1.9e-3 on the example (δ = 0.025),
-        // 1.2e-3 on the heavy imbalance of docs/balancing.md (δ was 0.086, now 0.052) and
-        // 0.034 with the CoM 5 mm off axis (δ was 22: the search enumerated everything
-        // within it; now 0.49). μ, one weight's cost, is the scale at which an error
-        // would reorder what an engineer chooses between.
-        let delta = (5e-2 * scale).min(sp.mu + 1e-3 * scale).max(1e-6);
+        // exactly, which covers linearisation errors up to δ/2, and a larger error after a
+        // complete search widens it (below). The error is second order in the
+        // configuration's distance from the linearisation point, not proportional to the
+        // objective; measured largest errors with this band (δ/2 in brackets): example
+        // 1.4e-3 (2.75e-3), 80 holes 1.3e-3 (2.7e-3), 160 holes 5.2e-4, the mirror trim
+        // 9.2e-4, the heavy imbalance 8.0e-4 (3.1e-3), the CoM 5 mm off axis 0.014 (0.22).
+        // With μ + 0.1 % (until 2026-12-17) δ/2 was 6.5 times the example's error and 26
+        // times the heavy case's, and the heavy case's K = 1 proof took 2.2 times the head
+        // nodes (docs/performance.md).
+        let delta = (5e-2 * scale).min(0.1 * sp.mu + 1e-3 * scale).max(1e-6);
         let run = search(delta, &[], lim);
         // What a full pool covered ([`MAX_BANDED`]), which the statements then use.
         let band = Pool::covered_band(&run.pool, k, delta);
