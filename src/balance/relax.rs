@@ -706,6 +706,17 @@ mod tests {
         assert!(bound(&items2, &[0.0; NR], 0.0, 0, 3, inf, &Dual::ZERO, inf, 500).is_none());
     }
 
+    /// Positions along 3-dimensional directions `dirs`, each with options of the masses
+    /// in `masses` (the first `dirs.len()` lists) and a cost of 0.1 per unit of mass.
+    fn random_layout(dirs: &[Vec<f64>], masses: &[Vec<f64>]) -> (Steps, Vec<Vec<(f64, f64)>>) {
+        let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
+        let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
+            .iter()
+            .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
+            .collect();
+        (Steps::new(dir, &opts), opts)
+    }
+
     /// Every valid choice of exactly `left` holes of `steps` with mass ≤ `room`: the
     /// smallest objective from `a` (∞ when there is none).
     fn brute_force(steps: &Steps, a: &Vr, left: usize, room: f64) -> f64 {
@@ -743,12 +754,7 @@ mod tests {
             room in 0.2f64..3.0,
             nu0 in 0.0f64..5.0,
         ) {
-            let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
-            let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
-                .iter()
-                .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
-                .collect();
-            let steps = Steps::new(dir, &opts);
+            let (steps, _) = random_layout(&dirs, &masses);
             let a: Vr = [a3[0], a3[1], a3[2], 0.0, 0.0, 0.0, 0.0];
             let want = brute_force(&steps, &a, left, room);
             let inf = f64::INFINITY;
@@ -827,12 +833,7 @@ mod tests {
             room in 0.0f64..3.0,
             nu0 in prop_oneof![0.0f64..5.0, Just(f64::INFINITY), Just(f64::NAN), Just(1e9)],
         ) {
-            let dir: Vec<Vr> = dirs.iter().map(|d| [d[0], d[1], d[2], 0.0, 0.0, 0.0, 0.0]).collect();
-            let opts: Vec<Vec<(f64, f64)>> = masses[..dir.len()]
-                .iter()
-                .map(|ms| ms.iter().map(|&m| (m, 0.1 * m)).collect())
-                .collect();
-            let steps = Steps::new(dir, &opts);
+            let (steps, opts) = random_layout(&dirs, &masses);
             let z: Vr = [z3[0], z3[1], z3[2], 0.0, 0.0, 0.0, 0.0];
             let h = |nu: f64| {
                 let mut scratch = Vec::new();
