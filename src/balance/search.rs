@@ -737,7 +737,7 @@ impl Problem<'_> {
         };
         st.record(k, leaf);
         if lin < best {
-            let (better, lin2) = self.improve(opts, sp, fixed, st.deadline, false);
+            let (better, lin2, _) = self.improve(opts, sp, fixed, st.deadline, false, MAX_EVALUATED);
             if lin2 < lin
                 && let Some(leaf) = self.leaf(opts, sp, &better, lin2)
             {
@@ -1306,7 +1306,10 @@ impl Problem<'_> {
                     .min_by(|a, b| a.objective.total_cmp(&b.objective))
                     .map(|c| positions(&sp, &c.choice))
             } else {
-                Some(self.improve(opts, &sp, &positions(&sp, &inc.choice), deadline, false).0)
+                Some(
+                    self.improve(opts, &sp, &positions(&sp, &inc.choice), deadline, false, MAX_EVALUATED)
+                        .0,
+                )
             };
             match fixed.and_then(|f| self.leaf(opts, &sp, &f, 0.0)) {
                 Some(l) if l.config.objective < inc.objective - 1e-12 => {
@@ -1585,7 +1588,7 @@ impl Problem<'_> {
             }
         }
         let (_, fixed) = best?;
-        let (fixed, lin) = self.improve(opts, sp, &fixed, deadline, true);
+        let (fixed, lin, _) = self.improve(opts, sp, &fixed, deadline, true, MAX_EVALUATED);
         self.leaf(opts, sp, &fixed, lin)
     }
 
@@ -1725,23 +1728,10 @@ impl Problem<'_> {
     /// Local search on the linearised objective (cheap: O(nr) per move): best
     /// improvement over changes of one position (add, remove, swap a part) and of any two
     /// positions together, within stock and (plain design) budget; with `keep_count`
-    /// only the moves that keep the number of weights. Returns the local optimum as
-    /// (position, item) pairs and its linearised objective.
+    /// only the moves that keep the number of weights; within at most `max_evaluated`
+    /// evaluated moves (and [`MAX_EVALUATED`]). Returns the local optimum as (position,
+    /// item) pairs, its linearised objective and how many moves it evaluated.
     fn improve(
-        &self,
-        opts: &[Vec<HoleOption>],
-        sp: &Space,
-        start: &[(u16, u8)],
-        deadline: Instant,
-        keep_count: bool,
-    ) -> (Vec<(u16, u8)>, f64) {
-        let (out, lin, _) = self.improve_within(opts, sp, start, deadline, keep_count, MAX_EVALUATED);
-        (out, lin)
-    }
-
-    /// [`Problem::improve`] within at most `max_evaluated` evaluated moves; returns how
-    /// many it evaluated too.
-    fn improve_within(
         &self,
         opts: &[Vec<HoleOption>],
         sp: &Space,
@@ -1880,7 +1870,7 @@ impl Problem<'_> {
     ) -> Vec<(Vec<(u16, u8)>, f64)> {
         let mut left = ESCAPE_MOVES;
         let run = |from: &[(u16, u8)], left: &mut usize| {
-            let (out, lin, used) = self.improve_within(opts, sp, from, deadline, false, *left);
+            let (out, lin, used) = self.improve(opts, sp, from, deadline, false, *left);
             *left = left.saturating_sub(used);
             (out, lin)
         };
@@ -2311,7 +2301,7 @@ mod tests {
         hw.targets.mass_cost_per_kg = 4000.0;
         let (p, opts, sp) = small_space(&hw);
         let deadline = Instant::now() + std::time::Duration::from_secs(60);
-        let (inc, _) = p.improve(&opts, &sp, &[], deadline, false);
+        let (inc, ..) = p.improve(&opts, &sp, &[], deadline, false, MAX_EVALUATED);
         let mut tried = 0;
         for start in [Vec::new(), inc, vec![(0, 0), (1, 1), (2, 2), (3, 0)]] {
             let lin = items_objective(&p, &opts, &sp, &start);
@@ -2362,14 +2352,14 @@ mod tests {
         let hw = small_hw(8, &[(0.00145, 4), (0.00385, 4), (0.00815, 4)]);
         let (p, opts, sp) = small_space(&hw);
         let deadline = Instant::now() + std::time::Duration::from_secs(60);
-        let (_, alone) = p.improve(&opts, &sp, &[], deadline, false);
+        let (_, alone, _) = p.improve(&opts, &sp, &[], deadline, false, MAX_EVALUATED);
         let met = p.escape(&opts, &sp, &[], deadline);
         assert!(!met.is_empty());
         assert!(met[0].1 <= alone + 1e-12, "{} > {alone}", met[0].1);
         for (i, (c, lin)) in met.iter().enumerate() {
             assert!(p.leaf(&opts, &sp, c, *lin).is_some(), "invalid local optimum {c:?}");
             assert!((items_objective(&p, &opts, &sp, c) - lin).abs() < 1e-12);
-            let (_, again) = p.improve(&opts, &sp, c, deadline, false);
+            let (_, again, _) = p.improve(&opts, &sp, c, deadline, false, MAX_EVALUATED);
             assert!(again >= lin - 1e-12, "not a local optimum: {lin} improves to {again}");
             if let Some(next) = met.get(i + 1) {
                 assert!(next.1 >= *lin && next.0 != *c);
