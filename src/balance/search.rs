@@ -1294,10 +1294,10 @@ impl Problem<'_> {
         // NOTE: 4 rounds: on the example the point settles in two.
         for round in 0..4 {
             let fixed = if round == 0 {
-                let met = self.escape(opts, &sp, &positions(&sp, &inc.choice), deadline);
-                others = met
-                    .iter()
-                    .filter_map(|m| Some(self.leaf(opts, &sp, &m.0, m.1)?.config))
+                others = self
+                    .escape(opts, &sp, &positions(&sp, &inc.choice), deadline)
+                    .into_iter()
+                    .map(|l| l.config)
                     .collect::<Vec<_>>();
                 // The lowest exact objective of what it met: the linear model may rank
                 // another first.
@@ -1861,31 +1861,23 @@ impl Problem<'_> {
     ///
     /// On the heavy imbalance of docs/balancing.md the local search alone stops at 1.723
     /// (11 weights); removals reach 1.351 (10), three changes then 1.277 (11).
-    fn escape(
-        &self,
-        opts: &[Vec<HoleOption>],
-        sp: &Space,
-        start: &[(u16, u8)],
-        deadline: Instant,
-    ) -> Vec<(Vec<(u16, u8)>, f64)> {
+    fn escape(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[(u16, u8)], deadline: Instant) -> Vec<Leaf> {
         let mut left = ESCAPE_MOVES;
-        let run = |from: &[(u16, u8)], left: &mut usize| {
+        let mut met: Vec<Leaf> = Vec::new();
+        // A local search from `from` within the moves left, and where it ended when that
+        // is valid (exactly evaluated), recorded once in `met`.
+        let run = |from: &[(u16, u8)], left: &mut usize, met: &mut Vec<Leaf>| {
             let (out, lin, used) = self.improve(opts, sp, from, deadline, false, *left);
             *left = left.saturating_sub(used);
-            (out, lin)
-        };
-        let valid = |c: &[(u16, u8)]| self.leaf(opts, sp, c, 0.0).is_some();
-        let mut met: Vec<(Vec<(u16, u8)>, f64)> = Vec::new();
-        let meet = |c: &(Vec<(u16, u8)>, f64), met: &mut Vec<(Vec<(u16, u8)>, f64)>| {
-            if !met.iter().any(|m| m.0 == c.0) {
-                met.push(c.clone());
+            let leaf = self.leaf(opts, sp, &out, lin)?;
+            if !met.iter().any(|m| m.config.choice == leaf.config.choice) {
+                met.push(leaf);
             }
+            Some((out, lin))
         };
-        let mut cur = run(start, &mut left);
-        if !valid(&cur.0) {
+        let Some(mut cur) = run(start, &mut left, &mut met) else {
             return met;
-        }
-        meet(&cur, &mut met);
+        };
         for _ in 0..ESCAPE_ROUNDS {
             let mut best: Option<(Vec<(u16, u8)>, f64)> = None;
             'removals: for i in 0..cur.0.len() {
@@ -1898,28 +1890,25 @@ impl Problem<'_> {
                     if j != i {
                         from.remove(i);
                     }
-                    let got = run(&from, &mut left);
-                    if valid(&got.0) {
-                        meet(&got, &mut met);
-                        if best.as_ref().is_none_or(|b| got.1 < b.1) {
-                            best = Some(got);
-                        }
+                    if let Some(got) = run(&from, &mut left, &mut met)
+                        && best.as_ref().is_none_or(|b| got.1 < b.1)
+                    {
+                        best = Some(got);
                     }
                 }
             }
-            let better = |c: &Option<(Vec<(u16, u8)>, f64)>| c.as_ref().is_some_and(|c| c.1 < cur.1 - 1e-12);
-            if !better(&best) {
-                best = self.three_changes(opts, sp, &cur.0, cur.1).map(|c| run(&c, &mut left));
-                if let Some(b) = best.as_ref().filter(|b| valid(&b.0)) {
-                    meet(b, &mut met);
-                }
+            let improves = |b: &(Vec<(u16, u8)>, f64)| b.1 < cur.1 - 1e-12;
+            if !best.as_ref().is_some_and(improves) {
+                best = self
+                    .three_changes(opts, sp, &cur.0, cur.1)
+                    .and_then(|c| run(&c, &mut left, &mut met));
             }
-            match best {
-                Some(b) if better(&Some(b.clone())) && valid(&b.0) => cur = b,
-                _ => break,
+            match best.filter(improves) {
+                Some(b) => cur = b,
+                None => break,
             }
         }
-        met.sort_by(|a, b| a.1.total_cmp(&b.1));
+        met.sort_by(|a, b| a.lin.total_cmp(&b.lin));
         met
     }
 
@@ -1936,41 +1925,25 @@ impl Problem<'_> {
         cur: &[(u16, u8)],
         lin: f64,
     ) -> Option<Vec<(u16, u8)>> {
-        let npos = sp.items.len();
-        let mut x: Assign = vec![None; npos];
-        for &(q, o) in cur {
-            x[q as usize] = Some(o);
-        }
-        let Local { a, cost, .. } = self.local_start(opts, sp, cur);
+        let Local { x, a, cost, .. } = self.local_start(opts, sp, cur);
         let changes = single_changes(sp, &x);
         let n = changes.len() as f64;
         if n * n * n / 6.0 > MAX_TRIPLES {
             return None;
         }
-        // The best triples below `lin`: (objective, i, j, l), kept to TRIPLES_KEPT by
-        // pruning at the worst kept once twice as many have gathered.
-        let mut kept: Vec<(f64, usize, usize, usize)> = Vec::new();
-        let mut worst = lin - 1e-12;
+        // The best triples below `lin`: (objective, (i, j, l)).
+        let mut kept = Lowest::new(TRIPLES_KEPT, lin - 1e-12);
         for (i, ci) in changes.iter().enumerate() {
             for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
                 let aij = add(&add(&a, &ci.2), &cj.2);
                 let cij = cost + ci.3 + cj.3;
                 for (l, cl) in changes.iter().enumerate().skip(j + 1).filter(|(_, c)| c.0 != cj.0) {
                     let w = add(&aij, &cl.2);
-                    let v = 0.5 * dot(&w, &w) + cij + cl.3;
-                    if v < worst {
-                        kept.push((v, i, j, l));
-                        if kept.len() >= 2 * TRIPLES_KEPT {
-                            kept.sort_by(|p, q| p.0.total_cmp(&q.0));
-                            kept.truncate(TRIPLES_KEPT);
-                            worst = kept[TRIPLES_KEPT - 1].0;
-                        }
-                    }
+                    kept.offer(0.5 * dot(&w, &w) + cij + cl.3, (i, j, l));
                 }
             }
         }
-        kept.sort_by(|p, q| p.0.total_cmp(&q.0));
-        kept.into_iter().take(TRIPLES_KEPT).find_map(|(_, i, j, l)| {
+        kept.into_sorted().into_iter().find_map(|(_, (i, j, l))| {
             let out = applied(&x, &[&changes[i], &changes[j], &changes[l]]);
             self.leaf(opts, sp, &out, 0.0).map(|_| out)
         })
@@ -1983,50 +1956,73 @@ impl Problem<'_> {
     /// [`MAX_TRIPLES`]), the best 64 per configuration kept are checked exactly in order.
     fn two_changes(&self, opts: &[Vec<HoleOption>], sp: &Space, cur: &[(u16, u8)], keep: usize) -> Vec<Leaf> {
         let keep = keep.min(TRIPLES_KEPT);
-        let mut x: Assign = vec![None; sp.items.len()];
-        for &(q, o) in cur {
-            x[q as usize] = Some(o);
-        }
-        let Local { a, cost, .. } = self.local_start(opts, sp, cur);
+        let Local { x, a, cost, .. } = self.local_start(opts, sp, cur);
         let changes = single_changes(sp, &x);
         let pairs = changes.len() as f64 * changes.len() as f64 / 2.0 <= MAX_TRIPLES;
         let f = |w: &Vr, c: f64| 0.5 * dot(w, w) + c;
         // NOTE: at most 64 tries per configuration kept: where most changes break the
         // weight count or the budget, an exact evaluation of each of 10⁵ would cost more
-        // than the search it seeds. The best `tries` are kept by pruning at the worst kept
-        // once twice as many have gathered.
-        let tries = 64 * keep;
-        let mut kept: Vec<(f64, usize, Option<usize>)> = Vec::new();
-        let mut worst = f64::INFINITY;
-        let mut offer = |e: (f64, usize, Option<usize>), kept: &mut Vec<(f64, usize, Option<usize>)>| {
-            if e.0 < worst {
-                kept.push(e);
-                if kept.len() >= 2 * tries {
-                    kept.sort_by(|p, q| p.0.total_cmp(&q.0));
-                    kept.truncate(tries);
-                    worst = kept[tries - 1].0;
-                }
-            }
-        };
+        // than the search it seeds.
+        let mut kept = Lowest::new(64 * keep, f64::INFINITY);
         for (i, ci) in changes.iter().enumerate() {
             let ai = add(&a, &ci.2);
-            offer((f(&ai, cost + ci.3), i, None), &mut kept);
+            kept.offer(f(&ai, cost + ci.3), (i, None));
             if !pairs {
                 continue;
             }
             for (j, cj) in changes.iter().enumerate().skip(i + 1).filter(|(_, c)| c.0 != ci.0) {
-                offer((f(&add(&ai, &cj.2), cost + ci.3 + cj.3), i, Some(j)), &mut kept);
+                kept.offer(f(&add(&ai, &cj.2), cost + ci.3 + cj.3), (i, Some(j)));
             }
         }
-        kept.sort_by(|p, q| p.0.total_cmp(&q.0));
-        kept.into_iter()
-            .take(tries)
-            .filter_map(|(lin, i, j)| {
+        kept.into_sorted()
+            .into_iter()
+            .filter_map(|(lin, (i, j))| {
                 let picked: Vec<&Change> = std::iter::once(&changes[i]).chain(j.map(|j| &changes[j])).collect();
                 self.leaf(opts, sp, &applied(&x, &picked), lin)
             })
             .take(keep)
             .collect()
+    }
+}
+
+/// The `cap` lowest-valued entries offered below a ceiling: kept by pruning to the `cap`
+/// lowest once twice as many have gathered, so an offer costs one comparison in most
+/// cases and the memory stays at 2·`cap`.
+struct Lowest<T> {
+    cap: usize,
+    worst: f64,
+    items: Vec<(f64, T)>,
+}
+
+impl<T> Lowest<T> {
+    fn new(cap: usize, ceiling: f64) -> Self {
+        Self {
+            cap: cap.max(1),
+            worst: ceiling,
+            items: Vec::new(),
+        }
+    }
+
+    fn offer(&mut self, value: f64, item: T) {
+        if value < self.worst {
+            self.items.push((value, item));
+            if self.items.len() >= 2 * self.cap {
+                self.prune();
+                self.worst = self.items[self.cap - 1].0;
+            }
+        }
+    }
+
+    /// Sorted by value (offer order on ties), at most `cap`.
+    fn prune(&mut self) {
+        self.items.sort_by(|p, q| p.0.total_cmp(&q.0));
+        self.items.truncate(self.cap);
+    }
+
+    /// The kept entries, lowest first.
+    fn into_sorted(mut self) -> Vec<(f64, T)> {
+        self.prune();
+        self.items
     }
 }
 
@@ -2078,11 +2074,11 @@ fn applied(x: &Assign, changes: &[&Change]) -> Vec<(u16, u8)> {
 /// limit here. The best move met when a limit ends a pass is made.
 const MAX_EVALUATED: usize = 2_000_000;
 
-/// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all (0.1–0.2 s; counted
-/// by a temporary trace: the example's escape takes 1.3·10⁶ moves in 21 local searches,
-/// the heavy imbalance's 1.1·10⁷ in 187, 80 holes 1.3·10⁷ in 56, and 160 holes spend
-/// the whole budget in 21), and at most 8 points: in moves, so that it does not depend on
-/// the machine's speed.
+/// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all, and at most 8
+/// points: in moves, so that it does not depend on the machine's speed. Counted and
+/// timed by a temporary trace: the example's escape takes 1.3·10⁶ moves in 21 local
+/// searches (0.04 s), the heavy imbalance's 1.1·10⁷ in 187 (0.25–0.28 s), 80 holes
+/// 1.3·10⁷ in 56 (0.28–0.42 s), and 160 holes spend the whole budget in 21 (0.36 s).
 const ESCAPE_MOVES: usize = 20_000_000;
 const ESCAPE_ROUNDS: usize = 8;
 
@@ -2305,10 +2301,7 @@ mod tests {
         let mut tried = 0;
         for start in [Vec::new(), inc, vec![(0, 0), (1, 1), (2, 2), (3, 0)]] {
             let lin = items_objective(&p, &opts, &sp, &start);
-            let mut x: Assign = vec![None; sp.items.len()];
-            for &(q, o) in &start {
-                x[q as usize] = Some(o);
-            }
+            let x = p.local_start(&opts, &sp, &start).x;
             let ch = single_changes(&sp, &x);
             let mut best = f64::INFINITY;
             for i in 0..ch.len() {
@@ -2355,24 +2348,27 @@ mod tests {
         let (_, alone, _) = p.improve(&opts, &sp, &[], deadline, false, MAX_EVALUATED);
         let met = p.escape(&opts, &sp, &[], deadline);
         assert!(!met.is_empty());
-        assert!(met[0].1 <= alone + 1e-12, "{} > {alone}", met[0].1);
-        for (i, (c, lin)) in met.iter().enumerate() {
-            assert!(p.leaf(&opts, &sp, c, *lin).is_some(), "invalid local optimum {c:?}");
-            assert!((items_objective(&p, &opts, &sp, c) - lin).abs() < 1e-12);
-            let (_, again, _) = p.improve(&opts, &sp, c, deadline, false, MAX_EVALUATED);
-            assert!(again >= lin - 1e-12, "not a local optimum: {lin} improves to {again}");
+        assert!(met[0].lin <= alone + 1e-12, "{} > {alone}", met[0].lin);
+        for (i, l) in met.iter().enumerate() {
+            let c = positions(&sp, &l.config.choice);
+            let exact = p.leaf(&opts, &sp, &c, l.lin).expect("a valid local optimum");
+            assert_eq!(exact.config.objective, l.config.objective);
+            assert!((items_objective(&p, &opts, &sp, &c) - l.lin).abs() < 1e-12);
+            let (_, again, _) = p.improve(&opts, &sp, &c, deadline, false, MAX_EVALUATED);
+            assert!(
+                again >= l.lin - 1e-12,
+                "not a local optimum: {} improves to {again}",
+                l.lin
+            );
             if let Some(next) = met.get(i + 1) {
-                assert!(next.1 >= *lin && next.0 != *c);
+                assert!(next.lin >= l.lin && next.config.choice != l.config.choice);
             }
         }
-        let inc = p.leaf(&opts, &sp, &met[0].0, met[0].1).unwrap().config;
-        let others: Vec<Configuration> = met[1..]
-            .iter()
-            .map(|m| p.leaf(&opts, &sp, &m.0, m.1).unwrap().config)
-            .collect();
+        let inc = met[0].config.clone();
+        let others: Vec<Configuration> = met[1..].iter().map(|l| l.config.clone()).collect();
         let seeds = p.seeds(&opts, &sp, &inc, &others, 5);
         assert_eq!(seeds[0].config.choice, inc.choice);
-        let pairs = p.two_changes(&opts, &sp, &met[0].0, 10);
+        let pairs = p.two_changes(&opts, &sp, &positions(&sp, &inc.choice), 10);
         assert_eq!(pairs.len(), 10);
         for w in pairs.windows(2) {
             assert!(w[0].lin <= w[1].lin);
