@@ -33,6 +33,8 @@
 //! much mass). Stock, the weight count of a trim and the inertia ratios are left out of
 //! the bound (it stays valid, only weaker) and enforced exactly at the leaves.
 
+use std::sync::Arc;
+
 /// Largest residual dimension: CoM x, y, z, Pxy, Pxz, Pyz, Ixx − Iyy.
 pub(super) const NR: usize = 7;
 
@@ -62,14 +64,17 @@ pub(super) struct Item {
 /// mass change, so z · v costs one dot product per hole, not per option.
 #[derive(Debug, Clone)]
 pub(super) struct Steps {
-    pub items: Vec<Vec<Item>>,
+    // NOTE: the options, directions and segments are shared (`Arc`): reduced-cost fixing
+    // copies a node's `Steps` with positions ruled out ([`Steps::without`]), which then
+    // copies only the spans.
+    pub items: Arc<Vec<Vec<Item>>>,
     /// Residual step per kg of each position (scaled, per kg).
-    pub dir: Vec<Vr>,
+    pub dir: Arc<Vec<Vr>>,
     /// Lower envelope of each position's lines x ↦ scale·x + cost ([`envelope`]), all
     /// positions' segments in one array: the lookup runs for every position of every
     /// bound evaluation, and one contiguous array with the line in the segment avoids two
     /// pointer chases per position.
-    segments: Vec<Segment>,
+    segments: Arc<Vec<Segment>>,
     /// Position q's segments: `segments[span[q].0 .. span[q].1]` (empty once ruled out).
     span: Vec<(u32, u32)>,
 }
@@ -113,9 +118,9 @@ impl Steps {
             span.push((start, segments.len() as u32));
         }
         Self {
-            items,
-            dir,
-            segments,
+            items: Arc::new(items),
+            dir: Arc::new(dir),
+            segments: Arc::new(segments),
             span,
         }
     }

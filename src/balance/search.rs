@@ -32,6 +32,7 @@ use super::tail::{Tables, Visit};
 use serde::Serialize;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// How the discrete search went.
@@ -171,10 +172,10 @@ struct Limits {
 
 /// The search space: free holes in order, their options as residual steps.
 struct Space {
-    /// Hole of each search position.
-    holes: Vec<usize>,
+    /// Hole of each search position (shared by the masked copies, [`Space::masked`]).
+    holes: Arc<Vec<usize>>,
     /// Option index (into `Problem::options`) of each item.
-    opt_of: Vec<Vec<usize>>,
+    opt_of: Arc<Vec<Vec<usize>>>,
     items: Steps,
     /// Linearised scaled residual with nothing changed.
     rc: Vr,
@@ -354,8 +355,8 @@ impl Problem<'_> {
         }
         let items = Steps::new(dir, &options);
         Space {
-            holes: order.to_vec(),
-            opt_of,
+            holes: Arc::new(order.to_vec()),
+            opt_of: Arc::new(opt_of),
             items,
             rc,
             mu: t.change_cost,
@@ -414,8 +415,8 @@ impl Space {
             live[q] = true;
         }
         Space {
-            holes: self.holes.clone(),
-            opt_of: self.opt_of.clone(),
+            holes: Arc::clone(&self.holes),
+            opt_of: Arc::clone(&self.opt_of),
             items: self.items.without(&live),
             tails: Vec::new(),
             ..*self
@@ -430,8 +431,8 @@ impl Space {
             .map(|&q| self.items.items[q].iter().map(|it| (it.scale, it.cost)).collect())
             .collect();
         Space {
-            holes: keep.iter().map(|&q| self.holes[q]).collect(),
-            opt_of: keep.iter().map(|&q| self.opt_of[q].clone()).collect(),
+            holes: Arc::new(keep.iter().map(|&q| self.holes[q]).collect()),
+            opt_of: Arc::new(keep.iter().map(|&q| self.opt_of[q].clone()).collect()),
             items: Steps::new(keep.iter().map(|&q| self.items.dir[q]).collect(), &options),
             tails: Vec::new(),
             ..*self
@@ -2605,8 +2606,8 @@ mod tests {
                 .collect();
             let npos = dir.len();
             let full = Space {
-                holes: (0..npos).collect(),
-                opt_of: opts.iter().map(|o| (1..=o.len()).collect()).collect(),
+                holes: Arc::new((0..npos).collect()),
+                opt_of: Arc::new(opts.iter().map(|o| (1..=o.len()).collect()).collect()),
                 items: Steps::new(dir, &opts),
                 rc: [0.0; NR],
                 mu: 0.0,
