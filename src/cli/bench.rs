@@ -236,6 +236,7 @@ struct KernelView {
     cpu_s_per_study_n_threads: Option<f64>,
     run_steps_per_s_per_core: f64,
     run_steps_per_s: f64,
+    software_fma: bool,
 }
 
 impl KernelView {
@@ -249,6 +250,7 @@ impl KernelView {
             cpu_s_per_study_n_threads: many.cpu_per_study,
             run_steps_per_s_per_core: steps / one.best,
             run_steps_per_s: steps / many.best,
+            software_fma: k.software_fma(),
         }
     }
 }
@@ -353,6 +355,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         }
         outln!("{t}");
+        if paths.iter().any(|k| k.software_fma()) {
+            outln!(
+                "note: this CPU has no FMA, so the baseline path computes each fused multiply-add in software: \
+                 the same results, several times slower (docs/performance.md, \"Fused multiply-adds on every path\")"
+            );
+        }
         outln!(
             "{auto}: speed-up {speedup:.2}× on {threads} threads; results identical across thread counts and kernel paths: {identical}"
         );

@@ -186,21 +186,25 @@ impl<M: MomentModel> RotationalModel<M> {
 }
 
 /// ω̇ (Eqs 4.7–4.9) and ė (Eqs 4.10–4.13).
+///
+/// NOTE: each sum of products is a chain of fused multiply-adds, first product first;
+/// the batched kernel (`batch_deriv`) repeats exactly this order, which is what keeps
+/// the paths bit-identical (docs/performance.md, "Fused multiply-adds on every path").
 #[inline(always)]
 fn rot_derivative(gyro: &[f64; 3], inv_i: &[f64; 3], m: [f64; 3], w: [f64; 3], e: [f64; 4]) -> ([f64; 3], [f64; 4]) {
     let [w1, w2, w3] = w;
     let [e0, e1, e2, e3] = e;
     (
         [
-            gyro[0] * w2 * w3 + m[0] * inv_i[0],
-            gyro[1] * w3 * w1 + m[1] * inv_i[1],
-            gyro[2] * w1 * w2 + m[2] * inv_i[2],
+            m[0].mul_add(inv_i[0], gyro[0] * w2 * w3),
+            m[1].mul_add(inv_i[1], gyro[1] * w3 * w1),
+            m[2].mul_add(inv_i[2], gyro[2] * w1 * w2),
         ],
         [
-            0.5 * (-w1 * e1 - w2 * e2 - w3 * e3),
-            0.5 * (w1 * e0 + w3 * e2 - w2 * e3),
-            0.5 * (w2 * e0 - w3 * e1 + w1 * e3),
-            0.5 * (w3 * e0 + w2 * e1 - w1 * e2),
+            0.5 * (-w3).mul_add(e3, (-w2).mul_add(e2, -w1 * e1)),
+            0.5 * (-w2).mul_add(e3, w3.mul_add(e2, w1 * e0)),
+            0.5 * w1.mul_add(e3, (-w3).mul_add(e1, w2 * e0)),
+            0.5 * (-w1).mul_add(e2, w2.mul_add(e1, w3 * e0)),
         ],
     )
 }
@@ -404,14 +408,15 @@ impl BetaForm {
         }
     }
 
-    /// eᵀQe, nested by rows (Horner in e₀, e₁, e₂): 14 multiplications, 9 additions.
+    /// eᵀQe, nested by rows (Horner in e₀, e₁, e₂): 5 multiplications and 9 fused
+    /// multiply-adds, each row's sum first term first.
     #[inline(always)]
     pub fn eval(&self, e0: f64, e1: f64, e2: f64, e3: f64) -> f64 {
         let q = &self.q;
-        e0 * (q[0] * e0 + q[1] * e1 + q[2] * e2 + q[3] * e3)
-            + e1 * (q[4] * e1 + q[5] * e2 + q[6] * e3)
-            + e2 * (q[7] * e2 + q[8] * e3)
-            + e3 * (q[9] * e3)
+        let r0 = q[3].mul_add(e3, q[2].mul_add(e2, q[1].mul_add(e1, q[0] * e0)));
+        let r1 = q[6].mul_add(e3, q[5].mul_add(e2, q[4] * e1));
+        let r2 = q[8].mul_add(e3, q[7] * e2);
+        e3.mul_add(q[9] * e3, e2.mul_add(r2, e1.mul_add(r1, e0 * r0)))
     }
 }
 
@@ -437,9 +442,7 @@ impl AngleProbe {
     /// cos κ for body rates ω_P.
     #[inline(always)]
     pub fn cos_kappa(&self, w: &[f64; 3]) -> f64 {
-        let h = [self.moments[0] * w[0], self.moments[1] * w[1], self.moments[2] * w[2]];
-        let dot = self.boom_p[0] * h[0] + self.boom_p[1] * h[1] + self.boom_p[2] * h[2];
-        let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let (dot, n2) = kappa_parts(&self.moments, &self.boom_p, w);
         if n2 == 0.0 { 1.0 } else { dot / n2.sqrt() }
     }
 
@@ -447,9 +450,24 @@ impl AngleProbe {
     #[inline(always)]
     pub fn cos_beta(&self, e: &[f64; 4]) -> f64 {
         let [e0, e1, e2, e3] = *e;
-        let n2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
-        self.beta.eval(e0, e1, e2, e3) / n2
+        self.beta.eval(e0, e1, e2, e3) / quat_norm2(e)
     }
+}
+
+/// cos κ before its division: (ĉ·H, |H|²) with H = I∘ω (kg·m²/s), the boom axis ĉ
+/// and I in P. The one home of this arithmetic for the scalar and batched paths.
+#[inline(always)]
+pub fn kappa_parts(moments: &[f64; 3], boom_p: &[f64; 3], w: &[f64; 3]) -> (f64, f64) {
+    let h = [moments[0] * w[0], moments[1] * w[1], moments[2] * w[2]];
+    let dot = boom_p[2].mul_add(h[2], boom_p[1].mul_add(h[1], boom_p[0] * h[0]));
+    let n2 = h[2].mul_add(h[2], h[1].mul_add(h[1], h[0] * h[0]));
+    (dot, n2)
+}
+
+/// |e|² of Euler parameters, summed e₀² first.
+#[inline(always)]
+pub fn quat_norm2(e: &[f64; 4]) -> f64 {
+    e[3].mul_add(e[3], e[2].mul_add(e[2], e[1].mul_add(e[1], e[0] * e[0])))
 }
 
 /// Converts a cosine to degrees, clamped to [−1, 1].
@@ -562,7 +580,7 @@ fn run_extremes<const N: usize, F: OdeSystem<N>>(
             let cb = probe.cos_beta(&e);
             min_ck = min_ck.min(ck);
             min_cb = min_cb.min(cb);
-            let n2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3];
+            let n2 = quat_norm2(&e);
             // NOTE: |‖e‖ − 1| ≈ |‖e‖² − 1|/2 for the tiny drifts seen here; no sqrt per step.
             drift = drift.max(0.5 * (n2 - 1.0).abs());
         },
@@ -634,11 +652,11 @@ pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
 ///
 /// NOTE: `avx512vl` as well: without it LLVM cannot lower the 256-bit compares of
 /// short remainders to mask registers (an instruction-selection failure, seen with
-/// rustc 1.95). Every AVX-512 CPU but Xeon Phi has VL. `avx512f` implies FMA support, but nothing here asks for a fused operation
-/// (no `mul_add`; Rust does not contract `a * b + c`), so the rounding is the
-/// baseline's (module docs of [`crate::dynamics::kernel`]).
+/// rustc 1.95). Every AVX-512 CPU but Xeon Phi has VL. `fma` so that each `mul_add`
+/// is one instruction; it rounds as the baseline's does (module docs of
+/// [`crate::dynamics::kernel`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
+#[target_feature(enable = "avx512f,avx512vl,fma")]
 fn batch_avx512<const L: usize, const SKIP: bool>(
     moments_kg_m2: [[f64; 3]; L],
     probes: [AngleProbe; L],
@@ -649,11 +667,13 @@ fn batch_avx512<const L: usize, const SKIP: bool>(
     batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s)
 }
 
-/// The batched kernel compiled with AVX2 (4 f64 per instruction).
+/// The batched kernel compiled with AVX2 and FMA (4 f64 per instruction).
 ///
-/// NOTE: `fma` is deliberately not enabled (bit-identity with the baseline path).
+/// NOTE: with `fma` so that each `mul_add` is one instruction; a fused operation rounds
+/// once, as the baseline's software or hardware `fma` does, so the paths stay
+/// bit-identical (module docs of [`crate::dynamics::kernel`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn batch_avx2<const L: usize, const SKIP: bool>(
     moments_kg_m2: [[f64; 3]; L],
     probes: [AngleProbe; L],
@@ -681,12 +701,10 @@ impl<const L: usize> BatchConsts<L> {
     /// [`AngleProbe::cos_kappa`] and [`AngleProbe::cos_beta`] before their divisions.
     #[inline(always)]
     fn parts(&self, y: &[[f64; L]; 7], l: usize) -> [f64; 4] {
-        let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
-        let h = [self.mom[0][l] * w1, self.mom[1][l] * w2, self.mom[2][l] * w3];
-        let dot = self.boom[0][l] * h[0] + self.boom[1][l] * h[1] + self.boom[2][l] * h[2];
-        let n2 = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let lane = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let (dot, n2) = kappa_parts(&lane(&self.mom), &lane(&self.boom), &[y[0][l], y[1][l], y[2][l]]);
         let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-        let q2 = e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3;
+        let q2 = quat_norm2(&[e0, e1, e2, e3]);
         let num = BetaForm {
             q: std::array::from_fn(|i| self.beta[i][l]),
         }
@@ -710,7 +728,7 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L
     for l in 0..L {
         let (w1, w2, w3) = (y[0][l], y[1][l], y[2][l]);
         let (e0, e1, e2, e3) = (y[3][l], y[4][l], y[5][l], y[6][l]);
-        // NOTE: `+ 0.0` where the scalar path adds M·(1/I) = 0·(1/I): the same bits for
+        // NOTE: `+ 0.0` where the scalar path fuses M·(1/I) = 0·(1/I) in: the same bits for
         // every finite 1/I ≥ +0 (0·(1/I) = +0, and x + 0 turns −0 into +0 as there) and
         // for a NaN one (g is NaN too), without three multiplications per evaluation.
         // Physical draws never have another (non-physical ones are rejected); for a
@@ -720,10 +738,10 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L
         d[0][l] = g[0][l] * w2 * w3 + 0.0;
         d[1][l] = g[1][l] * w3 * w1 + 0.0;
         d[2][l] = g[2][l] * w1 * w2 + 0.0;
-        d[3][l] = -w1 * e1 - w2 * e2 - w3 * e3;
-        d[4][l] = w1 * e0 + w3 * e2 - w2 * e3;
-        d[5][l] = w2 * e0 - w3 * e1 + w1 * e3;
-        d[6][l] = w3 * e0 + w2 * e1 - w1 * e2;
+        d[3][l] = (-w3).mul_add(e3, (-w2).mul_add(e2, -w1 * e1));
+        d[4][l] = (-w2).mul_add(e3, w3.mul_add(e2, w1 * e0));
+        d[5][l] = w1.mul_add(e3, (-w3).mul_add(e1, w2 * e0));
+        d[6][l] = (-w1).mul_add(e2, w2.mul_add(e1, w3 * e0));
     }
     d
 }
@@ -843,28 +861,28 @@ fn batch_body<const L: usize, const SKIP: bool>(
         for s in 0..7 {
             let hs = row(s, hh);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + hs * k1[s][l];
+                tmp[s][l] = hs.mul_add(k1[s][l], y[s][l]);
             }
         }
         let k2 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, hh);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + hs * k2[s][l];
+                tmp[s][l] = hs.mul_add(k2[s][l], y[s][l]);
             }
         }
         let k3 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, h);
             for l in 0..L {
-                tmp[s][l] = y[s][l] + hs * k3[s][l];
+                tmp[s][l] = hs.mul_add(k3[s][l], y[s][l]);
             }
         }
         let k4 = batch_deriv(&c.gyro, &tmp);
         for s in 0..7 {
             let hs = row(s, h6);
             for l in 0..L {
-                y[s][l] += hs * (k1[s][l] + 2.0 * (k2[s][l] + k3[s][l]) + k4[s][l]);
+                y[s][l] = hs.mul_add(2.0f64.mul_add(k2[s][l] + k3[s][l], k1[s][l]) + k4[s][l], y[s][l]);
             }
         }
         if SKIP {

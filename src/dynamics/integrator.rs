@@ -153,28 +153,30 @@ pub fn rk_step<const N: usize, const S: usize, F: OdeSystem<N>>(
 ///
 /// NOTE: arithmetically the same scheme as `rk_step(&RK4, …)`; it groups the final
 /// update as h/6·(k1 + 2k2 + 2k3 + k4) like the thesis' `rk45.m`, so results agree with
-/// the table-driven step to rounding (tested below), not bit for bit.
+/// the table-driven step to rounding (tested below), not bit for bit. Every y + c·k is
+/// one fused multiply-add, as in the batched kernel (docs/performance.md, "Fused
+/// multiply-adds on every path").
 #[inline(always)]
 pub fn rk4_step<const N: usize, F: OdeSystem<N>>(sys: &F, t: f64, y: &[f64; N], h: f64) -> [f64; N] {
     let hh = 0.5 * h;
     let k1 = sys.derivative(t, y);
     let mut tmp = [0.0; N];
     for n in 0..N {
-        tmp[n] = y[n] + hh * k1[n];
+        tmp[n] = hh.mul_add(k1[n], y[n]);
     }
     let k2 = sys.derivative(t + hh, &tmp);
     for n in 0..N {
-        tmp[n] = y[n] + hh * k2[n];
+        tmp[n] = hh.mul_add(k2[n], y[n]);
     }
     let k3 = sys.derivative(t + hh, &tmp);
     for n in 0..N {
-        tmp[n] = y[n] + h * k3[n];
+        tmp[n] = h.mul_add(k3[n], y[n]);
     }
     let k4 = sys.derivative(t + h, &tmp);
     let h6 = h / 6.0;
     let mut out = [0.0; N];
     for n in 0..N {
-        out[n] = y[n] + h6 * (k1[n] + 2.0 * (k2[n] + k3[n]) + k4[n]);
+        out[n] = h6.mul_add(2.0f64.mul_add(k2[n] + k3[n], k1[n]) + k4[n], y[n]);
     }
     out
 }

@@ -13,14 +13,22 @@
 //! then AVX-512, then the baseline.
 //!
 //! All paths give **bit-identical** results: each lane performs the same IEEE-754
-//! operations (add, sub, mul, div, sqrt, min, max — all correctly rounded or exact) in
-//! the same order as the scalar path; only the number of lanes per instruction differs.
+//! operations (add, sub, mul, fused multiply-add, div, sqrt, min, max — all correctly
+//! rounded or exact) in the same order as the scalar path; only the number of lanes per
+//! instruction differs.
 //!
-//! NOTE: no fused multiply-add anywhere. Rust never contracts `a * b + c` into an FMA
-//! on its own, and the kernel calls no `mul_add`, so the AVX-512 copy (whose feature
-//! set implies FMA) emits no FMA instruction either (checked with `objdump`,
-//! docs/performance.md). An FMA rounds once where the scalar path rounds twice: using
-//! it on one path only would break bit-identity.
+//! NOTE: the RK4 stages, the quaternion rates and the κ/β probes use fused
+//! multiply-adds (`f64::mul_add`) on every path, the scalar one included: an FMA rounds
+//! once, correctly, wherever it is computed, so the results stay the same bits on every
+//! path and every machine. The AVX2 and AVX-512 copies enable `fma` and run one
+//! instruction per fused operation: 23 % less CPU time than with separate
+//! multiplications and additions (0.0385 against 0.050 s per thesis study on one thread;
+//! docs/performance.md, "Fused multiply-adds on every path"). The baseline copy has no
+//! FMA instruction and calls compiler-builtins' `fma` for each one (hardware FMA where
+//! the CPU has it, else an exact software fallback): about 9× slower than before on the
+//! same machine (1.08 against 0.116 s per study on one thread), a cost paid only on x86-64 CPUs without AVX2 + FMA
+//! ([`Kernel::software_fma`]). Rust never contracts `a * b + c` on its own, so every
+//! other product and sum is rounded separately on every path too.
 
 use std::str::FromStr;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -53,9 +61,9 @@ pub enum Kernel {
     /// Baseline x86-64 (SSE2) or whatever the target's default is on other
     /// architectures.
     Baseline,
-    /// x86-64 with AVX2 (no FMA).
+    /// x86-64 with AVX2 and FMA.
     Avx2,
-    /// x86-64 with AVX-512F and AVX-512VL (no FMA).
+    /// x86-64 with AVX-512F, AVX-512VL and FMA.
     Avx512,
 }
 
@@ -80,8 +88,8 @@ impl Kernel {
     pub fn cpu_feature(self) -> Option<&'static str> {
         match self {
             Kernel::Baseline => None,
-            Kernel::Avx2 => Some("avx2"),
-            Kernel::Avx512 => Some("avx512f+avx512vl"),
+            Kernel::Avx2 => Some("avx2+fma"),
+            Kernel::Avx512 => Some("avx512f+avx512vl+fma"),
         }
     }
 
@@ -108,12 +116,25 @@ impl Kernel {
         match self {
             Kernel::Baseline => true,
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => {
-                std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl")
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("fma")
             }
             #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Whether this path computes its fused multiply-adds in software on this CPU: the
+    /// baseline path on an x86-64 CPU without FMA (module docs). The results are the same
+    /// bits; only the speed differs.
+    pub fn software_fma(self) -> bool {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Baseline => !std::arch::is_x86_feature_detected!("fma"),
             _ => false,
         }
     }
