@@ -42,6 +42,15 @@ fn one_run_scalar(b: divan::Bencher) {
     b.bench(|| st.run_one(1, divan::black_box(3)));
 }
 
+/// One run (5000 steps) of the full 13-state model, scalar path: the FMA copy of
+/// `propagate` (docs/performance.md, "Fused multiply-adds on every path").
+#[divan::bench]
+fn one_run_full_model(b: divan::Bencher) {
+    let mut st = study();
+    st.model = spinbal::montecarlo::scenario::ModelKind::Full;
+    b.bench(|| st.run_one(1, divan::black_box(3)));
+}
+
 /// Principal-frame eigen-decomposition of one drawn tensor.
 #[divan::bench]
 fn principal_frame(b: divan::Bencher) {

@@ -156,12 +156,13 @@ fn cpu_time_s() -> Option<f64> {
 }
 
 /// One timed configuration: best and median wall time (s), CPU s per study
-/// (mean over the repetitions), and κ_max of every run (for the identity check).
+/// (mean over the repetitions), and κ_max, β_max and the drift of every run (for the identity check).
 struct Timing {
     best: f64,
     median: f64,
     cpu_per_study: Option<f64>,
-    kappa: Vec<u64>,
+    /// κ_max, β_max and the norm drift of every run, as bits.
+    bits: Vec<[u64; 3]>,
 }
 
 fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: usize) -> anyhow::Result<Timing> {
@@ -170,7 +171,7 @@ fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: 
         .build()
         .context("cannot start worker threads")?;
     let mut walls = Vec::new();
-    let mut kappa = Vec::new();
+    let mut bits = Vec::new();
     // One untimed warm-up (pool start, page faults).
     pool.install(|| study.run_range_on(kernel, 1, 0..runs.min(64), &|_| {}));
     let cpu0 = cpu_time_s();
@@ -178,7 +179,10 @@ fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: 
         let t0 = Instant::now();
         let r = pool.install(|| study.run_range_on(kernel, 1, 0..runs, &|_| {}));
         walls.push(t0.elapsed().as_secs_f64());
-        kappa = r.iter().map(|r| r.kappa_max_deg.to_bits()).collect();
+        bits = r
+            .iter()
+            .map(|r| [r.kappa_max_deg, r.beta_max_deg, r.quat_norm_drift].map(f64::to_bits))
+            .collect();
     }
     let cpu_per_study = cpu0.zip(cpu_time_s()).map(|(a, b)| (b - a) / walls.len() as f64);
     walls.sort_by(f64::total_cmp);
@@ -186,7 +190,7 @@ fn time_study(study: &Study, kernel: Kernel, runs: u64, threads: usize, repeat: 
         best: walls[0],
         median: walls[walls.len() / 2],
         cpu_per_study,
-        kappa,
+        bits,
     })
 }
 
@@ -236,7 +240,7 @@ struct KernelView {
     cpu_s_per_study_n_threads: Option<f64>,
     run_steps_per_s_per_core: f64,
     run_steps_per_s: f64,
-    software_fma: bool,
+    fma_by_call: bool,
 }
 
 impl KernelView {
@@ -250,7 +254,7 @@ impl KernelView {
             cpu_s_per_study_n_threads: many.cpu_per_study,
             run_steps_per_s_per_core: steps / one.best,
             run_steps_per_s: steps / many.best,
-            software_fma: k.software_fma(),
+            fma_by_call: k.fma_by_call(),
         }
     }
 }
@@ -290,10 +294,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let many = time_study(&study, k, args.runs, threads, args.repeat)?;
         rows.push((k, one, many));
     }
-    let reference = &rows[0].1.kappa;
+    let reference = &rows[0].1.bits;
     let identical = rows
         .iter()
-        .all(|(_, a, b)| &a.kappa == reference && &b.kappa == reference);
+        .all(|(_, a, b)| &a.bits == reference && &b.bits == reference);
     let (_, sel1, sel_n) = rows.iter().find(|r| r.0 == auto).unwrap_or(&rows[0]);
     let speedup = sel1.best / sel_n.best;
     let workflow = if args.no_workflow {
@@ -355,10 +359,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         }
         outln!("{t}");
-        if paths.iter().any(|k| k.software_fma()) {
+        if paths.iter().any(|k| k.fma_by_call()) {
             outln!(
-                "note: this CPU has no FMA, so the baseline path computes each fused multiply-add in software: \
-                 the same results, several times slower (docs/performance.md, \"Fused multiply-adds on every path\")"
+                "note: the baseline path computes each fused multiply-add through a call (the CPU's FMA where it \
+                 has one, else software): the same results, 1.08 s per thesis study on one thread on the build machine against 0.038 s on AVX2 \
+                 (docs/performance.md, \"Fused multiply-adds on every path\")"
             );
         }
         outln!(

@@ -239,6 +239,9 @@ impl<M: MomentModel> FullModel<M> {
 }
 
 impl<M: MomentModel> OdeSystem<13> for FullModel<M> {
+    // NOTE: inline(always) so that the FMA copy of `propagate` compiles the fused
+    // operations of `rot_derivative` as instructions, not calls.
+    #[inline(always)]
     fn derivative(&self, t: f64, y: &[f64; 13]) -> [f64; 13] {
         let v = Vector3::new(y[0], y[1], y[2]);
         let a = Vector3::new(y[3], y[4], y[5]);
@@ -620,7 +623,9 @@ pub fn run_rotational_batch<const L: usize>(
 ///
 /// NOTE: `SKIP` pays on the baseline path only (CPU s for 2000 runs, 8 lanes:
 /// baseline 0.23–0.31 with vs 0.31–0.38 without; AVX2 0.13–0.15 vs 0.11–0.14; AVX-512
-/// 0.25–0.26 vs 0.23–0.27), where division and square root are 2 lanes wide.
+/// 0.25–0.26 vs 0.23–0.27), where division and square root are 2 lanes wide. Measured
+/// before the fused multiply-adds (2026-12-17): the baseline path is now bound by its
+/// `fma` calls, and the choice was not re-measured there.
 pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
     kernel: crate::dynamics::kernel::Kernel,
     moments_kg_m2: [[f64; 3]; L],
@@ -634,14 +639,15 @@ pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 if kernel.supported() => {
             // SAFETY: `kernel.supported()` has just checked
-            // `is_x86_feature_detected!` for "avx512f" and "avx512vl", the only
+            // `is_x86_feature_detected!` for "avx512f", "avx512vl" and "fma", the only
             // features this copy enables.
             unsafe { batch_avx512::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
         }
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 if kernel.supported() => {
             // SAFETY: `kernel.supported()` has just checked
-            // `is_x86_feature_detected!("avx2")`, the only feature this copy enables.
+            // `is_x86_feature_detected!` for "avx2" and "fma", the only features this
+            // copy enables.
             unsafe { batch_avx2::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
         }
         _ => batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s),

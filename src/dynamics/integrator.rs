@@ -197,7 +197,50 @@ pub fn step_count(t0: f64, t_final: f64, dt: f64) -> usize {
 
 /// Propagates `y0` from `t0` to `t_final` with fixed step `dt` (last step shortened),
 /// calling `observe(t, &y)` at t0 and after every step. Returns the final state.
+///
+/// NOTE: compiled twice and chosen at run time, like the batched kernel: on an x86-64
+/// CPU with FMA the copy with `fma` enabled runs each `mul_add` of the step, the model
+/// and `observe` as one instruction; the plain copy calls compiler-builtins' `fma` for
+/// each (2–3× the time of the full model's runs; docs/performance.md, "Fused
+/// multiply-adds on every path"). Both round every fused operation once, so they give
+/// the same bits.
 pub fn propagate<const N: usize, F: OdeSystem<N>>(
+    method: Method,
+    sys: &F,
+    t0: f64,
+    y0: [f64; N],
+    t_final: f64,
+    dt: f64,
+    observe: impl FnMut(f64, &[f64; N]),
+) -> [f64; N] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for "fma", the only feature the copy
+        // enables.
+        return unsafe { propagate_fma(method, sys, t0, y0, t_final, dt, observe) };
+    }
+    propagate_body(method, sys, t0, y0, t_final, dt, observe)
+}
+
+/// [`propagate`] compiled with FMA instructions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn propagate_fma<const N: usize, F: OdeSystem<N>>(
+    method: Method,
+    sys: &F,
+    t0: f64,
+    y0: [f64; N],
+    t_final: f64,
+    dt: f64,
+    observe: impl FnMut(f64, &[f64; N]),
+) -> [f64; N] {
+    propagate_body(method, sys, t0, y0, t_final, dt, observe)
+}
+
+/// The propagation loop; `#[inline(always)]` so each copy of [`propagate`] compiles its
+/// own instance, with the steps, the model's derivative and `observe` inlined into it.
+#[inline(always)]
+fn propagate_body<const N: usize, F: OdeSystem<N>>(
     method: Method,
     sys: &F,
     t0: f64,

@@ -19,16 +19,20 @@
 //!
 //! NOTE: the RK4 stages, the quaternion rates and the κ/β probes use fused
 //! multiply-adds (`f64::mul_add`) on every path, the scalar one included: an FMA rounds
-//! once, correctly, wherever it is computed, so the results stay the same bits on every
-//! path and every machine. The AVX2 and AVX-512 copies enable `fma` and run one
-//! instruction per fused operation: 23 % less CPU time than with separate
-//! multiplications and additions (0.0385 against 0.050 s per thesis study on one thread;
-//! docs/performance.md, "Fused multiply-adds on every path"). The baseline copy has no
-//! FMA instruction and calls compiler-builtins' `fma` for each one (hardware FMA where
-//! the CPU has it, else an exact software fallback): about 9× slower than before on the
-//! same machine (1.08 against 0.116 s per study on one thread), a cost paid only on x86-64 CPUs without AVX2 + FMA
-//! ([`Kernel::software_fma`]). Rust never contracts `a * b + c` on its own, so every
-//! other product and sum is rounded separately on every path too.
+//! once, correctly, wherever it is computed, so the kernel's arithmetic gives the same
+//! bits on every path and does not depend on the CPU. (What feeds it need not: the
+//! dispersions and the Kepler cases call libm's `sin`, `cos`, `exp` and `log`, which
+//! glibc picks per CPU, as before.) The AVX2 and AVX-512 copies enable and require
+//! `fma` and run one instruction per fused operation: 23 % less CPU time than with
+//! separate multiplications and additions (0.0378–0.0381 against 0.0494–0.0497 s per
+//! thesis study on one thread; docs/performance.md, "Fused multiply-adds on every
+//! path"). The baseline copy has no FMA instruction: it calls compiler-builtins' `fma`
+//! for each one, which uses the CPU's FMA or FMA4 where there is one and an exact
+//! software fallback otherwise. Forced on this machine it takes 1.08 s per study against
+//! 0.116 s before the change. `auto` takes it only on x86-64 CPUs without AVX2 + FMA
+//! ([`Kernel::fma_by_call`]). The scalar propagation has its own FMA copy
+//! ([`crate::dynamics::integrator::propagate`]). Rust never contracts `a * b + c` on its own, so
+//! every other product and sum is rounded separately on every path too.
 
 use std::str::FromStr;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -38,7 +42,9 @@ use thiserror::Error;
 ///
 /// NOTE: 8 lanes = 4 SSE2 registers per state variable; measured fastest on the 2-core
 /// build machine (thesis study wall time 4: 0.075 s, 8: 0.056 s, 16: 0.076 s; CPU s for
-/// 2000 runs 4: 0.41, 8: 0.28–0.38, 16: 0.33–0.41; docs/performance.md).
+/// 2000 runs 4: 0.41, 8: 0.28–0.38, 16: 0.33–0.41; docs/performance.md), before the
+/// fused multiply-adds; the path is now bound by its `fma` calls (module docs) and the
+/// count was not re-measured.
 pub const BASELINE_LANES: usize = 8;
 
 /// Runs per batch on the AVX2 path.
@@ -83,14 +89,31 @@ impl Kernel {
         }
     }
 
-    /// The CPU feature the path needs, as `/proc/cpuinfo` spells it (`None`: always
-    /// available).
+    /// The CPU features the path needs, as `/proc/cpuinfo` spells them.
+    pub fn required_features(self) -> &'static [&'static str] {
+        match self {
+            Kernel::Baseline => &[],
+            Kernel::Avx2 => &["avx2", "fma"],
+            Kernel::Avx512 => &["avx512f", "avx512vl", "fma"],
+        }
+    }
+
+    /// The CPU features the path needs, joined by `+` (`None`: always available).
     pub fn cpu_feature(self) -> Option<&'static str> {
         match self {
             Kernel::Baseline => None,
             Kernel::Avx2 => Some("avx2+fma"),
             Kernel::Avx512 => Some("avx512f+avx512vl+fma"),
         }
+    }
+
+    /// The features of [`Kernel::required_features`] this CPU lacks.
+    pub fn missing_features(self) -> Vec<&'static str> {
+        self.required_features()
+            .iter()
+            .copied()
+            .filter(|f| !cpu_has(f))
+            .collect()
     }
 
     /// f64 values per vector instruction on this path.
@@ -113,30 +136,15 @@ impl Kernel {
 
     /// Whether this CPU can run the path (checked at run time).
     pub fn supported(self) -> bool {
-        match self {
-            Kernel::Baseline => true,
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => {
-                std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("avx512vl")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
+        self.missing_features().is_empty()
     }
 
-    /// Whether this path computes its fused multiply-adds in software on this CPU: the
-    /// baseline path on an x86-64 CPU without FMA (module docs). The results are the same
-    /// bits; only the speed differs.
-    pub fn software_fma(self) -> bool {
-        match self {
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Baseline => !std::arch::is_x86_feature_detected!("fma"),
-            _ => false,
-        }
+    /// Whether this path computes each fused multiply-add through a call to
+    /// compiler-builtins' `fma` (the CPU's FMA or FMA4 where it has one, else software)
+    /// instead of one instruction: the baseline path on x86-64. The results are the same
+    /// bits; only the speed differs (module docs).
+    pub fn fma_by_call(self) -> bool {
+        cfg!(target_arch = "x86_64") && self == Kernel::Baseline
     }
 
     /// The path `auto` means on this CPU: the first supported one of
@@ -151,6 +159,26 @@ impl Kernel {
     /// The paths this CPU supports, widest first.
     pub fn available() -> Vec<Kernel> {
         Kernel::ALL.into_iter().filter(|k| k.supported()).collect()
+    }
+}
+
+/// Whether the CPU has `feature` (a name of [`Kernel::required_features`]), checked at
+/// run time; `false` for any other name and on other architectures.
+fn cpu_has(feature: &str) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match feature {
+            "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+            "fma" => std::arch::is_x86_feature_detected!("fma"),
+            "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+            "avx512vl" => std::arch::is_x86_feature_detected!("avx512vl"),
+            _ => false,
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = feature;
+        false
     }
 }
 
@@ -178,7 +206,7 @@ impl KernelChoice {
             KernelChoice::Force(k) if k.supported() => Ok(k),
             KernelChoice::Force(k) => Err(KernelError::Unsupported {
                 kernel: k.name(),
-                feature: k.cpu_feature().unwrap_or("?"),
+                feature: k.missing_features().join("+"),
                 available: Kernel::available()
                     .iter()
                     .map(|k| k.name())
@@ -213,8 +241,8 @@ pub enum KernelError {
     Unsupported {
         /// The requested path.
         kernel: &'static str,
-        /// The missing CPU feature.
-        feature: &'static str,
+        /// The CPU features it lacks, joined by `+`.
+        feature: String,
         /// The paths this CPU supports.
         available: String,
     },
@@ -262,11 +290,21 @@ mod tests {
         assert!(matches!("sse9".parse::<KernelChoice>(), Err(KernelError::Unknown(_))));
         assert!(KernelChoice::Auto.resolve().unwrap().supported());
         assert!(Kernel::available().contains(&Kernel::Baseline));
+        assert!(Kernel::Baseline.fma_by_call() == cfg!(target_arch = "x86_64"));
         for k in Kernel::ALL {
+            assert_eq!(k.cpu_feature().unwrap_or(""), k.required_features().join("+"));
+            assert_eq!(k.supported(), k.missing_features().is_empty());
+            if k != Kernel::Baseline {
+                assert!(!k.fma_by_call(), "{k} has FMA instructions");
+            }
             match KernelChoice::Force(k).resolve() {
                 Ok(r) => assert_eq!(r, k),
                 Err(e) => {
                     assert!(!k.supported());
+                    let KernelError::Unsupported { feature, .. } = &e else {
+                        panic!("{e}")
+                    };
+                    assert_eq!(*feature, k.missing_features().join("+"), "names only what is missing");
                     println!("skipped: CPU lacks {} ({e})", k.cpu_feature().unwrap_or("?"));
                 }
             }
