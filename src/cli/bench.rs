@@ -359,11 +359,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         }
         outln!("{t}");
-        if paths.iter().any(|k| k.fma_by_call()) {
+        if auto.fma_by_call() {
             outln!(
-                "note: the baseline path computes each fused multiply-add through a call (the CPU's FMA where it \
-                 has one, else software): the same results, 1.08 s per thesis study on one thread on the build machine against 0.038 s on AVX2 \
-                 (docs/performance.md, \"Fused multiply-adds on every path\")"
+                "note: the {auto} path computes each fused multiply-add through a call (the CPU's FMA where it \
+                 has one, else software): the same results, several times the time of a path with FMA \
+                 instructions (docs/performance.md, \"Fused multiply-adds on every path\")"
             );
         }
         outln!(

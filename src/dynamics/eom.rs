@@ -577,6 +577,11 @@ fn run_extremes<const N: usize, F: OdeSystem<N>>(
         y0,
         settings.t_final_s,
         settings.dt_s,
+        // NOTE: inline(always) so that the FMA copy of `propagate` runs the probes' fused
+        // operations as instructions: out of line, the closure is compiled without `fma`
+        // and calls it 16 times a step (docs/performance.md, "Fused multiply-adds on
+        // every path").
+        #[inline(always)]
         |_, y| {
             let ck = probe.cos_kappa(&[y[omega], y[omega + 1], y[omega + 2]]);
             let e = [y[quat], y[quat + 1], y[quat + 2], y[quat + 3]];
@@ -639,15 +644,16 @@ pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 if kernel.supported() => {
             // SAFETY: `kernel.supported()` has just checked
-            // `is_x86_feature_detected!` for "avx512f", "avx512vl" and "fma", the only
-            // features this copy enables.
+            // `is_x86_feature_detected!` for "avx512f", "avx512vl", "avx2" and "fma": the
+            // features this copy enables and, through them, implies (AVX and SSE3 to
+            // SSE4.2, which every such CPU has).
             unsafe { batch_avx512::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
         }
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 if kernel.supported() => {
             // SAFETY: `kernel.supported()` has just checked
-            // `is_x86_feature_detected!` for "avx2" and "fma", the only features this
-            // copy enables.
+            // `is_x86_feature_detected!` for "avx2" and "fma", the features this copy
+            // enables (they imply AVX and SSE3 to SSE4.2, which every such CPU has).
             unsafe { batch_avx2::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s) }
         }
         _ => batch_body::<L, SKIP>(moments_kg_m2, probes, y0, t_final_s, dt_s),
@@ -928,6 +934,8 @@ pub fn trace_rotational<M: MomentModel>(
         y0,
         settings.t_final_s,
         settings.dt_s,
+        // NOTE: inline(always) as in `run_extremes`.
+        #[inline(always)]
         |t, y| {
             if k.is_multiple_of(every) {
                 out.push(TraceSample {

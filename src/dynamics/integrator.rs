@@ -199,11 +199,13 @@ pub fn step_count(t0: f64, t_final: f64, dt: f64) -> usize {
 /// calling `observe(t, &y)` at t0 and after every step. Returns the final state.
 ///
 /// NOTE: compiled twice and chosen at run time, like the batched kernel: on an x86-64
-/// CPU with FMA the copy with `fma` enabled runs each `mul_add` of the step, the model
-/// and `observe` as one instruction; the plain copy calls compiler-builtins' `fma` for
-/// each (2–3× the time of the full model's runs; docs/performance.md, "Fused
-/// multiply-adds on every path"). Both round every fused operation once, so they give
-/// the same bits.
+/// CPU with FMA the copy with `fma` enabled runs each `mul_add` of the step and of the
+/// model as one instruction, and of `observe` too where the closure is
+/// `#[inline(always)]` (`run_extremes`, `trace_rotational`); the plain copy calls
+/// compiler-builtins' `fma` for each (1.7–3.1× the time of the scalar runs;
+/// docs/performance.md, "Fused multiply-adds on every path"). Both round every fused
+/// operation once, so they give the same bits (test
+/// `both_copies_of_propagate_give_the_same_bits`).
 pub fn propagate<const N: usize, F: OdeSystem<N>>(
     method: Method,
     sys: &F,
@@ -214,12 +216,18 @@ pub fn propagate<const N: usize, F: OdeSystem<N>>(
     observe: impl FnMut(f64, &[f64; N]),
 ) -> [f64; N] {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has just been checked for "fma", the only feature the copy
-        // enables.
+    if fma_copy_runs() {
+        // SAFETY: `fma_copy_runs` has just checked the CPU for "fma" and "avx"; the copy
+        // enables "fma", which implies AVX and SSE3 to SSE4.2 (which every AVX CPU has).
         return unsafe { propagate_fma(method, sys, t0, y0, t_final, dt, observe) };
     }
     propagate_body(method, sys, t0, y0, t_final, dt, observe)
+}
+
+/// Whether [`propagate`] takes its FMA copy on this CPU.
+#[cfg(target_arch = "x86_64")]
+fn fma_copy_runs() -> bool {
+    std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx")
 }
 
 /// [`propagate`] compiled with FMA instructions.
@@ -238,7 +246,8 @@ fn propagate_fma<const N: usize, F: OdeSystem<N>>(
 }
 
 /// The propagation loop; `#[inline(always)]` so each copy of [`propagate`] compiles its
-/// own instance, with the steps, the model's derivative and `observe` inlined into it.
+/// own instance, with the steps and the model's derivative inlined into it (and
+/// `observe` where the closure is `#[inline(always)]`).
 #[inline(always)]
 fn propagate_body<const N: usize, F: OdeSystem<N>>(
     method: Method,
@@ -269,6 +278,42 @@ fn propagate_body<const N: usize, F: OdeSystem<N>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The FMA copy of `propagate` and the plain one (which calls `fma`) give the same
+    /// bits, for every method, on the full 13-state model with its κ/β sampling.
+    #[test]
+    fn both_copies_of_propagate_give_the_same_bits() {
+        use crate::dynamics::eom::{FullModel, ZeroMoment};
+        #[cfg(target_arch = "x86_64")]
+        if !fma_copy_runs() {
+            println!("skipped: CPU lacks fma, so propagate has no FMA copy to compare");
+            return;
+        }
+        let model = FullModel::new(3.4, [0.011, 0.012, 0.019], 3.986e14, ZeroMoment);
+        let y0 = [
+            50.0, 0.3, -0.2, 6.9e6, 1.0e3, -2.0e3, 0.05, -0.03, 12.566, 0.9, 0.1, -0.2, 0.37,
+        ];
+        for m in Method::ALL {
+            let run = |fused: bool| {
+                let mut seen = Vec::new();
+                let observe = |t: f64, y: &[f64; 13]| seen.push((t.to_bits(), y.map(f64::to_bits)));
+                let end = if fused {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `fma_copy_runs` was checked above.
+                    let end = unsafe { propagate_fma(m, &model, 0.0, y0, 0.5, 0.001, observe) };
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let end = propagate_body(m, &model, 0.0, y0, 0.5, 0.001, observe);
+                    end
+                } else {
+                    propagate_body(m, &model, 0.0, y0, 0.5, 0.001, observe)
+                };
+                (end.map(f64::to_bits), seen)
+            };
+            let (a, b) = (run(true), run(false));
+            assert_eq!(a.0, b.0, "{}: final state", m.name());
+            assert!(a.1 == b.1, "{}: the observed states differ", m.name());
+        }
+    }
 
     /// ẏ = λ y.
     struct Exp(f64);

@@ -94,7 +94,9 @@ impl Kernel {
         match self {
             Kernel::Baseline => &[],
             Kernel::Avx2 => &["avx2", "fma"],
-            Kernel::Avx512 => &["avx512f", "avx512vl", "fma"],
+            // NOTE: avx2 as well: `avx512f` implies it in rustc, and std_detect's
+            // "avx512f" does not check it (every AVX-512 CPU has it).
+            Kernel::Avx512 => &["avx512f", "avx512vl", "avx2", "fma"],
         }
     }
 
@@ -103,7 +105,7 @@ impl Kernel {
         match self {
             Kernel::Baseline => None,
             Kernel::Avx2 => Some("avx2+fma"),
-            Kernel::Avx512 => Some("avx512f+avx512vl+fma"),
+            Kernel::Avx512 => Some("avx512f+avx512vl+avx2+fma"),
         }
     }
 
@@ -144,7 +146,7 @@ impl Kernel {
     /// instead of one instruction: the baseline path on x86-64. The results are the same
     /// bits; only the speed differs (module docs).
     pub fn fma_by_call(self) -> bool {
-        cfg!(target_arch = "x86_64") && self == Kernel::Baseline
+        cfg!(target_arch = "x86_64") && !cfg!(target_feature = "fma") && self == Kernel::Baseline
     }
 
     /// The path `auto` means on this CPU: the first supported one of
