@@ -962,14 +962,25 @@ impl Problem<'_> {
             st.cut(d.k, d.bound);
         }
         let fork = st.fork();
-        let branches: Vec<(State, Budget, Option<f64>)> = live
-            .into_par_iter()
-            .map(|kid| {
+        // NOTE: the threads take the children in order, each the next one left
+        // (`par_bridge`), so the largest subtrees (the first positions) start first: on
+        // the heavy case's proof the first child holds 29–69 % of a count's nodes, and
+        // rayon's halving split had left one thread idle behind it. What each branch
+        // explores does not depend on which thread runs it, and the branches are merged
+        // in order, so the results and counts are unchanged (docs/performance.md,
+        // "The children in order").
+        let mut branches: Vec<(usize, State, Budget, Option<f64>)> = live
+            .into_iter()
+            .enumerate()
+            .par_bridge()
+            .map(|(i, kid)| {
                 let (mut st2, mut lim2) = (fork.fork(), lim.fork());
                 let open = self.head_child(opts, sp, &mut st2, tails, kid, &mut lim2);
-                (st2, lim2, open)
+                (i, st2, lim2, open)
             })
             .collect();
+        branches.sort_by_key(|b| b.0);
+        let branches = branches.into_iter().map(|(_, a, b, c)| (a, b, c));
         let mut open: Option<f64> = None;
         for (st2, lim2, o) in branches {
             st.merge(st2);
@@ -2262,6 +2273,34 @@ mod tests {
             }
         }
         assert!(stopped > 0, "no search stopped");
+    }
+
+    /// A complete search explores the same nodes and finds the same candidates on any
+    /// number of threads: the branches of a count's root do not depend on which thread
+    /// takes them, or when ([`Problem::parallel_heads`]).
+    #[test]
+    fn a_complete_search_is_the_same_on_any_number_of_threads() {
+        // NOTE: 36 holes and 30 g: about 20 000 head nodes over a few dozen root children
+        // per count, complete in under a second on one thread.
+        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
+        hw.targets.max_added_mass_kg = 0.03;
+        let p = plain(&hw, base());
+        let cont = p.continuous().unwrap();
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let (cands, st) = pool.install(|| p.discrete_within(&cont, 5, 1_000_000, 60.0)).unwrap();
+            assert!(st.complete, "{threads} threads: {} nodes", st.nodes);
+            let picks: Vec<(Vec<usize>, u64)> = cands
+                .iter()
+                .map(|c| (c.choice.clone(), c.objective.to_bits()))
+                .collect();
+            (picks, st.nodes, st.tail_queries, st.ruled_out, st.open_bound.to_bits())
+        };
+        let one = on(1);
+        assert!(one.1 > 10_000, "too small to split: {} nodes", one.1);
+        for threads in [2, 3, 8] {
+            assert_eq!(on(threads), one, "{threads} threads against one");
+        }
     }
 
     /// A small layout's problem, its options and the space linearised at its
