@@ -187,26 +187,35 @@ impl<M: MomentModel> RotationalModel<M> {
 
 /// ω̇ (Eqs 4.7–4.9) and ė (Eqs 4.10–4.13).
 ///
-/// NOTE: each sum of products is a chain of fused multiply-adds, first product first;
-/// the batched kernel (`batch_deriv`) repeats exactly this order, which is what keeps
-/// the paths bit-identical (docs/performance.md, "Fused multiply-adds on every path").
+/// NOTE: the quaternion rates come from [`twice_quat_rate`], which the batched kernel
+/// (`batch_deriv`) calls too; ω̇ there is the same product with M = 0 (its NOTE), which is
+/// what keeps the paths bit-identical (docs/performance.md, "Fused multiply-adds on every
+/// path").
 #[inline(always)]
 fn rot_derivative(gyro: &[f64; 3], inv_i: &[f64; 3], m: [f64; 3], w: [f64; 3], e: [f64; 4]) -> ([f64; 3], [f64; 4]) {
     let [w1, w2, w3] = w;
-    let [e0, e1, e2, e3] = e;
     (
         [
             m[0].mul_add(inv_i[0], gyro[0] * w2 * w3),
             m[1].mul_add(inv_i[1], gyro[1] * w3 * w1),
             m[2].mul_add(inv_i[2], gyro[2] * w1 * w2),
         ],
-        [
-            0.5 * (-w3).mul_add(e3, (-w2).mul_add(e2, -w1 * e1)),
-            0.5 * (-w2).mul_add(e3, w3.mul_add(e2, w1 * e0)),
-            0.5 * w1.mul_add(e3, (-w3).mul_add(e1, w2 * e0)),
-            0.5 * (-w1).mul_add(e2, w2.mul_add(e1, w3 * e0)),
-        ],
+        twice_quat_rate(w, e).map(|x| 0.5 * x),
     )
+}
+
+/// 2ė (Eqs 4.10–4.13 without their ½): the one home of these sums for the scalar path
+/// and the batched kernel, which folds the ½ into its steps (`batch_body`).
+#[inline(always)]
+fn twice_quat_rate(w: [f64; 3], e: [f64; 4]) -> [f64; 4] {
+    let [w1, w2, w3] = w;
+    let [e0, e1, e2, e3] = e;
+    [
+        (-w3).mul_add(e3, (-w2).mul_add(e2, -w1 * e1)),
+        (-w2).mul_add(e3, w3.mul_add(e2, w1 * e0)),
+        w1.mul_add(e3, (-w3).mul_add(e1, w2 * e0)),
+        (-w1).mul_add(e2, w2.mul_add(e1, w3 * e0)),
+    ]
 }
 
 impl<M: MomentModel> OdeSystem<7> for RotationalModel<M> {
@@ -750,10 +759,7 @@ fn batch_deriv<const L: usize>(g: &[[f64; L]; 3], y: &[[f64; L]; 7]) -> [[f64; L
         d[0][l] = g[0][l] * w2 * w3 + 0.0;
         d[1][l] = g[1][l] * w3 * w1 + 0.0;
         d[2][l] = g[2][l] * w1 * w2 + 0.0;
-        d[3][l] = (-w3).mul_add(e3, (-w2).mul_add(e2, -w1 * e1));
-        d[4][l] = (-w2).mul_add(e3, w3.mul_add(e2, w1 * e0));
-        d[5][l] = w1.mul_add(e3, (-w3).mul_add(e1, w2 * e0));
-        d[6][l] = (-w1).mul_add(e2, w2.mul_add(e1, w3 * e0));
+        [d[3][l], d[4][l], d[5][l], d[6][l]] = twice_quat_rate([w1, w2, w3], [e0, e1, e2, e3]);
     }
     d
 }
@@ -1154,7 +1160,7 @@ mod tests {
         use crate::dynamics::kernel::{AVX2_LANES, AVX512_LANES, BASELINE_LANES, Kernel};
         for kernel in Kernel::ALL {
             if !kernel.supported() {
-                println!("skipped: CPU lacks {}", kernel.cpu_feature().unwrap_or("?"));
+                println!("skipped: CPU lacks {}", kernel.missing_features().join("+"));
                 continue;
             }
             check_batch_equals_scalar::<4, false>(kernel);

@@ -283,12 +283,17 @@ mod tests {
     /// bits, for every method, on the full 13-state model with its κ/β sampling.
     #[test]
     fn both_copies_of_propagate_give_the_same_bits() {
-        use crate::dynamics::eom::{FullModel, ZeroMoment};
         #[cfg(target_arch = "x86_64")]
-        if !fma_copy_runs() {
-            println!("skipped: CPU lacks fma, so propagate has no FMA copy to compare");
+        if fma_copy_runs() {
+            check_both_copies();
             return;
         }
+        println!("skipped: propagate has an FMA copy only on x86-64 CPUs with fma");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn check_both_copies() {
+        use crate::dynamics::eom::{FullModel, ZeroMoment};
         let model = FullModel::new(3.4, [0.011, 0.012, 0.019], 3.986e14, ZeroMoment);
         let y0 = [
             50.0, 0.3, -0.2, 6.9e6, 1.0e3, -2.0e3, 0.05, -0.03, 12.566, 0.9, 0.1, -0.2, 0.37,
@@ -298,12 +303,8 @@ mod tests {
                 let mut seen = Vec::new();
                 let observe = |t: f64, y: &[f64; 13]| seen.push((t.to_bits(), y.map(f64::to_bits)));
                 let end = if fused {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: `fma_copy_runs` was checked above.
-                    let end = unsafe { propagate_fma(m, &model, 0.0, y0, 0.5, 0.001, observe) };
-                    #[cfg(not(target_arch = "x86_64"))]
-                    let end = propagate_body(m, &model, 0.0, y0, 0.5, 0.001, observe);
-                    end
+                    // SAFETY: the caller checked `fma_copy_runs`.
+                    unsafe { propagate_fma(m, &model, 0.0, y0, 0.5, 0.001, observe) }
                 } else {
                     propagate_body(m, &model, 0.0, y0, 0.5, 0.001, observe)
                 };

@@ -100,15 +100,6 @@ impl Kernel {
         }
     }
 
-    /// The CPU features the path needs, joined by `+` (`None`: always available).
-    pub fn cpu_feature(self) -> Option<&'static str> {
-        match self {
-            Kernel::Baseline => None,
-            Kernel::Avx2 => Some("avx2+fma"),
-            Kernel::Avx512 => Some("avx512f+avx512vl+avx2+fma"),
-        }
-    }
-
     /// The features of [`Kernel::required_features`] this CPU lacks.
     pub fn missing_features(self) -> Vec<&'static str> {
         self.required_features()
@@ -138,7 +129,7 @@ impl Kernel {
 
     /// Whether this CPU can run the path (checked at run time).
     pub fn supported(self) -> bool {
-        self.missing_features().is_empty()
+        self.required_features().iter().all(|f| cpu_has(f))
     }
 
     /// Whether this path computes each fused multiply-add through a call to
@@ -292,9 +283,11 @@ mod tests {
         assert!(matches!("sse9".parse::<KernelChoice>(), Err(KernelError::Unknown(_))));
         assert!(KernelChoice::Auto.resolve().unwrap().supported());
         assert!(Kernel::available().contains(&Kernel::Baseline));
-        assert!(Kernel::Baseline.fma_by_call() == cfg!(target_arch = "x86_64"));
+        assert_eq!(
+            Kernel::Baseline.fma_by_call(),
+            cfg!(target_arch = "x86_64") && !cfg!(target_feature = "fma")
+        );
         for k in Kernel::ALL {
-            assert_eq!(k.cpu_feature().unwrap_or(""), k.required_features().join("+"));
             assert_eq!(k.supported(), k.missing_features().is_empty());
             if k != Kernel::Baseline {
                 assert!(!k.fma_by_call(), "{k} has FMA instructions");
@@ -307,7 +300,7 @@ mod tests {
                         panic!("{e}")
                     };
                     assert_eq!(*feature, k.missing_features().join("+"), "names only what is missing");
-                    println!("skipped: CPU lacks {} ({e})", k.cpu_feature().unwrap_or("?"));
+                    println!("skipped: {e}");
                 }
             }
         }

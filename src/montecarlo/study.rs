@@ -496,7 +496,7 @@ mod tests {
         };
         for k in Kernel::ALL {
             if !k.supported() {
-                println!("skipped: CPU lacks {}", k.cpu_feature().unwrap_or("?"));
+                println!("skipped: CPU lacks {}", k.missing_features().join("+"));
                 continue;
             }
             let mut pieces = st.run_range_on(k, 5, 3..70, &|_| {});
