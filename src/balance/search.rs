@@ -22,9 +22,12 @@
 //!
 //! The children of each count's root are searched in parallel (rayon), each branch
 //! against its own copy of the pool, so the result and the counts do not depend on the
-//! number of threads. Every configuration whose linearised objective is within a band δ
-//! of the K-th best is kept and re-evaluated exactly; the K candidates are the K best by
-//! the exact objective.
+//! number of threads; the first child of each level down to [`LEFTMOST_DEPTH`] weights
+//! goes first, so that its siblings start from what it found, and the lead
+//! ([`Problem::lead`]) searches the incumbent's count's leftmost subtree before all
+//! counts (docs/balancing.md, "Exact discrete search"). Every configuration whose
+//! linearised objective is within a band δ of the K-th best is kept and re-evaluated
+//! exactly; the K candidates are the K best by the exact objective.
 
 use super::problem::{Configuration, Continuous, DesignError, HoleOption, Problem};
 use super::relax::{Dual, NR, Steps, Vr, add, bound, dot, qp_z};
@@ -168,6 +171,8 @@ struct Limits {
     /// limit through one counter, so where a *node-limited* parallel search stops depends
     /// on timing; the front's short, node-limited searches therefore run sequentially.
     parallel: bool,
+    /// Share of the time left that the lead ([`Problem::lead`]) may take; 0 for no lead.
+    lead_share: f64,
 }
 
 /// The search space: free holes in order, their options as residual steps.
@@ -573,6 +578,7 @@ fn suffix_smallest(m: &[f64], n: usize) -> Vec<Option<f64>> {
 }
 
 /// Mutable state of one branch-and-bound run.
+#[derive(Clone)]
 struct State {
     pool: Pool,
     heap: BinaryHeap<Node>,
@@ -633,18 +639,28 @@ impl State {
 }
 
 /// Limits of an exact search at one count: head nodes and tail queries so far.
+#[derive(Clone)]
 struct Budget {
     /// Head nodes and tail queries of this thread.
     nodes: usize,
     queries: usize,
     max_nodes: usize,
     deadline: Instant,
-    /// Head nodes of every thread, counted in steps of 64.
+    /// Head nodes of every thread, added at each look ([`Budget::tick`]).
     shared: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    /// This thread's nodes already added to `shared`.
+    counted: usize,
+    /// The node count at which this thread next looks at `shared` and the clock.
+    next_look: usize,
     /// The limit was met (sticky, so every level of the search stops).
     stopped: bool,
     /// Search the root's children in parallel ([`Limits::parallel`]).
     parallel: bool,
+    /// The next head node expanded is on the leftmost path: its children are searched
+    /// like the root's ([`Problem::parallel_heads`]).
+    leftmost: bool,
+    /// Levels of the leftmost path still to be cut to their first child (the lead).
+    lead_levels: usize,
 }
 
 impl Budget {
@@ -655,16 +671,24 @@ impl Budget {
             max_nodes,
             deadline,
             shared: Default::default(),
+            counted: 0,
+            next_look: LOOK_EVERY,
             stopped: false,
             parallel: true,
+            leftmost: false,
+            lead_levels: 0,
         }
     }
 
     /// A budget for another thread, counting against the same limits.
     fn fork(&self) -> Self {
+        // A branch looks at its first node: a short branch would otherwise never look,
+        // and a lead cut by its share ([`Problem::lead`]) would run on.
         Self {
             nodes: 0,
             queries: 0,
+            counted: 0,
+            next_look: 1,
             stopped: self.stopped,
             shared: self.shared.clone(),
             ..*self
@@ -675,15 +699,20 @@ impl Budget {
     fn tick(&mut self) -> bool {
         use std::sync::atomic::Ordering::Relaxed;
         self.nodes += 1;
-        // NOTE: the shared count and the clock are read every 64 nodes (a node costs
-        // ≥ 1 µs, a read ~25 ns).
-        if !self.stopped && self.nodes.is_multiple_of(64) {
-            let all = self.shared.fetch_add(64, Relaxed) + 64;
+        if !self.stopped && self.nodes >= self.next_look {
+            let new = self.nodes - self.counted;
+            let all = self.shared.fetch_add(new, Relaxed) + new;
+            self.counted = self.nodes;
+            self.next_look = self.nodes + LOOK_EVERY;
             self.stopped = all >= self.max_nodes || Instant::now() >= self.deadline;
         }
         self.stopped
     }
 }
+
+/// NOTE: the shared count and the clock are read every 64 nodes of a thread (a node
+/// costs ≥ 1 µs, a read ~25 ns).
+const LOOK_EVERY: usize = 64;
 
 /// The visitor of one head's tail query: every tail below the threshold completes the
 /// head into a configuration offered to the pool.
@@ -891,7 +920,7 @@ impl Problem<'_> {
         let mut kids = Vec::new();
         self.expand(opts, sp, node, st, &mut kids);
         kids.sort_by(|a, b| a.bound.total_cmp(&b.bound));
-        if node.fixed.is_empty() && lim.parallel {
+        if lim.parallel && (node.fixed.is_empty() || std::mem::take(&mut lim.leftmost)) {
             return self.parallel_heads(opts, sp, st, tails, kids, lim);
         }
         for i in 0..kids.len() {
@@ -942,10 +971,12 @@ impl Problem<'_> {
     }
 
     /// The children of a count's root, searched in parallel (on any number of threads,
-    /// one included, the same way). Each branch starts from a
-    /// copy of the pool and prunes against its own threshold only, so what each branch
-    /// explores does not depend on the number of threads or their timing: the same input
-    /// gives the same candidates and counts on any machine (unless a limit stops it).
+    /// one included, the same way). The first child is searched first, its own children
+    /// the same way down to [`LEFTMOST_DEPTH`] weights (the leftmost path), and the other
+    /// children then in parallel, each branch from a copy of the pool with what the
+    /// first found. A branch prunes against its own threshold only, so what each explores
+    /// does not depend on the number of threads or their timing: the same input gives
+    /// the same candidates and counts on any machine (unless a limit stops it).
     fn parallel_heads(
         &self,
         opts: &[Vec<HoleOption>],
@@ -957,9 +988,28 @@ impl Problem<'_> {
     ) -> Option<f64> {
         use rayon::prelude::*;
         let thr = st.pool.threshold();
-        let (live, dead): (Vec<Node>, Vec<Node>) = kids.into_iter().partition(|k| k.bound < thr);
+        let (mut live, dead): (Vec<Node>, Vec<Node>) = kids.into_iter().partition(|k| k.bound < thr);
         for d in &dead {
             st.cut(d.k, d.bound);
+        }
+        // The lead ([`Problem::lead`]) keeps only the first child of its levels.
+        if lim.lead_levels > 0 {
+            lim.lead_levels -= 1;
+            live.truncate(1);
+        }
+        // NOTE: the first child first, down to 3 weights, and only then its siblings
+        // from the pool it leaves: the best configurations lie mostly under the lowest
+        // bounds, and siblings searched alongside it (each from the pool as it was)
+        // could not prune on what it finds. On the heavy case's K = 1 proof, 33.8 M head
+        // nodes become 26.1 M. The depth, measured with the incumbent's count searched
+        // first: 25.6 M at 1, 22.0 M at 2, 20.7 M at 3 and the same at 5 and 8
+        // (docs/performance.md, "The leftmost path first").
+        let mut first_open = None;
+        if live.first().is_some_and(|k| k.fixed.len() <= LEFTMOST_DEPTH) {
+            let first = live.remove(0);
+            lim.leftmost = true;
+            first_open = self.head_child(opts, sp, st, tails, first, lim);
+            lim.leftmost = false;
         }
         let fork = st.fork();
         // NOTE: the threads take the children in order, each the next one left
@@ -981,7 +1031,7 @@ impl Problem<'_> {
             .collect();
         branches.sort_by_key(|b| b.0);
         let branches = branches.into_iter().map(|(_, a, b, c)| (a, b, c));
-        let mut open: Option<f64> = None;
+        let mut open: Option<f64> = first_open;
         for (st2, lim2, o) in branches {
             st.merge(st2);
             lim.nodes += lim2.nodes;
@@ -1065,6 +1115,10 @@ impl Problem<'_> {
         let mut budget = Budget::new(lim.max_nodes, lim.deadline);
         budget.parallel = lim.parallel;
         let mut complete = true;
+        if let Some(open) = self.lead(opts, sp, st, &roots, lim, &mut budget) {
+            complete = false;
+            st.heap.push(open);
+        }
         for root in roots {
             if root.bound >= st.pool.threshold() {
                 st.cut(root.k, root.bound);
@@ -1079,23 +1133,90 @@ impl Problem<'_> {
                 st.heap.push(root);
                 continue;
             };
-            let res = match self.narrow(sp, st, &root) {
-                Narrowed::Pruned => None,
-                Narrowed::Same => self.exact_heads(opts, sp, st, tails, &root, &mut budget),
-                Narrowed::To(sub) => {
-                    let c = sub.compact();
-                    match self.own_tables(opts, sp, &c, tails) {
-                        Some(tb) => self.exact_heads(opts, &c, st, &tb, &root, &mut budget),
-                        None => self.exact_heads(opts, &sub, st, tails, &root, &mut budget),
-                    }
-                }
-            };
-            if let Some(open) = res {
+            if let Some(open) = self.search_count(opts, sp, st, tails, &root, &mut budget) {
                 complete = false;
                 st.heap.push(Node { bound: open, ..root });
             }
         }
         (budget.nodes, budget.queries, complete)
+    }
+
+    /// The exact search of one count from its root, narrowed first
+    /// ([`Problem::narrow`]); the smallest bound left open when a limit stopped it.
+    fn search_count(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        tails: &Tables,
+        root: &Node,
+        budget: &mut Budget,
+    ) -> Option<f64> {
+        match self.narrow(sp, st, root) {
+            Narrowed::Pruned => None,
+            Narrowed::Same => self.exact_heads(opts, sp, st, tails, root, budget),
+            Narrowed::To(sub) => {
+                let c = sub.compact();
+                match self.own_tables(opts, sp, &c, tails) {
+                    Some(tb) => self.exact_heads(opts, &c, st, &tb, root, budget),
+                    None => self.exact_heads(opts, &sub, st, tails, root, budget),
+                }
+            }
+        }
+    }
+
+    /// The lead: before the counts are searched in order of their root bounds, the
+    /// subtree at the end of the leftmost path ([`LEFTMOST_DEPTH`] weights) of the count
+    /// that holds the best configuration known (the incumbent's), so that what it finds
+    /// prunes the counts searched before that count. Its subtree is searched again with
+    /// its count (at a lower threshold: a fraction of the first search). Given at most
+    /// `lim.lead_share` of the time left; a lead its share cuts is undone (the pool, the
+    /// records and the node count as before it), so the search then goes as without it.
+    /// Returns the open root when a limit of the whole search stopped it.
+    fn lead(
+        &self,
+        opts: &[Vec<HoleOption>],
+        sp: &Space,
+        st: &mut State,
+        roots: &[Node],
+        lim: Limits,
+        budget: &mut Budget,
+    ) -> Option<Node> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let k = st.pool.leaves.first()?.config.changed_holes.len();
+        let root = roots.iter().find(|r| r.k == k && r.bound < st.pool.threshold())?;
+        let tails = sp.tails.get(k.min(sp.tails.len()).wrapping_sub(1))?;
+        if !lim.parallel || lim.lead_share <= 0.0 {
+            return None;
+        }
+        let now = Instant::now();
+        let share_end = now
+            + lim
+                .deadline
+                .saturating_duration_since(now)
+                .mul_f64(lim.lead_share.min(1.0));
+        let saved = (st.clone(), budget.clone(), budget.shared.load(Relaxed));
+        budget.deadline = share_end;
+        budget.next_look = budget.nodes + 1;
+        budget.lead_levels = LEFTMOST_DEPTH;
+        let open = self.search_count(opts, sp, st, tails, root, budget);
+        budget.deadline = lim.deadline;
+        budget.lead_levels = 0;
+        let by_share = Instant::now() < lim.deadline && budget.shared.load(Relaxed) < lim.max_nodes;
+        match open {
+            None => None,
+            Some(_) if by_share => {
+                let (st0, b0, shared) = saved;
+                *st = st0;
+                *budget = b0;
+                budget.shared.store(shared, Relaxed);
+                None
+            }
+            Some(b) => Some(Node {
+                bound: b,
+                ..root.clone()
+            }),
+        }
     }
 
     /// Reduced-cost fixing at a node ([`ruled_out_positions`]): the positions it rules
@@ -1505,6 +1626,10 @@ impl Problem<'_> {
             max_nodes,
             deadline,
             parallel: true,
+            // NOTE: a fifth of the time left: the heavy case's K = 5 lead took 4.1 M head
+            // nodes (about 5 s of its 60 s); on 160 holes in 10 s the lead is cut at 2 s
+            // and undone (proven gap 3.6 % instead of 3.3–3.5 %, the same best).
+            lead_share: 0.2,
         };
         let seeds = inc
             .as_ref()
@@ -1649,6 +1774,7 @@ impl Problem<'_> {
                     max_nodes: (lim.max_nodes / 500).max(1),
                     deadline: lim.deadline,
                     parallel: false,
+                    lead_share: 0.0,
                 };
                 let r = self.branch_and_bound(opts, sp, k..=k, pool, share);
                 // Proven at this count only if no pruned or open node of k could beat
@@ -2094,6 +2220,9 @@ const MAX_EVALUATED: usize = 2_000_000;
 const ESCAPE_MOVES: usize = 20_000_000;
 const ESCAPE_ROUNDS: usize = 8;
 
+/// Weights fixed along the leftmost path ([`Problem::parallel_heads`], [`Problem::lead`]).
+const LEFTMOST_DEPTH: usize = 3;
+
 /// NOTE: at most 3·10⁷ triples, n³/6 for n single changes (the example's 40 holes have
 /// 240 changes, 2.3·10⁶ triples, 7 ms on the heavy imbalance by a temporary trace; 80
 /// holes about 1.8·10⁷; 160 holes about 1.5·10⁸, which skip the three-change step), of
@@ -2301,6 +2430,56 @@ mod tests {
         for threads in [2, 3, 8] {
             assert_eq!(on(threads), one, "{threads} threads against one");
         }
+    }
+
+    /// The lead changes how a complete search goes, not what it finds; and a lead cut by
+    /// its share of the time is undone, so the search goes exactly as without one.
+    #[test]
+    fn a_lead_cut_by_its_share_is_undone() {
+        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
+        hw.targets.max_added_mass_kg = 0.03;
+        let p = plain(&hw, base());
+        let opts = p.options();
+        let cont = p.continuous().unwrap();
+        let order: Vec<usize> = (0..p.n()).filter(|&h| opts[h].len() > 1).collect();
+        let deadline = Instant::now() + std::time::Duration::from_secs(600);
+        let (inc, mut sp, others) = p.linearisation_point(&opts, &cont, &order, deadline);
+        sp.tails = p.tail_tables(&opts, &sp);
+        let seeds = p.seeds(&opts, &sp, &inc.unwrap(), &others, 5);
+        let kmax = hw.targets.max_weights.min(order.len());
+        let run = |lead_share: f64| {
+            let mut pool = Pool {
+                keep: 5,
+                band: 1e-3,
+                leaves: Vec::new(),
+            };
+            for l in &seeds {
+                pool.insert(l.clone());
+            }
+            let lim = Limits {
+                max_nodes: 10_000_000,
+                deadline,
+                parallel: true,
+                lead_share,
+            };
+            let r = p.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim);
+            assert!(r.complete, "lead share {lead_share}: {} nodes", r.nodes);
+            let mut found: Vec<(Vec<usize>, u64)> = r
+                .pool
+                .iter()
+                .map(|l| (l.config.choice.clone(), l.lin.to_bits()))
+                .collect();
+            found.sort();
+            (found, r.nodes, r.queries, r.ruled_out, r.qp_solves)
+        };
+        let without = run(0.0);
+        // NOTE: 1e-12 of 600 s is 0.6 ns: the lead is cut at its first look at the clock.
+        let cut = run(1e-12);
+        let whole = run(1.0);
+        assert_eq!(cut, without, "a cut lead against none");
+        assert_eq!(whole.0, without.0, "what a complete search finds");
+        assert_ne!(whole.1, without.1, "the lead was not searched");
+        assert!(without.1 > 10_000, "too small to cut: {} nodes", without.1);
     }
 
     /// A small layout's problem, its options and the space linearised at its
