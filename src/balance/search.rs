@@ -695,6 +695,17 @@ impl Budget {
         }
     }
 
+    /// Takes in a finished branch's counts. Its nodes since its last look go to the
+    /// shared count now, and none of its nodes count again at this thread's next look.
+    fn absorb(&mut self, branch: &Budget) {
+        let unshared = branch.nodes - branch.counted;
+        self.shared.fetch_add(unshared, std::sync::atomic::Ordering::Relaxed);
+        self.nodes += branch.nodes;
+        self.counted += branch.nodes;
+        self.queries += branch.queries;
+        self.stopped |= branch.stopped;
+    }
+
     /// Counts one head node; `true` once the node or time limit is met.
     fn tick(&mut self) -> bool {
         use std::sync::atomic::Ordering::Relaxed;
@@ -1034,9 +1045,7 @@ impl Problem<'_> {
         let mut open: Option<f64> = first_open;
         for (st2, lim2, o) in branches {
             st.merge(st2);
-            lim.nodes += lim2.nodes;
-            lim.queries += lim2.queries;
-            lim.stopped |= lim2.stopped;
+            lim.absorb(&lim2);
             if let Some(o) = o {
                 open = Some(open.map_or(o, |x: f64| x.min(o)));
             }
@@ -2429,6 +2438,31 @@ mod tests {
         assert!(one.1 > 10_000, "too small to split: {} nodes", one.1);
         for threads in [2, 3, 8] {
             assert_eq!(on(threads), one, "{threads} threads against one");
+        }
+    }
+
+    /// A search stopped by its node limit has searched that many head nodes: each
+    /// thread's nodes count once against the limit (a parallel branch's nodes, taken
+    /// into its parent, were counted again at the parent's next look, and a search of
+    /// the heavy case stopped at 13.8 of its 25 million), and a little more than the limit
+    /// is searched before every thread has seen it.
+    #[test]
+    fn a_node_limited_search_stops_at_its_limit() {
+        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
+        hw.targets.max_added_mass_kg = 0.03;
+        let p = plain(&hw, base());
+        let cont = p.continuous().unwrap();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let (_, st) = pool.install(|| p.discrete_within(&cont, 5, 5_000, 60.0)).unwrap();
+            assert_eq!(st.stopped_by, Some(Limit::Nodes), "{threads} threads");
+            // NOTE: at most 64 nodes per thread between looks, and one per branch forked
+            // after the limit was met (a few dozen children per count here).
+            assert!(
+                (5_000..6_000).contains(&st.nodes),
+                "{threads} threads: {} nodes",
+                st.nodes
+            );
         }
     }
 
