@@ -171,7 +171,8 @@ struct Limits {
     /// limit through one counter, so where a *node-limited* parallel search stops depends
     /// on timing; the front's short, node-limited searches therefore run sequentially.
     parallel: bool,
-    /// Share of the time left that the lead ([`Problem::lead`]) may take; 0 for no lead.
+    /// Share of the node limit and of the time left that the lead ([`Problem::lead`])
+    /// may take; 0 for no lead.
     lead_share: f64,
 }
 
@@ -695,11 +696,18 @@ impl Budget {
         }
     }
 
-    /// Takes in a finished branch's counts. Its nodes since its last look go to the
-    /// shared count now, and none of its nodes count again at this thread's next look.
-    fn absorb(&mut self, branch: &Budget) {
-        let unshared = branch.nodes - branch.counted;
+    /// Adds this thread's nodes since its last look to the shared count: when a
+    /// branch ends, so that the branches started after it see them.
+    fn flush(&mut self) {
+        let unshared = self.nodes - self.counted;
         self.shared.fetch_add(unshared, std::sync::atomic::Ordering::Relaxed);
+        self.counted = self.nodes;
+    }
+
+    /// Takes in a finished branch's counts ([`Budget::flush`]ed): none of its nodes count
+    /// again at this thread's next look.
+    fn absorb(&mut self, branch: &Budget) {
+        debug_assert_eq!(branch.nodes, branch.counted, "absorbed before its flush");
         self.nodes += branch.nodes;
         self.counted += branch.nodes;
         self.queries += branch.queries;
@@ -1037,6 +1045,7 @@ impl Problem<'_> {
             .map(|(i, kid)| {
                 let (mut st2, mut lim2) = (fork.fork(), lim.fork());
                 let open = self.head_child(opts, sp, &mut st2, tails, kid, &mut lim2);
+                lim2.flush();
                 (i, st2, lim2, open)
             })
             .collect();
@@ -1178,10 +1187,14 @@ impl Problem<'_> {
     /// subtree at the end of the leftmost path ([`LEFTMOST_DEPTH`] weights) of the count
     /// that holds the best configuration known (the incumbent's), so that what it finds
     /// prunes the counts searched before that count. Its subtree is searched again with
-    /// its count (at a lower threshold: a fraction of the first search). Given at most
-    /// `lim.lead_share` of the time left; a lead its share cuts is undone (the pool, the
-    /// records and the node count as before it), so the search then goes as without it.
-    /// Returns the open root when a limit of the whole search stopped it.
+    /// its count (at a lower threshold: a fraction of the first search).
+    ///
+    /// It may take `lim.lead_share` of the node limit and of the time left. A lead that
+    /// does not complete within that share is undone (the pool, the records and the node
+    /// counts as before it), so the search then goes exactly as without it; its nodes are
+    /// in no count. Whether a lead completes within its node share does not depend on the
+    /// machine; the time share is the safety net of a search limited by time (160 holes in
+    /// 10 s). A lead that the search's own limits stop is kept: it returns the open root.
     fn lead(
         &self,
         opts: &[Vec<HoleOption>],
@@ -1198,34 +1211,30 @@ impl Problem<'_> {
         if !lim.parallel || lim.lead_share <= 0.0 {
             return None;
         }
+        let share = lim.lead_share.min(1.0);
         let now = Instant::now();
-        let share_end = now
-            + lim
-                .deadline
-                .saturating_duration_since(now)
-                .mul_f64(lim.lead_share.min(1.0));
         let saved = (st.clone(), budget.clone(), budget.shared.load(Relaxed));
-        budget.deadline = share_end;
+        // NOTE: the node share rounded up, at least one node.
+        let share_nodes = ((lim.max_nodes as f64 * share).ceil() as usize).max(1);
+        budget.max_nodes = saved.2.saturating_add(share_nodes).min(lim.max_nodes);
+        budget.deadline = now + lim.deadline.saturating_duration_since(now).mul_f64(share);
         budget.next_look = budget.nodes + 1;
         budget.lead_levels = LEFTMOST_DEPTH;
         let open = self.search_count(opts, sp, st, tails, root, budget);
-        budget.deadline = lim.deadline;
-        budget.lead_levels = 0;
-        let by_share = Instant::now() < lim.deadline && budget.shared.load(Relaxed) < lim.max_nodes;
-        match open {
-            None => None,
-            Some(_) if by_share => {
-                let (st0, b0, shared) = saved;
-                *st = st0;
-                *budget = b0;
-                budget.shared.store(shared, Relaxed);
-                None
-            }
-            Some(b) => Some(Node {
-                bound: b,
+        (budget.max_nodes, budget.deadline, budget.lead_levels) = (lim.max_nodes, lim.deadline, 0);
+        let open = open?;
+        let by_search = budget.shared.load(Relaxed) >= lim.max_nodes || Instant::now() >= lim.deadline;
+        if by_search {
+            return Some(Node {
+                bound: open,
                 ..root.clone()
-            }),
+            });
         }
+        let (st0, b0, shared) = saved;
+        *st = st0;
+        *budget = b0;
+        budget.shared.store(shared, Relaxed);
+        None
     }
 
     /// Reduced-cost fixing at a node ([`ruled_out_positions`]): the positions it rules
@@ -1635,9 +1644,10 @@ impl Problem<'_> {
             max_nodes,
             deadline,
             parallel: true,
-            // NOTE: a fifth of the time left: the heavy case's K = 5 lead took 4.1 M head
-            // nodes (about 5 s of its 60 s); on 160 holes in 10 s the lead is cut at 2 s
-            // and undone (proven gap 3.6 % instead of 3.3–3.5 %, the same best).
+            // NOTE: a fifth of the node limit and of the time left: the heavy case's K = 5
+            // lead at the default limits takes 4.1 M of 5 M head nodes (about 5 s of 12 s
+            // on two threads, 9.7 s on one); on 160 holes in 10 s the time share cuts it at
+            // 2 s (proven gap 3.5–3.6 % instead of 3.4 %, the same best).
             lead_share: 0.2,
         };
         let seeds = inc
@@ -2456,8 +2466,9 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let (_, st) = pool.install(|| p.discrete_within(&cont, 5, 5_000, 60.0)).unwrap();
             assert_eq!(st.stopped_by, Some(Limit::Nodes), "{threads} threads");
-            // NOTE: at most 64 nodes per thread between looks, and one per branch forked
-            // after the limit was met (a few dozen children per count here).
+            // NOTE: a thread counts its nodes at its looks (every 64 nodes) and when a
+            // branch ends, so the limit is passed by the nodes searched before every
+            // thread has seen it (hundreds here, of 5 000).
             assert!(
                 (5_000..6_000).contains(&st.nodes),
                 "{threads} threads: {} nodes",
@@ -2466,24 +2477,31 @@ mod tests {
         }
     }
 
-    /// The lead changes how a complete search goes, not what it finds; and a lead cut by
-    /// its share of the time is undone, so the search goes exactly as without one.
-    #[test]
-    fn a_lead_cut_by_its_share_is_undone() {
-        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
-        hw.targets.max_added_mass_kg = 0.03;
-        let p = plain(&hw, base());
+    /// What a search of [`heavy_small`] gave: the pool's (choice, objective bits), head
+    /// nodes, tail queries, positions ruled out, complete, and the lower bound's bits.
+    type Outcome = (Vec<(Vec<usize>, u64)>, usize, usize, usize, bool, u64);
+
+    /// A 20-hole layout with a heavy imbalance (the CoM of the heavy stress case): the
+    /// best needs 11 weights, and the lead searches 156 of the 25 700 head nodes of a
+    /// complete K = 1 search with a band of 10⁻³. Returns a search of it on one thread (node limits
+    /// then stop at the same node) with a given lead share and node limit.
+    fn heavy_small(hw: &super::super::hardware::Hardware) -> impl Fn(f64, usize) -> Outcome + '_ {
+        let mut b = base();
+        b.com_g_m = nalgebra::Vector3::new(7.5e-4, -9.0e-4, 1.2e-3);
+        let p = plain(hw, b);
         let opts = p.options();
         let cont = p.continuous().unwrap();
         let order: Vec<usize> = (0..p.n()).filter(|&h| opts[h].len() > 1).collect();
-        let deadline = Instant::now() + std::time::Duration::from_secs(600);
+        // NOTE: a deadline of 10⁶ s, so that only the node share cuts a lead.
+        let deadline = Instant::now() + std::time::Duration::from_secs(1_000_000);
         let (inc, mut sp, others) = p.linearisation_point(&opts, &cont, &order, deadline);
         sp.tails = p.tail_tables(&opts, &sp);
-        let seeds = p.seeds(&opts, &sp, &inc.unwrap(), &others, 5);
+        let seeds = p.seeds(&opts, &sp, &inc.unwrap(), &others, 1);
         let kmax = hw.targets.max_weights.min(order.len());
-        let run = |lead_share: f64| {
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        move |lead_share: f64, max_nodes: usize| {
             let mut pool = Pool {
-                keep: 5,
+                keep: 1,
                 band: 1e-3,
                 leaves: Vec::new(),
             };
@@ -2491,29 +2509,73 @@ mod tests {
                 pool.insert(l.clone());
             }
             let lim = Limits {
-                max_nodes: 10_000_000,
+                max_nodes,
                 deadline,
                 parallel: true,
                 lead_share,
             };
-            let r = p.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim);
-            assert!(r.complete, "lead share {lead_share}: {} nodes", r.nodes);
+            let r = one.install(|| p.branch_and_bound(&opts, &sp, 0..=kmax, pool, lim));
             let mut found: Vec<(Vec<usize>, u64)> = r
                 .pool
                 .iter()
                 .map(|l| (l.config.choice.clone(), l.lin.to_bits()))
                 .collect();
             found.sort();
-            (found, r.nodes, r.queries, r.ruled_out, r.qp_solves)
-        };
-        let without = run(0.0);
-        // NOTE: 1e-12 of 600 s is 0.6 ns: the lead is cut at its first look at the clock.
-        let cut = run(1e-12);
-        let whole = run(1.0);
-        assert_eq!(cut, without, "a cut lead against none");
+            (
+                found,
+                r.nodes,
+                r.queries,
+                r.ruled_out,
+                r.complete,
+                r.lower_bound.to_bits(),
+            )
+        }
+    }
+
+    fn heavy_small_hw() -> super::super::hardware::Hardware {
+        let mut hw = small_hw(20, &[(0.00145, 10), (0.0024, 10), (0.00385, 10), (0.00815, 10)]);
+        hw.targets.max_added_mass_kg = 0.06;
+        hw
+    }
+
+    /// The lead changes how a complete search goes, not what it finds; and a lead that
+    /// its node share cuts after tens of nodes (parallel branches of its subtree merged)
+    /// is undone, so the search goes exactly as without one: to the end, and to
+    /// the node limit when that stops it.
+    #[test]
+    fn a_lead_cut_by_its_share_is_undone() {
+        let hw = heavy_small_hw();
+        let search = heavy_small(&hw);
+        let without = search(0.0, 10_000_000);
+        let whole = search(1.0, 10_000_000);
+        assert!(without.4 && whole.4, "complete");
         assert_eq!(whole.0, without.0, "what a complete search finds");
         assert_ne!(whole.1, without.1, "the lead was not searched");
-        assert!(without.1 > 10_000, "too small to cut: {} nodes", without.1);
+        // NOTE: 5e-6 of 10⁷ nodes: a share of 50 head nodes, a third of the lead's 156.
+        assert_eq!(search(5e-6, 10_000_000), without, "a cut lead against none");
+        // A node limit that stops the search after the lead: the undone lead's nodes do
+        // not count against it (a share of 60 of 3 000).
+        let limited = search(0.0, 3_000);
+        assert!(!limited.4 && limited.1 >= 3_000, "{} nodes", limited.1);
+        assert_eq!(search(0.02, 3_000), limited, "a cut lead against none, at the limit");
+    }
+
+    /// A lead that the search's own node limit stops is kept, not undone: the search
+    /// stops there, and the bound it states is still below the optimum.
+    #[test]
+    fn a_lead_the_node_limit_stops_is_kept() {
+        let hw = heavy_small_hw();
+        let search = heavy_small(&hw);
+        let optimum = f64::from_bits(search(0.0, 10_000_000).5);
+        let kept = search(1.0, 100);
+        assert!(!kept.4, "stopped");
+        assert!((100..200).contains(&kept.1), "{} nodes", kept.1);
+        assert!(
+            f64::from_bits(kept.5) <= optimum,
+            "bound {} above the optimum {optimum}",
+            f64::from_bits(kept.5)
+        );
+        assert_ne!(kept, search(0.0, 100), "the stopped lead was undone");
     }
 
     /// A small layout's problem, its options and the space linearised at its
