@@ -1191,10 +1191,12 @@ impl Problem<'_> {
     ///
     /// It may take `lim.lead_share` of the node limit and of the time left. A lead that
     /// does not complete within that share is undone (the pool, the records and the node
-    /// counts as before it), so the search then goes exactly as without it; its nodes are
-    /// in no count. Whether a lead completes within its node share does not depend on the
-    /// machine; the time share is the safety net of a search limited by time (160 holes in
-    /// 10 s). A lead that the search's own limits stop is kept: it returns the open root.
+    /// counts as before it), so the search then searches exactly the nodes it would
+    /// without it (a search limited by time has lost the lead's time); its nodes are in
+    /// no count. Whether a lead completes within its node share does not depend on the
+    /// machine, except for a lead within about 64 nodes per thread of its share; the time
+    /// share is the safety net of a search limited by time (160 holes in 10 s). A lead that
+    /// the search's own limits stop is kept: it returns the open root.
     fn lead(
         &self,
         opts: &[Vec<HoleOption>],
@@ -1216,14 +1218,17 @@ impl Problem<'_> {
         let saved = (st.clone(), budget.clone(), budget.shared.load(Relaxed));
         // NOTE: the node share rounded up, at least one node.
         let share_nodes = ((lim.max_nodes as f64 * share).ceil() as usize).max(1);
-        budget.max_nodes = saved.2.saturating_add(share_nodes).min(lim.max_nodes);
+        let cap = saved.2.saturating_add(share_nodes).min(lim.max_nodes);
+        budget.max_nodes = cap;
         budget.deadline = now + lim.deadline.saturating_duration_since(now).mul_f64(share);
         budget.next_look = budget.nodes + 1;
         budget.lead_levels = LEFTMOST_DEPTH;
         let open = self.search_count(opts, sp, st, tails, root, budget);
         (budget.max_nodes, budget.deadline, budget.lead_levels) = (lim.max_nodes, lim.deadline, 0);
         let open = open?;
-        let by_search = budget.shared.load(Relaxed) >= lim.max_nodes || Instant::now() >= lim.deadline;
+        // The search's own node limit stopped the lead only if it was the lead's cap: the
+        // threads may pass a smaller cap by up to 64 nodes each, and past the limit too.
+        let by_search = (cap == lim.max_nodes && budget.shared.load(Relaxed) >= cap) || Instant::now() >= lim.deadline;
         if by_search {
             return Some(Node {
                 bound: open,
