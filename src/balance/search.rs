@@ -414,6 +414,12 @@ impl Problem<'_> {
 }
 
 impl Space {
+    /// The tail tables a count of `k` changes is searched with: the longest built, at
+    /// most `k` weights (`None` when none was built).
+    fn tails_for(&self, k: usize) -> Option<&Tables> {
+        self.tails.get(k.min(self.tails.len()).wrapping_sub(1))
+    }
+
     /// The same positions with only `keep` (ascending) live ([`Steps::without`]).
     fn masked(&self, keep: &[usize]) -> Space {
         let mut live = vec![false; self.items.len()];
@@ -696,12 +702,13 @@ impl Budget {
         }
     }
 
-    /// Adds this thread's nodes since its last look to the shared count: when a
-    /// branch ends, so that the branches started after it see them.
-    fn flush(&mut self) {
+    /// Adds this thread's nodes since its last look to the shared count (at each look,
+    /// and when a branch ends, so that the branches started after it see them); returns
+    /// the shared count.
+    fn flush(&mut self) -> usize {
         let unshared = self.nodes - self.counted;
-        self.shared.fetch_add(unshared, std::sync::atomic::Ordering::Relaxed);
         self.counted = self.nodes;
+        self.shared.fetch_add(unshared, std::sync::atomic::Ordering::Relaxed) + unshared
     }
 
     /// Takes in a finished branch's counts ([`Budget::flush`]ed): none of its nodes count
@@ -716,12 +723,9 @@ impl Budget {
 
     /// Counts one head node; `true` once the node or time limit is met.
     fn tick(&mut self) -> bool {
-        use std::sync::atomic::Ordering::Relaxed;
         self.nodes += 1;
         if !self.stopped && self.nodes >= self.next_look {
-            let new = self.nodes - self.counted;
-            let all = self.shared.fetch_add(new, Relaxed) + new;
-            self.counted = self.nodes;
+            let all = self.flush();
             self.next_look = self.nodes + LOOK_EVERY;
             self.stopped = all >= self.max_nodes || Instant::now() >= self.deadline;
         }
@@ -1146,7 +1150,7 @@ impl Problem<'_> {
                 st.heap.push(root);
                 continue;
             }
-            let Some(tails) = sp.tails.get(root.k.min(sp.tails.len()).wrapping_sub(1)) else {
+            let Some(tails) = sp.tails_for(root.k) else {
                 complete = false;
                 st.heap.push(root);
                 continue;
@@ -1207,12 +1211,12 @@ impl Problem<'_> {
         budget: &mut Budget,
     ) -> Option<Node> {
         use std::sync::atomic::Ordering::Relaxed;
-        let k = st.pool.leaves.first()?.config.changed_holes.len();
-        let root = roots.iter().find(|r| r.k == k && r.bound < st.pool.threshold())?;
-        let tails = sp.tails.get(k.min(sp.tails.len()).wrapping_sub(1))?;
         if !lim.parallel || lim.lead_share <= 0.0 {
             return None;
         }
+        let k = st.pool.leaves.first()?.config.changed_holes.len();
+        let root = roots.iter().find(|r| r.k == k && r.bound < st.pool.threshold())?;
+        let tails = sp.tails_for(k)?;
         let share = lim.lead_share.min(1.0);
         let now = Instant::now();
         let saved = (st.clone(), budget.clone(), budget.shared.load(Relaxed));
@@ -2428,15 +2432,29 @@ mod tests {
         assert!(stopped > 0, "no search stopped");
     }
 
+    /// A ring of `holes` holes, four brass parts of the example's masses (`stock` each)
+    /// and a budget of `budget_kg`.
+    fn ring(holes: usize, stock: usize, budget_kg: f64) -> super::super::hardware::Hardware {
+        let mut hw = small_hw(
+            holes,
+            &[(0.00145, stock), (0.0024, stock), (0.00385, stock), (0.00815, stock)],
+        );
+        hw.targets.max_added_mass_kg = budget_kg;
+        hw
+    }
+
+    /// 36 holes and 30 g: about 20 000 head nodes over a few dozen root children per
+    /// count, complete in under a second on one thread.
+    fn ring_36() -> super::super::hardware::Hardware {
+        ring(36, 8, 0.03)
+    }
+
     /// A complete search explores the same nodes and finds the same candidates on any
     /// number of threads: the branches of a count's root do not depend on which thread
     /// takes them, or when ([`Problem::parallel_heads`]).
     #[test]
     fn a_complete_search_is_the_same_on_any_number_of_threads() {
-        // NOTE: 36 holes and 30 g: about 20 000 head nodes over a few dozen root children
-        // per count, complete in under a second on one thread.
-        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
-        hw.targets.max_added_mass_kg = 0.03;
+        let hw = ring_36();
         let p = plain(&hw, base());
         let cont = p.continuous().unwrap();
         let on = |threads: usize| {
@@ -2463,8 +2481,7 @@ mod tests {
     /// is searched before every thread has seen it.
     #[test]
     fn a_node_limited_search_stops_at_its_limit() {
-        let mut hw = small_hw(36, &[(0.00145, 8), (0.0024, 8), (0.00385, 8), (0.00815, 8)]);
-        hw.targets.max_added_mass_kg = 0.03;
+        let hw = ring_36();
         let p = plain(&hw, base());
         let cont = p.continuous().unwrap();
         for threads in [1, 2] {
@@ -2537,19 +2554,13 @@ mod tests {
         }
     }
 
-    fn heavy_small_hw() -> super::super::hardware::Hardware {
-        let mut hw = small_hw(20, &[(0.00145, 10), (0.0024, 10), (0.00385, 10), (0.00815, 10)]);
-        hw.targets.max_added_mass_kg = 0.06;
-        hw
-    }
-
     /// The lead changes how a complete search goes, not what it finds; and a lead that
     /// its node share cuts after tens of nodes (parallel branches of its subtree merged)
     /// is undone, so the search goes exactly as without one: to the end, and to
     /// the node limit when that stops it.
     #[test]
     fn a_lead_cut_by_its_share_is_undone() {
-        let hw = heavy_small_hw();
+        let hw = ring(20, 10, 0.06);
         let search = heavy_small(&hw);
         let without = search(0.0, 10_000_000);
         let whole = search(1.0, 10_000_000);
@@ -2569,7 +2580,7 @@ mod tests {
     /// stops there, and the bound it states is still below the optimum.
     #[test]
     fn a_lead_the_node_limit_stops_is_kept() {
-        let hw = heavy_small_hw();
+        let hw = ring(20, 10, 0.06);
         let search = heavy_small(&hw);
         let optimum = f64::from_bits(search(0.0, 10_000_000).5);
         let kept = search(1.0, 100);
