@@ -73,6 +73,11 @@ fn measure(e: &MeasureError) -> Option<Location> {
             line: None,
             key: Some("table.calibration".into()),
         }),
+        MeasureError::PartialPrior { path, .. } => Some(Location {
+            file: Some(path.clone()),
+            line: None,
+            key: Some("prior.use".into()),
+        }),
         _ => None,
     }
 }
@@ -97,6 +102,13 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
         }
         if let Some(l) = err.downcast_ref::<MeasureError>().and_then(measure) {
             return l;
+        }
+        if let Some(i) = err.downcast_ref::<crate::measure::design::Incomplete>() {
+            return Location {
+                file: Some(i.path.clone()),
+                line: None,
+                key: Some("orientation".into()),
+            };
         }
         if let Some(s) = err.downcast_ref::<OutputError>() {
             return output(s);

@@ -429,6 +429,21 @@ fn clean_stale(parent: &Path, name: &str) {
     }
 }
 
+/// For serde's "unknown field `x`, expected one of `a`, `b`, …": the known key nearest
+/// to `x` (by normalised Damerau–Levenshtein similarity).
+fn nearest_known_key(message: &str) -> Option<String> {
+    let rest = message.split("unknown field `").nth(1)?;
+    let (unknown, rest) = rest.split_once('`')?;
+    let expected = rest.split_once("expected")?.1;
+    expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|k| (strsim::normalized_damerau_levenshtein(unknown, k), k))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, k)| k.to_string())
+}
+
 /// The editor line a TOML parse error points at, if it has a position.
 pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
     e.span().map(|s| editor_line(text, s.start.min(text.len())))
@@ -437,7 +452,10 @@ pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
 /// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
 /// error's span in `text`.
 pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
-    let msg = e.message().trim().replace('\n', " ");
+    let mut msg = e.message().trim().replace('\n', " ");
+    if let Some(key) = nearest_known_key(&msg) {
+        msg.push_str(&format!(" — did you mean `{key}`?"));
+    }
     match e.span() {
         Some(span) => {
             let start = span.start.min(text.len());

@@ -118,6 +118,7 @@ impl Row {
     fn unit_symbol(&self) -> &'static str {
         match self.unit {
             "deg" => "°",
+            "percent" => " %",
             _ => "",
         }
     }
@@ -203,8 +204,26 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
             MAX_QUAT_NORM_DRIFT,
             "",
         ),
+        // Rejection sampling keeps only physical draws: the study samples the stated
+        // normal truncated by the rejected share. Above the limit it samples another
+        // distribution than the one it reports.
+        Row::new(
+            "rejected_draws",
+            "non-physical mass-property draws rejected".into(),
+            100.0 * stats.rejected_share(),
+            None,
+            Relation::AtMost,
+            100.0 * MAX_REJECTED_SHARE,
+            "percent",
+        ),
     ]
 }
+
+/// Largest share of non-physical mass-property draws a study may reject.
+// NOTE: 1 %: truncating 1 % of a normal moves its 99.7 % quantile by at most ~0.2 σ
+// in the worst (one-sided) case; the thesis' and the example's studies reject none.
+// docs/balancing.md, "Monte Carlo draws".
+pub const MAX_REJECTED_SHARE: f64 = 0.01;
 
 /// Largest quaternion norm drift of a study whose angles count (the verdict row).
 // NOTE: 1 %: the attitude integration has failed, not merely lost digits. RK4's drift
@@ -481,8 +500,28 @@ mod tests {
         let keys: Vec<&str> = v.rows.iter().map(|r| r.key.as_str()).collect();
         assert_eq!(
             keys,
-            ["coning_deg", "b_field_deg", "non_finite_runs", "quat_norm_drift"]
+            [
+                "coning_deg",
+                "b_field_deg",
+                "non_finite_runs",
+                "quat_norm_drift",
+                "rejected_draws"
+            ]
         );
+    }
+
+    #[test]
+    fn a_study_that_rejects_more_than_its_share_fails() {
+        let (req, _, _, mut stats, _) = passing();
+        // 200 runs: three rejections are 1.48 % of 203 draws, over the 1 % limit.
+        stats.rejections = 3;
+        let v = study(&req, &stats);
+        let row = v.row("rejected_draws").unwrap();
+        assert!(!v.passes && !row.passes, "{row:?}");
+        assert!((row.value - 300.0 / 203.0).abs() < 1e-12);
+        assert_eq!(row.limit_text(), "≤ 1 %");
+        stats.rejections = 0;
+        assert!(study(&req, &stats).passes);
     }
 
     #[test]

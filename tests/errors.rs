@@ -202,17 +202,6 @@ fn non_unit_axis_is_normalised_with_a_warning_and_zero_axis_refused() {
 }
 
 #[test]
-fn dependent_axes_are_refused() {
-    let f = Fixture::example();
-    f.replace(
-        "session.toml",
-        "axis = [0.7071067812, 0.7071067812, 0]",
-        "axis = [1, 0, 0]",
-    );
-    assert_bad_input(&measure(&f), &["not independent", "cannot determine all six"]);
-}
-
-#[test]
 fn unknown_and_mistyped_keys() {
     let f = Fixture::example();
     f.replace("session.toml", "[mass]", "[mass]\nvalue_lb = 7.5");

@@ -1,10 +1,19 @@
 //! `spinbal plan`: `--exclude` as in `measure`, a bad one is an error, and excluding
 //! readings of one set does not skew the advice for every set.
 
-use crate::util::{assert_bad_input, json, run};
+use crate::util::{Fixture, assert_bad_input, json, run};
 
+/// Repeats per set for a POI target of 2e-6 kg·m², on the example without its axis
+/// alignment (at 0.1° the alignment floor of Pxz and Pyz, which no repeat reduces, is
+/// above that target).
 fn poi_repeats(extra: &[&str]) -> Vec<u64> {
-    let mut args = vec!["plan", "data/example/session.toml", "--poi", "2e-6", "--json"];
+    let f = Fixture::example();
+    f.write(
+        "session.toml",
+        &f.read("session.toml").replace("axis_u_deg = 0.1\n", ""),
+    );
+    let session = f.session();
+    let mut args = vec!["plan", session.as_str(), "--poi", "2e-6", "--json"];
     args.extend_from_slice(extra);
     let r = run(&args);
     assert_eq!(r.code, 0, "{}", r.stderr);

@@ -10,6 +10,7 @@ mod faults;
 mod fuzz;
 mod hostile;
 mod measure;
+mod metrology;
 mod plan;
 mod plan_design;
 mod prior;

@@ -234,6 +234,30 @@ mod tests {
         assert!(rejected > 50, "the wide study rejected only {rejected} draws");
     }
 
+    /// A covariance too wide for the tensor (Izz's u so large that it often exceeds
+    /// Ixx + Iyy) fails the `rejected_draws` row; one so wide that no draw is physical
+    /// gives every run NaN angles, never the mean tensor's.
+    #[test]
+    fn a_covariance_too_wide_for_the_tensor_fails_instead_of_falling_back() {
+        let (hw, est) = example();
+        let mut wide = other(&est, 1.0, 1.0);
+        wide.covariance.0[(2, 2)] = 0.01f64.powi(2);
+        let (stats, _) = check_values(&hw, &wide, 200, 5).unwrap();
+        assert!(stats.rejected_share() > 0.1, "{}", stats.rejected_share());
+        let v = crate::verdict::study(&hw.requirements, &stats);
+        assert!(!v.passes && v.row("rejected_draws").is_some_and(|r| !r.passes));
+        assert_eq!(stats.non_finite_runs, 0, "a wide but possible covariance still samples");
+        let mut absurd = wide.clone();
+        absurd.covariance.0[(2, 2)] = 1e12;
+        let (stats, values) = check_values(&hw, &absurd, 20, 5).unwrap();
+        assert_eq!(stats.non_finite_runs, 20);
+        assert!(values.iter().all(|(k, b)| k.is_nan() && b.is_nan()));
+        assert!(!crate::verdict::study(&hw.requirements, &stats).passes);
+        // The untouched estimate rejects nothing and passes this row.
+        let (stats, _) = check_values(&hw, &est, 50, 5).unwrap();
+        assert_eq!(stats.rejections, 0);
+    }
+
     /// With identical mass properties the floor and a candidate are the same study:
     /// identical statistics, and a paired difference of exactly zero.
     #[test]

@@ -261,6 +261,17 @@ impl Hardware {
             value: v,
             problem: p.into(),
         };
+        if toml::from_str::<toml::Table>(&text)
+            .ok()
+            .and_then(|t| t.get("dispersion").and_then(|d| d.get("mass_properties")).cloned())
+            .is_some()
+        {
+            return Err(key(
+                "dispersion.mass_properties",
+                "(a table)".into(),
+                "the balance check draws the mass properties from the measurement's covariance; [dispersion.mass_properties] applies to scenarios (spinbal simulate) only — remove it",
+            ));
+        }
         validate_targets(&f.targets, &key)?;
         validate_check(&f.check, &key)?;
         // The same per-type checks as scenario files (docs/scenarios.md).
@@ -337,6 +348,25 @@ fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Resul
     Ok(v)
 }
 
+/// Largest standard uncertainty of a part's mass, relative to the mass.
+// NOTE: a lab balance weighs a 1 g weight to ~1 mg (0.1 %); 10 % is a part never
+// weighed, or a u typed in grams against a mass in kilograms.
+pub const MAX_PART_MASS_U_REL: f64 = 0.1;
+
+/// Largest hole-position uncertainty relative to the hole's distance from G's origin.
+// NOTE: the exact update is quadratic in a hole's position (m x y); its linear
+// propagation drops the m·u² term, u/(2r) of the first-order one: at 5 % that is 2.5 %.
+pub const MAX_POSITION_U_REL: f64 = 0.05;
+
+/// Distance from the origin below which a hole's position-u limit stops shrinking (m).
+// NOTE: 20 mm (limit 1 mm): near the spin axis both terms are far below any tolerance.
+pub const POSITION_U_FLOOR_RADIUS_M: f64 = 0.02;
+
+/// The largest position uncertainty a hole at `r` may have (m).
+pub fn max_position_u_m(r: &Vector3<f64>) -> f64 {
+    MAX_POSITION_U_REL * r.norm().max(POSITION_U_FLOOR_RADIUS_M)
+}
+
 fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
     let (h, rows) = read_rows(path)?;
     let (cp, cm, cmu, cl, cs) = (
@@ -372,11 +402,26 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
                 message: format!("stock = {stock} must be a whole number"),
             });
         }
+        let mass_kg = num(path, line, "mass_kg", &r[cm], true)?;
+        let mass_u_kg = num(path, line, "mass_u_kg", &r[cmu], false)?;
+        if mass_u_kg > MAX_PART_MASS_U_REL * mass_kg {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!(
+                    "mass_u_kg = {} is more than {:.0} % of the part's mass {} kg (limit {} kg): a weighed part is known far better — is it in grams?",
+                    crate::error::value_text(mass_u_kg),
+                    MAX_PART_MASS_U_REL * 100.0,
+                    crate::error::value_text(mass_kg),
+                    crate::error::value_text(MAX_PART_MASS_U_REL * mass_kg)
+                ),
+            });
+        }
         out.push(Part {
             id,
             material: cmat.map_or(String::new(), |c| r[c].to_string()),
-            mass_kg: num(path, line, "mass_kg", &r[cm], true)?,
-            mass_u_kg: num(path, line, "mass_u_kg", &r[cmu], false)?,
+            mass_kg,
+            mass_u_kg,
             length_mm: num(path, line, "length_mm", &r[cl], false)?,
             stock: stock as usize,
         });
@@ -448,15 +493,31 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 message: format!("occupied = \"{p}\" is not a part of the weight catalogue"),
             });
         }
+        let position_g_m = Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?);
+        let (position_u_m, from) = match cpu {
+            Some(c) if !r[c].is_empty() => (num(path, line, "position_u_m", &r[c], false)?, "position_u_m"),
+            _ => (default_u, "[check] hole_position_u_m"),
+        };
+        let limit = max_position_u_m(&position_g_m);
+        if position_u_m > limit {
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!(
+                    "hole \"{id}\": {from} = {} m is above {} m, {:.0} % of the hole's {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
+                    crate::error::value_text(position_u_m),
+                    crate::error::value_text(limit),
+                    MAX_POSITION_U_REL * 100.0,
+                    position_g_m.norm() * 1e3
+                ),
+            });
+        }
         out.push(Hole {
             id,
             station: cst.map_or(String::new(), |c| r[c].to_string()),
             plane: cpl.map_or(String::new(), |c| r[c].to_string()),
-            position_g_m: Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?),
-            position_u_m: match cpu {
-                Some(c) if !r[c].is_empty() => num(path, line, "position_u_m", &r[c], false)?,
-                _ => default_u,
-            },
+            position_g_m,
+            position_u_m,
             max_mass_kg: num(path, line, "max_mass_kg", &r[cmax], false)?,
             max_length_mm: match clen {
                 Some(c) if !r[c].is_empty() => Some(num(path, line, "max_length_mm", &r[c], false)?),

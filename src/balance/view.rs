@@ -53,6 +53,8 @@ pub struct StudyView<'a> {
     pub passes: bool,
     pub verdict: &'a Verdict,
     pub rejections: u64,
+    /// Rejected non-physical draws over all draws (the `rejected_draws` row, as a share).
+    pub rejected_draws: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -60,6 +62,8 @@ pub struct FloorView<'a> {
     pub coning_deg: &'a Summary,
     pub b_field_deg: &'a Summary,
     pub passes: bool,
+    /// Rejected non-physical draws over all draws (the `rejected_draws` row, as a share).
+    pub rejected_draws: f64,
     pub required_uncertainty_factor: Option<f64>,
     pub advice: Option<&'a str>,
     /// κ_max at the requirement level, floor against the recommended candidate on
@@ -190,6 +194,9 @@ pub struct CandidateView<'a> {
     /// The one verdict: every row of `verdict` passes.
     pub passes: bool,
     pub verdict: &'a Verdict,
+    pub rejections: u64,
+    /// Rejected non-physical draws over all draws (the `rejected_draws` row, as a share).
+    pub rejected_draws: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -244,6 +251,8 @@ fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {
         b_field_deg: &c.stats.b_field_deg,
         passes: c.passes(),
         verdict: &c.verdict,
+        rejections: c.stats.rejections,
+        rejected_draws: c.stats.rejected_share(),
     }
 }
 
@@ -298,11 +307,13 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
             passes: o.unbalanced.verdict.passes,
             verdict: &o.unbalanced.verdict,
             rejections: o.unbalanced.stats.rejections,
+            rejected_draws: o.unbalanced.stats.rejected_share(),
         },
         floor: FloorView {
             coning_deg: &o.floor.stats.coning_deg,
             b_field_deg: &o.floor.stats.b_field_deg,
             passes: o.floor.verdict.passes,
+            rejected_draws: o.floor.stats.rejected_share(),
             required_uncertainty_factor: o.floor.required_uncertainty_factor,
             advice: o.floor.advice.as_deref(),
             versus_recommended: o.floor_comparison.as_ref().map(|f| FloorComparisonView {

@@ -1,7 +1,7 @@
 //! `spinbal balance`: weights for the holes, every candidate checked by Monte Carlo.
 
 use super::Outcome;
-use super::measure::load_and_measure;
+use super::measure::load_and_measure_full;
 use super::output::{pm, print_json, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::balance::design::residual_names;
@@ -97,7 +97,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let hw = Hardware::load(&args.payload)?;
-    let (session, m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, 1)?;
+    let (session, m) = load_and_measure_full(&args.session, &args.exclude, args.mc_draws, 1)?;
     let installed = match &args.installed {
         Some(p) => read_installed(p, &hw)?,
         None => Vec::new(),

@@ -60,6 +60,19 @@ pub fn load_and_measure(
     Ok((session, m))
 }
 
+/// [`load_and_measure`] for the stages that need the full tensor (balance, report,
+/// verify): a partial measurement is refused, naming what would complete it.
+pub fn load_and_measure_full(
+    path: &std::path::Path,
+    exclude: &[String],
+    mc_draws: usize,
+    seed: u64,
+) -> anyhow::Result<(Session, Measurement)> {
+    let (s, m) = load_and_measure(path, exclude, mc_draws, seed)?;
+    spinbal::measure::design::require_full(&s, &m)?;
+    Ok((s, m))
+}
+
 /// Prints the technician-readable summary: the sets, the inputs, the orientations,
 /// the tensor, the principal properties, the CAD prior and the consistency checks.
 pub fn print_summary(s: &Session, m: &Measurement) {
@@ -160,6 +173,17 @@ fn print_tensor(m: &Measurement) {
         "note",
     ]);
     for (i, name) in ELEMENT_NAMES.iter().enumerate() {
+        if !m.determination.determined[i] {
+            t.add_row(vec![
+                name.to_string(),
+                "not determined".into(),
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                "partial measurement".into(),
+            ]);
+            continue;
+        }
         let note = if i >= 3 && !m.poi_resolved[i - 3] {
             "NOT RESOLVED (|P| < 2u)"
         } else {
@@ -185,6 +209,12 @@ fn print_tensor(m: &Measurement) {
 
 /// Principal moments, tilt and the inertia ratios.
 fn print_principal(m: &Measurement) {
+    if !m.determination.full() {
+        outln!(
+            "principal axes, tilt and inertia ratios: not determined (a partial measurement; they need all six elements)"
+        );
+        return;
+    }
     let p = &m.principal;
     outln!(
         "principal moments (kg·m²): {:.6e} ± {:.1e}, {:.6e} ± {:.1e}, {:.6e} ± {:.1e}",
@@ -247,10 +277,12 @@ fn print_consistency(m: &Measurement) {
             t.z()
         );
     }
-    if let Some((c, d)) = m.chi2 {
+    if let Some(c) = &m.chi2 {
         outln!(
-            "least-squares consistency: χ² = {} for {d} degrees of freedom",
-            sig(c, 3)
+            "least-squares consistency: χ² = {} for {} degrees of freedom, p = {}",
+            sig(c.value, 3),
+            c.dof,
+            sig(c.p, 2)
         );
     }
 }

@@ -1,7 +1,7 @@
 //! `spinbal report`: the balance report for a session and payload.
 
 use super::Outcome;
-use super::measure::load_and_measure;
+use super::measure::load_and_measure_full;
 use super::output::print_json;
 use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
@@ -122,7 +122,7 @@ pub struct Request<'a> {
 /// Runs the whole workflow and writes the report.
 pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     let hw = Hardware::load(r.payload)?;
-    let (s, m) = load_and_measure(r.session, r.exclude, 100_000, 1)?;
+    let (s, m) = load_and_measure_full(r.session, r.exclude, 100_000, 1)?;
     let inst = match r.installed {
         Some(p) => read_installed(p, &hw)?,
         None => Vec::new(),
@@ -205,7 +205,7 @@ fn verification(
         None => Vec::new(),
     };
     // Linear (GUM) propagation only, as `verify`: the comparison is linear.
-    let (bs, bm) = load_and_measure(before, &[], 0, 1)?;
+    let (bs, bm) = load_and_measure_full(before, &[], 0, 1)?;
     let sessions = Sessions {
         before_session: &bs,
         before: &bm,

@@ -1,7 +1,7 @@
 //! `spinbal verify`: the re-measurement after installation against the prediction.
 
 use super::Outcome;
-use super::measure::load_and_measure;
+use super::measure::load_and_measure_full;
 use super::output::{print_json, table};
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
@@ -57,8 +57,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         None => Vec::new(),
     };
     // Linear (GUM) propagation only: the comparison is linear.
-    let (bs, bm) = load_and_measure(&args.before, &[], 0, 1)?;
-    let (as_, am) = load_and_measure(&args.after, &[], 0, 1)?;
+    let (bs, bm) = load_and_measure_full(&args.before, &[], 0, 1)?;
+    let (as_, am) = load_and_measure_full(&args.after, &[], 0, 1)?;
     let sessions = Sessions {
         before_session: &bs,
         before: &bm,

@@ -106,6 +106,11 @@ pub const MIN_REPEATS: usize = 3;
 // fewer than 40; 500 only bounds the run time of a pathological session.
 pub const MAX_EXCHANGES: usize = 500;
 
+/// Most body readings a design may plan.
+// NOTE: 10 000 readings is ~30 hours at the pendulum; the greedy search is quadratic in
+// the readings, and a typo (1e9) must not run for hours.
+pub const MAX_BUDGET_READINGS: usize = 10_000;
+
 /// Errors of the design.
 #[derive(Debug, Error)]
 pub enum DesignError {
@@ -114,6 +119,9 @@ pub enum DesignError {
         "{path}: --budget-readings {budget}: at least {need} readings are needed (six orientations × {MIN_REPEATS})"
     )]
     Budget { path: String, budget: usize, need: usize },
+    /// The budget is beyond any session a pendulum can run.
+    #[error("{path}: --budget-readings {budget}: at most {MAX_BUDGET_READINGS} readings can be planned")]
+    TooLarge { path: String, budget: usize },
     /// A tolerance is not a positive number.
     #[error("{flag} {value}: a tolerance must be a positive number of kg·m²")]
     Tolerance { flag: &'static str, value: f64 },
@@ -294,6 +302,8 @@ struct Candidate {
     axis: Vector3<f64>,
     through: Vector3<f64>,
     in_session: bool,
+    /// Standard uncertainty of each of the axis's two tilts (rad; 0 when not given).
+    axis_u_rad: f64,
 }
 
 /// Everything the prediction needs, fixed by the session.
@@ -369,7 +379,13 @@ impl Model {
             let f = cd.fixture;
             let t2 = FOUR_PI2 * (self.setup[f] + i_shaft) / self.k;
             let t = t2.sqrt();
-            own[r] = (2.0 * self.k * t / FOUR_PI2).powi(2) * self.sigma_s.powi(2) / n[c] as f64;
+            // Axis alignment (src/measure/tilt.rs): two tilts of σ each change I by
+            // 2σ e_iᵀJu, so 4σ²(|Ju|² − (uᵀJu)²); more readings do not reduce it.
+            // NOTE: the tilt's change of the parallel-axis term m d² is second order in
+            // the CoM offset and left out.
+            let ju = self.j * u;
+            let tilt_var = 4.0 * cd.axis_u_rad.powi(2) * (ju.norm_squared() - u.dot(&ju).powi(2)).max(0.0);
+            own[r] = (2.0 * self.k * t / FOUR_PI2).powi(2) * self.sigma_s.powi(2) / n[c] as f64 + tilt_var;
             g[(r, 0)] = i_shaft / self.k;
             g[(r, 1 + f)] = -2.0 * self.k * self.tare_t[f] / FOUR_PI2;
             g[(r, 1 + nf)] = -d2;
@@ -499,6 +515,11 @@ fn candidates(session: &Session) -> Vec<Candidate> {
             Vec::new()
         };
         let same = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).norm() < tol || (a + b).norm() < tol;
+        // A new axis on the fixture is mounted as well as the fixture's worst one.
+        let fixture_axis_u = ors
+            .iter()
+            .filter_map(|o| o.axis_u_rad)
+            .fold(f.axis_u_rad.unwrap_or(0.0), f64::max);
         for o in &ors {
             out.push(Candidate {
                 name: o.name.clone(),
@@ -506,6 +527,7 @@ fn candidates(session: &Session) -> Vec<Candidate> {
                 axis: o.axis_g,
                 through: o.through_g_m,
                 in_session: true,
+                axis_u_rad: o.axis_u_rad.unwrap_or(0.0),
             });
         }
         for (name, axis) in family {
@@ -516,6 +538,7 @@ fn candidates(session: &Session) -> Vec<Candidate> {
                     axis,
                     through,
                     in_session: false,
+                    axis_u_rad: fixture_axis_u,
                 });
             }
         }
@@ -578,12 +601,115 @@ pub fn reading_noise(session: &Session) -> ReadingNoise {
     }
 }
 
+/// The measured tensor with every undetermined element of a partial measurement
+/// filled for prediction only: an MOI by the mean of the determined MOIs (else of the
+/// orientations' MOIs about the CoM), a POI by zero.
+fn predictive_tensor(m: &Measurement) -> [f64; 6] {
+    let known: Vec<f64> = (0..3)
+        .filter(|&i| m.determination.determined[i])
+        .map(|i| m.tensor[i])
+        .collect();
+    let fill = if known.is_empty() {
+        m.orientations.iter().map(|o| o.about_com_kg_m2).sum::<f64>() / m.orientations.len().max(1) as f64
+    } else {
+        known.iter().sum::<f64>() / known.len() as f64
+    };
+    std::array::from_fn(|i| match (m.determination.determined[i], i < 3) {
+        (true, _) => m.tensor[i],
+        (false, true) => fill,
+        (false, false) => 0.0,
+    })
+}
+
+/// A partial measurement where the full tensor is needed.
+#[derive(Debug, Error)]
+#[error(
+    "{path}: partial measurement: the orientations determine {present} but not {missing}; balancing, the report and verification need the full tensor — {completion}"
+)]
+pub struct Incomplete {
+    pub path: String,
+    pub present: String,
+    pub missing: String,
+    pub completion: String,
+}
+
+/// Refuses a partial measurement, naming the missing elements and orientations that
+/// would complete it ([`completing_orientations`]).
+pub fn require_full(session: &Session, m: &Measurement) -> Result<(), Incomplete> {
+    let d = &m.determination;
+    if d.full() {
+        return Ok(());
+    }
+    let add = completing_orientations(session);
+    let mut axes: Vec<Vector3<f64>> = session.orientations.iter().map(|o| o.axis_g).collect();
+    axes.extend(add.iter().map(|(_, a)| Vector3::from(*a)));
+    let listed: Vec<String> = add
+        .iter()
+        .map(|(f, a)| format!("axis [{:.4}, {:.4}, {:.4}] on fixture \"{f}\"", a[0], a[1], a[2]))
+        .collect();
+    let completion = if design_rank(&axes) == 6 {
+        format!(
+            "add the orientation(s) {} (spinbal plan --design chooses their readings)",
+            listed.join(", ")
+        )
+    } else {
+        "the session's fixtures cannot complete it: add a vertical (z), a horizontal (x, y and x+y) and a 45° fixture (x+z, y+z) orientation".to_string()
+    };
+    let names = |v: Vec<&str>| {
+        if v.is_empty() {
+            "no element".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    Err(Incomplete {
+        path: session.path.display().to_string(),
+        present: names(d.present()),
+        missing: names(d.missing()),
+        completion,
+    })
+}
+
+/// Axes that complete a partial measurement: from the fixtures' candidates (module
+/// docs, "Candidates"), in their order, each one that raises the rank of the session's
+/// own axes, until the tensor is determined. Fewer than needed when the session's
+/// fixtures cannot complete it.
+pub fn completing_orientations(session: &Session) -> Vec<(String, [f64; 3])> {
+    let mut axes: Vec<Vector3<f64>> = session.orientations.iter().map(|o| o.axis_g).collect();
+    let mut out = Vec::new();
+    // The axes a technician sets without an index plate first: x, y, z and the 45°
+    // diagonals (components 0, ±1/√2, ±1), then the rest in azimuth order.
+    let plain = |a: &Vector3<f64>| {
+        a.iter()
+            .filter(|c| {
+                ![0.0, std::f64::consts::FRAC_1_SQRT_2, 1.0]
+                    .iter()
+                    .any(|v| (c.abs() - v).abs() < 1e-9)
+            })
+            .count()
+    };
+    let mut cands: Vec<Candidate> = candidates(session).into_iter().filter(|c| !c.in_session).collect();
+    cands.sort_by_key(|c| plain(&c.axis));
+    for c in &cands {
+        if design_rank(&axes) == 6 {
+            break;
+        }
+        let mut with = axes.clone();
+        with.push(c.axis);
+        if design_rank(&with) > design_rank(&axes) {
+            axes = with;
+            out.push((session.fixtures[c.fixture].name.clone(), c.axis.into()));
+        }
+    }
+    out
+}
+
 /// The prediction model of a session and its measurement (module docs, "Model").
 fn model(session: &Session, m: &Measurement, opts: &DesignOptions, sigma_s: f64) -> Model {
     // The measured (not fused) tensor and the session's mass and CoM.
     let e: [f64; 6] = match &m.prior {
         Some(p) => std::array::from_fn(|i| p.rows[i].measured),
-        None => m.tensor,
+        None => predictive_tensor(m),
     };
     let nf = session.fixtures.len();
     let mut shared_cov = DMatrix::zeros(nf + 5, nf + 5);
@@ -696,13 +822,20 @@ pub fn design(session: &Session, m: &Measurement, opts: &DesignOptions) -> Resul
     if budget < need {
         return Err(DesignError::Budget { path, budget, need });
     }
+    if budget > MAX_BUDGET_READINGS {
+        return Err(DesignError::TooLarge { path, budget });
+    }
     let noise = reading_noise(session);
     let model = model(session, m, opts, noise.sigma_s);
     let cands = candidates(session);
     let current = scaled_current(session, &cands, budget);
-    let current_v = model
-        .covariance(&cands, &current, true)
-        .ok_or(DesignError::Singular { path: path.clone() })?;
+    // A partial session's own design has no covariance of the full tensor: its
+    // `current_u` is undetermined (NaN, null in JSON).
+    let current_v = match model.covariance(&cands, &current, true) {
+        Some(v) => v,
+        None if !m.determination.full() => DMatrix::from_element(6, 6, f64::NAN),
+        None => return Err(DesignError::Singular { path: path.clone() }),
+    };
     let best = best_over_fixture_groups(session, &model, &cands, &current, budget, opts.budget_changes);
     let n = best.ok_or_else(|| match opts.budget_changes {
         Some(budget) => DesignError::Changes {
@@ -798,8 +931,15 @@ fn best_over_fixture_groups(
                 .map(|(&n, &a)| if a { n } else { 0 })
                 .collect();
         }
+        // The scaled design keeps every orientation at the minimum and can still
+        // exceed the budget (9 orientations × 3 > 24): then the search builds the
+        // design from nothing, three readings per new axis, while the rank rises.
+        if start.iter().sum::<usize>() > budget {
+            start = vec![0; cands.len()];
+        }
         let (n, phi) = search(model, cands, &allowed, start, budget);
-        if phi.is_finite() && best.as_ref().is_none_or(|(_, b)| phi < *b) {
+        debug_assert!(n.iter().sum::<usize>() <= budget);
+        if phi.is_finite() && n.iter().sum::<usize>() <= budget && best.as_ref().is_none_or(|(_, b)| phi < *b) {
             best = Some((n, phi));
         }
     }

@@ -14,12 +14,17 @@
 //! | [`prior`] | CAD prior: fusion with the measurement, E_n |
 //! | [`design`] | orientation planner: A-optimal axes and repeats |
 //! | [`physical`] | uncertainty-aware physical consistency (triangle inequality) |
+//! | [`tilt`] | axis alignment: the tilt inputs of each orientation |
+//! | [`determined`] | what a set of orientations determines (partial measurements) |
+//! | [`consistency`] | the χ² of redundant orientations against their own covariance |
 //! | [`tensor`] | periods → tensor about the CoM, principal axes, budget, plan |
 //! | [`view`] | the `measure --json` document as typed views |
 //! | [`synth`] | synthetic sessions with known truth (tests, coverage study) |
 
 pub mod com;
+pub mod consistency;
 pub mod design;
+pub mod determined;
 pub mod entry;
 pub mod log;
 pub mod pendulum;
@@ -29,6 +34,7 @@ pub mod session;
 pub mod synth;
 pub mod template;
 pub mod tensor;
+pub mod tilt;
 pub mod uncertainty;
 pub mod view;
 

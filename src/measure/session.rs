@@ -127,6 +127,7 @@ struct CalibrationSpec {
 struct FixtureSpec {
     name: String,
     tare_set: String,
+    axis_u_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -138,6 +139,7 @@ struct OrientationSpec {
     axis: [f64; 3],
     #[serde(deserialize_with = "crate::io::exact_array")]
     through_m: [f64; 3],
+    axis_u_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -168,6 +170,9 @@ pub enum Stiffness {
 pub struct Fixture {
     pub name: String,
     pub tare_set: String,
+    /// Standard uncertainty of the shaft-axis direction of every orientation mounted
+    /// on it (rad; `None`: not given).
+    pub axis_u_rad: Option<f64>,
 }
 
 /// One mounting of the body: the shaft axis as a unit direction and a point, in G.
@@ -181,6 +186,10 @@ pub struct Orientation {
     pub axis_g: Vector3<f64>,
     /// A point of the shaft axis in G (m).
     pub through_g_m: Vector3<f64>,
+    /// Standard uncertainty of the axis direction: each of two independent small
+    /// rotations perpendicular to it (rad; the orientation's `axis_u_deg`, else its
+    /// fixture's; `None`: given by neither).
+    pub axis_u_rad: Option<f64>,
 }
 
 /// Centre of mass input: value and covariance in G (m, m²).
@@ -497,14 +506,16 @@ fn check_table(t: &TableSpec, path: &Path) -> Result<Stiffness, SessionError> {
     Ok(stiffness)
 }
 
-/// `table.timer_u_s`: a non-negative number of seconds, and not milliseconds.
+/// `table.timer_u_s`: a positive number of seconds, and not milliseconds.
 fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
-    if !(timer_u_s.is_finite() && timer_u_s >= 0.0) {
+    // NOTE: no timer is perfect, and the timer's u floors every set's u and scales the
+    // missed-crossing check of timestamp fits: zero would switch both off.
+    if !(timer_u_s.is_finite() && timer_u_s > 0.0) {
         return Err(key_err(
             path,
             "table.timer_u_s",
             crate::error::value_text(timer_u_s),
-            "must be a non-negative number of seconds",
+            "must be a positive number of seconds (no timer is perfect: a photogate reads to ~1e-4 s)",
         ));
     }
     // NOTE: a stopwatch or photogate reads a ~1 s period to well under 0.1 s; more
@@ -546,6 +557,7 @@ fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, Ses
             "must be a non-negative number",
         ));
     }
+    check_relative_u(u, k, "table.stiffness_u", path)?;
     Ok(Stiffness::Given { k_nm_per_rad: k, u })
 }
 
@@ -567,6 +579,12 @@ fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, S
             "must be a non-negative number",
         ));
     }
+    check_relative_u(
+        c.inertia_u_kg_m2,
+        c.inertia_kg_m2,
+        "table.calibration.inertia_u_kg_m2",
+        path,
+    )?;
     Ok(Stiffness::Calibrated {
         inertia_kg_m2: c.inertia_kg_m2,
         inertia_u_kg_m2: c.inertia_u_kg_m2,
@@ -591,12 +609,17 @@ fn check_fixtures(specs: &[FixtureSpec], path: &Path) -> Result<Vec<Fixture>, Se
         fixtures.push(Fixture {
             name: fx.name.clone(),
             tare_set: fx.tare_set.clone(),
+            axis_u_rad: fx
+                .axis_u_deg
+                .map(|d| check_axis_u(d, &format!("fixture[{i}].axis_u_deg"), path))
+                .transpose()?,
         });
     }
     Ok(fixtures)
 }
 
-/// `[[orientation]]`: names unique, fixtures known, at least the six of the full tensor.
+/// `[[orientation]]`: names unique, fixtures known, at least one (fewer than six
+/// independent axes make a partial measurement, src/measure/determined.rs).
 fn check_orientations(
     specs: &[OrientationSpec],
     fixtures: &[Fixture],
@@ -616,12 +639,12 @@ fn check_orientations(
         }
         orientations.push(check_orientation(i, o, fixtures, path, warnings)?);
     }
-    if orientations.len() < 6 {
+    if orientations.is_empty() {
         return Err(key_err(
             path,
             "orientation",
-            format!("{} orientation(s)", orientations.len()),
-            "at least 6 orientations (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor",
+            "(none)".into(),
+            "at least one [[orientation]] is needed (six independent axes, e.g. x, y, z and three 45° axes, for the full tensor)",
         ));
     }
     Ok(orientations)
@@ -674,12 +697,46 @@ fn check_orientation(
             "must be finite",
         ));
     }
+    let axis_u_rad = match o.axis_u_deg {
+        Some(d) => Some(check_axis_u(d, &format!("orientation[{i}].axis_u_deg"), path)?),
+        None => fixtures[fixture].axis_u_rad,
+    };
     Ok(Orientation {
         name: o.name.clone(),
         fixture,
         axis_g: a / n,
         through_g_m: p,
+        axis_u_rad,
     })
+}
+
+/// Largest axis-direction uncertainty a session may state, degrees.
+// NOTE: fixtures hold the shaft axis to 0.1–0.3°; at 2° the neglected second-order
+// term of a tilt a, a²·(I_⊥ − I_u), reaches a tenth of the first-order one on the
+// example's 45° axes, and the linear (GUM) propagation stops being a fair summary.
+pub const MAX_AXIS_U_DEG: f64 = 2.0;
+
+/// An `axis_u_deg` value in (0, [`MAX_AXIS_U_DEG`]], returned in radians.
+fn check_axis_u(deg: f64, key: &str, path: &Path) -> Result<f64, SessionError> {
+    if !(deg.is_finite() && deg > 0.0) {
+        return Err(key_err(
+            path,
+            key,
+            crate::error::value_text(deg),
+            "must be a positive number of degrees (no fixture holds the shaft axis perfectly; 0.1–0.3° is typical)",
+        ));
+    }
+    if deg > MAX_AXIS_U_DEG {
+        return Err(key_err(
+            path,
+            key,
+            crate::error::value_text(deg),
+            &format!(
+                "is above {MAX_AXIS_U_DEG}°: the linear propagation of a tilt is no longer valid there (the unit is degrees; a fixture holds the axis to 0.1–0.3°)"
+            ),
+        ));
+    }
+    Ok(deg.to_radians())
 }
 
 /// The payload mass and its standard uncertainty (kg).
@@ -768,10 +825,41 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
             "must be a non-negative number",
         ));
     }
+    check_relative_u(m.u_kg, m.value_kg, "mass.u_kg", path)?;
     Ok(Mass {
         value_kg: m.value_kg,
         u_kg: m.u_kg,
     })
+}
+
+/// Largest standard uncertainty of a CoM coordinate (m).
+// NOTE: at 10 mm the dropped second-order term m·u² of a 3.4 kg payload is 3.4e-4
+// kg·m², 3 % of its MOIs and a hundred times its POI tolerance: past that the linear
+// propagation (and the measurement) means nothing.
+pub const MAX_COM_U_M: f64 = 0.01;
+
+/// Largest relative standard uncertainty of the mass, the stiffness and the
+/// calibration body's MOI.
+// NOTE: a lab knows each to well under 1 %; at 10 % the linear propagation of the
+// ratios k·T² and m·d² is off by ~1 % of the u itself, and the number is a unit slip.
+pub const MAX_RELATIVE_U: f64 = 0.1;
+
+/// Refuses a standard uncertainty `u` above [`MAX_RELATIVE_U`] of its `value`.
+fn check_relative_u(u: f64, value: f64, key: &str, path: &Path) -> Result<(), SessionError> {
+    if u > MAX_RELATIVE_U * value.abs() {
+        return Err(key_err(
+            path,
+            key,
+            crate::error::value_text(u),
+            &format!(
+                "is more than {:.0} % of its value {} (limit {}): a standard uncertainty, in the value's unit",
+                MAX_RELATIVE_U * 100.0,
+                crate::error::value_text(value),
+                crate::error::value_text(MAX_RELATIVE_U * value.abs())
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// `[com]`: a finite CoM in metres with independent standard uncertainties.
@@ -797,6 +885,17 @@ fn check_com(c: &ComSpec, path: &Path) -> Result<ComInput, SessionError> {
         }
         if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
             return Err(key_err(path, "com.u_m", format!("{:?}", c.u_m), "must be non-negative"));
+        }
+        if c.u_m[k] > MAX_COM_U_M {
+            return Err(key_err(
+                path,
+                "com.u_m",
+                format!("{:?}", c.u_m),
+                &format!(
+                    "is above {} m: the parallel-axis correction m·d² is quadratic in the CoM and its linear propagation drops an m·u² term that large (the unit is metres; a CoM table reads to ~0.1 mm)",
+                    MAX_COM_U_M
+                ),
+            ));
         }
     }
     let u = Vector3::from(c.u_m);

@@ -39,6 +39,12 @@ pub struct Truth {
     /// Standard uncertainties reported for mass (kg) and each CoM coordinate (m).
     pub mass_u_kg: f64,
     pub com_u_m: f64,
+    /// `axis_u_deg` written on every fixture; the body is then mounted on each axis
+    /// tilted by two independent normal angles of that standard deviation (°).
+    pub axis_u_deg: Option<f64>,
+    /// Axes the body is really mounted on, one per orientation (`None`: the stated
+    /// `axes`): a mounting error the session does not know about.
+    pub mounted_axes: Option<Vec<[f64; 3]>>,
 }
 
 impl Truth {
@@ -67,13 +73,20 @@ impl Truth {
             repeats: 10,
             mass_u_kg: 5e-4,
             com_u_m: 5e-5,
+            axis_u_deg: None,
+            mounted_axes: None,
         }
     }
 
     /// MOI about the shaft axis of orientation `o` (body only, incl. m d²).
     pub fn about_shaft(&self, o: usize) -> f64 {
+        self.about_axis(o, Vector3::from(self.axes[o].0))
+    }
+
+    /// MOI about the axis `axis` through orientation `o`'s shaft point (incl. m d²).
+    pub fn about_axis(&self, o: usize, axis: Vector3<f64>) -> f64 {
         let j = tensor_from_elements(&self.tensor);
-        let u = Vector3::from(self.axes[o].0).normalize();
+        let u = axis.normalize();
         let r = Vector3::from(self.com_g_m) - Vector3::from(self.through_g_m[o]);
         let d2 = r.norm_squared() - r.dot(&u).powi(2);
         (u.transpose() * j * u)[(0, 0)] + self.mass_kg * d2
@@ -131,8 +144,14 @@ impl Truth {
         for (f, name) in fixture_names.iter().enumerate() {
             table_sets.push((format!("tare-{name}"), self.setups_kg_m2[f]));
         }
+        let mounted: Vec<Vector3<f64>> = (0..self.axes.len()).map(|o| self.mounted_axis(o, &mut n)).collect();
         let body_sets: Vec<(String, f64)> = (0..self.axes.len())
-            .map(|o| (format!("O{o}"), self.setups_kg_m2[self.axes[o].1] + self.about_shaft(o)))
+            .map(|o| {
+                (
+                    format!("O{o}"),
+                    self.setups_kg_m2[self.axes[o].1] + self.about_axis(o, mounted[o]),
+                )
+            })
             .collect();
         // Table readings from their own stream when shared, so two sessions with the same
         // seed carry identical calibration and tare readings.
@@ -178,7 +197,11 @@ impl Truth {
             self.calibration_kg_m2.1
         );
         for name in fixture_names {
-            let _ = writeln!(toml, "[[fixture]]\nname = \"{name}\"\ntare_set = \"tare-{name}\"\n");
+            let _ = writeln!(toml, "[[fixture]]\nname = \"{name}\"\ntare_set = \"tare-{name}\"");
+            if let Some(d) = self.axis_u_deg {
+                let _ = writeln!(toml, "axis_u_deg = {d:e}");
+            }
+            let _ = writeln!(toml);
         }
         for (o, (axis, f)) in self.axes.iter().enumerate() {
             let p = self.through_g_m[o];
@@ -193,6 +216,26 @@ impl Truth {
         let path = dir.join(&opts.session_name);
         std::fs::write(&path, toml)?;
         Ok(path)
+    }
+}
+
+impl Truth {
+    /// The axis orientation `o` is really mounted on: [`Truth::mounted_axes`], else the
+    /// stated axis tilted by two normal angles of `axis_u_deg` (drawn from `n`) in an
+    /// orthonormal basis perpendicular to it, else the stated axis.
+    fn mounted_axis(&self, o: usize, n: &mut impl FnMut() -> f64) -> Vector3<f64> {
+        if let Some(m) = &self.mounted_axes {
+            return Vector3::from(m[o]).normalize();
+        }
+        let u = Vector3::from(self.axes[o].0).normalize();
+        let Some(d) = self.axis_u_deg else { return u };
+        // Any basis ⊥ u serves: the two tilts are independent and of equal σ.
+        let helper = Vector3::new(0.31, 0.52, 0.79);
+        let e1 = u.cross(&helper).normalize();
+        let e2 = u.cross(&e1);
+        let s = d.to_radians();
+        let (a, b) = (s * n(), s * n());
+        (u * (1.0 - 0.5 * (a * a + b * b)) + e1 * a.sin() + e2 * b.sin()).normalize()
     }
 }
 
@@ -298,8 +341,8 @@ mod tests {
             &MeasureOptions { mc_draws: 0, seed: 1 },
         )
         .unwrap();
-        let (c2, dof) = m.chi2.unwrap();
-        assert_eq!(dof, 1);
-        assert!(c2.is_finite() && c2 < 15.0);
+        let c = m.chi2.unwrap();
+        assert_eq!(c.dof, 1);
+        assert!(c.value.is_finite() && c.value < 15.0);
     }
 }

@@ -40,6 +40,8 @@ fn toml_string(s: &str) -> String {
 pub struct DesignFixture {
     pub name: String,
     pub tare_set: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis_u_deg: Option<f64>,
 }
 
 /// An orientation of a design file (the session's `[[orientation]]` keys).
@@ -78,11 +80,12 @@ pub fn read_design(path: &Path) -> Result<Design, TemplateError> {
         message,
     };
     let d: Design = toml::from_str(&text).map_err(|e| err(crate::io::toml_error_line(&text, &e)))?;
-    if d.orientation.len() < 6 {
-        return Err(err(format!(
-            "{} [[orientation]] block(s): at least 6 (Ixx, Iyy, Izz and three 45° axes) are needed for the full tensor, as `measure` requires",
-            d.orientation.len()
-        )));
+    // NOTE: fewer than six orientations make a partial measurement, which `measure`
+    // accepts (src/measure/determined.rs); none makes no session.
+    if d.orientation.is_empty() {
+        return Err(err(
+            "no [[orientation]] block: give at least one (six independent axes, e.g. x, y, z and three 45° axes, for the full tensor)".into(),
+        ));
     }
     let fixtures: Vec<&str> = if d.fixture.is_empty() {
         DEFAULT_FIXTURES.to_vec()
@@ -179,17 +182,24 @@ empty_set = "empty"          # MEASURE: empty table, nothing mounted
 loaded_set = "calibration"   # MEASURE: calibration body on the empty table
 
 # One tare per fixture: MEASURE the fixture alone after every fixture change.
+# axis_u_deg: CHECK for your fixtures — how well each holds the shaft axis in the
+# payload frame (degrees, standard uncertainty): about 0.1 for a dowel-pinned
+# fixture, 0.3 for a clamped one; or mount the payload five times and take the
+# standard deviation of an inclinometer's reading on a reference face.
 [[fixture]]
 name = "vertical"            # body spin axis (z) vertical
 tare_set = "tare-vertical"
+axis_u_deg = 0.3
 
 [[fixture]]
 name = "horizontal"          # body on its spin-up bearings, z horizontal
 tare_set = "tare-horizontal"
+axis_u_deg = 0.3
 
 [[fixture]]
 name = "45deg"               # body tilted 45 degrees
 tare_set = "tare-45deg"
+axis_u_deg = 0.3
 
 # Six orientations: `axis` is the shaft direction in G, `through_m` a point of the
 # shaft axis in G. MEASURE each with the body mounted as described.

@@ -24,14 +24,16 @@ use crate::inertia::{
     ELEMENT_NAMES, InertiaError, PrincipalFrame, check_physical, principal_frame, tensor_from_elements,
 };
 use crate::mass_properties::Estimate;
+use crate::measure::consistency::{Chi2, chi2};
+use crate::measure::determined::{Determination, combination_text, determination, least_squares_operator};
 use crate::measure::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
 use crate::measure::physical::{K_PHYSICAL, TriangleMargin, Verdict, triangle_margin};
 use crate::measure::prior::{EN_FLAG, Fusion, FusionError, PriorSummary, fuse};
 use crate::measure::session::{Session, SessionError, Stiffness};
+use crate::measure::tilt::{self, Tilt};
 use crate::measure::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 use thiserror::Error;
 
 /// Errors of the measurement computation.
@@ -99,6 +101,11 @@ pub enum MeasureError {
         #[source]
         source: FusionError,
     },
+    /// A CAD prior cannot be fused into a partial measurement.
+    #[error(
+        "{path}: [prior]: the orientations do not determine {missing}: a CAD prior is fused only into a full tensor — measure the missing elements (spinbal plan --design) or remove prior.use"
+    )]
+    PartialPrior { path: String, missing: String },
     /// Too many Monte Carlo propagation draws.
     #[error("--mc-draws {0}: at most {MAX_MC_DRAWS} (the Monte Carlo u converges to ~0.2 % by 1e6)")]
     TooManyDraws(usize),
@@ -164,6 +171,26 @@ pub struct OrientationResult {
 
 pub use crate::mass_properties::Uncertain;
 
+impl Principal {
+    /// The principal properties of a partial measurement: not determined (NaN, null
+    /// in JSON).
+    fn undetermined() -> Self {
+        let nan = Uncertain {
+            value: f64::NAN,
+            u: f64::NAN,
+        };
+        Self {
+            moments: [f64::NAN; 3],
+            moments_u: [f64::NAN; 3],
+            tilt_deg: nan,
+            ratio_zz_xx: nan,
+            ratio_zz_yy: nan,
+            ixx_minus_iyy_kg_m2: nan,
+            axes_g: [[f64::NAN; 3]; 3],
+        }
+    }
+}
+
 /// Principal properties with uncertainty.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Principal {
@@ -221,8 +248,12 @@ pub struct Measurement {
     pub principal: Principal,
     /// POI resolved: |P| ≥ 2u(P), for Pxy, Pxz, Pyz.
     pub poi_resolved: [bool; 3],
-    /// χ² of the least-squares fit and its degrees of freedom (redundant axes only).
-    pub chi2: Option<(f64, usize)>,
+    /// Which elements the orientations determine (all six for a full measurement;
+    /// the others are NaN in `tensor`, `tensor_u`, `covariance`, `mc` and `principal`).
+    pub determination: Determination,
+    /// χ² of the residuals against their own covariance (redundant axes only;
+    /// src/measure/consistency.rs).
+    pub chi2: Option<Chi2>,
     pub inputs: Vec<Input>,
     pub budget: Vec<BudgetRow>,
     pub warnings: Vec<String>,
@@ -317,7 +348,13 @@ struct Model {
     fixture_tare: Vec<usize>,
     axes: Vec<Vector3<f64>>,
     through: Vec<Vector3<f64>>,
+    /// Per orientation: its axis-tilt inputs (`None`: no `axis_u_deg`).
+    tilts: Vec<Option<Tilt>>,
+    /// Number of tilt angles among the inputs (two per tilted orientation).
+    n_tilt: usize,
     n_sets: usize,
+    /// What the axes determine.
+    determination: Determination,
     /// 6 × n_orient weighted least-squares operator (AᵀWA)⁻¹AᵀW.
     ls: DMatrix<f64>,
     a: DMatrix<f64>,
@@ -326,13 +363,38 @@ struct Model {
 
 impl Model {
     fn idx_k(&self) -> usize {
-        self.n_sets
+        self.n_sets + self.n_tilt
     }
     fn idx_mass(&self) -> usize {
-        self.n_sets + 1
+        self.idx_k() + 1
     }
     fn idx_com(&self) -> usize {
-        self.n_sets + 2
+        self.idx_k() + 2
+    }
+
+    /// The shaft axis of orientation `o`, tilted by its angles in `x`.
+    fn axis(&self, o: usize, x: &DVector<f64>) -> Vector3<f64> {
+        match &self.tilts[o] {
+            Some(t) => t.tilted(&self.axes[o], x),
+            None => self.axes[o],
+        }
+    }
+
+    /// Whether every tilt angle in `x` is zero (the nominal axes).
+    fn untilted(&self, x: &DVector<f64>) -> bool {
+        self.tilts
+            .iter()
+            .flatten()
+            .all(|t| x[t.index] == 0.0 && x[t.index + 1] == 0.0)
+    }
+
+    /// The design matrix of the axes tilted by `x`.
+    fn design(&self, x: &DVector<f64>) -> DMatrix<f64> {
+        if self.untilted(x) {
+            return self.a.clone();
+        }
+        let axes: Vec<Vector3<f64>> = (0..self.axes.len()).map(|o| self.axis(o, x)).collect();
+        DMatrix::from_fn(axes.len(), 6, |r, c| design_row(&axes[r])[c])
     }
 
     fn stiffness(&self, x: &DVector<f64>) -> f64 {
@@ -355,7 +417,7 @@ impl Model {
                 let tf = x[self.fixture_tare[self.tare_of_orientation[o]]];
                 let i_shaft = k * (t * t - tf * tf) / FOUR_PI2;
                 let r = c - self.through[o];
-                let d2 = r.norm_squared() - r.dot(&self.axes[o]).powi(2);
+                let d2 = r.norm_squared() - r.dot(&self.axis(o, x)).powi(2);
                 (i_shaft, m * d2)
             })
             .collect()
@@ -366,8 +428,21 @@ impl Model {
         DVector::from_iterator(v.len(), v.iter().map(|(i, p)| i - p))
     }
 
+    /// The least-squares tensor: e = L I, with L of the tilted axes when `x` tilts any.
     fn tensor(&self, x: &DVector<f64>) -> DVector<f64> {
-        &self.ls * self.about_com(x)
+        let i_cm = self.about_com(x);
+        if self.untilted(x) {
+            return &self.ls * i_cm;
+        }
+        match least_squares_operator(&self.design(x), &self.weights, self.determination.full()) {
+            Some(l) => l * i_cm,
+            None => DVector::from_element(6, f64::NAN),
+        }
+    }
+
+    /// The least-squares residuals A ê − I of the (tilted) axes.
+    fn residuals(&self, x: &DVector<f64>) -> DVector<f64> {
+        self.design(x) * self.tensor(x) - self.about_com(x)
     }
 }
 
@@ -439,8 +514,13 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     check_shaft_moments(session, &om, &path)?;
     let lin_o = weight_least_squares(&mut model, &x, &cov, condition, &path)?;
     let lin = propagate_tensor(&model, &x, &cov, &path)?;
+    let det = model.determination.clone();
     let e_meas: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
-    check_hard_physical(&e_meas, &path)?;
+    if det.full() {
+        check_hard_physical(&e_meas, &path)?;
+    } else {
+        check_partial(session, &det, &e_meas, &path, &mut warnings)?;
+    }
     let st = fused_state(session, &model, &lin, &x, &cov, &path)?;
     if let Some(ps) = &st.prior_summary {
         warnings.extend(prior_warnings(ps, &path));
@@ -450,28 +530,51 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     if st.fusion.is_some() {
         check_hard_physical(&e, &path)?;
     }
-    let physical = physical_margins(
-        &e_meas,
-        &lin.covariance,
-        st.fusion.as_ref().map(|_| (&e, &cov6)),
-        &path,
-        &mut warnings,
-    )?;
+    let physical = if det.full() {
+        physical_margins(
+            &e_meas,
+            &lin.covariance,
+            st.fusion.as_ref().map(|_| (&e, &cov6)),
+            &path,
+            &mut warnings,
+        )?
+    } else {
+        Vec::new()
+    };
     let tensor_u: [f64; 6] = std::array::from_fn(|i| cov6[(i, i)].max(0.0).sqrt());
     let i_cm = model.about_com(&x);
     let resid = &model.a * &lin.value - &i_cm;
-    let chi2 = chi2_check(&resid, &model.weights, &path, &mut warnings);
+    let chi2 = consistency(session, &model, &x, &cov, &resid, &path, &mut warnings);
     let orientations = orientation_results(session, &model, &om, &i_cm, &lin_o, &resid);
     let (stiffness_nm_per_rad, setups) = stiffness_and_tares(session, &model, &x, &cov);
     let mc = monte_carlo(&model, &x, &cov, st.fusion.as_ref(), opts);
     if let Some(m) = &mc {
-        warnings.extend(mc_linear_warnings(m, &tensor_u));
+        warnings.extend(mc_linear_warnings(m, &tensor_u, &det.determined));
     }
-    let principal = principal_properties(&e, &cov6, mc.as_ref(), &path, &mut warnings)?;
-    warnings.extend(gyration_warning(&principal.moments, st.mean[6], session, &path));
-    let poi_resolved = resolved_pois(&e, &tensor_u, &mut warnings);
-    let budget = budget(&inputs, &lin, st.fusion.as_ref(), &st.s_meas, &cov6);
+    let principal = if det.full() {
+        let p = principal_properties(&e, &cov6, mc.as_ref(), &path, &mut warnings)?;
+        warnings.extend(gyration_warning(&p.moments, st.mean[6], session, &path));
+        p
+    } else {
+        Principal::undetermined()
+    };
+    let poi_resolved = resolved_pois(&e, &tensor_u, &det.determined, &mut warnings);
+    let u_meas = lin.u();
+    warnings.extend(axis_alignment_warning(
+        session,
+        &std::array::from_fn(|i| u_meas[i]),
+        &det.determined,
+        &path,
+    ));
+    let mut budget = budget(&inputs, &lin, st.fusion.as_ref(), &st.s_meas, &cov6);
+    for row in &mut budget {
+        (0..6)
+            .filter(|&i| !det.determined[i])
+            .for_each(|i| row.share[i] = f64::NAN);
+    }
     let (mean_f, cov_f) = (&st.mean, &st.covariance);
+    let known = |i: usize| det.determined[i];
+    let mask = |i: usize, v: f64| if known(i) { v } else { f64::NAN };
     Ok(Measurement {
         mass_kg: Uncertain {
             value: mean_f[6],
@@ -485,12 +588,13 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         stiffness_nm_per_rad,
         setups,
         orientations,
-        tensor: e,
-        tensor_u,
-        covariance: std::array::from_fn(|i| std::array::from_fn(|k| cov6[(i, k)])),
-        mc: mc.as_ref().map(mc_summary),
+        tensor: std::array::from_fn(|i| mask(i, e[i])),
+        tensor_u: std::array::from_fn(|i| mask(i, tensor_u[i])),
+        covariance: std::array::from_fn(|i| std::array::from_fn(|k| mask(i, mask(k, cov6[(i, k)])))),
+        mc: mc.as_ref().map(|m| mc_summary(m, &det.determined)),
         principal,
         poi_resolved,
+        determination: det,
         chi2,
         inputs,
         budget,
@@ -501,6 +605,168 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         jacobian: lin.jacobian,
         input_covariance: cov,
     })
+}
+
+/// A partial measurement (the axes do not determine all six elements): each
+/// determined MOI must be positive, a prior cannot be fused, and a warning says what is
+/// determined and, where that is not a set of elements, which combinations.
+fn check_partial(
+    session: &Session,
+    det: &Determination,
+    e: &[f64; 6],
+    path: &str,
+    warnings: &mut Vec<String>,
+) -> Result<(), MeasureError> {
+    if let Some(i) = (0..3).find(|&i| det.determined[i] && e[i] <= 0.0) {
+        return Err(not_physical(
+            path,
+            e,
+            InertiaError::NotPositiveDefinite { min_moment_kg_m2: e[i] },
+        ));
+    }
+    if session.prior.as_ref().is_some_and(|p| p.fuses_any()) {
+        return Err(MeasureError::PartialPrior {
+            path: path.to_string(),
+            missing: det.missing().join(", "),
+        });
+    }
+    let present = det.present();
+    let mut text = format!(
+        "{path}: partial measurement: the {} orientation(s) determine {} of the six tensor elements ({}); {} not determined",
+        session.orientations.len(),
+        present.len(),
+        if present.is_empty() {
+            "none".to_string()
+        } else {
+            present.join(", ")
+        },
+        det.missing().join(", "),
+    );
+    if !det.combinations.is_empty() {
+        let combos: Vec<String> = det.combinations.iter().map(combination_text).collect();
+        text.push_str(&format!(
+            "; they also determine the combination(s) {} (kg·m²), which are not tensor elements",
+            combos.join(", ")
+        ));
+    }
+    text.push_str("; principal axes and inertia ratios need the full tensor");
+    warnings.push(text);
+    Ok(())
+}
+
+/// The χ² of the residuals against their own covariance (src/measure/consistency.rs),
+/// with a warning naming the most discrepant orientation when they are inconsistent.
+fn consistency(
+    session: &Session,
+    model: &Model,
+    x: &DVector<f64>,
+    cov: &DMatrix<f64>,
+    resid: &DVector<f64>,
+    path: &str,
+    warnings: &mut Vec<String>,
+) -> Option<Chi2> {
+    let dof = model.axes.len().saturating_sub(model.determination.rank);
+    if dof == 0 {
+        return None;
+    }
+    let lin_r = propagate_linear(&|x| model.residuals(x), x, &pooled_period_covariance(session, cov));
+    let c = chi2(resid, &lin_r.covariance, dof)?;
+    if c.inconsistent() {
+        let w = &c.worst;
+        warnings.push(format!(
+            "{path}: the {} orientations are inconsistent: χ² = {:.2} for {} degrees of freedom (p = {:.2e}); the largest standardised residual is orientation \"{}\": {:.3e} kg·m², {:.1} times its u — usually a mounting tilt, a wrong axis in the session, or a reading typed into the wrong set",
+            model.axes.len(),
+            c.value,
+            c.dof,
+            c.p,
+            session.orientations[w.orientation].name,
+            w.residual_kg_m2,
+            w.standardised,
+        ));
+    }
+    Some(c)
+}
+
+/// The input covariance with every single-period set's u(T̄)² taken from the pooled
+/// scatter of all such sets, max(s_p, timer_u)²/n, s_p² = Σ(n − 1)s² / Σ(n − 1).
+///
+/// NOTE: each set's own max(s, timer_u)/√n rests on n − 1 = 9 degrees of freedom and
+/// its floor overstates u on average, which skews the test towards "consistent" (mean
+/// χ² ≈ 0.9·dof on example-like sessions); pooled over ~100 degrees of freedom the
+/// variances are nearly exact and χ² follows its distribution (docs/measurement.md).
+fn pooled_period_covariance(session: &Session, cov: &DMatrix<f64>) -> DMatrix<f64> {
+    let single = || session.sets.values().filter(|st| !st.from_timestamps && st.n >= 2);
+    let dof: usize = single().map(|st| st.n - 1).sum();
+    if dof == 0 {
+        return cov.clone();
+    }
+    let pooled_s = (single().map(|st| (st.n - 1) as f64 * st.std_s.powi(2)).sum::<f64>() / dof as f64).sqrt();
+    let sigma_s = pooled_s.max(session.timer_u_s);
+    let mut out = cov.clone();
+    for (i, st) in session.sets.values().enumerate() {
+        if !st.from_timestamps && st.n >= 2 {
+            out[(i, i)] = sigma_s * sigma_s / st.n as f64;
+        }
+    }
+    out
+}
+
+/// A warning when some orientation has no `axis_u_deg`: the size of the POIs' u with
+/// 0.1° on those orientations, against the u without.
+fn axis_alignment_warning(
+    session: &Session,
+    tensor_u: &[f64; 6],
+    determined: &[bool; 6],
+    path: &str,
+) -> Option<String> {
+    let missing: Vec<&str> = session
+        .orientations
+        .iter()
+        .filter(|o| o.axis_u_rad.is_none())
+        .map(|o| o.name.as_str())
+        .collect();
+    if missing.is_empty() {
+        return None;
+    }
+    // NOTE: 0.1° is the accuracy of a good fixture (docs/measurement.md, "Axis alignment").
+    let with = tensor_u_with_axis_u(session, 0.1f64.to_radians())?;
+    let pois: Vec<String> = (3..6)
+        .filter(|&i| determined[i])
+        .map(|i| {
+            format!(
+                "u({}) {:.2e} instead of {:.2e} kg·m² (×{:.2})",
+                ELEMENT_NAMES[i],
+                with[i],
+                tensor_u[i],
+                with[i] / tensor_u[i]
+            )
+        })
+        .collect();
+    Some(format!(
+        "{path}: no `axis_u_deg` for orientation(s) {}: axis alignment is left out of the uncertainty; at 0.1° (a good fixture) this session would give {} — give `axis_u_deg` on each [[fixture]] (or [[orientation]])",
+        missing.join(", "),
+        if pois.is_empty() {
+            "larger u".to_string()
+        } else {
+            pois.join(", ")
+        },
+    ))
+}
+
+/// The tensor's linear u with `u_rad` on every orientation without an `axis_u_deg`.
+fn tensor_u_with_axis_u(session: &Session, u_rad: f64) -> Option<[f64; 6]> {
+    let mut s = session.clone();
+    for o in s.orientations.iter_mut().filter(|o| o.axis_u_rad.is_none()) {
+        o.axis_u_rad = Some(u_rad);
+    }
+    s.prior = None;
+    let path = String::new();
+    let (mut model, condition) = compile_model(&s, &path).ok()?;
+    let (x, cov, _) = input_vector(&s, &model);
+    weight_least_squares(&mut model, &x, &cov, condition, &path).ok()?;
+    let lin = propagate_tensor(&model, &x, &cov, &path).ok()?;
+    let u = lin.u();
+    Some(std::array::from_fn(|i| u[i]))
 }
 
 /// The position of a set in the input vector (the sets by name come first).
@@ -545,12 +811,19 @@ fn compile_model(session: &Session, path: &str) -> Result<(Model, f64), MeasureE
     let a = DMatrix::from_fn(no, 6, |r, c| design_row(&axes[r])[c]);
     let sv = a.clone().svd(false, false).singular_values;
     let condition = sv.max() / sv.min().max(f64::MIN_POSITIVE);
-    if design_rank(&axes) < 6 {
-        return Err(MeasureError::DependentAxes {
-            path: path.to_string(),
-            condition,
-        });
-    }
+    let determination = determination(&axes);
+    let mut n_tilt = 0;
+    let tilts = session
+        .orientations
+        .iter()
+        .map(|o| {
+            o.axis_u_rad.map(|u| {
+                let t = Tilt::new(&o.axis_g, set_index.len() + n_tilt, u);
+                n_tilt += 2;
+                t
+            })
+        })
+        .collect();
     let model = Model {
         calibrated,
         cal_sets,
@@ -560,7 +833,10 @@ fn compile_model(session: &Session, path: &str) -> Result<(Model, f64), MeasureE
         fixture_tare: session.fixtures.iter().map(|f| pos(&f.tare_set)).collect(),
         axes,
         through: session.orientations.iter().map(|o| o.through_g_m).collect(),
+        tilts,
+        n_tilt,
         n_sets: set_index.len(),
+        determination,
         ls: DMatrix::zeros(6, no),
         a,
         weights: DVector::from_element(no, 1.0),
@@ -572,9 +848,9 @@ fn compile_model(session: &Session, path: &str) -> Result<(Model, f64), MeasureE
 /// set (by name), the stiffness or calibration body, the mass and the CoM (its 3×3
 /// covariance kept).
 fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, DMatrix<f64>, Vec<Input>) {
-    let n_sets = model.n_sets;
-    let mut x = vec![0.0; n_sets + 5];
-    let mut cov = DMatrix::zeros(n_sets + 5, n_sets + 5);
+    let n = model.idx_com() + 3;
+    let mut x = vec![0.0; n];
+    let mut cov = DMatrix::zeros(n, n);
     let mut inputs = Vec::new();
     for (i, (s, st)) in session.sets.iter().enumerate() {
         x[i] = st.mean_s;
@@ -585,7 +861,19 @@ fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, DMatrix<f64>
             u: st.u_mean_s,
         });
     }
+    for (o, t) in session.orientations.iter().zip(&model.tilts) {
+        let Some(t) = t else { continue };
+        for (j, name) in tilt::input_names(&o.name).into_iter().enumerate() {
+            cov[(t.index + j, t.index + j)] = t.u_rad * t.u_rad;
+            inputs.push(Input {
+                name,
+                value: 0.0,
+                u: t.u_rad,
+            });
+        }
+    }
     let k = model.k_input;
+    let n_sets = model.idx_k();
     x[n_sets] = k.value;
     cov[(n_sets, n_sets)] = k.u * k.u;
     inputs.push(Input {
@@ -652,14 +940,10 @@ fn weight_least_squares(
     let lin_o = propagate_linear(&|x| model.about_com(x), x, cov);
     let no = model.axes.len();
     let w = DVector::from_iterator(no, lin_o.u().iter().map(|u| 1.0 / u.max(1e-30).powi(2)));
-    let aw = model.a.transpose() * DMatrix::from_diagonal(&w);
-    model.ls = (&aw * &model.a)
-        .try_inverse()
-        .map(|inv| inv * &aw)
-        .ok_or(MeasureError::DependentAxes {
-            path: path.to_string(),
-            condition,
-        })?;
+    model.ls = least_squares_operator(&model.a, &w, model.determination.full()).ok_or(MeasureError::DependentAxes {
+        path: path.to_string(),
+        condition,
+    })?;
     model.weights = w;
     Ok(lin_o)
 }
@@ -828,27 +1112,6 @@ fn physical_margins(
     Ok(physical)
 }
 
-/// χ² of the weighted residuals over redundant orientations (more than six), with a
-/// warning when the axes are inconsistent.
-// NOTE: p < 0.01 flags an inconsistency: one false alarm in a hundred sessions.
-fn chi2_check(resid: &DVector<f64>, w: &DVector<f64>, path: &str, warnings: &mut Vec<String>) -> Option<(f64, usize)> {
-    let no = resid.len();
-    if no <= 6 {
-        return None;
-    }
-    let c2: f64 = (0..no).map(|o| resid[o].powi(2) * w[o]).sum();
-    let dof = no - 6;
-    if let Ok(d) = ChiSquared::new(dof as f64) {
-        let p = 1.0 - d.cdf(c2);
-        if p < 0.01 {
-            warnings.push(format!(
-                "{path}: the {no} orientations are inconsistent: χ² = {c2:.2} for {dof} degrees of freedom (p = {p:.2e}); check axes and mounting points"
-            ));
-        }
-    }
-    Some((c2, dof))
-}
-
 /// Each orientation's MOIs: about the shaft, the parallel-axis term, about the CoM with
 /// its u, and the least-squares residual.
 fn orientation_results(
@@ -952,8 +1215,9 @@ fn monte_carlo(
 }
 
 /// A warning for every element whose Monte Carlo and linear u differ by more than 10 %.
-fn mc_linear_warnings(m: &MonteCarlo, tensor_u: &[f64; 6]) -> Vec<String> {
+fn mc_linear_warnings(m: &MonteCarlo, tensor_u: &[f64; 6], determined: &[bool; 6]) -> Vec<String> {
     (0..6)
+        .filter(|&i| determined[i])
         .filter_map(|i| {
             let r = m.std[i] / tensor_u[i];
             ((r - 1.0).abs() > 0.10).then(|| {
@@ -1061,10 +1325,10 @@ fn gyration_warning(moments_kg_m2: &[f64; 3], mass_kg: f64, session: &Session, p
 
 /// Which POIs the measurement resolves (|P| ≥ 2u), with a warning for each it does not.
 // NOTE: 2u is the ~95 % coverage of a Gaussian: below it the sign is not known.
-fn resolved_pois(e: &[f64; 6], tensor_u: &[f64; 6], warnings: &mut Vec<String>) -> [bool; 3] {
-    let poi_resolved: [bool; 3] = std::array::from_fn(|i| e[3 + i].abs() >= 2.0 * tensor_u[3 + i]);
+fn resolved_pois(e: &[f64; 6], tensor_u: &[f64; 6], determined: &[bool; 6], warnings: &mut Vec<String>) -> [bool; 3] {
+    let poi_resolved: [bool; 3] = std::array::from_fn(|i| determined[3 + i] && e[3 + i].abs() >= 2.0 * tensor_u[3 + i]);
     for i in 0..3 {
-        if !poi_resolved[i] {
+        if determined[3 + i] && !poi_resolved[i] {
             warnings.push(format!(
                 "{} = {:.2e} ± {:.2e} kg·m² is not resolved (|P| < 2u): the measurement cannot tell its sign",
                 ELEMENT_NAMES[3 + i],
@@ -1093,7 +1357,7 @@ fn budget(
         let v = cov6[(i, i)];
         if v > 0.0 { var / v } else { 0.0 }
     };
-    let mut budget: Vec<BudgetRow> = inputs
+    let rows: Vec<BudgetRow> = inputs
         .iter()
         .enumerate()
         .map(|(k, inp)| BudgetRow {
@@ -1101,6 +1365,7 @@ fn budget(
             share: std::array::from_fn(|i| share_of(i, (jf[(i, k)] * inp.u).powi(2))),
         })
         .collect();
+    let mut budget = merge_tilt_rows(rows);
     if let Some(f) = fusion {
         let kp = &f.k * &f.prior_covariance * f.k.transpose();
         budget.push(BudgetRow {
@@ -1111,13 +1376,29 @@ fn budget(
     budget
 }
 
+/// The budget with both tilt angles of an orientation in one row, "axis alignment [O]".
+fn merge_tilt_rows(rows: Vec<BudgetRow>) -> Vec<BudgetRow> {
+    let mut out: Vec<BudgetRow> = Vec::with_capacity(rows.len());
+    for r in rows {
+        match tilt::budget_name(&r.input) {
+            Some(name) => match out.iter_mut().find(|o| o.input == name) {
+                Some(o) => (0..6).for_each(|i| o.share[i] += r.share[i]),
+                None => out.push(BudgetRow { input: name, ..r }),
+            },
+            None => out.push(r),
+        }
+    }
+    out
+}
+
 /// The Monte Carlo summary of the six tensor elements.
-fn mc_summary(m: &MonteCarlo) -> McSummary {
+fn mc_summary(m: &MonteCarlo, determined: &[bool; 6]) -> McSummary {
+    let mask = |i: usize, v: f64| if determined[i] { v } else { f64::NAN };
     McSummary {
         draws: m.draws,
-        value: std::array::from_fn(|i| m.mean[i]),
-        u: std::array::from_fn(|i| m.std[i]),
-        interval95: std::array::from_fn(|i| [m.interval95[i].0, m.interval95[i].1]),
+        value: std::array::from_fn(|i| mask(i, m.mean[i])),
+        u: std::array::from_fn(|i| mask(i, m.std[i])),
+        interval95: std::array::from_fn(|i| [mask(i, m.interval95[i].0), mask(i, m.interval95[i].1)]),
     }
 }
 
@@ -1157,6 +1438,7 @@ pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: O
         .map(|s| s.std_s.max(session.timer_u_s))
         .fold(0.0f64, f64::max);
     (0..6)
+        .filter(|&i| m.determination.determined[i])
         .filter_map(|i| {
             let target = if i < 3 {
                 moi_rel.map(|r| r * m.tensor[i].abs())
@@ -1235,6 +1517,80 @@ mod tests {
             let s: f64 = m.budget.iter().map(|b| b.share[i]).sum();
             assert!((s - 1.0).abs() < 1e-6, "{i}: {s}");
         }
+    }
+
+    /// The axis-alignment share of u against an independent propagation: each
+    /// orientation's axis in the session text turned by ±h about two perpendicular
+    /// directions, the whole session re-measured, the tensor differenced; the
+    /// variance added by `axis_u_deg` is Σ (∂e/∂a)² σ² over the 2 × 6 tilts.
+    #[test]
+    fn axis_alignment_u_matches_finite_differences_of_the_whole_measurement() {
+        let path = Path::new("data/example/session.toml");
+        let base = std::fs::read_to_string(path).unwrap().replace("axis_u_deg = 0.1\n", "");
+        let run = |text: &str| {
+            let s = Session::from_toml(text, path, &LoadOptions::default()).unwrap();
+            measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 }).unwrap()
+        };
+        let sigma = 0.3f64.to_radians();
+        let with_u = base
+            .replace(
+                "tare_set = \"tare-vertical\"",
+                "tare_set = \"tare-vertical\"\naxis_u_deg = 0.3",
+            )
+            .replace(
+                "tare_set = \"tare-horizontal\"",
+                "tare_set = \"tare-horizontal\"\naxis_u_deg = 0.3",
+            )
+            .replace(
+                "tare_set = \"tare-45deg\"",
+                "tare_set = \"tare-45deg\"\naxis_u_deg = 0.3",
+            );
+        let (m0, m1) = (run(&base), run(&with_u));
+        let s0 = Session::from_toml(&base, path, &LoadOptions::default()).unwrap();
+        let mut var = [0.0f64; 6];
+        let h = 1e-4;
+        for o in &s0.orientations {
+            let u = o.axis_g;
+            let helper = Vector3::new(0.23, -0.61, 0.76);
+            let e1 = u.cross(&helper).normalize();
+            let e2 = u.cross(&e1);
+            let line = base
+                .lines()
+                .skip_while(|l| *l != format!("name = \"{}\"", o.name))
+                .find(|l| l.starts_with("axis = "))
+                .unwrap()
+                .to_string();
+            for e in [e1, e2] {
+                let at = |sign: f64| {
+                    let v = (u + sign * h * e).normalize();
+                    let text = base.replacen(&line, &format!("axis = [{:e}, {:e}, {:e}]", v.x, v.y, v.z), 1);
+                    run(&text).tensor
+                };
+                let (p, m) = (at(1.0), at(-1.0));
+                for i in 0..6 {
+                    var[i] += ((p[i] - m[i]) / (2.0 * h) * sigma).powi(2);
+                }
+            }
+        }
+        for i in 0..6 {
+            let expected = (m0.tensor_u[i].powi(2) + var[i]).sqrt();
+            assert!(
+                (m1.tensor_u[i] / expected - 1.0).abs() < 1e-3,
+                "{}: {} vs independent {}",
+                ELEMENT_NAMES[i],
+                m1.tensor_u[i],
+                expected
+            );
+        }
+        // The POIs of 45° axes are the ones it moves (×1.4–1.5 at 0.1°, docs/measurement.md).
+        assert!(m1.tensor_u[4] > 1.5 * m0.tensor_u[4]);
+        assert!(
+            m1.budget
+                .iter()
+                .any(|b| b.input == "axis alignment [Axz]" && b.share[4] > 0.3)
+        );
+        let shares: f64 = m1.budget.iter().map(|b| b.share[4]).sum();
+        assert!((shares - 1.0).abs() < 1e-6, "{shares}");
     }
 
     #[test]

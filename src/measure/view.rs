@@ -61,14 +61,18 @@ pub struct InertiaView<'a> {
     pub covariance: [[f64; 6]; 6],
     pub mc: Option<&'a McSummary>,
     pub poi_resolved: [bool; 3],
+    /// Per element of `order`: determined by the orientations (a partial measurement
+    /// has `null` values, u, MC and covariance rows for the others).
+    pub determined: [bool; 6],
     pub chi2: Option<Chi2View>,
 }
 
-/// The least-squares χ² over redundant orientations.
+/// The χ² of redundant orientations against the residuals' own covariance.
 #[derive(Debug, Serialize)]
 pub struct Chi2View {
     pub value: f64,
     pub dof: usize,
+    pub p: f64,
 }
 
 /// The CAD prior: `{"used": false}` without one, the comparison with one.
@@ -169,7 +173,12 @@ fn inertia_view(m: &Measurement) -> InertiaView<'_> {
         covariance: m.covariance,
         mc: m.mc.as_ref(),
         poi_resolved: m.poi_resolved,
-        chi2: m.chi2.map(|(value, dof)| Chi2View { value, dof }),
+        determined: m.determination.determined,
+        chi2: m.chi2.as_ref().map(|c| Chi2View {
+            value: c.value,
+            dof: c.dof,
+            p: c.p,
+        }),
     }
 }
 

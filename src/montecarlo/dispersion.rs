@@ -124,15 +124,16 @@ impl MeasuredMassProperties {
         std::array::from_fn(|k| self.covariance[(k, k)].max(0.0).sqrt())
     }
 
-    /// Draws a physically valid (tensor, mass); returns the number of rejected draws.
-    /// The first attempt takes seven normals from `rng`, every redraw after a
-    /// rejection takes them from `retry`, so `rng`'s later numbers do not depend on how
-    /// many draws were rejected.
-    ///
-    /// NOTE: after 10 000 consecutive rejections the mean itself is returned and the
-    /// count reports it: the covariance is then far too wide for the tensor and the
-    /// study's rejection count makes that visible.
-    pub fn draw<R: Rng + ?Sized, Q: Rng + ?Sized>(&self, rng: &mut R, retry: &mut Q) -> (Matrix3<f64>, f64, u32) {
+    /// Draws a physically valid (tensor, mass) and the number of rejected draws before
+    /// it; `None` when [`MAX_REDRAWS`] draws in a row were all non-physical. The first
+    /// attempt takes seven normals from `rng`, every redraw after a rejection takes them
+    /// from `retry`, so `rng`'s later numbers do not depend on how many draws were
+    /// rejected.
+    pub fn draw<R: Rng + ?Sized, Q: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        retry: &mut Q,
+    ) -> (Option<(Matrix3<f64>, f64)>, u32) {
         let mut rejected = 0u32;
         loop {
             let z = if rejected == 0 {
@@ -143,20 +144,22 @@ impl MeasuredMassProperties {
             let x = self.mean + self.factor * z;
             let j = tensor_from_elements(&[x[0], x[1], x[2], x[3], x[4], x[5]]);
             if x[6] > 0.0 && check_physical(&j).is_ok() {
-                return (j, x[6], rejected);
+                return (Some((j, x[6])), rejected);
             }
             rejected += 1;
-            if rejected >= 10_000 {
-                let m = self.mean;
-                return (
-                    tensor_from_elements(&[m[0], m[1], m[2], m[3], m[4], m[5]]),
-                    m[6],
-                    rejected,
-                );
+            if rejected >= MAX_REDRAWS {
+                return (None, rejected);
             }
         }
     }
 }
+
+/// Most consecutive non-physical mass-property draws of one run before the run is
+/// given up (its angles NaN: it fails the verdict, never falls back to the mean).
+// NOTE: at a 1 % rejection share (the verdict's limit) 1000 rejections in a row have
+// probability 1e-2000; a run that reaches it samples a covariance far too wide for the
+// tensor, which the `rejected_draws` row already fails.
+pub const MAX_REDRAWS: u32 = 1000;
 
 /// Which mass-property model a study uses.
 #[derive(Debug, Clone, PartialEq)]
@@ -201,6 +204,10 @@ pub struct RunInputs {
     pub init: EjectionInit,
     /// Rejected mass-property draws before this one.
     pub rejections: u32,
+    /// `false` when no physical mass-property draw was found ([`MAX_REDRAWS`]): the
+    /// tensor and mass are then the model's mean, only so that the run can be laid
+    /// out, and the run's angles are NaN.
+    pub mass_drawn: bool,
 }
 
 impl DispersionModel {
@@ -241,7 +248,7 @@ impl DispersionModel {
         let uf = self.uf;
         let mut n = || -> f64 { rng.sample(StandardNormal) };
         // Mass properties (inertia_variability).
-        let (tensor, mass, rejections) = match &self.mass {
+        let (tensor, mass, rejections, mass_drawn) = match &self.mass {
             MassModel::Thesis(t) => {
                 let z: [f64; 7] = std::array::from_fn(|_| n());
                 let [ixx, iyy, izz, ixy, ixz, iyz] = t.thesis_elements;
@@ -260,12 +267,29 @@ impl DispersionModel {
                         ),
                         t.mass_kg * (1.0 + t.mass_error * rc * z[6]),
                         0,
+                        true,
                     )
                 } else {
-                    (tensor_from_thesis_elements(ixx, iyy, izz, ixy, ixz, iyz), t.mass_kg, 0)
+                    (
+                        tensor_from_thesis_elements(ixx, iyy, izz, ixy, ixz, iyz),
+                        t.mass_kg,
+                        0,
+                        true,
+                    )
                 }
             }
-            MassModel::Measured(m) => m.draw(rng, retry),
+            MassModel::Measured(m) => match m.draw(rng, retry) {
+                (Some((j, mass)), r) => (j, mass, r, true),
+                (None, r) => {
+                    let x = m.mean;
+                    (
+                        tensor_from_elements(&[x[0], x[1], x[2], x[3], x[4], x[5]]),
+                        x[6],
+                        r,
+                        false,
+                    )
+                }
+            },
         };
         let mut u = || -> f64 { rng.random::<f64>() };
         // Angular-rate perturbation (ang_rate_pert).
@@ -327,6 +351,7 @@ impl DispersionModel {
                 position_i_m: self.position_i_m,
             },
             rejections,
+            mass_drawn,
         }
     }
 }
@@ -415,7 +440,8 @@ mod tests {
         let mut x = Vec::new();
         let mut y = Vec::new();
         for i in 0..n {
-            let (j, _, rej) = m.draw(&mut run_rng(1, i), &mut retry_rng(1, i));
+            let (drawn, rej) = m.draw(&mut run_rng(1, i), &mut retry_rng(1, i));
+            let (j, _) = drawn.unwrap();
             assert_eq!(rej, 0);
             x.push(j[(0, 0)]);
             y.push(j[(1, 1)]);
@@ -429,7 +455,7 @@ mod tests {
         wide[2][2] = (0.01f64).powi(2);
         let m = MeasuredMassProperties::new([0.01, 0.01, 0.0195, 0.0, 0.0, 0.0], wide, 3.4, 0.0).unwrap();
         let total: u32 = (0..1000)
-            .map(|i| m.draw(&mut run_rng(2, i), &mut retry_rng(2, i)).2)
+            .map(|i| m.draw(&mut run_rng(2, i), &mut retry_rng(2, i)).1)
             .sum();
         assert!(total > 100, "rejections {total}");
         // Not PSD.

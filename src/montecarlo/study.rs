@@ -71,6 +71,23 @@ pub struct RunRecord {
     pub non_major_axis: bool,
 }
 
+impl RunRecord {
+    /// The record of run `index` from its (κ_max, β_max, drift) and its inputs: a run
+    /// without a physical mass-property draw has NaN angles, so it is counted as
+    /// non-finite and fails the verdict rather than passing on the mean tensor.
+    fn new(index: u64, (kappa, beta, drift): (f64, f64, f64), inputs: &RunInputs, frame: &PrincipalFrame) -> Self {
+        let angle = |v: f64| if inputs.mass_drawn { v } else { f64::NAN };
+        Self {
+            index,
+            kappa_max_deg: angle(kappa),
+            beta_max_deg: angle(beta),
+            quat_norm_drift: drift,
+            rejections: inputs.rejections,
+            non_major_axis: spin_axis_kind(frame) != SpinAxisKind::Major,
+        }
+    }
+}
+
 /// A study definition: how to draw a run and how to propagate it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {
@@ -162,14 +179,12 @@ impl Study {
                 &self.settings,
             ),
         };
-        RunRecord {
+        RunRecord::new(
             index,
-            kappa_max_deg: r.kappa_max_deg,
-            beta_max_deg: r.beta_max_deg,
-            quat_norm_drift: r.quat_norm_drift,
-            rejections: inputs.rejections,
-            non_major_axis: spin_axis_kind(&pf) != SpinAxisKind::Major,
-        }
+            (r.kappa_max_deg, r.beta_max_deg, r.quat_norm_drift),
+            &inputs,
+            &pf,
+        )
     }
 
     /// Whether runs can take the batched RK4 hot loop (rotational, RK4, no moment).
@@ -208,13 +223,14 @@ impl Study {
             self.settings.t_final_s,
             self.settings.dt_s,
         );
-        std::array::from_fn(|l| RunRecord {
-            index: index(l),
-            kappa_max_deg: r[l].kappa_max_deg,
-            beta_max_deg: r[l].beta_max_deg,
-            quat_norm_drift: r[l].quat_norm_drift,
-            rejections: inputs[l].rejections,
-            non_major_axis: spin_axis_kind(&frames[l]) != SpinAxisKind::Major,
+        std::array::from_fn(|l| {
+            let o = &r[l];
+            RunRecord::new(
+                index(l),
+                (o.kappa_max_deg, o.beta_max_deg, o.quat_norm_drift),
+                &inputs[l],
+                &frames[l],
+            )
         })
     }
 
@@ -396,6 +412,17 @@ impl StudyStats {
         }
     }
 
+    /// The share of all mass-property draws that were non-physical and rejected:
+    /// rejections / (runs + rejections) (each run keeps one draw).
+    pub fn rejected_share(&self) -> f64 {
+        let all = self.runs + self.rejections;
+        if all == 0 {
+            0.0
+        } else {
+            self.rejections as f64 / all as f64
+        }
+    }
+
     /// What a reader of these statistics must be told: non-major-axis runs, rejected
     /// draws, non-finite runs, quaternion drift, and a percentile the run count cannot
     /// bound. Every command that runs a study shows these.
@@ -409,10 +436,21 @@ impl StudyStats {
             ));
         }
         if self.rejections > 0 {
-            w.push(format!(
-                "{} non-physical mass-property draws were rejected",
-                self.rejections
-            ));
+            let (share, limit) = (
+                100.0 * self.rejected_share(),
+                100.0 * crate::verdict::MAX_REJECTED_SHARE,
+            );
+            w.push(if share > limit {
+                format!(
+                    "too many non-physical mass-property draws: {} rejected, {share:.3} % of all draws (the verdict fails above {limit} %): the mass-property covariance reaches tensors no body can have, so the study cannot sample it — check the input uncertainties",
+                    self.rejections
+                )
+            } else {
+                format!(
+                    "{} non-physical mass-property draws were rejected ({share:.3} % of all draws, within the {limit} % the verdict allows)",
+                    self.rejections
+                )
+            });
         }
         if self.non_finite_runs > 0 {
             w.push(format!(

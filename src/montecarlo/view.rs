@@ -21,6 +21,8 @@ pub struct SimulationView<'a> {
     pub passes: bool,
     pub requirements: RequirementsView,
     pub rejections: u64,
+    /// Rejected non-physical draws over all draws (the `rejected_draws` row, as a share).
+    pub rejected_draws: f64,
     pub non_major_axis_runs: u64,
     pub max_quat_norm_drift: f64,
     pub non_finite_runs: u64,
@@ -68,6 +70,7 @@ impl<'a> SimulationView<'a> {
                 level: req.level.key(),
             },
             rejections: stats.rejections,
+            rejected_draws: stats.rejected_share(),
             non_major_axis_runs: stats.non_major_axis_runs,
             max_quat_norm_drift: stats.max_quat_norm_drift,
             non_finite_runs: stats.non_finite_runs,

@@ -22,8 +22,9 @@ pub struct Warning {
 /// (phrase, severity): the first phrase a warning contains decides; else medium.
 // NOTE: high = the numbers may be wrong (inconsistent data, an unstable spin axis,
 // non-finite runs); medium = a stated limitation; low = information.
-const RULES: [(&str, Severity); 17] = [
+const RULES: [(&str, Severity); 18] = [
     ("inconsistent", Severity::High),
+    ("too many non-physical", Severity::High),
     ("mountings disagree", Severity::High),
     ("is not the largest principal moment", Severity::High),
     ("non-major principal axis", Severity::High),
