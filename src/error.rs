@@ -109,6 +109,9 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
         {
             return at(path, None, None);
         }
+        if let Some(l) = err.downcast_ref::<crate::lab::LabError>() {
+            return at(l.path(), None, l.key());
+        }
         if err.downcast_ref::<DesignError>().is_some() {
             return Location::default();
         }

@@ -24,15 +24,19 @@
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
 //! | [`io`] | BOM-tolerant reading, editor line numbers, atomic writing, input guards |
 //! | [`error`] | the file, line and key an error names |
+//! | [`lab`] | the lab database: sessions, calibrations, payload lineage, control charts |
+//! | [`date`] | calendar dates of sessions and certificates |
 //! | [`verdict`] | the one verdict: every requirement row, pass or fail |
 //! | [`validation`] | the thesis verification cases |
 //!
 
 pub mod balance;
+pub mod date;
 pub mod dynamics;
 pub mod error;
 pub mod inertia;
 pub mod io;
+pub mod lab;
 pub mod mass_properties;
 pub mod measure;
 pub mod montecarlo;

@@ -42,6 +42,11 @@ pub struct Args {
     /// Exclude a reading, as SET:LINE (repeatable).
     #[arg(long, value_name = "SET:LINE")]
     pub exclude: Vec<String>,
+    /// Record the session in this lab database and judge it against the lab's history
+    /// (default: $SPINBAL_LAB; neither: nothing is recorded). A failed record leaves the
+    /// measurement's output whole and exits 1.
+    #[arg(long, value_name = "FILE")]
+    pub lab: Option<PathBuf>,
 }
 
 /// Loads and measures a session per the common arguments.
@@ -256,7 +261,16 @@ fn print_consistency(m: &Measurement) {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let (s, m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, args.seed)?;
+    let (s, mut m) = load_and_measure(&args.session, &args.exclude, args.mc_draws, args.seed)?;
+    let lab_path = super::lab::lab_path(args.lab.as_deref());
+    // The measurement is complete before the lab is opened: a lab that cannot be read
+    // or written costs the record, never the measurement (docs/lab.md).
+    let lab = lab_path.as_deref().map(|p| spinbal::lab::record_measurement(p, &s, &m));
+    match &lab {
+        Some(Ok(r)) => m.warnings.extend(r.warnings.iter().cloned()),
+        Some(Err(e)) => m.warnings.push(format!("lab: the session was not recorded: {e}")),
+        None => {}
+    }
     for w in &m.warnings {
         eprintln!("warning: {w}");
     }
@@ -276,9 +290,69 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         eprintln!("wrote {} readings plots into {}", files.len(), dir.display());
     }
     if args.json {
-        print_json(&measurement_json(&s, &m))?;
+        let mut doc = measurement_json(&s, &m);
+        if let (Some(p), Some(r), Some(obj)) = (&lab_path, &lab, doc.as_object_mut()) {
+            obj.insert("lab".into(), lab_json(p, r));
+        }
+        print_json(&doc)?;
     } else {
         print_summary(&s, &m);
+        if let (Some(p), Some(Ok(r))) = (&lab_path, &lab) {
+            outln!("{}", lab_line(p, r));
+        }
     }
-    Ok(Outcome::Ok)
+    Ok(match lab {
+        Some(Err(e)) => {
+            eprintln!("spinbal: error: lab: not recorded: {e}");
+            Outcome::NotRecorded
+        }
+        _ => Outcome::Ok,
+    })
+}
+
+/// `measure --json`'s `lab`: what was recorded where, or why not.
+fn lab_json(
+    path: &std::path::Path,
+    r: &Result<spinbal::lab::MeasureRecord, spinbal::lab::LabError>,
+) -> serde_json::Value {
+    match r {
+        Ok(r) => serde_json::json!({
+            "file": path.display().to_string(),
+            "recorded": true,
+            "new": r.recorded.new,
+            "version": r.recorded.version,
+            "created": r.created,
+            "warnings": r.warnings.len(),
+            "error": null,
+        }),
+        Err(e) => serde_json::json!({
+            "file": path.display().to_string(),
+            "recorded": false,
+            "new": false,
+            "version": null,
+            "created": false,
+            "warnings": 0,
+            "error": e.to_string(),
+        }),
+    }
+}
+
+/// The summary's last line: the record.
+fn lab_line(path: &std::path::Path, r: &spinbal::lab::MeasureRecord) -> String {
+    let created = if r.created { " (created it)" } else { "" };
+    if r.recorded.new {
+        format!(
+            "lab: recorded in {}{created} as version {} of this session; {} lab warning(s)",
+            path.display(),
+            r.recorded.version,
+            r.warnings.len()
+        )
+    } else {
+        format!(
+            "lab: already recorded in {} (version {}, the same files); {} lab warning(s)",
+            path.display(),
+            r.recorded.version,
+            r.warnings.len()
+        )
+    }
 }

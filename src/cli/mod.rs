@@ -17,6 +17,7 @@ mod bench;
 mod completions;
 mod demo;
 mod enter;
+mod lab;
 mod measure;
 mod output;
 mod plan;
@@ -35,6 +36,8 @@ pub enum Outcome {
     Ok,
     /// A checked requirement failed; exit 1 only under `--strict`.
     RequirementFailed { strict: bool },
+    /// The command's output is complete but its `--lab` record failed: exit 1.
+    NotRecorded,
 }
 
 #[derive(Parser)]
@@ -47,7 +50,8 @@ honest uncertainty, designs balance-weight installations for the payload's threa
 holes, and checks every candidate with a Monte Carlo 6-DOF ejection simulation against \
 the coning and B-field pointing requirements.\n\n\
 Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok, \
-1 requirement failed (with --strict), 2 bad input or usage.",
+1 requirement failed (with --strict) or the --lab record failed (the output is complete), \
+2 bad input or usage.",
     after_help = "EXAMPLES:\n  spinbal demo                                   # the whole job on the shipped example\n  \
 spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
 spinbal measure sessions/SN-2/session.toml\n  \
@@ -91,6 +95,7 @@ enum Command {
     Simulate(simulate::Args),
     Validate(validate::Args),
     Verify(verify::Args),
+    Lab(lab::Args),
     Bench(bench::Args),
     Completions(completions::Args),
 }
@@ -172,9 +177,11 @@ pub fn main() -> ExitCode {
         Command::Template(a) => template::run(a),
         Command::Validate(a) => validate::run(a),
         Command::Verify(a) => verify::run(a),
+        Command::Lab(a) => lab::run(a),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::NotRecorded) => ExitCode::from(1),
         Ok(Outcome::RequirementFailed { strict }) => {
             if strict {
                 ExitCode::from(1)

@@ -85,6 +85,9 @@ pub struct Info {
     pub date: String,
     #[serde(default)]
     pub operator: String,
+    /// Who checked the session (lab records, docs/lab.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checked_by: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -111,6 +114,8 @@ struct TableSpec {
     stiffness_u: Option<f64>,
     calibration: Option<CalibrationSpec>,
     period_range_s: Option<[f64; 2]>,
+    pendulum_id: Option<String>,
+    timer_id: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -120,6 +125,9 @@ struct CalibrationSpec {
     inertia_u_kg_m2: f64,
     empty_set: String,
     loaded_set: String,
+    certificate: Option<String>,
+    /// A TOML date or a "YYYY-MM-DD" string.
+    certificate_due: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -217,6 +225,18 @@ pub struct Session {
     pub warnings: Vec<String>,
     /// The checked `[prior]`, if any.
     pub prior: Option<crate::measure::prior::Prior>,
+    /// The instruments and the calibration certificate (lab records).
+    pub instruments: Instruments,
+}
+
+/// `[table] pendulum_id`, `timer_id` and `[table.calibration] certificate`,
+/// `certificate_due`: what the lab database records (docs/lab.md).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Instruments {
+    pub pendulum_id: Option<String>,
+    pub timer_id: Option<String>,
+    pub certificate: Option<String>,
+    pub certificate_due: Option<crate::date::Date>,
 }
 
 /// Options of [`Session::load`].
@@ -406,6 +426,7 @@ impl Session {
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut warnings = Vec::new();
         let stiffness = check_table(&f.table, path)?;
+        let instruments = check_instruments(&f.table, path)?;
         let fixtures = check_fixtures(&f.fixture, path)?;
         let orientations = check_orientations(&f.orientation, &fixtures, path, &mut warnings)?;
         let (mass, com) = check_mass_and_com(&f, path, &mut warnings)?;
@@ -437,6 +458,7 @@ impl Session {
             readings: periods.readings,
             warnings,
             prior: f.prior.as_ref().map(|p| p.check(path)).transpose()?,
+            instruments,
         })
     }
 }
@@ -495,6 +517,33 @@ fn check_table(t: &TableSpec, path: &Path) -> Result<Stiffness, SessionError> {
         ));
     }
     Ok(stiffness)
+}
+
+/// The instrument ids and the certificate; `certificate_due` a date `YYYY-MM-DD`.
+fn check_instruments(t: &TableSpec, path: &Path) -> Result<Instruments, SessionError> {
+    const KEY: &str = "table.calibration.certificate_due";
+    let cal = t.calibration.as_ref();
+    let due = match cal.and_then(|c| c.certificate_due.as_ref()) {
+        None => None,
+        Some(toml::Value::String(text)) => Some(
+            text.parse()
+                .map_err(|e: crate::date::DateError| key_err(path, KEY, format!("\"{text}\""), &e.to_string()))?,
+        ),
+        // NOTE: an unquoted TOML date (`certificate_due = 2027-03-01`) is read by its
+        // text; a time of day or an offset makes it no plain date.
+        Some(toml::Value::Datetime(dt)) => Some(
+            dt.to_string()
+                .parse()
+                .map_err(|e: crate::date::DateError| key_err(path, KEY, dt.to_string(), &e.to_string()))?,
+        ),
+        Some(other) => return Err(key_err(path, KEY, other.to_string(), "must be a date YYYY-MM-DD")),
+    };
+    Ok(Instruments {
+        pendulum_id: t.pendulum_id.clone(),
+        timer_id: t.timer_id.clone(),
+        certificate: cal.and_then(|c| c.certificate.clone()),
+        certificate_due: due,
+    })
 }
 
 /// `table.timer_u_s`: a non-negative number of seconds, and not milliseconds.

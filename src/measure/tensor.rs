@@ -210,6 +210,9 @@ pub struct Measurement {
     /// Full CoM covariance (m²).
     pub com_covariance_m2: [[f64; 3]; 3],
     pub stiffness_nm_per_rad: Uncertain,
+    /// The empty table's MOI k T_0² / 4π² (kg·m²), when calibrated in the session.
+    #[serde(skip)]
+    pub empty_table_kg_m2: Option<Uncertain>,
     /// Fixture setup MOIs (name, value, u).
     pub setups: Vec<(String, Uncertain)>,
     pub orientations: Vec<OrientationResult>,
@@ -483,6 +486,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
         }),
         com_covariance_m2: std::array::from_fn(|i| std::array::from_fn(|k| cov_f[(7 + i, 7 + k)])),
         stiffness_nm_per_rad,
+        empty_table_kg_m2: empty_table(&model, &x, &cov),
         setups,
         orientations,
         tensor: e,
@@ -908,6 +912,21 @@ fn stiffness_and_tares(
         u: k_lin.u()[0],
     };
     (k, setups)
+}
+
+/// The empty table's MOI with its uncertainty: only a session that calibrates has an
+/// empty-table period set.
+fn empty_table(model: &Model, x: &DVector<f64>, cov: &DMatrix<f64>) -> Option<Uncertain> {
+    let (e, _) = model.cal_sets.filter(|_| model.calibrated)?;
+    let l = propagate_linear(
+        &|x| DVector::from_vec(vec![model.stiffness(x) * x[e] * x[e] / FOUR_PI2]),
+        x,
+        cov,
+    );
+    Some(Uncertain {
+        value: l.value[0],
+        u: l.u()[0],
+    })
 }
 
 /// Monte Carlo propagation of the ten-entry state (none below two draws).

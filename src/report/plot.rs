@@ -494,6 +494,139 @@ pub fn readings_svg(set: &str, periods_s: &[f64]) -> Result<String, PlotError> {
     Ok(svg)
 }
 
+/// One point of a control chart: its value and u, the limits it was judged against
+/// (centre, lower, upper; `None` before the chart has enough history) and whether a
+/// run rule flagged it.
+pub struct ChartPoint {
+    pub value: f64,
+    pub u: f64,
+    pub limits: Option<(f64, f64, f64)>,
+    pub flagged: bool,
+}
+
+/// An individuals control chart: the points in date order with ±u bars, each point's
+/// centre and limits as steps (they come from the points before it), flagged points
+/// as large red rings; the x axis numbers the points as the table beside it does.
+pub fn control_chart_svg(title: &str, y_label: &str, points: &[ChartPoint]) -> Result<String, PlotError> {
+    let n = points.len().max(1);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in points {
+        for y in [p.value - p.u, p.value + p.u] {
+            if y.is_finite() {
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+        }
+        if let Some((_, l, u)) = p.limits {
+            lo = lo.min(l);
+            hi = hi.max(u);
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        lo = 0.0;
+        hi = 1.0;
+    }
+    // NOTE: 10 % of the span as margin (or 1e-9 of the value when every point agrees)
+    // keeps the points and limits off the frame.
+    let pad = ((hi - lo) * 0.1).max(hi.abs() * 1e-9).max(f64::MIN_POSITIVE);
+    let (cp, cl, cf) = (PALETTE[1], RGBColor(90, 90, 90), PALETTE[0]);
+    let legend = [
+        LegendEntry {
+            label: "value ± u, in date order".into(),
+            swatch: Swatch::Line(cp),
+        },
+        LegendEntry {
+            label: "centre (mean of the earlier points)".into(),
+            swatch: Swatch::Line(cl),
+        },
+        LegendEntry {
+            label: "limits: centre ± 2.66 MR̄ of the earlier points".into(),
+            swatch: Swatch::Line(cf),
+        },
+        LegendEntry {
+            label: "out of control (ringed)".into(),
+            swatch: Swatch::Bar(cf),
+        },
+    ];
+    // NOTE: 300 px: one chart per quantity, two to a printed page with their tables.
+    let plot_h = 300;
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (WIDTH_PX, plot_h + legend_height(legend.len()))).into_drawing_area();
+        root.fill(&WHITE).map_err(err(title))?;
+        let (top, bottom) = root.split_vertically(plot_h);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(title, font(TITLE_PX))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(96)
+            .build_cartesian_2d(0.5..(n as f64 + 0.5), (lo - pad)..(hi + pad))
+            .map_err(err(title))?;
+        chart
+            .configure_mesh()
+            .x_desc("point (date order, as in the table)")
+            .y_desc(y_label)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_labels(n.min(20))
+            .y_label_formatter(&|y| format!("{y:.5e}"))
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(AXIS_PX))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err(title))?;
+        // Each point's limits as a step from half a point before it to half after.
+        for (i, p) in points.iter().enumerate() {
+            let Some((c, l, u)) = p.limits else { continue };
+            let x = [i as f64 + 0.5, i as f64 + 1.5];
+            chart
+                .draw_series(LineSeries::new(x.map(|x| (x, c)), cl.stroke_width(2)))
+                .map_err(err(title))?;
+            for y in [l, u] {
+                chart
+                    .draw_series(LineSeries::new(x.map(|x| (x, y)), cf.mix(0.7).stroke_width(2)))
+                    .map_err(err(title))?;
+            }
+        }
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().enumerate().map(|(i, p)| (i as f64 + 1.0, p.value)),
+                cp.mix(0.5).stroke_width(1),
+            ))
+            .map_err(err(title))?;
+        for (i, p) in points.iter().enumerate() {
+            let x = i as f64 + 1.0;
+            chart
+                .draw_series(LineSeries::new(
+                    [(x, p.value - p.u), (x, p.value + p.u)],
+                    cp.stroke_width(1),
+                ))
+                .map_err(err(title))?;
+        }
+        chart
+            .draw_series(points.iter().enumerate().map(|(i, p)| {
+                Circle::new(
+                    (i as f64 + 1.0, p.value),
+                    4,
+                    if p.flagged { cf.filled() } else { cp.filled() },
+                )
+            }))
+            .map_err(err(title))?;
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| p.flagged)
+                    .map(|(i, p)| Circle::new((i as f64 + 1.0, p.value), 10, cf.stroke_width(3))),
+            )
+            .map_err(err(title))?;
+        draw_legend(&bottom, &legend, title)?;
+        root.present().map_err(err(title))?;
+    }
+    Ok(svg)
+}
+
 /// A hole on the hole map.
 pub struct MapHole<'a> {
     /// Hole id.

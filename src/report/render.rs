@@ -181,7 +181,7 @@ impl Document {
 }
 
 /// The stylesheet, screen and print (`@media print`, `@page`).
-const CSS: &str = include_str!("report.css");
+pub(crate) const CSS: &str = include_str!("report.css");
 
 /// The report as one self-contained HTML document.
 pub fn html(doc: &Document) -> String {
