@@ -9,6 +9,7 @@ mod errors;
 mod faults;
 mod fuzz;
 mod hostile;
+mod lab;
 mod measure;
 mod plan;
 mod plan_design;

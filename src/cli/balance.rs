@@ -63,6 +63,11 @@ pub struct Args {
     /// `report --strict`).
     #[arg(long)]
     pub strict: bool,
+    /// Record the session and this command's result in the payload's lineage in this
+    /// lab database (default: $SPINBAL_LAB; neither: nothing is recorded). A failed
+    /// record leaves the output whole and exits 1.
+    #[arg(long, value_name = "FILE")]
+    pub lab: Option<PathBuf>,
 }
 
 /// Writes the hole-map and histogram SVGs for an outcome.
@@ -125,11 +130,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         print_tables(&hw, &o, hw.requirements.level);
         outln!("({:.2} s)", t0.elapsed().as_secs_f64());
     }
-    Ok(if o.passes() {
+    let lab = super::lab::lab_path(args.lab.as_deref()).map(|p| {
+        let event = spinbal::lab::record::balance_event(&session, &hw, &o);
+        spinbal::lab::record_events(&p, &[(&session, &m)], &[event])
+    });
+    let outcome = if o.passes() {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }
-    })
+    };
+    Ok(super::lab::after_record(lab, outcome))
 }
 
 /// A trim's bench actions, per candidate, before the resulting configurations.

@@ -117,7 +117,7 @@ struct ChartArgs {
 /// A payload's lineage: measure, balance, report, verify, in time order.
 #[derive(clap::Args)]
 struct HistoryArgs {
-    /// The `[session] payload`, or a part of it that names one payload (a serial number).
+    /// The `[session] payload`, or a word of it (a serial number: every payload holding it).
     payload: String,
     /// The lab database (default: $SPINBAL_LAB).
     #[arg(long, value_name = "FILE")]

@@ -76,6 +76,11 @@ pub struct Args {
     /// Paper size of report.pdf.
     #[arg(long, value_enum, default_value_t = PaperArg::A4, requires = "pdf")]
     pub paper: PaperArg,
+    /// Record the session and this command's result in the payload's lineage in this
+    /// lab database (default: $SPINBAL_LAB; neither: nothing is recorded). A failed
+    /// record leaves the output whole and exits 1.
+    #[arg(long, value_name = "FILE")]
+    pub lab: Option<PathBuf>,
 }
 
 /// `--paper`.
@@ -98,7 +103,10 @@ impl From<PaperArg> for Paper {
 pub struct Produced {
     pub out: PathBuf,
     pub hw: Hardware,
+    pub session: spinbal::measure::session::Session,
     pub measurement: spinbal::measure::Measurement,
+    /// The verification's verdict, when the report has one.
+    pub verified: Option<bool>,
     pub outcome: workflow::Outcome,
     /// `report.json`'s document, for `--json`.
     pub json: serde_json::Value,
@@ -170,6 +178,7 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         extra_inputs,
         verification: verification.map(|(_, v)| v),
     };
+    let verified = data.verification.as_ref().map(|v| v.view.consistent);
     let built = build(&data)?;
     let outputs: Vec<PathBuf> = built.files.iter().map(|(n, _)| r.out.join(n)).collect();
     spinbal::io::refuse_overwriting_inputs(
@@ -185,7 +194,9 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         out: r.out.to_path_buf(),
         json: built.json,
         hw,
+        session: s,
         measurement: m,
+        verified,
         outcome: o,
     })
 }
@@ -266,9 +277,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             p.out.join("report.html").display()
         );
     }
-    Ok(if passes {
+    let lab = super::lab::lab_path(args.lab.as_deref()).map(|path| {
+        spinbal::lab::record::report_event(&p.session, &p.outcome, &p.out, p.verified)
+            .and_then(|event| spinbal::lab::record_events(&path, &[(&p.session, &p.measurement)], &[event]))
+    });
+    let outcome = if passes {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }
-    })
+    };
+    Ok(super::lab::after_record(lab, outcome))
 }

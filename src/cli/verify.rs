@@ -47,6 +47,11 @@ pub struct Args {
     /// Exit 1 when the installation is inconsistent with the re-measurement.
     #[arg(long)]
     pub strict: bool,
+    /// Record the session and this command's result in the payload's lineage in this
+    /// lab database (default: $SPINBAL_LAB; neither: nothing is recorded). A failed
+    /// record leaves the output whole and exits 1.
+    #[arg(long, value_name = "FILE")]
+    pub lab: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -76,11 +81,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         print_view(&view);
     }
-    Ok(if v.consistent {
+    let lab = super::lab::lab_path(args.lab.as_deref()).map(|p| {
+        let event = spinbal::lab::record::verify_event(&bs, &as_, &view);
+        spinbal::lab::record_events(&p, &[(&bs, &bm), (&as_, &am)], &[event])
+    });
+    let outcome = if v.consistent {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }
-    })
+    };
+    Ok(super::lab::after_record(lab, outcome))
 }
 
 fn print_view(v: &spinbal::balance::verify::VerificationView) {

@@ -71,13 +71,6 @@ pub enum LabError {
         #[source]
         source: std::io::Error,
     },
-    /// A part of a payload name that names several payloads.
-    #[error("{path}: payload \"{payload}\" matches several payloads: {}: give the whole name", matches.join("; "))]
-    Ambiguous {
-        path: PathBuf,
-        payload: String,
-        matches: Vec<String>,
-    },
     /// A stored JSON column that does not read back (a damaged record).
     #[error("{path}: a stored record does not read back ({message})")]
     Stored { path: PathBuf, message: String },
@@ -94,7 +87,6 @@ impl LabError {
             | LabError::Newer { path, .. }
             | LabError::Sqlite { path, .. }
             | LabError::File { path, .. }
-            | LabError::Ambiguous { path, .. }
             | LabError::Stored { path, .. } => path,
             LabError::SessionDate { session, .. } => session,
         }

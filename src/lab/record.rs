@@ -553,7 +553,8 @@ pub fn verify_event(before: &Session, after: &Session, v: &crate::balance::verif
         }
     };
     EventRecord {
-        payload: after.info.payload.clone(),
+        // The payload whose installation is verified: as the before session names it.
+        payload: before.info.payload.clone(),
         kind: EventKind::Verify,
         when: crate::date::now_utc_rfc3339(),
         session_key: Some(session_key(&after.path)),

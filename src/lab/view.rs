@@ -186,54 +186,52 @@ impl Lab {
         Ok(out)
     }
 
-    /// The events of a payload, in time order. `payload` is the `[session] payload`
-    /// text, or a part of it (a serial number) that names one payload only.
+    /// The events of a payload, in time order: of every payload whose name is
+    /// `payload` or holds it as a whole word (a serial number: `SN-EX1` finds
+    /// "ASSP secondary payload SN-EX1" and its "…, after balance weights", not SN-EX10).
     pub fn history(&self, payload: &str) -> Result<HistoryView, LabError> {
         let err = |what: &'static str| move |e| sqlite_err(&self.path, what, e);
-        let mut names: Vec<String> = self
+        let names: Vec<String> = self
             .conn
             .prepare("SELECT DISTINCT payload FROM event ORDER BY payload")
             .and_then(|mut s| s.query_map([], |r| r.get(0))?.collect())
             .map_err(err("cannot read the payloads"))?;
-        let name = if names.iter().any(|n| n == payload) {
-            payload.to_string()
-        } else {
-            let needle = payload.to_lowercase();
-            names.retain(|n| n.to_lowercase().contains(&needle));
-            match names.len() {
-                1 => names.remove(0),
-                0 => payload.to_string(),
-                _ => {
-                    return Err(LabError::Ambiguous {
-                        path: self.path.clone(),
-                        payload: payload.to_string(),
-                        matches: names,
-                    });
-                }
-            }
-        };
         let mut stmt = self
             .conn
             .prepare(
-                "SELECT kind, at, session_name, operator, summary, recorded_at, spinbal_version
-                 FROM event WHERE payload = ?1 ORDER BY at, id",
+                "SELECT kind, at, session_name, operator, summary, recorded_at, spinbal_version, payload, id
+                 FROM event WHERE payload = ?1",
             )
             .map_err(err("cannot read the history"))?;
-        let events = stmt
-            .query_map([&name], |r| {
-                Ok(EventView {
-                    kind: r.get(0)?,
-                    when: r.get(1)?,
-                    session: r.get(2)?,
-                    operator: r.get(3)?,
-                    summary: r.get(4)?,
-                    recorded_at: r.get(5)?,
-                    spinbal_version: r.get(6)?,
+        let mut events: Vec<(EventView, i64)> = Vec::new();
+        for name in names.iter().filter(|n| names_payload(n, payload)) {
+            let rows: Vec<(EventView, i64)> = stmt
+                .query_map([name], |r| {
+                    Ok((
+                        EventView {
+                            kind: r.get(0)?,
+                            when: r.get(1)?,
+                            session: r.get(2)?,
+                            operator: r.get(3)?,
+                            summary: r.get(4)?,
+                            recorded_at: r.get(5)?,
+                            spinbal_version: r.get(6)?,
+                            payload: r.get(7)?,
+                        },
+                        r.get(8)?,
+                    ))
                 })
-            })
-            .and_then(Iterator::collect)
-            .map_err(err("cannot read the history"))?;
-        Ok(HistoryView { payload: name, events })
+                .and_then(Iterator::collect)
+                .map_err(err("cannot read the history"))?;
+            events.extend(rows);
+        }
+        // NOTE: by the time of the event, then by the order of recording (a balance
+        // recorded the same day as its measurement comes after it).
+        events.sort_by(|(a, ia), (b, ib)| a.when.cmp(&b.when).then(ia.cmp(ib)));
+        Ok(HistoryView {
+            payload: payload.to_string(),
+            events: events.into_iter().map(|(e, _)| e).collect(),
+        })
     }
 
     /// How many sessions (latest versions) and session versions are recorded.
@@ -261,6 +259,17 @@ pub struct CalibrationView {
     pub inertia_u_kg_m2: Option<f64>,
 }
 
+/// Whether the payload `name` is `query` or holds it as a whole word (case-insensitive).
+pub fn names_payload(name: &str, query: &str) -> bool {
+    let (n, q) = (name.to_lowercase(), query.trim().to_lowercase());
+    if q.is_empty() {
+        return false;
+    }
+    let word = |c: Option<char>| c.is_some_and(char::is_alphanumeric);
+    n.match_indices(&q)
+        .any(|(i, _)| !word(n[..i].chars().next_back()) && !word(n[i + q.len()..].chars().next()))
+}
+
 /// One event of `lab history`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EventView {
@@ -272,6 +281,8 @@ pub struct EventView {
     pub summary: String,
     pub recorded_at: String,
     pub spinbal_version: String,
+    /// The `[session] payload` it was recorded under.
+    pub payload: String,
 }
 
 /// `lab history PAYLOAD --json`.
@@ -483,4 +494,23 @@ pub fn certificate_warning(r: &SessionRecord) -> Option<String> {
             r.date
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_serial_number_names_the_payloads_that_hold_it_as_a_word() {
+        let p = "ASSP secondary payload SN-EX1";
+        assert!(names_payload(p, p));
+        assert!(names_payload(p, "sn-ex1"));
+        assert!(names_payload(
+            "ASSP secondary payload SN-EX1, after balance weights",
+            "SN-EX1"
+        ));
+        assert!(!names_payload("ASSP secondary payload SN-EX10", "SN-EX1"));
+        assert!(!names_payload(p, "EX"));
+        assert!(!names_payload(p, " "));
+    }
 }

@@ -560,7 +560,7 @@ pub fn control_chart_svg(title: &str, y_label: &str, points: &[ChartPoint]) -> R
             .caption(title, font(TITLE_PX))
             .margin(12)
             .x_label_area_size(44)
-            .y_label_area_size(96)
+            .y_label_area_size(112)
             .build_cartesian_2d(0.5..(n as f64 + 0.5), (lo - pad)..(hi + pad))
             .map_err(err(title))?;
         chart
@@ -569,7 +569,7 @@ pub fn control_chart_svg(title: &str, y_label: &str, points: &[ChartPoint]) -> R
             .y_desc(y_label)
             .x_label_formatter(&|x| format!("{x:.0}"))
             .x_labels(n.min(20))
-            .y_label_formatter(&|y| format!("{y:.5e}"))
+            .y_label_formatter(&|y| format!("{y:.4e}"))
             .label_style(font(TICK_PX))
             .axis_desc_style(font(AXIS_PX))
             .light_line_style(WHITE.mix(0.0))

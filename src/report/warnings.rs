@@ -22,8 +22,12 @@ pub struct Warning {
 /// (phrase, severity): the first phrase a warning contains decides; else medium.
 // NOTE: high = the numbers may be wrong (inconsistent data, an unstable spin axis,
 // non-finite runs); medium = a stated limitation; low = information.
-const RULES: [(&str, Severity); 17] = [
+const RULES: [(&str, Severity); 19] = [
     ("inconsistent", Severity::High),
+    // The lab database (src/lab/view.rs): a drifted pendulum or fixture, an expired
+    // certificate.
+    ("is out of control", Severity::High),
+    ("is overdue", Severity::High),
     ("mountings disagree", Severity::High),
     ("is not the largest principal moment", Severity::High),
     ("non-major principal axis", Severity::High),
@@ -151,6 +155,14 @@ mod tests {
         assert_eq!(
             severity("unbalanced payload check: 2 non-physical mass-property draws were rejected"),
             Severity::Low
+        );
+        assert_eq!(
+            severity("lab: stiffness is out of control: this session's 3.07e-1 ± 1.9e-4 N·m/rad is beyond …"),
+            Severity::High
+        );
+        assert_eq!(
+            severity("lab: the calibration body's certificate C-1 is overdue: due 2026-10-15, …"),
+            Severity::High
         );
         assert_eq!(severity("something new"), Severity::Medium);
     }
