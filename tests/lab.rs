@@ -572,7 +572,10 @@ fn a_backup_while_another_process_writes_is_a_consistent_copy() {
     // The copy holds the committed record, not the one in flight; the database both.
     assert_eq!(status(&copy)["sessions"], 1);
     assert_eq!(status(&db)["sessions"], 2);
-    assert_bad_input(&run(&["lab", "backup", &db, "--lab", &db]), &["is the database itself"]);
+    assert_bad_input(
+        &run(&["lab", "backup", &db, "--lab", &db]),
+        &["is the lab database itself"],
+    );
 }
 
 #[test]

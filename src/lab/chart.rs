@@ -25,11 +25,16 @@ use serde::Serialize;
 pub const MR_FACTOR: f64 = 2.66;
 
 /// History points needed before a point is judged.
-// NOTE: six points give five moving ranges; MR̄ from five ranges has a relative
-// standard error of about 30 %, enough to catch a step of several σ (a crept wire, a
+// NOTE: five points give four moving ranges; MR̄ from four ranges has a relative
+// standard error of about 40 %, enough to catch a step of several σ (a crept wire, a
 // changed bolt) while a lab still has few sessions; below that the limits would be
 // noise. Limits from fewer than 20 points are provisional (docs/lab.md).
-pub const MIN_HISTORY: usize = 6;
+pub const MIN_HISTORY: usize = 5;
+
+/// The part of a value below which a difference from the centre is rounding.
+// NOTE: the mean of identical values can differ from them in the last bits; without
+// this, a history of identical sessions would flag the next identical one.
+const ROUNDING: f64 = 1e-12;
 
 /// Points on one side of the centre that make a run signal.
 // NOTE: 8 in a row on one side has probability 2 · 0.5⁸ ≈ 0.8 % for a stable normal
@@ -100,13 +105,14 @@ pub fn judge(values: &[f64]) -> Vec<Judged> {
             let limits = limits(&values[..i]);
             let mut signals = Vec::new();
             if let Some(l) = limits {
+                let eps = ROUNDING * l.centre.abs();
                 let x = values[i];
-                if x < l.lower || x > l.upper {
+                if x < l.lower - eps || x > l.upper + eps {
                     signals.push(Rule::BeyondLimits);
                 }
                 if i + 1 >= RUN_LENGTH {
                     let run = &values[i + 1 - RUN_LENGTH..=i];
-                    if run.iter().all(|&v| v > l.centre) || run.iter().all(|&v| v < l.centre) {
+                    if run.iter().all(|&v| v > l.centre + eps) || run.iter().all(|&v| v < l.centre - eps) {
                         signals.push(Rule::Run);
                     }
                 }
@@ -130,7 +136,10 @@ mod tests {
         assert!((l.upper - (62.0 / 6.0 + 2.66 * 1.8)).abs() < 1e-12);
         assert!((l.lower - (62.0 / 6.0 - 2.66 * 1.8)).abs() < 1e-12);
         assert_eq!(l.n, 6);
-        assert_eq!(limits(&h[..5]), None);
+        // Five points: ranges 2, 1, 3, 2, MR̄ = 2, mean 51/5 = 10.2: limits 4.88–15.52.
+        let l5 = limits(&h[..5]).unwrap();
+        assert!((l5.lower - 4.88).abs() < 1e-12 && (l5.upper - 15.52).abs() < 1e-12);
+        assert_eq!(limits(&h[..4]), None);
     }
 
     #[test]
@@ -138,7 +147,8 @@ mod tests {
         // Centre 10.333…, limits 5.545…–15.121…: 15.0 is inside, 15.2 beyond.
         let mut v = vec![10.0, 12.0, 11.0, 8.0, 10.0, 11.0, 15.0];
         let j = judge(&v);
-        assert!(j[..6].iter().all(|p| p.limits.is_none() && p.signals.is_empty()));
+        assert!(j[..5].iter().all(|p| p.limits.is_none() && p.signals.is_empty()));
+        assert!(j[..6].iter().all(|p| p.signals.is_empty()));
         assert_eq!(j[6].signals, vec![]);
         v[6] = 15.2;
         assert_eq!(judge(&v)[6].signals, vec![Rule::BeyondLimits]);
@@ -160,5 +170,14 @@ mod tests {
         // Its centre is that of the 16 points before it.
         let c = j.last().unwrap().limits.unwrap().centre;
         assert!((c - (89.0 + 7.0 * 10.5) / 16.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn identical_sessions_stay_in_control_and_a_step_after_them_does_not() {
+        // MR̄ = 0: the limits close on the centre, rounding of the mean aside.
+        let mut v = vec![0.1 + 0.2; 12];
+        assert!(judge(&v).iter().all(|p| p.signals.is_empty()));
+        v.push(0.3 * 1.001);
+        assert_eq!(judge(&v).last().unwrap().signals, vec![Rule::BeyondLimits]);
     }
 }

@@ -354,10 +354,8 @@ impl Lab {
             _ => false,
         };
         if same {
-            return Err(LabError::File {
+            return Err(LabError::BackupOntoItself {
                 path: dest.to_path_buf(),
-                what: "is the database itself: back it up to another file",
-                source: std::io::Error::from(std::io::ErrorKind::AlreadyExists),
             });
         }
         let dir = match dest.parent() {

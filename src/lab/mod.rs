@@ -71,6 +71,9 @@ pub enum LabError {
         #[source]
         source: std::io::Error,
     },
+    /// A backup asked to replace the database itself.
+    #[error("{path}: is the lab database itself: back it up to another file")]
+    BackupOntoItself { path: PathBuf },
     /// A stored JSON column that does not read back (a damaged record).
     #[error("{path}: a stored record does not read back ({message})")]
     Stored { path: PathBuf, message: String },
@@ -87,6 +90,7 @@ impl LabError {
             | LabError::Newer { path, .. }
             | LabError::Sqlite { path, .. }
             | LabError::File { path, .. }
+            | LabError::BackupOntoItself { path }
             | LabError::Stored { path, .. } => path,
             LabError::SessionDate { session, .. } => session,
         }

@@ -17,13 +17,13 @@ pub fn chart_page(title: &str, series: &[Series], calibrations: &[CalibrationVie
         css = crate::report::render::CSS,
         build = esc(crate::report::BUILD_ID_SHORT),
     );
-    let _ = write!(
+    let _ = writeln!(
         h,
         "<p>Individuals charts (I-MR, docs/lab.md): each point is judged against the sessions recorded before it — \
          centre = their mean, limits = centre ± 2.66 × their mean moving range — as <code>measure --lab</code> \
          judged it that day. A point is out of control beyond the limits, or as the {RUN_LENGTH}th in a row on one \
          side of the centre. Points need {MIN_HISTORY} earlier points before they are judged; limits from fewer \
-         than 20 are provisional.</p>\n"
+         than 20 are provisional.</p>"
     );
     for s in series {
         section(&mut h, s)?;
