@@ -346,6 +346,12 @@ fn the_same_files_are_recorded_once_and_a_changed_file_is_a_new_version() {
     let n: i64 = c.query_row("SELECT count(*) FROM tare", [], |r| r.get(0)).unwrap();
     assert_eq!(n, 6);
     assert!(c.execute("UPDATE session SET operator = 'x'", []).is_err());
+    drop(c);
+    // The same file rewritten for another day is another session.
+    f.replace("session.toml", "date = \"2026-11-20\"", "date = \"2026-11-21\"");
+    let next = measure();
+    assert_eq!((next["version"].clone(), next["new"].clone()), (1.into(), true.into()));
+    assert_eq!(quantity(&status(&db), "stiffness")["n"], 2);
 }
 
 #[test]

@@ -1,8 +1,8 @@
 //! What the lab database records: a measured session (one row per version, with its
 //! files, tares and tensor) and the events of a payload's lineage.
 //!
-//! A session is known by its session file (the canonical path). Recording the same
-//! files again changes nothing; a session whose files changed becomes a new version
+//! A session is known by its session file (the canonical path) and its date. Recording
+//! the same files again changes nothing; a session whose files changed becomes a new version
 //! beside the old one (the schema forbids editing or deleting a row). Every new
 //! version adds a `measure` event; `balance`, `report` and `verify` add theirs.
 
@@ -46,7 +46,7 @@ pub struct ComRecord {
 /// Everything a measured session records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SessionRecord {
-    /// Identity: the canonical path of the session file.
+    /// Identity: the canonical path of the session file and the session date.
     pub key: String,
     /// Shown in charts and histories: `<folder>/<file>`.
     pub name: String,
@@ -90,12 +90,12 @@ pub fn session_name(path: &Path) -> String {
     }
 }
 
-/// The identity of a session: its canonical path (the path as given when it has none).
-pub fn session_key(path: &Path) -> String {
-    std::fs::canonicalize(path)
-        .unwrap_or_else(|_| path.to_path_buf())
-        .display()
-        .to_string()
+/// The identity of a session: the canonical path of its file (the path as given when
+/// it has none) and its date. A session file rewritten for another day is another
+/// session; rewritten for the same day, a new version of the same one.
+pub fn session_key(s: &Session) -> String {
+    let path = std::fs::canonicalize(&s.path).unwrap_or_else(|_| s.path.clone());
+    format!("{} @ {}", path.display(), s.info.date)
 }
 
 impl SessionRecord {
@@ -131,7 +131,7 @@ impl SessionRecord {
             Stiffness::Given { .. } => None,
         };
         Ok(SessionRecord {
-            key: session_key(&s.path),
+            key: session_key(s),
             name: session_name(&s.path),
             payload: s.info.payload.clone(),
             date,
@@ -466,7 +466,7 @@ pub fn balance_event(
         payload: s.info.payload.clone(),
         kind: EventKind::Balance,
         when: crate::date::now_utc_rfc3339(),
-        session_key: Some(session_key(&s.path)),
+        session_key: Some(session_key(s)),
         session_name: session_name(&s.path),
         operator: s.info.operator.clone(),
         summary,
@@ -504,7 +504,7 @@ pub fn report_event(
         payload: s.info.payload.clone(),
         kind: EventKind::Report,
         when: crate::date::now_utc_rfc3339(),
-        session_key: Some(session_key(&s.path)),
+        session_key: Some(session_key(s)),
         session_name: session_name(&s.path),
         operator: s.info.operator.clone(),
         summary: format!(
@@ -557,7 +557,7 @@ pub fn verify_event(before: &Session, after: &Session, v: &crate::balance::verif
         payload: before.info.payload.clone(),
         kind: EventKind::Verify,
         when: crate::date::now_utc_rfc3339(),
-        session_key: Some(session_key(&after.path)),
+        session_key: Some(session_key(after)),
         session_name: session_name(&after.path),
         operator: after.info.operator.clone(),
         summary,
