@@ -605,3 +605,24 @@ fn lab_chart_writes_a_self_contained_page() {
         assert!(!html.contains(external), "the page fetches something: {external}");
     }
 }
+
+#[test]
+fn an_import_records_what_it_can_and_names_what_it_cannot() {
+    let (good, bad) = (Fixture::example(), Fixture::example());
+    std::fs::remove_file(bad.path("periods.csv")).unwrap();
+    let (_d, db) = scratch();
+    let dirs = [
+        good.dir.path().display().to_string(),
+        bad.dir.path().display().to_string(),
+    ];
+    let r = run(&["lab", "import", &dirs[0], &dirs[1], "--lab", &db, "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"]["message"];
+    assert!(e.as_str().unwrap().contains("1 of 2 session(s) not imported"), "{e}");
+    assert!(r.stderr.contains("periods.csv: cannot read"), "{}", r.stderr);
+    assert_eq!(status(&db)["sessions"], 1);
+    assert_bad_input(
+        &run(&["lab", "import", "docs", "--lab", &db]),
+        &["no session.toml found in docs"],
+    );
+}

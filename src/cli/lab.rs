@@ -331,131 +331,48 @@ fn history(a: HistoryArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
-/// Every file named session.toml under `dir` (or `dir` itself when it is a file).
-fn session_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
-    if dir.is_file() {
-        out.push(dir.to_path_buf());
-        return Ok(());
-    }
-    let rd = std::fs::read_dir(dir).with_context(|| format!("{}: cannot read the folder", dir.display()))?;
-    let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            session_files(&p, out)?;
-        } else if p.file_name().is_some_and(|n| n == "session.toml") {
-            out.push(p);
-        }
-    }
-    Ok(())
-}
-
 fn import(a: ImportArgs) -> anyhow::Result<Outcome> {
-    use spinbal::measure::session::{LoadOptions, Session};
-    use spinbal::measure::{MeasureOptions, measure};
     let path = required(a.lab.as_deref())?;
     let mut files = Vec::new();
     for d in &a.dirs {
-        session_files(d, &mut files)?;
+        files.extend(spinbal::lab::import::session_files(d)?);
     }
     anyhow::ensure!(!files.is_empty(), "no session.toml found in {}", list(&a.dirs));
-    // Read every session first: the lab is opened only when there is something to record.
-    let mut loaded = Vec::new();
-    let mut failed = Vec::new();
-    for f in files {
-        // NOTE: linear propagation only: a record stores the linear (GUM) values, which
-        // do not depend on the Monte Carlo draws.
-        match Session::load(&f, &LoadOptions::default())
-            .map_err(anyhow::Error::from)
-            .and_then(|s| Ok((measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 })?, s)))
-        {
-            Ok((m, s)) => loaded.push((s, m)),
-            Err(e) => failed.push((f, format!("{e:#}"))),
+    let report = spinbal::lab::import::import(&path, &files)?;
+    for i in &report.imported {
+        for w in &i.warnings {
+            eprintln!("warning: {}: {w}", i.session);
         }
     }
-    loaded.sort_by(|(a, _), (b, _)| a.info.date.cmp(&b.info.date).then_with(|| a.path.cmp(&b.path)));
-    #[derive(serde::Serialize)]
-    struct Imported {
-        session: String,
-        date: String,
-        version: i64,
-        new: bool,
-        warnings: Vec<String>,
+    for f in &report.failed {
+        eprintln!("spinbal: error: {}: not imported: {}", f.session, f.error);
     }
-    let mut imported = Vec::new();
-    for (s, m) in &loaded {
-        match spinbal::lab::record_measurement(&path, s, m) {
-            Ok(r) => {
-                for w in &r.warnings {
-                    eprintln!("warning: {}: {w}", s.path.display());
-                }
-                imported.push(Imported {
-                    session: s.path.display().to_string(),
-                    date: s.info.date.clone(),
-                    version: r.recorded.version,
-                    new: r.recorded.new,
-                    warnings: r.warnings,
-                });
-            }
-            // A database that cannot be written stops the import: every further
-            // record would fail the same way.
-            Err(
-                e @ (LabError::ReadOnly { .. }
-                | LabError::Corrupt { .. }
-                | LabError::Newer { .. }
-                | LabError::NotAFile { .. }),
-            ) => return Err(e.into()),
-            Err(e) => failed.push((s.path.clone(), e.to_string())),
-        }
-    }
-    let total = imported.len() + failed.len();
-    if a.json {
-        #[derive(serde::Serialize)]
-        struct Failed {
-            session: String,
-            error: String,
-        }
-        #[derive(serde::Serialize)]
-        struct ImportView<'a> {
-            lab: &'a Path,
-            imported: Vec<Imported>,
-            failed: Vec<Failed>,
-        }
-        print_json(&ImportView {
-            lab: &path,
-            imported,
-            failed: failed
-                .iter()
-                .map(|(p, e)| Failed {
-                    session: p.display().to_string(),
-                    error: e.clone(),
-                })
-                .collect(),
-        })?;
-    } else {
-        let mut t = table(&["session", "date", "recorded", "lab warnings"]);
-        for i in &imported {
-            t.add_row(vec![
-                i.session.clone(),
-                i.date.clone(),
-                if i.new {
-                    format!("version {}", i.version)
-                } else {
-                    format!("already (version {})", i.version)
-                },
-                i.warnings.len().to_string(),
-            ]);
-        }
-        outln!("{t}");
-    }
-    for (p, e) in &failed {
-        eprintln!("spinbal: error: {}: not imported: {e}", p.display());
-    }
+    // A failed session is exit 2, and with --json the error is the one document.
     anyhow::ensure!(
-        failed.is_empty(),
-        "{} of {total} session(s) not imported (listed above)",
-        failed.len()
+        report.failed.is_empty(),
+        "{} of {} session(s) not imported (listed above); the other {} are recorded",
+        report.failed.len(),
+        files.len(),
+        report.imported.len()
     );
+    if a.json {
+        print_json(&report)?;
+        return Ok(Outcome::Ok);
+    }
+    let mut t = table(&["session", "date", "recorded", "lab warnings"]);
+    for i in &report.imported {
+        t.add_row(vec![
+            i.session.clone(),
+            i.date.clone(),
+            if i.new {
+                format!("version {}", i.version)
+            } else {
+                format!("already (version {})", i.version)
+            },
+            i.warnings.len().to_string(),
+        ]);
+    }
+    outln!("{t}");
     Ok(Outcome::Ok)
 }
 

@@ -289,10 +289,9 @@ impl Lab {
                 .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
                 .map_err(err("cannot switch to WAL mode"))?;
             if !mode.eq_ignore_ascii_case("wal") {
-                return Err(LabError::Sqlite {
+                return Err(LabError::NoWal {
                     path: self.path.clone(),
-                    what: format!("the file system gives journal mode {mode}, not WAL"),
-                    source: rusqlite::Error::InvalidQuery,
+                    mode,
                 });
             }
         }

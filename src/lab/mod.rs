@@ -8,10 +8,12 @@
 //! - [`record`]: what a session or an event records, append-only and idempotent;
 //! - [`chart`]: the individuals (I-MR) control chart and its run rules;
 //! - [`view`]: the series, the `lab status` and `lab history` documents, the warnings;
-//! - [`page`]: the `lab chart` page.
+//! - [`page`]: the `lab chart` page;
+//! - [`import`]: `lab import`, session folders in bulk.
 
 pub mod chart;
 pub mod db;
+pub mod import;
 pub mod page;
 pub mod record;
 pub mod view;
@@ -71,6 +73,9 @@ pub enum LabError {
         #[source]
         source: std::io::Error,
     },
+    /// The file system does not give WAL mode (e.g. a network share).
+    #[error("{path}: the file system gives journal mode {mode}, not WAL: keep the lab database on a local disk")]
+    NoWal { path: PathBuf, mode: String },
     /// A backup asked to replace the database itself.
     #[error("{path}: is the lab database itself: back it up to another file")]
     BackupOntoItself { path: PathBuf },
@@ -91,6 +96,7 @@ impl LabError {
             | LabError::Sqlite { path, .. }
             | LabError::File { path, .. }
             | LabError::BackupOntoItself { path }
+            | LabError::NoWal { path, .. }
             | LabError::Stored { path, .. } => path,
             LabError::SessionDate { session, .. } => session,
         }

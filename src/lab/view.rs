@@ -44,20 +44,20 @@ pub struct Filter {
     pub pendulum_id: Option<String>,
 }
 
-/// The latest version of every session (id, key, name, date, calibrated, stiffness,
-/// its u, empty table, its u), in date order, then in order of first record.
-type SessionRow = (
-    i64,
-    String,
-    String,
-    String,
-    bool,
-    Option<f64>,
-    Option<f64>,
-    Option<f64>,
-    Option<f64>,
-);
+/// The latest version of a session, as the charts read it.
+struct LatestSession {
+    id: i64,
+    key: String,
+    name: String,
+    date: String,
+    calibrated: bool,
+    stiffness_nm_per_rad: Option<f64>,
+    stiffness_u_nm_per_rad: Option<f64>,
+    empty_table_kg_m2: Option<f64>,
+    empty_table_u_kg_m2: Option<f64>,
+}
 
+/// The latest version of every session, in date order, then in order of first record.
 const LATEST: &str = "
     SELECT s.id, s.key, s.name, s.date, s.stiffness_calibrated, s.stiffness_nm_per_rad,
            s.stiffness_u_nm_per_rad, s.empty_table_kg_m2, s.empty_table_u_kg_m2
@@ -72,26 +72,26 @@ impl Lab {
     pub fn series(&self, filter: &Filter) -> Result<Vec<Series>, LabError> {
         let err = |what: &'static str| move |e| sqlite_err(&self.path, what, e);
         let mut stmt = self.conn.prepare(LATEST).map_err(err("cannot read the sessions"))?;
-        let rows: Vec<SessionRow> = stmt
+        let rows: Vec<LatestSession> = stmt
             .query_map(params![filter.pendulum_id], |r| {
-                Ok((
-                    r.get(0)?,
-                    r.get(1)?,
-                    r.get(2)?,
-                    r.get(3)?,
-                    r.get(4)?,
-                    r.get(5)?,
-                    r.get(6)?,
-                    r.get(7)?,
-                    r.get(8)?,
-                ))
+                Ok(LatestSession {
+                    id: r.get(0)?,
+                    key: r.get(1)?,
+                    name: r.get(2)?,
+                    date: r.get(3)?,
+                    calibrated: r.get(4)?,
+                    stiffness_nm_per_rad: r.get(5)?,
+                    stiffness_u_nm_per_rad: r.get(6)?,
+                    empty_table_kg_m2: r.get(7)?,
+                    empty_table_u_kg_m2: r.get(8)?,
+                })
             })
             .and_then(Iterator::collect)
             .map_err(err("cannot read the sessions"))?;
-        let point = |row: &SessionRow, value: f64, u: Option<f64>| Point {
-            session: row.2.clone(),
-            key: row.1.clone(),
-            date: row.3.clone(),
+        let point = |row: &LatestSession, value: f64, u: Option<f64>| Point {
+            session: row.name.clone(),
+            key: row.key.clone(),
+            date: row.date.clone(),
             value,
             u: u.unwrap_or(f64::NAN),
         };
@@ -103,14 +103,14 @@ impl Lab {
             .prepare("SELECT fixture, inertia_kg_m2, u_kg_m2 FROM tare WHERE session_id = ?1 ORDER BY fixture")
             .map_err(err("cannot read the tares"))?;
         for row in &rows {
-            if let (true, Some(k)) = (row.4, row.5) {
-                stiffness.push(point(row, k, row.6));
+            if let (true, Some(k)) = (row.calibrated, row.stiffness_nm_per_rad) {
+                stiffness.push(point(row, k, row.stiffness_u_nm_per_rad));
             }
-            if let Some(e) = row.7 {
-                empty.push(point(row, e, row.8));
+            if let Some(e) = row.empty_table_kg_m2 {
+                empty.push(point(row, e, row.empty_table_u_kg_m2));
             }
             let t: Vec<(String, Option<f64>, Option<f64>)> = tare_stmt
-                .query_map([row.0], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+                .query_map([row.id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
                 .and_then(Iterator::collect)
                 .map_err(err("cannot read the tares"))?;
             for (fixture, v, u) in t {
