@@ -20,6 +20,13 @@ pub struct DateError {
     why: String,
 }
 
+impl DateError {
+    /// What is wrong, for a message that quotes the text already.
+    pub fn problem(&self) -> String {
+        format!("must be a date YYYY-MM-DD{}", self.why)
+    }
+}
+
 fn is_leap(year: i32) -> bool {
     (year % 4 == 0 && year % 100 != 0) || year % 400 == 0
 }

@@ -275,7 +275,7 @@ fn a_bad_certificate_due_date_names_its_key() {
     f.replace("session.toml", "\"2027-02-30\"", "2027-02-28T10:00:00");
     assert_bad_input(
         &run(&["measure", &f.session()]),
-        &["certificate_due", "not a date YYYY-MM-DD"],
+        &["certificate_due` = 2027-02-28T10:00:00: must be a date YYYY-MM-DD"],
     );
 }
 

@@ -527,14 +527,14 @@ fn check_instruments(t: &TableSpec, path: &Path) -> Result<Instruments, SessionE
         None => None,
         Some(toml::Value::String(text)) => Some(
             text.parse()
-                .map_err(|e: crate::date::DateError| key_err(path, KEY, format!("\"{text}\""), &e.to_string()))?,
+                .map_err(|e: crate::date::DateError| key_err(path, KEY, format!("\"{text}\""), &e.problem()))?,
         ),
         // NOTE: an unquoted TOML date (`certificate_due = 2027-03-01`) is read by its
         // text; a time of day or an offset makes it no plain date.
         Some(toml::Value::Datetime(dt)) => Some(
             dt.to_string()
                 .parse()
-                .map_err(|e: crate::date::DateError| key_err(path, KEY, dt.to_string(), &e.to_string()))?,
+                .map_err(|e: crate::date::DateError| key_err(path, KEY, dt.to_string(), &e.problem()))?,
         ),
         Some(other) => return Err(key_err(path, KEY, other.to_string(), "must be a date YYYY-MM-DD")),
     };
