@@ -534,6 +534,17 @@ fn a_corrupt_database_is_refused_and_left_untouched() {
     );
     assert_bad_input(&run(&["lab", "init", "--lab", &db]), &["damaged"]);
     assert_eq!(std::fs::read(&db).unwrap(), junk);
+    // A real database with one damaged page: found before a record writes beside it.
+    let (_d2, good) = scratch();
+    assert_eq!(run(&["lab", "import", "data/lab", "--lab", &good]).code, 0);
+    let mut bytes = std::fs::read(&good).unwrap();
+    assert!(bytes.len() > 6 * 4096, "a database of several pages");
+    bytes[5 * 4096 + 100..5 * 4096 + 3100].fill(0x13);
+    std::fs::write(&good, &bytes).unwrap();
+    let r = run(&["measure", &f.session(), "--lab", &good, "--mc-draws", "0"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("quick_check"), "{}", r.stderr);
+    assert_eq!(std::fs::read(&good).unwrap(), bytes);
 }
 
 #[test]

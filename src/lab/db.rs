@@ -222,8 +222,11 @@ impl Lab {
         // synchronous makes a committed record survive a power cut, not only a crash
         // (a record is a few rows: the extra fsync costs nothing a technician sees).
         set("PRAGMA foreign_keys = ON; PRAGMA synchronous = FULL;")?;
-        if access == Access::Record && version < SCHEMA_VERSION {
-            lab.migrate(version)?;
+        if access == Access::Record {
+            lab.check_integrity()?;
+            if version < SCHEMA_VERSION {
+                lab.migrate(version)?;
+            }
         }
         Ok(lab)
     }
@@ -264,6 +267,24 @@ impl Lab {
             return Err(corrupt(format!("SQLite application id {app:#x}, not spinbal's")));
         }
         Ok(version)
+    }
+
+    /// `PRAGMA quick_check` before a record: damage in a page the record would not
+    /// read is found before anything is written beside it.
+    // NOTE: quick_check reads every page once (milliseconds for a lab's few MB) but
+    // skips the index cross-checks of integrity_check.
+    fn check_integrity(&self) -> Result<(), LabError> {
+        let result: String = self
+            .conn
+            .query_row("PRAGMA quick_check", [], |r| r.get(0))
+            .map_err(|e| sqlite_err(&self.path, "cannot check the database", e))?;
+        if result != "ok" {
+            return Err(LabError::Corrupt {
+                path: self.path.clone(),
+                message: format!("quick_check: {}", result.replace('\n', "; ")),
+            });
+        }
+        Ok(())
     }
 
     /// A `lab_meta` value (None when the table or the key is absent).
