@@ -12,7 +12,8 @@ use std::path::PathBuf;
 hole geometry and weight catalogue) into DIR/inputs/, then measures it, designs balance weights, \
 checks every candidate with the Monte Carlo ejection simulation and writes the report into DIR. \
 Prints the verdict and the path of the report. Works from any directory: the example is built in.",
-    after_help = "EXAMPLES:\n  cargo run --release -- demo\n  spinbal demo --out /tmp/demo --runs 5000"
+    after_help = "EXAMPLES:\n  cargo run --release -- demo\n  spinbal demo --out /tmp/demo --runs 5000\n  \
+spinbal demo --lab demo-lab.db   # and the lab database: a control chart catching a stiffness change"
 )]
 pub struct Args {
     /// Output directory.
@@ -32,6 +33,11 @@ pub struct Args {
     /// `balance --strict` and `report --strict`).
     #[arg(long)]
     strict: bool,
+    /// Also show the lab database: record the shipped series of nine sessions of one
+    /// pendulum (the last after a stiffness change) into this lab database and write its
+    /// control charts into DIR/lab/index.html (docs/lab.md).
+    #[arg(long, value_name = "FILE")]
+    lab: Option<PathBuf>,
 }
 
 /// The shipped example, compiled in: (file name, contents).
@@ -42,6 +48,102 @@ pub const EXAMPLE: [(&str, &str); 5] = [
     ("holes.csv", include_str!("../../data/example/holes.csv")),
     ("weights.csv", include_str!("../../data/example/weights.csv")),
 ];
+
+/// The shipped lab series (`data/lab/`), compiled in: (folder, session.toml, periods.csv).
+const LAB_SERIES: [(&str, &str, &str); 9] = [
+    (
+        "2026-07-06",
+        include_str!("../../data/lab/2026-07-06/session.toml"),
+        include_str!("../../data/lab/2026-07-06/periods.csv"),
+    ),
+    (
+        "2026-07-20",
+        include_str!("../../data/lab/2026-07-20/session.toml"),
+        include_str!("../../data/lab/2026-07-20/periods.csv"),
+    ),
+    (
+        "2026-08-03",
+        include_str!("../../data/lab/2026-08-03/session.toml"),
+        include_str!("../../data/lab/2026-08-03/periods.csv"),
+    ),
+    (
+        "2026-08-17",
+        include_str!("../../data/lab/2026-08-17/session.toml"),
+        include_str!("../../data/lab/2026-08-17/periods.csv"),
+    ),
+    (
+        "2026-08-31",
+        include_str!("../../data/lab/2026-08-31/session.toml"),
+        include_str!("../../data/lab/2026-08-31/periods.csv"),
+    ),
+    (
+        "2026-09-14",
+        include_str!("../../data/lab/2026-09-14/session.toml"),
+        include_str!("../../data/lab/2026-09-14/periods.csv"),
+    ),
+    (
+        "2026-09-28",
+        include_str!("../../data/lab/2026-09-28/session.toml"),
+        include_str!("../../data/lab/2026-09-28/periods.csv"),
+    ),
+    (
+        "2026-10-19",
+        include_str!("../../data/lab/2026-10-19/session.toml"),
+        include_str!("../../data/lab/2026-10-19/periods.csv"),
+    ),
+    (
+        "2026-11-02",
+        include_str!("../../data/lab/2026-11-02/session.toml"),
+        include_str!("../../data/lab/2026-11-02/periods.csv"),
+    ),
+];
+
+/// `demo --lab`: the series written into `out/lab/sessions/`, recorded into the lab
+/// database, and its chart page `out/lab/index.html`.
+fn lab_demo(out: &std::path::Path, lab: &std::path::Path) -> anyhow::Result<LabDemo> {
+    let dir = out.join("lab");
+    let mut files = Vec::new();
+    for (date, session, periods) in LAB_SERIES {
+        let d = dir.join("sessions").join(date);
+        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        for (name, text) in [("session.toml", session), ("periods.csv", periods)] {
+            spinbal::io::write_atomic(&d.join(name), text.as_bytes())
+                .with_context(|| format!("cannot write {}", d.join(name).display()))?;
+        }
+        files.push(d.join("session.toml"));
+    }
+    let report = spinbal::lab::import::import(lab, &files)?;
+    anyhow::ensure!(
+        report.failed.is_empty(),
+        "the shipped lab series did not import: {}",
+        report
+            .failed
+            .iter()
+            .map(|f| f.error.as_str())
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let db = spinbal::lab::Lab::open(lab, spinbal::lab::Access::Read)?;
+    let series = db.series(&spinbal::lab::view::Filter::default())?;
+    let cals = db.calibrations(spinbal::date::Date::today_utc())?;
+    let html = spinbal::lab::page::chart_page(&lab.display().to_string(), &series, &cals)?;
+    let chart = dir.join("index.html");
+    spinbal::io::write_atomic(&chart, html.as_bytes()).with_context(|| format!("cannot write {}", chart.display()))?;
+    Ok(LabDemo {
+        lab: lab.display().to_string(),
+        chart: chart.display().to_string(),
+        warnings: report.imported.into_iter().flat_map(|i| i.warnings).collect(),
+    })
+}
+
+/// What `demo --lab` did.
+#[derive(serde::Serialize)]
+struct LabDemo {
+    lab: String,
+    chart: String,
+    /// The lab's warnings while recording the series.
+    warnings: Vec<String>,
+}
 
 /// Writes the shipped example into `dir`.
 pub fn write_example(dir: &std::path::Path) -> anyhow::Result<()> {
@@ -81,7 +183,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         verify_before: None,
         before_installed: None,
     })?;
-    let text = summary(&p, &args, t0.elapsed().as_secs_f64());
+    let lab = args.lab.as_deref().map(|l| lab_demo(&args.out, l)).transpose()?;
+    let mut text = summary(&p, &args, t0.elapsed().as_secs_f64());
+    if let Some(l) = &lab {
+        text.push_str(&format!("  lab      : the shipped series recorded into {}\n", l.lab));
+        for w in &l.warnings {
+            text.push_str(&format!("  warning  : {w}\n"));
+        }
+        text.push_str(&format!("  chart    : {}\n", l.chart));
+    }
     let passes = p.outcome.passes();
     if args.json {
         eprint!("{text}");
@@ -94,6 +204,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             out: p.out.display().to_string(),
             files,
             report: &p.json,
+            lab,
         })?;
     } else {
         out!("{text}");
@@ -112,6 +223,9 @@ struct DemoView<'a> {
     out: String,
     files: Vec<String>,
     report: &'a serde_json::Value,
+    /// `--lab` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lab: Option<LabDemo>,
 }
 
 /// The demo's terminal summary, from the typed outcome.
