@@ -147,6 +147,50 @@ impl Verdict {
     pub fn row(&self, key: &str) -> Option<&Row> {
         self.rows.iter().find(|r| r.key == key)
     }
+
+    /// Adds a requirement row (e.g. [`installation_verified`]); the verdict then
+    /// passes only if it did and the row does.
+    pub fn require(&mut self, row: Row) {
+        self.passes &= row.passes;
+        self.rows.push(row);
+    }
+
+    /// The verdict in one line, naming the first failing row: `PASS`, or `FAIL:
+    /// installation verified against the re-measurement` (every output that states the
+    /// verdict in words says which row failed).
+    pub fn headline(&self) -> String {
+        match self.failures().next() {
+            None => "PASS".into(),
+            Some(r) => {
+                let more = self.failures().count() - 1;
+                let also = if more > 0 {
+                    format!(" (and {more} more row{})", if more == 1 { "" } else { "s" })
+                } else {
+                    String::new()
+                };
+                format!("FAIL: {} {}{also}", r.label, r.value_text())
+            }
+        }
+    }
+}
+
+/// Key of the verification row.
+pub const INSTALLATION_VERIFIED: &str = "installation_verified";
+
+/// The row of a verification of the installation (`report --verify-before`, `balance
+/// --verify-before`): the re-measurement is consistent with the installation record.
+/// An inconsistent installation fails the verdict whatever the Monte Carlo says: the
+/// design then starts from a record the payload contradicts.
+pub fn installation_verified(consistent: bool) -> Row {
+    Row::new(
+        INSTALLATION_VERIFIED,
+        "installation verified: re-measurement consistent with the record".into(),
+        if consistent { 1.0 } else { 0.0 },
+        None,
+        Relation::AtLeast,
+        1.0,
+        "flag",
+    )
 }
 
 /// What a configuration adds, for the budget and count rows.

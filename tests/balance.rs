@@ -542,3 +542,58 @@ fn the_floor_advice_names_the_rows_that_fail() {
     );
     assert!(!advice.contains("coning angle κ"), "{advice}");
 }
+
+/// `balance --verify-before`: the mirror mistake fails the verdict through the
+/// `installation_verified` row of every candidate, `--strict` exits 1 and the text
+/// output names the row and the diagnosis.
+#[test]
+fn balance_with_an_inconsistent_verification_fails() {
+    let f = Fixture::example();
+    f.cap_search(20_000);
+    let payload = f.path("payload.toml").display().to_string();
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "balance",
+            "data/example/after-mirror-session.toml",
+            "--payload",
+            payload.as_str(),
+            "--installed",
+            "data/example/installed.csv",
+            "--verify-before",
+            "data/example/session.toml",
+            "--runs",
+            "200",
+            "--candidates",
+            "2",
+            "--strict",
+        ];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    let r = args(&["--json"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(v["verification"]["consistent"], false);
+    for c in v["candidates"].as_array().unwrap() {
+        assert_eq!(c["passes"], false);
+        let row = c["verdict"]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["key"] == "installation_verified")
+            .expect("row");
+        assert_eq!(row["passes"], false);
+    }
+    let r = args(&[]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("most likely: W-M6-16 listed in L04 is in L14"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        r.stdout.contains("verdict: FAIL: installation verified"),
+        "{}",
+        r.stdout
+    );
+}

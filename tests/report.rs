@@ -798,3 +798,62 @@ fn report_refuses_an_out_that_cannot_be_a_directory() {
         "nothing left behind: {names:?}"
     );
 }
+
+/// The shipped mirror mistake ends in one verdict: `installation_verified` fails, so
+/// the report's verdict, `--strict` (exit 1), report.json's `passes` and the HTML and
+/// Markdown banners all say FAIL, and the banner names what `verify` found first.
+#[test]
+fn an_inconsistent_installation_fails_the_report_verdict() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after-mirror", d.path(), &["--strict", "--json"]);
+    assert_eq!(r.code, 1, "--strict exits 1: {}", r.stderr);
+    let doc = json(&r);
+    assert_eq!(doc["verdict"]["passes"], false);
+    let row = doc["verdict"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["key"] == "installation_verified")
+        .expect("installation_verified row");
+    assert_eq!(row["passes"], false, "{row}");
+    for c in doc["balance"]["candidates"].as_array().unwrap() {
+        assert_eq!(c["passes"], false, "every candidate rests on the record: {c}");
+    }
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    let banner = html
+        .split("<p class=\"verdict fail\">")
+        .nth(1)
+        .and_then(|s| s.split("</p>").next())
+        .expect("red banner");
+    assert!(
+        banner.contains("installation not verified") && banner.contains("listed in L04 is in L14"),
+        "{banner}"
+    );
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    assert!(md.contains("**FAIL — installation not verified"), "markdown banner");
+    // The text verdict names the failing row.
+    let r = report_with_verification("after-mirror", d.path(), &["--strict"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("verdict: FAIL: installation verified"),
+        "{}",
+        r.stdout
+    );
+}
+
+/// A consistent installation adds a passing `installation_verified` row.
+#[test]
+fn a_consistent_installation_adds_a_passing_row() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after", d.path(), &["--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let doc = json(&r);
+    let row = doc["verdict"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["key"] == "installation_verified")
+        .expect("installation_verified row")
+        .clone();
+    assert_eq!(row["passes"], true, "{row}");
+}

@@ -132,6 +132,20 @@ impl Outcome {
     pub fn passes(&self) -> bool {
         self.recommended().is_some_and(Candidate::passes)
     }
+
+    /// Adds a requirement that holds for the payload as a whole (the verification of
+    /// its installation, [`crate::verdict::installation_verified`]) to every verdict:
+    /// the payload as measured, every candidate and every front point. The ranking is
+    /// unchanged: the row is the same for all of them.
+    pub fn require(&mut self, row: &crate::verdict::Row) {
+        self.unbalanced.verdict.require(row.clone());
+        for c in &mut self.candidates {
+            c.verdict.require(row.clone());
+        }
+        for f in &mut self.front {
+            f.verdict.require(row.clone());
+        }
+    }
 }
 
 /// The design problem for a measured payload and its installed weights.

@@ -56,6 +56,15 @@ pub struct Args {
     /// Exclude a reading, as SET:LINE (repeatable).
     #[arg(long, value_name = "SET:LINE")]
     pub exclude: Vec<String>,
+    /// Session measured before the installation: verifies the installation
+    /// (`--installed`) against this session, as `spinbal verify`; an inconsistent one
+    /// fails the verdict (row `installation_verified`).
+    #[arg(long, value_name = "BEFORE.toml", requires = "installed")]
+    pub verify_before: Option<PathBuf>,
+    /// Weights already in the payload at the before-measurement (CSV `hole,part`;
+    /// default: the holes' `occupied` column), as `verify --before-installed`.
+    #[arg(long, value_name = "FILE", requires = "verify_before")]
+    pub before_installed: Option<PathBuf>,
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
@@ -109,7 +118,24 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         seed: args.seed.unwrap_or(hw.check.seed),
         installed,
     };
-    let o = workflow::run(&session, &m, &hw, &opts)?;
+    let verification = match &args.verify_before {
+        Some(before) => Some(
+            super::report::verify_installation(
+                before,
+                args.before_installed.as_deref(),
+                &hw,
+                &session,
+                &m,
+                &opts.installed,
+            )?
+            .1,
+        ),
+        None => None,
+    };
+    let mut o = workflow::run(&session, &m, &hw, &opts)?;
+    if let Some(v) = &verification {
+        o.require(&spinbal::verdict::installation_verified(v.view.consistent));
+    }
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
@@ -120,9 +146,20 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         write_plots(dir, &hw, &o)?;
     }
     if args.json {
-        print_json(&outcome_view(&hw, &o))?;
+        let mut doc = serde_json::to_value(outcome_view(&hw, &o))?;
+        if let (Some(v), Some(obj)) = (&verification, doc.as_object_mut()) {
+            obj.insert("verification".into(), serde_json::to_value(&v.view)?);
+        }
+        print_json(&doc)?;
     } else {
+        if let Some(v) = &verification {
+            outln!("installation: {}", v.view.outcome_text());
+            if let Some(top) = v.view.diagnosis.first() {
+                outln!("most likely: {}", top.description);
+            }
+        }
         print_tables(&hw, &o, hw.requirements.level);
+        outln!("verdict: {}", super::report::headline(&o));
         outln!("({:.2} s)", t0.elapsed().as_secs_f64());
     }
     Ok(if o.passes() {
@@ -241,6 +278,15 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         ));
     }
     outln!("{t}");
+    for (name, v) in [("unbalanced", &o.unbalanced.verdict), ("floor", &o.floor.verdict)] {
+        let why: Vec<String> = v
+            .failures()
+            .map(|r| format!("{} {}", r.label, r.value_text()))
+            .collect();
+        if !why.is_empty() {
+            outln!("{name} fails: {}", why.join("; "));
+        }
+    }
     if let Some(f) = &o.floor_comparison {
         outln!("{}", f.describe());
         if let Some(why) = f.explanation() {

@@ -170,7 +170,7 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
     }
     say!(
         "verdict: {} — report: {} ({:.1} s)",
-        if o.passes() { "PASS" } else { "FAIL" },
+        super::report::headline(o),
         p.out.join("report.html").display(),
         wall_s
     );

@@ -134,7 +134,14 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         installed: inst,
     };
     let verification = match r.verify_before {
-        Some(before) => Some(verification(r, before, &hw, &s, &m, &opts.installed)?),
+        Some(before) => Some(verify_installation(
+            before,
+            r.before_installed,
+            &hw,
+            &s,
+            &m,
+            &opts.installed,
+        )?),
         None => None,
     };
     let mut extra_inputs: Vec<PathBuf> = r.installed.map(Path::to_path_buf).into_iter().collect();
@@ -153,7 +160,10 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
     )?;
     spinbal::io::check_output_dir(r.out)?;
-    let o = workflow::run(&s, &m, &hw, &opts)?;
+    let mut o = workflow::run(&s, &m, &hw, &opts)?;
+    if let Some((_, v)) = &verification {
+        o.require(&spinbal::verdict::installation_verified(v.view.consistent));
+    }
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
@@ -190,17 +200,17 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     })
 }
 
-/// `spinbal verify BEFORE SESSION --installed …` for the report: the before session's
-/// input files and the verification.
-fn verification(
-    r: &Request,
+/// `spinbal verify BEFORE SESSION --installed …` for a report or a balance: the before
+/// session's input files and the verification.
+pub fn verify_installation(
     before: &Path,
+    before_installed: Option<&Path>,
     hw: &Hardware,
     after_session: &spinbal::measure::session::Session,
     after: &spinbal::measure::Measurement,
     installed: &[(usize, usize)],
 ) -> anyhow::Result<(Vec<PathBuf>, Verified)> {
-    let before_listed = match r.before_installed {
+    let before_listed = match before_installed {
         Some(p) => read_installed(p, hw)?,
         None => Vec::new(),
     };
@@ -227,7 +237,7 @@ fn verification(
         eprintln!("warning: {w}");
     }
     let mut files = bs.input_files();
-    files.extend(r.before_installed.map(Path::to_path_buf));
+    files.extend(before_installed.map(Path::to_path_buf));
     Ok((
         files,
         Verified {
@@ -235,6 +245,13 @@ fn verification(
             view: v.view(hw),
         },
     ))
+}
+
+/// The verdict in one line: PASS, or FAIL naming the recommended candidate's first
+/// failing row.
+pub fn headline(o: &workflow::Outcome) -> String {
+    o.recommended()
+        .map_or_else(|| "FAIL: no candidate".into(), |c| c.verdict.headline())
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -262,7 +279,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         outln!(
             "verdict: {} — report written to {}",
-            if passes { "PASS" } else { "FAIL" },
+            headline(&p.outcome),
             p.out.join("report.html").display()
         );
     }

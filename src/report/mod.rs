@@ -177,6 +177,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
             sections::BUILD_ID_SHORT
         ),
         passes: d.outcome.passes(),
+        headline: headline(&best.verdict, d.verification.as_ref().map(|v| &v.view)),
         sections: [sections::summary(&c, &warns)]
             .into_iter()
             .chain(
@@ -230,6 +231,28 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         files.push((file.to_string(), svg.as_bytes().to_vec()));
     }
     Ok(Built { files, json })
+}
+
+/// The banner's sentence: PASS, or FAIL naming the first failing row; a failed
+/// verification says what `verify` found first, since every other number of the report
+/// rests on the installation record it contradicts.
+fn headline(v: &Verdict, verification: Option<&crate::balance::verify::VerificationView>) -> String {
+    let Some(first) = v.failures().next() else {
+        return "PASS — the recommended configuration meets every requirement".into();
+    };
+    if first.key == crate::verdict::INSTALLATION_VERIFIED
+        && let Some(view) = verification
+    {
+        let top = view
+            .diagnosis
+            .first()
+            .map_or(String::new(), |d| format!("; most likely {}", d.description));
+        return format!(
+            "FAIL — installation not verified: {}{top}. Correct the installation (or its record) before using the design below",
+            view.verdict_text()
+        );
+    }
+    format!("FAIL — {}", v.headline().trim_start_matches("FAIL: "))
 }
 
 /// The report's files (besides its figures, which vary with its sections).

@@ -155,6 +155,9 @@ pub struct Document {
     /// Payload, session and report dates, build: the header line of the first page.
     pub meta: String,
     pub passes: bool,
+    /// The banner's sentence: the verdict and, when it fails, the first failing row
+    /// (and for a failed verification, what `verify` diagnosed first).
+    pub headline: String,
     pub sections: Vec<Section>,
 }
 
@@ -170,14 +173,6 @@ impl Document {
             })
             .collect()
     }
-
-    fn verdict_line(&self) -> &'static str {
-        if self.passes {
-            "PASS — the recommended configuration meets every requirement"
-        } else {
-            "FAIL — see the summary"
-        }
-    }
 }
 
 /// The stylesheet, screen and print (`@media print`, `@page`).
@@ -191,7 +186,7 @@ pub fn html(doc: &Document) -> String {
          <header><h1>{title}</h1><p class=\"meta\">{}</p><p class=\"verdict {}\">{}</p></header>\n<nav>",
         esc(&doc.meta),
         if doc.passes { "pass" } else { "fail" },
-        doc.verdict_line(),
+        esc(&doc.headline),
     );
     for s in &doc.sections {
         let _ = write!(h, "<a href=\"#{}\">{}</a>", s.id, esc(s.title));
@@ -260,12 +255,7 @@ fn block_html(h: &mut String, b: &Block) {
 
 /// The report as Markdown; figures link the SVG files written beside it.
 pub fn markdown(doc: &Document) -> String {
-    let mut md = format!(
-        "# {}\n\n{}\n\n**{}**\n\n",
-        doc.title,
-        doc.meta,
-        if doc.passes { "PASS" } else { "FAIL" }
-    );
+    let mut md = format!("# {}\n\n{}\n\n**{}**\n\n", doc.title, doc.meta, doc.headline);
     for s in &doc.sections {
         let _ = writeln!(md, "## {}\n", s.title);
         for b in &s.blocks {
@@ -325,6 +315,7 @@ mod tests {
             title: "T & co".into(),
             meta: "meta".into(),
             passes: false,
+            headline: "FAIL — coning".into(),
             sections: vec![Section {
                 id: "s",
                 title: "Section",
