@@ -3,6 +3,7 @@
 //! for the `--json` error document `{"error": {"message", "file", "line", "key"}}`.
 
 use crate::balance::design::DesignError;
+use crate::balance::verify::VerifyError;
 use crate::io::OutputError;
 use crate::measure::MeasureError;
 use crate::measure::session::SessionError;
@@ -77,6 +78,15 @@ fn measure(e: &MeasureError) -> Option<Location> {
     }
 }
 
+fn verify(e: &VerifyError) -> Option<Location> {
+    match e {
+        VerifyError::Swapped { before, .. } => Some(at(before, None, Some("session.date"))),
+        VerifyError::SameSession { after, .. } => Some(at(after, None, None)),
+        VerifyError::ZeroInputUncertainty { path, key } => Some(at(path, None, Some(key))),
+        _ => None,
+    }
+}
+
 fn output(e: &OutputError) -> Location {
     match e {
         OutputError::WouldReplaceInput { output, .. } => at(output, None, None),
@@ -100,6 +110,9 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
         }
         if let Some(s) = err.downcast_ref::<OutputError>() {
             return output(s);
+        }
+        if let Some(l) = err.downcast_ref::<VerifyError>().and_then(verify) {
+            return l;
         }
         if let Some(ReportError::Output(s)) = err.downcast_ref::<ReportError>() {
             return output(s);

@@ -194,3 +194,140 @@ fn verify_bad_inputs_name_the_file_line_and_key() {
     // A missing installation file.
     assert_bad_input(&go(args(&fx.path("nope.csv").display().to_string())), &["nope.csv"]);
 }
+
+/// BEFORE and AFTER swapped: said plainly before any χ² (exit 2), from both the dates
+/// and the sign of the mass change against the record, with the command to run
+/// instead; `--json` gives the error document naming the BEFORE file.
+#[test]
+fn verify_swapped_sessions_say_so_before_any_chi2() {
+    let args = [
+        "verify",
+        "data/example/after-session.toml",
+        "data/example/session.toml",
+        "--payload",
+        PAYLOAD,
+        "--installed",
+        INSTALLED,
+    ];
+    let r = run(&args);
+    assert_bad_input(
+        &r,
+        &[
+            "look swapped",
+            "dated 2026-11-27, later than the AFTER session (2026-11-20)",
+            "the mass went down by 42.6",
+            "record adds 42.75 g",
+            "spinbal verify data/example/session.toml data/example/after-session.toml",
+        ],
+    );
+    assert!(!r.stderr.contains("χ²") && r.stdout.is_empty(), "{}", r.stdout);
+    let mut a = args.to_vec();
+    a.push("--json");
+    let r = run(&a);
+    assert_eq!(r.code, 2);
+    let e = &json(&r)["error"];
+    assert_eq!(e["file"], "data/example/after-session.toml");
+    assert!(e["message"].as_str().unwrap().contains("look swapped"), "{e}");
+    // With the dates made equal, the mass change alone still tells.
+    let fx = Fixture::example();
+    fx.replace("after-session.toml", "date = \"2026-11-27\"", "date = \"2026-11-20\"");
+    let r = run(&[
+        "verify",
+        fx.path("after-session.toml").to_str().unwrap(),
+        fx.path("session.toml").to_str().unwrap(),
+        "--payload",
+        PAYLOAD,
+        "--installed",
+        INSTALLED,
+    ]);
+    assert_bad_input(&r, &["look swapped", "the mass went down"]);
+    assert!(!r.stderr.contains("dated"), "{}", r.stderr);
+}
+
+/// The same session twice, an empty (header-only) sheet and a zero CoM uncertainty
+/// are input errors that name what is wrong, not χ² results.
+#[test]
+fn verify_refuses_the_same_session_an_empty_sheet_and_a_zero_com_u() {
+    let fx = Fixture::example();
+    let go = |before: &str, after: &str, installed: &str| {
+        run(&["verify", before, after, "--payload", PAYLOAD, "--installed", installed])
+    };
+    let (before, after) = (fx.session(), fx.path("after-session.toml").display().to_string());
+    assert_bad_input(&go(&before, &before, INSTALLED), &["are the same measurement"]);
+    fx.write("empty.csv", "hole,part\n");
+    let empty = fx.path("empty.csv").display().to_string();
+    assert_bad_input(
+        &go(&before, &after, &empty),
+        &["empty.csv", "changes no hole", "lists no weight"],
+    );
+    fx.replace("after-session.toml", "u_m = [5e-5, 5e-5, 5e-5]", "u_m = [0, 0, 0]");
+    assert_bad_input(&go(&before, &after, INSTALLED), &["after-session.toml", "com.u_m is 0"]);
+}
+
+/// Different calibration certificates, payloads or fixtures between the sessions are
+/// stated first (text: the first lines; JSON: `input_findings`) and in the report.
+#[test]
+fn verify_states_different_calibration_payload_and_fixtures_first() {
+    let fx = Fixture::example();
+    let after = fx.path("after-session.toml").display().to_string();
+    let go = |extra: &[&str]| {
+        let mut a = vec![
+            "verify",
+            "data/example/session.toml",
+            after.as_str(),
+            "--payload",
+            PAYLOAD,
+            "--installed",
+            INSTALLED,
+        ];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    fx.replace(
+        "after-session.toml",
+        "inertia_kg_m2 = 6.12e-3",
+        "inertia_kg_m2 = 6.13e-3",
+    );
+    fx.replace("after-session.toml", "SN-EX1", "SN-EX2");
+    let r = go(&["--json"]);
+    assert!(r.code == 0, "{}", r.stderr);
+    let v = json(&r);
+    let checks: Vec<&str> = v["input_findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["check"].as_str().unwrap())
+        .collect();
+    assert_eq!(checks, ["different_payload", "different_calibration"]);
+    let r = go(&[]);
+    let first: Vec<&str> = r.stdout.lines().take(2).collect();
+    assert!(
+        first[0].starts_with("input check: the sessions name different payloads"),
+        "{first:?}"
+    );
+    assert!(
+        first[1].contains("different calibrations (calibration body I_c = 0.00612 ± 0.000003 kg·m² before, 0.00613"),
+        "{first:?}"
+    );
+    // A renamed fixture: different fixtures.
+    let fx = Fixture::example();
+    let t = fx.read("after-session.toml").replace("\"horizontal\"", "\"side\"");
+    fx.write("after-session.toml", &t);
+    let r = run(&[
+        "verify",
+        "data/example/session.toml",
+        fx.path("after-session.toml").to_str().unwrap(),
+        "--payload",
+        PAYLOAD,
+        "--installed",
+        INSTALLED,
+        "--json",
+    ]);
+    assert!(r.code == 0, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(
+        v["input_findings"][0]["check"], "different_fixtures",
+        "{}",
+        v["input_findings"]
+    );
+}

@@ -4,7 +4,7 @@ use super::Outcome;
 use super::measure::load_and_measure;
 use super::output::{print_json, table};
 use spinbal::balance::hardware::{Hardware, read_installed};
-use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
+use spinbal::balance::verify::{Installation, Sessions, VerifyError, VerifyOptions, verify};
 use spinbal::report::sections::verification::{DIAGNOSIS_HEADER, ELEMENT_HEADER, diagnosis_rows, element_rows};
 use std::path::PathBuf;
 
@@ -66,7 +66,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         after: &am,
     };
     let inst = Installation::new(&hw, &before_listed, &after_listed);
-    let v = verify(&sessions, &hw, &inst, &VerifyOptions::default())?;
+    let v = verify(&sessions, &hw, &inst, &VerifyOptions::default()).map_err(|e| match e {
+        VerifyError::NoChange { .. } => anyhow::Error::new(e).context(args.installed.display().to_string()),
+        e => e.into(),
+    })?;
     for w in bm.warnings.iter().chain(&am.warnings).chain(&v.warnings) {
         eprintln!("warning: {w}");
     }
@@ -84,6 +87,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 }
 
 fn print_view(v: &spinbal::balance::verify::VerificationView) {
+    for f in &v.input_findings {
+        outln!("input check: {}", f.message);
+    }
     outln!("installation: {}", v.changes_text());
     outln!("{}", v.shared_text());
     let mut t = table(&ELEMENT_HEADER);

@@ -80,7 +80,15 @@ pub fn collect(m: &Measurement, o: &Outcome) -> Vec<Warning> {
 /// The verification's warnings: an inconsistent installation (high, with the top
 /// diagnosis), weights too light to verify (low), and `verify`'s own (medium).
 pub fn verification(v: &crate::balance::verify::VerificationView) -> Vec<Warning> {
-    let mut w = Vec::new();
+    let mut w: Vec<Warning> = v
+        .input_findings
+        .iter()
+        .map(|f| Warning {
+            severity: Severity::High,
+            section: "verification",
+            text: f.message.clone(),
+        })
+        .collect();
     if !v.consistent {
         w.push(Warning {
             severity: Severity::High,

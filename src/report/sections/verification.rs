@@ -11,6 +11,12 @@ use crate::report::render::{Block, Section, Table, Tone};
 
 pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
     let mut s = section("verification");
+    for f in &v.input_findings {
+        s.blocks.push(Block::Callout {
+            tone: Tone::Caution,
+            text: format!("Before any χ²: {}.", f.message),
+        });
+    }
     s.blocks.push(Block::Para(format!(
         "This report's session ({}) was measured after the installation; the before session ({before}) plus \
          the installation record predicts it. Installation: {}. {}.",
