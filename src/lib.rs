@@ -22,6 +22,7 @@
 //! | [`dynamics`] | 6-DOF equations of motion, integrators, Kepler truth |
 //! | [`report`] | the report document and its SVG plots |
 //! | [`stats`] | log-normal fit, percentiles, confidence intervals |
+//! | [`units`] | hints naming the unit (mm, cm, g) an implausible value fits |
 //! | [`io`] | BOM-tolerant reading, editor line numbers, atomic writing, input guards |
 //! | [`error`] | the file, line and key an error names |
 //! | [`verdict`] | the one verdict: every requirement row, pass or fail |
@@ -38,5 +39,6 @@ pub mod measure;
 pub mod montecarlo;
 pub mod report;
 pub mod stats;
+pub mod units;
 pub mod validation;
 pub mod verdict;

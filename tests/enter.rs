@@ -21,6 +21,88 @@ fn rows(csv: &std::path::Path) -> Vec<String> {
         .collect()
 }
 
+/// The example's mass, CoM and calibration body: what a technician fills in.
+const FILLED: [(&str, &str); 3] = [
+    ("value_kg = nan ", "value_kg = 3.39826 "),
+    ("value_m = [nan, nan, nan]", "value_m = [0.000269, -0.000374, 0.001248]"),
+    ("inertia_kg_m2 = nan ", "inertia_kg_m2 = 0.00612 "),
+];
+
+/// `spinbal template DIR` with every FILL IN value filled in.
+fn filled_template(dir: &std::path::Path) {
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    fill_in(&dir.join("session.toml"));
+}
+
+fn fill_in(session: &std::path::Path) {
+    let mut t = std::fs::read_to_string(session).unwrap();
+    for (from, to) in FILLED {
+        assert!(t.contains(from), "template has {from:?}");
+        t = t.replacen(from, to, 1);
+    }
+    std::fs::write(session, t).unwrap();
+}
+
+/// Every value the template marks FILL IN is refused — by `measure` once periods
+/// exist, and by `enter` before the first reading — naming every key; each filled in
+/// alone still leaves the others named.
+#[test]
+fn template_placeholders_are_refused_before_the_first_reading() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let session = dir.join("session.toml");
+    let toml = std::fs::read_to_string(&session).unwrap();
+    let marked: Vec<&str> = toml.lines().filter(|l| l.contains("FILL IN")).collect();
+    assert_eq!(marked.len(), 3, "{marked:?}");
+    assert!(marked.iter().all(|l| l.contains("nan")), "{marked:?}");
+    let keys = "mass.value_kg, com.value_m, table.calibration.inertia_kg_m2";
+    let out = spinbal()
+        .args(["enter", session.to_str().unwrap()])
+        .write_stdin("0.7313\n")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is not filled in") && err.contains(keys), "{err}");
+    assert!(
+        String::from_utf8_lossy(&out.stdout).is_empty(),
+        "no prompt before the check"
+    );
+    assert_eq!(rows(&dir.join("periods.csv")).len(), 0, "no reading recorded");
+    // measure, with every reading present.
+    std::fs::copy(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/example/periods.csv"),
+        dir.join("periods.csv"),
+    )
+    .unwrap();
+    let r = run(&["measure", session.to_str().unwrap(), "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "mass.value_kg");
+    assert!(e["message"].as_str().unwrap().contains(keys), "{e}");
+    // One filled in: the others are still named.
+    std::fs::write(&session, toml.replacen(FILLED[0].0, FILLED[0].1, 1)).unwrap();
+    let r = run(&["measure", session.to_str().unwrap()]);
+    assert!(
+        r.stderr
+            .contains("fill in com.value_m, table.calibration.inertia_kg_m2 before"),
+        "{}",
+        r.stderr
+    );
+    fill_in_rest(&session);
+    let r = run(&["measure", session.to_str().unwrap(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+fn fill_in_rest(session: &std::path::Path) {
+    let mut t = std::fs::read_to_string(session).unwrap();
+    for (from, to) in &FILLED[1..] {
+        t = t.replacen(from, to, 1);
+    }
+    std::fs::write(session, t).unwrap();
+}
+
 #[test]
 fn template_writes_a_session_and_refuses_to_overwrite() {
     let d = tempfile::tempdir().unwrap();
@@ -44,7 +126,7 @@ fn template_writes_a_session_and_refuses_to_overwrite() {
 fn enter_survives_sigkill_and_resumes() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let session = dir.join("session.toml");
     let csv = dir.join("periods.csv");
     for round in 0..3 {
@@ -133,7 +215,7 @@ fn enter_survives_sigkill_at_random_points() {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let session = dir.join("session.toml");
     let csv = dir.join("periods.csv");
     let mut confirmed_total = 0usize;
@@ -328,16 +410,7 @@ fn template_is_read_back_by_measure_once_periods_exist() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let session = dir.join("session.toml");
     let s = session.to_str().unwrap();
-    let toml = std::fs::read_to_string(&session).unwrap();
-    std::fs::write(
-        &session,
-        toml.replacen("value_kg = 0.0 ", "value_kg = 3.39826 ", 1).replacen(
-            "value_m = [0.0, 0.0, 0.0]",
-            "value_m = [0.000269, -0.000374, 0.001248]",
-            1,
-        ),
-    )
-    .unwrap();
+    fill_in(&session);
     let (sets, _, _) = spinbal::measure::session::planned_sets(&session).unwrap();
     let values: Vec<String> = sets.iter().flat_map(|p| example_readings(&p.name)).collect();
     assert_eq!(values.len(), 110);
@@ -359,7 +432,7 @@ fn template_is_read_back_by_measure_once_periods_exist() {
 fn last_reading_without_final_newline_is_kept() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let csv = dir.join("periods.csv");
     std::fs::write(&csv, "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316").unwrap();
     let out = spinbal()
@@ -451,7 +524,7 @@ fn a_second_enter_is_refused_while_the_first_runs() {
 fn out_of_range_is_refused_and_never_recorded() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let out = spinbal()
         .args(["enter", dir.join("session.toml").to_str().unwrap()])
         .write_stdin("7.313\ny\nQUIT\n")
@@ -618,7 +691,7 @@ fn enter_through_a_pseudo_terminal() {
     }
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let cmd = format!(
         "{} enter {} --repeats 3",
         bin().display(),

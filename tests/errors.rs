@@ -287,3 +287,82 @@ fn usage_errors_exit_2() {
         &["expected SET:LINE"],
     );
 }
+
+/// A CoM, a hole position or a mass plausible only in another unit gets a hint naming
+/// that unit (one wording, `spinbal::units::hint`), with the file and the key or line.
+#[test]
+fn values_plausible_only_in_another_unit_name_it() {
+    let f = Fixture::example();
+    // The example's CoM typed in millimetres: 0.269 mm → "0.269" m is inside 1 m but
+    // outside the body (its parallel-axis shift exceeds the measured moments).
+    f.replace(
+        "session.toml",
+        "value_m = [0.000269, -0.000374, 0.001248]",
+        "value_m = [0.269, -0.374, 1.248]",
+    );
+    let r = run(&["measure", &f.session(), "--mc-draws", "0"]);
+    assert_bad_input(
+        &r,
+        &[
+            "session.toml",
+            "com.value_m",
+            "plausible only in millimetres",
+            "the unit is metres",
+        ],
+    );
+    f.replace(
+        "session.toml",
+        "value_m = [0.269, -0.374, 1.248]",
+        "value_m = [0.269, -0.374, 0.248]",
+    );
+    let r = run(&["measure", &f.session(), "--mc-draws", "0", "--json"]);
+    assert_eq!(r.code, 2);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "com.value_m");
+    assert!(
+        e["message"].as_str().unwrap().contains("lies outside the body")
+            && e["message"].as_str().unwrap().contains("plausible only in millimetres"),
+        "{e}"
+    );
+    f.replace(
+        "session.toml",
+        "value_m = [0.269, -0.374, 0.248]",
+        "value_m = [0.000269, -0.000374, 0.001248]",
+    );
+    // The mass in grams.
+    f.replace("session.toml", "value_kg = 3.39826", "value_kg = 3398.26");
+    assert_bad_input(
+        &run(&["measure", &f.session(), "--mc-draws", "0"]),
+        &["mass.value_kg", "plausible only in grams: the unit is kilograms"],
+    );
+    f.replace("session.toml", "value_kg = 3398.26", "value_kg = 3.39826");
+    // A hole position in millimetres.
+    f.replace(
+        "holes.csv",
+        "U01,1,upper,0.085000,0.000000,0.035000",
+        "U01,1,upper,85.0,0.0,35.0",
+    );
+    assert_bad_input(
+        &f.run("balance", &[]),
+        &[
+            "holes.csv:2:",
+            "hole \"U01\"",
+            "plausible only in millimetres or centimetres: the unit is metres",
+        ],
+    );
+    f.replace(
+        "holes.csv",
+        "U01,1,upper,85.0,0.0,35.0",
+        "U01,1,upper,0.085000,0.000000,0.035000",
+    );
+    // A catalogue mass in grams.
+    f.replace("weights.csv", "B-M6-06,brass,0.00145", "B-M6-06,brass,1.45");
+    assert_bad_input(
+        &f.run("balance", &[]),
+        &[
+            "weights.csv:2:",
+            "B-M6-06",
+            "plausible only in grams: the unit is kilograms",
+        ],
+    );
+}

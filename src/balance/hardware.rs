@@ -337,6 +337,16 @@ fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Resul
     Ok(v)
 }
 
+/// Heaviest balance weight a catalogue may list (kg).
+// NOTE: balance weights of a small payload are grams to tens of grams (the same bound as
+// `targets.max_added_mass_kg`); a kilogram is a weight typed in grams.
+const MAX_PART_MASS_KG: f64 = 1.0;
+
+/// Farthest a hole may be from G's origin along any axis (m).
+// NOTE: a metre: the payloads this tool balances are tens of centimetres across; a hole
+// at 85 m is a position typed in millimetres.
+const MAX_HOLE_COORDINATE_M: f64 = 1.0;
+
 fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
     let (h, rows) = read_rows(path)?;
     let (cp, cm, cmu, cl, cs) = (
@@ -372,10 +382,21 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
                 message: format!("stock = {stock} must be a whole number"),
             });
         }
+        let mass_kg = num(path, line, "mass_kg", &r[cm], true)?;
+        let light = |v: &[f64]| v[0] <= MAX_PART_MASS_KG;
+        if !light(&[mass_kg]) {
+            let hint = crate::units::hint(&[mass_kg], light, "kilograms", &crate::units::MASS_MISTAKES)
+                .unwrap_or_else(|| "check its unit".into());
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("mass_kg = {mass_kg} of part \"{id}\" is above {MAX_PART_MASS_KG} kg: {hint}"),
+            });
+        }
         out.push(Part {
             id,
             material: cmat.map_or(String::new(), |c| r[c].to_string()),
-            mass_kg: num(path, line, "mass_kg", &r[cm], true)?,
+            mass_kg,
             mass_u_kg: num(path, line, "mass_u_kg", &r[cmu], false)?,
             length_mm: num(path, line, "length_mm", &r[cl], false)?,
             stock: stock as usize,
@@ -448,11 +469,30 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 message: format!("occupied = \"{p}\" is not a part of the weight catalogue"),
             });
         }
+        let position_g_m = Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?);
+        let within = |v: &[f64]| v.iter().all(|x| x.abs() <= MAX_HOLE_COORDINATE_M);
+        if !within(position_g_m.as_slice()) {
+            let hint = crate::units::hint(
+                position_g_m.as_slice(),
+                within,
+                "metres",
+                &crate::units::LENGTH_MISTAKES,
+            )
+            .unwrap_or_else(|| "check the position".into());
+            return Err(SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!(
+                    "hole \"{id}\" at (x_m, y_m, z_m) = ({}, {}, {}) is more than {MAX_HOLE_COORDINATE_M} m from G's origin: {hint}",
+                    position_g_m.x, position_g_m.y, position_g_m.z
+                ),
+            });
+        }
         out.push(Hole {
             id,
             station: cst.map_or(String::new(), |c| r[c].to_string()),
             plane: cpl.map_or(String::new(), |c| r[c].to_string()),
-            position_g_m: Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?),
+            position_g_m,
             position_u_m: match cpu {
                 Some(c) if !r[c].is_empty() => num(path, line, "position_u_m", &r[c], false)?,
                 _ => default_u,

@@ -47,6 +47,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "--repeats {}: at least 3 readings per set are needed",
         args.repeats
     );
+    // The whole session is checked before the first reading: a value left to fill in
+    // must not surface after the last one.
+    for w in spinbal::measure::session::check_before_readings(&args.session)? {
+        eprintln!("warning: {w}");
+    }
     let plan = entry_plan(&args.session)?;
     let operator = args
         .operator

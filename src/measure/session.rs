@@ -403,6 +403,7 @@ impl Session {
     /// then the sets the session references.
     pub fn from_toml(text: &str, path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
         let f: File = toml::from_str(text).map_err(|e| toml_err(path, text, e))?;
+        check_filled_in(&f, path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut warnings = Vec::new();
         let stiffness = check_table(&f.table, path)?;
@@ -439,6 +440,54 @@ impl Session {
             prior: f.prior.as_ref().map(|p| p.check(path)).transpose()?,
         })
     }
+}
+
+/// Refuses a session whose values `spinbal template` leaves to fill in (written as
+/// `nan`, [`crate::measure::template`]), naming every such key at once.
+fn check_filled_in(f: &File, path: &Path) -> Result<(), SessionError> {
+    let mut keys: Vec<&str> = Vec::new();
+    if f.mass.as_ref().is_some_and(|m| m.value_kg.is_nan()) {
+        keys.push("mass.value_kg");
+    }
+    if f.com.as_ref().is_some_and(|c| c.value_m.iter().any(|v| v.is_nan())) {
+        keys.push("com.value_m");
+    }
+    if f.table.calibration.as_ref().is_some_and(|c| c.inertia_kg_m2.is_nan()) {
+        keys.push("table.calibration.inertia_kg_m2");
+    }
+    match keys.first() {
+        None => Ok(()),
+        Some(first) => Err(key_err(
+            path,
+            first,
+            "nan".into(),
+            &format!(
+                "is not filled in (the template's placeholder `nan`); fill in {} before measuring",
+                keys.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Checks everything a session TOML states before any period exists (the table, the
+/// fixtures, the orientations, the mass and the CoM, the values to fill in): `enter`
+/// calls it before the first reading. Returns the warnings.
+pub fn check_before_readings(path: &Path) -> Result<Vec<String>, SessionError> {
+    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let f: File = toml::from_str(&text).map_err(|e| toml_err(path, &text, e))?;
+    check_filled_in(&f, path)?;
+    let mut warnings = Vec::new();
+    check_table(&f.table, path)?;
+    let fixtures = check_fixtures(&f.fixture, path)?;
+    check_orientations(&f.orientation, &fixtures, path, &mut warnings)?;
+    check_mass_and_com(&f, path, &mut warnings)?;
+    if let Some(p) = &f.prior {
+        p.check(path)?;
+    }
+    Ok(warnings)
 }
 
 /// The error of a session TOML key: its value and what is wrong with it.
@@ -753,11 +802,14 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         ));
     }
     if m.value_kg > MAX_MASS_KG {
+        let at_most = |v: &[f64]| v[0] <= MAX_MASS_KG;
+        let why = crate::units::hint(&[m.value_kg], at_most, "kilograms", &crate::units::MASS_MISTAKES)
+            .unwrap_or_else(|| "check its unit".into());
         return Err(key_err(
             path,
             "mass.value_kg",
             crate::error::value_text(m.value_kg),
-            &format!("must be at most {MAX_MASS_KG} kg: is it in grams?"),
+            &format!("must be at most {MAX_MASS_KG} kg: {why}"),
         ));
     }
     if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
@@ -788,11 +840,14 @@ fn check_com(c: &ComSpec, path: &Path) -> Result<ComInput, SessionError> {
         // NOTE: a small payload's CoM is within centimetres of G's origin;
         // a metre is a unit mistake (mm for m).
         if c.value_m[k].abs() > 1.0 {
+            let within = |v: &[f64]| v.iter().all(|x| x.abs() <= 1.0);
+            let hint = crate::units::hint(&c.value_m, within, "metres", &crate::units::LENGTH_MISTAKES)
+                .unwrap_or_else(|| "the unit is metres".into());
             return Err(key_err(
                 path,
                 "com.value_m",
                 format!("{:?}", c.value_m),
-                "is more than 1 m from the origin: the unit is metres",
+                &format!("is more than 1 m from the origin: {hint}"),
             ));
         }
         if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {

@@ -159,11 +159,11 @@ date = {date}
 operator = {operator}
 
 [mass]
-value_kg = 0.0        # FILL IN: scale reading
+value_kg = nan        # FILL IN: scale reading (kg)
 u_kg = 0.0005         # standard uncertainty of the scale
 
 [com]
-value_m = [0.0, 0.0, 0.0]   # FILL IN: CoM in G from the CoM table (m)
+value_m = [nan, nan, nan]   # FILL IN: CoM in G from the CoM table (m, not mm)
 u_m = [5e-05, 5e-05, 5e-05]
 
 [table]
@@ -173,7 +173,7 @@ period_range_s = [0.3, 3.0]   # readings outside are refused as typos: widen it 
 # Calibrate the stiffness in this session (or give stiffness_nm_per_rad and
 # stiffness_u under [table] instead).
 [table.calibration]
-inertia_kg_m2 = 0.00612      # FILL IN: certified MOI of the calibration body
+inertia_kg_m2 = nan          # FILL IN: certified MOI of the calibration body (kg·m²)
 inertia_u_kg_m2 = 3e-06      # its standard uncertainty (from the certificate)
 empty_set = "empty"          # MEASURE: empty table, nothing mounted
 loaded_set = "calibration"   # MEASURE: calibration body on the empty table

@@ -437,6 +437,7 @@ pub fn measure(session: &Session, opts: &MeasureOptions) -> Result<Measurement, 
     let mut warnings = session.warnings.clone();
     let om = model.orientation_moments(&x);
     check_shaft_moments(session, &om, &path)?;
+    crate::measure::com::check_com_scale(session, &om)?;
     let lin_o = weight_least_squares(&mut model, &x, &cov, condition, &path)?;
     let lin = propagate_tensor(&model, &x, &cov, &path)?;
     let e_meas: [f64; 6] = std::array::from_fn(|i| lin.value[i]);
