@@ -103,6 +103,74 @@ impl EditorLines {
     }
 }
 
+/// A CSV file's text as every CSV reader of spinbal reads it, with the editor line of
+/// each record ([`editor_line`]'s rules): the periods file read by `measure` and by
+/// `enter`, the hole geometry, the weight catalogue, an installation sheet. One home,
+/// so that every command cites the same line for the same row.
+pub struct CsvText {
+    /// The text with every lone CR made an LF: the same byte length, so byte offsets
+    /// and editor lines are unchanged, and the csv reader's comment and record
+    /// handling (which ends comments at LF only) sees ordinary lines.
+    pub text: String,
+    lines: EditorLines,
+}
+
+impl CsvText {
+    pub fn new(raw: &str) -> Self {
+        let b = raw.as_bytes();
+        let mut out = Vec::with_capacity(b.len());
+        for (i, &c) in b.iter().enumerate() {
+            out.push(if c == b'\r' && b.get(i + 1) != Some(&b'\n') {
+                b'\n'
+            } else {
+                c
+            });
+        }
+        // Only ASCII bytes changed, so the text is still UTF-8.
+        let text = String::from_utf8(out).unwrap_or_else(|_| raw.to_string());
+        let lines = EditorLines::new(&text);
+        Self { text, lines }
+    }
+
+    /// The editor line of the record the csv reader starts at `byte` (its
+    /// `Position::byte`): the reader's position is where it began reading, before the
+    /// blank and `#` comment lines it skipped, so those are skipped here too.
+    pub fn record_line(&self, byte: usize) -> u64 {
+        let b = self.text.as_bytes();
+        let mut i = byte.min(b.len());
+        loop {
+            let rest = &b[i..];
+            let end = rest
+                .iter()
+                .position(|&c| c == b'\n' || c == b'\r')
+                .unwrap_or(rest.len());
+            let line = &rest[..end];
+            let skip = line.first() == Some(&b'#') || line.iter().all(|c| c.is_ascii_whitespace());
+            if !skip || end == rest.len() {
+                break;
+            }
+            i += end;
+            // One line break: \r\n or \n (lone CRs are LFs here).
+            i += if b[i] == b'\r' && b.get(i + 1) == Some(&b'\n') {
+                2
+            } else {
+                1
+            };
+        }
+        self.lines.line(i)
+    }
+
+    /// The line of a csv position (0 when the reader gave none).
+    pub fn position_line(&self, pos: Option<&csv::Position>) -> u64 {
+        pos.map_or(0, |p| self.record_line(p.byte() as usize))
+    }
+
+    /// The line after the last: where the next appended row goes.
+    pub fn next_line(&self) -> u64 {
+        self.lines.line(self.text.len()) + u64::from(!self.text.is_empty() && !self.text.ends_with('\n'))
+    }
+}
+
 /// Errors of the output guards and the atomic file-set writer.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {

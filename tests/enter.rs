@@ -569,7 +569,7 @@ fn a_ten_times_typo_is_recorded_only_after_an_explicit_yes() {
     assert!(d.answer("Y").contains("saved. n = 6"));
     // Withdraw it again and finish the set.
     let u = d.answer("UNDO");
-    assert!(u.contains("withdrew \"Ixx\" repeat 6 (16.238 s)"), "{u}");
+    assert!(u.contains("withdrew \"Ixx\" reading 6 (repeat 6, 16.238 s)"), "{u}");
     for v in ["1.6236", "1.6233", "1.6240", "1.6237"] {
         d.answer(v);
     }
@@ -611,7 +611,7 @@ fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
     d.answer("y");
     let c = d.answer("correct 3 1.6234");
     assert!(
-        c.contains("corrected \"Ixx\" repeat 3: 1.6334 s → 1.6234 s") && c.contains("saved. n = 3"),
+        c.contains("corrected \"Ixx\" reading 3 (repeat 3): 1.6334 s → 1.6234 s") && c.contains("saved. n = 3"),
         "{c}"
     );
     for v in &ixx[3..] {
@@ -621,7 +621,7 @@ fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
     // last reading, and the prompt goes back to Ixx for it.
     let u = d.answer("undo");
     assert!(
-        u.contains("withdrew \"Ixx\" repeat 11") && u.contains("Ixx reading 10/10"),
+        u.contains("withdrew \"Ixx\" reading 10 (repeat 11") && u.contains("Ixx reading 10/10"),
         "{u}"
     );
     let back = d.answer(&ixx[9]);
@@ -716,4 +716,105 @@ fn enter_through_a_pseudo_terminal() {
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("incomplete: empty 1/3"), "{out}");
     assert_eq!(rows(&dir.join("periods.csv")).len(), 1);
+}
+
+/// `correct N` changes the reading the prompt called reading N, after an `undo` and a
+/// `correct` have added rows (repeat numbers no longer match reading numbers); driven
+/// through a pseudo-terminal as at the bench.
+#[test]
+fn correct_n_names_the_reading_the_prompt_showed() {
+    if Command::new("script").arg("--version").output().is_err() {
+        eprintln!("skipped: no `script` to make a pseudo-terminal");
+        return;
+    }
+    let f = audited_example(|l| !l.starts_with("Ixx,"));
+    let cmd = format!("{} enter {}", bin().display(), f.session());
+    let mut c = Command::new("script");
+    c.args(["-q", "-e", "-c", &cmd, "/dev/null"]);
+    let mut t = Driver::spawn(c);
+    assert!(t.prompt().contains("Ixx reading 1/10"));
+    for v in ["1.6238", "1.6236", "1.6233", "1.6240"] {
+        t.answer(v);
+    }
+    // Reading 5 typed wrong, withdrawn, typed again (repeat 6).
+    if t.answer("1.6299").ends_with("[y/N]: ") {
+        t.answer("y");
+    }
+    assert!(t.answer("undo").contains("withdrew \"Ixx\" reading 5 (repeat 5"));
+    let p = t.answer("1.6237");
+    assert!(p.contains("Ixx reading 6/10"), "{p}");
+    // Reading 2 corrected (repeat 7 supersedes repeat 2): still reading 2.
+    let c2 = t.answer("correct 2 1.6235");
+    assert!(
+        c2.contains("corrected \"Ixx\" reading 2 (repeat 2): 1.6236 s → 1.6235 s"),
+        "{c2}"
+    );
+    let p = t.answer("1.6239");
+    assert!(p.contains("Ixx reading 7/10"), "{p}");
+    // The prompt called 1.6237 reading 5: `correct 5` changes it, not repeat 5.
+    let c5 = t.answer("correct 5 1.6236");
+    assert!(
+        c5.contains("corrected \"Ixx\" reading 5 (repeat 7): 1.6237 s → 1.6236 s"),
+        "{c5}"
+    );
+    let c6 = t.answer("CORRECT 6 1.6238");
+    assert!(
+        c6.contains("corrected \"Ixx\" reading 6 (repeat 9): 1.6239 s → 1.6238 s"),
+        "{c6}"
+    );
+    assert!(t.answer("correct 9 1.6").contains("no such reading in use"));
+    t.send("quit");
+    assert_eq!(t.finish().0, 0);
+    let log = spinbal::measure::log::PeriodLog::open(&f.path("periods.csv"), "x")
+        .unwrap()
+        .0;
+    let values: Vec<&str> = log.readings("Ixx").iter().map(|r| r.period_text.as_str()).collect();
+    assert_eq!(values, ["1.6238", "1.6235", "1.6233", "1.6240", "1.6236", "1.6238"]);
+}
+
+/// One line reader: the same bad row of periods.csv, with LF, CRLF or lone-CR line ends
+/// and comment and blank lines before it, is cited at the same editor line by `enter`
+/// (a note on opening the file) and by `measure` (the error), for a bad period and for
+/// a row with too many fields.
+#[test]
+fn enter_and_measure_cite_the_same_line_for_a_bad_row() {
+    let line_of = |text: &str| -> Option<u64> {
+        let i = text.find("periods.csv:")? + "periods.csv:".len();
+        text[i..].split(':').next()?.parse().ok()
+    };
+    let example =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/example/periods.csv"))
+            .unwrap();
+    let rows: Vec<&str> = example.lines().skip(1).collect();
+    for (bad, what) in [("Ixx,3,1.62x8", "is not"), ("Ixx,3,1.6238,extra", "fields")] {
+        for eol in ["\n", "\r\n", "\r"] {
+            for comments in [false, true] {
+                let mut lines: Vec<String> = vec!["set,repeat,period_s".into()];
+                if comments {
+                    lines.extend(["# bench 2, timer T-7".into(), String::new(), "# after lunch".into()]);
+                }
+                lines.extend(rows[..20].iter().map(|s| s.to_string()));
+                if comments {
+                    lines.push(String::new());
+                }
+                lines.push(bad.into());
+                let expected = lines.len() as u64;
+                lines.extend(rows[20..].iter().map(|s| s.to_string()));
+                let f = Fixture::example();
+                f.write("periods.csv", &(lines.join(eol) + eol));
+                let case = format!("{bad:?} eol {eol:?} comments {comments}");
+                let m = run(&["measure", &f.session(), "--mc-draws", "0"]);
+                assert_eq!(m.code, 2, "{case}: {}", m.stderr);
+                assert!(m.stderr.contains(what), "{case}: {}", m.stderr);
+                let e = spinbal()
+                    .args(["enter", &f.session()])
+                    .write_stdin("quit\n")
+                    .output()
+                    .unwrap();
+                let e_err = String::from_utf8_lossy(&e.stderr);
+                assert_eq!(line_of(&m.stderr), Some(expected), "{case}: measure: {}", m.stderr);
+                assert_eq!(line_of(&e_err), Some(expected), "{case}: enter: {e_err}");
+            }
+        }
+    }
 }

@@ -19,7 +19,7 @@ refused; far from the set so far or implausible against the other sets it is rec
 an explicit yes. Every reading is appended to the periods CSV (in the file's own column order, \
 with who and when) and flushed to disk (fsync) before it is confirmed, so closing the terminal \
 or a crash loses nothing. The file is locked while `enter` runs: a second `enter` on it is \
-refused. Commands (any case): `help`, `skip` (next set), `undo [SET]`, `correct [SET] [REPEAT] \
+refused. Commands (any case): `help`, `skip` (next set), `undo [SET]`, `correct [SET] [N] \
 VALUE` (new rows that supersede earlier ones: nothing is deleted), `quit` (or end of input) to \
 stop; `quit` lists what is incomplete.",
     after_help = "EXAMPLES:\n  spinbal enter sessions/SN-002/session.toml\n  \

@@ -207,7 +207,7 @@ const HELP: &str = "   Type one period in seconds per line, exactly as the timer
      skip                        leave this set for later
      undo [SET]                  withdraw the last reading of this set (or of SET)
                                  (in a set not started yet: of the previous set)
-     correct [SET] [REPEAT] VAL  replace a reading (the last one, or repeat REPEAT) by VAL
+     correct [SET] [N] VAL       replace a reading (the last one, or reading N as the prompt numbered it) by VAL
      quit                        stop here; everything confirmed is saved
      help                        this text
    Nothing is deleted: undo and correct add rows that supersede earlier ones.";
@@ -342,7 +342,7 @@ impl Session<'_> {
         Ok(Some(row))
     }
 
-    /// `undo [SET]` and `correct [SET] [REPEAT] VALUE`.
+    /// `undo [SET]` and `correct [SET] [N] VALUE` (N: the reading number the prompt showed).
     fn amend(&mut self, current: &PlannedSet, cmd: &str, args: &[&str], typed: &str) -> Result<(), EntryError> {
         let (set, args) = match args.first().and_then(|a| self.plan.sets.iter().find(|s| s.name == *a)) {
             Some(s) => (s.clone(), &args[1..]),
@@ -361,25 +361,32 @@ impl Session<'_> {
             writeln!(self.out, "   not possible: {e}")?;
             return Ok(());
         }
-        let active: Vec<LogRow> = self.log.active(&set.name).into_iter().cloned().collect();
+        // Numbered as the prompt numbers them ([`PeriodLog::readings`]); `undo` and a
+        // bare `correct` take the reading typed last.
+        let numbered: Vec<LogRow> = self.log.readings(&set.name).into_iter().cloned().collect();
+        let last = self.log.active(&set.name).last().map(|r| r.line);
+        let last = numbered.iter().find(|r| Some(r.line) == last);
         let (target, value) = match (cmd, args) {
-            ("undo", []) => (active.last(), None),
-            ("correct", [v]) => (active.last(), Some(*v)),
-            ("correct", [r, v]) => match r.parse::<u64>() {
-                Ok(r) => (active.iter().find(|x| x.repeat == Some(r)), Some(*v)),
-                Err(_) => {
+            ("undo", []) => (last, None),
+            ("correct", [v]) => (last, Some(*v)),
+            ("correct", [r, v]) => match r.parse::<usize>() {
+                Ok(k) if k >= 1 => (numbered.get(k - 1), Some(*v)),
+                _ => {
                     writeln!(
                         self.out,
-                        "   usage: correct [SET] [REPEAT] VALUE (repeat \"{r}\" is not a number)"
+                        "   usage: correct [SET] [N] VALUE (reading number \"{r}\" is not 1, 2, …)"
                     )?;
                     return Ok(());
                 }
             },
             _ => {
-                writeln!(self.out, "   usage: undo [SET] | correct [SET] [REPEAT] VALUE")?;
+                writeln!(self.out, "   usage: undo [SET] | correct [SET] [N] VALUE")?;
                 return Ok(());
             }
         };
+        let number = target
+            .and_then(|t| numbered.iter().position(|r| r.line == t.line))
+            .map_or(0, |i| i + 1);
         let Some(target) = target.cloned() else {
             writeln!(
                 self.out,
@@ -403,7 +410,7 @@ impl Session<'_> {
                 })?;
                 writeln!(
                     self.out,
-                    "   withdrew \"{}\" repeat {rep} ({} s): it stays in the file, superseded by line {}",
+                    "   withdrew \"{}\" reading {number} (repeat {rep}, {} s): it stays in the file, superseded by line {}",
                     set.name, target.period_text, row.line
                 )?;
                 self.stats_line("now", &set.name, &row)?;
@@ -412,7 +419,7 @@ impl Session<'_> {
                 if let Some(row) = self.record(&set, v, Some(rep), typed)? {
                     writeln!(
                         self.out,
-                        "   corrected \"{}\" repeat {rep}: {} s → {v} s (line {}; the old row stays in the file)",
+                        "   corrected \"{}\" reading {number} (repeat {rep}): {} s → {v} s (line {}; the old row stays in the file)",
                         set.name, target.period_text, row.line
                     )?;
                     self.stats_line("saved.", &set.name, &row)?;

@@ -330,11 +330,13 @@ fn set_aside(fragment: &str, path: &Path) -> Result<PathBuf, LogError> {
 /// Every row of the file (after the optional BOM).
 fn read_rows(body: &str, cols: Columns, path: &Path) -> Result<Vec<LogRow>, LogError> {
     let mut rows = Vec::new();
-    let mut rdr = reader(body);
+    // The editor's lines, as `measure` cites them ([`crate::io::CsvText`]).
+    let csv_text = crate::io::CsvText::new(body);
+    let mut rdr = reader(&csv_text.text);
     for rec in rdr.records() {
         let rec = rec.map_err(|e| LogError::Csv {
             path: path.to_path_buf(),
-            line: e.position().map_or(0, |p| p.line()),
+            line: csv_text.position_line(e.position()),
             message: match e.kind() {
                 csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
                     format!("row has {len} fields, the header has {expected_len}")
@@ -342,14 +344,13 @@ fn read_rows(body: &str, cols: Columns, path: &Path) -> Result<Vec<LogRow>, LogE
                 _ => e.to_string(),
             },
         })?;
-        rows.push(log_row(&rec, cols, path)?);
+        rows.push(log_row(&rec, csv_text.position_line(rec.position()), cols, path)?);
     }
     Ok(rows)
 }
 
 /// One record as a row: `repeat` and `supersedes` whole numbers when given.
-fn log_row(rec: &csv::StringRecord, cols: Columns, path: &Path) -> Result<LogRow, LogError> {
-    let line = rec.position().map_or(0, |p| p.line());
+fn log_row(rec: &csv::StringRecord, line: u64, cols: Columns, path: &Path) -> Result<LogRow, LogError> {
     let cell = |c: Option<usize>| c.and_then(|c| rec.get(c)).unwrap_or("").to_string();
     let whole = |c: Option<usize>, what: &str| -> Result<Option<u64>, LogError> {
         let v = cell(c);
@@ -405,9 +406,15 @@ impl PeriodLog {
         // The new header has no BOM: measured after any rewrite.
         let bom = bom_len(&text);
         let crlf = text.contains("\r\n");
-        let header_line = text[bom..].lines().next().unwrap_or("").to_string();
+        // The header as the csv reader sees it (a lone CR ends a line there too).
+        let header_line = crate::io::CsvText::new(&text[bom..])
+            .text
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
         let (header, cols) = read_header(&header_line, path)?;
-        if !text.ends_with('\n') {
+        if !text.ends_with('\n') && !text.ends_with('\r') {
             let keep = text.rfind('\n').map_or(0, |i| i + 1);
             let complete = keep <= bom || is_complete_row(&header_line, &text[keep..], header.len(), cols);
             let eol = if crlf { "\r\n" } else { "\n" };
@@ -415,7 +422,7 @@ impl PeriodLog {
                 .notes
                 .push(finish_last_line(&mut file, &mut text, keep, complete, eol, path)?);
         }
-        let next_line = text.matches('\n').count() as u64 + 1;
+        let next_line = crate::io::CsvText::new(&text).next_line();
         let rows = read_rows(&text[bom..], cols, path)?;
         report.notes.extend(invalid_period_notes(&rows, path));
         Ok((
@@ -479,6 +486,33 @@ impl PeriodLog {
             .filter(|r| r.set == set && !r.period_text.is_empty())
             .filter(|r| r.repeat.is_none_or(|n| !superseded.contains(&n)))
             .collect()
+    }
+
+    /// The readings of `set` in use, numbered as `enter`'s prompt numbers them: reading
+    /// k is the k-th in the order they were first typed, a correction taking the place
+    /// of the reading it supersedes (a withdrawn reading leaves no gap: the ones after
+    /// it move up). `correct N` refers to these numbers.
+    pub fn readings(&self, set: &str) -> Vec<&LogRow> {
+        let rows: Vec<&LogRow> = self.rows.iter().filter(|r| r.set == set).collect();
+        // The file position of the first row of a chain of corrections.
+        let origin = |row: &LogRow| -> u64 {
+            let mut cur = row;
+            // NOTE: a chain is at most as long as the set's rows; the bound also stops a
+            // hand-edited cycle (a row superseding itself).
+            for _ in 0..rows.len() {
+                match cur
+                    .supersedes
+                    .and_then(|k| rows.iter().find(|r| r.repeat == Some(k) && r.line < cur.line))
+                {
+                    Some(prev) => cur = prev,
+                    None => break,
+                }
+            }
+            cur.line
+        };
+        let mut active = self.active(set);
+        active.sort_by_key(|r| (origin(r), r.line));
+        active
     }
 
     /// Number of readings in use per set.

@@ -262,49 +262,6 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
     }
 }
 
-/// Replaces every CR that is not followed by LF with LF.
-fn lone_cr_to_lf(text: &str) -> String {
-    let b = text.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    for (i, &c) in b.iter().enumerate() {
-        out.push(if c == b'\r' && b.get(i + 1) != Some(&b'\n') {
-            b'\n'
-        } else {
-            c
-        });
-    }
-    // Only ASCII bytes changed, so the text is still UTF-8.
-    String::from_utf8(out).unwrap_or_else(|_| text.to_string())
-}
-
-/// The editor line of the record the csv reader starts at `byte`: the reader's
-/// position is where it began reading, before the blank and `#` comment lines it
-/// skipped, so those are skipped here too.
-fn record_line(text: &str, lines: &crate::io::EditorLines, byte: usize) -> u64 {
-    let b = text.as_bytes();
-    let mut i = byte.min(b.len());
-    loop {
-        let rest = &b[i..];
-        let end = rest
-            .iter()
-            .position(|&c| c == b'\n' || c == b'\r')
-            .unwrap_or(rest.len());
-        let line = &rest[..end];
-        let skip = line.first() == Some(&b'#') || line.iter().all(|c| c.is_ascii_whitespace());
-        if !skip || end == rest.len() {
-            break;
-        }
-        i += end;
-        // One line break: \r\n, \n or \r.
-        if b[i] == b'\r' && b.get(i + 1) == Some(&b'\n') {
-            i += 2;
-        } else {
-            i += 1;
-        }
-    }
-    lines.line(i)
-}
-
 /// A CSV file: its header and its rows with their line numbers.
 pub(crate) type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
 
@@ -321,11 +278,8 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
             message: "file is empty: expected a header line".into(),
         });
     }
-    // A lone CR (classic Mac line ending) becomes LF: the same byte length, so byte
-    // offsets and editor lines are unchanged, and the csv reader's comment and record
-    // handling (which ends comments at LF only) sees ordinary lines.
-    let text = lone_cr_to_lf(&text);
-    let lines = crate::io::EditorLines::new(&text);
+    let csv_text = crate::io::CsvText::new(&text);
+    let text = &csv_text.text;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(false)
@@ -346,14 +300,14 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         if !h.is_empty() && header[..i].contains(h) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),
-                line: record_line(&text, &lines, 0),
+                line: csv_text.record_line(0),
                 message: format!("the header names column `{h}` twice"),
             });
         }
     }
     // Lines are the editor's: from each record's byte offset, for any line ending
     // (the csv crate's own line counter is off by one after CRLF).
-    let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, &lines, p.byte() as usize));
+    let line_at = |pos: Option<&csv::Position>| csv_text.position_line(pos);
     let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| SessionError::Csv {
