@@ -686,7 +686,10 @@ fn undo_needs_the_audit_columns() {
 #[test]
 fn enter_through_a_pseudo_terminal() {
     if Command::new("script").arg("--version").output().is_err() {
-        eprintln!("skipped: no `script` to make a pseudo-terminal");
+        crate::util::skipped(
+            "pseudo-terminal test",
+            "no `script` (util-linux) to make a pseudo-terminal",
+        );
         return;
     }
     let d = tempfile::tempdir().unwrap();
@@ -724,7 +727,10 @@ fn enter_through_a_pseudo_terminal() {
 #[test]
 fn correct_n_names_the_reading_the_prompt_showed() {
     if Command::new("script").arg("--version").output().is_err() {
-        eprintln!("skipped: no `script` to make a pseudo-terminal");
+        crate::util::skipped(
+            "pseudo-terminal test",
+            "no `script` (util-linux) to make a pseudo-terminal",
+        );
         return;
     }
     let f = audited_example(|l| !l.starts_with("Ixx,"));

@@ -122,7 +122,7 @@ fn a_full_disk_is_exit_2_naming_the_file() {
         .status()
         .is_ok_and(|s| s.success());
     if !mounted {
-        eprintln!("skipped: cannot mount a small tmpfs here (needs root); full-disk case not run");
+        crate::util::skipped("full-disk case", "cannot mount a small tmpfs here (needs root)");
         return;
     }
     let out = mnt.join("rep");

@@ -156,11 +156,7 @@ fn report_command_with_json() {
 /// blank: a white page compresses to a few kB, this report to hundreds.
 #[test]
 fn report_renders_in_chromium() {
-    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
-        .into_iter()
-        .find(|p| Path::new(p).exists());
-    let Some(chromium) = chromium else {
-        eprintln!("chromium not installed: render check not run");
+    let Some(chromium) = crate::util::chromium_or_skip("report_renders_in_chromium") else {
         return;
     };
     let (d, r) = shared_demo();
@@ -388,8 +384,7 @@ fn report_reads_as_a_review_board_document() {
 
 #[test]
 fn report_pdf_when_chromium_is_installed() {
-    if spinbal::report::pdf::find_chromium().is_none() {
-        eprintln!("skipped: chromium not installed");
+    if crate::util::chromium_or_skip("report_pdf_when_chromium_is_installed").is_none() {
         return;
     }
     let d = tempfile::tempdir().unwrap();

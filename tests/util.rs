@@ -203,3 +203,29 @@ pub fn assert_bad_input(r: &Run, fragments: &[&str]) {
         assert!(r.stderr.contains(f), "stderr lacks {f:?}:\n{}", r.stderr);
     }
 }
+
+/// Says on the terminal that a test could not run and why. Written to the stderr
+/// handle itself, not through `eprintln!`, which the test harness captures and shows
+/// only for a failing test: a skip must be seen in every `cargo test` run.
+pub fn skipped(test: &str, why: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "skipped: {test}: {why}");
+}
+
+/// Headless Chromium for a test, or `None` after saying the test is skipped. With
+/// `SPINBAL_REQUIRE_CHROMIUM` set (.ci/run sets it once Chromium is installed), a
+/// missing Chromium fails the test instead.
+pub fn chromium_or_skip(test: &str) -> Option<PathBuf> {
+    let found = spinbal::report::pdf::find_chromium();
+    if found.is_none() {
+        assert!(
+            std::env::var_os("SPINBAL_REQUIRE_CHROMIUM").is_none(),
+            "{test}: SPINBAL_REQUIRE_CHROMIUM is set but no Chromium was found"
+        );
+        skipped(
+            test,
+            "headless Chromium is not installed (chromium, chromium-browser or google-chrome on PATH, or SPINBAL_CHROMIUM)",
+        );
+    }
+    found
+}

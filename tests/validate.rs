@@ -17,3 +17,27 @@ fn validate_json_names_every_case_and_all_pass() {
         assert_eq!(c["pass"], true, "{c}");
     }
 }
+
+/// `--version` names the build (git commit when built from a repository, always the
+/// source SHA-256), and the README installs with the lock file's versions.
+#[test]
+fn version_names_the_build_and_the_readme_installs_locked() {
+    let r = crate::util::run(&["--version"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout
+            .starts_with(&format!("spinbal {} (", env!("CARGO_PKG_VERSION")))
+            && r.stdout.contains("source SHA-256 "),
+        "{}",
+        r.stdout
+    );
+    if std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".git").exists() {
+        assert!(r.stdout.contains("(git "), "{}", r.stdout);
+    }
+    let readme = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    assert!(readme.contains("cargo install --path . --locked"));
+    assert!(
+        !readme.contains("cargo install --path . ("),
+        "an unlocked install is left"
+    );
+}

@@ -114,6 +114,14 @@ struct DemoView<'a> {
     report: &'a serde_json::Value,
 }
 
+/// κ, β and the floor in plain words, one line each (docs/conventions.md "Angles",
+/// docs/balancing.md "the floor").
+const TERMS: [&str; 3] = [
+    "κ (coning) = how far the spin axis wobbles away from the payload's z axis after ejection",
+    "β (B-field angle) = how far the science booms (z) point away from the magnetic field",
+    "floor = the κ a perfect correction would still show with today's measurement uncertainty: balancing cannot do better",
+];
+
 /// The demo's terminal summary, from the typed outcome.
 fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
     use super::output::{pass_str, pm};
@@ -136,9 +144,6 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
         level.label(),
         o.unbalanced.stats.coning_deg.at(level)
     );
-    for w in &m.warnings {
-        say!("  warning  : {w}");
-    }
     if let Some(best) = o.recommended() {
         say!(
             "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
@@ -165,8 +170,15 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
             );
         }
     }
-    for w in &o.warnings {
-        say!("  warning  : {w}");
+    let warnings = m.warnings.len() + o.warnings.len();
+    if warnings > 0 {
+        say!(
+            "  warnings : {warnings} (printed above, each once; in the report's warning list with its severity)"
+        );
+    }
+    say!("  terms    : {}", TERMS[0]);
+    for t in &TERMS[1..] {
+        say!("             {t}");
     }
     say!(
         "verdict: {} — report: {} ({:.1} s)",

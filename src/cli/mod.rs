@@ -40,7 +40,7 @@ pub enum Outcome {
 #[derive(Parser)]
 #[command(
     name = "spinbal",
-    version,
+    version = spinbal::report::BUILD_ID_SHORT,
     about = "Balance small spin-stabilised payloads: measure → balance → check → report",
     long_about = "spinbal turns torsion-pendulum measurements into an inertia tensor with \
 honest uncertainty, designs balance-weight installations for the payload's threaded \
