@@ -28,12 +28,9 @@ fn balance_json_has_the_contract_keys_and_k_candidates() {
         assert!(cand["coning_deg"]["mean"].is_number() && cand["b_field_deg"]["p95"].is_number());
         assert!(cand["passes"].is_boolean());
     }
-    // Ranked by κ at the requirement level.
-    let k: Vec<f64> = c
-        .iter()
-        .map(|x| x["coning_deg"]["p997_lognormal"].as_f64().unwrap())
-        .collect();
-    assert!(k.windows(2).all(|w| w[0] <= w[1]), "{k:?}");
+    // Ranks 1..K (the rule: `candidates_rank_by_coning_only_beyond_the_paired_noise`).
+    let ranks: Vec<u64> = c.iter().map(|x| x["rank"].as_u64().unwrap()).collect();
+    assert_eq!(ranks, (1..=c.len() as u64).collect::<Vec<_>>());
 }
 
 /// The best candidate, applied to the *measured* payload by the exact update, meets
@@ -596,4 +593,45 @@ fn balance_with_an_inconsistent_verification_fails() {
         "{}",
         r.stdout
     );
+}
+
+/// The ranking rule: κ decides only beyond the paired Monte Carlo noise, within it
+/// fewer weights (then less mass) come first; every candidate carries κ − rank 1 with
+/// its paired interval.
+#[test]
+fn candidates_rank_by_coning_only_beyond_the_paired_noise() {
+    let v = example_balance();
+    let c = v["candidates"].as_array().unwrap();
+    assert!(c.len() >= 2);
+    let n = |x: &serde_json::Value| x["weights"].as_array().unwrap().len();
+    let first = &c[0];
+    for k in c {
+        let p = &k["coning_vs_rank1"];
+        let d = &p["difference"];
+        let (lo, hi) = (d["ci95"]["lo"].as_f64(), d["ci95"]["hi"].as_f64());
+        assert!(lo.is_some() && hi.is_some(), "paired interval: {p}");
+        if k["rank"] == 1 {
+            assert_eq!(d["value"].as_f64(), Some(0.0), "{p}");
+            continue;
+        }
+        if k["passes"] != first["passes"] {
+            continue;
+        }
+        let within_noise = lo.unwrap() <= 0.0 && hi.unwrap() >= 0.0;
+        if within_noise {
+            // Equivalent in κ: rank 1 has no more weights (and, at equal count, no more mass).
+            assert!(
+                n(first) < n(k) || (n(first) == n(k) && first["added_mass_kg"].as_f64() <= k["added_mass_kg"].as_f64()),
+                "rank 1 {} weights, rank {} {} weights within the noise",
+                n(first),
+                k["rank"],
+                n(k)
+            );
+        } else {
+            assert!(
+                d["value"].as_f64().unwrap() > 0.0,
+                "beyond the noise, rank 1 cones less: {p}"
+            );
+        }
+    }
 }

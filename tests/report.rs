@@ -287,7 +287,18 @@ fn every_subcommand_accepts_json() {
     let r = &crate::util::strict_demo().1;
     assert!(r.code == 0 || r.code == 1, "demo --json: exit {} {}", r.code, r.stderr);
     let _ = json(r);
-    // enter: prompts to stderr, the JSON summary on stdout.
+    // enter: prompts to stderr, the JSON summary on stdout (the template filled in).
+    let tpl = dd("tpl/session.toml");
+    let t = std::fs::read_to_string(&tpl).unwrap();
+    let t = t
+        .replacen("value_kg = nan", "value_kg = 3.39826", 1)
+        .replacen(
+            "value_m = [nan, nan, nan]",
+            "value_m = [0.000269, -0.000374, 0.001248]",
+            1,
+        )
+        .replacen("inertia_kg_m2 = nan", "inertia_kg_m2 = 0.00612", 1);
+    std::fs::write(&tpl, t).unwrap();
     let out = crate::util::spinbal()
         .args(["enter", &dd("tpl/session.toml"), "--repeats", "3", "--json"])
         .write_stdin("0.7313\n0.7316\nquit\n")

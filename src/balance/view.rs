@@ -190,6 +190,9 @@ pub struct CandidateView<'a> {
     /// The one verdict: every row of `verdict` passes.
     pub passes: bool,
     pub verdict: &'a Verdict,
+    /// κ against rank 1's on the same runs: `a` rank 1, `b` this one, `difference`
+    /// this − rank 1, each with its 95 % interval (the ranking's evidence).
+    pub coning_vs_rank1: Option<&'a crate::stats::Paired>,
 }
 
 #[derive(Debug, Serialize)]
@@ -244,6 +247,7 @@ fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {
         b_field_deg: &c.stats.b_field_deg,
         passes: c.passes(),
         verdict: &c.verdict,
+        coning_vs_rank1: c.versus_first.as_ref(),
     }
 }
 

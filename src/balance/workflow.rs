@@ -42,6 +42,10 @@ pub struct Candidate {
     /// What the technician does to get here from the installed weights (every weight
     /// an addition for a new design).
     pub actions: Vec<Action>,
+    /// κ at the requirement level against rank 1's, paired run by run (common random
+    /// numbers): `a` rank 1, `b` this candidate, `difference` this − rank 1, each with
+    /// its 95 % interval. Set by the ranking.
+    pub versus_first: Option<crate::stats::Paired>,
 }
 
 impl Candidate {
@@ -49,7 +53,39 @@ impl Candidate {
     pub fn passes(&self) -> bool {
         self.verdict.passes
     }
+
+    /// κ at the requirement level with its 95 % interval, in degrees: `1.99 [1.94,
+    /// 2.05]` (every candidate table shows this).
+    pub fn coning_text(&self, level: crate::stats::Level) -> String {
+        use crate::report::{interval, sig};
+        match &self.versus_first {
+            Some(p) => format!("{} {}", sig(p.b.value, 3), interval(&p.b.ci95)),
+            None => sig(self.stats.coning_deg.at(level), 3),
+        }
+    }
+
+    /// κ − rank 1's κ, paired run by run, with its 95 % interval and whether it is
+    /// beyond the Monte Carlo noise: `+0.031 [0.025, 0.037]`, `−0.002 [−0.004, 0.001]
+    /// (noise)`, `— (rank 1)`.
+    pub fn versus_first_text(&self) -> String {
+        use crate::report::{interval, sig};
+        match &self.versus_first {
+            _ if self.rank == 1 => "— (rank 1)".into(),
+            Some(p) => format!(
+                "{}{} {}{}",
+                if p.difference.value >= 0.0 { "+" } else { "" },
+                sig(p.difference.value, 2),
+                interval(&p.difference.ci95),
+                if p.agree() { " (noise)" } else { "" }
+            ),
+            None => "—".into(),
+        }
+    }
 }
+
+/// The ranking rule in one sentence, as every candidate table's caption and
+/// docs/balancing.md state it ([`rank`]).
+pub const RANKING_RULE: &str = "Ranked: candidates that pass before those that fail (a trim: fewest changed holes first); then by κ only where the paired difference (the same Monte Carlo runs, common random numbers) is beyond the noise — within it, fewer weights first, then less added mass. κ with its 95 % interval; κ − rank 1 paired run by run, \"(noise)\" when its interval contains 0.";
 
 /// The payload as measured, through the same check and verdict as a candidate.
 #[derive(Debug, Clone)]
@@ -410,6 +446,7 @@ fn candidate(
     let actions = actions(&problem.installed, &config.weights);
     Ok(Candidate {
         actions,
+        versus_first: None,
         rank: 0,
         config,
         prediction,
@@ -448,26 +485,48 @@ fn twin<'c>(point: &FrontPoint, candidates: &'c [Candidate]) -> Option<&'c Candi
     candidates.iter().find(|c| c.config.choice == point.config.choice)
 }
 
-/// Ranks candidates: passing before failing; a trim then the smallest change; then
-/// coning at the requirement level, added mass, number of weights.
-fn rank(candidates: &mut [Candidate], hw: &Hardware, trimming: bool) {
+/// Ranks candidates (docs/balancing.md, "The check and the ranking"): passing before
+/// failing; a trim then the smallest change; then by coning at the requirement level
+/// only where the paired difference is beyond the Monte Carlo noise. Rank by rank, the
+/// next is chosen among the remaining candidates of the best class whose κ agrees with
+/// the lowest one (paired 95 % interval of the difference contains 0): the one with
+/// the fewest weights, then the least added mass, then the lowest κ. Every candidate
+/// then carries its paired comparison with rank 1.
+fn rank(candidates: &mut Vec<Candidate>, hw: &Hardware, trimming: bool, seed: u64) {
     let level = hw.requirements.level;
-    candidates.sort_by(|a, b| {
-        let changes = if trimming {
-            a.config.changed_holes.len().cmp(&b.config.changed_holes.len())
-        } else {
-            std::cmp::Ordering::Equal
-        };
-        b.passes()
-            .cmp(&a.passes())
-            .then(changes)
-            .then(a.stats.coning_deg.at(level).total_cmp(&b.stats.coning_deg.at(level)))
-            .then(a.config.weights_mass_kg.total_cmp(&b.config.weights_mass_kg))
-            .then(a.config.weights.len().cmp(&b.config.weights.len()))
-    });
+    let class = |c: &Candidate| (!c.passes(), if trimming { c.config.changed_holes.len() } else { 0 });
+    let kappa = |c: &Candidate| c.stats.coning_deg.at(level);
+    let mut left: Vec<Candidate> = std::mem::take(candidates);
+    left.sort_by(|a, b| class(a).cmp(&class(b)).then(kappa(a).total_cmp(&kappa(b))));
+    while !left.is_empty() {
+        // `left[0]`: the lowest κ of the best class left (sorted above, order kept).
+        let best_class = class(&left[0]);
+        let pick = (0..left.len())
+            .filter(|&i| class(&left[i]) == best_class)
+            .filter(|&i| i == 0 || paired_coning(&left[0], &left[i], level, seed).agree())
+            .min_by(|&i, &j| {
+                let (a, b) = (&left[i], &left[j]);
+                a.config
+                    .weights
+                    .len()
+                    .cmp(&b.config.weights.len())
+                    .then(a.config.weights_mass_kg.total_cmp(&b.config.weights_mass_kg))
+                    .then(kappa(a).total_cmp(&kappa(b)))
+            })
+            .unwrap_or(0);
+        candidates.push(left.remove(pick));
+    }
+    let first = candidates.first().cloned();
     for (i, c) in candidates.iter_mut().enumerate() {
         c.rank = i + 1;
+        c.versus_first = first.as_ref().map(|f| paired_coning(f, c, level, seed));
     }
+}
+
+/// κ of `b` against `a`, paired run by run ([`crate::stats::paired`]).
+fn paired_coning(a: &Candidate, b: &Candidate, level: crate::stats::Level, seed: u64) -> crate::stats::Paired {
+    let k = |c: &Candidate| c.values.iter().map(|x| x.0).collect::<Vec<f64>>();
+    crate::stats::paired(&k(a), &k(b), level, seed)
 }
 
 /// The measurement floor, and when it fails, how much better the measurement must be.
@@ -610,7 +669,7 @@ pub fn check_stage(
         .into_iter()
         .map(|c| candidate(&problem, hw, &measured, c, opts))
         .collect::<Result<Vec<_>, _>>()?;
-    rank(&mut candidates, hw, trimming);
+    rank(&mut candidates, hw, trimming, opts.seed);
     let front = search
         .front
         .iter()

@@ -22,7 +22,8 @@ branch-and-bound within stock and budgets, each with its predicted mass properti
 (measurement covariance, weight mass tolerance, hole position tolerance). The unbalanced \
 payload, the measurement floor (a perfect correction with today's measurement uncertainty) and \
 every candidate go through the Monte Carlo ejection simulation with the same seed; candidates \
-are ranked by coning at the requirement level, then added mass, then number of weights.\n\n\
+pass first, then by coning at the requirement level where the paired difference is beyond the \
+Monte Carlo noise, else by fewer weights, then less added mass.\n\n\
 With --installed (a CSV `hole,part` of the weights in the payload when it was measured) the \
 tool proposes the smallest change (add, swap, remove) that reaches the targets.",
     after_help = "EXAMPLES:\n  spinbal balance data/example/session.toml --payload data/example/payload.toml\n  \
@@ -214,7 +215,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         "added (g)",
         "residuals / tolerance",
         "Izz/Ixx, Izz/Iyy",
-        &format!("κ {} (deg)", level.label()),
+        &format!("κ {} (deg) [95 % CI]", level.label()),
+        "κ − rank 1 (paired)",
         &format!("β {} (deg)", level.label()),
         "pass",
     ]);
@@ -235,13 +237,15 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
                 format!("{:.2}", cand.config.weights_mass_kg * 1e3),
                 r.join(", "),
                 format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
-                sig(cand.stats.coning_deg.at(level), 3),
+                cand.coning_text(level),
+                cand.versus_first_text(),
                 sig(cand.stats.b_field_deg.at(level), 3),
             ],
             cand.passes(),
         ));
     }
     outln!("{t}");
+    outln!("{}", spinbal::balance::workflow::RANKING_RULE);
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
         outln!("rank {} fails: {}", cand.rank, why.join("; "));

@@ -172,9 +172,7 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
     }
     let warnings = m.warnings.len() + o.warnings.len();
     if warnings > 0 {
-        say!(
-            "  warnings : {warnings} (printed above, each once; in the report's warning list with its severity)"
-        );
+        say!("  warnings : {warnings} (printed above, each once; in the report's warning list with its severity)");
     }
     say!("  terms    : {}", TERMS[0]);
     for t in &TERMS[1..] {

@@ -361,13 +361,14 @@ pub struct FrontMark {
 /// The weights-versus-residual front: largest |residual|/tolerance against the number
 /// of weights (filled: proven best at that count; open: best found), with the tolerance
 /// line at 1.
-pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError> {
-    let w0 = points.iter().map(|p| p.weights).min().unwrap_or(0) as f64;
-    let w1 = points.iter().map(|p| p.weights).max().unwrap_or(1) as f64;
+pub fn front_svg(title: &str, points: &[FrontMark], recommended: Option<&FrontMark>) -> Result<String, PlotError> {
+    let all = || points.iter().chain(recommended);
+    let w0 = all().map(|p| p.weights).min().unwrap_or(0) as f64;
+    let w1 = all().map(|p| p.weights).max().unwrap_or(1) as f64;
     // NOTE: 15 % headroom above the larger of the points and the tolerance line.
-    let y_max = points.iter().map(|p| p.ratio).fold(1.0f64, f64::max) * 1.15;
-    let (cp, ct) = (PALETTE[1], PALETTE[0]);
-    let legend = [
+    let y_max = all().map(|p| p.ratio).fold(1.0f64, f64::max) * 1.15;
+    let (cp, ct, cr) = (PALETTE[1], PALETTE[0], RED);
+    let mut legend = vec![
         LegendEntry {
             label: "best found (filled: proven best)".into(),
             swatch: Swatch::Bar(cp),
@@ -377,6 +378,12 @@ pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError>
             swatch: Swatch::Line(ct),
         },
     ];
+    if recommended.is_some() {
+        legend.push(LegendEntry {
+            label: "recommended (rank 1)".into(),
+            swatch: Swatch::Bar(cr),
+        });
+    }
     // NOTE: 300 px: a small figure beside the front table it illustrates.
     let axes = Axes {
         x: (w0 - 0.5)..(w1 + 0.5),
@@ -404,6 +411,22 @@ pub fn front_svg(title: &str, points: &[FrontMark]) -> Result<String, PlotError>
                 Circle::new((p.weights as f64, p.ratio), 6, style)
             }))
             .map_err(err(title))?;
+        if let Some(r) = recommended {
+            // NOTE: a diamond of 9 px half-width: larger than the 6 px circles, so it
+            // reads on top of a front point it coincides with.
+            let (x, y) = (r.weights as f64, r.ratio);
+            chart
+                .draw_series(std::iter::once(plotters::element::Polygon::new(
+                    vec![
+                        (x - 0.18, y),
+                        (x, y + 0.05 * y_max),
+                        (x + 0.18, y),
+                        (x, y - 0.05 * y_max),
+                    ],
+                    cr.mix(0.85).filled(),
+                )))
+                .map_err(err(title))?;
+        }
         Ok(())
     })
 }
@@ -713,7 +736,7 @@ mod tests {
     /// One marker per count, filled for the proven counts only.
     #[test]
     fn front_draws_a_marker_per_count() {
-        let svg = front_svg("f", &front_marks()).unwrap();
+        let svg = front_svg("f", &front_marks(), None).unwrap();
         let circles: Vec<&str> = svg.split("<circle").skip(1).collect();
         assert_eq!(circles.len(), 8, "{svg}");
         let filled = circles
@@ -749,7 +772,7 @@ mod tests {
             })
             .collect();
         let map = hole_map_svg("m", &holes).unwrap();
-        let front = front_svg("f", &front_marks()).unwrap();
+        let front = front_svg("f", &front_marks(), None).unwrap();
         for svg in [&hist, &trace, &map, &front] {
             let sizes = font_sizes(svg);
             assert!(!sizes.is_empty());

@@ -25,6 +25,7 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
             sig(hw.targets.ixx_minus_iyy_kg_m2, 2)
         )),
         search_status(o, &hw.check),
+        Block::Para(crate::balance::workflow::RANKING_RULE.into()),
         Block::Table(candidates_table(c)),
         Block::Para(
             "Weights versus residual: the best configuration for each number of weights (design objective; \
@@ -123,7 +124,8 @@ fn candidates_table(c: &Ctx) -> Table {
         "weights",
         "added (g)",
         "residuals / tolerance",
-        &format!("κ at {} (deg)", level.label()),
+        &format!("κ at {} (deg) [95 % CI]", level.label()),
+        "κ − rank 1 (deg, paired)",
         &format!("β at {} (deg)", level.label()),
         "pass",
     ]);
@@ -143,7 +145,8 @@ fn candidates_table(c: &Ctx) -> Table {
                 .map(|(n, r)| format!("{n} {r:+.2}"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            sig(k.stats.coning_deg.at(level), 3),
+            k.coning_text(level),
+            k.versus_first_text(),
             sig(k.stats.b_field_deg.at(level), 3),
             pass_fail(k.passes()),
         ]);
@@ -207,12 +210,18 @@ fn front_figure(o: &Outcome) -> Result<Option<Block>, ReportError> {
             proven: c.point.proven,
         })
         .collect();
+    let recommended = o.recommended().map(|r| FrontMark {
+        weights: r.config.weights.len(),
+        ratio: r.config.residuals.iter().fold(0.0, |m: f64, x| m.max(x.abs())),
+        proven: false,
+    });
     Ok(Some(Block::Figure {
         file: "front.svg".into(),
         caption: "Largest |residual| / tolerance of the best configuration for each number of weights (filled: \
-                  proven best at that count; open: best found)."
+                  proven best at that count; open: best found); the red diamond is the recommendation (rank 1, \
+                  chosen by the ranking rule above the candidate table)."
             .into(),
-        svg: front_svg("weights versus residual", &marks)?,
+        svg: front_svg("weights versus residual", &marks, recommended.as_ref())?,
     }))
 }
 
