@@ -863,3 +863,41 @@ fn a_consistent_installation_adds_a_passing_row() {
         .clone();
     assert_eq!(row["passes"], true, "{row}");
 }
+
+/// The README's sample output is what `spinbal demo` prints (stderr, then stdout), run
+/// as the README says, from a fresh directory; only the wall time is normalised.
+#[test]
+fn readme_sample_output_is_the_demos() {
+    let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+    let out = crate::util::spinbal()
+        .current_dir(d.path())
+        .env("RAYON_NUM_THREADS", "2")
+        .arg("demo")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let normalise = |t: &str| -> String {
+        t.lines()
+            .map(|l| match (l.starts_with("verdict:"), l.rfind(" (")) {
+                (true, Some(i)) if l.ends_with(" s)") => format!("{} (… s)", &l[..i]),
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let printed = normalise(&format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    ));
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let start = readme.find("What it prints").expect("README: What it prints");
+    let block = &readme[start..];
+    let block = &block[block.find("```text\n").unwrap() + 8..];
+    let block = &block[..block.find("```").unwrap()];
+    assert_eq!(
+        normalise(block.trim_end()),
+        printed.trim_end(),
+        "README.md's sample output differs from `spinbal demo`: paste the demo's output"
+    );
+}

@@ -160,9 +160,16 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
                 say!("  floor    : {why}");
             }
         }
+        let width = best
+            .verdict
+            .rows
+            .iter()
+            .map(|r| r.label.chars().count())
+            .max()
+            .unwrap_or(0);
         for r in &best.verdict.rows {
             say!(
-                "  {:<44} {:>20}  {:<10} {}",
+                "  {:<width$} {:>20}  {:<10} {}",
                 r.label,
                 r.value_text(),
                 r.limit_text(),
