@@ -125,6 +125,14 @@ fn gram_decimals(hw: &Hardware) -> usize {
         .unwrap_or(4)
 }
 
+/// The clock angle of every sheet, map and guide, defined once (docs/conventions.md,
+/// "Clock angles"): `clock_deg` = atan2(y, x) of the hole in G, 0° to 360°.
+pub const CLOCK_CONVENTION: &str = "Clock angles: 0° is +x_G (E-field boom #1); angles increase counter-clockwise \
+as seen from +z looking down at the upper plane (90° is +y_G). Both planes are drawn and numbered as seen from +z: \
+working on the lower plane from below (from −z) you see it mirrored, and the same angle then runs clockwise. \
+Counting the wrong way puts a weight in the mirror hole (clock angle −θ), the mistake `spinbal verify` names \
+\"clock angle mirrored\".";
+
 /// The sheet's rows: every action, then every weight that stays, in the order a
 /// technician walks the holes (by plane, then counter-clockwise from +x in G).
 pub fn sheet_rows(hw: &Hardware, installed: &[Option<usize>], weights: &[(usize, usize)]) -> Vec<SheetRow> {

@@ -81,7 +81,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
     let best = o.candidates.first();
     let weights = best.map_or(&[][..], |c| &c.config.weights[..]);
     let holes = spinbal::report::map_holes(hw, weights);
-    let svg = hole_map_svg("balance weights of the recommended candidate (top view)", &holes)?;
+    let svg = hole_map_svg("balance weights of the recommended candidate (seen from +z)", &holes)?;
     spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
     let unb: Vec<f64> = o.unbalanced.values.iter().map(|s| s.0).collect();
     let rec: Vec<f64> = best.map_or(Vec::new(), |c| c.values.iter().map(|s| s.0).collect());

@@ -585,8 +585,12 @@ pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotEr
         let (_, panels) = root.split_vertically(title_h);
         let (upper_area, lower_area) = panels.split_vertically(panel_h);
         for (area, upper, name) in [
-            (upper_area, true, "upper plane (+z)"),
-            (lower_area, false, "lower plane (−z)"),
+            (upper_area, true, "upper plane (+z), seen from +z"),
+            (
+                lower_area,
+                false,
+                "lower plane (−z), seen from +z — from below it is mirrored",
+            ),
         ] {
             let (head, body) = area.split_vertically(panel_title_h);
             let panel_style = TextStyle::from(font(PANEL_TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
@@ -596,12 +600,35 @@ pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotEr
                 panel_style,
             ))
             .map_err(err(title))?;
-            // NOTE: equal scale on both axes: the y range is the ring with a 45 %
-            // margin for labels, the x range follows from the plot's pixel aspect.
-            let plot_w = (WIDTH_PX - 2 * margin - y_area) as f64;
-            let plot_h = (panel_h - panel_title_h - 2 * margin - x_area) as f64;
-            let ry_mm = r_max_m * 1e3 * 1.45;
-            let rx_mm = ry_mm * plot_w / plot_h;
+            // NOTE: to scale around the holes: the ring with a 90 % margin for labels on
+            // both axes, in a square plot (its width chosen so x and y pixels match);
+            // the convention is written beside it.
+            let square = panel_h - panel_title_h - x_area + y_area;
+            let (body, side) = body.split_horizontally(square);
+            let ry_mm = r_max_m * 1e3 * 1.9;
+            let rx_mm = ry_mm;
+            let side_style = TextStyle::from(font(AXIS_PX)).pos(Pos::new(HPos::Left, VPos::Center));
+            let lines: &[&str] = if upper {
+                &[
+                    "clock angle:",
+                    "0° = +x_G (arrow)",
+                    "counter-clockwise (arc)",
+                    "as seen from +z",
+                ]
+            } else {
+                &[
+                    "clock angle:",
+                    "0° = +x_G (arrow)",
+                    "counter-clockwise (arc)",
+                    "as seen from +z;",
+                    "from below (−z) this plane",
+                    "is mirrored: clockwise",
+                ]
+            };
+            for (k, l) in lines.iter().enumerate() {
+                side.draw(&Text::new(l.to_string(), (40, 40 + 22 * k as i32), side_style.clone()))
+                    .map_err(err(title))?;
+            }
             let mut chart = ChartBuilder::on(&body)
                 .margin(margin)
                 .x_label_area_size(x_area)
@@ -619,6 +646,7 @@ pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotEr
                 .light_line_style(WHITE.mix(0.0))
                 .draw()
                 .map_err(err(title))?;
+            clock_marks(&mut chart, r_max_m * 1e3).map_err(err(title))?;
             let on_plane: Vec<&MapHole> = holes.iter().filter(|h| h.upper == upper).collect();
             // Markers first, then labels, so no label is hidden under a circle.
             let mut marks: Vec<((f64, f64), f64)> = Vec::new();
@@ -673,6 +701,56 @@ pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotEr
     Ok(svg)
 }
 
+/// The clock convention drawn inside a hole ring of radius `r_mm`: an arrow along +x
+/// labelled 0°, and an arc with an arrowhead for the sense (counter-clockwise seen
+/// from +z, [`crate::balance::sheet::CLOCK_CONVENTION`]).
+fn clock_marks<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    r_mm: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    // NOTE: inside half the ring radius: the empty holes' labels sit just inside the
+    // ring, the weights' outside it.
+    let (len, arc_r) = (0.35 * r_mm, 0.22 * r_mm);
+    let ink = RGBColor(60, 60, 60);
+    chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (len, 0.0)], ink.stroke_width(2)))?;
+    let head = 0.06 * r_mm;
+    chart.draw_series(std::iter::once(Polygon::new(
+        vec![(len + head, 0.0), (len - head, head * 0.6), (len - head, -head * 0.6)],
+        ink.filled(),
+    )))?;
+    let deg = |a: f64| a.to_radians();
+    let arc: Vec<(f64, f64)> = (15..=75)
+        .map(|a| (arc_r * deg(a as f64).cos(), arc_r * deg(a as f64).sin()))
+        .collect();
+    chart.draw_series(LineSeries::new(arc, ink.stroke_width(2)))?;
+    let (ex, ey) = (arc_r * deg(75.0).cos(), arc_r * deg(75.0).sin());
+    // The arrowhead points along the arc's tangent at 75° (counter-clockwise).
+    let (tx, ty) = (-deg(75.0).sin(), deg(75.0).cos());
+    let (nx, ny) = (-ty, tx);
+    chart.draw_series(std::iter::once(Polygon::new(
+        vec![
+            (ex + tx * head, ey + ty * head),
+            (ex - tx * head + nx * head * 0.6, ey - ty * head + ny * head * 0.6),
+            (ex - tx * head - nx * head * 0.6, ey - ty * head - ny * head * 0.6),
+        ],
+        ink.filled(),
+    )))?;
+    let style = TextStyle::from(font(TICK_PX))
+        .color(&ink)
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    chart.draw_series(std::iter::once(Text::new(
+        "0° (+x)",
+        (0.5 * len, -0.12 * r_mm),
+        style.clone(),
+    )))?;
+    chart.draw_series(std::iter::once(Text::new("90°", (0.0, arc_r * 1.25), style)))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -713,6 +791,10 @@ mod tests {
         ];
         let s = hole_map_svg("holes", &holes).unwrap();
         assert!(s.contains("upper plane") && s.contains("lower plane") && s.contains("W-10"));
+        assert!(
+            s.contains("0° (+x)") && s.contains("seen from +z") && s.contains("mirrored"),
+            "clock convention"
+        );
     }
 
     /// Every `font-size` in `svg`, in px.

@@ -37,7 +37,10 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
     ];
     s.blocks.extend(front_figure(o)?);
     s.blocks.extend([
-        Block::Para("Recommended installation (also installation.csv):".into()),
+        Block::Para(format!(
+            "Recommended installation (also installation.csv). {}",
+            crate::balance::sheet::CLOCK_CONVENTION
+        )),
         Block::Table(installation_table(hw, &c.d.outcome.installed, c.best)),
         Block::Para(
             "Mass properties before and after, with standard uncertainties (measurement covariance, weight mass \

@@ -7,13 +7,16 @@ use crate::report::render::{Block, Section};
 
 pub fn holes(c: &Ctx) -> Result<Section, ReportError> {
     let holes = crate::report::map_holes(c.d.hw, &c.best.config.weights);
-    let svg = hole_map_svg("recommended installation (top view, weights drawn by mass)", &holes)?;
+    let svg = hole_map_svg("recommended installation (seen from +z, weights drawn by mass)", &holes)?;
     let mut s = section("holes");
     s.blocks = vec![Block::Figure {
         file: "hole_map.svg".into(),
-        caption: "Both correction planes, top view; filled circles are the recommended weights, labelled with hole \
-                  and part; empty holes are labelled inside the ring."
-            .into(),
+        caption: format!(
+            "Both correction planes to scale, each seen from +z; filled circles are the recommended weights, \
+             labelled with hole and part; empty holes are labelled inside the ring. The arrow marks 0° and the \
+             arc the sense of the clock angle. {}",
+            crate::balance::sheet::CLOCK_CONVENTION
+        ),
         svg,
     }];
     Ok(s)
