@@ -54,6 +54,45 @@ impl Candidate {
         self.verdict.passes
     }
 
+    /// What the candidate does, as every summary says it: `7 weights, 34.05 g` for a
+    /// new design; for a trim the actions and the signed mass change, `add 1 weight
+    /// (+1.45 g): 11 weights, 44.20 g in all`, `remove 2 weights (−11.90 g): …`.
+    pub fn change_text(&self) -> String {
+        let w = self.config.weights.len();
+        let total = format!(
+            "{w} weight{}, {:.2} g",
+            if w == 1 { "" } else { "s" },
+            self.config.weights_mass_kg * 1e3
+        );
+        let is_new = self.actions.iter().all(|a| a.kind == super::sheet::ActionKind::Add)
+            && self.actions.len() == self.config.weights.len();
+        if is_new {
+            return total;
+        }
+        if self.actions.is_empty() {
+            return format!("no change: keep the {total} installed");
+        }
+        let count = |k: super::sheet::ActionKind| self.actions.iter().filter(|a| a.kind == k).count();
+        let mut what = Vec::new();
+        for (k, word) in [
+            (super::sheet::ActionKind::Add, "add"),
+            (super::sheet::ActionKind::Replace, "replace"),
+            (super::sheet::ActionKind::Remove, "remove"),
+        ] {
+            let n = count(k);
+            if n > 0 {
+                what.push(format!("{word} {n} weight{}", if n == 1 { "" } else { "s" }));
+            }
+        }
+        let d = self.config.delta_mass_kg * 1e3;
+        format!(
+            "{} ({}{:.2} g): {total} in all",
+            what.join(", "),
+            if d < 0.0 { "−" } else { "+" },
+            d.abs()
+        )
+    }
+
     /// κ at the requirement level with its 95 % interval, in degrees: `1.99 [1.94,
     /// 2.05]` (every candidate table shows this).
     pub fn coning_text(&self, level: crate::stats::Level) -> String {
@@ -713,9 +752,11 @@ impl Outcome {
         let sig = crate::report::sig;
         [
             format!(
-                "Continuous optimum (sequential QP, clarabel): {} g over {}, objective {} ({} iterations; \
+                "Continuous optimum (sequential QP, clarabel): {} {:.2} g{} over {}, objective {} ({} iterations; \
                  linearisation error {}).",
-                sig(c.added_mass_kg * 1e3, 3),
+                if c.added_mass_kg < 0.0 { "takes out" } else { "adds" },
+                c.added_mass_kg.abs() * 1e3,
+                if self.trimming { " net" } else { "" },
                 plural(c.mass_by_hole_kg.iter().filter(|m| m.abs() > 5e-5).count(), "hole"),
                 sig(c.objective, 3),
                 c.iterations,

@@ -146,9 +146,8 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
     );
     if let Some(best) = o.recommended() {
         say!(
-            "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
-            best.config.weights.len(),
-            best.config.weights_mass_kg * 1e3,
+            "  balance  : {} (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
+            best.change_text(),
             o.candidates.len(),
             best.stats.coning_deg.at(level),
             best.stats.b_field_deg.at(level),

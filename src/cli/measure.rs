@@ -173,7 +173,7 @@ fn print_tensor(m: &Measurement) {
         });
         t.add_row(vec![
             name.to_string(),
-            format!("{:.6e} ± {:.2e}", m.tensor[i], m.tensor_u[i]),
+            pm(m.tensor[i], m.tensor_u[i]),
             format!("{:.1} %", 100.0 * m.tensor_u[i] / m.tensor[i].abs()),
             mcu,
             iv,
@@ -187,13 +187,10 @@ fn print_tensor(m: &Measurement) {
 fn print_principal(m: &Measurement) {
     let p = &m.principal;
     outln!(
-        "principal moments (kg·m²): {:.6e} ± {:.1e}, {:.6e} ± {:.1e}, {:.6e} ± {:.1e}",
-        p.moments[0],
-        p.moments_u[0],
-        p.moments[1],
-        p.moments_u[1],
-        p.moments[2],
-        p.moments_u[2]
+        "principal moments (kg·m²): {}, {}, {}",
+        pm(p.moments[0], p.moments_u[0]),
+        pm(p.moments[1], p.moments_u[1]),
+        pm(p.moments[2], p.moments_u[2])
     );
     outln!(
         "principal-axis tilt from G z: {} °; Izz/Ixx = {}; Izz/Iyy = {}; Ixx − Iyy = {} kg·m²",
@@ -220,11 +217,9 @@ fn print_prior(pr: &PriorSummary) {
         let flag = r.en.is_some_and(|e| e.abs() > spinbal::measure::prior::EN_FLAG);
         t.add_row(vec![
             r.quantity.clone(),
-            format!("{:.6e} ± {:.2e}", r.measured, r.measured_u),
-            r.cad.map_or("—".into(), |c| {
-                format!("{:.6e} ± {:.2e}", c, r.cad_u.unwrap_or(f64::NAN))
-            }),
-            format!("{:.6e} ± {:.2e}", r.fused, r.fused_u),
+            pm(r.measured, r.measured_u),
+            r.cad.map_or("—".into(), |c| pm(c, r.cad_u.unwrap_or(f64::NAN))),
+            pm(r.fused, r.fused_u),
             r.en.map_or("—".into(), |e| format!("{e:+.2}")),
             match (r.used, flag) {
                 (true, true) => "fused; |E_n| > 3: LIKELY ERROR".into(),

@@ -37,12 +37,11 @@ fn summary_text(c: &Ctx) -> String {
         o.floor.stats.coning_deg.at(level),
     );
     let mut t = format!(
-        "{payload} — session of {} by {}. Recommended: {} weights, {} g added. Overall verdict: {}. \
+        "{payload} — session of {} by {}. Recommended: {}. Overall verdict: {}. \
          Coning at {} goes from {}° (as measured) to {}° (recommended); the measurement floor is {}°.",
         d.session.info.date,
         d.session.info.operator,
-        best.config.weights.len(),
-        sig(best.config.weights_mass_kg * 1e3, 3),
+        best.change_text(),
         pass_fail(o.passes()),
         level.label(),
         sig(k_unb, 3),

@@ -70,16 +70,22 @@ pub const ELEMENT_HEADER: [&str; 6] = [
 ];
 
 /// The element table's rows: predicted and measured with u, u of the difference, En.
+/// Human views give the CoM in mm and the mass in g (the JSON stays SI).
 pub fn element_rows(v: &VerificationView) -> Vec<Vec<String>> {
     v.elements
         .iter()
         .map(|e| {
+            let (unit, f) = match e.unit {
+                "m" => ("mm", 1e3),
+                "kg" => ("g", 1e3),
+                u => (u, 1.0),
+            };
             vec![
                 e.name.to_string(),
-                e.unit.to_string(),
-                pm(e.predicted, e.u_predicted),
-                pm(e.measured, e.u_measured),
-                sig(e.u_difference, 2),
+                unit.to_string(),
+                pm(e.predicted * f, e.u_predicted * f),
+                pm(e.measured * f, e.u_measured * f),
+                sig(e.u_difference * f, 2),
                 format!("{:+.2}", e.en),
             ]
         })
