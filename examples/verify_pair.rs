@@ -1,8 +1,9 @@
 //! Writes the shipped after-installation sessions for `spinbal verify` into
 //! `data/example/` (deterministic; rerun after changing the synthetic model):
 //!
-//! - `installed.csv`: the weights installed after the example's balance (rank 1 of
-//!   `spinbal balance data/example/session.toml --payload data/example/payload.toml`);
+//! - `installed.csv`: an installation record of 11 weights (42.75 g) in the example
+//!   payload — an earlier design, not today's rank 1 of `spinbal balance
+//!   data/example/session.toml --payload data/example/payload.toml` (docs/engineer-guide.md §6);
 //! - `after-session.toml` + `after-periods.csv`: the payload re-measured with exactly
 //!   those weights;
 //! - `after-mirror-session.toml` + `after-mirror-periods.csv`: the same, but the

@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 DIR: report.html (one self-contained file: inline CSS and SVG, no network; summary verdict first, \
 then the measurement, the balance design, the Monte Carlo evidence, the hole map and the \
 provenance with SHA-256 of every input), report.md (the same as Markdown, plots as linked SVGs), \
-installation.csv (hole, station, plane, part, material, mass_kg for the technician), report.json \
+installation.csv (the bench sheet: hole, plane, clock_deg, radius_mm, z_mm, action, part, \
+from_part, material, mass_g and blank weighed_g, initials; it reads back as --installed), report.json \
 (all the numbers) and the SVG plots. report.html prints to clean A4 or Letter pages; --pdf writes \
 report.pdf through headless Chromium (chromium, chromium-browser or google-chrome on PATH, or \
 SPINBAL_CHROMIUM) and fails with exit 2, naming the program, when none is installed.\n\n\

@@ -42,6 +42,13 @@ const RULES: [(&str, Severity); 17] = [
     ("is not used by the session", Severity::Low),
 ];
 
+/// What an unresolved POI means at medium severity, said beside the warning: on a
+/// balanced payload it is the expected state, not a fault.
+pub const POI_NOT_RESOLVED_MEANS: &str = "On a balanced payload this is the expected state: the POI is below what \
+the measurement resolves, so the payload is balanced to the measurement floor. Medium, because the result stands \
+but the POI's sign is not known: a further trim of it would be guesswork until the measurement is more precise \
+(spinbal plan)";
+
 fn severity(text: &str) -> Severity {
     if text.contains("draws were rejected") {
         return Severity::Low;
@@ -60,7 +67,10 @@ pub fn collect(m: &Measurement, o: &Outcome) -> Vec<Warning> {
         .map(|t| Warning {
             severity: severity(t),
             section: "measurement",
-            text: t.clone(),
+            text: match t.contains("is not resolved") {
+                true => format!("{t}. {POI_NOT_RESOLVED_MEANS}"),
+                false => t.clone(),
+            },
         })
         .collect();
     w.extend(o.warnings.iter().map(|t| Warning {
