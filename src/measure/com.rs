@@ -259,6 +259,42 @@ pub fn three_cell_readings(
     Some([w[0], w[1], w[2]])
 }
 
+/// Refuses a `[com]` that lies outside the body: for some orientation the shift of the
+/// parallel-axis theorem, M d⊥² (d⊥ the CoM's distance from the shaft axis), is at
+/// least the moment measured about the shaft, which would leave a non-positive moment
+/// about the CoM. `shaft` holds each orientation's shaft moment (kg·m²) first. When the
+/// CoM read in mm or cm would fit, the error names the unit ([`crate::units::hint`]).
+pub fn check_com_scale(
+    session: &crate::measure::session::Session,
+    shaft: &[(f64, f64)],
+) -> Result<(), crate::measure::session::SessionError> {
+    if session.com.source != "[com]" {
+        return Ok(());
+    }
+    let inside = |c: &[f64]| {
+        let c = Vector3::new(c[0], c[1], c[2]);
+        session.orientations.iter().zip(shaft).all(|(o, (i_shaft, _))| {
+            let r = c - o.through_g_m;
+            let d2 = r.norm_squared() - r.dot(&o.axis_g).powi(2);
+            session.mass_kg * d2 < *i_shaft
+        })
+    };
+    let c = session.com.value_g_m;
+    if inside(c.as_slice()) {
+        return Ok(());
+    }
+    let hint = crate::units::hint(c.as_slice(), inside, "metres", &crate::units::LENGTH_MISTAKES)
+        .unwrap_or_else(|| "check the CoM and the orientations' through_m".to_string());
+    Err(crate::measure::session::SessionError::Key {
+        path: session.path.clone(),
+        key: "com.value_m".into(),
+        value: format!("{:?}", [c.x, c.y, c.z]),
+        problem: format!(
+            "lies outside the body: its distance from a shaft axis gives a parallel-axis shift M·d² larger than the moment measured about that shaft; {hint}"
+        ),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,40 +344,4 @@ mod tests {
                 .contains("do not determine")
         );
     }
-}
-
-/// Refuses a `[com]` that lies outside the body: for some orientation the shift of the
-/// parallel-axis theorem, M d⊥² (d⊥ the CoM's distance from the shaft axis), is at
-/// least the moment measured about the shaft, which would leave a non-positive moment
-/// about the CoM. `shaft` holds each orientation's shaft moment (kg·m²) first. When the
-/// CoM read in mm or cm would fit, the error names the unit ([`crate::units::hint`]).
-pub fn check_com_scale(
-    session: &crate::measure::session::Session,
-    shaft: &[(f64, f64)],
-) -> Result<(), crate::measure::session::SessionError> {
-    if session.com.source != "[com]" {
-        return Ok(());
-    }
-    let inside = |c: &[f64]| {
-        let c = Vector3::new(c[0], c[1], c[2]);
-        session.orientations.iter().zip(shaft).all(|(o, (i_shaft, _))| {
-            let r = c - o.through_g_m;
-            let d2 = r.norm_squared() - r.dot(&o.axis_g).powi(2);
-            session.mass_kg * d2 < *i_shaft
-        })
-    };
-    let c = session.com.value_g_m;
-    if inside(c.as_slice()) {
-        return Ok(());
-    }
-    let hint = crate::units::hint(c.as_slice(), inside, "metres", &crate::units::LENGTH_MISTAKES)
-        .unwrap_or_else(|| "check the CoM and the orientations' through_m".to_string());
-    Err(crate::measure::session::SessionError::Key {
-        path: session.path.clone(),
-        key: "com.value_m".into(),
-        value: format!("{:?}", [c.x, c.y, c.z]),
-        problem: format!(
-            "lies outside the body: its distance from a shaft axis gives a parallel-axis shift M·d² larger than the moment measured about that shaft; {hint}"
-        ),
-    })
 }
