@@ -155,9 +155,9 @@ impl Verdict {
         self.rows.push(row);
     }
 
-    /// The verdict in one line, naming the first failing row: `PASS`, or `FAIL:
-    /// installation verified against the re-measurement` (every output that states the
-    /// verdict in words says which row failed).
+    /// The verdict in one line, naming the first failing row and its value: `PASS`, or
+    /// `FAIL: installation verified by the re-measurement (verify): no` (every output
+    /// that states the verdict in words says which row failed).
     pub fn headline(&self) -> String {
         match self.failures().next() {
             None => "PASS".into(),
@@ -168,7 +168,7 @@ impl Verdict {
                 } else {
                     String::new()
                 };
-                format!("FAIL: {} {}{also}", r.label, r.value_text())
+                format!("FAIL: {}: {}{also}", r.label, r.value_text())
             }
         }
     }
@@ -184,7 +184,7 @@ pub const INSTALLATION_VERIFIED: &str = "installation_verified";
 pub fn installation_verified(consistent: bool) -> Row {
     Row::new(
         INSTALLATION_VERIFIED,
-        "installation verified: re-measurement consistent with the record".into(),
+        "installation verified by the re-measurement (verify)".into(),
         if consistent { 1.0 } else { 0.0 },
         None,
         Relation::AtLeast,
