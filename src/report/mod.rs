@@ -192,6 +192,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
                 sections::holes(&c)?,
                 sections::provenance(&c, &inputs, &date),
                 sections::signoff(&c, &date),
+                sections::readings_appendix(&c)?,
             ])
             .collect(),
     };

@@ -28,7 +28,17 @@ pub fn measurement(c: &Ctx) -> Result<Section, crate::report::ReportError> {
         Block::Table(budget_table(m)),
     ];
     sec.blocks.extend(prior_blocks(m));
-    sec.blocks.extend(readings_figures(s)?);
+    sec.blocks.push(Block::Para(
+        "Every set's readings in order of entry, with the outlier band, are plotted in the appendix.".into(),
+    ));
+    Ok(sec)
+}
+
+/// The appendix: one readings plot per period set, after the sign-off, so that the
+/// design follows the measurement's tables directly.
+pub fn readings_appendix(c: &Ctx) -> Result<Section, crate::report::ReportError> {
+    let mut sec = section("readings");
+    sec.blocks = readings_figures(c.d.session)?;
     Ok(sec)
 }
 

@@ -13,7 +13,7 @@ pub mod verification;
 pub use design::design;
 pub use evidence::evidence;
 pub use holes::holes;
-pub use measurement::{measurement, readings_plots};
+pub use measurement::{measurement, readings_appendix, readings_plots};
 pub use provenance::{BUILD_ID, BUILD_ID_SHORT, Input, inputs, provenance, sha256_file};
 pub use signoff::signoff;
 pub use summary::summary;
@@ -33,7 +33,7 @@ pub struct Ctx<'a> {
 }
 
 /// (id, title) of every section, in order.
-pub const SECTIONS: [(&str, &str); 8] = [
+pub const SECTIONS: [(&str, &str); 9] = [
     ("summary", "Summary verdict"),
     ("verification", "Verification of the installation"),
     ("measurement", "Measurement"),
@@ -42,6 +42,7 @@ pub const SECTIONS: [(&str, &str); 8] = [
     ("holes", "Hole map"),
     ("provenance", "Provenance"),
     ("signoff", "Review and sign-off"),
+    ("readings", "Appendix: period readings"),
 ];
 
 /// The title of section `id` ("" for an unknown id).
