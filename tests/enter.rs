@@ -21,6 +21,88 @@ fn rows(csv: &std::path::Path) -> Vec<String> {
         .collect()
 }
 
+/// The example's mass, CoM and calibration body: what a technician fills in.
+const FILLED: [(&str, &str); 3] = [
+    ("value_kg = nan ", "value_kg = 3.39826 "),
+    ("value_m = [nan, nan, nan]", "value_m = [0.000269, -0.000374, 0.001248]"),
+    ("inertia_kg_m2 = nan ", "inertia_kg_m2 = 0.00612 "),
+];
+
+/// `spinbal template DIR` with every FILL IN value filled in.
+fn filled_template(dir: &std::path::Path) {
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    fill_in(&dir.join("session.toml"));
+}
+
+fn fill_in(session: &std::path::Path) {
+    let mut t = std::fs::read_to_string(session).unwrap();
+    for (from, to) in FILLED {
+        assert!(t.contains(from), "template has {from:?}");
+        t = t.replacen(from, to, 1);
+    }
+    std::fs::write(session, t).unwrap();
+}
+
+/// Every value the template marks FILL IN is refused — by `measure` once periods
+/// exist, and by `enter` before the first reading — naming every key; each filled in
+/// alone still leaves the others named.
+#[test]
+fn template_placeholders_are_refused_before_the_first_reading() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("s");
+    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    let session = dir.join("session.toml");
+    let toml = std::fs::read_to_string(&session).unwrap();
+    let marked: Vec<&str> = toml.lines().filter(|l| l.contains("FILL IN")).collect();
+    assert_eq!(marked.len(), 3, "{marked:?}");
+    assert!(marked.iter().all(|l| l.contains("nan")), "{marked:?}");
+    let keys = "mass.value_kg, com.value_m, table.calibration.inertia_kg_m2";
+    let out = spinbal()
+        .args(["enter", session.to_str().unwrap()])
+        .write_stdin("0.7313\n")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is not filled in") && err.contains(keys), "{err}");
+    assert!(
+        String::from_utf8_lossy(&out.stdout).is_empty(),
+        "no prompt before the check"
+    );
+    assert_eq!(rows(&dir.join("periods.csv")).len(), 0, "no reading recorded");
+    // measure, with every reading present.
+    std::fs::copy(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/example/periods.csv"),
+        dir.join("periods.csv"),
+    )
+    .unwrap();
+    let r = run(&["measure", session.to_str().unwrap(), "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "mass.value_kg");
+    assert!(e["message"].as_str().unwrap().contains(keys), "{e}");
+    // One filled in: the others are still named.
+    std::fs::write(&session, toml.replacen(FILLED[0].0, FILLED[0].1, 1)).unwrap();
+    let r = run(&["measure", session.to_str().unwrap()]);
+    assert!(
+        r.stderr
+            .contains("fill in com.value_m, table.calibration.inertia_kg_m2 before"),
+        "{}",
+        r.stderr
+    );
+    fill_in_rest(&session);
+    let r = run(&["measure", session.to_str().unwrap(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+fn fill_in_rest(session: &std::path::Path) {
+    let mut t = std::fs::read_to_string(session).unwrap();
+    for (from, to) in &FILLED[1..] {
+        t = t.replacen(from, to, 1);
+    }
+    std::fs::write(session, t).unwrap();
+}
+
 #[test]
 fn template_writes_a_session_and_refuses_to_overwrite() {
     let d = tempfile::tempdir().unwrap();
@@ -44,7 +126,7 @@ fn template_writes_a_session_and_refuses_to_overwrite() {
 fn enter_survives_sigkill_and_resumes() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let session = dir.join("session.toml");
     let csv = dir.join("periods.csv");
     for round in 0..3 {
@@ -133,7 +215,7 @@ fn enter_survives_sigkill_at_random_points() {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let session = dir.join("session.toml");
     let csv = dir.join("periods.csv");
     let mut confirmed_total = 0usize;
@@ -328,16 +410,7 @@ fn template_is_read_back_by_measure_once_periods_exist() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let session = dir.join("session.toml");
     let s = session.to_str().unwrap();
-    let toml = std::fs::read_to_string(&session).unwrap();
-    std::fs::write(
-        &session,
-        toml.replacen("value_kg = 0.0 ", "value_kg = 3.39826 ", 1).replacen(
-            "value_m = [0.0, 0.0, 0.0]",
-            "value_m = [0.000269, -0.000374, 0.001248]",
-            1,
-        ),
-    )
-    .unwrap();
+    fill_in(&session);
     let (sets, _, _) = spinbal::measure::session::planned_sets(&session).unwrap();
     let values: Vec<String> = sets.iter().flat_map(|p| example_readings(&p.name)).collect();
     assert_eq!(values.len(), 110);
@@ -359,7 +432,7 @@ fn template_is_read_back_by_measure_once_periods_exist() {
 fn last_reading_without_final_newline_is_kept() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let csv = dir.join("periods.csv");
     std::fs::write(&csv, "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316").unwrap();
     let out = spinbal()
@@ -451,7 +524,7 @@ fn a_second_enter_is_refused_while_the_first_runs() {
 fn out_of_range_is_refused_and_never_recorded() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let out = spinbal()
         .args(["enter", dir.join("session.toml").to_str().unwrap()])
         .write_stdin("7.313\ny\nQUIT\n")
@@ -496,7 +569,7 @@ fn a_ten_times_typo_is_recorded_only_after_an_explicit_yes() {
     assert!(d.answer("Y").contains("saved. n = 6"));
     // Withdraw it again and finish the set.
     let u = d.answer("UNDO");
-    assert!(u.contains("withdrew \"Ixx\" repeat 6 (16.238 s)"), "{u}");
+    assert!(u.contains("withdrew \"Ixx\" reading 6 (repeat 6, 16.238 s)"), "{u}");
     for v in ["1.6236", "1.6233", "1.6240", "1.6237"] {
         d.answer(v);
     }
@@ -538,7 +611,7 @@ fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
     d.answer("y");
     let c = d.answer("correct 3 1.6234");
     assert!(
-        c.contains("corrected \"Ixx\" repeat 3: 1.6334 s → 1.6234 s") && c.contains("saved. n = 3"),
+        c.contains("corrected \"Ixx\" reading 3 (repeat 3): 1.6334 s → 1.6234 s") && c.contains("saved. n = 3"),
         "{c}"
     );
     for v in &ixx[3..] {
@@ -548,7 +621,7 @@ fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
     // last reading, and the prompt goes back to Ixx for it.
     let u = d.answer("undo");
     assert!(
-        u.contains("withdrew \"Ixx\" repeat 11") && u.contains("Ixx reading 10/10"),
+        u.contains("withdrew \"Ixx\" reading 10 (repeat 11") && u.contains("Ixx reading 10/10"),
         "{u}"
     );
     let back = d.answer(&ixx[9]);
@@ -613,12 +686,15 @@ fn undo_needs_the_audit_columns() {
 #[test]
 fn enter_through_a_pseudo_terminal() {
     if Command::new("script").arg("--version").output().is_err() {
-        eprintln!("skipped: no `script` to make a pseudo-terminal");
+        crate::util::skipped(
+            "pseudo-terminal test",
+            "no `script` (util-linux) to make a pseudo-terminal",
+        );
         return;
     }
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
-    assert_eq!(run(&["template", dir.to_str().unwrap()]).code, 0);
+    filled_template(&dir);
     let cmd = format!(
         "{} enter {} --repeats 3",
         bin().display(),
@@ -643,4 +719,108 @@ fn enter_through_a_pseudo_terminal() {
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("incomplete: empty 1/3"), "{out}");
     assert_eq!(rows(&dir.join("periods.csv")).len(), 1);
+}
+
+/// `correct N` changes the reading the prompt called reading N, after an `undo` and a
+/// `correct` have added rows (repeat numbers no longer match reading numbers); driven
+/// through a pseudo-terminal as at the bench.
+#[test]
+fn correct_n_names_the_reading_the_prompt_showed() {
+    if Command::new("script").arg("--version").output().is_err() {
+        crate::util::skipped(
+            "pseudo-terminal test",
+            "no `script` (util-linux) to make a pseudo-terminal",
+        );
+        return;
+    }
+    let f = audited_example(|l| !l.starts_with("Ixx,"));
+    let cmd = format!("{} enter {}", bin().display(), f.session());
+    let mut c = Command::new("script");
+    c.args(["-q", "-e", "-c", &cmd, "/dev/null"]);
+    let mut t = Driver::spawn(c);
+    assert!(t.prompt().contains("Ixx reading 1/10"));
+    for v in ["1.6238", "1.6236", "1.6233", "1.6240"] {
+        t.answer(v);
+    }
+    // Reading 5 typed wrong, withdrawn, typed again (repeat 6).
+    if t.answer("1.6299").ends_with("[y/N]: ") {
+        t.answer("y");
+    }
+    assert!(t.answer("undo").contains("withdrew \"Ixx\" reading 5 (repeat 5"));
+    let p = t.answer("1.6237");
+    assert!(p.contains("Ixx reading 6/10"), "{p}");
+    // Reading 2 corrected (repeat 7 supersedes repeat 2): still reading 2.
+    let c2 = t.answer("correct 2 1.6235");
+    assert!(
+        c2.contains("corrected \"Ixx\" reading 2 (repeat 2): 1.6236 s → 1.6235 s"),
+        "{c2}"
+    );
+    let p = t.answer("1.6239");
+    assert!(p.contains("Ixx reading 7/10"), "{p}");
+    // The prompt called 1.6237 reading 5: `correct 5` changes it, not repeat 5.
+    let c5 = t.answer("correct 5 1.6236");
+    assert!(
+        c5.contains("corrected \"Ixx\" reading 5 (repeat 7): 1.6237 s → 1.6236 s"),
+        "{c5}"
+    );
+    let c6 = t.answer("CORRECT 6 1.6238");
+    assert!(
+        c6.contains("corrected \"Ixx\" reading 6 (repeat 9): 1.6239 s → 1.6238 s"),
+        "{c6}"
+    );
+    assert!(t.answer("correct 9 1.6").contains("no such reading in use"));
+    t.send("quit");
+    assert_eq!(t.finish().0, 0);
+    let log = spinbal::measure::log::PeriodLog::open(&f.path("periods.csv"), "x")
+        .unwrap()
+        .0;
+    let values: Vec<&str> = log.readings("Ixx").iter().map(|r| r.period_text.as_str()).collect();
+    assert_eq!(values, ["1.6238", "1.6235", "1.6233", "1.6240", "1.6236", "1.6238"]);
+}
+
+/// One line reader: the same bad row of periods.csv, with LF, CRLF or lone-CR line ends
+/// and comment and blank lines before it, is cited at the same editor line by `enter`
+/// (a note on opening the file) and by `measure` (the error), for a bad period and for
+/// a row with too many fields.
+#[test]
+fn enter_and_measure_cite_the_same_line_for_a_bad_row() {
+    let line_of = |text: &str| -> Option<u64> {
+        let i = text.find("periods.csv:")? + "periods.csv:".len();
+        text[i..].split(':').next()?.parse().ok()
+    };
+    let example =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/example/periods.csv"))
+            .unwrap();
+    let rows: Vec<&str> = example.lines().skip(1).collect();
+    for (bad, what) in [("Ixx,3,1.62x8", "is not"), ("Ixx,3,1.6238,extra", "fields")] {
+        for eol in ["\n", "\r\n", "\r"] {
+            for comments in [false, true] {
+                let mut lines: Vec<String> = vec!["set,repeat,period_s".into()];
+                if comments {
+                    lines.extend(["# bench 2, timer T-7".into(), String::new(), "# after lunch".into()]);
+                }
+                lines.extend(rows[..20].iter().map(|s| s.to_string()));
+                if comments {
+                    lines.push(String::new());
+                }
+                lines.push(bad.into());
+                let expected = lines.len() as u64;
+                lines.extend(rows[20..].iter().map(|s| s.to_string()));
+                let f = Fixture::example();
+                f.write("periods.csv", &(lines.join(eol) + eol));
+                let case = format!("{bad:?} eol {eol:?} comments {comments}");
+                let m = run(&["measure", &f.session(), "--mc-draws", "0"]);
+                assert_eq!(m.code, 2, "{case}: {}", m.stderr);
+                assert!(m.stderr.contains(what), "{case}: {}", m.stderr);
+                let e = spinbal()
+                    .args(["enter", &f.session()])
+                    .write_stdin("quit\n")
+                    .output()
+                    .unwrap();
+                let e_err = String::from_utf8_lossy(&e.stderr);
+                assert_eq!(line_of(&m.stderr), Some(expected), "{case}: measure: {}", m.stderr);
+                assert_eq!(line_of(&e_err), Some(expected), "{case}: enter: {e_err}");
+            }
+        }
+    }
 }

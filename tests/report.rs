@@ -156,11 +156,7 @@ fn report_command_with_json() {
 /// blank: a white page compresses to a few kB, this report to hundreds.
 #[test]
 fn report_renders_in_chromium() {
-    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
-        .into_iter()
-        .find(|p| Path::new(p).exists());
-    let Some(chromium) = chromium else {
-        eprintln!("chromium not installed: render check not run");
+    let Some(chromium) = crate::util::chromium_or_skip("report_renders_in_chromium") else {
         return;
     };
     let (d, r) = shared_demo();
@@ -291,7 +287,18 @@ fn every_subcommand_accepts_json() {
     let r = &crate::util::strict_demo().1;
     assert!(r.code == 0 || r.code == 1, "demo --json: exit {} {}", r.code, r.stderr);
     let _ = json(r);
-    // enter: prompts to stderr, the JSON summary on stdout.
+    // enter: prompts to stderr, the JSON summary on stdout (the template filled in).
+    let tpl = dd("tpl/session.toml");
+    let t = std::fs::read_to_string(&tpl).unwrap();
+    let t = t
+        .replacen("value_kg = nan", "value_kg = 3.39826", 1)
+        .replacen(
+            "value_m = [nan, nan, nan]",
+            "value_m = [0.000269, -0.000374, 0.001248]",
+            1,
+        )
+        .replacen("inertia_kg_m2 = nan", "inertia_kg_m2 = 0.00612", 1);
+    std::fs::write(&tpl, t).unwrap();
     let out = crate::util::spinbal()
         .args(["enter", &dd("tpl/session.toml"), "--repeats", "3", "--json"])
         .write_stdin("0.7313\n0.7316\nquit\n")
@@ -388,8 +395,7 @@ fn report_reads_as_a_review_board_document() {
 
 #[test]
 fn report_pdf_when_chromium_is_installed() {
-    if spinbal::report::pdf::find_chromium().is_none() {
-        eprintln!("skipped: chromium not installed");
+    if crate::util::chromium_or_skip("report_pdf_when_chromium_is_installed").is_none() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
@@ -796,5 +802,102 @@ fn report_refuses_an_out_that_cannot_be_a_directory() {
     assert!(
         !names.iter().any(|n| n.starts_with('.')),
         "nothing left behind: {names:?}"
+    );
+}
+
+/// The shipped mirror mistake ends in one verdict: `installation_verified` fails, so
+/// the report's verdict, `--strict` (exit 1), report.json's `passes` and the HTML and
+/// Markdown banners all say FAIL, and the banner names what `verify` found first.
+#[test]
+fn an_inconsistent_installation_fails_the_report_verdict() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after-mirror", d.path(), &["--strict", "--json"]);
+    assert_eq!(r.code, 1, "--strict exits 1: {}", r.stderr);
+    let doc = json(&r);
+    assert_eq!(doc["verdict"]["passes"], false);
+    let row = doc["verdict"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["key"] == "installation_verified")
+        .expect("installation_verified row");
+    assert_eq!(row["passes"], false, "{row}");
+    for c in doc["balance"]["candidates"].as_array().unwrap() {
+        assert_eq!(c["passes"], false, "every candidate rests on the record: {c}");
+    }
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    let banner = html
+        .split("<p class=\"verdict fail\">")
+        .nth(1)
+        .and_then(|s| s.split("</p>").next())
+        .expect("red banner");
+    assert!(
+        banner.contains("installation not verified") && banner.contains("listed in L04 is in L14"),
+        "{banner}"
+    );
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    assert!(md.contains("**FAIL — installation not verified"), "markdown banner");
+    // The text verdict names the failing row.
+    let r = report_with_verification("after-mirror", d.path(), &["--strict"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("verdict: FAIL: installation verified"),
+        "{}",
+        r.stdout
+    );
+}
+
+/// A consistent installation adds a passing `installation_verified` row.
+#[test]
+fn a_consistent_installation_adds_a_passing_row() {
+    let d = tempfile::tempdir().unwrap();
+    let r = report_with_verification("after", d.path(), &["--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let doc = json(&r);
+    let row = doc["verdict"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["key"] == "installation_verified")
+        .expect("installation_verified row")
+        .clone();
+    assert_eq!(row["passes"], true, "{row}");
+}
+
+/// The README's sample output is what `spinbal demo` prints (stderr, then stdout), run
+/// as the README says, from a fresh directory; only the wall time is normalised.
+#[test]
+fn readme_sample_output_is_the_demos() {
+    let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+    let out = crate::util::spinbal()
+        .current_dir(d.path())
+        .env("RAYON_NUM_THREADS", "2")
+        .arg("demo")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let normalise = |t: &str| -> String {
+        t.lines()
+            .map(|l| match (l.starts_with("verdict:"), l.rfind(" (")) {
+                (true, Some(i)) if l.ends_with(" s)") => format!("{} (… s)", &l[..i]),
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let printed = normalise(&format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    ));
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let start = readme.find("What it prints").expect("README: What it prints");
+    let block = &readme[start..];
+    let block = &block[block.find("```text\n").unwrap() + 8..];
+    let block = &block[..block.find("```").unwrap()];
+    assert_eq!(
+        normalise(block.trim_end()),
+        printed.trim_end(),
+        "README.md's sample output differs from `spinbal demo`: paste the demo's output"
     );
 }

@@ -197,6 +197,9 @@ pub struct CandidateView<'a> {
     pub rejections: u64,
     /// Rejected non-physical draws over all draws (the `rejected_draws` row, as a share).
     pub rejected_draws: f64,
+    /// κ against rank 1's on the same runs: `a` rank 1, `b` this one, `difference`
+    /// this − rank 1, each with its 95 % interval (the ranking's evidence).
+    pub coning_vs_rank1: Option<&'a crate::stats::Paired>,
 }
 
 #[derive(Debug, Serialize)]
@@ -253,6 +256,7 @@ fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {
         verdict: &c.verdict,
         rejections: c.stats.rejections,
         rejected_draws: c.stats.rejected_share(),
+        coning_vs_rank1: c.versus_first.as_ref(),
     }
 }
 

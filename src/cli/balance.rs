@@ -22,7 +22,8 @@ branch-and-bound within stock and budgets, each with its predicted mass properti
 (measurement covariance, weight mass tolerance, hole position tolerance). The unbalanced \
 payload, the measurement floor (a perfect correction with today's measurement uncertainty) and \
 every candidate go through the Monte Carlo ejection simulation with the same seed; candidates \
-are ranked by coning at the requirement level, then added mass, then number of weights.\n\n\
+pass first, then by coning at the requirement level where the paired difference is beyond the \
+Monte Carlo noise, else by fewer weights, then less added mass.\n\n\
 With --installed (a CSV `hole,part` of the weights in the payload when it was measured) the \
 tool proposes the smallest change (add, swap, remove) that reaches the targets.",
     after_help = "EXAMPLES:\n  spinbal balance data/example/session.toml --payload data/example/payload.toml\n  \
@@ -56,6 +57,15 @@ pub struct Args {
     /// Exclude a reading, as SET:LINE (repeatable).
     #[arg(long, value_name = "SET:LINE")]
     pub exclude: Vec<String>,
+    /// Session measured before the installation: verifies the installation
+    /// (`--installed`) against this session, as `spinbal verify`; an inconsistent one
+    /// fails the verdict (row `installation_verified`).
+    #[arg(long, value_name = "BEFORE.toml", requires = "installed")]
+    pub verify_before: Option<PathBuf>,
+    /// Weights already in the payload at the before-measurement (CSV `hole,part`;
+    /// default: the holes' `occupied` column), as `verify --before-installed`.
+    #[arg(long, value_name = "FILE", requires = "verify_before")]
+    pub before_installed: Option<PathBuf>,
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
@@ -76,7 +86,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
     let best = o.candidates.first();
     let weights = best.map_or(&[][..], |c| &c.config.weights[..]);
     let holes = spinbal::report::map_holes(hw, weights);
-    let svg = hole_map_svg("balance weights of the recommended candidate (top view)", &holes)?;
+    let svg = hole_map_svg("balance weights of the recommended candidate (seen from +z)", &holes)?;
     spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
     let unb: Vec<f64> = o.unbalanced.values.iter().map(|s| s.0).collect();
     let rec: Vec<f64> = best.map_or(Vec::new(), |c| c.values.iter().map(|s| s.0).collect());
@@ -114,7 +124,24 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         seed: args.seed.unwrap_or(hw.check.seed),
         installed,
     };
-    let o = workflow::run(&session, &m, &hw, &opts)?;
+    let verification = match &args.verify_before {
+        Some(before) => Some(
+            super::report::verify_installation(
+                before,
+                args.before_installed.as_deref(),
+                &hw,
+                &session,
+                &m,
+                &opts.installed,
+            )?
+            .1,
+        ),
+        None => None,
+    };
+    let mut o = workflow::run(&session, &m, &hw, &opts)?;
+    if let Some(v) = &verification {
+        o.require(&spinbal::verdict::installation_verified(v.view.consistent));
+    }
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
     }
@@ -125,9 +152,20 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         write_plots(dir, &hw, &o)?;
     }
     if args.json {
-        print_json(&outcome_view(&hw, &o))?;
+        let mut doc = serde_json::to_value(outcome_view(&hw, &o))?;
+        if let (Some(v), Some(obj)) = (&verification, doc.as_object_mut()) {
+            obj.insert("verification".into(), serde_json::to_value(&v.view)?);
+        }
+        print_json(&doc)?;
     } else {
+        if let Some(v) = &verification {
+            outln!("installation: {}", v.view.outcome_text());
+            if let Some(top) = v.view.diagnosis.first() {
+                outln!("most likely: {}", top.description);
+            }
+        }
         print_tables(&hw, &o, hw.requirements.level);
+        outln!("verdict: {}", super::report::headline(&o));
         outln!("({:.2} s)", t0.elapsed().as_secs_f64());
     }
     let lab = super::lab::lab_path(args.lab.as_deref()).map(|p| {
@@ -187,7 +225,8 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         "added (g)",
         "residuals / tolerance",
         "Izz/Ixx, Izz/Iyy",
-        &format!("κ {} (deg)", level.label()),
+        &format!("κ {} (deg) [95 % CI]", level.label()),
+        "κ − rank 1 (paired)",
         &format!("β {} (deg)", level.label()),
         "pass",
     ]);
@@ -208,13 +247,15 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
                 format!("{:.2}", cand.config.weights_mass_kg * 1e3),
                 r.join(", "),
                 format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
-                sig(cand.stats.coning_deg.at(level), 3),
+                cand.coning_text(level),
+                cand.versus_first_text(),
                 sig(cand.stats.b_field_deg.at(level), 3),
             ],
             cand.passes(),
         ));
     }
     outln!("{t}");
+    outln!("{}", spinbal::balance::workflow::RANKING_RULE);
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
         outln!("rank {} fails: {}", cand.rank, why.join("; "));
@@ -251,6 +292,15 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         ));
     }
     outln!("{t}");
+    for (name, v) in [("unbalanced", &o.unbalanced.verdict), ("floor", &o.floor.verdict)] {
+        let why: Vec<String> = v
+            .failures()
+            .map(|r| format!("{} {}", r.label, r.value_text()))
+            .collect();
+        if !why.is_empty() {
+            outln!("{name} fails: {}", why.join("; "));
+        }
+    }
     if let Some(f) = &o.floor_comparison {
         outln!("{}", f.describe());
         if let Some(why) = f.explanation() {

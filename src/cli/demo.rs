@@ -228,6 +228,14 @@ struct DemoView<'a> {
     lab: Option<LabDemo>,
 }
 
+/// κ, β and the floor in plain words, one line each (docs/conventions.md "Angles",
+/// docs/balancing.md "the floor").
+const TERMS: [&str; 3] = [
+    "κ (coning) = how far the spin axis wobbles away from the payload's z axis after ejection",
+    "β (B-field angle) = how far the science booms (z) point away from the magnetic field",
+    "floor = the κ a perfect correction would still show with today's measurement uncertainty: balancing cannot do better",
+];
+
 /// The demo's terminal summary, from the typed outcome.
 fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
     use super::output::{pass_str, pm};
@@ -250,14 +258,10 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
         level.label(),
         o.unbalanced.stats.coning_deg.at(level)
     );
-    for w in &m.warnings {
-        say!("  warning  : {w}");
-    }
     if let Some(best) = o.recommended() {
         say!(
-            "  balance  : {} weights, {:.2} g (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
-            best.config.weights.len(),
-            best.config.weights_mass_kg * 1e3,
+            "  balance  : {} (rank 1 of {}); κ = {:.2}°, β = {:.2}°; measurement floor κ = {:.2}°",
+            best.change_text(),
             o.candidates.len(),
             best.stats.coning_deg.at(level),
             best.stats.b_field_deg.at(level),
@@ -269,9 +273,16 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
                 say!("  floor    : {why}");
             }
         }
+        let width = best
+            .verdict
+            .rows
+            .iter()
+            .map(|r| r.label.chars().count())
+            .max()
+            .unwrap_or(0);
         for r in &best.verdict.rows {
             say!(
-                "  {:<44} {:>20}  {:<10} {}",
+                "  {:<width$} {:>20}  {:<10} {}",
                 r.label,
                 r.value_text(),
                 r.limit_text(),
@@ -279,12 +290,17 @@ fn summary(p: &super::report::Produced, args: &Args, wall_s: f64) -> String {
             );
         }
     }
-    for w in &o.warnings {
-        say!("  warning  : {w}");
+    let warnings = m.warnings.len() + o.warnings.len();
+    if warnings > 0 {
+        say!("  warnings : {warnings} (printed above, each once; in the report's warning list with its severity)");
+    }
+    say!("  terms    : {}", TERMS[0]);
+    for t in &TERMS[1..] {
+        say!("             {t}");
     }
     say!(
         "verdict: {} — report: {} ({:.1} s)",
-        if o.passes() { "PASS" } else { "FAIL" },
+        super::report::headline(o),
         p.out.join("report.html").display(),
         wall_s
     );

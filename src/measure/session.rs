@@ -291,49 +291,6 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
     }
 }
 
-/// Replaces every CR that is not followed by LF with LF.
-fn lone_cr_to_lf(text: &str) -> String {
-    let b = text.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    for (i, &c) in b.iter().enumerate() {
-        out.push(if c == b'\r' && b.get(i + 1) != Some(&b'\n') {
-            b'\n'
-        } else {
-            c
-        });
-    }
-    // Only ASCII bytes changed, so the text is still UTF-8.
-    String::from_utf8(out).unwrap_or_else(|_| text.to_string())
-}
-
-/// The editor line of the record the csv reader starts at `byte`: the reader's
-/// position is where it began reading, before the blank and `#` comment lines it
-/// skipped, so those are skipped here too.
-fn record_line(text: &str, lines: &crate::io::EditorLines, byte: usize) -> u64 {
-    let b = text.as_bytes();
-    let mut i = byte.min(b.len());
-    loop {
-        let rest = &b[i..];
-        let end = rest
-            .iter()
-            .position(|&c| c == b'\n' || c == b'\r')
-            .unwrap_or(rest.len());
-        let line = &rest[..end];
-        let skip = line.first() == Some(&b'#') || line.iter().all(|c| c.is_ascii_whitespace());
-        if !skip || end == rest.len() {
-            break;
-        }
-        i += end;
-        // One line break: \r\n, \n or \r.
-        if b[i] == b'\r' && b.get(i + 1) == Some(&b'\n') {
-            i += 2;
-        } else {
-            i += 1;
-        }
-    }
-    lines.line(i)
-}
-
 /// A CSV file: its header and its rows with their line numbers.
 pub(crate) type CsvTable = (Vec<String>, Vec<(u64, Vec<String>)>);
 
@@ -350,11 +307,8 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
             message: "file is empty: expected a header line".into(),
         });
     }
-    // A lone CR (classic Mac line ending) becomes LF: the same byte length, so byte
-    // offsets and editor lines are unchanged, and the csv reader's comment and record
-    // handling (which ends comments at LF only) sees ordinary lines.
-    let text = lone_cr_to_lf(&text);
-    let lines = crate::io::EditorLines::new(&text);
+    let csv_text = crate::io::CsvText::new(&text);
+    let text = &csv_text.text;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(false)
@@ -375,14 +329,14 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         if !h.is_empty() && header[..i].contains(h) {
             return Err(SessionError::Csv {
                 path: path.to_path_buf(),
-                line: record_line(&text, &lines, 0),
+                line: csv_text.record_line(0),
                 message: format!("the header names column `{h}` twice"),
             });
         }
     }
     // Lines are the editor's: from each record's byte offset, for any line ending
     // (the csv crate's own line counter is off by one after CRLF).
-    let line_at = |pos: Option<&csv::Position>| pos.map_or(0, |p| record_line(&text, &lines, p.byte() as usize));
+    let line_at = |pos: Option<&csv::Position>| csv_text.position_line(pos);
     let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| SessionError::Csv {
@@ -432,6 +386,7 @@ impl Session {
     /// then the sets the session references.
     pub fn from_toml(text: &str, path: &Path, opts: &LoadOptions) -> Result<Session, SessionError> {
         let f: File = toml::from_str(text).map_err(|e| toml_err(path, text, e))?;
+        check_filled_in(&f, path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut warnings = Vec::new();
         let stiffness = check_table(&f.table, path)?;
@@ -470,6 +425,54 @@ impl Session {
             instruments,
         })
     }
+}
+
+/// Refuses a session whose values `spinbal template` leaves to fill in (written as
+/// `nan`, [`crate::measure::template`]), naming every such key at once.
+fn check_filled_in(f: &File, path: &Path) -> Result<(), SessionError> {
+    let mut keys: Vec<&str> = Vec::new();
+    if f.mass.as_ref().is_some_and(|m| m.value_kg.is_nan()) {
+        keys.push("mass.value_kg");
+    }
+    if f.com.as_ref().is_some_and(|c| c.value_m.iter().any(|v| v.is_nan())) {
+        keys.push("com.value_m");
+    }
+    if f.table.calibration.as_ref().is_some_and(|c| c.inertia_kg_m2.is_nan()) {
+        keys.push("table.calibration.inertia_kg_m2");
+    }
+    match keys.first() {
+        None => Ok(()),
+        Some(first) => Err(key_err(
+            path,
+            first,
+            "nan".into(),
+            &format!(
+                "is not filled in (the template's placeholder `nan`); fill in {} before measuring",
+                keys.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Checks everything a session TOML states before any period exists (the table, the
+/// fixtures, the orientations, the mass and the CoM, the values to fill in): `enter`
+/// calls it before the first reading. Returns the warnings.
+pub fn check_before_readings(path: &Path) -> Result<Vec<String>, SessionError> {
+    let text = crate::io::read_text(path).map_err(|source| SessionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let f: File = toml::from_str(&text).map_err(|e| toml_err(path, &text, e))?;
+    check_filled_in(&f, path)?;
+    let mut warnings = Vec::new();
+    check_table(&f.table, path)?;
+    let fixtures = check_fixtures(&f.fixture, path)?;
+    check_orientations(&f.orientation, &fixtures, path, &mut warnings)?;
+    check_mass_and_com(&f, path, &mut warnings)?;
+    if let Some(p) = &f.prior {
+        p.check(path)?;
+    }
+    Ok(warnings)
 }
 
 /// The error of a session TOML key: its value and what is wrong with it.
@@ -859,11 +862,14 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         ));
     }
     if m.value_kg > MAX_MASS_KG {
+        let at_most = |v: &[f64]| v[0] <= MAX_MASS_KG;
+        let why = crate::units::hint(&[m.value_kg], at_most, "kilograms", &crate::units::MASS_MISTAKES)
+            .unwrap_or_else(|| "check its unit".into());
         return Err(key_err(
             path,
             "mass.value_kg",
             crate::error::value_text(m.value_kg),
-            &format!("must be at most {MAX_MASS_KG} kg: is it in grams?"),
+            &format!("must be at most {MAX_MASS_KG} kg: {why}"),
         ));
     }
     if !(m.u_kg.is_finite() && m.u_kg >= 0.0) {
@@ -925,11 +931,14 @@ fn check_com(c: &ComSpec, path: &Path) -> Result<ComInput, SessionError> {
         // NOTE: a small payload's CoM is within centimetres of G's origin;
         // a metre is a unit mistake (mm for m).
         if c.value_m[k].abs() > 1.0 {
+            let within = |v: &[f64]| v.iter().all(|x| x.abs() <= 1.0);
+            let hint = crate::units::hint(&c.value_m, within, "metres", &crate::units::LENGTH_MISTAKES)
+                .unwrap_or_else(|| "the unit is metres".into());
             return Err(key_err(
                 path,
                 "com.value_m",
                 format!("{:?}", c.value_m),
-                "is more than 1 m from the origin: the unit is metres",
+                &format!("is more than 1 m from the origin: {hint}"),
             ));
         }
         if !(c.u_m[k].is_finite() && c.u_m[k] >= 0.0) {
