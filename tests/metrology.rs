@@ -87,7 +87,7 @@ fn one_diagonal_axis_alone_names_the_combination_it_determines() {
     let f = Fixture::example();
     keep_orientations(&f, &["Axz"]);
     let (v, stderr) = measure_json(&f);
-    assert_eq!(v["inertia"]["determined"], serde_json::json!([false; 6]));
+    assert_eq!(v["inertia"]["determined"], serde_json::json!([false, false, false, false, false, false]));
     assert!(stderr.contains("−0.5 Ixx − 0.5 Izz + Pxz"), "{stderr}");
 }
 
