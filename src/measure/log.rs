@@ -46,11 +46,16 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
-    /// Another process holds the session.
+    /// Another process holds the file.
     #[error(
-        "{path}: another `spinbal enter` is entering readings into this file ({holder}); finish or quit that one first — two at once would interleave rows"
+        "{path}: another {activity} ({holder}); finish or quit that one first — two at once would interleave rows"
     )]
-    Locked { path: PathBuf, holder: String },
+    Locked {
+        path: PathBuf,
+        holder: String,
+        /// What the holder is doing, e.g. "`spinbal enter` is entering readings into this file".
+        activity: &'static str,
+    },
     /// The existing file cannot be appended to safely.
     #[error("{path}:{line}: {message}")]
     Csv { path: PathBuf, line: u64, message: String },
@@ -113,15 +118,34 @@ struct Columns {
 /// The periods CSV of one session, locked for this process.
 #[derive(Debug)]
 pub struct PeriodLog {
+    file: AppendFile,
+    cols: Columns,
+    operator: String,
+    rows: Vec<LogRow>,
+}
+
+/// A CSV file that is only ever appended to (the periods CSV, capture's gate-event log
+/// and timestamps file): locked for this process, a torn last line set aside, every
+/// append one write then `fsync`.
+#[derive(Debug)]
+pub struct AppendFile {
     path: PathBuf,
     holder_path: PathBuf,
     file: File,
     header: Vec<String>,
-    cols: Columns,
     crlf: bool,
-    operator: String,
-    rows: Vec<LogRow>,
+    /// Editor line the next appended row will have.
     next_line: u64,
+}
+
+/// Who opens an [`AppendFile`], for the lock's holder note and a refused second opener.
+#[derive(Debug, Clone, Copy)]
+pub struct Opener<'a> {
+    /// What a holder is doing, for the refusal ("`spinbal enter` is entering readings
+    /// into this file").
+    pub activity: &'static str,
+    /// The operator written in the holder note.
+    pub operator: &'a str,
 }
 
 /// `2026-12-13T21:30:05Z` for a time since the Unix epoch.
@@ -133,7 +157,7 @@ pub fn rfc3339_utc(t: std::time::SystemTime) -> String {
 }
 
 /// True for a complete `YYYY-MM-DDTHH:MM:SSZ` (a torn one is shorter or malformed).
-fn is_complete_timestamp(s: &str) -> bool {
+pub(crate) fn is_complete_timestamp(s: &str) -> bool {
     let b = s.as_bytes();
     b.len() == 20
         && b.iter().enumerate().all(|(i, c)| match i {
@@ -160,9 +184,9 @@ fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) ->
     move |source| LogError::Io { path, action, source }
 }
 
-/// Opens (creating it) and locks the periods file for this process, naming the holder
-/// in the holder file beside it.
-fn lock_file(path: &Path, holder_path: &Path, operator: &str) -> Result<File, LogError> {
+/// Opens (creating it) and locks an append-only file for this process, naming the
+/// holder in the holder file beside it.
+fn lock_file(path: &Path, holder_path: &Path, opener: Opener<'_>) -> Result<File, LogError> {
     let file = OpenOptions::new()
         .read(true)
         .append(true)
@@ -178,6 +202,7 @@ fn lock_file(path: &Path, holder_path: &Path, operator: &str) -> Result<File, Lo
             return Err(LogError::Locked {
                 path: path.to_path_buf(),
                 holder,
+                activity: opener.activity,
             });
         }
         Err(std::fs::TryLockError::Error(e)) => return Err(io_error(path, "lock")(e)),
@@ -186,8 +211,9 @@ fn lock_file(path: &Path, holder_path: &Path, operator: &str) -> Result<File, Lo
     let _ = crate::io::write_atomic(
         holder_path,
         format!(
-            "pid {}, operator \"{operator}\", since {}\n",
+            "pid {}, operator \"{}\", since {}\n",
             std::process::id(),
+            opener.operator,
             rfc3339_utc(std::time::SystemTime::now())
         )
         .as_bytes(),
@@ -207,11 +233,11 @@ fn read_utf8(file: &mut File, path: &Path) -> Result<String, LogError> {
     })
 }
 
-/// Empties the file and writes [`PERIODS_HEADER`]; returns the new text.
-fn write_new_header(file: &mut File, path: &Path) -> Result<String, LogError> {
+/// Empties the file and writes `header`; returns the new text.
+fn write_new_header(file: &mut File, path: &Path, header: &[&str]) -> Result<String, LogError> {
     file.set_len(0).map_err(io_error(path, "truncate"))?;
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(PERIODS_HEADER)
+    w.write_record(header)
         .map_err(|e| io_error(path, "write")(e.into()))?;
     let head = w.into_inner().map_err(|e| io_error(path, "write")(e.into_error()))?;
     file.write_all(&head).map_err(io_error(path, "write"))?;
@@ -307,9 +333,9 @@ fn finish_last_line(
     ))
 }
 
-/// Appends a torn fragment to `<name>.torn` beside the periods file, synced.
+/// Appends a torn fragment to `<name>.torn` beside the file, synced.
 fn set_aside(fragment: &str, path: &Path) -> Result<PathBuf, LogError> {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("periods.csv");
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("log.csv");
     let side = path.with_file_name(format!("{name}.torn"));
     let write_err = |source| LogError::Io {
         path: side.clone(),
@@ -388,47 +414,159 @@ fn invalid_period_notes(rows: &[LogRow], path: &Path) -> Vec<String> {
         .collect()
 }
 
-impl PeriodLog {
-    /// Opens (creating it with [`PERIODS_HEADER`] if missing or empty) and locks the
-    /// periods file, repairs a missing final newline and reads every row.
-    pub fn open(path: &Path, operator: &str) -> Result<(PeriodLog, OpenReport), LogError> {
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("periods.csv");
+impl AppendFile {
+    /// Opens (creating it with `new_header` if missing or blank) and locks the file.
+    /// Returns the file and its whole text (with any BOM); the caller reads the header
+    /// and then calls [`AppendFile::repair_last_line`].
+    pub fn open(path: &Path, new_header: &[&str], opener: Opener<'_>) -> Result<(AppendFile, String), LogError> {
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("log.csv");
         let holder_path = path.with_file_name(format!(".{name}.enter"));
-        let mut file = lock_file(path, &holder_path, operator)?;
+        let mut file = lock_file(path, &holder_path, opener)?;
         let mut text = read_utf8(&mut file, path)?;
-        let bom_len = |t: &str| if t.starts_with('\u{feff}') { 3 } else { 0 };
-        let mut report = OpenReport::default();
         if text[bom_len(&text)..].trim().is_empty() {
-            // Nothing but whitespace: no reading to keep; start with the full header.
-            text = write_new_header(&mut file, path)?;
+            // Nothing but whitespace: no row to keep; start with the full header.
+            text = write_new_header(&mut file, path, new_header)?;
         }
-        // The new header has no BOM: measured after any rewrite.
         let bom = bom_len(&text);
+        let header_line = text[bom..].lines().next().unwrap_or("");
+        let header = reader(header_line)
+            .headers()
+            .map(|h| h.iter().map(str::to_string).collect())
+            .unwrap_or_default();
         let crlf = text.contains("\r\n");
-        let header_line = text[bom..].lines().next().unwrap_or("").to_string();
-        let (header, cols) = read_header(&header_line, path)?;
-        if !text.ends_with('\n') {
-            let keep = text.rfind('\n').map_or(0, |i| i + 1);
-            let complete = keep <= bom || is_complete_row(&header_line, &text[keep..], header.len(), cols);
-            let eol = if crlf { "\r\n" } else { "\n" };
-            report
-                .notes
-                .push(finish_last_line(&mut file, &mut text, keep, complete, eol, path)?);
-        }
         let next_line = text.matches('\n').count() as u64 + 1;
-        let rows = read_rows(&text[bom..], cols, path)?;
-        report.notes.extend(invalid_period_notes(&rows, path));
         Ok((
-            PeriodLog {
+            AppendFile {
                 path: path.to_path_buf(),
                 holder_path,
                 file,
                 header,
-                cols,
                 crlf,
+                next_line,
+            },
+            text,
+        ))
+    }
+
+    /// Repairs a last line without its newline: kept (newline added) when
+    /// `complete(header_line, fragment)`, else moved to `<name>.torn`. Returns the note.
+    pub fn repair_last_line(
+        &mut self,
+        text: &mut String,
+        complete: impl Fn(&str, &str) -> bool,
+    ) -> Result<Option<String>, LogError> {
+        if text.ends_with('\n') {
+            return Ok(None);
+        }
+        let bom = bom_len(text);
+        let keep = text.rfind('\n').map_or(0, |i| i + 1);
+        let header_line = text[bom..].lines().next().unwrap_or("").to_string();
+        let complete = keep <= bom || complete(&header_line, &text[keep..]);
+        let eol = if self.crlf { "\r\n" } else { "\n" };
+        let note = finish_last_line(&mut self.file, text, keep, complete, eol, &self.path)?;
+        self.next_line = text.matches('\n').count() as u64 + 1;
+        Ok(Some(note))
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The header's column names.
+    pub fn header(&self) -> &[String] {
+        &self.header
+    }
+
+    /// Editor line the next appended row will have.
+    pub fn next_line(&self) -> u64 {
+        self.next_line
+    }
+
+    /// Appends rows (each in the header's column order) and comment lines in one write,
+    /// then syncs them to disk; only after this returns may the caller confirm them.
+    pub fn append(&mut self, rows: &[AppendLine]) -> Result<(), LogError> {
+        let io = |action: &'static str| {
+            let path = self.path.clone();
+            move |source| LogError::Io { path, action, source }
+        };
+        let eol = if self.crlf { "\r\n" } else { "\n" };
+        let mut bytes = Vec::new();
+        for row in rows {
+            match row {
+                AppendLine::Row(cells) => {
+                    let mut w = csv::WriterBuilder::new()
+                        .terminator(if self.crlf {
+                            csv::Terminator::CRLF
+                        } else {
+                            csv::Terminator::Any(b'\n')
+                        })
+                        .from_writer(Vec::new());
+                    w.write_record(cells).map_err(|e| io("write")(e.into()))?;
+                    bytes.extend(w.into_inner().map_err(|e| io("write")(e.into_error()))?);
+                }
+                AppendLine::Comment(text) => {
+                    let one_line = text.replace(['\r', '\n'], " ");
+                    bytes.extend(format!("# {one_line}{eol}").as_bytes());
+                }
+            }
+        }
+        // NOTE: one write of every line, then fsync, then the confirmation: a confirmed
+        // row is on disk; a kill mid-write leaves at most a torn last line, which the
+        // next `open` sets aside (never a confirmed one).
+        self.file.write_all(&bytes).map_err(io("write"))?;
+        self.file.sync_data().map_err(io("sync"))?;
+        self.next_line += rows.len() as u64;
+        Ok(())
+    }
+}
+
+/// One line for [`AppendFile::append`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum AppendLine {
+    /// A CSV row, cells in the header's column order.
+    Row(Vec<String>),
+    /// A `# ` comment line (readers skip it), for notes a person should see in the file.
+    Comment(String),
+}
+
+impl Drop for AppendFile {
+    fn drop(&mut self) {
+        // Before the file (and its lock) is closed, so a successor's note survives.
+        let _ = std::fs::remove_file(&self.holder_path);
+    }
+}
+
+/// Length of a leading UTF-8 BOM (0 or 3).
+fn bom_len(text: &str) -> usize {
+    if text.starts_with('\u{feff}') { 3 } else { 0 }
+}
+
+impl PeriodLog {
+    /// Opens (creating it with [`PERIODS_HEADER`] if missing or empty) and locks the
+    /// periods file, repairs a missing final newline and reads every row.
+    pub fn open(path: &Path, operator: &str) -> Result<(PeriodLog, OpenReport), LogError> {
+        let opener = Opener {
+            activity: "`spinbal enter` is entering readings into this file",
+            operator,
+        };
+        let (mut file, mut text) = AppendFile::open(path, &PERIODS_HEADER, opener)?;
+        let mut report = OpenReport::default();
+        let bom = bom_len(&text);
+        let header_line = text[bom..].lines().next().unwrap_or("").to_string();
+        let (header, cols) = read_header(&header_line, path)?;
+        let n_fields = header.len();
+        report.notes.extend(
+            file.repair_last_line(&mut text, |h, frag| is_complete_row(h, frag, n_fields, cols))?,
+        );
+        let rows = read_rows(&text[bom..], cols, path)?;
+        report.notes.extend(invalid_period_notes(&rows, path));
+        Ok((
+            PeriodLog {
+                file,
+                cols,
                 operator: operator.to_string(),
                 rows,
-                next_line,
             },
             report,
         ))
@@ -436,7 +574,7 @@ impl PeriodLog {
 
     /// The periods file.
     pub fn path(&self) -> &Path {
-        &self.path
+        self.file.path()
     }
 
     /// Every row read or written, in file order.
@@ -456,11 +594,11 @@ impl PeriodLog {
             return Ok(());
         }
         Err(LogError::Columns {
-            path: self.path.clone(),
+            path: self.file.path().to_path_buf(),
             message: format!(
                 "undo and correct need `repeat` and `supersedes` columns, and this file's header is `{}`; \
                  add them by hand (empty cells in existing rows) or start from `spinbal template`",
-                self.header.join(",")
+                self.file.header().join(",")
             ),
         })
     }
@@ -510,7 +648,7 @@ impl PeriodLog {
         }
         let repeat = self.cols.repeat.map(|_| self.next_repeat(row.set));
         let now = rfc3339_utc(std::time::SystemTime::now());
-        let mut cells = vec![String::new(); self.header.len()];
+        let mut cells = vec![String::new(); self.file.header().len()];
         let c = self.cols;
         let mut put = |col: Option<usize>, v: String| {
             if let Some(i) = col {
@@ -525,42 +663,18 @@ impl PeriodLog {
         put(c.typed, row.typed.to_string());
         put(c.operator, self.operator.clone());
         put(c.entered_at, now);
-        let io = |action: &'static str| {
-            let path = self.path.clone();
-            move |source| LogError::Io { path, action, source }
-        };
-        let mut w = csv::WriterBuilder::new()
-            .terminator(if self.crlf {
-                csv::Terminator::CRLF
-            } else {
-                csv::Terminator::Any(b'\n')
-            })
-            .from_writer(Vec::new());
-        w.write_record(&cells).map_err(|e| io("write")(e.into()))?;
-        let bytes = w.into_inner().map_err(|e| io("write")(e.into_error()))?;
-        // NOTE: one write of the whole row, then fsync, then the confirmation: a
-        // confirmed reading is on disk; a kill mid-write leaves at most a torn last
-        // line, which the next `open` sets aside (never a confirmed one).
-        self.file.write_all(&bytes).map_err(io("write"))?;
-        self.file.sync_data().map_err(io("sync"))?;
+        let line = self.file.next_line();
+        self.file.append(&[AppendLine::Row(cells)])?;
         let r = LogRow {
-            line: self.next_line,
+            line,
             set: row.set.to_string(),
             repeat,
             period_text: row.period_text.to_string(),
             period_s: crate::measure::session::parse_period(row.period_text).ok(),
             supersedes: row.supersedes,
         };
-        self.next_line += 1;
         self.rows.push(r.clone());
         Ok(r)
-    }
-}
-
-impl Drop for PeriodLog {
-    fn drop(&mut self) {
-        // Before the file (and its lock) is closed, so a successor's note survives.
-        let _ = std::fs::remove_file(&self.holder_path);
     }
 }
 
