@@ -29,6 +29,7 @@
 //!
 
 pub mod balance;
+pub mod capture;
 pub mod dynamics;
 pub mod error;
 pub mod inertia;

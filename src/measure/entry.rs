@@ -546,6 +546,7 @@ mod tests {
             path: "s.toml".into(),
             sets: vec![role("empty", SetRole::Empty), role("calibration", SetRole::Calibration)],
             periods_path: "periods.csv".into(),
+            timestamps_path: None,
             timer_u_s: 3e-4,
             period_range_s: None,
             operator: String::new(),

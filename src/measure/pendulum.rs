@@ -163,10 +163,20 @@ pub struct Crossing {
     pub t_s: f64,
     /// Oscillation amplitude at that cycle (any unit), if the sensor reports it.
     pub amplitude: Option<f64>,
+    /// Cycle number k of the crossing (a `cycle` column, written by `capture` so that a
+    /// missed crossing leaves a gap, not a shift); `None`: its position in the run.
+    pub cycle: Option<u64>,
 }
 
-/// Fits the period to successive same-direction crossing times t_k = t0 + k·T by
-/// least squares over all cycles.
+impl Crossing {
+    /// The cycle number k of the i-th crossing of a run.
+    fn k(&self, i: usize) -> f64 {
+        self.cycle.map_or(i as f64, |c| c as f64)
+    }
+}
+
+/// Fits the period to same-direction crossing times t_k = t0 + k·T by least squares
+/// over all cycles (k the crossing's cycle number, else its position).
 ///
 /// u(T) = σ·√(12 / (N(N² − 1))) with σ = max(residual std, timer_u): the slope error of
 /// N equally spaced points, far smaller than a single period's. With amplitudes, the
@@ -188,7 +198,12 @@ pub fn fit_timestamps(name: &str, crossings: &[Crossing], timer_u_s: f64) -> Opt
     let zeta = if crossings.iter().all(|c| c.amplitude.is_some_and(|a| a > 0.0)) {
         let la: Vec<f64> = crossings.iter().map(|c| c.amplitude.unwrap_or(1.0).ln()).collect();
         let lbar = la.iter().sum::<f64>() / nf;
-        let skl: f64 = la.iter().enumerate().map(|(k, l)| (k as f64 - kbar) * (l - lbar)).sum();
+        let skl: f64 = crossings
+            .iter()
+            .zip(&la)
+            .enumerate()
+            .map(|(i, (c, l))| (c.k(i) - kbar) * (l - lbar))
+            .sum();
         let delta = -skl / skk;
         Some((delta / (FOUR_PI2 + delta * delta).sqrt()).max(0.0))
     } else {
@@ -230,13 +245,13 @@ struct CrossingLine {
 impl CrossingLine {
     fn fit(crossings: &[Crossing]) -> Self {
         let nf = crossings.len() as f64;
-        let kbar = (nf - 1.0) / 2.0;
+        let kbar = crossings.iter().enumerate().map(|(i, c)| c.k(i)).sum::<f64>() / nf;
         let tbar_s = crossings.iter().map(|c| c.t_s).sum::<f64>() / nf;
-        let skk: f64 = (0..crossings.len()).map(|k| (k as f64 - kbar).powi(2)).sum();
+        let skk: f64 = crossings.iter().enumerate().map(|(i, c)| (c.k(i) - kbar).powi(2)).sum();
         let skt: f64 = crossings
             .iter()
             .enumerate()
-            .map(|(k, c)| (k as f64 - kbar) * (c.t_s - tbar_s))
+            .map(|(i, c)| (c.k(i) - kbar) * (c.t_s - tbar_s))
             .sum();
         Self {
             kbar,
@@ -250,9 +265,39 @@ impl CrossingLine {
         crossings
             .iter()
             .enumerate()
-            .map(|(k, c)| c.t_s - self.tbar_s - self.period_s * (k as f64 - self.kbar))
+            .map(|(i, c)| c.t_s - self.tbar_s - self.period_s * (c.k(i) - self.kbar))
             .collect()
     }
+}
+
+/// The crossing farthest from the least-squares line, as (index, residual s), when it
+/// is beyond [`TIMESTAMP_RESIDUAL_K`] timer u: the one rule for a missed or extra beam
+/// crossing, which `measure` refuses in a file and `capture` leaves out of the fit.
+/// `None` when every residual is within the limit (or there are fewer than 3 crossings,
+/// or no timer u to scale by).
+pub fn off_line_crossing(crossings: &[Crossing], timer_u_s: f64) -> Option<(usize, f64)> {
+    if timer_u_s <= 0.0 || crossings.len() < 3 {
+        return None;
+    }
+    timestamp_residuals(crossings)
+        .into_iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .filter(|(_, r)| r.abs() > TIMESTAMP_RESIDUAL_K * timer_u_s)
+}
+
+/// Indices of the crossings [`off_line_crossing`] takes out one at a time, the worst
+/// first, until the rest lie on a line (so `measure` accepts them as they are).
+pub fn off_line_crossings(crossings: &[Crossing], timer_u_s: f64) -> Vec<usize> {
+    let mut index: Vec<usize> = (0..crossings.len()).collect();
+    let mut kept: Vec<Crossing> = crossings.to_vec();
+    let mut out = Vec::new();
+    while let Some((i, _)) = off_line_crossing(&kept, timer_u_s) {
+        out.push(index.remove(i));
+        kept.remove(i);
+    }
+    out.sort_unstable();
+    out
 }
 
 /// The largest |residual| a timestamp fit may leave, in timer standard uncertainties.
@@ -334,6 +379,7 @@ mod tests {
             .map(|k| Crossing {
                 t_s: 0.3 + k as f64 * td + 1e-4 * ((k * 7919) % 13) as f64 / 13.0,
                 amplitude: Some((-delta * k as f64).exp()),
+                cycle: None,
             })
             .collect();
         let s = fit_timestamps("Izz", &c, 1e-4).unwrap();
@@ -347,6 +393,27 @@ mod tests {
         // 200 cycles: u(T) ≈ σ·√12/N^1.5, ~1000× better than one reading.
         assert!(s.u_mean_s < 1e-4 / 500.0);
         assert!(fit_timestamps("x", &c[..2], 1e-4).is_none());
+        // Cycle numbers: a run with crossing 57 missing fits the same line, and without
+        // them the gap is the off-line crossing.
+        let mut gap: Vec<Crossing> = c
+            .iter()
+            .enumerate()
+            .map(|(k, x)| Crossing {
+                cycle: Some(k as u64),
+                ..*x
+            })
+            .collect();
+        gap.remove(57);
+        let g = fit_timestamps("Izz", &gap, 1e-4).unwrap();
+        assert!((g.mean_s - s.mean_s).abs() < 2.0 * s.u_mean_s);
+        assert!((g.damping_ratio.unwrap() - zeta).abs() < 1e-9);
+        assert_eq!(off_line_crossing(&gap, 1e-4), None);
+        let shifted: Vec<Crossing> = gap.iter().map(|x| Crossing { cycle: None, ..*x }).collect();
+        assert!(off_line_crossing(&shifted, 1e-4).is_some());
+        // One extra crossing half a period off: taken out, and only it.
+        let mut extra = gap.clone();
+        extra[120].t_s += td / 2.0;
+        assert_eq!(off_line_crossings(&extra, 1e-4), vec![120]);
     }
 
     #[test]

@@ -1021,6 +1021,7 @@ fn read_timestamps(
     let cs = column(&h, "set", &tp)?;
     let ct = column(&h, "t_s", &tp)?;
     let ca = h.iter().position(|x| x == "amplitude");
+    let cc = h.iter().position(|x| x == "cycle");
     for (line, row) in &rows {
         let err = |message: String| csv_err(&tp, *line, message);
         let t_s = parse_number(&row[ct], "t_s").map_err(err)?;
@@ -1028,16 +1029,32 @@ fn read_timestamps(
             Some(c) if !row[c].is_empty() => Some(parse_number(&row[c], "amplitude").map_err(err)?),
             _ => None,
         };
+        let cycle = match cc {
+            Some(c) if !row[c].is_empty() => Some(
+                row[c]
+                    .parse::<u64>()
+                    .map_err(|_| err(format!("cycle = \"{}\" is not a whole number", row[c])))?,
+            ),
+            _ => None,
+        };
         let v = ts.crossings.entry(row[cs].clone()).or_default();
-        if let Some(last) = v.last()
-            && t_s <= last.t_s
-        {
-            return Err(err(format!(
-                "t_s = {t_s} is not after the previous crossing ({})",
-                last.t_s
-            )));
+        if let Some(last) = v.last() {
+            if t_s <= last.t_s {
+                return Err(err(format!(
+                    "t_s = {t_s} is not after the previous crossing ({})",
+                    last.t_s
+                )));
+            }
+            if last.cycle.is_some() != cycle.is_some() || cycle.zip(last.cycle).is_some_and(|(c, l)| c <= l) {
+                return Err(err(format!(
+                    "cycle = {}: every crossing of set \"{}\" needs a cycle number, each above the previous ({})",
+                    cycle.map_or("(empty)".into(), |c| c.to_string()),
+                    row[cs],
+                    last.cycle.map_or("(empty)".into(), |c| c.to_string())
+                )));
+            }
         }
-        v.push(Crossing { t_s, amplitude });
+        v.push(Crossing { t_s, amplitude, cycle });
         ts.lines.entry(row[cs].clone()).or_default().push(*line);
     }
     if let Some(s) = ts.crossings.keys().find(|s| readings.contains_key(*s)) {
@@ -1173,7 +1190,8 @@ fn unused_set_warnings(
         .collect()
 }
 
-/// Refuses a timestamp run whose least-squares fit leaves a crossing more than
+/// Refuses a timestamp run in which [`crate::measure::pendulum::off_line_crossing`] finds a
+/// crossing (the rule `capture` applies before writing): one more than
 /// [`crate::measure::pendulum::TIMESTAMP_RESIDUAL_K`] timer u off the line: a missed or
 /// extra beam crossing, which would otherwise shift the period by percents with no
 /// warning. Names the set and the suspect crossing's line.
@@ -1184,22 +1202,10 @@ fn check_timestamp_fit(
     timer_u_s: f64,
     path: &Path,
 ) -> Result<(), SessionError> {
-    use crate::measure::pendulum::{TIMESTAMP_RESIDUAL_K, timestamp_residuals};
-    if timer_u_s <= 0.0 || c.len() < 3 {
-        return Ok(());
-    }
-    let r = timestamp_residuals(c);
-    let Some((k, worst)) = r
-        .iter()
-        .copied()
-        .enumerate()
-        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-    else {
+    use crate::measure::pendulum::{TIMESTAMP_RESIDUAL_K, off_line_crossing};
+    let Some((k, worst)) = off_line_crossing(c, timer_u_s) else {
         return Ok(());
     };
-    if worst.abs() <= TIMESTAMP_RESIDUAL_K * timer_u_s {
-        return Ok(());
-    }
     Err(SessionError::Csv {
         path: path.to_path_buf(),
         line: lines.get(k).copied().unwrap_or(1),
@@ -1311,6 +1317,8 @@ pub struct EntryPlan {
     pub sets: Vec<PlannedSet>,
     /// The periods CSV.
     pub periods_path: PathBuf,
+    /// `[periods] timestamps_file`, if given (beside the TOML).
+    pub timestamps_path: Option<PathBuf>,
     /// Standard uncertainty of one reading (s).
     pub timer_u_s: f64,
     /// `table.period_range_s`, if given.
@@ -1398,6 +1406,7 @@ pub fn entry_plan(path: &Path) -> Result<EntryPlan, SessionError> {
         path: path.to_path_buf(),
         sets: out,
         periods_path: dir.join(&f.periods.file),
+        timestamps_path: f.periods.timestamps_file.as_ref().map(|t| dir.join(t)),
         timer_u_s: f.table.timer_u_s,
         period_range_s: f.table.period_range_s,
         operator: f.session.operator.clone(),

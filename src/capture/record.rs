@@ -1,0 +1,732 @@
+//! The session's files during a capture or import, and the run as it goes.
+//!
+//! - **Gate-event log** (`gate-events.csv` beside the session, `capture` only): every
+//!   line received, as received (bytes that are not UTF-8 as `\xNN`), with the time and
+//!   state read from it and the wall-clock time; appended and `fsync`ed as it arrives,
+//!   locked and torn-line-repaired like `enter`'s periods file
+//!   ([`crate::measure::log::AppendFile`]), never rewritten.
+//! - **Original file** (`import` only): copied unchanged beside the session.
+//! - **Timestamps file** (`[periods] timestamps_file`): at the end, the set's kept
+//!   crossings are appended in one write (with their cycle number and the line they
+//!   came from), and each flagged event as a `#` comment line, which readers skip.
+
+use super::CaptureError;
+use super::crossings::{Analysis, ClockWentBack, Flag, PassBuilder, analyse};
+use super::format::{Format, GateEvent, LineParser, LineProblem, Parsed};
+use super::serial::escape_bytes;
+use crate::measure::log::{AppendFile, AppendLine, Opener, is_complete_timestamp, rfc3339_utc};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Header of the gate-event log; `received_at` last, so a torn row never parses whole.
+pub const EVENT_LOG_HEADER: [&str; 8] = ["set", "run", "line", "state", "t_s", "text", "note", "received_at"];
+
+/// Name of the gate-event log beside the session.
+pub const EVENT_LOG_NAME: &str = "gate-events.csv";
+
+/// Header of a new timestamps file: the contract's `set,t_s,amplitude`, then the cycle
+/// number and where each crossing came from.
+pub const TIMESTAMPS_HEADER: [&str; 5] = ["set", "t_s", "amplitude", "cycle", "source"];
+
+/// Unparseable lines in a row after which the stream is taken as garbage.
+// NOTE: one bad line is noise on the cable (reported, left out); three in a row is a
+// wrong baud rate or not a timer at all.
+const GARBAGE_RUN: u32 = 3;
+
+const ACTIVITY: &str = "`spinbal capture` or `import` is writing this file";
+
+/// Where a set's crossings go: the session and its files.
+#[derive(Debug, Clone)]
+pub struct Target {
+    /// The session TOML.
+    pub session: PathBuf,
+    /// The set captured.
+    pub set: String,
+    /// `[periods] timestamps_file`.
+    pub timestamps_path: PathBuf,
+    /// `table.timer_u_s` (s).
+    pub timer_u_s: f64,
+    /// `[session] operator`.
+    pub operator: String,
+}
+
+/// Reads the session for a capture of `set`: it must name a timestamps file and the
+/// set, and the set must have no periods yet.
+pub fn target(session: &Path, set: &str) -> Result<Target, CaptureError> {
+    let plan = crate::measure::session::entry_plan(session)?;
+    let timestamps_path = plan.timestamps_path.clone().ok_or_else(|| CaptureError::NoTimestampsFile {
+        path: session.to_path_buf(),
+    })?;
+    if !plan.sets.iter().any(|s| s.name == set) {
+        return Err(CaptureError::UnknownSet {
+            path: session.to_path_buf(),
+            set: set.to_string(),
+            known: plan.sets.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "),
+        });
+    }
+    if plan.periods_path.exists() {
+        let (h, rows) = crate::measure::session::read_csv(&plan.periods_path)?;
+        let cs = crate::measure::session::column(&h, "set", &plan.periods_path)?;
+        if let Some((line, _)) = rows.iter().find(|(_, r)| r[cs] == set) {
+            return Err(CaptureError::SetHasData {
+                path: plan.periods_path.clone(),
+                line: *line,
+                set: set.to_string(),
+                what: "period readings",
+            });
+        }
+    }
+    Ok(Target {
+        session: session.to_path_buf(),
+        set: set.to_string(),
+        timestamps_path,
+        timer_u_s: plan.timer_u_s,
+        operator: plan.operator,
+    })
+}
+
+/// True when `fragment` (a last line without its newline) is a whole row of a file
+/// whose header is `header_line`: every field, and the `last` check on the last one.
+fn whole_row(header_line: &str, fragment: &str, last: impl Fn(&str) -> bool) -> bool {
+    let text = format!("{header_line}\n{fragment}\n");
+    let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
+    let n = r.headers().map_or(0, |h| h.len());
+    match r.records().next() {
+        Some(Ok(rec)) => rec.len() == n && rec.get(n - 1).is_some_and(&last),
+        _ => false,
+    }
+}
+
+/// The timestamps file, locked, with its columns and the set checked absent.
+struct Timestamps {
+    file: AppendFile,
+    set_col: usize,
+    t_col: usize,
+}
+
+fn open_timestamps(t: &Target, operator: &str, notes: &mut Vec<String>) -> Result<Timestamps, CaptureError> {
+    let opener = Opener {
+        activity: ACTIVITY,
+        operator,
+    };
+    let (mut file, mut text) = AppendFile::open(&t.timestamps_path, &TIMESTAMPS_HEADER, opener)?;
+    let header = file.header().to_vec();
+    let col = |n: &str| header.iter().position(|h| h == n);
+    let (Some(set_col), Some(t_col)) = (col("set"), col("t_s")) else {
+        return Err(CaptureError::File {
+            path: t.timestamps_path.clone(),
+            line: 1,
+            message: format!(
+                "header must have `set` and `t_s` columns (found: {})",
+                header.join(", ")
+            ),
+        });
+    };
+    let n = header.len();
+    notes.extend(file.repair_last_line(&mut text, |h, frag| {
+        whole_row(h, frag, |_| true) && frag.split(',').count() >= n && frag.split(',').nth(t_col).is_some_and(|c| c.trim().parse::<f64>().is_ok())
+    })?);
+    drop(text);
+    let (_, rows) = crate::measure::session::read_csv(&t.timestamps_path)?;
+    if let Some((line, _)) = rows.iter().find(|(_, r)| r[set_col] == t.set) {
+        return Err(CaptureError::SetHasData {
+            path: t.timestamps_path.clone(),
+            line: *line,
+            set: t.set.clone(),
+            what: "crossings",
+        });
+    }
+    Ok(Timestamps { file, set_col, t_col })
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stop {
+    /// `--cycles` crossings were kept.
+    Cycles,
+    /// Ctrl-C.
+    Interrupted,
+    /// The imported file ended.
+    EndOfFile,
+    /// The device disappeared (unplugged cable, timer switched off).
+    Disconnected { reason: String },
+    /// The timer's clock went back (a restart).
+    ClockWentBack(ClockWentBack),
+    /// The timer printed its header again (a restart).
+    Restarted { line: u64 },
+    /// Lines in a row that are not the format (wrong baud rate?).
+    Garbage { line: u64, reason: String },
+}
+
+impl Stop {
+    /// The word in the summary.
+    pub fn word(&self) -> &'static str {
+        match self {
+            Stop::Cycles => "cycles",
+            Stop::Interrupted => "interrupted",
+            Stop::EndOfFile => "end_of_file",
+            Stop::Disconnected { .. } => "disconnected",
+            Stop::ClockWentBack(_) => "clock_went_back",
+            Stop::Restarted { .. } => "restarted",
+            Stop::Garbage { .. } => "garbage",
+        }
+    }
+
+    /// True for the stops a technician asked for (or the end of a file).
+    pub fn is_normal(&self) -> bool {
+        matches!(self, Stop::Cycles | Stop::Interrupted | Stop::EndOfFile)
+    }
+}
+
+/// A run of one set: its lines logged as they arrive, its passes and flags so far.
+pub struct Recorder {
+    target: Target,
+    /// The gate-event log (`capture`), or `None` (`import`: the original copy is the record).
+    events_log: Option<AppendFile>,
+    /// The file the lines of events and flags are in.
+    source: PathBuf,
+    timestamps: Timestamps,
+    parser: LineParser,
+    builder: PassBuilder,
+    run: String,
+    received: u64,
+    bad_in_a_row: u32,
+    /// Files written so far.
+    written: Vec<PathBuf>,
+}
+
+/// A value with its standard uncertainty.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ValueU {
+    pub value: f64,
+    pub u: f64,
+}
+
+/// A flagged event as the summary shows it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlagView {
+    /// The file the line is in (gate-event log or original copy).
+    pub file: String,
+    #[serde(flatten)]
+    pub flag: Flag,
+}
+
+/// The files a run wrote.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FilesView {
+    /// The gate-event log (`capture`).
+    pub events_log: Option<String>,
+    /// The copy of the imported file (`import`).
+    pub original: Option<String>,
+    /// The timestamps file the crossings were appended to.
+    pub timestamps: String,
+}
+
+/// The summary of a run (`capture --json`, `import --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub set: String,
+    /// The format read.
+    pub format: String,
+    /// Same-direction crossings kept and appended (the N of `plan`'s cycles).
+    pub cycles: usize,
+    /// Passes of the flag through the gate.
+    pub passes: usize,
+    /// The fitted period with its u (3 or more crossings).
+    pub period_s: Option<ValueU>,
+    /// Residual standard deviation of the fit (s).
+    pub scatter_s: Option<f64>,
+    /// Damping ratio from the widening blocked intervals.
+    pub damping_ratio: Option<f64>,
+    /// Every flagged event, left out of the fit.
+    pub flagged: Vec<FlagView>,
+    /// Why the run ended.
+    pub stopped: &'static str,
+    /// The stop's message for an abnormal stop.
+    pub stop_message: Option<String>,
+    pub files: FilesView,
+}
+
+/// Live progress: what the terminal shows after each event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    /// Gate changes received.
+    pub events: u64,
+    pub analysis: Analysis,
+}
+
+impl Recorder {
+    /// Starts a capture: opens the gate-event log and the timestamps file (both locked).
+    pub fn capture(target: Target, format: Format, operator: &str) -> Result<(Recorder, Vec<String>), CaptureError> {
+        let mut notes = Vec::new();
+        let timestamps = open_timestamps(&target, operator, &mut notes)?;
+        let dir = target.session.parent().unwrap_or(Path::new("."));
+        let path = dir.join(EVENT_LOG_NAME);
+        let opener = Opener {
+            activity: ACTIVITY,
+            operator,
+        };
+        let (mut log, mut text) = AppendFile::open(&path, &EVENT_LOG_HEADER, opener)?;
+        notes.extend(log.repair_last_line(&mut text, |h, frag| whole_row(h, frag, is_complete_timestamp))?);
+        Ok((Self::new(target, Some(log), path.clone(), timestamps, format, vec![path]), notes))
+    }
+
+    /// Starts an import: copies `file` unchanged beside the session and opens the
+    /// timestamps file (locked).
+    pub fn import(target: Target, file: &Path, format: Format, operator: &str) -> Result<(Recorder, Vec<String>), CaptureError> {
+        let mut notes = Vec::new();
+        let timestamps = open_timestamps(&target, operator, &mut notes)?;
+        let copy = copy_original(&target, file)?;
+        Ok((
+            Self::new(target, None, copy.clone(), timestamps, format, vec![copy]),
+            notes,
+        ))
+    }
+
+    fn new(
+        target: Target,
+        events_log: Option<AppendFile>,
+        source: PathBuf,
+        timestamps: Timestamps,
+        format: Format,
+        written: Vec<PathBuf>,
+    ) -> Recorder {
+        let now = rfc3339_utc(std::time::SystemTime::now());
+        Recorder {
+            run: format!("{}@{now}", target.set),
+            target,
+            events_log,
+            source,
+            timestamps,
+            parser: LineParser::new(format),
+            builder: PassBuilder::new(format.edges_only()),
+            received: 0,
+            bad_in_a_row: 0,
+            written,
+        }
+    }
+
+    /// The file the lines of events and flags refer to.
+    pub fn source(&self) -> &Path {
+        &self.source
+    }
+
+    /// Takes lines as received: logs every one (one write, then fsync), then reads
+    /// them. Returns the warnings for the terminal and a stop, if one happened.
+    pub fn feed_lines(&mut self, lines: &[Vec<u8>], now: std::time::SystemTime) -> Result<(Vec<String>, Option<Stop>), CaptureError> {
+        let received_at = rfc3339_utc(now);
+        let first_line = self.events_log.as_ref().map_or(self.received + 1, AppendFile::next_line);
+        let mut rows = Vec::new();
+        let mut events = Vec::new();
+        let mut warnings = Vec::new();
+        let mut stop = None;
+        for (i, bytes) in lines.iter().enumerate() {
+            let line = first_line + i as u64;
+            self.received += 1;
+            let raw = bytes.strip_suffix(b"\r").unwrap_or(bytes);
+            let text = escape_bytes(raw);
+            let (state, t_s, note) = if stop.is_some() {
+                ("after_stop", String::new(), String::new())
+            } else {
+                match std::str::from_utf8(raw).map(|s| self.parser.feed(s)) {
+                    Ok(Ok(Parsed::Event { t_s, gate })) => {
+                        self.bad_in_a_row = 0;
+                        events.push(GateEvent { t_s, gate, line });
+                        (gate.word(), t_s.to_string(), String::new())
+                    }
+                    Ok(Ok(Parsed::Header)) => ("header", String::new(), String::new()),
+                    Ok(Ok(Parsed::Blank)) => ("blank", String::new(), String::new()),
+                    Ok(Err(LineProblem::Restarted)) => {
+                        stop = Some(Stop::Restarted { line });
+                        ("restart", String::new(), "the timer printed its header again".into())
+                    }
+                    Ok(Err(LineProblem::Bad(why))) => self.bad_line(line, &text, why, &mut warnings, &mut stop),
+                    Err(_) => self.bad_line(line, &text, "bytes that are not UTF-8 text".into(), &mut warnings, &mut stop),
+                }
+            };
+            rows.push(AppendLine::Row(vec![
+                self.target.set.clone(),
+                self.run.clone(),
+                self.received.to_string(),
+                state.to_string(),
+                t_s,
+                text,
+                note,
+                received_at.clone(),
+            ]));
+        }
+        if let Some(log) = self.events_log.as_mut() {
+            log.append(&rows)?;
+        }
+        // Only events on disk are read on.
+        for e in events {
+            if let Err(back) = self.builder.push(e) {
+                stop.get_or_insert(Stop::ClockWentBack(back));
+                break;
+            }
+        }
+        Ok((warnings, stop))
+    }
+
+    fn bad_line(
+        &mut self,
+        line: u64,
+        text: &str,
+        why: String,
+        warnings: &mut Vec<String>,
+        stop: &mut Option<Stop>,
+    ) -> (&'static str, String, String) {
+        self.bad_in_a_row += 1;
+        warnings.push(format!(
+            "{}:{line}: {why}: {text:?} (left out)",
+            self.source.display()
+        ));
+        if self.bad_in_a_row >= GARBAGE_RUN {
+            *stop = Some(Stop::Garbage { line, reason: why.clone() });
+        }
+        ("bad", String::new(), why)
+    }
+
+    /// Logs an unfinished last line the device left when it disappeared.
+    pub fn feed_partial(&mut self, bytes: &[u8], now: std::time::SystemTime) -> Result<(), CaptureError> {
+        self.received += 1;
+        let row = AppendLine::Row(vec![
+            self.target.set.clone(),
+            self.run.clone(),
+            self.received.to_string(),
+            "unfinished".into(),
+            String::new(),
+            escape_bytes(bytes),
+            "the device disappeared in the middle of this line".into(),
+            rfc3339_utc(now),
+        ]);
+        if let Some(log) = self.events_log.as_mut() {
+            log.append(&[row])?;
+        }
+        Ok(())
+    }
+
+    /// Takes the gate changes of a whole imported file.
+    pub fn feed_events(&mut self, events: &[GateEvent]) -> Option<Stop> {
+        self.received += events.len() as u64;
+        for e in events {
+            if let Err(back) = self.builder.push(*e) {
+                return Some(Stop::ClockWentBack(back));
+            }
+        }
+        None
+    }
+
+    /// The crossings and fit so far.
+    pub fn progress(&self) -> Progress {
+        Progress {
+            events: self.received,
+            analysis: analyse(
+                &self.target.set,
+                &self.builder.passes,
+                &self.builder.flags,
+                self.target.timer_u_s,
+            ),
+        }
+    }
+
+    /// The format read (once decided).
+    pub fn format(&self) -> Format {
+        self.parser.format()
+    }
+
+    /// Ends the run: appends the kept crossings (and the flags as comments) to the
+    /// timestamps file in one write, and returns the summary.
+    pub fn finish(mut self, stop: Stop, format: Format) -> Result<Summary, CaptureError> {
+        let a = self.progress().analysis;
+        let source_name = self
+            .source
+            .file_name()
+            .map_or_else(|| self.source.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let header = self.timestamps.file.header().to_vec();
+        let col = |n: &str| header.iter().position(|h| h == n);
+        let (ca, cc, csrc) = (col("amplitude"), col("cycle"), col("source"));
+        let mut kept = a.crossings.clone();
+        let mut flagged = a.flagged.clone();
+        if cc.is_none() {
+            flagged.extend(keep_longest_unbroken(&mut kept, &self.timestamps.file));
+        }
+        let mut lines = Vec::new();
+        if !kept.is_empty() || !flagged.is_empty() {
+            lines.push(AppendLine::Comment(format!(
+                "{} run {}: {} crossings from {source_name} ({format}), stopped: {}",
+                self.target.set,
+                self.run,
+                kept.len(),
+                stop.word()
+            )));
+        }
+        for c in &kept {
+            let mut cells = vec![String::new(); header.len()];
+            cells[self.timestamps.set_col] = self.target.set.clone();
+            cells[self.timestamps.t_col] = c.t_s.to_string();
+            let mut put = |col: Option<usize>, v: String| {
+                if let Some(i) = col {
+                    cells[i] = v;
+                }
+            };
+            // NOTE: 7 significant digits are far below the amplitude's own scatter.
+            put(ca, c.amplitude.map_or(String::new(), |v| format!("{v:.7}")));
+            put(cc, c.cycle.to_string());
+            put(csrc, format!("{source_name}:{}", c.line));
+            lines.push(AppendLine::Row(cells));
+        }
+        for f in &flagged {
+            lines.push(AppendLine::Comment(format!(
+                "{} flagged {source_name}:{} t = {} s ({:?}): {}",
+                self.target.set, f.line, f.t_s, f.kind, f.message
+            )));
+        }
+        if !lines.is_empty() {
+            self.timestamps.file.append(&lines)?;
+            self.written.push(self.target.timestamps_path.clone());
+        }
+        let fit = if kept.len() == a.crossings.len() {
+            a.fit.clone()
+        } else {
+            let c: Vec<_> = kept
+                .iter()
+                .map(|c| crate::measure::pendulum::Crossing {
+                    t_s: c.t_s,
+                    amplitude: c.amplitude,
+                    cycle: Some(c.cycle),
+                })
+                .collect();
+            crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
+        };
+        let shown = |p: &Path| p.display().to_string();
+        Ok(Summary {
+            set: self.target.set.clone(),
+            format: format.to_string(),
+            cycles: kept.len(),
+            passes: a.passes,
+            period_s: fit.as_ref().map(|f| ValueU {
+                value: f.mean_s,
+                u: f.u_mean_s,
+            }),
+            scatter_s: a.scatter_s,
+            damping_ratio: fit.as_ref().and_then(|f| f.damping_ratio),
+            flagged: flagged
+                .into_iter()
+                .map(|flag| FlagView {
+                    file: shown(&self.source),
+                    flag,
+                })
+                .collect(),
+            stopped: stop.word(),
+            stop_message: stop_message(&stop, &self.source),
+            files: FilesView {
+                events_log: self.events_log.as_ref().map(|l| shown(l.path())),
+                original: self.events_log.is_none().then(|| shown(&self.source)),
+                timestamps: shown(&self.target.timestamps_path),
+            },
+        })
+    }
+}
+
+/// Without a `cycle` column a gap cannot be written: only the longest run of crossings
+/// in consecutive cycles is kept, the others flagged.
+fn keep_longest_unbroken(kept: &mut Vec<super::crossings::CycleCrossing>, file: &AppendFile) -> Vec<Flag> {
+    let mut best = 0..0;
+    let mut start = 0;
+    for i in 0..kept.len() {
+        if i > 0 && kept[i].cycle != kept[i - 1].cycle + 1 {
+            start = i;
+        }
+        if i + 1 - start > best.len() {
+            best = start..i + 1;
+        }
+    }
+    let flags = kept
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !best.contains(i))
+        .map(|(_, c)| Flag {
+            line: c.line,
+            t_s: c.t_s,
+            kind: super::crossings::FlagKind::Missed,
+            message: format!(
+                "left out: {} has no `cycle` column to record the missed cycle with, so only the longest unbroken run is written (add `cycle` to its header to keep every crossing)",
+                file.path().display()
+            ),
+        })
+        .collect();
+    *kept = kept[best].to_vec();
+    flags
+}
+
+/// The message of an abnormal stop, saying what was kept.
+fn stop_message(stop: &Stop, source: &Path) -> Option<String> {
+    let at = |line: u64| format!("{}:{line}", source.display());
+    match stop {
+        Stop::Cycles | Stop::Interrupted | Stop::EndOfFile => None,
+        Stop::Disconnected { reason } => Some(format!(
+            "the timer disappeared ({reason}): unplugged or switched off? Everything received is kept in {}",
+            source.display()
+        )),
+        Stop::ClockWentBack(b) => Some(format!(
+            "{}: the timer's clock went back from {} s to {} s (the timer restarted?): the run stops there; everything before it is kept",
+            at(b.line),
+            b.previous_t_s,
+            b.t_s
+        )),
+        Stop::Restarted { line } => Some(format!(
+            "{}: the timer printed its `Vernier Format 2` header again (it restarted, its clock from 0): the run stops there; everything before it is kept",
+            at(*line)
+        )),
+        Stop::Garbage { line, reason } => Some(format!(
+            "{}: {GARBAGE_RUN} lines in a row are not timer lines (last: {reason}): a wrong baud rate (--baud) or not a gate timer? Capture stopped; everything received is kept",
+            at(*line)
+        )),
+    }
+}
+
+impl Summary {
+    /// The error of an abnormal stop, naming the file and line.
+    pub fn stop_error(&self, stop: &Stop, source: &Path) -> Option<CaptureError> {
+        let line = match stop {
+            Stop::ClockWentBack(b) => Some(b.line),
+            Stop::Restarted { line } | Stop::Garbage { line, .. } => Some(*line),
+            _ => None,
+        };
+        self.stop_message.clone().map(|m| CaptureError::Stopped {
+            path: source.to_path_buf(),
+            line,
+            message: format!(
+                "{m}; {} crossings of set \"{}\" appended to {}",
+                self.cycles, self.set, self.files.timestamps
+            ),
+        })
+    }
+}
+
+/// Copies `file` byte for byte beside the session as `import-SET-STAMP-NAME`.
+fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
+    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
+        path: file.to_path_buf(),
+        action: "read",
+        source,
+    })?;
+    let dir = t.session.parent().unwrap_or(Path::new("."));
+    let stamp = rfc3339_utc(std::time::SystemTime::now()).replace(':', "");
+    let name = file.file_name().map_or("file".into(), |n| n.to_string_lossy().into_owned());
+    let safe_set: String = t
+        .set
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect();
+    let mut copy = dir.join(format!("import-{safe_set}-{stamp}-{name}"));
+    let mut n = 2;
+    while copy.exists() {
+        copy = dir.join(format!("import-{safe_set}-{stamp}-{n}-{name}"));
+        n += 1;
+    }
+    crate::io::write_atomic(&copy, &bytes).map_err(|source| CaptureError::Io {
+        path: copy.clone(),
+        action: "write",
+        source,
+    })?;
+    Ok(copy)
+}
+
+/// What a running capture tells the terminal.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Report {
+    /// A line left out, or a note.
+    Warning(String),
+    /// The crossings and fit after new events.
+    Progress(Progress),
+}
+
+/// Reads lines from the timer until `cycles` crossings are kept, Ctrl-C, the device
+/// disappears or the stream stops making sense. Every line is logged before it is read.
+pub fn run_capture<R: std::io::Read>(
+    rec: &mut Recorder,
+    reader: &mut super::serial::LineReader<R>,
+    cycles: Option<usize>,
+    mut report: impl FnMut(Report),
+) -> Result<Stop, CaptureError> {
+    use super::serial::{Chunk, interrupted};
+    loop {
+        if interrupted() {
+            return Ok(Stop::Interrupted);
+        }
+        match reader.next_chunk() {
+            Chunk::Idle => {}
+            Chunk::Lines(lines) => {
+                let (warnings, stop) = rec.feed_lines(&lines, std::time::SystemTime::now())?;
+                warnings.into_iter().for_each(|w| report(Report::Warning(w)));
+                let p = rec.progress();
+                let done = cycles.is_some_and(|n| p.analysis.crossings.len() >= n);
+                report(Report::Progress(p));
+                if let Some(s) = stop {
+                    return Ok(s);
+                }
+                if done {
+                    return Ok(Stop::Cycles);
+                }
+            }
+            Chunk::Gone { reason, partial } => {
+                if let Some(bytes) = partial {
+                    rec.feed_partial(&bytes, std::time::SystemTime::now())?;
+                }
+                return Ok(Stop::Disconnected { reason });
+            }
+        }
+    }
+}
+
+/// The outcome of a run: its summary, why it stopped, and the file its lines cite.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub summary: Summary,
+    pub stop: Stop,
+    pub source: PathBuf,
+}
+
+impl Finished {
+    /// The error of an abnormal stop (everything kept), for the exit status.
+    pub fn error(&self) -> Option<CaptureError> {
+        self.summary.stop_error(&self.stop, &self.source)
+    }
+}
+
+/// Imports a saved file into `target`: read and checked first, then copied beside the
+/// session, its crossings appended. Returns the outcome and the reader's notes.
+pub fn import_file(
+    target: Target,
+    file: &Path,
+    format: Format,
+    column: Option<&str>,
+    operator: &str,
+) -> Result<(Finished, Vec<String>), CaptureError> {
+    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
+        path: file.to_path_buf(),
+        action: "read",
+        source,
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        CaptureError::File {
+            path: file.to_path_buf(),
+            line: e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() as u64 + 1,
+            message: "bytes that are not UTF-8 text: not a timer export (or saved in another encoding)".into(),
+        }
+    })?;
+    let read = super::format::read_file(&text, format, column).map_err(|p| CaptureError::File {
+        path: file.to_path_buf(),
+        line: p.line,
+        message: p.message,
+    })?;
+    let (mut rec, mut notes) = Recorder::import(target, file, read.format, operator)?;
+    notes.extend(read.notes);
+    let stop = rec.feed_events(&read.events).unwrap_or(Stop::EndOfFile);
+    let source = rec.source().to_path_buf();
+    let summary = rec.finish(stop.clone(), read.format)?;
+    Ok((Finished { summary, stop, source }, notes))
+}
