@@ -3,6 +3,7 @@
 //! for the `--json` error document `{"error": {"message", "file", "line", "key"}}`.
 
 use crate::balance::design::DesignError;
+use crate::capture::CaptureError;
 use crate::io::OutputError;
 use crate::measure::MeasureError;
 use crate::measure::session::SessionError;
@@ -52,6 +53,19 @@ fn session(e: &SessionError) -> Location {
     }
 }
 
+fn capture(e: &CaptureError) -> Option<Location> {
+    Some(match e {
+        CaptureError::Session(s) => session(s),
+        CaptureError::NoTimestampsFile { path } => at(path, None, Some("periods.timestamps_file")),
+        CaptureError::UnknownSet { path, .. } => at(path, None, None),
+        CaptureError::SetHasData { path, line, .. } => at(path, Some(*line), None),
+        CaptureError::File { path, line, .. } => at(path, Some(*line), None),
+        CaptureError::Io { path, .. } => at(path, None, None),
+        CaptureError::Stopped { path, line, .. } => at(path, *line, None),
+        CaptureError::Log(_) | CaptureError::Port { .. } => return None,
+    })
+}
+
 fn scenario(e: &ScenarioError) -> Location {
     match e {
         ScenarioError::Io { path, .. } => at(path, None, None),
@@ -91,6 +105,9 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
     while let Some(err) = cur {
         if let Some(s) = err.downcast_ref::<SessionError>() {
             return session(s);
+        }
+        if let Some(l) = err.downcast_ref::<CaptureError>().and_then(capture) {
+            return l;
         }
         if let Some(s) = err.downcast_ref::<ScenarioError>() {
             return scenario(s);

@@ -464,7 +464,7 @@ impl Recorder {
         for c in &kept {
             let mut cells = vec![String::new(); header.len()];
             cells[self.timestamps.set_col] = self.target.set.clone();
-            cells[self.timestamps.t_col] = c.t_s.to_string();
+            cells[self.timestamps.t_col] = seconds_text(c.t_s);
             let mut put = |col: Option<usize>, v: String| {
                 if let Some(i) = col {
                     cells[i] = v;
@@ -527,6 +527,13 @@ impl Recorder {
             },
         })
     }
+}
+
+/// A time for the file: 9 decimals (1 ns, below any timer's resolution; a midpoint
+/// of µs times needs 7), trailing zeros dropped.
+fn seconds_text(t_s: f64) -> String {
+    let s = format!("{t_s:.9}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Without a `cycle` column a gap cannot be written: only the longest run of crossings

@@ -14,9 +14,11 @@ macro_rules! out {
 
 mod balance;
 mod bench;
+mod capture;
 mod completions;
 mod demo;
 mod enter;
+mod import;
 mod measure;
 mod output;
 mod plan;
@@ -84,6 +86,8 @@ enum Command {
     Demo(demo::Args),
     Template(template::Args),
     Enter(enter::Args),
+    Capture(capture::Args),
+    Import(import::Args),
     Measure(measure::Args),
     Plan(plan::Args),
     Balance(balance::Args),
@@ -166,6 +170,8 @@ pub fn main() -> ExitCode {
         Command::Balance(a) => balance::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Enter(a) => enter::run(a),
+        Command::Capture(a) => capture::run(a),
+        Command::Import(a) => import::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),

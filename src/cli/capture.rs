@@ -1,0 +1,234 @@
+//! `spinbal capture`: gate events live from a serial timer into the session (the logic
+//! is in `spinbal::capture`).
+
+use super::Outcome;
+use spinbal::capture::record::{Progress, Recorder, Report};
+use spinbal::capture::serial::{LineReader, catch_interrupt, open};
+use spinbal::capture::simulate::{Pace, Pendulum, SimulatedTimer};
+use spinbal::capture::{Finished, format::Format, run_capture, target};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// Record gate times from a light-gate timer as the set's beam crossings.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Reads gate changes live from a USB serial light-gate timer (or a pseudo-terminal) \
+and records them as the session's original observations: every line received goes to \
+gate-events.csv beside the session (fsynced as it arrives, never rewritten); the middle of each \
+blocked interval is a pass of the flag, every second pass a same-direction crossing, numbered by \
+cycle. The terminal shows the cycles so far, the period with its standard uncertainty and the \
+scatter. A missed or extra crossing is flagged with its line and left out of the fit. The run \
+stops at --cycles, on Ctrl-C (everything kept) or when the timer disappears; then the kept \
+crossings are appended to the session's `[periods] timestamps_file` for `measure`. See \
+docs/technician-guide.md, \"Capture from the light gate\".",
+    after_help = "EXAMPLES:\n  spinbal capture sessions/SN-002/session.toml --set Izz --port /dev/ttyACM0 --cycles 300\n  \
+spinbal capture session.toml --set Ixx --port /dev/ttyUSB0 --baud 115200 --format lines\n  \
+spinbal capture session.toml --set Izz --simulate 1.62 --speed 20 --cycles 200   # no hardware"
+)]
+pub struct Args {
+    /// Session TOML file (its `[periods] timestamps_file` receives the crossings).
+    session: PathBuf,
+    /// The set the run measures (a set of the session).
+    #[arg(long)]
+    set: String,
+    /// Serial device of the timer (e.g. /dev/ttyACM0, /dev/ttyUSB0, COM3).
+    #[arg(long, required_unless_present = "simulate", conflicts_with = "simulate")]
+    port: Option<String>,
+    /// Baud rate.
+    #[arg(long, default_value_t = 9600)]
+    baud: u32,
+    /// Stream format: auto (from the first lines), vernier2 or lines.
+    #[arg(long, default_value = "auto", value_parser = stream_format)]
+    format: Format,
+    /// Stop once this many same-direction crossings are kept (`plan`'s cycles per set).
+    #[arg(long, value_name = "N")]
+    cycles: Option<usize>,
+    /// Operator written in the lock note (default: `[session] operator`, else $USER).
+    #[arg(long)]
+    operator: Option<String>,
+    /// No hardware: a simulated pendulum of this undamped period (s) on a
+    /// pseudo-terminal, with timer jitter, slow decay and an occasional missed pass.
+    #[arg(long, value_name = "PERIOD_S")]
+    simulate: Option<f64>,
+    /// Seed of the simulated timer.
+    #[arg(long, default_value_t = 1, requires = "simulate")]
+    seed: u64,
+    /// Time of the simulated timer runs this many times faster.
+    #[arg(long, default_value_t = 1.0, requires = "simulate")]
+    speed: f64,
+    /// Print one JSON summary document on stdout at the end.
+    #[arg(long)]
+    json: bool,
+}
+
+fn stream_format(s: &str) -> Result<Format, String> {
+    let f: Format = s.parse()?;
+    if !f.streams() {
+        return Err(format!("`{f}` is a saved export: read it with `spinbal import`"));
+    }
+    Ok(f)
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    use anyhow::Context;
+    anyhow::ensure!(args.cycles.is_none_or(|n| n >= 3), "--cycles: at least 3 crossings are needed for a fit");
+    let t = target(&args.session, &args.set)?;
+    let operator = args
+        .operator
+        .clone()
+        .or_else(|| (!t.operator.is_empty()).then(|| t.operator.clone()))
+        .or_else(|| std::env::var("USER").ok())
+        .unwrap_or_default();
+    let simulated = match args.simulate {
+        Some(period_s) => {
+            anyhow::ensure!(
+                period_s.is_finite() && period_s > 0.0 && args.speed.is_finite() && args.speed > 0.0,
+                "--simulate {period_s} --speed {}: both must be positive",
+                args.speed
+            );
+            let pace = Pace {
+                speed: args.speed,
+                max_events: None,
+            };
+            let passes = 2 * args.cycles.map_or(100_000, |n| n as u64 + 20);
+            Some(SimulatedTimer::start(&Pendulum::new(period_s), passes, args.seed, pace).context("cannot start the simulated timer")?)
+        }
+        None => None,
+    };
+    let device = simulated
+        .as_ref()
+        .map(|s| s.device.clone())
+        .or(args.port.clone())
+        .unwrap_or_default();
+    let port = open(&device, args.baud).map_err(|source| spinbal::capture::CaptureError::Port {
+        device: device.clone(),
+        source,
+    })?;
+    let (mut rec, notes) = Recorder::capture(t, args.format, &operator)?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    catch_interrupt();
+    eprintln!(
+        "capturing set \"{}\" from {device}{} — gate events go to {}; Ctrl-C stops and keeps everything",
+        args.set,
+        if simulated.is_some() { " (simulated timer)" } else { "" },
+        rec.source().display()
+    );
+    let mut live = Live::new(args.cycles);
+    let stop = run_capture(&mut rec, &mut LineReader::new(port), args.cycles, |r| live.show(r))?;
+    live.end();
+    drop(simulated);
+    let format = rec.format();
+    let source = rec.source().to_path_buf();
+    let summary = rec.finish(stop.clone(), format)?;
+    finish(Finished { summary, stop, source }, args.json)
+}
+
+/// Prints the summary (stderr, or stdout as JSON) and turns an abnormal stop into the
+/// error exit, after everything was kept.
+pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
+    let s = &f.summary;
+    for fl in &s.flagged {
+        eprintln!("flagged: {}:{}: {}", fl.file, fl.flag.line, fl.flag.message);
+    }
+    let period = s.period_s.map_or("no period (fewer than 3 crossings)".into(), |p| {
+        format!("T = {} s", super::output::pm(p.value, p.u))
+    });
+    eprintln!(
+        "set \"{}\": {} crossings kept from {} passes, {period}, {} flagged; stopped: {}",
+        s.set,
+        s.cycles,
+        s.passes,
+        s.flagged.len(),
+        s.stopped
+    );
+    let mut written: Vec<&str> = s.files.events_log.iter().chain(&s.files.original).map(String::as_str).collect();
+    if s.cycles > 0 || !s.flagged.is_empty() {
+        written.push(&s.files.timestamps);
+    }
+    eprintln!("wrote: {}", written.join(", "));
+    if let Some(e) = f.error() {
+        return Err(e.into());
+    }
+    if json {
+        super::output::print_json(s)?;
+    }
+    Ok(Outcome::Ok)
+}
+
+/// The live line on stderr: rewritten in place on a terminal, every 10 crossings
+/// otherwise; each new flag once.
+struct Live {
+    tty: bool,
+    target: Option<usize>,
+    shown_flags: std::collections::BTreeSet<u64>,
+    last_printed: usize,
+    drawn: bool,
+}
+
+impl Live {
+    fn new(target: Option<usize>) -> Self {
+        Self {
+            tty: std::io::stderr().is_terminal(),
+            target,
+            shown_flags: Default::default(),
+            last_printed: 0,
+            drawn: false,
+        }
+    }
+
+    fn clear(&mut self) {
+        if self.tty && self.drawn {
+            eprint!("\r\x1b[K");
+            self.drawn = false;
+        }
+    }
+
+    fn show(&mut self, r: Report) {
+        match r {
+            Report::Warning(w) => {
+                self.clear();
+                eprintln!("warning: {w}");
+            }
+            Report::Progress(p) => self.progress(&p),
+        }
+    }
+
+    fn progress(&mut self, p: &Progress) {
+        let a = &p.analysis;
+        for f in &a.flagged {
+            if self.shown_flags.insert(f.line) {
+                self.clear();
+                eprintln!("flagged: line {}: {}", f.line, f.message);
+            }
+        }
+        let n = a.crossings.len();
+        let of = self.target.map_or(String::new(), |t| format!("/{t}"));
+        let fit = a.fit.as_ref().map_or("period: waiting for 3 crossings".into(), |f| {
+            format!(
+                "T = {} s · scatter {}",
+                super::output::pm(f.mean_s, f.u_mean_s),
+                a.scatter_s.map_or("-".into(), |s| format!("{s:.1e} s"))
+            )
+        });
+        let line = format!(
+            "cycles {n}{of} · {fit} · flagged {} · events {}",
+            a.flagged.len(),
+            p.events
+        );
+        if self.tty {
+            eprint!("\r\x1b[K{line}");
+            self.drawn = true;
+        } else if n >= self.last_printed + 10 {
+            self.last_printed = n - n % 10;
+            eprintln!("{line}");
+        }
+    }
+
+    fn end(&mut self) {
+        if self.tty && self.drawn {
+            eprintln!();
+        }
+    }
+}

@@ -1,0 +1,56 @@
+//! `spinbal import`: a saved timer file into the session (the logic is in
+//! `spinbal::capture`).
+
+use super::Outcome;
+use spinbal::capture::{format::Format, import_file, target};
+use std::path::PathBuf;
+
+/// Import a saved gate-timer file as the set's beam crossings.
+#[derive(clap::Args)]
+#[command(
+    long_about = "The same pipeline as `capture`, from a saved file: a serial log in the vernier2 or \
+lines format, a Logger Pro / Graphical Analysis text export (`Vernier Format 3`), a CSV export with \
+a time column and a gate-state column, or a plain CSV with a time column (each time a blocked edge; \
+--column names it). The file is checked, then copied unchanged beside the session as the original \
+observation; the set's same-direction crossings are appended to the session's \
+`[periods] timestamps_file`, missed or extra ones flagged with their line and left out.",
+    after_help = "EXAMPLES:\n  spinbal import run3.txt --session sessions/SN-002/session.toml --set Izz\n  \
+spinbal import export.csv --session session.toml --set Ixx --format csv --column \"Time (s)\""
+)]
+pub struct Args {
+    /// The saved file.
+    file: PathBuf,
+    /// Session TOML file (its `[periods] timestamps_file` receives the crossings).
+    #[arg(long)]
+    session: PathBuf,
+    /// The set the file measures (a set of the session).
+    #[arg(long)]
+    set: String,
+    /// auto (from the first lines), vernier2, lines, vernier3 or csv.
+    #[arg(long, default_value = "auto")]
+    format: Format,
+    /// The time column of a CSV or Vernier Format 3 export.
+    #[arg(long)]
+    column: Option<String>,
+    /// Operator written in the lock note (default: `[session] operator`, else $USER).
+    #[arg(long)]
+    operator: Option<String>,
+    /// Print one JSON summary document on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let t = target(&args.session, &args.set)?;
+    let operator = args
+        .operator
+        .clone()
+        .or_else(|| (!t.operator.is_empty()).then(|| t.operator.clone()))
+        .or_else(|| std::env::var("USER").ok())
+        .unwrap_or_default();
+    let (finished, notes) = import_file(t, &args.file, args.format, args.column.as_deref(), &operator)?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    super::capture::finish(finished, args.json)
+}
