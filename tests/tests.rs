@@ -4,6 +4,7 @@
 mod util;
 
 mod balance;
+mod capture;
 mod enter;
 mod errors;
 mod faults;

@@ -28,6 +28,9 @@ pub const EVENT_LOG_NAME: &str = "gate-events.csv";
 /// number and where each crossing came from.
 pub const TIMESTAMPS_HEADER: [&str; 5] = ["set", "t_s", "amplitude", "cycle", "source"];
 
+/// What a technician should know about a run of blocked edges only.
+pub const EDGES_ONLY_NOTE: &str = "blocked edges only: the edge is early by half the blocked time, which grows as the swing decays, so the period comes out short (by up to 1e-4 of it over a few hundred cycles of a lightly damped table); a timer that reports both edges (vernier2) avoids this";
+
 /// Unparseable lines in a row after which the stream is taken as garbage.
 // NOTE: one bad line is noise on the cable (reported, left out); three in a row is a
 // wrong baud rate or not a timer at all.
@@ -268,17 +271,27 @@ impl Recorder {
         };
         let (mut log, mut text) = AppendFile::open(&path, &EVENT_LOG_HEADER, opener)?;
         notes.extend(log.repair_last_line(&mut text, |h, frag| whole_row(h, frag, is_complete_timestamp))?);
-        Ok((Self::new(target, Some(log), path.clone(), timestamps, format, vec![path]), notes))
+        let edges_only = format.edges_only();
+        Ok((
+            Self::new(target, Some(log), path.clone(), timestamps, format, edges_only, vec![path]),
+            notes,
+        ))
     }
 
     /// Starts an import: copies `file` unchanged beside the session and opens the
-    /// timestamps file (locked).
-    pub fn import(target: Target, file: &Path, format: Format, operator: &str) -> Result<(Recorder, Vec<String>), CaptureError> {
+    /// timestamps file (locked). `edges_only`: the file has blocked edges only.
+    pub fn import(
+        target: Target,
+        file: &Path,
+        format: Format,
+        edges_only: bool,
+        operator: &str,
+    ) -> Result<(Recorder, Vec<String>), CaptureError> {
         let mut notes = Vec::new();
         let timestamps = open_timestamps(&target, operator, &mut notes)?;
         let copy = copy_original(&target, file)?;
         Ok((
-            Self::new(target, None, copy.clone(), timestamps, format, vec![copy]),
+            Self::new(target, None, copy.clone(), timestamps, format, edges_only, vec![copy]),
             notes,
         ))
     }
@@ -289,6 +302,7 @@ impl Recorder {
         source: PathBuf,
         timestamps: Timestamps,
         format: Format,
+        edges_only: bool,
         written: Vec<PathBuf>,
     ) -> Recorder {
         let now = rfc3339_utc(std::time::SystemTime::now());
@@ -299,7 +313,7 @@ impl Recorder {
             source,
             timestamps,
             parser: LineParser::new(format),
-            builder: PassBuilder::new(format.edges_only()),
+            builder: PassBuilder::new(edges_only),
             received: 0,
             bad_in_a_row: 0,
             written,
@@ -435,10 +449,19 @@ impl Recorder {
         self.parser.format()
     }
 
-    /// Ends the run: appends the kept crossings (and the flags as comments) to the
-    /// timestamps file in one write, and returns the summary.
-    pub fn finish(mut self, stop: Stop, format: Format) -> Result<Summary, CaptureError> {
-        let a = self.progress().analysis;
+    /// Ends the run: appends the kept crossings (the first `cycles` of them, when
+    /// given; the lines after are in the log) and the flags before the last as comments
+    /// to the timestamps file in one write, and returns the summary.
+    pub fn finish(mut self, stop: Stop, format: Format, cycles: Option<usize>) -> Result<Summary, CaptureError> {
+        let mut a = self.progress().analysis;
+        if let Some(n) = cycles
+            && a.crossings.len() > n
+        {
+            a.crossings.truncate(n);
+            let last = a.crossings.last().map_or(0, |c| c.line);
+            a.flagged.retain(|f| f.line <= last);
+            a.fit = None;
+        }
         let source_name = self
             .source
             .file_name()
@@ -486,7 +509,7 @@ impl Recorder {
             self.timestamps.file.append(&lines)?;
             self.written.push(self.target.timestamps_path.clone());
         }
-        let fit = if kept.len() == a.crossings.len() {
+        let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
             a.fit.clone()
         } else {
             let c: Vec<_> = kept
@@ -730,10 +753,14 @@ pub fn import_file(
         line: p.line,
         message: p.message,
     })?;
-    let (mut rec, mut notes) = Recorder::import(target, file, read.format, operator)?;
+    let edges_only = read.format.edges_only() || read.events.iter().all(|e| e.gate == super::format::Gate::Blocked);
+    let (mut rec, mut notes) = Recorder::import(target, file, read.format, edges_only, operator)?;
     notes.extend(read.notes);
     let stop = rec.feed_events(&read.events).unwrap_or(Stop::EndOfFile);
     let source = rec.source().to_path_buf();
-    let summary = rec.finish(stop.clone(), read.format)?;
+    if edges_only {
+        notes.push(EDGES_ONLY_NOTE.into());
+    }
+    let summary = rec.finish(stop.clone(), read.format, None)?;
     Ok((Finished { summary, stop, source }, notes))
 }

@@ -115,13 +115,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         if simulated.is_some() { " (simulated timer)" } else { "" },
         rec.source().display()
     );
-    let mut live = Live::new(args.cycles);
+    let mut live = Live::new(args.cycles, rec.source().display().to_string());
     let stop = run_capture(&mut rec, &mut LineReader::new(port), args.cycles, |r| live.show(r))?;
     live.end();
     drop(simulated);
     let format = rec.format();
     let source = rec.source().to_path_buf();
-    let summary = rec.finish(stop.clone(), format)?;
+    if format.edges_only() {
+        eprintln!("note: {}", spinbal::capture::record::EDGES_ONLY_NOTE);
+    }
+    let summary = rec.finish(stop.clone(), format, args.cycles)?;
     finish(Finished { summary, stop, source }, args.json)
 }
 
@@ -129,8 +132,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 /// error exit, after everything was kept.
 pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
     let s = &f.summary;
-    for fl in &s.flagged {
+    // NOTE: 20 lines are enough to see what went wrong; all of them are in the
+    // summary and as comments in the timestamps file.
+    for fl in s.flagged.iter().take(20) {
         eprintln!("flagged: {}:{}: {}", fl.file, fl.flag.line, fl.flag.message);
+    }
+    if s.flagged.len() > 20 {
+        eprintln!(
+            "flagged: … and {} more (all in {} as comments)",
+            s.flagged.len() - 20,
+            s.files.timestamps
+        );
     }
     let period = s.period_s.map_or("no period (fewer than 3 crossings)".into(), |p| {
         format!("T = {} s", super::output::pm(p.value, p.u))
@@ -161,6 +173,8 @@ pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
 /// otherwise; each new flag once.
 struct Live {
     tty: bool,
+    /// The file the flags' lines are in.
+    source: String,
     target: Option<usize>,
     shown_flags: std::collections::BTreeSet<u64>,
     last_printed: usize,
@@ -168,9 +182,10 @@ struct Live {
 }
 
 impl Live {
-    fn new(target: Option<usize>) -> Self {
+    fn new(target: Option<usize>, source: String) -> Self {
         Self {
             tty: std::io::stderr().is_terminal(),
+            source,
             target,
             shown_flags: Default::default(),
             last_printed: 0,
@@ -200,10 +215,11 @@ impl Live {
         for f in &a.flagged {
             if self.shown_flags.insert(f.line) {
                 self.clear();
-                eprintln!("flagged: line {}: {}", f.line, f.message);
+                eprintln!("flagged: {}:{}: {}", self.source, f.line, f.message);
             }
         }
-        let n = a.crossings.len();
+        // Past --cycles within the last chunk read: only the first N are kept.
+        let n = self.target.map_or(a.crossings.len(), |t| a.crossings.len().min(t));
         let of = self.target.map_or(String::new(), |t| format!("/{t}"));
         let fit = a.fit.as_ref().map_or("period: waiting for 3 crossings".into(), |f| {
             format!(

@@ -29,7 +29,8 @@ pub struct Args {
     /// same keys as the session) to use instead of the six default orientations.
     #[arg(long, value_name = "FILE")]
     design: Option<PathBuf>,
-    /// Print one JSON document `{ "session", "periods" }` (the paths written) on stdout.
+    /// Print one JSON document `{ "session", "periods", "timestamps" }` (the paths
+    /// written) on stdout.
     #[arg(long)]
     json: bool,
 }
@@ -39,19 +40,27 @@ pub struct Args {
 struct WrittenView {
     session: String,
     periods: String,
+    timestamps: String,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let date = spinbal::report::today_utc();
     let design = args.design.as_deref().map(read_design).transpose()?;
-    let (toml, csv) = write_template(&args.dir, &args.payload, &args.operator, &date, design.as_ref())?;
+    let files = write_template(&args.dir, &args.payload, &args.operator, &date, design.as_ref())?;
+    let (toml, csv) = (&files.session, &files.periods);
     if args.json {
         super::output::print_json_sorted(&WrittenView {
             session: toml.display().to_string(),
             periods: csv.display().to_string(),
+            timestamps: files.timestamps.display().to_string(),
         })?;
     } else {
-        outln!("wrote {} and {}", toml.display(), csv.display());
+        outln!(
+            "wrote {}, {} and {}",
+            toml.display(),
+            csv.display(),
+            files.timestamps.display()
+        );
         outln!(
             "next: fill in [mass], [com] and the calibration certificate, then `spinbal enter {}`",
             toml.display()

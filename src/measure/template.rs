@@ -231,6 +231,7 @@ through_m = [0, 0, 0]
 
 [periods]
 file = "periods.csv"         # one reading per row: set,repeat,period_s (+ audit columns)
+timestamps_file = "crossings.csv"  # beam-crossing times from `spinbal capture` / `import`
 "#
     )
 }
@@ -243,15 +244,33 @@ pub fn periods_header() -> String {
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 
-/// Writes `dir/session.toml` (with the orientations of `design`, if given) and
-/// `dir/periods.csv` (creating `dir`), refusing to overwrite either; returns their paths.
+/// The header line of a new timestamps CSV (what `capture` would create).
+pub fn timestamps_header() -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing to memory cannot fail.
+    let _ = w.write_record(crate::capture::record::TIMESTAMPS_HEADER);
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+/// The files [`write_template`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemplateFiles {
+    pub session: PathBuf,
+    pub periods: PathBuf,
+    /// The timestamps CSV (header only) that `capture` and `import` append to.
+    pub timestamps: PathBuf,
+}
+
+/// Writes `dir/session.toml` (with the orientations of `design`, if given),
+/// `dir/periods.csv` and `dir/crossings.csv` (creating `dir`), refusing to overwrite
+/// any; returns their paths.
 pub fn write_template(
     dir: &Path,
     payload: &str,
     operator: &str,
     date: &str,
     design: Option<&Design>,
-) -> Result<(PathBuf, PathBuf), TemplateError> {
+) -> Result<TemplateFiles, TemplateError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| TemplateError::Io { path, source }
@@ -259,7 +278,8 @@ pub fn write_template(
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let toml = dir.join("session.toml");
     let csv = dir.join("periods.csv");
-    for p in [&toml, &csv] {
+    let ts = dir.join("crossings.csv");
+    for p in [&toml, &csv, &ts] {
         if p.exists() {
             return Err(TemplateError::Exists { path: p.clone() });
         }
@@ -267,7 +287,12 @@ pub fn write_template(
     crate::io::write_atomic(&toml, session_template_with(payload, operator, date, design).as_bytes())
         .map_err(io(&toml))?;
     crate::io::write_atomic(&csv, periods_header().as_bytes()).map_err(io(&csv))?;
-    Ok((toml, csv))
+    crate::io::write_atomic(&ts, timestamps_header().as_bytes()).map_err(io(&ts))?;
+    Ok(TemplateFiles {
+        session: toml,
+        periods: csv,
+        timestamps: ts,
+    })
 }
 
 #[cfg(test)]
@@ -301,7 +326,7 @@ mod tests {
         std::fs::write(&design, &text).unwrap();
         let des = read_design(&design).unwrap();
         assert_eq!(des.orientation.len(), 7);
-        let (toml, _) = write_template(&d.path().join("s"), "P", "O", "2026-12-13", Some(&des)).unwrap();
+        let toml = write_template(&d.path().join("s"), "P", "O", "2026-12-13", Some(&des)).unwrap().session;
         let plan = crate::measure::session::entry_plan(&toml).unwrap();
         let names: Vec<&str> = plan.sets.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(

@@ -1,0 +1,346 @@
+//! `capture` through a pseudo-terminal the test holds as the timer (master side), and
+//! `import` of each saved format, both into `measure`.
+
+use crate::util::{Fixture, assert_bad_input, json, run};
+use spinbal::capture::format::{Gate, GateEvent};
+use spinbal::capture::simulate::{Pendulum, gate_changes, vernier2_header, vernier2_line};
+use std::io::Write;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The simulated undamped period (s) and the seed of every stream here.
+const PERIOD_S: f64 = 1.62;
+const SEED: u64 = 35;
+
+/// The example session with a timestamps file and no `Izz` periods: the set the runs fill.
+fn izz_fixture() -> Fixture {
+    let f = Fixture::example();
+    f.filter_periods(|l| !l.starts_with("Izz,"));
+    f.replace(
+        "session.toml",
+        "file = \"periods.csv\"",
+        "file = \"periods.csv\"\ntimestamps_file = \"crossings.csv\"",
+    );
+    f
+}
+
+/// The simulated pendulum's gate changes: `passes` passes, none missed by chance.
+fn events(passes: u64) -> Vec<GateEvent> {
+    let p = Pendulum {
+        miss_probability: 0.0,
+        ..Pendulum::new(PERIOD_S)
+    };
+    gate_changes(&p, passes, SEED)
+}
+
+fn vernier2(events: &[GateEvent]) -> String {
+    let mut s = vernier2_header("test timer");
+    for (i, e) in events.iter().enumerate() {
+        s.push_str(&vernier2_line(i as u64 + 1, e));
+    }
+    s
+}
+
+/// Held while a pseudo-terminal is opened and while a capture is spawned: the test
+/// threads run side by side, and a child started between `pair()` and `FD_CLOEXEC`
+/// would inherit another test's master, which then never closes (no unplug).
+static SPAWN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn close_on_exec(fd: &impl std::os::fd::AsRawFd) {
+    // SAFETY: F_SETFD on a descriptor this process owns.
+    let r = unsafe { libc::fcntl(fd.as_raw_fd(), libc::F_SETFD, libc::FD_CLOEXEC) };
+    assert_eq!(r, 0, "fcntl(FD_CLOEXEC)");
+}
+
+/// A pseudo-terminal pair, or `None` (with a note that the test is skipped).
+fn pty(test: &str) -> Option<(serialport::TTYPort, serialport::TTYPort, String)> {
+    let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+    match serialport::TTYPort::pair() {
+        Ok((master, slave)) => {
+            close_on_exec(&master);
+            close_on_exec(&slave);
+            let name = serialport::SerialPort::name(&slave).expect("slave name");
+            Some((master, slave, name))
+        }
+        Err(e) => {
+            eprintln!("{test}: skipped: no pseudo-terminal on this machine ({e})");
+            None
+        }
+    }
+}
+
+/// Writes everything to the master side, waiting while the reader catches up.
+fn feed(master: &mut serialport::TTYPort, text: &[u8]) {
+    let mut rest = text;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !rest.is_empty() {
+        match master.write(rest) {
+            Ok(n) => rest = &rest[n..],
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(e) => panic!("write to the pseudo-terminal: {e}"),
+        }
+        assert!(Instant::now() < deadline, "the capture stopped reading");
+    }
+}
+
+fn capture(f: &Fixture, device: &str, extra: &[&str]) -> Child {
+    let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+    Command::new(assert_cmd::cargo::cargo_bin!("spinbal"))
+        .args(["capture", &f.session(), "--set", "Izz", "--port", device])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("capture starts")
+}
+
+fn wait(child: Child) -> (i32, String, String) {
+    let out = child.wait_with_output().expect("capture ends");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Waits until the gate-event log has `rows` rows: every line sent was logged.
+fn wait_for_log(f: &Fixture, rows: usize) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::read_to_string(f.path("gate-events.csv")).map_or(0, |t| t.lines().count()) < rows + 1 {
+        assert!(Instant::now() < deadline, "the gate-event log never reached {rows} rows");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The `Izz` set of `measure --json`: (mean_s, u_mean_s).
+fn measured_izz(f: &Fixture) -> (f64, f64) {
+    let r = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    let izz = v["sets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "Izz")
+        .unwrap()
+        .clone();
+    assert_eq!(izz["from_timestamps"], true);
+    (izz["mean_s"].as_f64().unwrap(), izz["u_mean_s"].as_f64().unwrap())
+}
+
+/// 150 cycles streamed through a pseudo-terminal, one same-direction pass missed:
+/// flagged with its line, the fit counts the gap, and `measure` gives the simulated
+/// period within its stated u.
+#[test]
+fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
+    let Some((mut master, _slave, device)) = pty("capture_through_a_pty_into_measure") else {
+        return;
+    };
+    let f = izz_fixture();
+    let mut ev = events(300);
+    // Pass 80 is a same-direction one (even): both its edges lost.
+    ev.drain(160..162);
+    let child = capture(&f, &device, &["--cycles", "140", "--json"]);
+    feed(&mut master, vernier2(&ev).as_bytes());
+    let (code, stdout, stderr) = wait(child);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
+    assert_eq!(v["set"], "Izz");
+    assert_eq!(v["cycles"], 140);
+    assert_eq!(v["stopped"], "cycles");
+    let flagged = v["flagged"].as_array().unwrap();
+    assert_eq!(flagged.len(), 1, "{flagged:?}");
+    assert_eq!(flagged[0]["kind"], "missed");
+    // The event after the gap: header 4 lines + 160 events, the log's header line 1.
+    // The next same-direction pass after the gap: its blocked edge is event 162 (0-based)
+    // of the stream, after 4 header lines, on the log's line 1 + 4 + 162 + 1.
+    assert_eq!(flagged[0]["line"], 4 + 162 + 1 + 1);
+    assert!(stderr.contains("flagged: ") && stderr.contains("gate-events.csv:168"), "{stderr}");
+    assert!(stderr.contains("/140 · T = 1.6") && stderr.contains("cycles 140/140 · "), "{stderr}");
+    let crossings = f.read("crossings.csv");
+    assert!(crossings.starts_with("set,t_s,amplitude,cycle,source\n"), "{crossings}");
+    assert!(crossings.contains(",41,gate-events.csv:168\n"), "{crossings}");
+    let (t, u) = measured_izz(&f);
+    assert!((t - PERIOD_S).abs() < u, "{t} ± {u} vs {PERIOD_S}");
+    let p = &v["period_s"];
+    assert!((p["value"].as_f64().unwrap() - t).abs() < 1e-12 && (p["u"].as_f64().unwrap() - u).abs() < 1e-12);
+    // A second capture of the same set is refused: one run per set.
+    let (code, _, stderr) = wait(capture(&f, &device, &[]));
+    assert_eq!(code, 2);
+    assert!(stderr.contains("crossings.csv:3: set \"Izz\" already has crossings"), "{stderr}");
+}
+
+/// The timer unplugged mid-capture (the master side closed): a clear message, exit 2,
+/// every line received in the log and the crossings so far appended.
+#[test]
+fn unplugging_mid_capture_keeps_everything() {
+    let Some((mut master, slave, device)) = pty("unplugging_mid_capture_keeps_everything") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(61);
+    let child = capture(&f, &device, &["--json"]);
+    let text = vernier2(&ev);
+    // The last line is cut in the middle by the unplug.
+    feed(&mut master, format!("{text}123\t0\t4").as_bytes());
+    wait_for_log(&f, 4 + ev.len());
+    drop(master);
+    drop(slave);
+    let (code, stdout, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("the timer disappeared") && stderr.contains("Everything received is kept"), "{stderr}");
+    assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
+    let doc: serde_json::Value = serde_json::from_str(&stdout).expect("an error document");
+    assert!(doc["error"]["message"].as_str().unwrap().contains("disappeared"));
+    let log = f.read("gate-events.csv");
+    assert_eq!(log.lines().count(), 1 + 4 + ev.len() + 1, "{log}");
+    assert!(log.lines().last().unwrap().contains(",unfinished,,123\t0\t4,"), "{log}");
+    assert_eq!(f.read("crossings.csv").lines().filter(|l| l.starts_with("Izz,")).count(), 31);
+}
+
+/// Garbage bytes (a wrong baud rate): each line named, three in a row stop the run.
+#[test]
+fn garbage_from_a_wrong_baud_rate_is_named() {
+    let Some((mut master, _slave, device)) = pty("garbage_from_a_wrong_baud_rate_is_named") else {
+        return;
+    };
+    let f = izz_fixture();
+    let child = capture(&f, &device, &[]);
+    feed(&mut master, b"\xff\xfe\x80\r\n\x0f\xf0xx\r\n\xe0\xe0\r\n");
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("gate-events.csv:2: bytes that are not UTF-8 text: \"\\\\xFF\\\\xFE\\\\x80\""), "{stderr}");
+    assert!(stderr.contains("gate-events.csv:4: 3 lines in a row are not timer lines"), "{stderr}");
+    assert!(stderr.contains("wrong baud rate (--baud)"), "{stderr}");
+    assert!(f.read("gate-events.csv").contains("\\xFF\\xFE\\x80"));
+}
+
+/// A timer that restarts (its header again, its clock from 0): the run stops there,
+/// the crossings before it appended.
+#[test]
+fn a_restarting_timer_stops_the_run_and_keeps_what_came_before() {
+    let Some((mut master, _slave, device)) = pty("a_restarting_timer") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(40);
+    let child = capture(&f, &device, &[]);
+    feed(&mut master, format!("{}{}", vernier2(&ev), vernier2(&ev[..4])).as_bytes());
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains(&format!("gate-events.csv:{}: the timer printed its `Vernier Format 2` header again", 4 + ev.len() + 2)),
+        "{stderr}"
+    );
+    assert_eq!(f.read("crossings.csv").lines().filter(|l| l.starts_with("Izz,")).count(), 20);
+    // The same without a header: the clock simply goes back.
+    let f = izz_fixture();
+    let (mut master, _slave, device) = pty("a_restarting_timer").unwrap();
+    let child = capture(&f, &device, &[]);
+    let mut text = vernier2(&ev);
+    text.push_str("81\t0\t0.100000\r\n");
+    feed(&mut master, text.as_bytes());
+    wait_for_log(&f, 4 + ev.len() + 1);
+    drop(master);
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("the timer's clock went back from"), "{stderr}");
+}
+
+#[test]
+fn a_session_without_a_timestamps_file_is_refused_naming_the_key() {
+    let f = Fixture::example();
+    let r = run(&["import", "x.txt", "--session", &f.session(), "--set", "Izz"]);
+    assert_bad_input(&r, &["`[periods] timestamps_file`", "timestamps_file = \"crossings.csv\""]);
+    let r = run(&["import", "x.txt", "--session", &f.session(), "--set", "Izz", "--json"]);
+    assert_eq!(json(&r)["error"]["key"], "periods.timestamps_file");
+    let f = izz_fixture();
+    let r = run(&["import", "x.txt", "--session", &f.session(), "--set", "Izzz"]);
+    assert_bad_input(&r, &["set \"Izzz\" is not a set of this session"]);
+}
+
+/// Writes `text` as `name` in the fixture, imports it into `Izz` and measures.
+fn import_and_measure(name: &str, text: &str, extra: &[&str]) -> (Fixture, serde_json::Value) {
+    let f = izz_fixture();
+    f.write(name, text);
+    let file = f.path(name).display().to_string();
+    let mut args = vec!["import", file.as_str(), "--session", "", "--set", "Izz", "--json"];
+    let session = f.session();
+    args[3] = &session;
+    args.extend_from_slice(extra);
+    let r = run(&args);
+    assert_eq!(r.code, 0, "{name}: {}", r.stderr);
+    let v = json(&r);
+    let copy = v["files"]["original"].as_str().unwrap().to_string();
+    assert_eq!(std::fs::read_to_string(&copy).unwrap(), text, "{name}: the original is copied unchanged");
+    let (t, u) = measured_izz(&f);
+    assert!((t - PERIOD_S).abs() < u, "{name}: {t} ± {u} vs {PERIOD_S}");
+    (f, v)
+}
+
+/// Each saved format imported into `measure`: the simulated period within its u. The
+/// blocked-edge-only formats get an undamped pendulum: with decay their edge drifts
+/// (docs/measurement.md), which the last check shows.
+#[test]
+fn import_of_each_format_then_measure() {
+    let ev = events(200);
+    let undamped = gate_changes(
+        &Pendulum {
+            miss_probability: 0.0,
+            damping_ratio: 0.0,
+            ..Pendulum::new(PERIOD_S)
+        },
+        200,
+        SEED,
+    );
+    let edges_of = |ev: &[GateEvent]| -> String {
+        ev.iter()
+            .filter(|e| e.gate == Gate::Blocked)
+            .map(|e| format!("{:.6}\n", e.t_s))
+            .collect()
+    };
+    // vernier2 with LF (the stream is CRLF).
+    let (_, v) = import_and_measure("run.txt", &vernier2(&ev).replace("\r\n", "\n"), &[]);
+    assert_eq!((v["format"].as_str(), v["cycles"].as_u64()), (Some("vernier2"), Some(100)));
+    // lines: the blocked edges only.
+    let edges = edges_of(&undamped);
+    let (_, v) = import_and_measure("edges.txt", &edges, &[]);
+    assert_eq!(v["format"], "lines");
+    // Logger Pro text export, its gate state 1 = blocked.
+    let mut v3 = String::from("Vernier Format 3\nLogger Pro 3.16 12/25/2026 10:00:00\nRun 1\nTime\tGate State\nt\tGS\ns\t\n\n");
+    for e in &ev {
+        v3.push_str(&format!("{:.6}\t{}\n", e.t_s, if e.gate == Gate::Blocked { 1 } else { 0 }));
+    }
+    let (_, v) = import_and_measure("export.txt", &v3.replace('\n', "\r\n"), &[]);
+    assert_eq!(v["format"], "vernier3");
+    // CSV export with a gate-state column (0 = blocked), and a plain time column.
+    let mut csv = String::from("Time (s),Gate State\n");
+    for e in &ev {
+        csv.push_str(&format!("{:.6},{}\n", e.t_s, if e.gate == Gate::Blocked { 0 } else { 1 }));
+    }
+    let (_, v) = import_and_measure("export.csv", &csv, &[]);
+    assert_eq!(v["format"], "csv");
+    let plain = format!("run,gate_time\n{}", edges.lines().map(|l| format!("1,{l}\n")).collect::<String>());
+    import_and_measure("plain.csv", &plain, &["--column", "gate_time"]);
+    // The damped pendulum's blocked edges: the period comes out short, and a note says why.
+    let f = izz_fixture();
+    f.write("damped.txt", &edges_of(&ev));
+    let file = f.path("damped.txt").display().to_string();
+    let r = run(&["import", &file, "--session", &f.session(), "--set", "Izz"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("note: blocked edges only"), "{}", r.stderr);
+    let (t, u) = measured_izz(&f);
+    assert!(t < PERIOD_S - 10.0 * u, "{t} ± {u}");
+}
+
+/// A bad line of an imported file is named with its line; nothing is written.
+#[test]
+fn a_bad_line_in_an_import_is_named() {
+    let f = izz_fixture();
+    let text = vernier2(&events(20)).replace("5\t0\t", "5\tx\t");
+    f.write("run.txt", &text);
+    let file = f.path("run.txt").display().to_string();
+    let r = run(&["import", &file, "--session", &f.session(), "--set", "Izz"]);
+    assert_bad_input(&r, &["run.txt:9: gate state \"x\" is neither 0 nor 1"]);
+    assert!(!f.path("crossings.csv").exists());
+}
