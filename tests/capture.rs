@@ -107,7 +107,10 @@ fn wait(child: Child) -> (i32, String, String) {
 fn wait_for_log(f: &Fixture, rows: usize) {
     let deadline = Instant::now() + Duration::from_secs(60);
     while std::fs::read_to_string(f.path("gate-events.csv")).map_or(0, |t| t.lines().count()) < rows + 1 {
-        assert!(Instant::now() < deadline, "the gate-event log never reached {rows} rows");
+        assert!(
+            Instant::now() < deadline,
+            "the gate-event log never reached {rows} rows"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -155,8 +158,14 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
     // The next same-direction pass after the gap: its blocked edge is event 162 (0-based)
     // of the stream, after 4 header lines, on the log's line 1 + 4 + 162 + 1.
     assert_eq!(flagged[0]["line"], 4 + 162 + 1 + 1);
-    assert!(stderr.contains("flagged: ") && stderr.contains("gate-events.csv:168"), "{stderr}");
-    assert!(stderr.contains("/140 · T = 1.6") && stderr.contains("cycles 140/140 · "), "{stderr}");
+    assert!(
+        stderr.contains("flagged: ") && stderr.contains("gate-events.csv:168"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("/140 · T = 1.6") && stderr.contains("cycles 140/140 · "),
+        "{stderr}"
+    );
     let crossings = f.read("crossings.csv");
     assert!(crossings.starts_with("set,t_s,amplitude,cycle,source\n"), "{crossings}");
     assert!(crossings.contains(",41,gate-events.csv:168\n"), "{crossings}");
@@ -167,7 +176,10 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
     // A second capture of the same set is refused: one run per set.
     let (code, _, stderr) = wait(capture(&f, &device, &[]));
     assert_eq!(code, 2);
-    assert!(stderr.contains("crossings.csv:3: set \"Izz\" already has crossings"), "{stderr}");
+    assert!(
+        stderr.contains("crossings.csv:3: set \"Izz\" already has crossings"),
+        "{stderr}"
+    );
 }
 
 /// The timer unplugged mid-capture (the master side closed): a clear message, exit 2,
@@ -188,14 +200,23 @@ fn unplugging_mid_capture_keeps_everything() {
     drop(slave);
     let (code, stdout, stderr) = wait(child);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("the timer disappeared") && stderr.contains("Everything received is kept"), "{stderr}");
+    assert!(
+        stderr.contains("the timer disappeared") && stderr.contains("Everything received is kept"),
+        "{stderr}"
+    );
     assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
     let doc: serde_json::Value = serde_json::from_str(&stdout).expect("an error document");
     assert!(doc["error"]["message"].as_str().unwrap().contains("disappeared"));
     let log = f.read("gate-events.csv");
     assert_eq!(log.lines().count(), 1 + 4 + ev.len() + 1, "{log}");
     assert!(log.lines().last().unwrap().contains(",unfinished,,123\t0\t4,"), "{log}");
-    assert_eq!(f.read("crossings.csv").lines().filter(|l| l.starts_with("Izz,")).count(), 31);
+    assert_eq!(
+        f.read("crossings.csv")
+            .lines()
+            .filter(|l| l.starts_with("Izz,"))
+            .count(),
+        31
+    );
 }
 
 /// Garbage bytes (a wrong baud rate): each line named, three in a row stop the run.
@@ -209,8 +230,14 @@ fn garbage_from_a_wrong_baud_rate_is_named() {
     feed(&mut master, b"\xff\xfe\x80\r\n\x0f\xf0xx\r\n\xe0\xe0\r\n");
     let (code, _, stderr) = wait(child);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("gate-events.csv:2: bytes that are not UTF-8 text: \"\\\\xFF\\\\xFE\\\\x80\""), "{stderr}");
-    assert!(stderr.contains("gate-events.csv:4: 3 lines in a row are not timer lines"), "{stderr}");
+    assert!(
+        stderr.contains("gate-events.csv:2: bytes that are not UTF-8 text: \"\\\\xFF\\\\xFE\\\\x80\""),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("gate-events.csv:4: 3 lines in a row are not timer lines"),
+        "{stderr}"
+    );
     assert!(stderr.contains("wrong baud rate (--baud)"), "{stderr}");
     assert!(f.read("gate-events.csv").contains("\\xFF\\xFE\\x80"));
 }
@@ -225,14 +252,26 @@ fn a_restarting_timer_stops_the_run_and_keeps_what_came_before() {
     let f = izz_fixture();
     let ev = events(40);
     let child = capture(&f, &device, &[]);
-    feed(&mut master, format!("{}{}", vernier2(&ev), vernier2(&ev[..4])).as_bytes());
+    feed(
+        &mut master,
+        format!("{}{}", vernier2(&ev), vernier2(&ev[..4])).as_bytes(),
+    );
     let (code, _, stderr) = wait(child);
     assert_eq!(code, 2, "{stderr}");
     assert!(
-        stderr.contains(&format!("gate-events.csv:{}: the timer printed its `Vernier Format 2` header again", 4 + ev.len() + 2)),
+        stderr.contains(&format!(
+            "gate-events.csv:{}: the timer printed its `Vernier Format 2` header again",
+            4 + ev.len() + 2
+        )),
         "{stderr}"
     );
-    assert_eq!(f.read("crossings.csv").lines().filter(|l| l.starts_with("Izz,")).count(), 20);
+    assert_eq!(
+        f.read("crossings.csv")
+            .lines()
+            .filter(|l| l.starts_with("Izz,"))
+            .count(),
+        20
+    );
     // The same without a header: the clock simply goes back.
     let f = izz_fixture();
     let (mut master, _slave, device) = pty("a_restarting_timer").unwrap();
@@ -251,7 +290,10 @@ fn a_restarting_timer_stops_the_run_and_keeps_what_came_before() {
 fn a_session_without_a_timestamps_file_is_refused_naming_the_key() {
     let f = Fixture::example();
     let r = run(&["import", "x.txt", "--session", &f.session(), "--set", "Izz"]);
-    assert_bad_input(&r, &["`[periods] timestamps_file`", "timestamps_file = \"crossings.csv\""]);
+    assert_bad_input(
+        &r,
+        &["`[periods] timestamps_file`", "timestamps_file = \"crossings.csv\""],
+    );
     let r = run(&["import", "x.txt", "--session", &f.session(), "--set", "Izz", "--json"]);
     assert_eq!(json(&r)["error"]["key"], "periods.timestamps_file");
     let f = izz_fixture();
@@ -272,7 +314,11 @@ fn import_and_measure(name: &str, text: &str, extra: &[&str]) -> (Fixture, serde
     assert_eq!(r.code, 0, "{name}: {}", r.stderr);
     let v = json(&r);
     let copy = v["files"]["original"].as_str().unwrap().to_string();
-    assert_eq!(std::fs::read_to_string(&copy).unwrap(), text, "{name}: the original is copied unchanged");
+    assert_eq!(
+        std::fs::read_to_string(&copy).unwrap(),
+        text,
+        "{name}: the original is copied unchanged"
+    );
     let (t, u) = measured_izz(&f);
     assert!((t - PERIOD_S).abs() < u, "{name}: {t} ± {u} vs {PERIOD_S}");
     (f, v)
@@ -301,26 +347,41 @@ fn import_of_each_format_then_measure() {
     };
     // vernier2 with LF (the stream is CRLF).
     let (_, v) = import_and_measure("run.txt", &vernier2(&ev).replace("\r\n", "\n"), &[]);
-    assert_eq!((v["format"].as_str(), v["cycles"].as_u64()), (Some("vernier2"), Some(100)));
+    assert_eq!(
+        (v["format"].as_str(), v["cycles"].as_u64()),
+        (Some("vernier2"), Some(100))
+    );
     // lines: the blocked edges only.
     let edges = edges_of(&undamped);
     let (_, v) = import_and_measure("edges.txt", &edges, &[]);
     assert_eq!(v["format"], "lines");
     // Logger Pro text export, its gate state 1 = blocked.
-    let mut v3 = String::from("Vernier Format 3\nLogger Pro 3.16 12/25/2026 10:00:00\nRun 1\nTime\tGate State\nt\tGS\ns\t\n\n");
+    let mut v3 =
+        String::from("Vernier Format 3\nLogger Pro 3.16 12/25/2026 10:00:00\nRun 1\nTime\tGate State\nt\tGS\ns\t\n\n");
     for e in &ev {
-        v3.push_str(&format!("{:.6}\t{}\n", e.t_s, if e.gate == Gate::Blocked { 1 } else { 0 }));
+        v3.push_str(&format!(
+            "{:.6}\t{}\n",
+            e.t_s,
+            if e.gate == Gate::Blocked { 1 } else { 0 }
+        ));
     }
     let (_, v) = import_and_measure("export.txt", &v3.replace('\n', "\r\n"), &[]);
     assert_eq!(v["format"], "vernier3");
     // CSV export with a gate-state column (0 = blocked), and a plain time column.
     let mut csv = String::from("Time (s),Gate State\n");
     for e in &ev {
-        csv.push_str(&format!("{:.6},{}\n", e.t_s, if e.gate == Gate::Blocked { 0 } else { 1 }));
+        csv.push_str(&format!(
+            "{:.6},{}\n",
+            e.t_s,
+            if e.gate == Gate::Blocked { 0 } else { 1 }
+        ));
     }
     let (_, v) = import_and_measure("export.csv", &csv, &[]);
     assert_eq!(v["format"], "csv");
-    let plain = format!("run,gate_time\n{}", edges.lines().map(|l| format!("1,{l}\n")).collect::<String>());
+    let plain = format!(
+        "run,gate_time\n{}",
+        edges.lines().map(|l| format!("1,{l}\n")).collect::<String>()
+    );
     import_and_measure("plain.csv", &plain, &["--column", "gate_time"]);
     // The damped pendulum's blocked edges: the period comes out short, and a note says why.
     let f = izz_fixture();

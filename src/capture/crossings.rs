@@ -137,7 +137,8 @@ impl PassBuilder {
                 line: e.line,
                 t_s: e.t_s,
                 kind: FlagKind::LostChange,
-                message: "unblocked with no blocked change before it (a lost gate change?): a pass is missing here".into(),
+                message: "unblocked with no blocked change before it (a lost gate change?): a pass is missing here"
+                    .into(),
             }),
         }
         Ok(())
@@ -341,7 +342,11 @@ mod tests {
         assert_eq!(a.crossings.len(), 100);
         let fit = a.fit.unwrap();
         // The widening blocked interval gives the decay, hence the undamped period.
-        assert!((fit.damping_ratio.unwrap() - p.damping_ratio).abs() < 2e-5, "{:?}", fit.damping_ratio);
+        assert!(
+            (fit.damping_ratio.unwrap() - p.damping_ratio).abs() < 2e-5,
+            "{:?}",
+            fit.damping_ratio
+        );
         assert!((fit.mean_s - 1.6).abs() < 1e-6, "{}", fit.mean_s);
     }
 
@@ -357,17 +362,40 @@ mod tests {
         // 5 ms after the 61st.
         ev.drain(80..82);
         let bounce = ev[119].t_s + 0.005;
-        ev.insert(120, GateEvent { t_s: bounce, gate: Gate::Blocked, line: 9000 });
-        ev.insert(121, GateEvent { t_s: bounce + 0.001, gate: Gate::Unblocked, line: 9001 });
+        ev.insert(
+            120,
+            GateEvent {
+                t_s: bounce,
+                gate: Gate::Blocked,
+                line: 9000,
+            },
+        );
+        ev.insert(
+            121,
+            GateEvent {
+                t_s: bounce + 0.001,
+                gate: Gate::Unblocked,
+                line: 9001,
+            },
+        );
         let b = passes_of(&ev);
         let a = analyse("Izz", &b.passes, &b.flags, 1e-4);
         let kinds: Vec<FlagKind> = a.flagged.iter().map(|f| f.kind).collect();
-        assert!(kinds.contains(&FlagKind::Missed) && kinds.contains(&FlagKind::Extra), "{:?}", a.flagged);
+        assert!(
+            kinds.contains(&FlagKind::Missed) && kinds.contains(&FlagKind::Extra),
+            "{:?}",
+            a.flagged
+        );
         assert!(a.flagged.iter().any(|f| f.line == 9000));
         assert!(a.crossings.iter().all(|c| c.line != 9000));
         assert_eq!(a.crossings.last().unwrap().cycle, 49);
         let fit = a.fit.unwrap();
-        assert!((fit.mean_s - 1.6).abs() < 4.0 * fit.u_mean_s, "{} ± {}", fit.mean_s, fit.u_mean_s);
+        assert!(
+            (fit.mean_s - 1.6).abs() < 4.0 * fit.u_mean_s,
+            "{} ± {}",
+            fit.mean_s,
+            fit.u_mean_s
+        );
     }
 
     #[test]

@@ -206,7 +206,9 @@ impl LineParser {
                     self.stage = Stage::Data;
                     Ok(Parsed::Header)
                 } else {
-                    Err(LineProblem::Bad("expected the units line `#<TAB>(n\\a)<TAB>(s)`".into()))
+                    Err(LineProblem::Bad(
+                        "expected the units line `#<TAB>(n\\a)<TAB>(s)`".into(),
+                    ))
                 }
             }
             (Format::Vernier2, _) => {
@@ -320,7 +322,11 @@ fn read_stream(text: &str, format: Format) -> Result<FileEvents, FileProblem> {
     for (i, line) in text.split('\n').enumerate() {
         let line_no = i as u64 + 1;
         match p.feed(line) {
-            Ok(Parsed::Event { t_s, gate }) => events.push(GateEvent { t_s, gate, line: line_no }),
+            Ok(Parsed::Event { t_s, gate }) => events.push(GateEvent {
+                t_s,
+                gate,
+                line: line_no,
+            }),
             Ok(_) => {}
             Err(LineProblem::Bad(message)) => return Err(FileProblem { line: line_no, message }),
             Err(LineProblem::Restarted) => {
@@ -399,10 +405,8 @@ fn gate_events(rows: &[(u64, f64, Option<String>)], notes: &mut Vec<String>) -> 
     ));
     rows.iter()
         .map(|(line, t_s, s)| {
-            let gate = gate_state(s.as_deref().unwrap_or(""), blocked).map_err(|message| FileProblem {
-                line: *line,
-                message,
-            })?;
+            let gate = gate_state(s.as_deref().unwrap_or(""), blocked)
+                .map_err(|message| FileProblem { line: *line, message })?;
             Ok(GateEvent {
                 t_s: *t_s,
                 gate,
@@ -462,10 +466,13 @@ fn read_csv(text: &str, column: Option<&str>) -> Result<FileEvents, FileProblem>
 /// line, then the rows. Only the first data set is read.
 fn read_vernier3(text: &str, column: Option<&str>) -> Result<FileEvents, FileProblem> {
     let all: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
-    let start = all.iter().position(|l| l.trim() == "Vernier Format 3").ok_or(FileProblem {
-        line: 1,
-        message: "no `Vernier Format 3` line".into(),
-    })?;
+    let start = all
+        .iter()
+        .position(|l| l.trim() == "Vernier Format 3")
+        .ok_or(FileProblem {
+            line: 1,
+            message: "no `Vernier Format 3` line".into(),
+        })?;
     let header = |k: usize| -> Result<Vec<String>, FileProblem> {
         all.get(start + k)
             .map(|l| l.split('\t').map(|c| c.trim().trim_matches('"').to_string()).collect())
@@ -481,7 +488,9 @@ fn read_vernier3(text: &str, column: Option<&str>) -> Result<FileEvents, FilePro
             .iter()
             .position(|n| n == c)
             .or_else(|| short.iter().position(|n| n == c)),
-        None => time_column(&long, None, 0).or_else(|_| time_column(&short, None, 0)).ok(),
+        None => time_column(&long, None, 0)
+            .or_else(|_| time_column(&short, None, 0))
+            .ok(),
     }
     .ok_or_else(|| FileProblem {
         line: (start + 4) as u64,
@@ -491,7 +500,9 @@ fn read_vernier3(text: &str, column: Option<&str>) -> Result<FileEvents, FilePro
             long.join(", ")
         ),
     })?;
-    let cs = state_column(&long).or_else(|| state_column(&short)).filter(|c| *c != ct);
+    let cs = state_column(&long)
+        .or_else(|| state_column(&short))
+        .filter(|c| *c != ct);
     let mut rows = Vec::new();
     for (i, l) in all.iter().enumerate().skip(start + 6) {
         let line = i as u64 + 1;

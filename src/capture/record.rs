@@ -57,9 +57,12 @@ pub struct Target {
 /// set, and the set must have no periods yet.
 pub fn target(session: &Path, set: &str) -> Result<Target, CaptureError> {
     let plan = crate::measure::session::entry_plan(session)?;
-    let timestamps_path = plan.timestamps_path.clone().ok_or_else(|| CaptureError::NoTimestampsFile {
-        path: session.to_path_buf(),
-    })?;
+    let timestamps_path = plan
+        .timestamps_path
+        .clone()
+        .ok_or_else(|| CaptureError::NoTimestampsFile {
+            path: session.to_path_buf(),
+        })?;
     if !plan.sets.iter().any(|s| s.name == set) {
         return Err(CaptureError::UnknownSet {
             path: session.to_path_buf(),
@@ -127,7 +130,12 @@ fn open_timestamps(t: &Target, operator: &str, notes: &mut Vec<String>) -> Resul
     };
     let n = header.len();
     notes.extend(file.repair_last_line(&mut text, |h, frag| {
-        whole_row(h, frag, |_| true) && frag.split(',').count() >= n && frag.split(',').nth(t_col).is_some_and(|c| c.trim().parse::<f64>().is_ok())
+        whole_row(h, frag, |_| true)
+            && frag.split(',').count() >= n
+            && frag
+                .split(',')
+                .nth(t_col)
+                .is_some_and(|c| c.trim().parse::<f64>().is_ok())
     })?);
     drop(text);
     let (_, rows) = crate::measure::session::read_csv(&t.timestamps_path)?;
@@ -273,7 +281,15 @@ impl Recorder {
         notes.extend(log.repair_last_line(&mut text, |h, frag| whole_row(h, frag, is_complete_timestamp))?);
         let edges_only = format.edges_only();
         Ok((
-            Self::new(target, Some(log), path.clone(), timestamps, format, edges_only, vec![path]),
+            Self::new(
+                target,
+                Some(log),
+                path.clone(),
+                timestamps,
+                format,
+                edges_only,
+                vec![path],
+            ),
             notes,
         ))
     }
@@ -327,9 +343,16 @@ impl Recorder {
 
     /// Takes lines as received: logs every one (one write, then fsync), then reads
     /// them. Returns the warnings for the terminal and a stop, if one happened.
-    pub fn feed_lines(&mut self, lines: &[Vec<u8>], now: std::time::SystemTime) -> Result<(Vec<String>, Option<Stop>), CaptureError> {
+    pub fn feed_lines(
+        &mut self,
+        lines: &[Vec<u8>],
+        now: std::time::SystemTime,
+    ) -> Result<(Vec<String>, Option<Stop>), CaptureError> {
         let received_at = rfc3339_utc(now);
-        let first_line = self.events_log.as_ref().map_or(self.received + 1, AppendFile::next_line);
+        let first_line = self
+            .events_log
+            .as_ref()
+            .map_or(self.received + 1, AppendFile::next_line);
         let mut rows = Vec::new();
         let mut events = Vec::new();
         let mut warnings = Vec::new();
@@ -355,7 +378,13 @@ impl Recorder {
                         ("restart", String::new(), "the timer printed its header again".into())
                     }
                     Ok(Err(LineProblem::Bad(why))) => self.bad_line(line, &text, why, &mut warnings, &mut stop),
-                    Err(_) => self.bad_line(line, &text, "bytes that are not UTF-8 text".into(), &mut warnings, &mut stop),
+                    Err(_) => self.bad_line(
+                        line,
+                        &text,
+                        "bytes that are not UTF-8 text".into(),
+                        &mut warnings,
+                        &mut stop,
+                    ),
                 }
             };
             rows.push(AppendLine::Row(vec![
@@ -391,12 +420,12 @@ impl Recorder {
         stop: &mut Option<Stop>,
     ) -> (&'static str, String, String) {
         self.bad_in_a_row += 1;
-        warnings.push(format!(
-            "{}:{line}: {why}: {text:?} (left out)",
-            self.source.display()
-        ));
+        warnings.push(format!("{}:{line}: {why}: {text:?} (left out)", self.source.display()));
         if self.bad_in_a_row >= GARBAGE_RUN {
-            *stop = Some(Stop::Garbage { line, reason: why.clone() });
+            *stop = Some(Stop::Garbage {
+                line,
+                reason: why.clone(),
+            });
         }
         ("bad", String::new(), why)
     }
@@ -462,10 +491,10 @@ impl Recorder {
             a.flagged.retain(|f| f.line <= last);
             a.fit = None;
         }
-        let source_name = self
-            .source
-            .file_name()
-            .map_or_else(|| self.source.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let source_name = self.source.file_name().map_or_else(
+            || self.source.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let header = self.timestamps.file.header().to_vec();
         let col = |n: &str| header.iter().position(|h| h == n);
         let (ca, cc, csrc) = (col("amplitude"), col("cycle"), col("source"));
@@ -644,11 +673,19 @@ fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
     })?;
     let dir = t.session.parent().unwrap_or(Path::new("."));
     let stamp = rfc3339_utc(std::time::SystemTime::now()).replace(':', "");
-    let name = file.file_name().map_or("file".into(), |n| n.to_string_lossy().into_owned());
+    let name = file
+        .file_name()
+        .map_or("file".into(), |n| n.to_string_lossy().into_owned());
     let safe_set: String = t
         .set
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     let mut copy = dir.join(format!("import-{safe_set}-{stamp}-{name}"));
     let mut n = 2;

@@ -53,11 +53,13 @@ impl<R: Read> LineReader<R> {
                     line.pop();
                     lines.push(line);
                 }
-                if lines.is_empty() { Chunk::Idle } else { Chunk::Lines(lines) }
+                if lines.is_empty() {
+                    Chunk::Idle
+                } else {
+                    Chunk::Lines(lines)
+                }
             }
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => {
-                Chunk::Idle
-            }
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => Chunk::Idle,
             Err(e) => self.gone(format!("read error: {e}")),
         }
     }
@@ -79,7 +81,10 @@ extern "C" fn on_sigint(_: libc::c_int) {
 pub fn catch_interrupt() {
     // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
     unsafe {
-        libc::signal(libc::SIGINT, on_sigint as extern "C" fn(libc::c_int) as libc::sighandler_t);
+        libc::signal(
+            libc::SIGINT,
+            on_sigint as extern "C" fn(libc::c_int) as libc::sighandler_t,
+        );
     }
 }
 

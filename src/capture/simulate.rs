@@ -133,7 +133,9 @@ pub struct Pace {
 /// Writes `events` as a `vernier2` stream to `w` in (accelerated) real time until
 /// they run out, `pace.max_events`, `stop` or a write error. Returns events written.
 pub fn stream(w: &mut impl Write, events: &[GateEvent], pace: Pace, stop: &AtomicBool) -> usize {
-    if w.write_all(vernier2_header("spinbal simulated timer").as_bytes()).is_err() {
+    if w.write_all(vernier2_header("spinbal simulated timer").as_bytes())
+        .is_err()
+    {
         return 0;
     }
     let start = Instant::now();
@@ -172,7 +174,10 @@ impl SimulatedTimer {
         let (mut master, slave) = serialport::TTYPort::pair().map_err(std::io::Error::other)?;
         let device = serialport::SerialPort::name(&slave)
             .ok_or_else(|| std::io::Error::other("the pseudo-terminal has no device name"))?;
-        let events = gate_changes(p, passes, seed);
+        // The stream's times are offsets from its first event, as the sketches print them.
+        let mut events = gate_changes(p, passes, seed);
+        let t0 = events.first().map_or(0.0, |e| e.t_s);
+        events.iter_mut().for_each(|e| e.t_s -= t0);
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
         let thread = std::thread::spawn(move || {

@@ -71,7 +71,10 @@ fn stream_format(s: &str) -> Result<Format, String> {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     use anyhow::Context;
-    anyhow::ensure!(args.cycles.is_none_or(|n| n >= 3), "--cycles: at least 3 crossings are needed for a fit");
+    anyhow::ensure!(
+        args.cycles.is_none_or(|n| n >= 3),
+        "--cycles: at least 3 crossings are needed for a fit"
+    );
     let t = target(&args.session, &args.set)?;
     let operator = args
         .operator
@@ -91,7 +94,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 max_events: None,
             };
             let passes = 2 * args.cycles.map_or(100_000, |n| n as u64 + 20);
-            Some(SimulatedTimer::start(&Pendulum::new(period_s), passes, args.seed, pace).context("cannot start the simulated timer")?)
+            Some(
+                SimulatedTimer::start(&Pendulum::new(period_s), passes, args.seed, pace)
+                    .context("cannot start the simulated timer")?,
+            )
         }
         None => None,
     };
@@ -155,7 +161,13 @@ pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
         s.flagged.len(),
         s.stopped
     );
-    let mut written: Vec<&str> = s.files.events_log.iter().chain(&s.files.original).map(String::as_str).collect();
+    let mut written: Vec<&str> = s
+        .files
+        .events_log
+        .iter()
+        .chain(&s.files.original)
+        .map(String::as_str)
+        .collect();
     if s.cycles > 0 || !s.flagged.is_empty() {
         written.push(&s.files.timestamps);
     }

@@ -47,9 +47,7 @@ pub enum LogError {
         source: std::io::Error,
     },
     /// Another process holds the file.
-    #[error(
-        "{path}: another {activity} ({holder}); finish or quit that one first — two at once would interleave rows"
-    )]
+    #[error("{path}: another {activity} ({holder}); finish or quit that one first — two at once would interleave rows")]
     Locked {
         path: PathBuf,
         holder: String,
@@ -237,8 +235,7 @@ fn read_utf8(file: &mut File, path: &Path) -> Result<String, LogError> {
 fn write_new_header(file: &mut File, path: &Path, header: &[&str]) -> Result<String, LogError> {
     file.set_len(0).map_err(io_error(path, "truncate"))?;
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header)
-        .map_err(|e| io_error(path, "write")(e.into()))?;
+    w.write_record(header).map_err(|e| io_error(path, "write")(e.into()))?;
     let head = w.into_inner().map_err(|e| io_error(path, "write")(e.into_error()))?;
     file.write_all(&head).map_err(io_error(path, "write"))?;
     file.sync_data().map_err(io_error(path, "sync"))?;
@@ -556,9 +553,9 @@ impl PeriodLog {
         let header_line = text[bom..].lines().next().unwrap_or("").to_string();
         let (header, cols) = read_header(&header_line, path)?;
         let n_fields = header.len();
-        report.notes.extend(
-            file.repair_last_line(&mut text, |h, frag| is_complete_row(h, frag, n_fields, cols))?,
-        );
+        report
+            .notes
+            .extend(file.repair_last_line(&mut text, |h, frag| is_complete_row(h, frag, n_fields, cols))?);
         let rows = read_rows(&text[bom..], cols, path)?;
         report.notes.extend(invalid_period_notes(&rows, path));
         Ok((

@@ -326,7 +326,9 @@ mod tests {
         std::fs::write(&design, &text).unwrap();
         let des = read_design(&design).unwrap();
         assert_eq!(des.orientation.len(), 7);
-        let toml = write_template(&d.path().join("s"), "P", "O", "2026-12-13", Some(&des)).unwrap().session;
+        let toml = write_template(&d.path().join("s"), "P", "O", "2026-12-13", Some(&des))
+            .unwrap()
+            .session;
         let plan = crate::measure::session::entry_plan(&toml).unwrap();
         let names: Vec<&str> = plan.sets.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(
