@@ -405,3 +405,33 @@ fn a_bad_line_in_an_import_is_named() {
     assert_bad_input(&r, &["run.txt:9: gate state \"x\" is neither 0 nor 1"]);
     assert!(!f.path("crossings.csv").exists());
 }
+
+/// Ctrl-C (SIGINT) stops the run with exit 0, everything kept and the crossings so far
+/// appended.
+#[test]
+fn ctrl_c_stops_and_keeps_everything() {
+    let Some((mut master, _slave, device)) = pty("ctrl_c_stops_and_keeps_everything") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(41);
+    let child = capture(&f, &device, &["--json"]);
+    feed(&mut master, vernier2(&ev).as_bytes());
+    wait_for_log(&f, 4 + ev.len());
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+    let (code, stdout, stderr) = wait(child);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
+    assert_eq!(
+        (v["stopped"].as_str(), v["cycles"].as_u64()),
+        (Some("interrupted"), Some(21))
+    );
+    assert_eq!(
+        f.read("crossings.csv")
+            .lines()
+            .filter(|l| l.starts_with("Izz,"))
+            .count(),
+        21
+    );
+}

@@ -92,13 +92,13 @@ pub fn target(session: &Path, set: &str) -> Result<Target, CaptureError> {
 }
 
 /// True when `fragment` (a last line without its newline) is a whole row of a file
-/// whose header is `header_line`: every field, and the `last` check on the last one.
-fn whole_row(header_line: &str, fragment: &str, last: impl Fn(&str) -> bool) -> bool {
+/// whose header is `header_line`: every field, and `check` on the record.
+fn whole_row(header_line: &str, fragment: &str, check: impl Fn(&csv::StringRecord) -> bool) -> bool {
     let text = format!("{header_line}\n{fragment}\n");
     let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
     let n = r.headers().map_or(0, |h| h.len());
     match r.records().next() {
-        Some(Ok(rec)) => rec.len() == n && rec.get(n - 1).is_some_and(&last),
+        Some(Ok(rec)) => rec.len() == n && check(&rec),
         _ => false,
     }
 }
@@ -128,14 +128,11 @@ fn open_timestamps(t: &Target, operator: &str, notes: &mut Vec<String>) -> Resul
             ),
         });
     };
-    let n = header.len();
+    // A torn row is one without all its fields, or with its time cut short of a number.
     notes.extend(file.repair_last_line(&mut text, |h, frag| {
-        whole_row(h, frag, |_| true)
-            && frag.split(',').count() >= n
-            && frag
-                .split(',')
-                .nth(t_col)
-                .is_some_and(|c| c.trim().parse::<f64>().is_ok())
+        whole_row(h, frag, |rec| {
+            rec.get(t_col).is_some_and(|t| t.trim().parse::<f64>().is_ok())
+        })
     })?);
     drop(text);
     let (_, rows) = crate::measure::session::read_csv(&t.timestamps_path)?;
@@ -202,8 +199,6 @@ pub struct Recorder {
     run: String,
     received: u64,
     bad_in_a_row: u32,
-    /// Files written so far.
-    written: Vec<PathBuf>,
 }
 
 /// A value with its standard uncertainty.
@@ -278,18 +273,13 @@ impl Recorder {
             operator,
         };
         let (mut log, mut text) = AppendFile::open(&path, &EVENT_LOG_HEADER, opener)?;
-        notes.extend(log.repair_last_line(&mut text, |h, frag| whole_row(h, frag, is_complete_timestamp))?);
+        let last = EVENT_LOG_HEADER.len() - 1;
+        notes.extend(log.repair_last_line(&mut text, |h, frag| {
+            whole_row(h, frag, |rec| rec.get(last).is_some_and(is_complete_timestamp))
+        })?);
         let edges_only = format.edges_only();
         Ok((
-            Self::new(
-                target,
-                Some(log),
-                path.clone(),
-                timestamps,
-                format,
-                edges_only,
-                vec![path],
-            ),
+            Self::new(target, Some(log), path, timestamps, format, edges_only),
             notes,
         ))
     }
@@ -306,10 +296,7 @@ impl Recorder {
         let mut notes = Vec::new();
         let timestamps = open_timestamps(&target, operator, &mut notes)?;
         let copy = copy_original(&target, file)?;
-        Ok((
-            Self::new(target, None, copy.clone(), timestamps, format, edges_only, vec![copy]),
-            notes,
-        ))
+        Ok((Self::new(target, None, copy, timestamps, format, edges_only), notes))
     }
 
     fn new(
@@ -319,7 +306,6 @@ impl Recorder {
         timestamps: Timestamps,
         format: Format,
         edges_only: bool,
-        written: Vec<PathBuf>,
     ) -> Recorder {
         let now = rfc3339_utc(std::time::SystemTime::now());
         Recorder {
@@ -332,7 +318,6 @@ impl Recorder {
             builder: PassBuilder::new(edges_only),
             received: 0,
             bad_in_a_row: 0,
-            written,
         }
     }
 
@@ -536,7 +521,6 @@ impl Recorder {
         }
         if !lines.is_empty() {
             self.timestamps.file.append(&lines)?;
-            self.written.push(self.target.timestamps_path.clone());
         }
         let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
             a.fit.clone()
@@ -800,4 +784,22 @@ pub fn import_file(
     }
     let summary = rec.finish(stop.clone(), read.format, None)?;
     Ok((Finished { summary, stop, source }, notes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A gate-event row cut before its `received_at` is torn; a whole one is kept.
+    #[test]
+    fn a_torn_event_row_is_told_from_a_whole_one() {
+        let h = EVENT_LOG_HEADER.join(",");
+        let whole = "Izz,run,7,blocked,1.177653,7\t0\t1.177653,,2026-12-25T03:06:00Z";
+        let done = |rec: &csv::StringRecord| rec.get(7).is_some_and(is_complete_timestamp);
+        assert!(whole_row(&h, whole, done));
+        assert!(!whole_row(&h, &whole[..whole.len() - 3], done));
+        assert!(!whole_row(&h, "Izz,run,7,blo", done));
+        assert_eq!(seconds_text(3.639985000000001), "3.639985");
+        assert_eq!(seconds_text(2.0), "2");
+    }
 }
