@@ -47,7 +47,9 @@ pub enum CaptureError {
     #[error(transparent)]
     Log(#[from] crate::measure::log::LogError),
     /// The serial device cannot be opened.
-    #[error("{device}: cannot open the timer's serial port: {source}")]
+    #[error(
+        "{device}: cannot open the timer's serial port (is it plugged in? `ls /dev/ttyACM* /dev/ttyUSB*` lists them)"
+    )]
     Port {
         device: String,
         #[source]

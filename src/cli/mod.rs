@@ -52,6 +52,7 @@ Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok
 1 requirement failed (with --strict), 2 bad input or usage.",
     after_help = "EXAMPLES:\n  spinbal demo                                   # the whole job on the shipped example\n  \
 spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
+spinbal capture sessions/SN-2/session.toml --set Izz --port /dev/ttyACM0 --cycles 300\n  \
 spinbal measure sessions/SN-2/session.toml\n  \
 spinbal balance sessions/SN-2/session.toml --payload payload.toml\n  \
 spinbal verify sessions/SN-2/session.toml after.toml --payload payload.toml --installed installed.csv\n  \
