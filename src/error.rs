@@ -4,6 +4,7 @@
 
 use crate::balance::design::DesignError;
 use crate::balance::verify::VerifyError;
+use crate::capture::CaptureError;
 use crate::io::OutputError;
 use crate::measure::MeasureError;
 use crate::measure::session::SessionError;
@@ -51,6 +52,19 @@ fn session(e: &SessionError) -> Location {
         SessionError::MissingSet { path, key, .. } => at(path, None, Some(key)),
         SessionError::TooFew { periods, .. } => at(periods, None, None),
     }
+}
+
+fn capture(e: &CaptureError) -> Option<Location> {
+    Some(match e {
+        CaptureError::Session(s) => session(s),
+        CaptureError::NoTimestampsFile { path } => at(path, None, Some("periods.timestamps_file")),
+        CaptureError::UnknownSet { path, .. } => at(path, None, None),
+        CaptureError::SetHasData { path, line, .. } => at(path, Some(*line), None),
+        CaptureError::File { path, line, .. } => at(path, Some(*line), None),
+        CaptureError::Io { path, .. } => at(path, None, None),
+        CaptureError::Stopped { path, line, .. } => at(path, *line, None),
+        CaptureError::Log(_) | CaptureError::Port { .. } => return None,
+    })
 }
 
 fn scenario(e: &ScenarioError) -> Location {
@@ -106,6 +120,9 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
     while let Some(err) = cur {
         if let Some(s) = err.downcast_ref::<SessionError>() {
             return session(s);
+        }
+        if let Some(l) = err.downcast_ref::<CaptureError>().and_then(capture) {
+            return l;
         }
         if let Some(s) = err.downcast_ref::<ScenarioError>() {
             return scenario(s);

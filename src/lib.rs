@@ -32,6 +32,7 @@
 //!
 
 pub mod balance;
+pub mod capture;
 pub mod date;
 pub mod dynamics;
 pub mod error;

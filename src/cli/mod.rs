@@ -14,9 +14,11 @@ macro_rules! out {
 
 mod balance;
 mod bench;
+mod capture;
 mod completions;
 mod demo;
 mod enter;
+mod import;
 mod lab;
 mod measure;
 mod output;
@@ -54,6 +56,7 @@ Every subcommand accepts --json (one JSON document on stdout). Exit status: 0 ok
 2 bad input or usage.",
     after_help = "EXAMPLES:\n  spinbal demo                                   # the whole job on the shipped example\n  \
 spinbal template sessions/SN-2 && spinbal enter sessions/SN-2/session.toml\n  \
+spinbal capture sessions/SN-2/session.toml --set Izz --port /dev/ttyACM0 --cycles 300\n  \
 spinbal measure sessions/SN-2/session.toml\n  \
 spinbal balance sessions/SN-2/session.toml --payload payload.toml\n  \
 spinbal verify sessions/SN-2/session.toml after.toml --payload payload.toml --installed installed.csv\n  \
@@ -88,6 +91,8 @@ enum Command {
     Demo(demo::Args),
     Template(template::Args),
     Enter(enter::Args),
+    Capture(capture::Args),
+    Import(import::Args),
     Measure(measure::Args),
     Plan(plan::Args),
     Balance(balance::Args),
@@ -171,6 +176,8 @@ pub fn main() -> ExitCode {
         Command::Balance(a) => balance::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Enter(a) => enter::run(a),
+        Command::Capture(a) => capture::run(a),
+        Command::Import(a) => import::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
