@@ -264,10 +264,11 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
 }
 
 /// Largest share of non-physical mass-property draws a study may reject.
-// NOTE: 1 %: truncating 1 % of a normal moves its 99.7 % quantile by at most ~0.2 σ
-// in the worst (one-sided) case; the thesis' and the example's studies reject none.
-// docs/balancing.md, "Monte Carlo draws".
-pub const MAX_REJECTED_SHARE: f64 = 0.01;
+// NOTE: 0.1 %: cutting 0.1 % from one tail of a normal moves its 99.7 % quantile from
+// 2.75 σ to 2.65 σ (0.1 σ, the worst case); 1 % would move it 0.52 σ, and the rejected
+// draws are the near-degenerate tensors κ's tail comes from. The thesis' and the
+// example's studies reject none. docs/balancing.md, "Monte Carlo draws".
+pub const MAX_REJECTED_SHARE: f64 = 0.001;
 
 /// Largest quaternion norm drift of a study whose angles count (the verdict row).
 // NOTE: 1 %: the attitude integration has failed, not merely lost digits. RK4's drift
@@ -557,13 +558,13 @@ mod tests {
     #[test]
     fn a_study_that_rejects_more_than_its_share_fails() {
         let (req, _, _, mut stats, _) = passing();
-        // 200 runs: three rejections are 1.48 % of 203 draws, over the 1 % limit.
+        // 200 runs: three rejections are 1.48 % of 203 draws, over the 0.1 % limit.
         stats.rejections = 3;
         let v = study(&req, &stats);
         let row = v.row("rejected_draws").unwrap();
         assert!(!v.passes && !row.passes, "{row:?}");
         assert!((row.value - 300.0 / 203.0).abs() < 1e-12);
-        assert_eq!(row.limit_text(), "≤ 1 %");
+        assert_eq!(row.limit_text(), "≤ 0.1 %");
         stats.rejections = 0;
         assert!(study(&req, &stats).passes);
     }

@@ -21,6 +21,9 @@ pub struct Determination {
     /// Combinations determined beyond the determined elements (a basis, each scaled
     /// so that its largest coefficient is ±1).
     pub combinations: Vec<[f64; 6]>,
+    /// An orthonormal basis of the row space (`rank` vectors of six elements).
+    #[serde(skip)]
+    pub basis: Vec<[f64; 6]>,
 }
 
 impl Determination {
@@ -104,6 +107,7 @@ pub fn determination(axes: &[Vector3<f64>]) -> Determination {
         rank: basis.len(),
         determined,
         combinations,
+        basis: basis.iter().map(|v| std::array::from_fn(|i| v[i])).collect(),
     }
 }
 
@@ -129,19 +133,24 @@ pub fn combination_text(c: &[f64; 6]) -> String {
 }
 
 /// The weighted least-squares operator L (6 × n) with e = L·I for the about-CoM MOIs
-/// I and weights `w`: (AᵀWA)⁻¹AᵀW for a full design, else the minimum-norm solution
-/// (W^½A)⁺W^½, which gives every determined element its unique value.
-pub(crate) fn least_squares_operator(a: &DMatrix<f64>, w: &DVector<f64>, full: bool) -> Option<DMatrix<f64>> {
-    if full {
-        let aw = a.transpose() * DMatrix::from_diagonal(w);
+/// I and weights `w`: (AᵀWA)⁻¹AᵀW for a full design; for a partial one (`basis` V, an
+/// orthonormal basis of the nominal row space) the solution within that space,
+/// e = V z with z = (CᵀWC)⁻¹CᵀW I, C = AV — the minimum-norm solution for the nominal
+/// axes, which gives every determined element its unique value.
+///
+/// NOTE: the solution stays in the nominal row space for tilted axes too: an in-plane
+/// axis tilted out of its plane would otherwise add a tiny singular value and fit the
+/// readings exactly through an undetermined element amplified by 1/tilt.
+pub(crate) fn least_squares_operator(a: &DMatrix<f64>, w: &DVector<f64>, d: &Determination) -> Option<DMatrix<f64>> {
+    let wd = DMatrix::from_diagonal(w);
+    if d.full() {
+        let aw = a.transpose() * wd;
         return (&aw * a).try_inverse().map(|inv| inv * &aw);
     }
-    let sw = DVector::from_iterator(w.len(), w.iter().map(|v| v.sqrt()));
-    let b = DMatrix::from_diagonal(&sw) * a;
-    let svd = b.svd(true, true);
-    let top = svd.singular_values.max();
-    let pinv = svd.pseudo_inverse(DEPENDENT_AXES_SV_RATIO * top).ok()?;
-    Some(pinv * DMatrix::from_diagonal(&sw))
+    let v = DMatrix::from_fn(6, d.basis.len(), |r, c| d.basis[c][r]);
+    let c = a * &v;
+    let cw = c.transpose() * wd;
+    (&cw * &c).try_inverse().map(|inv| v * inv * cw)
 }
 
 #[cfg(test)]
@@ -189,7 +198,7 @@ mod tests {
         let axes = [Vector3::x(), Vector3::z(), Vector3::new(R, 0.0, R)];
         let a = DMatrix::from_fn(3, 6, |r, c| design_row(&axes[r])[c]);
         let i = &a * DVector::from_row_slice(&e);
-        let l = least_squares_operator(&a, &DVector::from_element(3, 1.0), false).unwrap();
+        let l = least_squares_operator(&a, &DVector::from_element(3, 1.0), &determination(&axes)).unwrap();
         let got = l * i;
         for k in [0, 2, 4] {
             assert!((got[k] - e[k]).abs() < 1e-12, "{k}: {}", got[k]);

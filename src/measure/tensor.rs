@@ -437,7 +437,7 @@ impl Model {
         if self.untilted(x) {
             return &self.ls * i_cm;
         }
-        match least_squares_operator(&self.design(x), &self.weights, self.determination.full()) {
+        match least_squares_operator(&self.design(x), &self.weights, &self.determination) {
             Some(l) => l * i_cm,
             None => DVector::from_element(6, f64::NAN),
         }
@@ -655,6 +655,9 @@ fn check_partial(
         ));
     }
     text.push_str("; principal axes and inertia ratios need the full tensor");
+    if session.prior.is_some() {
+        text.push_str(", and the [prior] is compared only with a full tensor (not compared)");
+    }
     warnings.push(text);
     Ok(())
 }
@@ -945,7 +948,7 @@ fn weight_least_squares(
     let lin_o = propagate_linear(&|x| model.about_com(x), x, cov);
     let no = model.axes.len();
     let w = DVector::from_iterator(no, lin_o.u().iter().map(|u| 1.0 / u.max(1e-30).powi(2)));
-    model.ls = least_squares_operator(&model.a, &w, model.determination.full()).ok_or(MeasureError::DependentAxes {
+    model.ls = least_squares_operator(&model.a, &w, &model.determination).ok_or(MeasureError::DependentAxes {
         path: path.to_string(),
         condition,
     })?;
@@ -1023,9 +1026,12 @@ fn fused_state(
         Some(f) => (f.mean.clone(), f.covariance.clone()),
         None => (mean_meas.clone(), cov_meas.clone()),
     };
+    // A partial measurement has no values for its undetermined elements to compare
+    // (check_partial says so).
     let prior_summary = session
         .prior
         .as_ref()
+        .filter(|_| model.determination.full())
         .map(|p| crate::measure::prior::summarize(p, &mean_meas, &cov_meas, &mean, &covariance));
     Ok(FusedState {
         s_meas,
@@ -1611,6 +1617,48 @@ mod tests {
         );
         let shares: f64 = m1.budget.iter().map(|b| b.share[4]).sum();
         assert!((shares - 1.0).abs() < 1e-6, "{shares}");
+    }
+
+    /// A redundant partial session (four axes in the x–z plane) with 0.1° alignment:
+    /// the tilts leave the plane, yet the Monte Carlo u and mean of the determined
+    /// elements agree with the linear ones (the operator keeps the nominal rank).
+    #[test]
+    fn a_redundant_partial_session_with_alignment_agrees_with_its_monte_carlo() {
+        use crate::measure::synth::Truth;
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let mut t = Truth::example_like();
+        t.axes = vec![
+            ([1.0, 0.0, 0.0], 1),
+            ([0.0, 0.0, 1.0], 0),
+            ([r, 0.0, r], 2),
+            ([r, 0.0, -r], 2),
+        ];
+        t.through_g_m = vec![[0.0; 3]; 4];
+        t.axis_u_deg = Some(0.1);
+        let dir = tempfile::tempdir().unwrap();
+        let p = t.write(dir.path(), &mut crate::montecarlo::run_rng(5, 5)).unwrap();
+        let s = Session::load(&p, &LoadOptions::default()).unwrap();
+        let m = measure(
+            &s,
+            &MeasureOptions {
+                mc_draws: 20_000,
+                seed: 3,
+            },
+        )
+        .unwrap();
+        assert_eq!(m.determination.determined, [true, false, true, false, true, false]);
+        assert_eq!(m.chi2.as_ref().unwrap().dof, 1);
+        let mc = m.mc.as_ref().unwrap();
+        for i in [0, 2, 4] {
+            assert!(
+                (mc.u[i] / m.tensor_u[i] - 1.0).abs() < 0.05,
+                "{i}: MC u {} vs {}",
+                mc.u[i],
+                m.tensor_u[i]
+            );
+            assert!((mc.value[i] - m.tensor[i]).abs() < 0.1 * m.tensor_u[i], "{i}: MC mean");
+            assert!((m.tensor[i] - t.tensor[i]).abs() < 4.0 * m.tensor_u[i], "{i}: truth");
+        }
     }
 
     #[test]

@@ -156,8 +156,8 @@ impl MeasuredMassProperties {
 
 /// Most consecutive non-physical mass-property draws of one run before the run is
 /// given up (its angles NaN: it fails the verdict, never falls back to the mean).
-// NOTE: at a 1 % rejection share (the verdict's limit) 1000 rejections in a row have
-// probability 1e-2000; a run that reaches it samples a covariance far too wide for the
+// NOTE: at a 0.1 % rejection share (the verdict's limit) 1000 rejections in a row have
+// probability 1e-3000; a run that reaches it samples a covariance far too wide for the
 // tensor, which the `rejected_draws` row already fails.
 pub const MAX_REDRAWS: u32 = 1000;
 
