@@ -315,7 +315,7 @@ fn semantic(key: &str, val: &str) -> Option<&'static str> {
     match (key, val) {
         ("empty_set", "\"Ixx\"") | ("loaded_set", "\"empty\"") => Some("calibration"),
         ("tare_set", "\"Ixx\"") => Some("tare set"),
-        ("inertia_u_kg_m2", "1e300") => Some("not finite"),
+        ("inertia_u_kg_m2", "1e300") => Some("is more than 10 % of its value"),
         _ => None,
     }
 }
