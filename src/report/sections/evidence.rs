@@ -72,6 +72,18 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
             hw.simulation.dt_s,
             d.seed
         )),
+        Block::Para(format!(
+            "A mass-property draw that is no physical body (not positive definite, or violating a triangle \
+             inequality) is rejected and drawn again; no run falls back to the mean tensor, and a run with no \
+             physical draw in {} counts as non-finite. Rejected: unbalanced {}, floor {}, recommended {} of all \
+             draws; the verdict's `rejected_draws` row allows {} %, beyond which a study samples another \
+             distribution than the covariance it reports (docs/balancing.md, \"Monte Carlo draws\").",
+            crate::montecarlo::dispersion::MAX_REDRAWS,
+            rejected(&o.unbalanced.stats),
+            rejected(&o.floor.stats),
+            rejected(&best.stats),
+            100.0 * crate::verdict::MAX_REJECTED_SHARE
+        )),
         Block::Figure {
             file: "coning_hist.svg".into(),
             caption: "κ_max histograms with log-normal fits and the requirement line.".into(),
@@ -99,6 +111,11 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
         s.blocks.extend(paired_blocks(f));
     }
     Ok(s)
+}
+
+/// A study's rejected mass-property draws as a share of all its draws, in percent.
+fn rejected(stats: &crate::montecarlo::StudyStats) -> String {
+    format!("{:.2} %", 100.0 * stats.rejected_share())
 }
 
 /// The floor and the recommendation paired run by run: both at the level with their
