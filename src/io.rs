@@ -497,6 +497,17 @@ fn clean_stale(parent: &Path, name: &str) {
     }
 }
 
+/// A csv reader's record error in words: a row whose field count differs from the
+/// header's says both counts (every CSV reader of the tool uses this).
+pub fn csv_record_message(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("row has {len} fields, the header has {expected_len}")
+        }
+        _ => e.to_string(),
+    }
+}
+
 /// For serde's "unknown field `x`, expected one of `a`, `b`, …": the known key nearest
 /// to `x` (by normalised Damerau–Levenshtein similarity).
 fn nearest_known_key(message: &str) -> Option<String> {

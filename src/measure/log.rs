@@ -360,12 +360,7 @@ fn read_rows(body: &str, cols: Columns, path: &Path) -> Result<Vec<LogRow>, LogE
         let rec = rec.map_err(|e| LogError::Csv {
             path: path.to_path_buf(),
             line: csv_text.position_line(e.position()),
-            message: match e.kind() {
-                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-                    format!("row has {len} fields, the header has {expected_len}")
-                }
-                _ => e.to_string(),
-            },
+            message: crate::io::csv_record_message(&e),
         })?;
         rows.push(log_row(&rec, csv_text.position_line(rec.position()), cols, path)?);
     }

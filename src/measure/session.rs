@@ -342,12 +342,7 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         let rec = rec.map_err(|e| SessionError::Csv {
             path: path.to_path_buf(),
             line: line_at(e.position()),
-            message: match e.kind() {
-                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-                    format!("row has {len} fields, the header has {expected_len}")
-                }
-                _ => e.to_string(),
-            },
+            message: crate::io::csv_record_message(&e),
         })?;
         rows.push((line_at(rec.position()), rec.iter().map(|s| s.to_string()).collect()));
     }
