@@ -435,3 +435,67 @@ fn ctrl_c_stops_and_keeps_everything() {
         21
     );
 }
+
+/// `--moi-rel`/`--poi` stop the run at `plan`'s cycles per set for those targets
+/// (planned from a complete session), and a session that does not measure yet is told
+/// to give `--plan-session` or `--cycles`.
+#[test]
+fn targets_stop_at_the_planned_count() {
+    let done = Fixture::example();
+    let p = run(&["plan", &done.session(), "--moi-rel", "0.01", "--json"]);
+    assert_eq!(p.code, 0, "{}", p.stderr);
+    let planned = json(&p)["plan"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["cycles_per_set"].as_u64().expect("reachable"))
+        .max()
+        .unwrap();
+    let f = izz_fixture();
+    let r = run(&[
+        "capture",
+        &f.session(),
+        "--set",
+        "Izz",
+        "--simulate",
+        "1.62",
+        "--speed",
+        "2000",
+        "--moi-rel",
+        "0.01",
+        "--plan-session",
+        &done.session(),
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = json(&r);
+    assert_eq!(
+        (v["stopped"].as_str(), v["cycles"].as_u64()),
+        (Some("cycles"), Some(planned))
+    );
+    assert!(
+        r.stderr.contains(&format!("plan: {planned} cycles per set")),
+        "{}",
+        r.stderr
+    );
+
+    let g = izz_fixture();
+    let r = run(&[
+        "capture",
+        &g.session(),
+        "--set",
+        "Izz",
+        "--simulate",
+        "1.62",
+        "--poi",
+        "1e-6",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("--plan-session SESSION, or give the count with --cycles N"),
+        "{}",
+        r.stderr
+    );
+    assert!(!g.path("gate-events.csv").exists());
+}

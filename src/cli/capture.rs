@@ -23,6 +23,7 @@ crossings are appended to the session's `[periods] timestamps_file` for `measure
 docs/technician-guide.md, \"Capture from the light gate\".",
     after_help = "EXAMPLES:\n  spinbal capture sessions/SN-002/session.toml --set Izz --port /dev/ttyACM0 --cycles 300\n  \
 spinbal capture session.toml --set Ixx --port /dev/ttyUSB0 --baud 115200 --format lines\n  \
+spinbal capture new/session.toml --set Izz --port /dev/ttyACM0 --moi-rel 0.005 --plan-session last/session.toml\n  \
 spinbal capture session.toml --set Izz --simulate 1.62 --speed 20 --cycles 200   # no hardware"
 )]
 pub struct Args {
@@ -41,8 +42,19 @@ pub struct Args {
     #[arg(long, default_value = "auto", value_parser = stream_format)]
     format: Format,
     /// Stop once this many same-direction crossings are kept (`plan`'s cycles per set).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", conflicts_with_all = ["moi_rel", "poi", "plan_session"])]
     cycles: Option<usize>,
+    /// Stop at `plan`'s cycles per set for this target relative u of Ixx, Iyy, Izz
+    /// (the session as it stands must measure; with --poi the larger count).
+    #[arg(long, value_name = "REL")]
+    moi_rel: Option<f64>,
+    /// Stop at `plan`'s cycles per set for this target u of the POIs (kg·m²).
+    #[arg(long, value_name = "KG_M2")]
+    poi: Option<f64>,
+    /// The session `--moi-rel`/`--poi` plan from (default: this one, which must then
+    /// measure already): e.g. the payload's last complete session on this pendulum.
+    #[arg(long, value_name = "SESSION")]
+    plan_session: Option<PathBuf>,
     /// Operator written in the lock note (default: `[session] operator`, else $USER).
     #[arg(long)]
     operator: Option<String>,
@@ -61,6 +73,32 @@ pub struct Args {
     json: bool,
 }
 
+/// `plan`'s cycles per set for the targets of `--moi-rel`/`--poi`, from the session
+/// as it stands (its scatter and sensitivities).
+fn planned_cycles(args: &Args) -> anyhow::Result<usize> {
+    for (k, v) in [("--moi-rel", args.moi_rel), ("--poi", args.poi)] {
+        if let Some(v) = v {
+            anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
+        }
+    }
+    let from = args.plan_session.as_ref().unwrap_or(&args.session);
+    let (s, m) = super::measure::load_and_measure(from, &[], 0, 1).map_err(|e| {
+        anyhow::anyhow!(
+            "--moi-rel/--poi plan the count from {}, which does not measure ({e:#}); plan from \
+             a complete session with --plan-session SESSION, or give the count with --cycles N",
+            from.display()
+        )
+    })?;
+    let rows = spinbal::measure::plan(&s, &m, args.moi_rel, args.poi);
+    let n =
+        spinbal::measure::planned_cycles(&rows).map_err(|e| anyhow::anyhow!("{e}; give the count with --cycles N"))?;
+    eprintln!(
+        "plan: {n} cycles per set reach the targets at the scatter of {} (see `spinbal plan`)",
+        from.display()
+    );
+    Ok(usize::try_from(n)?.max(3))
+}
+
 fn stream_format(s: &str) -> Result<Format, String> {
     let f: Format = s.parse()?;
     if !f.streams() {
@@ -76,6 +114,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "--cycles: at least 3 crossings are needed for a fit"
     );
     let t = target(&args.session, &args.set)?;
+    let cycles = match args.cycles {
+        Some(n) => Some(n),
+        None if args.moi_rel.is_some() || args.poi.is_some() => Some(planned_cycles(&args)?),
+        None => None,
+    };
     let operator = args
         .operator
         .clone()
@@ -93,7 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 speed: args.speed,
                 max_events: None,
             };
-            let passes = 2 * args.cycles.map_or(100_000, |n| n as u64 + 20);
+            let passes = 2 * cycles.map_or(100_000, |n| n as u64 + 20);
             Some(
                 SimulatedTimer::start(&Pendulum::new(period_s), passes, args.seed, pace)
                     .context("cannot start the simulated timer")?,
@@ -121,8 +164,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         if simulated.is_some() { " (simulated timer)" } else { "" },
         rec.source().display()
     );
-    let mut live = Live::new(args.cycles, rec.source().display().to_string());
-    let stop = run_capture(&mut rec, &mut LineReader::new(port), args.cycles, |r| live.show(r))?;
+    let mut live = Live::new(cycles, rec.source().display().to_string());
+    let stop = run_capture(&mut rec, &mut LineReader::new(port), cycles, |r| live.show(r))?;
     live.end();
     drop(simulated);
     let format = rec.format();
@@ -130,7 +173,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if format.edges_only() {
         eprintln!("note: {}", spinbal::capture::record::EDGES_ONLY_NOTE);
     }
-    let summary = rec.finish(stop.clone(), format, args.cycles)?;
+    let summary = rec.finish(stop.clone(), format, cycles)?;
     finish(Finished { summary, stop, source }, args.json)
 }
 

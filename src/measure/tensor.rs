@@ -1507,6 +1507,35 @@ pub fn plan(session: &Session, m: &Measurement, moi_rel: Option<f64>, poi_abs: O
         .collect()
 }
 
+/// The cycles per set of one timestamp run that reach every target of a plan: the
+/// largest of the rows' counts. Refused when the plan has no row (no target given) or
+/// a row's floor exceeds its target (no count reaches it).
+pub fn planned_cycles(rows: &[PlanRow]) -> Result<u64, PlanError> {
+    if rows.is_empty() {
+        return Err(PlanError::NoTarget);
+    }
+    rows.iter().try_fold(0, |n, r| match r.cycles_per_set {
+        Some(c) => Ok(n.max(c)),
+        None => Err(PlanError::Unreachable {
+            element: r.element.clone(),
+            target: r.u_target,
+            floor: r.u_floor,
+        }),
+    })
+}
+
+/// Why a plan gives no count.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("no target: give --moi-rel and/or --poi")]
+    NoTarget,
+    #[error(
+        "{element}: the target u {target:.2e} kg·m² is below the floor {floor:.2e} kg·m² that no \
+         number of cycles reduces"
+    )]
+    Unreachable { element: String, target: f64, floor: f64 },
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1809,6 +1838,19 @@ mod tests {
         let now = plan(&s, &m, None, Some(m.tensor_u[3]));
         let n = now[0].repeats_per_set.unwrap();
         assert!((9..=11).contains(&n), "{n}");
+    }
+
+    #[test]
+    fn planned_cycles_is_the_largest_row_or_refused() {
+        let (s, m) = example();
+        let rows = plan(&s, &m, Some(0.01), Some(1e-5));
+        let n = planned_cycles(&rows).unwrap();
+        assert_eq!(Some(n), rows.iter().filter_map(|r| r.cycles_per_set).max());
+        assert!(rows.iter().all(|r| r.cycles_per_set.is_some()));
+        assert_eq!(planned_cycles(&[]), Err(PlanError::NoTarget));
+        // A POI target far below the floor: no count reaches it.
+        let rows = plan(&s, &m, None, Some(1e-12));
+        assert!(matches!(planned_cycles(&rows), Err(PlanError::Unreachable { .. })));
     }
 
     #[test]
