@@ -13,7 +13,7 @@ use spinbal::inertia::ELEMENT_NAMES;
 use spinbal::measure::session::{LoadOptions, Session};
 use spinbal::measure::synth::Truth;
 use spinbal::measure::{MeasureOptions, measure};
-use spinbal::montecarlo::run_rng;
+use spinbal::random::run_rng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

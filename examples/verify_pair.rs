@@ -21,7 +21,7 @@ use spinbal::balance::hardware::Hardware;
 use spinbal::measure::session::{LoadOptions, Session};
 use spinbal::measure::synth::{Truth, WriteOptions};
 use spinbal::measure::{MeasureOptions, measure};
-use spinbal::montecarlo::run_rng;
+use spinbal::random::run_rng;
 use std::path::Path;
 
 const INSTALLED: [(&str, &str); 11] = [

@@ -3,29 +3,16 @@
 //! for the `--json` error document `{"error": {"message", "file", "line", "key"}}`.
 
 use crate::balance::design::DesignError;
-use crate::balance::verify::VerifyError;
 use crate::capture::CaptureError;
 use crate::io::OutputError;
 use crate::measure::MeasureError;
 use crate::measure::session::SessionError;
 use crate::montecarlo::scenario::ScenarioError;
 use crate::report::ReportError;
+use crate::verify::VerifyError;
 use serde::Serialize;
 use std::error::Error;
 use std::path::Path;
-
-/// A number a file gave, as an error message quotes it: as written for magnitudes from
-/// 10⁻⁷ to 10¹⁶ (`-0.000002`, `0.06`), in exponent form beyond (`1e-300`, not three
-/// hundred digits).
-pub fn value_text(v: f64) -> String {
-    // NOTE: 10⁻⁷ keeps the tolerances of a payload file (2e-6 kg·m²) as a reader writes
-    // them; 10¹⁶ is where Rust's `{:?}` of an f64 switches to exponent form.
-    if v == 0.0 || !v.is_finite() || (1e-7..1e16).contains(&v.abs()) {
-        v.to_string()
-    } else {
-        format!("{v:?}")
-    }
-}
 
 /// The location an error names; absent parts are `None` (JSON null).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -160,19 +147,4 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
         cur = err.source();
     }
     Location::default()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_far_from_one_are_quoted_in_exponent_form() {
-        assert_eq!(value_text(1e-300), "1e-300");
-        assert_eq!(value_text(-2e-6), "-0.000002");
-        assert_eq!(value_text(0.06), "0.06");
-        assert_eq!(value_text(3e20), "3e20");
-        assert_eq!(value_text(0.0), "0");
-        assert_eq!(value_text(f64::NAN), "NaN");
-    }
 }

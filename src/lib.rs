@@ -33,17 +33,21 @@
 
 pub mod balance;
 pub mod capture;
+pub mod check;
 pub mod date;
 pub mod dynamics;
 pub mod error;
+pub mod format;
 pub mod inertia;
 pub mod io;
 pub mod lab;
 pub mod mass_properties;
 pub mod measure;
 pub mod montecarlo;
+pub mod propagation;
+pub mod random;
 pub mod report;
 pub mod stats;
 pub mod units;
 pub mod validation;
-pub mod verdict;
+pub mod verify;

@@ -245,7 +245,7 @@ impl Estimate {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::measure::uncertainty::propagate_linear;
+    use crate::propagation::propagate_linear;
     use approx::assert_relative_eq;
 
     fn example() -> Estimate {
@@ -292,7 +292,7 @@ mod tests {
         assert_relative_eq!(d.u, lin.covariance[(2, 2)].sqrt(), max_relative = 1e-6);
         // The naive u(Izz)/Ixx ignores the correlation and overstates it.
         assert!(rx.u < 0.8 * e.tensor_u()[2] / e.value.elements()[0]);
-        let factor = crate::measure::uncertainty::covariance_factor(&e.covariance.to_dmatrix());
+        let factor = crate::propagation::covariance_factor(&e.covariance.to_dmatrix());
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let n = 20_000;
         let draws: Vec<f64> = (0..n)

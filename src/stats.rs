@@ -274,7 +274,7 @@ pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
     let (mut ra, mut rb, mut rd) = (Vec::new(), Vec::new(), Vec::new());
     if bounded {
         use rand::RngExt;
-        let mut rng = crate::montecarlo::run_rng(seed, 0x7061_6972_6564);
+        let mut rng = crate::random::run_rng(seed, 0x7061_6972_6564);
         let (mut xa, mut xb) = (vec![0.0; n], vec![0.0; n]);
         for _ in 0..RESAMPLES {
             for k in 0..n {

@@ -52,7 +52,7 @@ pub fn hint(values: &[f64], plausible: impl Fn(&[f64]) -> bool, si: &str, mistak
             "plausible only in {}: the unit is {si} (from {}, divide by {})",
             one.name,
             one.symbol,
-            crate::error::value_text(1.0 / one.to_si)
+            crate::format::value_text(1.0 / one.to_si)
         )),
         many => Some(format!(
             "plausible only in {}: the unit is {si}",

@@ -78,7 +78,7 @@ fn a_tensor_violating_the_triangle_inequality_beyond_3u_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let mut t = Truth::example_like();
     t.tensor = [0.0066, 0.0066, 0.0134, 0.0, 0.0, 0.0];
-    let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(5, 5)).unwrap();
+    let p = t.write(dir.path(), &mut spinbal::random::run_rng(5, 5)).unwrap();
     let r = run(&["measure", p.to_str().unwrap(), "--mc-draws", "0"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(

@@ -360,7 +360,7 @@ fn report_reads_as_a_review_board_document() {
     }
     // Checksums are hex, not numbers (the provenance rows: a file and its SHA-256); the
     // continuous-optimum sentence comes from `Outcome::design_summary`
-    // (src/balance/workflow.rs), shared with the terminal.
+    // (src/check/workflow.rs), shared with the terminal.
     let checksum = |c: &str| c.trim().len() == 64 && c.trim().chars().all(|x| x.is_ascii_hexdigit());
     for line in md
         .lines()

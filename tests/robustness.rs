@@ -54,7 +54,7 @@ fn non_major_axis_spinner_is_warned_about() {
     let mut t = spinbal::measure::synth::Truth::example_like();
     t.tensor = [0.0133, 0.0131, 0.0106, 1e-5, -2e-5, 3e-5];
     let dir = tempfile::tempdir().unwrap();
-    let p = t.write(dir.path(), &mut spinbal::montecarlo::run_rng(1, 1)).unwrap();
+    let p = t.write(dir.path(), &mut spinbal::random::run_rng(1, 1)).unwrap();
     let r = run(&["measure", p.to_str().unwrap(), "--json", "--mc-draws", "0"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(

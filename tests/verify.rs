@@ -6,7 +6,7 @@ use crate::util::{Fixture, assert_bad_input, json, run};
 use nalgebra::Vector3;
 use spinbal::balance::hardware::Hardware;
 use spinbal::measure::synth::{Truth, WriteOptions};
-use spinbal::montecarlo::run_rng;
+use spinbal::random::run_rng;
 use std::path::Path;
 
 const PAYLOAD: &str = "data/example/payload.toml";

@@ -301,7 +301,7 @@ impl Hardware {
         if f.targets.max_added_mass_kg > 1.0 {
             return Err(key(
                 "targets.max_added_mass_kg",
-                crate::error::value_text(f.targets.max_added_mass_kg),
+                crate::format::value_text(f.targets.max_added_mass_kg),
                 "is above 1 kg: the unit is kilograms",
             ));
         }
@@ -430,10 +430,10 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
                 line,
                 message: format!(
                     "mass_u_kg = {} is more than {:.0} % of the part's mass {} kg (limit {} kg): a weighed part is known far better — is it in grams?",
-                    crate::error::value_text(mass_u_kg),
+                    crate::format::value_text(mass_u_kg),
                     MAX_PART_MASS_U_REL * 100.0,
-                    crate::error::value_text(mass_kg),
-                    crate::error::value_text(MAX_PART_MASS_U_REL * mass_kg)
+                    crate::format::value_text(mass_kg),
+                    crate::format::value_text(MAX_PART_MASS_U_REL * mass_kg)
                 ),
             });
         }
@@ -543,8 +543,8 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 line,
                 message: format!(
                     "hole \"{id}\": {from} = {} m is above {} m, {:.0} % of the hole's {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
-                    crate::error::value_text(position_u_m),
-                    crate::error::value_text(limit),
+                    crate::format::value_text(position_u_m),
+                    crate::format::value_text(limit),
                     MAX_POSITION_U_REL * 100.0,
                     position_g_m.norm() * 1e3
                 ),
@@ -638,7 +638,7 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
         ("targets.max_added_mass_kg", t.max_added_mass_kg),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(key(k, crate::error::value_text(v), "must be a positive number"));
+            return Err(key(k, crate::format::value_text(v), "must be a positive number"));
         }
     }
     if let Some(z) = t.com_z_m
@@ -646,7 +646,7 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
     {
         return Err(key(
             "targets.com_z_m",
-            crate::error::value_text(z),
+            crate::format::value_text(z),
             "must be a positive number",
         ));
     }
@@ -668,7 +668,7 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
         if let Some(v) = v.filter(|&v| v < floor) {
             return Err(key(
                 k,
-                crate::error::value_text(v),
+                crate::format::value_text(v),
                 &format!("must be at least {floor:e} {unit}: a tolerance finer than any measurement resolves"),
             ));
         }
@@ -676,7 +676,7 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
     if !(t.min_inertia_ratio.is_finite() && t.min_inertia_ratio > 0.0) {
         return Err(key(
             "targets.min_inertia_ratio",
-            crate::error::value_text(t.min_inertia_ratio),
+            crate::format::value_text(t.min_inertia_ratio),
             "must be positive",
         ));
     }
@@ -685,21 +685,21 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
     if t.min_inertia_ratio > 2.0 {
         return Err(key(
             "targets.min_inertia_ratio",
-            crate::error::value_text(t.min_inertia_ratio),
+            crate::format::value_text(t.min_inertia_ratio),
             "must be at most 2: no rigid body has both Izz/Ixx and Izz/Iyy above 2 (Izz ≤ Ixx + Iyy)",
         ));
     }
     if !(t.mass_cost_per_kg.is_finite() && t.mass_cost_per_kg >= 0.0) {
         return Err(key(
             "targets.mass_cost_per_kg",
-            crate::error::value_text(t.mass_cost_per_kg),
+            crate::format::value_text(t.mass_cost_per_kg),
             "must be non-negative",
         ));
     }
     if !(t.change_cost.is_finite() && t.change_cost >= 0.0) {
         return Err(key(
             "targets.change_cost",
-            crate::error::value_text(t.change_cost),
+            crate::format::value_text(t.change_cost),
             "must be non-negative",
         ));
     }
@@ -713,7 +713,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.hole_position_u_m.is_finite() && c.hole_position_u_m >= 0.0) {
         return Err(key(
             "check.hole_position_u_m",
-            crate::error::value_text(c.hole_position_u_m),
+            crate::format::value_text(c.hole_position_u_m),
             "must be a non-negative number",
         ));
     }
@@ -725,7 +725,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.max_search_s.is_finite() && (0.0..=1e9).contains(&c.max_search_s)) {
         return Err(key(
             "check.max_search_s",
-            crate::error::value_text(c.max_search_s),
+            crate::format::value_text(c.max_search_s),
             "must be a number of seconds from 0 to 1e9",
         ));
     }
@@ -734,7 +734,7 @@ fn validate_check(c: &Check, key: &KeyError) -> Result<(), SessionError> {
     if !(c.max_table_mb.is_finite() && (1.0..=1e6).contains(&c.max_table_mb)) {
         return Err(key(
             "check.max_table_mb",
-            crate::error::value_text(c.max_table_mb),
+            crate::format::value_text(c.max_table_mb),
             "must be a number of megabytes from 1 to 1e6",
         ));
     }

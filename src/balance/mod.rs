@@ -3,7 +3,6 @@
 //! continuous and discrete design, uncertainty-aware prediction and the Monte Carlo
 //! check.
 
-pub mod check;
 pub mod design;
 #[cfg(test)]
 mod fixtures;
@@ -18,9 +17,6 @@ mod sqp;
 mod tail;
 mod trim;
 pub mod update;
-pub mod verify;
-pub mod view;
-pub mod workflow;
 
 pub use design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
 pub use hardware::{Hardware, Hole, Part, Targets};

@@ -5,7 +5,7 @@
 use super::design::{HoleOption, Problem};
 use super::hardware::Hardware;
 use crate::mass_properties::{Estimate, MassProperties, N_ENTRIES};
-use crate::measure::uncertainty::{Linear, propagate_linear};
+use crate::propagation::{Linear, propagate_linear};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// One changed hole: the part removed and the part installed (`None` = empty).

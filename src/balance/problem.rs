@@ -292,7 +292,7 @@ impl Problem<'_> {
                         "the inertia ratio {} cannot exceed {best:.4} with the available holes and {} g (required ≥ {})",
                         names[k],
                         grams(t.max_added_mass_kg),
-                        crate::error::value_text(t.min_inertia_ratio)
+                        crate::format::value_text(t.min_inertia_ratio)
                     ));
                 }
             }

@@ -15,6 +15,7 @@ use super::crossings::{Analysis, ClockWentBack, Flag, PassBuilder, analyse};
 use super::format::{Format, GateEvent, LineParser, LineProblem, Parsed};
 use super::serial::escape_bytes;
 use crate::measure::log::{AppendFile, AppendLine, Opener, is_complete_timestamp, rfc3339_utc};
+use crate::measure::session::TIMESTAMPS_HEADER;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -23,10 +24,6 @@ pub const EVENT_LOG_HEADER: [&str; 8] = ["set", "run", "line", "state", "t_s", "
 
 /// Name of the gate-event log beside the session.
 pub const EVENT_LOG_NAME: &str = "gate-events.csv";
-
-/// Header of a new timestamps file: the contract's `set,t_s,amplitude`, then the cycle
-/// number and where each crossing came from.
-pub const TIMESTAMPS_HEADER: [&str; 5] = ["set", "t_s", "amplitude", "cycle", "source"];
 
 /// What a technician should know about a run of blocked edges only.
 pub const EDGES_ONLY_NOTE: &str = "blocked edges only: the edge is early by half the blocked time, which grows as the swing decays, so the period comes out short (by up to 1e-4 of it over a few hundred cycles of a lightly damped table); a timer that reports both edges (vernier2) avoids this";

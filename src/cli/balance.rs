@@ -7,8 +7,8 @@ use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::balance::sheet::ActionKind;
-use spinbal::balance::view::outcome_view;
-use spinbal::balance::workflow::{self, Options};
+use spinbal::check::view::outcome_view;
+use spinbal::check::workflow::{self, Options};
 use spinbal::report::plot::{Series, histogram_svg, hole_map_svg};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -140,7 +140,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let mut o = workflow::run(&session, &m, &hw, &opts)?;
     if let Some(v) = &verification {
-        o.require(&spinbal::verdict::installation_verified(v.view.consistent));
+        o.require(&spinbal::check::verdict::installation_verified(v.view.consistent));
     }
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");
@@ -255,7 +255,7 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
         ));
     }
     outln!("{t}");
-    outln!("{}", spinbal::balance::workflow::RANKING_RULE);
+    outln!("{}", spinbal::check::workflow::RANKING_RULE);
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
         outln!("rank {} fails: {}", cand.rank, why.join("; "));

@@ -52,7 +52,7 @@ fn best_of(repeat: usize, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::
 fn workflow_timings(repeat: usize) -> anyhow::Result<Vec<(String, f64, String)>> {
     use spinbal::balance::design::Problem;
     use spinbal::balance::hardware::Hardware;
-    use spinbal::balance::workflow::{Options, check_stage, design_stage, run as run_balance};
+    use spinbal::check::workflow::{Options, check_stage, design_stage, run as run_balance};
     use spinbal::measure::session::{LoadOptions, Session};
     use spinbal::measure::{MeasureOptions, measure};
     let dir = std::env::temp_dir().join(format!("spinbal-bench-{}", std::process::id()));

@@ -80,7 +80,7 @@ pub fn progress(len: u64, what: &str, quiet: bool) -> ProgressBar {
     pb
 }
 
-pub use spinbal::report::{pm, sig};
+pub use spinbal::format::{pm, sig};
 
 /// "pass"/"FAIL" for a pass flag.
 pub fn pass_str(p: bool) -> &'static str {

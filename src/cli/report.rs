@@ -5,10 +5,10 @@ use super::measure::load_and_measure_full;
 use super::output::print_json;
 use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
-use spinbal::balance::verify::{Installation, Sessions, VerifyOptions, verify};
-use spinbal::balance::workflow::{self, Options};
+use spinbal::check::workflow::{self, Options};
 use spinbal::report::pdf::{Paper, write_pdf};
 use spinbal::report::{ALWAYS_WRITTEN, ReportData, Verified, build, typical_trace, write};
+use spinbal::verify::{Installation, Sessions, VerifyOptions, verify};
 use std::path::{Path, PathBuf};
 
 /// Write the balance report (HTML, Markdown, installation CSV, JSON, SVG plots).
@@ -171,7 +171,7 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     spinbal::io::check_output_dir(r.out)?;
     let mut o = workflow::run(&s, &m, &hw, &opts)?;
     if let Some((_, v)) = &verification {
-        o.require(&spinbal::verdict::installation_verified(v.view.consistent));
+        o.require(&spinbal::check::verdict::installation_verified(v.view.consistent));
     }
     for w in m.warnings.iter().chain(&o.warnings) {
         eprintln!("warning: {w}");

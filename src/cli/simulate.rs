@@ -3,7 +3,8 @@
 use super::Outcome;
 use super::output::{print_json_sorted, progress, row_with_verdict, sig, table};
 use anyhow::Context;
-use spinbal::montecarlo::{Scenario, SimulationView, Study, StudyRun, StudyStats};
+use spinbal::check::{SimulationView, StudyRun};
+use spinbal::montecarlo::{Scenario, Study, StudyStats};
 use spinbal::report::plot::{Series, histogram_svg, trace_svg};
 use spinbal::stats::Summary;
 use std::path::PathBuf;
@@ -63,7 +64,7 @@ pub struct Args {
 /// Statistics rows for a terminal table.
 pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
     let mut cells = vec![name.to_string()];
-    cells.extend(spinbal::report::summary_cells(s));
+    cells.extend(spinbal::format::summary_cells(s));
     cells.push(sig(req, 3));
     t.add_row(row_with_verdict(cells, at <= req));
 }
@@ -161,7 +162,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     pb.finish_and_clear();
     let stats = StudyStats::from_runs(&runs_out);
     let req = &scenario.requirements;
-    let verdict = spinbal::verdict::study(req, &stats);
+    let verdict = spinbal::check::verdict::study(req, &stats);
     let passes = verdict.passes;
     let warnings = stats.warnings(runs, req.level);
     for w in &warnings {

@@ -44,7 +44,7 @@ struct WrittenView {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let date = spinbal::report::today_utc();
+    let date = spinbal::date::today_utc();
     let design = args.design.as_deref().map(read_design).transpose()?;
     let files = write_template(&args.dir, &args.payload, &args.operator, &date, design.as_ref())?;
     let (toml, csv) = (&files.session, &files.periods);

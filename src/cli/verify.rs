@@ -4,8 +4,8 @@ use super::Outcome;
 use super::measure::load_and_measure_full;
 use super::output::{print_json, table};
 use spinbal::balance::hardware::{Hardware, read_installed};
-use spinbal::balance::verify::{Installation, Sessions, VerifyError, VerifyOptions, verify};
 use spinbal::report::sections::verification::{DIAGNOSIS_HEADER, ELEMENT_HEADER, diagnosis_rows, element_rows};
+use spinbal::verify::{Installation, Sessions, VerifyError, VerifyOptions, verify};
 use std::path::PathBuf;
 
 /// Verify an installation: predicted after-state vs the re-measurement.
@@ -96,7 +96,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     Ok(super::lab::after_record(lab, outcome))
 }
 
-fn print_view(v: &spinbal::balance::verify::VerificationView) {
+fn print_view(v: &spinbal::verify::VerificationView) {
     for f in &v.input_findings {
         outln!("input check: {}", f.message);
     }

@@ -3,7 +3,7 @@
 
 use super::chart::{MIN_HISTORY, RUN_LENGTH};
 use super::view::{CalibrationView, Series};
-use crate::report::format::esc;
+use crate::format::esc;
 use crate::report::plot::{ChartPoint, PlotError, control_chart_svg};
 use std::fmt::Write;
 

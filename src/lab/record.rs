@@ -423,7 +423,7 @@ impl Lab {
 pub fn balance_event(
     s: &Session,
     hw: &crate::balance::hardware::Hardware,
-    o: &crate::balance::workflow::Outcome,
+    o: &crate::check::workflow::Outcome,
 ) -> EventRecord {
     let (summary, chosen) = match o.recommended() {
         Some(c) => {
@@ -484,7 +484,7 @@ pub fn balance_event(
 /// The `report` event: the verdict, the sign-off fields and the report's checksums.
 pub fn report_event(
     s: &Session,
-    o: &crate::balance::workflow::Outcome,
+    o: &crate::check::workflow::Outcome,
     out: &Path,
     verified: Option<bool>,
 ) -> Result<EventRecord, LabError> {
@@ -534,7 +534,7 @@ pub fn report_event(
 }
 
 /// The `verify` event: the verdict and the best single-mistake diagnosis.
-pub fn verify_event(before: &Session, after: &Session, v: &crate::balance::verify::VerificationView) -> EventRecord {
+pub fn verify_event(before: &Session, after: &Session, v: &crate::verify::VerificationView) -> EventRecord {
     let diagnosis: Vec<serde_json::Value> = v
         .diagnosis
         .iter()

@@ -13,7 +13,7 @@
 //! by least squares; the residual is the consistency check. Uncertainty: the reading
 //! uncertainty propagated linearly (GUM) through the whole chain.
 
-use crate::measure::uncertainty::propagate_linear;
+use crate::propagation::propagate_linear;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Deserialize;
 use thiserror::Error;

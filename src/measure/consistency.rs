@@ -115,7 +115,7 @@ mod calibration {
     use crate::measure::session::{LoadOptions, Session};
     use crate::measure::synth::Truth;
     use crate::measure::{MeasureOptions, measure};
-    use crate::montecarlo::run_rng;
+    use crate::random::run_rng;
 
     const R: f64 = std::f64::consts::FRAC_1_SQRT_2;
 

@@ -1081,7 +1081,7 @@ mod tests {
     use crate::measure::session::LoadOptions;
     use crate::measure::synth::{Truth, WriteOptions};
     use crate::measure::{MeasureOptions, measure};
-    use crate::montecarlo::run_rng;
+    use crate::random::run_rng;
 
     /// The session's own design, predicted, is what `measure` reports.
     #[test]

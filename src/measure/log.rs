@@ -149,7 +149,7 @@ pub struct Opener<'a> {
 /// `2026-12-13T21:30:05Z` for a time since the Unix epoch.
 pub fn rfc3339_utc(t: std::time::SystemTime) -> String {
     let secs = t.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let date = crate::report::civil_from_days((secs / 86_400) as i64);
+    let date = crate::date::civil_from_days((secs / 86_400) as i64);
     let s = secs % 86_400;
     format!("{date}T{:02}:{:02}:{:02}Z", s / 3600, s / 60 % 60, s % 60)
 }

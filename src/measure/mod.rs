@@ -10,7 +10,6 @@
 //! | [`entry`] | guided entry: prompts, per-reading checks, undo and correct |
 //! | [`pendulum`] | period sets: statistics, outliers, timestamp fits |
 //! | [`com`] | centre of mass from load cells |
-//! | [`uncertainty`] | GUM linear and Monte Carlo propagation |
 //! | [`prior`] | CAD prior: fusion with the measurement, E_n |
 //! | [`design`] | orientation planner: A-optimal axes and repeats |
 //! | [`physical`] | uncertainty-aware physical consistency (triangle inequality) |
@@ -35,7 +34,6 @@ pub mod synth;
 pub mod template;
 pub mod tensor;
 pub mod tilt;
-pub mod uncertainty;
 pub mod view;
 
 pub use tensor::*;

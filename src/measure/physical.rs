@@ -98,7 +98,7 @@ pub fn triangle_margin(e: &[f64; 6], cov: &DMatrix<f64>) -> Option<TriangleMargi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::measure::uncertainty::propagate_linear;
+    use crate::propagation::propagate_linear;
     use nalgebra::DVector;
 
     #[test]

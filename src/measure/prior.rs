@@ -157,7 +157,7 @@ impl PriorSpec {
             if v.is_finite() && v > 0.0 {
                 Ok(v)
             } else {
-                Err(key(k, crate::error::value_text(v), "must be a positive number"))
+                Err(key(k, crate::format::value_text(v), "must be a positive number"))
             }
         };
         let moi = match (self.moi_u_rel, self.moi_u_kg_m2) {
@@ -190,7 +190,7 @@ impl PriorSpec {
             if !(m.is_finite() && m > 0.0) {
                 return Err(key(
                     "mass_kg",
-                    crate::error::value_text(m),
+                    crate::format::value_text(m),
                     "must be a positive number of kg",
                 ));
             }

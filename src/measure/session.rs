@@ -498,7 +498,7 @@ fn check_table(t: &TableSpec, path: &Path) -> Result<Stiffness, SessionError> {
             return Err(key_err(
                 path,
                 "table.stiffness_nm_per_rad",
-                t.stiffness_nm_per_rad.map_or(String::new(), crate::error::value_text),
+                t.stiffness_nm_per_rad.map_or(String::new(), crate::format::value_text),
                 "give either a stiffness or a [table.calibration], not both",
             ));
         }
@@ -561,7 +561,7 @@ fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
         return Err(key_err(
             path,
             "table.timer_u_s",
-            crate::error::value_text(timer_u_s),
+            crate::format::value_text(timer_u_s),
             "must be a positive number of seconds (no timer is perfect: a photogate reads to ~1e-4 s)",
         ));
     }
@@ -571,7 +571,7 @@ fn check_timer(timer_u_s: f64, path: &Path) -> Result<(), SessionError> {
         return Err(key_err(
             path,
             "table.timer_u_s",
-            crate::error::value_text(timer_u_s),
+            crate::format::value_text(timer_u_s),
             "is above 0.1 s: the unit is seconds (a period reading's standard uncertainty)",
         ));
     }
@@ -592,7 +592,7 @@ fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, Ses
         return Err(key_err(
             path,
             "table.stiffness_nm_per_rad",
-            crate::error::value_text(k),
+            crate::format::value_text(k),
             "must be a positive number",
         ));
     }
@@ -600,7 +600,7 @@ fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Stiffness, Ses
         return Err(key_err(
             path,
             "table.stiffness_u",
-            crate::error::value_text(u),
+            crate::format::value_text(u),
             "must be a non-negative number",
         ));
     }
@@ -614,7 +614,7 @@ fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, S
         return Err(key_err(
             path,
             "table.calibration.inertia_kg_m2",
-            crate::error::value_text(c.inertia_kg_m2),
+            crate::format::value_text(c.inertia_kg_m2),
             "must be a positive number",
         ));
     }
@@ -622,7 +622,7 @@ fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, S
         return Err(key_err(
             path,
             "table.calibration.inertia_u_kg_m2",
-            crate::error::value_text(c.inertia_u_kg_m2),
+            crate::format::value_text(c.inertia_u_kg_m2),
             "must be a non-negative number",
         ));
     }
@@ -769,7 +769,7 @@ fn check_axis_u(deg: f64, key: &str, path: &Path) -> Result<f64, SessionError> {
         return Err(key_err(
             path,
             key,
-            crate::error::value_text(deg),
+            crate::format::value_text(deg),
             "must be a positive number of degrees (no fixture holds the shaft axis perfectly; 0.1–0.3° is typical)",
         ));
     }
@@ -777,7 +777,7 @@ fn check_axis_u(deg: f64, key: &str, path: &Path) -> Result<f64, SessionError> {
         return Err(key_err(
             path,
             key,
-            crate::error::value_text(deg),
+            crate::format::value_text(deg),
             &format!(
                 "is above {MAX_AXIS_U_DEG}°: the linear propagation of a tilt is no longer valid there (the unit is degrees; a fixture holds the axis to 0.1–0.3°)"
             ),
@@ -852,7 +852,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         return Err(key_err(
             path,
             "mass.value_kg",
-            crate::error::value_text(m.value_kg),
+            crate::format::value_text(m.value_kg),
             "must be a positive number",
         ));
     }
@@ -863,7 +863,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         return Err(key_err(
             path,
             "mass.value_kg",
-            crate::error::value_text(m.value_kg),
+            crate::format::value_text(m.value_kg),
             &format!("must be at most {MAX_MASS_KG} kg: {why}"),
         ));
     }
@@ -871,7 +871,7 @@ fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
         return Err(key_err(
             path,
             "mass.u_kg",
-            crate::error::value_text(m.u_kg),
+            crate::format::value_text(m.u_kg),
             "must be a non-negative number",
         ));
     }
@@ -900,12 +900,12 @@ fn check_relative_u(u: f64, value: f64, key: &str, path: &Path) -> Result<(), Se
         return Err(key_err(
             path,
             key,
-            crate::error::value_text(u),
+            crate::format::value_text(u),
             &format!(
                 "is more than {:.0} % of its value {} (limit {}): a standard uncertainty, in the value's unit",
                 MAX_RELATIVE_U * 100.0,
-                crate::error::value_text(value),
-                crate::error::value_text(MAX_RELATIVE_U * value.abs())
+                crate::format::value_text(value),
+                crate::format::value_text(MAX_RELATIVE_U * value.abs())
             ),
         ));
     }
@@ -1155,6 +1155,10 @@ struct TimestampFile {
     crossings: BTreeMap<String, Vec<Crossing>>,
     lines: BTreeMap<String, Vec<u64>>,
 }
+
+/// Header of a new timestamps file: the contract's `set,t_s,amplitude`, then the cycle
+/// number and where each crossing came from.
+pub const TIMESTAMPS_HEADER: [&str; 5] = ["set", "t_s", "amplitude", "cycle", "source"];
 
 /// `periods.timestamps_file`: crossings in time order, no set given both ways.
 fn read_timestamps(

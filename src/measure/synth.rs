@@ -155,9 +155,7 @@ impl Truth {
             .collect();
         // Table readings from their own stream when shared, so two sessions with the same
         // seed carry identical calibration and tare readings.
-        let mut table_rng = opts
-            .table_readings_seed
-            .map(|s| crate::montecarlo::run_rng(s, 0x7461_626c));
+        let mut table_rng = opts.table_readings_seed.map(|s| crate::random::run_rng(s, 0x7461_626c));
         for (name, inertia) in &table_sets {
             let t = period_from_inertia(k, *inertia);
             for r in 0..self.repeats {
@@ -272,7 +270,7 @@ mod tests {
     use super::*;
     use crate::measure::session::{LoadOptions, Session};
     use crate::measure::{MeasureOptions, measure};
-    use crate::montecarlo::run_rng;
+    use crate::random::run_rng;
 
     /// Fraction of tensor elements whose truth lies inside the reported 95 % interval,
     /// over `n` synthetic sessions drawn around `truth` (linear, Monte Carlo).

@@ -258,7 +258,7 @@ pub fn periods_header() -> String {
 pub fn timestamps_header() -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     // Writing to memory cannot fail.
-    let _ = w.write_record(crate::capture::record::TIMESTAMPS_HEADER);
+    let _ = w.write_record(super::session::TIMESTAMPS_HEADER);
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 

@@ -31,7 +31,7 @@ use crate::measure::physical::{K_PHYSICAL, TriangleMargin, Verdict, triangle_mar
 use crate::measure::prior::{EN_FLAG, Fusion, FusionError, PriorSummary, fuse};
 use crate::measure::session::{Session, SessionError, Stiffness};
 use crate::measure::tilt::{self, Tilt};
-use crate::measure::uncertainty::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
+use crate::propagation::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
 use thiserror::Error;
@@ -1219,7 +1219,7 @@ fn monte_carlo(
         let (im, ic) = (model.idx_mass(), model.idx_com());
         DVector::from_iterator(10, t.iter().copied().chain([x[im], x[ic], x[ic + 1], x[ic + 2]]))
     };
-    let mut rng = crate::montecarlo::run_rng(opts.seed, 0x6d65_6173);
+    let mut rng = crate::random::run_rng(opts.seed, 0x6d65_6173);
     let raw = propagate_mc(&state, x, cov, opts.mc_draws, &mut rng);
     let Some(f) = fusion else {
         return Some(raw);
@@ -1328,14 +1328,14 @@ fn gyration_warning(moments_kg_m2: &[f64; 3], mass_kg: f64, session: &Session, p
         Stiffness::Calibrated { inertia_kg_m2, .. } => (
             format!(
                 "table.calibration.inertia_kg_m2 = {}",
-                crate::error::value_text(*inertia_kg_m2)
+                crate::format::value_text(*inertia_kg_m2)
             ),
             "kg·m², not kg·cm² or g·cm²",
         ),
         Stiffness::Given { k_nm_per_rad, .. } => (
             format!(
                 "table.stiffness_nm_per_rad = {}",
-                crate::error::value_text(*k_nm_per_rad)
+                crate::format::value_text(*k_nm_per_rad)
             ),
             "N·m/rad, not N·cm/rad or N·mm/rad",
         ),
@@ -1665,7 +1665,7 @@ mod tests {
         t.through_g_m = vec![[0.0; 3]; 4];
         t.axis_u_deg = Some(0.1);
         let dir = tempfile::tempdir().unwrap();
-        let p = t.write(dir.path(), &mut crate::montecarlo::run_rng(5, 5)).unwrap();
+        let p = t.write(dir.path(), &mut crate::random::run_rng(5, 5)).unwrap();
         let s = Session::load(&p, &LoadOptions::default()).unwrap();
         let m = measure(
             &s,
@@ -1771,7 +1771,7 @@ mod tests {
     #[test]
     fn triangle_inequality_is_tested_against_its_uncertainty() {
         use crate::measure::synth::Truth;
-        use crate::montecarlo::run_rng;
+        use crate::random::run_rng;
         let dir = tempfile::tempdir().unwrap();
         let mut t = Truth::example_like();
         t.tensor = [0.0066, 0.0066, 0.0134, 0.0, 0.0, 0.0];

@@ -359,7 +359,7 @@ impl DispersionModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::montecarlo::study::{retry_rng, run_rng};
+    use crate::random::{retry_rng, run_rng};
     use std::path::Path;
 
     fn baseline() -> DispersionModel {

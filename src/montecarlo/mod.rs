@@ -5,7 +5,6 @@ pub mod dispersion;
 pub mod output;
 pub mod scenario;
 pub mod study;
-pub mod view;
 
 /// Most runs one study may have.
 // NOTE: 1e8 runs keep 1.6 GB of (κ, β) for the percentiles and take ~40 min on two
@@ -43,5 +42,4 @@ pub fn check_run_range(first: u64, runs: u64) -> Result<(), String> {
 
 pub use dispersion::{DispersionModel, MassModel, MeasuredMassProperties, RunInputs, ThesisMassProperties};
 pub use scenario::{Scenario, ScenarioError};
-pub use study::{RunRecord, Study, StudyRuns, StudyStats, retry_rng, run_rng};
-pub use view::{SimulationView, StudyRun};
+pub use study::{RunRecord, Study, StudyRuns, StudyStats};

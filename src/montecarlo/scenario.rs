@@ -581,7 +581,7 @@ impl Scenario {
         let bad = |key: &str, value: f64, problem: &str| ScenarioError::Invalid {
             path: path.to_path_buf(),
             key: key.to_string(),
-            value: crate::error::value_text(value),
+            value: crate::format::value_text(value),
             problem: problem.to_string(),
         };
         let b = &self.body;
@@ -673,11 +673,11 @@ fn non_negative(key: &str, v: f64, positive: bool) -> Result<(), Invalid> {
     if v.is_finite() && (v > 0.0 || (!positive && v == 0.0)) {
         Ok(())
     } else if positive {
-        Err(invalid(key, crate::error::value_text(v), "must be a positive number"))
+        Err(invalid(key, crate::format::value_text(v), "must be a positive number"))
     } else {
         Err(invalid(
             key,
-            crate::error::value_text(v),
+            crate::format::value_text(v),
             "must be a non-negative number",
         ))
     }
@@ -703,10 +703,10 @@ impl Simulation {
         if self.t_final_s / self.dt_s > MAX_STEPS_PER_RUN {
             return Err(invalid(
                 "dt_s",
-                crate::error::value_text(self.dt_s),
+                crate::format::value_text(self.dt_s),
                 &format!(
                     "with t_final_s = {} s that is more than 1e8 steps per run; use a larger step or a shorter run",
-                    crate::error::value_text(self.t_final_s)
+                    crate::format::value_text(self.t_final_s)
                 ),
             ));
         }
@@ -724,7 +724,7 @@ impl Ejection {
         if self.spin_hz > 100.0 {
             return Err(invalid(
                 "spin_hz",
-                crate::error::value_text(self.spin_hz),
+                crate::format::value_text(self.spin_hz),
                 "is above 100 Hz: the unit is Hz (revolutions per second)",
             ));
         }
@@ -795,7 +795,7 @@ impl Requirements {
             if v > 180.0 {
                 return Err(invalid(
                     k,
-                    crate::error::value_text(v),
+                    crate::format::value_text(v),
                     "is above 180°: the unit is degrees",
                 ));
             }

@@ -14,45 +14,25 @@ use crate::dynamics::{
     run_full, run_rotational, run_rotational_batch_on, trace_rotational,
 };
 use crate::inertia::{PrincipalFrame, SpinAxisKind, principal_frame, spin_axis_kind, thesis_code_frame};
+use crate::random::{retry_rng, run_rng};
 use crate::stats::{Level, Summary};
 use nalgebra::Vector3;
-use rand_pcg::Pcg64;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::ops::Range;
 
-/// SplitMix64 finaliser (Steele et al. 2014): a bijective 64-bit mixer.
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// Largest share of non-physical mass-property draws a study may reject (a verdict row).
+// NOTE: 0.1 %: cutting 0.1 % from one tail of a normal moves its 99.7 % quantile from
+// 2.75 σ to 2.65 σ (0.1 σ, the worst case); 1 % would move it 0.52 σ, and the rejected
+// draws are the near-degenerate tensors κ's tail comes from. The thesis' and the
+// example's studies reject none. docs/balancing.md, "Monte Carlo draws".
+pub const MAX_REJECTED_SHARE: f64 = 0.001;
 
-/// The PRNG of run `index` in a study with `seed`.
-///
-/// NOTE: PCG-64 (O'Neill 2014) with a 128-bit state mixed from (seed, index) by
-/// SplitMix64 and one fixed increment: distinct runs get unrelated states rather than
-/// related streams, and the generator is specified, so results do not change with the
-/// `rand` version the way `StdRng` may.
-pub fn run_rng(seed: u64, index: u64) -> Pcg64 {
-    let a = splitmix64(seed ^ splitmix64(index));
-    let b = splitmix64(a ^ 0xD1B5_4A32_D192_ED03);
-    Pcg64::new(
-        ((a as u128) << 64) | b as u128,
-        0x0a02_bdbf_7bb3_c0a7_ac28_fa16_a64a_bf96,
-    )
-}
-
-/// The PRNG of run `index`'s redraws after a rejected mass-property draw.
-///
-/// NOTE: a stream of its own (the seed mixed with a fixed tag): a rejection then does
-/// not shift the run's later draws (rates, velocity, pointing), so two studies with
-/// the same seed share every dispersion but the mass properties run by run, however
-/// many draws either rejects — common random numbers (docs/balancing.md).
-pub fn retry_rng(seed: u64, index: u64) -> Pcg64 {
-    run_rng(splitmix64(seed ^ 0x7265_6a65_6374_6564), index)
-}
+/// Largest quaternion norm drift of a study whose angles count (a verdict row).
+// NOTE: 1 %: the attitude integration has failed, not merely lost digits. RK4's drift
+// over N steps is about N (ωh/2)⁶/144: with dt_s = 1 ms and 5 s it is ~5e-4 at 50 Hz
+// (valid, warned) and ~0.03 at 100 Hz; every shipped scenario drifts 2–3.5e-12.
+pub const MAX_QUAT_NORM_DRIFT: f64 = 1e-2;
 
 /// One run's outcome, keyed by its index so parallel order does not matter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -436,10 +416,7 @@ impl StudyStats {
             ));
         }
         if self.rejections > 0 {
-            let (share, limit) = (
-                100.0 * self.rejected_share(),
-                100.0 * crate::verdict::MAX_REJECTED_SHARE,
-            );
+            let (share, limit) = (100.0 * self.rejected_share(), 100.0 * MAX_REJECTED_SHARE);
             w.push(if share > limit {
                 format!(
                     "too many non-physical mass-property draws: {} rejected, {share:.3} % of all draws (the verdict fails above {limit} %): the mass-property covariance reaches tensors no body can have, so the study cannot sample it — check the input uncertainties",
@@ -460,9 +437,9 @@ impl StudyStats {
         }
         // NOTE: a warning from 1e-6, six orders above the shipped scenarios' 2–3.5e-12
         // (the angles have lost digits: reduce dt); the verdict fails from
-        // `verdict::MAX_QUAT_NORM_DRIFT`, where the integration has failed.
+        // `MAX_QUAT_NORM_DRIFT`, where the integration has failed.
         let drift = self.max_quat_norm_drift;
-        if drift > crate::verdict::MAX_QUAT_NORM_DRIFT || drift.is_nan() {
+        if drift > MAX_QUAT_NORM_DRIFT || drift.is_nan() {
             w.push(format!(
                 "quaternion norm drift up to {drift:.2e}: the attitude integration failed and the verdict fails; reduce dt"
             ));

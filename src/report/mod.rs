@@ -14,23 +14,21 @@
 //! Every file is built in memory first; only then is each written atomically, so a
 //! failure never leaves a partial report.
 
-pub mod format;
 pub mod pdf;
 pub mod plot;
 pub mod render;
 pub mod sections;
 pub mod warnings;
 
-pub use format::{civil_from_days, interval, pm, sig, summary_cells, today_utc};
 pub use sections::{BUILD_ID, BUILD_ID_SHORT, readings_plots, sha256_file};
 
 use crate::balance::hardware::Hardware;
-use crate::balance::view::{OutcomeView, outcome_view};
-use crate::balance::workflow::Outcome;
+use crate::check::verdict::Verdict;
+use crate::check::view::{OutcomeView, outcome_view};
+use crate::check::workflow::Outcome;
 use crate::dynamics::TraceSample;
 use crate::measure::session::Session;
 use crate::measure::{Measurement, measurement_json};
-use crate::verdict::Verdict;
 use plot::{MapHole, PlotError};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -102,7 +100,7 @@ pub struct ReportData<'a> {
 /// A verification for the report: the before session's path and `verify`'s view.
 pub struct Verified {
     pub before_session: PathBuf,
-    pub view: crate::balance::verify::VerificationView,
+    pub view: crate::verify::VerificationView,
 }
 
 /// A built report: every file in memory, and `report.json`'s document.
@@ -119,7 +117,7 @@ pub fn typical_trace(hw: &Hardware, o: &Outcome) -> Result<(u64, Vec<TraceSample
     let mut idx: Vec<usize> = (0..best.values.len()).collect();
     idx.sort_by(|&a, &b| best.values[a].0.total_cmp(&best.values[b].0));
     let run = idx.get(idx.len() / 2).copied().unwrap_or(0) as u64;
-    let study = crate::balance::check::study_for(hw, &best.prediction).map_err(ReportError::Check)?;
+    let study = crate::check::study::study_for(hw, &best.prediction).map_err(ReportError::Check)?;
     let full = study.trace(o.seed, run, 1);
     // NOTE: 1500 points draw a smooth SVG line at report width; more only add bytes.
     Ok((run, full.iter().step_by((full.len() / 1500).max(1)).copied().collect()))
@@ -142,7 +140,7 @@ struct ReportView<'a> {
     warnings: &'a [warnings::Warning],
     /// `verify --json`'s document, when the report was given the before session.
     #[serde(skip_serializing_if = "Option::is_none")]
-    verification: Option<&'a crate::balance::verify::VerificationView>,
+    verification: Option<&'a crate::verify::VerificationView>,
 }
 
 #[derive(Serialize)]
@@ -166,7 +164,7 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
         warns.sort_by_key(|w| w.severity);
     }
     let inputs = sections::inputs(d)?;
-    let date = today_utc();
+    let date = crate::date::today_utc();
     let payload = sections::payload(d);
     let doc = render::Document {
         title: format!("Balance report — {payload}"),
@@ -237,11 +235,11 @@ pub fn build(d: &ReportData) -> Result<Built, ReportError> {
 /// The banner's sentence: PASS, or FAIL naming the first failing row; a failed
 /// verification says what `verify` found first, since every other number of the report
 /// rests on the installation record it contradicts.
-fn headline(v: &Verdict, verification: Option<&crate::balance::verify::VerificationView>) -> String {
+fn headline(v: &Verdict, verification: Option<&crate::verify::VerificationView>) -> String {
     let Some(first) = v.failures().next() else {
         return "PASS — the recommended configuration meets every requirement".into();
     };
-    if first.key == crate::verdict::INSTALLATION_VERIFIED
+    if first.key == crate::check::verdict::INSTALLATION_VERIFIED
         && let Some(view) = verification
     {
         let top = view

@@ -2,7 +2,7 @@
 //! lists and the sign-off block — rendered to one self-contained HTML file (inline CSS
 //! and SVG, no script, no network) and to Markdown (plots as linked SVG files).
 
-use super::format::esc;
+use crate::format::esc;
 use std::fmt::Write as _;
 
 /// A table as header + rows of cells.

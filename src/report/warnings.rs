@@ -3,10 +3,10 @@
 //!
 //! The library's warnings are sentences; their severity is read from what each says
 //! (the rules below are checked against every warning text the library emits in
-//! `src/measure/` and `src/balance/workflow.rs`, `src/montecarlo/study.rs`).
+//! `src/measure/` and `src/check/workflow.rs`, `src/montecarlo/study.rs`).
 
 use super::render::{ListItem, Severity};
-use crate::balance::workflow::Outcome;
+use crate::check::workflow::Outcome;
 use crate::measure::Measurement;
 use serde::Serialize;
 
@@ -94,7 +94,7 @@ pub fn collect(m: &Measurement, o: &Outcome) -> Vec<Warning> {
 
 /// The verification's warnings: an inconsistent installation (high, with the top
 /// diagnosis), weights too light to verify (low), and `verify`'s own (medium).
-pub fn verification(v: &crate::balance::verify::VerificationView) -> Vec<Warning> {
+pub fn verification(v: &crate::verify::VerificationView) -> Vec<Warning> {
     let mut w: Vec<Warning> = v
         .input_findings
         .iter()

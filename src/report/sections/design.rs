@@ -4,10 +4,10 @@
 use super::{Ctx, section};
 use crate::balance::design::residual_names;
 use crate::balance::hardware::Hardware;
-use crate::balance::workflow::{self, Candidate, Outcome};
+use crate::check::workflow::{self, Candidate, Outcome};
+use crate::format::{pass_fail, pm, sig};
 use crate::mass_properties::Estimate;
 use crate::report::ReportError;
-use crate::report::format::{pass_fail, pm, sig};
 use crate::report::render::{Block, Section, Table, Tone};
 
 pub fn design(c: &Ctx) -> Result<Section, ReportError> {
@@ -25,7 +25,7 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
             sig(hw.targets.ixx_minus_iyy_kg_m2, 2)
         )),
         search_status(o, &hw.check),
-        Block::Para(crate::balance::workflow::RANKING_RULE.into()),
+        Block::Para(crate::check::workflow::RANKING_RULE.into()),
         Block::Table(candidates_table(c)),
         Block::Para(
             "Weights versus residual: the best configuration for each number of weights (design objective; \

@@ -1,8 +1,8 @@
 //! Monte Carlo evidence: histograms, a typical trace, and the statistics tables.
 
 use super::{Ctx, section};
+use crate::format::{interval, pass_fail, summary_cells};
 use crate::report::ReportError;
-use crate::report::format::{interval, pass_fail, summary_cells};
 use crate::report::plot::{Series, histogram_svg, trace_svg};
 use crate::report::render::{Block, Section, Table};
 use crate::stats::{Level, Summary};
@@ -82,7 +82,7 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
             rejected(&o.unbalanced.stats),
             rejected(&o.floor.stats),
             rejected(&best.stats),
-            100.0 * crate::verdict::MAX_REJECTED_SHARE
+            100.0 * crate::montecarlo::study::MAX_REJECTED_SHARE
         )),
         Block::Figure {
             file: "coning_hist.svg".into(),
@@ -120,7 +120,7 @@ fn rejected(stats: &crate::montecarlo::StudyStats) -> String {
 
 /// The floor and the recommendation paired run by run: both at the level with their
 /// intervals, the difference with the paired interval, and why when below the floor.
-fn paired_blocks(f: &crate::balance::check::FloorComparison) -> Vec<Block> {
+fn paired_blocks(f: &crate::check::study::FloorComparison) -> Vec<Block> {
     let p = &f.coning;
     let mut t = Table::new(&["κ_max", &format!("at {} (deg)", p.level.label()), "95 % CI (deg)"]);
     for (name, e) in [
@@ -128,7 +128,7 @@ fn paired_blocks(f: &crate::balance::check::FloorComparison) -> Vec<Block> {
         ("recommended", &p.b),
         ("recommended − floor (paired)", &p.difference),
     ] {
-        t.row(vec![name.into(), crate::report::sig(e.value, 3), interval(&e.ci95)]);
+        t.row(vec![name.into(), crate::format::sig(e.value, 3), interval(&e.ci95)]);
     }
     let mut blocks = vec![
         Block::Para(format!(

@@ -2,10 +2,10 @@
 //! and the uncertainty budget.
 
 use super::{Ctx, section};
+use crate::format::{MISSING, pm, sig};
 use crate::inertia::ELEMENT_NAMES;
 use crate::measure::Measurement;
 use crate::measure::session::Session;
-use crate::report::format::{MISSING, pm, sig};
 use crate::report::render::{Block, Section, Table};
 
 pub fn measurement(c: &Ctx) -> Result<Section, crate::report::ReportError> {

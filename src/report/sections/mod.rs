@@ -21,7 +21,7 @@ pub use verification::verification;
 
 use super::ReportData;
 use super::render::Section;
-use crate::balance::workflow::Candidate;
+use crate::check::workflow::Candidate;
 use crate::stats::Level;
 
 /// What every section reads: the report's data, the recommended candidate and the

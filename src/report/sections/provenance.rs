@@ -2,8 +2,8 @@
 //! of every input file.
 
 use super::{Ctx, section};
+use crate::format::sig;
 use crate::report::ReportError;
-use crate::report::format::sig;
 use crate::report::render::{Block, Section, Table};
 use serde::Serialize;
 use sha2::{Digest, Sha256};

@@ -1,10 +1,10 @@
 //! Summary verdict: one paragraph, the requirement table, the warning list.
 
 use super::{Ctx, section};
-use crate::report::format::{pass_fail, pm, sig};
+use crate::check::verdict::Row;
+use crate::format::{pass_fail, pm, sig};
 use crate::report::render::{Block, Section, Table};
 use crate::report::warnings::{self, Warning};
-use crate::verdict::Row;
 
 pub fn summary(c: &Ctx, warns: &[Warning]) -> Section {
     let mut verdict = Table::new(&["requirement", "recommended configuration", "limit", "verdict"]);
@@ -49,7 +49,7 @@ fn summary_text(c: &Ctx) -> String {
         sig(k_floor, 3),
     );
     if let Some(f) = &o.floor_comparison {
-        // NOTE: floor and candidate run on common random numbers (src/balance/check.rs),
+        // NOTE: floor and candidate run on common random numbers (src/check/study.rs),
         // so their difference has the paired runs' interval, not the two studies' own.
         t.push_str(&format!(" Paired run by run, {}.", f.describe()));
         if let Some(why) = f.explanation() {

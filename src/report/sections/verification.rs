@@ -1,13 +1,13 @@
 //! Verification of the installation: the report's session (measured after the
 //! installation) against the prediction from the before session plus the installation
 //! record — the same comparison, test and diagnosis as `spinbal verify`
-//! ([`crate::balance::verify::verify`], docs/balancing.md "Verification after
+//! ([`crate::verify::verify`], docs/balancing.md "Verification after
 //! installation").
 
 use super::{Ctx, section};
-use crate::balance::verify::VerificationView;
-use crate::report::format::{pm, sig};
+use crate::format::{pm, sig};
 use crate::report::render::{Block, Section, Table, Tone};
+use crate::verify::VerificationView;
 
 pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
     let mut s = section("verification");

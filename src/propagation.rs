@@ -157,7 +157,7 @@ pub fn summarize(samples: Vec<DVector<f64>>) -> MonteCarlo {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::montecarlo::run_rng;
+    use crate::random::run_rng;
 
     #[test]
     fn linear_propagation_of_a_product_matches_gum_formula() {

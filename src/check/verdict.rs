@@ -11,6 +11,7 @@ use crate::balance::hardware::Targets;
 use crate::mass_properties::Estimate;
 use crate::montecarlo::StudyStats;
 use crate::montecarlo::scenario::Requirements;
+use crate::montecarlo::study::{MAX_QUAT_NORM_DRIFT, MAX_REJECTED_SHARE};
 use serde::Serialize;
 
 /// How a row's value is compared with its limit.
@@ -90,7 +91,7 @@ impl Row {
     /// The value as a person reads it: `1.25580 ± 0.00057`, `1.92°`, `42.75 g`,
     /// `+0.15` (a residual in tolerances). Every output that prints a row uses this.
     pub fn value_text(&self) -> String {
-        use crate::report::{pm, sig};
+        use crate::format::{pm, sig};
         let unit = self.unit_symbol();
         match (self.unit, self.u) {
             ("flag", _) => (if self.value >= 1.0 { "yes" } else { "no" }).into(),
@@ -262,19 +263,6 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
         ),
     ]
 }
-
-/// Largest share of non-physical mass-property draws a study may reject.
-// NOTE: 0.1 %: cutting 0.1 % from one tail of a normal moves its 99.7 % quantile from
-// 2.75 σ to 2.65 σ (0.1 σ, the worst case); 1 % would move it 0.52 σ, and the rejected
-// draws are the near-degenerate tensors κ's tail comes from. The thesis' and the
-// example's studies reject none. docs/balancing.md, "Monte Carlo draws".
-pub const MAX_REJECTED_SHARE: f64 = 0.001;
-
-/// Largest quaternion norm drift of a study whose angles count (the verdict row).
-// NOTE: 1 %: the attitude integration has failed, not merely lost digits. RK4's drift
-// over N steps is about N (ωh/2)⁶/144: with dt_s = 1 ms and 5 s it is ~5e-4 at 50 Hz
-// (valid, warned) and ~0.03 at 100 Hz; every shipped scenario drifts 2–3.5e-12.
-pub const MAX_QUAT_NORM_DRIFT: f64 = 1e-2;
 
 /// The mass-property rows: both inertia ratios with their propagated u, and every
 /// residual against its tolerance (scaled: 1 = the tolerance).

@@ -2,14 +2,14 @@
 //! the interface contract (README, "Commands and their JSON") plus extras. The CLI,
 //! the report's `report.json` and `demo` serialise these; nothing reads them back.
 
-use super::design::{SearchStats, residual_names};
-use super::hardware::{Hardware, Targets};
-use super::sheet::ActionKind;
 use super::workflow::{Candidate, Outcome};
+use crate::balance::design::{SearchStats, residual_names};
+use crate::balance::hardware::{Hardware, Targets};
+use crate::balance::sheet::ActionKind;
+use crate::check::verdict::Verdict;
 use crate::inertia::ELEMENT_NAMES;
 use crate::mass_properties::{Estimate, Uncertain};
 use crate::stats::Summary;
-use crate::verdict::Verdict;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -71,7 +71,7 @@ pub struct FloorView<'a> {
     pub versus_recommended: Option<FloorComparisonView>,
 }
 
-/// [`crate::balance::check::FloorComparison`] for JSON: `floor`, `recommended` and
+/// [`crate::check::study::FloorComparison`] for JSON: `floor`, `recommended` and
 /// `difference` (recommended − floor) each `{value, ci95: {lo, hi}}` in degrees.
 #[derive(Debug, Serialize)]
 pub struct FloorComparisonView {

@@ -2,16 +2,16 @@
 //! candidates → uncertainty-aware prediction → Monte Carlo check of the unbalanced
 //! payload, the measurement floor and every candidate → ranking and advice.
 
-use super::check::{FloorComparison, RunValues, check_values, required_uncertainty_factor};
-use super::design::{Configuration, Continuous, DesignError, FrontPoint, Limit, Problem, SearchStats};
-use super::hardware::Hardware;
-use super::predict::predict;
-use super::sheet::{Action, actions};
+use super::study::{FloorComparison, RunValues, check_values, required_uncertainty_factor};
+use crate::balance::design::{Configuration, Continuous, DesignError, FrontPoint, Limit, Problem, SearchStats};
+use crate::balance::hardware::Hardware;
+use crate::balance::predict::predict;
+use crate::balance::sheet::{Action, actions};
+use crate::check::verdict::{self, Installation, Verdict};
 use crate::mass_properties::{Covariance, Estimate, MassProperties};
 use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
 use crate::montecarlo::StudyStats;
-use crate::verdict::{self, Installation, Verdict};
 
 /// Options of [`run`].
 #[derive(Debug, Clone)]
@@ -37,7 +37,7 @@ pub struct Candidate {
     pub stats: StudyStats,
     /// Per-run (κ_max, β_max), for histograms.
     pub values: RunValues,
-    /// The one verdict ([`crate::verdict::configuration`]).
+    /// The one verdict ([`crate::check::verdict::configuration`]).
     pub verdict: Verdict,
     /// What the technician does to get here from the installed weights (every weight
     /// an addition for a new design).
@@ -64,7 +64,10 @@ impl Candidate {
             if w == 1 { "" } else { "s" },
             self.config.weights_mass_kg * 1e3
         );
-        let is_new = self.actions.iter().all(|a| a.kind == super::sheet::ActionKind::Add)
+        let is_new = self
+            .actions
+            .iter()
+            .all(|a| a.kind == crate::balance::sheet::ActionKind::Add)
             && self.actions.len() == self.config.weights.len();
         if is_new {
             return total;
@@ -72,12 +75,12 @@ impl Candidate {
         if self.actions.is_empty() {
             return format!("no change: keep the {total} installed");
         }
-        let count = |k: super::sheet::ActionKind| self.actions.iter().filter(|a| a.kind == k).count();
+        let count = |k: crate::balance::sheet::ActionKind| self.actions.iter().filter(|a| a.kind == k).count();
         let mut what = Vec::new();
         for (k, word) in [
-            (super::sheet::ActionKind::Add, "add"),
-            (super::sheet::ActionKind::Replace, "replace"),
-            (super::sheet::ActionKind::Remove, "remove"),
+            (crate::balance::sheet::ActionKind::Add, "add"),
+            (crate::balance::sheet::ActionKind::Replace, "replace"),
+            (crate::balance::sheet::ActionKind::Remove, "remove"),
         ] {
             let n = count(k);
             if n > 0 {
@@ -96,7 +99,7 @@ impl Candidate {
     /// κ at the requirement level with its 95 % interval, in degrees: `1.99 [1.94,
     /// 2.05]` (every candidate table shows this).
     pub fn coning_text(&self, level: crate::stats::Level) -> String {
-        use crate::report::{interval, sig};
+        use crate::format::{interval, sig};
         match &self.versus_first {
             Some(p) => format!("{} {}", sig(p.b.value, 3), interval(&p.b.ci95)),
             None => sig(self.stats.coning_deg.at(level), 3),
@@ -107,7 +110,7 @@ impl Candidate {
     /// beyond the Monte Carlo noise: `+0.031 [0.025, 0.037]`, `−0.002 [−0.004, 0.001]
     /// (noise)`, `— (rank 1)`.
     pub fn versus_first_text(&self) -> String {
-        use crate::report::{interval, sig};
+        use crate::format::{interval, sig};
         match &self.versus_first {
             _ if self.rank == 1 => "— (rank 1)".into(),
             Some(p) => format!(
@@ -139,10 +142,10 @@ pub struct Unbalanced {
 pub struct Floor {
     pub stats: StudyStats,
     /// Per-run (κ_max, β_max): run i saw the same dispersions as run i of every
-    /// candidate ([`super::check`], common random numbers).
+    /// candidate ([`super::study`], common random numbers).
     pub values: RunValues,
     /// The Monte Carlo rows only: the floor is not a configuration
-    /// ([`crate::verdict::study`]).
+    /// ([`crate::check::verdict::study`]).
     pub verdict: Verdict,
     /// Factor by which the measurement uncertainty must shrink for the floor to pass.
     pub required_uncertainty_factor: Option<f64>,
@@ -156,7 +159,7 @@ pub struct Floor {
 pub struct FrontCheck {
     pub point: FrontPoint,
     pub stats: StudyStats,
-    /// The one verdict ([`crate::verdict::configuration`]).
+    /// The one verdict ([`crate::check::verdict::configuration`]).
     pub verdict: Verdict,
 }
 
@@ -209,10 +212,10 @@ impl Outcome {
     }
 
     /// Adds a requirement that holds for the payload as a whole (the verification of
-    /// its installation, [`crate::verdict::installation_verified`]) to every verdict:
+    /// its installation, [`crate::check::verdict::installation_verified`]) to every verdict:
     /// the payload as measured, every candidate and every front point. The ranking is
     /// unchanged: the row is the same for all of them.
-    pub fn require(&mut self, row: &crate::verdict::Row) {
+    pub fn require(&mut self, row: &crate::check::verdict::Row) {
         self.unbalanced.verdict.require(row.clone());
         for c in &mut self.candidates {
             c.verdict.require(row.clone());
@@ -318,7 +321,7 @@ fn design(
              on a machine with the memory, raising it lets the search prove more",
             search.tail_weights,
             search.tail_weights + 1,
-            crate::report::sig(mb, 2),
+            crate::format::sig(mb, 2),
             problem.hw.check.max_table_mb
         ));
     }
@@ -355,12 +358,12 @@ pub fn counted(n: usize, one: &str, many: &str) -> String {
 /// The limit that stopped a search, in words with the key that sets it (the warning's
 /// and the report's): its time limit, its node limit, or beside a trim whose smallest
 /// change meets every tolerance its share of the node limit ([`search_nodes`]).
-pub fn stop_limit(check: &super::hardware::Check, search: &SearchStats, trimmed: bool) -> String {
+pub fn stop_limit(check: &crate::balance::hardware::Check, search: &SearchStats, trimmed: bool) -> String {
     let max_nodes = search_nodes(check.max_nodes, trimmed);
     match search.stopped_by {
         Some(Limit::Time) => format!(
             "time limit ([check] max_search_s = {} s)",
-            crate::error::value_text(check.max_search_s)
+            crate::format::value_text(check.max_search_s)
         ),
         _ if max_nodes < check.max_nodes => format!(
             "node limit beside a trim's proposal ({}, a fifth of [check] max_nodes = {})",
@@ -417,9 +420,9 @@ pub fn ranking_caveat(search: &SearchStats) -> String {
 fn band_excess(search: &SearchStats) -> String {
     format!(
         "linearisation error {} exceeds half the re-evaluation band ({} of {})",
-        crate::report::sig(search.linearisation_error, 2),
-        crate::report::sig(0.5 * search.band, 2),
-        crate::report::sig(search.band, 2)
+        crate::format::sig(search.linearisation_error, 2),
+        crate::format::sig(0.5 * search.band, 2),
+        crate::format::sig(search.band, 2)
     )
 }
 
@@ -442,7 +445,7 @@ pub fn stopped_search_proof(search: &SearchStats, trimmed: bool) -> String {
     } else {
         format!(
             "{subject} is proven within {} of the optimum, not proven best",
-            crate::report::sig(search.proven_gap, 3)
+            crate::format::sig(search.proven_gap, 3)
         )
     };
     if trimmed {
@@ -749,7 +752,7 @@ impl Outcome {
     pub fn design_summary(&self) -> [String; 2] {
         let c = &self.continuous;
         let s = &self.search;
-        let sig = crate::report::sig;
+        let sig = crate::format::sig;
         [
             format!(
                 "Continuous optimum (sequential QP, clarabel): {} {:.2} g{} over {}, objective {} ({} iterations; \

@@ -1,4 +1,4 @@
-//! Number, date and text formatting for every human-readable output: the report, and
+//! Number and text formatting for every human-readable output and error message: the report, and
 //! the terminal tables through `src/cli/output.rs` (`docs/engineer-guide.md` §3).
 
 use crate::stats::{Interval, Summary};
@@ -8,32 +8,17 @@ pub const MISSING: &str = "—";
 /// What a cell shows for NaN or ±∞.
 pub const NOT_FINITE: &str = "not finite";
 
-/// Today's date (UTC) as `YYYY-MM-DD`, from `SOURCE_DATE_EPOCH` if set (reproducible
-/// builds convention), else the system clock.
-pub fn today_utc() -> String {
-    let secs = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|s| s.parse::<u64>().ok())
-        .unwrap_or_else(|| {
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs())
-        });
-    civil_from_days((secs / 86_400) as i64)
-}
-
-/// Proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
-pub fn civil_from_days(z: i64) -> String {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let y = yoe + era * 400;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    format!("{:04}-{:02}-{:02}", if m <= 2 { y + 1 } else { y }, m, d)
+/// A number a file gave, as an error message quotes it: as written for magnitudes from
+/// 10⁻⁷ to 10¹⁶ (`-0.000002`, `0.06`), in exponent form beyond (`1e-300`, not three
+/// hundred digits).
+pub fn value_text(v: f64) -> String {
+    // NOTE: 10⁻⁷ keeps the tolerances of a payload file (2e-6 kg·m²) as a reader writes
+    // them; 10¹⁶ is where Rust's `{:?}` of an f64 switches to exponent form.
+    if v == 0.0 || !v.is_finite() || (1e-7..1e16).contains(&v.abs()) {
+        v.to_string()
+    } else {
+        format!("{v:?}")
+    }
 }
 
 /// "10⁻⁷": a power of ten with a superscript exponent.
@@ -175,11 +160,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn civil_dates() {
-        assert_eq!(civil_from_days(0), "1970-01-01");
-        assert_eq!(civil_from_days(20_799), "2026-12-12");
-        assert_eq!(civil_from_days(11_016), "2000-02-29");
-        assert_eq!(civil_from_days(-1), "1969-12-31");
+    fn numbers_far_from_one_are_quoted_in_exponent_form() {
+        assert_eq!(value_text(1e-300), "1e-300");
+        assert_eq!(value_text(-2e-6), "-0.000002");
+        assert_eq!(value_text(0.06), "0.06");
+        assert_eq!(value_text(3e20), "3e20");
+        assert_eq!(value_text(0.0), "0");
+        assert_eq!(value_text(f64::NAN), "NaN");
     }
 
     #[test]

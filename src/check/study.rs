@@ -4,14 +4,14 @@
 //! are the design, not the noise.
 //!
 //! Common random numbers: run i of every study draws from the streams of (seed, i)
-//! ([`crate::montecarlo::run_rng`], rejected mass-property draws from their own
-//! [`crate::montecarlo::retry_rng`]), the rate, pointing and velocity dispersions are the
+//! ([`crate::random::run_rng`], rejected mass-property draws from their own
+//! [`crate::random::retry_rng`]), the rate, pointing and velocity dispersions are the
 //! hardware's, and the mass-property deviation is the symmetric square root of each
 //! study's covariance times the same normal draws. So run i of the floor and run i of a
 //! candidate see the same dispersed conditions except the mass properties under study,
 //! and [`FloorComparison`] takes their difference run by run.
 
-use super::hardware::Hardware;
+use crate::balance::hardware::Hardware;
 use crate::dynamics::RunSettings;
 use crate::mass_properties::Estimate;
 use crate::montecarlo::dispersion::{DispersionModel, MassModel, MeasuredMassProperties};
@@ -84,7 +84,7 @@ pub fn required_uncertainty_factor(hw: &Hardware, est: &Estimate, runs: u64, see
             covariance: crate::mass_properties::Covariance(est.covariance.0 * (f * f)),
         };
         check(hw, &scaled, runs, seed)
-            .map(|s| crate::verdict::study(&hw.requirements, &s).passes)
+            .map(|s| crate::check::verdict::study(&hw.requirements, &s).passes)
             .unwrap_or(false)
     };
     let (mut lo, mut hi) = (1.0 / 64.0, 1.0);
@@ -131,19 +131,19 @@ impl FloorComparison {
             return None;
         }
         let d = &self.coning.difference;
-        let ci = crate::report::interval(&d.ci95);
+        let ci = crate::format::interval(&d.ci95);
         Some(if self.coning.agree() {
             format!(
                 "the recommendation is below the floor by {}° (paired 95 % CI {ci}°): within the Monte Carlo \
                  noise of the paired runs, so statistically the two are the same",
-                crate::report::sig(-d.value, 2)
+                crate::format::sig(-d.value, 2)
             )
         } else {
             format!(
                 "the recommendation is below the floor by {}° (paired 95 % CI {ci}°, beyond the Monte Carlo noise): \
                  the floor corrects POIs and CoM exactly at the continuous optimum's moments, and a candidate \
                  with other moments (another inertia ratio) can cone less",
-                crate::report::sig(-d.value, 2)
+                crate::format::sig(-d.value, 2)
             )
         })
     }
@@ -155,8 +155,8 @@ impl FloorComparison {
         let f = |e: &crate::stats::Estimated| {
             format!(
                 "{}° {}",
-                crate::report::sig(e.value, 3),
-                crate::report::interval(&e.ci95)
+                crate::format::sig(e.value, 3),
+                crate::format::interval(&e.ci95)
             )
         };
         format!(
@@ -244,7 +244,7 @@ mod tests {
         wide.covariance.0[(2, 2)] = 0.01f64.powi(2);
         let (stats, _) = check_values(&hw, &wide, 200, 5).unwrap();
         assert!(stats.rejected_share() > 0.1, "{}", stats.rejected_share());
-        let v = crate::verdict::study(&hw.requirements, &stats);
+        let v = crate::check::verdict::study(&hw.requirements, &stats);
         assert!(!v.passes && v.row("rejected_draws").is_some_and(|r| !r.passes));
         assert_eq!(stats.non_finite_runs, 0, "a wide but possible covariance still samples");
         let mut absurd = wide.clone();
@@ -252,7 +252,7 @@ mod tests {
         let (stats, values) = check_values(&hw, &absurd, 20, 5).unwrap();
         assert_eq!(stats.non_finite_runs, 20);
         assert!(values.iter().all(|(k, b)| k.is_nan() && b.is_nan()));
-        assert!(!crate::verdict::study(&hw.requirements, &stats).passes);
+        assert!(!crate::check::verdict::study(&hw.requirements, &stats).passes);
         // The untouched estimate rejects nothing and passes this row.
         let (stats, _) = check_values(&hw, &est, 50, 5).unwrap();
         assert_eq!(stats.rejections, 0);

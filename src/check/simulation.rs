@@ -2,10 +2,10 @@
 //! the interface contract (README, "Commands and their JSON") plus extras. The CLI
 //! serialises these; nothing reads them back.
 
-use super::scenario::Requirements;
-use super::study::StudyStats;
+use crate::check::verdict::Verdict;
+use crate::montecarlo::scenario::Requirements;
+use crate::montecarlo::study::StudyStats;
 use crate::stats::Summary;
-use crate::verdict::Verdict;
 use serde::Serialize;
 
 /// `simulate --json`.
