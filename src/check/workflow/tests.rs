@@ -1,0 +1,113 @@
+use super::*;
+use crate::measure::session::LoadOptions;
+use crate::measure::{MeasureOptions, measure};
+use std::path::Path;
+
+/// A complete search whose linearisation error exceeds half its band says that the
+/// exact ranking is not guaranteed, in the same statement as the proof; within the
+/// band it says nothing more.
+#[test]
+fn a_complete_search_names_an_unguaranteed_ranking() {
+    let ok = SearchStats::fixture(true, None, 1e-3, 0.025);
+    assert!(ok.within_half_band());
+    assert_eq!(complete_search_proof(&ok, false), "the candidates proven best");
+    let wide = SearchStats::fixture(true, None, 0.02, 0.025);
+    assert!(!wide.within_half_band());
+    let excess = "linearisation error 0.020 exceeds half the re-evaluation band (0.013 of 0.025)";
+    let t = complete_search_proof(&wide, false);
+    assert_eq!(
+        t,
+        format!("the candidates proven best, but their exact ranking is not guaranteed: {excess}")
+    );
+    let t = complete_search_proof(&wide, true);
+    assert!(
+        t.starts_with(&format!(
+            "its lowest-objective configuration is the proven optimum, but not guaranteed on the exact objective: {excess}; the candidates are the trim's"
+        )),
+        "{t}"
+    );
+}
+
+/// The limit that stopped a search is named with its key, a trim's share with its
+/// count ("1 node", not "1 nodes").
+#[test]
+fn the_stop_limit_names_its_key() {
+    let check = crate::balance::hardware::Check {
+        max_nodes: 5,
+        max_search_s: 2.5,
+        ..Default::default()
+    };
+    let time = SearchStats::fixture(false, Some(Limit::Time), 0.0, 0.025);
+    assert_eq!(
+        stop_limit(&check, &time, false),
+        "time limit ([check] max_search_s = 2.5 s)"
+    );
+    let nodes = SearchStats::fixture(false, Some(Limit::Nodes), 0.0, 0.025);
+    assert_eq!(stop_limit(&check, &nodes, false), "node limit ([check] max_nodes = 5)");
+    assert_eq!(
+        stop_limit(&check, &nodes, true),
+        "node limit beside a trim's proposal (1 node, a fifth of [check] max_nodes = 5)"
+    );
+    assert_eq!(node_count(1), "1 node");
+    assert_eq!(node_count(2), "2 nodes");
+}
+
+/// The two stages are the workflow, and `studies` counts one study per distinct
+/// configuration checked: the front's own points, not its repeats of candidates.
+#[test]
+fn stages_make_the_workflow_and_studies_count_each_configuration_once() {
+    let session = Session::load(Path::new("data/example/session.toml"), &LoadOptions::default()).unwrap();
+    let m = measure(
+        &session,
+        &MeasureOptions {
+            mc_draws: 2000,
+            seed: 1,
+        },
+    )
+    .unwrap();
+    let mut hw = Hardware::load(Path::new("data/example/payload.toml")).unwrap();
+    // NOTE: 20 000 nodes: the proof is not under test. One thread: a search stopped by
+    // its node limit is deterministic there only, and `run` repeats the search.
+    hw.check.max_nodes = 20_000;
+    let opts = Options {
+        candidates: 3,
+        runs: 20,
+        seed: 1,
+        installed: Vec::new(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let (whole, staged) = pool.install(|| {
+        let whole = run(&session, &m, &hw, &opts).unwrap();
+        let designed = design_stage(&m, &hw, &opts).unwrap();
+        (whole, check_stage(&session, &m, &hw, &opts, designed).unwrap())
+    });
+    let checked = |o: &Outcome| {
+        let mut v: Vec<(Vec<usize>, bool, u64)> = (o.candidates.iter())
+            .map(|c| {
+                (
+                    c.config.choice.clone(),
+                    c.passes(),
+                    c.stats.coning_deg.at(hw.requirements.level).to_bits(),
+                )
+            })
+            .collect();
+        v.extend(
+            o.front
+                .iter()
+                .map(|f| (f.point.config.choice.clone(), f.verdict.passes, 0)),
+        );
+        v
+    };
+    assert_eq!(checked(&whole), checked(&staged));
+    assert_eq!(whole.warnings, staged.warnings);
+    let own = (whole.front.iter())
+        .filter(|f| {
+            !whole
+                .candidates
+                .iter()
+                .any(|c| c.config.choice == f.point.config.choice)
+        })
+        .count();
+    assert!(own < whole.front.len(), "the example's front repeats a candidate");
+    assert_eq!(whole.studies(), 2 + whole.candidates.len() + own);
+}

@@ -1,0 +1,238 @@
+//! The hole map: both planes to scale around the holes, weights and labels placed
+//! without overlaps, the 0° clock direction and its sense marked.
+
+use super::*;
+
+/// A hole on the hole map.
+pub struct MapHole<'a> {
+    /// Hole id.
+    pub id: &'a str,
+    /// Position x, y in G (m).
+    pub xy_m: (f64, f64),
+    /// Correction plane: true = upper (z > 0).
+    pub upper: bool,
+    /// Installed mass (kg), 0 if empty.
+    pub mass_kg: f64,
+    /// Label of the installed part.
+    pub part: Option<&'a str>,
+}
+
+/// An axis-aligned box in pixels: x0, y0, x1, y1.
+pub(super) type PxBox = (f64, f64, f64, f64);
+
+pub(super) fn overlaps(a: &PxBox, b: &PxBox) -> bool {
+    a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+}
+
+/// Where a label of `w × h` px goes beside a marker of radius `r` at pixel `p`: along
+/// the unit direction `d` (outward or inward), its near edge `gap + r` from the centre,
+/// pushed further along `d` until it overlaps no box in `taken`. Returns its box.
+pub(super) fn place_label(p: (f64, f64), d: (f64, f64), r: f64, w: f64, h: f64, taken: &[PxBox]) -> PxBox {
+    // NOTE: 4 px between a circle and its label; 3 px steps, at most 12, when crowded.
+    let mut dist = r + 4.0;
+    let mut b = (0.0, 0.0, 0.0, 0.0);
+    for _ in 0..12 {
+        let cx = p.0 + d.0 * dist + d.0 * w / 2.0;
+        let cy = p.1 + d.1 * dist + d.1 * h / 2.0;
+        b = (cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0);
+        if !taken.iter().any(|t| overlaps(&b, t)) {
+            break;
+        }
+        dist += 3.0;
+    }
+    b
+}
+
+/// Top view of both correction planes (upper above lower), installed weights drawn
+/// by mass and labelled beside their circles with hole and part, outward; empty holes
+/// labelled with their id, inward.
+pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotError> {
+    let r_max_m = holes
+        .iter()
+        .map(|h| h.xy_m.0.hypot(h.xy_m.1))
+        .fold(0.0f64, f64::max)
+        .max(1e-3);
+    let m_max = holes.iter().map(|h| h.mass_kg).fold(0.0f64, f64::max).max(1e-9);
+    // NOTE: panels stacked, not side by side, so each ring is ~250 px across at 720 px
+    // width with room for horizontal labels left and right of it.
+    let (title_h, panel_h, panel_title_h) = (34u32, 400u32, 26u32);
+    let (margin, x_area, y_area) = (10u32, 44u32, 60u32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, title_h + 2 * panel_h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err(title))?;
+        let center_top = TextStyle::from(font(TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+        root.draw(&Text::new(
+            title.to_string(),
+            (WIDTH_PX as i32 / 2, title_h as i32 / 2),
+            center_top,
+        ))
+        .map_err(err(title))?;
+        let (_, panels) = root.split_vertically(title_h);
+        let (upper_area, lower_area) = panels.split_vertically(panel_h);
+        for (area, upper, name) in [
+            (upper_area, true, "upper plane (+z), seen from +z"),
+            (
+                lower_area,
+                false,
+                "lower plane (−z), seen from +z — from below it is mirrored",
+            ),
+        ] {
+            let (head, body) = area.split_vertically(panel_title_h);
+            let panel_style = TextStyle::from(font(PANEL_TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+            head.draw(&Text::new(
+                name,
+                (WIDTH_PX as i32 / 2, panel_title_h as i32 / 2),
+                panel_style,
+            ))
+            .map_err(err(title))?;
+            // NOTE: to scale around the holes: the ring with a 90 % margin for labels on
+            // both axes, in a square plot (its width chosen so x and y pixels match);
+            // the convention is written beside it.
+            let square = panel_h - panel_title_h - x_area + y_area;
+            let (body, side) = body.split_horizontally(square);
+            let ry_mm = r_max_m * 1e3 * 1.9;
+            let rx_mm = ry_mm;
+            let side_style = TextStyle::from(font(AXIS_PX)).pos(Pos::new(HPos::Left, VPos::Center));
+            let lines: &[&str] = if upper {
+                &[
+                    "clock angle:",
+                    "0° = +x_G (arrow)",
+                    "counter-clockwise (arc)",
+                    "as seen from +z",
+                ]
+            } else {
+                &[
+                    "clock angle:",
+                    "0° = +x_G (arrow)",
+                    "counter-clockwise (arc)",
+                    "as seen from +z;",
+                    "from below (−z) this plane",
+                    "is mirrored: clockwise",
+                ]
+            };
+            for (k, l) in lines.iter().enumerate() {
+                side.draw(&Text::new(l.to_string(), (40, 40 + 22 * k as i32), side_style.clone()))
+                    .map_err(err(title))?;
+            }
+            let mut chart = ChartBuilder::on(&body)
+                .margin(margin)
+                .x_label_area_size(x_area)
+                .y_label_area_size(y_area)
+                .build_cartesian_2d(-rx_mm..rx_mm, -ry_mm..ry_mm)
+                .map_err(err(title))?;
+            chart
+                .configure_mesh()
+                .x_desc("x_G (mm)")
+                .y_desc("y_G (mm)")
+                .label_style(font(TICK_PX))
+                .axis_desc_style(font(AXIS_PX))
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_label_formatter(&|v| format!("{v:.0}"))
+                .light_line_style(WHITE.mix(0.0))
+                .draw()
+                .map_err(err(title))?;
+            clock_marks(&mut chart, r_max_m * 1e3).map_err(err(title))?;
+            let on_plane: Vec<&MapHole> = holes.iter().filter(|h| h.upper == upper).collect();
+            // Markers first, then labels, so no label is hidden under a circle.
+            let mut marks: Vec<((f64, f64), f64)> = Vec::new();
+            for h in &on_plane {
+                let p = (h.xy_m.0 * 1e3, h.xy_m.1 * 1e3);
+                chart
+                    .draw_series(std::iter::once(Circle::new(p, 4, BLACK.mix(0.5).stroke_width(1))))
+                    .map_err(err(title))?;
+                // NOTE: marker area ∝ mass, so the eye reads mass, not radius.
+                let r = if h.mass_kg > 0.0 {
+                    4.0 + 12.0 * (h.mass_kg / m_max).sqrt()
+                } else {
+                    4.0
+                };
+                if h.mass_kg > 0.0 {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(p, r as i32, PALETTE[1].mix(0.7).filled())))
+                        .map_err(err(title))?;
+                }
+                let (px, py) = chart.backend_coord(&p);
+                marks.push(((px as f64, py as f64), r));
+            }
+            let mut taken: Vec<PxBox> = marks.iter().map(|&((x, y), r)| (x - r, y - r, x + r, y + r)).collect();
+            for (h, &(p, r)) in on_plane.iter().zip(&marks) {
+                let len = h.xy_m.0.hypot(h.xy_m.1);
+                // Outward in pixel space (y grows downwards); a hole at the centre labels to the right.
+                let out = if len > 0.0 {
+                    (h.xy_m.0 / len, -h.xy_m.1 / len)
+                } else {
+                    (1.0, 0.0)
+                };
+                let (text, px, dir, color) = match h.part {
+                    Some(part) if h.mass_kg > 0.0 => (format!("{} {part}", h.id), HOLE_LABEL_PX, out, BLACK),
+                    _ => (
+                        h.id.to_string(),
+                        EMPTY_HOLE_LABEL_PX,
+                        (-out.0, -out.1),
+                        RGBColor(90, 90, 90),
+                    ),
+                };
+                let b = place_label(p, dir, r, text_width_px(&text, px), px * 1.2, &taken);
+                taken.push(b);
+                let style = TextStyle::from(font(px))
+                    .color(&color)
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                let c = (((b.0 + b.2) / 2.0) as i32, ((b.1 + b.3) / 2.0) as i32);
+                root.draw(&Text::new(text, c, style)).map_err(err(title))?;
+            }
+        }
+        root.present().map_err(err(title))?;
+    }
+    Ok(svg)
+}
+
+/// The clock convention drawn inside a hole ring of radius `r_mm`: an arrow along +x
+/// labelled 0°, and an arc with an arrowhead for the sense (counter-clockwise seen
+/// from +z, [`crate::balance::sheet::CLOCK_CONVENTION`]).
+pub(super) fn clock_marks<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    r_mm: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    // NOTE: inside half the ring radius: the empty holes' labels sit just inside the
+    // ring, the weights' outside it.
+    let (len, arc_r) = (0.35 * r_mm, 0.22 * r_mm);
+    let ink = RGBColor(60, 60, 60);
+    chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (len, 0.0)], ink.stroke_width(2)))?;
+    let head = 0.06 * r_mm;
+    chart.draw_series(std::iter::once(Polygon::new(
+        vec![(len + head, 0.0), (len - head, head * 0.6), (len - head, -head * 0.6)],
+        ink.filled(),
+    )))?;
+    let deg = |a: f64| a.to_radians();
+    let arc: Vec<(f64, f64)> = (15..=75)
+        .map(|a| (arc_r * deg(a as f64).cos(), arc_r * deg(a as f64).sin()))
+        .collect();
+    chart.draw_series(LineSeries::new(arc, ink.stroke_width(2)))?;
+    let (ex, ey) = (arc_r * deg(75.0).cos(), arc_r * deg(75.0).sin());
+    // The arrowhead points along the arc's tangent at 75° (counter-clockwise).
+    let (tx, ty) = (-deg(75.0).sin(), deg(75.0).cos());
+    let (nx, ny) = (-ty, tx);
+    chart.draw_series(std::iter::once(Polygon::new(
+        vec![
+            (ex + tx * head, ey + ty * head),
+            (ex - tx * head + nx * head * 0.6, ey - ty * head + ny * head * 0.6),
+            (ex - tx * head - nx * head * 0.6, ey - ty * head - ny * head * 0.6),
+        ],
+        ink.filled(),
+    )))?;
+    let style = TextStyle::from(font(TICK_PX))
+        .color(&ink)
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    chart.draw_series(std::iter::once(Text::new(
+        "0° (+x)",
+        (0.5 * len, -0.12 * r_mm),
+        style.clone(),
+    )))?;
+    chart.draw_series(std::iter::once(Text::new("90°", (0.0, arc_r * 1.25), style)))?;
+    Ok(())
+}
