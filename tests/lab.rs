@@ -653,3 +653,58 @@ fn demo_lab_records_the_shipped_series_and_writes_its_chart() {
     assert!(chart.contains("OUT OF CONTROL"));
     assert_eq!(status(&db)["sessions"], 9);
 }
+
+/// Sessions of two pendulums: `lab status` and `lab chart` refuse to chart them together
+/// and name the ids; `--pendulum` charts one; a session that names no pendulum is
+/// recorded with a warning that it had no control check.
+#[test]
+fn two_pendulums_are_never_charted_together() {
+    let (d, db) = scratch();
+    for p in &lab_sessions()[..3] {
+        let r = run(&["measure", p.to_str().unwrap(), "--lab", &db, "--mc-draws", "0"]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+    }
+    // The same session measured on another pendulum: a copy with another id.
+    let src = lab_sessions()[3].parent().unwrap().to_path_buf();
+    let other = d.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    for e in std::fs::read_dir(&src).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), other.join(e.file_name())).unwrap();
+    }
+    let toml = other.join("session.toml");
+    let text = std::fs::read_to_string(&toml).unwrap();
+    std::fs::write(&toml, text.replace("pendulum_id = \"TP-1\"", "pendulum_id = \"TP-2\"")).unwrap();
+    let r = run(&["measure", toml.to_str().unwrap(), "--lab", &db, "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+
+    let r = run(&["lab", "status", "--lab", &db, "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stdout);
+    let e = &json(&r)["error"]["message"];
+    assert!(
+        e.as_str().unwrap().contains("2 pendulums (TP-1, TP-2)") && e.as_str().unwrap().contains("--pendulum ID"),
+        "{e}"
+    );
+    let r = run(&[
+        "lab",
+        "chart",
+        "--lab",
+        &db,
+        "--out",
+        d.path().join("chart").to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let r = run(&["lab", "status", "--lab", &db, "--pendulum", "TP-1", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(quantity(&json(&r), "stiffness")["n"], 3);
+
+    std::fs::write(&toml, text.replace("pendulum_id = \"TP-1\"\n", "")).unwrap();
+    let r = run(&["measure", toml.to_str().unwrap(), "--lab", &db, "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("no control check: the session names no `[table] pendulum_id`"),
+        "{}",
+        r.stderr
+    );
+}

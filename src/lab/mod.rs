@@ -60,6 +60,13 @@ pub enum LabError {
         #[source]
         source: rusqlite::Error,
     },
+    /// A chart over every session would mix pendulums (each its own stiffness and tares).
+    #[error(
+        "{path}: the lab holds sessions of {} pendulums ({}): their stiffness, empty table and tares are different quantities, so one chart cannot judge them: give --pendulum ID",
+        ids.len(),
+        ids.join(", ")
+    )]
+    MixedPendulums { path: PathBuf, ids: Vec<String> },
     /// A session's date does not order it.
     #[error(
         "{session}: key `session.date` = \"{date}\": the lab database orders sessions by date: write it as YYYY-MM-DD"
@@ -97,7 +104,8 @@ impl LabError {
             | LabError::File { path, .. }
             | LabError::BackupOntoItself { path }
             | LabError::NoWal { path, .. }
-            | LabError::Stored { path, .. } => path,
+            | LabError::Stored { path, .. }
+            | LabError::MixedPendulums { path, .. } => path,
             LabError::SessionDate { session, .. } => session,
         }
     }

@@ -67,10 +67,32 @@ const LATEST: &str = "
     ORDER BY s.date, (SELECT MIN(t.id) FROM session t WHERE t.key = s.key)";
 
 impl Lab {
+    /// The distinct `[table] pendulum_id`s of the recorded sessions, sorted (sessions
+    /// that name none are not counted).
+    pub fn pendulum_ids(&self) -> Result<Vec<String>, LabError> {
+        let err = |e| sqlite_err(&self.path, "cannot read the pendulums", e);
+        let mut stmt = self
+            .conn
+            .prepare("SELECT DISTINCT pendulum_id FROM session WHERE pendulum_id IS NOT NULL ORDER BY pendulum_id")
+            .map_err(err)?;
+        stmt.query_map([], |r| r.get(0))
+            .and_then(Iterator::collect)
+            .map_err(err)
+    }
+
     /// The series of the stiffness (sessions that calibrate), the empty table and every
     /// fixture's tare, in that order (tares by fixture name).
     pub fn series(&self, filter: &Filter) -> Result<Vec<Series>, LabError> {
         let err = |what: &'static str| move |e| sqlite_err(&self.path, what, e);
+        if filter.pendulum_id.is_none() {
+            let ids = self.pendulum_ids()?;
+            if ids.len() > 1 {
+                return Err(LabError::MixedPendulums {
+                    path: self.path.clone(),
+                    ids,
+                });
+            }
+        }
         let mut stmt = self.conn.prepare(LATEST).map_err(err("cannot read the sessions"))?;
         let rows: Vec<LatestSession> = stmt
             .query_map(params![filter.pendulum_id], |r| {
@@ -415,7 +437,18 @@ impl Lab {
         let filter = Filter {
             pendulum_id: r.pendulum_id.clone(),
         };
-        for s in self.series(&filter)? {
+        let series = match self.series(&filter) {
+            Err(LabError::MixedPendulums { ids, .. }) => {
+                w.push(format!(
+                    "no control check: the session names no `[table] pendulum_id`, and the lab holds sessions of {} pendulums ({}), whose stiffness and tares cannot share a chart",
+                    ids.len(),
+                    ids.join(", ")
+                ));
+                return Ok(w);
+            }
+            other => other?,
+        };
+        for s in series {
             let Some(i) = s.points.iter().position(|p| p.key == r.key) else {
                 continue;
             };
