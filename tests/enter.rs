@@ -824,3 +824,31 @@ fn enter_and_measure_cite_the_same_line_for_a_bad_row() {
         }
     }
 }
+
+/// Each orientation's header says how to mount the body: the shaft axis in words, and
+/// the session's `mounting` text when it gives one; `measure` accepts the key.
+#[test]
+fn set_headers_describe_the_mounting() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "axis = [0.7071067812, 0, 0.7071067812]",
+        "axis = [0.7071067812, 0, 0.7071067812]\nmounting = \"on its side, connector up\"",
+    );
+    assert_eq!(run(&["measure", &f.session(), "--mc-draws", "0"]).code, 0);
+    f.filter_periods(|l| l.starts_with("set,"));
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("skip\n".repeat(10) + "quit\n")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("== set \"Ixx\" (6 of 11): body in fixture \"horizontal\", shaft along +x (G) =="),
+        "{text}"
+    );
+    assert!(
+        text.contains("== set \"Axz\" (10 of 11): body in fixture \"45deg\", shaft 45° between +x and +z (G): on its side, connector up =="),
+        "{text}"
+    );
+}

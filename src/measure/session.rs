@@ -157,6 +157,8 @@ struct OrientationSpec {
     #[serde(deserialize_with = "crate::io::exact_array")]
     through_m: [f64; 3],
     axis_u_deg: Option<f64>,
+    /// How the technician mounts the body, in words (`enter` shows it).
+    mounting: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

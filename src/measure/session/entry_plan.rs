@@ -91,10 +91,7 @@ pub fn entry_plan(path: &Path) -> Result<EntryPlan, SessionError> {
         for o in f.orientation.iter().filter(|o| o.fixture == fx.name) {
             push(
                 &o.name,
-                format!(
-                    "body in fixture \"{}\", shaft axis {:?} (G) through {:?} m",
-                    fx.name, o.axis, o.through_m
-                ),
+                mounting_text(o),
                 SetRole::Orientation {
                     fixture: fx.name.clone(),
                 },
@@ -104,7 +101,7 @@ pub fn entry_plan(path: &Path) -> Result<EntryPlan, SessionError> {
     for o in &f.orientation {
         push(
             &o.name,
-            format!("body in fixture \"{}\", shaft axis {:?} (G)", o.fixture, o.axis),
+            mounting_text(o),
             SetRole::Orientation {
                 fixture: o.fixture.clone(),
             },
@@ -139,4 +136,33 @@ pub fn parse_period(cell: &str) -> Result<f64, String> {
         return Err(format!("period = {v} must be positive"));
     }
     Ok(v)
+}
+
+/// What `enter` shows for an orientation set: the fixture, the shaft axis in words and
+/// the session's `mounting` description when it gives one.
+fn mounting_text(o: &OrientationSpec) -> String {
+    let base = format!("body in fixture \"{}\", shaft {} (G)", o.fixture, axis_words(o.axis));
+    match o.mounting.as_deref().map(str::trim) {
+        Some(m) if !m.is_empty() => format!("{base}: {m}"),
+        _ => base,
+    }
+}
+
+/// A shaft axis in words: "along +x", "45° between +x and −z", else its unit direction
+/// to three decimals.
+pub(super) fn axis_words(axis: [f64; 3]) -> String {
+    // NOTE: 1e-6 of a unit vector: sessions type 45° axes to ten digits (0.7071067812).
+    const TOL: f64 = 1e-6;
+    let n = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+    if !(n.is_finite() && n > 0.0) {
+        return format!("{axis:?}");
+    }
+    let u = axis.map(|a| a / n);
+    let name = |i: usize| format!("{}{}", if u[i] < 0.0 { "−" } else { "+" }, ["x", "y", "z"][i]);
+    let along: Vec<usize> = (0..3).filter(|&i| u[i].abs() > TOL).collect();
+    match along.as_slice() {
+        [i] => format!("along {}", name(*i)),
+        [i, j] if (u[*i].abs() - u[*j].abs()).abs() < TOL => format!("45° between {} and {}", name(*i), name(*j)),
+        _ => format!("along ({:.3}, {:.3}, {:.3})", u[0], u[1], u[2]),
+    }
 }

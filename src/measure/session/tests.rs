@@ -149,3 +149,13 @@ fn exclude_syntax() {
     assert_eq!(parse_exclude("tare:45deg:3"), Some(("tare:45deg".into(), 3)));
     assert_eq!(parse_exclude("Ixx"), None);
 }
+
+#[test]
+fn axes_in_words_for_the_technician() {
+    use super::entry_plan::axis_words;
+    assert_eq!(axis_words([1.0, 0.0, 0.0]), "along +x");
+    assert_eq!(axis_words([0.0, 0.0, -2.0]), "along −z");
+    assert_eq!(axis_words([0.7071067812, 0.0, 0.7071067812]), "45° between +x and +z");
+    assert_eq!(axis_words([0.0, 0.7071067812, -0.7071067812]), "45° between +y and −z");
+    assert_eq!(axis_words([0.6, 0.8, 0.0]), "along (0.600, 0.800, 0.000)");
+}
