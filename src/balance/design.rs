@@ -1,7 +1,7 @@
 //! Balance design, re-exported from its parts (docs/balancing.md): the problem and its
 //! exact evaluation ([`super::problem`]), the continuous optimum by sequential QP
 //! ([`super::sqp`]), the exact discrete search ([`super::search`], bounds in
-//! [`super::relax`]) and the trim after re-measurement ([`super::trim`]).
+//! its `bounds`) and the trim after re-measurement ([`super::trim`]).
 
 pub use super::problem::{
     Configuration, Continuous, DesignError, HoleOption, Problem, meets_targets, ratio_margins, residual_names,

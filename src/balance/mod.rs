@@ -10,11 +10,9 @@ pub mod hardware;
 pub mod predict;
 pub mod problem;
 pub mod qp;
-mod relax;
 pub mod search;
 pub mod sheet;
 mod sqp;
-mod tail;
 mod trim;
 pub mod update;
 

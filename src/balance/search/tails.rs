@@ -2,7 +2,7 @@
 //!
 //! The search is a meet in the middle. A configuration of k weights at search positions
 //! q₁ < … < q_k is its head (the first h weights, enumerated depth first with the bound
-//! of [`super::relax`]) plus its tail (the last t = k − h ≤ 3 weights). Every tail —
+//! of [`super::bounds`]) plus its tail (the last t = k − h ≤ 3 weights). Every tail —
 //! every combination of t options at t distinct positions — is tabulated once in a
 //! kd-tree, split first by the tail's first position (a head takes only tails after its
 //! last position) and then by its residual step u (scaled), that keeps the smallest tail
@@ -20,7 +20,7 @@
 //! cannot land just anywhere in the residual space, which is the gap between the
 //! relaxation and the discrete optimum (docs/balancing.md).
 
-use super::relax::{Item, NR, Vr, add, dot};
+use super::bounds::{Item, NR, Vr, add, dot};
 
 /// One tail as stored: the flat item index ([`Items`]) of each pick, 6 bytes; its
 /// residual step, cost and mass are recomputed from the items when it is visited
