@@ -16,10 +16,37 @@ pub fn read_text(path: &Path) -> io::Result<String> {
             "is a directory, not a file",
         ));
     }
+    if let Some(kind) = not_regular(path) {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("is {kind}, not a regular file"),
+        ));
+    }
     let bytes = fs::read(path)?;
     let text = String::from_utf8(bytes)
         .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("not UTF-8 text ({e})")))?;
     Ok(text.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(text))
+}
+
+/// What an existing path is when it is not a regular file ("a directory", "a FIFO",
+/// "a device", "a socket"): an input that is one can block a read forever or never
+/// end. `None` for a regular file or a path that does not exist.
+pub fn not_regular(path: &Path) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    let t = fs::metadata(path).ok()?.file_type();
+    if t.is_file() {
+        None
+    } else if t.is_dir() {
+        Some("a directory")
+    } else if t.is_fifo() {
+        Some("a FIFO")
+    } else if t.is_char_device() || t.is_block_device() {
+        Some("a device")
+    } else if t.is_socket() {
+        Some("a socket")
+    } else {
+        Some("not a regular file")
+    }
 }
 
 /// Writes `contents` to `path` atomically: a temporary file beside it is written,

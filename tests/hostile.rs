@@ -790,6 +790,14 @@ fn flag_cases() -> Vec<Case> {
         (s(&["simulate", scen, "--runs", "1"]), vec!["--runs", "at least 2"]),
         (s(&["simulate", scen, "--runs", "0"]), vec!["at least 2"]),
         (s(&["simulate", scen, "--runs", "100000000000000000"]), vec!["at most"]),
+        (
+            s(&["validate", "--monte-carlo", "--runs", "100000000000000000"]),
+            vec!["--runs 100000000000000000", "at most"],
+        ),
+        (
+            s(&["validate", "--monte-carlo", "--runs", "1"]),
+            vec!["--runs 1", "at least 2"],
+        ),
         (s(&["simulate", scen, "--runs", "-5"]), vec!["-5"]),
         (s(&["simulate", scen, "--runs", "abc"]), vec!["--runs"]),
         (

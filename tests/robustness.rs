@@ -1,6 +1,6 @@
 //! Numerical robustness and determinism across thread counts for every subcommand.
 
-use crate::util::{Fixture, json, run, spinbal};
+use crate::util::{Fixture, assert_bad_input, json, run, spinbal};
 
 fn scenario_with(dir: &std::path::Path, body: &str, extra: &str) -> String {
     let p = dir.join("s.toml");
@@ -230,4 +230,77 @@ fn a_calibration_inertia_in_the_wrong_unit_is_warned_about() {
         w.contains("table.stiffness_nm_per_rad = 3100") && w.contains("not N·cm/rad"),
         "{w}"
     );
+}
+
+/// Set names a periods file cannot hold as written are refused in the session, naming
+/// the key, by `measure` and by `enter` before the first reading; the files are left
+/// as they were.
+#[test]
+fn set_names_the_periods_file_would_change_are_refused() {
+    for (name, problem) in [
+        ("empty ", "starts or ends with a space"),
+        ("#empty", "starts with `#`"),
+        ("", "is empty"),
+        ("em,pty", "contains a comma"),
+    ] {
+        let f = Fixture::example();
+        f.replace(
+            "session.toml",
+            "empty_set = \"empty\"",
+            &format!("empty_set = \"{name}\""),
+        );
+        let before = f.read("periods.csv");
+        for cmd in ["measure", "enter"] {
+            let r = run(&[cmd, &f.session()]);
+            assert_bad_input(&r, &["key `table.calibration.empty_set`", problem]);
+        }
+        assert_eq!(f.read("periods.csv"), before);
+    }
+    let f = Fixture::example();
+    f.replace("session.toml", "name = \"Axz\"", "name = \"Axz \"");
+    assert_bad_input(
+        &run(&["measure", &f.session()]),
+        &["key `orientation[4].name`", "space"],
+    );
+}
+
+/// A periods file saved with semicolons or tabs (a spreadsheet in a European locale)
+/// gets a message that names the separator.
+#[test]
+fn a_csv_with_another_separator_names_it() {
+    for (sep, words) in [(";", "semicolons (;)"), ("\t", "tabs")] {
+        let f = Fixture::example();
+        let text = f.read("periods.csv").replace(',', sep);
+        f.write("periods.csv", &text);
+        assert_bad_input(
+            &run(&["measure", &f.session()]),
+            &["periods.csv:1", &format!("separated by {words}, not commas")],
+        );
+    }
+}
+
+/// An input that is a FIFO or a device would block a read forever or never end:
+/// `measure` and `enter` refuse it at once, naming what it is.
+#[test]
+fn inputs_must_be_regular_files() {
+    let f = Fixture::example();
+    let periods = f.path("periods.csv");
+    std::fs::remove_file(&periods).unwrap();
+    let fifo = std::ffi::CString::new(periods.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: a NUL-terminated path this test owns.
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0);
+    for cmd in ["measure", "enter"] {
+        assert_bad_input(
+            &run(&[cmd, &f.session()]),
+            &["periods.csv", "is a FIFO, not a regular file"],
+        );
+    }
+    std::fs::remove_file(&periods).unwrap();
+    std::os::unix::fs::symlink("/dev/full", &periods).unwrap();
+    for cmd in ["measure", "enter"] {
+        assert_bad_input(
+            &run(&[cmd, &f.session()]),
+            &["periods.csv", "is a device, not a regular file"],
+        );
+    }
 }

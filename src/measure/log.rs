@@ -60,6 +60,9 @@ pub enum LogError {
     /// The file has no column for what was asked.
     #[error("{path}: {message}")]
     Columns { path: PathBuf, message: String },
+    /// The path names a directory, FIFO or device, which can block or never end.
+    #[error("{path}: is {kind}, not a regular file: give a file")]
+    NotAFile { path: PathBuf, kind: &'static str },
 }
 
 /// One row of the periods file as read or written.
@@ -185,6 +188,12 @@ fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) ->
 /// Opens (creating it) and locks an append-only file for this process, naming the
 /// holder in the holder file beside it.
 fn lock_file(path: &Path, holder_path: &Path, opener: Opener<'_>) -> Result<File, LogError> {
+    if let Some(kind) = crate::io::not_regular(path) {
+        return Err(LogError::NotAFile {
+            path: path.to_path_buf(),
+            kind,
+        });
+    }
     let file = OpenOptions::new()
         .read(true)
         .append(true)

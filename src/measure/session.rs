@@ -364,8 +364,23 @@ pub(crate) fn column(header: &[String], name: &str, path: &Path) -> Result<usize
     header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
         path: path.to_path_buf(),
         line: 1,
-        message: format!("header has no `{name}` column (found: {})", header.join(", ")),
+        message: match other_separator(header) {
+            Some(sep) => format!(
+                "the header is separated by {sep}, not commas (found: {}): save the file as CSV with commas (a spreadsheet in a European locale writes semicolons)",
+                header.join(", ")
+            ),
+            None => format!("header has no `{name}` column (found: {})", header.join(", ")),
+        },
     })
+}
+
+/// The separator a one-cell header is split by instead of commas, in words.
+fn other_separator(header: &[String]) -> Option<&'static str> {
+    match header {
+        [one] if one.contains(';') => Some("semicolons (;)"),
+        [one] if one.contains('\t') => Some("tabs"),
+        _ => None,
+    }
 }
 
 impl Session {

@@ -122,6 +122,24 @@ pub(super) fn given_stiffness(k: f64, u: Option<f64>, path: &Path) -> Result<Sti
     Ok(Stiffness::Given { k_nm_per_rad: k, u })
 }
 
+/// A period set's name as the CSV's `set` column can hold it: not empty, no space at
+/// either end (a CSV reader trims it), not starting with `#` (the row would be a
+/// comment), and no comma, quote or line break (the cell would need quoting).
+pub(super) fn check_set_name(name: &str, key: &str, path: &Path) -> Result<(), SessionError> {
+    let problem = if name.is_empty() {
+        "is empty: a period set needs a name"
+    } else if name.trim() != name {
+        "starts or ends with a space, which the periods file's `set` cell cannot keep: remove it"
+    } else if name.starts_with('#') {
+        "starts with `#`, which makes every row of that set a comment in the periods file"
+    } else if name.contains([',', '"', '\n', '\r', ';', '\t']) {
+        "contains a comma, semicolon, tab, quote or line break, which a periods file cell cannot hold unquoted"
+    } else {
+        return Ok(());
+    };
+    Err(key_err(path, key, format!("\"{name}\""), problem))
+}
+
 /// `[table.calibration]`: the certified body and its two period sets.
 pub(super) fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<Stiffness, SessionError> {
     if !(c.inertia_kg_m2.is_finite() && c.inertia_kg_m2 > 0.0) {
@@ -146,6 +164,8 @@ pub(super) fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<S
         "table.calibration.inertia_u_kg_m2",
         path,
     )?;
+    check_set_name(&c.empty_set, "table.calibration.empty_set", path)?;
+    check_set_name(&c.loaded_set, "table.calibration.loaded_set", path)?;
     Ok(Stiffness::Calibrated {
         inertia_kg_m2: c.inertia_kg_m2,
         inertia_u_kg_m2: c.inertia_u_kg_m2,
@@ -167,6 +187,7 @@ pub(super) fn check_fixtures(specs: &[FixtureSpec], path: &Path) -> Result<Vec<F
                 "duplicate fixture name",
             ));
         }
+        check_set_name(&fx.tare_set, &format!("fixture[{i}].tare_set"), path)?;
         fixtures.push(Fixture {
             name: fx.name.clone(),
             tare_set: fx.tare_set.clone(),
@@ -198,6 +219,7 @@ pub(super) fn check_orientations(
                 "duplicate orientation name",
             ));
         }
+        check_set_name(&o.name, &format!("orientation[{i}].name"), path)?;
         orientations.push(check_orientation(i, o, fixtures, path, warnings)?);
     }
     if orientations.is_empty() {

@@ -153,9 +153,11 @@ fn exclude_syntax() {
 #[test]
 fn axes_in_words_for_the_technician() {
     use super::entry_plan::axis_words;
+    // As a session types a 45° axis (ten digits), not the exact constant.
+    let h: f64 = "0.7071067812".parse().unwrap();
     assert_eq!(axis_words([1.0, 0.0, 0.0]), "along +x");
     assert_eq!(axis_words([0.0, 0.0, -2.0]), "along −z");
-    assert_eq!(axis_words([0.7071067812, 0.0, 0.7071067812]), "45° between +x and +z");
-    assert_eq!(axis_words([0.0, 0.7071067812, -0.7071067812]), "45° between +y and −z");
+    assert_eq!(axis_words([h, 0.0, h]), "45° between +x and +z");
+    assert_eq!(axis_words([0.0, h, -h]), "45° between +y and −z");
     assert_eq!(axis_words([0.6, 0.8, 0.0]), "along (0.600, 0.800, 0.000)");
 }
