@@ -562,6 +562,12 @@ fn a_ten_times_typo_is_recorded_only_after_an_explicit_yes() {
         "{q}"
     );
     assert!(q.ends_with("record anyway? [y/N]: "), "{q}");
+    // A reading typed at the question is named and the question asked again.
+    let again = d.answer("1.6236");
+    assert!(
+        again.contains("\"1.6236\" is not an answer") && again.ends_with("record anyway? [y/N]: "),
+        "{again}"
+    );
     assert!(d.answer("n").contains("not recorded."));
     d.answer("16.238");
     assert!(d.answer("").contains("not recorded."), "Enter alone means no");

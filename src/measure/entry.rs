@@ -260,12 +260,25 @@ impl Session<'_> {
         Ok(s)
     }
 
-    /// Asks a yes/no question; anything but y/yes (any case), or end of input, is no.
+    /// Asks a yes/no question until it gets y/yes or n/no (any case); an empty answer
+    /// (Enter) or the end of input is no. Anything else — a reading typed too early —
+    /// is named and the question asked again, so no number is ever swallowed.
     fn confirm(&mut self, question: &str) -> Result<bool, EntryError> {
-        write!(self.out, "   {question} — record anyway? [y/N]: ")?;
-        self.out.flush()?;
-        let a = self.read_line()?.unwrap_or_default().to_lowercase();
-        Ok(a == "y" || a == "yes")
+        loop {
+            write!(self.out, "   {question} — record anyway? [y/N]: ")?;
+            self.out.flush()?;
+            let Some(a) = self.read_line()? else {
+                return Ok(false);
+            };
+            match a.trim().to_lowercase().as_str() {
+                "y" | "yes" => return Ok(true),
+                "" | "n" | "no" => return Ok(false),
+                other => writeln!(
+                    self.out,
+                    "   \"{other}\" is not an answer: type y to record the reading above, n (or Enter) to drop it; then type the next reading"
+                )?,
+            }
+        }
     }
 
     /// `saved. n = …` after a reading (`what` = "saved"), or the state after a withdrawal.
