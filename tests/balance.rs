@@ -635,3 +635,18 @@ fn candidates_rank_by_coning_only_beyond_the_paired_noise() {
         }
     }
 }
+
+/// `balance --json` carries the warnings of every stage it ran: the measurement's
+/// (the example's two outliers) before the workflow's.
+#[test]
+fn balance_json_keeps_the_measurements_warnings() {
+    let w: Vec<&str> = example_balance()["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(w.len() >= 2, "{w:#?}");
+    assert!(w[0].contains("periods.csv:75") && w[0].contains("outlier"), "{w:#?}");
+    assert!(w[1].contains("periods.csv:110"), "{w:#?}");
+}

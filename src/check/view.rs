@@ -32,7 +32,8 @@ pub struct OutcomeView<'a> {
     pub installed: Vec<InstalledView<'a>>,
     /// The overall verdict: the recommended candidate's.
     pub passes: bool,
-    pub warnings: &'a [String],
+    /// The measurement's warnings, then the workflow's.
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -350,6 +351,6 @@ pub fn outcome_view<'a>(hw: &'a Hardware, o: &'a Outcome) -> OutcomeView<'a> {
             })
             .collect(),
         passes: o.passes(),
-        warnings: &o.warnings,
+        warnings: o.measurement_warnings.iter().chain(&o.warnings).cloned().collect(),
     }
 }

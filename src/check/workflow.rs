@@ -174,7 +174,11 @@ pub struct Outcome {
     pub candidates: Vec<Candidate>,
     /// The weights-versus-residual front, each point checked (empty for a trim).
     pub front: Vec<FrontCheck>,
+    /// The workflow's own warnings (search, checks, advice).
     pub warnings: Vec<String>,
+    /// The measurement's warnings, which every view of the outcome repeats beside the
+    /// workflow's: a warning of a stage the command ran is never dropped.
+    pub measurement_warnings: Vec<String>,
     /// The floor against the recommended candidate, paired run by run (`None` without
     /// a candidate).
     pub floor_comparison: Option<FloorComparison>,
@@ -736,6 +740,7 @@ pub fn check_stage(
         candidates,
         front,
         warnings,
+        measurement_warnings: m.warnings.clone(),
         floor_comparison,
         measured,
         trimming,
