@@ -119,3 +119,58 @@ fn report_measurement_section_shows_the_prior() {
         assert!(md.contains(expect), "{session}: {expect}");
     }
 }
+
+/// A fused CAD entry the measurement contradicts (|E_n| > 3) fails the verdict of
+/// `balance --strict` (exit 1, the `prior_agrees` row), and its warning is in the JSON
+/// warnings; an agreeing prior passes the same row.
+#[test]
+fn a_fused_prior_the_measurement_contradicts_fails_the_verdict() {
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let balance = |session: &str| {
+        run(&[
+            "balance",
+            f.path(session).to_str().unwrap(),
+            "--payload",
+            f.path("payload.toml").to_str().unwrap(),
+            "--runs",
+            "200",
+            "--candidates",
+            "1",
+            "--mc-draws",
+            "0",
+            "--strict",
+            "--json",
+        ])
+    };
+    let prior_row = |v: &serde_json::Value| {
+        v["candidates"][0]["verdict"]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["key"] == "prior_agrees")
+            .cloned()
+            .expect("a prior_agrees row")
+    };
+    let r = balance("session-cad.toml");
+    let v = json(&r);
+    assert_eq!(prior_row(&v)["passes"], true, "{}", r.stderr);
+
+    // Izz of the CAD model 9 % high: fused, and 4–5 σ from the measurement.
+    f.replace("session-cad.toml", "0.013255, 0.000013", "0.014500, 0.000013");
+    let r = balance("session-cad.toml");
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let v = json(&r);
+    let row = prior_row(&v);
+    assert_eq!(row["passes"], false, "{row}");
+    assert!(row["value"].as_f64().unwrap() > 3.0, "{row}");
+    assert!(
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("Izz") && w.as_str().unwrap().contains("and it was fused")),
+        "{:#?}",
+        v["warnings"]
+    );
+}

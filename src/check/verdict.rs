@@ -9,6 +9,7 @@
 use crate::balance::design::{residual_names, residuals};
 use crate::balance::hardware::Targets;
 use crate::mass_properties::Estimate;
+use crate::measure::prior::EN_FLAG;
 use crate::montecarlo::StudyStats;
 use crate::montecarlo::scenario::Requirements;
 use crate::montecarlo::study::{MAX_QUAT_NORM_DRIFT, MAX_REJECTED_SHARE};
@@ -192,6 +193,25 @@ pub fn installation_verified(consistent: bool) -> Row {
         Relation::AtLeast,
         1.0,
         "flag",
+    )
+}
+
+/// Key of the prior row.
+pub const PRIOR_AGREES: &str = "prior_agrees";
+
+/// The row of a measurement fused with a CAD prior (`[prior] use`): every fused entry
+/// agrees with what was measured, |E_n| ≤ [`EN_FLAG`]. A fused entry the measurement
+/// contradicts fails the verdict whatever the Monte Carlo says: the design would then
+/// balance the CAD model, not the payload.
+pub fn prior_agrees(largest_fused_en: f64) -> Row {
+    Row::new(
+        PRIOR_AGREES,
+        "fused CAD prior agrees with the measurement (largest |E_n|)".into(),
+        largest_fused_en,
+        None,
+        Relation::AtMost,
+        EN_FLAG,
+        "",
     )
 }
 

@@ -732,7 +732,7 @@ pub fn check_stage(
             warnings.push(format!("recommended candidate check: {w}"));
         }
     }
-    Ok(Outcome {
+    let mut outcome = Outcome {
         continuous,
         search,
         unbalanced,
@@ -748,7 +748,11 @@ pub fn check_stage(
         installed: problem.installed.clone(),
         runs: opts.runs,
         seed: opts.seed,
-    })
+    };
+    if let Some(en) = m.prior.as_ref().and_then(|p| p.largest_fused_en()) {
+        outcome.require(&verdict::prior_agrees(en));
+    }
+    Ok(outcome)
 }
 
 impl Outcome {

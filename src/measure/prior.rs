@@ -354,6 +354,19 @@ pub struct PriorSummary {
     pub flagged: Vec<String>,
 }
 
+impl PriorSummary {
+    /// The largest |E_n| of an entry the measurement fused (`None` when no fused entry
+    /// has a CAD value): above [`EN_FLAG`] the fused result rests on a prior the
+    /// measurement contradicts (docs/measurement.md, "CAD prior").
+    pub fn largest_fused_en(&self) -> Option<f64> {
+        self.rows
+            .iter()
+            .filter(|r| r.used)
+            .filter_map(|r| r.en.map(f64::abs))
+            .reduce(f64::max)
+    }
+}
+
 /// Builds the side-by-side summary.
 pub fn summarize(
     prior: &Prior,

@@ -22,8 +22,11 @@ pub struct Warning {
 /// (phrase, severity): the first phrase a warning contains decides; else medium.
 // NOTE: high = the numbers may be wrong (inconsistent data, an unstable spin axis,
 // non-finite runs); medium = a stated limitation; low = information.
-const RULES: [(&str, Severity); 20] = [
+const RULES: [(&str, Severity); 21] = [
     ("inconsistent", Severity::High),
+    // A fused CAD entry the measurement contradicts (src/measure/tensor/results.rs):
+    // the verdict fails on it (`prior_agrees`).
+    ("and it was fused", Severity::High),
     ("too many non-physical", Severity::High),
     // The lab database (src/lab/view.rs): a drifted pendulum or fixture, an expired
     // certificate.
