@@ -154,8 +154,30 @@ fn balance_and_report_are_identical_for_1_2_and_4_threads() {
     assert_eq!(r2.code, 0, "{}", r2.stderr);
     assert_eq!(r4.code, 0, "{}", r4.stderr);
     let (two, four) = (read(d2.path()), read(d4.path()));
-    assert_eq!(*one, two["balance"], "balance on 1 thread vs the demo's on 2");
-    assert_eq!(*one, four["balance"], "balance on 1 thread vs the demo's on 4");
+    // The measurement's warnings name each run's own copy of periods.csv: compared
+    // without the directory.
+    let without_dirs = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        for w in v["warnings"].as_array_mut().unwrap() {
+            let t = w.as_str().unwrap();
+            *w = serde_json::Value::from(
+                t.rsplit_once("periods.csv")
+                    .map_or(t.to_string(), |(_, r)| r.to_string()),
+            );
+        }
+        v
+    };
+    let one = &without_dirs(one);
+    assert_eq!(
+        *one,
+        without_dirs(&two["balance"]),
+        "balance on 1 thread vs the demo's on 2"
+    );
+    assert_eq!(
+        *one,
+        without_dirs(&four["balance"]),
+        "balance on 1 thread vs the demo's on 4"
+    );
     // The rest of report.json, but for the input paths (each demo's are its copies).
     for k in ["verdict", "trace_run"] {
         assert_eq!(two[k], four[k], "report.json {k}: 2 vs 4 threads");
