@@ -95,8 +95,8 @@ pub fn editor_line(text: &str, byte: usize) -> u64 {
 }
 
 /// The line breaks of a text, indexed once so that the line of every record of a file
-/// costs a binary search, not a count from the start ([`editor_line`]'s rules; a
-/// 44 000-row holes.csv spent 75 % of its reading counting).
+/// costs a binary search, not a count from the start ([`editor_line`]'s rules; counting
+/// from the start makes reading a file quadratic in its length).
 pub struct EditorLines {
     /// Byte offset where each line break starts (the `\r` of a `\r\n`).
     breaks: Vec<usize>,
@@ -265,7 +265,7 @@ pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
 
 /// The file in an output directory that lists the files spinbal wrote there, one path
 /// relative to the directory per line (`inputs/session.toml`). A line naming a directory
-/// (a manifest written before 2026-12-17) owns all of it.
+/// owns all of it, so that manifests that list directories stay readable.
 pub const SET_MANIFEST: &str = ".spinbal-set";
 
 /// The files under `root/rel` as paths relative to `root` (`rel` itself for a file).

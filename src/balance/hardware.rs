@@ -152,8 +152,9 @@ fn d_seed() -> u64 {
 fn d_pos_u() -> f64 {
     1e-4
 }
-// NOTE: 25 million head nodes of the exact search; the shipped example needs 1.8 million
-// to prove its K best, the 80-hole stress layout 18.3 million (docs/performance.md). A
+// NOTE: 25 million head nodes of the exact search: enough for the shipped example and
+// the 80-hole stress layout to prove their K best (docs/performance.md, "Current
+// figures"). A
 // search that completes gives the same candidates on any machine and thread count; one
 // stopped by a limit does so on one thread only. The 60 s wall-time limit is a safety net.
 fn d_nodes() -> usize {
@@ -163,9 +164,9 @@ fn d_search_s() -> f64 {
     60.0
 }
 // NOTE: 512 MB: 40 holes with 6 parts each make 2.1e6 tails of three weights (42 MB),
-// 80 holes 17.7e6 (462 MB; three-weight tails cut the 80-hole search from beyond 2e8
-// head nodes to 1.8e7, docs/performance.md); 160 holes would need 3.8 GB and get
-// two-weight tails unless the limit is raised.
+// 80 holes 17.7e6 (462 MB), and three-weight tails are what lets the 80-hole search
+// complete (docs/performance.md, "Compact tail tables"); 160 holes would need 3.8 GB
+// and get two-weight tails unless the limit is raised.
 fn d_table_mb() -> f64 {
     512.0
 }

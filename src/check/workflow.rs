@@ -252,8 +252,8 @@ fn problem<'a>(measured: &Estimate, hw: &'a Hardware, opts: &Options) -> Problem
 /// trim whose smallest change meets every tolerance (the candidates do not depend on the
 /// search then).
 fn search_nodes(max_nodes: usize, trimmed: bool) -> usize {
-    // NOTE: a fifth: the shipped mirror installation's trim searched 25 million nodes
-    // (28 s) to the same proposal; 5 million (about 6 s) still state the optimum's gap.
+    // NOTE: a fifth: beside such a trim the whole limit only spends time reaching the
+    // same proposal, and a fifth of it still states the optimum's gap.
     if trimmed { (max_nodes / 5).max(1) } else { max_nodes }
 }
 

@@ -39,9 +39,9 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
 
 /// Prints one JSON document with its keys sorted at every level.
 // NOTE: the documents of `measure`, `simulate`, `validate`, `plan`, `template`, `bench`,
-// `completions` and `demo` were first written with `json!` (a `serde_json::Value`,
-// whose maps sort their keys); printing their typed views through a `Value` keeps them
-// byte-identical for scripts that compare them.
+// `completions` and `demo` have their keys sorted at every level, which scripts that
+// compare them byte for byte rely on; a `serde_json::Value`'s maps sort their keys, so
+// printing the typed views through one keeps that order whatever their field order.
 pub fn print_json_sorted<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     print_json(&serde_json::to_value(value)?)
 }

@@ -202,8 +202,8 @@ pub fn step_count(t0: f64, t_final: f64, dt: f64) -> usize {
 /// CPU with FMA the copy with `fma` enabled runs each `mul_add` of the step and of the
 /// model as one instruction, and of `observe` too where the closure is
 /// `#[inline(always)]` (`run_extremes`, `trace_rotational`); the plain copy calls
-/// compiler-builtins' `fma` for each (1.7–3.1× the time of the scalar runs;
-/// docs/performance.md, "Fused multiply-adds on every path"). Both round every fused
+/// compiler-builtins' `fma` for each, which is much slower (docs/performance.md, "Fused
+/// multiply-adds on every path"). Both round every fused
 /// operation once, so they give the same bits (test
 /// `both_copies_of_propagate_give_the_same_bits`).
 pub fn propagate<const N: usize, F: OdeSystem<N>>(

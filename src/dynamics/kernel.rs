@@ -8,9 +8,10 @@
 //! (`spinbal --kernel`, `SPINBAL_KERNEL`), e.g. for testing and for `spinbal bench`.
 //!
 //! NOTE: "fastest" is measured, not "widest": on the build machine (Intel Xeon with
-//! AVX-512) the AVX2 copy needs about half the CPU time of the AVX-512 copy (0.11–0.14
-//! vs 0.23–0.27 CPU s for 2000 runs; docs/performance.md), so `auto` prefers AVX2,
-//! then AVX-512, then the baseline.
+//! AVX-512) the AVX2 copy is the faster one, since these cores issue more 256-bit than
+//! 512-bit floating-point operations per cycle and the wider copy spills more
+//! (docs/performance.md, "Kernel paths"), so `auto` prefers AVX2, then AVX-512, then
+//! the baseline.
 //!
 //! All paths give **bit-identical** results: each lane performs the same IEEE-754
 //! operations (add, sub, mul, fused multiply-add, div, sqrt, min, max — all correctly
@@ -22,14 +23,13 @@
 //! once, correctly, wherever it is computed, so the kernel's arithmetic gives the same
 //! bits on every path and does not depend on the CPU. (What feeds it need not: the
 //! dispersions and the Kepler cases call libm's `sin`, `cos`, `exp` and `log`, which
-//! glibc picks per CPU, as before.) The AVX2 and AVX-512 copies enable and require
-//! `fma` and run one instruction per fused operation: 23 % less CPU time than with
-//! separate multiplications and additions (0.0378–0.0381 against 0.0494–0.0497 s per
-//! thesis study on one thread; docs/performance.md, "Fused multiply-adds on every
+//! glibc picks per CPU.) The AVX2 and AVX-512 copies enable and require `fma` and run
+//! one instruction per fused operation, which takes less CPU time than separate
+//! multiplications and additions (docs/performance.md, "Fused multiply-adds on every
 //! path"). The baseline copy has no FMA instruction: it calls compiler-builtins' `fma`
 //! for each one, which uses the CPU's FMA or FMA4 where there is one and an exact
-//! software fallback otherwise. Forced on this machine it takes 1.08 s per study against
-//! 0.116 s before the change. `auto` takes it only on x86-64 CPUs without AVX2 + FMA
+//! software fallback otherwise, and is therefore much slower (same section): `auto`
+//! takes it only on x86-64 CPUs without AVX2 + FMA
 //! ([`Kernel::fma_by_call`]). The scalar propagation has its own FMA copy
 //! ([`crate::dynamics::integrator::propagate`]). Rust never contracts `a * b + c` on its own, so
 //! every other product and sum is rounded separately on every path too.
@@ -40,25 +40,21 @@ use thiserror::Error;
 
 /// Runs per batch on the baseline (SSE2) path.
 ///
-/// NOTE: 8 lanes = 4 SSE2 registers per state variable; measured fastest on the 2-core
-/// build machine (thesis study wall time 4: 0.075 s, 8: 0.056 s, 16: 0.076 s; CPU s for
-/// 2000 runs 4: 0.41, 8: 0.28–0.38, 16: 0.33–0.41; docs/performance.md), before the
-/// fused multiply-adds; the path is now bound by its `fma` calls (module docs) and the
-/// count was not re-measured.
+/// NOTE: 8 lanes = 4 SSE2 registers per state variable, the fastest count measured on
+/// this path (docs/performance.md, "Kernel paths", which names the kernel it was
+/// measured on); the path's time goes mostly to its `fma` calls (module docs).
 pub const BASELINE_LANES: usize = 8;
 
 /// Runs per batch on the AVX2 path.
 ///
-/// NOTE: 8 lanes = 2 ymm registers per state variable; measured fastest (CPU s for
-/// 2000 thesis runs on 1 thread: 4 lanes 0.24, 8 lanes 0.11–0.14, 16 lanes 0.20,
-/// 32 lanes 0.23; docs/performance.md).
+/// NOTE: 8 lanes = 2 ymm registers per state variable, the fastest count measured
+/// (docs/performance.md, "Kernel paths" and "What makes it fast").
 pub const AVX2_LANES: usize = 8;
 
 /// Runs per batch on the AVX-512 path.
 ///
-/// NOTE: 8 lanes = 1 zmm register per state variable; measured fastest (CPU s for
-/// 2000 thesis runs on 1 thread: 4 lanes 0.35, 8 lanes 0.23–0.27, 16 lanes 0.34–0.43,
-/// 32 lanes 0.23–0.31; docs/performance.md).
+/// NOTE: 8 lanes = 1 zmm register per state variable, the fastest count measured
+/// (docs/performance.md, "Kernel paths").
 pub const AVX512_LANES: usize = 8;
 
 /// One compiled path of the batched kernel.

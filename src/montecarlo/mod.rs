@@ -7,8 +7,9 @@ pub mod scenario;
 pub mod study;
 
 /// Most runs one study may have.
-// NOTE: 1e8 runs keep 1.6 GB of (κ, β) for the percentiles and take ~40 min on two
-// cores: beyond that, run the study in pieces with `simulate --first-run`.
+// NOTE: 1e8 runs keep 1.6 GB of (κ, β) for the percentiles, and the time grows
+// linearly with the runs (docs/performance.md, "Scaling: runs, wall time and memory"):
+// beyond that, run the study in pieces with `simulate --first-run`.
 pub const MAX_RUNS: u64 = 100_000_000;
 
 /// Checks a run count: at least 2 (a standard deviation), at most [`MAX_RUNS`].

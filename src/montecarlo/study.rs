@@ -247,7 +247,7 @@ impl Study {
         range: Range<u64>,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Vec<RunRecord> {
-        // NOTE: chunks of 64 runs (~5 ms of work) keep progress reporting and rayon's
+        // NOTE: chunks of 64 runs (milliseconds of work) keep progress reporting and rayon's
         // scheduling overhead negligible without starving the second core; 64 is a
         // multiple of every path's lane count.
         const CHUNK: u64 = 64;

@@ -293,9 +293,9 @@ fn vertex(steps: &Steps, left: usize, scratch: &mut [(f64, usize, usize)]) -> Op
 
 /// Moves the `left` smallest entries (by value) of `scratch` to its front, in ascending
 /// order; the earlier entry wins a tie. `left` ≤ 12 or so and about 40 entries here: an
-/// insertion into a sorted front, which rejects most entries with one comparison, takes
-/// a fifth of `select_nth_unstable_by`'s time (the selection was a fifth of the heavy
-/// search's profile).
+/// insertion into a sorted front, which rejects most entries with one comparison, is
+/// cheaper than `select_nth_unstable_by` at these sizes, and the selection is a large
+/// part of the search's time (docs/performance.md, "Cheaper bounds and a better start").
 pub(super) fn smallest_first<T: Copy>(scratch: &mut [(f64, T, T)], left: usize) {
     let n = scratch.len();
     if left == 0 || n == 0 {
@@ -370,7 +370,7 @@ fn best_nu(steps: &Steps, next: usize, left: usize, z: &Vr, room_kg: f64, nu0: f
     // bracket meet at ν* with the value `upper`, an upper bound on max h. Evaluating at
     // ν* either attains it (ν* is a maximiser) or gives a new line that narrows the
     // bracket; a piecewise-linear h has finitely many pieces, so this ends at a kink,
-    // typically within a few evaluations where bisection took 24.
+    // typically within a few evaluations, far fewer than bisection needs.
     // NOTE: stop once the best value is within 1e-12 absolute + 1e-10 relative of the
     // upper bound (below the Frank–Wolfe gap tolerance), or after 40 cuts.
     let tol = |h: f64| 1e-12 + 1e-10 * h.abs();

@@ -160,8 +160,9 @@ impl Budget {
     }
 }
 
-/// NOTE: the shared count and the clock are read every 64 nodes of a thread (a node
-/// costs ≥ 1 µs, a read ~25 ns).
+/// NOTE: the shared count and the clock are read every 64 nodes of a thread: a read
+/// costs a small fraction of a node, so 64 nodes make it negligible, and a thread
+/// passes the node limit by at most 64 nodes.
 const LOOK_EVERY: usize = 64;
 
 /// The visitor of one head's tail query: every tail below the threshold completes the
@@ -211,7 +212,8 @@ impl Problem<'_> {
         let best = st.pool.leaves.first().map_or(f64::INFINITY, |l| l.lin);
         // An invalid configuration (over the weight count or the budget with the
         // installed weights, or below an inertia ratio) is not improved: with installed
-        // weights most heads are, and improving each cost ~1 ms.
+        // weights most heads are, and improving each would take most of the search's
+        // time (docs/performance.md, "The budget in the bound").
         let Some(leaf) = self.leaf(opts, sp, fixed, lin) else {
             return;
         };
@@ -450,10 +452,8 @@ impl Problem<'_> {
         // NOTE: the first child first, down to 3 weights, and only then its siblings
         // from the pool it leaves: the best configurations lie mostly under the lowest
         // bounds, and siblings searched alongside it (each from the pool as it was)
-        // could not prune on what it finds. On the heavy case's K = 1 proof, 33.8 M head
-        // nodes become 26.1 M. The depth, measured with the incumbent's count searched
-        // first: 25.6 M at 1, 22.0 M at 2, 20.7 M at 3 and the same at 5 and 8
-        // (docs/performance.md, "The leftmost path first").
+        // could not prune on what it finds. Deeper than 3 weights saves no further
+        // nodes (docs/performance.md, "The leftmost path first").
         let mut first_open = None;
         if live.first().is_some_and(|k| k.fixed.len() <= LEFTMOST_DEPTH) {
             let first = live.remove(0);
@@ -463,9 +463,9 @@ impl Problem<'_> {
         }
         let fork = st.fork();
         // NOTE: the threads take the children in order, each the next one left
-        // (`par_bridge`), so the largest subtrees (the first positions) start first: on
-        // the heavy case's proof the first child holds 29–69 % of a count's nodes, and
-        // rayon's halving split had left one thread idle behind it. What each branch
+        // (`par_bridge`), so the largest subtrees (the first positions) start first: the
+        // first child holds a large share of a count's nodes, and rayon's halving split
+        // would leave one thread idle behind it. What each branch
         // explores does not depend on which thread runs it, and the branches are merged
         // in order, so the results and counts are unchanged (docs/performance.md,
         // "The children in order").
@@ -631,8 +631,9 @@ impl Problem<'_> {
 
     /// Tail tables of their own for a count narrowed to the positions of `c` (compact),
     /// when they hold at most half the tails of the full `tails`.
-    // NOTE: half: tighter boxes for 0.05–0.14 s of building on 40 holes; above it the
-    // full tables serve the count (valid, looser) and the memory stays near one table.
+    // NOTE: half: such tables are cheap to build and give the count tighter boxes;
+    // above it the full tables serve the count (valid, looser) and the memory stays near
+    // one table (docs/performance.md, "Positions a node rules out").
     fn own_tables(&self, opts: &[Vec<HoleOption>], sp: &Space, c: &Space, tails: &Tables) -> Option<Tables> {
         if Tables::size(&c.items.items, tails.t) > 0.5 * Tables::size(&sp.items.items, tails.t) {
             return None;
@@ -688,9 +689,9 @@ impl Problem<'_> {
                 dual: Dual::ZERO,
             });
         }
-        // NOTE: no beam dive before the exact search: measured on the example, a dive of
-        // 64 per count cost ~0.8 s and saved 0.03 % of the head nodes (the seeds and the
-        // depth-first order already find the optimum early).
+        // NOTE: no beam dive before the exact search: the seeds and the depth-first
+        // order already find the optimum early, so a dive costs far more time than the
+        // head nodes it saves.
         let mut roots = Vec::new();
         for root in st.heap.clone().into_sorted_vec().into_iter().rev() {
             let mut r = root;

@@ -92,8 +92,8 @@ impl Problem<'_> {
                     leaves: seeds[k].clone().into_iter().collect(),
                 };
                 // NOTE: 0.2 % of the node limit per count: the front's extra counts are
-                // the ones the main search ruled out, kept short (a fraction of a
-                // second each on the example) and marked unproven when cut off.
+                // the ones the main search ruled out, kept short and marked unproven
+                // when cut off.
                 let share = Limits {
                     max_nodes: (lim.max_nodes / 500).max(1),
                     deadline: lim.deadline,

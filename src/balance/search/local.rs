@@ -413,15 +413,15 @@ pub(super) fn applied(x: &Assign, changes: &[&Change]) -> Vec<(u16, u8)> {
 pub(super) const MAX_EVALUATED: usize = 2_000_000;
 
 /// NOTE: [`Problem::escape`]'s budget, 2·10⁷ evaluated moves in all, and at most 8
-/// points: in moves, so that it does not depend on the machine's speed. Counted and
-/// timed by a temporary trace: the example's escape takes 1.3·10⁶ moves in 21 local
-/// searches (0.04 s), the heavy imbalance's 1.1·10⁷ in 187 (0.25–0.28 s), 80 holes
-/// 1.3·10⁷ in 56 (0.28–0.42 s), and 160 holes spend the whole budget in 21 (0.36 s).
+/// points: in moves, so that it does not depend on the machine's speed. The shipped
+/// cases' escapes end within it, and a layout that spends the whole budget still keeps
+/// the escape a small part of the search's time (docs/performance.md, "Cheaper bounds
+/// and a better start").
 const ESCAPE_MOVES: usize = 20_000_000;
 const ESCAPE_ROUNDS: usize = 8;
 
 /// NOTE: at most 3·10⁷ triples, n³/6 for n single changes (the example's 40 holes have
-/// 240 changes, 2.3·10⁶ triples, 7 ms on the heavy imbalance by a temporary trace; 80
+/// 240 changes, 2.3·10⁶ triples; 80
 /// holes about 1.8·10⁷; 160 holes about 1.5·10⁸, which skip the three-change step), of
 /// which the best 64 are checked exactly in order: a triple that breaks stock, the
 /// budget, the weight count or a ratio is passed over.

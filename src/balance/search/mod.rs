@@ -459,12 +459,10 @@ impl Problem<'_> {
         // exactly, which covers linearisation errors up to δ/2, and a larger error after a
         // complete search widens it (below). The error is second order in the
         // configuration's distance from the linearisation point, not proportional to the
-        // objective; measured largest errors with this band (δ/2 in brackets): example
-        // 1.4e-3 (2.75e-3), 80 holes 1.3e-3 (2.7e-3), 160 holes 5.2e-4, the mirror trim
-        // 9.2e-4, the heavy imbalance 8.0e-4 (3.1e-3), the CoM 5 mm off axis 0.014 (0.22).
-        // With μ + 0.1 % (until 2026-12-17) δ/2 was 6.5 times the example's error and 26
-        // times the heavy case's, and the heavy case's K = 1 proof took 2.2 times the head
-        // nodes (docs/performance.md).
+        // objective, so a band tied to a tenth of a weight's cost μ still covers the
+        // largest errors met on the shipped cases, while a wider band, not the optimum,
+        // would set the search's work (docs/performance.md, "A band of a tenth of a
+        // weight").
         let delta = (5e-2 * scale).min(0.1 * sp.mu + 1e-3 * scale).max(1e-6);
         let run = search(delta, &[], lim);
         // What a full pool covered ([`MAX_BANDED`]), which the statements then use.
@@ -540,10 +538,10 @@ impl Problem<'_> {
             max_nodes,
             deadline,
             parallel: true,
-            // NOTE: a fifth of the node limit and of the time left: the heavy case's K = 5
-            // lead at the default limits takes 4.1 M of 5 M head nodes (about 5 s of 12 s
-            // on two threads, 9.7 s on one); on 160 holes in 10 s the time share cuts it at
-            // 2 s (proven gap 3.5–3.6 % instead of 3.4 %, the same best).
+            // NOTE: a fifth of the node limit and of the time left: enough for the heavy
+            // case's lead to complete at the default limits, and small enough that a lead
+            // cut by a short time limit costs the proof little and not the best
+            // (docs/performance.md, "The leftmost path first").
             lead_share: 0.2,
         };
         let seeds = inc

@@ -14,13 +14,11 @@ pub(super) struct Pool {
 
 /// Most leaves the pool keeps beyond the K best.
 ///
-/// A tolerance far below the hardware's puts thousands of configurations within the band
-/// (6 752 at `[targets] com_xy_m = 1e-8`): every one was evaluated exactly and compared
-/// with the others, and at 1e-10 m (below today's floor) the search ran for minutes. A
-/// full pool prunes at its last leaf, so the band it covers shrinks to
-/// [`Pool::covered_band`], which the search then states (24.4 s and a band of 41.5
-/// instead of 88 at 1e-8 m).
-// NOTE: 1000, eight times the most measured on the shipped data (118 on 80 holes).
+/// A tolerance far below the hardware's (`[targets] com_xy_m = 1e-8`) puts thousands of
+/// configurations within the band, and evaluating every one exactly and comparing it
+/// with the others would take minutes. A full pool prunes at its last leaf, so the band
+/// it covers shrinks to [`Pool::covered_band`], which the search then states.
+// NOTE: 1000, well above the most leaves a band holds on the shipped data.
 pub(super) const MAX_BANDED: usize = 1000;
 
 impl Pool {

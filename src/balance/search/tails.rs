@@ -24,9 +24,9 @@ use super::bounds::{Item, NR, Vr, add, dot};
 
 /// One tail as stored: the flat item index ([`Items`]) of each pick, 6 bytes; its
 /// residual step, cost and mass are recomputed from the items when it is visited
-/// ([`Items::expand`]). At 80 bytes with the step stored, the 17.7 million three-weight
-/// tails of 80 holes needed 1.4 GB and 12 s to build (now 462 MB with the tree's
-/// nodes); the items (≈ 35 kB there) stay in the L1 cache.
+/// ([`Items::expand`]). Storing the step too (80 bytes a tail) would multiply the
+/// tables' memory and build time (docs/performance.md, "Compact tail tables"), while the
+/// items (≈ 35 kB on 80 holes) stay in the L1 cache.
 #[derive(Debug, Clone, Copy)]
 struct Tail {
     /// Flat item index of each pick, in position order; unused picks are `NONE`.
@@ -168,7 +168,7 @@ struct Tree {
     nodes: Vec<Node>,
 }
 
-// NOTE: 16 tails per leaf: a leaf costs 16 distance evaluations (~50 ns), about what
+// NOTE: 16 tails per leaf: a leaf costs 16 distance evaluations, about what
 // descending one more level costs; leaves of median splits hold 8.5 to 16 tails.
 const LEAF: usize = 16;
 

@@ -220,9 +220,9 @@ fn a_complete_search_is_the_same_on_any_number_of_threads() {
 
 /// A search stopped by its node limit has searched that many head nodes: each
 /// thread's nodes count once against the limit (a parallel branch's nodes, taken
-/// into its parent, were counted again at the parent's next look, and a search of
-/// the heavy case stopped at 13.8 of its 25 million), and a little more than the limit
-/// is searched before every thread has seen it.
+/// into its parent, must not be counted again at the parent's next look, or the search
+/// stops well short of its limit), and a little more than the limit is searched before
+/// every thread has seen it.
 #[test]
 fn a_node_limited_search_stops_at_its_limit() {
     let hw = ring_36();

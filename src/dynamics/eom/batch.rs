@@ -33,11 +33,9 @@ pub fn run_rotational_batch<const L: usize>(
 /// `true` skips the `sqrt` and divisions when no lane's minimum can change
 /// (`batch_observe_skip`); both give the same bits.
 ///
-/// NOTE: `SKIP` pays on the baseline path only (CPU s for 2000 runs, 8 lanes:
-/// baseline 0.23–0.31 with vs 0.31–0.38 without; AVX2 0.13–0.15 vs 0.11–0.14; AVX-512
-/// 0.25–0.26 vs 0.23–0.27), where division and square root are 2 lanes wide. Measured
-/// before the fused multiply-adds (2026-12-17): the baseline path is now bound by its
-/// `fma` calls, and the choice was not re-measured there.
+/// NOTE: `SKIP` pays on the baseline path only, where division and square root are 2
+/// lanes wide; at AVX2 and AVX-512 width the skipped work costs less than the test for
+/// it (docs/performance.md, "Kernel paths", which names the kernel it was measured on).
 pub fn run_rotational_batch_on<const L: usize, const SKIP: bool>(
     kernel: crate::dynamics::kernel::Kernel,
     moments_kg_m2: [[f64; 3]; L],

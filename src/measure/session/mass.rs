@@ -63,8 +63,8 @@ pub(super) fn check_mass_and_com(
 
 /// Heaviest payload a session may give (kg).
 // NOTE: a tonne: the torsion tables this tool reads carry payloads of a few kg to tens of
-// kg; above a tonne is a unit mistake (grams as kg). `value_kg = 1e300` was reported as
-// "the orientation axes are not independent" (the tensor overflowed).
+// kg; above a tonne is a unit mistake (grams as kg), and a far larger value (1e300)
+// would overflow the tensor and be misreported as dependent orientation axes.
 pub(super) const MAX_MASS_KG: f64 = 1000.0;
 
 /// `[mass]`: a positive value up to [`MAX_MASS_KG`] with a non-negative uncertainty.

@@ -278,7 +278,8 @@ fn triangle_inequality_is_tested_against_its_uncertainty() {
 #[test]
 fn plan_scales_each_set_by_its_own_count() {
     // Excluding five `empty` readings must not change the advice much: the other
-    // sets still have 10 readings each (it used to halve the POI repeats).
+    // sets still have 10 readings each (scaling every set by the total count would
+    // halve the POI repeats).
     let (s, m) = example();
     let lines: Vec<(String, u64)> = s.readings["empty"][..5]
         .iter()

@@ -45,7 +45,8 @@ pub(super) fn finite3(key: &str, v: &[f64; 3]) -> Result<(), Invalid> {
 }
 
 /// Most steps one run may take.
-// NOTE: 1e8 steps is ~20 s of one core per run: a typo (dt_s = 1e-9), not a study.
+// NOTE: 1e8 steps keep one core busy for many seconds per run: a typo (dt_s = 1e-9),
+// not a study.
 pub const MAX_STEPS_PER_RUN: f64 = 1e8;
 
 impl Simulation {
