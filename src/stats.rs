@@ -347,6 +347,15 @@ impl Level {
         }
     }
 
+    /// The quantile a log-normal fit is read at for this level (a plot's legend): the
+    /// level's own for a percentile, the default 99.7 % for the mean.
+    pub fn quantile(self) -> f64 {
+        match self {
+            Level::P95 | Level::P95Lognormal => 0.95,
+            Level::Mean | Level::P997 | Level::P997Lognormal => 0.997,
+        }
+    }
+
     /// The key as written in files and JSON.
     pub fn key(self) -> &'static str {
         match self {

@@ -104,6 +104,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
             },
         ],
         Some(hw.requirements.coning_deg),
+        hw.requirements.level,
     )?;
     spinbal::io::write_atomic(&dir.join("coning_hist.svg"), svg.as_bytes())?;
     Ok(())

@@ -125,6 +125,7 @@ fn write_outputs(
                     values: vals,
                 }],
                 Some(req),
+                scenario.requirements.level,
             )?;
             let p = dir.join(file);
             spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;

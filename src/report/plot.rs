@@ -6,7 +6,7 @@
 //! and the CLI can write it to a file.
 
 use crate::dynamics::TraceSample;
-use crate::stats::{lognormal_fit, normal_quantile};
+use crate::stats::{Level, lognormal_fit, normal_quantile};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -134,13 +134,14 @@ fn draw_legend(
 }
 
 /// Histogram of one or more samples (as probability density) with each sample's
-/// log-normal fit (Eqs 5.2–5.3) overlaid and a vertical requirement line; the legend
-/// sits below the plot.
+/// log-normal fit (Eqs 5.2–5.3) overlaid, its value at the requirement `level`
+/// in the legend, and a vertical requirement line; the legend sits below the plot.
 pub fn histogram_svg(
     title: &str,
     x_label: &str,
     series: &[Series<'_>],
     requirement: Option<f64>,
+    level: Level,
 ) -> Result<String, PlotError> {
     let all: Vec<f64> = series
         .iter()
@@ -179,9 +180,10 @@ pub fn histogram_svg(
             swatch: Swatch::Bar(c),
         });
         if let Some((mu, sig)) = fit(s.values) {
-            let p997 = (mu + sig * normal_quantile(0.997)).exp();
+            let q = level.quantile();
+            let at = (mu + sig * normal_quantile(q)).exp();
             legend.push(LegendEntry {
-                label: format!("{} log-normal fit (99.7 % = {:.2}°)", s.label, p997),
+                label: format!("{} log-normal fit ({} % = {at:.2}°)", s.label, 100.0 * q),
                 swatch: Swatch::Line(c),
             });
         }

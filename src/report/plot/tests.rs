@@ -11,9 +11,10 @@ fn histogram_is_svg_with_requirement_and_fit() {
             values: &v,
         }],
         Some(5.0),
+        Level::P997Lognormal,
     )
     .unwrap();
-    assert!(s.starts_with("<svg") && s.contains("requirement 5°") && s.contains("log-normal"));
+    assert!(s.starts_with("<svg") && s.contains("requirement 5°") && s.contains("run log-normal fit (99.7 % = "));
 }
 
 #[test]
@@ -76,7 +77,18 @@ fn front_draws_a_marker_per_count() {
 #[test]
 fn every_text_is_at_least_11_px() {
     let v: Vec<f64> = (1..200).map(|k| 1.0 + (k as f64 * 0.37).sin().abs()).collect();
-    let hist = histogram_svg("h", "deg", &[Series { label: "a", values: &v }], Some(5.0)).unwrap();
+    let hist = histogram_svg(
+        "h",
+        "deg",
+        &[Series { label: "a", values: &v }],
+        Some(5.0),
+        Level::P95Lognormal,
+    )
+    .unwrap();
+    assert!(
+        hist.contains("a log-normal fit (95 % = "),
+        "the legend reads the fit at the level"
+    );
     let samples: Vec<TraceSample> = (0..50)
         .map(|k| TraceSample {
             t_s: k as f64 * 0.1,

@@ -28,6 +28,7 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
                 },
             ],
             Some(limit),
+            level,
         )
     };
     let coning = hist("maximum coning angle κ_max", "κ_max (deg)", 0, req.coning_deg)?;
