@@ -858,3 +858,29 @@ fn set_headers_describe_the_mounting() {
         "{text}"
     );
 }
+
+/// A row typed by hand in the template's header (audit cells empty) and saved without a
+/// final newline is a complete row: `enter` keeps it, adds the newline and counts it;
+/// only a torn write of its own is set aside.
+#[test]
+fn a_hand_typed_last_row_without_newline_is_kept() {
+    let f = Fixture::example();
+    f.write(
+        "periods.csv",
+        "set,repeat,period_s,note,supersedes,typed,operator,entered_at\nempty,1,0.7317,,,,,",
+    );
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("quit\n")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("not a complete row"), "{stderr}");
+    assert!(!f.path("periods.csv.torn").exists());
+    assert!(
+        f.read("periods.csv").ends_with("empty,1,0.7317,,,,,\n"),
+        "{}",
+        f.read("periods.csv")
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("empty reading 2/10"));
+}

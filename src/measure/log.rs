@@ -288,7 +288,9 @@ fn read_header(header_line: &str, path: &Path) -> Result<(Vec<String>, Columns),
 }
 
 /// True when a last line without its newline is still a whole row: every field, a set,
-/// a valid period and (with that column) a complete `entered_at`, written last.
+/// a valid period and (with that column) a complete `entered_at`, written last — or,
+/// for a row typed by hand, empty audit cells (`typed`, `operator`, `entered_at`): an
+/// editor adds no final newline, and `enter` never writes a row without its audit.
 fn is_complete_row(header_line: &str, fragment: &str, n_fields: usize, cols: Columns) -> bool {
     let mut r = reader(&format!("{header_line}\n{fragment}\n"))
         .into_records()
@@ -299,9 +301,12 @@ fn is_complete_row(header_line: &str, fragment: &str, n_fields: usize, cols: Col
             rec.len() == n_fields
                 && !cell(Some(cols.set)).is_empty()
                 && crate::measure::session::parse_period(cell(Some(cols.period))).is_ok()
-                && cols
-                    .entered_at
-                    .is_none_or(|_| is_complete_timestamp(cell(cols.entered_at)))
+                && cols.entered_at.is_none_or(|_| {
+                    is_complete_timestamp(cell(cols.entered_at))
+                        || [cols.typed, cols.operator, cols.entered_at]
+                            .iter()
+                            .all(|&c| cell(c).is_empty())
+                })
         }
         _ => false,
     }
