@@ -884,3 +884,43 @@ fn a_hand_typed_last_row_without_newline_is_kept() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("empty reading 2/10"));
 }
+
+/// The file under the lock is the file on disk: a periods file replaced while `enter`
+/// runs (an editor saving by rename), deleted, or appended to by hand makes the next
+/// reading fail with exit 2, nothing "saved" into a file nobody reads.
+#[test]
+fn a_periods_file_changed_under_enter_is_never_saved_into() {
+    let ixx = example_readings("Ixx");
+    for change in ["replace", "delete", "append"] {
+        let f = audited_example(|l| !l.starts_with("Ixx,"));
+        let periods = f.path("periods.csv");
+        let mut d = Driver::start(&["enter", &f.session()]);
+        assert!(d.prompt().contains("Ixx reading 1/10"));
+        assert!(d.answer(&ixx[0]).contains("saved. n = 1"));
+        match change {
+            "replace" => {
+                let tmp = f.path("periods.csv.new");
+                std::fs::copy(&periods, &tmp).unwrap();
+                std::fs::rename(&tmp, &periods).unwrap();
+            }
+            "delete" => std::fs::remove_file(&periods).unwrap(),
+            _ => {
+                let mut w = std::fs::OpenOptions::new().append(true).open(&periods).unwrap();
+                writeln!(w, "Ixx,2,1.6236,,,,,").unwrap();
+            }
+        }
+        let out = d.answer(&ixx[1]);
+        assert!(!out.contains("saved. n = 2"), "{change}: {out}");
+        let (code, _, err) = d.finish();
+        assert_eq!(code, 2, "{change}: {err}");
+        let why = match change {
+            "replace" => "was replaced by another one",
+            "delete" => "was deleted",
+            _ => "another program wrote to the file",
+        };
+        assert!(
+            err.contains(why) && err.contains("nothing was written"),
+            "{change}: {err}"
+        );
+    }
+}

@@ -60,6 +60,11 @@ pub enum LogError {
     /// The file has no column for what was asked.
     #[error("{path}: {message}")]
     Columns { path: PathBuf, message: String },
+    /// The file on disk is no longer the one opened, or another program wrote to it.
+    #[error(
+        "{path}: {what} since it was opened: nothing was written (a row appended now would go to a file nobody reads, or beside rows not yet read); run the command again to read the file as it is now"
+    )]
+    Changed { path: PathBuf, what: String },
     /// The path names a directory, FIFO or device, which can block or never end.
     #[error("{path}: is {kind}, not a regular file: give a file")]
     NotAFile { path: PathBuf, kind: &'static str },
@@ -137,6 +142,9 @@ pub struct AppendFile {
     crlf: bool,
     /// Editor line the next appended row will have.
     next_line: u64,
+    /// The file's length after this process's last read or write: any other length at
+    /// the next append means another program wrote to it.
+    len: u64,
 }
 
 /// Who opens an [`AppendFile`], for the lock's holder note and a refused second opener.
@@ -442,17 +450,17 @@ impl AppendFile {
             .unwrap_or_default();
         let crlf = text.contains("\r\n");
         let next_line = crate::io::CsvText::new(&text).next_line();
-        Ok((
-            AppendFile {
-                path: path.to_path_buf(),
-                holder_path,
-                file,
-                header,
-                crlf,
-                next_line,
-            },
-            text,
-        ))
+        let mut f = AppendFile {
+            path: path.to_path_buf(),
+            holder_path,
+            file,
+            header,
+            crlf,
+            next_line,
+            len: 0,
+        };
+        f.len = f.file_len()?;
+        Ok((f, text))
     }
 
     /// Repairs a last line without its newline: kept (newline added) when
@@ -472,6 +480,7 @@ impl AppendFile {
         let eol = if self.crlf { "\r\n" } else { "\n" };
         let note = finish_last_line(&mut self.file, text, keep, complete, eol, &self.path)?;
         self.next_line = crate::io::CsvText::new(text).next_line();
+        self.len = self.file_len()?;
         Ok(Some(note))
     }
 
@@ -521,10 +530,43 @@ impl AppendFile {
         // NOTE: one write of every line, then fsync, then the confirmation: a confirmed
         // row is on disk; a kill mid-write leaves at most a torn last line, which the
         // next `open` sets aside (never a confirmed one).
+        self.check_unchanged()?;
         self.file.write_all(&bytes).map_err(io("write"))?;
         self.file.sync_data().map_err(io("sync"))?;
         self.next_line += rows.len() as u64;
+        self.len = self.file_len()?;
         Ok(())
+    }
+
+    fn file_len(&self) -> Result<u64, LogError> {
+        self.file
+            .metadata()
+            .map(|m| m.len())
+            .map_err(io_error(&self.path, "stat"))
+    }
+
+    /// The path still names the locked file (not deleted, not replaced by a rename)
+    /// and nothing else wrote to it since this process last did.
+    fn check_unchanged(&self) -> Result<(), LogError> {
+        use std::os::unix::fs::MetadataExt;
+        let changed = |what: String| LogError::Changed {
+            path: self.path.clone(),
+            what,
+        };
+        let ours = self.file.metadata().map_err(io_error(&self.path, "stat"))?;
+        match std::fs::metadata(&self.path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(changed("the file was deleted".into())),
+            Err(e) => Err(io_error(&self.path, "stat")(e)),
+            Ok(now) if (now.dev(), now.ino()) != (ours.dev(), ours.ino()) => Err(changed(
+                "the file was replaced by another one (an editor saving by rename, `sed -i`)".into(),
+            )),
+            Ok(_) if ours.len() != self.len => Err(changed(format!(
+                "another program wrote to the file ({} bytes now, {} when last read)",
+                ours.len(),
+                self.len
+            ))),
+            Ok(_) => Ok(()),
+        }
     }
 }
 
