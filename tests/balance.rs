@@ -371,6 +371,7 @@ fn limited_balance_k(f: &Fixture, session: &str, payload: &str, check: &str, k: 
 /// the open bound after 300 000 head nodes was 0.517 (the relaxation spent several times
 /// the budget, docs/performance.md); with it 0.92.
 #[test]
+#[ignore = "a slow proof on a large layout: `cargo test -- --ignored` runs it"]
 fn a_heavy_imbalance_bound_carries_the_budget() {
     let f = heavy_fixture();
     let (v, stderr) = limited_balance(&f, "heavy-session.toml", "payload.toml", "max_nodes = 300000");
@@ -404,6 +405,7 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
 /// best", without claiming the exact ranking, which a stopped search has not
 /// re-evaluated. (For K = 1 the search completes within the million: 378 754 nodes.)
 #[test]
+#[ignore = "a slow proof on a large layout: `cargo test -- --ignored` runs it"]
 fn the_80_hole_layout_proves_its_best_before_its_ranking() {
     let f = Fixture::example();
     for name in ["payload-80.toml", "holes-80.csv"] {
