@@ -437,16 +437,20 @@ fn two_technicians_recording_at_once_both_land() {
     let s = status(&db);
     assert_eq!(s["sessions"], 2, "{s:#}");
     assert_eq!(quantity(&s, "tare:vertical")["n"], 2);
-    // And both at once with no hold, on a fresh database both create.
-    let (_d2, db2) = scratch();
-    let kids: Vec<Child> = [&a, &b]
-        .iter()
-        .map(|f| spawn_measure(&f.session(), &db2, &[]))
-        .collect();
-    for mut k in kids {
-        assert!(k.wait().unwrap().success());
+    // And both at once with no hold, on a fresh database both create: repeated, since
+    // the race (the WAL switch, the schema read while the other creates it) is timing.
+    for _ in 0..8 {
+        let (_d2, db2) = scratch();
+        let kids: Vec<Child> = [&a, &b]
+            .iter()
+            .map(|f| spawn_measure(&f.session(), &db2, &[]))
+            .collect();
+        for k in kids {
+            let out = k.wait_with_output().unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        }
+        assert_eq!(status(&db2)["sessions"], 2);
     }
-    assert_eq!(status(&db2)["sessions"], 2);
 }
 
 #[test]

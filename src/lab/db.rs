@@ -246,6 +246,18 @@ impl Lab {
     /// Reads the schema version and checks the file is this program's: version 0 only
     /// for a database without tables, and then the application id of spinbal.
     fn check_kind(&self) -> Result<i64, LabError> {
+        // NOTE: one read transaction, so the version and the schema are read from one
+        // snapshot: a process creating the database meanwhile would otherwise show an
+        // empty version beside its new tables ("a database of another program").
+        self.conn
+            .execute_batch("BEGIN")
+            .map_err(|e| sqlite_err(&self.path, "cannot read the schema", e))?;
+        let kind = self.check_kind_in_snapshot();
+        let _ = self.conn.execute_batch("COMMIT");
+        kind
+    }
+
+    fn check_kind_in_snapshot(&self) -> Result<i64, LabError> {
         let version = self.schema_version()?;
         let corrupt = |message: String| LabError::Corrupt {
             path: self.path.clone(),
@@ -305,10 +317,23 @@ impl Lab {
             // the log, so two technicians recording at once both land (one waits for
             // the other's commit) and a process killed mid-record leaves the last
             // commit. It is a property of the file, set once, outside a transaction.
-            let mode: String = self
-                .conn
-                .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
-                .map_err(err("cannot switch to WAL mode"))?;
+            // NOTE: the switch takes an exclusive lock and SQLite does not wait for it
+            // through the busy handler: a second process creating the same database
+            // retries until the first has switched (then it is a no-op) or the timeout.
+            let deadline = std::time::Instant::now() + BUSY_TIMEOUT;
+            let mode: String = loop {
+                match self.conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0)) {
+                    Err(e)
+                        if matches!(
+                            e.sqlite_error_code(),
+                            Some(rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked)
+                        ) && std::time::Instant::now() < deadline =>
+                    {
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                    r => break r.map_err(err("cannot switch to WAL mode"))?,
+                }
+            };
             if !mode.eq_ignore_ascii_case("wal") {
                 return Err(LabError::NoWal {
                     path: self.path.clone(),
