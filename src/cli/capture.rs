@@ -76,11 +76,7 @@ pub struct Args {
 /// `plan`'s cycles per set for the targets of `--moi-rel`/`--poi`, from the session
 /// as it stands (its scatter and sensitivities).
 fn planned_cycles(args: &Args) -> anyhow::Result<usize> {
-    for (k, v) in [("--moi-rel", args.moi_rel), ("--poi", args.poi)] {
-        if let Some(v) = v {
-            anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
-        }
-    }
+    super::plan::check_targets(args.moi_rel, args.poi)?;
     let from = args.plan_session.as_ref().unwrap_or(&args.session);
     let (s, m) = super::measure::load_and_measure(from, &[], 0, 1).map_err(|e| {
         anyhow::anyhow!(

@@ -57,11 +57,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.moi_rel.is_some() || args.poi.is_some(),
         "give a target: --moi-rel (e.g. 0.005) and/or --poi (kg·m², e.g. 2e-6)"
     );
-    for (k, v) in [("--moi-rel", args.moi_rel), ("--poi", args.poi)] {
-        if let Some(v) = v {
-            anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
-        }
-    }
+    check_targets(args.moi_rel, args.poi)?;
     let (s, m) = load_and_measure(&args.session, &args.exclude, 0, 1)?;
     let rows = plan(&s, &m, args.moi_rel, args.poi);
     if args.json {
@@ -90,6 +86,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         outln!("(repeats apply to every set; cycles are of one timestamp run per set; see docs/measurement.md)");
     }
     Ok(Outcome::Ok)
+}
+
+/// The targets of `--moi-rel` and `--poi` (`plan`, `capture`): positive when given.
+pub fn check_targets(moi_rel: Option<f64>, poi: Option<f64>) -> anyhow::Result<()> {
+    for (k, v) in [("--moi-rel", moi_rel), ("--poi", poi)] {
+        if let Some(v) = v {
+            anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
+        }
+    }
+    Ok(())
 }
 
 /// `plan --design`: the orientation planner (src/measure/design.rs).
