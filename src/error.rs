@@ -98,6 +98,9 @@ fn output(e: &OutputError) -> Location {
         OutputError::WouldReplaceInput { output, .. } => at(output, None, None),
         OutputError::Write { path, .. } => at(path, None, None),
         OutputError::NotAnOutputDir { dir, .. } => at(dir, None, None),
+        OutputError::ChangedSinceWritten { dir, files } => {
+            at(&dir.join(files.split(", ").next().unwrap_or_default()), None, None)
+        }
     }
 }
 

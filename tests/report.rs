@@ -901,3 +901,101 @@ fn readme_sample_output_is_the_demos() {
         "README.md's sample output differs from `spinbal demo`: paste the demo's output"
     );
 }
+
+/// A set owns its files by content: a sheet filled in since the report wrote it is
+/// refused by name on the next report into the directory, and left as it was.
+#[test]
+fn a_report_never_replaces_a_file_changed_since_it_wrote_it() {
+    let d = tempfile::tempdir().unwrap();
+    let first = report_into(d.path(), &[]);
+    assert_eq!(first.code, 0, "{}", first.stderr);
+    let manifest = std::fs::read_to_string(d.path().join(".spinbal-set")).unwrap();
+    assert!(
+        manifest
+            .lines()
+            .all(|l| l.len() > 66 && l.as_bytes()[64..66] == *b"  " && l[..64].bytes().all(|b| b.is_ascii_hexdigit())),
+        "not sha256sum lines:\n{manifest}"
+    );
+    let sheet = d.path().join("installation.csv");
+    let filled = std::fs::read_to_string(&sheet).unwrap().replacen('\n', "\n# weighed by JH\n", 1);
+    std::fs::write(&sheet, &filled).unwrap();
+    let again = report_into(d.path(), &[]);
+    assert_eq!(again.code, 2, "{}", again.stderr);
+    assert!(
+        again.stderr.contains("installation.csv changed since spinbal wrote it"),
+        "{}",
+        again.stderr
+    );
+    assert_eq!(std::fs::read_to_string(&sheet).unwrap(), filled);
+    // Deleting a file is the user's choice: nothing is lost, the set is rewritten.
+    std::fs::remove_file(&sheet).unwrap();
+    assert_eq!(report_into(d.path(), &[]).code, 0);
+    assert!(sheet.exists());
+}
+
+/// A stand-in Chromium: a shell script that writes `body` to the `--print-to-pdf=` path
+/// and exits with `code`.
+fn fake_chromium(dir: &Path, body: &str, code: i32) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let p = dir.join("chromium");
+    let script = format!(
+        "#!/bin/sh\nfor a in \"$@\"; do case \"$a\" in --print-to-pdf=*) printf '%s' '{body}' > \"${{a#--print-to-pdf=}}\";; esac; done\nexit {code}\n"
+    );
+    std::fs::write(&p, script).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+/// `report.pdf` belongs to the set (listed with its hash, so the next report into the
+/// directory replaces it), and a Chromium that fails leaves no PDF behind, not even
+/// the half it printed.
+#[test]
+fn the_pdf_is_part_of_the_set_and_a_failed_print_leaves_none() {
+    let bin = tempfile::tempdir().unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let with = |chromium: &Path| {
+        let f = crate::util::Fixture::example();
+        f.cap_search(20_000);
+        crate::util::spinbal()
+            .args(["report", &f.session(), "--payload", f.path("payload.toml").to_str().unwrap()])
+            .args(["--out", d.path().to_str().unwrap(), "--runs", "50", "--candidates", "1", "--pdf"])
+            .env("SPINBAL_CHROMIUM", chromium)
+            .output()
+            .unwrap()
+    };
+    let good = with(&fake_chromium(bin.path(), "%PDF-1.4 stand-in", 0));
+    assert_eq!(good.status.code(), Some(0), "{}", String::from_utf8_lossy(&good.stderr));
+    let manifest = std::fs::read_to_string(d.path().join(".spinbal-set")).unwrap();
+    assert!(manifest.lines().any(|l| l.ends_with("  report.pdf")), "{manifest}");
+    let bad = with(&fake_chromium(bin.path(), "%PDF-1.4 half", 1));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("but not report.pdf"), "{stderr}");
+    assert!(d.path().join("report.html").exists());
+    assert!(!d.path().join("report.pdf").exists(), "a failed print left a PDF");
+}
+
+/// `demo --out DIR` never replaces an input the user edited in `DIR/inputs/`.
+#[test]
+fn demo_keeps_an_edited_input() {
+    let (shared, first) = crate::util::shared_demo();
+    assert_eq!(first.code, 0, "{}", first.stderr);
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("demo");
+    let copied = std::process::Command::new("cp")
+        .args(["-a", shared.path().to_str().unwrap(), out.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(copied.success());
+    let session = out.join("inputs/session.toml");
+    let edited = std::fs::read_to_string(&session).unwrap() + "# my notes\n";
+    std::fs::write(&session, &edited).unwrap();
+    let again = run(&["demo", "--out", out.to_str().unwrap(), "--runs", "50"]);
+    assert_eq!(again.code, 2, "{}", again.stderr);
+    assert!(
+        again.stderr.contains("inputs/session.toml changed since spinbal wrote it"),
+        "{}",
+        again.stderr
+    );
+    assert_eq!(std::fs::read_to_string(&session).unwrap(), edited);
+}

@@ -6,8 +6,8 @@ use super::output::print_json;
 use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
 use spinbal::check::workflow::{self, Options};
-use spinbal::report::pdf::{Paper, write_pdf};
-use spinbal::report::{ALWAYS_WRITTEN, ReportData, Verified, build, typical_trace, write};
+use spinbal::report::pdf::{Paper, print_pdf};
+use spinbal::report::{ALWAYS_WRITTEN, REPORT_PDF, ReportData, Verified, build, typical_trace, write};
 use spinbal::verify::{Installation, Sessions, VerifyOptions, verify};
 use std::path::{Path, PathBuf};
 
@@ -280,9 +280,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         before_installed: args.before_installed.as_deref(),
     })?;
     if args.pdf {
-        let pdf = p.out.join("report.pdf");
-        write_pdf(&p.out.join("report.html"), &pdf, args.paper.into())
-            .with_context(|| format!("the report is written to {}, but not report.pdf", p.out.display()))?;
+        let pdf = p.out.join(REPORT_PDF);
+        let not_written = || format!("the report is written to {}, but not report.pdf", p.out.display());
+        let bytes = print_pdf(&p.out.join("report.html"), &pdf, args.paper.into()).with_context(not_written)?;
+        spinbal::io::add_to_set(&p.out, REPORT_PDF, &bytes).with_context(not_written)?;
         eprintln!("PDF written to {}", pdf.display());
     }
     let passes = p.outcome.passes();

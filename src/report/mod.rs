@@ -259,6 +259,8 @@ pub const REPORT_HTML: &str = "report.html";
 pub const REPORT_MD: &str = "report.md";
 pub const INSTALLATION_CSV: &str = "installation.csv";
 pub const REPORT_JSON: &str = "report.json";
+/// The PDF `report --pdf` adds to the set.
+pub const REPORT_PDF: &str = "report.pdf";
 
 /// The files every report set holds: what an input must not be before the workflow runs.
 pub const ALWAYS_WRITTEN: [&str; 4] = [REPORT_HTML, REPORT_MD, INSTALLATION_CSV, REPORT_JSON];

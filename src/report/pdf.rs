@@ -78,9 +78,11 @@ pub fn find_chromium() -> Option<PathBuf> {
 /// Prints `html` (a self-contained report.html) to `pdf` on `paper`.
 ///
 /// The page is printed from a copy in a private temporary directory, with the paper
-/// size added to its `@page` rule; Chromium's profile lives there too, so nothing of
-/// the user's browser is read or changed. No header or footer line is added.
-pub fn write_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<(), PdfError> {
+/// size added to its `@page` rule; Chromium's profile and the PDF it prints live there
+/// too, so nothing of the user's browser is read or changed and a failed run leaves no
+/// file behind. No header or footer line is added. Returns the PDF's bytes; `pdf` is
+/// the path the caller will write them to, named in errors.
+pub fn print_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<Vec<u8>, PdfError> {
     let program = find_chromium().ok_or(PdfError::NoChromium)?;
     let prepare = |path: &Path| {
         let path = path.to_path_buf();
@@ -92,8 +94,7 @@ pub fn write_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<(), PdfError> 
     let copy = tmp.path().join("report.html");
     std::fs::write(&copy, text.replacen("</head>", &page, 1)).map_err(prepare(&copy))?;
     // Absolute paths: Chromium resolves the URL and the output itself.
-    let out = std::path::absolute(pdf).map_err(prepare(pdf))?;
-    let _ = std::fs::remove_file(&out);
+    let out = tmp.path().join("report.pdf");
     let mut child = Command::new(&program)
         .args([
             "--headless",
@@ -138,17 +139,15 @@ pub fn write_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<(), PdfError> 
         }
     };
     let stderr = reader.and_then(|r| r.join().ok()).unwrap_or_default();
-    let is_pdf = std::fs::read(&out).is_ok_and(|b| b.starts_with(b"%PDF"));
-    if status.success() && is_pdf {
-        Ok(())
-    } else {
-        Err(PdfError::NoOutput {
+    match std::fs::read(&out) {
+        Ok(bytes) if status.success() && bytes.starts_with(b"%PDF") => Ok(bytes),
+        _ => Err(PdfError::NoOutput {
             program,
-            pdf: out,
+            pdf: pdf.to_path_buf(),
             status: status.to_string(),
             // NOTE: the last line is the one that says what went wrong; Chromium's
             // stderr is otherwise noise about D-Bus and GPU.
             stderr: stderr.lines().last().unwrap_or("").trim().to_string(),
-        })
+        }),
     }
 }
