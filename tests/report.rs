@@ -917,7 +917,9 @@ fn a_report_never_replaces_a_file_changed_since_it_wrote_it() {
         "not sha256sum lines:\n{manifest}"
     );
     let sheet = d.path().join("installation.csv");
-    let filled = std::fs::read_to_string(&sheet).unwrap().replacen('\n', "\n# weighed by JH\n", 1);
+    let filled = std::fs::read_to_string(&sheet)
+        .unwrap()
+        .replacen('\n', "\n# weighed by JH\n", 1);
     std::fs::write(&sheet, &filled).unwrap();
     let again = report_into(d.path(), &[]);
     assert_eq!(again.code, 2, "{}", again.stderr);
@@ -957,8 +959,21 @@ fn the_pdf_is_part_of_the_set_and_a_failed_print_leaves_none() {
         let f = crate::util::Fixture::example();
         f.cap_search(20_000);
         crate::util::spinbal()
-            .args(["report", &f.session(), "--payload", f.path("payload.toml").to_str().unwrap()])
-            .args(["--out", d.path().to_str().unwrap(), "--runs", "50", "--candidates", "1", "--pdf"])
+            .args([
+                "report",
+                &f.session(),
+                "--payload",
+                f.path("payload.toml").to_str().unwrap(),
+            ])
+            .args([
+                "--out",
+                d.path().to_str().unwrap(),
+                "--runs",
+                "50",
+                "--candidates",
+                "1",
+                "--pdf",
+            ])
             .env("SPINBAL_CHROMIUM", chromium)
             .output()
             .unwrap()
@@ -993,7 +1008,9 @@ fn demo_keeps_an_edited_input() {
     let again = run(&["demo", "--out", out.to_str().unwrap(), "--runs", "50"]);
     assert_eq!(again.code, 2, "{}", again.stderr);
     assert!(
-        again.stderr.contains("inputs/session.toml changed since spinbal wrote it"),
+        again
+            .stderr
+            .contains("inputs/session.toml changed since spinbal wrote it"),
         "{}",
         again.stderr
     );

@@ -242,7 +242,10 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
             }
         }
         let listing = manifest_text(manifest);
-        for (f, bytes) in files.iter().chain(std::iter::once(&(SET_MANIFEST.to_string(), listing))) {
+        for (f, bytes) in files
+            .iter()
+            .chain(std::iter::once(&(SET_MANIFEST.to_string(), listing)))
+        {
             let p = tmp.join(f);
             if let Some(d) = p.parent() {
                 fs::create_dir_all(d).map_err(err(d))?;
@@ -368,3 +371,42 @@ fn clean_stale(parent: &Path, name: &str) {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_manifest_line_is_sha256sum_s_or_a_bare_path() {
+        let h = sha256_hex(b"abc");
+        assert_eq!(h, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        let hashed = Owned::parse(&format!("{h}  inputs/a b.toml")).unwrap();
+        assert_eq!(hashed.path, "inputs/a b.toml");
+        assert_eq!(hashed.sha256.as_deref(), Some(h.as_str()));
+        assert_eq!(Owned::parse(&hashed.line()), Some(hashed));
+        let bare = Owned::parse("inputs\r").unwrap();
+        assert_eq!((bare.path.as_str(), bare.sha256), ("inputs", None));
+        assert_eq!(Owned::parse(""), None);
+    }
+
+    #[test]
+    fn a_changed_file_is_named_and_a_missing_or_bare_one_is_not() {
+        let d = tempfile::tempdir().unwrap();
+        let files = [
+            ("a.csv".to_string(), b"1\n".to_vec()),
+            ("b.md".to_string(), b"2\n".to_vec()),
+        ];
+        let set = d.path().join("set");
+        write_set_atomic(&set, &files, &[]).unwrap();
+        std::fs::write(set.join("a.csv"), "1,JH\n").unwrap();
+        std::fs::remove_file(set.join("b.md")).unwrap();
+        let e = write_set_atomic(&set, &files, &[]).unwrap_err();
+        assert!(
+            matches!(&e, OutputError::ChangedSinceWritten { files, .. } if files == "a.csv"),
+            "{e}"
+        );
+        // A manifest of paths alone owns by name.
+        std::fs::write(set.join(SET_MANIFEST), "a.csv\nb.md\n").unwrap();
+        write_set_atomic(&set, &files, &[]).unwrap();
+        assert_eq!(std::fs::read(set.join("a.csv")).unwrap(), b"1\n");
+    }
+}
