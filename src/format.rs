@@ -21,6 +21,15 @@ pub fn value_text(v: f64) -> String {
     }
 }
 
+/// A number after a unit change (kg → g), as [`value_text`] writes it without the
+/// round-off of the multiplication: 0.00305 kg is "3.05", not "3.0500000000000003".
+// NOTE: 12 significant digits: a file's value has at most ~15, and the conversion's
+// round-off sits in the 16th and 17th.
+pub fn converted_text(v: f64) -> String {
+    let rounded = format!("{v:.11e}").parse::<f64>().unwrap_or(v);
+    value_text(rounded)
+}
+
 /// "10⁻⁷": a power of ten with a superscript exponent.
 fn ten_to(e: i32) -> String {
     const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
@@ -158,6 +167,13 @@ pub fn esc(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_converted_value_drops_the_round_off() {
+        assert_eq!(converted_text(0.00305 * 1e3), "3.05");
+        assert_eq!(converted_text(0.00815 * 1e3), "8.15");
+        assert_eq!(converted_text(2e-6 * 1e3), "0.002");
+    }
 
     #[test]
     fn numbers_far_from_one_are_quoted_in_exponent_form() {

@@ -303,3 +303,109 @@ fn every_study_reports_its_rejected_draws() {
     );
     assert_eq!(sv["rejected_draws"], 0.0);
 }
+
+/// u of the six tensor entries from `measure --json` of `session` in the fixture.
+fn tensor_u(f: &Fixture, session: &str) -> Vec<f64> {
+    let r = run(&[
+        "measure",
+        f.path(session).to_str().unwrap(),
+        "--json",
+        "--mc-draws",
+        "0",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    json(&r)["inertia"]["u"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|u| u.as_f64().unwrap())
+        .collect()
+}
+
+/// A bigger input u never gives a smaller output u: each session uncertainty raised
+/// step by step up to its limit (docs/measurement.md, "Uncertainty budget") raises or
+/// keeps every tensor entry's u — the central-difference Jacobian keeps the term at
+/// every accepted size.
+#[test]
+fn a_bigger_input_u_never_gives_a_smaller_output_u() {
+    let ladders: [(&str, &[&str]); 4] = [
+        (
+            "u_m = [5e-05, 5e-05, 5e-05]",
+            &["5e-4", "2e-3", "5e-3", "0.01"]
+                .map(|u| format!("u_m = [{u}, {u}, {u}]"))
+                .map(|s| &*s.leak()),
+        ),
+        ("u_kg = 0.0005", &["u_kg = 0.005", "u_kg = 0.05", "u_kg = 0.3"]),
+        (
+            "inertia_u_kg_m2 = 3e-06",
+            &[
+                "inertia_u_kg_m2 = 3e-05",
+                "inertia_u_kg_m2 = 3e-04",
+                "inertia_u_kg_m2 = 6e-04",
+            ],
+        ),
+        (
+            "timer_u_s = 0.0003",
+            &["timer_u_s = 0.001", "timer_u_s = 0.003", "timer_u_s = 0.01"],
+        ),
+    ];
+    let shipped = tensor_u(&Fixture::example(), "session.toml");
+    for (from, steps) in ladders {
+        let mut last = shipped.clone();
+        for to in steps {
+            let f = Fixture::example();
+            f.replace("session.toml", from, to);
+            let u = tensor_u(&f, "session.toml");
+            for (i, (a, b)) in last.iter().zip(&u).enumerate() {
+                assert!(b >= &(a * (1.0 - 1e-9)), "{to}: u of entry {i} fell from {a} to {b}");
+            }
+            last = u;
+        }
+    }
+}
+
+/// A CAD prior's u raised toward its limit makes the fused u rise to the measured one
+/// (a prior that says nothing changes nothing); beyond the limit it is refused by key.
+#[test]
+fn a_prior_with_huge_u_changes_nothing_and_beyond_its_limit_is_refused() {
+    let fused_ixx = |rel: &str| -> (f64, f64) {
+        let f = Fixture::example();
+        f.replace("session-cad.toml", "moi_u_rel = 0.02", &format!("moi_u_rel = {rel}"));
+        let r = run(&[
+            "measure",
+            f.path("session-cad.toml").to_str().unwrap(),
+            "--json",
+            "--mc-draws",
+            "0",
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let row = json(&r)["prior"]["rows"][0].clone();
+        (row["fused_u"].as_f64().unwrap(), row["measured_u"].as_f64().unwrap())
+    };
+    let mut last = 0.0;
+    for rel in ["0.001", "0.02", "0.2", "1"] {
+        let (fused, measured) = fused_ixx(rel);
+        assert!(
+            fused >= last && fused <= measured * (1.0 + 1e-12),
+            "moi_u_rel = {rel}: {fused} after {last}"
+        );
+        last = fused;
+        // NOTE: 10⁻⁴, not 10⁻⁷: the prior's CoM z (u 0.5 mm) stays fused, and its
+        // correlation with Ixx keeps a share of the reduction.
+        if rel == "1" {
+            assert!((fused - measured).abs() <= 1e-4 * measured, "{fused} vs {measured}");
+        }
+    }
+    for (from, to, key) in [
+        ("moi_u_rel = 0.02", "moi_u_rel = 1e300", "prior.moi_u_rel"),
+        ("poi_u_kg_m2 = 3e-6", "poi_u_kg_m2 = 1", "prior.poi_u_kg_m2"),
+        ("mass_u_rel = 0.01", "mass_u_rel = 2", "prior.mass_u_rel"),
+    ] {
+        let f = Fixture::example();
+        f.replace("session-cad.toml", from, to);
+        let before = f.read("session-cad.toml");
+        let r = run(&["measure", f.path("session-cad.toml").to_str().unwrap()]);
+        assert_bad_input(&r, &["session-cad.toml", key, "says nothing"]);
+        assert_eq!(f.read("session-cad.toml"), before);
+    }
+}

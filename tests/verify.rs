@@ -331,3 +331,105 @@ fn verify_states_different_calibration_payload_and_fixtures_first() {
         v["input_findings"]
     );
 }
+
+/// The example's installation as a sheet with every part weighed `offset_g` heavier
+/// than the catalogue says, written beside a copy of the example.
+fn weighed_sheet(f: &Fixture, offset_g: f64, scale_u_g: Option<f64>) -> String {
+    let hw = Hardware::load(Path::new(PAYLOAD)).unwrap();
+    let mut rows = String::from("hole,action,part,from_part,weighed_g,initials\n");
+    for line in std::fs::read_to_string(INSTALLED).unwrap().lines().skip(1) {
+        let (hole, part) = line.split_once(',').unwrap();
+        let mass_g = hw.parts.iter().find(|p| p.id == part).unwrap().mass_kg * 1e3 + offset_g;
+        rows += &format!("{hole},add,{part},,{mass_g:.3},JH\n");
+    }
+    std::fs::write(f.path("sheet.csv"), rows).unwrap();
+    if let Some(u) = scale_u_g {
+        let payload = std::fs::read_to_string(f.path("payload.toml")).unwrap();
+        let payload = payload.replacen("[payload]\n", &format!("[payload]\nscale_u_g = {u}\n"), 1);
+        std::fs::write(f.path("payload.toml"), payload).unwrap();
+    }
+    f.path("sheet.csv").display().to_string()
+}
+
+fn verify_sheet(f: &Fixture, sheet: &str) -> crate::util::Run {
+    verify_sheet_with(f, sheet, &["--json"])
+}
+
+fn verify_sheet_with(f: &Fixture, sheet: &str, extra: &[&str]) -> crate::util::Run {
+    let (before, after, payload) = (f.session(), f.path("after-session.toml"), f.path("payload.toml"));
+    let mut args = vec![
+        "verify",
+        &before,
+        after.to_str().unwrap(),
+        "--payload",
+        payload.to_str().unwrap(),
+        "--installed",
+        sheet,
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// `weighed_g` replaces the catalogue mass in the prediction: the predicted mass grows
+/// by exactly what the scale adds, each change says where its mass came from, and
+/// without the scale's uncertainty a warning says the typed resolution is all there is.
+#[test]
+fn verify_predicts_with_the_weighed_masses() {
+    let f = Fixture::example();
+    let catalogue = json(&verify_sheet(&f, f.path("installed.csv").to_str().unwrap()));
+    let typed_only = json(&verify_sheet(&f, &weighed_sheet(&f, 0.0, None)));
+    let f2 = Fixture::example();
+    let sheet = weighed_sheet(&f2, 0.02, Some(0.001));
+    let r = verify_sheet(&f2, &sheet);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let heavier = json(&r);
+    let mass = |v: &serde_json::Value| v["elements"][6]["predicted"].as_f64().unwrap();
+    let n = heavier["changes"].as_array().unwrap().len() as f64;
+    assert!(n >= 5.0);
+    assert!(
+        (mass(&heavier) - mass(&catalogue) - n * 0.02e-3).abs() < 1e-9,
+        "predicted mass {} vs {} for {n} weights 0.02 g heavier",
+        mass(&heavier),
+        mass(&catalogue)
+    );
+    for c in heavier["changes"].as_array().unwrap() {
+        assert_eq!(c["installed_mass_from"], "weighed", "{c}");
+    }
+    let warned = |v: &serde_json::Value, w: &str| {
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|x| x.as_str().unwrap().contains(w))
+    };
+    assert!(warned(&typed_only, "scale_u_g"), "{}", typed_only["warnings"]);
+    assert!(!warned(&catalogue, "scale_u_g"), "{}", catalogue["warnings"]);
+    assert_eq!(typed_only["changes"][0]["installed_mass_from"], "weighed");
+    assert_eq!(catalogue["changes"][0]["installed_mass_from"], "catalogue");
+    assert!(!warned(&heavier, "scale_u_g"), "{}", heavier["warnings"]);
+    // The mass u: the catalogue's 0.02 g per part against the scale's 1 mg.
+    let u_mass = |v: &serde_json::Value| v["elements"][6]["u_predicted"].as_f64().unwrap();
+    assert!(
+        u_mass(&heavier) < u_mass(&catalogue),
+        "{} vs {}",
+        u_mass(&heavier),
+        u_mass(&catalogue)
+    );
+}
+
+/// A weighed mass in kilograms (or of another part) is refused on its line, the
+/// unit named, the sheet untouched.
+#[test]
+fn verify_refuses_a_weighed_mass_in_kilograms() {
+    let f = Fixture::example();
+    let sheet = weighed_sheet(&f, 0.0, None);
+    let text = std::fs::read_to_string(&sheet).unwrap();
+    let first = text.lines().nth(1).unwrap().to_string();
+    let cells: Vec<&str> = first.split(',').collect();
+    let kg = format!("{}", cells[4].parse::<f64>().unwrap() / 1000.0);
+    let broken = text.replacen(&first, &first.replacen(cells[4], &kg, 1), 1);
+    std::fs::write(&sheet, &broken).unwrap();
+    let r = verify_sheet_with(&f, &sheet, &[]);
+    assert_bad_input(&r, &["sheet.csv:2", "weighed_g", "plausible only in kilograms"]);
+    assert_eq!(std::fs::read_to_string(&sheet).unwrap(), broken);
+}

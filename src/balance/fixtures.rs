@@ -52,6 +52,7 @@ pub fn small_hw(n_holes: usize, parts: &[(f64, usize)]) -> Hardware {
         },
         requirements: Requirements::default(),
         check: Check::default(),
+        scale_u_kg: None,
         dispersion: Dispersion::default(),
         ejection: Ejection::default(),
         simulation: Simulation::default(),

@@ -39,6 +39,10 @@ struct PayloadSpec {
     name: String,
     holes: String,
     weights: String,
+    /// Standard uncertainty of the scale the weights are weighed on (g): the u of the
+    /// masses the installation sheet's `weighed_g` column gives.
+    #[serde(default)]
+    scale_u_g: Option<f64>,
 }
 
 /// `[targets]`: tolerances and budgets of the balance design.
@@ -230,7 +234,14 @@ pub struct Hardware {
     /// Nominal ejection (beta_axis defaults to the boom axis for real payloads).
     pub ejection: Ejection,
     pub simulation: Simulation,
+    /// `[payload] scale_u_g` in kg: the weighing scale's standard uncertainty.
+    pub scale_u_kg: Option<f64>,
 }
+
+/// Largest scale uncertainty `[payload] scale_u_g` may state (g).
+// NOTE: a weight of a few grams weighed to worse than 0.1 g is better taken from the
+// catalogue; above this the value is a unit slip (mg typed as g).
+pub const MAX_SCALE_U_G: f64 = 0.1;
 
 impl Hardware {
     /// Every file the hardware was read from (payload TOML, holes, weights).
@@ -306,6 +317,18 @@ impl Hardware {
                 "is above 1 kg: the unit is kilograms",
             ));
         }
+        if let Some(u) = f.payload.scale_u_g
+            && !(u > 0.0 && u <= MAX_SCALE_U_G)
+        {
+            let problem = if u > MAX_SCALE_U_G && u <= MAX_SCALE_U_G * 1e3 {
+                format!("is above {MAX_SCALE_U_G} g: the unit is grams (is it in milligrams? divide by 1000)")
+            } else {
+                format!(
+                    "must be a standard uncertainty in grams above 0 and at most {MAX_SCALE_U_G} g: no scale is perfect"
+                )
+            };
+            return Err(key("payload.scale_u_g", crate::format::value_text(u), &problem));
+        }
         let dir = path.parent().unwrap_or(Path::new("."));
         let holes_path = dir.join(&f.payload.holes);
         let weights_path = dir.join(&f.payload.weights);
@@ -324,13 +347,15 @@ impl Hardware {
             dispersion: f.dispersion.unwrap_or_default(),
             ejection: f.ejection.unwrap_or_default(),
             simulation: f.simulation.unwrap_or_default(),
+            scale_u_kg: f.payload.scale_u_g.map(|u| u * 1e-3),
         })
     }
 }
 
+pub use super::installed::read_installed;
 use crate::measure::session::{column as col, read_csv as read_rows};
 
-fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
+pub(super) fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
     let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {
         path: path.to_path_buf(),
         line,
@@ -571,58 +596,6 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
             line: 1,
             message: "the hole geometry lists no hole".into(),
         });
-    }
-    Ok(out)
-}
-
-/// Reads an installed-weights CSV (`hole,part`) for trimming.
-pub fn read_installed(path: &Path, hw: &Hardware) -> Result<Vec<(usize, usize)>, HardwareError> {
-    let (h, rows) = read_rows(path)?;
-    let (ch, cp) = (col(&h, "hole", path)?, col(&h, "part", path)?);
-    // An installation sheet (balance/report output) has an `action` column: its
-    // removals leave the hole empty, every other row is a weight in place.
-    let ca = h.iter().position(|x| x == "action");
-    let mut out = Vec::new();
-    for (line, r) in rows {
-        if let Some(ca) = ca {
-            match r[ca].to_ascii_lowercase().as_str() {
-                "remove" => continue,
-                "add" | "replace" | "keep" | "" => {}
-                other => {
-                    return Err(SessionError::Csv {
-                        path: path.to_path_buf(),
-                        line,
-                        message: format!("action = \"{other}\": expected add, replace, remove or keep"),
-                    });
-                }
-            }
-        }
-        let hole = hw
-            .holes
-            .iter()
-            .position(|x| x.id == r[ch])
-            .ok_or_else(|| SessionError::Csv {
-                path: path.to_path_buf(),
-                line,
-                message: format!("hole \"{}\" is not in {}", &r[ch], hw.holes_path.display()),
-            })?;
-        let part = hw
-            .parts
-            .iter()
-            .position(|x| x.id == r[cp])
-            .ok_or_else(|| SessionError::Csv {
-                path: path.to_path_buf(),
-                line,
-                message: format!("part \"{}\" is not in {}", &r[cp], hw.weights_path.display()),
-            })?;
-        if out.iter().any(|(hh, _)| *hh == hole) {
-            return Err(SessionError::Csv {
-                path: path.to_path_buf(),
-                line,
-                message: format!("hole \"{}\" listed twice", &r[ch]),
-            });
-        }
-        out.push((hole, part));
     }
     Ok(out)
 }

@@ -7,6 +7,7 @@ pub mod design;
 #[cfg(test)]
 mod fixtures;
 pub mod hardware;
+pub mod installed;
 pub mod predict;
 pub mod problem;
 pub mod qp;

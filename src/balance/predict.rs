@@ -4,6 +4,7 @@
 
 use super::design::{HoleOption, Problem};
 use super::hardware::Hardware;
+use super::installed::Weighed;
 use crate::mass_properties::{Estimate, MassProperties, N_ENTRIES};
 use crate::propagation::{Linear, propagate_linear};
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -14,6 +15,37 @@ pub struct Change {
     pub hole: usize,
     pub removed: Option<usize>,
     pub installed: Option<usize>,
+    /// The removed part's mass off the scale, when the installation sheet gives it.
+    pub weighed_removed: Option<Weighed>,
+    /// The installed part's mass off the scale, when the installation sheet gives it.
+    pub weighed_installed: Option<Weighed>,
+}
+
+impl Change {
+    /// A change at `hole` with the catalogue's masses.
+    pub fn catalogue(hole: usize, removed: Option<usize>, installed: Option<usize>) -> Self {
+        Self {
+            hole,
+            removed,
+            installed,
+            weighed_removed: None,
+            weighed_installed: None,
+        }
+    }
+
+    /// (mass, standard uncertainty) in kg of the part removed and the part installed:
+    /// weighed when the sheet gives it, else the catalogue's; (0, 0) for an empty hole.
+    pub fn masses_kg(&self, hw: &Hardware) -> [(f64, f64); 2] {
+        let mass = |p: Option<usize>, w: Option<Weighed>| match (p, w) {
+            (None, _) => (0.0, 0.0),
+            (Some(_), Some(w)) => (w.mass_kg, w.u_kg),
+            (Some(p), None) => (hw.parts[p].mass_kg, hw.parts[p].mass_u_kg),
+        };
+        [
+            mass(self.removed, self.weighed_removed),
+            mass(self.installed, self.weighed_installed),
+        ]
+    }
 }
 
 /// Predicts the mass properties after applying `choice` to the measured `base`. Inputs besides the measured state: for every changed hole, the
@@ -24,11 +56,7 @@ pub fn predict(problem: &Problem, opts: &[Vec<HoleOption>], choice: &[usize], ba
         .iter()
         .enumerate()
         .filter(|(h, c)| opts[*h][**c].changed)
-        .map(|(h, &c)| Change {
-            hole: h,
-            removed: problem.installed[h],
-            installed: opts[h][c].part,
-        })
+        .map(|(h, &c)| Change::catalogue(h, problem.installed[h], opts[h][c].part))
         .collect();
     let lin = propagate_changes(problem.hw, &changes, base);
     Estimate::from_entries(&lin.value, &lin.covariance)
@@ -42,9 +70,9 @@ pub fn propagate_changes(hw: &Hardware, changes: &[Change], base: &Estimate) -> 
     let mut x: Vec<f64> = base.value.to_entries().iter().copied().collect();
     let mut var: Vec<f64> = Vec::new();
     for ch in changes {
-        for p in [ch.removed, ch.installed] {
-            x.push(p.map_or(0.0, |p| hw.parts[p].mass_kg));
-            var.push(p.map_or(0.0, |p| hw.parts[p].mass_u_kg.powi(2)));
+        for (m, u) in ch.masses_kg(hw) {
+            x.push(m);
+            var.push(u.powi(2));
         }
         let pos = hw.holes[ch.hole].position_g_m;
         x.extend([pos.x, pos.y, pos.z]);

@@ -5,7 +5,8 @@ use super::measure::load_and_measure_full;
 use super::output::{pm, print_json, row_with_verdict, sig, table};
 use anyhow::Context;
 use spinbal::balance::design::residual_names;
-use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::hardware::Hardware;
+use spinbal::balance::installed::{Record, read_record};
 use spinbal::balance::sheet::ActionKind;
 use spinbal::check::view::outcome_view;
 use spinbal::check::workflow::{self, Options};
@@ -114,28 +115,20 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let hw = Hardware::load(&args.payload)?;
     let (session, m) = load_and_measure_full(&args.session, &args.exclude, args.mc_draws, 1)?;
-    let installed = match &args.installed {
-        Some(p) => read_installed(p, &hw)?,
-        None => Vec::new(),
+    let record = match &args.installed {
+        Some(p) => read_record(p, &hw)?,
+        None => Record::default(),
     };
     anyhow::ensure!(args.candidates >= 1, "--candidates {}: at least 1", args.candidates);
     let opts = Options {
         candidates: args.candidates,
         runs: args.runs.unwrap_or(hw.check.runs),
         seed: args.seed.unwrap_or(hw.check.seed),
-        installed,
+        installed: record.weights.clone(),
     };
     let verification = match &args.verify_before {
         Some(before) => Some(
-            super::report::verify_installation(
-                before,
-                args.before_installed.as_deref(),
-                &hw,
-                &session,
-                &m,
-                &opts.installed,
-            )?
-            .1,
+            super::report::verify_installation(before, args.before_installed.as_deref(), &hw, &session, &m, &record)?.1,
         ),
         None => None,
     };

@@ -5,6 +5,7 @@ use super::measure::load_and_measure_full;
 use super::output::print_json;
 use anyhow::Context;
 use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::installed::{Record, read_record};
 use spinbal::check::workflow::{self, Options};
 use spinbal::report::pdf::{Paper, print_pdf};
 use spinbal::report::{ALWAYS_WRITTEN, REPORT_PDF, ReportData, Verified, build, typical_trace, write};
@@ -132,25 +133,18 @@ pub struct Request<'a> {
 pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     let hw = Hardware::load(r.payload)?;
     let (s, m) = load_and_measure_full(r.session, r.exclude, 100_000, 1)?;
-    let inst = match r.installed {
-        Some(p) => read_installed(p, &hw)?,
-        None => Vec::new(),
+    let record = match r.installed {
+        Some(p) => read_record(p, &hw)?,
+        None => Record::default(),
     };
     let opts = Options {
         candidates: r.candidates,
         runs: r.runs.unwrap_or(hw.check.runs),
         seed: r.seed.unwrap_or(hw.check.seed),
-        installed: inst,
+        installed: record.weights.clone(),
     };
     let verification = match r.verify_before {
-        Some(before) => Some(verify_installation(
-            before,
-            r.before_installed,
-            &hw,
-            &s,
-            &m,
-            &opts.installed,
-        )?),
+        Some(before) => Some(verify_installation(before, r.before_installed, &hw, &s, &m, &record)?),
         None => None,
     };
     let mut extra_inputs: Vec<PathBuf> = r.installed.map(Path::to_path_buf).into_iter().collect();
@@ -220,7 +214,7 @@ pub fn verify_installation(
     hw: &Hardware,
     after_session: &spinbal::measure::session::Session,
     after: &spinbal::measure::Measurement,
-    installed: &[(usize, usize)],
+    installed: &Record,
 ) -> anyhow::Result<(Vec<PathBuf>, Verified)> {
     let before_listed = match before_installed {
         Some(p) => read_installed(p, hw)?,
@@ -237,7 +231,7 @@ pub fn verify_installation(
     let v = verify(
         &sessions,
         hw,
-        &Installation::new(hw, &before_listed, installed),
+        &Installation::from_record(hw, &before_listed, installed),
         &VerifyOptions::default(),
     )?;
     for w in bm

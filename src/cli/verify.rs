@@ -4,6 +4,7 @@ use super::Outcome;
 use super::measure::load_and_measure_full;
 use super::output::{print_json, table};
 use spinbal::balance::hardware::{Hardware, read_installed};
+use spinbal::balance::installed::read_record;
 use spinbal::report::sections::verification::{DIAGNOSIS_HEADER, ELEMENT_HEADER, diagnosis_rows, element_rows};
 use spinbal::verify::{Installation, Sessions, VerifyError, VerifyOptions, verify};
 use std::path::PathBuf;
@@ -56,7 +57,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let hw = Hardware::load(&args.payload)?;
-    let after_listed = read_installed(&args.installed, &hw)?;
+    let record = read_record(&args.installed, &hw)?;
     let before_listed = match &args.before_installed {
         Some(p) => read_installed(p, &hw)?,
         None => Vec::new(),
@@ -70,7 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         after_session: &as_,
         after: &am,
     };
-    let inst = Installation::new(&hw, &before_listed, &after_listed);
+    let inst = Installation::from_record(&hw, &before_listed, &record);
     let v = verify(&sessions, &hw, &inst, &VerifyOptions::default()).map_err(|e| match e {
         VerifyError::NoChange { .. } => anyhow::Error::new(e).context(args.installed.display().to_string()),
         e => e.into(),

@@ -160,12 +160,29 @@ impl PriorSpec {
                 Err(key(k, crate::format::value_text(v), "must be a positive number"))
             }
         };
+        // A prior u at most its value's size: beyond it the prior says nothing, and its
+        // square (1e300²) overflows the fusion into a zero fused u.
+        let bounded = |k: &str, u: f64, limit: f64, unit: &str| {
+            let u = nonneg(k, u)?;
+            if u > limit {
+                return Err(key(
+                    k,
+                    crate::format::value_text(u),
+                    &format!(
+                        "is above {} {unit}, the size of the CAD value itself: a prior that uncertain says nothing — leave its quantities out of `use` instead",
+                        crate::format::value_text(limit)
+                    ),
+                ));
+            }
+            Ok(u)
+        };
+        let largest_moi = self.inertia_kg_m2[..3].iter().copied().fold(0.0, f64::max);
         let moi = match (self.moi_u_rel, self.moi_u_kg_m2) {
             (Some(r), None) => {
-                let r = nonneg("moi_u_rel", r)?;
+                let r = bounded("moi_u_rel", r, MAX_PRIOR_U_REL, "(relative)")?;
                 [0, 1, 2].map(|i| r * self.inertia_kg_m2[i])
             }
-            (None, Some(a)) => [nonneg("moi_u_kg_m2", a)?; 3],
+            (None, Some(a)) => [bounded("moi_u_kg_m2", a, largest_moi, "kg·m²")?; 3],
             _ => {
                 return Err(key(
                     "moi_u_rel",
@@ -174,7 +191,7 @@ impl PriorSpec {
                 ));
             }
         };
-        let poi = nonneg(
+        let poi = bounded(
             "poi_u_kg_m2",
             self.poi_u_kg_m2.ok_or_else(|| {
                 key(
@@ -183,6 +200,8 @@ impl PriorSpec {
                     "the CAD POIs need an absolute uncertainty",
                 )
             })?,
+            largest_moi,
+            "kg·m² (the largest CAD MOI)",
         )?;
         u[..3].copy_from_slice(&moi);
         u[3..6].copy_from_slice(&[poi; 3]);
@@ -196,8 +215,8 @@ impl PriorSpec {
             }
             value[6] = Some(m);
             u[6] = match (self.mass_u_rel, self.mass_u_kg) {
-                (Some(r), None) => nonneg("mass_u_rel", r)? * m,
-                (None, Some(a)) => nonneg("mass_u_kg", a)?,
+                (Some(r), None) => bounded("mass_u_rel", r, MAX_PRIOR_U_REL, "(relative)")? * m,
+                (None, Some(a)) => bounded("mass_u_kg", a, m, "kg")?,
                 _ => {
                     return Err(key(
                         "mass_u_rel",
@@ -214,7 +233,7 @@ impl PriorSpec {
                 }
                 for i in 0..3 {
                     value[7 + i] = Some(c[i]);
-                    u[7 + i] = nonneg("com_u_m", cu[i])?;
+                    u[7 + i] = bounded("com_u_m", cu[i], MAX_PRIOR_COM_U_M, "m")?;
                 }
             }
             (None, None) => {}
@@ -288,6 +307,15 @@ pub struct Fusion {
     /// Σ_p over S (diagonal).
     pub prior_covariance: DMatrix<f64>,
 }
+
+/// Largest relative uncertainty of a prior value (`moi_u_rel`, `mass_u_rel`).
+// NOTE: 1 (100 %): a CAD value less certain than its own size adds nothing to a
+// measurement, and its fused result is the measured one to within 10⁻⁶ relative.
+pub const MAX_PRIOR_U_REL: f64 = 1.0;
+
+/// Largest uncertainty of a prior CoM coordinate (m).
+// NOTE: 1 m, far beyond any CAD model of a small payload; bounds the fusion's squares.
+pub const MAX_PRIOR_COM_U_M: f64 = 1.0;
 
 /// Errors of the fusion.
 #[derive(Debug, thiserror::Error)]

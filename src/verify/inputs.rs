@@ -49,8 +49,13 @@ pub(super) fn calibration_difference(b: &Stiffness, a: &Stiffness) -> Option<Str
 
 /// The mass the record adds (installed minus removed parts, kg).
 pub(super) fn recorded_mass_change_kg(hw: &Hardware, changes: &[Change]) -> f64 {
-    let m = |p: Option<usize>| p.map_or(0.0, |p| hw.parts[p].mass_kg);
-    changes.iter().map(|c| m(c.installed) - m(c.removed)).sum()
+    changes
+        .iter()
+        .map(|c| {
+            let [(removed, _), (installed, _)] = c.masses_kg(hw);
+            installed - removed
+        })
+        .sum()
 }
 
 /// A session date's `YYYY-MM-DD` prefix, when it has one (dates are free text).

@@ -51,6 +51,7 @@
 //! dependent, and the seeded test below measures 1.5 % (3 of 200 correct installations).
 
 use crate::balance::hardware::Hardware;
+use crate::balance::installed::{Record, Weighed};
 use crate::balance::predict::{Change, propagate_changes};
 use crate::mass_properties::{ENTRY_NAMES, Estimate, N_ENTRIES};
 use crate::measure::session::{Session, Stiffness};
@@ -139,6 +140,10 @@ pub struct Installation {
     pub before: Vec<Option<usize>>,
     /// At the after-measurement, as the installation record says.
     pub after: Vec<Option<usize>>,
+    /// Per hole, the weighed masses the record gives (the parts installed and taken
+    /// out); empty when it gives none.
+    pub weighed_installed: Vec<Option<Weighed>>,
+    pub weighed_removed: Vec<Option<Weighed>>,
 }
 
 impl Installation {
@@ -161,19 +166,49 @@ impl Installation {
         for &(h, p) in after_listed {
             after[h] = Some(p);
         }
-        Self { before, after }
+        let none = vec![None; hw.holes.len()];
+        Self {
+            before,
+            after,
+            weighed_installed: none.clone(),
+            weighed_removed: none,
+        }
     }
 
-    /// The changed holes, before → after.
+    /// From a record read with [`crate::balance::installed::read_record`]: its weights
+    /// and weighed masses.
+    pub fn from_record(hw: &Hardware, before_listed: &[(usize, usize)], record: &Record) -> Self {
+        Self {
+            weighed_installed: record.weighed_installed.clone(),
+            weighed_removed: record.weighed_removed.clone(),
+            ..Self::new(hw, before_listed, &record.weights)
+        }
+    }
+
+    /// The changed holes, before → after. A weighed mass goes with its part in its hole:
+    /// an `after` of a mistake that puts another part there uses the catalogue's.
     fn changes(&self, after: &[Option<usize>]) -> Vec<Change> {
         (0..after.len())
             .filter(|&h| self.before[h] != after[h])
             .map(|h| Change {
-                hole: h,
-                removed: self.before[h],
-                installed: after[h],
+                weighed_removed: self.weighed_removed.get(h).copied().flatten(),
+                weighed_installed: self
+                    .weighed_installed
+                    .get(h)
+                    .copied()
+                    .flatten()
+                    .filter(|_| after[h] == self.after[h]),
+                ..Change::catalogue(h, self.before[h], after[h])
             })
             .collect()
+    }
+
+    /// Whether the record gives any weighed mass.
+    pub fn any_weighed(&self) -> bool {
+        self.weighed_installed
+            .iter()
+            .chain(&self.weighed_removed)
+            .any(Option::is_some)
     }
 }
 
@@ -317,6 +352,7 @@ pub fn verify(
             ));
         }
     }
+    warnings.extend(weighed_warnings(hw, &changes));
     // The shift of the prediction a mistake causes, and its noncentrality on Σ_d.
     let shift = |m: &Mistake| -> Result<(Comparison, f64), VerifyError> {
         let c = compare(hw, &inst.changes(&m.apply(&inst.after)), &before, &after, &cross)?;
@@ -367,6 +403,41 @@ pub fn verify(
         warnings,
         input_findings,
     })
+}
+
+/// NOTE: a weighed mass more than 5 u from its catalogue mass (u of the two combined)
+/// is beyond what noise explains: the catalogue, the scale or the part is off.
+const WEIGHED_CATALOGUE_LIMIT: f64 = 5.0;
+
+/// What the weighed masses say: a mass far from the catalogue's, and a missing scale
+/// uncertainty.
+fn weighed_warnings(hw: &Hardware, changes: &[Change]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut any = false;
+    for c in changes {
+        for (part, w) in [(c.removed, c.weighed_removed), (c.installed, c.weighed_installed)] {
+            let (Some(p), Some(w)) = (part, w) else { continue };
+            any = true;
+            let cat = &hw.parts[p];
+            let z = (w.mass_kg - cat.mass_kg).abs() / w.u_kg.hypot(cat.mass_u_kg);
+            if z > WEIGHED_CATALOGUE_LIMIT {
+                out.push(format!(
+                    "{} in hole {} weighed {} g against the catalogue's {} ± {} g ({z:.0} u apart): the prediction uses the weighed mass; check the catalogue and the part",
+                    cat.id,
+                    hw.holes[c.hole].id,
+                    crate::format::converted_text(w.mass_kg * 1e3),
+                    crate::format::converted_text(cat.mass_kg * 1e3),
+                    crate::format::converted_text(cat.mass_u_kg * 1e3),
+                ));
+            }
+        }
+    }
+    if any && hw.scale_u_kg.is_none() {
+        out.push(
+            "the weighed masses carry only the resolution of the typed value as their uncertainty: give the scale's in the payload file ([payload] scale_u_g)".into(),
+        );
+    }
+    out
 }
 
 /// Whether each installed weight's absence would show: λ of its removal (module docs).

@@ -64,6 +64,12 @@ pub struct ChangeView {
     pub hole: String,
     pub removed: Option<String>,
     pub installed: Option<String>,
+    /// The masses the prediction used (g) and where they came from: "weighed" (the
+    /// sheet's `weighed_g`) or "catalogue".
+    pub removed_g: Option<f64>,
+    pub installed_g: Option<f64>,
+    pub removed_mass_from: Option<&'static str>,
+    pub installed_mass_from: Option<&'static str>,
 }
 
 /// `verify --json`.
@@ -138,10 +144,18 @@ impl Verification {
             changes: self
                 .changes
                 .iter()
-                .map(|c| ChangeView {
-                    hole: hole(c.hole),
-                    removed: c.removed.map(part),
-                    installed: c.installed.map(part),
+                .map(|c| {
+                    let [(removed_kg, _), (installed_kg, _)] = c.masses_kg(hw);
+                    let from = |w: bool| if w { "weighed" } else { "catalogue" };
+                    ChangeView {
+                        hole: hole(c.hole),
+                        removed: c.removed.map(part),
+                        installed: c.installed.map(part),
+                        removed_g: c.removed.map(|_| removed_kg * 1e3),
+                        installed_g: c.installed.map(|_| installed_kg * 1e3),
+                        removed_mass_from: c.removed.map(|_| from(c.weighed_removed.is_some())),
+                        installed_mass_from: c.installed.map(|_| from(c.weighed_installed.is_some())),
+                    }
                 })
                 .collect(),
             diagnosis: self
@@ -262,11 +276,25 @@ impl VerificationView {
     pub fn changes_text(&self) -> String {
         self.changes
             .iter()
-            .map(|c| match (&c.removed, &c.installed) {
-                (None, Some(p)) => format!("{}: +{p}", c.hole),
-                (Some(r), None) => format!("{}: −{r}", c.hole),
-                (Some(r), Some(p)) => format!("{}: {r} → {p}", c.hole),
-                (None, None) => c.hole.clone(),
+            .map(|c| {
+                let weighed = |name: &str, g: Option<f64>, from: Option<&str>| match (g, from) {
+                    (Some(g), Some("weighed")) => format!("{name} ({} g weighed)", crate::format::converted_text(g)),
+                    _ => name.to_string(),
+                };
+                let r = c
+                    .removed
+                    .as_deref()
+                    .map(|r| weighed(r, c.removed_g, c.removed_mass_from));
+                let p = c
+                    .installed
+                    .as_deref()
+                    .map(|p| weighed(p, c.installed_g, c.installed_mass_from));
+                match (r, p) {
+                    (None, Some(p)) => format!("{}: +{p}", c.hole),
+                    (Some(r), None) => format!("{}: −{r}", c.hole),
+                    (Some(r), Some(p)) => format!("{}: {r} → {p}", c.hole),
+                    (None, None) => c.hole.clone(),
+                }
             })
             .collect::<Vec<_>>()
             .join(", ")

@@ -1,0 +1,155 @@
+//! The weights in a payload as a file records them: an installed-weights CSV
+//! (`hole,part`) or an installation sheet (`installation.csv`, [`super::sheet`]), whose
+//! `action` column says which rows leave a hole empty and whose `weighed_g` column, when
+//! the technician filled it in, gives the mass read off the scale (docs/balancing.md,
+//! "Verification after installation").
+
+use super::hardware::{Hardware, HardwareError, num};
+use crate::measure::session::{SessionError, column as col, read_csv as read_rows};
+use std::path::Path;
+
+/// A part's mass read off the scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weighed {
+    pub mass_kg: f64,
+    /// Standard uncertainty: the scale's (`[payload] scale_u_g`) and the typed value's
+    /// resolution combined.
+    pub u_kg: f64,
+}
+
+/// A file's record of the installation: the weights in the payload afterwards, and the
+/// weighed masses per hole of the parts installed and taken out.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    /// (hole, part) of every weight in place, in the file's order.
+    pub weights: Vec<(usize, usize)>,
+    /// Per hole: the weighed mass of the part the record installs there.
+    pub weighed_installed: Vec<Option<Weighed>>,
+    /// Per hole: the weighed mass of the part the record takes out there.
+    pub weighed_removed: Vec<Option<Weighed>>,
+}
+
+impl Record {
+    /// Whether any row gives a weighed mass.
+    pub fn any_weighed(&self) -> bool {
+        self.weighed_installed
+            .iter()
+            .chain(&self.weighed_removed)
+            .any(Option::is_some)
+    }
+}
+
+/// Reads an installed-weights CSV (`hole,part`) or an installation sheet: the weights in
+/// place afterwards.
+pub fn read_installed(path: &Path, hw: &Hardware) -> Result<Vec<(usize, usize)>, HardwareError> {
+    read_record(path, hw).map(|r| r.weights)
+}
+
+/// NOTE: a weighed mass outside [½, 2] × the catalogue's is not that part: brass for
+/// tungsten is 0.48–0.79 ×, a mass in kilograms or milligrams 10⁻³ or 10³ ×.
+const WEIGHED_RATIO: (f64, f64) = (0.5, 2.0);
+
+/// Reads the record with its weighed masses (see the module docs).
+pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> {
+    let (h, rows) = read_rows(path)?;
+    let (ch, cp) = (col(&h, "hole", path)?, col(&h, "part", path)?);
+    // An installation sheet (balance/report output) has an `action` column: its
+    // removals leave the hole empty, every other row is a weight in place.
+    let ca = h.iter().position(|x| x == "action");
+    let cw = h.iter().position(|x| x == "weighed_g");
+    let cf = h.iter().position(|x| x == "from_part");
+    let csv_err = |line: u64, message: String| SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let part_of = |line: u64, id: &str| {
+        hw.parts
+            .iter()
+            .position(|x| x.id == id)
+            .ok_or_else(|| csv_err(line, format!("part \"{id}\" is not in {}", hw.weights_path.display())))
+    };
+    let n = hw.holes.len();
+    let mut out = Record {
+        weights: Vec::new(),
+        weighed_installed: vec![None; n],
+        weighed_removed: vec![None; n],
+    };
+    for (line, r) in rows {
+        let action = ca.map(|c| r[c].to_ascii_lowercase());
+        match action.as_deref() {
+            None | Some("add" | "replace" | "keep" | "remove" | "") => {}
+            Some(other) => {
+                return Err(csv_err(
+                    line,
+                    format!("action = \"{other}\": expected add, replace, remove or keep"),
+                ));
+            }
+        }
+        let hole = hw.holes.iter().position(|x| x.id == r[ch]).ok_or_else(|| {
+            csv_err(
+                line,
+                format!("hole \"{}\" is not in {}", &r[ch], hw.holes_path.display()),
+            )
+        })?;
+        let weighed_cell = cw.map(|c| r[c].trim()).filter(|c| !c.is_empty());
+        if action.as_deref() == Some("remove") {
+            // The part taken out is the row's `from_part` (the sheet names it there).
+            if let (Some(cell), Some(cf)) = (weighed_cell, cf) {
+                let part = part_of(line, &r[cf])?;
+                out.weighed_removed[hole] = Some(weighed(path, line, cell, hw, part)?);
+            }
+            continue;
+        }
+        let part = part_of(line, &r[cp])?;
+        if out.weights.iter().any(|(hh, _)| *hh == hole) {
+            return Err(csv_err(line, format!("hole \"{}\" listed twice", &r[ch])));
+        }
+        out.weights.push((hole, part));
+        // A weight that stays is not part of the change; its weighed mass is not used.
+        if let Some(cell) = weighed_cell
+            && action.as_deref() != Some("keep")
+        {
+            out.weighed_installed[hole] = Some(weighed(path, line, cell, hw, part)?);
+        }
+    }
+    Ok(out)
+}
+
+/// One `weighed_g` cell as a mass with its uncertainty, checked against the part's
+/// catalogue mass.
+///
+/// u² = u_scale² + δ²/12, δ the resolution of the typed value (JCGM 100 F.2.2.1: a value
+/// rounded to δ is uniform within ±δ/2); without `[payload] scale_u_g` the resolution
+/// alone, which the verification's warnings say.
+fn weighed(path: &Path, line: u64, cell: &str, hw: &Hardware, part: usize) -> Result<Weighed, HardwareError> {
+    let g = num(path, line, "weighed_g", cell, true)?;
+    let p = &hw.parts[part];
+    let catalogue_g = p.mass_kg * 1e3;
+    let within = |v: f64| (WEIGHED_RATIO.0..=WEIGHED_RATIO.1).contains(&(v / catalogue_g));
+    if !within(g) {
+        let why = if within(g * 1e3) {
+            "plausible only in kilograms: the unit is grams (multiply by 1000)".to_string()
+        } else if within(g * 1e-3) {
+            "plausible only in milligrams: the unit is grams (divide by 1000)".to_string()
+        } else {
+            format!("is it another part? The row says {}", p.id)
+        };
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "weighed_g = {cell} is not {} (catalogue mass {} g): {why}",
+                p.id,
+                crate::format::converted_text(catalogue_g)
+            ),
+        });
+    }
+    let decimals = cell.split_once('.').map_or(0, |(_, f)| f.trim_end().len()) as i32;
+    let resolution_g = 10f64.powi(-decimals);
+    let scale_g = hw.scale_u_kg.map_or(0.0, |u| u * 1e3);
+    Ok(Weighed {
+        mass_kg: g * 1e-3,
+        u_kg: (scale_g.powi(2) + resolution_g.powi(2) / 12.0).sqrt() * 1e-3,
+    })
+}
