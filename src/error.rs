@@ -6,9 +6,13 @@ use crate::balance::design::DesignError;
 use crate::capture::CaptureError;
 use crate::io::OutputError;
 use crate::measure::MeasureError;
+use crate::measure::design::DesignError as PlanDesignError;
+use crate::measure::log::LogError;
 use crate::measure::session::SessionError;
+use crate::measure::template::TemplateError;
 use crate::montecarlo::scenario::ScenarioError;
 use crate::report::ReportError;
+use crate::report::pdf::PdfError;
 use crate::verify::VerifyError;
 use serde::Serialize;
 use std::error::Error;
@@ -50,7 +54,8 @@ fn capture(e: &CaptureError) -> Option<Location> {
         CaptureError::File { path, line, .. } => at(path, Some(*line), None),
         CaptureError::Io { path, .. } => at(path, None, None),
         CaptureError::Stopped { path, line, .. } => at(path, *line, None),
-        CaptureError::Log(_) | CaptureError::Port { .. } => return None,
+        CaptureError::Log(l) => log(l),
+        CaptureError::Port { device, .. } => at(Path::new(device), None, Some("--port")),
     })
 }
 
@@ -63,33 +68,90 @@ fn scenario(e: &ScenarioError) -> Location {
 }
 
 fn measure(e: &MeasureError) -> Option<Location> {
+    let in_file = |path: &str, key: Option<&str>| Location {
+        file: Some(path.to_string()),
+        line: None,
+        key: key.map(str::to_string),
+    };
+    Some(match e {
+        MeasureError::Session(s) => session(s),
+        MeasureError::NonPositive { path, orientation, .. } => {
+            in_file(path, Some(&format!("orientation {orientation}")))
+        }
+        MeasureError::Calibration { path, .. } => in_file(path, Some("table.calibration")),
+        MeasureError::PartialPrior { path, .. } => in_file(path, Some("prior.use")),
+        MeasureError::Fusion { path, .. } => in_file(path, Some("prior")),
+        MeasureError::DependentAxes { path, .. } => in_file(path, Some("orientation")),
+        MeasureError::NotPhysical { path, .. }
+        | MeasureError::Unphysical { path, .. }
+        | MeasureError::NonFiniteCovariance { path } => in_file(path, None),
+        MeasureError::TooManyDraws(_) => Location {
+            key: Some("--mc-draws".into()),
+            ..Location::default()
+        },
+    })
+}
+
+fn log(e: &LogError) -> Location {
     match e {
-        MeasureError::Session(s) => Some(session(s)),
-        MeasureError::NonPositive { path, orientation, .. } => Some(Location {
-            file: Some(path.clone()),
-            line: None,
-            key: Some(format!("orientation {orientation}")),
-        }),
-        MeasureError::Calibration { path, .. } => Some(Location {
-            file: Some(path.clone()),
-            line: None,
-            key: Some("table.calibration".into()),
-        }),
-        MeasureError::PartialPrior { path, .. } => Some(Location {
-            file: Some(path.clone()),
-            line: None,
-            key: Some("prior.use".into()),
-        }),
-        _ => None,
+        LogError::Csv { path, line, .. } => at(path, Some(*line), None),
+        LogError::Io { path, .. }
+        | LogError::Locked { path, .. }
+        | LogError::Columns { path, .. }
+        | LogError::Changed { path, .. }
+        | LogError::NotAFile { path, .. } => at(path, None, None),
     }
 }
 
+fn template(e: &TemplateError) -> Location {
+    match e {
+        TemplateError::Exists { path } | TemplateError::Design { path, .. } | TemplateError::Io { path, .. } => {
+            at(path, None, None)
+        }
+    }
+}
+
+fn plan_design(e: &PlanDesignError) -> Location {
+    let in_file = |path: &str, key: &str| Location {
+        file: Some(path.to_string()),
+        line: None,
+        key: Some(key.to_string()),
+    };
+    match e {
+        PlanDesignError::Budget { path, .. }
+        | PlanDesignError::TooLarge { path, .. }
+        | PlanDesignError::Changes { path, .. } => in_file(path, "--budget-readings"),
+        PlanDesignError::Singular { path } => in_file(path, "orientation"),
+        PlanDesignError::Tolerance { flag, .. } => Location {
+            key: Some(flag.to_string()),
+            ..Location::default()
+        },
+    }
+}
+
+fn pdf(e: &PdfError) -> Location {
+    match e {
+        PdfError::Prepare { path, .. } => at(path, None, None),
+        PdfError::NoOutput { pdf, .. } => at(pdf, None, None),
+        PdfError::Spawn { program, .. } | PdfError::Timeout { program } => at(program, None, None),
+        PdfError::NoChromium => Location {
+            key: Some("--pdf".into()),
+            ..Location::default()
+        },
+    }
+}
+
+/// `None` for the errors about the comparison itself, which name no file: the CLI
+/// locates them at the session or record they concern ([`InFile`]).
 fn verify(e: &VerifyError) -> Option<Location> {
     match e {
         VerifyError::Swapped { before, .. } => Some(at(before, None, Some("session.date"))),
         VerifyError::SameSession { after, .. } => Some(at(after, None, None)),
         VerifyError::ZeroInputUncertainty { path, key } => Some(at(path, None, Some(key))),
-        _ => None,
+        VerifyError::NotFinite { .. }
+        | VerifyError::ZeroUncertainty { .. }
+        | VerifyError::Installation(_)
+        | VerifyError::NoChange { .. } => None,
     }
 }
 
@@ -102,6 +164,37 @@ fn output(e: &OutputError) -> Location {
             at(&dir.join(files.split(", ").next().unwrap_or_default()), None, None)
         }
     }
+}
+
+/// An error of a layer that names no file (a verification finding, a design that
+/// cannot be built), located at the file it concerns by the code that knows it: its
+/// message is the path, its source the error.
+#[derive(Debug, thiserror::Error)]
+#[error("{}", path.display())]
+pub struct InFile {
+    pub path: std::path::PathBuf,
+    pub key: Option<String>,
+    #[source]
+    pub source: Box<dyn Error + Send + Sync>,
+}
+
+impl InFile {
+    pub fn new(path: &Path, source: impl Error + Send + Sync + 'static) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            key: None,
+            source: Box::new(source),
+        }
+    }
+}
+
+/// A command-line flag refused: `--runs 1: at least 2`. Located by the flag as its key.
+#[derive(Debug, thiserror::Error)]
+#[error("{flag}{}: {problem}", if value.is_empty() { String::new() } else { format!(" {value}") })]
+pub struct FlagError {
+    pub flag: String,
+    pub value: String,
+    pub problem: String,
 }
 
 /// The first location named along the error's source chain.
@@ -140,6 +233,27 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
             err.downcast_ref::<ReportError>()
         {
             return at(path, None, None);
+        }
+        if let Some(l) = err.downcast_ref::<LogError>() {
+            return log(l);
+        }
+        if let Some(t) = err.downcast_ref::<TemplateError>() {
+            return template(t);
+        }
+        if let Some(d) = err.downcast_ref::<PlanDesignError>() {
+            return plan_design(d);
+        }
+        if let Some(p) = err.downcast_ref::<PdfError>() {
+            return pdf(p);
+        }
+        if let Some(f) = err.downcast_ref::<FlagError>() {
+            return Location {
+                key: Some(f.flag.clone()),
+                ..Location::default()
+            };
+        }
+        if let Some(f) = err.downcast_ref::<InFile>() {
+            return at(&f.path, None, f.key.as_deref());
         }
         if let Some(l) = err.downcast_ref::<crate::lab::LabError>() {
             return at(l.path(), None, l.key());

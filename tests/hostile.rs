@@ -1089,3 +1089,113 @@ fn catalogue_size() {
     eprintln!("hostile catalogue: {n} cases");
     assert!(n >= 400, "{n}");
 }
+
+/// Every `--json` error locates itself: the file it is about, or the flag (the cases the
+/// hostile round found with a null `file`, and one of each error kind besides). Errors
+/// that name neither a file nor a flag are located at the command's main input.
+#[test]
+fn every_json_error_locates_itself() {
+    let f = Fixture::example();
+    let scen = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-baseline.toml");
+    let scen = scen.to_str().unwrap();
+    let dir = f.dir.path().to_str().unwrap().to_string();
+    let p = |n: &str| format!("{dir}/{n}");
+    std::fs::create_dir(f.path("t")).unwrap();
+    assert_eq!(
+        spinbal().args(["template", &p("t")]).output().unwrap().status.code(),
+        Some(0)
+    );
+    f.write("empty.csv", "hole,part\n");
+    // (args, the file the error must name (suffix) or the key it must name)
+    let cases: Vec<(Vec<String>, &str, Option<&str>)> = vec![
+        (vec!["template".into(), p("t")], "t/session.toml", None),
+        (
+            vec![
+                "plan".into(),
+                p("session.toml"),
+                "--design".into(),
+                "--budget-readings".into(),
+                "99999999999".into(),
+            ],
+            "session.toml",
+            Some("--budget-readings"),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                scen.into(),
+                "--runs".into(),
+                "10".into(),
+                "--save-runs".into(),
+                p("holes.csv/x.csv"),
+            ],
+            "holes.csv/x.csv",
+            None,
+        ),
+        (
+            vec![
+                "simulate".into(),
+                scen.into(),
+                "--runs".into(),
+                "10".into(),
+                "--plot".into(),
+                p("holes.csv/p.svg"),
+            ],
+            "holes.csv/p.svg",
+            None,
+        ),
+        (
+            vec![
+                "verify".into(),
+                p("session.toml"),
+                p("after-session.toml"),
+                "--payload".into(),
+                p("payload.toml"),
+                "--installed".into(),
+                p("empty.csv"),
+            ],
+            "empty.csv",
+            None,
+        ),
+        (
+            vec![
+                "balance".into(),
+                p("session.toml"),
+                "--payload".into(),
+                p("payload.toml"),
+                "--candidates".into(),
+                "0".into(),
+            ],
+            "",
+            Some("--candidates"),
+        ),
+        (
+            vec!["simulate".into(), scen.into(), "--runs".into(), "x".into()],
+            "",
+            Some("--runs"),
+        ),
+        (
+            vec!["validate".into(), "--monte-carlo".into(), "--runs".into(), "1".into()],
+            "",
+            Some("--runs"),
+        ),
+        (
+            vec!["measure".into(), p("session.toml"), "--exclude".into(), "foo".into()],
+            "",
+            Some("--exclude"),
+        ),
+    ];
+    for (args, file, key) in cases {
+        let out = spinbal().args(&args).arg("--json").output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+        let e = &j["error"];
+        if !file.is_empty() {
+            assert!(e["file"].as_str().is_some_and(|f| f.ends_with(file)), "{args:?}: {e}");
+        }
+        if let Some(k) = key {
+            assert_eq!(e["key"], k, "{args:?}: {e}");
+        }
+        assert!(e["file"].is_string() || e["key"].is_string(), "{args:?}: {e}");
+    }
+}

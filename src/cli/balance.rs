@@ -3,7 +3,6 @@
 use super::Outcome;
 use super::measure::load_and_measure_full;
 use super::output::{pm, print_json, row_with_verdict, sig, table};
-use anyhow::Context;
 use spinbal::balance::design::residual_names;
 use spinbal::balance::hardware::Hardware;
 use spinbal::balance::installed::{Record, read_record};
@@ -81,14 +80,21 @@ pub struct Args {
     pub lab: Option<PathBuf>,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the payload (the design is built from its hardware and targets; session errors name the session themselves).
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.payload
+    }
+}
+
 /// Writes the hole-map and histogram SVGs for an outcome.
 pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    spinbal::io::create_output_dir(dir)?;
     let best = o.candidates.first();
     let weights = best.map_or(&[][..], |c| &c.config.weights[..]);
     let holes = spinbal::report::map_holes(hw, weights);
     let svg = hole_map_svg("balance weights of the recommended candidate (seen from +z)", &holes)?;
-    spinbal::io::write_atomic(&dir.join("hole_map.svg"), svg.as_bytes())?;
+    spinbal::io::write_output(&dir.join("hole_map.svg"), svg.as_bytes())?;
     let unb: Vec<f64> = o.unbalanced.values.iter().map(|s| s.0).collect();
     let rec: Vec<f64> = best.map_or(Vec::new(), |c| c.values.iter().map(|s| s.0).collect());
     let svg = histogram_svg(
@@ -107,7 +113,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
         Some(hw.requirements.coning_deg),
         hw.requirements.level,
     )?;
-    spinbal::io::write_atomic(&dir.join("coning_hist.svg"), svg.as_bytes())?;
+    spinbal::io::write_output(&dir.join("coning_hist.svg"), svg.as_bytes())?;
     Ok(())
 }
 
@@ -119,7 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Some(p) => read_record(p, &hw)?,
         None => Record::default(),
     };
-    anyhow::ensure!(args.candidates >= 1, "--candidates {}: at least 1", args.candidates);
+    super::output::ensure_flag(args.candidates >= 1, "--candidates", args.candidates, "at least 1")?;
     let opts = Options {
         candidates: args.candidates,
         runs: args.runs.unwrap_or(hw.check.runs),

@@ -268,13 +268,14 @@ struct StageView<'a> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    spinbal::montecarlo::check_runs(args.runs).map_err(|e| anyhow::anyhow!("--runs {}: {e}", args.runs))?;
+    spinbal::montecarlo::check_runs(args.runs).map_err(|e| super::output::flag_error("--runs", args.runs, e))?;
     if let Some(t) = args.threads {
-        anyhow::ensure!(
+        super::output::ensure_flag(
             (1..=super::output::MAX_THREADS).contains(&t),
-            "--threads {t}: expected 1 to {}",
-            super::output::MAX_THREADS
-        );
+            "--threads",
+            t,
+            format!("expected 1 to {}", super::output::MAX_THREADS),
+        )?;
     }
     let scenario = builtin("thesis-baseline").context("built-in thesis-baseline scenario missing")?;
     let study = Study::from_scenario(&scenario);

@@ -73,6 +73,13 @@ pub struct Args {
     json: bool,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the session file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.session
+    }
+}
+
 /// `plan`'s cycles per set for the targets of `--moi-rel`/`--poi`, from the session
 /// as it stands (its scatter and sensitivities).
 fn planned_cycles(args: &Args) -> anyhow::Result<usize> {
@@ -105,10 +112,12 @@ fn stream_format(s: &str) -> Result<Format, String> {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     use anyhow::Context;
-    anyhow::ensure!(
+    super::output::ensure_flag(
         args.cycles.is_none_or(|n| n >= 3),
-        "--cycles: at least 3 crossings are needed for a fit"
-    );
+        "--cycles",
+        args.cycles.map_or(String::new(), |n| n.to_string()),
+        "at least 3 crossings are needed for a fit",
+    )?;
     let t = target(&args.session, &args.set)?;
     let cycles = match args.cycles {
         Some(n) => Some(n),

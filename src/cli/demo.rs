@@ -2,7 +2,6 @@
 
 use super::Outcome;
 use super::report::produce;
-use anyhow::Context;
 use std::path::PathBuf;
 
 /// Run measure → balance → check → report on the shipped example payload.
@@ -38,6 +37,13 @@ pub struct Args {
     /// control charts into DIR/lab/index.html (docs/lab.md).
     #[arg(long, value_name = "FILE")]
     lab: Option<PathBuf>,
+}
+
+impl Args {
+    /// Where an error that names no file of its own is located: the output directory.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.out
+    }
 }
 
 /// The shipped example, compiled in: (file name, contents).
@@ -105,10 +111,9 @@ fn lab_demo(out: &std::path::Path, lab: &std::path::Path) -> anyhow::Result<LabD
     let mut files = Vec::new();
     for (date, session, periods) in LAB_SERIES {
         let d = dir.join("sessions").join(date);
-        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        spinbal::io::create_output_dir(&d)?;
         for (name, text) in [("session.toml", session), ("periods.csv", periods)] {
-            spinbal::io::write_atomic(&d.join(name), text.as_bytes())
-                .with_context(|| format!("cannot write {}", d.join(name).display()))?;
+            spinbal::io::write_output(&d.join(name), text.as_bytes())?;
         }
         files.push(d.join("session.toml"));
     }
@@ -128,7 +133,7 @@ fn lab_demo(out: &std::path::Path, lab: &std::path::Path) -> anyhow::Result<LabD
     let cals = db.calibrations(spinbal::date::Date::today_utc())?;
     let html = spinbal::lab::page::chart_page(&lab.display().to_string(), &series, &cals)?;
     let chart = dir.join("index.html");
-    spinbal::io::write_atomic(&chart, html.as_bytes()).with_context(|| format!("cannot write {}", chart.display()))?;
+    spinbal::io::write_output(&chart, html.as_bytes())?;
     Ok(LabDemo {
         lab: lab.display().to_string(),
         chart: chart.display().to_string(),
@@ -147,10 +152,9 @@ struct LabDemo {
 
 /// Writes the shipped example into `dir`.
 pub fn write_example(dir: &std::path::Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    spinbal::io::create_output_dir(dir)?;
     for (name, text) in EXAMPLE {
-        spinbal::io::write_atomic(&dir.join(name), text.as_bytes())
-            .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+        spinbal::io::write_output(&dir.join(name), text.as_bytes())?;
     }
     Ok(())
 }

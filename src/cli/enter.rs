@@ -41,12 +41,20 @@ pub struct Args {
     json: bool,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the session file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.session
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    anyhow::ensure!(
+    super::output::ensure_flag(
         args.repeats >= 3,
-        "--repeats {}: at least 3 readings per set are needed",
-        args.repeats
-    );
+        "--repeats",
+        args.repeats,
+        "at least 3 readings per set are needed",
+    )?;
     // The whole session is checked before the first reading: a value left to fill in
     // must not surface after the last one.
     for w in spinbal::measure::session::check_before_readings(&args.session)? {

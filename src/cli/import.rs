@@ -40,6 +40,13 @@ pub struct Args {
     json: bool,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the file file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.file
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t = target(&args.session, &args.set)?;
     let operator = args

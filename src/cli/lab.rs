@@ -3,7 +3,6 @@
 
 use super::Outcome;
 use super::output::{print_json, table};
-use anyhow::Context;
 use spinbal::date::Date;
 use spinbal::lab::view::{Filter, QuantityView};
 use spinbal::lab::{Access, Lab, LabError, SCHEMA_VERSION};
@@ -290,8 +289,8 @@ fn chart(a: ChartArgs) -> anyhow::Result<Outcome> {
     let html = spinbal::lab::page::chart_page(&path.display().to_string(), &series, &cals)?;
     let index = a.out.join("index.html");
     spinbal::io::refuse_overwriting_inputs(&[&index], &[&path])?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create", a.out.display()))?;
-    spinbal::io::write_atomic(&index, html.as_bytes()).with_context(|| format!("{}: cannot write", index.display()))?;
+    spinbal::io::create_output_dir(&a.out)?;
+    spinbal::io::write_output(&index, html.as_bytes())?;
     if a.json {
         #[derive(serde::Serialize)]
         struct ChartView<'a> {

@@ -49,6 +49,13 @@ pub struct Args {
     pub lab: Option<PathBuf>,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the session file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.session
+    }
+}
+
 /// Loads and measures a session per the common arguments.
 pub fn load_and_measure(
     path: &std::path::Path,
@@ -58,7 +65,10 @@ pub fn load_and_measure(
 ) -> anyhow::Result<(Session, Measurement)> {
     let mut ex = Vec::new();
     for e in exclude {
-        ex.push(parse_exclude(e).ok_or_else(|| anyhow::anyhow!("--exclude {e}: expected SET:LINE, e.g. Ixx:12"))?);
+        ex.push(
+            parse_exclude(e)
+                .ok_or_else(|| super::output::flag_error("--exclude", e, "expected SET:LINE, e.g. Ixx:12"))?,
+        );
     }
     let session = Session::load(path, &LoadOptions { exclude: ex })?;
     let m = measure(&session, &MeasureOptions { mc_draws, seed })?;
@@ -309,10 +319,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             &outs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
             &ins.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
         )?;
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
+        spinbal::io::create_output_dir(dir)?;
         for (p, (_, svg)) in outs.iter().zip(&files) {
-            spinbal::io::write_atomic(p, svg.as_bytes())
-                .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
+            spinbal::io::write_output(p, svg.as_bytes())?;
         }
         eprintln!("wrote {} readings plots into {}", files.len(), dir.display());
     }

@@ -163,12 +163,38 @@ pub fn main() -> ExitCode {
                 .unwrap_or("usage error")
                 .trim_start_matches("error: ")
                 .to_string();
-            return report_error(&first, spinbal::error::Location::default());
+            // The flag clap refused, as the error's key.
+            let key = match e.get(clap::error::ContextKind::InvalidArg) {
+                Some(clap::error::ContextValue::String(s)) => s.split([' ', '=']).next().map(str::to_string),
+                _ => None,
+            };
+            return report_error(
+                &first,
+                spinbal::error::Location {
+                    key,
+                    ..Default::default()
+                },
+            );
         }
     };
     if let Err(e) = select_kernel(cli.kernel.as_deref()) {
         return report_error(&format!("{e:#}"), spinbal::error::Location::default());
     }
+    let primary = match &cli.command {
+        Command::Demo(a) => Some(a.primary_input()),
+        Command::Report(a) => Some(a.primary_input()),
+        Command::Balance(a) => Some(a.primary_input()),
+        Command::Enter(a) => Some(a.primary_input()),
+        Command::Capture(a) => Some(a.primary_input()),
+        Command::Import(a) => Some(a.primary_input()),
+        Command::Measure(a) => Some(a.primary_input()),
+        Command::Plan(a) => Some(a.primary_input()),
+        Command::Simulate(a) => Some(a.primary_input()),
+        Command::Template(a) => Some(a.primary_input()),
+        Command::Verify(a) => Some(a.primary_input()),
+        Command::Validate(_) | Command::Lab(_) | Command::Bench(_) | Command::Completions(_) => None,
+    }
+    .map(std::path::Path::to_path_buf);
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Report(a) => report::run(a),
@@ -197,11 +223,16 @@ pub fn main() -> ExitCode {
             }
         }
         Err(e) => {
-            let location = e
+            let mut location = e
                 .chain()
                 .map(spinbal::error::locate)
                 .find(|l| l.file.is_some() || l.key.is_some())
                 .unwrap_or_default();
+            // An error that names neither a file nor a flag is about the command's main
+            // input.
+            if location.file.is_none() && location.key.is_none() {
+                location.file = primary.map(|p| p.display().to_string());
+            }
             report_error(&format!("{e:#}"), location)
         }
     }

@@ -51,13 +51,39 @@ pub fn print_json_sorted<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
 // add scheduling overhead (results are identical for any count).
 pub const MAX_THREADS: usize = 256;
 
+/// A flag's value refused: "FLAG VALUE: PROBLEM", located at the flag.
+pub fn flag_error(flag: &str, value: impl std::fmt::Display, problem: impl std::fmt::Display) -> anyhow::Error {
+    spinbal::error::FlagError {
+        flag: flag.to_string(),
+        value: value.to_string(),
+        problem: problem.to_string(),
+    }
+    .into()
+}
+
+/// Refuses a flag's value unless `ok` ([`flag_error`]).
+pub fn ensure_flag(
+    ok: bool,
+    flag: &str,
+    value: impl std::fmt::Display,
+    problem: impl std::fmt::Display,
+) -> anyhow::Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(flag_error(flag, value, problem))
+    }
+}
+
 /// A worker pool of `threads` (default: one per core), refusing 0 and absurd counts.
 pub fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
     if let Some(t) = threads {
-        anyhow::ensure!(
+        ensure_flag(
             (1..=MAX_THREADS).contains(&t),
-            "--threads {t}: expected 1 to {MAX_THREADS}"
-        );
+            "--threads",
+            t,
+            format!("expected 1 to {MAX_THREADS}"),
+        )?;
     }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))

@@ -49,6 +49,13 @@ pub struct Args {
     ixx_iyy: Option<f64>,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the session file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.session
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.design {
         return run_design(&args);
@@ -92,7 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 pub fn check_targets(moi_rel: Option<f64>, poi: Option<f64>) -> anyhow::Result<()> {
     for (k, v) in [("--moi-rel", moi_rel), ("--poi", poi)] {
         if let Some(v) = v {
-            anyhow::ensure!(v.is_finite() && v > 0.0, "{k} {v}: must be a positive number");
+            super::output::ensure_flag(v.is_finite() && v > 0.0, k, v, "must be a positive number")?;
         }
     }
     Ok(())

@@ -85,6 +85,13 @@ pub struct Args {
     pub lab: Option<PathBuf>,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the payload (as for balance).
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.payload
+    }
+}
+
 /// `--paper`.
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum PaperArg {

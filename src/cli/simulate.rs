@@ -2,7 +2,6 @@
 
 use super::Outcome;
 use super::output::{print_json_sorted, progress, row_with_verdict, sig, table};
-use anyhow::Context;
 use spinbal::check::{SimulationView, StudyRun};
 use spinbal::montecarlo::{Scenario, Study, StudyStats};
 use spinbal::report::plot::{Series, histogram_svg, trace_svg};
@@ -61,6 +60,13 @@ pub struct Args {
     quiet: bool,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the scenario file.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.scenario
+    }
+}
+
 /// Statistics rows for a terminal table.
 pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
     let mut cells = vec![name.to_string()];
@@ -109,7 +115,7 @@ fn write_outputs(
 ) -> anyhow::Result<()> {
     let req = &scenario.requirements;
     if let Some(dir) = &args.plot {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        spinbal::io::create_output_dir(dir)?;
         let k: Vec<f64> = runs_out.kappa_beta_deg.iter().map(|r| r.0).collect();
         let b: Vec<f64> = runs_out.kappa_beta_deg.iter().map(|r| r.1).collect();
         let label = scenario.name.as_str();
@@ -128,21 +134,21 @@ fn write_outputs(
                 scenario.requirements.level,
             )?;
             let p = dir.join(file);
-            spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+            spinbal::io::write_output(&p, svg.as_bytes())?;
         }
     }
     if let Some(path) = &args.trace {
         let tr = study.trace(seed, args.trace_run, 1);
         let csv = spinbal::montecarlo::output::trace_csv(&tr);
-        spinbal::io::write_atomic(path, &csv).with_context(|| format!("cannot write {}", path.display()))?;
+        spinbal::io::write_output(path, &csv)?;
         let thin: Vec<_> = tr.iter().step_by((tr.len() / 2000).max(1)).copied().collect();
         let svg = trace_svg(&format!("run {} of {}", args.trace_run, scenario.name), &thin)?;
         let p = path.with_extension("svg");
-        spinbal::io::write_atomic(&p, svg.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+        spinbal::io::write_output(&p, svg.as_bytes())?;
     }
     if let Some(path) = &args.save_runs {
         let csv = spinbal::montecarlo::output::runs_csv(runs_out);
-        spinbal::io::write_atomic(path, &csv).with_context(|| format!("cannot write {}", path.display()))?;
+        spinbal::io::write_output(path, &csv)?;
     }
     Ok(())
 }
@@ -151,7 +157,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let runs = args.runs.unwrap_or(scenario.study.runs);
     let seed = args.seed.unwrap_or(scenario.study.seed);
-    spinbal::montecarlo::check_run_range(args.first_run, runs).map_err(|e| anyhow::anyhow!("--runs {runs}: {e}"))?;
+    spinbal::montecarlo::check_run_range(args.first_run, runs)
+        .map_err(|e| super::output::flag_error("--runs", runs, e))?;
     guard_outputs(&args)?;
     let study = Study::from_scenario(&scenario);
     let pool = super::output::thread_pool(args.threads)?;

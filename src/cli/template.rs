@@ -35,6 +35,13 @@ pub struct Args {
     json: bool,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the directory the template is written to.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.dir
+    }
+}
+
 /// `template --json`: the files written.
 #[derive(serde::Serialize)]
 struct WrittenView {

@@ -54,7 +54,7 @@ impl From<MethodArg> for Method {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.monte_carlo {
-        spinbal::montecarlo::check_runs(args.runs).map_err(|e| anyhow::anyhow!("--runs {}: {e}", args.runs))?;
+        spinbal::montecarlo::check_runs(args.runs).map_err(|e| super::output::flag_error("--runs", args.runs, e))?;
     }
     let pb = progress(6, "validating", args.quiet);
     let mut cases = run_all(args.integrator.into(), &|_| pb.inc(1));

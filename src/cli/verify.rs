@@ -55,6 +55,13 @@ pub struct Args {
     pub lab: Option<PathBuf>,
 }
 
+impl Args {
+    /// Where an error that names no file of its own is located: the after-session.
+    pub fn primary_input(&self) -> &std::path::Path {
+        &self.after
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let hw = Hardware::load(&args.payload)?;
     let record = read_record(&args.installed, &hw)?;
@@ -73,7 +80,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let inst = Installation::from_record(&hw, &before_listed, &record);
     let v = verify(&sessions, &hw, &inst, &VerifyOptions::default()).map_err(|e| match e {
-        VerifyError::NoChange { .. } => anyhow::Error::new(e).context(args.installed.display().to_string()),
+        VerifyError::NoChange { .. } | VerifyError::Installation(_) => {
+            anyhow::Error::new(spinbal::error::InFile::new(&args.installed, e))
+        }
+        VerifyError::NotFinite { .. } | VerifyError::ZeroUncertainty { .. } => {
+            anyhow::Error::new(spinbal::error::InFile::new(&args.after, e))
+        }
         e => e.into(),
     })?;
     for w in bm.warnings.iter().chain(&am.warnings).chain(&v.warnings) {

@@ -74,6 +74,23 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// [`write_atomic`] for a program output: the error names the path (located in `--json`
+/// errors).
+pub fn write_output(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
+    write_atomic(path, contents).map_err(|source| OutputError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Creates an output directory and its parents, the error naming it.
+pub fn create_output_dir(dir: &Path) -> Result<(), OutputError> {
+    fs::create_dir_all(dir).map_err(|source| OutputError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
 /// Deserializes `[f64; N]` from an array of exactly N numbers: serde's fixed-size
 /// array impl reads the first N of a longer TOML array and ignores the rest, which
 /// would silently truncate `axis = [1, 0, 0, 0]`.
