@@ -985,6 +985,248 @@ fn flag_cases() -> Vec<Case> {
         .collect()
 }
 
+fn verify_args() -> Vec<String> {
+    [
+        "verify",
+        "@session.toml",
+        "@after-session.toml",
+        "--payload",
+        "@payload.toml",
+        "--installed",
+        "@sheet.csv",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+/// The example's installation as a filled-in sheet with `weighed` as the first row's
+/// weighed mass (the rest at their catalogue masses).
+fn sheet_with_first_weighed(f: &Fixture, weighed: &str) {
+    let masses: BTreeMap<String, f64> = f
+        .read("weights.csv")
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[0].to_string(), c[2].parse::<f64>().unwrap() * 1e3)
+        })
+        .collect();
+    let mut out = String::from("hole,action,part,from_part,weighed_g,initials\n");
+    for (i, l) in f.read("installed.csv").lines().skip(1).enumerate() {
+        let (hole, part) = l.split_once(',').unwrap();
+        let w = if i == 0 {
+            weighed.to_string()
+        } else {
+            format!("{:.2}", masses[part])
+        };
+        out += &format!("{hole},add,{part},,{w},JH\n");
+    }
+    f.write("sheet.csv", &out);
+}
+
+/// The cases of the third hostile round (trust round 3): set names the reader changes,
+/// unit slips in the hardware files, a zero timer u, weighed masses in the wrong unit,
+/// separators of a European spreadsheet, absurd prior u, and what verify must say first.
+fn round_three_cases() -> Vec<Case> {
+    let mut v = Vec::new();
+    for (name, val, frag) in [
+        ("trailing space", "\"empty \"", "empty_set"),
+        ("leading #", "\"#empty\"", "empty_set"),
+        ("empty", "\"\"", "empty_set"),
+    ] {
+        v.push(Case {
+            name: format!("set name with {name}"),
+            mutate: replace(
+                "session.toml",
+                "empty_set = \"empty\"".into(),
+                format!("empty_set = {val}"),
+            ),
+            args: measure_args(),
+            expect: bad(&["session.toml", frag]),
+        });
+    }
+    v.push(Case {
+        name: "timer_u_s = 0".into(),
+        mutate: replace("session.toml", "timer_u_s = 0.0003".into(), "timer_u_s = 0".into()),
+        args: measure_args(),
+        expect: bad(&["table.timer_u_s", "no timer is perfect"]),
+    });
+    v.push(Case {
+        name: "weights.csv mass in grams".into(),
+        mutate: replace(
+            "weights.csv",
+            "B-M6-06,brass,0.00145".into(),
+            "B-M6-06,brass,1.45".into(),
+        ),
+        args: balance_args(),
+        expect: bad(&["weights.csv:2", "grams"]),
+    });
+    v.push(Case {
+        name: "holes.csv position in mm".into(),
+        mutate: replace(
+            "holes.csv",
+            "U01,1,upper,0.085000,0.000000,0.035000".into(),
+            "U01,1,upper,85.000,0.000000,35.000".into(),
+        ),
+        args: balance_args(),
+        expect: bad(&["holes.csv:2", "millimetres"]),
+    });
+    v.push(Case {
+        name: "holes.csv max_mass_kg in grams".into(),
+        mutate: replace(
+            "holes.csv",
+            "U01,1,upper,0.085000,0.000000,0.035000,0.0100".into(),
+            "U01,1,upper,0.085000,0.000000,0.035000,10".into(),
+        ),
+        args: balance_args(),
+        expect: bad(&["holes.csv:2", "max_mass_kg"]),
+    });
+    for (sep, word) in [(";", "semicolon"), ("\t", "tab")] {
+        v.push(Case {
+            name: format!("periods.csv separated by {word}"),
+            mutate: Box::new(move |f: &Fixture| {
+                let t = f.read("periods.csv").replace(',', sep);
+                f.write("periods.csv", &t);
+            }),
+            args: measure_args(),
+            expect: bad(&["periods.csv", word]),
+        });
+    }
+    v.push(Case {
+        name: "periods.csv is a FIFO".into(),
+        mutate: Box::new(|f: &Fixture| {
+            std::fs::remove_file(f.path("periods.csv")).unwrap();
+            let ok = std::process::Command::new("mkfifo")
+                .arg(f.path("periods.csv"))
+                .status()
+                .unwrap();
+            assert!(ok.success());
+        }),
+        args: measure_args(),
+        expect: bad(&["periods.csv", "FIFO"]),
+    });
+    for (from, to, key) in [
+        ("moi_u_rel = 0.02", "moi_u_rel = 1e300", "prior.moi_u_rel"),
+        ("poi_u_kg_m2 = 3e-6", "poi_u_kg_m2 = 1e300", "prior.poi_u_kg_m2"),
+        (
+            "inertia_kg_m2 = [0.010601, 0.010601, 0.013255, 0.000013, -0.000026, 0.000055]",
+            "inertia_kg_m2 = [0.010601, 0.010601, 0.013255]",
+            "inertia_kg_m2",
+        ),
+    ] {
+        v.push(Case {
+            name: format!("prior {to}"),
+            mutate: replace("session-cad.toml", from.into(), to.into()),
+            args: ["measure", "@session-cad.toml", "--mc-draws", "0"]
+                .map(String::from)
+                .to_vec(),
+            expect: bad(&["session-cad.toml", key]),
+        });
+    }
+    v.push(Case {
+        name: "payload scale_u_g = 0".into(),
+        mutate: replace(
+            "payload.toml",
+            "[payload]\n".into(),
+            "[payload]\nscale_u_g = 0\n".into(),
+        ),
+        args: balance_args(),
+        expect: bad(&["payload.scale_u_g", "no scale is perfect"]),
+    });
+    v.push(Case {
+        name: "payload scale_u_g in mg".into(),
+        mutate: replace(
+            "payload.toml",
+            "[payload]\n".into(),
+            "[payload]\nscale_u_g = 5\n".into(),
+        ),
+        args: balance_args(),
+        expect: bad(&["payload.scale_u_g", "milligrams"]),
+    });
+    for (name, weighed, frags) in [
+        ("in kilograms", "0.00305", vec!["sheet.csv:2", "kilograms"]),
+        ("in milligrams", "3050", vec!["sheet.csv:2", "milligrams"]),
+        ("not a number", "abc", vec!["sheet.csv:2", "weighed_g"]),
+        ("zero", "0", vec!["sheet.csv:2", "weighed_g"]),
+    ] {
+        v.push(Case {
+            name: format!("weighed_g {name}"),
+            mutate: Box::new(move |f: &Fixture| sheet_with_first_weighed(f, weighed)),
+            args: verify_args(),
+            expect: bad(&frags),
+        });
+    }
+    v.push(Case {
+        name: "verify a header-only sheet".into(),
+        mutate: Box::new(|f: &Fixture| f.write("sheet.csv", "hole,part\n")),
+        args: verify_args(),
+        expect: bad(&["sheet.csv", "changes no hole"]),
+    });
+    v.push(Case {
+        name: "verify the same session twice".into(),
+        mutate: Box::new(|f: &Fixture| f.write("sheet.csv", &f.read("installed.csv"))),
+        args: [
+            "verify",
+            "@session.toml",
+            "@session.toml",
+            "--payload",
+            "@payload.toml",
+            "--installed",
+            "@sheet.csv",
+        ]
+        .map(String::from)
+        .to_vec(),
+        expect: bad(&["same measurement"]),
+    });
+    v.push(Case {
+        name: "verify swapped sessions".into(),
+        mutate: Box::new(|f: &Fixture| f.write("sheet.csv", &f.read("installed.csv"))),
+        args: [
+            "verify",
+            "@after-session.toml",
+            "@session.toml",
+            "--payload",
+            "@payload.toml",
+            "--installed",
+            "@sheet.csv",
+        ]
+        .map(String::from)
+        .to_vec(),
+        expect: bad(&["look swapped"]),
+    });
+    v.push(Case {
+        name: "verify a session with CoM u = 0".into(),
+        mutate: Box::new(|f: &Fixture| {
+            f.write("sheet.csv", &f.read("installed.csv"));
+            let t = f.read("after-session.toml");
+            let u = t.lines().find(|l| l.starts_with("u_m = ")).unwrap().to_string();
+            f.write("after-session.toml", &t.replacen(&u, "u_m = [0, 0, 0]", 1));
+        }),
+        args: verify_args(),
+        expect: bad(&["after-session.toml", "com.u_m"]),
+    });
+    v.push(Case {
+        name: "plan --design --budget-readings 2^64-1".into(),
+        mutate: Box::new(|_: &Fixture| {}),
+        args: [
+            "plan",
+            "@session.toml",
+            "--design",
+            "--budget-readings",
+            "18446744073709551615",
+        ]
+        .map(String::from)
+        .to_vec(),
+        expect: bad(&["--budget-readings", "at most"]),
+    });
+    v
+}
+
+#[test]
+fn hostile_round_three() {
+    run_all(round_three_cases());
+}
+
 /// With `--json`, an error is one JSON document on stdout, with the file and line.
 #[test]
 fn json_errors_are_one_document_naming_file_and_line() {
@@ -1085,7 +1327,8 @@ fn catalogue_size() {
         + file_cases().len()
         + installed_cases().len()
         + scenario_cases().len()
-        + flag_cases().len();
+        + flag_cases().len()
+        + round_three_cases().len();
     eprintln!("hostile catalogue: {n} cases");
     assert!(n >= 400, "{n}");
 }

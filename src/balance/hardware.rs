@@ -398,6 +398,22 @@ pub fn max_position_u_m(r: &Vector3<f64>) -> f64 {
 // `targets.max_added_mass_kg`); a kilogram is a weight typed in grams.
 const MAX_PART_MASS_KG: f64 = 1.0;
 
+/// A hole's `max_mass_kg`, refused above [`MAX_PART_MASS_KG`] (a limit typed in grams).
+fn hole_mass_limit(path: &Path, line: u64, id: &str, kg: f64) -> Result<f64, HardwareError> {
+    let light = |v: &[f64]| v[0] <= MAX_PART_MASS_KG;
+    match crate::units::hint(&[kg], light, "kilograms", &crate::units::MASS_MISTAKES) {
+        None if kg <= MAX_PART_MASS_KG => Ok(kg),
+        hint => Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "max_mass_kg = {kg} of hole \"{id}\" is above {MAX_PART_MASS_KG} kg: {}",
+                hint.unwrap_or_else(|| "a balance weight is grams to tens of grams".into())
+            ),
+        }),
+    }
+}
+
 /// Farthest a hole may be from G's origin along any axis (m).
 // NOTE: a metre: the payloads this tool balances are tens of centimetres across; a hole
 // at 85 m is a position typed in millimetres.
@@ -576,13 +592,14 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 ),
             });
         }
+        let max_mass_kg = hole_mass_limit(path, line, &id, num(path, line, "max_mass_kg", &r[cmax], false)?)?;
         out.push(Hole {
             id,
             station: cst.map_or(String::new(), |c| r[c].to_string()),
             plane: cpl.map_or(String::new(), |c| r[c].to_string()),
             position_g_m,
             position_u_m,
-            max_mass_kg: num(path, line, "max_mass_kg", &r[cmax], false)?,
+            max_mass_kg,
             max_length_mm: match clen {
                 Some(c) if !r[c].is_empty() => Some(num(path, line, "max_length_mm", &r[c], false)?),
                 _ => None,
