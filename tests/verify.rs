@@ -403,6 +403,8 @@ fn verify_predicts_with_the_weighed_masses() {
             .any(|x| x.as_str().unwrap().contains(w))
     };
     assert!(warned(&typed_only, "scale_u_g"), "{}", typed_only["warnings"]);
+    // Every stage's warnings: the sessions' measurement warnings are in the list too.
+    assert!(warned(&catalogue, "before session: "), "{}", catalogue["warnings"]);
     assert!(!warned(&catalogue, "scale_u_g"), "{}", catalogue["warnings"]);
     assert_eq!(typed_only["changes"][0]["installed_mass_from"], "weighed");
     assert_eq!(catalogue["changes"][0]["installed_mass_from"], "catalogue");

@@ -88,10 +88,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         e => e.into(),
     })?;
-    for w in bm.warnings.iter().chain(&am.warnings).chain(&v.warnings) {
+    let view = v.view(&hw).with_session_warnings(&bm.warnings, &am.warnings);
+    for w in &view.warnings {
         eprintln!("warning: {w}");
     }
-    let view = v.view(&hw);
     if args.json {
         print_json(&view)?;
     } else {

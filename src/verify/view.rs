@@ -272,6 +272,20 @@ impl VerificationView {
         )
     }
 
+    /// The view with the two sessions' measurement warnings first, each saying which
+    /// session it is from: the warnings of every stage `verify` runs, in one list for
+    /// the terminal and `--json`.
+    pub fn with_session_warnings(mut self, before: &[String], after: &[String]) -> Self {
+        let mut all: Vec<String> = before
+            .iter()
+            .map(|w| format!("before session: {w}"))
+            .chain(after.iter().map(|w| format!("after session: {w}")))
+            .collect();
+        all.append(&mut self.warnings);
+        self.warnings = all;
+        self
+    }
+
     /// The installation as changes per hole: "U01: +B-M6-06", "L04: −W-M6-16", "U03: A → B".
     pub fn changes_text(&self) -> String {
         self.changes
