@@ -1,18 +1,20 @@
 //! Writes the shipped after-installation sessions for `spinbal verify` into
 //! `data/example/` (deterministic; rerun after changing the synthetic model):
 //!
-//! - `installed.csv`: an installation record of 11 weights (42.75 g) in the example
-//!   payload — an earlier design, not today's rank 1 of `spinbal balance
-//!   data/example/session.toml --payload data/example/payload.toml` (docs/engineer-guide.md §6);
+//! - `installed.csv`: the installation record of rank 1 of `spinbal balance
+//!   data/example/session.toml --payload data/example/payload.toml`, 7 weights, 34.05 g
+//!   (docs/balancing.md, "Worked example");
 //! - `after-session.toml` + `after-periods.csv`: the payload re-measured with exactly
 //!   those weights;
 //! - `after-mirror-session.toml` + `after-mirror-periods.csv`: the same, but the
-//!   technician put L04's W-M6-16 into the diametrically opposite hole L14.
+//!   technician counted L08's clock angle the wrong way round and put its W-M6-16 into
+//!   L14, at the negated angle (−126° = 234°; docs/conventions.md, "Clock angles").
 //!
 //! Known truth: the example session's measured mass properties are taken as the true
 //! before-state; the after truth adds the weights by the exact update. The after
 //! sessions use the same calibration body (certificate 0.00612 kg·m², as in the
-//! example) and re-run their tares, with the example's noise (σ = 0.3 ms, 10 readings).
+//! example) and re-run their tares, with the example's noise (σ = 0.3 ms, 10 readings)
+//! and fixtures (axis held to 0.1°, each mounting tilted by that much at random).
 //!
 //!     cargo run --example verify_pair
 
@@ -24,18 +26,14 @@ use spinbal::measure::{MeasureOptions, measure};
 use spinbal::random::run_rng;
 use std::path::Path;
 
-const INSTALLED: [(&str, &str); 11] = [
-    ("U01", "B-M6-06"),
-    ("U05", "W-M6-06"),
-    ("U10", "B-M6-10"),
-    ("U13", "B-M6-06"),
-    ("U14", "W-M6-06"),
-    ("U19", "B-M6-10"),
-    ("L02", "B-M6-06"),
-    ("L04", "W-M6-16"),
-    ("L08", "W-M6-06"),
-    ("L09", "W-M6-16"),
-    ("L10", "W-M6-16"),
+const INSTALLED: [(&str, &str); 7] = [
+    ("U14", "B-M6-06"),
+    ("L02", "W-M6-06"),
+    ("L03", "W-M6-10"),
+    ("L06", "W-M6-06"),
+    ("L08", "W-M6-16"),
+    ("L09", "W-M6-10"),
+    ("L11", "W-M6-16"),
 ];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -47,6 +45,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         tensor: m.value.elements(),
         com_g_m: m.value.com_g_m.into(),
         mass_kg: m.value.mass_kg,
+        // The example's fixtures: each holds the shaft axis to 0.1°.
+        axis_u_deg: Some(0.1),
         ..Truth::example_like()
     };
     let position = |id: &str| -> Result<Vector3<f64>, String> {
@@ -71,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, mirror, seed) in [("after", false, 1), ("after-mirror", true, 2)] {
         let mut masses = Vec::new();
         for (h, p) in INSTALLED {
-            let at = if mirror && h == "L04" { "L14" } else { h };
+            let at = if mirror && h == "L08" { "L14" } else { h };
             masses.push((mass(p)?, position(at)?));
         }
         let opts = WriteOptions {

@@ -586,7 +586,7 @@ fn balance_with_an_inconsistent_verification_fails() {
     let r = args(&[]);
     assert_eq!(r.code, 1, "{}", r.stderr);
     assert!(
-        r.stdout.contains("most likely: W-M6-16 listed in L04 is in L14"),
+        r.stdout.contains("most likely: W-M6-16 listed in L08 is in L14"),
         "{}",
         r.stdout
     );

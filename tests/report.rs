@@ -658,7 +658,7 @@ fn report_includes_the_verification_of_a_correct_installation() {
     assert!(json(&r).get("verification").is_none());
 }
 
-/// The shipped mistake (L04's W-M6-16 in L14): the section says INCONSISTENT and
+/// The shipped mistake (L08's W-M6-16 in L14, its clock angle mirrored): the section says INCONSISTENT and
 /// names the mirror hole as the top diagnosis; the summary and the warning list say so.
 #[test]
 fn report_names_the_top_diagnosis_of_an_inconsistent_installation() {
@@ -676,7 +676,7 @@ fn report_names_the_top_diagnosis_of_an_inconsistent_installation() {
             top["hole"].as_str(),
             top["actual_hole"].as_str()
         ),
-        (Some("mirror-hole"), Some("L04"), Some("L14")),
+        (Some("mirror-hole"), Some("L08"), Some("L14")),
         "{top}"
     );
     let high: Vec<&serde_json::Value> = doc["warnings"]
@@ -686,14 +686,14 @@ fn report_names_the_top_diagnosis_of_an_inconsistent_installation() {
         .filter(|w| w["section"] == "verification" && w["severity"] == "high")
         .collect();
     assert_eq!(high.len(), 1, "{:?}", doc["warnings"]);
-    assert!(high[0]["text"].as_str().unwrap().contains("listed in L04 is in L14"));
+    assert!(high[0]["text"].as_str().unwrap().contains("listed in L08 is in L14"));
     let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
     for text in [&html, &md] {
         assert!(text.contains("INCONSISTENT: the re-measurement does not match the installation record"));
         assert!(text.contains("Most likely single mistakes"));
-        assert!(text.contains("W-M6-16 listed in L04 is in L14 (diametrically opposite)"));
-        assert!(text.contains("most likely W-M6-16 listed in L04 is in L14"), "summary");
+        assert!(text.contains("W-M6-16 listed in L08 is in L14 (clock angle mirrored)"));
+        assert!(text.contains("most likely W-M6-16 listed in L08 is in L14"), "summary");
     }
 }
 
@@ -832,7 +832,7 @@ fn an_inconsistent_installation_fails_the_report_verdict() {
         .and_then(|s| s.split("</p>").next())
         .expect("red banner");
     assert!(
-        banner.contains("installation not verified") && banner.contains("listed in L04 is in L14"),
+        banner.contains("installation not verified") && banner.contains("listed in L08 is in L14"),
         "{banner}"
     );
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();

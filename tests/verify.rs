@@ -54,15 +54,15 @@ fn verify_shipped_correct_installation_is_consistent() {
     assert!(v["diagnosis"].as_array().unwrap().is_empty());
     assert_eq!(v["shared_inputs"][0], "calibration body MOI I_c (same certificate)");
     assert!((v["test"]["chi2_threshold"].as_f64().unwrap() - 23.21).abs() < 0.01);
-    // The light brass weights are too small to be missed at the example's precision.
+    // The light brass weight is too small to be missed at the example's precision.
     let undetectable: Vec<&str> = v["undetectable"]
         .as_array()
         .unwrap()
         .iter()
         .map(|h| h.as_str().unwrap())
         .collect();
-    assert!(undetectable.contains(&"U01"), "{undetectable:?}");
-    assert!(!undetectable.contains(&"L04"), "{undetectable:?}");
+    assert!(undetectable.contains(&"U14"), "{undetectable:?}");
+    assert!(!undetectable.contains(&"L08"), "{undetectable:?}");
 }
 
 #[test]
@@ -73,7 +73,7 @@ fn verify_shipped_mirror_mistake_is_diagnosed() {
     assert_eq!(v["consistent"], false);
     let top = &v["diagnosis"][0];
     assert_eq!(top["mistake"], "mirror-hole");
-    assert_eq!(top["hole"], "L04");
+    assert_eq!(top["hole"], "L08");
     assert_eq!(top["part"], "W-M6-16");
     assert_eq!(top["actual_hole"], "L14");
     assert!(top["max_abs_en_after"].as_f64().unwrap() < 3.29);
@@ -90,7 +90,7 @@ fn verify_human_output_states_the_test() {
         "χ² ≤ 23.21 (χ² at 99 %, 10 degrees of freedom)",
         "|En| ≤ 3.29 (Šidák",
         "INCONSISTENT",
-        "W-M6-16 listed in L04 is in L14 (diametrically opposite)",
+        "W-M6-16 listed in L08 is in L14 (clock angle mirrored)",
         "too small to detect",
     ] {
         assert!(r.stdout.contains(f), "stdout lacks {f:?}:\n{}", r.stdout);
@@ -185,9 +185,9 @@ fn verify_bad_inputs_name_the_file_line_and_key() {
     };
     let go = |a: Vec<String>| run(&a.iter().map(String::as_str).collect::<Vec<_>>());
     // An unknown hole in the installation record.
-    fx.replace("installed.csv", "L04,", "L44,");
-    assert_bad_input(&go(args(&installed)), &["installed.csv:9", "hole \"L44\" is not in"]);
-    fx.replace("installed.csv", "L44,", "L04,");
+    fx.replace("installed.csv", "L08,", "L44,");
+    assert_bad_input(&go(args(&installed)), &["installed.csv:6", "hole \"L44\" is not in"]);
+    fx.replace("installed.csv", "L44,", "L08,");
     // A bad key in the after session.
     fx.replace("after-session.toml", "u_kg = 5e-4", "u_kg = -5e-4");
     assert_bad_input(&go(args(&installed)), &["after-session.toml", "u_kg"]);
@@ -215,8 +215,8 @@ fn verify_swapped_sessions_say_so_before_any_chi2() {
         &[
             "look swapped",
             "dated 2026-11-27, later than the AFTER session (2026-11-20)",
-            "the mass went down by 42.6",
-            "record adds 42.75 g",
+            "the mass went down by 33.94",
+            "record adds 34.05 g",
             "spinbal verify data/example/session.toml data/example/after-session.toml",
         ],
     );

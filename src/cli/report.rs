@@ -241,12 +241,9 @@ pub fn verify_installation(
         &Installation::from_record(hw, &before_listed, installed),
         &VerifyOptions::default(),
     )?;
-    for w in bm
-        .warnings
-        .iter()
-        .map(|w| format!("before session: {w}"))
-        .chain(v.warnings.iter().cloned())
-    {
+    // The after session is this command's own measurement, whose warnings are printed
+    // with it; the view keeps both, as `verify --json` does.
+    for w in v.view(hw).with_session_warnings(&bm.warnings, &[]).warnings {
         eprintln!("warning: {w}");
     }
     let mut files = bs.input_files();
@@ -255,7 +252,7 @@ pub fn verify_installation(
         files,
         Verified {
             before_session: before.to_path_buf(),
-            view: v.view(hw),
+            view: v.view(hw).with_session_warnings(&bm.warnings, &after.warnings),
         },
     ))
 }
