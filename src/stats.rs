@@ -316,6 +316,13 @@ pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
     }
 }
 
+/// One study's statistic at `level` with its 95 % bootstrap interval: the `a` of
+/// [`paired`] with itself, so it is the interval the candidate tables show for rank 1
+/// with the same seed.
+pub fn estimate(values: &[f64], level: Level, seed: u64) -> Estimated {
+    paired(values, values, level, seed).a
+}
+
 /// The statistic a requirement is judged at (docs/scenarios.md, "Requirements check").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -110,3 +110,31 @@ fn demo_strict_agrees_with_its_report() {
     assert_eq!(j["passes"].as_bool().unwrap(), report_passes);
     assert_eq!(r.code, if report_passes { 0 } else { 1 });
 }
+
+/// κ and β carry their 95 % bootstrap interval in every verdict (candidates and the
+/// unbalanced payload), bracketing the value; the interval of rank 1's κ is the one its
+/// candidate table shows (the same paired bootstrap).
+#[test]
+fn kappa_and_beta_rows_carry_their_interval() {
+    let v = crate::util::example_balance();
+    let rows = |verdict: &serde_json::Value| verdict["rows"].as_array().unwrap().clone();
+    let mut verdicts = vec![v["unbalanced"]["verdict"].clone()];
+    verdicts.extend(v["candidates"].as_array().unwrap().iter().map(|c| c["verdict"].clone()));
+    for verdict in &verdicts {
+        for key in ["coning_deg", "b_field_deg"] {
+            let r = rows(verdict).into_iter().find(|r| r["key"] == key).expect("row");
+            let (lo, hi, x) = (
+                r["ci95"]["lo"].as_f64().unwrap(),
+                r["ci95"]["hi"].as_f64().unwrap(),
+                r["value"].as_f64().unwrap(),
+            );
+            assert!(lo <= x && x <= hi && lo < hi, "{key}: {r}");
+        }
+    }
+    let first = &v["candidates"][0];
+    let row = rows(&first["verdict"])
+        .into_iter()
+        .find(|r| r["key"] == "coning_deg")
+        .unwrap();
+    assert_eq!(row["ci95"], first["coning_vs_rank1"]["b"]["ci95"]);
+}

@@ -63,6 +63,9 @@ pub struct Row {
     /// Unit of `value` and `limit` ("deg", "", "kg", "tolerance").
     pub unit: &'static str,
     pub passes: bool,
+    /// 95 % confidence interval of a Monte Carlo statistic (κ, β at the level), where
+    /// the runs were kept to bound it ([`Verdict::set_interval`]).
+    pub ci95: Option<crate::stats::Interval>,
 }
 
 impl Row {
@@ -84,14 +87,23 @@ impl Row {
             passes: relation.holds(value, limit),
             limit,
             unit,
+            ci95: None,
         }
     }
 }
 
 impl Row {
-    /// The value as a person reads it: `1.25580 ± 0.00057`, `1.92°`, `42.75 g`,
-    /// `+0.15` (a residual in tolerances). Every output that prints a row uses this.
+    /// The value as a person reads it: `1.25580 ± 0.00057`, `1.92° [1.88, 1.97]`,
+    /// `42.75 g`, `+0.15` (a residual in tolerances). Every output that prints a row uses
+    /// this.
     pub fn value_text(&self) -> String {
+        match &self.ci95 {
+            Some(ci) => format!("{} {}", self.point_text(), crate::format::interval(ci)),
+            None => self.point_text(),
+        }
+    }
+
+    fn point_text(&self) -> String {
         use crate::format::{pm, sig};
         let unit = self.unit_symbol();
         match (self.unit, self.u) {
@@ -151,6 +163,23 @@ impl Verdict {
         self.rows.iter().find(|r| r.key == key)
     }
 
+    /// Gives the row `key` the 95 % interval of its statistic (the Monte Carlo rows,
+    /// whose runs the caller holds); the outcome stays the point value's.
+    pub fn set_interval(&mut self, key: &str, ci95: crate::stats::Interval) {
+        if let Some(r) = self.rows.iter_mut().find(|r| r.key == key) {
+            r.ci95 = Some(ci95);
+        }
+    }
+
+    /// Gives κ's and β's rows their 95 % bootstrap intervals from the study's runs
+    /// `(κ, β)` in degrees ([`crate::stats::estimate`], seeded with `seed`).
+    pub fn set_study_intervals(&mut self, values: &[(f64, f64)], level: crate::stats::Level, seed: u64) {
+        let kappa: Vec<f64> = values.iter().map(|v| v.0).collect();
+        let beta: Vec<f64> = values.iter().map(|v| v.1).collect();
+        self.set_interval(CONING, crate::stats::estimate(&kappa, level, seed).ci95);
+        self.set_interval(B_FIELD, crate::stats::estimate(&beta, level, seed).ci95);
+    }
+
     /// Adds a requirement row (e.g. [`installation_verified`]); the verdict then
     /// passes only if it did and the row does.
     pub fn require(&mut self, row: Row) {
@@ -176,6 +205,11 @@ impl Verdict {
         }
     }
 }
+
+/// Key of the coning row.
+pub const CONING: &str = "coning_deg";
+/// Key of the B-field row.
+pub const B_FIELD: &str = "b_field_deg";
 
 /// Key of the verification row.
 pub const INSTALLATION_VERIFIED: &str = "installation_verified";
@@ -231,7 +265,7 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
     let level = req.level;
     vec![
         Row::new(
-            "coning_deg",
+            CONING,
             format!("coning angle κ at {}", level.label()),
             stats.coning_deg.at(level),
             None,
@@ -240,7 +274,7 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
             "deg",
         ),
         Row::new(
-            "b_field_deg",
+            B_FIELD,
             format!("B-field angle β at {}", level.label()),
             stats.b_field_deg.at(level),
             None,

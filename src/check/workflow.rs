@@ -488,7 +488,8 @@ fn candidate(
         weights: config.weights.len(),
         added_mass_kg: config.weights_mass_kg,
     };
-    let verdict = verdict::configuration(&hw.requirements, &hw.targets, &prediction, &stats, Some(installation));
+    let mut verdict = verdict::configuration(&hw.requirements, &hw.targets, &prediction, &stats, Some(installation));
+    verdict.set_study_intervals(&values, hw.requirements.level, opts.seed);
     let actions = actions(&problem.installed, &config.weights);
     Ok(Candidate {
         actions,
@@ -584,7 +585,8 @@ fn floor(
     opts: &Options,
 ) -> Result<Floor, DesignError> {
     let (stats, values) = check_values(hw, est, opts.runs, opts.seed).map_err(DesignError::Check)?;
-    let verdict = verdict::study(&hw.requirements, &stats);
+    let mut verdict = verdict::study(&hw.requirements, &stats);
+    verdict.set_study_intervals(&values, hw.requirements.level, opts.seed);
     if verdict.passes {
         return Ok(Floor {
             stats,
@@ -705,11 +707,9 @@ pub fn check_stage(
     };
     let trimming = problem.installed.iter().any(|p| p.is_some());
     let (stats, values) = check_values(hw, &measured, opts.runs, opts.seed).map_err(DesignError::Check)?;
-    let unbalanced = Unbalanced {
-        verdict: verdict::configuration(&hw.requirements, &hw.targets, &measured, &stats, None),
-        stats,
-        values,
-    };
+    let mut verdict = verdict::configuration(&hw.requirements, &hw.targets, &measured, &stats, None);
+    verdict.set_study_intervals(&values, hw.requirements.level, opts.seed);
+    let unbalanced = Unbalanced { verdict, stats, values };
     let floor = floor(session, m, hw, &floor_estimate(&problem, &continuous, &measured), opts)?;
     let mut candidates = configs
         .into_iter()
