@@ -142,6 +142,55 @@ pub fn summary_cells(s: &Summary) -> Vec<String> {
     ]
 }
 
+/// A coverage interval `[lo, hi]` rounded as [`pm`] rounds a value of standard
+/// uncertainty `u` (the same last digit and power of ten): `[10.629, 10.658] × 10⁻³`.
+pub fn interval_at_u(lo: f64, hi: f64, u: f64) -> String {
+    if !(lo.is_finite() && hi.is_finite() && u.is_finite() && u > 0.0) {
+        return format!("[{}, {}]", sig(lo, 4), sig(hi, 4));
+    }
+    // NOTE: the rounding of `pm`: u to two significant digits sets the last digit.
+    let mut q = u.log10().floor() as i32 - 1;
+    if (u / 10f64.powi(q)).round() >= 100.0 {
+        q += 1;
+    }
+    let step = 10f64.powi(q);
+    let (a, b) = ((lo / step).round() * step, (hi / step).round() * step);
+    let e = a.abs().max(b.abs()).max(step).log10().floor() as i32;
+    if (-6..=3).contains(&q) && e < 7 {
+        let d = (-q).max(0) as usize;
+        return format!("[{a:.d$}, {b:.d$}]");
+    }
+    let eng = 3 * e.div_euclid(3);
+    let d = (eng - q).max(0) as usize;
+    let s = 10f64.powi(eng);
+    if eng == 0 {
+        format!("[{:.d$}, {:.d$}]", a / s, b / s)
+    } else {
+        format!("[{:.d$}, {:.d$}] × {}", a / s, b / s, ten_to(eng))
+    }
+}
+
+/// A table as header + rows of text cells: built once by the stage that owns the
+/// numbers, rendered by the terminal (comfy-table), the HTML and the Markdown report.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn new(h: &[&str]) -> Self {
+        Self {
+            header: h.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    pub fn row(&mut self, r: Vec<String>) {
+        self.rows.push(r);
+    }
+}
+
 /// A 95 % confidence interval as "[lo, hi]", saying "N too small" for a missing bound.
 pub fn interval(i: &Interval) -> String {
     match (i.lo, i.hi) {
@@ -167,6 +216,14 @@ pub fn esc(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_interval_is_rounded_as_its_value_would_be() {
+        assert_eq!(interval_at_u(0.0106290, 0.0106580, 7.3e-6), "[10.6290, 10.6580] × 10⁻³");
+        assert_eq!(pm(0.0106433, 7.3e-6), "(10.6433 ± 0.0073) × 10⁻³");
+        assert_eq!(interval_at_u(1.62, 1.63, 0.001), "[1.6200, 1.6300]");
+        assert_eq!(interval_at_u(9.612e-6, 2.411e-5, 3.7e-6), "[9.6, 24.1] × 10⁻⁶");
+    }
 
     #[test]
     fn a_converted_value_drops_the_round_off() {

@@ -2,8 +2,7 @@
 
 use super::Outcome;
 use super::measure::load_and_measure_full;
-use super::output::{pm, print_json, row_with_verdict, sig, table};
-use spinbal::balance::design::residual_names;
+use super::output::{print_json, render, row_with_verdict, sig, table};
 use spinbal::balance::hardware::Hardware;
 use spinbal::balance::installed::{Record, read_record};
 use spinbal::balance::sheet::ActionKind;
@@ -218,43 +217,13 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
     for line in o.design_summary() {
         outln!("{line}");
     }
-    let names = residual_names(&hw.targets);
-    let mut t = table(&[
-        "rank",
-        "weights (hole: part)",
-        "added (g)",
-        "residuals / tolerance",
-        "Izz/Ixx, Izz/Iyy",
-        &format!("κ {} (deg) [95 % CI]", level.label()),
-        "κ − rank 1 (paired)",
-        &format!("β {} (deg)", level.label()),
-        "pass",
-    ]);
     if o.trimming {
         print_actions(hw, o);
     }
-    for cand in &o.candidates {
-        let (rx, ry) = (cand.prediction.ratio_zz_xx(), cand.prediction.ratio_zz_yy());
-        let r: Vec<String> = names
-            .iter()
-            .zip(&cand.config.residuals)
-            .map(|(n, v)| format!("{n} {v:+.2}"))
-            .collect();
-        t.add_row(row_with_verdict(
-            vec![
-                cand.rank.to_string(),
-                spinbal::report::sections::design::weights_text(hw, &cand.config.weights),
-                format!("{:.2}", cand.config.weights_mass_kg * 1e3),
-                r.join(", "),
-                format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
-                cand.coning_text(level),
-                cand.versus_first_text(),
-                sig(cand.stats.b_field_deg.at(level), 3),
-            ],
-            cand.passes(),
-        ));
-    }
-    outln!("{t}");
+    outln!(
+        "{}",
+        render(&spinbal::report::sections::design::candidates_table(hw, o, level))
+    );
     outln!("{}", spinbal::check::workflow::RANKING_RULE);
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();

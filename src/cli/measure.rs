@@ -1,9 +1,7 @@
 //! `spinbal measure`: torsion-pendulum session → inertia tensor about the CoM.
 
 use super::Outcome;
-use super::output::{pm, print_json, sig, table};
-use spinbal::inertia::ELEMENT_NAMES;
-use spinbal::measure::pendulum::SetStats;
+use super::output::{pm, print_json, render, sig, table};
 use spinbal::measure::prior::PriorSummary;
 use spinbal::measure::session::{LoadOptions, Session, parse_exclude};
 use spinbal::measure::{MeasureOptions, Measurement, measure, measurement_json};
@@ -98,18 +96,7 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         s.info.date,
         s.info.operator
     );
-    let mut t = table(&["set", "n", "mean (s)", "std (s)", "u(mean) (s)", "flags"]);
-    for st in s.sets.values() {
-        t.add_row(vec![
-            st.name.clone(),
-            st.n.to_string(),
-            format!("{:.5}", st.mean_s),
-            format!("{:.2e}", st.std_s),
-            format!("{:.2e}", st.u_mean_s),
-            set_flags(st),
-        ]);
-    }
-    outln!("{t}");
+    outln!("{}", render(&spinbal::measure::tables::sets_table(s)));
     print_inputs(s, m);
     print_orientations(m);
     print_tensor(m);
@@ -120,27 +107,6 @@ pub fn print_summary(s: &Session, m: &Measurement) {
         outln!("CAD prior: none (the tensor above is the measurement alone)");
     }
     print_consistency(m);
-}
-
-/// The flags of a period set's row.
-fn set_flags(st: &SetStats) -> String {
-    let mut flags = Vec::new();
-    if st.from_timestamps {
-        flags.push("timestamp fit".to_string());
-    }
-    if let Some(z) = st.damping_ratio {
-        flags.push(format!("ζ = {z:.2e}"));
-    }
-    for l in &st.outlier_lines {
-        flags.push(format!("outlier line {l}"));
-    }
-    for l in &st.excluded_lines {
-        flags.push(format!("excluded line {l}"));
-    }
-    if st.n < 10 && !st.from_timestamps {
-        flags.push("< 10 repeats".into());
-    }
-    flags.join(", ")
 }
 
 /// Stiffness, mass and CoM.
@@ -179,47 +145,10 @@ fn print_orientations(m: &Measurement) {
 
 /// The six elements with their linear and Monte Carlo uncertainties.
 fn print_tensor(m: &Measurement) {
-    let mut t = table(&[
-        "element",
-        "value ± u (kg·m²)",
-        "u/|value|",
-        "MC u (kg·m²)",
-        "MC 95 % interval (kg·m²)",
-        "note",
-    ]);
-    for (i, name) in ELEMENT_NAMES.iter().enumerate() {
-        if !m.determination.determined[i] {
-            t.add_row(vec![
-                name.to_string(),
-                "not determined".into(),
-                "—".into(),
-                "—".into(),
-                "—".into(),
-                "partial measurement".into(),
-            ]);
-            continue;
-        }
-        let note = if i >= 3 && !m.poi_resolved[i - 3] {
-            "NOT RESOLVED (|P| < 2u)"
-        } else {
-            ""
-        };
-        let (mcu, iv) = m.mc.as_ref().map_or(("—".into(), "—".into()), |mc| {
-            (
-                format!("{:.2e}", mc.u[i]),
-                format!("[{:.4e}, {:.4e}]", mc.interval95[i][0], mc.interval95[i][1]),
-            )
-        });
-        t.add_row(vec![
-            name.to_string(),
-            pm(m.tensor[i], m.tensor_u[i]),
-            format!("{:.1} %", 100.0 * m.tensor_u[i] / m.tensor[i].abs()),
-            mcu,
-            iv,
-            note.to_string(),
-        ]);
-    }
-    outln!("inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{t}");
+    outln!(
+        "inertia tensor about the CoM, G axes (Pxy = ∫xy dm):\n{}",
+        render(&spinbal::measure::tables::tensor_table(m))
+    );
 }
 
 /// Principal moments, tilt and the inertia ratios.
@@ -257,24 +186,7 @@ fn print_prior(pr: &PriorSummary) {
             format!("fused {} — the tensor above is the fused one", pr.used.join(", "))
         }
     );
-    let mut t = table(&["quantity", "measured ± u", "CAD ± u", "fused ± u", "E_n", "note"]);
-    for r in &pr.rows {
-        let flag = r.en.is_some_and(|e| e.abs() > spinbal::measure::prior::EN_FLAG);
-        t.add_row(vec![
-            r.quantity.clone(),
-            pm(r.measured, r.measured_u),
-            r.cad.map_or("—".into(), |c| pm(c, r.cad_u.unwrap_or(f64::NAN))),
-            pm(r.fused, r.fused_u),
-            r.en.map_or("—".into(), |e| format!("{e:+.2}")),
-            match (r.used, flag) {
-                (true, true) => "fused; |E_n| > 3: LIKELY ERROR".into(),
-                (false, true) => "|E_n| > 3: LIKELY ERROR".into(),
-                (true, false) => "fused".into(),
-                (false, false) => String::new(),
-            },
-        ]);
-    }
-    outln!("{t}");
+    outln!("{}", render(&spinbal::measure::tables::prior_table(pr)));
 }
 
 /// The triangle-inequality margins and the least-squares χ².

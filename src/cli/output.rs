@@ -16,6 +16,24 @@ pub fn table(header: &[&str]) -> Table {
     t
 }
 
+/// A table built by the library ([`spinbal::format::Table`]) for the terminal: a last
+/// column of PASS/FAIL cells is coloured as [`row_with_verdict`] does.
+pub fn render(t: &spinbal::format::Table) -> Table {
+    let header: Vec<&str> = t.header.iter().map(String::as_str).collect();
+    let mut out = table(&header);
+    for r in &t.rows {
+        match r.split_last() {
+            Some((last, rest)) if last == "PASS" || last == "FAIL" => {
+                out.add_row(row_with_verdict(rest.to_vec(), last == "PASS"));
+            }
+            _ => {
+                out.add_row(r.clone());
+            }
+        }
+    }
+    out
+}
+
 /// Writes to stdout. A closed pipe (`spinbal measure | head -1`) ends the program
 /// quietly with exit 0, as `head` asked for no more; any other write error is exit 2.
 /// Every line the CLI prints on stdout goes through here (the `outln!`/`out!` macros).

@@ -31,6 +31,7 @@ pub mod physical;
 pub mod prior;
 pub mod session;
 pub mod synth;
+pub mod tables;
 pub mod template;
 pub mod tensor;
 pub mod tilt;

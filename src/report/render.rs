@@ -5,24 +5,9 @@
 use crate::format::esc;
 use std::fmt::Write as _;
 
-/// A table as header + rows of cells.
-pub struct Table {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
-}
+pub use crate::format::Table;
 
 impl Table {
-    pub fn new(h: &[&str]) -> Self {
-        Self {
-            header: h.iter().map(|s| s.to_string()).collect(),
-            rows: Vec::new(),
-        }
-    }
-
-    pub fn row(&mut self, r: Vec<String>) {
-        self.rows.push(r);
-    }
-
     fn html(&self, class: &str) -> String {
         let mut s = format!("<table{}><thead><tr>", attr_class(class));
         for h in &self.header {

@@ -26,7 +26,7 @@ pub fn design(c: &Ctx) -> Result<Section, ReportError> {
         )),
         search_status(o, &hw.check),
         Block::Para(crate::check::workflow::RANKING_RULE.into()),
-        Block::Table(candidates_table(c)),
+        Block::Table(candidates_table_of(c)),
         Block::Para(
             "Weights versus residual: the best configuration for each number of weights (design objective; \
              proven = no configuration with that many weights does better on the linearised objective; κ from \
@@ -119,28 +119,31 @@ fn search_callout(
     }
 }
 
-fn candidates_table(c: &Ctx) -> Table {
-    let (hw, o, level) = (c.d.hw, c.d.outcome, c.level);
+fn candidates_table_of(c: &Ctx) -> Table {
+    candidates_table(c.d.hw, c.d.outcome, c.level)
+}
+
+/// The ranked candidates, built once for the terminal (`balance`) and the report: the
+/// weights, their mass, every residual against its tolerance, both inertia ratios with
+/// their u, κ with its interval and paired difference to rank 1, β, the verdict.
+pub fn candidates_table(hw: &Hardware, o: &Outcome, level: crate::stats::Level) -> Table {
     let names = residual_names(&hw.targets);
     let mut t = Table::new(&[
         "rank",
-        "weights",
+        "weights (hole: part)",
         "added (g)",
         "residuals / tolerance",
+        "Izz/Ixx, Izz/Iyy",
         &format!("κ at {} (deg) [95 % CI]", level.label()),
         "κ − rank 1 (deg, paired)",
         &format!("β at {} (deg)", level.label()),
         "pass",
     ]);
     for k in &o.candidates {
+        let (rx, ry) = (k.prediction.ratio_zz_xx(), k.prediction.ratio_zz_yy());
         t.row(vec![
             k.rank.to_string(),
-            k.config
-                .weights
-                .iter()
-                .map(|&(h, p)| format!("{} {}", hw.holes[h].id, hw.parts[p].id))
-                .collect::<Vec<_>>()
-                .join(", "),
+            weights_text(hw, &k.config.weights),
             format!("{:.2}", k.config.weights_mass_kg * 1e3),
             names
                 .iter()
@@ -148,6 +151,7 @@ fn candidates_table(c: &Ctx) -> Table {
                 .map(|(n, r)| format!("{n} {r:+.2}"))
                 .collect::<Vec<_>>()
                 .join(", "),
+            format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
             k.coning_text(level),
             k.versus_first_text(),
             sig(k.stats.b_field_deg.at(level), 3),

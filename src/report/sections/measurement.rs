@@ -2,10 +2,11 @@
 //! and the uncertainty budget.
 
 use super::{Ctx, section};
-use crate::format::{MISSING, pm, sig};
+use crate::format::pm;
 use crate::inertia::ELEMENT_NAMES;
 use crate::measure::Measurement;
 use crate::measure::session::Session;
+use crate::measure::tables::{prior_table, sets_table, tensor_table};
 use crate::report::render::{Block, Section, Table};
 
 pub fn measurement(c: &Ctx) -> Result<Section, crate::report::ReportError> {
@@ -94,34 +95,7 @@ fn prior_blocks(m: &Measurement) -> Vec<Block> {
             "CAD prior: none — the tensor above is the measurement alone.".into(),
         )];
     };
-    let mut t = Table::new(&[
-        "quantity",
-        "measured",
-        "CAD",
-        "fused",
-        "E_n (measured vs CAD)",
-        "fused?",
-    ]);
-    for r in &p.rows {
-        t.row(vec![
-            r.quantity.clone(),
-            pm(r.measured, r.measured_u),
-            match (r.cad, r.cad_u) {
-                (Some(v), Some(u)) => pm(v, u),
-                _ => MISSING.into(),
-            },
-            pm(r.fused, r.fused_u),
-            r.en.map_or(MISSING.into(), |e| {
-                // NOTE: |E_n| > 3 is the flag threshold of docs/measurement.md "CAD prior".
-                if e.abs() > 3.0 {
-                    format!("{e:+.2} (check)")
-                } else {
-                    format!("{e:+.2}")
-                }
-            }),
-            if r.used { "yes".into() } else { "no".into() },
-        ]);
-    }
+    let t = prior_table(p);
     vec![
         Block::Para(format!(
             "CAD prior ({}) fused by generalised least squares for: {}. The tensor, budget and Monte Carlo above are the fused ones.{}",
@@ -142,53 +116,6 @@ fn prior_blocks(m: &Measurement) -> Vec<Block> {
         )),
         Block::Table(t),
     ]
-}
-
-fn sets_table(s: &Session) -> Table {
-    let mut t = Table::new(&["set", "n", "mean ± u(mean) (s)", "std (s)", "flags"]);
-    for st in s.sets.values() {
-        let mut flags: Vec<String> = st
-            .outlier_lines
-            .iter()
-            .map(|l| format!("outlier at line {l} (kept)"))
-            .collect();
-        flags.extend(st.excluded_lines.iter().map(|l| format!("line {l} excluded")));
-        if st.from_timestamps {
-            flags.push("timestamp fit".into());
-        }
-        t.row(vec![
-            st.name.clone(),
-            st.n.to_string(),
-            pm(st.mean_s, st.u_mean_s),
-            sig(st.std_s, 2),
-            flags.join("; "),
-        ]);
-    }
-    t
-}
-
-fn tensor_table(m: &Measurement) -> Table {
-    let mut t = Table::new(&[
-        "element",
-        "value ± u (kg·m²)",
-        "Monte Carlo value ± u (kg·m²)",
-        "resolved",
-    ]);
-    for (i, name) in ELEMENT_NAMES.iter().enumerate() {
-        t.row(vec![
-            name.to_string(),
-            pm(m.tensor[i], m.tensor_u[i]),
-            m.mc.as_ref().map_or(MISSING.into(), |mc| pm(mc.value[i], mc.u[i])),
-            if i < 3 {
-                MISSING.into()
-            } else if m.poi_resolved[i - 3] {
-                "yes".into()
-            } else {
-                "NO (|P| < 2u)".into()
-            },
-        ]);
-    }
-    t
 }
 
 fn principal_text(m: &Measurement) -> String {
