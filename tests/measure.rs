@@ -53,7 +53,13 @@ fn measure_is_deterministic_and_excluding_an_outlier_changes_the_set() {
 fn human_summary_lists_sets_tensor_and_principal() {
     let r = run(&["measure", "data/example/session.toml", "--mc-draws", "2000"]);
     assert_eq!(r.code, 0);
-    for s in ["tare-45deg", "Pxy", "principal-axis tilt", "Izz/Ixx", "outlier at line 75 (kept)"] {
+    for s in [
+        "tare-45deg",
+        "Pxy",
+        "principal-axis tilt",
+        "Izz/Ixx",
+        "outlier at line 75 (kept)",
+    ] {
         assert!(r.stdout.contains(s), "missing {s}");
     }
 }

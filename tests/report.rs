@@ -1016,3 +1016,34 @@ fn demo_keeps_an_edited_input() {
     );
     assert_eq!(std::fs::read_to_string(&session).unwrap(), edited);
 }
+
+/// Every value with an uncertainty in the report (HTML and Markdown) is rounded to it:
+/// in each "value ± u" both carry the same number of decimals (`format::pm`).
+#[test]
+fn every_report_value_is_rounded_to_its_uncertainty() {
+    let (d, r) = crate::util::shared_demo();
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let decimals = |t: &str| t.split_once('.').map_or(0, |(_, f)| f.len());
+    for file in ["report.md", "report.html"] {
+        let text = std::fs::read_to_string(d.path().join(file)).unwrap();
+        let mut seen = 0;
+        for (i, _) in text.match_indices(" ± ") {
+            let before = text[..i].rsplit([' ', '(', '>', '|', '[']).next().unwrap_or("");
+            let after = text[i + " ± ".len()..]
+                .split([' ', ')', '<', '|', ';', ',', ']'])
+                .next()
+                .unwrap_or("");
+            let number = |t: &str| t.parse::<f64>().is_ok();
+            if !(number(before) && number(after)) {
+                continue;
+            }
+            seen += 1;
+            assert_eq!(
+                decimals(before),
+                decimals(after),
+                "{file}: \"{before} ± {after}\" is not rounded to its u"
+            );
+        }
+        assert!(seen > 20, "{file}: only {seen} values with u found");
+    }
+}
