@@ -4,7 +4,6 @@
 //! its `bounds`) and the trim after re-measurement ([`super::trim`]).
 
 pub use super::problem::{
-    Configuration, Continuous, DesignError, HoleOption, Problem, meets_targets, ratio_margins, residual_names,
-    residuals,
+    Configuration, Continuous, DesignError, HoleOption, Problem, meets_targets, ratio_margins, residuals,
 };
 pub use super::search::{FrontPoint, Limit, SearchStats};

@@ -11,6 +11,7 @@ pub mod installed;
 pub mod predict;
 pub mod problem;
 pub mod qp;
+pub mod residuals;
 pub mod search;
 pub mod sheet;
 mod sqp;

@@ -109,30 +109,9 @@ pub struct Configuration {
     pub predicted: MassProperties,
 }
 
-/// Residual labels, in order (CoM z only when targeted).
-pub fn residual_names(t: &Targets) -> Vec<&'static str> {
-    let mut v = vec!["CoM x", "CoM y"];
-    if t.com_z_m.is_some() {
-        v.push("CoM z");
-    }
-    v.extend(["Pxy", "Pxz", "Pyz", "Ixx − Iyy"]);
-    v
-}
-
-/// Scaled residuals of mass properties `p`.
+/// Scaled residuals of mass properties `p`, as the solver's vector.
 pub fn residuals(p: &MassProperties, t: &Targets) -> Vec<f64> {
-    let e = elements(&p.tensor_kg_m2);
-    let mut r = vec![p.com_g_m.x / t.com_xy_m, p.com_g_m.y / t.com_xy_m];
-    if let Some(z) = t.com_z_m {
-        r.push(p.com_g_m.z / z);
-    }
-    r.extend([
-        e[3] / t.poi_kg_m2,
-        e[4] / t.poi_kg_m2,
-        e[5] / t.poi_kg_m2,
-        (e[0] - e[1]) / t.ixx_minus_iyy_kg_m2,
-    ]);
-    r
+    super::residuals::Residuals::of(p, t).values()
 }
 
 /// Inertia-ratio margins Izz − ρ Ixx and Izz − ρ Iyy (kg·m²), ≥ 0 when met.

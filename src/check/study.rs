@@ -245,7 +245,11 @@ mod tests {
         let (stats, _) = check_values(&hw, &wide, 200, 5).unwrap();
         assert!(stats.rejected_share() > 0.1, "{}", stats.rejected_share());
         let v = crate::check::verdict::study(&hw.requirements, &stats);
-        assert!(!v.passes && v.row("rejected_draws").is_some_and(|r| !r.passes));
+        assert!(
+            !v.passes
+                && v.row(crate::check::verdict::RowKey::RejectedDraws)
+                    .is_some_and(|r| !r.passes)
+        );
         assert_eq!(stats.non_finite_runs, 0, "a wide but possible covariance still samples");
         let mut absurd = wide.clone();
         absurd.covariance.0[(2, 2)] = 1e12;

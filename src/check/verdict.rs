@@ -6,8 +6,8 @@
 //! requirement rows, each with its value, uncertainty, limit and outcome; it passes
 //! when every row passes.
 
-use crate::balance::design::{residual_names, residuals};
 use crate::balance::hardware::Targets;
+use crate::balance::residuals::{Residual, Residuals};
 use crate::mass_properties::Estimate;
 use crate::measure::prior::EN_FLAG;
 use crate::montecarlo::StudyStats;
@@ -48,11 +48,102 @@ impl Relation {
     }
 }
 
+/// The unit of a row's value and limit (serialised as `"deg"`, `""`, `"kg"`, …).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Unit {
+    /// Degrees.
+    #[serde(rename = "deg")]
+    Deg,
+    /// A plain number (a ratio, a drift, an |E_n|).
+    #[serde(rename = "")]
+    Number,
+    /// Kilograms (shown in grams).
+    #[serde(rename = "kg")]
+    Kg,
+    /// A residual divided by its tolerance.
+    #[serde(rename = "tolerance")]
+    Tolerance,
+    /// A yes/no requirement (1 = yes).
+    #[serde(rename = "flag")]
+    Flag,
+    /// A number of Monte Carlo runs.
+    #[serde(rename = "runs")]
+    Runs,
+    /// A number of weights.
+    #[serde(rename = "count")]
+    Count,
+    /// A share in per cent.
+    #[serde(rename = "percent")]
+    Percent,
+}
+
+impl Unit {
+    /// What follows a number in a table: `°`, ` %`, or nothing.
+    fn symbol(self) -> &'static str {
+        match self {
+            Unit::Deg => "°",
+            Unit::Percent => " %",
+            _ => "",
+        }
+    }
+}
+
+/// The requirement a row checks: its stable machine key in `verdict.rows[].key`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RowKey {
+    Coning,
+    BField,
+    NonFiniteRuns,
+    QuatNormDrift,
+    RejectedDraws,
+    RatioZzXx,
+    RatioZzYy,
+    Residual(Residual),
+    Finite,
+    AddedMass,
+    Weights,
+    InstallationVerified,
+    PriorAgrees,
+}
+
+impl RowKey {
+    /// The key as the JSON gives it (`coning_deg`, `residual_pxy`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RowKey::Coning => "coning_deg",
+            RowKey::BField => "b_field_deg",
+            RowKey::NonFiniteRuns => "non_finite_runs",
+            RowKey::QuatNormDrift => "quat_norm_drift",
+            RowKey::RejectedDraws => "rejected_draws",
+            RowKey::RatioZzXx => "ratio_zz_xx",
+            RowKey::RatioZzYy => "ratio_zz_yy",
+            RowKey::Residual(r) => r.key(),
+            RowKey::Finite => "finite",
+            RowKey::AddedMass => "added_mass_kg",
+            RowKey::Weights => "weights",
+            RowKey::InstallationVerified => "installation_verified",
+            RowKey::PriorAgrees => "prior_agrees",
+        }
+    }
+}
+
+impl Serialize for RowKey {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl PartialEq<&str> for RowKey {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
 /// One requirement row.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Row {
     /// Stable machine key (`coning_deg`, `ratio_zz_xx`, `residual_pxy`, …).
-    pub key: String,
+    pub key: RowKey,
     /// What a person reads ("coning angle κ at 99.7 % (log-normal)").
     pub label: String,
     pub value: f64,
@@ -60,8 +151,8 @@ pub struct Row {
     pub u: Option<f64>,
     pub relation: Relation,
     pub limit: f64,
-    /// Unit of `value` and `limit` ("deg", "", "kg", "tolerance").
-    pub unit: &'static str,
+    /// Unit of `value` and `limit`.
+    pub unit: Unit,
     pub passes: bool,
     /// 95 % confidence interval of a Monte Carlo statistic (κ, β at the level), where
     /// the runs were kept to bound it ([`Verdict::set_interval`]).
@@ -69,17 +160,9 @@ pub struct Row {
 }
 
 impl Row {
-    fn new(
-        key: &str,
-        label: String,
-        value: f64,
-        u: Option<f64>,
-        relation: Relation,
-        limit: f64,
-        unit: &'static str,
-    ) -> Self {
+    fn new(key: RowKey, label: String, value: f64, u: Option<f64>, relation: Relation, limit: f64, unit: Unit) -> Self {
         Self {
-            key: key.to_string(),
+            key,
             label,
             value,
             u,
@@ -105,13 +188,13 @@ impl Row {
 
     fn point_text(&self) -> String {
         use crate::format::{pm, sig};
-        let unit = self.unit_symbol();
+        let unit = self.unit.symbol();
         match (self.unit, self.u) {
-            ("flag", _) => (if self.value >= 1.0 { "yes" } else { "no" }).into(),
-            ("kg", Some(u)) => format!("{} g", pm(self.value * 1e3, u * 1e3)),
+            (Unit::Flag, _) => (if self.value >= 1.0 { "yes" } else { "no" }).into(),
+            (Unit::Kg, Some(u)) => format!("{} g", pm(self.value * 1e3, u * 1e3)),
             (_, Some(u)) => format!("{}{unit}", pm(self.value, u)),
-            ("kg", None) => format!("{:.2} g", self.value * 1e3),
-            ("tolerance", None) => format!("{:+.2}", self.value),
+            (Unit::Kg, None) => format!("{:.2} g", self.value * 1e3),
+            (Unit::Tolerance, None) => format!("{:+.2}", self.value),
             // NOTE: counts (weights, runs) are integers: no decimals.
             (_, None) if self.value.fract() == 0.0 && self.value.abs() < 1e9 => format!("{:.0}{unit}", self.value),
             (_, None) => format!("{}{unit}", sig(self.value, 3)),
@@ -120,21 +203,13 @@ impl Row {
 
     /// The limit with its relation: `≤ 5°`, `≥ 1.25`, `|·| ≤ 1`, `≤ 60 g`.
     pub fn limit_text(&self) -> String {
-        let unit = self.unit_symbol();
+        let unit = self.unit.symbol();
         let limit = match self.unit {
-            "flag" => return "yes".into(),
-            "kg" => format!("{} g", self.limit * 1e3),
+            Unit::Flag => return "yes".into(),
+            Unit::Kg => format!("{} g", self.limit * 1e3),
             _ => format!("{}{unit}", self.limit),
         };
         format!("{} {limit}", self.relation.symbol())
-    }
-
-    fn unit_symbol(&self) -> &'static str {
-        match self.unit {
-            "deg" => "°",
-            "percent" => " %",
-            _ => "",
-        }
     }
 }
 
@@ -159,13 +234,13 @@ impl Verdict {
     }
 
     /// The row with key `key`.
-    pub fn row(&self, key: &str) -> Option<&Row> {
+    pub fn row(&self, key: RowKey) -> Option<&Row> {
         self.rows.iter().find(|r| r.key == key)
     }
 
     /// Gives the row `key` the 95 % interval of its statistic (the Monte Carlo rows,
     /// whose runs the caller holds); the outcome stays the point value's.
-    pub fn set_interval(&mut self, key: &str, ci95: crate::stats::Interval) {
+    pub fn set_interval(&mut self, key: RowKey, ci95: crate::stats::Interval) {
         if let Some(r) = self.rows.iter_mut().find(|r| r.key == key) {
             r.ci95 = Some(ci95);
         }
@@ -176,8 +251,8 @@ impl Verdict {
     pub fn set_study_intervals(&mut self, values: &[(f64, f64)], level: crate::stats::Level, seed: u64) {
         let kappa: Vec<f64> = values.iter().map(|v| v.0).collect();
         let beta: Vec<f64> = values.iter().map(|v| v.1).collect();
-        self.set_interval(CONING, crate::stats::estimate(&kappa, level, seed).ci95);
-        self.set_interval(B_FIELD, crate::stats::estimate(&beta, level, seed).ci95);
+        self.set_interval(RowKey::Coning, crate::stats::estimate(&kappa, level, seed).ci95);
+        self.set_interval(RowKey::BField, crate::stats::estimate(&beta, level, seed).ci95);
     }
 
     /// Adds a requirement row (e.g. [`installation_verified`]); the verdict then
@@ -206,32 +281,21 @@ impl Verdict {
     }
 }
 
-/// Key of the coning row.
-pub const CONING: &str = "coning_deg";
-/// Key of the B-field row.
-pub const B_FIELD: &str = "b_field_deg";
-
-/// Key of the verification row.
-pub const INSTALLATION_VERIFIED: &str = "installation_verified";
-
 /// The row of a verification of the installation (`report --verify-before`, `balance
 /// --verify-before`): the re-measurement is consistent with the installation record.
 /// An inconsistent installation fails the verdict whatever the Monte Carlo says: the
 /// design then starts from a record the payload contradicts.
 pub fn installation_verified(consistent: bool) -> Row {
     Row::new(
-        INSTALLATION_VERIFIED,
+        RowKey::InstallationVerified,
         "installation verified by the re-measurement (verify)".into(),
         if consistent { 1.0 } else { 0.0 },
         None,
         Relation::AtLeast,
         1.0,
-        "flag",
+        Unit::Flag,
     )
 }
-
-/// Key of the prior row.
-pub const PRIOR_AGREES: &str = "prior_agrees";
 
 /// The row of a measurement fused with a CAD prior (`[prior] use`): every fused entry
 /// agrees with what was measured, |E_n| ≤ [`EN_FLAG`]. A fused entry the measurement
@@ -239,13 +303,13 @@ pub const PRIOR_AGREES: &str = "prior_agrees";
 /// balance the CAD model, not the payload.
 pub fn prior_agrees(largest_fused_en: f64) -> Row {
     Row::new(
-        PRIOR_AGREES,
+        RowKey::PriorAgrees,
         "fused CAD prior agrees with the measurement (largest |E_n|)".into(),
         largest_fused_en,
         None,
         Relation::AtMost,
         EN_FLAG,
-        "",
+        Unit::Number,
     )
 }
 
@@ -265,55 +329,55 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
     let level = req.level;
     vec![
         Row::new(
-            CONING,
+            RowKey::Coning,
             format!("coning angle κ at {}", level.label()),
             stats.coning_deg.at(level),
             None,
             Relation::AtMost,
             req.coning_deg,
-            "deg",
+            Unit::Deg,
         ),
         Row::new(
-            B_FIELD,
+            RowKey::BField,
             format!("B-field angle β at {}", level.label()),
             stats.b_field_deg.at(level),
             None,
             Relation::AtMost,
             req.b_field_deg,
-            "deg",
+            Unit::Deg,
         ),
         Row::new(
-            "non_finite_runs",
+            RowKey::NonFiniteRuns,
             "runs with non-finite angles".into(),
             stats.non_finite_runs as f64,
             None,
             Relation::AtMost,
             0.0,
-            "runs",
+            Unit::Runs,
         ),
         // An integration that blew up can leave finite but meaningless angles (spin_hz
         // = 100 with dt_s = 0.01: drift ∞, every run "finite"); its statistics must not
         // pass. A smaller drift only warns ([`crate::montecarlo::study`]).
         Row::new(
-            "quat_norm_drift",
+            RowKey::QuatNormDrift,
             "largest quaternion norm drift (integration failed above)".into(),
             stats.max_quat_norm_drift,
             None,
             Relation::AtMost,
             MAX_QUAT_NORM_DRIFT,
-            "",
+            Unit::Number,
         ),
         // Rejection sampling keeps only physical draws: the study samples the stated
         // normal truncated by the rejected share. Above the limit it samples another
         // distribution than the one it reports.
         Row::new(
-            "rejected_draws",
+            RowKey::RejectedDraws,
             "non-physical mass-property draws rejected".into(),
             100.0 * stats.rejected_share(),
             None,
             Relation::AtMost,
             100.0 * MAX_REJECTED_SHARE,
-            "percent",
+            Unit::Percent,
         ),
     ]
 }
@@ -323,8 +387,8 @@ fn monte_carlo_rows(req: &Requirements, stats: &StudyStats) -> Vec<Row> {
 fn mass_property_rows(t: &Targets, est: &Estimate) -> Vec<Row> {
     let mut rows = Vec::new();
     for (key, label, r) in [
-        ("ratio_zz_xx", "inertia ratio Izz/Ixx", est.ratio_zz_xx()),
-        ("ratio_zz_yy", "inertia ratio Izz/Iyy", est.ratio_zz_yy()),
+        (RowKey::RatioZzXx, "inertia ratio Izz/Ixx", est.ratio_zz_xx()),
+        (RowKey::RatioZzYy, "inertia ratio Izz/Iyy", est.ratio_zz_yy()),
     ] {
         rows.push(Row::new(
             key,
@@ -333,64 +397,52 @@ fn mass_property_rows(t: &Targets, est: &Estimate) -> Vec<Row> {
             Some(r.u),
             Relation::AtLeast,
             t.min_inertia_ratio,
-            "",
+            Unit::Number,
         ));
     }
-    for (name, r) in residual_names(t).iter().zip(residuals(&est.value, t)) {
+    for (residual, r) in Residuals::of(&est.value, t).0 {
         rows.push(Row::new(
-            &residual_key(name),
-            format!("{name} / tolerance"),
+            RowKey::Residual(residual),
+            format!("{} / tolerance", residual.name()),
             r,
             None,
             Relation::AbsAtMost,
             1.0,
-            "tolerance",
+            Unit::Tolerance,
         ));
     }
     rows.push(Row::new(
-        "finite",
+        RowKey::Finite,
         "mass properties and covariance finite".into(),
         if est.is_finite() { 1.0 } else { 0.0 },
         None,
         Relation::AtLeast,
         1.0,
-        "flag",
+        Unit::Flag,
     ));
     rows
-}
-
-/// `residual_com_x`, `residual_ixx_minus_iyy`, … from a residual's name.
-fn residual_key(name: &str) -> String {
-    let slug: String = name
-        .to_lowercase()
-        .replace('−', "minus")
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let parts: Vec<&str> = slug.split('_').filter(|s| !s.is_empty()).collect();
-    format!("residual_{}", parts.join("_"))
 }
 
 /// The budget and count rows of a configuration.
 fn installation_rows(t: &Targets, i: Installation) -> Vec<Row> {
     vec![
         Row::new(
-            "added_mass_kg",
+            RowKey::AddedMass,
             "installed weight mass".into(),
             i.added_mass_kg,
             None,
             Relation::AtMost,
             t.max_added_mass_kg,
-            "kg",
+            Unit::Kg,
         ),
         Row::new(
-            "weights",
+            RowKey::Weights,
             "number of weights".into(),
             i.weights as f64,
             None,
             Relation::AtMost,
             t.max_weights as f64,
-            "count",
+            Unit::Count,
         ),
     ]
 }
@@ -554,7 +606,7 @@ mod tests {
             let v = configuration(&req, &t, &est, &StudyStats::from_runs(&runs), Some(inst));
             assert_eq!(v.passes, passes, "drift {drift}");
             assert_eq!(
-                v.row("quat_norm_drift").map(|r| r.passes),
+                v.row(RowKey::QuatNormDrift).map(|r| r.passes),
                 Some(passes),
                 "drift {drift}"
             );
@@ -573,10 +625,10 @@ mod tests {
         };
         runs.kappa_beta_deg[7] = (f64::NAN, 4.0);
         let v = configuration(&req, &t, &est, &StudyStats::from_runs(&runs), Some(inst));
-        assert!(!v.passes && v.row("non_finite_runs").is_some_and(|r| !r.passes));
+        assert!(!v.passes && v.row(RowKey::NonFiniteRuns).is_some_and(|r| !r.passes));
         est.covariance.0[(0, 0)] = f64::INFINITY;
         let v = configuration(&req, &t, &est, &stats, Some(inst));
-        assert!(!v.passes && v.row("finite").is_some_and(|r| !r.passes));
+        assert!(!v.passes && v.row(RowKey::Finite).is_some_and(|r| !r.passes));
     }
 
     #[test]
@@ -603,7 +655,7 @@ mod tests {
         // 200 runs: three rejections are 1.48 % of 203 draws, over the 0.1 % limit.
         stats.rejections = 3;
         let v = study(&req, &stats);
-        let row = v.row("rejected_draws").unwrap();
+        let row = v.row(RowKey::RejectedDraws).unwrap();
         assert!(!v.passes && !row.passes, "{row:?}");
         assert!((row.value - 300.0 / 203.0).abs() < 1e-12);
         assert_eq!(row.limit_text(), "≤ 0.1 %");
@@ -613,9 +665,23 @@ mod tests {
 
     #[test]
     fn residual_keys_are_stable() {
-        assert_eq!(residual_key("CoM x"), "residual_com_x");
-        assert_eq!(residual_key("Ixx − Iyy"), "residual_ixx_minus_iyy");
-        assert_eq!(residual_key("Pxy"), "residual_pxy");
+        let t = Targets {
+            com_z_m: Some(1e-3),
+            ..Targets::default()
+        };
+        let keys: Vec<&str> = Residual::all(&t).into_iter().map(|r| r.key()).collect();
+        assert_eq!(
+            keys,
+            [
+                "residual_com_x",
+                "residual_com_y",
+                "residual_com_z",
+                "residual_pxy",
+                "residual_pxz",
+                "residual_pyz",
+                "residual_ixx_minus_iyy"
+            ]
+        );
     }
 
     #[test]

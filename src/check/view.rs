@@ -3,8 +3,9 @@
 //! the report's `report.json` and `demo` serialise these; nothing reads them back.
 
 use super::workflow::{Candidate, Outcome};
-use crate::balance::design::{SearchStats, residual_names};
+use crate::balance::design::SearchStats;
 use crate::balance::hardware::{Hardware, Targets};
+use crate::balance::residuals::Residuals;
 use crate::balance::sheet::ActionKind;
 use crate::check::verdict::Verdict;
 use crate::inertia::ELEMENT_NAMES;
@@ -211,7 +212,11 @@ pub struct RequirementsView {
 }
 
 fn residual_map(t: &Targets, r: &[f64]) -> BTreeMap<&'static str, f64> {
-    residual_names(t).into_iter().zip(r.iter().copied()).collect()
+    Residuals::named(t, r)
+        .0
+        .into_iter()
+        .map(|(r, v)| (r.name(), v))
+        .collect()
 }
 
 fn candidate_view<'a>(hw: &'a Hardware, c: &'a Candidate) -> CandidateView<'a> {

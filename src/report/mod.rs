@@ -239,7 +239,7 @@ fn headline(v: &Verdict, verification: Option<&crate::verify::VerificationView>)
     let Some(first) = v.failures().next() else {
         return "PASS — the recommended configuration meets every requirement".into();
     };
-    if first.key == crate::check::verdict::INSTALLATION_VERIFIED
+    if first.key == crate::check::verdict::RowKey::InstallationVerified
         && let Some(view) = verification
     {
         let top = view

@@ -2,8 +2,8 @@
 //! the recommended installation, and the mass properties before and after.
 
 use super::{Ctx, section};
-use crate::balance::design::residual_names;
 use crate::balance::hardware::Hardware;
+use crate::balance::residuals::Residuals;
 use crate::check::workflow::{self, Candidate, Outcome};
 use crate::format::{pass_fail, pm, sig};
 use crate::mass_properties::Estimate;
@@ -127,7 +127,6 @@ fn candidates_table_of(c: &Ctx) -> Table {
 /// weights, their mass, every residual against its tolerance, both inertia ratios with
 /// their u, κ with its interval and paired difference to rank 1, β, the verdict.
 pub fn candidates_table(hw: &Hardware, o: &Outcome, level: crate::stats::Level) -> Table {
-    let names = residual_names(&hw.targets);
     let mut t = Table::new(&[
         "rank",
         "weights (hole: part)",
@@ -145,12 +144,7 @@ pub fn candidates_table(hw: &Hardware, o: &Outcome, level: crate::stats::Level) 
             k.rank.to_string(),
             weights_text(hw, &k.config.weights),
             format!("{:.2}", k.config.weights_mass_kg * 1e3),
-            names
-                .iter()
-                .zip(&k.config.residuals)
-                .map(|(n, r)| format!("{n} {r:+.2}"))
-                .collect::<Vec<_>>()
-                .join(", "),
+            Residuals::named(&hw.targets, &k.config.residuals).text(),
             format!("{}, {}", pm(rx.value, rx.u), pm(ry.value, ry.u)),
             k.coning_text(level),
             k.versus_first_text(),
