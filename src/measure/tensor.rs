@@ -30,7 +30,7 @@ use crate::measure::pendulum::{FOUR_PI2, cycles_needed, repeats_needed};
 use crate::measure::physical::{K_PHYSICAL, TriangleMargin, Verdict, triangle_margin};
 use crate::measure::prior::{EN_FLAG, Fusion, FusionError, PriorSummary, fuse};
 use crate::measure::session::{Session, SessionError, Stiffness};
-use crate::measure::tilt::{self, Tilt};
+use crate::measure::tilt::Tilt;
 use crate::propagation::{Linear, MonteCarlo, propagate_linear, propagate_mc, summarize};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;
@@ -139,11 +139,60 @@ impl Default for MeasureOptions {
     }
 }
 
+/// Which input quantity of the model an [`Input`] is: what verification matches the
+/// two sessions' inputs by, and the uncertainty budget groups by.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum InputId {
+    /// The mean period of a set (by the set's name).
+    Period(String),
+    /// One of the two tilt angles (0, 1) of an orientation's shaft axis.
+    AxisTilt { orientation: String, angle: u8 },
+    /// The calibration body's certificate MOI I_c.
+    CalibrationBody,
+    /// A given table stiffness k.
+    Stiffness,
+    /// The payload's mass.
+    Mass,
+    /// A CoM coordinate (0 = x, 1 = y, 2 = z).
+    Com(usize),
+}
+
+impl InputId {
+    /// The name the budget and the JSON show: `T[Ixx]`, `axis[Axz] tilt 1`, `I_c
+    /// (calibration body)`, `k (stiffness)`, `mass`, `com_x`.
+    pub fn name(&self) -> String {
+        match self {
+            InputId::Period(set) => format!("T[{set}]"),
+            InputId::AxisTilt { orientation, angle } => format!("axis[{orientation}] tilt {}", angle + 1),
+            InputId::CalibrationBody => "I_c (calibration body)".into(),
+            InputId::Stiffness => "k (stiffness)".into(),
+            InputId::Mass => "mass".into(),
+            InputId::Com(i) => format!("com_{}", ["x", "y", "z"][(*i).min(2)]),
+        }
+    }
+
+    /// The budget row the input's share goes to: both tilt angles of an orientation in
+    /// one, "axis alignment [O]"; every other input its own.
+    pub fn budget_row(&self) -> String {
+        match self {
+            InputId::AxisTilt { orientation, .. } => format!("axis alignment [{orientation}]"),
+            other => other.name(),
+        }
+    }
+}
+
+impl Serialize for InputId {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name())
+    }
+}
+
 /// One input quantity of the model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Input {
-    /// Name (set name, `I_c`, `k`, `mass`, `com_x`, …).
-    pub name: String,
+    /// Which input (serialised as its name: `T[Ixx]`, `I_c (calibration body)`, …).
+    #[serde(rename = "name")]
+    pub id: InputId,
     /// Value (SI).
     pub value: f64,
     /// Standard uncertainty.

@@ -60,21 +60,6 @@ impl Tilt {
     }
 }
 
-/// The input names of the two tilt angles of orientation `name`.
-pub(crate) fn input_names(name: &str) -> [String; 2] {
-    [format!("axis[{name}] tilt 1"), format!("axis[{name}] tilt 2")]
-}
-
-/// The uncertainty-budget row both tilt angles of an orientation fold into, or `None`
-/// for an input that is not a tilt.
-pub(crate) fn budget_name(input: &str) -> Option<String> {
-    let rest = input.strip_prefix("axis[")?;
-    let name = rest
-        .strip_suffix("] tilt 1")
-        .or_else(|| rest.strip_suffix("] tilt 2"))?;
-    Some(format!("axis alignment [{name}]"))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,9 +92,15 @@ mod tests {
 
     #[test]
     fn both_tilt_inputs_fold_into_one_budget_row() {
-        let [a, b] = input_names("Axz");
-        assert_eq!(budget_name(&a).as_deref(), Some("axis alignment [Axz]"));
-        assert_eq!(budget_name(&b), budget_name(&a));
-        assert_eq!(budget_name("T[Axz]"), None);
+        use crate::measure::tensor::InputId;
+        let tilt = |angle| InputId::AxisTilt {
+            orientation: "Axz".into(),
+            angle,
+        };
+        assert_eq!(tilt(0).name(), "axis[Axz] tilt 1");
+        assert_eq!(tilt(1).name(), "axis[Axz] tilt 2");
+        assert_eq!(tilt(0).budget_row(), "axis alignment [Axz]");
+        assert_eq!(tilt(1).budget_row(), tilt(0).budget_row());
+        assert_eq!(InputId::Period("Axz".into()).budget_row(), "T[Axz]");
     }
 }

@@ -2,6 +2,7 @@
 //! cross-covariance they give.
 
 use super::*;
+use crate::measure::tensor::InputId;
 
 /// An input the two sessions share (indices into each [`Measurement::inputs`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -20,10 +21,10 @@ pub fn shared_inputs(bs: &Session, bm: &Measurement, as_: &Session, am: &Measure
         let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs());
         close(a.value, b.value) && close(a.u, b.u)
     };
-    let index = |m: &Measurement, name: &str| m.inputs.iter().position(|x| x.name == name);
+    let index = |m: &Measurement, id: &InputId| m.inputs.iter().position(|x| x.id == *id);
     let mut out = Vec::new();
-    let mut pair = |nb: &str, na: &str, label: String| {
-        if let (Some(i), Some(j)) = (index(bm, nb), index(am, na))
+    let mut pair = |nb: InputId, na: InputId, label: String| {
+        if let (Some(i), Some(j)) = (index(bm, &nb), index(am, &na))
             && same(i, j)
             && !out.iter().any(|s: &SharedInput| s.before_index == i)
         {
@@ -47,30 +48,36 @@ pub fn shared_inputs(bs: &Session, bm: &Measurement, as_: &Session, am: &Measure
                 ..
             },
         ) => {
-            let n = "I_c (calibration body)";
-            pair(n, n, "calibration body MOI I_c (same certificate)".into());
             pair(
-                &format!("T[{eb}]"),
-                &format!("T[{ea}]"),
+                InputId::CalibrationBody,
+                InputId::CalibrationBody,
+                "calibration body MOI I_c (same certificate)".into(),
+            );
+            pair(
+                InputId::Period(eb.clone()),
+                InputId::Period(ea.clone()),
                 format!("calibration set {eb} (same readings)"),
             );
             pair(
-                &format!("T[{lb}]"),
-                &format!("T[{la}]"),
+                InputId::Period(lb.clone()),
+                InputId::Period(la.clone()),
                 format!("calibration set {lb} (same readings)"),
             );
         }
         (Stiffness::Given { .. }, Stiffness::Given { .. }) => {
-            let n = "k (stiffness)";
-            pair(n, n, "table stiffness k (same calibration)".into());
+            pair(
+                InputId::Stiffness,
+                InputId::Stiffness,
+                "table stiffness k (same calibration)".into(),
+            );
         }
         _ => {}
     }
     for fb in &bs.fixtures {
         if let Some(fa) = as_.fixtures.iter().find(|f| f.name == fb.name) {
             pair(
-                &format!("T[{}]", fb.tare_set),
-                &format!("T[{}]", fa.tare_set),
+                InputId::Period(fb.tare_set.clone()),
+                InputId::Period(fa.tare_set.clone()),
                 format!("fixture {} tare (same readings)", fb.name),
             );
         }

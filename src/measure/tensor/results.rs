@@ -532,7 +532,7 @@ pub(super) fn budget(
         .iter()
         .enumerate()
         .map(|(k, inp)| BudgetRow {
-            input: inp.name.clone(),
+            input: inp.id.budget_row(),
             share: std::array::from_fn(|i| share_of(i, (jf[(i, k)] * inp.u).powi(2))),
         })
         .collect();
@@ -547,15 +547,13 @@ pub(super) fn budget(
     budget
 }
 
-/// The budget with both tilt angles of an orientation in one row, "axis alignment [O]".
+/// The budget with the rows of one name summed: both tilt angles of an orientation in
+/// one row, "axis alignment [O]" ([`InputId::budget_row`]).
 pub(super) fn merge_tilt_rows(rows: Vec<BudgetRow>) -> Vec<BudgetRow> {
     let mut out: Vec<BudgetRow> = Vec::with_capacity(rows.len());
     for r in rows {
-        match tilt::budget_name(&r.input) {
-            Some(name) => match out.iter_mut().find(|o| o.input == name) {
-                Some(o) => (0..6).for_each(|i| o.share[i] += r.share[i]),
-                None => out.push(BudgetRow { input: name, ..r }),
-            },
+        match out.iter_mut().find(|o| o.input == r.input) {
+            Some(o) => (0..6).for_each(|i| o.share[i] += r.share[i]),
             None => out.push(r),
         }
     }

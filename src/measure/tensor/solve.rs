@@ -140,17 +140,20 @@ pub(super) fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, D
         x[i] = st.mean_s;
         cov[(i, i)] = st.u_mean_s.powi(2);
         inputs.push(Input {
-            name: format!("T[{s}]"),
+            id: InputId::Period(s.clone()),
             value: x[i],
             u: st.u_mean_s,
         });
     }
     for (o, t) in session.orientations.iter().zip(&model.tilts) {
         let Some(t) = t else { continue };
-        for (j, name) in tilt::input_names(&o.name).into_iter().enumerate() {
+        for j in 0..2 {
             cov[(t.index + j, t.index + j)] = t.u_rad * t.u_rad;
             inputs.push(Input {
-                name,
+                id: InputId::AxisTilt {
+                    orientation: o.name.clone(),
+                    angle: j as u8,
+                },
                 value: 0.0,
                 u: t.u_rad,
             });
@@ -161,10 +164,10 @@ pub(super) fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, D
     x[n_sets] = k.value;
     cov[(n_sets, n_sets)] = k.u * k.u;
     inputs.push(Input {
-        name: if model.calibrated {
-            "I_c (calibration body)".into()
+        id: if model.calibrated {
+            InputId::CalibrationBody
         } else {
-            "k (stiffness)".into()
+            InputId::Stiffness
         },
         value: k.value,
         u: k.u,
@@ -172,7 +175,7 @@ pub(super) fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, D
     x[n_sets + 1] = session.mass_kg;
     cov[(n_sets + 1, n_sets + 1)] = session.mass_u_kg.powi(2);
     inputs.push(Input {
-        name: "mass".into(),
+        id: InputId::Mass,
         value: session.mass_kg,
         u: session.mass_u_kg,
     });
@@ -182,7 +185,7 @@ pub(super) fn input_vector(session: &Session, model: &Model) -> (DVector<f64>, D
             cov[(n_sets + 2 + i, n_sets + 2 + j)] = session.com.covariance_m2[(i, j)];
         }
         inputs.push(Input {
-            name: format!("com_{}", ["x", "y", "z"][i]),
+            id: InputId::Com(i),
             value: session.com.value_g_m[i],
             u: session.com.covariance_m2[(i, i)].max(0.0).sqrt(),
         });
