@@ -329,7 +329,7 @@ fn design(
             problem.hw.check.max_table_mb
         ));
     }
-    if !search.within_half_band() {
+    if !search.exact_proven && !search.within_half_band() {
         let what = if trimmed {
             "the search's lowest-objective configuration is not guaranteed on the exact objective"
         } else {
@@ -388,32 +388,72 @@ macro_rules! trim_clause {
 
 /// What a complete search has proven, in words (the terminal summary's and, under a
 /// trim, the report's): the K best configurations, or under a trim whose smallest change
-/// meets every tolerance the optimum the trim's candidates are compared with.
-/// A linearisation error beyond half the band adds that the exact ranking is not
-/// guaranteed ([`SearchStats::within_half_band`]).
+/// meets every tolerance the optimum the trim's candidates are compared with; for the
+/// exact objective when the a-priori bound of the linearisation error closes the gap
+/// ([`SearchStats::exact_proven`]), else for the linearised one with both numbers
+/// ([`exact_clause`]). A linearisation error beyond half the band then adds that the
+/// exact ranking is not guaranteed ([`SearchStats::within_half_band`]).
 pub fn complete_search_proof(search: &SearchStats, trimmed: bool) -> String {
     if !trimmed {
-        return format!("the candidates proven best{}", ranking_caveat(search));
+        return format!("the candidates proven best{}", exact_clause(search));
     }
-    let exact = if search.within_half_band() {
+    let caveat = if search.exact_proven || search.within_half_band() {
         String::new()
     } else {
         format!(", but not guaranteed on the exact objective: {}", band_excess(search))
     };
     format!(
         concat!(
-            "its lowest-objective configuration is the proven optimum{}; ",
+            "its lowest-objective configuration is the proven optimum{}{}{}; ",
             trim_clause!()
         ),
-        exact
+        objective_clause(search),
+        caveat,
+        bound_clause(search)
     )
 }
 
+/// " for the exact objective", or " for the linearised objective" with the caveat of
+/// [`ranking_caveat`] and the a-priori bound that does not close the gap: what a
+/// complete search's K best are proven for (terminal and report).
+pub fn exact_clause(search: &SearchStats) -> String {
+    format!(
+        "{}{}{}",
+        objective_clause(search),
+        ranking_caveat(search),
+        bound_clause(search)
+    )
+}
+
+/// Which objective a complete search's ranking is proven for.
+fn objective_clause(search: &SearchStats) -> &'static str {
+    if search.exact_proven {
+        " for the exact objective"
+    } else {
+        " for the linearised objective"
+    }
+}
+
+/// "; the a-priori linearisation bound X does not close the gap Y to the pruning
+/// threshold" when the bound of the linearisation
+/// error ([`SearchStats::linearisation_bound`]) exceeds what the pruning threshold
+/// leaves above the K-th best exact objective ([`SearchStats::exact_margin`]).
+fn bound_clause(search: &SearchStats) -> String {
+    match (search.exact_proven, search.exact_margin) {
+        (false, Some(margin)) => format!(
+            "; the a-priori linearisation bound {} does not close the gap {} to the pruning threshold",
+            crate::format::sig(search.linearisation_bound, 2),
+            crate::format::sig(margin, 2)
+        ),
+        _ => String::new(),
+    }
+}
+
 /// ", but their exact ranking is not guaranteed: …" when the linearisation error exceeds
-/// half the re-evaluation band, else nothing: the complete search's statement of its K
-/// best (terminal and report).
-pub fn ranking_caveat(search: &SearchStats) -> String {
-    if search.within_half_band() {
+/// half the re-evaluation band and the a-priori bound does not prove the ranking, else
+/// nothing.
+fn ranking_caveat(search: &SearchStats) -> String {
+    if search.exact_proven || search.within_half_band() {
         return String::new();
     }
     format!(", but their exact ranking is not guaranteed: {}", band_excess(search))

@@ -28,7 +28,9 @@
 //! leftmost subtree before all counts (docs/balancing.md, "Exact discrete search").
 //! Every configuration whose linearised objective is within a band δ of the K-th best
 //! is kept and re-evaluated exactly; the K candidates are the K best by the exact
-//! objective.
+//! objective. An a-priori bound of the linearisation error over every configuration the
+//! search can prune ([`exactness`]) says whether they are proven the K best of the exact
+//! objective too.
 //!
 //! # Layout
 //!
@@ -37,14 +39,17 @@
 //! weights-versus-residual front; [`space`] the search space, its nodes and
 //! reduced-cost fixing; [`pool`] the K best and the band; [`enumerate`] the
 //! branch-and-bound; [`lead`] the lead; [`local`] the local search on the linear model;
-//! [`bounds`] the relaxation; [`tails`] the tail tables.
+//! [`bounds`] the relaxation; [`tails`] the tail tables; [`exactness`] the a-priori
+//! bound of the linearisation error.
 //!
 //! # Invariants
 //!
-//! What is proven is the ranking of the *linearised* objective f (above); the exact
-//! objective is evaluated only for the configurations the pool keeps, those within the
-//! band δ of the K-th best linearised objective (I4). Stock, the weight count of a trim
-//! and the inertia ratios are left out of every bound and enforced at the leaves.
+//! What the search proves is the ranking of the *linearised* objective f (above); the
+//! exact objective is evaluated for the configurations the pool keeps, those within the
+//! band δ of the K-th best linearised objective (I4), and bounded a priori for all others
+//! (I11): the ranking is proven for the exact objective only where that bound closes the
+//! gap. Stock, the weight count of a trim and the inertia ratios are left out of every
+//! bound and enforced at the leaves.
 //!
 //! 1. **Bounds are valid.** Every node's bound is at most the linearised objective of
 //!    every completion below it within the added-mass budget: φ(z, ν) at any z and ν ≥ 0
@@ -80,9 +85,8 @@
 //!    the K candidates are the K lowest exact objectives among them. The largest
 //!    |exact − linearised| over them is `linearisation_error`; when a complete search
 //!    finds it above δ/2 with the whole δ covered, it searches once more at δ = 4 ×
-//!    that error and keeps the result if that completes. Only if no configuration
-//!    outside the band has a larger error than δ/2 (not checked: they are never
-//!    evaluated exactly) are the K candidates the K best of the exact objective.
+//!    that error and keeps the result if that completes. The configurations outside the
+//!    band are never evaluated exactly: what holds for them is I11.
 //!    Checked by: `a_full_pool_states_the_band_it_covers`,
 //!    `a_narrow_band_is_widened_to_the_linearisation_error`,
 //!    `val_example_optimum_matches_the_independent_reference`.
@@ -114,9 +118,25 @@
 //! 10. **No index wraps.** A layout with more than 256 changes of one hole or 65 534
 //!     hole options is refused, never searched with wrapped indices.
 //!     Checked by: `a_layout_beyond_the_tables_indices_is_named`.
+//! 11. **"Proven for the exact objective" is proven.** Every valid configuration outside
+//!     a complete search's pool has a linearised objective ≥ T = the K-th best's + the
+//!     band covered (I3, I4); [`exactness::Curvature::lower_bound`] bounds the exact
+//!     objective of every valid configuration with a linearised objective ≥ T from below
+//!     (the exact second-order terms of the update, bounded over the added-mass budget,
+//!     the weight count and the mass-and-change cost; the Jacobian's finite-difference
+//!     error included). `exact_proven` is set only if that bound is at least the K-th
+//!     best exact objective among the configurations ranked; `linearisation_bound` = T −
+//!     the bound and `exact_margin` = T − the K-th best exact objective are stated
+//!     either way.
+//!     Checked by: `the_bound_holds_on_random_configurations_within_the_budget`,
+//!     `one_weight_on_a_centred_payload_has_the_analytic_error`,
+//!     `the_lower_bound_is_below_the_threshold_and_rises_with_it`,
+//!     `a_light_layout_is_proven_for_the_exact_objective`,
+//!     `val_example_optimum_matches_the_independent_reference`.
 
 mod bounds;
 mod enumerate;
+mod exactness;
 mod front;
 mod lead;
 mod local;
@@ -172,6 +192,17 @@ pub struct SearchStats {
     /// Memory of the table of one weight longer (MB, `Tables::bytes`) when
     /// `[check] max_table_mb` kept it from being built; null otherwise.
     pub longer_table_mb: Option<f64>,
+    /// The search completed and the a-priori bound of the linearisation error closes the
+    /// gap: the K candidates are the K best of the *exact* objective
+    /// (docs/balancing.md, "Proven for the exact objective").
+    pub exact_proven: bool,
+    /// The a-priori bound: how far below the pruning threshold (K-th best linearised
+    /// objective + `band`) the exact objective of a configuration the search pruned can
+    /// lie ([`exactness`]); 0 when nothing was pruned by a threshold.
+    pub linearisation_bound: f64,
+    /// The gap the bound must close: the pruning threshold − the K-th best exact
+    /// objective; null when nothing was pruned by a threshold (fewer than K found).
+    pub exact_margin: Option<f64>,
     /// Wall time of the search (s); not in the JSON, which must not depend on the
     /// machine (the same seed gives the same document).
     #[serde(skip)]
@@ -190,10 +221,10 @@ impl SearchStats {
         self.complete || self.proven_gap <= 0.0
     }
 
-    /// The largest linearisation error met is within half the re-evaluation band δ. For a
-    /// complete search the K candidates are then the K best of the exact objective
-    /// (docs/balancing.md, "What is guaranteed"); a stopped search has not proven its
-    /// ranking either way ([`SearchStats::best_proven`]).
+    /// The largest linearisation error met is within half the re-evaluation band δ: the
+    /// band covers the errors met, which is what the statements check when the a-priori
+    /// bound does not prove the ranking ([`SearchStats::exact_proven`]); a stopped search
+    /// has not proven its ranking either way ([`SearchStats::best_proven`]).
     pub fn within_half_band(&self) -> bool {
         self.linearisation_error <= 0.5 * self.band
     }
@@ -222,6 +253,11 @@ impl SearchStats {
             stopped_by,
             tail_weights: 3,
             longer_table_mb: None,
+            // Proven for the exact objective where the band covers the error; else a bound
+            // twice the band, which does not close it.
+            exact_proven: complete && linearisation_error <= 0.5 * band,
+            linearisation_bound: if linearisation_error <= 0.5 * band { 0.5 } else { 2.0 } * band,
+            exact_margin: Some(band),
             elapsed_s: 0.0,
             front: Vec::new(),
         }
@@ -514,6 +550,11 @@ impl Problem<'_> {
         });
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let (inc, mut sp, others) = self.linearisation_point(&opts, cont, &order, deadline);
+        // The point the space is linearised at: the incumbent, else the continuous optimum.
+        let d_star: Vec<f64> = match &inc {
+            Some(c) => (0..self.n()).map(|h| opts[h][c.choice[h]].delta_kg).collect(),
+            None => cont.mass_by_hole_kg.clone(),
+        };
         sp.tails = self.tail_tables(&opts, &sp);
         let tail_weights = sp.tails.len();
         // The table the memory limit left out, if one was (fewer positions than its
@@ -578,6 +619,16 @@ impl Problem<'_> {
         leaves.truncate(k);
         let pool: Vec<Configuration> = leaves.into_iter().map(|l| l.config).collect();
         let proven_gap = (best_lin - run.lower_bound).max(0.0);
+        // Every valid configuration outside the run's pool has a linearised objective at
+        // or above the K-th best's + the band covered (I3, I4): the threshold the a-priori
+        // bound starts from.
+        let threshold = run.pool.get(k - 1).map_or(f64::INFINITY, |l| l.lin + band);
+        let exact = exactness::exactness(
+            &exactness::Curvature::new(self, &opts, &sp, &d_star),
+            threshold,
+            pool[pool.len() - 1].objective,
+            run.complete,
+        );
         let stats = SearchStats {
             nodes: run.nodes,
             tail_queries: run.queries,
@@ -601,6 +652,9 @@ impl Problem<'_> {
             }),
             tail_weights,
             longer_table_mb,
+            exact_proven: exact.proven,
+            linearisation_bound: exact.bound,
+            exact_margin: exact.margin,
             elapsed_s: t0.elapsed().as_secs_f64(),
             front,
         };

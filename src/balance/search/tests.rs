@@ -547,8 +547,12 @@ fn val_example_optimum_matches_the_independent_reference() {
     let cont = p.continuous().unwrap();
     let (cands, stats) = p.discrete_within(&cont, 5, 100_000_000, 600.0).unwrap();
     eprintln!(
-        "{:.2} s, {} head nodes, {} tail queries",
-        stats.elapsed_s, stats.nodes, stats.tail_queries
+        "{:.2} s, {} head nodes, {} tail queries; a-priori bound {:.3e}, gap {:.3e}",
+        stats.elapsed_s,
+        stats.nodes,
+        stats.tail_queries,
+        stats.linearisation_bound,
+        stats.exact_margin.unwrap_or(f64::NAN)
     );
     let best = &cands[0];
     assert!(stats.complete && stats.proven_gap_relative <= 1e-6, "{stats:?}");
@@ -586,6 +590,15 @@ fn val_example_optimum_matches_the_independent_reference() {
     );
     // The band covers the linearisation error of everything re-evaluated.
     assert!(stats.linearisation_error <= 0.5 * stats.band, "{stats:?}");
+    // The a-priori bound is stated against the gap it must close, and proves the exact
+    // ranking only if it closes it (on the example it does not: docs/balancing.md,
+    // "Proven for the exact objective").
+    let margin = stats.exact_margin.expect("five found, the threshold pruned");
+    assert!(
+        margin >= 0.5 * stats.band && stats.linearisation_bound > 0.0,
+        "{stats:?}"
+    );
+    assert_eq!(stats.exact_proven, stats.linearisation_bound < margin, "{stats:?}");
     // The front: one point per count from the first that meets the tolerances to
     // max_weights, each within tolerance, and a proven point is not above its bound.
     let counts: Vec<usize> = stats.front.iter().map(|f| f.weights).collect();

@@ -3,28 +3,54 @@ use crate::measure::session::LoadOptions;
 use crate::measure::{MeasureOptions, measure};
 use std::path::Path;
 
-/// A complete search whose linearisation error exceeds half its band says that the
-/// exact ranking is not guaranteed, in the same statement as the proof; within the
-/// band it says nothing more.
+/// A complete search states which objective its ranking is proven for: the exact one
+/// when the a-priori bound closes the gap, else the linearised one with the bound and
+/// the gap; a linearisation error beyond half its band adds that the exact ranking is
+/// not guaranteed, in the same statement as the proof.
 #[test]
 fn a_complete_search_names_an_unguaranteed_ranking() {
     let ok = SearchStats::fixture(true, None, 1e-3, 0.025);
-    assert!(ok.within_half_band());
-    assert_eq!(complete_search_proof(&ok, false), "the candidates proven best");
+    assert!(ok.within_half_band() && ok.exact_proven);
+    assert_eq!(
+        complete_search_proof(&ok, false),
+        "the candidates proven best for the exact objective"
+    );
+    let open = SearchStats {
+        exact_proven: false,
+        linearisation_bound: 0.071,
+        exact_margin: Some(0.0064),
+        ..ok.clone()
+    };
+    assert_eq!(
+        complete_search_proof(&open, false),
+        "the candidates proven best for the linearised objective; the a-priori linearisation bound 0.071 does not close the gap 0.0064 to the pruning threshold"
+    );
     let wide = SearchStats::fixture(true, None, 0.02, 0.025);
-    assert!(!wide.within_half_band());
+    assert!(!wide.within_half_band() && !wide.exact_proven);
     let excess = "linearisation error 0.020 exceeds half the re-evaluation band (0.013 of 0.025)";
+    let bound = "the a-priori linearisation bound 0.050 does not close the gap 0.025 to the pruning threshold";
     let t = complete_search_proof(&wide, false);
     assert_eq!(
         t,
-        format!("the candidates proven best, but their exact ranking is not guaranteed: {excess}")
+        format!(
+            "the candidates proven best for the linearised objective, but their exact ranking is not guaranteed: {excess}; {bound}"
+        )
     );
     let t = complete_search_proof(&wide, true);
     assert!(
         t.starts_with(&format!(
-            "its lowest-objective configuration is the proven optimum, but not guaranteed on the exact objective: {excess}; the candidates are the trim's"
+            "its lowest-objective configuration is the proven optimum for the linearised objective, but not guaranteed on the exact objective: {excess}; {bound}; the candidates are the trim's"
         )),
         "{t}"
+    );
+    // Proven for the exact objective, a large error met within the band is no caveat.
+    let closed = SearchStats {
+        exact_proven: true,
+        ..wide.clone()
+    };
+    assert_eq!(
+        complete_search_proof(&closed, false),
+        "the candidates proven best for the exact objective"
     );
 }
 

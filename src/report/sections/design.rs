@@ -72,7 +72,11 @@ fn search_callout(
         workflow::plural(s.holes_searched, "hole")
     );
     // A complete search whose exact ranking is not guaranteed is a caution, not a proof.
-    let complete_tone = if s.within_half_band() { Tone::Ok } else { Tone::Caution };
+    let complete_tone = if s.exact_proven || s.within_half_band() {
+        Tone::Ok
+    } else {
+        Tone::Caution
+    };
     if s.complete && trimmed {
         Block::Callout {
             tone: complete_tone,
@@ -90,7 +94,7 @@ fn search_callout(
                  the design objective (docs/balancing.md) over every hole and weight count{}; the best is {} above \
                  the continuous lower bound.",
                 candidates,
-                workflow::ranking_caveat(s),
+                workflow::exact_clause(s),
                 sig(s.gap, 3)
             ),
         }
