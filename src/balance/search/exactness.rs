@@ -12,9 +12,9 @@
 //! w = Σ uᵢ vᵢ   (kg·m),     ΔM = Σ uᵢ   (kg),     M′ = M* + ΔM   (kg)
 //! ```
 //!
-//! the exact update (`MassProperties::with_masses`, src/balance/update.rs: c′ = (M c + Σ mᵢ pᵢ)/M′,
-//! J′ = J_O′ − M′ S(c′) about the new CoM, S(x) = |x|² E − x xᵀ) gives, exactly and
-//! for every d,
+//! the exact update (`MassProperties::with_masses`, src/balance/update.rs:
+//! c′ = (M c + Σ mᵢ pᵢ)/M′, J′ = J_O′ − M′ S(c′) about the new CoM, S(x) = |x|² E − x xᵀ)
+//! gives, exactly and for every d,
 //!
 //! ```text
 //! c′ = c* + w / M′                              (the Jacobian gives c* + w / M*)
@@ -79,7 +79,7 @@ use nalgebra::Vector3;
 /// Slices of the mass-and-change cost a in [`Curvature::lower_bound`].
 // NOTE: 4096 slices: each costs the bound at most (T − a_min)/4096 of objective
 // (a 4096th of the threshold on a plain design), far below the margin a band leaves,
-// and the whole bound a few milliseconds on 160 holes.
+// for 4096 passes over the holes, once per search.
 const SLICES: usize = 4096;
 
 /// The constants of the bound, from the linearisation point, the hardware and the
