@@ -111,27 +111,23 @@ fn a_clean_error_leaves_no_temporary_file() {
     assert!(leftovers(d.path()).is_empty(), "{:?}", leftovers(d.path()));
 }
 
+/// A full disk while the set is written (the write of report.html fails with ENOSPC,
+/// injected: no mount or privilege needed) is exit 2 naming the file, and leaves no
+/// temporary set and no half set behind.
 #[test]
 fn a_full_disk_is_exit_2_naming_the_file() {
     let d = tempfile::tempdir().unwrap();
-    let mnt = d.path().join("small");
-    std::fs::create_dir(&mnt).unwrap();
-    // NOTE: 48 KiB holds the directory but not the report (≈ 300 KiB).
-    let mounted = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=48k", "tmpfs", mnt.to_str().unwrap()])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !mounted {
-        crate::util::skipped("full-disk case", "cannot mount a small tmpfs here (needs root)");
-        return;
-    }
-    let out = mnt.join("rep");
+    let out = d.path().join("rep");
     let fx = capped_example();
-    let r = run(&report_args(&fx, out.to_str().unwrap(), "1"));
-    let listing = leftovers(&mnt);
-    let _ = std::process::Command::new("umount").arg(&mnt).status();
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("No space left"), "{}", r.stderr);
-    assert!(r.stderr.contains(out.to_str().unwrap()), "names the file: {}", r.stderr);
-    assert!(listing.is_empty(), "temporary set removed: {listing:?}");
+    let o = crate::util::spinbal()
+        .args(report_args(&fx, out.to_str().unwrap(), "1"))
+        .env("SPINBAL_FAULT_AT", "no-space:report.html")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("No space left"), "{stderr}");
+    assert!(stderr.contains(&*out.join("report.html").to_string_lossy()), "names the file: {stderr}");
+    assert!(!out.exists(), "no half set");
+    assert!(leftovers(d.path()).is_empty(), "temporary set removed: {:?}", leftovers(d.path()));
 }

@@ -251,6 +251,7 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
                 fs::create_dir_all(d).map_err(err(d))?;
             }
             let mut out = fs::File::create(&p).map_err(err(&dir.join(f)))?;
+            no_space_fault(f).map_err(err(&dir.join(f)))?;
             out.write_all(bytes).map_err(err(&dir.join(f)))?;
             out.sync_all().map_err(err(&dir.join(f)))?;
         }
@@ -304,6 +305,16 @@ pub fn add_to_set(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), OutputErro
 fn fault_point(point: &str) {
     if std::env::var("SPINBAL_FAULT_AT").is_ok_and(|p| p == point) {
         std::process::abort();
+    }
+}
+
+/// Fault injection for the full-disk test: with `SPINBAL_FAULT_AT=no-space:<file>` the
+/// write of that file of a set fails as a full disk does (ENOSPC), with no mount or
+/// privilege needed to provoke it.
+fn no_space_fault(file: &str) -> io::Result<()> {
+    match std::env::var("SPINBAL_FAULT_AT") {
+        Ok(p) if p.strip_prefix("no-space:") == Some(file) => Err(io::Error::from_raw_os_error(libc::ENOSPC)),
+        _ => Ok(()),
     }
 }
 
