@@ -151,6 +151,7 @@ fn verify(e: &VerifyError) -> Option<Location> {
         VerifyError::NotFinite { .. }
         | VerifyError::ZeroUncertainty { .. }
         | VerifyError::Installation(_)
+        | VerifyError::Sheet { .. }
         | VerifyError::NoChange { .. } => None,
     }
 }
@@ -173,6 +174,7 @@ fn output(e: &OutputError) -> Location {
 #[error("{}", path.display())]
 pub struct InFile {
     pub path: std::path::PathBuf,
+    pub line: Option<u64>,
     pub key: Option<String>,
     #[source]
     pub source: Box<dyn Error + Send + Sync>,
@@ -182,6 +184,7 @@ impl InFile {
     pub fn new(path: &Path, source: impl Error + Send + Sync + 'static) -> Self {
         Self {
             path: path.to_path_buf(),
+            line: None,
             key: None,
             source: Box::new(source),
         }
@@ -253,7 +256,7 @@ pub fn locate(e: &(dyn Error + 'static)) -> Location {
             };
         }
         if let Some(f) = err.downcast_ref::<InFile>() {
-            return at(&f.path, None, f.key.as_deref());
+            return at(&f.path, f.line, f.key.as_deref());
         }
         if let Some(l) = err.downcast_ref::<crate::lab::LabError>() {
             return at(l.path(), None, l.key());

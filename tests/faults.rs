@@ -127,7 +127,14 @@ fn a_full_disk_is_exit_2_naming_the_file() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("No space left"), "{stderr}");
-    assert!(stderr.contains(&*out.join("report.html").to_string_lossy()), "names the file: {stderr}");
+    assert!(
+        stderr.contains(&*out.join("report.html").to_string_lossy()),
+        "names the file: {stderr}"
+    );
     assert!(!out.exists(), "no half set");
-    assert!(leftovers(d.path()).is_empty(), "temporary set removed: {:?}", leftovers(d.path()));
+    assert!(
+        leftovers(d.path()).is_empty(),
+        "temporary set removed: {:?}",
+        leftovers(d.path())
+    );
 }

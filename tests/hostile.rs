@@ -1081,6 +1081,36 @@ fn round_three_cases() -> Vec<Case> {
         args: balance_args(),
         expect: bad(&["holes.csv:2", "max_mass_kg"]),
     });
+    for (name, file, from, to, frags) in [
+        (
+            "[targets] com_xy_m in mm",
+            "payload.toml",
+            "com_xy_m = 0.000127",
+            "com_xy_m = 0.127",
+            vec!["targets.com_xy_m", "millimetres"],
+        ),
+        (
+            "[targets] poi_kg_m2 absurd",
+            "payload.toml",
+            "poi_kg_m2 = 2.0e-6",
+            "poi_kg_m2 = 2.0",
+            vec!["targets.poi_kg_m2", "kg·m²"],
+        ),
+        (
+            "weights.csv length in metres",
+            "weights.csv",
+            "B-M6-06,brass,0.00145,0.00002,6,",
+            "B-M6-06,brass,0.00145,0.00002,0.006,",
+            vec!["weights.csv:2", "length_mm", "metres"],
+        ),
+    ] {
+        v.push(Case {
+            name: name.into(),
+            mutate: replace(file, from.into(), to.into()),
+            args: balance_args(),
+            expect: bad(&frags),
+        });
+    }
     for (sep, word) in [(";", "semicolon"), ("\t", "tab")] {
         v.push(Case {
             name: format!("periods.csv separated by {word}"),
@@ -1152,6 +1182,30 @@ fn round_three_cases() -> Vec<Case> {
         v.push(Case {
             name: format!("weighed_g {name}"),
             mutate: Box::new(move |f: &Fixture| sheet_with_first_weighed(f, weighed)),
+            args: verify_args(),
+            expect: bad(&frags),
+        });
+    }
+    for (name, sheet, frags) in [
+        (
+            "a remove of a part the hole did not hold",
+            "hole,action,part,from_part,weighed_g\nL02,add,W-M6-06,,3.05\nU20,remove,,W-M6-16,8.15\n",
+            vec!["sheet.csv", "line 3", "U20 held nothing"],
+        ),
+        (
+            "a keep row with a bad weighed mass",
+            "hole,action,part,weighed_g\nL02,add,W-M6-06,3.05\nU01,keep,B-M6-06,abc\n",
+            vec!["sheet.csv:3", "weighed_g"],
+        ),
+        (
+            "a weighed mass column in kg",
+            "hole,part,weighed_kg\nL02,W-M6-06,0.00305\n",
+            vec!["sheet.csv:1", "weighed_kg", "weighed_g"],
+        ),
+    ] {
+        v.push(Case {
+            name: format!("verify {name}"),
+            mutate: Box::new(move |f: &Fixture| f.write("sheet.csv", sheet)),
             args: verify_args(),
             expect: bad(&frags),
         });
@@ -1426,6 +1480,28 @@ fn every_json_error_locates_itself() {
             vec!["measure".into(), p("session.toml"), "--exclude".into(), "foo".into()],
             "",
             Some("--exclude"),
+        ),
+        (
+            vec!["measure".into(), p("session.toml"), "--kernel".into(), "avx9".into()],
+            "",
+            Some("--kernel"),
+        ),
+        (vec!["lab".into(), "frob".into()], "", Some("frob")),
+        (vec!["measure".into()], "", Some("<SESSION>")),
+        (vec!["balance".into(), p("session.toml")], "", Some("--payload")),
+        (
+            vec![
+                "report".into(),
+                p("session.toml"),
+                "--payload".into(),
+                p("payload.toml"),
+                "--out".into(),
+                p("r"),
+                "--runs".into(),
+                "1".into(),
+            ],
+            "",
+            Some("--runs"),
         ),
     ];
     for (args, file, key) in cases {

@@ -398,6 +398,25 @@ pub fn max_position_u_m(r: &Vector3<f64>) -> f64 {
 // `targets.max_added_mass_kg`); a kilogram is a weight typed in grams.
 const MAX_PART_MASS_KG: f64 = 1.0;
 
+/// NOTE: a threaded balance weight is millimetres to centimetres long; below half a
+/// millimetre the value is in metres.
+const MIN_LENGTH_MM: f64 = 0.5;
+
+/// A part's `length_mm` or a hole's `max_length_mm`, refused below [`MIN_LENGTH_MM`].
+fn part_length_mm(path: &Path, line: u64, field: &str, mm: f64) -> Result<f64, HardwareError> {
+    if mm < MIN_LENGTH_MM {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "{field} = {} is below {MIN_LENGTH_MM} mm: the unit is millimetres (is it in metres? multiply by 1000)",
+                crate::format::value_text(mm)
+            ),
+        });
+    }
+    Ok(mm)
+}
+
 /// A hole's `max_mass_kg`, refused above [`MAX_PART_MASS_KG`] (a limit typed in grams).
 fn hole_mass_limit(path: &Path, line: u64, id: &str, kg: f64) -> Result<f64, HardwareError> {
     let light = |v: &[f64]| v[0] <= MAX_PART_MASS_KG;
@@ -484,7 +503,7 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
             material: cmat.map_or(String::new(), |c| r[c].to_string()),
             mass_kg,
             mass_u_kg,
-            length_mm: num(path, line, "length_mm", &r[cl], false)?,
+            length_mm: part_length_mm(path, line, "length_mm", num(path, line, "length_mm", &r[cl], false)?)?,
             stock: stock as usize,
         });
     }
@@ -601,7 +620,12 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
             position_u_m,
             max_mass_kg,
             max_length_mm: match clen {
-                Some(c) if !r[c].is_empty() => Some(num(path, line, "max_length_mm", &r[c], false)?),
+                Some(c) if !r[c].is_empty() => Some(part_length_mm(
+                    path,
+                    line,
+                    "max_length_mm",
+                    num(path, line, "max_length_mm", &r[c], false)?,
+                )?),
                 _ => None,
             },
             occupied_by,
@@ -661,6 +685,43 @@ fn validate_targets(t: &Targets, key: &KeyError) -> Result<(), SessionError> {
                 k,
                 crate::format::value_text(v),
                 &format!("must be at least {floor:e} {unit}: a tolerance finer than any measurement resolves"),
+            ));
+        }
+    }
+    // NOTE: ceilings for a small spin-stabilised payload: a CoM tolerance of 5 cm, a POI
+    // tolerance of 0.1 kg·m² or an Ixx − Iyy tolerance of 1 kg·m² is no balance target
+    // (the example's MOIs are 0.01 kg·m²); above them the value is a unit slip.
+    for (k, v, ceiling, unit, mistakes) in [
+        (
+            "targets.com_xy_m",
+            Some(t.com_xy_m),
+            0.05,
+            "metres",
+            &crate::units::LENGTH_MISTAKES[..],
+        ),
+        (
+            "targets.com_z_m",
+            t.com_z_m,
+            0.05,
+            "metres",
+            &crate::units::LENGTH_MISTAKES[..],
+        ),
+        ("targets.poi_kg_m2", Some(t.poi_kg_m2), 0.1, "kg·m²", &[][..]),
+        (
+            "targets.ixx_minus_iyy_kg_m2",
+            Some(t.ixx_minus_iyy_kg_m2),
+            1.0,
+            "kg·m²",
+            &[][..],
+        ),
+    ] {
+        if let Some(v) = v.filter(|&v| v > ceiling) {
+            let hint = crate::units::hint(&[v], |x| x[0] <= ceiling, unit, mistakes)
+                .unwrap_or_else(|| format!("the unit is {unit}"));
+            return Err(key(
+                k,
+                crate::format::value_text(v),
+                &format!("is above {ceiling} {unit}, no balance tolerance of a small payload: {hint}"),
             ));
         }
     }

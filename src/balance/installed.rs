@@ -17,10 +17,35 @@ pub struct Weighed {
     pub u_kg: f64,
 }
 
+/// What a sheet row says was done at its hole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SheetAction {
+    Add,
+    Replace,
+    Remove,
+    Keep,
+}
+
+/// One row of an installation sheet (a file with an `action` column), for checking it
+/// against the state before the installation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SheetRow {
+    /// The editor's line.
+    pub line: u64,
+    pub hole: usize,
+    pub action: SheetAction,
+    /// The part in the hole afterwards (`None` for a removal).
+    pub part: Option<usize>,
+    /// The part the row says was taken out (`from_part`), when it names one.
+    pub from_part: Option<usize>,
+}
+
 /// A file's record of the installation: the weights in the payload afterwards, and the
 /// weighed masses per hole of the parts installed and taken out.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Record {
+    /// The sheet's rows, when the file is a sheet (has an `action` column).
+    pub sheet: Vec<SheetRow>,
     /// (hole, part) of every weight in place, in the file's order.
     pub weights: Vec<(usize, usize)>,
     /// Per hole: the weighed mass of the part the record installs there.
@@ -36,6 +61,42 @@ impl Record {
             .iter()
             .chain(&self.weighed_removed)
             .any(Option::is_some)
+    }
+
+    /// The first sheet row that contradicts the state before the installation
+    /// (`before`: the part per hole), in words with its line: an `add` into a hole that
+    /// held a weight, a `remove`/`replace` of a part the hole did not hold, a `keep` of
+    /// a part that was not there. A `hole,part` list has no actions to check.
+    pub fn contradiction(&self, before: &[Option<usize>], hw: &Hardware) -> Option<(u64, String)> {
+        let part = |p: Option<usize>| p.map_or("nothing".to_string(), |p| hw.parts[p].id.clone());
+        self.sheet.iter().find_map(|r| {
+            let was = before.get(r.hole).copied().flatten();
+            let hole = &hw.holes[r.hole].id;
+            let ok = match r.action {
+                SheetAction::Add => was.is_none(),
+                SheetAction::Keep => was == r.part,
+                SheetAction::Remove | SheetAction::Replace => {
+                    was.is_some() && r.from_part.is_none_or(|f| Some(f) == was)
+                }
+            };
+            (!ok).then(|| {
+                let said = match r.action {
+                    SheetAction::Add => format!("adds {} to {hole}", part(r.part)),
+                    SheetAction::Keep => format!("keeps {} in {hole}", part(r.part)),
+                    SheetAction::Remove => format!("takes {} out of {hole}", part(r.from_part)),
+                    SheetAction::Replace => {
+                        format!("replaces {} in {hole} by {}", part(r.from_part), part(r.part))
+                    }
+                };
+                (
+                    r.line,
+                    format!(
+                        "the sheet {said}, but {hole} held {} before the installation (the holes' `occupied` column or --before-installed): is this the sheet of another installation?",
+                        part(was)
+                    ),
+                )
+            })
+        })
     }
 }
 
@@ -57,6 +118,15 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
     // removals leave the hole empty, every other row is a weight in place.
     let ca = h.iter().position(|x| x == "action");
     let cw = h.iter().position(|x| x == "weighed_g");
+    // A weighed-mass column in another unit would be ignored, and the catalogue used
+    // without a word.
+    if let Some(other) = h.iter().find(|x| x.starts_with("weighed") && *x != "weighed_g") {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            message: format!("column `{other}`: the weighed mass column is `weighed_g`, in grams"),
+        });
+    }
     let cf = h.iter().position(|x| x == "from_part");
     let csv_err = |line: u64, message: String| SessionError::Csv {
         path: path.to_path_buf(),
@@ -71,6 +141,7 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
     };
     let n = hw.holes.len();
     let mut out = Record {
+        sheet: Vec::new(),
         weights: Vec::new(),
         weighed_installed: vec![None; n],
         weighed_removed: vec![None; n],
@@ -93,24 +164,58 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
             )
         })?;
         let weighed_cell = cw.map(|c| r[c].trim()).filter(|c| !c.is_empty());
-        if action.as_deref() == Some("remove") {
+        let from_part = match cf.map(|c| r[c].trim()).filter(|c| !c.is_empty()) {
+            Some(id) => Some(part_of(line, id)?),
+            None => None,
+        };
+        let sheet_action = match action.as_deref() {
+            Some("add") => Some(SheetAction::Add),
+            Some("replace") => Some(SheetAction::Replace),
+            Some("remove") => Some(SheetAction::Remove),
+            Some("keep") => Some(SheetAction::Keep),
+            _ => None,
+        };
+        if sheet_action == Some(SheetAction::Remove) {
+            out.sheet.push(SheetRow {
+                line,
+                hole,
+                action: SheetAction::Remove,
+                part: None,
+                from_part,
+            });
             // The part taken out is the row's `from_part` (the sheet names it there).
-            if let (Some(cell), Some(cf)) = (weighed_cell, cf) {
-                let part = part_of(line, &r[cf])?;
+            if let Some(cell) = weighed_cell {
+                let Some(part) = from_part else {
+                    return Err(csv_err(
+                        line,
+                        "weighed_g on a remove row needs the part taken out in from_part".into(),
+                    ));
+                };
                 out.weighed_removed[hole] = Some(weighed(path, line, cell, hw, part)?);
             }
             continue;
         }
         let part = part_of(line, &r[cp])?;
+        if let Some(a) = sheet_action {
+            out.sheet.push(SheetRow {
+                line,
+                hole,
+                action: a,
+                part: Some(part),
+                from_part,
+            });
+        }
         if out.weights.iter().any(|(hh, _)| *hh == hole) {
             return Err(csv_err(line, format!("hole \"{}\" listed twice", &r[ch])));
         }
         out.weights.push((hole, part));
-        // A weight that stays is not part of the change; its weighed mass is not used.
-        if let Some(cell) = weighed_cell
-            && action.as_deref() != Some("keep")
-        {
-            out.weighed_installed[hole] = Some(weighed(path, line, cell, hw, part)?);
+        // A weight that stays is not part of the change: its weighed mass is checked
+        // but not used.
+        if let Some(cell) = weighed_cell {
+            let w = weighed(path, line, cell, hw, part)?;
+            if sheet_action != Some(SheetAction::Keep) {
+                out.weighed_installed[hole] = Some(w);
+            }
         }
     }
     Ok(out)

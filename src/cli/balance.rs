@@ -118,6 +118,7 @@ pub fn write_plots(dir: &std::path::Path, hw: &Hardware, o: &workflow::Outcome) 
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
+    super::report::check_runs_flag(args.runs)?;
     let hw = Hardware::load(&args.payload)?;
     let (session, m) = load_and_measure_full(&args.session, &args.exclude, args.mc_draws, 1)?;
     let record = match &args.installed {

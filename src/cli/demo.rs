@@ -173,6 +173,7 @@ fn write_example_set(out: &std::path::Path) -> anyhow::Result<()> {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
+    super::report::check_runs_flag(Some(args.runs))?;
     let inputs = args.out.join(spinbal::report::INPUTS_DIR);
     write_example_set(&args.out)?;
     let p = produce(&super::report::Request {

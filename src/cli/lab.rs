@@ -20,7 +20,8 @@ pub fn lab_path(flag: Option<&Path>) -> Option<PathBuf> {
 
 /// The database a `lab` subcommand works on (one must be given).
 fn required(flag: Option<&Path>) -> anyhow::Result<PathBuf> {
-    lab_path(flag).ok_or_else(|| anyhow::anyhow!("no lab database: give --lab FILE or set SPINBAL_LAB"))
+    lab_path(flag)
+        .ok_or_else(|| super::output::flag_error("--lab", "", "no lab database: give --lab FILE or set SPINBAL_LAB"))
 }
 
 /// A recording command's lab step: its warnings on stderr; a failure is reported

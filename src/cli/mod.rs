@@ -157,17 +157,30 @@ pub fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             let msg = e.render().to_string();
+            // The message up to the usage line: "the following required arguments were
+            // not provided: <SESSION>", not its first line alone.
             let first = msg
                 .lines()
-                .next()
-                .unwrap_or("usage error")
+                .take_while(|l| !l.starts_with("Usage:"))
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .collect::<Vec<_>>()
+                .join(" ")
                 .trim_start_matches("error: ")
                 .to_string();
-            // The flag clap refused, as the error's key.
-            let key = match e.get(clap::error::ContextKind::InvalidArg) {
-                Some(clap::error::ContextValue::String(s)) => s.split([' ', '=']).next().map(str::to_string),
+            // The flag, argument or subcommand clap refused, as the error's key.
+            let first_word = |s: &str| s.split([' ', '=']).next().map(str::to_string);
+            let key = [
+                clap::error::ContextKind::InvalidArg,
+                clap::error::ContextKind::InvalidSubcommand,
+            ]
+            .into_iter()
+            .find_map(|k| match e.get(k) {
+                Some(clap::error::ContextValue::String(s)) => first_word(s),
+                Some(clap::error::ContextValue::Strings(v)) => v.first().and_then(|s| first_word(s)),
                 _ => None,
-            };
+            })
+            .or_else(|| Some(e.kind().to_string()));
             return report_error(
                 &first,
                 spinbal::error::Location {
@@ -178,7 +191,18 @@ pub fn main() -> ExitCode {
         }
     };
     if let Err(e) = select_kernel(cli.kernel.as_deref()) {
-        return report_error(&format!("{e:#}"), spinbal::error::Location::default());
+        let key = if cli.kernel.is_some() {
+            "--kernel"
+        } else {
+            "SPINBAL_KERNEL"
+        };
+        return report_error(
+            &format!("{e:#}"),
+            spinbal::error::Location {
+                key: Some(key.into()),
+                ..Default::default()
+            },
+        );
     }
     let primary = match &cli.command {
         Command::Demo(a) => Some(a.primary_input()),

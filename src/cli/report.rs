@@ -136,8 +136,20 @@ pub struct Request<'a> {
     pub before_installed: Option<&'a Path>,
 }
 
+/// `--runs` refused at once, naming the flag, not after the measurement.
+pub fn check_runs_flag(runs: Option<u64>) -> anyhow::Result<()> {
+    match runs {
+        Some(n) => spinbal::montecarlo::check_runs(n).map_err(|e| super::output::flag_error("--runs", n, e)),
+        None => Ok(()),
+    }
+}
+
 /// Runs the whole workflow and writes the report.
 pub fn produce(r: &Request) -> anyhow::Result<Produced> {
+    check_runs_flag(r.runs)?;
+    // A directory that cannot take the set fails before the measurement (the check is
+    // repeated, with the inputs, once they are known).
+    spinbal::io::check_output_dir(r.out)?;
     let hw = Hardware::load(r.payload)?;
     let (s, m) = load_and_measure_full(r.session, r.exclude, 100_000, 1)?;
     let record = match r.installed {

@@ -80,6 +80,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let inst = Installation::from_record(&hw, &before_listed, &record);
     let v = verify(&sessions, &hw, &inst, &VerifyOptions::default()).map_err(|e| match e {
+        VerifyError::Sheet { line, .. } => anyhow::Error::new(spinbal::error::InFile {
+            line: Some(line),
+            ..spinbal::error::InFile::new(&args.installed, e)
+        }),
         VerifyError::NoChange { .. } | VerifyError::Installation(_) => {
             anyhow::Error::new(spinbal::error::InFile::new(&args.installed, e))
         }

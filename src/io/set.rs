@@ -82,14 +82,20 @@ fn changed_since_written(abs: &Path, owned: &[Owned]) -> Vec<String> {
         .collect()
 }
 
-/// The files under `root/rel` as paths relative to `root` (`rel` itself for a file).
+/// The files under `root/rel` as paths relative to `root` (`rel` itself for a file, a
+/// symbolic link — never followed, so a link to `/` is one entry, not a walk of the
+/// disk — or an empty directory, which is a user's as much as a file is).
 fn files_under(root: &Path, rel: &str) -> Vec<String> {
     let p = root.join(rel);
+    let is_dir = fs::symlink_metadata(&p).is_ok_and(|m| m.is_dir());
     match fs::read_dir(&p) {
-        Ok(entries) if p.is_dir() => entries
-            .flatten()
-            .flat_map(|e| files_under(root, &format!("{rel}/{}", e.file_name().to_string_lossy())))
-            .collect(),
+        Ok(entries) if is_dir => {
+            let inner: Vec<String> = entries
+                .flatten()
+                .flat_map(|e| files_under(root, &format!("{rel}/{}", e.file_name().to_string_lossy())))
+                .collect();
+            if inner.is_empty() { vec![rel.to_string()] } else { inner }
+        }
         _ => vec![rel.to_string()],
     }
 }
@@ -232,7 +238,7 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
             let ours = owned.iter().any(|f| top(&f.path) == n);
             if ours && !files.iter().any(|(f, _)| top(f) == n) && abs.join(n).exists() {
                 copy_all(&abs.join(n), &tmp.join(n)).map_err(err(&abs.join(n)))?;
-                for f in files_under(&tmp, n) {
+                for f in files_under(&tmp, n).into_iter().filter(|f| !tmp.join(f).is_dir()) {
                     let bytes = fs::read(tmp.join(&f)).map_err(err(&dir.join(&f)))?;
                     manifest.push(Owned {
                         path: f,
@@ -415,6 +421,15 @@ mod tests {
             matches!(&e, OutputError::ChangedSinceWritten { files, .. } if files == "a.csv"),
             "{e}"
         );
+        // An empty directory the user made is theirs; a link is never followed.
+        std::fs::create_dir(set.join("mine")).unwrap();
+        let e = write_set_atomic(&set, &files, &[]).unwrap_err();
+        assert!(e.to_string().contains("mine"), "{e}");
+        std::fs::remove_dir(set.join("mine")).unwrap();
+        std::os::unix::fs::symlink("/", set.join("root")).unwrap();
+        let e = write_set_atomic(&set, &files, &[]).unwrap_err();
+        assert!(e.to_string().contains("(root)"), "{e}");
+        std::fs::remove_file(set.join("root")).unwrap();
         // A manifest of paths alone owns by name.
         std::fs::write(set.join(SET_MANIFEST), "a.csv\nb.md\n").unwrap();
         write_set_atomic(&set, &files, &[]).unwrap();

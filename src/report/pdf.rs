@@ -1,6 +1,7 @@
 //! `report.pdf` from `report.html` through headless Chromium (`docs/engineer-guide.md`
 //! §3): the print stylesheet lays out the pages, Chromium prints them.
 
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -112,6 +113,8 @@ pub fn print_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<Vec<u8>, PdfEr
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
+        // Its own process group, so that a timeout ends Chromium's helper processes too.
+        .process_group(0)
         .spawn()
         .map_err(|source| PdfError::Spawn {
             program: program.clone(),
@@ -130,6 +133,13 @@ pub fn print_pdf(html: &Path, pdf: &Path, paper: Paper) -> Result<Vec<u8>, PdfEr
         match child.try_wait() {
             Ok(Some(s)) => break s,
             Ok(None) if t0.elapsed() > TIMEOUT => {
+                if let Ok(pid) = i32::try_from(child.id()) {
+                    // SAFETY: kill(2) with a negative pid signals the process group the
+                    // child leads (`process_group(0)` above); it touches no memory.
+                    unsafe {
+                        libc::kill(-pid, libc::SIGKILL);
+                    }
+                }
                 let _ = child.kill();
                 let _ = child.wait();
                 return Err(PdfError::Timeout { program });

@@ -78,6 +78,12 @@ pub(super) fn payload_name(s: &str) -> String {
 /// record that changes nothing and a zero mass or CoM uncertainty are errors; different
 /// payloads, calibrations or fixtures are findings stated first.
 pub fn check_inputs(s: &Sessions, hw: &Hardware, inst: &Installation) -> Result<Vec<InputFinding>, VerifyError> {
+    if let Some((line, message)) = &inst.contradiction {
+        return Err(VerifyError::Sheet {
+            line: *line,
+            message: message.clone(),
+        });
+    }
     let changes = &inst.changes(&inst.after);
     let (bs, as_) = (s.before_session, s.after_session);
     let (before, after) = (s.before.estimate(), s.after.estimate());

@@ -103,6 +103,9 @@ pub enum VerifyError {
         before: std::path::PathBuf,
         after: std::path::PathBuf,
     },
+    /// A sheet row contradicts the state before the installation.
+    #[error("line {line}: {message}")]
+    Sheet { line: u64, message: String },
     /// The installation record changes nothing (an empty sheet, or the weights that
     /// were already in).
     #[error(
@@ -144,6 +147,8 @@ pub struct Installation {
     /// out); empty when it gives none.
     pub weighed_installed: Vec<Option<Weighed>>,
     pub weighed_removed: Vec<Option<Weighed>>,
+    /// The first sheet row that contradicts `before` (line, what it says).
+    pub contradiction: Option<(u64, String)>,
 }
 
 impl Installation {
@@ -172,16 +177,19 @@ impl Installation {
             after,
             weighed_installed: none.clone(),
             weighed_removed: none,
+            contradiction: None,
         }
     }
 
     /// From a record read with [`crate::balance::installed::read_record`]: its weights
     /// and weighed masses.
     pub fn from_record(hw: &Hardware, before_listed: &[(usize, usize)], record: &Record) -> Self {
+        let base = Self::new(hw, before_listed, &record.weights);
         Self {
             weighed_installed: record.weighed_installed.clone(),
             weighed_removed: record.weighed_removed.clone(),
-            ..Self::new(hw, before_listed, &record.weights)
+            contradiction: record.contradiction(&base.before, hw),
+            ..base
         }
     }
 
