@@ -26,8 +26,13 @@ pub fn value_text(v: f64) -> String {
 // NOTE: 12 significant digits: a file's value has at most ~15, and the conversion's
 // round-off sits in the 16th and 17th.
 pub fn converted_text(v: f64) -> String {
-    let rounded = format!("{v:.11e}").parse::<f64>().unwrap_or(v);
-    value_text(rounded)
+    value_text(converted(v))
+}
+
+/// A number after a unit change with the multiplication's round-off removed (12
+/// significant digits): 0.00305 kg × 1000 is 3.05, not 3.0500000000000003.
+pub fn converted(v: f64) -> f64 {
+    format!("{v:.11e}").parse::<f64>().unwrap_or(v)
 }
 
 /// "10⁻⁷": a power of ten with a superscript exponent.

@@ -151,8 +151,8 @@ impl Verification {
                         hole: hole(c.hole),
                         removed: c.removed.map(part),
                         installed: c.installed.map(part),
-                        removed_g: c.removed.map(|_| removed_kg * 1e3),
-                        installed_g: c.installed.map(|_| installed_kg * 1e3),
+                        removed_g: c.removed.map(|_| crate::format::converted(removed_kg * 1e3)),
+                        installed_g: c.installed.map(|_| crate::format::converted(installed_kg * 1e3)),
                         removed_mass_from: c.removed.map(|_| from(c.weighed_removed.is_some())),
                         installed_mass_from: c.installed.map(|_| from(c.weighed_installed.is_some())),
                     }
