@@ -1123,6 +1123,12 @@ fn round_three_cases() -> Vec<Case> {
         });
     }
     v.push(Case {
+        name: "periods.csv reading of 1e308 s".into(),
+        mutate: replace("periods.csv", "Izz,3,1.6188".into(), "Izz,3,1e308".into()),
+        args: measure_args(),
+        expect: bad(&["periods.csv:", "period_s", "above 1000 s"]),
+    });
+    v.push(Case {
         name: "periods.csv is a FIFO".into(),
         mutate: Box::new(|f: &Fixture| {
             std::fs::remove_file(f.path("periods.csv")).unwrap();

@@ -147,8 +147,21 @@ pub fn check_runs_flag(runs: Option<u64>) -> anyhow::Result<()> {
 /// Runs the whole workflow and writes the report.
 pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     check_runs_flag(r.runs)?;
-    // A directory that cannot take the set fails before the measurement (the check is
-    // repeated, with the inputs, once they are known).
+    // Outputs over the inputs given on the command line, then a directory that cannot
+    // take the set, fail before the measurement (both are checked again with every
+    // input file once the session is read).
+    let always: Vec<PathBuf> = ALWAYS_WRITTEN.iter().map(|n| r.out.join(n)).collect();
+    let given: Vec<&Path> = [
+        Some(r.session),
+        Some(r.payload),
+        r.installed,
+        r.verify_before,
+        r.before_installed,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    spinbal::io::refuse_overwriting_inputs(&always.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &given)?;
     spinbal::io::check_output_dir(r.out)?;
     let hw = Hardware::load(r.payload)?;
     let (s, m) = load_and_measure_full(r.session, r.exclude, 100_000, 1)?;

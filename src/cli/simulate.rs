@@ -157,8 +157,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let runs = args.runs.unwrap_or(scenario.study.runs);
     let seed = args.seed.unwrap_or(scenario.study.seed);
+    spinbal::montecarlo::check_runs(runs).map_err(|e| super::output::flag_error("--runs", runs, e))?;
     spinbal::montecarlo::check_run_range(args.first_run, runs)
-        .map_err(|e| super::output::flag_error("--runs", runs, e))?;
+        .map_err(|e| super::output::flag_error("--first-run", args.first_run, e))?;
     guard_outputs(&args)?;
     let study = Study::from_scenario(&scenario);
     let pool = super::output::thread_pool(args.threads)?;

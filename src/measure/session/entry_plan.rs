@@ -131,11 +131,7 @@ pub fn entry_plan(path: &Path) -> Result<EntryPlan, SessionError> {
 
 /// Parses one typed period reading (for interactive entry): the same rules as the CSV.
 pub fn parse_period(cell: &str) -> Result<f64, String> {
-    let v = parse_number(cell, "period")?;
-    if v <= 0.0 {
-        return Err(format!("period = {v} must be positive"));
-    }
-    Ok(v)
+    super::readings::period_value(cell, None)
 }
 
 /// What `enter` shows for an orientation set: the fixture, the shaft axis in words and

@@ -115,11 +115,22 @@ pub(super) fn period_readings(
     Ok(readings)
 }
 
+/// Longest period a reading may give (s).
+// NOTE: a torsion pendulum for a payload of kilograms swings in seconds; 1000 s is far
+// beyond any, and below it the square in the MOI cannot overflow the covariance.
+pub const MAX_PERIOD_S: f64 = 1000.0;
+
 /// One `period_s` cell: a positive number within the session's plausible range.
 pub(super) fn period_value(cell: &str, range_s: Option<[f64; 2]>) -> Result<f64, String> {
     let p = parse_number(cell, "period_s")?;
     if p <= 0.0 {
         return Err(format!("period_s = {p} must be positive"));
+    }
+    if p > MAX_PERIOD_S {
+        return Err(format!(
+            "period_s = {} is above {MAX_PERIOD_S} s, no torsion-pendulum period: the unit is seconds (a timer count or milliseconds?)",
+            crate::format::value_text(p)
+        ));
     }
     if let Some([lo, hi]) = range_s
         && !(lo..=hi).contains(&p)
