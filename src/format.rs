@@ -94,12 +94,7 @@ pub fn pm(value: f64, u: f64) -> String {
     if u == 0.0 {
         return format!("{} ± 0", trim_zeros(&sig(value, 6)));
     }
-    // NOTE: the last kept digit is 10^q with u shown to two significant digits; u that
-    // rounds up to 100·10^q (0.0996 → 0.10) moves q up one place.
-    let mut q = u.log10().floor() as i32 - 1;
-    if (u / 10f64.powi(q)).round() >= 100.0 {
-        q += 1;
-    }
+    let q = last_digit(u);
     let step = 10f64.powi(q);
     let u_r = (u / step).round() * step;
     let mut v_r = (value / step).round() * step;
@@ -107,21 +102,35 @@ pub fn pm(value: f64, u: f64) -> String {
         v_r = 0.0; // no "-0.00"
     }
     let e = v_r.abs().max(u_r).log10().floor() as i32;
-    // NOTE: plain notation while it needs at most 6 decimals, u's last digit is at most
-    // 10³ and the value has at most 7 integer digits; else an engineering power of ten
-    // (a multiple of 3, so neighbouring rows of a table tend to share it).
+    match in_notation(&[v_r, u_r], q, e) {
+        (t, None) => format!("{} ± {}", t[0], t[1]),
+        (t, Some(power)) => format!("({} ± {}) × {power}", t[0], t[1]),
+    }
+}
+
+/// The last kept digit 10^q of a value with standard uncertainty `u`.
+// NOTE: u is shown to two significant digits; a u that rounds up to 100·10^q (0.0996 →
+// 0.10) moves q up one place.
+fn last_digit(u: f64) -> i32 {
+    let q = u.log10().floor() as i32 - 1;
+    if (u / 10f64.powi(q)).round() >= 100.0 { q + 1 } else { q }
+}
+
+/// `xs`, already rounded at 10^q, written in one notation for a magnitude of 10^e: plain
+/// (no power), or scaled to an engineering power of ten (and that power).
+// NOTE: plain while it needs at most 6 decimals, the last digit is at most 10³ and the
+// number has at most 7 integer digits; else a power that is a multiple of 3, so that
+// neighbouring rows of a table tend to share it.
+fn in_notation(xs: &[f64], q: i32, e: i32) -> (Vec<String>, Option<String>) {
     if (-6..=3).contains(&q) && e < 7 {
         let d = (-q).max(0) as usize;
-        return format!("{v_r:.d$} ± {u_r:.d$}");
+        return (xs.iter().map(|x| format!("{x:.d$}")).collect(), None);
     }
     let eng = 3 * e.div_euclid(3);
     let d = (eng - q).max(0) as usize;
     let s = 10f64.powi(eng);
-    if eng == 0 {
-        format!("{:.d$} ± {:.d$}", v_r / s, u_r / s)
-    } else {
-        format!("({:.d$} ± {:.d$}) × {}", v_r / s, u_r / s, ten_to(eng))
-    }
+    let texts = xs.iter().map(|x| format!("{:.d$}", x / s)).collect();
+    (texts, (eng != 0).then(|| ten_to(eng)))
 }
 
 /// "1.50000" → "1.5", "2.000" → "2"; numbers without a decimal point unchanged.
@@ -153,25 +162,13 @@ pub fn interval_at_u(lo: f64, hi: f64, u: f64) -> String {
     if !(lo.is_finite() && hi.is_finite() && u.is_finite() && u > 0.0) {
         return format!("[{}, {}]", sig(lo, 4), sig(hi, 4));
     }
-    // NOTE: the rounding of `pm`: u to two significant digits sets the last digit.
-    let mut q = u.log10().floor() as i32 - 1;
-    if (u / 10f64.powi(q)).round() >= 100.0 {
-        q += 1;
-    }
+    let q = last_digit(u);
     let step = 10f64.powi(q);
     let (a, b) = ((lo / step).round() * step, (hi / step).round() * step);
     let e = a.abs().max(b.abs()).max(step).log10().floor() as i32;
-    if (-6..=3).contains(&q) && e < 7 {
-        let d = (-q).max(0) as usize;
-        return format!("[{a:.d$}, {b:.d$}]");
-    }
-    let eng = 3 * e.div_euclid(3);
-    let d = (eng - q).max(0) as usize;
-    let s = 10f64.powi(eng);
-    if eng == 0 {
-        format!("[{:.d$}, {:.d$}]", a / s, b / s)
-    } else {
-        format!("[{:.d$}, {:.d$}] × {}", a / s, b / s, ten_to(eng))
+    match in_notation(&[a, b], q, e) {
+        (t, None) => format!("[{}, {}]", t[0], t[1]),
+        (t, Some(power)) => format!("[{}, {}] × {power}", t[0], t[1]),
     }
 }
 
