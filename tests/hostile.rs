@@ -1123,6 +1123,18 @@ fn round_three_cases() -> Vec<Case> {
         });
     }
     v.push(Case {
+        name: "an orientation's through_m of 1e300".into(),
+        mutate: Box::new(|f: &Fixture| {
+            let t = f.read("session.toml");
+            f.write(
+                "session.toml",
+                &t.replacen("through_m = [0, 0, 0]", "through_m = [1e300, 0, 0]", 1),
+            );
+        }),
+        args: measure_args(),
+        expect: bad(&["orientation[0].through_m"]),
+    });
+    v.push(Case {
         name: "periods.csv reading of 1e308 s".into(),
         mutate: replace("periods.csv", "Izz,3,1.6188".into(), "Izz,3,1e308".into()),
         args: measure_args(),

@@ -280,6 +280,23 @@ pub(super) fn check_orientation(
             "must be finite",
         ));
     }
+    // NOTE: the same 1 m as a CoM: a shaft passing further from G's origin than that
+    // is a coordinate in millimetres.
+    if p.amax() > MAX_THROUGH_M {
+        let hint = crate::units::hint(
+            p.as_slice(),
+            |v| v.iter().all(|x| x.abs() <= MAX_THROUGH_M),
+            "metres",
+            &crate::units::LENGTH_MISTAKES,
+        )
+        .unwrap_or_else(|| "the unit is metres".into());
+        return Err(key_err(
+            path,
+            &format!("orientation[{i}].through_m"),
+            format!("{:?}", o.through_m),
+            &format!("is more than {MAX_THROUGH_M} m from G's origin: {hint}"),
+        ));
+    }
     let axis_u_rad = match o.axis_u_deg {
         Some(d) => Some(check_axis_u(d, &format!("orientation[{i}].axis_u_deg"), path)?),
         None => fixtures[fixture].axis_u_rad,
@@ -292,6 +309,9 @@ pub(super) fn check_orientation(
         axis_u_rad,
     })
 }
+
+/// Largest distance of a shaft's point `through_m` from G's origin (m).
+pub const MAX_THROUGH_M: f64 = 1.0;
 
 /// Largest axis-direction uncertainty a session may state, degrees.
 // NOTE: fixtures hold the shaft axis to 0.1–0.3°; at 2° the neglected second-order
