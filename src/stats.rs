@@ -243,6 +243,9 @@ fn level_statistic(values: &mut [f64], level: Level) -> f64 {
     }
 }
 
+/// Resamples of every bootstrap interval ([`paired`], [`estimate`]).
+const BOOTSTRAP_RESAMPLES: usize = 1000;
+
 /// Compares two studies of the same runs at `level`: each one's statistic and the
 /// difference b − a, with 95 % confidence intervals from a paired bootstrap (the same
 /// resampled run indices for both, so what the runs share cancels).
@@ -253,7 +256,7 @@ fn level_statistic(values: &mut [f64], level: Level) -> f64 {
 /// For the empirical levels the intervals are `None` when the sample cannot bound
 /// that percentile ([`quantile_ci_sorted`]), as in the statistics tables.
 pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
-    const RESAMPLES: usize = 1000;
+    const RESAMPLES: usize = BOOTSTRAP_RESAMPLES;
     let (a, b): (Vec<f64>, Vec<f64>) = a
         .iter()
         .zip(b)
@@ -320,7 +323,43 @@ pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
 /// [`paired`] with itself, so it is the interval the candidate tables show for rank 1
 /// with the same seed.
 pub fn estimate(values: &[f64], level: Level, seed: u64) -> Estimated {
-    paired(values, values, level, seed).a
+    let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    let n = v.len();
+    let value = Summary::from_values(&v).at(level);
+    let tail = match level {
+        Level::P95 => Some(0.95),
+        Level::P997 => Some(0.997),
+        _ => None,
+    };
+    let mut sorted = v.clone();
+    sorted.sort_by(f64::total_cmp);
+    let bounded = n >= 2 && tail.is_none_or(|p| quantile_ci_sorted(&sorted, p).hi.is_some());
+    if !bounded {
+        return Estimated {
+            value,
+            ci95: Interval { lo: None, hi: None },
+        };
+    }
+    // The resampled indices of [`paired`] with the same seed (one draw per run), so the
+    // interval is the one the paired comparison gives this study.
+    use rand::RngExt;
+    let mut rng = crate::random::run_rng(seed, 0x7061_6972_6564);
+    let mut x = vec![0.0; n];
+    let mut stats = Vec::with_capacity(BOOTSTRAP_RESAMPLES);
+    for _ in 0..BOOTSTRAP_RESAMPLES {
+        for xk in x.iter_mut() {
+            *xk = v[rng.random_range(0..n)];
+        }
+        stats.push(level_statistic(&mut x, level));
+    }
+    stats.sort_by(f64::total_cmp);
+    Estimated {
+        value,
+        ci95: Interval {
+            lo: Some(quantile_sorted(&stats, 0.025)),
+            hi: Some(quantile_sorted(&stats, 0.975)),
+        },
+    }
 }
 
 /// The statistic a requirement is judged at (docs/scenarios.md, "Requirements check").
@@ -378,6 +417,14 @@ impl Level {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_single_estimate_is_the_paired_comparison_s_own() {
+        let a: Vec<f64> = (0..500).map(|i| 1.0 + ((i * 37) % 101) as f64 / 50.0).collect();
+        for level in [Level::Mean, Level::P95, Level::P997Lognormal] {
+            assert_eq!(estimate(&a, level, 7), paired(&a, &a, level, 7).a, "{level:?}");
+        }
+    }
 
     #[test]
     fn lognormal_percentiles_reproduce_tables_5_1_and_5_3() {
