@@ -17,6 +17,7 @@ pub mod sheet;
 mod sqp;
 mod trim;
 pub mod update;
+mod validate;
 
 pub use design::{Configuration, Continuous, DesignError, FrontPoint, Problem, SearchStats};
 pub use hardware::{Hardware, Hole, Part, Targets};

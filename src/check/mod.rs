@@ -9,6 +9,7 @@ pub mod simulation;
 pub mod study;
 pub mod verdict;
 pub mod view;
+pub mod wording;
 pub mod workflow;
 
 pub use simulation::{SimulationView, StudyRun};
