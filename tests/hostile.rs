@@ -985,11 +985,12 @@ fn flag_cases() -> Vec<Case> {
         .collect()
 }
 
-fn verify_args() -> Vec<String> {
+/// `verify BEFORE AFTER --payload … --installed sheet.csv` on the fixture.
+fn verify_pair_args(before: &str, after: &str) -> Vec<String> {
     [
         "verify",
-        "@session.toml",
-        "@after-session.toml",
+        before,
+        after,
         "--payload",
         "@payload.toml",
         "--installed",
@@ -997,6 +998,10 @@ fn verify_args() -> Vec<String> {
     ]
     .map(String::from)
     .to_vec()
+}
+
+fn verify_args() -> Vec<String> {
+    verify_pair_args("@session.toml", "@after-session.toml")
 }
 
 /// The example's installation as a filled-in sheet with `weighed` as the first row's
@@ -1234,38 +1239,27 @@ fn round_three_cases() -> Vec<Case> {
         args: verify_args(),
         expect: bad(&["sheet.csv", "changes no hole"]),
     });
-    v.push(Case {
-        name: "verify the same session twice".into(),
-        mutate: Box::new(|f: &Fixture| f.write("sheet.csv", &f.read("installed.csv"))),
-        args: [
-            "verify",
+    for (name, before, after, frag) in [
+        (
+            "the same session twice",
             "@session.toml",
             "@session.toml",
-            "--payload",
-            "@payload.toml",
-            "--installed",
-            "@sheet.csv",
-        ]
-        .map(String::from)
-        .to_vec(),
-        expect: bad(&["same measurement"]),
-    });
-    v.push(Case {
-        name: "verify swapped sessions".into(),
-        mutate: Box::new(|f: &Fixture| f.write("sheet.csv", &f.read("installed.csv"))),
-        args: [
-            "verify",
+            "same measurement",
+        ),
+        (
+            "swapped sessions",
             "@after-session.toml",
             "@session.toml",
-            "--payload",
-            "@payload.toml",
-            "--installed",
-            "@sheet.csv",
-        ]
-        .map(String::from)
-        .to_vec(),
-        expect: bad(&["look swapped"]),
-    });
+            "look swapped",
+        ),
+    ] {
+        v.push(Case {
+            name: format!("verify {name}"),
+            mutate: Box::new(|f: &Fixture| f.write("sheet.csv", &f.read("installed.csv"))),
+            args: verify_pair_args(before, after),
+            expect: bad(&[frag]),
+        });
+    }
     v.push(Case {
         name: "verify a session with CoM u = 0".into(),
         mutate: Box::new(|f: &Fixture| {

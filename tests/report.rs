@@ -406,26 +406,34 @@ fn report_pdf_when_chromium_is_installed() {
     assert!(pdf.len() > 20_000, "PDF looks empty ({} bytes)", pdf.len());
 }
 
+/// `report … --pdf` of the example into `dir`, its search capped (the PDF is under test).
+fn pdf_report(f: &crate::util::Fixture, dir: &Path) -> assert_cmd::Command {
+    f.cap_search(20_000);
+    let mut c = crate::util::spinbal();
+    c.args([
+        "report",
+        &f.session(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+    ])
+    .args([
+        "--out",
+        dir.to_str().unwrap(),
+        "--runs",
+        "50",
+        "--candidates",
+        "1",
+        "--pdf",
+    ]);
+    c
+}
+
 #[test]
 fn report_pdf_without_chromium_exits_2_naming_it() {
     let d = tempfile::tempdir().unwrap();
     let empty = tempfile::tempdir().unwrap();
     let f = crate::util::Fixture::example();
-    f.cap_search(20_000);
-    let out = crate::util::spinbal()
-        .args([
-            "report",
-            &f.session(),
-            "--payload",
-            f.path("payload.toml").to_str().unwrap(),
-            "--out",
-            d.path().to_str().unwrap(),
-            "--runs",
-            "50",
-            "--candidates",
-            "1",
-            "--pdf",
-        ])
+    let out = pdf_report(&f, d.path())
         .env("PATH", empty.path())
         .env_remove("SPINBAL_CHROMIUM")
         .output()
@@ -957,23 +965,7 @@ fn the_pdf_is_part_of_the_set_and_a_failed_print_leaves_none() {
     let d = tempfile::tempdir().unwrap();
     let with = |chromium: &Path| {
         let f = crate::util::Fixture::example();
-        f.cap_search(20_000);
-        crate::util::spinbal()
-            .args([
-                "report",
-                &f.session(),
-                "--payload",
-                f.path("payload.toml").to_str().unwrap(),
-            ])
-            .args([
-                "--out",
-                d.path().to_str().unwrap(),
-                "--runs",
-                "50",
-                "--candidates",
-                "1",
-                "--pdf",
-            ])
+        pdf_report(&f, d.path())
             .env("SPINBAL_CHROMIUM", chromium)
             .output()
             .unwrap()

@@ -55,14 +55,6 @@ pub struct Record {
 }
 
 impl Record {
-    /// Whether any row gives a weighed mass.
-    pub fn any_weighed(&self) -> bool {
-        self.weighed_installed
-            .iter()
-            .chain(&self.weighed_removed)
-            .any(Option::is_some)
-    }
-
     /// The first sheet row that contradicts the state before the installation
     /// (`before`: the part per hole), in words with its line: an `add` into a hole that
     /// held a weight, a `remove`/`replace` of a part the hole did not hold, a `keep` of

@@ -210,14 +210,6 @@ impl Installation {
             })
             .collect()
     }
-
-    /// Whether the record gives any weighed mass.
-    pub fn any_weighed(&self) -> bool {
-        self.weighed_installed
-            .iter()
-            .chain(&self.weighed_removed)
-            .any(Option::is_some)
-    }
 }
 
 /// One mistake's diagnosis: how well it explains the difference.
