@@ -59,6 +59,24 @@ pub(super) struct Item {
     pub scale: f64,
 }
 
+/// One change of a search node: item `item` (an index into the position's options,
+/// [`Steps`]) at search position `position`. Four bytes, as the `(u16, u8)` pair it
+/// names: nodes hold a few of them and the tail tables report them per hit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(super) struct Pick {
+    pub position: u16,
+    pub item: u8,
+}
+
+impl Pick {
+    pub fn new(position: usize, item: usize) -> Self {
+        Self {
+            position: position as u16,
+            item: item as u8,
+        }
+    }
+}
+
 /// The options of every search position. In the linearised model every option of a
 /// hole moves the residual along the same direction (the hole's Jacobian column) by its
 /// mass change, so z · v costs one dot product per hole, not per option.

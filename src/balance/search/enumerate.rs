@@ -3,7 +3,7 @@
 //! tail queries that complete them, and what a run found and left open.
 
 use super::super::problem::{HoleOption, Problem};
-use super::bounds::{Dual, add, bound, dot, qp_z};
+use super::bounds::{Dual, Pick, add, bound, dot, qp_z};
 use super::local::MAX_EVALUATED;
 use super::pool::Pool;
 use super::space::{Leaf, Limits, Narrowed, Node, Run, Space, completion_bounds, ruled_out_positions};
@@ -174,7 +174,7 @@ struct Offer<'s, 'p> {
     st: &'s mut State,
     lim: &'s mut Budget,
     k: usize,
-    head: &'s [(u16, u8)],
+    head: &'s [Pick],
 }
 
 impl Visit for Offer<'_, '_> {
@@ -186,7 +186,7 @@ impl Visit for Offer<'_, '_> {
             self.st.pool.threshold()
         }
     }
-    fn hit(&mut self, picks: &[(u16, u8)], objective: f64) {
+    fn hit(&mut self, picks: &[Pick], objective: f64) {
         // Each exact evaluation counts as a node: a loose threshold cannot run away.
         self.lim.tick();
         let mut fixed = self.head.to_vec();
@@ -204,7 +204,7 @@ impl Visit for Offer<'_, '_> {
 impl Problem<'_> {
     /// Offers a complete configuration (node items `fixed`, linearised objective `lin`)
     /// to the pool; a new best is first improved by [`Problem::improve`].
-    fn offer(&self, opts: &[Vec<HoleOption>], sp: &Space, st: &mut State, k: usize, fixed: &[(u16, u8)], lin: f64) {
+    fn offer(&self, opts: &[Vec<HoleOption>], sp: &Space, st: &mut State, k: usize, fixed: &[Pick], lin: f64) {
         if lin >= st.pool.threshold() {
             st.cut(k, lin);
             return;
@@ -250,7 +250,7 @@ impl Problem<'_> {
             }
             for (o, it) in sp.items.items[q].iter().enumerate() {
                 let mut fixed = node.fixed.clone();
-                fixed.push((q as u16, o as u8));
+                fixed.push(Pick::new(q, o));
                 let a = add(&node.a, &it.v);
                 let cost = node.cost + it.cost;
                 let mass = node.mass + it.scale;
@@ -312,7 +312,7 @@ impl Problem<'_> {
         // The best vertex met is a complete configuration: a free incumbent.
         if b.vertex_objective < thr {
             let mut fixed = node.fixed.clone();
-            fixed.extend(b.vertex.iter().map(|&(q, o)| (q as u16, o as u8)));
+            fixed.extend(b.vertex.iter().map(|&(q, o)| Pick::new(q, o)));
             self.offer(opts, sp, st, node.k, &fixed, b.vertex_objective);
         }
         node.bound = node.bound.max(b.value);
@@ -529,7 +529,7 @@ impl Problem<'_> {
                 }
                 lim.queries += 1;
                 let a = add(&node.a, &it.v);
-                head.push((q as u16, o as u8));
+                head.push(Pick::new(q, o));
                 let mut v = Offer {
                     problem: self,
                     opts,
@@ -638,7 +638,7 @@ impl Problem<'_> {
         if Tables::size(&c.items.items, tails.t) > 0.5 * Tables::size(&sp.items.items, tails.t) {
             return None;
         }
-        let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, c, picks);
+        let admissible = |picks: &[Pick]| !self.node_violates(opts, c, picks);
         Tables::new(&c.items.items, tails.t, c.nr, admissible).filter(|tb| tb.t == tails.t)
     }
 

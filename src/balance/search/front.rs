@@ -4,7 +4,7 @@
 
 use super::super::problem::{HoleOption, Problem};
 use super::FrontPoint;
-use super::bounds::{add, dot};
+use super::bounds::{Pick, add, dot};
 use super::local::MAX_EVALUATED;
 use super::pool::Pool;
 use super::space::{Leaf, Limits, Run, Space, positions};
@@ -18,14 +18,14 @@ impl Problem<'_> {
     fn grow(&self, opts: &[Vec<HoleOption>], sp: &Space, choice: &[usize], deadline: Instant) -> Option<Leaf> {
         let from = positions(sp, choice);
         let (mut a, mut cost) = (sp.rc, 0.0);
-        for &(q, o) in &from {
+        for &Pick { position: q, item: o } in &from {
             let it = &sp.items.items[q as usize][o as usize];
             a = add(&a, &it.v);
             cost += it.cost + sp.mu;
         }
-        let mut best: Option<(f64, Vec<(u16, u8)>)> = None;
+        let mut best: Option<(f64, Vec<Pick>)> = None;
         for (q, items) in sp.items.items.iter().enumerate() {
-            if from.iter().any(|&(p, _)| p as usize == q) {
+            if from.iter().any(|p| p.position as usize == q) {
                 continue;
             }
             for (o, it) in items.iter().enumerate() {
@@ -35,7 +35,7 @@ impl Problem<'_> {
                     continue;
                 }
                 let mut fixed = from.clone();
-                fixed.push((q as u16, o as u8));
+                fixed.push(Pick::new(q, o));
                 if !self.node_violates(opts, sp, &fixed) {
                     best = Some((val, fixed));
                 }

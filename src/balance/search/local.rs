@@ -3,7 +3,7 @@
 //! positions that seed the pool and the escape.
 
 use super::super::problem::{HoleOption, Problem};
-use super::bounds::{NR, Vr, add, dot};
+use super::bounds::{NR, Pick, Vr, add, dot};
 use super::space::{Leaf, Space};
 use std::time::Instant;
 
@@ -25,7 +25,7 @@ type Moves = Vec<(usize, Option<u8>)>;
 
 impl Problem<'_> {
     /// The local search's state at the items `start`.
-    pub(super) fn local_start(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[(u16, u8)]) -> Local {
+    pub(super) fn local_start(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[Pick]) -> Local {
         let mut st = Local {
             x: vec![None; sp.items.len()],
             a: sp.rc,
@@ -33,7 +33,7 @@ impl Problem<'_> {
             used: vec![0; self.hw.parts.len()],
             mass: 0.0,
         };
-        for &(q, o) in start {
+        for &Pick { position: q, item: o } in start {
             st.x[q as usize] = Some(o);
         }
         // In position order, so the sums do not depend on the order of `start`.
@@ -61,11 +61,11 @@ impl Problem<'_> {
         &self,
         opts: &[Vec<HoleOption>],
         sp: &Space,
-        start: &[(u16, u8)],
+        start: &[Pick],
         deadline: Instant,
         keep_count: bool,
         max_evaluated: usize,
-    ) -> (Vec<(u16, u8)>, f64, usize) {
+    ) -> (Vec<Pick>, f64, usize) {
         let max_evaluated = max_evaluated.min(MAX_EVALUATED);
         let npos = sp.items.len();
         let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items.items[q][o as usize]);
@@ -167,10 +167,15 @@ impl Problem<'_> {
                 x[q] = to;
             }
         }
-        let out: Vec<(u16, u8)> = x
+        let out: Vec<Pick> = x
             .iter()
             .enumerate()
-            .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
+            .filter_map(|(q, o)| {
+                o.map(|o| Pick {
+                    position: q as u16,
+                    item: o,
+                })
+            })
             .collect();
         (out, f(&a, cost), evaluated)
     }
@@ -187,18 +192,12 @@ impl Problem<'_> {
     ///
     /// On the heavy imbalance of docs/balancing.md the local search alone stops at 1.723
     /// (11 weights); removals reach 1.351 (10), three changes then 1.277 (11).
-    pub(super) fn escape(
-        &self,
-        opts: &[Vec<HoleOption>],
-        sp: &Space,
-        start: &[(u16, u8)],
-        deadline: Instant,
-    ) -> Vec<Leaf> {
+    pub(super) fn escape(&self, opts: &[Vec<HoleOption>], sp: &Space, start: &[Pick], deadline: Instant) -> Vec<Leaf> {
         let mut left = ESCAPE_MOVES;
         let mut met: Vec<Leaf> = Vec::new();
         // A local search from `from` within the moves left, and where it ended when that
         // is valid (exactly evaluated), recorded once in `met`.
-        let run = |from: &[(u16, u8)], left: &mut usize, met: &mut Vec<Leaf>| {
+        let run = |from: &[Pick], left: &mut usize, met: &mut Vec<Leaf>| {
             let (out, lin, used) = self.improve(opts, sp, from, deadline, false, *left);
             *left = left.saturating_sub(used);
             let leaf = self.leaf(opts, sp, &out, lin)?;
@@ -211,7 +210,7 @@ impl Problem<'_> {
             return met;
         };
         for _ in 0..ESCAPE_ROUNDS {
-            let mut best: Option<(Vec<(u16, u8)>, f64)> = None;
+            let mut best: Option<(Vec<Pick>, f64)> = None;
             'removals: for i in 0..cur.0.len() {
                 for j in i..cur.0.len() {
                     if left == 0 || Instant::now() >= deadline {
@@ -229,7 +228,7 @@ impl Problem<'_> {
                     }
                 }
             }
-            let improves = |b: &(Vec<(u16, u8)>, f64)| b.1 < cur.1 - 1e-12;
+            let improves = |b: &(Vec<Pick>, f64)| b.1 < cur.1 - 1e-12;
             if !best.as_ref().is_some_and(improves) {
                 best = self
                     .three_changes(opts, sp, &cur.0, cur.1)
@@ -254,9 +253,9 @@ impl Problem<'_> {
         &self,
         opts: &[Vec<HoleOption>],
         sp: &Space,
-        cur: &[(u16, u8)],
+        cur: &[Pick],
         lin: f64,
-    ) -> Option<Vec<(u16, u8)>> {
+    ) -> Option<Vec<Pick>> {
         let Local { x, a, cost, .. } = self.local_start(opts, sp, cur);
         let changes = single_changes(sp, &x);
         let n = changes.len() as f64;
@@ -286,13 +285,7 @@ impl Problem<'_> {
     /// around the incumbent. Every single and pair change is evaluated on the linear model
     /// (about 29 000 on the example, 4.6·10⁵ on 160 holes; pairs only up to
     /// [`MAX_TRIPLES`]), the best 64 per configuration kept are checked exactly in order.
-    pub(super) fn two_changes(
-        &self,
-        opts: &[Vec<HoleOption>],
-        sp: &Space,
-        cur: &[(u16, u8)],
-        keep: usize,
-    ) -> Vec<Leaf> {
+    pub(super) fn two_changes(&self, opts: &[Vec<HoleOption>], sp: &Space, cur: &[Pick], keep: usize) -> Vec<Leaf> {
         let keep = keep.min(TRIPLES_KEPT);
         let Local { x, a, cost, .. } = self.local_start(opts, sp, cur);
         let changes = single_changes(sp, &x);
@@ -391,15 +384,20 @@ pub(super) fn single_changes(sp: &Space, x: &Assign) -> Vec<Change> {
     out
 }
 
-/// `x` with `changes` made, as (position, item) pairs.
-pub(super) fn applied(x: &Assign, changes: &[&Change]) -> Vec<(u16, u8)> {
+/// `x` with `changes` made, as picks.
+pub(super) fn applied(x: &Assign, changes: &[&Change]) -> Vec<Pick> {
     let mut y = x.clone();
     for c in changes {
         y[c.0] = c.1;
     }
     y.iter()
         .enumerate()
-        .filter_map(|(q, o)| o.map(|o| (q as u16, o)))
+        .filter_map(|(q, o)| {
+            o.map(|o| Pick {
+                position: q as u16,
+                item: o,
+            })
+        })
         .collect()
 }
 

@@ -529,6 +529,51 @@ impl Problem<'_> {
         (merged, widened)
     }
 
+    /// The holes with a choice, in search order: largest continuous correction first
+    /// (ties by hole index, so the order is the same on every machine).
+    fn search_order(&self, opts: &[Vec<HoleOption>], cont: &Continuous) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.n()).filter(|&h| opts[h].len() > 1).collect();
+        order.sort_by(|&a, &b| {
+            cont.mass_by_hole_kg[b]
+                .abs()
+                .total_cmp(&cont.mass_by_hole_kg[a].abs())
+                .then(a.cmp(&b))
+        });
+        order
+    }
+
+    /// The largest number of changes a configuration can make over `positions` search
+    /// positions.
+    fn largest_count(&self, positions: usize) -> usize {
+        // A change is a weight added to an empty hole, or an installed weight removed or
+        // swapped: a configuration of at most `max_weights` weights with n₀ installed
+        // changes at most max_weights + n₀ holes (a trim may remove some to add others).
+        let installed = self.installed.iter().filter(|p| p.is_some()).count();
+        // Each added or swapped-in weight takes one from stock, so at most the stock plus
+        // the removals of installed weights: counts beyond cannot exist, and their
+        // relaxation would only hold the open bound down.
+        let stock: usize = self.hw.parts.iter().map(|p| p.stock).sum();
+        (self.hw.targets.max_weights + installed)
+            .min(positions)
+            .min(stock.saturating_add(installed))
+    }
+
+    /// The run's pool and the front's configurations (its per-count searches may have
+    /// found better ones), once each, best linearised objective first.
+    fn found(&self, opts: &[Vec<HoleOption>], sp: &Space, run: &Run, front: &[FrontPoint]) -> Vec<Leaf> {
+        let mut leaves = run.pool.clone();
+        for f in front {
+            if !leaves.iter().any(|l| l.config.choice == f.config.choice) {
+                leaves.push(Leaf {
+                    lin: self.linear_objective(opts, sp, &f.config.choice),
+                    config: f.config.clone(),
+                });
+            }
+        }
+        leaves.sort_by(|a, b| a.lin.total_cmp(&b.lin));
+        leaves
+    }
+
     /// [`Problem::discrete`] with an explicit time limit (s).
     pub fn discrete_within(
         &self,
@@ -541,13 +586,7 @@ impl Problem<'_> {
         let k = k.max(1);
         let opts = self.options();
         too_large(&opts)?;
-        let mut order: Vec<usize> = (0..self.n()).filter(|&h| opts[h].len() > 1).collect();
-        order.sort_by(|&a, &b| {
-            cont.mass_by_hole_kg[b]
-                .abs()
-                .total_cmp(&cont.mass_by_hole_kg[a].abs())
-                .then(a.cmp(&b))
-        });
+        let order = self.search_order(&opts, cont);
         let deadline = t0 + std::time::Duration::from_secs_f64(max_seconds.max(0.0));
         let (inc, mut sp, others) = self.linearisation_point(&opts, cont, &order, deadline);
         // The point the space is linearised at: the incumbent, else the continuous optimum.
@@ -564,17 +603,8 @@ impl Problem<'_> {
             .flatten()
             .map(|b| b / 1e6);
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
-        // A change is a weight added to an empty hole, or an installed weight removed or
-        // swapped: a configuration of at most `max_weights` weights with n₀ installed
-        // changes at most max_weights + n₀ holes (a trim may remove some to add others).
         let installed = self.installed.iter().filter(|p| p.is_some()).count();
-        // Each added or swapped-in weight takes one from stock, so at most the stock plus
-        // the removals of installed weights: counts beyond cannot exist, and their
-        // relaxation would only hold the open bound down.
-        let stock: usize = self.hw.parts.iter().map(|p| p.stock).sum();
-        let kmax = (self.hw.targets.max_weights + installed)
-            .min(order.len())
-            .min(stock.saturating_add(installed));
+        let kmax = self.largest_count(order.len());
         let lim = Limits {
             max_nodes,
             deadline,
@@ -598,17 +628,7 @@ impl Problem<'_> {
         } else {
             Vec::new()
         };
-        let mut leaves = run.pool.clone();
-        // The front's per-count searches may have found better configurations.
-        for f in &front {
-            if !leaves.iter().any(|l| l.config.choice == f.config.choice) {
-                leaves.push(Leaf {
-                    lin: self.linear_objective(&opts, &sp, &f.config.choice),
-                    config: f.config.clone(),
-                });
-            }
-        }
-        leaves.sort_by(|a, b| a.lin.total_cmp(&b.lin));
+        let mut leaves = self.found(&opts, &sp, &run, &front);
         if leaves.is_empty() {
             return Err(DesignError::NoCandidate(self.no_candidate_message(&opts, cont)));
         }

@@ -3,7 +3,7 @@
 //! tables, and reduced-cost fixing (docs/balancing.md, "Positions a node rules out").
 
 use super::super::problem::{Configuration, DesignError, HoleOption, Problem};
-use super::bounds::{Dual, NR, Steps, Vr, add, dot};
+use super::bounds::{Dual, NR, Pick, Steps, Vr, add, dot};
 use super::tails::Tables;
 use std::cmp::Ordering;
 use std::sync::Arc;
@@ -52,7 +52,7 @@ pub(super) struct Leaf {
     pub(super) config: Configuration,
 }
 
-/// A node: k changes in total, `fixed` (position, item) so far, the rest among
+/// A node: k changes in total, the `fixed` picks so far, the rest among
 /// positions ≥ `next`.
 #[derive(Debug, Clone)]
 pub(super) struct Node {
@@ -60,7 +60,7 @@ pub(super) struct Node {
     pub(super) strong: bool,
     pub(super) k: usize,
     pub(super) next: usize,
-    pub(super) fixed: Vec<(u16, u8)>,
+    pub(super) fixed: Vec<Pick>,
     pub(super) a: Vr,
     pub(super) cost: f64,
     /// Mass change of the fixed items (kg).
@@ -161,7 +161,7 @@ impl Problem<'_> {
     /// The tail tables of the exact search: every tail of t = 1, 2, 3 weights that keeps
     /// stock and (plain design) the budget, while the tables fit in memory.
     pub(super) fn tail_tables(&self, opts: &[Vec<HoleOption>], sp: &Space) -> Vec<Tables> {
-        let admissible = |picks: &[(u16, u8)]| !self.node_violates(opts, sp, picks);
+        let admissible = |picks: &[Pick]| !self.node_violates(opts, sp, picks);
         // Each table's memory ([`Tables::bytes`]) within `[check] max_table_mb` (default
         // 512 MB); beyond it the tails stay shorter. The one-weight table (one tail per
         // option, at most 65 534) is always built, so that every count can be searched.
@@ -173,17 +173,18 @@ impl Problem<'_> {
     }
 
     /// Exact evaluation of a node's fixed items as a complete configuration.
-    pub(super) fn leaf(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[(u16, u8)], lin: f64) -> Option<Leaf> {
+    pub(super) fn leaf(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[Pick], lin: f64) -> Option<Leaf> {
         let mut choice = vec![0usize; self.n()];
-        for &(q, o) in fixed {
+        for &Pick { position: q, item: o } in fixed {
             choice[sp.holes[q as usize]] = sp.opt_of[q as usize][o as usize];
         }
         self.evaluate(opts, &choice).map(|config| Leaf { lin, config })
     }
 
     /// Whether fixing these items already breaks stock or (plain design) the budget.
-    pub(super) fn node_violates(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[(u16, u8)]) -> bool {
-        let opt = |&(q, o): &(u16, u8)| &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
+    pub(super) fn node_violates(&self, opts: &[Vec<HoleOption>], sp: &Space, fixed: &[Pick]) -> bool {
+        let opt =
+            |&Pick { position: q, item: o }: &Pick| &opts[sp.holes[q as usize]][sp.opt_of[q as usize][o as usize]];
         // Stock: a part used more often than stocked is over it at its last use. Counted
         // over the (≤ 15) picks without a table: this runs for every tail and child.
         let over_stock = fixed.iter().enumerate().any(|(j, x)| {
@@ -340,13 +341,13 @@ pub(super) fn completion_bounds(sp: &Space, d: &Dual, n: usize) -> Vec<Option<f6
 }
 
 /// A configuration's choice (option per hole) as search-position items.
-pub(super) fn positions(sp: &Space, choice: &[usize]) -> Vec<(u16, u8)> {
+pub(super) fn positions(sp: &Space, choice: &[usize]) -> Vec<Pick> {
     sp.holes
         .iter()
         .enumerate()
         .filter_map(|(q, &h)| {
             let o = sp.opt_of[q].iter().position(|&x| x == choice[h])?;
-            Some((q as u16, o as u8))
+            Some(Pick::new(q, o))
         })
         .collect()
 }

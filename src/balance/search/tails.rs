@@ -20,7 +20,7 @@
 //! cannot land just anywhere in the residual space, which is the gap between the
 //! relaxation and the discrete optimum (docs/balancing.md).
 
-use super::bounds::{Item, NR, Vr, add, dot};
+use super::bounds::{Item, NR, Pick, Vr, add, dot};
 
 /// One tail as stored: the flat item index ([`Items`]) of each pick, 6 bytes; its
 /// residual step, cost and mass are recomputed from the items when it is visited
@@ -67,15 +67,21 @@ impl Items {
         self.offset[q.min(self.offset.len() - 1)]
     }
 
-    /// A tail's (position, item) picks, and how many there are.
-    fn picks(&self, t: &Tail) -> ([(u16, u8); 3], usize) {
+    /// A tail's picks, and how many there are.
+    fn picks(&self, t: &Tail) -> ([Pick; 3], usize) {
         let n = t.i.iter().take_while(|&&i| i != NONE).count();
         let picks = std::array::from_fn(|j| {
             if j < n {
                 let q = self.position[t.i[j] as usize];
-                (q, (t.i[j] - self.offset[q as usize]) as u8)
+                Pick {
+                    position: q,
+                    item: (t.i[j] - self.offset[q as usize]) as u8,
+                }
             } else {
-                (NONE, 0)
+                Pick {
+                    position: NONE,
+                    item: 0,
+                }
             }
         });
         (picks, n)
@@ -153,8 +159,8 @@ struct Node {
 /// smallest bound of what it pruned (the search's proof of optimality per count).
 pub(super) trait Visit {
     fn threshold(&self) -> f64;
-    /// A tail (its (position, item) picks) whose objective beats the threshold.
-    fn hit(&mut self, picks: &[(u16, u8)], objective: f64);
+    /// A tail (its picks) whose objective beats the threshold.
+    fn hit(&mut self, picks: &[Pick], objective: f64);
     fn pruned(&mut self, bound: f64);
 }
 
@@ -479,12 +485,7 @@ impl Tables {
 
     /// Tabulates the tails of `t` ≤ 3 weights that pass `admissible` (stock, budget);
     /// `None` when the items do not fit the 16-bit indices of [`Tail`].
-    pub fn new(
-        items: &[Vec<Item>],
-        t: usize,
-        nr: usize,
-        admissible: impl Fn(&[(u16, u8)]) -> bool + Sync,
-    ) -> Option<Self> {
+    pub fn new(items: &[Vec<Item>], t: usize, nr: usize, admissible: impl Fn(&[Pick]) -> bool + Sync) -> Option<Self> {
         assert!((1..=3).contains(&t), "tails of 1 to 3 weights");
         use rayon::prelude::*;
         let flat = Items::new(items)?;
@@ -522,21 +523,21 @@ fn collect(
     flat: &Items,
     t: usize,
     first: usize,
-    picks: &mut Vec<(u16, u8)>,
+    picks: &mut Vec<Pick>,
     out: &mut Vec<Tail>,
-    admissible: &(impl Fn(&[(u16, u8)]) -> bool + Sync),
+    admissible: &(impl Fn(&[Pick]) -> bool + Sync),
 ) {
     let positions: Vec<usize> = match picks.last() {
         None => vec![first],
-        Some(&(q, _)) => (q as usize + 1..items.len()).collect(),
+        Some(p) => (p.position as usize + 1..items.len()).collect(),
     };
     for q in positions {
         for o in 0..items[q].len() {
-            picks.push((q as u16, o as u8));
+            picks.push(Pick::new(q, o));
             if picks.len() == t {
                 if admissible(picks) {
                     let mut tail = Tail { i: [NONE; 3] };
-                    for (j, &(q, o)) in picks.iter().enumerate() {
+                    for (j, &Pick { position: q, item: o }) in picks.iter().enumerate() {
                         tail.i[j] = flat.offset[q as usize] + o as u16;
                     }
                     out.push(tail);
@@ -555,13 +556,13 @@ mod tests {
 
     struct All {
         thr: f64,
-        hits: Vec<(Vec<(u16, u8)>, f64)>,
+        hits: Vec<(Vec<Pick>, f64)>,
     }
     impl Visit for All {
         fn threshold(&self) -> f64 {
             self.thr
         }
-        fn hit(&mut self, picks: &[(u16, u8)], f: f64) {
+        fn hit(&mut self, picks: &[Pick], f: f64) {
             self.hits.push((picks.to_vec(), f));
         }
         fn pruned(&mut self, _: f64) {}
@@ -650,7 +651,11 @@ mod tests {
             let tables = Tables::new(&items, t, 6, |_| true).expect("16-bit indices");
             assert_eq!(tables.tree.tails.len() as f64, Tables::size(&items, t));
             let a: Vr = [0.3, -0.2, 0.5, 0.0, 0.1, -0.4, 0.0];
-            let mass = |p: &[(u16, u8)]| -> f64 { p.iter().map(|&(q, o)| items[q as usize][o as usize].scale).sum() };
+            let mass = |p: &[Pick]| -> f64 {
+                p.iter()
+                    .map(|&Pick { position: q, item: o }| items[q as usize][o as usize].scale)
+                    .sum()
+            };
             for from in [0, 2, 5] {
                 for room in [f64::INFINITY, 0.012, 0.004] {
                     let mut v = All { thr: 1.2, hits: vec![] };
@@ -661,7 +666,7 @@ mod tests {
                         .tree
                         .tails
                         .iter()
-                        .filter(|tl| items.picks(tl).0[0].0 as usize >= from)
+                        .filter(|tl| items.picks(tl).0[0].position as usize >= from)
                     {
                         let (u, cost, _) = items.expand(tl);
                         let (picks, n) = items.picks(tl);
@@ -674,7 +679,7 @@ mod tests {
                     assert!(
                         v.hits
                             .iter()
-                            .all(|(p, f)| *f < 1.2 && p[0].0 as usize >= from && mass(p) <= room)
+                            .all(|(p, f)| *f < 1.2 && p[0].position as usize >= from && mass(p) <= room)
                     );
                 }
             }

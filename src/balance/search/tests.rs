@@ -1,7 +1,7 @@
 //! Tests of the exact discrete search.
 
 use super::super::fixtures::{base, brute_force, example, small_hw};
-use super::bounds::{Dual, NR, Steps, Vr, add, bound, dot};
+use super::bounds::{Dual, NR, Pick, Steps, Vr, add, bound, dot};
 use super::local::{MAX_EVALUATED, applied, single_changes};
 use super::pool::{MAX_BANDED, Pool};
 use super::space::{Fixing, Leaf, Limits, Node, Space, positions, ruled_out_positions, too_large};
@@ -351,7 +351,7 @@ fn small_space(hw: &super::super::hardware::Hardware) -> (Problem<'_>, Vec<Vec<H
 }
 
 /// The linearised objective of search-position items, as the local search sums it.
-fn items_objective(p: &Problem, opts: &[Vec<HoleOption>], sp: &Space, c: &[(u16, u8)]) -> f64 {
+fn items_objective(p: &Problem, opts: &[Vec<HoleOption>], sp: &Space, c: &[Pick]) -> f64 {
     let l = p.local_start(opts, sp, c);
     0.5 * dot(&l.a, &l.a) + l.cost
 }
@@ -374,7 +374,11 @@ fn three_changes_is_the_best_triple_of_changes() {
     let deadline = Instant::now() + std::time::Duration::from_secs(60);
     let (inc, ..) = p.improve(&opts, &sp, &[], deadline, false, MAX_EVALUATED);
     let mut tried = 0;
-    for start in [Vec::new(), inc, vec![(0, 0), (1, 1), (2, 2), (3, 0)]] {
+    for start in [
+        Vec::new(),
+        inc,
+        [(0, 0), (1, 1), (2, 2), (3, 0)].map(|(q, o)| Pick::new(q, o)).to_vec(),
+    ] {
         let lin = items_objective(&p, &opts, &sp, &start);
         let x = p.local_start(&opts, &sp, &start).x;
         let ch = single_changes(&sp, &x);
@@ -401,7 +405,7 @@ fn three_changes_is_the_best_triple_of_changes() {
                 );
                 assert!(f < lin && p.leaf(&opts, &sp, &c, 0.0).is_some());
                 let changed = (0..sp.items.len())
-                    .filter(|&q| x[q] != c.iter().find(|e| e.0 as usize == q).map(|e| e.1))
+                    .filter(|&q| x[q] != c.iter().find(|e| e.position as usize == q).map(|e| e.item))
                     .count();
                 assert_eq!(changed, 3);
                 tried += 1;
@@ -712,7 +716,7 @@ proptest::proptest! {
             k: n + fixed,
             next,
             // Weights fixed earlier: only their count, residual, cost and mass matter.
-            fixed: vec![(0, 0); fixed],
+            fixed: vec![Pick::new(0, 0); fixed],
             a: [a3[0], a3[1], a3[2], 0.0, 0.0, 0.0, 0.0],
             cost: 0.3,
             mass: fixed_mass,

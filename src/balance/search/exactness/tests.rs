@@ -4,7 +4,7 @@ use super::super::super::fixtures::{example, small_hw};
 use super::super::super::hardware::Hardware;
 use super::super::super::problem::{HoleOption, Problem, residuals};
 use super::super::super::update::MassProperties;
-use super::super::bounds::{NR, Vr, add, dot};
+use super::super::bounds::{NR, Pick, Vr, add, dot};
 use super::super::space::{Space, positions};
 use super::*;
 use crate::inertia::tensor_from_elements;
@@ -43,10 +43,12 @@ fn linearised(p: &Problem) -> (Vec<Vec<HoleOption>>, Space, Vec<f64>) {
 
 /// The linearised residual r_lin and the mass-and-change cost a of a choice.
 fn linear(sp: &Space, choice: &[usize]) -> (Vr, f64) {
-    positions(sp, choice).iter().fold((sp.rc, 0.0), |(r, a), &(q, o)| {
-        let it = &sp.items.items[q as usize][o as usize];
-        (add(&r, &it.v), a + it.cost + sp.mu)
-    })
+    positions(sp, choice)
+        .iter()
+        .fold((sp.rc, 0.0), |(r, a), &Pick { position: q, item: o }| {
+            let it = &sp.items.items[q as usize][o as usize];
+            (add(&r, &it.v), a + it.cost + sp.mu)
+        })
 }
 
 /// What the bound is checked against for one choice: ‖r − r_lin‖ / E, and whether
