@@ -553,17 +553,6 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 message: format!("duplicate hole \"{id}\""),
             });
         }
-        let coord = |c: usize, f: &str| -> Result<f64, HardwareError> {
-            r[c].trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| SessionError::Csv {
-                    path: path.to_path_buf(),
-                    line,
-                    message: format!("{f} = \"{}\" is not a finite number", &r[c]),
-                })
-        };
         let occupied_by = cocc.map(|c| r[c].to_string()).filter(|s| !s.is_empty() && s != "-");
         if let Some(p) = &occupied_by
             && !parts.iter().any(|x| &x.id == p)
@@ -574,43 +563,9 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
                 message: format!("occupied = \"{p}\" is not a part of the weight catalogue"),
             });
         }
-        let position_g_m = Vector3::new(coord(cx, "x_m")?, coord(cy, "y_m")?, coord(cz, "z_m")?);
-        let within = |v: &[f64]| v.iter().all(|x| x.abs() <= MAX_HOLE_COORDINATE_M);
-        if !within(position_g_m.as_slice()) {
-            let hint = crate::units::hint(
-                position_g_m.as_slice(),
-                within,
-                "metres",
-                &crate::units::LENGTH_MISTAKES,
-            )
-            .unwrap_or_else(|| "check the position".into());
-            return Err(SessionError::Csv {
-                path: path.to_path_buf(),
-                line,
-                message: format!(
-                    "hole \"{id}\" at (x_m, y_m, z_m) = ({}, {}, {}) is more than {MAX_HOLE_COORDINATE_M} m from G's origin: {hint}",
-                    position_g_m.x, position_g_m.y, position_g_m.z
-                ),
-            });
-        }
-        let (position_u_m, from) = match cpu {
-            Some(c) if !r[c].is_empty() => (num(path, line, "position_u_m", &r[c], false)?, "position_u_m"),
-            _ => (default_u, "[check] hole_position_u_m"),
-        };
-        let limit = max_position_u_m(&position_g_m);
-        if position_u_m > limit {
-            return Err(SessionError::Csv {
-                path: path.to_path_buf(),
-                line,
-                message: format!(
-                    "hole \"{id}\": {from} = {} m is above {} m, {:.0} % of the hole's {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
-                    crate::format::value_text(position_u_m),
-                    crate::format::value_text(limit),
-                    MAX_POSITION_U_REL * 100.0,
-                    position_g_m.norm() * 1e3
-                ),
-            });
-        }
+        let position_g_m = hole_position_g_m(path, line, &id, [&r[cx], &r[cy], &r[cz]])?;
+        let typed_u = cpu.map(|c| r[c].as_str()).filter(|v| !v.is_empty());
+        let position_u_m = hole_position_u_m(path, line, &id, &position_g_m, typed_u, default_u)?;
         let max_mass_kg = hole_mass_limit(path, line, &id, num(path, line, "max_mass_kg", &r[cmax], false)?)?;
         out.push(Hole {
             id,
@@ -639,6 +594,69 @@ fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, 
         });
     }
     Ok(out)
+}
+
+/// A hole's `x_m, y_m, z_m` in G (m): finite and within [`MAX_HOLE_COORDINATE_M`] of
+/// the origin, or a unit hint (mm typed as m).
+fn hole_position_g_m(path: &Path, line: u64, id: &str, xyz: [&str; 3]) -> Result<Vector3<f64>, HardwareError> {
+    let mut v = [0.0; 3];
+    for (k, (text, name)) in xyz.iter().zip(["x_m", "y_m", "z_m"]).enumerate() {
+        v[k] = text
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| SessionError::Csv {
+                path: path.to_path_buf(),
+                line,
+                message: format!("{name} = \"{text}\" is not a finite number"),
+            })?;
+    }
+    let within = |v: &[f64]| v.iter().all(|x| x.abs() <= MAX_HOLE_COORDINATE_M);
+    if !within(&v) {
+        let hint = crate::units::hint(&v, within, "metres", &crate::units::LENGTH_MISTAKES)
+            .unwrap_or_else(|| "check the position".into());
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "hole \"{id}\" at (x_m, y_m, z_m) = ({}, {}, {}) is more than {MAX_HOLE_COORDINATE_M} m from G's origin: {hint}",
+                v[0], v[1], v[2]
+            ),
+        });
+    }
+    Ok(Vector3::from(v))
+}
+
+/// A hole's position u (m): its `position_u_m` cell, or `[check] hole_position_u_m`;
+/// at most [`max_position_u_m`], where the linear propagation of positions holds.
+fn hole_position_u_m(
+    path: &Path,
+    line: u64,
+    id: &str,
+    position_g_m: &Vector3<f64>,
+    typed: Option<&str>,
+    default_u: f64,
+) -> Result<f64, HardwareError> {
+    let (position_u_m, from) = match typed {
+        Some(v) => (num(path, line, "position_u_m", v, false)?, "position_u_m"),
+        None => (default_u, "[check] hole_position_u_m"),
+    };
+    let limit = max_position_u_m(position_g_m);
+    if position_u_m > limit {
+        return Err(SessionError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "hole \"{id}\": {from} = {} m is above {} m, {:.0} % of the hole's {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
+                crate::format::value_text(position_u_m),
+                crate::format::value_text(limit),
+                MAX_POSITION_U_REL * 100.0,
+                position_g_m.norm() * 1e3
+            ),
+        });
+    }
+    Ok(position_u_m)
 }
 
 #[cfg(test)]

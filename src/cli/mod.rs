@@ -137,58 +137,7 @@ fn report_error(message: &str, location: spinbal::error::Location) -> ExitCode {
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
-        Err(e) => {
-            use clap::error::ErrorKind;
-            if matches!(
-                e.kind(),
-                ErrorKind::DisplayHelp
-                    | ErrorKind::DisplayVersion
-                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
-            ) {
-                let _ = e.print();
-                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                    ExitCode::from(2)
-                } else {
-                    ExitCode::SUCCESS
-                };
-            }
-            if !wants_json() {
-                let _ = e.print();
-                return ExitCode::from(2);
-            }
-            let msg = e.render().to_string();
-            // The message up to the usage line: "the following required arguments were
-            // not provided: <SESSION>", not its first line alone.
-            let first = msg
-                .lines()
-                .take_while(|l| !l.starts_with("Usage:"))
-                .map(str::trim)
-                .filter(|l| !l.is_empty())
-                .collect::<Vec<_>>()
-                .join(" ")
-                .trim_start_matches("error: ")
-                .to_string();
-            // The flag, argument or subcommand clap refused, as the error's key.
-            let first_word = |s: &str| s.split([' ', '=']).next().map(str::to_string);
-            let key = [
-                clap::error::ContextKind::InvalidArg,
-                clap::error::ContextKind::InvalidSubcommand,
-            ]
-            .into_iter()
-            .find_map(|k| match e.get(k) {
-                Some(clap::error::ContextValue::String(s)) => first_word(s),
-                Some(clap::error::ContextValue::Strings(v)) => v.first().and_then(|s| first_word(s)),
-                _ => None,
-            })
-            .or_else(|| Some(e.kind().to_string()));
-            return report_error(
-                &first,
-                spinbal::error::Location {
-                    key,
-                    ..Default::default()
-                },
-            );
-        }
+        Err(e) => return refused_command_line(&e),
     };
     if let Err(e) = select_kernel(cli.kernel.as_deref()) {
         let key = if cli.kernel.is_some() {
@@ -204,39 +153,8 @@ pub fn main() -> ExitCode {
             },
         );
     }
-    let primary = match &cli.command {
-        Command::Demo(a) => Some(a.primary_input()),
-        Command::Report(a) => Some(a.primary_input()),
-        Command::Balance(a) => Some(a.primary_input()),
-        Command::Enter(a) => Some(a.primary_input()),
-        Command::Capture(a) => Some(a.primary_input()),
-        Command::Import(a) => Some(a.primary_input()),
-        Command::Measure(a) => Some(a.primary_input()),
-        Command::Plan(a) => Some(a.primary_input()),
-        Command::Simulate(a) => Some(a.primary_input()),
-        Command::Template(a) => Some(a.primary_input()),
-        Command::Verify(a) => Some(a.primary_input()),
-        Command::Validate(_) | Command::Lab(_) | Command::Bench(_) | Command::Completions(_) => None,
-    }
-    .map(std::path::Path::to_path_buf);
-    let result = match cli.command {
-        Command::Demo(a) => demo::run(a),
-        Command::Report(a) => report::run(a),
-        Command::Completions(a) => completions::run(a),
-        Command::Balance(a) => balance::run(a),
-        Command::Bench(a) => bench::run(a),
-        Command::Enter(a) => enter::run(a),
-        Command::Capture(a) => capture::run(a),
-        Command::Import(a) => import::run(a),
-        Command::Measure(a) => measure::run(a),
-        Command::Plan(a) => plan::run(a),
-        Command::Simulate(a) => simulate::run(a),
-        Command::Template(a) => template::run(a),
-        Command::Validate(a) => validate::run(a),
-        Command::Verify(a) => verify::run(a),
-        Command::Lab(a) => lab::run(a),
-    };
-    match result {
+    let primary = cli.command.primary_input().map(std::path::Path::to_path_buf);
+    match cli.command.run() {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
         Ok(Outcome::NotRecorded) => ExitCode::from(1),
         Ok(Outcome::RequirementFailed { strict }) => {
@@ -258,6 +176,99 @@ pub fn main() -> ExitCode {
                 location.file = primary.map(|p| p.display().to_string());
             }
             report_error(&format!("{e:#}"), location)
+        }
+    }
+}
+
+/// What clap refused: help and version printed as asked (exit 0, or 2 for help on a
+/// missing argument), any other error reported with the refused argument as its key.
+fn refused_command_line(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    if !wants_json() {
+        let _ = e.print();
+        return ExitCode::from(2);
+    }
+    let msg = e.render().to_string();
+    // The message up to the usage line: "the following required arguments were not
+    // provided: <SESSION>", not its first line alone.
+    let first = msg
+        .lines()
+        .take_while(|l| !l.starts_with("Usage:"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+        .trim_start_matches("error: ")
+        .to_string();
+    // The flag, argument or subcommand clap refused, as the error's key.
+    let first_word = |s: &str| s.split([' ', '=']).next().map(str::to_string);
+    let key = [
+        clap::error::ContextKind::InvalidArg,
+        clap::error::ContextKind::InvalidSubcommand,
+    ]
+    .into_iter()
+    .find_map(|k| match e.get(k) {
+        Some(clap::error::ContextValue::String(s)) => first_word(s),
+        Some(clap::error::ContextValue::Strings(v)) => v.first().and_then(|s| first_word(s)),
+        _ => None,
+    })
+    .or_else(|| Some(e.kind().to_string()));
+    report_error(
+        &first,
+        spinbal::error::Location {
+            key,
+            ..Default::default()
+        },
+    )
+}
+
+impl Command {
+    /// The subcommand's main input, where an error that names no file is located.
+    fn primary_input(&self) -> Option<&std::path::Path> {
+        match self {
+            Command::Demo(a) => Some(a.primary_input()),
+            Command::Report(a) => Some(a.primary_input()),
+            Command::Balance(a) => Some(a.primary_input()),
+            Command::Enter(a) => Some(a.primary_input()),
+            Command::Capture(a) => Some(a.primary_input()),
+            Command::Import(a) => Some(a.primary_input()),
+            Command::Measure(a) => Some(a.primary_input()),
+            Command::Plan(a) => Some(a.primary_input()),
+            Command::Simulate(a) => Some(a.primary_input()),
+            Command::Template(a) => Some(a.primary_input()),
+            Command::Verify(a) => Some(a.primary_input()),
+            Command::Validate(_) | Command::Lab(_) | Command::Bench(_) | Command::Completions(_) => None,
+        }
+    }
+
+    fn run(self) -> anyhow::Result<Outcome> {
+        match self {
+            Command::Demo(a) => demo::run(a),
+            Command::Report(a) => report::run(a),
+            Command::Completions(a) => completions::run(a),
+            Command::Balance(a) => balance::run(a),
+            Command::Bench(a) => bench::run(a),
+            Command::Enter(a) => enter::run(a),
+            Command::Capture(a) => capture::run(a),
+            Command::Import(a) => import::run(a),
+            Command::Measure(a) => measure::run(a),
+            Command::Plan(a) => plan::run(a),
+            Command::Simulate(a) => simulate::run(a),
+            Command::Template(a) => template::run(a),
+            Command::Validate(a) => validate::run(a),
+            Command::Verify(a) => verify::run(a),
+            Command::Lab(a) => lab::run(a),
         }
     }
 }

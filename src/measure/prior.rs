@@ -121,80 +121,124 @@ impl Prior {
     }
 }
 
+/// CAD values and their standard uncertainties.
+struct Entries<const N: usize> {
+    value: [f64; N],
+    u: [f64; N],
+}
+
+/// Errors of one prior file, each naming its `prior.*` key and value.
+struct KeyCheck<'p> {
+    path: &'p Path,
+}
+
+impl KeyCheck<'_> {
+    fn err(&self, k: &str, value: String, problem: &str) -> SessionError {
+        SessionError::Key {
+            path: self.path.to_path_buf(),
+            key: format!("prior.{k}"),
+            value,
+            problem: problem.to_string(),
+        }
+    }
+
+    fn positive(&self, k: &str, v: f64) -> Result<f64, SessionError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(k, crate::format::value_text(v), "must be a positive number"))
+        }
+    }
+
+    /// A prior u at most its value's size: beyond it the prior says nothing, and its
+    /// square (1e300²) overflows the fusion into a zero fused u.
+    fn bounded(&self, k: &str, u: f64, limit: f64, unit: &str) -> Result<f64, SessionError> {
+        let u = self.positive(k, u)?;
+        if u > limit {
+            return Err(self.err(
+                k,
+                crate::format::value_text(u),
+                &format!(
+                    "is above {} {unit}, the size of the CAD value itself: a prior that uncertain says nothing — leave its quantities out of `use` instead",
+                    crate::format::value_text(limit)
+                ),
+            ));
+        }
+        Ok(u)
+    }
+}
+
 impl PriorSpec {
     /// Checks the spec; errors name the `prior.*` key and value.
     pub fn check(&self, path: &Path) -> Result<Prior, SessionError> {
-        let key = |k: &str, v: String, p: &str| SessionError::Key {
-            path: path.to_path_buf(),
-            key: format!("prior.{k}"),
-            value: v,
-            problem: p.to_string(),
-        };
+        let c = KeyCheck { path };
+        let mut value = [None; 10];
+        let mut u = [f64::NAN; 10];
+        let tensor = self.tensor_entries(&c)?;
+        for i in 0..6 {
+            (value[i], u[i]) = (Some(tensor.value[i]), tensor.u[i]);
+        }
+        if let Some((m, mu)) = self.mass_entry(&c)? {
+            (value[6], u[6]) = (Some(m), mu);
+        }
+        if let Some(com) = self.com_entries(&c)? {
+            for i in 0..3 {
+                (value[7 + i], u[7 + i]) = (Some(com.value[i]), com.u[i]);
+            }
+        }
+        let key = |k: &str, v: String, p: &str| c.err(k, v, p);
+        let used = self.used_quantities(&value, &key)?;
+        Ok(Prior {
+            source: self.source.clone(),
+            value,
+            u,
+            used,
+        })
+    }
+
+    /// Ixx, Iyy, Izz, Pxy, Pxz, Pyz in spinbal's convention (POI = ∫xy dm) and their u.
+    fn tensor_entries(&self, c: &KeyCheck) -> Result<Entries<6>, SessionError> {
         let sign = match self.poi_convention.as_str() {
             "integral" => 1.0,
             "tensor" => -1.0,
             other => {
-                return Err(key(
+                return Err(c.err(
                     "poi_convention",
                     format!("\"{other}\""),
                     "expected \"integral\" (Pxy = ∫xy dm, spinbal's outputs) or \"tensor\" (tensor elements −∫xy dm, the thesis' Eq 4.20)",
                 ));
             }
         };
-        let mut value = [None; 10];
-        let mut u = [f64::NAN; 10];
+        let mut value = [0.0; 6];
         for (i, v) in self.inertia_kg_m2.iter().enumerate() {
             if !v.is_finite() || (i < 3 && *v <= 0.0) {
-                return Err(key(
+                return Err(c.err(
                     "inertia_kg_m2",
                     format!("{:?}", self.inertia_kg_m2),
                     "must be six finite numbers (Ixx, Iyy, Izz > 0, then Pxy, Pxz, Pyz)",
                 ));
             }
-            value[i] = Some(if i < 3 { *v } else { sign * v });
+            value[i] = if i < 3 { *v } else { sign * v };
         }
-        let nonneg = |k: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                Err(key(k, crate::format::value_text(v), "must be a positive number"))
-            }
-        };
-        // A prior u at most its value's size: beyond it the prior says nothing, and its
-        // square (1e300²) overflows the fusion into a zero fused u.
-        let bounded = |k: &str, u: f64, limit: f64, unit: &str| {
-            let u = nonneg(k, u)?;
-            if u > limit {
-                return Err(key(
-                    k,
-                    crate::format::value_text(u),
-                    &format!(
-                        "is above {} {unit}, the size of the CAD value itself: a prior that uncertain says nothing — leave its quantities out of `use` instead",
-                        crate::format::value_text(limit)
-                    ),
-                ));
-            }
-            Ok(u)
-        };
         let largest_moi = self.inertia_kg_m2[..3].iter().copied().fold(0.0, f64::max);
         let moi = match (self.moi_u_rel, self.moi_u_kg_m2) {
             (Some(r), None) => {
-                let r = bounded("moi_u_rel", r, MAX_PRIOR_U_REL, "(relative)")?;
+                let r = c.bounded("moi_u_rel", r, MAX_PRIOR_U_REL, "(relative)")?;
                 [0, 1, 2].map(|i| r * self.inertia_kg_m2[i])
             }
-            (None, Some(a)) => [bounded("moi_u_kg_m2", a, largest_moi, "kg·m²")?; 3],
+            (None, Some(a)) => [c.bounded("moi_u_kg_m2", a, largest_moi, "kg·m²")?; 3],
             _ => {
-                return Err(key(
+                return Err(c.err(
                     "moi_u_rel",
                     "(moi_u_rel and moi_u_kg_m2)".into(),
                     "give exactly one of `moi_u_rel` (relative) or `moi_u_kg_m2` (absolute)",
                 ));
             }
         };
-        let poi = bounded(
+        let poi = c.bounded(
             "poi_u_kg_m2",
             self.poi_u_kg_m2.ok_or_else(|| {
-                key(
+                c.err(
                     "poi_u_kg_m2",
                     "(missing)".into(),
                     "the CAD POIs need an absolute uncertainty",
@@ -203,55 +247,56 @@ impl PriorSpec {
             largest_moi,
             "kg·m² (the largest CAD MOI)",
         )?;
-        u[..3].copy_from_slice(&moi);
-        u[3..6].copy_from_slice(&[poi; 3]);
-        if let Some(m) = self.mass_kg {
-            if !(m.is_finite() && m > 0.0) {
-                return Err(key(
-                    "mass_kg",
-                    crate::format::value_text(m),
-                    "must be a positive number of kg",
-                ));
-            }
-            value[6] = Some(m);
-            u[6] = match (self.mass_u_rel, self.mass_u_kg) {
-                (Some(r), None) => bounded("mass_u_rel", r, MAX_PRIOR_U_REL, "(relative)")? * m,
-                (None, Some(a)) => bounded("mass_u_kg", a, m, "kg")?,
-                _ => {
-                    return Err(key(
-                        "mass_u_rel",
-                        "(mass_u_rel and mass_u_kg)".into(),
-                        "with `mass_kg`, give exactly one of `mass_u_rel` or `mass_u_kg`",
-                    ));
-                }
-            };
-        }
-        match (self.com_m, self.com_u_m) {
-            (Some(c), Some(cu)) => {
-                if !c.iter().all(|v| v.is_finite()) {
-                    return Err(key("com_m", format!("{c:?}"), "must be three finite numbers (m)"));
-                }
-                for i in 0..3 {
-                    value[7 + i] = Some(c[i]);
-                    u[7 + i] = bounded("com_u_m", cu[i], MAX_PRIOR_COM_U_M, "m")?;
-                }
-            }
-            (None, None) => {}
-            _ => {
-                return Err(key(
-                    "com_m",
-                    "(com_m or com_u_m alone)".into(),
-                    "give both `com_m` and `com_u_m`",
-                ));
-            }
-        }
-        let used = self.used_quantities(&value, &key)?;
-        Ok(Prior {
-            source: self.source.clone(),
+        Ok(Entries {
             value,
-            u,
-            used,
+            u: [moi[0], moi[1], moi[2], poi, poi, poi],
         })
+    }
+
+    /// The CAD mass (kg) and its u, when the prior gives one.
+    fn mass_entry(&self, c: &KeyCheck) -> Result<Option<(f64, f64)>, SessionError> {
+        let Some(m) = self.mass_kg else { return Ok(None) };
+        if !(m.is_finite() && m > 0.0) {
+            return Err(c.err(
+                "mass_kg",
+                crate::format::value_text(m),
+                "must be a positive number of kg",
+            ));
+        }
+        let u = match (self.mass_u_rel, self.mass_u_kg) {
+            (Some(r), None) => c.bounded("mass_u_rel", r, MAX_PRIOR_U_REL, "(relative)")? * m,
+            (None, Some(a)) => c.bounded("mass_u_kg", a, m, "kg")?,
+            _ => {
+                return Err(c.err(
+                    "mass_u_rel",
+                    "(mass_u_rel and mass_u_kg)".into(),
+                    "with `mass_kg`, give exactly one of `mass_u_rel` or `mass_u_kg`",
+                ));
+            }
+        };
+        Ok(Some((m, u)))
+    }
+
+    /// The CAD centre of mass (m) and its u per axis, when the prior gives both.
+    fn com_entries(&self, c: &KeyCheck) -> Result<Option<Entries<3>>, SessionError> {
+        match (self.com_m, self.com_u_m) {
+            (Some(com), Some(cu)) => {
+                if !com.iter().all(|v| v.is_finite()) {
+                    return Err(c.err("com_m", format!("{com:?}"), "must be three finite numbers (m)"));
+                }
+                let mut u = [0.0; 3];
+                for i in 0..3 {
+                    u[i] = c.bounded("com_u_m", cu[i], MAX_PRIOR_COM_U_M, "m")?;
+                }
+                Ok(Some(Entries { value: com, u }))
+            }
+            (None, None) => Ok(None),
+            _ => Err(c.err(
+                "com_m",
+                "(com_m or com_u_m alone)".into(),
+                "give both `com_m` and `com_u_m`",
+            )),
+        }
     }
 
     /// The quantities `use` fuses (names or groups), each one the prior gives a value for.

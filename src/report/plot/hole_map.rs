@@ -47,155 +47,208 @@ pub(super) fn place_label(p: (f64, f64), d: (f64, f64), r: f64, w: f64, h: f64, 
 /// by mass and labelled beside their circles with hole and part, outward; empty holes
 /// labelled with their id, inward.
 pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotError> {
-    let r_max_m = holes
-        .iter()
-        .map(|h| h.xy_m.0.hypot(h.xy_m.1))
-        .fold(0.0f64, f64::max)
-        .max(1e-3);
-    let m_max = holes.iter().map(|h| h.mass_kg).fold(0.0f64, f64::max).max(1e-9);
-    // NOTE: panels stacked, not side by side, so each ring is ~250 px across at 720 px
-    // width with room for horizontal labels left and right of it.
-    let (title_h, panel_h, panel_title_h) = (34u32, 400u32, 26u32);
-    let (margin, x_area, y_area) = (10u32, 44u32, 60u32);
+    let scale = MapScale {
+        r_max_m: holes
+            .iter()
+            .map(|h| h.xy_m.0.hypot(h.xy_m.1))
+            .fold(0.0f64, f64::max)
+            .max(1e-3),
+        m_max_kg: holes.iter().map(|h| h.mass_kg).fold(0.0f64, f64::max).max(1e-9),
+    };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, title_h + 2 * panel_h)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, MAP_TITLE_H + 2 * MAP_PANEL_H)).into_drawing_area();
         root.fill(&WHITE).map_err(err(title))?;
-        let center_top = TextStyle::from(font(TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+        let centred = TextStyle::from(font(TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
         root.draw(&Text::new(
             title.to_string(),
-            (WIDTH_PX as i32 / 2, title_h as i32 / 2),
-            center_top,
+            (WIDTH_PX as i32 / 2, MAP_TITLE_H as i32 / 2),
+            centred,
         ))
         .map_err(err(title))?;
-        let (_, panels) = root.split_vertically(title_h);
-        let (upper_area, lower_area) = panels.split_vertically(panel_h);
-        for (area, upper, name) in [
-            (upper_area, true, "upper plane (+z), seen from +z"),
-            (
-                lower_area,
-                false,
-                "lower plane (−z), seen from +z — from below it is mirrored",
-            ),
-        ] {
-            let (head, body) = area.split_vertically(panel_title_h);
-            let panel_style = TextStyle::from(font(PANEL_TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
-            head.draw(&Text::new(
-                name,
-                (WIDTH_PX as i32 / 2, panel_title_h as i32 / 2),
-                panel_style,
-            ))
-            .map_err(err(title))?;
-            // NOTE: to scale around the holes: the ring with a 90 % margin for labels on
-            // both axes, in a square plot (its width chosen so x and y pixels match);
-            // the convention is written beside it.
-            let square = panel_h - panel_title_h - x_area + y_area;
-            let (body, side) = body.split_horizontally(square);
-            let ry_mm = r_max_m * 1e3 * 1.9;
-            let rx_mm = ry_mm;
-            let side_style = TextStyle::from(font(AXIS_PX)).pos(Pos::new(HPos::Left, VPos::Center));
-            let lines: &[&str] = if upper {
-                &[
-                    "clock angle:",
-                    "0° = +x_G (arrow)",
-                    "counter-clockwise (arc)",
-                    "as seen from +z",
-                ]
-            } else {
-                &[
-                    "clock angle:",
-                    "0° = +x_G (arrow)",
-                    "counter-clockwise (arc)",
-                    "as seen from +z;",
-                    "from below (−z) this plane",
-                    "is mirrored: clockwise",
-                ]
-            };
-            for (k, l) in lines.iter().enumerate() {
-                side.draw(&Text::new(l.to_string(), (40, 40 + 22 * k as i32), side_style.clone()))
-                    .map_err(err(title))?;
-            }
-            let mut chart = ChartBuilder::on(&body)
-                .margin(margin)
-                .x_label_area_size(x_area)
-                .y_label_area_size(y_area)
-                .build_cartesian_2d(-rx_mm..rx_mm, -ry_mm..ry_mm)
-                .map_err(err(title))?;
-            chart
-                .configure_mesh()
-                .x_desc("x_G (mm)")
-                .y_desc("y_G (mm)")
-                .label_style(font(TICK_PX))
-                .axis_desc_style(font(AXIS_PX))
-                .x_label_formatter(&|v| format!("{v:.0}"))
-                .y_label_formatter(&|v| format!("{v:.0}"))
-                .light_line_style(WHITE.mix(0.0))
-                .draw()
-                .map_err(err(title))?;
-            clock_marks(&mut chart, r_max_m * 1e3).map_err(err(title))?;
+        let (_, panels) = root.split_vertically(MAP_TITLE_H);
+        let (upper_area, lower_area) = panels.split_vertically(MAP_PANEL_H);
+        for (area, upper) in [(upper_area, true), (lower_area, false)] {
             let on_plane: Vec<&MapHole> = holes.iter().filter(|h| h.upper == upper).collect();
-            // Markers first, then labels, so no label is hidden under a circle.
-            let mut marks: Vec<((f64, f64), f64)> = Vec::new();
-            for h in &on_plane {
-                let p = (h.xy_m.0 * 1e3, h.xy_m.1 * 1e3);
-                chart
-                    .draw_series(std::iter::once(Circle::new(p, 4, BLACK.mix(0.5).stroke_width(1))))
-                    .map_err(err(title))?;
-                // NOTE: marker area ∝ mass, so the eye reads mass, not radius.
-                let r = if h.mass_kg > 0.0 {
-                    4.0 + 12.0 * (h.mass_kg / m_max).sqrt()
-                } else {
-                    4.0
-                };
-                if h.mass_kg > 0.0 {
-                    chart
-                        .draw_series(std::iter::once(Circle::new(p, r as i32, PALETTE[1].mix(0.7).filled())))
-                        .map_err(err(title))?;
-                }
-                let (px, py) = chart.backend_coord(&p);
-                marks.push(((px as f64, py as f64), r));
-            }
-            let mut taken: Vec<PxBox> = marks.iter().map(|&((x, y), r)| (x - r, y - r, x + r, y + r)).collect();
-            for (h, &(p, r)) in on_plane.iter().zip(&marks) {
-                let len = h.xy_m.0.hypot(h.xy_m.1);
-                // Outward in pixel space (y grows downwards); a hole at the centre labels to the right.
-                let out = if len > 0.0 {
-                    (h.xy_m.0 / len, -h.xy_m.1 / len)
-                } else {
-                    (1.0, 0.0)
-                };
-                let (text, px, dir, color) = match h.part {
-                    Some(part) if h.mass_kg > 0.0 => (format!("{} {part}", h.id), HOLE_LABEL_PX, out, BLACK),
-                    _ => (
-                        h.id.to_string(),
-                        EMPTY_HOLE_LABEL_PX,
-                        (-out.0, -out.1),
-                        RGBColor(90, 90, 90),
-                    ),
-                };
-                let b = place_label(p, dir, r, text_width_px(&text, px), px * 1.2, &taken);
-                taken.push(b);
-                let style = TextStyle::from(font(px))
-                    .color(&color)
-                    .pos(Pos::new(HPos::Center, VPos::Center));
-                let c = (((b.0 + b.2) / 2.0) as i32, ((b.1 + b.3) / 2.0) as i32);
-                root.draw(&Text::new(text, c, style)).map_err(err(title))?;
-            }
+            plane_panel(&root, &area, upper, &on_plane, &scale).map_err(err(title))?;
         }
         root.present().map_err(err(title))?;
     }
     Ok(svg)
 }
 
+// NOTE: panels stacked, not side by side, so each ring is ~250 px across at 720 px
+// width with room for horizontal labels left and right of it.
+const MAP_TITLE_H: u32 = 34;
+const MAP_PANEL_H: u32 = 400;
+const MAP_PANEL_TITLE_H: u32 = 26;
+const MAP_X_AREA: u32 = 44;
+const MAP_Y_AREA: u32 = 60;
+
+/// What every panel of one map is drawn to: the ring's largest radius (m) and the
+/// largest installed mass (kg).
+struct MapScale {
+    r_max_m: f64,
+    m_max_kg: f64,
+}
+
+type MapChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// One plane's panel: its title, the clock convention beside it, the holes to scale
+/// with their markers, then the labels (on `root`, whose pixels the boxes are in).
+fn plane_panel<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    area: &DrawingArea<DB, Shift>,
+    upper: bool,
+    on_plane: &[&MapHole],
+    scale: &MapScale,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let name = if upper {
+        "upper plane (+z), seen from +z"
+    } else {
+        "lower plane (−z), seen from +z — from below it is mirrored"
+    };
+    let (head, body) = area.split_vertically(MAP_PANEL_TITLE_H);
+    let panel_style = TextStyle::from(font(PANEL_TITLE_PX)).pos(Pos::new(HPos::Center, VPos::Center));
+    head.draw(&Text::new(
+        name,
+        (WIDTH_PX as i32 / 2, MAP_PANEL_TITLE_H as i32 / 2),
+        panel_style,
+    ))?;
+    // NOTE: to scale around the holes: the ring with a 90 % margin for labels on both
+    // axes, in a square plot (its width chosen so x and y pixels match); the convention
+    // is written beside it.
+    let square = MAP_PANEL_H - MAP_PANEL_TITLE_H - MAP_X_AREA + MAP_Y_AREA;
+    let (body, side) = body.split_horizontally(square);
+    clock_notes(&side, upper)?;
+    let r_mm = scale.r_max_m * 1e3 * 1.9;
+    let mut chart = ChartBuilder::on(&body)
+        .margin(10)
+        .x_label_area_size(MAP_X_AREA)
+        .y_label_area_size(MAP_Y_AREA)
+        .build_cartesian_2d(-r_mm..r_mm, -r_mm..r_mm)?;
+    chart
+        .configure_mesh()
+        .x_desc("x_G (mm)")
+        .y_desc("y_G (mm)")
+        .label_style(font(TICK_PX))
+        .axis_desc_style(font(AXIS_PX))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    clock_marks(&mut chart, scale.r_max_m * 1e3)?;
+    // Markers first, then labels, so no label is hidden under a circle.
+    let marks = hole_markers(&mut chart, on_plane, scale.m_max_kg)?;
+    hole_labels(root, on_plane, &marks)
+}
+
+/// The clock convention in words, beside a panel; the lower plane adds how it looks
+/// from below.
+fn clock_notes<DB: DrawingBackend>(
+    side: &DrawingArea<DB, Shift>,
+    upper: bool,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut lines = vec!["clock angle:", "0° = +x_G (arrow)", "counter-clockwise (arc)"];
+    if upper {
+        lines.push("as seen from +z");
+    } else {
+        lines.extend([
+            "as seen from +z;",
+            "from below (−z) this plane",
+            "is mirrored: clockwise",
+        ]);
+    }
+    let style = TextStyle::from(font(AXIS_PX)).pos(Pos::new(HPos::Left, VPos::Center));
+    for (k, l) in lines.iter().enumerate() {
+        side.draw(&Text::new(l.to_string(), (40, 40 + 22 * k as i32), style.clone()))?;
+    }
+    Ok(())
+}
+
+/// A hole's marker on the map: its centre and radius in pixels.
+struct Marker {
+    centre_px: (f64, f64),
+    r_px: f64,
+}
+
+/// Every hole's ring, and a filled disc of area ∝ mass where a weight is installed.
+fn hole_markers<DB: DrawingBackend>(
+    chart: &mut MapChart<'_, DB>,
+    on_plane: &[&MapHole],
+    m_max_kg: f64,
+) -> Result<Vec<Marker>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut marks = Vec::with_capacity(on_plane.len());
+    for h in on_plane {
+        let p = (h.xy_m.0 * 1e3, h.xy_m.1 * 1e3);
+        chart.draw_series(std::iter::once(Circle::new(p, 4, BLACK.mix(0.5).stroke_width(1))))?;
+        // NOTE: marker area ∝ mass, so the eye reads mass, not radius.
+        let r = if h.mass_kg > 0.0 {
+            4.0 + 12.0 * (h.mass_kg / m_max_kg).sqrt()
+        } else {
+            4.0
+        };
+        if h.mass_kg > 0.0 {
+            chart.draw_series(std::iter::once(Circle::new(p, r as i32, PALETTE[1].mix(0.7).filled())))?;
+        }
+        let (px, py) = chart.backend_coord(&p);
+        marks.push(Marker {
+            centre_px: (px as f64, py as f64),
+            r_px: r,
+        });
+    }
+    Ok(marks)
+}
+
+/// Labels beside the markers, none over a marker or an earlier label: a weight's
+/// hole and part outward, an empty hole's id inward.
+fn hole_labels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    on_plane: &[&MapHole],
+    marks: &[Marker],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut taken: Vec<PxBox> = marks
+        .iter()
+        .map(|m| {
+            let ((x, y), r) = (m.centre_px, m.r_px);
+            (x - r, y - r, x + r, y + r)
+        })
+        .collect();
+    for (h, m) in on_plane.iter().zip(marks) {
+        let (p, r) = (m.centre_px, m.r_px);
+        let len = h.xy_m.0.hypot(h.xy_m.1);
+        // Outward in pixel space (y grows downwards); a hole at the centre labels to the right.
+        let out = if len > 0.0 {
+            (h.xy_m.0 / len, -h.xy_m.1 / len)
+        } else {
+            (1.0, 0.0)
+        };
+        let (text, px, dir, color) = match h.part {
+            Some(part) if h.mass_kg > 0.0 => (format!("{} {part}", h.id), HOLE_LABEL_PX, out, BLACK),
+            _ => (
+                h.id.to_string(),
+                EMPTY_HOLE_LABEL_PX,
+                (-out.0, -out.1),
+                RGBColor(90, 90, 90),
+            ),
+        };
+        let b = place_label(p, dir, r, text_width_px(&text, px), px * 1.2, &taken);
+        taken.push(b);
+        let style = TextStyle::from(font(px))
+            .color(&color)
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        let c = (((b.0 + b.2) / 2.0) as i32, ((b.1 + b.3) / 2.0) as i32);
+        root.draw(&Text::new(text, c, style))?;
+    }
+    Ok(())
+}
+
 /// The clock convention drawn inside a hole ring of radius `r_mm`: an arrow along +x
 /// labelled 0°, and an arc with an arrowhead for the sense (counter-clockwise seen
 /// from +z, [`crate::balance::sheet::CLOCK_CONVENTION`]).
 pub(super) fn clock_marks<DB: DrawingBackend>(
-    chart: &mut ChartContext<
-        '_,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut MapChart<'_, DB>,
     r_mm: f64,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     // NOTE: inside half the ring radius: the empty holes' labels sit just inside the
