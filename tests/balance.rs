@@ -403,7 +403,7 @@ fn a_heavy_imbalance_bound_carries_the_budget() {
 /// start above it: nothing left open can beat the best on the linearised objective
 /// (proven gap 0), and the warning says so rather than "proven within 0 …, not proven
 /// best", without claiming the exact ranking, which a stopped search has not
-/// re-evaluated. (For K = 1 the search completes within the million: 378 754 nodes.)
+/// re-evaluated. (For K = 1 the search completes within the million.)
 #[test]
 #[ignore = "a slow proof on a large layout: `cargo test -- --ignored` runs it"]
 fn the_80_hole_layout_proves_its_best_before_its_ranking() {

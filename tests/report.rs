@@ -559,8 +559,8 @@ fn report_never_overwrites_its_installed_input() {
 
 /// `report AFTER --installed I --verify-before BEFORE` into `dir`: the shipped pair, with
 /// the example's payload capped at 20 000 search nodes (the verification is under test;
-/// for the mirror case the exact search beside the trim runs into its limit, a fifth of
-/// the default 25 million nodes: about 6.6 s).
+/// for the mirror case the exact search beside the trim would otherwise run to its node
+/// limit).
 fn report_with_verification(after: &str, dir: &Path, extra: &[&str]) -> crate::util::Run {
     let session = format!("data/example/{after}-session.toml");
     let f = crate::util::Fixture::example();

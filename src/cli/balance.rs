@@ -2,13 +2,13 @@
 
 use super::Outcome;
 use super::measure::load_and_measure_full;
-use super::output::{print_json, render, row_with_verdict, sig, table};
+use super::output::{print_json, render};
 use spinbal::balance::hardware::Hardware;
 use spinbal::balance::installed::{Record, read_record};
-use spinbal::balance::sheet::ActionKind;
 use spinbal::check::view::outcome_view;
 use spinbal::check::workflow::{self, Options};
 use spinbal::report::plot::{Series, histogram_svg, hole_map_svg};
+use spinbal::report::sections::design;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -180,88 +180,22 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     Ok(super::lab::after_record(lab, outcome))
 }
 
-/// A trim's bench actions, per candidate, before the resulting configurations.
-fn print_actions(hw: &Hardware, o: &workflow::Outcome) {
-    let mut t = table(&["rank", "actions at the bench (from the installed weights)"]);
-    for c in &o.candidates {
-        let a: Vec<String> = c
-            .actions
-            .iter()
-            .map(|a| {
-                let part = |p: Option<usize>| p.map_or("", |p| hw.parts[p].id.as_str());
-                match a.kind {
-                    ActionKind::Remove => format!("remove {} from {}", part(a.from_part), hw.holes[a.hole].id),
-                    ActionKind::Add => format!("add {} in {}", part(a.part), hw.holes[a.hole].id),
-                    ActionKind::Replace => format!(
-                        "replace {} by {} in {}",
-                        part(a.from_part),
-                        part(a.part),
-                        hw.holes[a.hole].id
-                    ),
-                }
-            })
-            .collect();
-        t.add_row(vec![
-            c.rank.to_string(),
-            if a.is_empty() {
-                "none: keep what is installed".into()
-            } else {
-                a.join("; ")
-            },
-        ]);
-    }
-    outln!("{t}");
-}
-
 /// Terminal tables of a balance outcome.
 pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats::Level) {
     for line in o.design_summary() {
         outln!("{line}");
     }
     if o.trimming {
-        print_actions(hw, o);
+        outln!("{}", render(&design::actions_table(hw, o)));
     }
-    outln!(
-        "{}",
-        render(&spinbal::report::sections::design::candidates_table(hw, o, level))
-    );
+    outln!("{}", render(&design::candidates_table(hw, o, level)));
     outln!("{}", spinbal::check::workflow::RANKING_RULE);
     for cand in o.candidates.iter().filter(|c| !c.passes()) {
         let why: Vec<String> = cand.verdict.failures().map(|r| r.label.clone()).collect();
         outln!("rank {} fails: {}", cand.rank, why.join("; "));
     }
     print_front(hw, o);
-    let mut t = table(&[
-        "study",
-        "κ mean (deg)",
-        "κ p95 (deg)",
-        &format!("κ {} (deg)", level.label()),
-        &format!("β {} (deg)", level.label()),
-        "pass",
-    ]);
-    for (name, s, p) in [
-        ("unbalanced", &o.unbalanced.stats, o.unbalanced.verdict.passes),
-        ("floor (perfect correction)", &o.floor.stats, o.floor.verdict.passes),
-    ]
-    .into_iter()
-    .chain(
-        o.candidates
-            .iter()
-            .take(1)
-            .map(|c| ("recommended (rank 1)", &c.stats, c.passes())),
-    ) {
-        t.add_row(row_with_verdict(
-            vec![
-                name.to_string(),
-                sig(s.coning_deg.mean, 3),
-                sig(s.coning_deg.p95, 3),
-                sig(s.coning_deg.at(level), 3),
-                sig(s.b_field_deg.at(level), 3),
-            ],
-            p,
-        ));
-    }
-    outln!("{t}");
+    outln!("{}", render(&design::studies_table(o, level)));
     for (name, v) in [("unbalanced", &o.unbalanced.verdict), ("floor", &o.floor.verdict)] {
         let why: Vec<String> = v
             .failures()
@@ -284,13 +218,9 @@ pub fn print_tables(hw: &Hardware, o: &workflow::Outcome, level: spinbal::stats:
 
 /// The weights-versus-residual front: the best configuration per number of weights.
 fn print_front(hw: &Hardware, o: &workflow::Outcome) {
-    use spinbal::report::sections::design::{FRONT_HEADER, front_rows};
     if o.front.is_empty() {
         return;
     }
-    let mut t = table(&FRONT_HEADER);
-    for r in front_rows(hw, o) {
-        t.add_row(r);
-    }
+    let t = render(&design::front_table(hw, o));
     println!("weights versus residual (best configuration per number of weights):\n{t}");
 }

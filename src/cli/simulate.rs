@@ -1,11 +1,11 @@
 //! `spinbal simulate`: one Monte Carlo coning study from a scenario file.
 
 use super::Outcome;
-use super::output::{print_json_sorted, progress, row_with_verdict, sig, table};
+use super::output::{print_json_sorted, progress, render};
 use spinbal::check::{SimulationView, StudyRun};
 use spinbal::montecarlo::{Scenario, Study, StudyStats};
 use spinbal::report::plot::{Series, histogram_svg, trace_svg};
-use spinbal::stats::Summary;
+use spinbal::report::sections::evidence::stats_table;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -66,27 +66,6 @@ impl Args {
         &self.scenario
     }
 }
-
-/// Statistics rows for a terminal table.
-pub fn stats_rows(t: &mut comfy_table::Table, name: &str, s: &Summary, req: f64, at: f64) {
-    let mut cells = vec![name.to_string()];
-    cells.extend(spinbal::format::summary_cells(s));
-    cells.push(sig(req, 3));
-    t.add_row(row_with_verdict(cells, at <= req));
-}
-
-/// The header matching [`stats_rows`].
-pub const STATS_HEADER: [&str; 9] = [
-    "angle (deg)",
-    "mean",
-    "std",
-    "p95 [95 % CI]",
-    "p99.7 [95 % CI]",
-    "p95 log-normal",
-    "p99.7 log-normal",
-    "requirement",
-    "pass",
-];
 
 /// Refuses outputs that would replace the scenario or each other.
 fn guard_outputs(args: &Args) -> anyhow::Result<()> {
@@ -199,22 +178,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             study.steps_per_run(),
             req.level.label()
         );
-        let mut t = table(&STATS_HEADER);
-        stats_rows(
-            &mut t,
-            "coning κ_max",
-            &stats.coning_deg,
-            req.coning_deg,
-            stats.coning_deg.at(req.level),
-        );
-        stats_rows(
-            &mut t,
-            "B-field β_max",
-            &stats.b_field_deg,
-            req.b_field_deg,
-            stats.b_field_deg.at(req.level),
-        );
-        outln!("{t}");
+        let rows = [
+            ("coning κ_max", stats.coning_deg.clone(), req.coning_deg),
+            ("B-field β_max", stats.b_field_deg.clone(), req.b_field_deg),
+        ];
+        outln!("{}", render(&stats_table("angle (deg)", &rows, req.level)));
         let steps = (runs * study.steps_per_run()) as f64;
         outln!(
             "verdict: {} at {} — {:.3} s wall, {:.1}e6 run-steps/s",

@@ -230,6 +230,74 @@ fn front_figure(o: &Outcome) -> Result<Option<Block>, ReportError> {
     }))
 }
 
+/// A trim's bench actions per candidate (from the installed weights), before the
+/// configurations they lead to.
+pub fn actions_table(hw: &Hardware, o: &Outcome) -> Table {
+    use crate::balance::sheet::ActionKind;
+    let mut t = Table::new(&["rank", "actions at the bench (from the installed weights)"]);
+    let part = |p: Option<usize>| p.map_or("", |p| hw.parts[p].id.as_str());
+    for c in &o.candidates {
+        let a: Vec<String> = c
+            .actions
+            .iter()
+            .map(|a| match a.kind {
+                ActionKind::Remove => format!("remove {} from {}", part(a.from_part), hw.holes[a.hole].id),
+                ActionKind::Add => format!("add {} in {}", part(a.part), hw.holes[a.hole].id),
+                ActionKind::Replace => format!(
+                    "replace {} by {} in {}",
+                    part(a.from_part),
+                    part(a.part),
+                    hw.holes[a.hole].id
+                ),
+            })
+            .collect();
+        t.row(vec![
+            c.rank.to_string(),
+            if a.is_empty() {
+                "none: keep what is installed".into()
+            } else {
+                a.join("; ")
+            },
+        ]);
+    }
+    t
+}
+
+/// The studies at a glance: unbalanced, the floor and rank 1, with κ's mean, p95 and
+/// value at `level`, β's at `level`, and each study's verdict.
+pub fn studies_table(o: &Outcome, level: crate::stats::Level) -> Table {
+    let mut t = Table::new(&[
+        "study",
+        "κ mean (deg)",
+        "κ p95 (deg)",
+        &format!("κ {} (deg)", level.label()),
+        &format!("β {} (deg)", level.label()),
+        "pass",
+    ]);
+    let studies = [
+        ("unbalanced", &o.unbalanced.stats, o.unbalanced.verdict.passes),
+        ("floor (perfect correction)", &o.floor.stats, o.floor.verdict.passes),
+    ]
+    .into_iter()
+    .chain(
+        o.candidates
+            .iter()
+            .take(1)
+            .map(|c| ("recommended (rank 1)", &c.stats, c.passes())),
+    );
+    for (name, s, passes) in studies {
+        t.row(vec![
+            name.to_string(),
+            sig(s.coning_deg.mean, 3),
+            sig(s.coning_deg.p95, 3),
+            sig(s.coning_deg.at(level), 3),
+            sig(s.b_field_deg.at(level), 3),
+            pass_fail(passes),
+        ]);
+    }
+    t
+}
+
 /// A configuration's weights as "hole: part, …" (terminal and report).
 pub fn weights_text(hw: &Hardware, weights: &[(usize, usize)]) -> String {
     let w: Vec<String> = weights
@@ -239,7 +307,8 @@ pub fn weights_text(hw: &Hardware, weights: &[(usize, usize)]) -> String {
     w.join(", ")
 }
 
-fn front_table(hw: &Hardware, o: &Outcome) -> Table {
+/// The weights-versus-residual front, a row per weight count (terminal and report).
+pub fn front_table(hw: &Hardware, o: &Outcome) -> Table {
     let mut t = Table::new(&FRONT_HEADER);
     for r in front_rows(hw, o) {
         t.row(r);

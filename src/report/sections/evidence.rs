@@ -55,6 +55,7 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
         };
         let limit = if k == 0 { req.coning_deg } else { req.b_field_deg };
         stats_table(
+            "study",
             &[
                 ("unbalanced", pick(&o.unbalanced.stats), limit),
                 ("floor (perfect correction)", pick(&o.floor.stats), limit),
@@ -153,9 +154,12 @@ fn paired_blocks(f: &crate::check::study::FloorComparison) -> Vec<Block> {
     blocks
 }
 
-fn stats_table(rows: &[(&str, Summary, f64)], level: Level) -> Table {
+/// Monte Carlo statistics of one angle, a row per study (report) or per angle
+/// (`simulate`): mean, std, the percentiles with their intervals and log-normal fits,
+/// the mean's interval, and the requirement at `level` with its verdict.
+pub fn stats_table(first_header: &str, rows: &[(&str, Summary, f64)], level: Level) -> Table {
     let mut t = Table::new(&[
-        "study",
+        first_header,
         "mean (deg)",
         "std (deg)",
         "95 % (empirical) [95 % CI]",

@@ -2,7 +2,7 @@
 //! results (`docs/engineer-guide.md` §3 describes what each shows).
 
 pub mod design;
-mod evidence;
+pub mod evidence;
 mod holes;
 mod measurement;
 pub(crate) mod provenance;
