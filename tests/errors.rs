@@ -242,7 +242,32 @@ fn files_empty_missing_directory_header() {
         "periods.csv",
         &f.read("periods.csv").replacen("Ixx,1,1.6238", "Ixx,1,1.6238,extra", 1),
     );
-    assert_bad_input(&measure(&f), &["periods.csv:52:", "row has 4 fields, the header has 3"]);
+    let r = measure(&f);
+    assert_bad_input(&r, &["periods.csv:52:", "row has 4 fields, the header has 3"]);
+    assert!(!r.stderr.contains("decimal comma"), "{}", r.stderr);
+}
+
+/// A period typed with a decimal comma and not quoted splits into two fields: the error
+/// says so and how to write it; a quoted one is refused as a number, not as a row.
+#[test]
+fn a_decimal_comma_is_named() {
+    let f = Fixture::example();
+    let before = f.read("periods.csv").replacen("Ixx,1,1.6238", "Ixx,1,1,6238", 1);
+    f.write("periods.csv", &before);
+    let r = measure(&f);
+    assert_bad_input(
+        &r,
+        &[
+            "periods.csv:52:",
+            "row has 4 fields, the header has 3",
+            "decimal comma (3,05), write it with a point (3.05)",
+        ],
+    );
+    assert_eq!(f.read("periods.csv"), before, "the input is unchanged");
+    let f = Fixture::example();
+    f.write("holes.csv", &f.read("holes.csv").replacen("0.0", "0,0", 1));
+    let r = f.run("balance", &["--runs", "10"]);
+    assert!(r.stderr.contains("decimal comma"), "{}", r.stderr);
 }
 
 #[test]

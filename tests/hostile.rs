@@ -1501,6 +1501,12 @@ fn every_json_error_locates_itself() {
         (vec!["lab".into(), "frob".into()], "", Some("frob")),
         (vec!["measure".into()], "", Some("<SESSION>")),
         (vec!["balance".into(), p("session.toml")], "", Some("--payload")),
+        // A negative count is the flag's invalid value, not an unknown argument `-1`.
+        (
+            vec!["measure".into(), p("session.toml"), "--mc-draws".into(), "-1".into()],
+            "",
+            Some("--mc-draws"),
+        ),
         (
             vec![
                 "report".into(),

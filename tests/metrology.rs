@@ -240,7 +240,10 @@ fn absurd_tolerances_are_refused_naming_the_key_and_the_limit() {
             "payload.toml",
             "[requirements]",
             "[check]\nhole_position_u_m = 1e18\n\n[requirements]",
-            &["hole_position_u_m", "the unit is metres"],
+            &[
+                "payload.toml: key `check.hole_position_u_m` = 1e18",
+                "the unit is metres",
+            ],
         ),
     ];
     for (file, from, to, fragments) in cases {

@@ -333,7 +333,7 @@ impl Hardware {
         let holes_path = dir.join(&f.payload.holes);
         let weights_path = dir.join(&f.payload.weights);
         let parts = read_parts(&weights_path)?;
-        let holes = read_holes(&holes_path, f.check.hole_position_u_m, &parts)?;
+        let holes = read_holes(&holes_path, (path, f.check.hole_position_u_m), &parts)?;
         Ok(Self {
             path: path.to_path_buf(),
             holes_path,
@@ -517,7 +517,8 @@ fn read_parts(path: &Path) -> Result<Vec<Part>, HardwareError> {
     Ok(out)
 }
 
-fn read_holes(path: &Path, default_u: f64, parts: &[Part]) -> Result<Vec<Hole>, HardwareError> {
+/// `default_u` is `[check] hole_position_u_m` and the payload file it is in.
+fn read_holes(path: &Path, default_u: (&Path, f64), parts: &[Part]) -> Result<Vec<Hole>, HardwareError> {
     let (h, rows) = read_rows(path)?;
     let (ci, cx, cy, cz, cmax) = (
         col(&h, "hole", path)?,
@@ -628,35 +629,52 @@ fn hole_position_g_m(path: &Path, line: u64, id: &str, xyz: [&str; 3]) -> Result
     Ok(Vector3::from(v))
 }
 
-/// A hole's position u (m): its `position_u_m` cell, or `[check] hole_position_u_m`;
-/// at most [`max_position_u_m`], where the linear propagation of positions holds.
+/// A hole's position u (m): its `position_u_m` cell, or `[check] hole_position_u_m` of
+/// the payload file; at most [`max_position_u_m`], where the linear propagation of
+/// positions holds. A default above it is the payload's error, named by its key.
 fn hole_position_u_m(
     path: &Path,
     line: u64,
     id: &str,
     position_g_m: &Vector3<f64>,
     typed: Option<&str>,
-    default_u: f64,
+    default_u: (&Path, f64),
 ) -> Result<f64, HardwareError> {
-    let (position_u_m, from) = match typed {
-        Some(v) => (num(path, line, "position_u_m", v, false)?, "position_u_m"),
-        None => (default_u, "[check] hole_position_u_m"),
+    let position_u_m = match typed {
+        Some(v) => num(path, line, "position_u_m", v, false)?,
+        None => default_u.1,
     };
     let limit = max_position_u_m(position_g_m);
-    if position_u_m > limit {
-        return Err(SessionError::Csv {
+    if position_u_m <= limit {
+        return Ok(position_u_m);
+    }
+    let why = |from: &str| {
+        format!(
+            "{from} is above {} m, {:.0} % of the {:.1} mm distance of hole \"{id}\" from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
+            crate::format::value_text(limit),
+            MAX_POSITION_U_REL * 100.0,
+            position_g_m.norm() * 1e3
+        )
+    };
+    Err(match typed {
+        Some(_) => SessionError::Csv {
             path: path.to_path_buf(),
             line,
             message: format!(
-                "hole \"{id}\": {from} = {} m is above {} m, {:.0} % of the hole's {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
-                crate::format::value_text(position_u_m),
-                crate::format::value_text(limit),
-                MAX_POSITION_U_REL * 100.0,
-                position_g_m.norm() * 1e3
+                "hole \"{id}\": {}",
+                why(&format!("position_u_m = {} m", crate::format::value_text(position_u_m)))
             ),
-        });
-    }
-    Ok(position_u_m)
+        },
+        None => SessionError::Key {
+            path: default_u.0.to_path_buf(),
+            key: "check.hole_position_u_m".into(),
+            value: crate::format::value_text(position_u_m),
+            problem: why(&format!(
+                "the default for the holes of {} without `position_u_m`",
+                path.display()
+            )),
+        },
+    })
 }
 
 #[cfg(test)]

@@ -441,7 +441,7 @@ fn read_csv(text: &str, column: Option<&str>) -> Result<FileEvents, FileProblem>
     for rec in rdr.records() {
         let rec = rec.map_err(|e| FileProblem {
             line: line_of(e.position()),
-            message: crate::io::csv_record_message(&e),
+            message: crate::io::csv_record_message(&e, text),
         })?;
         let line = line_of(rec.position());
         let t_s = seconds(&rec[ct]).map_err(|message| FileProblem { line, message })?;

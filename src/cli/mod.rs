@@ -135,7 +135,7 @@ fn report_error(message: &str, location: spinbal::error::Location) -> ExitCode {
 
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match parse_command_line() {
         Ok(c) => c,
         Err(e) => return refused_command_line(&e),
     };
@@ -178,6 +178,25 @@ pub fn main() -> ExitCode {
             report_error(&format!("{e:#}"), location)
         }
     }
+}
+
+/// The command line as [`Cli`]. A value that reads as a negative number (`--mc-draws
+/// -1`) is taken as the flag's value, so its own check refuses it by the flag's name,
+/// rather than clap calling it an unknown argument `-1`.
+fn parse_command_line() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    fn negative_values(cmd: clap::Command) -> clap::Command {
+        cmd.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .mut_subcommands(negative_values)
+    }
+    let matches = negative_values(Cli::command()).try_get_matches()?;
+    Cli::from_arg_matches(&matches)
 }
 
 /// What clap refused: help and version printed as asked (exit 0, or 2 for help on a

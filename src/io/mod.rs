@@ -288,14 +288,60 @@ mod set;
 pub use set::{SET_MANIFEST, add_to_set, check_output_dir, write_set_atomic};
 
 /// A csv reader's record error in words: a row whose field count differs from the
-/// header's says both counts (every CSV reader of the tool uses this).
-pub fn csv_record_message(e: &csv::Error) -> String {
+/// header's says both counts (every CSV reader of the tool uses this). `text` is the
+/// file as read: a row with more fields than the header, where joining pairs of integer
+/// fields at a decimal point gives the header's count, gets the decimal-comma hint (a
+/// spreadsheet in a German or French locale writes 3,05 for 3.05).
+pub fn csv_record_message(e: &csv::Error, text: &str) -> String {
     match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-            format!("row has {len} fields, the header has {expected_len}")
+        csv::ErrorKind::UnequalLengths { expected_len, len, pos } => {
+            let mut m = format!("row has {len} fields, the header has {expected_len}");
+            let row = pos.as_ref().map_or("", |p| record_text(text, p.byte() as usize));
+            if *len > *expected_len && decimal_comma_pairs(row) >= (len - expected_len) as usize {
+                m.push_str(
+                    ": if a number is written with a decimal comma (3,05), write it with a point (3.05) or export the sheet with `.` as the decimal separator",
+                );
+            }
+            m
         }
         _ => e.to_string(),
     }
+}
+
+/// The text of the record the csv reader starts at `byte`: its first line that is not
+/// blank or a `#` comment, without the line break.
+fn record_text(text: &str, byte: usize) -> &str {
+    let mut rest = text.get(byte.min(text.len())..).unwrap_or("");
+    loop {
+        let (line, after) = rest.split_once('\n').unwrap_or((rest, ""));
+        let line = line.trim_end_matches('\r');
+        let skip = line.starts_with('#') || line.trim().is_empty();
+        if !skip || after.is_empty() {
+            return line;
+        }
+        rest = after;
+    }
+}
+
+/// How many disjoint pairs of neighbouring fields of an unquoted row read as one number
+/// split at its decimal comma: an integer part (digits, optionally signed), then digits.
+fn decimal_comma_pairs(row: &str) -> usize {
+    if row.contains('"') {
+        return 0;
+    }
+    let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+    let digits = |f: &str| !f.is_empty() && f.bytes().all(|c| c.is_ascii_digit());
+    let integer = |f: &str| digits(f.strip_prefix(['-', '+']).unwrap_or(f));
+    let (mut pairs, mut i) = (0, 0);
+    while i + 1 < fields.len() {
+        if integer(fields[i]) && digits(fields[i + 1]) {
+            pairs += 1;
+            i += 2;
+        } else {
+            i += 1;
+        }
+    }
+    pairs
 }
 
 /// For serde's "unknown field `x`, expected one of `a`, `b`, …": the known key nearest

@@ -382,7 +382,7 @@ fn read_rows(body: &str, cols: Columns, path: &Path) -> Result<Vec<LogRow>, LogE
         let rec = rec.map_err(|e| LogError::Csv {
             path: path.to_path_buf(),
             line: csv_text.position_line(e.position()),
-            message: crate::io::csv_record_message(&e),
+            message: crate::io::csv_record_message(&e, &csv_text.text),
         })?;
         rows.push(log_row(&rec, csv_text.position_line(rec.position()), cols, path)?);
     }

@@ -353,7 +353,7 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
         let rec = rec.map_err(|e| SessionError::Csv {
             path: path.to_path_buf(),
             line: line_at(e.position()),
-            message: crate::io::csv_record_message(&e),
+            message: crate::io::csv_record_message(&e, &csv_text.text),
         })?;
         rows.push((line_at(rec.position()), rec.iter().map(|s| s.to_string()).collect()));
     }
