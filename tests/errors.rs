@@ -260,14 +260,24 @@ fn a_decimal_comma_is_named() {
         &[
             "periods.csv:52:",
             "row has 4 fields, the header has 3",
-            "decimal comma (3,05), write it with a point (3.05)",
+            "decimal comma (3,05), write them with a point (3.05)",
         ],
     );
     assert_eq!(f.read("periods.csv"), before, "the input is unchanged");
     let f = Fixture::example();
-    f.write("holes.csv", &f.read("holes.csv").replacen("0.0", "0,0", 1));
+    let row = "U01,1,upper,0.085000,0.000000,0.035000,0.0100";
+    f.replace("holes.csv", row, &row.replace('.', ","));
     let r = f.run("balance", &["--runs", "10"]);
-    assert!(r.stderr.contains("decimal comma"), "{}", r.stderr);
+    assert_bad_input(
+        &r,
+        &["holes.csv:2:", "row has 11 fields, the header has 7", "decimal comma"],
+    );
+    // A row with points elsewhere has another cause: no hint.
+    let f = Fixture::example();
+    f.replace("holes.csv", row, &format!("{row},spare"));
+    let r = f.run("balance", &["--runs", "10"]);
+    assert_bad_input(&r, &["holes.csv:2:", "row has 8 fields, the header has 7"]);
+    assert!(!r.stderr.contains("decimal comma"), "{}", r.stderr);
 }
 
 #[test]

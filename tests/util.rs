@@ -175,8 +175,8 @@ impl Fixture {
     /// (`max_table_mb = 1`): for tests of what surrounds the search (a verdict, a
     /// warning, a file), not of its proof, which would otherwise spend seconds proving
     /// the optimum on every run.
-    /// NOTE: the example's three-weight table (42 MB) takes 0.5 CPU s to build, most of
-    /// a capped run; its two-weight table takes milliseconds.
+    /// NOTE: `max_table_mb = 1` leaves the example's three-weight table out: building it
+    /// would be most of a capped run (docs/performance.md, "Compact tail tables").
     pub fn cap_search(&self, max_nodes: u64) {
         self.check("payload.toml", &format!("max_nodes = {max_nodes}\nmax_table_mb = 1"));
     }

@@ -43,8 +43,9 @@ fn com_far_off_axis_fails_everywhere_alike() {
     let f = Fixture::example();
     f.replace("session.toml", "value_m = [0.000269,", "value_m = [0.005,");
     f.replace("payload.toml", "min_inertia_ratio = 1.25", "min_inertia_ratio = 1.1");
-    // NOTE: proving this case's optimum takes ~17 s per run (docs/performance.md); the
-    // verdicts under test do not depend on the proof, only on what is judged.
+    // NOTE: capped: proving this case's optimum takes seconds per run ("The budget in
+    // the bound", docs/performance.md); the verdicts under test do not depend on the
+    // proof, only on what is judged.
     f.cap_search(200_000);
     let (bc, bp, rc, rp, failing) = both(&f, &[]);
     assert!(!bp && !rp, "no PASS with the CoM residual beyond tolerance");

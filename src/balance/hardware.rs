@@ -537,6 +537,8 @@ fn read_holes(path: &Path, default_u: (&Path, f64), parts: &[Part]) -> Result<Ve
     );
     let mut out: Vec<Hole> = Vec::new();
     let mut seen = std::collections::HashSet::new();
+    // The holes whose position u is the payload's default.
+    let mut defaulted = Vec::new();
     for (line, r) in rows {
         let id = r[ci].to_string();
         if id.is_empty() {
@@ -566,7 +568,13 @@ fn read_holes(path: &Path, default_u: (&Path, f64), parts: &[Part]) -> Result<Ve
         }
         let position_g_m = hole_position_g_m(path, line, &id, [&r[cx], &r[cy], &r[cz]])?;
         let typed_u = cpu.map(|c| r[c].as_str()).filter(|v| !v.is_empty());
-        let position_u_m = hole_position_u_m(path, line, &id, &position_g_m, typed_u, default_u)?;
+        let position_u_m = match typed_u {
+            Some(v) => typed_position_u_m(path, line, &id, &position_g_m, v)?,
+            None => {
+                defaulted.push(out.len());
+                default_u.1
+            }
+        };
         let max_mass_kg = hole_mass_limit(path, line, &id, num(path, line, "max_mass_kg", &r[cmax], false)?)?;
         out.push(Hole {
             id,
@@ -594,6 +602,7 @@ fn read_holes(path: &Path, default_u: (&Path, f64), parts: &[Part]) -> Result<Ve
             message: "the hole geometry lists no hole".into(),
         });
     }
+    check_default_position_u(path, default_u, &out, &defaulted)?;
     Ok(out)
 }
 
@@ -629,52 +638,66 @@ fn hole_position_g_m(path: &Path, line: u64, id: &str, xyz: [&str; 3]) -> Result
     Ok(Vector3::from(v))
 }
 
-/// A hole's position u (m): its `position_u_m` cell, or `[check] hole_position_u_m` of
-/// the payload file; at most [`max_position_u_m`], where the linear propagation of
-/// positions holds. A default above it is the payload's error, named by its key.
-fn hole_position_u_m(
+/// Why a hole's position u is too large: above 5 % of its distance from the origin,
+/// where the linear propagation of hole positions no longer holds.
+fn position_u_problem(hole: &str, position_g_m: &Vector3<f64>) -> String {
+    format!(
+        "is above {} m, {:.0} % of hole \"{hole}\"'s {:.1} mm distance from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
+        crate::format::sig(max_position_u_m(position_g_m), 3),
+        MAX_POSITION_U_REL * 100.0,
+        position_g_m.norm() * 1e3
+    )
+}
+
+/// A hole's own `position_u_m` cell (m), at most [`max_position_u_m`].
+fn typed_position_u_m(
     path: &Path,
     line: u64,
     id: &str,
     position_g_m: &Vector3<f64>,
-    typed: Option<&str>,
-    default_u: (&Path, f64),
+    typed: &str,
 ) -> Result<f64, HardwareError> {
-    let position_u_m = match typed {
-        Some(v) => num(path, line, "position_u_m", v, false)?,
-        None => default_u.1,
-    };
-    let limit = max_position_u_m(position_g_m);
-    if position_u_m <= limit {
-        return Ok(position_u_m);
+    let u = num(path, line, "position_u_m", typed, false)?;
+    if u <= max_position_u_m(position_g_m) {
+        return Ok(u);
     }
-    let why = |from: &str| {
-        format!(
-            "{from} is above {} m, {:.0} % of the {:.1} mm distance of hole \"{id}\" from the origin: the prediction propagates hole positions linearly, which no longer holds there (the unit is metres)",
-            crate::format::value_text(limit),
-            MAX_POSITION_U_REL * 100.0,
-            position_g_m.norm() * 1e3
-        )
-    };
-    Err(match typed {
-        Some(_) => SessionError::Csv {
-            path: path.to_path_buf(),
-            line,
-            message: format!(
-                "hole \"{id}\": {}",
-                why(&format!("position_u_m = {} m", crate::format::value_text(position_u_m)))
-            ),
-        },
-        None => SessionError::Key {
+    Err(SessionError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message: format!(
+            "position_u_m = {} m {}",
+            crate::format::value_text(u),
+            position_u_problem(id, position_g_m)
+        ),
+    })
+}
+
+/// `[check] hole_position_u_m` (the payload file's key, `default_u`) against the
+/// holes that use it: refused by its key when above the smallest of their limits,
+/// naming that hole.
+fn check_default_position_u(
+    path: &Path,
+    default_u: (&Path, f64),
+    holes: &[Hole],
+    defaulted: &[usize],
+) -> Result<(), HardwareError> {
+    let nearest = defaulted
+        .iter()
+        .map(|&i| &holes[i])
+        .min_by(|a, b| max_position_u_m(&a.position_g_m).total_cmp(&max_position_u_m(&b.position_g_m)));
+    match nearest {
+        Some(h) if default_u.1 > max_position_u_m(&h.position_g_m) => Err(SessionError::Key {
             path: default_u.0.to_path_buf(),
             key: "check.hole_position_u_m".into(),
-            value: crate::format::value_text(position_u_m),
-            problem: why(&format!(
-                "the default for the holes of {} without `position_u_m`",
-                path.display()
-            )),
-        },
-    })
+            value: crate::format::value_text(default_u.1),
+            problem: format!(
+                "the default for the holes of {} without `position_u_m` {}",
+                path.display(),
+                position_u_problem(&h.id, &h.position_g_m)
+            ),
+        }),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(test)]

@@ -181,8 +181,8 @@ pub fn main() -> ExitCode {
 }
 
 /// The command line as [`Cli`]. A value that reads as a negative number (`--mc-draws
-/// -1`) is taken as the flag's value, so its own check refuses it by the flag's name,
-/// rather than clap calling it an unknown argument `-1`.
+/// -1`) is taken as the flag's value, so it is refused as that flag's invalid value
+/// (key: the flag) rather than as an unknown argument `-1`.
 fn parse_command_line() -> Result<Cli, clap::Error> {
     use clap::{CommandFactory, FromArgMatches};
     fn negative_values(cmd: clap::Command) -> clap::Command {
@@ -195,8 +195,9 @@ fn parse_command_line() -> Result<Cli, clap::Error> {
         })
         .mut_subcommands(negative_values)
     }
-    let matches = negative_values(Cli::command()).try_get_matches()?;
-    Cli::from_arg_matches(&matches)
+    let mut cmd = negative_values(Cli::command());
+    let matches = cmd.try_get_matches_from_mut(std::env::args_os())?;
+    Cli::from_arg_matches(&matches).map_err(|e| e.format(&mut cmd))
 }
 
 /// What clap refused: help and version printed as asked (exit 0, or 2 for help on a
@@ -271,6 +272,7 @@ impl Command {
         }
     }
 
+    /// Runs the subcommand.
     fn run(self) -> anyhow::Result<Outcome> {
         match self {
             Command::Demo(a) => demo::run(a),

@@ -289,9 +289,9 @@ pub use set::{SET_MANIFEST, add_to_set, check_output_dir, write_set_atomic};
 
 /// A csv reader's record error in words: a row whose field count differs from the
 /// header's says both counts (every CSV reader of the tool uses this). `text` is the
-/// file as read: a row with more fields than the header, where joining pairs of integer
-/// fields at a decimal point gives the header's count, gets the decimal-comma hint (a
-/// spreadsheet in a German or French locale writes 3,05 for 3.05).
+/// file as read: a row with more fields than the header, no decimal point in any field,
+/// and enough pairs of neighbouring fields that read as one number split at a comma gets
+/// the decimal-comma hint (a spreadsheet in a German or French locale writes 3,05).
 pub fn csv_record_message(e: &csv::Error, text: &str) -> String {
     match e.kind() {
         csv::ErrorKind::UnequalLengths { expected_len, len, pos } => {
@@ -299,7 +299,7 @@ pub fn csv_record_message(e: &csv::Error, text: &str) -> String {
             let row = pos.as_ref().map_or("", |p| record_text(text, p.byte() as usize));
             if *len > *expected_len && decimal_comma_pairs(row) >= (len - expected_len) as usize {
                 m.push_str(
-                    ": if a number is written with a decimal comma (3,05), write it with a point (3.05) or export the sheet with `.` as the decimal separator",
+                    ": if numbers are written with a decimal comma (3,05), write them with a point (3.05) or export the sheet with `.` as the decimal separator",
                 );
             }
             m
@@ -308,13 +308,18 @@ pub fn csv_record_message(e: &csv::Error, text: &str) -> String {
     }
 }
 
-/// The text of the record the csv reader starts at `byte`: its first line that is not
-/// blank or a `#` comment, without the line break.
+/// The text of the record the csv reader starts at `byte`: its first line (ended by
+/// CRLF, LF or a lone CR) that is not blank or a `#` comment.
 fn record_text(text: &str, byte: usize) -> &str {
     let mut rest = text.get(byte.min(text.len())..).unwrap_or("");
     loop {
-        let (line, after) = rest.split_once('\n').unwrap_or((rest, ""));
-        let line = line.trim_end_matches('\r');
+        let end = rest.find(['\n', '\r']).unwrap_or(rest.len());
+        let line = &rest[..end];
+        let after = &rest[end..];
+        let after = after
+            .strip_prefix("\r\n")
+            .or_else(|| after.strip_prefix(['\n', '\r']))
+            .unwrap_or(after);
         let skip = line.starts_with('#') || line.trim().is_empty();
         if !skip || after.is_empty() {
             return line;
@@ -324,17 +329,22 @@ fn record_text(text: &str, byte: usize) -> &str {
 }
 
 /// How many disjoint pairs of neighbouring fields of an unquoted row read as one number
-/// split at its decimal comma: an integer part (digits, optionally signed), then digits.
+/// split at its decimal comma (an integer part, then digits with an optional exponent:
+/// `3,05`, `2,00E-05`); none if a field has a decimal point (the file uses points).
 fn decimal_comma_pairs(row: &str) -> usize {
-    if row.contains('"') {
+    if row.contains(['"', '.']) {
         return 0;
     }
     let fields: Vec<&str> = row.split(',').map(str::trim).collect();
     let digits = |f: &str| !f.is_empty() && f.bytes().all(|c| c.is_ascii_digit());
     let integer = |f: &str| digits(f.strip_prefix(['-', '+']).unwrap_or(f));
+    let fraction = |f: &str| match f.split_once(['e', 'E']) {
+        Some((m, e)) => digits(m) && integer(e),
+        None => digits(f),
+    };
     let (mut pairs, mut i) = (0, 0);
     while i + 1 < fields.len() {
-        if integer(fields[i]) && digits(fields[i + 1]) {
+        if integer(fields[i]) && fraction(fields[i + 1]) {
             pairs += 1;
             i += 2;
         } else {
@@ -342,6 +352,22 @@ fn decimal_comma_pairs(row: &str) -> usize {
         }
     }
     pairs
+}
+
+#[cfg(test)]
+mod decimal_comma_tests {
+    use super::*;
+
+    #[test]
+    fn the_hint_needs_enough_pairs_and_no_decimal_point() {
+        assert_eq!(decimal_comma_pairs("Ixx,1,1,6238"), 1);
+        assert_eq!(decimal_comma_pairs("Ixx,1,2,1.6238"), 0);
+        assert_eq!(decimal_comma_pairs("B-M6-06,brass,0.00145,0.00002,6,10,spare"), 0);
+        assert_eq!(decimal_comma_pairs("B-M6-06,brass,0,00145,2,00E-05,6,10"), 3);
+        assert_eq!(decimal_comma_pairs("U01,1,upper,\"0,085\",0,0,0"), 0);
+        assert_eq!(record_text("# c\r\rIzz,3,05\rnext", 0), "Izz,3,05");
+        assert_eq!(record_text("\r\nIzz,3,05\r\n", 0), "Izz,3,05");
+    }
 }
 
 /// For serde's "unknown field `x`, expected one of `a`, `b`, …": the known key nearest

@@ -133,6 +133,7 @@ struct KeyCheck<'p> {
 }
 
 impl KeyCheck<'_> {
+    /// The error for `prior.<k>` = `value`.
     fn err(&self, k: &str, value: String, problem: &str) -> SessionError {
         SessionError::Key {
             path: self.path.to_path_buf(),
@@ -142,6 +143,7 @@ impl KeyCheck<'_> {
         }
     }
 
+    /// `v` if finite and above 0.
     fn positive(&self, k: &str, v: f64) -> Result<f64, SessionError> {
         if v.is_finite() && v > 0.0 {
             Ok(v)

@@ -60,8 +60,8 @@ pub(super) struct Item {
 }
 
 /// One change of a search node: item `item` (an index into the position's options,
-/// [`Steps`]) at search position `position`. Four bytes, as the `(u16, u8)` pair it
-/// names: nodes hold a few of them and the tail tables report them per hit.
+/// [`Steps`]) at search position `position`. Four bytes: nodes hold a few of them and
+/// the tail tables report them per hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub(super) struct Pick {
     pub position: u16,
@@ -69,7 +69,10 @@ pub(super) struct Pick {
 }
 
 impl Pick {
+    /// The pick of item `item` at `position`; the search indexes at most 2¹⁶ positions
+    /// and 2⁸ options a hole (`space::too_large` refuses larger layouts).
     pub fn new(position: usize, item: usize) -> Self {
+        debug_assert!(position <= u16::MAX as usize && item <= u8::MAX as usize);
         Self {
             position: position as u16,
             item: item as u8,

@@ -603,7 +603,6 @@ impl Problem<'_> {
             .flatten()
             .map(|b| b / 1e6);
         let scale = inc.as_ref().map_or(cont.objective, |c| c.objective).abs();
-        let installed = self.installed.iter().filter(|p| p.is_some()).count();
         let kmax = self.largest_count(order.len());
         let lim = Limits {
             max_nodes,
@@ -623,7 +622,7 @@ impl Problem<'_> {
         // When the search ended: a search stopped then at or past the deadline was stopped
         // by the time limit (the front's searches below take time of their own).
         let searched = Instant::now();
-        let front = if installed == 0 {
+        let front = if self.installed.iter().all(Option::is_none) {
             self.front(&opts, &sp, &run, kmax, lim)
         } else {
             Vec::new()

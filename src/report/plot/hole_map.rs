@@ -79,9 +79,11 @@ pub fn hole_map_svg(title: &str, holes: &[MapHole<'_>]) -> Result<String, PlotEr
 
 // NOTE: panels stacked, not side by side, so each ring is ~250 px across at 720 px
 // width with room for horizontal labels left and right of it.
+/// Heights (px) of the map's title and of each plane's panel and panel title.
 const MAP_TITLE_H: u32 = 34;
 const MAP_PANEL_H: u32 = 400;
 const MAP_PANEL_TITLE_H: u32 = 26;
+/// The x and y tick-label areas (px) of a panel's plot.
 const MAP_X_AREA: u32 = 44;
 const MAP_Y_AREA: u32 = 60;
 
@@ -92,6 +94,7 @@ struct MapScale {
     m_max_kg: f64,
 }
 
+/// A panel's plot, in millimetres of G's x and y.
 type MapChart<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
