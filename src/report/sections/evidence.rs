@@ -101,12 +101,16 @@ pub fn evidence(c: &Ctx) -> Result<Section, ReportError> {
             caption: "κ(t) and β(t) of a typical run of the recommended configuration.".into(),
             svg: trace,
         },
-        Block::Para(
-            "Coning angle κ_max statistics (95 % confidence intervals; order-statistic intervals for percentiles):"
-                .into(),
-        ),
+        Block::Para(format!(
+            "Coning angle κ_max statistics in degrees; each study's {} is judged against the limit (95 % \
+             confidence intervals; order-statistic intervals for percentiles):",
+            level.label()
+        )),
         Block::Table(study(0)),
-        Block::Para("B-field angle β_max statistics:".into()),
+        Block::Para(format!(
+            "B-field angle β_max statistics in degrees; each study's {} is judged against the limit:",
+            level.label()
+        )),
         Block::Table(study(1)),
     ];
     if let Some(f) = &o.floor_comparison {
@@ -154,20 +158,22 @@ fn paired_blocks(f: &crate::check::study::FloorComparison) -> Vec<Block> {
     blocks
 }
 
-/// Monte Carlo statistics of one angle, a row per study (report) or per angle
-/// (`simulate`): mean, std, the percentiles with their intervals and log-normal fits,
-/// the mean's interval, and the requirement at `level` with its verdict.
+/// Monte Carlo statistics of one angle in degrees, a row per study (report) or per
+/// angle (`simulate`): mean, std, the empirical percentiles with their intervals, the
+/// log-normal fits, the mean's interval, and the limit with its verdict at `level`.
+/// NOTE: short headers, so the terminal's table fits 100 columns; the level and the
+/// unit are in the text around it.
 pub fn stats_table(first_header: &str, rows: &[(&str, Summary, f64)], level: Level) -> Table {
     let mut t = Table::new(&[
         first_header,
-        "mean (deg)",
-        "std (deg)",
-        "95 % (empirical) [95 % CI]",
-        "99.7 % (empirical) [95 % CI]",
-        "95 % (log-normal)",
-        "99.7 % (log-normal)",
-        "mean 95 % CI",
-        "requirement",
+        "mean",
+        "std",
+        "p95 [95 % CI]",
+        "p99.7 [95 % CI]",
+        "p95 log-normal",
+        "p99.7 log-normal",
+        "mean [95 % CI]",
+        "limit",
         "pass",
     ]);
     for (name, s, req) in rows {
@@ -175,7 +181,7 @@ pub fn stats_table(first_header: &str, rows: &[(&str, Summary, f64)], level: Lev
         r.extend(summary_cells(s));
         r.extend([
             interval(&s.mean_ci95),
-            format!("≤ {req}° at {}", level.label()),
+            format!("≤ {req}°"),
             pass_fail(s.at(level) <= *req),
         ]);
         t.row(r);
