@@ -287,17 +287,20 @@ fn set_names_the_periods_file_would_change_are_refused() {
 }
 
 /// A periods file saved with semicolons or tabs (a spreadsheet in a European locale)
-/// gets a message that names the separator.
+/// gets a message that names the separator, also when its numbers have decimal commas
+/// (which split its rows at the comma before any column is looked up).
 #[test]
 fn a_csv_with_another_separator_names_it() {
     for (sep, words) in [(";", "semicolons (;)"), ("\t", "tabs")] {
-        let f = Fixture::example();
-        let text = f.read("periods.csv").replace(',', sep);
-        f.write("periods.csv", &text);
-        assert_bad_input(
-            &run(&["measure", &f.session()]),
-            &["periods.csv:1", &format!("separated by {words}, not commas")],
-        );
+        for decimal in [".", ","] {
+            let f = Fixture::example();
+            let text = f.read("periods.csv").replace(',', sep).replace('.', decimal);
+            f.write("periods.csv", &text);
+            assert_bad_input(
+                &run(&["measure", &f.session()]),
+                &["periods.csv:1", &format!("separated by {words}, not commas")],
+            );
+        }
     }
 }
 
