@@ -53,7 +53,7 @@ fn bad_period_cells_name_file_line_and_value() {
         ("0", "must be positive"),
         ("NaN", "not finite"),
         ("inf", "not finite"),
-        ("\"1,6238\"", "decimal comma"),
+        ("\"1,6238\"", "a decimal comma? write 1.6238, not 1,6238"),
         ("1.6238 s", "units or text"),
         ("", "period_s is empty"),
         ("1e999", "not finite"),

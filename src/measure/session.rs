@@ -290,12 +290,13 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
         Ok(v) if v.is_finite() => Ok(v),
         Ok(v) => Err(format!("{what} = \"{c}\" is not finite ({v})")),
         Err(_) => {
-            let hint = if c.contains(',') && c.replace(',', ".").parse::<f64>().is_ok() {
-                " (a decimal comma? write 1.6021, not 1,6021)"
+            let pointed = c.replace(',', ".");
+            let hint = if c.contains(',') && pointed.parse::<f64>().is_ok() {
+                format!(" (a decimal comma? write {pointed}, not {c})")
             } else if c.chars().any(|ch| ch.is_ascii_alphabetic()) {
-                " (units or text in the cell? give a plain number in seconds)"
+                " (units or text in the cell? give a plain number in seconds)".into()
             } else {
-                ""
+                String::new()
             };
             Err(format!("{what} = \"{c}\" is not a number{hint}"))
         }
