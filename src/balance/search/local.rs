@@ -55,8 +55,8 @@ impl Problem<'_> {
     /// improvement over changes of one position (add, remove, swap a part) and of any two
     /// positions together, within stock and (plain design) budget; with `keep_count`
     /// only the moves that keep the number of weights; within at most `max_evaluated`
-    /// evaluated moves (and [`MAX_EVALUATED`]). Returns the local optimum as (position,
-    /// item) pairs, its linearised objective and how many moves it evaluated.
+    /// evaluated moves (and [`MAX_EVALUATED`]). Returns the local optimum as picks, its
+    /// linearised objective and how many moves it evaluated.
     pub(super) fn improve(
         &self,
         opts: &[Vec<HoleOption>],
