@@ -406,6 +406,36 @@ fn a_bad_line_in_an_import_is_named() {
     assert!(!f.path("crossings.csv").exists());
 }
 
+/// A CSV export saved in a European locale (semicolons, decimal commas) is named for what
+/// it is, whether or not its rows split at the decimal commas; nothing is written.
+#[test]
+fn a_semicolon_export_is_named() {
+    for decimal in [".", ","] {
+        let f = izz_fixture();
+        let mut csv = String::from("Time (s);Gate State\n");
+        for (k, e) in events(20).iter().enumerate() {
+            csv.push_str(&format!("{:.6};{}\n", e.t_s, k % 2).replace('.', decimal));
+        }
+        f.write("export.csv", &csv);
+        let file = f.path("export.csv").display().to_string();
+        let r = run(&[
+            "import",
+            &file,
+            "--session",
+            &f.session(),
+            "--set",
+            "Izz",
+            "--format",
+            "csv",
+        ]);
+        assert_bad_input(
+            &r,
+            &["export.csv:1: the header is separated by semicolons (;), not commas"],
+        );
+        assert!(!f.path("crossings.csv").exists());
+    }
+}
+
 /// Ctrl-C (SIGINT) stops the run with exit 0, everything kept and the crossings so far
 /// appended.
 #[test]

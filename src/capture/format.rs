@@ -435,6 +435,12 @@ fn read_csv(text: &str, column: Option<&str>) -> Result<FileEvents, FileProblem>
         .iter()
         .map(str::to_string)
         .collect();
+    if let Some(sep) = crate::io::other_separator(&names) {
+        return Err(FileProblem {
+            line: 1,
+            message: crate::io::separator_message(sep, &names),
+        });
+    }
     let ct = time_column(&names, column, 1)?;
     let cs = state_column(&names).filter(|c| *c != ct);
     let mut rows = Vec::new();

@@ -287,6 +287,24 @@ pub fn refuse_duplicate_outputs(outputs: &[&Path]) -> Result<(), OutputError> {
 mod set;
 pub use set::{SET_MANIFEST, add_to_set, check_output_dir, write_set_atomic};
 
+/// Why a CSV header read as one cell is not the file's header: it is separated by `sep`
+/// (a spreadsheet's export in a European locale), in words for every CSV reader.
+pub fn separator_message(sep: &str, header: &[String]) -> String {
+    format!(
+        "the header is separated by {sep}, not commas (found: {}): save the file as CSV with commas and decimal points (a spreadsheet in a European locale writes semicolons and decimal commas)",
+        header.join(", ")
+    )
+}
+
+/// The separator a one-cell header is split by instead of commas, in words.
+pub fn other_separator(header: &[String]) -> Option<&'static str> {
+    match header {
+        [one] if one.contains(';') => Some("semicolons (;)"),
+        [one] if one.contains('\t') => Some("tabs"),
+        _ => None,
+    }
+}
+
 /// A csv reader's record error in words: a row whose field count differs from the
 /// header's says both counts (every CSV reader of the tool uses this). `text` is the
 /// file as read: a row with more fields than the header, no decimal point in any field,

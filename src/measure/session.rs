@@ -348,11 +348,11 @@ pub(crate) fn read_csv(path: &Path) -> Result<CsvTable, SessionError> {
     }
     // A file separated by semicolons fails on its first row with decimal commas: the
     // header says why first.
-    if let Some(sep) = other_separator(&header) {
+    if let Some(sep) = crate::io::other_separator(&header) {
         return Err(SessionError::Csv {
             path: path.to_path_buf(),
             line: csv_text.record_line(0),
-            message: separator_message(sep, &header),
+            message: crate::io::separator_message(sep, &header),
         });
     }
     // Lines are the editor's: from each record's byte offset, for any line ending
@@ -374,27 +374,11 @@ pub(crate) fn column(header: &[String], name: &str, path: &Path) -> Result<usize
     header.iter().position(|h| h == name).ok_or_else(|| SessionError::Csv {
         path: path.to_path_buf(),
         line: 1,
-        message: match other_separator(header) {
-            Some(sep) => separator_message(sep, header),
+        message: match crate::io::other_separator(header) {
+            Some(sep) => crate::io::separator_message(sep, header),
             None => format!("header has no `{name}` column (found: {})", header.join(", ")),
         },
     })
-}
-
-fn separator_message(sep: &str, header: &[String]) -> String {
-    format!(
-        "the header is separated by {sep}, not commas (found: {}): save the file as CSV with commas and decimal points (a spreadsheet in a European locale writes semicolons and decimal commas)",
-        header.join(", ")
-    )
-}
-
-/// The separator a one-cell header is split by instead of commas, in words.
-fn other_separator(header: &[String]) -> Option<&'static str> {
-    match header {
-        [one] if one.contains(';') => Some("semicolons (;)"),
-        [one] if one.contains('\t') => Some("tabs"),
-        _ => None,
-    }
 }
 
 impl Session {
