@@ -68,56 +68,25 @@ impl Problem<'_> {
     ) -> (Vec<Pick>, f64, usize) {
         let max_evaluated = max_evaluated.min(MAX_EVALUATED);
         let npos = sp.items.len();
-        let item = |q: usize, o: Option<u8>| o.map(|o| &sp.items.items[q][o as usize]);
-        let opt = |q: usize, o: u8| &opts[sp.holes[q]][sp.opt_of[q][o as usize]];
-        let Local {
-            mut x,
-            mut a,
-            mut cost,
-            mut used,
-            mut mass,
-        } = self.local_start(opts, sp, start);
+        let nb = Neighbourhood {
+            opts,
+            sp,
+            problem: self,
+        };
+        let mut st = self.local_start(opts, sp, start);
         let f = |a: &Vr, c: f64| 0.5 * dot(a, a) + c;
         let budget = self.hw.targets.max_added_mass_kg * (1.0 + 1e-12);
-        // One change: position q from x[q] to `to`; returns (a, cost, Δmass) afterwards.
-        let step = |x: &Assign, a: &Vr, cost: f64, q: usize, to: Option<u8>| {
-            let mut a2 = *a;
-            let mut c2 = cost;
-            let mut dm = 0.0;
-            if let Some(it) = item(q, x[q]) {
-                a2 = std::array::from_fn(|i| a2[i] - it.v[i]);
-                c2 -= it.cost + sp.mu;
-                dm -= opt(q, x[q].unwrap_or(0)).delta_kg;
-            }
-            if let Some(it) = item(q, to) {
-                a2 = add(&a2, &it.v);
-                c2 += it.cost + sp.mu;
-                dm += opt(q, to.unwrap_or(0)).delta_kg;
-            }
-            (a2, c2, dm)
-        };
-        let stock_ok = |used: &[usize], moves: &[(usize, Option<u8>)], x: &Assign| {
-            let mut u = used.to_vec();
-            for &(q, to) in moves {
-                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
-                    u[p] -= 1;
-                }
-                if let Some(p) = to.and_then(|o| opt(q, o).part) {
-                    u[p] += 1;
-                }
-            }
-            u.iter().zip(&self.hw.parts).all(|(n, p)| *n <= p.stock)
-        };
         let mut evaluated = 0usize;
         for _ in 0..200 {
             if Instant::now() >= deadline || evaluated >= max_evaluated {
                 break;
             }
-            let cur = f(&a, cost);
+            let (x, a, cost, used, mass) = (&st.x, &st.a, st.cost, &st.used, st.mass);
+            let cur = f(a, cost);
             let mut best: Option<(f64, Moves)> = None;
             // The moves are copied only when they improve on the best so far: most of the
             // ~40 000 pairs per pass are worse, and allocating each cost more than its test.
-            let mut consider = |val: f64, dm: f64, moves: &[(usize, Option<u8>)], x: &Assign, used: &[usize]| {
+            let mut consider = |val: f64, dm: f64, moves: &[(usize, Option<u8>)]| {
                 let count_kept = || {
                     let added: i32 = moves
                         .iter()
@@ -128,7 +97,7 @@ impl Problem<'_> {
                 if val < best.as_ref().map_or(cur - 1e-12, |b| b.0)
                     && (!keep_count || count_kept())
                     && (!sp.monotone || mass + dm <= budget)
-                    && stock_ok(used, moves, x)
+                    && nb.stock_ok(used, moves, x)
                 {
                     best = Some((val, moves.to_vec()));
                 }
@@ -137,47 +106,27 @@ impl Problem<'_> {
                 if evaluated >= max_evaluated || Instant::now() >= deadline {
                     break;
                 }
-                let tos = std::iter::once(None).chain((0..sp.items.items[q].len()).map(|o| Some(o as u8)));
-                for to in tos.filter(|t| *t != x[q]) {
-                    let (a2, c2, dm) = step(&x, &a, cost, q, to);
+                for to in nb.changes(x, q) {
+                    let (a2, c2, dm) = nb.step(x, a, cost, q, to);
                     evaluated += 1;
-                    consider(f(&a2, c2), dm, &[(q, to)], &x, &used);
+                    consider(f(&a2, c2), dm, &[(q, to)]);
                     // Change a second, later position too (moving a weight, trading one
                     // for two): every pair, O(nr) each (~40 000 pairs for 40 holes).
                     for q2 in q + 1..npos {
-                        let tos2 = std::iter::once(None).chain((0..sp.items.items[q2].len()).map(|o| Some(o as u8)));
-                        for to2 in tos2.filter(|t| *t != x[q2]) {
-                            let (a3, c3, dm2) = step(&x, &a2, c2, q2, to2);
+                        for to2 in nb.changes(x, q2) {
+                            let (a3, c3, dm2) = nb.step(x, &a2, c2, q2, to2);
                             evaluated += 1;
-                            consider(f(&a3, c3), dm + dm2, &[(q, to), (q2, to2)], &x, &used);
+                            consider(f(&a3, c3), dm + dm2, &[(q, to), (q2, to2)]);
                         }
                     }
                 }
             }
             let Some((_, moves)) = best else { break };
             for (q, to) in moves {
-                let (a2, c2, dm) = step(&x, &a, cost, q, to);
-                if let Some(p) = x[q].and_then(|o| opt(q, o).part) {
-                    used[p] -= 1;
-                }
-                if let Some(p) = to.and_then(|o| opt(q, o).part) {
-                    used[p] += 1;
-                }
-                (a, cost, mass) = (a2, c2, mass + dm);
-                x[q] = to;
+                nb.make(&mut st, q, to);
             }
         }
-        let out: Vec<Pick> = x
-            .iter()
-            .enumerate()
-            .filter_map(|(q, o)| {
-                o.map(|o| Pick {
-                    position: q as u16,
-                    item: o,
-                })
-            })
-            .collect();
-        (out, f(&a, cost), evaluated)
+        (applied(&st.x, &[]), f(&st.a, st.cost), evaluated)
     }
 
     /// Leaves the local search's optimum (an iterated local search, docs/balancing.md,
@@ -382,6 +331,75 @@ pub(super) fn single_changes(sp: &Space, x: &Assign) -> Vec<Change> {
         }
     }
     out
+}
+
+/// The moves of the local search over one space: what changing one position does to the
+/// linearised residual, the cost, the mass and the parts used.
+struct Neighbourhood<'a> {
+    opts: &'a [Vec<HoleOption>],
+    sp: &'a Space,
+    problem: &'a Problem<'a>,
+}
+
+impl Neighbourhood<'_> {
+    /// The option of item `o` at position `q`.
+    fn opt(&self, q: usize, o: u8) -> &HoleOption {
+        &self.opts[self.sp.holes[q]][self.sp.opt_of[q][o as usize]]
+    }
+
+    /// What position `q` can change to: empty or any of its items, other than `x[q]`.
+    fn changes(&self, x: &Assign, q: usize) -> impl Iterator<Item = Option<u8>> + use<> {
+        let now = x[q];
+        std::iter::once(None)
+            .chain((0..self.sp.items.items[q].len()).map(|o| Some(o as u8)))
+            .filter(move |t| *t != now)
+    }
+
+    /// Position `q` from `x[q]` to `to`: the residual, cost and mass change afterwards.
+    #[inline]
+    fn step(&self, x: &Assign, a: &Vr, cost: f64, q: usize, to: Option<u8>) -> (Vr, f64, f64) {
+        let (mut a2, mut c2, mut dm) = (*a, cost, 0.0);
+        if let Some(o) = x[q] {
+            let it = &self.sp.items.items[q][o as usize];
+            a2 = std::array::from_fn(|i| a2[i] - it.v[i]);
+            c2 -= it.cost + self.sp.mu;
+            dm -= self.opt(q, o).delta_kg;
+        }
+        if let Some(o) = to {
+            let it = &self.sp.items.items[q][o as usize];
+            a2 = add(&a2, &it.v);
+            c2 += it.cost + self.sp.mu;
+            dm += self.opt(q, o).delta_kg;
+        }
+        (a2, c2, dm)
+    }
+
+    /// Whether the parts used stay within stock after `moves`.
+    fn stock_ok(&self, used: &[usize], moves: &[(usize, Option<u8>)], x: &Assign) -> bool {
+        let mut u = used.to_vec();
+        for &(q, to) in moves {
+            if let Some(p) = x[q].and_then(|o| self.opt(q, o).part) {
+                u[p] -= 1;
+            }
+            if let Some(p) = to.and_then(|o| self.opt(q, o).part) {
+                u[p] += 1;
+            }
+        }
+        u.iter().zip(&self.problem.hw.parts).all(|(n, p)| *n <= p.stock)
+    }
+
+    /// Makes the change of position `q` to `to` in `st`.
+    fn make(&self, st: &mut Local, q: usize, to: Option<u8>) {
+        let (a2, c2, dm) = self.step(&st.x, &st.a, st.cost, q, to);
+        if let Some(p) = st.x[q].and_then(|o| self.opt(q, o).part) {
+            st.used[p] -= 1;
+        }
+        if let Some(p) = to.and_then(|o| self.opt(q, o).part) {
+            st.used[p] += 1;
+        }
+        (st.a, st.cost, st.mass) = (a2, c2, st.mass + dm);
+        st.x[q] = to;
+    }
 }
 
 /// `x` with `changes` made, as picks.
