@@ -251,8 +251,14 @@ impl Verdict {
     pub fn set_study_intervals(&mut self, values: &[(f64, f64)], level: crate::stats::Level, seed: u64) {
         let kappa: Vec<f64> = values.iter().map(|v| v.0).collect();
         let beta: Vec<f64> = values.iter().map(|v| v.1).collect();
-        self.set_interval(RowKey::Coning, crate::stats::estimate(&kappa, level, seed).ci95);
-        self.set_interval(RowKey::BField, crate::stats::estimate(&beta, level, seed).ci95);
+        // NOTE: the two bootstraps side by side: each is a thousand resamples of the
+        // whole study, and the verdict waits for both (the same results on any threads).
+        let (k, b) = rayon::join(
+            || crate::stats::estimate(&kappa, level, seed),
+            || crate::stats::estimate(&beta, level, seed),
+        );
+        self.set_interval(RowKey::Coning, k.ci95);
+        self.set_interval(RowKey::BField, b.ci95);
     }
 
     /// Adds a requirement row (e.g. [`installation_verified`]); the verdict then
