@@ -265,19 +265,10 @@ pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
         .unzip();
     let n = a.len();
     let (va, vb) = (Summary::from_values(&a).at(level), Summary::from_values(&b).at(level));
-    let none = Interval { lo: None, hi: None };
-    let tail = match level {
-        Level::P95 => Some(0.95),
-        Level::P997 => Some(0.997),
-        _ => None,
-    };
-    let mut sorted = a.clone();
-    sorted.sort_by(f64::total_cmp);
-    let bounded = n >= 2 && tail.is_none_or(|p| quantile_ci_sorted(&sorted, p).hi.is_some());
     let (mut ra, mut rb, mut rd) = (Vec::new(), Vec::new(), Vec::new());
-    if bounded {
+    if can_bootstrap(&a, level) {
         use rand::RngExt;
-        let mut rng = crate::random::run_rng(seed, 0x7061_6972_6564);
+        let mut rng = bootstrap_rng(seed);
         let (mut xa, mut xb) = (vec![0.0; n], vec![0.0; n]);
         for _ in 0..RESAMPLES {
             for k in 0..n {
@@ -293,12 +284,9 @@ pub fn paired(a: &[f64], b: &[f64], level: Level, seed: u64) -> Paired {
     }
     let ci = |v: &mut Vec<f64>| {
         if v.is_empty() {
-            return none;
-        }
-        v.sort_by(f64::total_cmp);
-        Interval {
-            lo: Some(quantile_sorted(v, 0.025)),
-            hi: Some(quantile_sorted(v, 0.975)),
+            Interval { lo: None, hi: None }
+        } else {
+            central_95(v)
         }
     };
     Paired {
@@ -326,15 +314,7 @@ pub fn estimate(values: &[f64], level: Level, seed: u64) -> Estimated {
     let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let n = v.len();
     let value = Summary::from_values(&v).at(level);
-    let tail = match level {
-        Level::P95 => Some(0.95),
-        Level::P997 => Some(0.997),
-        _ => None,
-    };
-    let mut sorted = v.clone();
-    sorted.sort_by(f64::total_cmp);
-    let bounded = n >= 2 && tail.is_none_or(|p| quantile_ci_sorted(&sorted, p).hi.is_some());
-    if !bounded {
+    if !can_bootstrap(&v, level) {
         return Estimated {
             value,
             ci95: Interval { lo: None, hi: None },
@@ -343,7 +323,7 @@ pub fn estimate(values: &[f64], level: Level, seed: u64) -> Estimated {
     // The resampled indices of [`paired`] with the same seed (one draw per run), so the
     // interval is the one the paired comparison gives this study.
     use rand::RngExt;
-    let mut rng = crate::random::run_rng(seed, 0x7061_6972_6564);
+    let mut rng = bootstrap_rng(seed);
     let mut x = vec![0.0; n];
     let mut stats = Vec::with_capacity(BOOTSTRAP_RESAMPLES);
     for _ in 0..BOOTSTRAP_RESAMPLES {
@@ -352,13 +332,38 @@ pub fn estimate(values: &[f64], level: Level, seed: u64) -> Estimated {
         }
         stats.push(level_statistic(&mut x, level));
     }
-    stats.sort_by(f64::total_cmp);
     Estimated {
         value,
-        ci95: Interval {
-            lo: Some(quantile_sorted(&stats, 0.025)),
-            hi: Some(quantile_sorted(&stats, 0.975)),
-        },
+        ci95: central_95(&mut stats),
+    }
+}
+
+/// Whether `values` (finite) can bound the statistic at `level` by resampling: at
+/// least two runs, and for an empirical percentile enough runs for its order-statistic
+/// interval to close.
+fn can_bootstrap(values: &[f64], level: Level) -> bool {
+    let tail = match level {
+        Level::P95 => Some(0.95),
+        Level::P997 => Some(0.997),
+        _ => None,
+    };
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    values.len() >= 2 && tail.is_none_or(|p| quantile_ci_sorted(&sorted, p).hi.is_some())
+}
+
+/// The bootstrap's random stream for `seed`: [`paired`] and [`estimate`] draw the same
+/// resampled indices, so a study's interval is the same in both.
+fn bootstrap_rng(seed: u64) -> rand_pcg::Pcg64 {
+    crate::random::run_rng(seed, 0x7061_6972_6564)
+}
+
+/// The central 95 % of resampled statistics, as an interval (sorts them).
+fn central_95(stats: &mut [f64]) -> Interval {
+    stats.sort_by(f64::total_cmp);
+    Interval {
+        lo: Some(quantile_sorted(stats, 0.025)),
+        hi: Some(quantile_sorted(stats, 0.975)),
     }
 }
 
