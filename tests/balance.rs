@@ -36,6 +36,102 @@ fn balance_json_has_the_contract_keys_and_k_candidates() {
 /// The best candidate, applied to the *measured* payload by the exact update, meets
 /// the inertia-ratio constraint and brings each POI and the CoM offset within
 /// tolerance (or to the measurement floor: within 2 u of zero).
+/// The shipped example against the independent reference optimum (a MIQP/MINLP
+/// solve of the same objective, docs/balancing.md): objective 0.390196 with six
+/// weights, 34.05 g, proven optimal, on the path a user takes (`balance --json`, the
+/// default limits). The node limit, not the time limit, decides, so the test is the
+/// same on a loaded machine.
+#[test]
+fn val_example_optimum_matches_the_independent_reference() {
+    let v = example_balance();
+    let s = &v["search"];
+    let num = |x: &serde_json::Value| x.as_f64().unwrap_or_else(|| panic!("not a number: {x}"));
+    assert!(s["complete"] == true && num(&s["proven_gap_relative"]) <= 1e-6, "{s}");
+    // The K best by objective; `candidates` ranks them by coning (beyond the paired
+    // noise), so the optimum need not be rank 1.
+    let candidates = v["candidates"].as_array().unwrap();
+    let best = candidates
+        .iter()
+        .min_by(|a, b| num(&a["objective"]).total_cmp(&num(&b["objective"])))
+        .unwrap();
+    assert!(num(&best["objective"]) <= 0.3902, "{best}");
+    let configuration = |c: &serde_json::Value| -> Vec<(String, String)> {
+        let mut w: Vec<(String, String)> = c["weights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| (w["hole"].as_str().unwrap().into(), w["part"].as_str().unwrap().into()))
+            .collect();
+        w.sort();
+        w
+    };
+    let want = [
+        ("L02", "W-M6-06"),
+        ("L03", "W-M6-10"),
+        ("L07", "W-M6-16"),
+        ("L09", "W-M6-16"),
+        ("L11", "W-M6-16"),
+        ("U14", "B-M6-06"),
+    ];
+    let want: Vec<(String, String)> = want.iter().map(|(h, p)| (h.to_string(), p.to_string())).collect();
+    assert_eq!(configuration(best), want);
+    assert!((num(&best["added_mass_kg"]) - 0.03405).abs() < 1e-9);
+    // The K best are distinct configurations.
+    assert_eq!(candidates.len(), 5);
+    for (i, c) in candidates.iter().enumerate() {
+        assert!(candidates[..i].iter().all(|o| configuration(o) != configuration(c)));
+    }
+    // The band covers the linearisation error of everything re-evaluated.
+    assert!(num(&s["linearisation_error"]) <= 0.5 * num(&s["band"]), "{s}");
+    // The a-priori bound is stated against the gap it must close, and proves the exact
+    // ranking only if it closes it (on the example it does not: docs/balancing.md,
+    // "Proven for the exact objective").
+    let margin = num(&s["exact_margin"]);
+    assert!(
+        margin >= 0.5 * num(&s["band"]) && num(&s["linearisation_bound"]) > 0.0,
+        "{s}"
+    );
+    assert_eq!(s["exact_proven"], num(&s["linearisation_bound"]) < margin, "{s}");
+    // The front: one point per count from the first that meets the tolerances to
+    // max_weights, each within tolerance, and a proven point is not above its bound.
+    let front = v["front"].as_array().unwrap();
+    let counts: Vec<u64> = front.iter().map(|f| f["weights"].as_u64().unwrap()).collect();
+    assert_eq!(
+        counts,
+        (5..=v["targets"]["max_weights"].as_u64().unwrap()).collect::<Vec<_>>()
+    );
+    for f in front {
+        let (linearised, lower) = (num(&f["linearised_objective"]), num(&f["lower_bound"]));
+        assert!(num(&f["max_residual_ratio"]) <= 1.0, "{f}");
+        assert!(f["proven"] == false || linearised <= lower + 1e-12, "{f}");
+        assert!(lower <= linearised + 1e-12, "{f}");
+    }
+    let six = front.iter().find(|f| f["weights"] == 6).unwrap();
+    assert!(six["proven"] == true && (num(&six["objective"]) - num(&best["objective"])).abs() < 1e-12);
+    // Stopped early, the bound a search states stays at or below the complete one's.
+    for limit in [3_000, 30_000, 300_000] {
+        let f = Fixture::example();
+        f.check("payload.toml", &format!("max_nodes = {limit}"));
+        let r = crate::util::run_env(
+            &[("RAYON_NUM_THREADS", "1")],
+            &[
+                "balance",
+                &f.session(),
+                "--payload",
+                f.path("payload.toml").to_str().unwrap(),
+                "--json",
+                "--runs",
+                "2",
+            ],
+        );
+        let st = &json(&r)["search"];
+        assert!(
+            st["complete"] == false && num(&st["open_bound"]) <= num(&s["open_bound"]) + 1e-12,
+            "{limit}: {st}"
+        );
+    }
+}
+
 #[test]
 fn best_candidate_meets_ratio_and_tolerances() {
     let v = example_balance();

@@ -644,16 +644,16 @@ fn an_import_records_what_it_can_and_names_what_it_cannot() {
 
 #[test]
 fn demo_lab_records_the_shipped_series_and_writes_its_chart() {
-    let (d, db) = scratch();
-    let out = d.path().join("demo").display().to_string();
-    let r = run(&["demo", "--out", &out, "--runs", "50", "--lab", &db, "--json"]);
+    let (d, r) = crate::util::strict_demo();
+    let db = d.dir().join("lab.db").display().to_string();
     assert!(r.code == 0 || r.code == 1, "{}", r.stderr);
-    let lab = &json(&r)["lab"];
+    let lab = &json(r)["lab"];
     assert!(
         lab["warnings"].to_string().contains("stiffness is out of control"),
         "{lab:#}"
     );
-    let chart = std::fs::read_to_string(lab["chart"].as_str().unwrap()).unwrap();
+    // The chart's path as printed: relative to the directory the demo ran in.
+    let chart = std::fs::read_to_string(d.dir().join(lab["chart"].as_str().unwrap())).unwrap();
     assert!(chart.contains("OUT OF CONTROL"));
     assert_eq!(status(&db)["sessions"], 9);
 }

@@ -734,7 +734,7 @@ fn report_states_the_paired_floor_comparison() {
         serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap()).unwrap();
     let f = &doc["balance"]["floor"]["versus_recommended"];
     assert_eq!(f["level"], "p997_lognormal");
-    assert_eq!(f["paired_runs"], 300);
+    assert_eq!(f["paired_runs"], 1000);
     let val = |k: &str| f[k]["value"].as_f64().unwrap();
     let (lo, hi) = (
         f["difference_deg"]["ci95"]["lo"].as_f64().unwrap(),
@@ -754,7 +754,7 @@ fn report_states_the_paired_floor_comparison() {
     );
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
     assert!(
-        md.contains("on common random numbers (300 paired runs, 95 % CIs)"),
+        md.contains("on common random numbers (1000 paired runs, 95 % CIs)"),
         "summary"
     );
     assert!(md.contains("| recommended − floor (paired) |"), "evidence table");
@@ -873,17 +873,12 @@ fn a_consistent_installation_adds_a_passing_row() {
 }
 
 /// The README's sample output is what `spinbal demo` prints (stderr, then stdout), run
-/// as the README says, from a fresh directory; only the wall time is normalised.
+/// as the README says, from a fresh directory ([`shared_demo`]); only the wall time is
+/// normalised.
 #[test]
 fn readme_sample_output_is_the_demos() {
-    let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
-    let out = crate::util::spinbal()
-        .current_dir(d.path())
-        .env("RAYON_NUM_THREADS", "2")
-        .arg("demo")
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (_, out) = shared_demo();
+    assert_eq!(out.code, 0, "{}", out.stderr);
     let normalise = |t: &str| -> String {
         t.lines()
             .map(|l| match (l.starts_with("verdict:"), l.rfind(" (")) {
@@ -893,11 +888,7 @@ fn readme_sample_output_is_the_demos() {
             .collect::<Vec<_>>()
             .join("\n")
     };
-    let printed = normalise(&format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&out.stdout)
-    ));
+    let printed = normalise(&format!("{}{}", out.stderr, out.stdout));
     let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
     let start = readme.find("What it prints").expect("README: What it prints");
     let block = &readme[start..];

@@ -47,38 +47,73 @@ pub fn json(r: &Run) -> serde_json::Value {
     })
 }
 
-/// `demo --runs 300 --out DIR` (plus `extra`) into a fresh scratch directory, with the
-/// environment `env`.
-fn demo_run(env: &[(&str, &str)], extra: &[&str]) -> (tempfile::TempDir, Run) {
-    let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("scratch directory");
-    let mut args = vec!["demo", "--out", d.path().to_str().expect("utf-8 path"), "--runs", "300"];
-    args.extend(extra);
-    let r = run_env(env, &args);
-    (d, r)
+/// A demo's scratch directory (the working directory it ran in, kept for the test
+/// process: a static is never dropped) and its output set inside it.
+pub struct DemoSet {
+    dir: PathBuf,
+    out: PathBuf,
 }
 
-/// One `demo --runs 300` shared by the tests of this process that only read its set (the
-/// demo is deterministic: `second_demo_run_gives_byte_identical_json` compares it with
-/// [`strict_demo`]).
-/// NOTE: a static is never dropped, so the set stays in Cargo's scratch directory
-/// (`target/tmp`), one per test process, for `cargo clean`.
-/// It runs on two threads whatever the machine (the thread-count test of
-/// tests/robustness.rs compares it with one and four).
-pub fn shared_demo() -> &'static (tempfile::TempDir, Run) {
-    static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
+impl DemoSet {
+    /// The output set (`spinbal-demo/` in the working directory).
+    pub fn path(&self) -> &Path {
+        &self.out
+    }
+
+    /// The working directory the demo ran in.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+}
+
+/// `spinbal demo` (plus `extra`) as the README types it: from a fresh directory, the
+/// default output directory and runs, with the environment `env`.
+/// NOTE: the directory stays in Cargo's scratch directory (`target/tmp`), one per test
+/// process, for `cargo clean`.
+fn demo_run(env: &[(&str, &str)], extra: &[&str]) -> (DemoSet, Run) {
+    let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR"))
+        .expect("scratch directory")
+        .keep();
+    let mut c = spinbal();
+    c.current_dir(&dir).arg("demo").args(extra);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let out = c.output().expect("runs");
+    let run = Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    let out = dir.join("spinbal-demo");
+    (DemoSet { dir, out }, run)
+}
+
+/// The README's `spinbal demo`, shared by the tests of this process that only read its
+/// set or its output (the demo is deterministic: `second_demo_run_gives_byte_identical_json`
+/// compares it with [`strict_demo`]). It runs on two threads whatever the machine (the
+/// thread-count test of tests/robustness.rs compares it with one and four).
+pub fn shared_demo() -> &'static (DemoSet, Run) {
+    static DEMO: std::sync::OnceLock<(DemoSet, Run)> = std::sync::OnceLock::new();
     DEMO.get_or_init(|| demo_run(&[("RAYON_NUM_THREADS", "2")], &[]))
 }
 
-/// The same demo with `--strict --json` (the JSON on stdout, the verdict in the exit
-/// code) on four threads, shared like [`shared_demo`]: its files must be the same
+/// The same demo with `--strict --json --lab lab.db` (the JSON on stdout, the verdict in
+/// the exit code, the lab series recorded into `lab.db` of its directory) on four
+/// threads, shared like [`shared_demo`]: its report files must be the same
 /// (`second_demo_run_gives_byte_identical_json`, and the thread-count test of
 /// tests/robustness.rs).
-pub fn strict_demo() -> &'static (tempfile::TempDir, Run) {
-    static DEMO: std::sync::OnceLock<(tempfile::TempDir, Run)> = std::sync::OnceLock::new();
-    DEMO.get_or_init(|| demo_run(&[("RAYON_NUM_THREADS", "4")], &["--strict", "--json"]))
+pub fn strict_demo() -> &'static (DemoSet, Run) {
+    static DEMO: std::sync::OnceLock<(DemoSet, Run)> = std::sync::OnceLock::new();
+    DEMO.get_or_init(|| {
+        demo_run(
+            &[("RAYON_NUM_THREADS", "4")],
+            &["--strict", "--json", "--lab", "lab.db"],
+        )
+    })
 }
 
-/// `balance --json --runs 300` of the example (K = 5, the complete search) on one
+/// `balance --json` of the example (K = 5, the complete search, the demo's 1000 runs) on one
 /// thread, run once per test process for the tests that only read it (the output is
 /// deterministic; on one thread it is also the thread-count test's reference, against
 /// the demos on two and four).
@@ -93,8 +128,6 @@ pub fn example_balance() -> &'static serde_json::Value {
                 "--payload",
                 "data/example/payload.toml",
                 "--json",
-                "--runs",
-                "300",
             ],
         );
         assert!(r.code == 0 || r.code == 1, "{}", r.stderr);

@@ -89,7 +89,7 @@
 //!    band are never evaluated exactly: what holds for them is I11.
 //!    Checked by: `a_full_pool_states_the_band_it_covers`,
 //!    `a_narrow_band_is_widened_to_the_linearisation_error`,
-//!    `val_example_optimum_matches_the_independent_reference`.
+//!    `val_example_optimum_matches_the_independent_reference` (tests/balance.rs).
 //! 5. **A complete search does not depend on the threads.** Each branch of a count's
 //!    root searches from its own copy of the pool and the branches are merged in order,
 //!    so candidates, node and query counts and bounds are the same on any number of
@@ -102,7 +102,7 @@
 //!    *best* candidate only (the ranking of the other K − 1 stays open), and
 //!    `stopped_by` names the limit.
 //!    Checked by: `a_stopped_search_never_states_a_bound_above_the_optimum`,
-//!    `val_example_optimum_matches_the_independent_reference`.
+//!    `val_example_optimum_matches_the_independent_reference` (tests/balance.rs).
 //! 7. **The node limit is kept.** A node-limited search stops past its limit only by the
 //!    nodes its threads search before they next look at the shared count (64 each).
 //!    Checked by: `a_node_limited_search_stops_at_its_limit`.
@@ -114,7 +114,7 @@
 //! 9. **The front states what it proved.** A point is `proven` only if no pruned or
 //!    open node of its count has a lower bound than its linearised objective, and its
 //!    `lower_bound` is never above that objective.
-//!    Checked by: `val_example_optimum_matches_the_independent_reference`.
+//!    Checked by: `val_example_optimum_matches_the_independent_reference` (tests/balance.rs).
 //! 10. **No index wraps.** A layout with more than 256 changes of one hole or 65 534
 //!     hole options is refused, never searched with wrapped indices.
 //!     Checked by: `a_layout_beyond_the_tables_indices_is_named`.
@@ -132,7 +132,7 @@
 //!     `one_weight_on_a_centred_payload_has_the_analytic_error`,
 //!     `the_lower_bound_is_below_the_threshold_and_rises_with_it`,
 //!     `a_light_layout_is_proven_for_the_exact_objective`,
-//!     `val_example_optimum_matches_the_independent_reference`.
+//!     `val_example_optimum_matches_the_independent_reference` (tests/balance.rs).
 
 mod bounds;
 mod enumerate;
