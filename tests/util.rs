@@ -29,7 +29,12 @@ pub fn run_env(env: &[(&str, &str)], args: &[&str]) -> Run {
     for (k, v) in env {
         c.env(k, v);
     }
-    let out = c.args(args).output().expect("runs");
+    finished(c.args(args))
+}
+
+/// Runs `c` to its end as a [`Run`].
+fn finished(c: &mut Command) -> Run {
+    let out = c.output().expect("runs");
     Run {
         code: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -79,12 +84,7 @@ fn demo_run(env: &[(&str, &str)], extra: &[&str]) -> (DemoSet, Run) {
     for (k, v) in env {
         c.env(k, v);
     }
-    let out = c.output().expect("runs");
-    let run = Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
+    let run = finished(&mut c);
     let out = dir.join("spinbal-demo");
     (DemoSet { dir, out }, run)
 }
