@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
 /// A scratch directory and the lab database path inside it.
-fn scratch() -> (tempfile::TempDir, String) {
+pub(crate) fn scratch() -> (tempfile::TempDir, String) {
     let d = tempfile::tempdir().expect("tempdir");
     let db = d.path().join("lab.db").display().to_string();
     (d, db)
@@ -26,7 +26,7 @@ fn lab_sessions() -> Vec<PathBuf> {
     v
 }
 
-fn status(db: &str) -> serde_json::Value {
+pub(crate) fn status(db: &str) -> serde_json::Value {
     let r = run(&["lab", "status", "--lab", db, "--json"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     json(&r)

@@ -11,6 +11,7 @@ mod faults;
 mod fuzz;
 mod hostile;
 mod lab;
+mod lab_places;
 mod layering;
 mod measure;
 mod metrology;

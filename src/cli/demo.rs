@@ -106,14 +106,15 @@ const LAB_SERIES: [(&str, &str, &str); 9] = [
 
 /// `demo --lab`: the series written into `out/lab/sessions/`, recorded into the lab
 /// database, and its chart page `out/lab/index.html`.
+/// Each file joins the demo's output set (its manifest), so that the next demo into
+/// the directory replaces it like the rest of the set.
 fn lab_demo(out: &std::path::Path, lab: &std::path::Path) -> anyhow::Result<LabDemo> {
     let dir = out.join("lab");
     let mut files = Vec::new();
     for (date, session, periods) in LAB_SERIES {
         let d = dir.join("sessions").join(date);
-        spinbal::io::create_output_dir(&d)?;
         for (name, text) in [("session.toml", session), ("periods.csv", periods)] {
-            spinbal::io::write_output(&d.join(name), text.as_bytes())?;
+            spinbal::io::add_to_set(out, &format!("lab/sessions/{date}/{name}"), text.as_bytes())?;
         }
         files.push(d.join("session.toml"));
     }
@@ -133,7 +134,7 @@ fn lab_demo(out: &std::path::Path, lab: &std::path::Path) -> anyhow::Result<LabD
     let cals = db.calibrations(spinbal::date::Date::today_utc())?;
     let html = spinbal::lab::page::chart_page(&lab.display().to_string(), &series, &cals)?;
     let chart = dir.join("index.html");
-    spinbal::io::write_output(&chart, html.as_bytes())?;
+    spinbal::io::add_to_set(out, "lab/index.html", html.as_bytes())?;
     Ok(LabDemo {
         lab: lab.display().to_string(),
         chart: chart.display().to_string(),
@@ -188,7 +189,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         verify_before: None,
         before_installed: None,
     })?;
-    let lab = args.lab.as_deref().map(|l| lab_demo(&args.out, l)).transpose()?;
+    // A failed lab step is reported like every recording command's: the demo's own
+    // output stands and the exit status is 1 (`lab::after_record`).
+    let (lab, lab_failed) = match args.lab.as_deref().map(|l| lab_demo(&args.out, l)) {
+        None => (None, false),
+        Some(Ok(l)) => (Some(l), false),
+        Some(Err(e)) => {
+            eprintln!("spinbal: error: lab: not recorded: {e:#}");
+            (None, true)
+        }
+    };
     let mut text = summary(&p, &args, t0.elapsed().as_secs_f64());
     if let Some(l) = &lab {
         text.push_str(&format!("  lab      : the shipped series recorded into {}\n", l.lab));
@@ -214,7 +224,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         out!("{text}");
     }
-    Ok(if passes {
+    Ok(if lab_failed {
+        Outcome::NotRecorded
+    } else if passes {
         Outcome::Ok
     } else {
         Outcome::RequirementFailed { strict: args.strict }

@@ -133,6 +133,21 @@ fn report_error(message: &str, location: spinbal::error::Location) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// The error and its causes, "outer: inner", each cause once: an error whose own text
+/// already quotes its cause (`"{path}: {what}: {source}"`) does not repeat it.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.is_empty() {
+            text = part;
+        } else if !text.contains(&part) {
+            text = format!("{text}: {part}");
+        }
+    }
+    text
+}
+
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.
 pub fn main() -> ExitCode {
     let cli = match parse_command_line() {
@@ -146,7 +161,7 @@ pub fn main() -> ExitCode {
             "SPINBAL_KERNEL"
         };
         return report_error(
-            &format!("{e:#}"),
+            &error_text(&e),
             spinbal::error::Location {
                 key: Some(key.into()),
                 ..Default::default()
@@ -175,7 +190,7 @@ pub fn main() -> ExitCode {
             if location.file.is_none() && location.key.is_none() {
                 location.file = primary.map(|p| p.display().to_string());
             }
-            report_error(&format!("{e:#}"), location)
+            report_error(&error_text(&e), location)
         }
     }
 }

@@ -186,7 +186,15 @@ impl Lab {
             Access::Read => OpenFlags::SQLITE_OPEN_READ_ONLY,
             Access::Record => OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_CREATE,
         } | OpenFlags::SQLITE_OPEN_NO_MUTEX;
-        let conn = Connection::open_with_flags(path, flags).map_err(|e| sqlite_err(path, "cannot open", e))?;
+        let conn = Connection::open_with_flags(path, flags).map_err(|e| {
+            if !exists && e.sqlite_error_code() == Some(rusqlite::ErrorCode::CannotOpen) {
+                LabError::CannotCreate {
+                    path: path.to_path_buf(),
+                }
+            } else {
+                sqlite_err(path, "cannot open", e)
+            }
+        })?;
         conn.busy_timeout(BUSY_TIMEOUT)
             .map_err(|e| sqlite_err(path, "cannot set the busy timeout", e))?;
         let mut lab = Lab {
@@ -197,7 +205,13 @@ impl Lab {
         };
         // Reading the header first: a file that is not SQLite fails here, before any
         // setting below could write to it.
-        let version = lab.check_kind()?;
+        let version = match lab.check_kind() {
+            Err(e) if access == Access::Read && needs_its_index(&e) => {
+                lab.conn = open_immutable(path)?;
+                lab.check_kind()?
+            }
+            other => other?,
+        };
         if version > SCHEMA_VERSION {
             return Err(LabError::Newer {
                 path: path.to_path_buf(),
@@ -394,26 +408,21 @@ impl Lab {
     /// one step under one read transaction, so a concurrent record is either wholly in
     /// the copy or not at all), checked, then moved into place.
     pub fn backup(&self, dest: &Path) -> Result<(), LabError> {
-        let same = match (std::fs::canonicalize(dest), std::fs::canonicalize(&self.path)) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => false,
-        };
-        if same {
-            return Err(LabError::BackupOntoItself {
-                path: dest.to_path_buf(),
-            });
-        }
+        let replaced = self.backup_target(dest)?;
         let dir = match dest.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
         };
+        // NOTE: created as any new file is (0666 less the umask), not tempfile's 0600;
+        // a backup that replaces an earlier one takes that one's mode below.
         let tmp = tempfile::Builder::new()
             .prefix(".spinbal-backup-")
+            .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666))
             .tempfile_in(dir)
-            .map_err(|source| LabError::File {
+            .map_err(|e| LabError::File {
                 path: dest.to_path_buf(),
                 what: "cannot create the copy beside it",
-                source,
+                source: without_path(e),
             })?;
         let derr = |what: &'static str| {
             let d = dest.to_path_buf();
@@ -440,6 +449,15 @@ impl Lab {
             to.execute_batch("PRAGMA wal_checkpoint(TRUNCATE);")
                 .map_err(derr("cannot finish the copy"))?;
         }
+        if let Some(permissions) = replaced {
+            tmp.as_file()
+                .set_permissions(permissions)
+                .map_err(|source| LabError::File {
+                    path: dest.to_path_buf(),
+                    what: "cannot keep the earlier backup's permissions",
+                    source,
+                })?;
+        }
         tmp.as_file().sync_all().map_err(|source| LabError::File {
             path: dest.to_path_buf(),
             what: "cannot flush the copy",
@@ -448,9 +466,120 @@ impl Lab {
         tmp.persist(dest).map_err(|e| LabError::File {
             path: dest.to_path_buf(),
             what: "cannot move the copy into place",
-            source: e.error,
+            source: without_path(e.error),
         })?;
         Ok(())
+    }
+
+    /// Checks that `dest` may take a backup: not the database itself nor one of its
+    /// companion files, and either new or an earlier spinbal lab database (whose
+    /// permissions the backup keeps, returned). Nothing is written.
+    fn backup_target(&self, dest: &Path) -> Result<Option<std::fs::Permissions>, LabError> {
+        let path = dest.to_path_buf();
+        if let (Some(to), Ok(db)) = (resolved(dest), std::fs::canonicalize(&self.path)) {
+            if to == db {
+                return Err(LabError::BackupOntoItself { path });
+            }
+            for (suffix, what) in [
+                ("-wal", "write-ahead log"),
+                ("-shm", "shared-memory index"),
+                ("-journal", "rollback journal"),
+            ] {
+                let mut companion = db.clone().into_os_string();
+                companion.push(suffix);
+                if to.as_os_str() == companion {
+                    return Err(LabError::BackupOntoCompanion { path, what });
+                }
+            }
+        }
+        let meta = match std::fs::metadata(dest) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => {
+                return Err(LabError::File {
+                    path,
+                    what: "cannot read",
+                    source,
+                });
+            }
+        };
+        if meta.is_dir() {
+            return Err(LabError::NotAFile { path });
+        }
+        match Lab::open(dest, Access::Read) {
+            Ok(_) => Ok(Some(meta.permissions())),
+            Err(e) => Err(LabError::BackupOverForeign {
+                path,
+                message: match e {
+                    LabError::Corrupt { message, .. } => message,
+                    other => other.to_string(),
+                },
+            }),
+        }
+    }
+}
+
+/// Whether a read failed because SQLite could not create the write-ahead log's index
+/// (`-shm`) beside the database: a directory the reader cannot write to.
+fn needs_its_index(e: &LabError) -> bool {
+    match e {
+        LabError::ReadOnly { .. } => true,
+        LabError::Sqlite { source, .. } => source.sqlite_error_code() == Some(rusqlite::ErrorCode::CannotOpen),
+        _ => false,
+    }
+}
+
+/// The database opened read-only as immutable (SQLite then needs no `-shm` beside it):
+/// only when no write-ahead log holds records not yet merged into the file, which an
+/// immutable reader would not see. In a directory the reader cannot write to, no
+/// writer without the same rights can add any.
+fn open_immutable(path: &Path) -> Result<Connection, LabError> {
+    let mut log = path.as_os_str().to_owned();
+    log.push("-wal");
+    if std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
+        return Err(LabError::UnmergedLog {
+            path: path.to_path_buf(),
+        });
+    }
+    let uri = format!("file:{}?immutable=1", uri_path(path));
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_URI | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    Connection::open_with_flags(uri, flags).map_err(|e| sqlite_err(path, "cannot open", e))
+}
+
+/// `path` percent-encoded for a `file:` URI (RFC 3986: every byte but the unreserved
+/// ones and `/`).
+fn uri_path(path: &Path) -> String {
+    use std::os::unix::ffi::OsStrExt;
+    path.as_os_str()
+        .as_bytes()
+        .iter()
+        .map(|&b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' | b'/' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
+
+/// `path` with its directory resolved (the file itself need not exist); `None` when
+/// the directory does not exist.
+fn resolved(path: &Path) -> Option<std::path::PathBuf> {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return Some(p);
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    Some(std::fs::canonicalize(dir).ok()?.join(path.file_name()?))
+}
+
+/// The OS error of `e` without the temporary file's path `tempfile` adds to it (the
+/// message names the backup's own path instead).
+fn without_path(e: std::io::Error) -> std::io::Error {
+    let text = e.to_string();
+    match text.split_once(" at path \"") {
+        Some((message, _)) => std::io::Error::new(e.kind(), message.to_string()),
+        None => e,
     }
 }
 

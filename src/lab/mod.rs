@@ -83,9 +83,27 @@ pub enum LabError {
     /// The file system does not give WAL mode (e.g. a network share).
     #[error("{path}: the file system gives journal mode {mode}, not WAL: keep the lab database on a local disk")]
     NoWal { path: PathBuf, mode: String },
+    /// A new database whose directory is missing or cannot be written.
+    #[error("{path}: cannot create the lab database: its directory does not exist or cannot be written")]
+    CannotCreate { path: PathBuf },
     /// A backup asked to replace the database itself.
     #[error("{path}: is the lab database itself: back it up to another file")]
     BackupOntoItself { path: PathBuf },
+    /// A backup asked to replace the database's write-ahead log, shared-memory index or
+    /// rollback journal (`lab.db-wal`, `-shm`, `-journal`): a part of the database.
+    #[error("{path}: is the lab database's own {what} file: back it up to another file")]
+    BackupOntoCompanion { path: PathBuf, what: &'static str },
+    /// A backup would replace a file that is not a spinbal lab database.
+    #[error(
+        "{path}: exists and is not a spinbal lab database ({message}): nothing was written; back up to a new file or over an earlier backup"
+    )]
+    BackupOverForeign { path: PathBuf, message: String },
+    /// A read of a database in a directory it cannot write to, whose write-ahead log
+    /// holds records not yet merged into the file (SQLite needs its index beside it).
+    #[error(
+        "{path}: cannot be read here: the directory is read-only and the database's write-ahead log ({path}-wal) holds records not yet merged into it; open it once where it can be written (`spinbal lab status`), or copy the database with its -wal file"
+    )]
+    UnmergedLog { path: PathBuf },
     /// A stored JSON column that does not read back (a damaged record).
     #[error("{path}: a stored record does not read back ({message})")]
     Stored { path: PathBuf, message: String },
@@ -103,6 +121,10 @@ impl LabError {
             | LabError::Sqlite { path, .. }
             | LabError::File { path, .. }
             | LabError::BackupOntoItself { path }
+            | LabError::BackupOntoCompanion { path, .. }
+            | LabError::BackupOverForeign { path, .. }
+            | LabError::UnmergedLog { path }
+            | LabError::CannotCreate { path }
             | LabError::NoWal { path, .. }
             | LabError::Stored { path, .. }
             | LabError::MixedPendulums { path, .. } => path,
