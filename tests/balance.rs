@@ -358,6 +358,21 @@ fn bad_payload_files_exit_2() {
         ]);
         assert_bad_input(&r, expect);
     }
+    // The session file given as the payload is named as a session file.
+    let r = run(&[
+        "balance",
+        "data/example/session.toml",
+        "--payload",
+        "data/example/session.toml",
+    ]);
+    assert_bad_input(
+        &r,
+        &[
+            "session.toml",
+            "this is a session file",
+            "--payload takes the payload's",
+        ],
+    );
 }
 
 /// A trim end to end: the actions in `balance --json`, applied to the top-level

@@ -436,6 +436,28 @@ fn a_semicolon_export_is_named() {
     }
 }
 
+/// An empty (or blank) timer file is named as empty, in every format; nothing is written.
+#[test]
+fn an_empty_export_is_named() {
+    for (text, format) in [("", "auto"), ("\n \n", "csv"), ("\u{feff}", "vernier2")] {
+        let f = izz_fixture();
+        f.write("e.txt", text);
+        let file = f.path("e.txt").display().to_string();
+        let r = run(&[
+            "import",
+            &file,
+            "--session",
+            &f.session(),
+            "--set",
+            "Izz",
+            "--format",
+            format,
+        ]);
+        assert_bad_input(&r, &["e.txt:1: the file is empty: no reading to import"]);
+        assert!(!f.path("crossings.csv").exists());
+    }
+}
+
 /// Ctrl-C (SIGINT) stops the run with exit 0, everything kept and the crossings so far
 /// appended.
 #[test]

@@ -310,6 +310,12 @@ fn usage_errors_exit_2() {
         &run(&["measure", "data/example/session.toml", "--exclude", "Ixx"]),
         &["expected SET:LINE"],
     );
+    // Lines count from 1: line 0 is the flag's mistake, not a line of periods.csv.
+    let r = run(&["measure", "data/example/session.toml", "--exclude", "Izz:0", "--json"]);
+    assert_eq!(r.code, 2);
+    let e = &crate::util::json(&r)["error"];
+    assert_eq!(e["key"], "--exclude", "{e}");
+    assert!(e["message"].as_str().unwrap().contains("LINE from 1"), "{e}");
 }
 
 /// A CoM, a hole position or a mass plausible only in another unit gets a hint naming

@@ -262,20 +262,33 @@ impl Hardware {
             path: path.to_path_buf(),
             source,
         })?;
-        let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
-            path: path.to_path_buf(),
-            line: crate::io::toml_error_at(&text, &e),
-            message: crate::io::toml_error_line(&text, &e),
-        })?;
         let key = |k: &str, v: String, p: &str| SessionError::Key {
             path: path.to_path_buf(),
             key: k.into(),
             value: v,
             problem: p.into(),
         };
-        if toml::from_str::<toml::Table>(&text)
-            .ok()
-            .and_then(|t| t.get("dispersion").and_then(|d| d.get("mass_properties")).cloned())
+        // A session file given as the payload: said so, instead of its first key unknown
+        // to a payload file.
+        let table = toml::from_str::<toml::Table>(&text).ok();
+        if table
+            .as_ref()
+            .is_some_and(|t| t.contains_key("session") && !t.contains_key("payload"))
+        {
+            return Err(key(
+                "session",
+                "(a table)".into(),
+                "this is a session file (it has a [session] table, no [payload]): --payload takes the payload's hardware file (payload.toml)",
+            ));
+        }
+        let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
+            path: path.to_path_buf(),
+            line: crate::io::toml_error_at(&text, &e),
+            message: crate::io::toml_error_line(&text, &e),
+        })?;
+        if table
+            .as_ref()
+            .and_then(|t| t.get("dispersion").and_then(|d| d.get("mass_properties")))
             .is_some()
         {
             return Err(key(

@@ -126,6 +126,12 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         message,
     };
     let part_of = |line: u64, id: &str| {
+        if id.trim().is_empty() {
+            return Err(csv_err(
+                line,
+                "`part` is empty: name the part installed (a `part` of weights.csv)".into(),
+            ));
+        }
         hw.parts
             .iter()
             .position(|x| x.id == id)

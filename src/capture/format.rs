@@ -307,6 +307,12 @@ pub fn detect(text: &str) -> Format {
 /// time column of a CSV or `vernier3` export.
 pub fn read_file(text: &str, format: Format, column: Option<&str>) -> Result<FileEvents, FileProblem> {
     let text = text.trim_start_matches('\u{feff}');
+    if text.trim().is_empty() {
+        return Err(FileProblem {
+            line: 1,
+            message: "the file is empty: no reading to import (export the timer's readings into it)".into(),
+        });
+    }
     let format = if format == Format::Auto { detect(text) } else { format };
     match format {
         Format::Vernier3 => read_vernier3(text, column),

@@ -63,10 +63,13 @@ pub fn load_and_measure(
 ) -> anyhow::Result<(Session, Measurement)> {
     let mut ex = Vec::new();
     for e in exclude {
-        ex.push(
-            parse_exclude(e)
-                .ok_or_else(|| super::output::flag_error("--exclude", e, "expected SET:LINE, e.g. Ixx:12"))?,
-        );
+        ex.push(parse_exclude(e).ok_or_else(|| {
+            super::output::flag_error(
+                "--exclude",
+                e,
+                "expected SET:LINE, LINE from 1 as an editor shows it, e.g. Ixx:12",
+            )
+        })?);
     }
     let session = Session::load(path, &LoadOptions { exclude: ex })?;
     let m = measure(&session, &MeasureOptions { mc_draws, seed })?;

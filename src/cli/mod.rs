@@ -211,8 +211,33 @@ fn parse_command_line() -> Result<Cli, clap::Error> {
         .mut_subcommands(negative_values)
     }
     let mut cmd = negative_values(Cli::command());
-    let matches = cmd.try_get_matches_from_mut(std::env::args_os())?;
+    let matches = cmd.try_get_matches_from_mut(negative_numbers_joined(std::env::args_os()))?;
     Cli::from_arg_matches(&matches).map_err(|e| e.format(&mut cmd))
+}
+
+/// `--flag -2e-6` as `--flag=-2e-6`: clap reads a negative number with an exponent's
+/// sign as the short flags `-2…`, so a long flag followed by any number below zero
+/// gets it as its value (refused by the flag's own check, or by clap for a flag that
+/// takes none).
+fn negative_numbers_joined(args: impl Iterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut out: Vec<std::ffi::OsString> = Vec::new();
+    for arg in args {
+        let negative = arg
+            .to_str()
+            .is_some_and(|a| a.starts_with('-') && !a.starts_with("--") && a.parse::<f64>().is_ok());
+        let after_flag = out
+            .last()
+            .and_then(|p| p.to_str())
+            .is_some_and(|p| p.len() > 2 && p.starts_with("--") && !p.contains('='));
+        match out.last_mut() {
+            Some(flag) if negative && after_flag => {
+                flag.push("=");
+                flag.push(&arg);
+            }
+            _ => out.push(arg),
+        }
+    }
+    out
 }
 
 /// What clap refused: help and version printed as asked (exit 0, or 2 for help on a

@@ -269,7 +269,9 @@ pub struct LoadOptions {
 /// Parses `SET:LINE` (as printed in outlier warnings).
 pub fn parse_exclude(s: &str) -> Option<(String, u64)> {
     let (set, line) = s.rsplit_once(':')?;
-    Some((set.to_string(), line.trim().parse().ok()?))
+    // Lines count from 1, as an editor shows them.
+    let line: u64 = line.trim().parse().ok().filter(|&l| l >= 1)?;
+    Some((set.to_string(), line))
 }
 
 fn toml_err(path: &Path, text: &str, e: toml::de::Error) -> SessionError {

@@ -295,6 +295,11 @@ pub(super) fn installed_cases() -> Vec<Case> {
             vec!["installed.csv:2:", "NOPE"],
         ),
         (
+            "empty part",
+            "hole,part\nL02,\n",
+            vec!["installed.csv:2:", "`part` is empty"],
+        ),
+        (
             "hole twice",
             "hole,part\nL02,W-M6-06\nL02,W-M6-10\n",
             vec!["installed.csv:3:", "twice"],

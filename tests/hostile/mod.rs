@@ -285,6 +285,12 @@ fn every_json_error_locates_itself() {
     // (args, the file the error must name (suffix) or the key it must name)
     let cases: Vec<(Vec<String>, &str, Option<&str>)> = vec![
         (vec!["template".into(), p("t")], "t/session.toml", None),
+        // A negative number with an exponent's sign is the flag's value, not flags `-2…`.
+        (
+            vec!["plan".into(), p("session.toml"), "--poi".into(), "-2e-6".into()],
+            "",
+            Some("--poi"),
+        ),
         (
             vec![
                 "plan".into(),

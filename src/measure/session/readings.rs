@@ -64,7 +64,7 @@ pub(super) fn exclusions(
                 path,
                 &format!("periods.exclude[{i}]"),
                 format!("\"{e}\""),
-                "expected \"SET:LINE\", e.g. \"Ixx:12\"",
+                "expected \"SET:LINE\", LINE from 1 as an editor shows it, e.g. \"Ixx:12\"",
             )
         })?);
     }
