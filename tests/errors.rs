@@ -278,6 +278,23 @@ fn a_decimal_comma_is_named() {
     let r = f.run("balance", &["--runs", "10"]);
     assert_bad_input(&r, &["holes.csv:2:", "row has 8 fields, the header has 7"]);
     assert!(!r.stderr.contains("decimal comma"), "{}", r.stderr);
+    // A quoted cell keeps its comma, and a TOML value ends at it: both say so.
+    let f = Fixture::example();
+    f.replace("holes.csv", "U01,1,upper,0.085000", "U01,1,upper,\"0,085000\"");
+    let r = f.run("balance", &["--runs", "10"]);
+    assert_bad_input(&r, &["holes.csv:2:", "(a decimal comma? write 0.085000, not 0,085000)"]);
+    let f = Fixture::example();
+    let text = f.read("session.toml");
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("value_kg"))
+        .unwrap()
+        .to_string();
+    let (key, value) = line.split_once('=').unwrap();
+    let comma = format!("{key}= {}", value.trim().replacen('.', ",", 1));
+    f.replace("session.toml", &line, &comma);
+    let r = measure(&f);
+    assert_bad_input(&r, &["session.toml", "(a decimal comma? write"]);
 }
 
 #[test]

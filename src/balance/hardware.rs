@@ -372,7 +372,10 @@ pub(super) fn num(path: &Path, line: u64, field: &str, cell: &str, positive: boo
     let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {
         path: path.to_path_buf(),
         line,
-        message: format!("{field} = \"{cell}\" is not a number"),
+        message: format!(
+            "{field} = \"{cell}\" is not a number{}",
+            crate::io::decimal_comma_hint(cell)
+        ),
     })?;
     if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
         return Err(SessionError::Csv {
@@ -632,7 +635,10 @@ fn hole_position_g_m(path: &Path, line: u64, id: &str, xyz: [&str; 3]) -> Result
             .ok_or_else(|| SessionError::Csv {
                 path: path.to_path_buf(),
                 line,
-                message: format!("{name} = \"{text}\" is not a finite number"),
+                message: format!(
+                    "{name} = \"{text}\" is not a finite number{}",
+                    crate::io::decimal_comma_hint(text)
+                ),
             })?;
     }
     let within = |v: &[f64]| v.iter().all(|x| x.abs() <= MAX_HOLE_COORDINATE_M);

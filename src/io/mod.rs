@@ -410,10 +410,32 @@ pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
 
 /// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
 /// error's span in `text`.
+/// " (a decimal comma? write 3.05, not 3,05)" when `cell` reads as a number once its
+/// commas are points, else nothing: the hint every number cell and value shares.
+pub fn decimal_comma_hint(cell: &str) -> String {
+    let c = cell.trim().trim_matches('"');
+    let pointed = c.replace(',', ".");
+    if c.matches(',').count() == 1 && pointed.parse::<f64>().is_ok_and(f64::is_finite) {
+        format!(" (a decimal comma? write {pointed}, not {c})")
+    } else {
+        String::new()
+    }
+}
+
 pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
     let mut msg = e.message().trim().replace('\n', " ");
     if let Some(key) = nearest_known_key(&msg) {
         msg.push_str(&format!(" — did you mean `{key}`?"));
+    }
+    // `value_kg = 3,39826`: TOML reads the comma as the end of the value.
+    if let Some(span) = e.span() {
+        let start = span.start.min(text.len());
+        let line_start = text[..start].rfind(['\n', '\r']).map_or(0, |i| i + 1);
+        let line = text[line_start..].split(['\n', '\r']).next().unwrap_or("");
+        if let Some((_, value)) = line.split_once('=') {
+            let value = value.split('#').next().unwrap_or("");
+            msg.push_str(&decimal_comma_hint(value));
+        }
     }
     match e.span() {
         Some(span) => {

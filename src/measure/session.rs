@@ -292,9 +292,9 @@ fn parse_number(cell: &str, what: &str) -> Result<f64, String> {
         Ok(v) if v.is_finite() => Ok(v),
         Ok(v) => Err(format!("{what} = \"{c}\" is not finite ({v})")),
         Err(_) => {
-            let pointed = c.replace(',', ".");
-            let hint = if c.contains(',') && pointed.parse::<f64>().is_ok() {
-                format!(" (a decimal comma? write {pointed}, not {c})")
+            let comma = crate::io::decimal_comma_hint(c);
+            let hint = if !comma.is_empty() {
+                comma
             } else if c.chars().any(|ch| ch.is_ascii_alphabetic()) {
                 " (units or text in the cell? give a plain number in seconds)".into()
             } else {
