@@ -105,9 +105,10 @@ fn log(e: &LogError) -> Location {
 
 fn template(e: &TemplateError) -> Location {
     match e {
-        TemplateError::Exists { path } | TemplateError::Design { path, .. } | TemplateError::Io { path, .. } => {
-            at(path, None, None)
-        }
+        TemplateError::Exists { path }
+        | TemplateError::NotADirectory { path }
+        | TemplateError::Design { path, .. }
+        | TemplateError::Io { path, .. } => at(path, None, None),
     }
 }
 
@@ -171,7 +172,7 @@ fn output(e: &OutputError) -> Location {
 /// cannot be built), located at the file it concerns by the code that knows it: its
 /// message is the path, its source the error.
 #[derive(Debug, thiserror::Error)]
-#[error("{}", path.display())]
+#[error("{}{}", path.display(), line.map_or(String::new(), |l| format!(":{l}")))]
 pub struct InFile {
     pub path: std::path::PathBuf,
     pub line: Option<u64>,

@@ -435,3 +435,21 @@ fn verify_refuses_a_weighed_mass_in_kilograms() {
     assert_bad_input(&r, &["sheet.csv:2", "weighed_g", "plausible only in kilograms"]);
     assert_eq!(std::fs::read_to_string(&sheet).unwrap(), broken);
 }
+
+/// A sheet row that contradicts the state before the installation is cited as
+/// `FILE:LINE:` like every other line error.
+#[test]
+fn a_contradicting_sheet_row_is_cited_at_its_line() {
+    let f = Fixture::example();
+    f.write("sheet.csv", "hole,part,action\nL05,W-M6-06,remove\n");
+    let r = run(&[
+        "verify",
+        f.path("session.toml").to_str().unwrap(),
+        f.path("after-session.toml").to_str().unwrap(),
+        "--payload",
+        f.path("payload.toml").to_str().unwrap(),
+        "--installed",
+        f.path("sheet.csv").to_str().unwrap(),
+    ]);
+    assert_bad_input(&r, &["sheet.csv:2: the sheet takes nothing out of L05"]);
+}

@@ -17,6 +17,11 @@ pub enum TemplateError {
     /// The file exists: templates never overwrite.
     #[error("{path} exists: refusing to overwrite it")]
     Exists { path: PathBuf },
+    /// The session directory named is a file (or lies under one).
+    #[error(
+        "{path}: is a file, not a directory: `template` writes a new session directory (give a new directory name)"
+    )]
+    NotADirectory { path: PathBuf },
     /// The design file is not valid.
     #[error("{path}: {message}")]
     Design { path: PathBuf, message: String },
@@ -285,6 +290,11 @@ pub fn write_template(
         let path = path.to_path_buf();
         move |source| TemplateError::Io { path, source }
     };
+    if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+        return Err(TemplateError::NotADirectory {
+            path: file.to_path_buf(),
+        });
+    }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let toml = dir.join("session.toml");
     let csv = dir.join("periods.csv");

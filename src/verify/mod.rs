@@ -103,8 +103,9 @@ pub enum VerifyError {
         before: std::path::PathBuf,
         after: std::path::PathBuf,
     },
-    /// A sheet row contradicts the state before the installation.
-    #[error("line {line}: {message}")]
+    /// A sheet row contradicts the state before the installation (at the editor's
+    /// `line` of the record, which the CLI puts before the message as `FILE:LINE:`).
+    #[error("{message}")]
     Sheet { line: u64, message: String },
     /// The installation record changes nothing (an empty sheet, or the weights that
     /// were already in).

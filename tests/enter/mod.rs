@@ -123,6 +123,12 @@ fn template_writes_a_session_and_refuses_to_overwrite() {
     let r = run(&["template", dir.to_str().unwrap()]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("refusing to overwrite"));
+    // A file where the directory should be, or above it, is named as a file.
+    let file = dir.join("session.toml");
+    for target in [file.clone(), file.join("deeper")] {
+        let r = run(&["template", target.to_str().unwrap()]);
+        crate::util::assert_bad_input(&r, &["session.toml: is a file, not a directory"]);
+    }
 }
 
 /// Drives `spinbal enter` like a technician at a terminal: waits for each prompt
