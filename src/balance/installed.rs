@@ -120,6 +120,10 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         });
     }
     let cf = h.iter().position(|x| x == "from_part");
+    let shown = (
+        h.iter().position(|x| x == "material"),
+        h.iter().position(|x| x == "mass_g"),
+    );
     let csv_err = |line: u64, message: String| SessionError::Csv {
         path: path.to_path_buf(),
         line,
@@ -194,6 +198,12 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
             continue;
         }
         let part = part_of(line, &r[cp])?;
+        shown_as_part(
+            &hw.parts[part],
+            shown.0.map(|c| r[c].as_str()),
+            shown.1.map(|c| r[c].as_str()),
+        )
+        .map_err(|m| csv_err(line, m))?;
         if let Some(a) = sheet_action {
             out.sheet.push(SheetRow {
                 line,
@@ -217,6 +227,37 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         }
     }
     Ok(out)
+}
+
+/// A sheet row's `material` and `mass_g` cells (shown for the part; blank is fine)
+/// agree with its part in weights.csv: a row whose cells describe another part was
+/// edited, and which of the two is right only the technician knows.
+fn shown_as_part(p: &super::hardware::Part, material: Option<&str>, mass_g: Option<&str>) -> Result<(), String> {
+    let other = |cell: String, listed: String| {
+        format!(
+            "{cell} but part {} is {listed} in weights.csv: is it another part? (the part column decides: correct whichever is wrong)",
+            p.id
+        )
+    };
+    if let Some(m) = material.map(str::trim).filter(|m| !m.is_empty())
+        && !m.eq_ignore_ascii_case(&p.material)
+    {
+        return Err(other(format!("material = \"{m}\""), p.material.clone()));
+    }
+    if let Some(cell) = mass_g.map(str::trim).filter(|m| !m.is_empty()) {
+        let catalogue_g = p.mass_kg * 1e3;
+        // NOTE: the cell as the sheet rounds it: half its last digit (and 1e-9 g of
+        // binary rounding) from the catalogue mass.
+        let decimals = cell.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
+        let within = |g: f64| (g - catalogue_g).abs() <= 0.5 * 10f64.powi(-decimals) + 1e-9;
+        if !cell.parse::<f64>().is_ok_and(within) {
+            return Err(other(
+                format!("mass_g = {cell}"),
+                format!("{} g", crate::format::converted_text(catalogue_g)),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// One `weighed_g` cell as a mass with its uncertainty, checked against the part's

@@ -295,6 +295,20 @@ pub(super) fn installed_cases() -> Vec<Case> {
             vec!["installed.csv:2:", "NOPE"],
         ),
         (
+            "material of another part",
+            "hole,part,material,mass_g\nL02,W-M6-06,brass,3.05\n",
+            vec![
+                "installed.csv:2:",
+                "material = \"brass\" but part W-M6-06 is tungsten",
+                "another part?",
+            ],
+        ),
+        (
+            "mass of another part",
+            "hole,part,material,mass_g\nL02,W-M6-06,tungsten,1.45\n",
+            vec!["installed.csv:2:", "mass_g = 1.45 but part W-M6-06 is 3.05 g"],
+        ),
+        (
             "empty part",
             "hole,part\nL02,\n",
             vec!["installed.csv:2:", "`part` is empty"],

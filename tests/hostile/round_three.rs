@@ -186,7 +186,7 @@ pub(super) fn round_three_cases() -> Vec<Case> {
         (
             "a remove of a part the hole did not hold",
             "hole,action,part,from_part,weighed_g\nL02,add,W-M6-06,,3.05\nU20,remove,,W-M6-16,8.15\n",
-            vec!["sheet.csv", "line 3", "U20 held nothing"],
+            vec!["sheet.csv:3:", "U20 held nothing"],
         ),
         (
             "a keep row with a bad weighed mass",
