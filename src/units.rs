@@ -3,6 +3,12 @@
 //! Every file check that knows a plausible range calls [`hint`] (session mass and CoM,
 //! hole positions, catalogue masses), so the wording is the same everywhere.
 
+/// Heaviest payload a session or a scenario may give (kg).
+// NOTE: a tonne: the torsion tables this tool reads carry payloads of a few kg to tens of
+// kg; above a tonne is a unit mistake (grams as kg), and a far larger value (1e300)
+// would overflow the tensor and be misreported as dependent orientation axes.
+pub const MAX_PAYLOAD_MASS_KG: f64 = 1000.0;
+
 /// A unit a value may have been typed in by mistake, with its factor to the SI unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Unit {

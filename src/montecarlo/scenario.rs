@@ -610,6 +610,16 @@ impl Scenario {
                 return Err(bad(k, v, "must be a positive number"));
             }
         }
+        if b.mass_kg > crate::units::MAX_PAYLOAD_MASS_KG {
+            return Err(bad(
+                "body.mass_kg",
+                b.mass_kg,
+                &format!(
+                    "must be at most {} kg, as a session's mass (grams typed as kilograms?)",
+                    crate::units::MAX_PAYLOAD_MASS_KG
+                ),
+            ));
+        }
         for (k, v) in [
             ("ixy", b.ixy),
             ("ixz", b.ixz),

@@ -354,7 +354,7 @@ pub(super) fn installed_cases() -> Vec<Case> {
 pub(super) fn scenario_cases() -> Vec<Case> {
     let keys: Vec<(&str, &str, Vec<&str>)> = vec![
         ("body", "ixx", vec!["-1", "0", "nan", "\"x\""]),
-        ("body", "mass_kg", vec!["-1", "0", "inf"]),
+        ("body", "mass_kg", vec!["-1", "0", "inf", "1e300", "3400"]),
         ("simulation", "dt_s", vec!["0", "-0.01", "nan", "1e-12"]),
         ("simulation", "t_final_s", vec!["0", "-1", "1e300"]),
         ("ejection", "spin_hz", vec!["-2", "nan", "0"]),

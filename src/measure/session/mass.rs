@@ -61,11 +61,8 @@ pub(super) fn check_mass_and_com(
     Ok((mass, com))
 }
 
-/// Heaviest payload a session may give (kg).
-// NOTE: a tonne: the torsion tables this tool reads carry payloads of a few kg to tens of
-// kg; above a tonne is a unit mistake (grams as kg), and a far larger value (1e300)
-// would overflow the tensor and be misreported as dependent orientation axes.
-pub(super) const MAX_MASS_KG: f64 = 1000.0;
+/// Heaviest payload a session may give (kg): [`crate::units::MAX_PAYLOAD_MASS_KG`].
+pub(super) const MAX_MASS_KG: f64 = crate::units::MAX_PAYLOAD_MASS_KG;
 
 /// `[mass]`: a positive value up to [`MAX_MASS_KG`] with a non-negative uncertainty.
 pub(super) fn check_mass(m: &MassSpec, path: &Path) -> Result<Mass, SessionError> {
