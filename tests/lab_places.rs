@@ -149,11 +149,7 @@ fn a_demo_lab_set_is_spinbals_and_a_failed_lab_keeps_the_demo() {
     let (made, _) = crate::util::strict_demo();
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("set");
-    let copied = std::process::Command::new("cp")
-        .args(["-a", made.path().to_str().unwrap(), out.to_str().unwrap()])
-        .status()
-        .unwrap();
-    assert!(copied.success());
+    made.copy_to(&out);
     let junk = d.path().join("junk.db");
     std::fs::write(&junk, "junk\n").unwrap();
     let r = run(&[

@@ -69,6 +69,20 @@ impl DemoSet {
     pub fn dir(&self) -> &Path {
         &self.dir
     }
+
+    /// A copy of the output set at `to` (`cp -a`: the files and their times), for a test
+    /// that writes into a demo's set without touching the shared one.
+    pub fn copy_to(&self, to: &Path) {
+        let copied = std::process::Command::new("cp")
+            .args([
+                "-a",
+                self.out.to_str().expect("utf-8 path"),
+                to.to_str().expect("utf-8 path"),
+            ])
+            .status()
+            .expect("cp runs");
+        assert!(copied.success(), "cp -a {} {}", self.out.display(), to.display());
+    }
 }
 
 /// `spinbal demo` (plus `extra`) as the README types it: from a fresh directory, the

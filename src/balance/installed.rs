@@ -149,16 +149,7 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         weighed_removed: vec![None; n],
     };
     for (line, r) in rows {
-        let action = ca.map(|c| r[c].to_ascii_lowercase());
-        match action.as_deref() {
-            None | Some("add" | "replace" | "keep" | "remove" | "") => {}
-            Some(other) => {
-                return Err(csv_err(
-                    line,
-                    format!("action = \"{other}\": expected add, replace, remove or keep"),
-                ));
-            }
-        }
+        let sheet_action = sheet_action(ca.map(|c| r[c].as_str())).map_err(|m| csv_err(line, m))?;
         let hole = hw.holes.iter().position(|x| x.id == r[ch]).ok_or_else(|| {
             csv_err(
                 line,
@@ -169,13 +160,6 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         let from_part = match cf.map(|c| r[c].trim()).filter(|c| !c.is_empty()) {
             Some(id) => Some(part_of(line, id)?),
             None => None,
-        };
-        let sheet_action = match action.as_deref() {
-            Some("add") => Some(SheetAction::Add),
-            Some("replace") => Some(SheetAction::Replace),
-            Some("remove") => Some(SheetAction::Remove),
-            Some("keep") => Some(SheetAction::Keep),
-            _ => None,
         };
         if sheet_action == Some(SheetAction::Remove) {
             out.sheet.push(SheetRow {
@@ -227,6 +211,21 @@ pub fn read_record(path: &Path, hw: &Hardware) -> Result<Record, HardwareError> 
         }
     }
     Ok(out)
+}
+
+/// A row's `action` cell (any case; none or blank: a row of a plain `hole,part` list).
+fn sheet_action(cell: Option<&str>) -> Result<Option<SheetAction>, String> {
+    let Some(cell) = cell else {
+        return Ok(None);
+    };
+    match cell.to_ascii_lowercase().as_str() {
+        "" => Ok(None),
+        "add" => Ok(Some(SheetAction::Add)),
+        "replace" => Ok(Some(SheetAction::Replace)),
+        "remove" => Ok(Some(SheetAction::Remove)),
+        "keep" => Ok(Some(SheetAction::Keep)),
+        other => Err(format!("action = \"{other}\": expected add, replace, remove or keep")),
+    }
 }
 
 /// A sheet row's `material` and `mass_g` cells (shown for the part; blank is fine)

@@ -201,11 +201,7 @@ fn demo_keeps_an_edited_input() {
     assert_eq!(first.code, 0, "{}", first.stderr);
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("demo");
-    let copied = std::process::Command::new("cp")
-        .args(["-a", shared.path().to_str().unwrap(), out.to_str().unwrap()])
-        .status()
-        .unwrap();
-    assert!(copied.success());
+    shared.copy_to(&out);
     let session = out.join("inputs/session.toml");
     let edited = std::fs::read_to_string(&session).unwrap() + "# my notes\n";
     std::fs::write(&session, &edited).unwrap();
