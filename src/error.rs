@@ -40,6 +40,7 @@ fn session(e: &SessionError) -> Location {
         SessionError::Toml { path, line, .. } => at(path, *line, None),
         SessionError::Key { path, key, .. } => at(path, None, Some(key)),
         SessionError::Csv { path, line, .. } => at(path, Some(*line), None),
+        SessionError::Cell { path, line, column, .. } => at(path, Some(*line), Some(column)),
         SessionError::MissingSet { path, key, .. } => at(path, None, Some(key)),
         SessionError::TooFew { periods, .. } => at(periods, None, None),
     }

@@ -413,3 +413,38 @@ fn values_plausible_only_in_another_unit_name_it() {
         ],
     );
 }
+
+/// A bad cell's `--json` error names its file, the editor's line and its column as the
+/// key, in every CSV a user fills in.
+#[test]
+fn a_bad_cell_is_located_by_its_column() {
+    for (file, from, to, line, column) in [
+        ("periods.csv", "Izz,3,1.6188", "Izz,3,abc", 74, "period_s"),
+        ("holes.csv", "U01,1,upper,0.085000", "U01,1,upper,\"0,085\"", 2, "x_m"),
+        (
+            "weights.csv",
+            "B-M6-06,brass,0.00145",
+            "B-M6-06,brass,heavy",
+            2,
+            "mass_kg",
+        ),
+    ] {
+        let f = Fixture::example();
+        f.replace(file, from, to);
+        let r = run(&[
+            "balance",
+            &f.session(),
+            "--payload",
+            f.path("payload.toml").to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(r.code, 2, "{file}: {}", r.stderr);
+        let e = &json(&r)["error"];
+        assert!(e["file"].as_str().unwrap().ends_with(file), "{e}");
+        assert_eq!(
+            (e["line"].as_u64(), e["key"].as_str()),
+            (Some(line), Some(column)),
+            "{e}"
+        );
+    }
+}

@@ -369,18 +369,20 @@ pub use super::installed::read_installed;
 use crate::measure::session::{column as col, read_csv as read_rows};
 
 pub(super) fn num(path: &Path, line: u64, field: &str, cell: &str, positive: bool) -> Result<f64, HardwareError> {
-    let v: f64 = cell.trim().parse().map_err(|_| SessionError::Csv {
+    let v: f64 = cell.trim().parse().map_err(|_| SessionError::Cell {
         path: path.to_path_buf(),
         line,
+        column: field.into(),
         message: format!(
             "{field} = \"{cell}\" is not a number{}",
             crate::io::decimal_comma_hint(cell)
         ),
     })?;
     if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
-        return Err(SessionError::Csv {
+        return Err(SessionError::Cell {
             path: path.to_path_buf(),
             line,
+            column: field.into(),
             message: format!(
                 "{field} = {v} must be {}",
                 if positive { "positive" } else { "non-negative" }
@@ -632,9 +634,10 @@ fn hole_position_g_m(path: &Path, line: u64, id: &str, xyz: [&str; 3]) -> Result
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| SessionError::Csv {
+            .ok_or_else(|| SessionError::Cell {
                 path: path.to_path_buf(),
                 line,
+                column: name.into(),
                 message: format!(
                     "{name} = \"{text}\" is not a finite number{}",
                     crate::io::decimal_comma_hint(text)

@@ -53,6 +53,14 @@ pub enum SessionError {
     /// A CSV problem at a line.
     #[error("{path}:{line}: {message}")]
     Csv { path: PathBuf, line: u64, message: String },
+    /// A bad cell: the line and its column (the `--json` error's key).
+    #[error("{path}:{line}: {message}")]
+    Cell {
+        path: PathBuf,
+        line: u64,
+        column: String,
+        message: String,
+    },
     /// A set the session refers to has no readings.
     #[error("{path}: key `{key}` names period set \"{set}\", but {periods} has no reading for it")]
     MissingSet {

@@ -160,7 +160,8 @@ fn hostile_round_three() {
     run_all(round_three_cases());
 }
 
-/// With `--json`, an error is one JSON document on stdout, with the file and line.
+/// With `--json`, an error is one JSON document on stdout, with the file, the line and
+/// (for a cell) the column.
 #[test]
 fn json_errors_are_one_document_naming_file_and_line() {
     let f = Fixture::example();
@@ -172,7 +173,7 @@ fn json_errors_are_one_document_naming_file_and_line() {
     assert!(j["error"]["message"].as_str().unwrap().contains("abc"));
     assert!(j["error"]["file"].as_str().unwrap().ends_with("periods.csv"));
     assert_eq!(j["error"]["line"].as_u64(), Some(line as u64));
-    assert!(j["error"]["key"].is_null());
+    assert_eq!(j["error"]["key"], "period_s", "a bad cell is keyed by its column");
     // A key error names the key; a usage error is a document too.
     f.replace("session.toml", "u_kg = 0.0005", "u_kg = -1");
     let out = spinbal().args(["measure", &f.session(), "--json"]).output().unwrap();

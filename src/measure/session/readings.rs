@@ -101,7 +101,12 @@ pub(super) fn period_readings(
             }
             continue;
         }
-        let p = period_value(&row[cols.period], range_s).map_err(|m| csv_err(path, *line, m))?;
+        let p = period_value(&row[cols.period], range_s).map_err(|message| SessionError::Cell {
+            path: path.to_path_buf(),
+            line: *line,
+            column: "period_s".into(),
+            message,
+        })?;
         if let Some(cr) = cols.repeat {
             check_repeat(&set, &row[cr], *line, &mut seen_repeat).map_err(|m| csv_err(path, *line, m))?;
         }
