@@ -247,8 +247,7 @@ fn shown_as_part(p: &super::hardware::Part, material: Option<&str>, mass_g: Opti
         let catalogue_g = p.mass_kg * 1e3;
         // NOTE: the cell as the sheet rounds it: half its last digit (and 1e-9 g of
         // binary rounding) from the catalogue mass.
-        let decimals = cell.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
-        let within = |g: f64| (g - catalogue_g).abs() <= 0.5 * 10f64.powi(-decimals) + 1e-9;
+        let within = |g: f64| (g - catalogue_g).abs() <= 0.5 * resolution(cell) + 1e-9;
         if !cell.parse::<f64>().is_ok_and(within) {
             return Err(other(
                 format!("mass_g = {cell}"),
@@ -257,6 +256,12 @@ fn shown_as_part(p: &super::hardware::Part, material: Option<&str>, mass_g: Opti
         }
     }
     Ok(())
+}
+
+/// The resolution of a typed number, one unit of its last decimal (0.01 for "5.12").
+fn resolution(cell: &str) -> f64 {
+    let decimals = cell.trim().split_once('.').map_or(0, |(_, f)| f.len()) as i32;
+    10f64.powi(-decimals)
 }
 
 /// One `weighed_g` cell as a mass with its uncertainty, checked against the part's
@@ -288,8 +293,7 @@ fn weighed(path: &Path, line: u64, cell: &str, hw: &Hardware, part: usize) -> Re
             ),
         });
     }
-    let decimals = cell.split_once('.').map_or(0, |(_, f)| f.trim_end().len()) as i32;
-    let resolution_g = 10f64.powi(-decimals);
+    let resolution_g = resolution(cell);
     let scale_g = hw.scale_u_kg.map_or(0.0, |u| u * 1e3);
     Ok(Weighed {
         mass_kg: g * 1e-3,

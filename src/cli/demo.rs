@@ -195,7 +195,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         None => (None, false),
         Some(Ok(l)) => (Some(l), false),
         Some(Err(e)) => {
-            eprintln!("spinbal: error: lab: not recorded: {e:#}");
+            super::lab::not_recorded(&format!("{e:#}"));
             (None, true)
         }
     };

@@ -36,10 +36,15 @@ pub fn after_record(result: Option<Result<Vec<String>, LabError>>, outcome: Outc
             outcome
         }
         Some(Err(e)) => {
-            eprintln!("spinbal: error: lab: not recorded: {e}");
+            not_recorded(&e);
             Outcome::NotRecorded
         }
     }
+}
+
+/// Says on stderr that the lab step failed (the command's own output stands).
+pub fn not_recorded(e: &dyn std::fmt::Display) {
+    eprintln!("spinbal: error: lab: not recorded: {e}");
 }
 
 /// Record into and read the lab database (docs/lab.md).

@@ -408,8 +408,6 @@ pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
     e.span().map(|s| editor_line(text, s.start.min(text.len())))
 }
 
-/// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
-/// error's span in `text`.
 /// " (a decimal comma? write 3.05, not 3,05)" when `cell` reads as a number once its
 /// commas are points, else nothing: the hint every number cell and value shares.
 pub fn decimal_comma_hint(cell: &str) -> String {
@@ -422,36 +420,30 @@ pub fn decimal_comma_hint(cell: &str) -> String {
     }
 }
 
+/// A TOML parse error as one line, `line L, column C: message (near `text`)`, from the
+/// error's span in `text`.
 pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
     let mut msg = e.message().trim().replace('\n', " ");
     if let Some(key) = nearest_known_key(&msg) {
         msg.push_str(&format!(" — did you mean `{key}`?"));
     }
+    let Some(span) = e.span() else {
+        return msg;
+    };
+    let start = span.start.min(text.len());
+    let line = editor_line(text, start);
+    let line_start = text[..start].rfind(['\n', '\r']).map_or(0, |i| i + 1);
+    let col = text[line_start..start].chars().count() + 1;
+    // The whole source line, so a type error still shows its key.
+    let snippet = text[line_start..].split(['\n', '\r']).next().unwrap_or("").trim();
     // `value_kg = 3,39826`: TOML reads the comma as the end of the value.
-    if let Some(span) = e.span() {
-        let start = span.start.min(text.len());
-        let line_start = text[..start].rfind(['\n', '\r']).map_or(0, |i| i + 1);
-        let line = text[line_start..].split(['\n', '\r']).next().unwrap_or("");
-        if let Some((_, value)) = line.split_once('=') {
-            let value = value.split('#').next().unwrap_or("");
-            msg.push_str(&decimal_comma_hint(value));
-        }
+    if let Some((_, value)) = snippet.split_once('=') {
+        msg.push_str(&decimal_comma_hint(value.split('#').next().unwrap_or("")));
     }
-    match e.span() {
-        Some(span) => {
-            let start = span.start.min(text.len());
-            let line = editor_line(text, start);
-            let line_start = text[..start].rfind(['\n', '\r']).map_or(0, |i| i + 1);
-            let col = text[line_start..start].chars().count() + 1;
-            // The whole source line, so a type error still shows its key.
-            let snippet = text[line_start..].split(['\n', '\r']).next().unwrap_or("").trim();
-            if snippet.is_empty() {
-                format!("line {line}, column {col}: {msg}")
-            } else {
-                format!("line {line}, column {col}: {msg} (at `{snippet}`)")
-            }
-        }
-        None => msg,
+    if snippet.is_empty() {
+        format!("line {line}, column {col}: {msg}")
+    } else {
+        format!("line {line}, column {col}: {msg} (at `{snippet}`)")
     }
 }
 

@@ -290,8 +290,8 @@ pub fn write_set_atomic(dir: &Path, files: &[(String, Vec<u8>)], keep: &[&str]) 
 }
 
 /// Adds one file to the set spinbal wrote at `dir` (the report's PDF, printed from the
-/// set's HTML; the demo's lab series); `name` may contain `/`: the manifest is rewritten first with the file's hash, then the file
-/// written, each atomically, so that a kill between them leaves a manifest naming a
+/// set's HTML; the demo's lab series; `name` may contain `/`): the manifest is
+/// rewritten first with the file's hash, then the file written, each atomically, so that a kill between them leaves a manifest naming a
 /// missing file (harmless) rather than a file no manifest owns. Refused like
 /// [`write_set_atomic`] when `dir` is not such a set or a file in it was changed.
 pub fn add_to_set(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), OutputError> {
