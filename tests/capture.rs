@@ -417,17 +417,7 @@ fn a_semicolon_export_is_named() {
             csv.push_str(&format!("{:.6};{}\n", e.t_s, k % 2).replace('.', decimal));
         }
         f.write("export.csv", &csv);
-        let file = f.path("export.csv").display().to_string();
-        let r = run(&[
-            "import",
-            &file,
-            "--session",
-            &f.session(),
-            "--set",
-            "Izz",
-            "--format",
-            "csv",
-        ]);
+        let r = import_izz(&f, "export.csv", "csv");
         assert_bad_input(
             &r,
             &["export.csv:1: the header is separated by semicolons (;), not commas"],
@@ -442,20 +432,25 @@ fn an_empty_export_is_named() {
     for (text, format) in [("", "auto"), ("\n \n", "csv"), ("\u{feff}", "vernier2")] {
         let f = izz_fixture();
         f.write("e.txt", text);
-        let file = f.path("e.txt").display().to_string();
-        let r = run(&[
-            "import",
-            &file,
-            "--session",
-            &f.session(),
-            "--set",
-            "Izz",
-            "--format",
-            format,
-        ]);
+        let r = import_izz(&f, "e.txt", format);
         assert_bad_input(&r, &["e.txt:1: the file is empty: no reading to import"]);
         assert!(!f.path("crossings.csv").exists());
     }
+}
+
+/// `import FILE --set Izz --format FORMAT` of the fixture's file `name` into its session.
+fn import_izz(f: &crate::util::Fixture, name: &str, format: &str) -> crate::util::Run {
+    let file = f.path(name).display().to_string();
+    run(&[
+        "import",
+        &file,
+        "--session",
+        &f.session(),
+        "--set",
+        "Izz",
+        "--format",
+        format,
+    ])
 }
 
 /// Ctrl-C (SIGINT) stops the run with exit 0, everything kept and the crossings so far
