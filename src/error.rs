@@ -37,7 +37,7 @@ fn at(path: &Path, line: Option<u64>, key: Option<&str>) -> Location {
 fn session(e: &SessionError) -> Location {
     match e {
         SessionError::Io { path, .. } => at(path, None, None),
-        SessionError::Toml { path, line, .. } => at(path, *line, None),
+        SessionError::Toml { path, line, key, .. } => at(path, *line, key.as_deref()),
         SessionError::Key { path, key, .. } => at(path, None, Some(key)),
         SessionError::Csv { path, line, .. } => at(path, Some(*line), None),
         SessionError::Cell { path, line, column, .. } => at(path, Some(*line), Some(column)),
@@ -63,7 +63,7 @@ fn capture(e: &CaptureError) -> Option<Location> {
 fn scenario(e: &ScenarioError) -> Location {
     match e {
         ScenarioError::Io { path, .. } => at(path, None, None),
-        ScenarioError::Parse { path, line, .. } => at(path, *line, None),
+        ScenarioError::Parse { path, line, key, .. } => at(path, *line, key.as_deref()),
         ScenarioError::Invalid { path, key, .. } => at(path, None, Some(key)),
     }
 }

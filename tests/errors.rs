@@ -448,3 +448,40 @@ fn a_bad_cell_is_located_by_its_column() {
         );
     }
 }
+
+/// A TOML parse error's `--json` error names its file, line and dotted key, in the
+/// session, the payload and a scenario (a mistyped value, an unknown key, a duplicate).
+#[test]
+fn a_toml_error_is_located_by_its_dotted_key() {
+    let f = Fixture::example();
+    f.replace("session.toml", "value_kg = 3.39826", "value_kg = \"3.39826\"");
+    f.replace("payload.toml", "max_weights = 12", "max_weights = 12\nmax_weight = 12");
+    let scenario = f.path("scenario.toml");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-baseline.toml"),
+    )
+    .expect("scenario");
+    std::fs::write(&scenario, text.replacen("seed = 1", "seed = 1\nseed = 2", 1)).expect("write");
+    let (session, payload) = (f.session(), f.path("payload.toml").display().to_string());
+    let cases: [(Vec<&str>, &str, &str); 3] = [
+        (vec!["measure", &session, "--json"], "session.toml", "mass.value_kg"),
+        (
+            vec!["balance", "--json", "--payload", &payload, &session],
+            "payload.toml",
+            "targets.max_weight",
+        ),
+        (
+            vec!["simulate", scenario.to_str().unwrap(), "--json"],
+            "scenario.toml",
+            "study.seed",
+        ),
+    ];
+    for (args, file, key) in cases {
+        let r = run(&args);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        let e = &json(&r)["error"];
+        assert!(e["file"].as_str().unwrap().ends_with(file), "{e}");
+        assert!(e["line"].as_u64().is_some(), "{e}");
+        assert_eq!(e["key"].as_str(), Some(key), "{e}");
+    }
+}

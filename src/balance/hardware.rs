@@ -281,11 +281,7 @@ impl Hardware {
                 "this is a session file (it has a [session] table, no [payload]): --payload takes the payload's hardware file (payload.toml)",
             ));
         }
-        let f: File = toml::from_str(&text).map_err(|e| SessionError::Toml {
-            path: path.to_path_buf(),
-            line: crate::io::toml_error_at(&text, &e),
-            message: crate::io::toml_error_line(&text, &e),
-        })?;
+        let f: File = toml::from_str(&text).map_err(|e| crate::measure::session::toml_err(path, &text, e))?;
         if table
             .as_ref()
             .and_then(|t| t.get("dispersion").and_then(|d| d.get("mass_properties")))

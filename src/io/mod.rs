@@ -403,9 +403,68 @@ fn nearest_known_key(message: &str) -> Option<String> {
         .map(|(_, k)| k.to_string())
 }
 
-/// The editor line a TOML parse error points at, if it has a position.
-pub fn toml_error_at(text: &str, e: &toml::de::Error) -> Option<u64> {
-    e.span().map(|s| editor_line(text, s.start.min(text.len())))
+/// Where a TOML parse error is and what it says: every input file's parse error is
+/// built from this one reading of the parser's error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TomlFault {
+    /// The editor line the parser points at.
+    pub line: Option<u64>,
+    /// The dotted key of that line ([`toml_error_key`]).
+    pub key: Option<String>,
+    /// One line: position, message, hints ([`toml_error_line`]).
+    pub message: String,
+}
+
+impl TomlFault {
+    pub fn new(text: &str, e: &toml::de::Error) -> Self {
+        Self {
+            line: e.span().map(|s| editor_line(text, s.start.min(text.len()))),
+            key: toml_error_key(text, e),
+            message: toml_error_line(text, e),
+        }
+    }
+}
+
+/// The dotted key a TOML parse error is at (`check.max_nodes`): the key assigned on the
+/// error's line, or on the nearest line above it that assigns one (a value spread over
+/// lines), under the table header above that; a header itself when the error is on it.
+/// `None` without a position or a key (a syntax error before any).
+pub fn toml_error_key(text: &str, e: &toml::de::Error) -> Option<String> {
+    let start = e.span()?.start.min(text.len());
+    let line_end = text[start..].find(['\n', '\r']).map_or(text.len(), |i| start + i);
+    let mut lines = text[..line_end].split(['\n', '\r']).rev();
+    let own = lines.next()?;
+    if let Some(header) = table_header(own) {
+        return Some(header);
+    }
+    let key = std::iter::once(own)
+        .chain(lines.by_ref())
+        .map_while(|l| table_header(l).is_none().then_some(l))
+        .find_map(assigned_key)?;
+    match lines.find_map(table_header) {
+        Some(table) => Some(format!("{table}.{key}")),
+        None => Some(key),
+    }
+}
+
+/// `name` of a `[name]` or `[[name]]` line (quotes and spaces around dots removed).
+fn table_header(line: &str) -> Option<String> {
+    let l = line.split('#').next().unwrap_or("").trim();
+    let inner = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]"));
+    let inner = inner.or_else(|| l.strip_prefix('[').and_then(|r| r.strip_suffix(']')))?;
+    dotted(inner)
+}
+
+/// The key of a `key = value` line, if the text before its `=` is a key.
+fn assigned_key(line: &str) -> Option<String> {
+    dotted(line.split_once('=')?.0)
+}
+
+/// A TOML key (bare or quoted parts joined by dots) as `a.b`, or `None` if it is not one.
+fn dotted(raw: &str) -> Option<String> {
+    let parts: Vec<&str> = raw.split('.').map(|p| p.trim().trim_matches(['"', '\''])).collect();
+    let bare = |p: &&str| !p.is_empty() && p.chars().all(|c| c.is_alphanumeric() || "_- :".contains(c));
+    parts.iter().all(bare).then(|| parts.join("."))
 }
 
 /// " (a decimal comma? write 3.05, not 3,05)" when `cell` reads as a number once its
@@ -572,6 +631,46 @@ mod tests {
         assert_eq!(read_text(&p).unwrap(), "new");
         assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1, "no temporary file left");
         assert!(read_text(d.path()).unwrap_err().to_string().contains("directory"));
+    }
+
+    /// The key of a parse error, from each place a key can be: a value's type, an
+    /// unknown key, a duplicate, a value over lines, a table header, an array of tables,
+    /// CRLF lines, the root table.
+    #[test]
+    fn a_toml_error_names_its_dotted_key() {
+        #[derive(serde::Deserialize, Debug)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct Check {
+            max_nodes: Option<u64>,
+            list: Option<Vec<u64>>,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct F {
+            top: Option<u64>,
+            check: Option<Check>,
+            fixture: Option<Vec<Check>>,
+        }
+        let key = |text: &str| toml_error_key(text, &toml::from_str::<F>(text).unwrap_err());
+        let cases = [
+            ("[check]\nmax_nodes = \"x\"\n", Some("check.max_nodes")),
+            ("[check] # c\nmax_nodez = 3\n", Some("check.max_nodez")),
+            ("[check]\nmax_nodes = 3\nmax_nodes = 4\n", Some("check.max_nodes")),
+            ("[check]\nlist = [\n  1,\n  \"two\",\n]\n", Some("check.list")),
+            ("[check]\n[check]\n", Some("check")),
+            (
+                "[[fixture]]\nmax_nodes = 1\n[[fixture]]\nbogus = 2\n",
+                Some("fixture.bogus"),
+            ),
+            ("[check]\r\nmax_nodes = 3\r\nmax_nodes = 4\r\n", Some("check.max_nodes")),
+            ("top = \"x\"\n", Some("top")),
+            ("\"top\" = \"x\"\n", Some("top")),
+        ];
+        for (text, want) in cases {
+            assert_eq!(key(text).as_deref(), want, "{text:?}");
+        }
     }
 
     #[test]

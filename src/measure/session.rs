@@ -40,6 +40,8 @@ pub enum SessionError {
         path: PathBuf,
         /// The editor line the parser points at.
         line: Option<u64>,
+        /// The dotted key on that line.
+        key: Option<String>,
         message: String,
     },
     /// A key has an invalid value.
@@ -282,11 +284,13 @@ pub fn parse_exclude(s: &str) -> Option<(String, u64)> {
     Some((set.to_string(), line))
 }
 
-fn toml_err(path: &Path, text: &str, e: toml::de::Error) -> SessionError {
+pub(crate) fn toml_err(path: &Path, text: &str, e: toml::de::Error) -> SessionError {
+    let f = crate::io::TomlFault::new(text, &e);
     SessionError::Toml {
         path: path.to_path_buf(),
-        line: crate::io::toml_error_at(text, &e),
-        message: crate::io::toml_error_line(text, &e),
+        line: f.line,
+        key: f.key,
+        message: f.message,
     }
 }
 

@@ -31,6 +31,8 @@ pub enum ScenarioError {
         path: PathBuf,
         /// The editor line the parser points at.
         line: Option<u64>,
+        /// The dotted key on that line.
+        key: Option<String>,
         message: String,
     },
     /// A value is out of its valid range.
@@ -547,10 +549,14 @@ pub struct Scenario {
 impl Scenario {
     /// Parses a scenario from TOML text; `path` is used in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            line: crate::io::toml_error_at(text, &e),
-            path: path.to_path_buf(),
-            message: crate::io::toml_error_line(text, &e),
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            let f = crate::io::TomlFault::new(text, &e);
+            ScenarioError::Parse {
+                path: path.to_path_buf(),
+                line: f.line,
+                key: f.key,
+                message: f.message,
+            }
         })?;
         s.check(path)?;
         Ok(s)
