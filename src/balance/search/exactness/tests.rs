@@ -52,9 +52,16 @@ fn linear(sp: &Space, choice: &[usize]) -> (Vr, f64) {
 }
 
 /// What the bound is checked against for one choice: ‖r − r_lin‖ / E, and whether
-/// ‖r‖ ≥ the residual floor and the exact objective ≥ the lower bound at its own
-/// linearised objective.
-fn check(p: &Problem, opts: &[Vec<HoleOption>], sp: &Space, curv: &Curvature, choice: &[usize]) -> f64 {
+/// ‖r‖ ≥ the residual floor and (with `objective`) the exact objective ≥ the lower bound
+/// at its own linearised objective.
+fn check(
+    p: &Problem,
+    opts: &[Vec<HoleOption>],
+    sp: &Space,
+    curv: &Curvature,
+    choice: &[usize],
+    objective: bool,
+) -> f64 {
     let d: Vec<f64> = choice.iter().enumerate().map(|(h, &o)| opts[h][o].delta_kg).collect();
     let r = residuals(&p.apply(&d), &p.hw.targets);
     let (lin, a) = linear(sp, choice);
@@ -69,6 +76,9 @@ fn check(p: &Problem, opts: &[Vec<HoleOption>], sp: &Space, curv: &Curvature, ch
     let norm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
     let floor = curv.residual_floor(rho, a);
     assert!(norm >= floor, "{choice:?}: ‖r‖ = {norm:e} below the floor {floor:e}");
+    if !objective {
+        return err / e;
+    }
     let (f, f_lin) = (a + 0.5 * norm * norm, a + 0.5 * rho * rho);
     let lb = curv.lower_bound(f_lin);
     assert!(
@@ -133,7 +143,9 @@ fn the_bound_holds_on_random_configurations_within_the_budget() {
                 n => Some(n),
             };
             if let Some(c) = random_choice(&mut rng, &p, &opts, &start, near) {
-                worst = worst.max(check(&p, &opts, &sp, &curv, &c));
+                // NOTE: the objective's bound (4096 residual floors a call) on every 13th
+                // configuration (13: every kind of `near` in turn); the floor on every one.
+                worst = worst.max(check(&p, &opts, &sp, &curv, &c, checked % 13 == 0));
                 checked += 1;
             }
         }
@@ -141,7 +153,7 @@ fn the_bound_holds_on_random_configurations_within_the_budget() {
         for h in 0..p.n() {
             let mut c = vec![0; p.n()];
             c[h] = opts[h].len() - 1;
-            check(&p, &opts, &sp, &curv, &c);
+            check(&p, &opts, &sp, &curv, &c, true);
         }
         eprintln!("{name}: largest ‖r − r_lin‖ / E {worst:.3}");
     }
@@ -193,7 +205,7 @@ fn one_weight_on_a_centred_payload_has_the_analytic_error() {
                 want[k]
             );
         }
-        let ratio = check(&p, &opts, &sp, &curv, &choice);
+        let ratio = check(&p, &opts, &sp, &curv, &choice, true);
         assert!(
             ratio > 0.02,
             "hole {h}: the bound is {:.0} times the error",
