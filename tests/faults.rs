@@ -23,6 +23,8 @@ fn report_args<'a>(fx: &'a (Fixture, String, String), out: &'a str, seed: &'a st
         "20",
         "--candidates",
         "1",
+        "--mc-draws",
+        "2000",
         "--seed",
         seed,
         "--out",

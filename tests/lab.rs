@@ -366,7 +366,18 @@ fn the_lineage_of_the_example_runs_measure_balance_report_verify() {
     let out = d.path().join("report").display().to_string();
     let r = f.run(
         "report",
-        &["--runs", "100", "--candidates", "2", "--out", &out, "--lab", &db],
+        &[
+            "--runs",
+            "100",
+            "--candidates",
+            "2",
+            "--mc-draws",
+            "2000",
+            "--out",
+            &out,
+            "--lab",
+            &db,
+        ],
     );
     assert!(r.code == 0, "{}", r.stderr);
     let (after, payload, installed) = (

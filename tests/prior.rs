@@ -111,6 +111,8 @@ fn report_measurement_section_shows_the_prior() {
             "20",
             "--candidates",
             "1",
+            "--mc-draws",
+            "2000",
             "--out",
             out.to_str().unwrap(),
         ]);

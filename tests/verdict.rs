@@ -8,7 +8,16 @@ use crate::util::{Fixture, json, run};
 fn both(f: &Fixture, extra: &[&str]) -> (i32, bool, i32, bool, Vec<String>) {
     let session = f.session();
     let payload = f.path("payload.toml").display().to_string();
-    let mut common = vec!["--payload", &payload, "--runs", "100", "--candidates", "2"];
+    let mut common = vec![
+        "--payload",
+        &payload,
+        "--runs",
+        "100",
+        "--candidates",
+        "2",
+        "--mc-draws",
+        "2000",
+    ];
     common.extend_from_slice(extra);
     let mut b = vec!["balance", &session, "--strict", "--json"];
     b.extend(&common);

@@ -186,6 +186,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         candidates: 5,
         installed: None,
         exclude: &[],
+        mc_draws: super::report::MEASUREMENT_MC_DRAWS,
         verify_before: None,
         before_installed: None,
     })?;

@@ -58,6 +58,10 @@ pub struct Args {
     /// Exclude a reading, as SET:LINE (repeatable; the line an editor shows).
     #[arg(long, value_name = "SET:LINE")]
     pub exclude: Vec<String>,
+    /// Monte Carlo draws of the measurement's uncertainty propagation, shown beside the
+    /// linear (GUM) uncertainties (0 = linear only).
+    #[arg(long, default_value_t = MEASUREMENT_MC_DRAWS)]
+    pub mc_draws: usize,
     /// Session measured before the installation: adds the verification of the
     /// installation (`--installed`) against this report's session, as `spinbal verify`.
     #[arg(long, value_name = "BEFORE.toml", requires = "installed")]
@@ -131,10 +135,15 @@ pub struct Request<'a> {
     pub candidates: usize,
     pub installed: Option<&'a Path>,
     pub exclude: &'a [String],
+    /// Monte Carlo draws of the measurement (`--mc-draws`).
+    pub mc_draws: usize,
     /// The session measured before the installation (adds the verification section).
     pub verify_before: Option<&'a Path>,
     pub before_installed: Option<&'a Path>,
 }
+
+/// The report's and the demo's measurement Monte Carlo: `measure`'s default.
+pub const MEASUREMENT_MC_DRAWS: usize = 100_000;
 
 /// `--runs` refused at once, naming the flag, not after the measurement.
 pub fn check_runs_flag(runs: Option<u64>) -> anyhow::Result<()> {
@@ -164,7 +173,7 @@ pub fn produce(r: &Request) -> anyhow::Result<Produced> {
     spinbal::io::refuse_overwriting_inputs(&always.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &given)?;
     spinbal::io::check_output_dir(r.out)?;
     let hw = Hardware::load(r.payload)?;
-    let (s, m) = load_and_measure_full(r.session, r.exclude, 100_000, 1)?;
+    let (s, m) = load_and_measure_full(r.session, r.exclude, r.mc_draws, 1)?;
     let record = match r.installed {
         Some(p) => read_record(p, &hw)?,
         None => Record::default(),
@@ -299,6 +308,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         candidates: args.candidates,
         installed: args.installed.as_deref(),
         exclude: &args.exclude,
+        mc_draws: args.mc_draws,
         verify_before: args.verify_before.as_deref(),
         before_installed: args.before_installed.as_deref(),
     })?;

@@ -148,6 +148,8 @@ fn report_command_with_json() {
         "200",
         "--candidates",
         "2",
+        "--mc-draws",
+        "2000",
         "--json",
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
@@ -266,6 +268,8 @@ fn every_subcommand_accepts_json() {
             "20".into(),
             "--candidates".into(),
             "1".into(),
+            "--mc-draws".into(),
+            "2000".into(),
             "--out".into(),
             dd("rep"),
         ],
@@ -332,6 +336,8 @@ fn report_into(dir: &Path, extra: &[&str]) -> crate::util::Run {
         "100",
         "--candidates",
         "1",
+        "--mc-draws",
+        "2000",
     ];
     args.extend(extra);
     run(&args)

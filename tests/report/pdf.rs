@@ -33,6 +33,8 @@ pub(super) fn pdf_report(f: &crate::util::Fixture, dir: &Path) -> assert_cmd::Co
         "50",
         "--candidates",
         "1",
+        "--mc-draws",
+        "2000",
         "--pdf",
     ]);
     c

@@ -22,6 +22,8 @@ fn installation_sheet_round_trips_as_installed() {
         "100",
         "--candidates",
         "1",
+        "--mc-draws",
+        "2000",
         "--out",
         out.to_str().unwrap(),
         "--json",
@@ -95,6 +97,8 @@ fn report_never_overwrites_its_installed_input() {
         "20",
         "--candidates",
         "1",
+        "--mc-draws",
+        "2000",
         "--installed",
         inst.to_str().unwrap(),
         "--out",
@@ -127,6 +131,8 @@ fn a_report_replaces_an_earlier_set_whole() {
     let r = report_into(&out, &[]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(out.join("report.html").exists());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("Measurement: 2000 Monte Carlo propagation draws."), "{md}");
     assert!(!out.join("inputs").exists(), "a stale inputs/ beside the report");
     assert!(
         !out.join("readings-gone.svg").exists(),
@@ -215,4 +221,37 @@ fn demo_keeps_an_edited_input() {
         again.stderr
     );
     assert_eq!(std::fs::read_to_string(&session).unwrap(), edited);
+}
+
+/// `--mc-draws 0`: the measurement's linear uncertainties alone, and the report says so
+/// (no Monte Carlo column values, "linear propagation only").
+#[test]
+fn a_report_without_measurement_draws_says_linear_only() {
+    let d = tempfile::tempdir().unwrap();
+    let f = crate::util::Fixture::example();
+    f.cap_search(20_000);
+    let out = d.path().join("rep");
+    let r = f.run(
+        "report",
+        &[
+            "--runs",
+            "20",
+            "--candidates",
+            "1",
+            "--mc-draws",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("Measurement: linear propagation only (no Monte Carlo draws)."),
+        "{md}"
+    );
+    assert!(
+        md.contains("| Ixx | (10.6433 ± 0.0075) × 10⁻³ | 0.070 % | — | — |"),
+        "{md}"
+    );
 }

@@ -27,6 +27,8 @@ pub(super) fn report_with_verification(after: &str, dir: &Path, extra: &[&str]) 
         "200",
         "--candidates",
         "2",
+        "--mc-draws",
+        "2000",
     ];
     args.extend_from_slice(extra);
     run(&args)
@@ -106,6 +108,8 @@ fn report_includes_the_verification_of_a_correct_installation() {
         "200",
         "--candidates",
         "2",
+        "--mc-draws",
+        "2000",
         "--json",
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);

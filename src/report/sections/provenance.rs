@@ -78,8 +78,8 @@ fn setup_text(c: &Ctx) -> String {
         "Monte Carlo: {} runs per study, seed {} (the same for every study), {} integrator, {} s at dt = {} s, \
          β measured to the {} axis. Dispersions: rc_std {}, uf {}, residual rates {}/{} °/s, pressure imbalance {} psi, \
          tip-off {} °/s, roll/pointing {}/{}°, velocity error {} (thesis defaults unless the payload file overrides \
-         them); mass properties drawn from each configuration's predicted mean and covariance. Measurement: {} Monte \
-         Carlo propagation draws. POIs follow Pxy = ∫xy dm.",
+         them); mass properties drawn from each configuration's predicted mean and covariance. Measurement: {}. \
+         POIs follow Pxy = ∫xy dm.",
         d.runs,
         d.seed,
         hw.simulation.integrator.name(),
@@ -98,6 +98,9 @@ fn setup_text(c: &Ctx) -> String {
         sig(disp.pointing.roll_deg, 4),
         sig(disp.pointing.pointing_deg, 4),
         sig(disp.velocity.error, 4),
-        d.measurement.mc.as_ref().map_or(0, |mc| mc.draws),
+        match &d.measurement.mc {
+            Some(mc) => format!("{} Monte Carlo propagation draws", mc.draws),
+            None => "linear propagation only (no Monte Carlo draws)".into(),
+        },
     )
 }
