@@ -255,126 +255,154 @@ fn detection_and_diagnosis_rates() {
 /// diagnosis, the mean χ² − ν (an estimate of the noncentrality λ) and the
 /// detection probability that λ implies; a light weight's absence is stated as too
 /// small to detect (docs/balancing.md records the numbers).
-#[test]
-fn detection_at_the_example_precision() {
-    let hw = hardware();
-    let l = listed(&hw);
-    let u03 = hole(&hw, "U03");
-    // The light case: a 1.45 g brass weight listed in U05 but not installed.
-    let (u05, b06) = (hole(&hw, "U05"), part(&hw, "B-M6-06"));
-    let light: Vec<(usize, usize)> = [l.clone(), vec![(u05, b06)]].concat();
-    let (u13, l03, u04, u16) = (hole(&hw, "U13"), hole(&hw, "L03"), hole(&hw, "U04"), hole(&hw, "U16"));
-    // (name, listed, actually installed, the mistake's kind and where it is).
-    type Row<'a> = (&'a str, Vec<(usize, usize)>, Vec<(usize, usize)>, MistakeKind, usize);
-    let cases: Vec<Row> = vec![
-        (
+/// One installation mistake of the detection study: what the sheet lists, what is
+/// actually in the payload, and the mistake's kind and hole.
+struct MistakeCase {
+    name: &'static str,
+    listed: Vec<(usize, usize)>,
+    actual: Vec<(usize, usize)>,
+    kind: MistakeKind,
+    hole: usize,
+}
+
+/// The example's listed weights with one mistake each: the mirrors, a neighbour, a wrong
+/// part, a missing and an extra weight, and a missing light (1.45 g) weight.
+fn example_mistakes(hw: &Hardware) -> Vec<MistakeCase> {
+    let l = listed(hw);
+    let u03 = hole(hw, "U03");
+    let (u05, u13, l03, u04, u16) = (
+        hole(hw, "U05"),
+        hole(hw, "U13"),
+        hole(hw, "L03"),
+        hole(hw, "U04"),
+        hole(hw, "U16"),
+    );
+    let case = |name, actual, kind, hole| MistakeCase {
+        name,
+        listed: l.clone(),
+        actual,
+        kind,
+        hole,
+    };
+    vec![
+        case(
             "mirror (opposite)",
-            l.clone(),
             swap_hole(&l, u03, u13),
             MistakeKind::MirrorHole,
             u13,
         ),
-        (
+        case(
             "mirror (other plane)",
-            l.clone(),
             swap_hole(&l, u03, l03),
             MistakeKind::MirrorHole,
             l03,
         ),
-        (
-            "neighbour",
-            l.clone(),
-            swap_hole(&l, u03, u04),
-            MistakeKind::NeighbourHole,
-            u04,
-        ),
-        (
+        case("neighbour", swap_hole(&l, u03, u04), MistakeKind::NeighbourHole, u04),
+        case(
             "wrong part",
-            l.clone(),
-            swap_part(&l, u03, part(&hw, "B-M6-10")),
+            swap_part(&l, u03, part(hw, "B-M6-10")),
             MistakeKind::WrongPart,
             u03,
         ),
-        (
+        case(
             "missing",
-            l.clone(),
             l.iter().copied().filter(|&(h, _)| h != u03).collect(),
             MistakeKind::MissingWeight,
             u03,
         ),
-        (
+        case(
             "extra",
-            l.clone(),
-            [l.clone(), vec![(u16, part(&hw, "W-M6-16"))]].concat(),
+            [l.clone(), vec![(u16, part(hw, "W-M6-16"))]].concat(),
             MistakeKind::ExtraWeight,
             u16,
         ),
-        (
-            "missing light (1.45 g)",
-            light.clone(),
-            l.clone(),
-            MistakeKind::MissingWeight,
-            u05,
-        ),
-    ];
-    let n = 30;
-    let t = Truth::example_like();
-    let threshold = Test::new(ALPHA, 10, 10).chi2_threshold;
-    for (name, listed, actual, kind, where_) in cases {
-        // Flagged; top diagnosis of the right kind at the right hole; exactly right
-        // (also the right part for a wrong part).
-        let (mut detected, mut top, mut exact, mut chi2_sum) = (0, 0, 0, 0.0);
-        let mut stated_light = 0;
-        for i in 0..n {
-            let v = verify_pair(&t, &hw, &listed, &actual, 6000 + i, false);
-            chi2_sum += v.comparison.chi2;
-            let view = v.view(&hw);
-            if view.undetectable.iter().any(|h| h == "U05") {
-                stated_light += 1;
-                assert!(view.detectability_text().contains("too small to detect"));
-                assert!(view.detectability_text().contains("U05 B-M6-06"));
-                // The light weight's other mistakes are as invisible as its absence.
-                assert!(
-                    view.mistakes_text().contains("too small to detect"),
-                    "{}",
-                    view.mistakes_text()
-                );
-                assert!(view.undetectable_mistakes.iter().any(|m| m.contains("U05")));
+        // A 1.45 g brass weight listed in U05 but not installed.
+        MistakeCase {
+            name: "missing light (1.45 g)",
+            listed: [l.clone(), vec![(u05, part(hw, "B-M6-06"))]].concat(),
+            actual: l.clone(),
+            kind: MistakeKind::MissingWeight,
+            hole: u05,
+        },
+    ]
+}
+
+/// What `n` seeded verifications of one mistake found.
+#[derive(Debug, Default)]
+struct Tally {
+    /// Flagged inconsistent.
+    detected: usize,
+    /// Top diagnosis of the right kind at the right hole.
+    top: usize,
+    /// Top diagnosis exactly right (the right part too).
+    exact: usize,
+    /// Stated too small to detect (the light weight in U05).
+    stated_light: usize,
+    /// Mean χ² − ν: the non-centrality λ.
+    lambda: f64,
+}
+
+fn tally(t: &Truth, hw: &Hardware, c: &MistakeCase, n: usize) -> Tally {
+    let mut r = Tally::default();
+    let mut chi2_sum = 0.0;
+    for i in 0..n {
+        let seed = 6000 + i as u64;
+        let v = verify_pair(t, hw, &c.listed, &c.actual, seed, false);
+        chi2_sum += v.comparison.chi2;
+        let view = v.view(hw);
+        if view.undetectable.iter().any(|h| h == "U05") {
+            r.stated_light += 1;
+            assert!(view.detectability_text().contains("too small to detect"));
+            assert!(view.detectability_text().contains("U05 B-M6-06"));
+            // The light weight's other mistakes are as invisible as its absence.
+            assert!(
+                view.mistakes_text().contains("too small to detect"),
+                "{}",
+                view.mistakes_text()
+            );
+            assert!(view.undetectable_mistakes.iter().any(|m| m.contains("U05")));
+        }
+        if !v.consistent {
+            r.detected += 1;
+            let d = &v.diagnosis[0].mistake;
+            if d.kind == c.kind && d.actual_hole.unwrap_or(d.hole) == c.hole {
+                r.top += 1;
             }
-            if !v.consistent {
-                detected += 1;
-                let d = &v.diagnosis[0].mistake;
-                if d.kind == kind && d.actual_hole.unwrap_or(d.hole) == where_ {
-                    top += 1;
-                }
-                let implied = d.apply(&Installation::new(&hw, &[], &listed).after);
-                if implied == Installation::new(&hw, &[], &actual).after {
-                    exact += 1;
-                } else {
-                    eprintln!("  {name}, seed {}: top diagnosis {}", 6000 + i, d.describe(&hw));
-                }
+            let implied = d.apply(&Installation::new(hw, &[], &c.listed).after);
+            if implied == Installation::new(hw, &[], &c.actual).after {
+                r.exact += 1;
+            } else {
+                eprintln!("  {}, seed {seed}: top diagnosis {}", c.name, d.describe(hw));
             }
         }
-        let lambda = (chi2_sum / n as f64 - 10.0).max(0.0);
-        let p = noncentral_chi2_sf(10, lambda, threshold);
-        eprintln!(
-            "{name}: detected {detected}/{n}, top diagnosis (kind and hole) {top}/{detected}, exact {exact}/{detected}, \
-             mean χ² − ν = {lambda:.1}, P(detect | λ) = {p:.2}"
-        );
-        if name.starts_with("missing light") {
+    }
+    r.lambda = (chi2_sum / n as f64 - 10.0).max(0.0);
+    r
+}
+
+#[test]
+fn detection_at_the_example_precision() {
+    let hw = hardware();
+    let (n, t) = (30, Truth::example_like());
+    let threshold = Test::new(ALPHA, 10, 10).chi2_threshold;
+    for c in example_mistakes(&hw) {
+        let r = tally(&t, &hw, &c, n);
+        let p = noncentral_chi2_sf(10, r.lambda, threshold);
+        eprintln!("{}: {r:?} of {n}, P(detect | λ) = {p:.2}", c.name);
+        if c.name.starts_with("missing light") {
             // Below the detectable size: stated as such on every seed, and rarely
             // flagged (P(detect) ≈ 0.3).
-            assert_eq!(stated_light, n, "{name}");
-            assert!(detected <= n / 2, "{name}: {detected}/{n}");
+            assert_eq!(r.stated_light, n, "{}", c.name);
+            assert!(r.detected <= n / 2, "{}: {r:?}", c.name);
         } else {
             // NOTE: every 8.15 g mistake here has λ ≥ 60 at the example's precision,
             // so detection is certain. Naming it is harder than at the precise
             // session: the neighbour hole is confused with moving the opposite
-            // weight the other way (measured 25 of 30 right), and a wrong part is
-            // found in the right hole but the lighter parts (1.45–2.6 g) are not
-            // told apart; 80 % of the right kind at the right hole is the bound.
-            assert!(detected == n, "{name}: {detected}/{n}");
-            assert!(top as f64 >= 0.8 * detected as f64, "{name}: {top}/{detected}");
+            // weight the other way, and a wrong part is found in the right hole but
+            // the lighter parts (1.45–2.6 g) are not told apart; 80 % of the right
+            // kind at the right hole is the bound.
+            assert!(r.detected == n, "{}: {r:?}", c.name);
+            assert!(r.top as f64 >= 0.8 * r.detected as f64, "{}: {r:?}", c.name);
         }
     }
 }
