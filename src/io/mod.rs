@@ -427,7 +427,8 @@ impl TomlFault {
 
 /// The dotted key a TOML parse error is at (`check.max_nodes`): the key assigned on the
 /// error's line, or on the nearest line above it that assigns one (a value spread over
-/// lines), under the table header above that; a header itself when the error is on it.
+/// lines), under the table header above that; a header itself when the error is on it
+/// (with the key a table lacks, `mass.value_kg`).
 /// `None` without a position or a key (a syntax error before any).
 pub fn toml_error_key(text: &str, e: &toml::de::Error) -> Option<String> {
     let start = e.span()?.start.min(text.len());
@@ -435,7 +436,15 @@ pub fn toml_error_key(text: &str, e: &toml::de::Error) -> Option<String> {
     let mut lines = text[..line_end].split(['\n', '\r']).rev();
     let own = lines.next()?;
     if let Some(header) = table_header(own) {
-        return Some(header);
+        // A table that lacks a key points at its header: the key is the one it lacks.
+        let missing = e
+            .message()
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split_once('`'));
+        return Some(match missing {
+            Some((field, _)) => format!("{header}.{field}"),
+            None => header,
+        });
     }
     let key = std::iter::once(own)
         .chain(lines.by_ref())
@@ -652,6 +661,12 @@ mod tests {
             top: Option<u64>,
             check: Option<Check>,
             fixture: Option<Vec<Check>>,
+            mass: Option<Mass>,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Mass {
+            value_kg: f64,
         }
         let key = |text: &str| toml_error_key(text, &toml::from_str::<F>(text).unwrap_err());
         let cases = [
@@ -660,6 +675,7 @@ mod tests {
             ("[check]\nmax_nodes = 3\nmax_nodes = 4\n", Some("check.max_nodes")),
             ("[check]\nlist = [\n  1,\n  \"two\",\n]\n", Some("check.list")),
             ("[check]\n[check]\n", Some("check")),
+            ("[mass]\nu_kg = 1\n", Some("mass.value_kg")),
             (
                 "[[fixture]]\nmax_nodes = 1\n[[fixture]]\nbogus = 2\n",
                 Some("fixture.bogus"),
