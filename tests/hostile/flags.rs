@@ -248,3 +248,20 @@ pub(super) fn sheet_with_first_weighed(f: &Fixture, weighed: &str) {
     }
     f.write("sheet.csv", &out);
 }
+
+/// `bench --search` times the search alone: the kernel's flags are refused beside it.
+#[test]
+fn bench_search_refuses_the_kernel_flags() {
+    for flag in [
+        &["--runs", "10"][..],
+        &["--repeat", "2"],
+        &["--threads", "1"],
+        &["--no-workflow"],
+    ] {
+        let mut args = vec!["bench", "--search"];
+        args.extend_from_slice(flag);
+        let r = crate::util::run(&args);
+        assert_eq!(r.code, 2, "{flag:?}: {}", r.stderr);
+        assert!(r.stderr.contains("cannot be used with"), "{flag:?}: {}", r.stderr);
+    }
+}

@@ -1,4 +1,7 @@
-//! `spinbal bench`: throughput of the Monte Carlo hot loop (run-steps per second).
+//! `spinbal bench`: throughput of the Monte Carlo hot loop (run-steps per second), and
+//! with `--search` the exact search on the shipped layouts.
+
+mod search;
 
 use super::Outcome;
 use super::output::{print_json_sorted, table};
@@ -15,8 +18,11 @@ and on all threads, for every kernel path the CPU supports (AVX-512, AVX2, basel
 --kernel or SPINBAL_KERNEL times one), repeats it, and prints the best and median wall \
 time, the CPU time per study, run-steps/s and the thread speed-up, and checks that every \
 path and thread count gives identical results. A run-step is one RK4 step of one run \
-including the κ, β sampling. Build with --release.",
-    after_help = "EXAMPLES:\n  cargo run --release -- bench\n  spinbal bench --runs 10000 --repeat 5 --json\n  spinbal bench --kernel avx2 --no-workflow"
+including the κ, β sampling. With --search, times instead the exact discrete search (K = 5, \
+the payloads' default limits, once each) on the shipped layouts: the example, the heavy \
+imbalance (data/stress/heavy-session.toml), 80 and 160 holes, against the proof targets of \
+docs/performance.md. Build with --release.",
+    after_help = "EXAMPLES:\n  cargo run --release -- bench\n  spinbal bench --runs 10000 --repeat 5 --json\n  spinbal bench --kernel avx2 --no-workflow\n  spinbal bench --search"
 )]
 pub struct Args {
     /// Runs per study.
@@ -34,6 +40,15 @@ pub struct Args {
     /// Skip the workflow timings (measure, QP, balance) on the shipped example.
     #[arg(long)]
     no_workflow: bool,
+    /// Time the exact search on the shipped layouts instead (K = 5, default limits).
+    #[arg(long, conflicts_with_all = ["runs", "repeat", "threads", "no_workflow"])]
+    search: bool,
+}
+
+/// `bench --search --json`.
+#[derive(serde::Serialize)]
+struct SearchBenchView<'a> {
+    search: &'a [search::SearchRun],
 }
 
 /// Best-of-`repeat` wall time of `f` (s).
@@ -268,6 +283,15 @@ struct StageView<'a> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if args.search {
+        let runs = search::run_layouts(5)?;
+        if args.json {
+            print_json_sorted(&SearchBenchView { search: &runs })?;
+        } else {
+            outln!("{}", search::table(&runs));
+        }
+        return Ok(Outcome::Ok);
+    }
     spinbal::montecarlo::check_runs(args.runs).map_err(|e| super::output::flag_error("--runs", args.runs, e))?;
     if let Some(t) = args.threads {
         super::output::ensure_flag(
