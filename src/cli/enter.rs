@@ -2,7 +2,7 @@
 //! `spinbal::measure::entry` and `spinbal::measure::log`).
 
 use super::Outcome;
-use spinbal::measure::entry::{EntryOptions, run_entry};
+use spinbal::measure::entry::{EntryOptions, captured_sets, run_entry};
 use spinbal::measure::log::PeriodLog;
 use spinbal::measure::session::entry_plan;
 use std::io::Write;
@@ -78,7 +78,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let summary = run_entry(
         &plan,
         &mut log,
-        EntryOptions { repeats: args.repeats },
+        EntryOptions {
+            repeats: args.repeats,
+            captured: captured_sets(&plan)?,
+        },
         &mut std::io::stdin().lock(),
         &mut out,
     )?;

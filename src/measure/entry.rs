@@ -11,11 +11,11 @@
 
 use crate::measure::log::{LogError, LogRow, NewRow, PeriodLog};
 use crate::measure::pendulum::{OUTLIER_Z, median, robust_center_scale};
-use crate::measure::session::{EntryPlan, PlannedSet, SetRole, parse_period};
+use crate::measure::session::{EntryPlan, PlannedSet, SessionError, SetRole, parse_period};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 /// Errors of an entry session.
@@ -30,10 +30,28 @@ pub enum EntryError {
 }
 
 /// Options of [`run_entry`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Default)]
 pub struct EntryOptions {
     /// Readings wanted per set.
     pub repeats: usize,
+    /// Sets given as light-gate crossings ([`captured_sets`]) and how many: complete
+    /// already, and never offered for typing (a set is typed periods or crossings).
+    pub captured: BTreeMap<String, usize>,
+}
+
+/// The sets that have crossings in the session's `[periods] timestamps_file`, with
+/// their counts; none when it has no such file (or the file is not made yet).
+pub fn captured_sets(plan: &EntryPlan) -> Result<BTreeMap<String, usize>, SessionError> {
+    let mut out = BTreeMap::new();
+    let Some(path) = plan.timestamps_path.as_deref().filter(|p| p.exists()) else {
+        return Ok(out);
+    };
+    let (header, rows) = crate::measure::session::read_csv(path)?;
+    let set = crate::measure::session::column(&header, "set", path)?;
+    for (_, row) in rows {
+        *out.entry(row[set].clone()).or_insert(0) += 1;
+    }
+    Ok(out)
 }
 
 /// What an entry session left on file.
@@ -235,7 +253,7 @@ impl Session<'_> {
         for s in &self.plan.sets {
             let n = self.log.active(&s.name).len();
             readings.insert(s.name.clone(), n);
-            if n < self.opts.repeats {
+            if n < self.opts.repeats && !self.opts.captured.contains_key(&s.name) {
                 incomplete.push(format!("{} {n}/{}", s.name, self.opts.repeats));
             }
         }
@@ -444,15 +462,29 @@ impl Session<'_> {
 
     fn run(&mut self) -> Result<EntrySummary, EntryError> {
         let total = self.plan.sets.len();
-        let complete = |log: &PeriodLog, s: &PlannedSet, n: usize| log.active(&s.name).len() >= n;
+        let captured = self.opts.captured.clone();
+        let complete = |log: &PeriodLog, s: &PlannedSet, n: usize| {
+            captured.contains_key(&s.name) || log.active(&s.name).len() >= n
+        };
         let done = self
             .plan
             .sets
             .iter()
             .filter(|s| complete(self.log, s, self.opts.repeats))
             .count();
-        if !self.log.rows().is_empty() {
+        if !self.log.rows().is_empty() || !captured.is_empty() {
             writeln!(self.out, "{done} of {total} sets complete on file")?;
+        }
+        for (name, n) in captured
+            .iter()
+            .filter(|(c, _)| self.plan.sets.iter().any(|s| &s.name == *c))
+        {
+            let file = self.plan.timestamps_path.as_deref().unwrap_or(Path::new(""));
+            writeln!(
+                self.out,
+                "   set \"{name}\": {n} light-gate crossings in {} (captured): not typed",
+                file.display()
+            )?;
         }
         let mut skipped: BTreeSet<String> = BTreeSet::new();
         let mut current: Option<String> = None;

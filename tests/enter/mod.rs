@@ -484,3 +484,44 @@ fn a_hand_typed_last_row_without_newline_is_kept() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("empty reading 2/10"));
 }
+
+/// A set captured from the light gate (crossings in the timestamps file) is complete to
+/// `enter`: it is named as captured and never offered for typing, so the session stays
+/// one that `measure` reads (a set is typed periods or crossings, not both).
+#[test]
+fn a_captured_set_is_not_offered_for_typing() {
+    let f = Fixture::example();
+    let periods: String = f
+        .read("periods.csv")
+        .lines()
+        .filter(|l| !l.starts_with("Izz,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    f.write("periods.csv", &periods);
+    f.replace(
+        "session.toml",
+        "file = \"periods.csv\"",
+        "file = \"periods.csv\"\ntimestamps_file = \"crossings.csv\"",
+    );
+    let crossings: String = (0..30)
+        .map(|i| format!("Izz,{:.6}\n", 0.5 + 1.619 * i as f64))
+        .collect();
+    f.write("crossings.csv", &format!("set,t_s\n{crossings}"));
+    let out = spinbal()
+        .args(["enter", &f.session(), "--json"])
+        .write_stdin("quit\n")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("set \"Izz\": 30 light-gate crossings in") && stderr.contains("(captured): not typed"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("Izz reading"), "{stderr}");
+    assert!(stderr.contains("all sets complete"), "{stderr}");
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["complete"], true, "{j}");
+    assert_eq!(f.read("periods.csv"), periods, "nothing typed into the captured set");
+    let m = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
+    assert_eq!(m.code, 0, "{}", m.stderr);
+}
