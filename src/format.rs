@@ -215,6 +215,22 @@ pub fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// A p-value to two significant digits, or to three decimals above 0.99, where two
+/// digits would round it to a certain 1.0.
+pub fn p_value(p: f64) -> String {
+    if p > 0.99 && p < 1.0 {
+        format!("{:.3}", p.min(0.999))
+    } else {
+        sig(p, 2)
+    }
+}
+
+/// The sentence with its first letter in upper case.
+pub fn capitalised(t: &str) -> String {
+    let mut c = t.chars();
+    c.next().map_or(String::new(), |f| f.to_uppercase().chain(c).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,6 +241,15 @@ mod tests {
         assert_eq!(pm(0.0106433, 7.3e-6), "(10.6433 ± 0.0073) × 10⁻³");
         assert_eq!(interval_at_u(1.62, 1.63, 0.001), "[1.6200, 1.6300]");
         assert_eq!(interval_at_u(9.612e-6, 2.411e-5, 3.7e-6), "[9.6, 24.1] × 10⁻⁶");
+    }
+
+    #[test]
+    fn a_p_value_near_one_is_not_rounded_to_certainty() {
+        assert_eq!(p_value(0.996), "0.996");
+        assert_eq!(p_value(0.9999), "0.999");
+        assert_eq!(p_value(1.0), "1.0");
+        assert_eq!(p_value(0.43), "0.43");
+        assert_eq!(p_value(2.1e-5), "2.1 × 10⁻⁵");
     }
 
     #[test]

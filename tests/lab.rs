@@ -634,18 +634,23 @@ fn lab_chart_writes_a_self_contained_page() {
 
 #[test]
 fn an_import_records_what_it_can_and_names_what_it_cannot() {
-    let (good, bad) = (Fixture::example(), Fixture::example());
+    let (good, bad, dated) = (Fixture::example(), Fixture::example(), Fixture::example());
     std::fs::remove_file(bad.path("periods.csv")).unwrap();
+    dated.replace("session.toml", "date = \"2026-11-20\"", "date = \"2026-13-45\"");
     let (_d, db) = scratch();
-    let dirs = [
-        good.dir.path().display().to_string(),
-        bad.dir.path().display().to_string(),
-    ];
-    let r = run(&["lab", "import", &dirs[0], &dirs[1], "--lab", &db, "--json"]);
+    let dirs = [good.dir.path(), bad.dir.path(), dated.dir.path()].map(|p| p.display().to_string());
+    let r = run(&["lab", "import", &dirs[0], &dirs[1], &dirs[2], "--lab", &db, "--json"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let e = &json(&r)["error"]["message"];
-    assert!(e.as_str().unwrap().contains("1 of 2 session(s) not imported"), "{e}");
+    assert!(e.as_str().unwrap().contains("2 of 3 session(s) not imported"), "{e}");
     assert!(r.stderr.contains("periods.csv: cannot read"), "{}", r.stderr);
+    // A date in the right shape but no day of the calendar says which part is wrong.
+    assert!(
+        r.stderr
+            .contains("\"2026-13-45\": must be a date YYYY-MM-DD: month 13 is not 1-12"),
+        "{}",
+        r.stderr
+    );
     assert_eq!(status(&db)["sessions"], 1);
     assert_bad_input(
         &run(&["lab", "import", "docs", "--lab", &db]),

@@ -68,10 +68,13 @@ pub enum LabError {
     )]
     MixedPendulums { path: PathBuf, ids: Vec<String> },
     /// A session's date does not order it.
-    #[error(
-        "{session}: key `session.date` = \"{date}\": the lab database orders sessions by date: write it as YYYY-MM-DD"
-    )]
-    SessionDate { session: PathBuf, date: String },
+    #[error("{session}: key `session.date` = \"{date}\": {problem}: the lab database orders sessions by date")]
+    SessionDate {
+        session: PathBuf,
+        date: String,
+        /// What is wrong with it ([`crate::date::DateError::problem`]).
+        problem: String,
+    },
     /// An input or output file of a record.
     #[error("{path}: {what}: {source}")]
     File {

@@ -101,10 +101,15 @@ pub fn session_key(s: &Session) -> String {
 impl SessionRecord {
     /// The record of a measured session: every input file hashed as it is now.
     pub fn new(s: &Session, m: &Measurement) -> Result<SessionRecord, LabError> {
-        let date: Date = s.info.date.parse().map_err(|_| LabError::SessionDate {
-            session: s.path.clone(),
-            date: s.info.date.clone(),
-        })?;
+        let date: Date = s
+            .info
+            .date
+            .parse()
+            .map_err(|e: crate::date::DateError| LabError::SessionDate {
+                session: s.path.clone(),
+                date: s.info.date.clone(),
+                problem: e.problem(),
+            })?;
         let roles = ["session", "periods", "timestamps"];
         let mut files = Vec::new();
         for (role, path) in roles.into_iter().zip(s.input_files()) {

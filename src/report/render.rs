@@ -35,7 +35,7 @@ impl Table {
             if c.is_empty() {
                 " ".to_string()
             } else {
-                c.replace('|', "\\|")
+                md_text(c).replace('|', "\\|")
             }
         };
         let mut s = format!(
@@ -167,7 +167,7 @@ pub(crate) const CSS: &str = include_str!("report.css");
 pub fn html(doc: &Document) -> String {
     let title = esc(&doc.title);
     let mut h = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{title}</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n\
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{title}</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n\
          <header><h1>{title}</h1><p class=\"meta\">{}</p><p class=\"verdict {}\">{}</p></header>\n<nav>",
         esc(&doc.meta),
         if doc.passes { "pass" } else { "fail" },
@@ -238,9 +238,33 @@ fn block_html(h: &mut String, b: &Block) {
     }
 }
 
+/// Text as Markdown shows it: a `<` that would open an HTML tag (before a letter, `/`,
+/// `!` or `?`) is escaped, so a name typed into a session (`SN <img …>`) stays text in
+/// a Markdown viewer; `|E_n| < 3` is left as it reads.
+fn md_text(t: &str) -> String {
+    let mut out = String::with_capacity(t.len());
+    let mut chars = t.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '<'
+            && chars
+                .peek()
+                .is_some_and(|n| n.is_ascii_alphabetic() || "/!?".contains(*n))
+        {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
 /// The report as Markdown; figures link the SVG files written beside it.
 pub fn markdown(doc: &Document) -> String {
-    let mut md = format!("# {}\n\n{}\n\n**{}**\n\n", doc.title, doc.meta, doc.headline);
+    let mut md = format!(
+        "# {}\n\n{}\n\n**{}**\n\n",
+        md_text(&doc.title),
+        md_text(&doc.meta),
+        md_text(&doc.headline)
+    );
     for s in &doc.sections {
         let _ = writeln!(md, "## {}\n", s.title);
         for b in &s.blocks {
@@ -253,21 +277,28 @@ pub fn markdown(doc: &Document) -> String {
 fn block_md(md: &mut String, b: &Block) {
     match b {
         Block::Para(t) => {
-            let _ = writeln!(md, "{t}\n");
+            let _ = writeln!(md, "{}\n", md_text(t));
         }
         Block::Callout { text, .. } => {
-            let _ = writeln!(md, "> **{text}**\n");
+            let _ = writeln!(md, "> **{}**\n", md_text(text));
         }
         Block::Table(t) => {
             let _ = writeln!(md, "{}", t.md());
         }
         Block::Figure { file, caption, .. } => {
+            let caption = md_text(caption);
             let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
         }
         Block::Warnings(items) if items.is_empty() => md.push_str("No warnings.\n\n"),
         Block::Warnings(items) => {
             for w in items {
-                let _ = writeln!(md, "- **{}** ({}): {}", w.severity.label(), w.section_title, w.text);
+                let _ = writeln!(
+                    md,
+                    "- **{}** ({}): {}",
+                    w.severity.label(),
+                    w.section_title,
+                    md_text(&w.text)
+                );
             }
             md.push('\n');
         }
@@ -295,6 +326,7 @@ mod tests {
     fn doc() -> Document {
         let mut t = Table::new(&["a|b", "verdict"]);
         t.row(vec!["x<y".into(), "PASS".into()]);
+        t.row(vec!["SN <img src=x onerror=alert(1)> |P| < 2u".into(), "PASS".into()]);
         t.row(vec!["U01 B-M6-06, U05".into(), "FAIL".into()]);
         Document {
             title: "T & co".into(),
@@ -334,5 +366,10 @@ mod tests {
         let m = markdown(&doc());
         assert!(m.contains("| a\\|b | verdict |") && m.contains("- **high** (Section): careful"));
         assert!(m.contains("| prepared by | ____"));
+        // A typed name cannot become HTML in a Markdown viewer; a comparison stays as it reads.
+        assert!(
+            m.contains("| SN \\<img src=x onerror=alert(1)> \\|P\\| < 2u | PASS |"),
+            "{m}"
+        );
     }
 }

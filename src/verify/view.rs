@@ -225,7 +225,7 @@ impl VerificationView {
         format!(
             "χ² = {:.2} (p = {}), max |En| = {:.2} → {}",
             self.test.chi2,
-            crate::format::sig(self.test.p_value, 2),
+            crate::format::p_value(self.test.p_value),
             self.test.max_abs_en,
             self.verdict_text()
         )

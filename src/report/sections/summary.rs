@@ -53,16 +53,27 @@ fn summary_text(c: &Ctx) -> String {
         // so their difference has the paired runs' interval, not the two studies' own.
         t.push_str(&format!(" Paired run by run, {}.", f.describe()));
         if let Some(why) = f.explanation() {
-            t.push_str(&format!(" Why below the floor: {why}."));
+            t.push_str(&format!(" {}.", crate::format::capitalised(&why)));
         }
     }
     let rho = hw.targets.min_inertia_ratio;
-    let (rx, ry) = (o.measured.ratio_zz_xx(), o.measured.ratio_zz_yy());
-    if rx.value < rho || ry.value < rho {
+    let below: Vec<String> = [
+        ("Izz/Ixx", o.measured.ratio_zz_xx()),
+        ("Izz/Iyy", o.measured.ratio_zz_yy()),
+    ]
+    .into_iter()
+    .filter(|(_, r)| r.value < rho)
+    .map(|(name, r)| format!("{name} = {}", pm(r.value, r.u)))
+    .collect();
+    if !below.is_empty() {
+        let (verb, noun) = if below.len() == 1 {
+            ("is", "ratio")
+        } else {
+            ("are", "ratios")
+        };
         t.push_str(&format!(
-            " As measured, the inertia ratios ({}, {}) are below the {rho} design requirement.",
-            pm(rx.value, rx.u),
-            pm(ry.value, ry.u)
+            " As measured, the inertia {noun} {} {verb} below the {rho} design requirement.",
+            below.join(" and ")
         ));
     }
     if let Some(v) = &d.verification {

@@ -22,7 +22,7 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
          the installation record predicts it. Installation: {}. {}.",
         c.d.session.path.display(),
         v.changes_text(),
-        capitalise(&v.shared_text()),
+        crate::format::capitalised(&v.shared_text()),
     )));
     let mut t = Table::new(&ELEMENT_HEADER);
     for r in element_rows(v) {
@@ -46,17 +46,15 @@ pub fn verification(c: &Ctx, before: &str, v: &VerificationView) -> Section {
         }
         s.blocks.push(Block::Table(t));
     }
-    s.blocks
-        .push(Block::Para(format!("{}.", capitalise(&v.detectability_text()))));
-    s.blocks
-        .push(Block::Para(format!("{}.", capitalise(&v.mistakes_text()))));
+    s.blocks.push(Block::Para(format!(
+        "{}.",
+        crate::format::capitalised(&v.detectability_text())
+    )));
+    s.blocks.push(Block::Para(format!(
+        "{}.",
+        crate::format::capitalised(&v.mistakes_text())
+    )));
     s
-}
-
-/// The sentence with its first letter in upper case.
-fn capitalise(t: &str) -> String {
-    let mut c = t.chars();
-    c.next().map_or(String::new(), |f| f.to_uppercase().chain(c).collect())
 }
 
 /// Columns of the element table (terminal and report).
