@@ -50,7 +50,7 @@ fn capture(e: &CaptureError) -> Option<Location> {
     Some(match e {
         CaptureError::Session(s) => session(s),
         CaptureError::NoTimestampsFile { path } => at(path, None, Some("periods.timestamps_file")),
-        CaptureError::UnknownSet { path, .. } => at(path, None, None),
+        CaptureError::UnknownSet { path, .. } => at(path, None, Some("--set")),
         CaptureError::SetHasData { path, line, .. } => at(path, Some(*line), None),
         CaptureError::File { path, line, .. } => at(path, Some(*line), None),
         CaptureError::Io { path, .. } => at(path, None, None),

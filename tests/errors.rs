@@ -485,3 +485,27 @@ fn a_toml_error_is_located_by_its_dotted_key() {
         assert_eq!(e["key"].as_str(), Some(key), "{e}");
     }
 }
+
+/// A set the session does not have, given to `import`, is located at the flag.
+#[test]
+fn an_unknown_capture_set_is_located_at_its_flag() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "file = \"periods.csv\"",
+        "file = \"periods.csv\"\ntimestamps_file = \"crossings.csv\"",
+    );
+    f.write("x.txt", "0.5\n");
+    let x = f.path("x.txt").display().to_string();
+    let r = run(&["import", &x, "--session", &f.session(), "--set", "Izzz", "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "--set", "{e}");
+    assert!(
+        e["message"]
+            .as_str()
+            .unwrap()
+            .contains("set \"Izzz\" is not a set of this session"),
+        "{e}"
+    );
+}
