@@ -509,3 +509,22 @@ fn an_unknown_capture_set_is_located_at_its_flag() {
         "{e}"
     );
 }
+
+/// Two fixtures naming one tare set (a copied line) are refused at the key: the wrong
+/// tare would shift every orientation of one fixture (its tensor tens of times off).
+#[test]
+fn two_fixtures_sharing_a_tare_set_are_refused() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "tare_set = \"tare-45deg\"",
+        "tare_set = \"tare-horizontal\"",
+    );
+    assert_bad_input(
+        &measure(&f),
+        &[
+            "fixture[2].tare_set",
+            "is also the tare of fixture \"horizontal\": each fixture is tared alone",
+        ],
+    );
+}

@@ -174,10 +174,10 @@ pub(super) fn calibrated_stiffness(c: &CalibrationSpec, path: &Path) -> Result<S
     })
 }
 
-/// `[[fixture]]`: names unique.
+/// `[[fixture]]`: names unique, and each fixture its own tare set.
 pub(super) fn check_fixtures(specs: &[FixtureSpec], path: &Path) -> Result<Vec<Fixture>, SessionError> {
     let mut names = BTreeSet::new();
-    let mut fixtures = Vec::new();
+    let mut fixtures: Vec<Fixture> = Vec::new();
     for (i, fx) in specs.iter().enumerate() {
         if !names.insert(fx.name.clone()) {
             return Err(key_err(
@@ -188,6 +188,19 @@ pub(super) fn check_fixtures(specs: &[FixtureSpec], path: &Path) -> Result<Vec<F
             ));
         }
         check_set_name(&fx.tare_set, &format!("fixture[{i}].tare_set"), path)?;
+        // A tare is one fixture swinging alone: another fixture's tare would subtract the
+        // wrong inertia from every orientation in this one.
+        if let Some(other) = fixtures.iter().find(|f| f.tare_set == fx.tare_set) {
+            return Err(key_err(
+                path,
+                &format!("fixture[{i}].tare_set"),
+                format!("\"{}\"", fx.tare_set),
+                &format!(
+                    "is also the tare of fixture \"{}\": each fixture is tared alone, in a set of its own (a copied line?)",
+                    other.name
+                ),
+            ));
+        }
         fixtures.push(Fixture {
             name: fx.name.clone(),
             tare_set: fx.tare_set.clone(),
