@@ -6,10 +6,11 @@ use super::study::{FloorComparison, RunValues, check_values, required_uncertaint
 use super::wording::{band_excess, node_count, search_nodes};
 pub use super::wording::{complete_search_proof, counted, exact_clause, plural, stop_limit, stopped_search_proof};
 use crate::balance::design::{Configuration, Continuous, DesignError, FrontPoint, Limit, Problem, SearchStats};
-use crate::balance::hardware::Hardware;
+use crate::balance::hardware::{Hardware, Targets};
 use crate::balance::predict::predict;
 use crate::balance::sheet::{Action, actions};
 use crate::check::verdict::{self, Installation, Verdict};
+use crate::format::sig;
 use crate::mass_properties::{Covariance, Estimate, MassProperties};
 use crate::measure::session::Session;
 use crate::measure::{Measurement, plan};
@@ -532,6 +533,46 @@ pub fn run(session: &Session, m: &Measurement, hw: &Hardware, opts: &Options) ->
     check_stage(session, m, hw, opts, designed)
 }
 
+/// The tolerances tighter than the measurement resolves: each residual whose measured
+/// standard uncertainty exceeds its `[targets]` tolerance. A design meets such a
+/// tolerance on the measured values only; a re-measurement cannot confirm it, and a trim
+/// aimed at it moves weights on noise.
+pub fn unresolved_tolerances(measured: &Estimate, t: &Targets) -> Option<String> {
+    use crate::mass_properties::{ENTRY_NAMES, entry};
+    let u = measured.covariance.u();
+    let over = |names: &[usize], tol: f64, unit: &str, key: &str| {
+        let hits: Vec<String> = names
+            .iter()
+            .filter(|&&i| u[i] > tol)
+            .map(|&i| format!("u({}) = {}", ENTRY_NAMES[i], sig(u[i], 2)))
+            .collect();
+        (!hits.is_empty()).then(|| format!("{} {unit} exceed [targets] {key} = {}", hits.join(", "), sig(tol, 2)))
+    };
+    let dixx = measured.ixx_minus_iyy_kg_m2().u;
+    let parts: Vec<String> = [
+        over(&[entry::COM, entry::COM + 1], t.com_xy_m, "m", "com_xy_m"),
+        over(&[3, 4, 5], t.poi_kg_m2, "kg·m²", "poi_kg_m2"),
+        (dixx > t.ixx_minus_iyy_kg_m2).then(|| {
+            format!(
+                "u(Ixx − Iyy) = {} kg·m² exceeds [targets] ixx_minus_iyy_kg_m2 = {}",
+                sig(dixx, 2),
+                sig(t.ixx_minus_iyy_kg_m2, 2)
+            )
+        }),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    (!parts.is_empty()).then(|| {
+        format!(
+            "the measurement does not resolve every tolerance: {}; a residual within such a tolerance is met on the \
+             measured values, not confirmed by them, and a trim aimed at it may move weights on the measurement's \
+             noise (spinbal plan shows what more readings reach)",
+            parts.join("; ")
+        )
+    })
+}
+
 /// The continuous design and the exact discrete search (or the trim).
 pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<Designed, DesignError> {
     crate::montecarlo::check_runs(opts.runs).map_err(|e| DesignError::Check(format!("--runs: {e}")))?;
@@ -542,7 +583,7 @@ pub fn design_stage(m: &Measurement, hw: &Hardware, opts: &Options) -> Result<De
         ));
     }
     let problem = problem(&measured, hw, opts);
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = unresolved_tolerances(&measured, &hw.targets).into_iter().collect();
     let (continuous, configs, search, trimmed) = design(&problem, opts, &mut warnings)?;
     Ok(Designed {
         installed: problem.installed.clone(),

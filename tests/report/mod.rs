@@ -439,7 +439,7 @@ fn report_states_the_paired_floor_comparison() {
     );
     assert!(md.contains("| recommended − floor (paired) |"), "evidence table");
     if val("difference_deg") < 0.0 {
-        assert!(md.contains("Why below the floor:") && md.contains("Below the floor:"));
+        assert!(md.contains(". The recommendation is below the floor by") && md.contains("Below the floor:"));
     }
 }
 

@@ -137,3 +137,35 @@ fn stages_make_the_workflow_and_studies_count_each_configuration_once() {
     assert!(own < whole.front.len(), "the example's front repeats a candidate");
     assert_eq!(whole.studies(), 2 + whole.candidates.len() + own);
 }
+
+/// A tolerance is named when the measurement's u of its residual exceeds it, each
+/// residual by itself: the example's POIs (u 3.6–6.5e-6 kg·m² against 2e-6), and nothing
+/// once the tolerances are wider than every u.
+#[test]
+fn tolerances_tighter_than_the_measurement_are_named() {
+    let s = Session::load(Path::new("data/example/session.toml"), &LoadOptions::default()).unwrap();
+    let m = measure(&s, &MeasureOptions { mc_draws: 0, seed: 1 })
+        .unwrap()
+        .estimate();
+    let hw = Hardware::load(Path::new("data/example/payload.toml")).unwrap();
+    let w = unresolved_tolerances(&m, &hw.targets).expect("the example's POIs are below their u");
+    for part in [
+        "u(Pxy) = 3.6 × 10⁻⁶",
+        "u(Pxz) = 6.5 × 10⁻⁶",
+        "u(Pyz) = 6.4 × 10⁻⁶",
+        "poi_kg_m2 = 2.0 × 10⁻⁶",
+    ] {
+        assert!(w.contains(part), "{part}: {w}");
+    }
+    assert!(!w.contains("CoM") && !w.contains("Ixx − Iyy"), "{w}");
+    let mut t = hw.targets.clone();
+    t.poi_kg_m2 = 1e-5;
+    assert_eq!(unresolved_tolerances(&m, &t), None);
+    t.ixx_minus_iyy_kg_m2 = 1e-6;
+    t.com_xy_m = 1e-5;
+    let w = unresolved_tolerances(&m, &t).unwrap();
+    assert!(
+        w.contains("u(CoM x) = 5.0 × 10⁻⁵") && w.contains("u(CoM y)") && w.contains("u(Ixx − Iyy) = 5.3 × 10⁻⁶"),
+        "{w}"
+    );
+}
