@@ -354,6 +354,10 @@ pub fn verify(
         }
     }
     warnings.extend(weighed_warnings(hw, &changes));
+    warnings.extend(payload_warning(
+        &s.before_session.info.payload,
+        &s.after_session.info.payload,
+    ));
     // The shift of the prediction a mistake causes, and its noncentrality on Σ_d.
     let shift = |m: &Mistake| -> Result<(Comparison, f64), VerifyError> {
         let c = compare(hw, &inst.changes(&m.apply(&inst.after)), &before, &after, &cross)?;
@@ -412,6 +416,29 @@ const WEIGHED_CATALOGUE_LIMIT: f64 = 5.0;
 
 /// What the weighed masses say: a mass far from the catalogue's, and a missing scale
 /// uncertainty.
+/// A warning when the two sessions name different payloads: neither `[session] payload`
+/// holds the other, and they share no word with a digit in it (a serial number such as
+/// `SN-EX1`). The after-session often adds to the name ("…, after balance weights").
+fn payload_warning(before: &str, after: &str) -> Option<String> {
+    let serials = |name: &str| -> Vec<String> {
+        name.split(|c: char| c.is_whitespace() || ",;()".contains(c))
+            .filter(|w| w.chars().any(|c| c.is_ascii_digit()))
+            .map(str::to_lowercase)
+            .collect()
+    };
+    let (b, a) = (before.trim(), after.trim());
+    let same = b.is_empty()
+        || a.is_empty()
+        || a.contains(b)
+        || b.contains(a)
+        || serials(b).iter().any(|w| serials(a).contains(w));
+    (!same).then(|| {
+        format!(
+            "the sessions name different payloads (before \"{b}\", after \"{a}\"): is the before-session this payload's?"
+        )
+    })
+}
+
 fn weighed_warnings(hw: &Hardware, changes: &[Change]) -> Vec<String> {
     let mut out = Vec::new();
     let mut any = false;

@@ -463,3 +463,25 @@ fn swap_hole(l: &[(usize, usize)], from: usize, to: usize) -> Vec<(usize, usize)
 fn swap_part(l: &[(usize, usize)], at: usize, to: usize) -> Vec<(usize, usize)> {
     l.iter().map(|&(h, p)| (h, if h == at { to } else { p })).collect()
 }
+
+/// Two sessions of one payload pass quietly (the after-session adding to the name, or
+/// only the serial number in common); another payload's serial number is a warning.
+#[test]
+fn a_before_session_of_another_payload_is_named() {
+    let ex = "ASSP secondary payload SN-EX1";
+    assert_eq!(
+        payload_warning(ex, "ASSP secondary payload SN-EX1, after balance weights"),
+        None
+    );
+    assert_eq!(payload_warning("SN-EX1 (NOVA lab)", "payload sn-ex1 remeasured"), None);
+    assert_eq!(payload_warning("", ex), None);
+    let w = payload_warning(
+        "ASSP secondary payload SN-L01",
+        "ASSP secondary payload SN-EX1, after balance weights",
+    )
+    .expect("another payload");
+    assert!(
+        w.contains("before \"ASSP secondary payload SN-L01\"") && w.contains("this payload's?"),
+        "{w}"
+    );
+}
