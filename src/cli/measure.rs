@@ -170,7 +170,7 @@ fn print_principal(m: &Measurement) {
         pm(p.moments[2], p.moments_u[2])
     );
     outln!(
-        "principal-axis tilt from G z: {} °; Izz/Ixx = {}; Izz/Iyy = {}; Ixx − Iyy = {} kg·m²",
+        "principal-axis tilt from G z: {}°; Izz/Ixx = {}; Izz/Iyy = {}; Ixx − Iyy = {} kg·m²",
         pm(p.tilt_deg.value, p.tilt_deg.u),
         pm(p.ratio_zz_xx.value, p.ratio_zz_xx.u),
         pm(p.ratio_zz_yy.value, p.ratio_zz_yy.u),

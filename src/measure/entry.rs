@@ -446,6 +446,14 @@ impl Session<'_> {
                 )?;
                 self.stats_line("now", &set.name, &row)?;
             }
+            Some(v) if v.trim() == target.period_text.trim() => {
+                // The same digits: a correction row would change nothing but the file.
+                writeln!(
+                    self.out,
+                    "   nothing to correct: \"{}\" reading {number} is {v} s already",
+                    set.name
+                )?;
+            }
             Some(v) => {
                 if let Some(row) = self.record(&set, v, Some(rep), typed)? {
                     writeln!(

@@ -276,10 +276,13 @@ fn read_header(header_line: &str, path: &Path) -> Result<(Vec<String>, Columns),
         return Err(LogError::Csv {
             path: path.to_path_buf(),
             line: 1,
-            message: format!(
-                "header must have `set` and `period_s` columns (found: {})",
-                header.join(", ")
-            ),
+            message: match crate::io::other_separator(&header) {
+                Some(sep) => crate::io::separator_message(sep, &header),
+                None => format!(
+                    "header must have `set` and `period_s` columns (found: {})",
+                    header.join(", ")
+                ),
+            },
         });
     };
     let cols = Columns {

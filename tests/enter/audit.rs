@@ -226,3 +226,38 @@ fn correct_n_names_the_reading_the_prompt_showed() {
     let values: Vec<&str> = log.readings("Ixx").iter().map(|r| r.period_text.as_str()).collect();
     assert_eq!(values, ["1.6238", "1.6235", "1.6233", "1.6240", "1.6236", "1.6238"]);
 }
+
+/// `correct` to the digits a reading already has writes nothing; a semicolon periods
+/// file is named as such, as `measure` names it.
+#[test]
+fn a_correction_to_the_same_value_and_a_semicolon_file_are_named() {
+    let f = audited_example(|l| !l.starts_with("Ayz,"));
+    let before = f.read("periods.csv");
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("1.7221\ncorrect 1 1.7221\nquit\n")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("nothing to correct: \"Ayz\" reading 1 is 1.7221 s already"),
+        "{stdout}"
+    );
+    let after = f.read("periods.csv");
+    assert_eq!(
+        after.lines().count(),
+        before.lines().count() + 1,
+        "only the reading itself"
+    );
+    f.write("periods.csv", &after.replace(',', ";"));
+    let out = spinbal()
+        .args(["enter", &f.session()])
+        .write_stdin("quit\n")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("the header is separated by semicolons (;), not commas"),
+        "{stderr}"
+    );
+}
