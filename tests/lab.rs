@@ -432,6 +432,15 @@ fn the_lineage_of_the_example_runs_measure_balance_report_verify() {
         "{}",
         t.stdout
     );
+    // A name that matches nothing lists what the lab has.
+    let t = run(&["lab", "history", "SN-EXX", "--lab", &db]);
+    assert_eq!(t.code, 0, "{}", t.stderr);
+    assert!(
+        t.stderr
+            .contains("no recorded payload matches \"SN-EXX\"; the lab has events of: ASSP secondary payload SN-EX1"),
+        "{}",
+        t.stderr
+    );
 }
 
 #[test]

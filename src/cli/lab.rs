@@ -317,6 +317,17 @@ fn history(a: HistoryArgs) -> anyhow::Result<Outcome> {
     let path = required(a.lab.as_deref())?;
     let lab = Lab::open(&path, Access::Read)?;
     let h = lab.history(&a.payload)?;
+    if h.events.is_empty() {
+        eprintln!(
+            "note: no recorded payload matches \"{}\"; the lab has events of: {}",
+            a.payload,
+            if h.recorded.is_empty() {
+                "none yet".into()
+            } else {
+                h.recorded.join("; ")
+            }
+        );
+    }
     if a.json {
         print_json(&h)?;
         return Ok(Outcome::Ok);

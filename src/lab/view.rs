@@ -253,6 +253,7 @@ impl Lab {
         Ok(HistoryView {
             payload: payload.to_string(),
             events: events.into_iter().map(|(e, _)| e).collect(),
+            recorded: names,
         })
     }
 
@@ -312,6 +313,9 @@ pub struct EventView {
 pub struct HistoryView {
     pub payload: String,
     pub events: Vec<EventView>,
+    /// Every payload name the lab has events of, for a name that matches none.
+    #[serde(skip)]
+    pub recorded: Vec<String>,
 }
 
 /// A run rule that fired at a point, as `lab status` lists it.
