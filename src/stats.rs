@@ -407,6 +407,11 @@ impl Level {
         }
     }
 
+    /// A point of a log-normal fit, not of the runs themselves.
+    pub fn is_lognormal(self) -> bool {
+        matches!(self, Level::P95Lognormal | Level::P997Lognormal)
+    }
+
     /// The key as written in files and JSON.
     pub fn key(self) -> &'static str {
         match self {

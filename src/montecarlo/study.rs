@@ -446,6 +446,18 @@ impl StudyStats {
         } else if drift > 1e-6 {
             w.push(format!("quaternion norm drift up to {drift:.2e}: reduce dt"));
         }
+        // An angle is at most 180°: a log-normal point beyond it is the fit's tail, not a
+        // coning or pointing angle any run can have.
+        for (name, stat) in [("κ", &self.coning_deg), ("β", &self.b_field_deg)] {
+            let v = stat.at(level);
+            if level.is_lognormal() && v > 180.0 {
+                w.push(format!(
+                    "{name} at {} = {v:.0}° is beyond 180°: the runs are not log-normal (largest run {:.0}°), so the fit's tail says nothing; read an empirical level",
+                    level.label(),
+                    stat.max
+                ));
+            }
+        }
         // NOTE: an empirical 99.7 % needs ≥ ~2000 runs for its order statistic to have
         // a two-sided confidence interval.
         if runs < 2000 && matches!(level, Level::P997) {
@@ -470,6 +482,35 @@ mod tests {
             Path::new("t.toml"),
         )
         .unwrap()
+    }
+
+    /// A log-normal point beyond 180° is named (no angle can be there); the empirical
+    /// level of the same runs is not.
+    #[test]
+    fn a_lognormal_angle_beyond_180_degrees_is_named() {
+        let records: Vec<RunRecord> = [1.0, 2.0, 5.0, 10.0, 50.0, 100.0, 170.0]
+            .iter()
+            .cycle()
+            .take(70)
+            .enumerate()
+            .map(|(i, &k)| RunRecord {
+                index: i as u64,
+                kappa_max_deg: k,
+                beta_max_deg: 10.0,
+                quat_norm_drift: 0.0,
+                rejections: 0,
+                non_major_axis: false,
+            })
+            .collect();
+        let stats = StudyStats::from_records(&records);
+        let w = stats.warnings(70, Level::P997Lognormal);
+        assert!(
+            w.iter().any(|w| w.starts_with("κ at 99.7 % (log-normal) = ")
+                && w.contains("is beyond 180°: the runs are not log-normal (largest run 170°)")),
+            "{w:?}"
+        );
+        assert!(!w.iter().any(|w| w.starts_with("β")), "{w:?}");
+        assert!(!stats.warnings(70, Level::P95).iter().any(|w| w.contains("180°")));
     }
 
     #[test]
