@@ -136,7 +136,10 @@ pub fn verification(v: &crate::verify::VerificationView) -> Vec<Warning> {
             text: v.detectability_text(),
         });
     }
-    w.extend(v.warnings.iter().map(|t| Warning {
+    // The after-session is the report's own measurement: its warnings are listed once,
+    // in the measurement section.
+    let own = |t: &&String| t.starts_with(crate::verify::AFTER_SESSION);
+    w.extend(v.warnings.iter().filter(|t| !own(t)).map(|t| Warning {
         severity: Severity::Medium,
         section: "verification",
         text: t.clone(),

@@ -210,6 +210,10 @@ impl Verification {
     }
 }
 
+/// How [`VerificationView::with_session_warnings`] marks a warning of the after-session's
+/// measurement (a report shows those in its own measurement section).
+pub const AFTER_SESSION: &str = "after session: ";
+
 impl VerificationView {
     /// The verdict in words, as every output states it.
     pub fn verdict_text(&self) -> &'static str {
@@ -279,7 +283,7 @@ impl VerificationView {
         let mut all: Vec<String> = before
             .iter()
             .map(|w| format!("before session: {w}"))
-            .chain(after.iter().map(|w| format!("after session: {w}")))
+            .chain(after.iter().map(|w| format!("{AFTER_SESSION}{w}")))
             .collect();
         all.append(&mut self.warnings);
         self.warnings = all;

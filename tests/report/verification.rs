@@ -82,6 +82,16 @@ fn report_includes_the_verification_of_a_correct_installation() {
             assert!(text.contains(e), "element {e}");
         }
     }
+    // The after-session is the report's own measurement: its warnings are listed once
+    // (the measurement's), while report.json's verification keeps verify's whole list.
+    assert!(!md.contains("after session: "), "a warning listed twice");
+    assert!(
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().starts_with("after session: "))
+    );
     // The section sits right after the summary; the before session is an input.
     let pos = |id: &str| html.find(&format!("<section id=\"{id}\">")).unwrap();
     assert!(pos("summary") < pos("verification") && pos("verification") < pos("measurement"));
