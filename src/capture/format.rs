@@ -180,7 +180,8 @@ impl LineParser {
                 Format::Vernier2
             } else {
                 return Err(LineProblem::Bad(format!(
-                    "neither `{VERNIER2}` nor a time in seconds: not a known timer format (wrong --baud?)"
+                    "neither `{VERNIER2}` nor a time in seconds{}: not a known timer format (wrong --baud?)",
+                    crate::io::decimal_comma_hint(text)
                 )));
             };
             self.stage = Stage::Data;
@@ -233,8 +234,61 @@ fn seconds(cell: &str) -> Result<f64, String> {
     match cell.trim().parse::<f64>() {
         Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
         Ok(t) => Err(format!("time {t} is not a time in seconds (finite, ≥ 0)")),
-        Err(_) => Err(format!("\"{}\" is not a time in seconds", cell.trim())),
+        Err(_) => Err(format!(
+            "\"{}\" is not a time in seconds{}",
+            cell.trim(),
+            crate::io::decimal_comma_hint(cell)
+        )),
     }
+}
+
+/// The unit a column name states, when it is not seconds: `Time (ms)`, `t [us]`,
+/// `time_ms`, `µs`, … → `ms`, `us`, `µs`; `None` for seconds or no unit.
+fn non_second_unit(name: &str) -> Option<String> {
+    const OTHER: [&str; 15] = [
+        "ms", "msec", "millisecond", "milliseconds", "us", "µs", "μs", "usec", "microsecond", "microseconds",
+        "ns", "min", "minute", "minutes", "h",
+    ];
+    let n = name.trim().to_lowercase();
+    let bracketed = n
+        .rfind(['(', '['])
+        .map(|i| n[i + 1..].trim_end_matches([')', ']']).trim().to_string());
+    let last_word = n.rsplit([' ', '_', '-', '/']).next().unwrap_or("").to_string();
+    [bracketed, Some(last_word)]
+        .into_iter()
+        .flatten()
+        .find(|u| OTHER.contains(&u.as_str()))
+}
+
+/// Refuses a time column whose name (or units cell) states another unit than seconds:
+/// its times would be read as seconds, a thousand times too long for `ms`.
+fn check_seconds(column: &str, unit_cell: Option<&str>, line: u64) -> Result<(), FileProblem> {
+    let Some(unit) = non_second_unit(column).or_else(|| unit_cell.and_then(non_second_unit)) else {
+        return Ok(());
+    };
+    Err(FileProblem {
+        line,
+        message: format!(
+            "the time column `{column}` is in {unit}, not seconds: spinbal reads times in seconds; export the times in seconds (or convert the column)"
+        ),
+    })
+}
+
+/// The error of a CSV whose first line is a number, not a header: a plain list of
+/// times (`--format lines`), or decimal commas cutting each time in two.
+fn number_header(names: &[String]) -> Option<FileProblem> {
+    let first = names.join(",");
+    let comma = crate::io::decimal_comma_hint(&first);
+    let message = if !comma.is_empty() {
+        format!("\"{first}\" is not a time in seconds{comma}")
+    } else if names.iter().all(|n| n.parse::<f64>().is_ok()) {
+        format!(
+            "the first line `{first}` is a number, not a header: a list of times is `--format lines`; a CSV export needs a header naming its columns"
+        )
+    } else {
+        return None;
+    };
+    Some(FileProblem { line: 1, message })
 }
 
 /// A `vernier2` gate change `N<TAB>0|1<TAB>seconds` (any run of tabs or spaces).
@@ -296,7 +350,8 @@ pub fn detect(text: &str) -> Format {
         Format::Vernier3
     } else if first == VERNIER2 || vernier2_event(first).is_ok() {
         Format::Vernier2
-    } else if first.parse::<f64>().is_ok() {
+    } else if first.parse::<f64>().is_ok() || !crate::io::decimal_comma_hint(first).is_empty() {
+        // A time with a decimal comma is a list of times too: its reader says so.
         Format::Lines
     } else {
         Format::Csv
@@ -351,14 +406,21 @@ fn read_stream(text: &str, format: Format) -> Result<FileEvents, FileProblem> {
 }
 
 /// The time column: `column` if given, else the only column, else the first whose
-/// name starts with `time` or is `t` / `t_s` (any case).
+/// name starts with `time`, `t (` or `t [`, is `t` / `t_s`, or is a unit of time alone
+/// (any case; a unit other than seconds is then refused by [`check_seconds`]).
 fn time_column(names: &[String], column: Option<&str>, line: u64) -> Result<usize, FileProblem> {
     let found = match column {
         Some(c) => names.iter().position(|n| n == c),
         None if names.len() == 1 => Some(0),
         None => names.iter().position(|n| {
             let n = n.to_ascii_lowercase();
-            n.starts_with("time") || n == "t" || n == "t_s" || n.starts_with("t (")
+            n.starts_with("time")
+                || n == "t"
+                || n == "t_s"
+                || n.starts_with("t (")
+                || n.starts_with("t [")
+                || n == "s"
+                || non_second_unit(&n).is_some_and(|u| u == n)
         }),
     };
     found.ok_or_else(|| FileProblem {
@@ -447,7 +509,11 @@ fn read_csv(text: &str, column: Option<&str>) -> Result<FileEvents, FileProblem>
             message: crate::io::separator_message(sep, &names),
         });
     }
+    if let Some(p) = number_header(&names) {
+        return Err(p);
+    }
     let ct = time_column(&names, column, 1)?;
+    check_seconds(&names[ct], None, 1)?;
     let cs = state_column(&names).filter(|c| *c != ct);
     let mut rows = Vec::new();
     for rec in rdr.records() {
@@ -488,8 +554,7 @@ fn read_vernier3(text: &str, column: Option<&str>) -> Result<FileEvents, FilePro
                 message: "the `Vernier Format 3` header block ends early (expected source, name, long names, short names, units)".into(),
             })
     };
-    let (long, short) = (header(3)?, header(4)?);
-    header(5)?;
+    let (long, short, units) = (header(3)?, header(4)?, header(5)?);
     let ct = match column {
         Some(c) => long
             .iter()
@@ -507,6 +572,11 @@ fn read_vernier3(text: &str, column: Option<&str>) -> Result<FileEvents, FilePro
             long.join(", ")
         ),
     })?;
+    for (k, names) in [(3, &long), (4, &short)] {
+        let name = names.get(ct).map_or("", String::as_str);
+        let unit = (k == 3).then(|| units.get(ct).map(String::as_str)).flatten();
+        check_seconds(name, unit, (start + k + 1) as u64)?;
+    }
     let cs = state_column(&long)
         .or_else(|| state_column(&short))
         .filter(|c| *c != ct);
@@ -591,6 +661,19 @@ mod tests {
     }
 
     #[test]
+    fn decimal_commas_get_the_hint() {
+        let e = read_file("0,489976\n1,300000\n", Format::Auto, None).unwrap_err();
+        assert_eq!(e.line, 1);
+        assert!(e.message.contains("a decimal comma? write 0.489976"), "{e:?}");
+        let e = read_file("0,489976\n1,300000\n", Format::Csv, Some("t")).unwrap_err();
+        assert!(e.message.contains("a decimal comma? write 0.489976"), "{e:?}");
+        let e = read_file("0.489976\n1.3\n", Format::Csv, Some("t")).unwrap_err();
+        assert!(e.message.contains("`--format lines`"), "{e:?}");
+        let mut p = LineParser::new(Format::Auto);
+        assert!(matches!(p.feed("0,489976"), Err(LineProblem::Bad(m)) if m.contains("write 0.489976")));
+    }
+
+    #[test]
     fn csv_and_vernier3_exports() {
         // Logger Pro's convention (1 = blocked) is recognised from the short intervals.
         let csv = "Time (s),Gate State\n0.000,1\n0.020,0\n0.800,1\n0.821,0\n1.600,1\n";
@@ -605,6 +688,18 @@ mod tests {
         let f = read_file(plain, Format::Csv, Some("t")).unwrap();
         assert_eq!(f.events.len(), 2);
         assert!(f.events.iter().all(|e| e.gate == Gate::Blocked));
+        for header in ["Time (ms)", "t [ms]", "time_ms", "ms", "Time (us)", "t (µs)", "Time (min)"] {
+            let e = read_file(&format!("{header},Gate State\n0,1\n20,0\n"), Format::Auto, None).unwrap_err();
+            assert_eq!(e.line, 1);
+            assert!(e.message.contains(&format!("`{header}` is in ")), "{header}: {e:?}");
+        }
+        let e = read_file(
+            "Vernier Format 3\nLP\nRun 1\nTime\tGate State\nt\tGS\nms\t\n\n0\t1\n",
+            Format::Auto,
+            None,
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.message.contains("`Time` is in ms")), (4, true), "{e:?}");
         let v3 = "Vernier Format 3\nLogger Pro 3.16 12/25/2026\nRun 1\nTime\tGate State\nt\tGS\ns\t\n\n0.0\t1\n0.02\t0\n0.8\t1\n0.821\t0\n";
         let f = read_file(v3, Format::Auto, None).unwrap();
         assert_eq!(f.format, Format::Vernier3);

@@ -46,6 +46,8 @@ pub struct Target {
     pub timestamps_path: PathBuf,
     /// `table.timer_u_s` (s).
     pub timer_u_s: f64,
+    /// `table.period_range_s`, if given: the fitted period must fall in it.
+    pub period_range_s: Option<[f64; 2]>,
     /// `[session] operator`.
     pub operator: String,
 }
@@ -84,6 +86,7 @@ pub fn target(session: &Path, set: &str) -> Result<Target, CaptureError> {
         set: set.to_string(),
         timestamps_path,
         timer_u_s: plan.timer_u_s,
+        period_range_s: plan.period_range_s,
         operator: plan.operator,
     })
 }
@@ -247,6 +250,10 @@ pub struct Summary {
     pub stopped: &'static str,
     /// The stop's message for an abnormal stop.
     pub stop_message: Option<String>,
+    /// Why nothing was appended to the timestamps file (too few crossings, a period
+    /// outside `table.period_range_s`); `None` when the crossings were appended.
+    #[serde(skip)]
+    pub not_appended: Option<String>,
     pub files: FilesView,
 }
 
@@ -412,8 +419,9 @@ impl Recorder {
         ("bad", String::new(), why)
     }
 
-    /// Logs an unfinished last line the device left when it disappeared.
-    pub fn feed_partial(&mut self, bytes: &[u8], now: std::time::SystemTime) -> Result<(), CaptureError> {
+    /// Logs an unfinished last line (the bytes received after the last line end), with
+    /// why it ended there (`note`).
+    pub fn feed_partial(&mut self, bytes: &[u8], note: &str, now: std::time::SystemTime) -> Result<(), CaptureError> {
         self.received += 1;
         let row = AppendLine::Row(vec![
             self.target.set.clone(),
@@ -422,7 +430,7 @@ impl Recorder {
             "unfinished".into(),
             String::new(),
             escape_bytes(bytes),
-            "the device disappeared in the middle of this line".into(),
+            note.into(),
             rfc3339_utc(now),
         ]);
         if let Some(log) = self.events_log.as_mut() {
@@ -485,8 +493,22 @@ impl Recorder {
         if cc.is_none() {
             flagged.extend(keep_longest_unbroken(&mut kept, &self.timestamps.file));
         }
+        let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
+            a.fit.clone()
+        } else {
+            let c: Vec<_> = kept
+                .iter()
+                .map(|c| crate::measure::pendulum::Crossing {
+                    t_s: c.t_s,
+                    amplitude: c.amplitude,
+                    cycle: Some(c.cycle),
+                })
+                .collect();
+            crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
+        };
+        let not_appended = self.refusal(kept.len(), fit.as_ref().map(|f| f.mean_s));
         let mut lines = Vec::new();
-        if !kept.is_empty() || !flagged.is_empty() {
+        if not_appended.is_none() && (!kept.is_empty() || !flagged.is_empty()) {
             lines.push(AppendLine::Comment(format!(
                 "{} run {}: {} crossings from {source_name} ({format}), stopped: {}",
                 self.target.set,
@@ -513,25 +535,16 @@ impl Recorder {
         for f in &flagged {
             lines.push(AppendLine::Comment(format!(
                 "{} flagged {source_name}:{} t = {} s ({:?}): {}",
-                self.target.set, f.line, f.t_s, f.kind, f.message
+                self.target.set,
+                f.line,
+                seconds_text(f.t_s),
+                f.kind,
+                f.message
             )));
         }
         if !lines.is_empty() {
-            self.timestamps.file.append(&lines)?;
+            self.timestamps.file.append(&lines).map_err(|e| self.append_failed(&e))?;
         }
-        let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
-            a.fit.clone()
-        } else {
-            let c: Vec<_> = kept
-                .iter()
-                .map(|c| crate::measure::pendulum::Crossing {
-                    t_s: c.t_s,
-                    amplitude: c.amplitude,
-                    cycle: Some(c.cycle),
-                })
-                .collect();
-            crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
-        };
         let shown = |p: &Path| p.display().to_string();
         Ok(Summary {
             set: self.target.set.clone(),
@@ -553,12 +566,64 @@ impl Recorder {
                 .collect(),
             stopped: stop.word(),
             stop_message: stop_message(&stop, &self.source),
+            not_appended,
             files: FilesView {
                 events_log: self.events_log.as_ref().map(|l| shown(l.path())),
                 original: self.events_log.is_none().then(|| shown(&self.source)),
                 timestamps: shown(&self.target.timestamps_path),
             },
         })
+    }
+}
+
+impl Recorder {
+    /// Why the run's crossings must not go to the timestamps file, if they must not:
+    /// fewer than 3 (no fit; `measure` would refuse the set, and the set could not be
+    /// captured again), or a fitted period `measure` would refuse.
+    fn refusal(&self, kept: usize, period_s: Option<f64>) -> Option<String> {
+        let timestamps = self.target.timestamps_path.display();
+        let again = match &self.events_log {
+            Some(log) => format!(
+                "every gate event received is in {}; run the capture again",
+                log.path().display()
+            ),
+            None => format!(
+                "the file's gate events are in {}; import a longer record",
+                self.source.display()
+            ),
+        };
+        if kept < 3 {
+            return Some(format!(
+                "nothing appended to {timestamps}: {kept} crossing(s) of set \"{}\" kept, and a period fit needs at least 3; {again}",
+                self.target.set
+            ));
+        }
+        let problem = crate::measure::session::implausible_period(period_s?, self.target.period_range_s)?;
+        Some(format!(
+            "set \"{}\": the period fitted from its {kept} crossings, T = {} s, {problem}: nothing appended to {timestamps}; {again}",
+            self.target.set,
+            crate::format::value_text(period_s?)
+        ))
+    }
+
+    /// The error of a failed final append: the crossings are not in the timestamps
+    /// file, but every line received is in the gate-event log (or the original copy).
+    fn append_failed(&self, e: &crate::measure::log::LogError) -> CaptureError {
+        let mut cause = e.to_string();
+        let mut source = std::error::Error::source(e);
+        while let Some(s) = source {
+            cause.push_str(&format!(": {s}"));
+            source = s.source();
+        }
+        CaptureError::Stopped {
+            path: self.target.timestamps_path.clone(),
+            line: None,
+            message: format!(
+                "{cause}: the crossings of set \"{}\" were not appended; every gate event is safe in {} — fix the timestamps file and run again",
+                self.target.set,
+                self.source.display()
+            ),
+        }
     }
 }
 
@@ -634,13 +699,19 @@ impl Summary {
             Stop::Restarted { line } | Stop::Garbage { line, .. } => Some(*line),
             _ => None,
         };
-        self.stop_message.clone().map(|m| CaptureError::Stopped {
-            path: source.to_path_buf(),
-            line,
-            message: format!(
+        let message = match (&self.stop_message, &self.not_appended) {
+            (None, None) => return None,
+            (Some(m), None) => format!(
                 "{m}; {} crossings of set \"{}\" appended to {}",
                 self.cycles, self.set, self.files.timestamps
             ),
+            (Some(m), Some(why)) => format!("{m}; {why}"),
+            (None, Some(why)) => why.clone(),
+        };
+        Some(CaptureError::Stopped {
+            path: source.to_path_buf(),
+            line,
+            message,
         })
     }
 }
@@ -699,13 +770,23 @@ pub fn run_capture<R: std::io::Read>(
     cycles: Option<usize>,
     mut report: impl FnMut(Report),
 ) -> Result<Stop, CaptureError> {
-    use super::serial::{Chunk, interrupted};
+    use super::serial::{Chunk, interrupt_signal, interrupted};
     loop {
         if interrupted() {
+            if let Some(bytes) = reader.take_partial() {
+                let note = format!(
+                    "the capture was stopped ({}) in the middle of this line",
+                    interrupt_signal().unwrap_or("by hand")
+                );
+                rec.feed_partial(&bytes, &note, std::time::SystemTime::now())?;
+            }
             return Ok(Stop::Interrupted);
         }
         match reader.next_chunk() {
             Chunk::Idle => {}
+            Chunk::NoLineEnd { bytes } => report(Report::Warning(format!(
+                "{bytes} bytes are arriving but no line end (LF, CRLF or CR): a wrong --baud, or not a gate timer? (the bytes are logged once a line end comes)"
+            ))),
             Chunk::Lines(lines) => {
                 let (warnings, stop) = rec.feed_lines(&lines, std::time::SystemTime::now())?;
                 warnings.into_iter().for_each(|w| report(Report::Warning(w)));
@@ -721,7 +802,8 @@ pub fn run_capture<R: std::io::Read>(
             }
             Chunk::Gone { reason, partial } => {
                 if let Some(bytes) = partial {
-                    rec.feed_partial(&bytes, std::time::SystemTime::now())?;
+                    let note = "the device disappeared in the middle of this line";
+                    rec.feed_partial(&bytes, note, std::time::SystemTime::now())?;
                 }
                 return Ok(Stop::Disconnected { reason });
             }

@@ -3,11 +3,27 @@
 
 use super::Outcome;
 use spinbal::capture::record::{Progress, Recorder, Report};
-use spinbal::capture::serial::{LineReader, catch_interrupt, open};
+use spinbal::capture::serial::{LineReader, catch_interrupt, interrupt_signal, open};
 use spinbal::capture::simulate::{Pace, Pendulum, SimulatedTimer};
 use spinbal::capture::{Finished, format::Format, run_capture, target};
-use std::io::IsTerminal;
+use std::collections::BTreeSet;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
+
+/// `eprint!` that never panics: after a hang-up (SIGHUP) the terminal is gone, and the
+/// run must still append what it kept.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        let _ = write!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// `eprintln!` that never panics (see [`say`]).
+macro_rules! sayln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
 
 /// Record gate times from a light-gate timer as the set's beam crossings.
 #[derive(clap::Args)]
@@ -18,8 +34,10 @@ gate-events.csv beside the session (fsynced as it arrives, never rewritten); the
 blocked interval is a pass of the flag, every second pass a same-direction crossing, numbered by \
 cycle. The terminal shows the cycles so far, the period with its standard uncertainty and the \
 scatter. A missed or extra crossing is flagged with its line and left out of the fit. The run \
-stops at --cycles, on Ctrl-C (everything kept) or when the timer disappears; then the kept \
-crossings are appended to the session's `[periods] timestamps_file` for `measure`. See \
+stops at --cycles, on Ctrl-C, a hang-up or `kill` (SIGINT, SIGHUP, SIGTERM: everything kept) or \
+when the timer disappears; then the kept crossings are appended to the session's \
+`[periods] timestamps_file` for `measure` (a run of fewer than 3 crossings, or whose period is \
+outside `table.period_range_s`, is not appended: exit 2). See \
 docs/technician-guide.md, \"Capture from the light gate\".",
     after_help = "EXAMPLES:\n  spinbal capture sessions/SN-002/session.toml --set Izz --port /dev/ttyACM0 --cycles 300\n  \
 spinbal capture session.toml --set Ixx --port /dev/ttyUSB0 --baud 115200 --format lines\n  \
@@ -118,6 +136,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.cycles.map_or(String::new(), |n| n.to_string()),
         "at least 3 crossings are needed for a fit",
     )?;
+    super::output::ensure_flag(
+        args.baud > 0,
+        "--baud",
+        args.baud,
+        "must be a baud rate above 0 (0 means hang up on a serial port); the timer's is usually 9600 or 115200",
+    )?;
     let t = target(&args.session, &args.set)?;
     let cycles = match args.cycles {
         Some(n) => Some(n),
@@ -160,10 +184,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     })?;
     let (mut rec, notes) = Recorder::capture(t, args.format, &operator)?;
     for n in notes {
-        eprintln!("note: {n}");
+        sayln!("note: {n}");
     }
     catch_interrupt();
-    eprintln!(
+    sayln!(
         "capturing set \"{}\" from {device}{} — gate events go to {}; Ctrl-C stops and keeps everything",
         args.set,
         if simulated.is_some() { " (simulated timer)" } else { "" },
@@ -171,37 +195,44 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     );
     let mut live = Live::new(cycles, rec.source().display().to_string());
     let stop = run_capture(&mut rec, &mut LineReader::new(port), cycles, |r| live.show(r))?;
-    live.end();
     drop(simulated);
     let format = rec.format();
     let source = rec.source().to_path_buf();
-    if format.edges_only() {
-        eprintln!("note: {}", spinbal::capture::record::EDGES_ONLY_NOTE);
+    // The crossings are appended before anything more is printed.
+    let summary = rec.finish(stop.clone(), format, cycles);
+    live.end();
+    let summary = summary?;
+    if let Some(signal) = interrupt_signal() {
+        sayln!("note: stopped by {signal}; everything received is kept");
     }
-    let summary = rec.finish(stop.clone(), format, cycles)?;
-    finish(Finished { summary, stop, source }, args.json)
+    if format.edges_only() {
+        sayln!("note: {}", spinbal::capture::record::EDGES_ONLY_NOTE);
+    }
+    finish(Finished { summary, stop, source }, args.json, &live.shown_flags)
 }
 
-/// Prints the summary (stderr, or stdout as JSON) and turns an abnormal stop into the
-/// error exit, after everything was kept.
-pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
+/// Prints the summary (stderr, or stdout as JSON) and turns an abnormal stop, or a
+/// run not appended, into the error exit, after everything was kept. The flags whose
+/// lines are in `shown` were printed live and are not repeated.
+pub fn finish(f: Finished, json: bool, shown: &BTreeSet<u64>) -> anyhow::Result<Outcome> {
     let s = &f.summary;
+    let unseen: Vec<_> = s.flagged.iter().filter(|fl| !shown.contains(&fl.flag.line)).collect();
     // NOTE: 20 lines are enough to see what went wrong; all of them are in the
     // summary and as comments in the timestamps file.
-    for fl in s.flagged.iter().take(20) {
-        eprintln!("flagged: {}:{}: {}", fl.file, fl.flag.line, fl.flag.message);
+    for fl in unseen.iter().take(20) {
+        sayln!("flagged: {}:{}: {}", fl.file, fl.flag.line, fl.flag.message);
     }
-    if s.flagged.len() > 20 {
-        eprintln!(
+    if unseen.len() > 20 {
+        sayln!(
             "flagged: … and {} more (all in {} as comments)",
-            s.flagged.len() - 20,
+            unseen.len() - 20,
             s.files.timestamps
         );
     }
     let period = s.period_s.map_or("no period (fewer than 3 crossings)".into(), |p| {
         format!("T = {} s", super::output::pm(p.value, p.u))
     });
-    eprintln!(
+    sayln!(
         "set \"{}\": {} crossings kept from {} passes, {period}, {} flagged; stopped: {}",
         s.set,
         s.cycles,
@@ -216,10 +247,10 @@ pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
         .chain(&s.files.original)
         .map(String::as_str)
         .collect();
-    if s.cycles > 0 || !s.flagged.is_empty() {
+    if s.not_appended.is_none() && (s.cycles > 0 || !s.flagged.is_empty()) {
         written.push(&s.files.timestamps);
     }
-    eprintln!("wrote: {}", written.join(", "));
+    sayln!("wrote: {}", written.join(", "));
     if let Some(e) = f.error() {
         return Err(e.into());
     }
@@ -230,13 +261,13 @@ pub fn finish(f: Finished, json: bool) -> anyhow::Result<Outcome> {
 }
 
 /// The live line on stderr: rewritten in place on a terminal, every 10 crossings
-/// otherwise; each new flag once.
+/// otherwise; each new flag once, as it is found (the summary does not repeat it).
 struct Live {
     tty: bool,
     /// The file the flags' lines are in.
     source: String,
     target: Option<usize>,
-    shown_flags: std::collections::BTreeSet<u64>,
+    shown_flags: BTreeSet<u64>,
     last_printed: usize,
     drawn: bool,
 }
@@ -255,7 +286,7 @@ impl Live {
 
     fn clear(&mut self) {
         if self.tty && self.drawn {
-            eprint!("\r\x1b[K");
+            say!("\r\x1b[K");
             self.drawn = false;
         }
     }
@@ -264,7 +295,7 @@ impl Live {
         match r {
             Report::Warning(w) => {
                 self.clear();
-                eprintln!("warning: {w}");
+                sayln!("warning: {w}");
             }
             Report::Progress(p) => self.progress(&p),
         }
@@ -275,7 +306,7 @@ impl Live {
         for f in &a.flagged {
             if self.shown_flags.insert(f.line) {
                 self.clear();
-                eprintln!("flagged: {}:{}: {}", self.source, f.line, f.message);
+                sayln!("flagged: {}:{}: {}", self.source, f.line, f.message);
             }
         }
         // Past --cycles within the last chunk read: only the first N are kept.
@@ -294,17 +325,17 @@ impl Live {
             p.events
         );
         if self.tty {
-            eprint!("\r\x1b[K{line}");
+            say!("\r\x1b[K{line}");
             self.drawn = true;
         } else if n >= self.last_printed + 10 {
             self.last_printed = n - n % 10;
-            eprintln!("{line}");
+            sayln!("{line}");
         }
     }
 
     fn end(&mut self) {
         if self.tty && self.drawn {
-            eprintln!();
+            sayln!();
         }
     }
 }

@@ -59,5 +59,5 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     for n in notes {
         eprintln!("note: {n}");
     }
-    super::capture::finish(finished, args.json)
+    super::capture::finish(finished, args.json, &Default::default())
 }

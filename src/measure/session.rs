@@ -71,9 +71,27 @@ pub enum SessionError {
         set: String,
         periods: PathBuf,
     },
-    /// A set has too few readings.
-    #[error("{periods}: set \"{set}\" has {n} reading(s); at least 3 are needed (the procedure asks for 10)")]
-    TooFew { periods: PathBuf, set: String, n: usize },
+    /// A set has too few readings (typed periods), or too few crossings (timestamps).
+    #[error("{periods}: set \"{set}\" has {}", too_few_text(*.n, *.timestamps))]
+    TooFew {
+        periods: PathBuf,
+        set: String,
+        n: usize,
+        /// The set is given as beam crossings in the timestamps file.
+        timestamps: bool,
+    },
+}
+
+/// What a set with too few readings lacks: typed periods and timestamp sets need
+/// different things.
+fn too_few_text(n: usize, timestamps: bool) -> String {
+    if timestamps {
+        format!(
+            "{n} crossing(s); a period fit from timestamps needs at least 3 same-direction crossings (a capture of `plan`'s cycles per set, see docs/technician-guide.md): remove the set's rows and capture it again"
+        )
+    } else {
+        format!("{n} reading(s); at least 3 are needed (the procedure asks for 10)")
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -428,13 +446,13 @@ impl Session {
         let orientations = check_orientations(&f.orientation, &fixtures, path, &mut warnings)?;
         let (mass, com) = check_mass_and_com(&f, path, &mut warnings)?;
         let periods = read_periods(&f.periods, f.table.period_range_s, dir, opts, path)?;
-        let timestamps = read_timestamps(&f.periods, dir, &periods.readings)?;
+        let timestamps = read_timestamps(&f.periods, dir, &periods.readings, path)?;
         let referenced = referenced_sets(&stiffness, &fixtures, &orientations);
         let sets = set_statistics(
             &referenced,
             &periods,
             &timestamps,
-            f.table.timer_u_s,
+            (f.table.timer_u_s, f.table.period_range_s),
             path,
             &mut warnings,
         )?;

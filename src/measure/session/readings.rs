@@ -131,20 +131,27 @@ pub(super) fn period_value(cell: &str, range_s: Option<[f64; 2]>) -> Result<f64,
     if p <= 0.0 {
         return Err(format!("period_s = {p} must be positive"));
     }
+    match implausible_period(p, range_s) {
+        Some(problem) if p > MAX_PERIOD_S => Err(format!("period_s = {} {problem}", crate::format::value_text(p))),
+        Some(problem) => Err(format!("period_s = {p} {problem}")),
+        None => Ok(p),
+    }
+}
+
+/// What is wrong with a positive period `p` (s), typed or fitted from crossings: above
+/// [`MAX_PERIOD_S`], or outside `table.period_range_s`; `None` when it is plausible.
+pub fn implausible_period(p: f64, range_s: Option<[f64; 2]>) -> Option<String> {
     if p > MAX_PERIOD_S {
-        return Err(format!(
-            "period_s = {} is above {MAX_PERIOD_S} s, no torsion-pendulum period: the unit is seconds (a timer count or milliseconds?)",
-            crate::format::value_text(p)
+        return Some(format!(
+            "is above {MAX_PERIOD_S} s, no torsion-pendulum period: the unit is seconds (a timer count or milliseconds?)"
         ));
     }
-    if let Some([lo, hi]) = range_s
-        && !(lo..=hi).contains(&p)
-    {
-        return Err(format!(
-            "period_s = {p} is outside the session's plausible range [{lo}, {hi}] s (table.period_range_s)"
-        ));
+    match range_s {
+        Some([lo, hi]) if !(lo..=hi).contains(&p) => Some(format!(
+            "is outside the session's plausible range [{lo}, {hi}] s (table.period_range_s)"
+        )),
+        _ => None,
     }
-    Ok(p)
 }
 
 /// One `repeat` cell: empty or a repeat number, not already given for the set.
@@ -209,11 +216,13 @@ pub(super) struct TimestampFile {
 /// number and where each crossing came from.
 pub const TIMESTAMPS_HEADER: [&str; 5] = ["set", "t_s", "amplitude", "cycle", "source"];
 
-/// `periods.timestamps_file`: crossings in time order, no set given both ways.
+/// `periods.timestamps_file`: crossings in time order, no set given both ways. A file
+/// that does not exist yet holds no crossings (`capture` and `import` create it).
 pub(super) fn read_timestamps(
     spec: &PeriodsSpec,
     dir: &Path,
     readings: &BTreeMap<String, Vec<Reading>>,
+    path: &Path,
 ) -> Result<TimestampFile, SessionError> {
     let mut ts = TimestampFile {
         path: spec.timestamps_file.as_ref().map(|p| dir.join(p)),
@@ -222,7 +231,19 @@ pub(super) fn read_timestamps(
     let Some(tp) = ts.path.clone() else {
         return Ok(ts);
     };
-    let (h, rows) = read_csv(&tp)?;
+    let (h, rows) = match read_csv(&tp) {
+        Ok(table) => table,
+        Err(SessionError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => return Ok(ts),
+        Err(SessionError::Io { source, .. }) => {
+            return Err(key_err(
+                path,
+                "periods.timestamps_file",
+                format!("\"{}\"", spec.timestamps_file.as_deref().unwrap_or("")),
+                &format!("cannot read {}: {source}", tp.display()),
+            ));
+        }
+        Err(e) => return Err(e),
+    };
     let cs = column(&h, "set", &tp)?;
     let ct = column(&h, "t_s", &tp)?;
     let ca = h.iter().position(|x| x == "amplitude");
@@ -301,17 +322,18 @@ pub(super) fn set_statistics(
     referenced: &[(String, String)],
     periods: &PeriodFile,
     timestamps: &TimestampFile,
-    timer_u_s: f64,
+    table: (f64, Option<[f64; 2]>),
     path: &Path,
     warnings: &mut Vec<String>,
 ) -> Result<BTreeMap<String, SetStats>, SessionError> {
+    let (timer_u_s, range_s) = table;
     let mut sets = BTreeMap::new();
     for (k, s) in referenced {
         if sets.contains_key(s) {
             continue;
         }
         let st = match timestamps.crossings.get(s) {
-            Some(c) => timestamp_set_stats(s, c, timestamps, timer_u_s)?,
+            Some(c) => timestamp_set_stats(s, c, timestamps, timer_u_s, range_s)?,
             None => {
                 let r = periods.readings.get(s).ok_or_else(|| SessionError::MissingSet {
                     path: path.to_path_buf(),
@@ -327,25 +349,36 @@ pub(super) fn set_statistics(
     Ok(sets)
 }
 
-/// A set given as beam crossings: the checked least-squares period fit.
+/// A set given as beam crossings: the checked least-squares period fit, within the
+/// plausible range as a typed period must be.
 pub(super) fn timestamp_set_stats(
     s: &str,
     c: &[Crossing],
     timestamps: &TimestampFile,
     timer_u_s: f64,
+    range_s: Option<[f64; 2]>,
 ) -> Result<SetStats, SessionError> {
-    check_timestamp_fit(
-        s,
-        c,
-        timestamps.lines.get(s).map_or(&[][..], |v| v.as_slice()),
-        timer_u_s,
-        timestamps.path.as_deref().unwrap_or(Path::new("")),
-    )?;
-    fit_timestamps(s, c, timer_u_s).ok_or_else(|| SessionError::TooFew {
-        periods: timestamps.path.clone().unwrap_or_default(),
+    let lines = timestamps.lines.get(s).map_or(&[][..], |v| v.as_slice());
+    let path = timestamps.path.as_deref().unwrap_or(Path::new(""));
+    check_timestamp_fit(s, c, lines, timer_u_s, path)?;
+    let st = fit_timestamps(s, c, timer_u_s).ok_or_else(|| SessionError::TooFew {
+        periods: path.to_path_buf(),
         set: s.to_string(),
         n: c.len(),
-    })
+        timestamps: true,
+    })?;
+    if let Some(problem) = implausible_period(st.mean_s, range_s) {
+        return Err(csv_err(
+            path,
+            lines.first().copied().unwrap_or(1),
+            format!(
+                "set \"{s}\": the period fitted from its {} crossings, T = {} s, {problem}",
+                c.len(),
+                crate::format::value_text(st.mean_s)
+            ),
+        ));
+    }
+    Ok(st)
 }
 
 /// A set given as period readings: at least 3 (10 asked), outliers reported and kept.
@@ -362,6 +395,7 @@ pub(super) fn period_set_stats(
             periods: periods_path.to_path_buf(),
             set: s.to_string(),
             n: st.n,
+            timestamps: false,
         });
     }
     if st.n < 10 {
