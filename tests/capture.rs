@@ -162,6 +162,8 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
         stderr.contains("flagged: ") && stderr.contains("gate-events.csv:168"),
         "{stderr}"
     );
+    // Printed live, as it was found, and not again in the summary.
+    assert_eq!(stderr.matches("flagged: ").count(), 1, "{stderr}");
     assert!(
         stderr.contains("/140 · T = 1.6") && stderr.contains("cycles 140/140 · "),
         "{stderr}"
@@ -169,6 +171,10 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
     let crossings = f.read("crossings.csv");
     assert!(crossings.starts_with("set,t_s,amplitude,cycle,source\n"), "{crossings}");
     assert!(crossings.contains(",41,gate-events.csv:168\n"), "{crossings}");
+    // The flag's time with the stream's digits, no float noise.
+    let flag = crossings.lines().find(|l| l.starts_with("# Izz flagged")).expect("a flag comment");
+    let t = flag.split("t = ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    assert!(t.split('.').nth(1).is_some_and(|d| d.len() <= 7), "{flag}");
     let (t, u) = measured_izz(&f);
     assert!((t - PERIOD_S).abs() < u, "{t} ± {u} vs {PERIOD_S}");
     let p = &v["period_s"];
@@ -545,4 +551,272 @@ fn targets_stop_at_the_planned_count() {
         r.stderr
     );
     assert!(!g.path("gate-events.csv").exists());
+}
+
+/// The `Izz` rows of the fixture's timestamps file (a missing file has none).
+fn izz_rows(f: &Fixture) -> usize {
+    std::fs::read_to_string(f.path("crossings.csv"))
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| l.starts_with("Izz,"))
+        .count()
+}
+
+/// A run of fewer than 3 crossings is not appended (a set of 2 would make `measure`
+/// refuse it, and a second run into the set be refused): exit 2 saying so, and the set
+/// can be captured again. `measure` words a short timestamp set for what it needs.
+#[test]
+fn a_run_of_fewer_than_3_crossings_is_not_appended() {
+    let f = izz_fixture();
+    f.write("short.txt", &vernier2(&events(4)));
+    let r = import_izz(&f, "short.txt", "auto");
+    assert_bad_input(
+        &r,
+        &[
+            "set \"Izz\": 2 crossings kept from 4 passes",
+            "nothing appended to ",
+            "crossings.csv: 2 crossing(s) of set \"Izz\" kept, and a period fit needs at least 3",
+            "the file's gate events are in ",
+        ],
+    );
+    assert_eq!(izz_rows(&f), 0);
+    f.write("long.txt", &vernier2(&events(40)));
+    let r = import_izz(&f, "long.txt", "auto");
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(izz_rows(&f), 20);
+
+    // A capture stopped by hand after two crossings.
+    let Some((mut master, _slave, device)) = pty("a_run_of_fewer_than_3_crossings_is_not_appended") else {
+        return;
+    };
+    let g = izz_fixture();
+    let ev = events(4);
+    let child = capture(&g, &device, &[]);
+    feed(&mut master, vernier2(&ev).as_bytes());
+    wait_for_log(&g, 4 + ev.len());
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("2 crossing(s) of set \"Izz\" kept")
+            && stderr.contains("gate-events.csv; run the capture again"),
+        "{stderr}"
+    );
+    assert_eq!(izz_rows(&g), 0);
+
+    // Two crossings written by hand: `measure` says what a timestamp set needs.
+    let h = izz_fixture();
+    h.write("crossings.csv", "set,t_s\nIzz,0.5\nIzz,2.12\n");
+    let r = run(&["measure", &h.session()]);
+    assert_bad_input(
+        &r,
+        &["set \"Izz\" has 2 crossing(s); a period fit from timestamps needs at least 3 same-direction crossings"],
+    );
+    assert!(!r.stderr.contains("the procedure asks for 10"), "{}", r.stderr);
+}
+
+/// SIGTERM (`kill`) and SIGHUP (the terminal closed) stop a capture as Ctrl-C does:
+/// exit 0, the crossings appended, and the line cut by the stop kept as unfinished.
+#[test]
+fn sigterm_and_sighup_stop_like_ctrl_c_and_keep_the_partial_line() {
+    for (signal, name) in [(libc::SIGTERM, "SIGTERM"), (libc::SIGHUP, "SIGHUP"), (libc::SIGINT, "SIGINT")] {
+        let Some((mut master, _slave, device)) = pty("sigterm_and_sighup_stop_like_ctrl_c") else {
+            return;
+        };
+        let f = izz_fixture();
+        let ev = events(41);
+        let child = capture(&f, &device, &["--json"]);
+        feed(&mut master, format!("{}123\t0\t4", vernier2(&ev)).as_bytes());
+        wait_for_log(&f, 4 + ev.len());
+        // SAFETY: a signal to the child this test started.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, signal) }, 0);
+        let (code, stdout, stderr) = wait(child);
+        assert_eq!(code, 0, "{name}: {stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
+        assert_eq!(
+            (v["stopped"].as_str(), v["cycles"].as_u64()),
+            (Some("interrupted"), Some(21)),
+            "{name}"
+        );
+        assert!(stderr.contains(&format!("note: stopped by {name}")), "{name}: {stderr}");
+        assert_eq!(izz_rows(&f), 21, "{name}");
+        let log = f.read("gate-events.csv");
+        let last = log.lines().last().unwrap();
+        assert!(
+            last.contains(",unfinished,,123\t0\t4,the capture was stopped (") && last.contains(name),
+            "{name}: {log}"
+        );
+    }
+}
+
+/// A timer that ends its lines with CR alone is read line by line.
+#[test]
+fn a_cr_only_stream_captures() {
+    let Some((mut master, _slave, device)) = pty("a_cr_only_stream_captures") else {
+        return;
+    };
+    let f = izz_fixture();
+    let child = capture(&f, &device, &["--cycles", "15", "--json"]);
+    feed(&mut master, vernier2(&events(41)).replace("\r\n", "\r").as_bytes());
+    let (code, stdout, stderr) = wait(child);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
+    assert_eq!((v["format"].as_str(), v["cycles"].as_u64()), (Some("vernier2"), Some(15)));
+    assert_eq!(izz_rows(&f), 15);
+}
+
+/// Bytes with no line end at all (a wrong baud rate): said once, live.
+#[test]
+fn bytes_without_a_line_end_are_warned_about() {
+    let Some((mut master, _slave, device)) = pty("bytes_without_a_line_end_are_warned_about") else {
+        return;
+    };
+    let f = izz_fixture();
+    let mut child = capture(&f, &device, &[]);
+    feed(&mut master, &vec![b'~'; 9000]);
+    // Stderr read as it comes: the signal goes once the warning is out.
+    let (tx, rx) = std::sync::mpsc::channel();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        let mut line = String::new();
+        while std::io::BufRead::read_line(&mut err, &mut line).is_ok_and(|n| n > 0) {
+            if line.contains("no line end") {
+                let _ = tx.send(());
+            }
+            all.push_str(&line);
+            line.clear();
+        }
+        all
+    });
+    assert!(rx.recv_timeout(Duration::from_secs(60)).is_ok(), "no warning");
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) }, 0);
+    let (code, _, _) = wait(child);
+    let stderr = reader.join().unwrap();
+    assert_eq!(code, 2, "{stderr}");
+    assert_eq!(
+        stderr.matches("bytes are arriving but no line end").count(),
+        1,
+        "{stderr}"
+    );
+    assert!(stderr.contains("a wrong --baud"), "{stderr}");
+    assert!(f.read("gate-events.csv").contains(",unfinished,,~~~~"));
+}
+
+/// The final append failing (the timestamps file changed by another program during the
+/// run): the message says the gate events are safe, and where.
+#[test]
+fn a_failed_final_append_says_the_gate_events_are_safe() {
+    let Some((mut master, _slave, device)) = pty("a_failed_final_append_says_the_gate_events_are_safe") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(21);
+    let child = capture(&f, &device, &[]);
+    feed(&mut master, vernier2(&ev).as_bytes());
+    wait_for_log(&f, 4 + ev.len());
+    let t = f.read("crossings.csv");
+    f.write("crossings.csv", &format!("{t}Ixx,0.5,,,\n"));
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) }, 0);
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("the crossings of set \"Izz\" were not appended; every gate event is safe in ")
+            && stderr.contains("gate-events.csv"),
+        "{stderr}"
+    );
+}
+
+/// `[periods] timestamps_file` naming a file not created yet: no crossings, not an
+/// error; a path that cannot be read names the key.
+#[test]
+fn a_missing_timestamps_file_holds_no_crossings() {
+    let f = Fixture::example();
+    f.replace(
+        "session.toml",
+        "file = \"periods.csv\"",
+        "file = \"periods.csv\"\ntimestamps_file = \"crossings.csv\"",
+    );
+    let r = run(&["measure", &f.session(), "--mc-draws", "0"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    std::fs::create_dir(f.path("crossings.csv")).unwrap();
+    let r = run(&["measure", &f.session(), "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "periods.timestamps_file");
+    assert!(e["message"].as_str().unwrap().contains("cannot read"), "{e}");
+}
+
+/// Times in another unit than seconds are refused naming the column and the unit; a
+/// period fitted from timestamps must be within `table.period_range_s`, at import and
+/// in `measure`, in the words used for typed periods.
+#[test]
+fn times_not_in_seconds_and_implausible_fitted_periods_are_refused() {
+    let f = izz_fixture();
+    let mut csv = String::from("Time (ms),Gate State\n");
+    for e in events(40) {
+        csv.push_str(&format!("{:.3},{}\n", e.t_s * 1000.0, u8::from(e.gate != Gate::Blocked)));
+    }
+    f.write("ms.csv", &csv);
+    let r = import_izz(&f, "ms.csv", "auto");
+    assert_bad_input(&r, &["ms.csv:1: the time column `Time (ms)` is in ms, not seconds"]);
+    assert!(!f.path("crossings.csv").exists());
+
+    f.replace("session.toml", "timer_u_s = 0.0003", "timer_u_s = 0.0003\nperiod_range_s = [0.3, 1.5]");
+    f.write("run.txt", &vernier2(&events(40)));
+    let r = import_izz(&f, "run.txt", "auto");
+    assert_bad_input(
+        &r,
+        &[
+            "set \"Izz\": the period fitted from its 20 crossings, T = 1.6",
+            "s, is outside the session's plausible range [0.3, 1.5] s (table.period_range_s): nothing appended to",
+        ],
+    );
+    assert_eq!(izz_rows(&f), 0);
+    // Crossings written by hand 1620 s apart (times in ms taken as seconds).
+    let g = izz_fixture();
+    g.replace("session.toml", "timer_u_s = 0.0003", "timer_u_s = 0.0003\nperiod_range_s = [0.3, 3.0]");
+    g.write("crossings.csv", "set,t_s\nIzz,10\nIzz,1630\nIzz,3250\nIzz,4870\n");
+    let r = run(&["measure", &g.session()]);
+    assert_bad_input(
+        &r,
+        &["crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 1620 s, is above 1000 s, no torsion-pendulum period"],
+    );
+    g.write("crossings.csv", "set,t_s\nIzz,10\nIzz,26.2\nIzz,42.4\nIzz,58.6\n");
+    let r = run(&["measure", &g.session()]);
+    assert_bad_input(
+        &r,
+        &["crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 16.2 s, is outside the session's plausible range [0.3, 3] s (table.period_range_s)"],
+    );
+}
+
+/// A list of times with decimal commas gets the decimal-comma hint.
+#[test]
+fn a_timer_file_with_decimal_commas_gets_the_hint() {
+    let f = izz_fixture();
+    let text: String = events(20)
+        .iter()
+        .filter(|e| e.gate == Gate::Blocked)
+        .map(|e| format!("{:.6}\n", e.t_s).replace('.', ","))
+        .collect();
+    f.write("comma.txt", &text);
+    let r = import_izz(&f, "comma.txt", "auto");
+    let first = text.lines().next().unwrap();
+    assert_bad_input(
+        &r,
+        &[&format!("comma.txt:1: \"{first}\" is not a time in seconds (a decimal comma? write {}", first.replace(',', "."))],
+    );
+}
+
+#[test]
+fn baud_0_is_refused() {
+    let f = izz_fixture();
+    let r = run(&["capture", &f.session(), "--set", "Izz", "--port", "/dev/null", "--baud", "0", "--json"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let e = &json(&r)["error"];
+    assert_eq!(e["key"], "--baud");
+    assert!(!f.path("gate-events.csv").exists());
 }

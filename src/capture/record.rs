@@ -508,7 +508,7 @@ impl Recorder {
         };
         let not_appended = self.refusal(kept.len(), fit.as_ref().map(|f| f.mean_s));
         let mut lines = Vec::new();
-        if not_appended.is_none() && (!kept.is_empty() || !flagged.is_empty()) {
+        if !kept.is_empty() || !flagged.is_empty() {
             lines.push(AppendLine::Comment(format!(
                 "{} run {}: {} crossings from {source_name} ({format}), stopped: {}",
                 self.target.set,
@@ -542,7 +542,7 @@ impl Recorder {
                 f.message
             )));
         }
-        if !lines.is_empty() {
+        if not_appended.is_none() && !lines.is_empty() {
             self.timestamps.file.append(&lines).map_err(|e| self.append_failed(&e))?;
         }
         let shown = |p: &Path| p.display().to_string();
@@ -773,7 +773,19 @@ pub fn run_capture<R: std::io::Read>(
     use super::serial::{Chunk, interrupt_signal, interrupted};
     loop {
         if interrupted() {
-            if let Some(bytes) = reader.take_partial() {
+            // What the port already holds was sent before the stop: one last read, its
+            // whole lines read as usual, the rest logged as unfinished.
+            let partial = match reader.next_chunk() {
+                Chunk::Lines(lines) => {
+                    let (warnings, _) = rec.feed_lines(&lines, std::time::SystemTime::now())?;
+                    warnings.into_iter().for_each(|w| report(Report::Warning(w)));
+                    report(Report::Progress(rec.progress()));
+                    reader.take_partial()
+                }
+                Chunk::Gone { partial, .. } => partial,
+                Chunk::Idle | Chunk::NoLineEnd { .. } => reader.take_partial(),
+            };
+            if let Some(bytes) = partial {
                 let note = format!(
                     "the capture was stopped ({}) in the middle of this line",
                     interrupt_signal().unwrap_or("by hand")

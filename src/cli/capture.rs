@@ -182,11 +182,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         device: device.clone(),
         source,
     })?;
+    // Before the gate-event log exists: a stop signal from then on keeps everything.
+    catch_interrupt();
     let (mut rec, notes) = Recorder::capture(t, args.format, &operator)?;
     for n in notes {
         sayln!("note: {n}");
     }
-    catch_interrupt();
     sayln!(
         "capturing set \"{}\" from {device}{} — gate events go to {}; Ctrl-C stops and keeps everything",
         args.set,
