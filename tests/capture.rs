@@ -576,10 +576,15 @@ fn a_run_of_fewer_than_3_crossings_is_not_appended() {
             "set \"Izz\": 2 crossings kept from 4 passes",
             "nothing appended to ",
             "crossings.csv: 2 crossing(s) of set \"Izz\" kept, and a period fit needs at least 3",
-            "the file's gate events are in ",
+            "short.txt is not copied beside the session; import a longer record of the set",
         ],
     );
     assert_eq!(izz_rows(&f), 0);
+    let copies = std::fs::read_dir(f.dir.path())
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("import-"))
+        .count();
+    assert_eq!(copies, 0);
     f.write("long.txt", &vernier2(&events(40)));
     let r = import_izz(&f, "long.txt", "auto");
     assert_eq!(r.code, 0, "{}", r.stderr);

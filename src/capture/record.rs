@@ -5,7 +5,8 @@
 //!   state read from it and the wall-clock time; appended and `fsync`ed as it arrives,
 //!   locked and torn-line-repaired like `enter`'s periods file
 //!   ([`crate::measure::log::AppendFile`]), never rewritten.
-//! - **Original file** (`import` only): copied unchanged beside the session.
+//! - **Original file** (`import` only): copied unchanged beside the session when its
+//!   crossings are appended.
 //! - **Timestamps file** (`[periods] timestamps_file`): at the end, the set's kept
 //!   crossings are appended in one write (with their cycle number and the line they
 //!   came from), and each flagged event as a `#` comment line, which readers skip.
@@ -191,8 +192,11 @@ pub struct Recorder {
     target: Target,
     /// The gate-event log (`capture`), or `None` (`import`: the original copy is the record).
     events_log: Option<AppendFile>,
-    /// The file the lines of events and flags are in.
+    /// The file the lines of events and flags are in (for `import`, the imported file
+    /// until [`Recorder::finish`] copies it beside the session).
     source: PathBuf,
+    /// `import`: the target of the copy, made only when the crossings are appended.
+    copy_to: Option<PathBuf>,
     timestamps: Timestamps,
     parser: LineParser,
     builder: PassBuilder,
@@ -288,8 +292,9 @@ impl Recorder {
         ))
     }
 
-    /// Starts an import: copies `file` unchanged beside the session and opens the
-    /// timestamps file (locked). `edges_only`: the file has blocked edges only.
+    /// Starts an import: opens the timestamps file (locked); `file` is copied unchanged
+    /// beside the session when its crossings are appended. `edges_only`: the file has
+    /// blocked edges only.
     pub fn import(
         target: Target,
         file: &Path,
@@ -299,8 +304,10 @@ impl Recorder {
     ) -> Result<(Recorder, Vec<String>), CaptureError> {
         let mut notes = Vec::new();
         let timestamps = open_timestamps(&target, operator, &mut notes)?;
-        let copy = copy_original(&target, file)?;
-        Ok((Self::new(target, None, copy, timestamps, format, edges_only), notes))
+        let copy = copy_name(&target, file);
+        let mut rec = Self::new(target, None, file.to_path_buf(), timestamps, format, edges_only);
+        rec.copy_to = Some(copy);
+        Ok((rec, notes))
     }
 
     fn new(
@@ -317,6 +324,7 @@ impl Recorder {
             target,
             events_log,
             source,
+            copy_to: None,
             timestamps,
             parser: LineParser::new(format),
             builder: PassBuilder::new(edges_only),
@@ -470,8 +478,9 @@ impl Recorder {
 
     /// Ends the run: appends the kept crossings (the first `cycles` of them, when
     /// given; the lines after are in the log) and the flags before the last as comments
-    /// to the timestamps file in one write, and returns the summary.
-    pub fn finish(mut self, stop: Stop, format: Format, cycles: Option<usize>) -> Result<Summary, CaptureError> {
+    /// to the timestamps file in one write (for `import`, after copying the file beside
+    /// the session), unless [`Recorder::refusal`] says not to; returns the outcome.
+    pub fn finish(mut self, stop: Stop, format: Format, cycles: Option<usize>) -> Result<Finished, CaptureError> {
         let mut a = self.progress().analysis;
         if let Some(n) = cycles
             && a.crossings.len() > n
@@ -481,10 +490,6 @@ impl Recorder {
             a.flagged.retain(|f| f.line <= last);
             a.fit = None;
         }
-        let source_name = self.source.file_name().map_or_else(
-            || self.source.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
         let header = self.timestamps.file.header().to_vec();
         let col = |n: &str| header.iter().position(|h| h == n);
         let (ca, cc, csrc) = (col("amplitude"), col("cycle"), col("source"));
@@ -507,6 +512,16 @@ impl Recorder {
             crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
         };
         let not_appended = self.refusal(kept.len(), fit.as_ref().map(|f| f.mean_s));
+        if not_appended.is_none()
+            && let Some(copy) = self.copy_to.take()
+        {
+            copy_original(&self.source, &copy)?;
+            self.source = copy;
+        }
+        let source_name = self.source.file_name().map_or_else(
+            || self.source.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let mut lines = Vec::new();
         if !kept.is_empty() || !flagged.is_empty() {
             lines.push(AppendLine::Comment(format!(
@@ -546,7 +561,8 @@ impl Recorder {
             self.timestamps.file.append(&lines).map_err(|e| self.append_failed(&e))?;
         }
         let shown = |p: &Path| p.display().to_string();
-        Ok(Summary {
+        let copied = self.events_log.is_none() && not_appended.is_none();
+        let summary = Summary {
             set: self.target.set.clone(),
             format: format.to_string(),
             cycles: kept.len(),
@@ -569,9 +585,14 @@ impl Recorder {
             not_appended,
             files: FilesView {
                 events_log: self.events_log.as_ref().map(|l| shown(l.path())),
-                original: self.events_log.is_none().then(|| shown(&self.source)),
+                original: copied.then(|| shown(&self.source)),
                 timestamps: shown(&self.target.timestamps_path),
             },
+        };
+        Ok(Finished {
+            summary,
+            stop,
+            source: self.source,
         })
     }
 }
@@ -588,7 +609,7 @@ impl Recorder {
                 log.path().display()
             ),
             None => format!(
-                "the file's gate events are in {}; import a longer record",
+                "{} is not copied beside the session; import a longer record of the set",
                 self.source.display()
             ),
         };
@@ -716,13 +737,9 @@ impl Summary {
     }
 }
 
-/// Copies `file` byte for byte beside the session as `import-SET-STAMP-NAME`.
-fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
-    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
-        path: file.to_path_buf(),
-        action: "read",
-        source,
-    })?;
+/// Where `file` is copied beside the session: `import-SET-STAMP-NAME`, numbered when
+/// that name is taken.
+fn copy_name(t: &Target, file: &Path) -> PathBuf {
     let dir = t.session.parent().unwrap_or(Path::new("."));
     let stamp = rfc3339_utc(std::time::SystemTime::now()).replace(':', "");
     let name = file
@@ -745,12 +762,21 @@ fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
         copy = dir.join(format!("import-{safe_set}-{stamp}-{n}-{name}"));
         n += 1;
     }
-    crate::io::write_atomic(&copy, &bytes).map_err(|source| CaptureError::Io {
-        path: copy.clone(),
-        action: "write",
+    copy
+}
+
+/// Copies `file` byte for byte to `copy`.
+fn copy_original(file: &Path, copy: &Path) -> Result<(), CaptureError> {
+    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
+        path: file.to_path_buf(),
+        action: "read",
         source,
     })?;
-    Ok(copy)
+    crate::io::write_atomic(copy, &bytes).map_err(|source| CaptureError::Io {
+        path: copy.to_path_buf(),
+        action: "write",
+        source,
+    })
 }
 
 /// What a running capture tells the terminal.
@@ -869,12 +895,10 @@ pub fn import_file(
     let (mut rec, mut notes) = Recorder::import(target, file, read.format, edges_only, operator)?;
     notes.extend(read.notes);
     let stop = rec.feed_events(&read.events).unwrap_or(Stop::EndOfFile);
-    let source = rec.source().to_path_buf();
     if edges_only {
         notes.push(EDGES_ONLY_NOTE.into());
     }
-    let summary = rec.finish(stop.clone(), read.format, None)?;
-    Ok((Finished { summary, stop, source }, notes))
+    Ok((rec.finish(stop, read.format, None)?, notes))
 }
 
 #[cfg(test)]

@@ -198,18 +198,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let stop = run_capture(&mut rec, &mut LineReader::new(port), cycles, |r| live.show(r))?;
     drop(simulated);
     let format = rec.format();
-    let source = rec.source().to_path_buf();
     // The crossings are appended before anything more is printed.
-    let summary = rec.finish(stop.clone(), format, cycles);
+    let finished = rec.finish(stop, format, cycles);
     live.end();
-    let summary = summary?;
+    let finished = finished?;
     if let Some(signal) = interrupt_signal() {
         sayln!("note: stopped by {signal}; everything received is kept");
     }
     if format.edges_only() {
         sayln!("note: {}", spinbal::capture::record::EDGES_ONLY_NOTE);
     }
-    finish(Finished { summary, stop, source }, args.json, &live.shown_flags)
+    finish(finished, args.json, &live.shown_flags)
 }
 
 /// Prints the summary (stderr, or stdout as JSON) and turns an abnormal stop, or a
