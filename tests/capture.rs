@@ -649,7 +649,7 @@ fn sigterm_and_sighup_stop_like_ctrl_c_and_keep_the_partial_line() {
         let log = f.read("gate-events.csv");
         let last = log.lines().last().unwrap();
         assert!(
-            last.contains(",unfinished,,123\t0\t4,the capture was stopped (") && last.contains(name),
+            last.contains(&format!(",unfinished,,123\t0\t4,the capture was stopped by {name}")),
             "{name}: {log}"
         );
     }
@@ -730,9 +730,16 @@ fn a_failed_final_append_says_the_gate_events_are_safe() {
     assert_eq!(code, 2, "{stderr}");
     assert!(
         stderr.contains("the crossings of set \"Izz\" were not appended; every gate event is safe in ")
-            && stderr.contains("gate-events.csv"),
+            && stderr.contains("gate-events.csv — once the timestamps file can be written, `spinbal import "),
         "{stderr}"
     );
+    assert_eq!(izz_rows(&f), 0);
+    // The log imported again: the run's crossings, cited by their lines in it.
+    let r = import_izz(&f, "gate-events.csv", "auto");
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("note: gate-event log: run Izz@"), "{}", r.stderr);
+    assert_eq!(izz_rows(&f), 11);
+    assert!(f.read("crossings.csv").contains(",0,import-Izz-"), "{}", f.read("crossings.csv"));
 }
 
 /// `[periods] timestamps_file` naming a file not created yet: no crossings, not an

@@ -640,9 +640,18 @@ impl Recorder {
             path: self.target.timestamps_path.clone(),
             line: None,
             message: format!(
-                "{cause}: the crossings of set \"{}\" were not appended; every gate event is safe in {} — fix the timestamps file and run again",
+                "{cause}: the crossings of set \"{}\" were not appended; every gate event is safe in {}{}",
                 self.target.set,
-                self.source.display()
+                self.source.display(),
+                match self.events_log {
+                    Some(_) => format!(
+                        " — once the timestamps file can be written, `spinbal import {} --session {} --set {}` appends them",
+                        self.source.display(),
+                        self.target.session.display(),
+                        self.target.set
+                    ),
+                    None => String::new(),
+                }
             ),
         }
     }
@@ -813,8 +822,8 @@ pub fn run_capture<R: std::io::Read>(
             };
             if let Some(bytes) = partial {
                 let note = format!(
-                    "the capture was stopped ({}) in the middle of this line",
-                    interrupt_signal().unwrap_or("by hand")
+                    "the capture was stopped by {} in the middle of this line",
+                    interrupt_signal().unwrap_or("hand")
                 );
                 rec.feed_partial(&bytes, &note, std::time::SystemTime::now())?;
             }
@@ -864,6 +873,72 @@ impl Finished {
     }
 }
 
+/// True when `text` is a gate-event log ([`EVENT_LOG_HEADER`]): `capture`'s record,
+/// imported again when its crossings could not be appended.
+fn is_event_log(text: &str) -> bool {
+    text.trim_start_matches('\u{feff}').lines().next().map(str::trim_end) == Some(EVENT_LOG_HEADER.join(",").as_str())
+}
+
+/// The gate changes of set `set` in a gate-event log: its last run (a log holds every
+/// run of every set), each event with its line in the log.
+fn read_event_log(text: &str, set: &str) -> Result<super::format::FileEvents, super::format::FileProblem> {
+    use super::format::{FileEvents, FileProblem, Gate};
+    let lines = crate::io::EditorLines::new(text);
+    let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
+    let col = |n: &str| EVENT_LOG_HEADER.iter().position(|h| *h == n).unwrap_or(0);
+    let (cset, crun, cstate, ct) = (col("set"), col("run"), col("state"), col("t_s"));
+    let mut runs: Vec<(String, Vec<GateEvent>)> = Vec::new();
+    let mut sets: Vec<String> = Vec::new();
+    for rec in rdr.records() {
+        // A torn last row (the log is repaired when next opened) holds no event.
+        let Ok(rec) = rec else { continue };
+        let line = rec.position().map_or(0, |p| lines.line(p.byte() as usize));
+        let field = |c: usize| rec.get(c).unwrap_or("");
+        if !sets.iter().any(|s| s == field(cset)) {
+            sets.push(field(cset).to_string());
+        }
+        let gate = match field(cstate) {
+            "blocked" => Gate::Blocked,
+            "unblocked" => Gate::Unblocked,
+            _ => continue,
+        };
+        if field(cset) != set {
+            continue;
+        }
+        let t_s = field(ct).parse::<f64>().map_err(|_| FileProblem {
+            line,
+            message: format!("t_s = \"{}\" is not a time in seconds", field(ct)),
+        })?;
+        if runs.last().is_none_or(|(r, _)| r != field(crun)) {
+            runs.push((field(crun).to_string(), Vec::new()));
+        }
+        if let Some((_, events)) = runs.last_mut() {
+            events.push(GateEvent { t_s, gate, line });
+        }
+    }
+    let Some((run, events)) = runs.pop() else {
+        return Err(FileProblem {
+            line: 1,
+            message: format!(
+                "a gate-event log with no gate change of set \"{set}\" (its sets: {})",
+                sets.join(", ")
+            ),
+        });
+    };
+    let mut notes = vec![format!("gate-event log: run {run} of set \"{set}\"")];
+    if !runs.is_empty() {
+        notes.push(format!(
+            "the log has {} earlier run(s) of set \"{set}\": only the last is read",
+            runs.len()
+        ));
+    }
+    Ok(FileEvents {
+        format: Format::Csv,
+        events,
+        notes,
+    })
+}
+
 /// Imports a saved file into `target`: read and checked first, then copied beside the
 /// session, its crossings appended. Returns the outcome and the reader's notes.
 pub fn import_file(
@@ -886,7 +961,12 @@ pub fn import_file(
             message: "bytes that are not UTF-8 text: not a timer export (or saved in another encoding)".into(),
         }
     })?;
-    let read = super::format::read_file(&text, format, column).map_err(|p| CaptureError::File {
+    let read = if is_event_log(&text) {
+        read_event_log(&text, &target.set)
+    } else {
+        super::format::read_file(&text, format, column)
+    }
+    .map_err(|p| CaptureError::File {
         path: file.to_path_buf(),
         line: p.line,
         message: p.message,
