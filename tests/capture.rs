@@ -172,7 +172,10 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
     assert!(crossings.starts_with("set,t_s,amplitude,cycle,source\n"), "{crossings}");
     assert!(crossings.contains(",41,gate-events.csv:168\n"), "{crossings}");
     // The flag's time with the stream's digits, no float noise.
-    let flag = crossings.lines().find(|l| l.starts_with("# Izz flagged")).expect("a flag comment");
+    let flag = crossings
+        .lines()
+        .find(|l| l.starts_with("# Izz flagged"))
+        .expect("a flag comment");
     let t = flag.split("t = ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
     assert!(t.split('.').nth(1).is_some_and(|d| d.len() <= 7), "{flag}");
     let (t, u) = measured_izz(&f);
@@ -625,7 +628,11 @@ fn a_run_of_fewer_than_3_crossings_is_not_appended() {
 /// exit 0, the crossings appended, and the line cut by the stop kept as unfinished.
 #[test]
 fn sigterm_and_sighup_stop_like_ctrl_c_and_keep_the_partial_line() {
-    for (signal, name) in [(libc::SIGTERM, "SIGTERM"), (libc::SIGHUP, "SIGHUP"), (libc::SIGINT, "SIGINT")] {
+    for (signal, name) in [
+        (libc::SIGTERM, "SIGTERM"),
+        (libc::SIGHUP, "SIGHUP"),
+        (libc::SIGINT, "SIGINT"),
+    ] {
         let Some((mut master, _slave, device)) = pty("sigterm_and_sighup_stop_like_ctrl_c") else {
             return;
         };
@@ -667,7 +674,10 @@ fn a_cr_only_stream_captures() {
     let (code, stdout, stderr) = wait(child);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
-    assert_eq!((v["format"].as_str(), v["cycles"].as_u64()), (Some("vernier2"), Some(15)));
+    assert_eq!(
+        (v["format"].as_str(), v["cycles"].as_u64()),
+        (Some("vernier2"), Some(15))
+    );
     assert_eq!(izz_rows(&f), 15);
 }
 
@@ -739,7 +749,11 @@ fn a_failed_final_append_says_the_gate_events_are_safe() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(r.stderr.contains("note: gate-event log: run Izz@"), "{}", r.stderr);
     assert_eq!(izz_rows(&f), 11);
-    assert!(f.read("crossings.csv").contains(",0,import-Izz-"), "{}", f.read("crossings.csv"));
+    assert!(
+        f.read("crossings.csv").contains(",0,import-Izz-"),
+        "{}",
+        f.read("crossings.csv")
+    );
 }
 
 /// `[periods] timestamps_file` naming a file not created yet: no crossings, not an
@@ -770,14 +784,22 @@ fn times_not_in_seconds_and_implausible_fitted_periods_are_refused() {
     let f = izz_fixture();
     let mut csv = String::from("Time (ms),Gate State\n");
     for e in events(40) {
-        csv.push_str(&format!("{:.3},{}\n", e.t_s * 1000.0, u8::from(e.gate != Gate::Blocked)));
+        csv.push_str(&format!(
+            "{:.3},{}\n",
+            e.t_s * 1000.0,
+            u8::from(e.gate != Gate::Blocked)
+        ));
     }
     f.write("ms.csv", &csv);
     let r = import_izz(&f, "ms.csv", "auto");
     assert_bad_input(&r, &["ms.csv:1: the time column `Time (ms)` is in ms, not seconds"]);
     assert!(!f.path("crossings.csv").exists());
 
-    f.replace("session.toml", "timer_u_s = 0.0003", "timer_u_s = 0.0003\nperiod_range_s = [0.3, 1.5]");
+    f.replace(
+        "session.toml",
+        "timer_u_s = 0.0003",
+        "timer_u_s = 0.0003\nperiod_range_s = [0.3, 1.5]",
+    );
     f.write("run.txt", &vernier2(&events(40)));
     let r = import_izz(&f, "run.txt", "auto");
     assert_bad_input(
@@ -790,18 +812,26 @@ fn times_not_in_seconds_and_implausible_fitted_periods_are_refused() {
     assert_eq!(izz_rows(&f), 0);
     // Crossings written by hand 1620 s apart (times in ms taken as seconds).
     let g = izz_fixture();
-    g.replace("session.toml", "timer_u_s = 0.0003", "timer_u_s = 0.0003\nperiod_range_s = [0.3, 3.0]");
+    g.replace(
+        "session.toml",
+        "timer_u_s = 0.0003",
+        "timer_u_s = 0.0003\nperiod_range_s = [0.3, 3.0]",
+    );
     g.write("crossings.csv", "set,t_s\nIzz,10\nIzz,1630\nIzz,3250\nIzz,4870\n");
     let r = run(&["measure", &g.session()]);
     assert_bad_input(
         &r,
-        &["crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 1620 s, is above 1000 s, no torsion-pendulum period"],
+        &[
+            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 1620 s, is above 1000 s, no torsion-pendulum period",
+        ],
     );
     g.write("crossings.csv", "set,t_s\nIzz,10\nIzz,26.2\nIzz,42.4\nIzz,58.6\n");
     let r = run(&["measure", &g.session()]);
     assert_bad_input(
         &r,
-        &["crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 16.2 s, is outside the session's plausible range [0.3, 3] s (table.period_range_s)"],
+        &[
+            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 16.2 s, is outside the session's plausible range [0.3, 3] s (table.period_range_s)",
+        ],
     );
 }
 
@@ -819,14 +849,27 @@ fn a_timer_file_with_decimal_commas_gets_the_hint() {
     let first = text.lines().next().unwrap();
     assert_bad_input(
         &r,
-        &[&format!("comma.txt:1: \"{first}\" is not a time in seconds (a decimal comma? write {}", first.replace(',', "."))],
+        &[&format!(
+            "comma.txt:1: \"{first}\" is not a time in seconds (a decimal comma? write {}",
+            first.replace(',', ".")
+        )],
     );
 }
 
 #[test]
 fn baud_0_is_refused() {
     let f = izz_fixture();
-    let r = run(&["capture", &f.session(), "--set", "Izz", "--port", "/dev/null", "--baud", "0", "--json"]);
+    let r = run(&[
+        "capture",
+        &f.session(),
+        "--set",
+        "Izz",
+        "--port",
+        "/dev/null",
+        "--baud",
+        "0",
+        "--json",
+    ]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let e = &json(&r)["error"];
     assert_eq!(e["key"], "--baud");

@@ -246,8 +246,21 @@ fn seconds(cell: &str) -> Result<f64, String> {
 /// `time_ms`, `µs`, … → `ms`, `us`, `µs`; `None` for seconds or no unit.
 fn non_second_unit(name: &str) -> Option<String> {
     const OTHER: [&str; 15] = [
-        "ms", "msec", "millisecond", "milliseconds", "us", "µs", "μs", "usec", "microsecond", "microseconds",
-        "ns", "min", "minute", "minutes", "h",
+        "ms",
+        "msec",
+        "millisecond",
+        "milliseconds",
+        "us",
+        "µs",
+        "μs",
+        "usec",
+        "microsecond",
+        "microseconds",
+        "ns",
+        "min",
+        "minute",
+        "minutes",
+        "h",
     ];
     let n = name.trim().to_lowercase();
     let bracketed = n
@@ -688,7 +701,15 @@ mod tests {
         let f = read_file(plain, Format::Csv, Some("t")).unwrap();
         assert_eq!(f.events.len(), 2);
         assert!(f.events.iter().all(|e| e.gate == Gate::Blocked));
-        for header in ["Time (ms)", "t [ms]", "time_ms", "ms", "Time (us)", "t (µs)", "Time (min)"] {
+        for header in [
+            "Time (ms)",
+            "t [ms]",
+            "time_ms",
+            "ms",
+            "Time (us)",
+            "t (µs)",
+            "Time (min)",
+        ] {
             let e = read_file(&format!("{header},Gate State\n0,1\n20,0\n"), Format::Auto, None).unwrap_err();
             assert_eq!(e.line, 1);
             assert!(e.message.contains(&format!("`{header}` is in ")), "{header}: {e:?}");

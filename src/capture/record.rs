@@ -558,7 +558,10 @@ impl Recorder {
             )));
         }
         if not_appended.is_none() && !lines.is_empty() {
-            self.timestamps.file.append(&lines).map_err(|e| self.append_failed(&e))?;
+            self.timestamps
+                .file
+                .append(&lines)
+                .map_err(|e| self.append_failed(&e))?;
         }
         let shown = |p: &Path| p.display().to_string();
         let copied = self.events_log.is_none() && not_appended.is_none();

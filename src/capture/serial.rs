@@ -230,7 +230,12 @@ mod tests {
     fn bytes_without_a_line_end_are_reported_once() {
         let bytes = vec![b'x'; 2 * NO_LINE_END_BYTES];
         let mut r = LineReader::new(&bytes[..]);
-        assert_eq!(r.next_chunk(), Chunk::NoLineEnd { bytes: NO_LINE_END_BYTES });
+        assert_eq!(
+            r.next_chunk(),
+            Chunk::NoLineEnd {
+                bytes: NO_LINE_END_BYTES
+            }
+        );
         assert_eq!(r.next_chunk(), Chunk::Idle);
         assert!(matches!(r.next_chunk(), Chunk::Gone { partial: Some(p), .. } if p.len() == 2 * NO_LINE_END_BYTES));
     }
