@@ -669,8 +669,16 @@ fn a_cr_only_stream_captures() {
         return;
     };
     let f = izz_fixture();
-    let child = capture(&f, &device, &["--cycles", "15", "--json"]);
+    let mut child = capture(&f, &device, &["--cycles", "15", "--json"]);
     feed(&mut master, vernier2(&events(41)).replace("\r\n", "\r").as_bytes());
+    // A reader that waits for LF would never reach --cycles: stopped, not waited for.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().expect("capture runs").is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if child.try_wait().expect("capture runs").is_none() {
+        let _ = child.kill();
+    }
     let (code, stdout, stderr) = wait(child);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON document");
