@@ -830,7 +830,7 @@ fn times_not_in_seconds_and_implausible_fitted_periods_are_refused() {
     assert_bad_input(
         &r,
         &[
-            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 1620 s, is above 1000 s, no torsion-pendulum period",
+            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 1620.00 s, is above 1000 s, no torsion-pendulum period",
         ],
     );
     g.write("crossings.csv", "set,t_s\nIzz,10\nIzz,26.2\nIzz,42.4\nIzz,58.6\n");
@@ -838,7 +838,7 @@ fn times_not_in_seconds_and_implausible_fitted_periods_are_refused() {
     assert_bad_input(
         &r,
         &[
-            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 16.2 s, is outside the session's plausible range [0.3, 3] s (table.period_range_s)",
+            "crossings.csv:2: set \"Izz\": the period fitted from its 4 crossings, T = 16.2000 s, is outside the session's plausible range [0.3, 3] s (table.period_range_s)",
         ],
     );
 }

@@ -606,27 +606,27 @@ impl Recorder {
     /// captured again), or a fitted period `measure` would refuse.
     fn refusal(&self, kept: usize, period_s: Option<f64>) -> Option<String> {
         let timestamps = self.target.timestamps_path.display();
-        let again = match &self.events_log {
-            Some(log) => format!(
-                "every gate event received is in {}; run the capture again",
-                log.path().display()
-            ),
-            None => format!(
-                "{} is not copied beside the session; import a longer record of the set",
-                self.source.display()
-            ),
+        let kept_in = match &self.events_log {
+            Some(log) => format!("every gate event received is in {}", log.path().display()),
+            None => format!("{} is not copied beside the session", self.source.display()),
         };
         if kept < 3 {
+            let again = match self.events_log {
+                Some(_) => "run the capture again",
+                None => "import a longer record of the set",
+            };
             return Some(format!(
-                "nothing appended to {timestamps}: {kept} crossing(s) of set \"{}\" kept, and a period fit needs at least 3; {again}",
+                "nothing appended to {timestamps}: {kept} crossing(s) of set \"{}\" kept, and a period fit needs at least 3; {kept_in}; {again}",
                 self.target.set
             ));
         }
         let problem = crate::measure::session::implausible_period(period_s?, self.target.period_range_s)?;
+        // NOTE: 6 significant digits tell a wrong unit or set from a plausible period.
         Some(format!(
-            "set \"{}\": the period fitted from its {kept} crossings, T = {} s, {problem}: nothing appended to {timestamps}; {again}",
+            "set \"{}\": the period fitted from its {kept} crossings, T = {} s, {problem}: nothing appended to {timestamps}; {kept_in} (check the timer's time unit and that this is set \"{}\", or widen table.period_range_s)",
             self.target.set,
-            crate::format::value_text(period_s?)
+            crate::format::sig(period_s?, 6),
+            self.target.set
         ))
     }
 

@@ -250,7 +250,11 @@ pub fn finish(f: Finished, json: bool, shown: &BTreeSet<u64>) -> anyhow::Result<
     if s.not_appended.is_none() && (s.cycles > 0 || !s.flagged.is_empty()) {
         written.push(&s.files.timestamps);
     }
-    sayln!("wrote: {}", written.join(", "));
+    if written.is_empty() {
+        sayln!("wrote: nothing");
+    } else {
+        sayln!("wrote: {}", written.join(", "));
+    }
     if let Some(e) = f.error() {
         return Err(e.into());
     }

@@ -374,7 +374,7 @@ pub(super) fn timestamp_set_stats(
             format!(
                 "set \"{s}\": the period fitted from its {} crossings, T = {} s, {problem}",
                 c.len(),
-                crate::format::value_text(st.mean_s)
+                crate::format::sig(st.mean_s, 6)
             ),
         ));
     }
