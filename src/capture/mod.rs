@@ -6,8 +6,8 @@
 //! |---|---|
 //! | [`format`] | the timer formats: `vernier2` and `lines` streams, `vernier3` and CSV exports |
 //! | [`crossings`] | gate changes → passes → same-direction crossings by cycle, flags |
-//! | [`record`] | the session's files: the gate-event log, the timestamps file, the original copy |
-//! | [`serial`] | the port, lines from its bytes, Ctrl-C |
+//! | [`record`] | the session's files: the gate-event log (and its import), the timestamps file, the original copy |
+//! | [`serial`] | the port, lines from its bytes, the stop signals (Ctrl-C, SIGHUP, SIGTERM) |
 //! | [`simulate`] | a simulated pendulum and timer on a pseudo-terminal |
 
 pub mod crossings;

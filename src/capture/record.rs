@@ -153,7 +153,7 @@ fn open_timestamps(t: &Target, operator: &str, notes: &mut Vec<String>) -> Resul
 pub enum Stop {
     /// `--cycles` crossings were kept.
     Cycles,
-    /// Ctrl-C.
+    /// Ctrl-C, or a hang-up or `kill` (SIGINT, SIGHUP, SIGTERM).
     Interrupted,
     /// The imported file ended.
     EndOfFile,

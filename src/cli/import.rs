@@ -11,9 +11,11 @@ use std::path::PathBuf;
     long_about = "The same pipeline as `capture`, from a saved file: a serial log in the vernier2 or \
 lines format, a Logger Pro / Graphical Analysis text export (`Vernier Format 3`), a CSV export with \
 a time column and a gate-state column, or a plain CSV with a time column (each time a blocked edge; \
---column names it). The file is checked, then copied unchanged beside the session as the original \
-observation; the set's same-direction crossings are appended to the session's \
-`[periods] timestamps_file`, missed or extra ones flagged with their line and left out.",
+--column names it; times in seconds), or capture's own gate-events.csv (the set's last run in it). \
+The file is checked, then copied unchanged beside the session as the original observation and the \
+set's same-direction crossings are appended to the session's `[periods] timestamps_file`, missed or \
+extra ones flagged with their line and left out; a run of fewer than 3 crossings, or whose period is \
+outside `table.period_range_s`, is neither copied nor appended (exit 2).",
     after_help = "EXAMPLES:\n  spinbal import run3.txt --session sessions/SN-002/session.toml --set Izz\n  \
 spinbal import export.csv --session session.toml --set Ixx --format csv --column \"Time (s)\""
 )]
