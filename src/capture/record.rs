@@ -5,7 +5,8 @@
 //!   state read from it and the wall-clock time; appended and `fsync`ed as it arrives,
 //!   locked and torn-line-repaired like `enter`'s periods file
 //!   ([`crate::measure::log::AppendFile`]), never rewritten.
-//! - **Original file** (`import` only): copied unchanged beside the session.
+//! - **Original file** (`import` only): copied unchanged beside the session when its
+//!   crossings are appended.
 //! - **Timestamps file** (`[periods] timestamps_file`): at the end, the set's kept
 //!   crossings are appended in one write (with their cycle number and the line they
 //!   came from), and each flagged event as a `#` comment line, which readers skip.
@@ -46,6 +47,8 @@ pub struct Target {
     pub timestamps_path: PathBuf,
     /// `table.timer_u_s` (s).
     pub timer_u_s: f64,
+    /// `table.period_range_s`, if given: the fitted period must fall in it.
+    pub period_range_s: Option<[f64; 2]>,
     /// `[session] operator`.
     pub operator: String,
 }
@@ -84,6 +87,7 @@ pub fn target(session: &Path, set: &str) -> Result<Target, CaptureError> {
         set: set.to_string(),
         timestamps_path,
         timer_u_s: plan.timer_u_s,
+        period_range_s: plan.period_range_s,
         operator: plan.operator,
     })
 }
@@ -149,7 +153,7 @@ fn open_timestamps(t: &Target, operator: &str, notes: &mut Vec<String>) -> Resul
 pub enum Stop {
     /// `--cycles` crossings were kept.
     Cycles,
-    /// Ctrl-C.
+    /// Ctrl-C, or a hang-up or `kill` (SIGINT, SIGHUP, SIGTERM).
     Interrupted,
     /// The imported file ended.
     EndOfFile,
@@ -188,8 +192,11 @@ pub struct Recorder {
     target: Target,
     /// The gate-event log (`capture`), or `None` (`import`: the original copy is the record).
     events_log: Option<AppendFile>,
-    /// The file the lines of events and flags are in.
+    /// The file the lines of events and flags are in (for `import`, the imported file
+    /// until [`Recorder::finish`] copies it beside the session).
     source: PathBuf,
+    /// `import`: the target of the copy, made only when the crossings are appended.
+    copy_to: Option<PathBuf>,
     timestamps: Timestamps,
     parser: LineParser,
     builder: PassBuilder,
@@ -247,6 +254,10 @@ pub struct Summary {
     pub stopped: &'static str,
     /// The stop's message for an abnormal stop.
     pub stop_message: Option<String>,
+    /// Why nothing was appended to the timestamps file (too few crossings, a period
+    /// outside `table.period_range_s`); `None` when the crossings were appended.
+    #[serde(skip)]
+    pub not_appended: Option<String>,
     pub files: FilesView,
 }
 
@@ -281,8 +292,9 @@ impl Recorder {
         ))
     }
 
-    /// Starts an import: copies `file` unchanged beside the session and opens the
-    /// timestamps file (locked). `edges_only`: the file has blocked edges only.
+    /// Starts an import: opens the timestamps file (locked); `file` is copied unchanged
+    /// beside the session when its crossings are appended. `edges_only`: the file has
+    /// blocked edges only.
     pub fn import(
         target: Target,
         file: &Path,
@@ -292,8 +304,10 @@ impl Recorder {
     ) -> Result<(Recorder, Vec<String>), CaptureError> {
         let mut notes = Vec::new();
         let timestamps = open_timestamps(&target, operator, &mut notes)?;
-        let copy = copy_original(&target, file)?;
-        Ok((Self::new(target, None, copy, timestamps, format, edges_only), notes))
+        let copy = copy_name(&target, file);
+        let mut rec = Self::new(target, None, file.to_path_buf(), timestamps, format, edges_only);
+        rec.copy_to = Some(copy);
+        Ok((rec, notes))
     }
 
     fn new(
@@ -310,6 +324,7 @@ impl Recorder {
             target,
             events_log,
             source,
+            copy_to: None,
             timestamps,
             parser: LineParser::new(format),
             builder: PassBuilder::new(edges_only),
@@ -412,8 +427,9 @@ impl Recorder {
         ("bad", String::new(), why)
     }
 
-    /// Logs an unfinished last line the device left when it disappeared.
-    pub fn feed_partial(&mut self, bytes: &[u8], now: std::time::SystemTime) -> Result<(), CaptureError> {
+    /// Logs an unfinished last line (the bytes received after the last line end), with
+    /// why it ended there (`note`).
+    pub fn feed_partial(&mut self, bytes: &[u8], note: &str, now: std::time::SystemTime) -> Result<(), CaptureError> {
         self.received += 1;
         let row = AppendLine::Row(vec![
             self.target.set.clone(),
@@ -422,7 +438,7 @@ impl Recorder {
             "unfinished".into(),
             String::new(),
             escape_bytes(bytes),
-            "the device disappeared in the middle of this line".into(),
+            note.into(),
             rfc3339_utc(now),
         ]);
         if let Some(log) = self.events_log.as_mut() {
@@ -462,8 +478,9 @@ impl Recorder {
 
     /// Ends the run: appends the kept crossings (the first `cycles` of them, when
     /// given; the lines after are in the log) and the flags before the last as comments
-    /// to the timestamps file in one write, and returns the summary.
-    pub fn finish(mut self, stop: Stop, format: Format, cycles: Option<usize>) -> Result<Summary, CaptureError> {
+    /// to the timestamps file in one write (for `import`, after copying the file beside
+    /// the session), unless [`Recorder::refusal`] says not to; returns the outcome.
+    pub fn finish(mut self, stop: Stop, format: Format, cycles: Option<usize>) -> Result<Finished, CaptureError> {
         let mut a = self.progress().analysis;
         if let Some(n) = cycles
             && a.crossings.len() > n
@@ -473,10 +490,6 @@ impl Recorder {
             a.flagged.retain(|f| f.line <= last);
             a.fit = None;
         }
-        let source_name = self.source.file_name().map_or_else(
-            || self.source.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
         let header = self.timestamps.file.header().to_vec();
         let col = |n: &str| header.iter().position(|h| h == n);
         let (ca, cc, csrc) = (col("amplitude"), col("cycle"), col("source"));
@@ -485,6 +498,30 @@ impl Recorder {
         if cc.is_none() {
             flagged.extend(keep_longest_unbroken(&mut kept, &self.timestamps.file));
         }
+        let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
+            a.fit.clone()
+        } else {
+            let c: Vec<_> = kept
+                .iter()
+                .map(|c| crate::measure::pendulum::Crossing {
+                    t_s: c.t_s,
+                    amplitude: c.amplitude,
+                    cycle: Some(c.cycle),
+                })
+                .collect();
+            crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
+        };
+        let not_appended = self.refusal(kept.len(), fit.as_ref().map(|f| f.mean_s));
+        if not_appended.is_none()
+            && let Some(copy) = self.copy_to.take()
+        {
+            copy_original(&self.source, &copy)?;
+            self.source = copy;
+        }
+        let source_name = self.source.file_name().map_or_else(
+            || self.source.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let mut lines = Vec::new();
         if !kept.is_empty() || !flagged.is_empty() {
             lines.push(AppendLine::Comment(format!(
@@ -513,27 +550,22 @@ impl Recorder {
         for f in &flagged {
             lines.push(AppendLine::Comment(format!(
                 "{} flagged {source_name}:{} t = {} s ({:?}): {}",
-                self.target.set, f.line, f.t_s, f.kind, f.message
+                self.target.set,
+                f.line,
+                seconds_text(f.t_s),
+                f.kind,
+                f.message
             )));
         }
-        if !lines.is_empty() {
-            self.timestamps.file.append(&lines)?;
+        if not_appended.is_none() && !lines.is_empty() {
+            self.timestamps
+                .file
+                .append(&lines)
+                .map_err(|e| self.append_failed(&e))?;
         }
-        let fit = if kept.len() == a.crossings.len() && a.fit.is_some() {
-            a.fit.clone()
-        } else {
-            let c: Vec<_> = kept
-                .iter()
-                .map(|c| crate::measure::pendulum::Crossing {
-                    t_s: c.t_s,
-                    amplitude: c.amplitude,
-                    cycle: Some(c.cycle),
-                })
-                .collect();
-            crate::measure::pendulum::fit_timestamps(&self.target.set, &c, self.target.timer_u_s)
-        };
         let shown = |p: &Path| p.display().to_string();
-        Ok(Summary {
+        let copied = self.events_log.is_none() && not_appended.is_none();
+        let summary = Summary {
             set: self.target.set.clone(),
             format: format.to_string(),
             cycles: kept.len(),
@@ -553,12 +585,78 @@ impl Recorder {
                 .collect(),
             stopped: stop.word(),
             stop_message: stop_message(&stop, &self.source),
+            not_appended,
             files: FilesView {
                 events_log: self.events_log.as_ref().map(|l| shown(l.path())),
-                original: self.events_log.is_none().then(|| shown(&self.source)),
+                original: copied.then(|| shown(&self.source)),
                 timestamps: shown(&self.target.timestamps_path),
             },
+        };
+        Ok(Finished {
+            summary,
+            stop,
+            source: self.source,
         })
+    }
+}
+
+impl Recorder {
+    /// Why the run's crossings must not go to the timestamps file, if they must not:
+    /// fewer than 3 (no fit; `measure` would refuse the set, and the set could not be
+    /// captured again), or a fitted period `measure` would refuse.
+    fn refusal(&self, kept: usize, period_s: Option<f64>) -> Option<String> {
+        let timestamps = self.target.timestamps_path.display();
+        let kept_in = match &self.events_log {
+            Some(log) => format!("every gate event received is in {}", log.path().display()),
+            None => format!("{} is not copied beside the session", self.source.display()),
+        };
+        if kept < 3 {
+            let again = match self.events_log {
+                Some(_) => "run the capture again",
+                None => "import a longer record of the set",
+            };
+            return Some(format!(
+                "nothing appended to {timestamps}: {kept} crossing(s) of set \"{}\" kept, and a period fit needs at least 3; {kept_in}; {again}",
+                self.target.set
+            ));
+        }
+        let problem = crate::measure::session::implausible_period(period_s?, self.target.period_range_s)?;
+        // NOTE: 6 significant digits tell a wrong unit or set from a plausible period.
+        Some(format!(
+            "set \"{}\": the period fitted from its {kept} crossings, T = {} s, {problem}: nothing appended to {timestamps}; {kept_in} (check the timer's time unit and that this is set \"{}\", or widen table.period_range_s)",
+            self.target.set,
+            crate::format::sig(period_s?, 6),
+            self.target.set
+        ))
+    }
+
+    /// The error of a failed final append: the crossings are not in the timestamps
+    /// file, but every line received is in the gate-event log (or the original copy).
+    fn append_failed(&self, e: &crate::measure::log::LogError) -> CaptureError {
+        let mut cause = e.to_string();
+        let mut source = std::error::Error::source(e);
+        while let Some(s) = source {
+            cause.push_str(&format!(": {s}"));
+            source = s.source();
+        }
+        CaptureError::Stopped {
+            path: self.target.timestamps_path.clone(),
+            line: None,
+            message: format!(
+                "{cause}: the crossings of set \"{}\" were not appended; every gate event is safe in {}{}",
+                self.target.set,
+                self.source.display(),
+                match self.events_log {
+                    Some(_) => format!(
+                        " — once the timestamps file can be written, `spinbal import {} --session {} --set {}` appends them",
+                        self.source.display(),
+                        self.target.session.display(),
+                        self.target.set
+                    ),
+                    None => String::new(),
+                }
+            ),
+        }
     }
 }
 
@@ -634,24 +732,26 @@ impl Summary {
             Stop::Restarted { line } | Stop::Garbage { line, .. } => Some(*line),
             _ => None,
         };
-        self.stop_message.clone().map(|m| CaptureError::Stopped {
-            path: source.to_path_buf(),
-            line,
-            message: format!(
+        let message = match (&self.stop_message, &self.not_appended) {
+            (None, None) => return None,
+            (Some(m), None) => format!(
                 "{m}; {} crossings of set \"{}\" appended to {}",
                 self.cycles, self.set, self.files.timestamps
             ),
+            (Some(m), Some(why)) => format!("{m}; {why}"),
+            (None, Some(why)) => why.clone(),
+        };
+        Some(CaptureError::Stopped {
+            path: source.to_path_buf(),
+            line,
+            message,
         })
     }
 }
 
-/// Copies `file` byte for byte beside the session as `import-SET-STAMP-NAME`.
-fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
-    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
-        path: file.to_path_buf(),
-        action: "read",
-        source,
-    })?;
+/// Where `file` is copied beside the session: `import-SET-STAMP-NAME`, numbered when
+/// that name is taken.
+fn copy_name(t: &Target, file: &Path) -> PathBuf {
     let dir = t.session.parent().unwrap_or(Path::new("."));
     let stamp = rfc3339_utc(std::time::SystemTime::now()).replace(':', "");
     let name = file
@@ -674,12 +774,21 @@ fn copy_original(t: &Target, file: &Path) -> Result<PathBuf, CaptureError> {
         copy = dir.join(format!("import-{safe_set}-{stamp}-{n}-{name}"));
         n += 1;
     }
-    crate::io::write_atomic(&copy, &bytes).map_err(|source| CaptureError::Io {
-        path: copy.clone(),
-        action: "write",
+    copy
+}
+
+/// Copies `file` byte for byte to `copy`.
+fn copy_original(file: &Path, copy: &Path) -> Result<(), CaptureError> {
+    let bytes = std::fs::read(file).map_err(|source| CaptureError::Io {
+        path: file.to_path_buf(),
+        action: "read",
         source,
     })?;
-    Ok(copy)
+    crate::io::write_atomic(copy, &bytes).map_err(|source| CaptureError::Io {
+        path: copy.to_path_buf(),
+        action: "write",
+        source,
+    })
 }
 
 /// What a running capture tells the terminal.
@@ -699,13 +808,35 @@ pub fn run_capture<R: std::io::Read>(
     cycles: Option<usize>,
     mut report: impl FnMut(Report),
 ) -> Result<Stop, CaptureError> {
-    use super::serial::{Chunk, interrupted};
+    use super::serial::{Chunk, interrupt_signal, interrupted};
     loop {
         if interrupted() {
+            // What the port already holds was sent before the stop: one last read, its
+            // whole lines read as usual, the rest logged as unfinished.
+            let partial = match reader.next_chunk() {
+                Chunk::Lines(lines) => {
+                    let (warnings, _) = rec.feed_lines(&lines, std::time::SystemTime::now())?;
+                    warnings.into_iter().for_each(|w| report(Report::Warning(w)));
+                    report(Report::Progress(rec.progress()));
+                    reader.take_partial()
+                }
+                Chunk::Gone { partial, .. } => partial,
+                Chunk::Idle | Chunk::NoLineEnd { .. } => reader.take_partial(),
+            };
+            if let Some(bytes) = partial {
+                let note = format!(
+                    "the capture was stopped by {} in the middle of this line",
+                    interrupt_signal().unwrap_or("hand")
+                );
+                rec.feed_partial(&bytes, &note, std::time::SystemTime::now())?;
+            }
             return Ok(Stop::Interrupted);
         }
         match reader.next_chunk() {
             Chunk::Idle => {}
+            Chunk::NoLineEnd { bytes } => report(Report::Warning(format!(
+                "{bytes} bytes are arriving but no line end (LF, CRLF or CR): a wrong --baud, or not a gate timer? (the bytes are logged once a line end comes)"
+            ))),
             Chunk::Lines(lines) => {
                 let (warnings, stop) = rec.feed_lines(&lines, std::time::SystemTime::now())?;
                 warnings.into_iter().for_each(|w| report(Report::Warning(w)));
@@ -721,7 +852,8 @@ pub fn run_capture<R: std::io::Read>(
             }
             Chunk::Gone { reason, partial } => {
                 if let Some(bytes) = partial {
-                    rec.feed_partial(&bytes, std::time::SystemTime::now())?;
+                    let note = "the device disappeared in the middle of this line";
+                    rec.feed_partial(&bytes, note, std::time::SystemTime::now())?;
                 }
                 return Ok(Stop::Disconnected { reason });
             }
@@ -742,6 +874,72 @@ impl Finished {
     pub fn error(&self) -> Option<CaptureError> {
         self.summary.stop_error(&self.stop, &self.source)
     }
+}
+
+/// True when `text` is a gate-event log ([`EVENT_LOG_HEADER`]): `capture`'s record,
+/// imported again when its crossings could not be appended.
+fn is_event_log(text: &str) -> bool {
+    text.trim_start_matches('\u{feff}').lines().next().map(str::trim_end) == Some(EVENT_LOG_HEADER.join(",").as_str())
+}
+
+/// The gate changes of set `set` in a gate-event log: its last run (a log holds every
+/// run of every set), each event with its line in the log.
+fn read_event_log(text: &str, set: &str) -> Result<super::format::FileEvents, super::format::FileProblem> {
+    use super::format::{FileEvents, FileProblem, Gate};
+    let lines = crate::io::EditorLines::new(text);
+    let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
+    let col = |n: &str| EVENT_LOG_HEADER.iter().position(|h| *h == n).unwrap_or(0);
+    let (cset, crun, cstate, ct) = (col("set"), col("run"), col("state"), col("t_s"));
+    let mut runs: Vec<(String, Vec<GateEvent>)> = Vec::new();
+    let mut sets: Vec<String> = Vec::new();
+    for rec in rdr.records() {
+        // A torn last row (the log is repaired when next opened) holds no event.
+        let Ok(rec) = rec else { continue };
+        let line = rec.position().map_or(0, |p| lines.line(p.byte() as usize));
+        let field = |c: usize| rec.get(c).unwrap_or("");
+        if !sets.iter().any(|s| s == field(cset)) {
+            sets.push(field(cset).to_string());
+        }
+        let gate = match field(cstate) {
+            "blocked" => Gate::Blocked,
+            "unblocked" => Gate::Unblocked,
+            _ => continue,
+        };
+        if field(cset) != set {
+            continue;
+        }
+        let t_s = field(ct).parse::<f64>().map_err(|_| FileProblem {
+            line,
+            message: format!("t_s = \"{}\" is not a time in seconds", field(ct)),
+        })?;
+        if runs.last().is_none_or(|(r, _)| r != field(crun)) {
+            runs.push((field(crun).to_string(), Vec::new()));
+        }
+        if let Some((_, events)) = runs.last_mut() {
+            events.push(GateEvent { t_s, gate, line });
+        }
+    }
+    let Some((run, events)) = runs.pop() else {
+        return Err(FileProblem {
+            line: 1,
+            message: format!(
+                "a gate-event log with no gate change of set \"{set}\" (its sets: {})",
+                sets.join(", ")
+            ),
+        });
+    };
+    let mut notes = vec![format!("gate-event log: run {run} of set \"{set}\"")];
+    if !runs.is_empty() {
+        notes.push(format!(
+            "the log has {} earlier run(s) of set \"{set}\": only the last is read",
+            runs.len()
+        ));
+    }
+    Ok(FileEvents {
+        format: Format::Csv,
+        events,
+        notes,
+    })
 }
 
 /// Imports a saved file into `target`: read and checked first, then copied beside the
@@ -766,7 +964,12 @@ pub fn import_file(
             message: "bytes that are not UTF-8 text: not a timer export (or saved in another encoding)".into(),
         }
     })?;
-    let read = super::format::read_file(&text, format, column).map_err(|p| CaptureError::File {
+    let read = if is_event_log(&text) {
+        read_event_log(&text, &target.set)
+    } else {
+        super::format::read_file(&text, format, column)
+    }
+    .map_err(|p| CaptureError::File {
         path: file.to_path_buf(),
         line: p.line,
         message: p.message,
@@ -775,12 +978,10 @@ pub fn import_file(
     let (mut rec, mut notes) = Recorder::import(target, file, read.format, edges_only, operator)?;
     notes.extend(read.notes);
     let stop = rec.feed_events(&read.events).unwrap_or(Stop::EndOfFile);
-    let source = rec.source().to_path_buf();
     if edges_only {
         notes.push(EDGES_ONLY_NOTE.into());
     }
-    let summary = rec.finish(stop.clone(), read.format, None)?;
-    Ok((Finished { summary, stop, source }, notes))
+    Ok((rec.finish(stop, read.format, None)?, notes))
 }
 
 #[cfg(test)]
