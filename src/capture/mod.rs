@@ -13,6 +13,7 @@
 pub mod crossings;
 pub mod format;
 pub mod record;
+pub mod run;
 pub mod serial;
 pub mod simulate;
 
@@ -75,4 +76,5 @@ pub enum CaptureError {
     },
 }
 
-pub use record::{Finished, Recorder, Report, Stop, Summary, Target, import_file, run_capture, target};
+pub use record::{Finished, Recorder, Stop, Summary, Target, target};
+pub use run::{Report, import_file, run_capture};

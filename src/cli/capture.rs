@@ -2,7 +2,8 @@
 //! is in `spinbal::capture`).
 
 use super::Outcome;
-use spinbal::capture::record::{Progress, Recorder, Report};
+use spinbal::capture::record::{Progress, Recorder};
+use spinbal::capture::run::Report;
 use spinbal::capture::serial::{LineReader, catch_interrupt, interrupt_signal, open};
 use spinbal::capture::simulate::{Pace, Pendulum, SimulatedTimer};
 use spinbal::capture::{Finished, format::Format, run_capture, target};
