@@ -528,3 +528,20 @@ fn two_fixtures_sharing_a_tare_set_are_refused() {
         ],
     );
 }
+
+/// A reading filed under a misspelt set (`emtpy` for `empty`) is left out with its line
+/// and the set it most likely meant.
+#[test]
+fn a_misspelt_set_name_is_named_with_its_line() {
+    let f = Fixture::example();
+    f.replace("periods.csv", "\nempty,5,", "\nemtpy,5,");
+    let r = measure(&f);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr.contains(
+            "periods.csv:6: set \"emtpy\" is not used by the session (1 reading(s) left out) — did you mean \"empty\"?"
+        ),
+        "{}",
+        r.stderr
+    );
+}

@@ -424,13 +424,32 @@ pub(super) fn unused_set_warnings(
     periods: &PeriodFile,
     timestamps: &TimestampFile,
 ) -> Vec<String> {
-    periods
+    // A set name one edit from a used one is most likely a typo of it.
+    let near = |s: &str| {
+        sets.keys()
+            .map(|k| (strsim::damerau_levenshtein(s, k), k))
+            .filter(|(d, _)| *d <= 2)
+            .min()
+            .map_or(String::new(), |(_, k)| format!(" — did you mean \"{k}\"?"))
+    };
+    let typed = periods
         .readings
-        .keys()
-        .chain(timestamps.crossings.keys())
-        .filter(|s| !sets.contains_key(*s))
-        .map(|s| format!("{}: set \"{s}\" is not used by the session", periods.path.display()))
-        .collect()
+        .iter()
+        .filter(|(s, _)| !sets.contains_key(*s))
+        .map(|(s, r)| {
+            let line = r.first().map_or(String::new(), |r| format!(":{}", r.line));
+            format!(
+                "{}{line}: set \"{s}\" is not used by the session ({} reading(s) left out){}",
+                periods.path.display(),
+                r.len(),
+                near(s)
+            )
+        });
+    let captured = timestamps.crossings.keys().filter(|s| !sets.contains_key(*s)).map(|s| {
+        let path = timestamps.path.as_deref().unwrap_or(&periods.path);
+        format!("{}: set \"{s}\" is not used by the session{}", path.display(), near(s))
+    });
+    typed.chain(captured).collect()
 }
 
 /// Refuses a timestamp run in which [`crate::measure::pendulum::off_line_crossing`] finds a
