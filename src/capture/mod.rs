@@ -16,6 +16,7 @@ pub mod record;
 pub mod run;
 pub mod serial;
 pub mod simulate;
+pub mod summary;
 
 use std::path::PathBuf;
 use thiserror::Error;

@@ -363,27 +363,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             args.repeat,
             paths.iter().map(|k| k.name()).collect::<Vec<_>>().join(", "),
         );
-        let mut t = table(&[
-            "kernel (lanes)",
-            "threads",
-            "best wall (s)",
-            "median wall (s)",
-            "CPU s/study",
-            "run-steps/s (best)",
-        ]);
-        for (k, a, b) in &rows {
-            for (n, x) in [(1, a), (threads, b)] {
-                t.add_row(vec![
-                    format!("{k} ({})", k.lanes()),
-                    n.to_string(),
-                    format!("{:.4}", x.best),
-                    format!("{:.4}", x.median),
-                    x.cpu_per_study.map_or("n/a".into(), |c| format!("{c:.3}")),
-                    format!("{:.1}e6", steps / x.best / 1e6),
-                ]);
-            }
-        }
-        outln!("{t}");
+        outln!("{}", kernel_table(&rows, threads, steps));
         if auto.fma_by_call() {
             outln!(
                 "note: the {auto} path computes each fused multiply-add through a call (the CPU's FMA where it \
@@ -395,17 +375,47 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "{auto}: speed-up {speedup:.2}× on {threads} threads; results identical across thread counts and kernel paths: {identical}"
         );
         if !workflow.is_empty() {
-            let mut t = table(&["stage (shipped example)", "best wall", "detail"]);
-            for (n, w, d) in &workflow {
-                let wall = if *w < 0.01 {
-                    format!("{:.2} ms", w * 1e3)
-                } else {
-                    format!("{w:.3} s")
-                };
-                t.add_row(vec![n.clone(), wall, d.clone()]);
-            }
-            outln!("{t}");
+            outln!("{}", workflow_table(&workflow));
         }
     }
     Ok(Outcome::Ok)
+}
+
+/// The kernel rows: each path on one thread and on `threads`.
+fn kernel_table(rows: &[(Kernel, Timing, Timing)], threads: usize, steps: f64) -> comfy_table::Table {
+    let mut t = table(&[
+        "kernel (lanes)",
+        "threads",
+        "best wall (s)",
+        "median wall (s)",
+        "CPU s/study",
+        "run-steps/s (best)",
+    ]);
+    for (k, a, b) in rows {
+        for (n, x) in [(1, a), (threads, b)] {
+            t.add_row(vec![
+                format!("{k} ({})", k.lanes()),
+                n.to_string(),
+                format!("{:.4}", x.best),
+                format!("{:.4}", x.median),
+                x.cpu_per_study.map_or("n/a".into(), |c| format!("{c:.3}")),
+                format!("{:.1}e6", steps / x.best / 1e6),
+            ]);
+        }
+    }
+    t
+}
+
+/// The workflow rows: (stage, best wall s, detail).
+fn workflow_table(workflow: &[(String, f64, String)]) -> comfy_table::Table {
+    let mut t = table(&["stage (shipped example)", "best wall", "detail"]);
+    for (n, w, d) in workflow {
+        let wall = if *w < 0.01 {
+            format!("{:.2} ms", w * 1e3)
+        } else {
+            format!("{w:.3} s")
+        };
+        t.add_row(vec![n.clone(), wall, d.clone()]);
+    }
+    t
 }
