@@ -34,14 +34,26 @@ fn at(path: &Path, line: Option<u64>, key: Option<&str>) -> Location {
     }
 }
 
+/// A key of a TOML file, at the line that sets it when the file (read again) has one.
+fn at_key(path: &Path, key: &str) -> Location {
+    let line = if path.extension().is_some_and(|x| x == "toml") {
+        crate::io::read_text(path)
+            .ok()
+            .and_then(|text| crate::io::toml_key_line(&text, key))
+    } else {
+        None
+    };
+    at(path, line, Some(key))
+}
+
 fn session(e: &SessionError) -> Location {
     match e {
         SessionError::Io { path, .. } => at(path, None, None),
         SessionError::Toml { path, line, key, .. } => at(path, *line, key.as_deref()),
-        SessionError::Key { path, key, .. } => at(path, None, Some(key)),
+        SessionError::Key { path, key, .. } => at_key(path, key),
         SessionError::Csv { path, line, .. } => at(path, Some(*line), None),
         SessionError::Cell { path, line, column, .. } => at(path, Some(*line), Some(column)),
-        SessionError::MissingSet { path, key, .. } => at(path, None, Some(key)),
+        SessionError::MissingSet { path, key, .. } => at_key(path, key),
         SessionError::TooFew { periods, .. } => at(periods, None, None),
     }
 }
@@ -64,7 +76,7 @@ fn scenario(e: &ScenarioError) -> Location {
     match e {
         ScenarioError::Io { path, .. } => at(path, None, None),
         ScenarioError::Parse { path, line, key, .. } => at(path, *line, key.as_deref()),
-        ScenarioError::Invalid { path, key, .. } => at(path, None, Some(key)),
+        ScenarioError::Invalid { path, key, .. } => at_key(path, key),
     }
 }
 

@@ -545,3 +545,27 @@ fn a_misspelt_set_name_is_named_with_its_line() {
         r.stderr
     );
 }
+
+/// A refused value's `--json` error gives the line that sets its key, also in an array
+/// of tables (`orientation[0].axis`).
+#[test]
+fn a_refused_value_is_located_at_its_line() {
+    let f = Fixture::example();
+    f.replace("session.toml", "u_kg = 0.0005", "u_kg = -0.0005");
+    let e = &json(&run(&["measure", &f.session(), "--json"]))["error"];
+    assert_eq!(
+        (e["key"].as_str(), e["line"].as_u64()),
+        (Some("mass.u_kg"), Some(10)),
+        "{e}"
+    );
+    let f = Fixture::example();
+    f.replace("session.toml", "axis = [1, 0, 0]", "axis = [0, 0, 0]");
+    let text = f.read("session.toml");
+    let want = text.lines().position(|l| l.starts_with("axis = [0, 0, 0]")).unwrap() as u64 + 1;
+    let e = &json(&run(&["measure", &f.session(), "--json"]))["error"];
+    assert_eq!(
+        (e["key"].as_str(), e["line"].as_u64()),
+        (Some("orientation[0].axis"), Some(want)),
+        "{e}"
+    );
+}

@@ -456,6 +456,52 @@ pub fn toml_error_key(text: &str, e: &toml::de::Error) -> Option<String> {
     }
 }
 
+/// The editor line that sets the dotted `key` of a TOML text: `mass.u_kg`, an entry
+/// of an array of tables by its index (`orientation[0].axis`, the first
+/// `[[orientation]]`), or a table itself (`table.calibration`, its header line). `None`
+/// when no line sets it (a default, or a key the file does not have).
+pub fn toml_key_line(text: &str, key: &str) -> Option<u64> {
+    // The table part, with the index of an array entry, and the key in it.
+    let (table, index, leaf) = match key.rsplit_once('.') {
+        Some((t, l)) => match t.split_once('[') {
+            Some((name, i)) => (name.to_string(), i.trim_end_matches(']').parse::<usize>().ok(), l),
+            None => (t.to_string(), None, l),
+        },
+        None => (String::new(), None, key),
+    };
+    let full = if table.is_empty() {
+        leaf.to_string()
+    } else {
+        format!("{table}.{leaf}")
+    };
+    let mut current = String::new();
+    let mut seen = 0usize;
+    let lines = EditorLines::new(text);
+    let mut start = 0;
+    for raw in text.split_inclusive(['\n', '\r']) {
+        let line = raw.trim_end_matches(['\n', '\r']);
+        let here = lines.line(start);
+        start += raw.len();
+        if let Some(h) = table_header(line) {
+            let entry = h == table && line.trim_start().starts_with("[[");
+            if entry {
+                seen += 1;
+            }
+            current = h.clone();
+            let ours = index.is_none_or(|i| entry && seen == i + 1);
+            if ours && h == full {
+                return Some(here);
+            }
+            continue;
+        }
+        let in_table = current == table && index.is_none_or(|i| seen == i + 1);
+        if in_table && assigned_key(line).as_deref() == Some(leaf) {
+            return Some(here);
+        }
+    }
+    None
+}
+
 /// `name` of a `[name]` or `[[name]]` line (quotes and spaces around dots removed).
 fn table_header(line: &str) -> Option<String> {
     let l = line.split('#').next().unwrap_or("").trim();
@@ -686,6 +732,26 @@ mod tests {
         ];
         for (text, want) in cases {
             assert_eq!(key(text).as_deref(), want, "{text:?}");
+        }
+    }
+
+    /// The line of a dotted key: in a table, in the i-th entry of an array of tables,
+    /// a table's own header, with CRLF lines; none for a key the text does not set.
+    #[test]
+    fn a_dotted_key_is_found_at_its_line() {
+        let text = "top = 1\r\n[mass]\r\nvalue_kg = 3.4\r\nu_kg = -1\r\n[table.calibration]\r\nfixture = \"a\"\r\n\
+                    [[orientation]]\r\naxis = [1, 0, 0]\r\n[[orientation]]\r\naxis = [0, 0, 0]\r\n";
+        for (key, line) in [
+            ("top", Some(1)),
+            ("mass.u_kg", Some(4)),
+            ("table.calibration", Some(5)),
+            ("table.calibration.fixture", Some(6)),
+            ("orientation[0].axis", Some(8)),
+            ("orientation[1].axis", Some(10)),
+            ("orientation[2].axis", None),
+            ("mass.absent", None),
+        ] {
+            assert_eq!(toml_key_line(text, key), line, "{key}");
         }
     }
 
