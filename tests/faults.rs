@@ -140,3 +140,23 @@ fn a_full_disk_is_exit_2_naming_the_file() {
         leftovers(d.path())
     );
 }
+
+/// An error reported to a standard error that is gone (a closed terminal, a closed
+/// pipe) is still exit 2, not a panic: the pipe's read end is closed before the run.
+#[test]
+fn an_error_to_a_closed_stderr_is_exit_2() {
+    use std::os::fd::{FromRawFd, OwnedFd};
+    use std::process::{Command, Stdio};
+    let mut fds = [0; 2];
+    // SAFETY: pipe(2) fills the two descriptors; each is owned exactly once below.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    let (read, write) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
+    drop(read);
+    let status = Command::new(assert_cmd::cargo::cargo_bin("spinbal"))
+        .args(["measure", "no-such-session.toml"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(write))
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(2));
+}

@@ -30,6 +30,7 @@ mod validate;
 mod verify;
 
 use clap::{Parser, Subcommand};
+use std::io::Write;
 use std::process::ExitCode;
 
 /// What a subcommand reports back to `main`.
@@ -113,7 +114,9 @@ fn wants_json() -> bool {
 /// Reports an error: the message on stderr, and with `--json` also one document
 /// `{"error": {"message", "file", "line", "key"}}` on stdout. Exit 2.
 fn report_error(message: &str, location: spinbal::error::Location) -> ExitCode {
-    eprintln!("spinbal: error: {message}");
+    // Not `eprintln!`: after a hang-up the terminal is gone, and a failed write to it
+    // must not turn exit 2 into a panic.
+    let _ = writeln!(std::io::stderr(), "spinbal: error: {message}");
     if wants_json() {
         #[derive(serde::Serialize)]
         struct ErrorDoc<'a> {
