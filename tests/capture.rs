@@ -883,3 +883,26 @@ fn baud_0_is_refused() {
     assert_eq!(e["key"], "--baud");
     assert!(!f.path("gate-events.csv").exists());
 }
+
+/// A capture that joins a running timer mid-line: the tail of a line (a bare number)
+/// comes first, then whole vernier2 lines without their header. The first line is held
+/// (logged, left out) and the stream is read as vernier2, every pass kept.
+#[test]
+fn a_capture_joining_a_running_timer_reads_on() {
+    let Some((mut master, slave, device)) = pty("a_capture_joining_a_running_timer_reads_on") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(61);
+    let child = capture(&f, &device, &[]);
+    let data: String = vernier2(&ev).split_inclusive('\n').skip(4).collect();
+    feed(&mut master, format!("45678\r\n{data}").as_bytes());
+    wait_for_log(&f, 1 + ev.len());
+    drop(master);
+    drop(slave);
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "a disconnect: {stderr}");
+    assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
+    let log = f.read("gate-events.csv");
+    assert!(log.lines().nth(1).unwrap().contains(",held,,45678,"), "{log}");
+}

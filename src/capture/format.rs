@@ -100,6 +100,8 @@ pub enum Parsed {
     Blank,
     /// A gate change.
     Event { t_s: f64, gate: Gate },
+    /// Left out, with why: `auto`'s first line when it is a bare number.
+    Held(&'static str),
 }
 
 /// Why a line of a stream is not what its format allows.
@@ -134,6 +136,8 @@ pub struct LineParser {
     format: Format,
     stage: Stage,
     events: u64,
+    /// `auto` has left out a first line that was a bare number.
+    held: bool,
 }
 
 const VERNIER2: &str = "Vernier Format 2";
@@ -145,6 +149,7 @@ impl LineParser {
             format,
             stage: Stage::Start,
             events: 0,
+            held: false,
         }
     }
 
@@ -174,6 +179,17 @@ impl LineParser {
             return Ok(Parsed::Header);
         }
         if self.format == Format::Auto {
+            // A capture that joins a running timer starts with the tail of a line cut
+            // short, and the tail of `5<TAB>1<TAB>12.345` reads as a number: a bare number
+            // first cannot tell a `lines` stream from a vernier2 one, so it is left out
+            // (kept in the gate-event log) and the next line decides.
+            if !self.held && text.parse::<f64>().is_ok() {
+                self.held = true;
+                return Ok(Parsed::Held(
+                    "the first line, a bare number, may be the tail of a line the capture joined in the middle of: \
+                     left out, the next line decides the format",
+                ));
+            }
             self.format = if text.parse::<f64>().is_ok() {
                 Format::Lines
             } else if vernier2_event(text).is_ok() {
@@ -661,14 +677,26 @@ mod tests {
     #[test]
     fn a_stream_starts_in_either_format() {
         let mut p = LineParser::new(Format::Auto);
+        assert!(matches!(p.feed("0.25\r"), Ok(Parsed::Held(_))));
         assert_eq!(
-            p.feed("0.25\r"),
+            p.feed("0.5\r"),
             Ok(Parsed::Event {
-                t_s: 0.25,
+                t_s: 0.5,
                 gate: Gate::Blocked
             })
         );
         assert_eq!(p.format(), Format::Lines);
+        // Joined mid-line: the tail of a vernier2 line first, then whole ones.
+        let mut p = LineParser::new(Format::Auto);
+        assert!(matches!(p.feed("345678"), Ok(Parsed::Held(_))));
+        assert_eq!(
+            p.feed("6\t1\t12.951"),
+            Ok(Parsed::Event {
+                t_s: 12.951,
+                gate: Gate::Unblocked
+            })
+        );
+        assert_eq!(p.format(), Format::Vernier2);
         let mut p = LineParser::new(Format::Auto);
         assert!(matches!(p.feed("\u{fffd}\u{fffd}x"), Err(LineProblem::Bad(m)) if m.contains("--baud")));
     }

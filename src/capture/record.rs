@@ -314,6 +314,7 @@ impl Recorder {
                     }
                     Ok(Ok(Parsed::Header)) => ("header", String::new(), String::new()),
                     Ok(Ok(Parsed::Blank)) => ("blank", String::new(), String::new()),
+                    Ok(Ok(Parsed::Held(why))) => ("held", String::new(), why.to_string()),
                     Ok(Err(LineProblem::Restarted)) => {
                         stop = Some(Stop::Restarted { line });
                         ("restart", String::new(), "the timer printed its header again".into())
