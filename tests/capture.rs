@@ -906,3 +906,25 @@ fn a_capture_joining_a_running_timer_reads_on() {
     let log = f.read("gate-events.csv");
     assert!(log.lines().nth(1).unwrap().contains(",held,,45678,"), "{log}");
 }
+
+/// A timer whose reset puts bytes of noise on the header's line (`\xFF\xFEVernier
+/// Format 2`): the header still counts and the run is read, with `--format vernier2`.
+#[test]
+fn reset_noise_before_the_header_is_read_past() {
+    let Some((mut master, slave, device)) = pty("reset_noise_before_the_header_is_read_past") else {
+        return;
+    };
+    let f = izz_fixture();
+    let ev = events(61);
+    let child = capture(&f, &device, &["--format", "vernier2"]);
+    let mut bytes = b"\xFF\xFE".to_vec();
+    bytes.extend_from_slice(vernier2(&ev).as_bytes());
+    feed(&mut master, &bytes);
+    wait_for_log(&f, 4 + ev.len());
+    drop(master);
+    drop(slave);
+    let (code, _, stderr) = wait(child);
+    assert_eq!(code, 2, "a disconnect: {stderr}");
+    assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
+    assert!(!stderr.contains("not timer lines"), "{stderr}");
+}

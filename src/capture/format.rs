@@ -140,7 +140,8 @@ pub struct LineParser {
     held: bool,
 }
 
-const VERNIER2: &str = "Vernier Format 2";
+/// The first line of a `vernier2` stream.
+pub const VERNIER2: &str = "Vernier Format 2";
 
 impl LineParser {
     /// A parser for `format` (`auto`, `vernier2` or `lines`).
@@ -165,7 +166,9 @@ impl LineParser {
         if text.is_empty() {
             return Ok(Parsed::Blank);
         }
-        if text == VERNIER2 {
+        // NOTE: `ends_with`: a timer's reset can put a few bytes of noise on the
+        // header's line; the header still counts.
+        if text.ends_with(VERNIER2) {
             if self.events > 0 {
                 return Err(LineProblem::Restarted);
             }
@@ -699,6 +702,10 @@ mod tests {
         assert_eq!(p.format(), Format::Vernier2);
         let mut p = LineParser::new(Format::Auto);
         assert!(matches!(p.feed("\u{fffd}\u{fffd}x"), Err(LineProblem::Bad(m)) if m.contains("--baud")));
+        // Reset noise on the header's line.
+        let mut p = LineParser::new(Format::Vernier2);
+        assert_eq!(p.feed("\u{fffd}\u{fffd}Vernier Format 2"), Ok(Parsed::Header));
+        assert_eq!(p.format(), Format::Vernier2);
     }
 
     #[test]

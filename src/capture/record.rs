@@ -13,7 +13,7 @@
 
 use super::CaptureError;
 use super::crossings::{Analysis, ClockWentBack, Flag, PassBuilder, analyse};
-use super::format::{Format, GateEvent, LineParser, LineProblem, Parsed};
+use super::format::{Format, GateEvent, LineParser, LineProblem, Parsed, VERNIER2};
 use super::serial::escape_bytes;
 pub use super::summary::{FilesView, FlagView, Summary, ValueU};
 use crate::measure::log::{AppendFile, AppendLine, Opener, is_complete_timestamp, rfc3339_utc};
@@ -306,7 +306,13 @@ impl Recorder {
             let (state, t_s, note) = if stop.is_some() {
                 ("after_stop", String::new(), String::new())
             } else {
-                match std::str::from_utf8(raw).map(|s| self.parser.feed(s)) {
+                let text_or_header = match std::str::from_utf8(raw) {
+                    Ok(s) => Ok(s),
+                    // Bytes of a reset before the header, on its line: the header counts.
+                    Err(_) if String::from_utf8_lossy(raw).ends_with(VERNIER2) => Ok(VERNIER2),
+                    Err(e) => Err(e),
+                };
+                match text_or_header.map(|s| self.parser.feed(s)) {
                     Ok(Ok(Parsed::Event { t_s, gate })) => {
                         self.bad_in_a_row = 0;
                         events.push(GateEvent { t_s, gate, line });
