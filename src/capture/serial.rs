@@ -166,12 +166,19 @@ pub fn interrupt_signal() -> Option<&'static str> {
     STOP_SIGNALS.iter().find(|(n, _)| *n == s).map(|(_, name)| *name)
 }
 
-/// Shows bytes as text: valid UTF-8 as it is, every other byte as `\xNN`, so a line of
-/// garbage is logged and reported exactly as received.
+/// Shows bytes as text: valid UTF-8 as it is except control characters other than a
+/// tab, every other byte as `\xNN`, so a line of garbage is logged and reported exactly
+/// as received, and the log stays a text file (a NUL makes `grep` call it binary).
 pub fn escape_bytes(bytes: &[u8]) -> String {
     let mut out = String::new();
     for chunk in bytes.utf8_chunks() {
-        out.push_str(chunk.valid());
+        for c in chunk.valid().chars() {
+            if c.is_control() && c != '\t' && (c as u32) < 0x80 {
+                out.push_str(&format!("\\x{:02X}", c as u32));
+            } else {
+                out.push(c);
+            }
+        }
         for b in chunk.invalid() {
             out.push_str(&format!("\\x{b:02X}"));
         }
@@ -198,6 +205,8 @@ mod tests {
             }
         );
         assert_eq!(escape_bytes(b"ok\xff\xfe"), "ok\\xFF\\xFE");
+        // A NUL or an escape is shown, not written raw; a tab and non-ASCII text stay.
+        assert_eq!(escape_bytes(b"\x00a\tb\x1b\xc2\xb5s"), "\\x00a\tb\\x1Bµs");
     }
 
     #[test]
