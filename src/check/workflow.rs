@@ -551,7 +551,13 @@ pub fn unresolved_tolerances(measured: &Estimate, t: &Targets) -> Option<String>
     let dixx = measured.ixx_minus_iyy_kg_m2().u;
     let parts: Vec<String> = [
         over(&[entry::COM, entry::COM + 1], t.com_xy_m, "m", "com_xy_m"),
-        over(&[3, 4, 5], t.poi_kg_m2, "kg·m²", "poi_kg_m2"),
+        // Pxy, Pxz, Pyz follow the three moments ([`ENTRY_NAMES`]).
+        over(
+            &[entry::TENSOR + 3, entry::TENSOR + 4, entry::TENSOR + 5],
+            t.poi_kg_m2,
+            "kg·m²",
+            "poi_kg_m2",
+        ),
         (dixx > t.ixx_minus_iyy_kg_m2).then(|| {
             format!(
                 "u(Ixx − Iyy) = {} kg·m² exceeds [targets] ixx_minus_iyy_kg_m2 = {}",
