@@ -83,6 +83,16 @@ fn feed(master: &mut serialport::TTYPort, text: &[u8]) {
     }
 }
 
+/// A pseudo-terminal pair, the Izz fixture and `capture` on the pair's slave with
+/// `extra` flags: what most capture tests start from (`None`: no pseudo-terminal, the
+/// test says it is skipped).
+fn start_capture(test: &str, extra: &[&str]) -> Option<(serialport::TTYPort, serialport::TTYPort, Fixture, Child)> {
+    let (master, slave, device) = pty(test)?;
+    let f = izz_fixture();
+    let child = capture(&f, &device, extra);
+    Some((master, slave, f, child))
+}
+
 fn capture(f: &Fixture, device: &str, extra: &[&str]) -> Child {
     let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
     Command::new(assert_cmd::cargo::cargo_bin!("spinbal"))
@@ -92,6 +102,13 @@ fn capture(f: &Fixture, device: &str, extra: &[&str]) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("capture starts")
+}
+
+/// The timer unplugged: both sides of the pair closed, then the capture's end.
+fn unplug(master: serialport::TTYPort, slave: serialport::TTYPort, child: Child) -> (i32, String, String) {
+    drop(master);
+    drop(slave);
+    wait(child)
 }
 
 fn wait(child: Child) -> (i32, String, String) {
@@ -195,19 +212,16 @@ fn capture_through_a_pty_into_measure_with_a_missed_crossing() {
 /// every line received in the log and the crossings so far appended.
 #[test]
 fn unplugging_mid_capture_keeps_everything() {
-    let Some((mut master, slave, device)) = pty("unplugging_mid_capture_keeps_everything") else {
+    let Some((mut master, slave, f, child)) = start_capture("unplugging_mid_capture_keeps_everything", &["--json"])
+    else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(61);
-    let child = capture(&f, &device, &["--json"]);
     let text = vernier2(&ev);
     // The last line is cut in the middle by the unplug.
     feed(&mut master, format!("{text}123\t0\t4").as_bytes());
     wait_for_log(&f, 4 + ev.len());
-    drop(master);
-    drop(slave);
-    let (code, stdout, stderr) = wait(child);
+    let (code, stdout, stderr) = unplug(master, slave, child);
     assert_eq!(code, 2, "{stderr}");
     assert!(
         stderr.contains("the timer disappeared") && stderr.contains("Everything received is kept"),
@@ -231,11 +245,9 @@ fn unplugging_mid_capture_keeps_everything() {
 /// Garbage bytes (a wrong baud rate): each line named, three in a row stop the run.
 #[test]
 fn garbage_from_a_wrong_baud_rate_is_named() {
-    let Some((mut master, _slave, device)) = pty("garbage_from_a_wrong_baud_rate_is_named") else {
+    let Some((mut master, _slave, f, child)) = start_capture("garbage_from_a_wrong_baud_rate_is_named", &[]) else {
         return;
     };
-    let f = izz_fixture();
-    let child = capture(&f, &device, &[]);
     feed(&mut master, b"\xff\xfe\x80\r\n\x0f\xf0xx\r\n\xe0\xe0\r\n");
     let (code, _, stderr) = wait(child);
     assert_eq!(code, 2, "{stderr}");
@@ -255,12 +267,10 @@ fn garbage_from_a_wrong_baud_rate_is_named() {
 /// the crossings before it appended.
 #[test]
 fn a_restarting_timer_stops_the_run_and_keeps_what_came_before() {
-    let Some((mut master, _slave, device)) = pty("a_restarting_timer") else {
+    let Some((mut master, _slave, f, child)) = start_capture("a_restarting_timer", &[]) else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(40);
-    let child = capture(&f, &device, &[]);
     feed(
         &mut master,
         format!("{}{}", vernier2(&ev), vernier2(&ev[..4])).as_bytes(),
@@ -466,12 +476,10 @@ fn import_izz(f: &crate::util::Fixture, name: &str, format: &str) -> crate::util
 /// appended.
 #[test]
 fn ctrl_c_stops_and_keeps_everything() {
-    let Some((mut master, _slave, device)) = pty("ctrl_c_stops_and_keeps_everything") else {
+    let Some((mut master, _slave, f, child)) = start_capture("ctrl_c_stops_and_keeps_everything", &["--json"]) else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(41);
-    let child = capture(&f, &device, &["--json"]);
     feed(&mut master, vernier2(&ev).as_bytes());
     wait_for_log(&f, 4 + ev.len());
     // SAFETY: a signal to the child this test started.
@@ -633,12 +641,11 @@ fn sigterm_and_sighup_stop_like_ctrl_c_and_keep_the_partial_line() {
         (libc::SIGHUP, "SIGHUP"),
         (libc::SIGINT, "SIGINT"),
     ] {
-        let Some((mut master, _slave, device)) = pty("sigterm_and_sighup_stop_like_ctrl_c") else {
+        let Some((mut master, _slave, f, child)) = start_capture("sigterm_and_sighup_stop_like_ctrl_c", &["--json"])
+        else {
             return;
         };
-        let f = izz_fixture();
         let ev = events(41);
-        let child = capture(&f, &device, &["--json"]);
         feed(&mut master, format!("{}123\t0\t4", vernier2(&ev)).as_bytes());
         wait_for_log(&f, 4 + ev.len());
         // SAFETY: a signal to the child this test started.
@@ -665,11 +672,11 @@ fn sigterm_and_sighup_stop_like_ctrl_c_and_keep_the_partial_line() {
 /// A timer that ends its lines with CR alone is read line by line.
 #[test]
 fn a_cr_only_stream_captures() {
-    let Some((mut master, _slave, device)) = pty("a_cr_only_stream_captures") else {
+    let Some((mut master, _slave, f, mut child)) =
+        start_capture("a_cr_only_stream_captures", &["--cycles", "15", "--json"])
+    else {
         return;
     };
-    let f = izz_fixture();
-    let mut child = capture(&f, &device, &["--cycles", "15", "--json"]);
     feed(&mut master, vernier2(&events(41)).replace("\r\n", "\r").as_bytes());
     // A reader that waits for LF would never reach --cycles: stopped, not waited for.
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -692,11 +699,10 @@ fn a_cr_only_stream_captures() {
 /// Bytes with no line end at all (a wrong baud rate): said once, live.
 #[test]
 fn bytes_without_a_line_end_are_warned_about() {
-    let Some((mut master, _slave, device)) = pty("bytes_without_a_line_end_are_warned_about") else {
+    let Some((mut master, _slave, f, mut child)) = start_capture("bytes_without_a_line_end_are_warned_about", &[])
+    else {
         return;
     };
-    let f = izz_fixture();
-    let mut child = capture(&f, &device, &[]);
     feed(&mut master, &vec![b'~'; 9000]);
     // Stderr read as it comes: the signal goes once the warning is out.
     let (tx, rx) = std::sync::mpsc::channel();
@@ -732,12 +738,12 @@ fn bytes_without_a_line_end_are_warned_about() {
 /// run): the message says the gate events are safe, and where.
 #[test]
 fn a_failed_final_append_says_the_gate_events_are_safe() {
-    let Some((mut master, _slave, device)) = pty("a_failed_final_append_says_the_gate_events_are_safe") else {
+    let Some((mut master, _slave, f, child)) =
+        start_capture("a_failed_final_append_says_the_gate_events_are_safe", &[])
+    else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(21);
-    let child = capture(&f, &device, &[]);
     feed(&mut master, vernier2(&ev).as_bytes());
     wait_for_log(&f, 4 + ev.len());
     let t = f.read("crossings.csv");
@@ -889,18 +895,14 @@ fn baud_0_is_refused() {
 /// (logged, left out) and the stream is read as vernier2, every pass kept.
 #[test]
 fn a_capture_joining_a_running_timer_reads_on() {
-    let Some((mut master, slave, device)) = pty("a_capture_joining_a_running_timer_reads_on") else {
+    let Some((mut master, slave, f, child)) = start_capture("a_capture_joining_a_running_timer_reads_on", &[]) else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(61);
-    let child = capture(&f, &device, &[]);
     let data: String = vernier2(&ev).split_inclusive('\n').skip(4).collect();
     feed(&mut master, format!("45678\r\n{data}").as_bytes());
     wait_for_log(&f, 1 + ev.len());
-    drop(master);
-    drop(slave);
-    let (code, _, stderr) = wait(child);
+    let (code, _, stderr) = unplug(master, slave, child);
     assert_eq!(code, 2, "a disconnect: {stderr}");
     assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
     let log = f.read("gate-events.csv");
@@ -911,19 +913,17 @@ fn a_capture_joining_a_running_timer_reads_on() {
 /// Format 2`): the header still counts and the run is read, with `--format vernier2`.
 #[test]
 fn reset_noise_before_the_header_is_read_past() {
-    let Some((mut master, slave, device)) = pty("reset_noise_before_the_header_is_read_past") else {
+    let Some((mut master, slave, f, child)) =
+        start_capture("reset_noise_before_the_header_is_read_past", &["--format", "vernier2"])
+    else {
         return;
     };
-    let f = izz_fixture();
     let ev = events(61);
-    let child = capture(&f, &device, &["--format", "vernier2"]);
     let mut bytes = b"\xFF\xFE".to_vec();
     bytes.extend_from_slice(vernier2(&ev).as_bytes());
     feed(&mut master, &bytes);
     wait_for_log(&f, 4 + ev.len());
-    drop(master);
-    drop(slave);
-    let (code, _, stderr) = wait(child);
+    let (code, _, stderr) = unplug(master, slave, child);
     assert_eq!(code, 2, "a disconnect: {stderr}");
     assert!(stderr.contains("31 crossings of set \"Izz\" appended"), "{stderr}");
     assert!(!stderr.contains("not timer lines"), "{stderr}");
