@@ -32,6 +32,11 @@ pub fn run_env(env: &[(&str, &str)], args: &[&str]) -> Run {
     finished(c.args(args))
 }
 
+/// `spinbal ARGS…` with `stdin` typed on its standard input (an `enter` session).
+pub fn run_stdin(args: &[&str], stdin: &str) -> Run {
+    finished(spinbal().args(args).write_stdin(stdin))
+}
+
 /// Runs `c` to its end as a [`Run`].
 fn finished(c: &mut Command) -> Run {
     let out = c.output().expect("runs");

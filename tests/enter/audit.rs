@@ -8,12 +8,11 @@ fn out_of_range_is_refused_and_never_recorded() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("s");
     filled_template(&dir);
-    let out = spinbal()
-        .args(["enter", dir.join("session.toml").to_str().unwrap()])
-        .write_stdin("7.313\ny\nQUIT\n")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out = crate::util::run_stdin(
+        &["enter", dir.join("session.toml").to_str().unwrap()],
+        "7.313\ny\nQUIT\n",
+    );
+    let stdout = out.stdout.clone();
     assert!(
         stdout.contains("not recorded: 7.313 s is outside the session's plausible range [0.3, 3] s"),
         "{stdout}"
@@ -158,12 +157,8 @@ fn undo_and_correct_leave_an_audit_trail_that_measure_honours() {
 fn undo_needs_the_audit_columns() {
     let f = Fixture::example();
     f.filter_periods(|l| !l.starts_with("Ayz,"));
-    let out = spinbal()
-        .args(["enter", &f.session()])
-        .write_stdin("1.7221\nundo\nquit\n")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out = crate::util::run_stdin(&["enter", &f.session()], "1.7221\nundo\nquit\n");
+    let stdout = out.stdout.clone();
     assert!(
         stdout.contains("not possible:") && stdout.contains("need `repeat` and `supersedes` columns"),
         "{stdout}"
@@ -233,12 +228,8 @@ fn correct_n_names_the_reading_the_prompt_showed() {
 fn a_correction_to_the_same_value_and_a_semicolon_file_are_named() {
     let f = audited_example(|l| !l.starts_with("Ayz,"));
     let before = f.read("periods.csv");
-    let out = spinbal()
-        .args(["enter", &f.session()])
-        .write_stdin("1.7221\ncorrect 1 1.7221\nquit\n")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out = crate::util::run_stdin(&["enter", &f.session()], "1.7221\ncorrect 1 1.7221\nquit\n");
+    let stdout = out.stdout.clone();
     assert!(
         stdout.contains("nothing to correct: \"Ayz\" reading 1 is 1.7221 s already"),
         "{stdout}"
@@ -250,12 +241,8 @@ fn a_correction_to_the_same_value_and_a_semicolon_file_are_named() {
         "only the reading itself"
     );
     f.write("periods.csv", &after.replace(',', ";"));
-    let out = spinbal()
-        .args(["enter", &f.session()])
-        .write_stdin("quit\n")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = crate::util::run_stdin(&["enter", &f.session()], "quit\n");
+    let stderr = out.stderr.clone();
     assert!(
         stderr.contains("the header is separated by semicolons (;), not commas"),
         "{stderr}"

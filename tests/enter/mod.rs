@@ -60,18 +60,11 @@ fn template_placeholders_are_refused_before_the_first_reading() {
     assert_eq!(marked.len(), 3, "{marked:?}");
     assert!(marked.iter().all(|l| l.contains("nan")), "{marked:?}");
     let keys = "mass.value_kg, com.value_m, table.calibration.inertia_kg_m2";
-    let out = spinbal()
-        .args(["enter", session.to_str().unwrap()])
-        .write_stdin("0.7313\n")
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let out = crate::util::run_stdin(&["enter", session.to_str().unwrap()], "0.7313\n");
+    assert_eq!(out.code, 2);
+    let err = out.stderr.clone();
     assert!(err.contains("is not filled in") && err.contains(keys), "{err}");
-    assert!(
-        String::from_utf8_lossy(&out.stdout).is_empty(),
-        "no prompt before the check"
-    );
+    assert!(out.stdout.clone().is_empty(), "no prompt before the check");
     assert_eq!(rows(&dir.join("periods.csv")).len(), 0, "no reading recorded");
     // measure, with every reading present.
     std::fs::copy(
@@ -287,12 +280,8 @@ fn last_reading_without_final_newline_is_kept() {
     filled_template(&dir);
     let csv = dir.join("periods.csv");
     std::fs::write(&csv, "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316").unwrap();
-    let out = spinbal()
-        .args(["enter", dir.join("session.toml").to_str().unwrap()])
-        .write_stdin("0.7319\nquit\n")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = crate::util::run_stdin(&["enter", dir.join("session.toml").to_str().unwrap()], "0.7319\nquit\n");
+    let stderr = out.stderr.clone();
     assert!(
         stderr.contains("periods.csv:3: the last line had no final newline; it is kept"),
         "{stderr}"
@@ -301,7 +290,7 @@ fn last_reading_without_final_newline_is_kept() {
         std::fs::read_to_string(&csv).unwrap(),
         "set,repeat,period_s\nempty,1,0.7313\nempty,2,0.7316\nempty,3,0.7319\n"
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = out.stdout.clone();
     assert!(stdout.contains("resuming: 2 reading(s) already on file"), "{stdout}");
     assert!(stdout.contains("incomplete: empty 3/10, calibration 0/10"), "{stdout}");
 }
@@ -443,12 +432,8 @@ fn set_headers_describe_the_mounting() {
     );
     assert_eq!(run(&["measure", &f.session(), "--mc-draws", "0"]).code, 0);
     f.filter_periods(|l| l.starts_with("set,"));
-    let out = spinbal()
-        .args(["enter", &f.session()])
-        .write_stdin("skip\n".repeat(10) + "quit\n")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let out = crate::util::run_stdin(&["enter", &f.session()], &("skip\n".repeat(10) + "quit\n"));
+    let text = out.stdout.clone();
     assert!(
         text.contains("== set \"Ixx\" (6 of 11): body in fixture \"horizontal\", shaft along +x (G) =="),
         "{text}"
@@ -469,12 +454,8 @@ fn a_hand_typed_last_row_without_newline_is_kept() {
         "periods.csv",
         "set,repeat,period_s,note,supersedes,typed,operator,entered_at\nempty,1,0.7317,,,,,",
     );
-    let out = spinbal()
-        .args(["enter", &f.session()])
-        .write_stdin("quit\n")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = crate::util::run_stdin(&["enter", &f.session()], "quit\n");
+    let stderr = out.stderr.clone();
     assert!(!stderr.contains("not a complete row"), "{stderr}");
     assert!(!f.path("periods.csv.torn").exists());
     assert!(
@@ -482,7 +463,7 @@ fn a_hand_typed_last_row_without_newline_is_kept() {
         "{}",
         f.read("periods.csv")
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("empty reading 2/10"));
+    assert!(out.stdout.clone().contains("empty reading 2/10"));
 }
 
 /// A set captured from the light gate (crossings in the timestamps file) is complete to
@@ -507,19 +488,15 @@ fn a_captured_set_is_not_offered_for_typing() {
         .map(|i| format!("Izz,{:.6}\n", 0.5 + 1.619 * i as f64))
         .collect();
     f.write("crossings.csv", &format!("set,t_s\n{crossings}"));
-    let out = spinbal()
-        .args(["enter", &f.session(), "--json"])
-        .write_stdin("quit\n")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = crate::util::run_stdin(&["enter", &f.session(), "--json"], "quit\n");
+    let stderr = out.stderr.clone();
     assert!(
         stderr.contains("set \"Izz\": 30 light-gate crossings in") && stderr.contains("(captured): not typed"),
         "{stderr}"
     );
     assert!(!stderr.contains("Izz reading"), "{stderr}");
     assert!(stderr.contains("all sets complete"), "{stderr}");
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
     assert_eq!(j["complete"], true, "{j}");
     assert_eq!(f.read("periods.csv"), periods, "nothing typed into the captured set");
     let m = run(&["measure", &f.session(), "--json", "--mc-draws", "0"]);
