@@ -487,11 +487,10 @@ pub fn toml_key_line(text: &str, key: &str) -> Option<u64> {
             if entry {
                 seen += 1;
             }
-            current = h.clone();
-            let ours = index.is_none_or(|i| entry && seen == i + 1);
-            if ours && h == full {
+            if index.is_none_or(|i| entry && seen == i + 1) && h == full {
                 return Some(here);
             }
+            current = h;
             continue;
         }
         let in_table = current == table && index.is_none_or(|i| seen == i + 1);
